@@ -1,0 +1,29 @@
+// Smoke kernel: evaluate the atmosphere and aerodynamic model at many (h, V, alpha, stage)
+// points. One invocation per point; 12 outputs per point in the order of src/gpu/model_points.rs.
+
+@group(0) @binding(0) var<uniform> veh: VehicleParams;
+@group(0) @binding(1) var<storage, read> points: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read_write> out: array<f32>;
+
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    if (i >= arrayLength(&points)) {
+        return;
+    }
+    let p = points[i];
+    let f = forces(veh, u32(p.w), p.x, p.y, p.z);
+    let o = i * 12u;
+    out[o + 0u] = f.mach;
+    out[o + 1u] = f.sound_speed;
+    out[o + 2u] = f.density;
+    out[o + 3u] = f.pressure;
+    out[o + 4u] = f.qbar;
+    out[o + 5u] = f.cl;
+    out[o + 6u] = f.cd;
+    out[o + 7u] = f.cm;
+    out[o + 8u] = f.thrust;
+    out[o + 9u] = f.lift;
+    out[o + 10u] = f.drag;
+    out[o + 11u] = f.moment;
+}

@@ -1,0 +1,107 @@
+//! The model smoke kernel (shaders/model_points.wgsl): evaluates the atmosphere and
+//! aerodynamics at many flight conditions on the GPU, to hold the WGSL model to the Rust one.
+
+use super::context::{GpuContext, GpuError};
+use super::prelude;
+use crate::model::{Stage, Vehicle};
+use bytemuck::{Pod, Zeroable};
+use wgpu::util::DeviceExt;
+
+/// The vehicle parameters as the shaders see them (WGSL `VehicleParams`, shaders/model.wgsl):
+/// eight f32, 32 bytes, same field order.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable, PartialEq)]
+pub struct VehicleParamsGpu {
+    pub cl_scale: f32,
+    pub cd_scale: f32,
+    pub cm_scale: f32,
+    pub density_scale: f32,
+    pub moment_arm: f32,
+    pub tvac_per_engine: f32,
+    pub exhaust_velocity: f32,
+    pub iyy_scale: f32,
+}
+
+impl From<&Vehicle> for VehicleParamsGpu {
+    fn from(v: &Vehicle) -> Self {
+        VehicleParamsGpu {
+            cl_scale: v.cl_scale as f32,
+            cd_scale: v.cd_scale as f32,
+            cm_scale: v.cm_scale as f32,
+            density_scale: v.density_scale as f32,
+            moment_arm: v.moment_arm as f32,
+            tvac_per_engine: v.tvac() as f32,
+            exhaust_velocity: v.exhaust_velocity() as f32,
+            iyy_scale: v.iyy_scale as f32,
+        }
+    }
+}
+
+/// One flight condition: altitude \[km\], speed \[m/s\], angle of attack \[rad\], stage.
+#[derive(Clone, Copy, Debug)]
+pub struct ModelPoint {
+    pub h_km: f32,
+    pub v: f32,
+    pub alpha: f32,
+    pub stage: Stage,
+}
+
+/// Output names, in the kernel's order.
+pub const OUTPUTS: [&str; 12] =
+    ["mach", "sound_speed", "rho", "pressure", "qbar", "CL", "CD", "CM", "thrust_total_N", "lift_N", "drag_N", "moment_Nm"];
+
+/// Evaluate the model at `points` on the GPU; one row of 12 values per point.
+pub fn evaluate(ctx: &GpuContext, veh: &Vehicle, points: &[ModelPoint]) -> Result<Vec<[f32; 12]>, GpuError> {
+    let dev = &ctx.device;
+    let src = prelude::with_model(include_str!("../../shaders/model_points.wgsl"));
+    let module = dev.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("model_points"),
+        source: wgpu::ShaderSource::Wgsl(src.into()),
+    });
+    let pipeline = dev.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some("model_points"),
+        layout: None,
+        module: &module,
+        entry_point: Some("main"),
+        compilation_options: Default::default(),
+        cache: None,
+    });
+    let params = VehicleParamsGpu::from(veh);
+    let input: Vec<[f32; 4]> = points.iter().map(|p| [p.h_km, p.v, p.alpha, p.stage.number() as f32]).collect();
+    let ubuf = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("vehicle"),
+        contents: bytemuck::bytes_of(&params),
+        usage: wgpu::BufferUsages::UNIFORM,
+    });
+    let pbuf = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("points"),
+        contents: bytemuck::cast_slice(&input),
+        usage: wgpu::BufferUsages::STORAGE,
+    });
+    let out_len = points.len() * 12;
+    let obuf = dev.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("out"),
+        size: (out_len * 4) as u64,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+        mapped_at_creation: false,
+    });
+    let bind = dev.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("model_points"),
+        layout: &pipeline.get_bind_group_layout(0),
+        entries: &[
+            wgpu::BindGroupEntry { binding: 0, resource: ubuf.as_entire_binding() },
+            wgpu::BindGroupEntry { binding: 1, resource: pbuf.as_entire_binding() },
+            wgpu::BindGroupEntry { binding: 2, resource: obuf.as_entire_binding() },
+        ],
+    });
+    let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("model_points") });
+    {
+        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("model_points"), timestamp_writes: None });
+        pass.set_pipeline(&pipeline);
+        pass.set_bind_group(0, &bind, &[]);
+        pass.dispatch_workgroups((points.len() as u32).div_ceil(64), 1, 1);
+    }
+    ctx.queue.submit([enc.finish()]);
+    let flat: Vec<f32> = ctx.read_buffer(&obuf, out_len)?;
+    Ok(flat.chunks_exact(12).map(|c| c.try_into().expect("12 values")).collect())
+}

@@ -1,0 +1,10 @@
+//! ascentmc: a Monte Carlo dispersion engine for booster ascent guidance with pitch dynamics.
+//!
+//! The data flow runs one way (DESIGN.md): `model` (vehicle and environment) -> `dynamics`
+//! (equations of motion) -> `ocp` (the reduced optimal ascent) -> `guidance` (gain schedules)
+//! -> `sim` / `gpu` (closed-loop flight) -> `output` and `report`.
+
+pub mod dynamics;
+pub mod gpu;
+pub mod integrate;
+pub mod model;

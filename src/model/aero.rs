@@ -1,0 +1,38 @@
+//! Aerodynamic coefficients of Appendix A. Mach number `mach`, angle of attack in degrees
+//! `a_d` (MODEL.md R7: C_L takes alpha in degrees, as do C_D and C_M).
+
+use super::constants::*;
+use num_dual::DualNum;
+use std::f64::consts::PI;
+
+/// Lift coefficient C_L = (0.043 + 1.625e-3 M) a_d (Appendix A, MODEL.md R7).
+pub fn lift_coefficient<D: DualNum<f64> + Copy>(mach: D, a_d: D) -> D {
+    (mach * CL_M + CL_0) * a_d
+}
+
+/// Zero-lift drag C_D0 = D0 + (D1 + D2 atan(D3 (M - D4))) (1 + D5 exp(D6 (M - D7)^2)).
+pub fn zero_lift_drag<D: DualNum<f64> + Copy>(mach: D) -> D {
+    let d = CD0_D;
+    let s = ((mach - d[4]) * d[3]).atan() * d[2] + d[1];
+    let dm = mach - d[7];
+    let bump = (dm * dm * d[6]).exp() * d[5] + 1.0;
+    s * bump + d[0]
+}
+
+/// Drag coefficient C_D = C_D0(M) + k(M) a_d^2, k = -3.125e-5 M + 1.3e-3 (Appendix A),
+/// before the stage factor (halved after staging) is applied.
+pub fn drag_coefficient<D: DualNum<f64> + Copy>(mach: D, a_d: D) -> D {
+    let k = mach * CDK_M + CDK_0;
+    zero_lift_drag(mach) + k * a_d * a_d
+}
+
+/// Pitching-moment coefficient C_M = C_M1 + C_M2, positive nose-up (Appendix A; C_M2's
+/// exponent as read in MODEL.md R2).
+pub fn moment_coefficient<D: DualNum<f64> + Copy>(mach: D, a_d: D) -> D {
+    let p = CM1_P;
+    let cm1 = mach * a_d * p[0] + a_d * p[1] + mach * p[2] + p[3];
+    let dm = mach - CM2_MACH0;
+    let width = -(dm * CM2_M2).atan() * (2.0 / PI) + CM2_M1;
+    let cm2 = (a_d * CM2_E[0] + CM2_E[1]) * (-(dm * dm) * width / CM2_WN).exp();
+    cm1 + cm2
+}
