@@ -8,3 +8,4 @@ pub mod dynamics;
 pub mod gpu;
 pub mod integrate;
 pub mod model;
+pub mod ocp;

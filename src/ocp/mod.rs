@@ -1,0 +1,10 @@
+//! The reduced (eps = 0) minimum-fuel ascent, solved by the indirect method: multiple
+//! shooting on the necessary conditions of paper ch. 3.
+
+pub mod hamiltonian;
+pub mod newton;
+pub mod problem;
+pub mod shooting;
+pub mod start;
+
+pub use problem::{Problem, Start};

@@ -1,0 +1,75 @@
+//! Damped Newton's method with an exact Jacobian and a backtracking line search on |F|.
+
+use super::shooting::Shooting;
+use nalgebra::DVector;
+
+/// Settings of the root finder.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct NewtonSettings {
+    /// Converged when |F|_2 <= tol (normalised units).
+    pub tol: f64,
+    pub max_iter: usize,
+}
+
+impl Default for NewtonSettings {
+    fn default() -> Self {
+        NewtonSettings { tol: 1e-11, max_iter: 40 }
+    }
+}
+
+/// The result of one Newton solve: the last iterate, |F| at every iteration, and whether it
+/// converged.
+#[derive(Clone, Debug)]
+pub struct NewtonOutcome {
+    pub x: DVector<f64>,
+    pub history: Vec<f64>,
+    pub converged: bool,
+    pub why: String,
+}
+
+/// Solve F(x) = 0 from `x0`.
+pub fn solve(sys: &Shooting, x0: DVector<f64>, settings: &NewtonSettings) -> NewtonOutcome {
+    let mut x = x0;
+    let mut history = Vec::new();
+    for _ in 0..settings.max_iter {
+        let (f, j) = sys.residual_and_jacobian(&x);
+        let norm = f.norm();
+        history.push(norm);
+        if !norm.is_finite() {
+            return NewtonOutcome { x, history, converged: false, why: "non-finite residual".into() };
+        }
+        if norm <= settings.tol {
+            return NewtonOutcome { x, history, converged: true, why: "converged".into() };
+        }
+        let dx = match j.clone().lu().solve(&(-&f)) {
+            Some(dx) if dx.iter().all(|v| v.is_finite()) => dx,
+            _ => match j.svd(true, true).solve(&(-&f), 1e-14) {
+                Ok(dx) => dx,
+                Err(e) => return NewtonOutcome { x, history, converged: false, why: format!("singular Jacobian: {e}") },
+            },
+        };
+        let mut lambda = 1.0;
+        let mut accepted = false;
+        while lambda > 1e-6 {
+            let xn = &x + &dx * lambda;
+            let fn_ = sys.residual(&xn).norm();
+            if fn_.is_finite() && fn_ < (1.0 - 1e-4 * lambda) * norm {
+                x = xn;
+                accepted = true;
+                break;
+            }
+            lambda *= 0.5;
+        }
+        if !accepted {
+            // At the floor of round-off a full step may not decrease |F| any more.
+            if norm <= 100.0 * settings.tol {
+                return NewtonOutcome { x, history, converged: true, why: "converged (round-off floor)".into() };
+            }
+            return NewtonOutcome { x, history, converged: false, why: "line search failed".into() };
+        }
+    }
+    let f = sys.residual(&x).norm();
+    history.push(f);
+    let converged = f <= settings.tol;
+    NewtonOutcome { x, history, converged, why: if converged { "converged".into() } else { "iteration limit".into() } }
+}

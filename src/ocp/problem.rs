@@ -1,0 +1,114 @@
+//! The reduced minimum-fuel ascent as a multipoint boundary value problem (paper ch. 3):
+//! where it starts, what it must reach, and the normalised quantities the solver uses.
+
+use super::hamiltonian::Phase;
+use crate::model::constants::{M_DROPPED_AT_STAGING, M_STAGE_MINUS};
+use crate::model::{initial_state, orbit, scales, OrbitElements, Stage, Vehicle};
+use serde::{Deserialize, Serialize};
+
+/// Where a solve starts: a slow state (SI units) and the stage burning. Time is counted from
+/// here (the problem is autonomous), so a re-solve from any point of a trajectory is the same
+/// problem with another start.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Start {
+    /// Radius \[m\].
+    pub r: f64,
+    /// Speed \[m/s\].
+    pub v: f64,
+    /// Flight-path angle \[rad\].
+    pub gamma: f64,
+    /// Mass \[kg\].
+    pub m: f64,
+    /// The stage burning at the start.
+    pub stage: Stage,
+}
+
+impl Start {
+    /// The paper's initial state at t0 (paper 2.1).
+    pub fn paper() -> Self {
+        let x = initial_state();
+        Start { r: x[0], v: x[2], gamma: x[3], m: x[4], stage: Stage::One }
+    }
+
+    /// Normalised slow state (r / Re, V / sqrt(Re g0), gamma, m / m_t).
+    pub fn normalised(&self) -> [f64; 4] {
+        [self.r / scales::LENGTH, self.v / scales::velocity(), self.gamma, self.m / scales::MASS]
+    }
+}
+
+/// The problem: vehicle, start, target orbit, staging.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Problem {
+    pub vehicle: Vehicle,
+    pub start: Start,
+    /// Target semi-major axis \[m\] and eccentricity.
+    pub target_a: f64,
+    pub target_e: f64,
+    /// Mass at which stage 1 separates \[kg\] (paper 2.1: m_s- = 936 518 kg).
+    pub stage_mass: f64,
+    /// Mass dropped at staging \[kg\] (paper 2.1: 98 582 kg).
+    pub dropped_mass: f64,
+}
+
+impl Default for Problem {
+    fn default() -> Self {
+        let t = orbit::target();
+        Problem {
+            vehicle: Vehicle::default(),
+            start: Start::paper(),
+            target_a: t.a,
+            target_e: t.e,
+            stage_mass: M_STAGE_MINUS,
+            dropped_mass: M_DROPPED_AT_STAGING,
+        }
+    }
+}
+
+impl Problem {
+    /// The problem with C_L, C_D and C_M all multiplied by `k` (the continuation parameter:
+    /// k = 0 is a vacuum problem, with the thrust's back-pressure loss kept).
+    pub fn with_aero_scale(&self, k: f64) -> Self {
+        let mut p = *self;
+        p.vehicle.cl_scale *= k;
+        p.vehicle.cd_scale *= k;
+        p.vehicle.cm_scale *= k;
+        p
+    }
+
+    /// Whether the solve includes the staging event.
+    pub fn has_staging(&self) -> bool {
+        self.start.stage == Stage::One
+    }
+
+    /// Normalised duration of the stage-1 burn from the start (0 if the start is in stage 2).
+    pub fn stage1_duration(&self) -> f64 {
+        if !self.has_staging() {
+            return 0.0;
+        }
+        (self.start.m - self.stage_mass) / self.vehicle.mass_flow(Stage::One) / scales::time()
+    }
+
+    /// Normalised mass dropped at staging.
+    pub fn dropped_normalised(&self) -> f64 {
+        self.dropped_mass / scales::MASS
+    }
+
+    /// Normalised target (1/a_f, e_f^2) as they enter psi_12 and psi_13.
+    pub fn target_normalised(&self) -> (f64, f64) {
+        (scales::LENGTH / self.target_a, self.target_e * self.target_e)
+    }
+
+    pub fn phase(&self, stage: Stage) -> Phase {
+        Phase { vehicle: self.vehicle, stage }
+    }
+
+    /// The target orbit's elements.
+    pub fn target(&self) -> OrbitElements {
+        OrbitElements {
+            a: self.target_a,
+            e: self.target_e,
+            perigee_alt: self.target_a * (1.0 - self.target_e) - crate::model::constants::RE,
+            apogee_alt: self.target_a * (1.0 + self.target_e) - crate::model::constants::RE,
+        }
+    }
+}

@@ -1,0 +1,321 @@
+//! Multiple shooting for the reduced problem: the trajectory is cut into arcs (n1 before
+//! staging, n2 after), each integrated from its own unknown start; continuity, the staging
+//! conditions and the terminal conditions close the system (paper 3.3). The Jacobian is exact:
+//! each arc is integrated in dual numbers seeded on its start and its duration.
+
+use super::hamiltonian::{hamiltonian_at, rates, Phase};
+use super::problem::Problem;
+use crate::model::Stage;
+use nalgebra::{DMatrix, DVector, U1};
+use num_dual::{DualNum, DualSVec64, DualVec};
+use rayon::prelude::*;
+
+/// Dual number carrying derivatives with respect to an arc's 8 start values and its duration.
+pub type ArcDual = DualSVec64<9>;
+
+/// The arc layout and integration grid.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Layout {
+    /// Arcs before staging (0 when the start is in stage 2).
+    pub n1: usize,
+    /// Arcs after staging.
+    pub n2: usize,
+    /// RK4 steps in each arc.
+    pub steps: Vec<usize>,
+}
+
+impl Layout {
+    pub fn arcs(&self) -> usize {
+        self.n1 + self.n2
+    }
+    /// Choose steps per arc for a step of about `dt` seconds, given the stage durations.
+    pub fn new(n1: usize, n2: usize, stage1_s: f64, stage2_s: f64, dt: f64) -> Self {
+        let mut steps = Vec::new();
+        for _ in 0..n1 {
+            steps.push(((stage1_s / n1 as f64) / dt).ceil().max(4.0) as usize);
+        }
+        for _ in 0..n2 {
+            steps.push(((stage2_s / n2 as f64) / dt).ceil().max(4.0) as usize);
+        }
+        Layout { n1, n2, steps }
+    }
+}
+
+/// Positions of the unknowns in the vector X.
+#[derive(Clone, Copy, Debug)]
+pub struct Columns {
+    pub arcs: usize,
+    pub staging: bool,
+}
+
+impl Columns {
+    /// Start of the node unknowns of arc k >= 1.
+    pub fn node(&self, k: usize) -> usize {
+        4 + 8 * (k - 1)
+    }
+    pub fn nu10(&self) -> Option<usize> {
+        self.staging.then(|| 4 + 8 * (self.arcs - 1))
+    }
+    pub fn nu12(&self) -> usize {
+        4 + 8 * (self.arcs - 1) + usize::from(self.staging)
+    }
+    pub fn nu13(&self) -> usize {
+        self.nu12() + 1
+    }
+    pub fn t_f(&self) -> usize {
+        self.nu12() + 2
+    }
+    pub fn len(&self) -> usize {
+        self.t_f() + 1
+    }
+    /// Columns of the 8 start values of arc k (None where fixed: the state at t0).
+    pub fn start(&self, k: usize) -> [Option<usize>; 8] {
+        if k == 0 {
+            [None, None, None, None, Some(0), Some(1), Some(2), Some(3)]
+        } else {
+            std::array::from_fn(|i| Some(self.node(k) + i))
+        }
+    }
+}
+
+/// Integrate y' = duration * rates(y) over s in [0, 1] with `steps` RK4 steps.
+pub fn integrate_arc<T: DualNum<f64> + Copy>(ph: &Phase, y0: [T; 8], duration: T, steps: usize) -> [T; 8] {
+    let h = 1.0 / steps as f64;
+    let mut y = y0;
+    let f = |y: &[T; 8]| {
+        let r = rates(ph, y);
+        r.map(|v| v * duration)
+    };
+    for _ in 0..steps {
+        y = crate::integrate::rk4_step(&mut |_, y: &[T; 8]| f(y), 0.0, &y, h);
+    }
+    y
+}
+
+/// The multiple-shooting system of one problem.
+#[derive(Clone, Debug)]
+pub struct Shooting {
+    pub problem: Problem,
+    pub layout: Layout,
+    pub cols: Columns,
+}
+
+/// One arc as laid out by X.
+struct ArcSpec {
+    phase: Phase,
+    y0: [f64; 8],
+    duration: f64,
+    steps: usize,
+    /// d duration / d t_f (0 for stage-1 arcs).
+    dur_dtf: f64,
+}
+
+impl Shooting {
+    pub fn new(problem: Problem, layout: Layout) -> Self {
+        let staging = problem.has_staging();
+        assert!(staging == (layout.n1 > 0), "stage-1 arcs exist exactly when the start is in stage 1");
+        let cols = Columns { arcs: layout.arcs(), staging };
+        Shooting { problem, layout, cols }
+    }
+
+    /// Number of unknowns (= number of residuals).
+    pub fn len(&self) -> usize {
+        self.cols.len()
+    }
+
+    fn arc_specs(&self, x: &DVector<f64>) -> Vec<ArcSpec> {
+        let p = &self.problem;
+        let z0 = p.start.normalised();
+        let t1 = p.stage1_duration();
+        let tf = x[self.cols.t_f()];
+        let (n1, n2) = (self.layout.n1, self.layout.n2);
+        (0..self.layout.arcs())
+            .map(|k| {
+                let y0 = if k == 0 {
+                    [z0[0], z0[1], z0[2], z0[3], x[0], x[1], x[2], x[3]]
+                } else {
+                    std::array::from_fn(|i| x[self.cols.node(k) + i])
+                };
+                let (stage, duration, dur_dtf) = if k < n1 {
+                    (Stage::One, t1 / n1 as f64, 0.0)
+                } else {
+                    (Stage::Two, (tf - t1) / n2 as f64, 1.0 / n2 as f64)
+                };
+                ArcSpec { phase: p.phase(stage), y0, duration, steps: self.layout.steps[k], dur_dtf }
+            })
+            .collect()
+    }
+
+    /// Ends of every arc (f64).
+    pub fn arc_ends(&self, x: &DVector<f64>) -> Vec<[f64; 8]> {
+        self.arc_specs(x)
+            .par_iter()
+            .map(|a| integrate_arc(&a.phase, a.y0, a.duration, a.steps))
+            .collect()
+    }
+
+    /// Starts of every arc (f64), with each arc's phase and duration.
+    pub fn arc_starts(&self, x: &DVector<f64>) -> Vec<([f64; 8], Phase, f64, usize)> {
+        self.arc_specs(x).into_iter().map(|a| (a.y0, a.phase, a.duration, a.steps)).collect()
+    }
+
+    /// The residual vector F(X).
+    pub fn residual(&self, x: &DVector<f64>) -> DVector<f64> {
+        let ends = self.arc_ends(x);
+        self.assemble(x, &ends, None).0
+    }
+
+    /// F(X) and its Jacobian.
+    pub fn residual_and_jacobian(&self, x: &DVector<f64>) -> (DVector<f64>, DMatrix<f64>) {
+        let specs = self.arc_specs(x);
+        let duals: Vec<([f64; 8], [[f64; 9]; 8])> = specs
+            .par_iter()
+            .map(|a| {
+                let y0: [ArcDual; 8] = std::array::from_fn(|i| ArcDual::from_re(a.y0[i]).derivative(i));
+                let dur = ArcDual::from_re(a.duration).derivative(8);
+                let e = integrate_arc(&a.phase, y0, dur, a.steps);
+                let re = e.map(|v| v.re);
+                let d = e.map(|v| {
+                    let g = v.eps.unwrap_generic(nalgebra::Const::<9>, U1);
+                    std::array::from_fn(|j| g[j])
+                });
+                (re, d)
+            })
+            .collect();
+        let ends: Vec<[f64; 8]> = duals.iter().map(|d| d.0).collect();
+        let sens: Vec<[[f64; 9]; 8]> = duals.iter().map(|d| d.1).collect();
+        let (f, j) = self.assemble(x, &ends, Some((&specs, &sens)));
+        (f, j.expect("jacobian requested"))
+    }
+
+    /// Assemble residuals (and, given arc sensitivities, the Jacobian).
+    #[allow(clippy::type_complexity)]
+    fn assemble(
+        &self,
+        x: &DVector<f64>,
+        ends: &[[f64; 8]],
+        sens: Option<(&[ArcSpec], &[[[f64; 9]; 8]])>,
+    ) -> (DVector<f64>, Option<DMatrix<f64>>) {
+        let p = &self.problem;
+        let c = self.cols;
+        let n = c.len();
+        let k_arcs = self.layout.arcs();
+        let mut f = DVector::zeros(n);
+        let mut jac = sens.map(|_| DMatrix::zeros(n, n));
+        let node = |k: usize| -> [f64; 8] { std::array::from_fn(|i| x[c.node(k) + i]) };
+        let tf_col = c.t_f();
+        // d(arc end)/dX, added into row `row` scaled by `w` for output component `i`.
+        let add_end = |jac: &mut DMatrix<f64>, row: usize, k: usize, i: usize, w: f64| {
+            let (specs, s) = sens.unwrap();
+            for (jj, col) in c.start(k).iter().enumerate() {
+                if let Some(col) = col {
+                    jac[(row, *col)] += w * s[k][i][jj];
+                }
+            }
+            if specs[k].dur_dtf != 0.0 {
+                jac[(row, tf_col)] += w * s[k][i][8] * specs[k].dur_dtf;
+            }
+        };
+        let mut row = 0;
+        for k in 0..k_arcs - 1 {
+            let staging_here = c.staging && k + 1 == self.layout.n1;
+            let mut target = ends[k];
+            if staging_here {
+                target[3] -= p.dropped_normalised();
+                target[7] += x[c.nu10().unwrap()];
+            }
+            let next = node(k + 1);
+            for i in 0..8 {
+                f[row + i] = next[i] - target[i];
+                if let Some(j) = jac.as_mut() {
+                    j[(row + i, c.node(k + 1) + i)] += 1.0;
+                    add_end(j, row + i, k, i, -1.0);
+                    if staging_here && i == 7 {
+                        j[(row + i, c.nu10().unwrap())] -= 1.0;
+                    }
+                }
+            }
+            row += 8;
+            if staging_here {
+                // H continuous across staging: H1(end of stage 1) - H2(start of stage 2).
+                let (h1, g1) = h_and_grad(&p.phase(Stage::One), &ends[k]);
+                let (h2, g2) = h_and_grad(&p.phase(Stage::Two), &next);
+                f[row] = h1 - h2;
+                if let Some(j) = jac.as_mut() {
+                    for i in 0..8 {
+                        add_end(j, row, k, i, g1[i]);
+                        j[(row, c.node(k + 1) + i)] -= g2[i];
+                    }
+                }
+                row += 1;
+            }
+        }
+        // Terminal conditions: psi_12, psi_13, transversality (4), H(t_f) = 0.
+        let yf = ends[k_arcs - 1];
+        let (ia, e2) = p.target_normalised();
+        let seeds: [DualSVec64<10>; 10] = std::array::from_fn(|i| {
+            let v = if i < 8 { yf[i] } else { x[c.nu12() + i - 8] };
+            DualSVec64::from_re(v).derivative(i)
+        });
+        let yd: [DualSVec64<10>; 8] = std::array::from_fn(|i| seeds[i]);
+        let term = terminal_residual(&yd, seeds[8], seeds[9], ia, e2);
+        let (hf, ghf) = h_and_grad(&p.phase(Stage::Two), &yf);
+        for (i, t) in term.iter().enumerate() {
+            f[row + i] = t.re;
+            if let Some(j) = jac.as_mut() {
+                let g = t.eps.unwrap_generic(nalgebra::Const::<10>, U1);
+                for q in 0..8 {
+                    add_end(j, row + i, k_arcs - 1, q, g[q]);
+                }
+                j[(row + i, c.nu12())] += g[8];
+                j[(row + i, c.nu13())] += g[9];
+            }
+        }
+        row += term.len();
+        f[row] = hf;
+        if let Some(j) = jac.as_mut() {
+            for q in 0..8 {
+                add_end(j, row, k_arcs - 1, q, ghf[q]);
+            }
+        }
+        row += 1;
+        debug_assert_eq!(row, n);
+        (f, jac)
+    }
+}
+
+/// H at the optimal control and its gradient in y.
+pub fn h_and_grad(ph: &Phase, y: &[f64; 8]) -> (f64, [f64; 8]) {
+    let yd: [DualSVec64<8>; 8] = std::array::from_fn(|i| DualSVec64::from_re(y[i]).derivative(i));
+    let h = hamiltonian_at(ph, &yd);
+    let g = h.eps.unwrap_generic(nalgebra::Const::<8>, U1);
+    (h.re, std::array::from_fn(|i| g[i]))
+}
+
+/// Terminal point conditions psi_12 = 2/r - V^2 - 1/a_f, psi_13 = cos^2(gamma)(V^4 r^2 - 2 V^2 r)
+/// + 1 - e_f^2 (paper 3.2, normalised units) and the transversality conditions (eq. 3.6d)
+/// lambda(t_f) = d(-m)/dz + nu_12 dpsi_12/dz + nu_13 dpsi_13/dz, gradients by AD.
+pub fn terminal_residual<T: DualNum<f64> + Copy>(y: &[T; 8], nu12: T, nu13: T, inv_a: f64, e2: f64) -> [T; 6] {
+    let zs: [DualVec<T, f64, nalgebra::Const<3>>; 3] = std::array::from_fn(|i| num_dual::DualSVec::<T, f64, 3>::from_re(y[i]).derivative(i));
+    let (psi12, psi13) = psi(&zs, inv_a, e2);
+    let g12 = psi12.eps.unwrap_generic(nalgebra::Const::<3>, U1);
+    let g13 = psi13.eps.unwrap_generic(nalgebra::Const::<3>, U1);
+    [
+        psi12.re,
+        psi13.re,
+        y[4] - nu12 * g12[0] - nu13 * g13[0],
+        y[5] - nu12 * g12[1] - nu13 * g13[1],
+        y[6] - nu12 * g12[2] - nu13 * g13[2],
+        y[7] + 1.0,
+    ]
+}
+
+/// (psi_12, psi_13) at (r, V, gamma), normalised.
+pub fn psi<S: DualNum<f64> + Copy>(z: &[S; 3], inv_a: f64, e2: f64) -> (S, S) {
+    let (r, v, g) = (z[0], z[1], z[2]);
+    let p12 = r.recip() * 2.0 - v * v - inv_a;
+    let c = g.cos();
+    let v2 = v * v;
+    let p13 = c * c * (v2 * v2 * r * r - v2 * r * 2.0) + (1.0 - e2);
+    (p12, p13)
+}
