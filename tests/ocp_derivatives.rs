@@ -4,7 +4,7 @@
 
 use ascentmc::model::Stage;
 use ascentmc::ocp::hamiltonian::*;
-use ascentmc::ocp::start::{complete, system};
+use ascentmc::ocp::start::from_flight;
 use ascentmc::ocp::Problem;
 use num_dual::DualSVec64;
 
@@ -84,9 +84,7 @@ fn control_sensitivity_matches_finite_differences() {
 fn shooting_jacobian_matches_finite_differences_of_the_residual() {
     // A coarse system (big steps, few arcs) at an arbitrary, unconverged point.
     let p = Problem::default();
-    let tf = 0.58;
-    let sys = system(&p, tf, 1, 2, 8.0);
-    let x = complete(&p, [-8.5, 0.0, tf], &sys, 8.0);
+    let (sys, x, _) = from_flight(&p, 1, 2, 8.0).expect("flown guess");
     let (f0, j) = sys.residual_and_jacobian(&x);
     assert!(f0.iter().all(|v| v.is_finite()));
     let mut worst = 0.0f64;

@@ -86,7 +86,12 @@ pub fn alpha_of<T: DualNum<f64> + Copy>(ph: &Phase, y: &[T; 8]) -> T {
 
 /// State and costate rates (eqs. 3.1a-e and 3.3): y' = (f, -dH~/dz) at the optimal control.
 pub fn rates<T: DualNum<f64> + Copy>(ph: &Phase, y: &[T; 8]) -> [T; 8] {
-    let alpha = alpha_of(ph, y);
+    rates_at_control(ph, y, alpha_of(ph, y))
+}
+
+/// State and costate rates y' = (f, -dH~/dz) at a given angle of attack (not necessarily
+/// the optimal one: the automatic start integrates costates along a flown guess).
+pub fn rates_at_control<T: DualNum<f64> + Copy>(ph: &Phase, y: &[T; 8], alpha: T) -> [T; 8] {
     let yg: [DualVec<T, f64, Const<4>>; 8] = std::array::from_fn(|i| {
         let v = num_dual::DualSVec::<T, f64, 4>::from_re(y[i]);
         if i < 4 { v.derivative(i) } else { v }
