@@ -29,3 +29,83 @@ pub fn axpy<D: DualNum<f64> + Copy, const N: usize>(x: &[D; N], k: &[D; N], a: f
     }
     out
 }
+
+/// Adaptive Dormand-Prince 5(4) integration of `x' = f(t, x)` from `t0` to `t1` with mixed
+/// tolerance `atol + rtol |x|` per component; returns x(t1). For checking fixed-step results.
+pub fn dopri5<const N: usize>(
+    f: &mut impl FnMut(f64, &[f64; N]) -> [f64; N],
+    t0: f64,
+    t1: f64,
+    x0: &[f64; N],
+    rtol: f64,
+    atol: &[f64; N],
+) -> [f64; N] {
+    const C: [f64; 7] = [0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0];
+    const A: [[f64; 6]; 7] = [
+        [0.0; 6],
+        [0.2, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
+        [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
+        [19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0, 0.0, 0.0],
+        [9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0, 0.0],
+        [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0],
+    ];
+    const B: [f64; 7] = [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0, 0.0];
+    const E: [f64; 7] = [
+        71.0 / 57600.0,
+        0.0,
+        -71.0 / 16695.0,
+        71.0 / 1920.0,
+        -17253.0 / 339200.0,
+        22.0 / 525.0,
+        -1.0 / 40.0,
+    ];
+    let mut t = t0;
+    let mut x = *x0;
+    let mut h = (t1 - t0) / 100.0;
+    while t < t1 {
+        if t + h > t1 {
+            h = t1 - t;
+        }
+        let mut k = [[0.0; N]; 7];
+        for s in 0..7 {
+            let mut xs = x;
+            for (j, a) in A[s].iter().enumerate().take(s) {
+                for i in 0..N {
+                    xs[i] += h * a * k[j][i];
+                }
+            }
+            k[s] = f(t + C[s] * h, &xs);
+        }
+        let mut xn = x;
+        let mut err = 0.0f64;
+        for i in 0..N {
+            let mut e = 0.0;
+            for s in 0..7 {
+                xn[i] += h * B[s] * k[s][i];
+                e += h * E[s] * k[s][i];
+            }
+            let sc = atol[i] + rtol * x[i].abs().max(xn[i].abs());
+            err = err.max((e / sc).abs());
+        }
+        if err <= 1.0 || h.abs() < 1e-12 {
+            t += h;
+            x = xn;
+        }
+        let fac = if err == 0.0 { 5.0 } else { (0.9 * err.powf(-0.2)).clamp(0.2, 5.0) };
+        h *= fac;
+    }
+    x
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dopri5_integrates_a_harmonic_oscillator() {
+        let mut f = |_t: f64, x: &[f64; 2]| [x[1], -x[0]];
+        let x = dopri5(&mut f, 0.0, 10.0, &[1.0, 0.0], 1e-12, &[1e-14, 1e-14]);
+        assert!((x[0] - 10f64.cos()).abs() < 1e-9 && (x[1] + 10f64.sin()).abs() < 1e-9, "{x:?}");
+    }
+}

@@ -9,3 +9,5 @@ pub mod gpu;
 pub mod integrate;
 pub mod model;
 pub mod ocp;
+pub mod output;
+pub mod paper;

@@ -5,7 +5,10 @@ pub mod guess;
 pub mod hamiltonian;
 pub mod newton;
 pub mod problem;
+pub mod reference;
 pub mod shooting;
 pub mod start;
 
 pub use problem::{Problem, Start};
+pub use reference::{Reference, ReferenceSummary};
+pub use start::SolveSettings;

@@ -1,7 +1,7 @@
 //! Damped Newton's method with an exact Jacobian and a backtracking line search on |F|.
 
 use super::shooting::Shooting;
-use nalgebra::DVector;
+use nalgebra::{DMatrix, DVector};
 
 /// Settings of the root finder.
 #[derive(Clone, Copy, Debug, serde::Serialize)]
@@ -22,6 +22,8 @@ impl Default for NewtonSettings {
 #[derive(Clone, Debug)]
 pub struct NewtonOutcome {
     pub x: DVector<f64>,
+    /// The Jacobian at the returned iterate when it was computed there (converged case).
+    pub jacobian: Option<DMatrix<f64>>,
     pub history: Vec<f64>,
     pub converged: bool,
     pub why: String,
@@ -36,16 +38,16 @@ pub fn solve(sys: &Shooting, x0: DVector<f64>, settings: &NewtonSettings) -> New
         let norm = f.norm();
         history.push(norm);
         if !norm.is_finite() {
-            return NewtonOutcome { x, history, converged: false, why: "non-finite residual".into() };
+            return NewtonOutcome { x, jacobian: None, history, converged: false, why: "non-finite residual".into() };
         }
         if norm <= settings.tol {
-            return NewtonOutcome { x, history, converged: true, why: "converged".into() };
+            return NewtonOutcome { x, jacobian: Some(j), history, converged: true, why: "converged".into() };
         }
         let dx = match j.clone().lu().solve(&(-&f)) {
             Some(dx) if dx.iter().all(|v| v.is_finite()) => dx,
             _ => match j.svd(true, true).solve(&(-&f), 1e-14) {
                 Ok(dx) => dx,
-                Err(e) => return NewtonOutcome { x, history, converged: false, why: format!("singular Jacobian: {e}") },
+                Err(e) => return NewtonOutcome { x, jacobian: None, history, converged: false, why: format!("singular Jacobian: {e}") },
             },
         };
         let mut lambda = 1.0;
@@ -63,13 +65,41 @@ pub fn solve(sys: &Shooting, x0: DVector<f64>, settings: &NewtonSettings) -> New
         if !accepted {
             // At the floor of round-off a full step may not decrease |F| any more.
             if norm <= 100.0 * settings.tol {
-                return NewtonOutcome { x, history, converged: true, why: "converged (round-off floor)".into() };
+                return NewtonOutcome { x, jacobian: None, history, converged: true, why: "converged (round-off floor)".into() };
             }
-            return NewtonOutcome { x, history, converged: false, why: "line search failed".into() };
+            return NewtonOutcome { x, jacobian: None, history, converged: false, why: "line search failed".into() };
         }
     }
     let f = sys.residual(&x).norm();
     history.push(f);
     let converged = f <= settings.tol;
-    NewtonOutcome { x, history, converged, why: if converged { "converged".into() } else { "iteration limit".into() } }
+    NewtonOutcome { x, jacobian: None, history, converged, why: if converged { "converged".into() } else { "iteration limit".into() } }
+}
+
+/// Chord iterations for a warm re-solve: the Jacobian of a nearby solved problem, factored
+/// once, with only residual evaluations per iteration. Stops (unconverged) as soon as an
+/// iteration fails to halve |F|; the caller then falls back to Newton.
+pub fn chord(sys: &Shooting, x0: DVector<f64>, lu: &nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>, settings: &NewtonSettings) -> NewtonOutcome {
+    let mut x = x0;
+    let mut history = Vec::new();
+    let mut f = sys.residual(&x);
+    for _ in 0..settings.max_iter {
+        let norm = f.norm();
+        history.push(norm);
+        if !norm.is_finite() {
+            break;
+        }
+        if norm <= settings.tol {
+            return NewtonOutcome { x, jacobian: None, history, converged: true, why: "converged (chord)".into() };
+        }
+        let Some(dx) = lu.solve(&(-&f)) else { break };
+        let xn = &x + dx;
+        let fnew = sys.residual(&xn);
+        if !(fnew.norm() < 0.5 * norm) {
+            break;
+        }
+        x = xn;
+        f = fnew;
+    }
+    NewtonOutcome { x, jacobian: None, history, converged: false, why: "chord iterations stalled".into() }
 }

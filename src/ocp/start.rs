@@ -79,32 +79,42 @@ pub enum StartError {
 /// Settings of a solve.
 #[derive(Clone, Copy, Debug, serde::Serialize)]
 pub struct SolveSettings {
-    /// Shooting arcs before staging (the paper used 2).
+    /// Shooting arcs before staging (the paper used 2; 4 + 8 halves the Newton iterations
+    /// from the flown guess, 11 against 23 for 2 + 3).
     pub n1: usize,
     /// Shooting arcs after staging (the paper used 3).
     pub n2: usize,
-    /// Target RK4 step \[s\].
+    /// Target RK4 step \[s\]. m_f changes by 1e-4 kg from 0.5 s to 0.125 s (measured).
     pub dt: f64,
     pub newton: NewtonSettings,
 }
 
 impl Default for SolveSettings {
     fn default() -> Self {
-        SolveSettings { n1: 2, n2: 3, dt: 0.25, newton: NewtonSettings::default() }
+        SolveSettings { n1: 4, n2: 8, dt: 0.5, newton: NewtonSettings::default() }
     }
 }
 
 /// Solve `p` from nothing: flown guess, multiple shooting, and (only if that fails)
 /// continuation in the aerodynamic scale.
 pub fn solve_from_scratch(p: &Problem, s: &SolveSettings) -> Result<(Shooting, DVector<f64>, StartLog), StartError> {
+    let (sys, x, log, _) = solve_from_scratch_with_jacobian(p, s)?;
+    Ok((sys, x, log))
+}
+
+/// `solve_from_scratch`, also returning the Jacobian at the solution when Newton computed it.
+#[allow(clippy::type_complexity)]
+pub fn solve_from_scratch_with_jacobian(p: &Problem, s: &SolveSettings) -> Result<(Shooting, DVector<f64>, StartLog, Option<nalgebra::DMatrix<f64>>), StartError> {
     let mut log = StartLog::default();
     let (sys, x0, fl) = from_flight(p, s.n1, s.n2, s.dt).ok_or(StartError::Guess)?;
     log.guess_law = Some(fl.law);
     log.guess_m_f_kg = fl.z.last().map(|z| z[3] * scales::MASS).unwrap_or(f64::NAN);
     let out = newton::solve(&sys, x0, &s.newton);
     log.residual_history = out.history.clone();
-    if out.converged {
-        return Ok((sys, out.x, log));
+    // An extremal with less final mass than the flown guess (a feasible flight of the same
+    // problem) is not the minimum: fall through to the continuation.
+    if out.converged && final_mass(&sys, &out.x) >= log.guess_m_f_kg {
+        return Ok((sys, out.x, log, out.jacobian));
     }
     // Continuation from the vacuum problem.
     let pv = p.with_aero_scale(0.0);
@@ -137,19 +147,45 @@ pub fn solve_from_scratch(p: &Problem, s: &SolveSettings) -> Result<(Shooting, D
             }
         }
     }
-    Ok((Shooting::new(*p, layout), x, log))
+    let sys = Shooting::new(*p, layout);
+    if final_mass(&sys, &x) < log.guess_m_f_kg {
+        return Err(StartError::Shooting {
+            stage: "continuation end".into(),
+            why: format!("converged to an extremal with less final mass than the flown guess ({:.0} kg)", log.guess_m_f_kg),
+            history: vec![],
+        });
+    }
+    Ok((sys, x, log, None))
+}
+
+/// Final mass \[kg\] of a shooting solution.
+pub fn final_mass(sys: &Shooting, x: &DVector<f64>) -> f64 {
+    sys.arc_ends(x).last().map(|y| y[3] * scales::MASS).unwrap_or(f64::NAN)
 }
 
 /// Re-solve a nearby problem warm-started from a solution `(sys, x)` of another one: the
 /// same unknowns, Newton from the old values (nodes kept at the same fractions of each
 /// stage). Continuation in a blend of the two starts when the direct step fails.
-pub fn resolve(p: &Problem, sys: &Shooting, x: &DVector<f64>, newton_settings: &NewtonSettings) -> Result<(Shooting, DVector<f64>), StartError> {
+/// With `lu`, the factored Jacobian of the old solution, chord iterations are tried first.
+pub fn resolve(
+    p: &Problem,
+    sys: &Shooting,
+    x: &DVector<f64>,
+    lu: Option<&nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>>,
+    newton_settings: &NewtonSettings,
+) -> Result<(Shooting, DVector<f64>), StartError> {
     let layout = if p.has_staging() == sys.problem.has_staging() {
         sys.layout.clone()
     } else {
         return Err(StartError::Shooting { stage: "warm start".into(), why: "the start changed stage; solve from scratch".into(), history: vec![] });
     };
     let target = Shooting::new(*p, layout.clone());
+    if let Some(lu) = lu {
+        let out = newton::chord(&target, x.clone(), lu, newton_settings);
+        if out.converged {
+            return Ok((target, out.x));
+        }
+    }
     let out = newton::solve(&target, x.clone(), newton_settings);
     if out.converged {
         return Ok((target, out.x));
@@ -200,10 +236,14 @@ fn blend(a: &Problem, b: &Problem, s: f64) -> Problem {
     p
 }
 
+/// Step of the flown guess \[s\].
+pub const GUESS_DT: f64 = 0.5;
+
 /// Seed a multiple-shooting system from the best flown guess (src/ocp/guess.rs).
 pub fn from_flight(p: &Problem, n1: usize, n2: usize, dt: f64) -> Option<(Shooting, DVector<f64>, super::guess::Flight)> {
     use super::guess;
-    let fl = guess::best_flight(p, dt)?;
+    // The guess is flown at a fixed fine step, whatever the solve's step.
+    let fl = guess::best_flight(p, GUESS_DT)?;
     let co = guess::costates(p, &fl);
     let sys = system(p, fl.t_f, n1, n2, dt);
     let mut x = DVector::zeros(sys.len());
