@@ -6,8 +6,10 @@
 
 pub mod dynamics;
 pub mod gpu;
+pub mod guidance;
 pub mod integrate;
 pub mod model;
 pub mod ocp;
 pub mod output;
 pub mod paper;
+pub mod report;

@@ -1,6 +1,8 @@
 //! The ascentmc command line (thin: the work is in the library).
 
 use anyhow::{Context, Result};
+use ascentmc::guidance::inner::Variant;
+use ascentmc::guidance::{build, ScheduleOptions};
 use ascentmc::ocp::{Problem, Reference, SolveSettings};
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -28,6 +30,15 @@ enum Command {
         /// Shooting arcs after staging.
         #[arg(long, default_value_t = SolveSettings::default().n2)]
         arcs2: usize,
+        /// Inner-gain variant of the schedule (MODEL.md R6): paper or consistent.
+        #[arg(long, value_enum, default_value_t = Variant::Paper)]
+        variant: Variant,
+        /// Iyy scale the inner gains are built for (epsilon studies).
+        #[arg(long, default_value_t = 1.0)]
+        iyy_scale: f64,
+        /// Skip the SVG figures.
+        #[arg(long)]
+        no_plots: bool,
         /// Print the summary as JSON instead of text.
         #[arg(long)]
         json: bool,
@@ -39,7 +50,9 @@ enum Command {
 fn main() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
-        Command::Reference { out, dt, arcs1, arcs2, json } => reference(out, dt, arcs1, arcs2, json),
+        Command::Reference { out, dt, arcs1, arcs2, variant, iyy_scale, no_plots, json } => {
+            reference(out, dt, arcs1, arcs2, variant, iyy_scale, !no_plots, json)
+        }
         Command::Adapter => match ascentmc::gpu::GpuContext::new() {
             Ok(ctx) => {
                 println!("{}", ctx.adapter_line());
@@ -53,11 +66,15 @@ fn main() -> Result<()> {
     }
 }
 
-fn reference(out: PathBuf, dt: f64, arcs1: usize, arcs2: usize, json: bool) -> Result<()> {
+#[allow(clippy::too_many_arguments)]
+fn reference(out: PathBuf, dt: f64, arcs1: usize, arcs2: usize, variant: Variant, iyy_scale: f64, plots: bool, json: bool) -> Result<()> {
     anyhow::ensure!(dt > 0.0 && dt <= 5.0, "--dt must be in (0, 5] s, got {dt}");
     anyhow::ensure!(arcs1 >= 1 && arcs2 >= 1, "--arcs1 and --arcs2 must be at least 1");
+    anyhow::ensure!(iyy_scale > 0.0 && iyy_scale.is_finite(), "--iyy-scale must be positive, got {iyy_scale}");
     let settings = SolveSettings { dt, n1: arcs1, n2: arcs2, ..SolveSettings::default() };
     let r = Reference::solve(&Problem::default(), &settings).context("solving the reference trajectory")?;
+    let opts = ScheduleOptions { variant, iyy_scale, ..ScheduleOptions::default() };
+    let g = build(&r, &opts).context("building the gain schedule")?;
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     let s = r.summary();
     let check = r.reintegration_check();
@@ -68,8 +85,30 @@ fn reference(out: PathBuf, dt: f64, arcs1: usize, arcs2: usize, json: bool) -> R
     });
     v["settings"] = serde_json::to_value(settings)?;
     v["start"] = serde_json::to_value(&r.start_log)?;
+    let [pf, pb, cf, cb] = g.inner.headline();
+    v["k_btheta_t0"] = pf.k_btheta.into();
+    v["k_bq_t0"] = pf.k_bq.into();
+    v["k_btheta_stage_bwd"] = pb.k_btheta.into();
+    v["k_bq_stage_bwd"] = pb.k_bq.into();
+    v["k_btheta_t0_consistent"] = cf.k_btheta.into();
+    v["k_bq_t0_consistent"] = cf.k_bq.into();
+    v["k_btheta_stage_bwd_consistent"] = cb.k_btheta.into();
+    v["k_bq_stage_bwd_consistent"] = cb.k_bq.into();
+    v["schedule_variant"] = serde_json::to_value(variant)?;
+    v["schedule_iyy_scale"] = iyy_scale.into();
+    v["schedule_build_seconds"] = g.seconds.into();
+    v["tau_p_s"] = g.schedule.tau_p.into();
+    v["noc_limited_from_mass_kg"] = serde_json::to_value(g.outer.iter().map(|o| o.limited_from.map(|i| o.mass[i])).collect::<Vec<_>>())?;
     std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&v)?)?;
     r.table().write_parquet(&out.join("reference.parquet"))?;
+    g.schedule.write_parquet(&out.join("schedule.parquet"))?;
+    let figures = if plots {
+        let dir = out.join("plots");
+        std::fs::create_dir_all(&dir)?;
+        ascentmc::report::reference::write_figures(&dir, &r, &g).map_err(anyhow::Error::msg)?
+    } else {
+        vec![]
+    };
     if json {
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
@@ -93,6 +132,13 @@ fn reference(out: PathBuf, dt: f64, arcs1: usize, arcs2: usize, json: bool) -> R
     row("m_f kg", p.m_f_kg, s.m_f_kg, &|x| format!("{x:.1}"));
     row("t_f s", p.t_f_s, s.t_f_s, &|x| format!("{x:.3}"));
     println!();
-    println!("  wrote {}/summary.json and {}/reference.parquet", out.display(), out.display());
+    println!("  inner gains (q scaled by tau_p = {:.3} s)   paper   printed   consistent", g.schedule.tau_p);
+    println!("  K_btheta(t0)                        {:>8.4} {:>9.4} {:>12.4}", pf.k_btheta, 1.1335, cf.k_btheta);
+    println!("  K_bq(t0)                            {:>8.4} {:>9.4} {:>12.4}", pf.k_bq, 0.2684, cf.k_bq);
+    println!("  K_btheta(ts-), backward-stable      {:>8.4} {:>9.4} {:>12.4}", pb.k_btheta, 1.0506, cb.k_btheta);
+    println!("  K_bq(ts-), backward-stable          {:>8.4} {:>9.4} {:>12.4}", pb.k_bq, -0.1980, cb.k_bq);
+    println!("  schedule ({:?} variant) built in {:.2} s from 8 re-solved Table 6.1 perturbations", variant, g.seconds);
+    println!();
+    println!("  wrote {0}/summary.json, {0}/reference.parquet, {0}/schedule.parquet{1}", out.display(), if figures.is_empty() { String::new() } else { format!(" and {} figures in {}/plots", figures.len(), out.display()) });
     Ok(())
 }

@@ -36,6 +36,10 @@ pub struct Sample {
     pub thrust: f64,
     pub a: f64,
     pub e: f64,
+    /// Time derivatives \[per s\] of (r, V, gamma, theta, beta) along the solution, for
+    /// cubic Hermite interpolation (states from the equations of motion, controls by the
+    /// chain rule through the optimality condition).
+    pub rates: [f64; 5],
 }
 
 /// A solved reference.
@@ -293,7 +297,15 @@ pub fn sample(sys: &Shooting, x: &DVector<f64>) -> Vec<Sample> {
             let (r, v, m) = (y[0] * ls, y[1] * vs, y[3] * ms);
             let fo = ph.vehicle.forces(ph.stage, r, v, c.alpha);
             let el = OrbitElements::from_state(r, v, y[2]);
+            // Directional derivative along the flow: y + eps y'.
+            let yd0 = rates(&ph, y);
+            let yd: [num_dual::Dual64; 8] = std::array::from_fn(|i| num_dual::Dual64::new(y[i], yd0[i]));
+            let ad = super::hamiltonian::alpha_of(&ph, &yd);
+            let zd = [yd[0], yd[1], yd[2], yd[3]];
+            let (_, bd) = super::hamiltonian::normalised_rates(&ph, &zd, ad);
+            let rates_si = [yd0[0] * ls / ts, yd0[1] * vs / ts, yd0[2] / ts, (yd0[2] + ad.eps) / ts, bd.eps / ts];
             out.push(Sample {
+                rates: rates_si,
                 t: t * ts,
                 stage: ph.stage,
                 r,

@@ -1,0 +1,176 @@
+//! Guidance: the inner (singular perturbation) and outer (neighboring-optimal) gain
+//! schedules built from the reference, and the feedback law that flies them.
+
+pub mod inner;
+pub mod noc;
+pub mod schedule;
+
+use crate::model::{scales, Stage};
+use crate::ocp::reference::{Reference, Sample};
+use inner::{gains_at, InnerError, InnerGains, OuterPoint, Variant};
+use rayon::prelude::*;
+use schedule::{Schedule, StageSchedule};
+use serde::Serialize;
+
+/// How to build a schedule.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct ScheduleOptions {
+    /// Inner-gain variant of the schedule (MODEL.md R6).
+    pub variant: Variant,
+    /// Iyy scale of the vehicle the inner gains are built for (epsilon studies).
+    pub iyy_scale: f64,
+    /// Mass nodes in stage 1 and stage 2.
+    pub nodes_stage1: usize,
+    pub nodes_stage2: usize,
+    /// Size of the Table 6.1 perturbations (0.01 = 1%).
+    pub perturbation_fraction: f64,
+}
+
+impl Default for ScheduleOptions {
+    fn default() -> Self {
+        ScheduleOptions { variant: Variant::Paper, iyy_scale: 1.0, nodes_stage1: 104, nodes_stage2: 375, perturbation_fraction: 0.01 }
+    }
+}
+
+/// Why a schedule could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum GuidanceError {
+    #[error("inner gains at t = {t:.3} s (stage {stage}): {source}")]
+    Inner { t: f64, stage: u8, source: InnerError },
+    #[error("re-solve of Table 6.1 perturbation {index}: {source}")]
+    Perturbed { index: usize, source: crate::ocp::start::StartError },
+}
+
+/// Inner gains along the reference, both variants, both layers.
+#[derive(Clone, Debug, Serialize)]
+pub struct InnerHistory {
+    pub t: Vec<f64>,
+    pub mass: Vec<f64>,
+    pub stage: Vec<u8>,
+    pub paper_fwd: Vec<InnerGains>,
+    pub paper_bwd: Vec<InnerGains>,
+    pub consistent_fwd: Vec<InnerGains>,
+    pub consistent_bwd: Vec<InnerGains>,
+}
+
+/// Everything a schedule build produced.
+#[derive(Clone, Debug)]
+pub struct GainBuild {
+    pub schedule: Schedule,
+    pub inner: InnerHistory,
+    pub outer: Vec<noc::StageGains>,
+    pub perturbed: Vec<Reference>,
+    pub options: ScheduleOptions,
+    pub seconds: f64,
+}
+
+/// The outer point of a reference sample.
+pub fn outer_point(s: &Sample) -> OuterPoint {
+    OuterPoint { stage: s.stage, r: s.r, v: s.v, gamma: s.gamma, m: s.m, lambda: s.lambda, theta: s.theta, beta: s.beta, lambda_q: s.lambda_q }
+}
+
+/// Inner gains at every sample of `reference` for a vehicle with `iyy_scale`.
+pub fn inner_history(reference: &Reference, iyy_scale: f64) -> Result<InnerHistory, GuidanceError> {
+    let mut veh = reference.problem.vehicle;
+    veh.iyy_scale = iyy_scale;
+    let rows: Vec<_> = reference
+        .samples
+        .par_iter()
+        .map(|s| {
+            let p = outer_point(s);
+            let err = |e| GuidanceError::Inner { t: s.t, stage: s.stage.number(), source: e };
+            let (pf, pb) = gains_at(&veh, &p, Variant::Paper).map_err(err)?;
+            let (cf, cb) = gains_at(&veh, &p, Variant::Consistent).map_err(err)?;
+            Ok((pf, pb, cf, cb))
+        })
+        .collect::<Result<Vec<_>, GuidanceError>>()?;
+    Ok(InnerHistory {
+        t: reference.samples.iter().map(|s| s.t).collect(),
+        mass: reference.samples.iter().map(|s| s.m).collect(),
+        stage: reference.samples.iter().map(|s| s.stage.number()).collect(),
+        paper_fwd: rows.iter().map(|r| r.0).collect(),
+        paper_bwd: rows.iter().map(|r| r.1).collect(),
+        consistent_fwd: rows.iter().map(|r| r.2).collect(),
+        consistent_bwd: rows.iter().map(|r| r.3).collect(),
+    })
+}
+
+/// Linear interpolation in mass over one stage's samples (mass decreasing), extrapolated.
+fn linear_in_mass(mass: &[f64], val: &[f64], m: f64) -> f64 {
+    let n = mass.len();
+    let i = mass.partition_point(|&x| x > m).saturating_sub(1).min(n - 2);
+    let w = (m - mass[i]) / (mass[i + 1] - mass[i]);
+    val[i] + w * (val[i + 1] - val[i])
+}
+
+/// Uniform mass grid from `hi` down to `lo` with `n` nodes.
+fn grid(hi: f64, lo: f64, n: usize) -> Vec<f64> {
+    (0..n).map(|i| hi + (lo - hi) * i as f64 / (n - 1) as f64).collect()
+}
+
+/// Build the schedule: inner gains, the eight re-solves, outer gains, reference values.
+pub fn build(reference: &Reference, opts: &ScheduleOptions) -> Result<GainBuild, GuidanceError> {
+    let t0 = std::time::Instant::now();
+    let inner = inner_history(reference, opts.iyy_scale)?;
+    let problems = noc::perturbed_problems(reference, opts.perturbation_fraction);
+    let perturbed = problems
+        .par_iter()
+        .enumerate()
+        .map(|(i, p)| reference.resolve(p).map_err(|e| GuidanceError::Perturbed { index: i + 1, source: e }))
+        .collect::<Result<Vec<_>, _>>()?;
+    let p = &reference.problem;
+    let h0 = p.start.r - crate::model::constants::RE;
+    let scale = [h0 * opts.perturbation_fraction, p.start.v * opts.perturbation_fraction, p.start.gamma * opts.perturbation_fraction];
+    let mut stages = Vec::new();
+    let mut outer = Vec::new();
+    let stage_list: Vec<Stage> = if p.has_staging() { vec![Stage::One, Stage::Two] } else { vec![Stage::Two] };
+    for st in stage_list {
+        let ss = noc::stage_samples(reference, st);
+        let (hi, lo) = (ss[0].m, ss[ss.len() - 1].m);
+        let n = if st == Stage::One { opts.nodes_stage1 } else { opts.nodes_stage2 };
+        let nodes = grid(hi, lo, n);
+        let og = noc::stage_gains(reference, &perturbed, st, &nodes, scale);
+        // Inner gains of the chosen variant, forward-stable (the closed loop flies those).
+        let idx: Vec<usize> = (0..inner.t.len()).filter(|&i| inner.stage[i] == st.number()).collect();
+        let masses: Vec<f64> = idx.iter().map(|&i| inner.mass[i]).collect();
+        let fwd = match opts.variant {
+            Variant::Paper => &inner.paper_fwd,
+            Variant::Consistent => &inner.consistent_fwd,
+        };
+        let kt: Vec<f64> = idx.iter().map(|&i| fwd[i].k_btheta).collect();
+        let kq: Vec<f64> = idx.iter().map(|&i| fwd[i].k_bq).collect();
+        let mut cols: Vec<Vec<f64>> = vec![Vec::with_capacity(n); schedule::FIELDS.len()];
+        for (j, &m) in nodes.iter().enumerate() {
+            let v = noc::at_mass(ss, m);
+            let g = og.gains[j];
+            let row = [m, v[0], v[1], v[2], v[3], v[4], linear_in_mass(&masses, &kt, m), linear_in_mass(&masses, &kq, m), g[0], g[1], g[2], g[3], g[4], g[5]];
+            for (c, x) in row.iter().enumerate() {
+                cols[c].push(*x);
+            }
+        }
+        stages.push(StageSchedule { stage: st, columns: cols });
+        outer.push(og);
+    }
+    let veh = reference.problem.vehicle;
+    let tau_p = scales::tau_p(scales::iyy_ref(), veh.moment_arm);
+    let info = serde_json::json!({
+        "options": opts,
+        "inner_gains": "forward-stable, eq. 5.8, stable eigen-pair of eq. 5.6 at every reference sample, linear in mass",
+        "outer_gains": "least squares over the 8 re-solved Table 6.1 perturbations at each mass node, transverse comparison (stage 1 mass-to-staging, stage 2 mass-to-go)",
+        "blow_up_rule": format!("from the first node where kappa = s_min/s_max of the scaled perturbation matrix < {} x its stage median, gains extrapolated linearly from the two nodes before", noc::KAPPA_FRACTION),
+        "limited_from_mass_kg": outer.iter().map(|o| o.limited_from.map(|i| o.mass[i])).collect::<Vec<_>>(),
+        "reference_m_f_kg": reference.last().m,
+        "perturbed_m_f_kg": perturbed.iter().map(|r| r.last().m).collect::<Vec<_>>(),
+    });
+    let schedule = Schedule { stages, tau_p, build_info: info.to_string() };
+    Ok(GainBuild { schedule, inner, outer, perturbed, options: *opts, seconds: t0.elapsed().as_secs_f64() })
+}
+
+impl InnerHistory {
+    /// (paper forward at t0, paper backward at t_s-, consistent forward at t0, consistent
+    /// backward at t_s-) for the summary.
+    pub fn headline(&self) -> [InnerGains; 4] {
+        let is = self.stage.iter().position(|&s| s == 2).map(|i| i - 1).unwrap_or(0);
+        [self.paper_fwd[0], self.paper_bwd[is], self.consistent_fwd[0], self.consistent_bwd[is]]
+    }
+}

@@ -1,0 +1,148 @@
+//! The Schedule: all the closed loop (CPU or GPU) needs. Per stage, a uniform mass grid with
+//! the reference r, V, gamma, theta, beta and the eight gains (two inner, six
+//! neighboring-optimal), interpolated linearly in mass and extrapolated beyond its ends.
+
+use crate::model::Stage;
+use crate::output::{Column, OutputError, Table};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Names of the per-node quantities, in table order (SI units, radians; inner gains
+/// non-dimensional with q scaled by tau_p; outer gains per m, per m/s, per rad).
+pub const FIELDS: [&str; 14] = [
+    "mass_kg", "r_m", "v_mps", "gamma_rad", "theta_rad", "beta_rad", "k_btheta", "k_bq", "k_br", "k_bv", "k_bgamma", "k_thetar", "k_thetav", "k_thetagamma",
+];
+
+/// One stage of the schedule, nodes in flight order (mass decreasing).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StageSchedule {
+    pub stage: Stage,
+    /// Columns by FIELDS index; every column has the same length.
+    pub columns: Vec<Vec<f64>>,
+}
+
+/// The interpolated values at one mass.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ScheduleValues {
+    pub r: f64,
+    pub v: f64,
+    pub gamma: f64,
+    pub theta: f64,
+    pub beta: f64,
+    pub k_btheta: f64,
+    pub k_bq: f64,
+    pub k_br: f64,
+    pub k_bv: f64,
+    pub k_bgamma: f64,
+    pub k_thetar: f64,
+    pub k_thetav: f64,
+    pub k_thetagamma: f64,
+}
+
+/// The whole schedule.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Schedule {
+    pub stages: Vec<StageSchedule>,
+    /// Pitch time scale tau_p \[s\] of the inner gains (q is scaled by it).
+    pub tau_p: f64,
+    /// How it was built (variant, Iyy scale, perturbations, blow-up rule...), as JSON text.
+    pub build_info: String,
+}
+
+impl StageSchedule {
+    pub fn len(&self) -> usize {
+        self.columns[0].len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    pub fn mass(&self) -> &[f64] {
+        &self.columns[0]
+    }
+
+    /// Linear interpolation in mass, linear extrapolation beyond the ends.
+    pub fn at(&self, m: f64) -> ScheduleValues {
+        let ms = self.mass();
+        let n = ms.len();
+        // Nodes are in decreasing mass; find i with ms[i] >= m >= ms[i+1].
+        let i = if m >= ms[0] {
+            0
+        } else if m <= ms[n - 1] {
+            n - 2
+        } else {
+            match ms.binary_search_by(|x| m.partial_cmp(x).unwrap()) {
+                Ok(i) => i.min(n - 2),
+                Err(i) => (i - 1).min(n - 2),
+            }
+        };
+        let w = (m - ms[i]) / (ms[i + 1] - ms[i]);
+        let c = |k: usize| self.columns[k][i] + w * (self.columns[k][i + 1] - self.columns[k][i]);
+        ScheduleValues {
+            r: c(1),
+            v: c(2),
+            gamma: c(3),
+            theta: c(4),
+            beta: c(5),
+            k_btheta: c(6),
+            k_bq: c(7),
+            k_br: c(8),
+            k_bv: c(9),
+            k_bgamma: c(10),
+            k_thetar: c(11),
+            k_thetav: c(12),
+            k_thetagamma: c(13),
+        }
+    }
+}
+
+impl Schedule {
+    pub fn stage(&self, stage: Stage) -> Option<&StageSchedule> {
+        self.stages.iter().find(|s| s.stage == stage)
+    }
+
+    /// Values at mass `m` in `stage`.
+    pub fn at(&self, stage: Stage, m: f64) -> ScheduleValues {
+        self.stage(stage).expect("schedule has this stage").at(m)
+    }
+
+    /// As a table: one row per node, a `stage` column, metadata with tau_p and build info.
+    pub fn table(&self) -> Table {
+        let mut t = Table::default();
+        t.push("stage", Column::I64(self.stages.iter().flat_map(|s| std::iter::repeat_n(s.stage.number() as i64, s.len())).collect()));
+        for (k, name) in FIELDS.iter().enumerate() {
+            t.push_f64(name, self.stages.iter().flat_map(|s| s.columns[k].iter().copied()).collect());
+        }
+        t.meta("tau_p_s", format!("{:e}", self.tau_p));
+        t.meta("tau_p_bits", format!("{}", self.tau_p.to_bits()));
+        t.meta("build_info", self.build_info.clone());
+        t.meta("ascentmc_version", env!("CARGO_PKG_VERSION"));
+        t.meta("interpolation", "linear in mass within a stage, linear extrapolation beyond its ends");
+        t
+    }
+
+    pub fn write_parquet(&self, path: &Path) -> Result<(), OutputError> {
+        self.table().write_parquet(path)
+    }
+
+    /// Read a schedule written by `write_parquet` (bit-exact: f64 columns round-trip).
+    pub fn read_parquet(path: &Path) -> Result<Schedule, OutputError> {
+        let t = Table::read_parquet(path)?;
+        let bad = |msg: &str| OutputError::Parquet { path: path.display().to_string(), msg: msg.to_string() };
+        let stage_col = t.f64("stage").ok_or_else(|| bad("no stage column"))?;
+        let cols: Vec<Vec<f64>> = FIELDS.iter().map(|f| t.f64(f).ok_or_else(|| bad(&format!("no column {f}")))).collect::<Result<_, _>>()?;
+        let mut stages = Vec::new();
+        for (num, st) in [(1.0, Stage::One), (2.0, Stage::Two)] {
+            let idx: Vec<usize> = (0..stage_col.len()).filter(|&i| stage_col[i] == num).collect();
+            if idx.is_empty() {
+                continue;
+            }
+            stages.push(StageSchedule { stage: st, columns: cols.iter().map(|c| idx.iter().map(|&i| c[i]).collect()).collect() });
+        }
+        let tau_p = t
+            .meta_value("tau_p_bits")
+            .and_then(|b| b.parse::<u64>().ok())
+            .map(f64::from_bits)
+            .ok_or_else(|| bad("no tau_p_bits metadata"))?;
+        Ok(Schedule { stages, tau_p, build_info: t.meta_value("build_info").unwrap_or("").to_string() })
+    }
+}

@@ -1,0 +1,4 @@
+//! Reports: statistics, plots and the report files.
+
+pub mod plot;
+pub mod reference;
