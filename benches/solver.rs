@@ -1,5 +1,6 @@
-//! Solver benchmark (not a test): the reference from scratch and a warm re-solve, on one core
-//! (a one-thread rayon pool) and on all cores. `cargo bench --bench solver`
+//! Solver benchmark (not a test): the reference from scratch, a warm re-solve, and the whole
+//! schedule (reference + eight re-solves + gains), on one core (a one-thread rayon pool) and on
+//! all cores. `cargo bench --bench solver`
 use ascentmc::ocp::{Problem, Reference, SolveSettings};
 use std::time::Instant;
 
@@ -28,10 +29,18 @@ fn run(label: &str) {
         let _ = r.resolve(&q).expect("resolve");
         warm.push(t.elapsed().as_secs_f64());
     }
+    let mut sched = Vec::new();
+    for _ in 0..3 {
+        let t = Instant::now();
+        let rr = Reference::solve(&p, &s).expect("solve");
+        let _ = ascentmc::guidance::build(&rr, &ascentmc::guidance::ScheduleOptions::default()).expect("schedule");
+        sched.push(t.elapsed().as_secs_f64());
+    }
     println!(
-        "{{\"bench\": \"solver\", \"threads\": \"{label}\", \"from_scratch_s\": {:.3}, \"warm_resolve_s\": {:.3}, \"m_f_kg\": {:.3}}}",
+        "{{\"bench\": \"solver\", \"threads\": \"{label}\", \"from_scratch_s\": {:.3}, \"warm_resolve_s\": {:.3}, \"reference_plus_schedule_s\": {:.3}, \"m_f_kg\": {:.3}}}",
         median(cold),
         median(warm),
+        median(sched),
         r.summary().m_f_kg
     );
 }

@@ -13,3 +13,4 @@ pub mod ocp;
 pub mod output;
 pub mod paper;
 pub mod report;
+pub mod sim;

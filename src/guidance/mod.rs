@@ -2,6 +2,7 @@
 //! schedules built from the reference, and the feedback law that flies them.
 
 pub mod inner;
+pub mod law;
 pub mod noc;
 pub mod schedule;
 
@@ -139,11 +140,14 @@ pub fn build(reference: &Reference, opts: &ScheduleOptions) -> Result<GainBuild,
         };
         let kt: Vec<f64> = idx.iter().map(|&i| fwd[i].k_btheta).collect();
         let kq: Vec<f64> = idx.iter().map(|&i| fwd[i].k_bq).collect();
+        let ss_mass: Vec<f64> = ss.iter().map(|s| s.m).collect();
+        let ss_qref: Vec<f64> = ss.iter().map(|s| s.rates[3] - s.v * s.gamma.cos() / s.r).collect();
         let mut cols: Vec<Vec<f64>> = vec![Vec::with_capacity(n); schedule::FIELDS.len()];
         for (j, &m) in nodes.iter().enumerate() {
             let v = noc::at_mass(ss, m);
             let g = og.gains[j];
-            let row = [m, v[0], v[1], v[2], v[3], v[4], linear_in_mass(&masses, &kt, m), linear_in_mass(&masses, &kq, m), g[0], g[1], g[2], g[3], g[4], g[5]];
+            let q_ref = linear_in_mass(&ss_mass, &ss_qref, m);
+            let row = [m, v[0], v[1], v[2], v[3], v[4], linear_in_mass(&masses, &kt, m), linear_in_mass(&masses, &kq, m), g[0], g[1], g[2], g[3], g[4], g[5], q_ref];
             for (c, x) in row.iter().enumerate() {
                 cols[c].push(*x);
             }

@@ -9,8 +9,8 @@ use std::path::Path;
 
 /// Names of the per-node quantities, in table order (SI units, radians; inner gains
 /// non-dimensional with q scaled by tau_p; outer gains per m, per m/s, per rad).
-pub const FIELDS: [&str; 14] = [
-    "mass_kg", "r_m", "v_mps", "gamma_rad", "theta_rad", "beta_rad", "k_btheta", "k_bq", "k_br", "k_bv", "k_bgamma", "k_thetar", "k_thetav", "k_thetagamma",
+pub const FIELDS: [&str; 15] = [
+    "mass_kg", "r_m", "v_mps", "gamma_rad", "theta_rad", "beta_rad", "k_btheta", "k_bq", "k_br", "k_bv", "k_bgamma", "k_thetar", "k_thetav", "k_thetagamma", "q_ref_radps",
 ];
 
 /// One stage of the schedule, nodes in flight order (mass decreasing).
@@ -37,6 +37,9 @@ pub struct ScheduleValues {
     pub k_thetar: f64,
     pub k_thetav: f64,
     pub k_thetagamma: f64,
+    /// The reference's inertial pitch rate q = theta' - V cos(gamma) / r \[rad/s\] (used only
+    /// with the pitch-rate reference; the paper flies q_ref = 0).
+    pub q_ref: f64,
 }
 
 /// The whole schedule.
@@ -64,17 +67,9 @@ impl StageSchedule {
     pub fn at(&self, m: f64) -> ScheduleValues {
         let ms = self.mass();
         let n = ms.len();
-        // Nodes are in decreasing mass; find i with ms[i] >= m >= ms[i+1].
-        let i = if m >= ms[0] {
-            0
-        } else if m <= ms[n - 1] {
-            n - 2
-        } else {
-            match ms.binary_search_by(|x| m.partial_cmp(x).unwrap()) {
-                Ok(i) => i.min(n - 2),
-                Err(i) => (i - 1).min(n - 2),
-            }
-        };
+        // Nodes are uniform in mass, decreasing: the interval index is direct.
+        let u = (ms[0] - m) / (ms[0] - ms[n - 1]) * (n - 1) as f64;
+        let i = if u.is_nan() { 0 } else { (u.floor().max(0.0) as usize).min(n - 2) };
         let w = (m - ms[i]) / (ms[i + 1] - ms[i]);
         let c = |k: usize| self.columns[k][i] + w * (self.columns[k][i + 1] - self.columns[k][i]);
         ScheduleValues {
@@ -91,6 +86,7 @@ impl StageSchedule {
             k_thetar: c(11),
             k_thetav: c(12),
             k_thetagamma: c(13),
+            q_ref: c(14),
         }
     }
 }

@@ -1,0 +1,41 @@
+//! The combined feedback law of paper section 7.1:
+//!
+//!   theta_cmd = theta_ref(m) + K_thetar dr + K_thetaV dV + K_thetagamma dgamma
+//!   beta      = beta_ref(m) + K_br dr + K_bV dV + K_bgamma dgamma
+//!             + K_btheta (theta - theta_cmd) + K_bq tau_p (q - q_ref)
+//!
+//! with dx = x - x_ref(m), everything indexed by the current mass in the current stage
+//! (extrapolated outside the table), q_ref = 0 as in the paper (or the reference's own pitch
+//! rate with `pitch_rate_reference`), and the angle-of-attack constraint (paper 7.4): from the
+//! moment 95% of the stage-1 propellant is burnt until staging, theta_cmd = gamma.
+
+use super::schedule::Schedule;
+use crate::model::Stage;
+
+/// Options of the law.
+#[derive(Clone, Copy, Debug, Default, serde::Serialize, serde::Deserialize, PartialEq)]
+pub struct LawOptions {
+    /// Switch the commanded pitch to gamma near staging (alpha = 0 at staging).
+    pub alpha_constraint: bool,
+    /// Track the reference's pitch rate instead of q_ref = 0 (beyond the paper).
+    pub pitch_rate_reference: bool,
+}
+
+/// The gimbal command and its parts at one state.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Command {
+    pub beta: f64,
+    pub theta_cmd: f64,
+}
+
+/// Evaluate the law. `x` = (r, phi, V, gamma, m, theta, q); `alpha_switch` true while the
+/// commanded pitch is gamma.
+pub fn command(schedule: &Schedule, stage: Stage, x: &[f64; 7], alpha_switch: bool, opts: &LawOptions) -> Command {
+    let (r, v, gamma, m, theta, q) = (x[0], x[2], x[3], x[4], x[5], x[6]);
+    let s = schedule.at(stage, m);
+    let (dr, dv, dg) = (r - s.r, v - s.v, gamma - s.gamma);
+    let theta_cmd = if alpha_switch { gamma } else { s.theta + s.k_thetar * dr + s.k_thetav * dv + s.k_thetagamma * dg };
+    let q_ref = if opts.pitch_rate_reference { s.q_ref } else { 0.0 };
+    let beta = s.beta + s.k_br * dr + s.k_bv * dv + s.k_bgamma * dg + s.k_btheta * (theta - theta_cmd) + s.k_bq * schedule.tau_p * (q - q_ref);
+    Command { beta, theta_cmd }
+}

@@ -1,0 +1,31 @@
+//! The Backend abstraction: run a batch of RunParams against a Schedule, get RunResults.
+//! The CPU implementation is here; the GPU one lives in crate::gpu.
+
+use super::{fly_batch, RunParams, RunResult, SimSettings};
+use crate::guidance::schedule::Schedule;
+use crate::model::Vehicle;
+
+/// A way to fly batches of closed-loop runs.
+pub trait Backend: Send + Sync {
+    /// "cpu" or the GPU adapter's name.
+    fn name(&self) -> String;
+    /// Precision or integration mode, for provenance.
+    fn mode(&self) -> String;
+    fn run_batch(&self, schedule: &Schedule, nominal: &Vehicle, params: &[RunParams], settings: &SimSettings) -> Vec<RunResult>;
+}
+
+/// The rayon CPU path, f64 throughout.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct CpuBackend;
+
+impl Backend for CpuBackend {
+    fn name(&self) -> String {
+        "cpu".into()
+    }
+    fn mode(&self) -> String {
+        format!("f64, rayon on {} threads", rayon::current_num_threads())
+    }
+    fn run_batch(&self, schedule: &Schedule, nominal: &Vehicle, params: &[RunParams], settings: &SimSettings) -> Vec<RunResult> {
+        fly_batch(schedule, nominal, params, settings)
+    }
+}
