@@ -43,8 +43,93 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Fly one closed-loop run (7-state, combined feedback law) and print its terminal summary.
+    Simulate(SimulateArgs),
+    /// Tables 4.1 and 7.1-7.4 flown again, next to the paper's printed values.
+    Paper {
+        /// Print {"rows": [...]} as JSON.
+        #[arg(long)]
+        json: bool,
+        /// Write the comparison figures (SVG) into this folder.
+        #[arg(long)]
+        plots: Option<PathBuf>,
+        /// Inner-gain variant (the paper's tables were flown with `paper`).
+        #[arg(long, value_enum, default_value_t = Variant::Paper)]
+        variant: Variant,
+    },
+    /// Closed-loop throughput: trajectories per second.
+    Bench {
+        /// Backend: cpu (rayon).
+        #[arg(long, default_value = "cpu")]
+        backend: String,
+        /// Number of dispersed runs.
+        #[arg(long, default_value_t = 2000)]
+        runs: usize,
+        #[arg(long)]
+        json: bool,
+    },
     /// Print the GPU adapter wgpu finds (or why none).
     Adapter,
+}
+
+#[derive(clap::Args)]
+struct SimulateArgs {
+    /// Initial altitude above Re [km] (default: the paper's 0.893 km).
+    #[arg(long)]
+    h0_km: Option<f64>,
+    /// Initial speed [m/s].
+    #[arg(long)]
+    v0: Option<f64>,
+    /// Initial flight-path angle [deg].
+    #[arg(long)]
+    gamma0_deg: Option<f64>,
+    /// Initial pitch angle [deg] (default: gamma0, alpha0 = 0).
+    #[arg(long)]
+    theta0_deg: Option<f64>,
+    /// Initial pitch rate [deg/s] (default: -V0 cos(gamma0)/r0, MODEL.md R8).
+    #[arg(long)]
+    q0_degps: Option<f64>,
+    /// Initial mass [kg].
+    #[arg(long)]
+    m0: Option<f64>,
+    /// True vehicle's Iyy against the nominal the gains were built for.
+    #[arg(long, default_value_t = 1.0)]
+    iyy_scale: f64,
+    /// Rebuild the inner gains for this Iyy scale (epsilon studies; default: the nominal's).
+    #[arg(long, default_value_t = 1.0)]
+    gains_iyy_scale: f64,
+    #[arg(long, default_value_t = 1.0)]
+    cl_scale: f64,
+    #[arg(long, default_value_t = 1.0)]
+    cd_scale: f64,
+    #[arg(long, default_value_t = 1.0)]
+    cm_scale: f64,
+    /// One scale on C_L, C_D and C_M together (multiplies the three above).
+    #[arg(long, default_value_t = 1.0)]
+    aero_scale: f64,
+    #[arg(long, default_value_t = 1.0)]
+    density_scale: f64,
+    #[arg(long, default_value_t = 1.0)]
+    thrust_scale: f64,
+    #[arg(long, default_value_t = 1.0)]
+    exhaust_velocity_scale: f64,
+    /// Switch the commanded pitch to gamma at 95% of the stage-1 burn (alpha = 0 at staging).
+    #[arg(long)]
+    alpha_constraint: bool,
+    /// Track the reference's pitch rate instead of q_ref = 0 (beyond the paper).
+    #[arg(long)]
+    pitch_rate_reference: bool,
+    /// RK4 step [s].
+    #[arg(long, default_value_t = ascentmc::sim::SimSettings::default().dt)]
+    dt: f64,
+    #[arg(long, value_enum, default_value_t = Variant::Paper)]
+    variant: Variant,
+    /// Write the time history to this Parquet file.
+    #[arg(long)]
+    history: Option<PathBuf>,
+    /// Print the terminal summary as JSON.
+    #[arg(long)]
+    json: bool,
 }
 
 fn main() -> Result<()> {
@@ -53,6 +138,9 @@ fn main() -> Result<()> {
         Command::Reference { out, dt, arcs1, arcs2, variant, iyy_scale, no_plots, json } => {
             reference(out, dt, arcs1, arcs2, variant, iyy_scale, !no_plots, json)
         }
+        Command::Simulate(a) => simulate(a),
+        Command::Paper { json, plots, variant } => paper(json, plots, variant),
+        Command::Bench { backend, runs, json } => bench(&backend, runs, json),
         Command::Adapter => match ascentmc::gpu::GpuContext::new() {
             Ok(ctx) => {
                 println!("{}", ctx.adapter_line());
@@ -140,5 +228,123 @@ fn reference(out: PathBuf, dt: f64, arcs1: usize, arcs2: usize, variant: Variant
     println!("  schedule ({:?} variant) built in {:.2} s from 8 re-solved Table 6.1 perturbations", variant, g.seconds);
     println!();
     println!("  wrote {0}/summary.json, {0}/reference.parquet, {0}/schedule.parquet{1}", out.display(), if figures.is_empty() { String::new() } else { format!(" and {} figures in {}/plots", figures.len(), out.display()) });
+    Ok(())
+}
+
+fn run_json(r: &ascentmc::sim::RunResult) -> serde_json::Value {
+    use ascentmc::model::constants::RE;
+    serde_json::json!({
+        "status": r.status.name(),
+        "t_f_s": r.t_f, "m_f_kg": r.m_f, "a_re": r.a / RE, "e": r.e,
+        "perigee_km": r.perigee_alt / 1e3, "apogee_km": r.apogee_alt / 1e3,
+        "t_stage_s": r.t_stage,
+        "alpha_at_staging_deg": r.alpha_at_staging.to_degrees(), "q_at_staging_degps": r.q_at_staging.to_degrees(),
+        "max_qbar_pa": r.max_qbar, "max_abs_alpha_deg": r.max_abs_alpha.to_degrees(),
+        "max_abs_beta_deg": r.max_abs_beta.to_degrees(), "max_gimbal_deg": r.max_abs_beta.to_degrees(), "max_abs_q_degps": r.max_abs_q.to_degrees(),
+        "gimbal_saturated_s": r.saturated_time,
+        "terminal_state": {"r_m": r.x_f[0], "phi_rad": r.x_f[1], "v_mps": r.x_f[2], "gamma_deg": r.x_f[3].to_degrees(), "m_kg": r.x_f[4], "theta_deg": r.x_f[5].to_degrees(), "q_degps": r.x_f[6].to_degrees()},
+    })
+}
+
+fn simulate(a: SimulateArgs) -> Result<()> {
+    use ascentmc::model::constants::RE;
+    use ascentmc::sim::{fly, RunParams, SimSettings};
+    anyhow::ensure!(a.dt > 0.0 && a.dt <= 2.0, "--dt must be in (0, 2] s, got {}", a.dt);
+    for (name, v) in [("iyy-scale", a.iyy_scale), ("gains-iyy-scale", a.gains_iyy_scale), ("cl-scale", a.cl_scale), ("cd-scale", a.cd_scale), ("cm-scale", a.cm_scale), ("aero-scale", a.aero_scale), ("density-scale", a.density_scale), ("thrust-scale", a.thrust_scale), ("exhaust-velocity-scale", a.exhaust_velocity_scale)] {
+        anyhow::ensure!(v.is_finite() && v >= 0.0, "--{name} must be a finite, non-negative scale, got {v}");
+    }
+    anyhow::ensure!(a.iyy_scale > 0.0 && a.gains_iyy_scale > 0.0 && a.thrust_scale > 0.0 && a.exhaust_velocity_scale > 0.0, "Iyy, thrust and exhaust-velocity scales must be positive");
+    let mut p = RunParams::default();
+    if let Some(h) = a.h0_km { p.r0 = RE + h * 1e3; }
+    if let Some(v) = a.v0 { p.v0 = v; }
+    if let Some(g) = a.gamma0_deg { p.gamma0 = g.to_radians(); }
+    p.theta0 = a.theta0_deg.map(f64::to_radians).unwrap_or(p.gamma0);
+    p.q0 = a.q0_degps.map(f64::to_radians).unwrap_or(-p.v0 * p.gamma0.cos() / p.r0);
+    if let Some(m) = a.m0 { anyhow::ensure!(m > ascentmc::model::constants::M_STAGE_MINUS, "--m0 must exceed the staging mass 936 518 kg"); p.m0 = m; }
+    p.iyy_scale = a.iyy_scale;
+    p.cl_scale = a.cl_scale * a.aero_scale;
+    p.cd_scale = a.cd_scale * a.aero_scale;
+    p.cm_scale = a.cm_scale * a.aero_scale;
+    p.density_scale = a.density_scale;
+    p.thrust_scale = a.thrust_scale;
+    p.exhaust_velocity_scale = a.exhaust_velocity_scale;
+    p.alpha_constraint = a.alpha_constraint;
+    let mut s = SimSettings { dt: a.dt, ..SimSettings::default() };
+    s.law.pitch_rate_reference = a.pitch_rate_reference;
+    let r = Reference::solve(&Problem::default(), &SolveSettings::default()).context("solving the reference trajectory")?;
+    let g = build(&r, &ScheduleOptions { variant: a.variant, iyy_scale: a.gains_iyy_scale, ..ScheduleOptions::default() }).context("building the gain schedule")?;
+    let mut hist = Vec::new();
+    let res = fly(&g.schedule, &r.problem.vehicle, &p, &s, a.history.as_ref().map(|_| &mut hist));
+    if let Some(path) = &a.history {
+        ascentmc::output::history_table(&hist, &p, &s).write_parquet(path).with_context(|| format!("writing {}", path.display()))?;
+    }
+    let mut v = run_json(&res);
+    v["point_mass_m_f_kg"] = r.last().m.into();
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        println!("closed-loop run: {} (RK4, dt = {} s, {:?} inner gains{}{})", res.status.name(), a.dt, a.variant, if a.alpha_constraint { ", alpha constraint" } else { "" }, if a.pitch_rate_reference { ", pitch-rate reference" } else { "" });
+        println!("  t_f = {:.3} s, m_f = {:.1} kg (point-mass optimum {:.1} kg)", res.t_f, res.m_f, r.last().m);
+        println!("  orbit: a = {:.6} Re, e = {:.5e}, perigee {:.3} km, apogee {:.3} km", res.a / RE, res.e, res.perigee_alt / 1e3, res.apogee_alt / 1e3);
+        println!("  staging at {:.3} s: alpha = {:.3} deg, q = {:.4} deg/s", res.t_stage, res.alpha_at_staging.to_degrees(), res.q_at_staging.to_degrees());
+        println!("  max qbar {:.0} Pa, max |alpha| {:.2} deg, max |beta| {:.2} deg, max |q| {:.3} deg/s", res.max_qbar, res.max_abs_alpha.to_degrees(), res.max_abs_beta.to_degrees(), res.max_abs_q.to_degrees());
+        if let Some(path) = &a.history { println!("  history: {} ({} rows)", path.display(), hist.len()); }
+    }
+    Ok(())
+}
+
+fn paper(json: bool, plots: Option<PathBuf>, variant: Variant) -> Result<()> {
+    let settings = ascentmc::sim::SimSettings::default();
+    let rep = ascentmc::report::paper_tables::run(&settings, variant).context("flying the paper's cases")?;
+    if let Some(dir) = &plots {
+        std::fs::create_dir_all(dir)?;
+        let files = ascentmc::report::paper_tables::write_figures(dir, &rep).map_err(anyhow::Error::msg)?;
+        eprintln!("wrote {} figures to {}", files.len(), dir.display());
+    }
+    if json {
+        println!("{}", serde_json::to_string_pretty(&serde_json::json!({"rows": rep.rows, "dt_s": settings.dt, "variant": variant}))?);
+        return Ok(());
+    }
+    println!("paper tables, ours (RK4 dt = {} s, {:?} inner gains) vs printed; d = ours - paper", settings.dt, variant);
+    println!("{:<5} {:<32} {:>10} {:>10} {:>7} {:>9} {:>9} {:>7} {:>9} {:>9} {:>7} {:>8} {:>5}", "table", "case", "m_f paper", "m_f ours", "d kg", "hp paper", "hp ours", "d km", "ha paper", "ha ours", "d km", "t_f ours", "dir");
+    for r in &rep.rows {
+        println!("{:<5} {:<32} {:>10.0} {:>10.1} {:>+7.1} {:>9.3} {:>9.3} {:>+7.3} {:>9.3} {:>9.3} {:>+7.3} {:>8.3} {:>5}", r.table, r.case, r.paper.m_f_kg, r.ours.m_f_kg, r.diff.m_f_kg, r.paper.perigee_km, r.ours.perigee_km, r.diff.perigee_km, r.paper.apogee_km, r.ours.apogee_km, r.diff.apogee_km, r.ours.t_f_s, if r.direction_matches { "ok" } else { "NO" });
+    }
+    println!();
+    println!("alpha at staging with the constraint on (paper Fig. 7.32: the smallest Iyy meets alpha = 0 best):");
+    for r in rep.rows.iter().filter(|r| r.table == "7.4") {
+        println!("  {:<32} alpha(ts) = {:+.3} deg", r.case, r.alpha_at_staging_deg.unwrap_or(f64::NAN));
+    }
+    Ok(())
+}
+
+fn bench(backend: &str, runs: usize, json: bool) -> Result<()> {
+    use ascentmc::sim::backend::{Backend, CpuBackend};
+    anyhow::ensure!(runs > 0, "--runs must be positive");
+    anyhow::ensure!(backend == "cpu", "backend '{backend}' is not available in this build (cpu only; the GPU engine comes with its issue)");
+    let r = Reference::solve(&Problem::default(), &SolveSettings::default()).context("solving the reference trajectory")?;
+    let g = build(&r, &ScheduleOptions::default())?;
+    let settings = ascentmc::sim::SimSettings::default();
+    let params = ascentmc::sim::bench_params(runs);
+    let be = CpuBackend;
+    let time = |threads: Option<usize>| -> Result<f64> {
+        let t = std::time::Instant::now();
+        let res = match threads {
+            Some(n) => rayon::ThreadPoolBuilder::new().num_threads(n).build()?.install(|| be.run_batch(&g.schedule, &r.problem.vehicle, &params, &settings)),
+            None => be.run_batch(&g.schedule, &r.problem.vehicle, &params, &settings),
+        };
+        let dt = t.elapsed().as_secs_f64();
+        anyhow::ensure!(res.len() == runs, "batch returned {} results", res.len());
+        Ok(runs as f64 / dt)
+    };
+    let one = time(Some(1))?;
+    let all = time(None)?;
+    let v = serde_json::json!({
+        "backend": be.name(), "adapter": "cpu", "precision": be.mode(), "runs": runs, "dt_s": settings.dt,
+        "trajectories_per_second": all, "trajectories_per_second_one_core": one, "threads": rayon::current_num_threads(),
+    });
+    if json { println!("{}", serde_json::to_string_pretty(&v)?); } else {
+        println!("cpu backend, {runs} dispersed closed-loop runs, RK4 dt = {} s: {:.0} trajectories/s on {} threads, {:.0} on one core", settings.dt, all, rayon::current_num_threads(), one);
+    }
     Ok(())
 }

@@ -15,8 +15,6 @@ use crate::model::Stage;
 /// Options of the law.
 #[derive(Clone, Copy, Debug, Default, serde::Serialize, serde::Deserialize, PartialEq)]
 pub struct LawOptions {
-    /// Switch the commanded pitch to gamma near staging (alpha = 0 at staging).
-    pub alpha_constraint: bool,
     /// Track the reference's pitch rate instead of q_ref = 0 (beyond the paper).
     pub pitch_rate_reference: bool,
 }
@@ -29,7 +27,7 @@ pub struct Command {
 }
 
 /// Evaluate the law. `x` = (r, phi, V, gamma, m, theta, q); `alpha_switch` true while the
-/// commanded pitch is gamma.
+/// commanded pitch is gamma (the run's alpha constraint is active: RunParams).
 pub fn command(schedule: &Schedule, stage: Stage, x: &[f64; 7], alpha_switch: bool, opts: &LawOptions) -> Command {
     let (r, v, gamma, m, theta, q) = (x[0], x[2], x[3], x[4], x[5], x[6]);
     let s = schedule.at(stage, m);

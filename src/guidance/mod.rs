@@ -40,6 +40,8 @@ pub enum GuidanceError {
     Inner { t: f64, stage: u8, source: InnerError },
     #[error("re-solve of Table 6.1 perturbation {index}: {source}")]
     Perturbed { index: usize, source: crate::ocp::start::StartError },
+    #[error("reference trajectory: {0}")]
+    Reference(#[from] crate::ocp::start::StartError),
 }
 
 /// Inner gains along the reference, both variants, both layers.

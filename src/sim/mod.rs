@@ -5,6 +5,7 @@
 //! length). This is the CPU fallback of every campaign and the yardstick of the GPU path.
 
 pub mod backend;
+pub mod check;
 
 use crate::dynamics::full_rhs;
 use crate::guidance::law::{command, LawOptions};
@@ -124,7 +125,8 @@ impl Status {
 /// Settings of the closed-loop integration.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SimSettings {
-    /// RK4 step \[s\] (chosen by the convergence study in tests/closed_loop.rs).
+    /// RK4 step \[s\]. 0.2 s: halving it changes perigee and apogee by < 1 m and m_f by
+    /// < 0.2 kg on the paper's cases, Iyy / 10 included (tests/closed_loop.rs).
     pub dt: f64,
     /// No orbit by this time: status time_limit \[s\].
     pub t_max: f64,
@@ -137,7 +139,7 @@ pub struct SimSettings {
 
 impl Default for SimSettings {
     fn default() -> Self {
-        SimSettings { dt: 0.1, t_max: 700.0, gimbal_limit: 10f64.to_radians(), saturation_allowance: 1.0, law: LawOptions::default() }
+        SimSettings { dt: 0.2, t_max: 700.0, gimbal_limit: 10f64.to_radians(), saturation_allowance: 1.0, law: LawOptions::default() }
     }
 }
 
@@ -183,6 +185,11 @@ fn closed_loop_rhs(veh: &Vehicle, sched: &Schedule, stage: Stage, x: &[f64; 7], 
     let c = command(sched, stage, x, switch, &s.law);
     let beta = c.beta.clamp(-s.gimbal_limit, s.gimbal_limit);
     (full_rhs(veh, stage, x, beta), beta, c.theta_cmd)
+}
+
+/// The closed-loop right-hand side, for the checking integrator.
+pub(crate) fn closed_loop_rhs_pub(veh: &Vehicle, sched: &Schedule, stage: Stage, x: &[f64; 7], switch: bool, s: &SimSettings) -> ([f64; 7], f64, f64) {
+    closed_loop_rhs(veh, sched, stage, x, switch, s)
 }
 
 fn rk4(veh: &Vehicle, sched: &Schedule, stage: Stage, x: &[f64; 7], switch: bool, s: &SimSettings, h: f64) -> [f64; 7] {
@@ -334,4 +341,24 @@ pub fn fly(sched: &Schedule, nominal: &Vehicle, p: &RunParams, s: &SimSettings, 
 pub fn fly_batch(sched: &Schedule, nominal: &Vehicle, params: &[RunParams], s: &SimSettings) -> Vec<RunResult> {
     use rayon::prelude::*;
     params.par_iter().map(|p| fly(sched, nominal, p, s, None)).collect()
+}
+
+/// A deterministic set of mildly dispersed runs for throughput benchmarks (not a campaign:
+/// campaigns sample from their spec).
+pub fn bench_params(n: usize) -> Vec<RunParams> {
+    let base = RunParams::default();
+    (0..n)
+        .map(|i| {
+            // A low-discrepancy walk over +-1% in V0, gamma0 and the aerodynamic scales.
+            let u = |k: u32| ((i as f64 + 0.5) * [0.618_033_988_7, 0.414_213_562_4, 0.732_050_807_6, 0.236_067_977_5][k as usize]).fract() * 2.0 - 1.0;
+            let mut p = base;
+            p.v0 *= 1.0 + 0.01 * u(0);
+            p.gamma0 *= 1.0 + 0.01 * u(1);
+            p.theta0 = p.gamma0;
+            p.q0 = -p.v0 * p.gamma0.cos() / p.r0;
+            p.cd_scale = 1.0 + 0.05 * u(2);
+            p.iyy_scale = 1.0 + 0.05 * u(3);
+            p
+        })
+        .collect()
 }

@@ -1,0 +1,57 @@
+//! A tight adaptive integrator for checking the fixed-step closed loop: Dormand-Prince 5(4)
+//! at rtol 1e-11 between the same events (alpha switch, staging), the end located by Newton
+//! on a(t) = a_f with short adaptive integrations.
+
+use super::{closed_loop_rhs_pub as rhs, RunParams, SimSettings};
+use crate::guidance::schedule::Schedule;
+use crate::integrate::dopri5;
+use crate::model::constants::{ALPHA_SWITCH_FRACTION, M_DROPPED_AT_STAGING, M_STAGE_MINUS};
+use crate::model::{orbit, OrbitElements, Stage, Vehicle};
+
+/// (t_f, m_f, perigee altitude, apogee altitude) from the adaptive integration.
+pub fn fly_adaptive(sched: &Schedule, nominal: &Vehicle, p: &RunParams, s: &SimSettings) -> (f64, f64, f64, f64) {
+    let veh = p.vehicle(nominal);
+    let mdot1 = veh.mass_flow(Stage::One);
+    let t_stage = (p.m0 - M_STAGE_MINUS) / mdot1;
+    let t_switch = ALPHA_SWITCH_FRACTION * (p.m0 - M_STAGE_MINUS) / mdot1;
+    let atol = [1e-4, 1e-12, 1e-7, 1e-11, 1e-4, 1e-11, 1e-12];
+    let mut x = [p.r0, 0.0, p.v0, p.gamma0, p.m0, p.theta0, p.q0];
+    let seg = |t0: f64, t1: f64, x: [f64; 7], stage: Stage, sw: bool| {
+        let mut f = |_t: f64, x: &[f64; 7]| rhs(&veh, sched, stage, x, sw, s).0;
+        dopri5(&mut f, t0, t1, &x, 1e-11, &atol)
+    };
+    if p.alpha_constraint {
+        x = seg(0.0, t_switch, x, Stage::One, false);
+        x = seg(t_switch, t_stage, x, Stage::One, true);
+    } else {
+        x = seg(0.0, t_stage, x, Stage::One, false);
+    }
+    x[4] -= M_DROPPED_AT_STAGING;
+    let a_f = orbit::target().a;
+    // March in 5 s pieces until a passes a_f, then Newton on the time of the crossing.
+    let mut t = t_stage;
+    loop {
+        let xn = seg(t, t + 5.0, x, Stage::Two, false);
+        if orbit::semi_major_axis(xn[0], xn[2]) >= a_f || t > s.t_max {
+            break;
+        }
+        x = xn;
+        t += 5.0;
+    }
+    let mut h = 0.0;
+    let mut xe = x;
+    for _ in 0..20 {
+        xe = seg(t, t + h, x, Stage::Two, false);
+        let a = orbit::semi_major_axis(xe[0], xe[2]);
+        let d = rhs(&veh, sched, Stage::Two, &xe, false, s).0;
+        // da/dt = 2 a^2 (V V' / mu + r' / r^2)
+        let adot = 2.0 * a * a * (xe[2] * d[2] / crate::model::constants::MU + d[0] / (xe[0] * xe[0]));
+        let step = (a_f - a) / adot;
+        h += step;
+        if step.abs() < 1e-9 {
+            break;
+        }
+    }
+    let el = OrbitElements::from_state(xe[0], xe[2], xe[3]);
+    (t + h, xe[4], el.perigee_alt, el.apogee_alt)
+}
