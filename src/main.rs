@@ -4,6 +4,7 @@ use anyhow::{Context, Result};
 use ascentmc::guidance::inner::Variant;
 use ascentmc::guidance::{build, ScheduleOptions};
 use ascentmc::ocp::{Problem, Reference, SolveSettings};
+use ascentmc::sim::backend::BackendChoice;
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 
@@ -59,9 +60,9 @@ enum Command {
     },
     /// Closed-loop throughput: trajectories per second.
     Bench {
-        /// Backend: cpu (rayon).
-        #[arg(long, default_value = "cpu")]
-        backend: String,
+        /// Backend: auto, gpu or cpu.
+        #[arg(long, value_enum, default_value_t = BackendChoice::Auto)]
+        backend: BackendChoice,
         /// Number of dispersed runs.
         #[arg(long, default_value_t = 2000)]
         runs: usize,
@@ -140,7 +141,7 @@ fn main() -> Result<()> {
         }
         Command::Simulate(a) => simulate(a),
         Command::Paper { json, plots, variant } => paper(json, plots, variant),
-        Command::Bench { backend, runs, json } => bench(&backend, runs, json),
+        Command::Bench { backend, runs, json } => bench(backend, runs, json),
         Command::Adapter => match ascentmc::gpu::GpuContext::new() {
             Ok(ctx) => {
                 println!("{}", ctx.adapter_line());
@@ -318,33 +319,34 @@ fn paper(json: bool, plots: Option<PathBuf>, variant: Variant) -> Result<()> {
     Ok(())
 }
 
-fn bench(backend: &str, runs: usize, json: bool) -> Result<()> {
-    use ascentmc::sim::backend::{Backend, CpuBackend};
+fn bench(choice: BackendChoice, runs: usize, json: bool) -> Result<()> {
     anyhow::ensure!(runs > 0, "--runs must be positive");
-    anyhow::ensure!(backend == "cpu", "backend '{backend}' is not available in this build (cpu only; the GPU engine comes with its issue)");
+    let be = ascentmc::sim::backend::open(choice, &mut |l| eprintln!("{l}"))?;
     let r = Reference::solve(&Problem::default(), &SolveSettings::default()).context("solving the reference trajectory")?;
     let g = build(&r, &ScheduleOptions::default())?;
     let settings = ascentmc::sim::SimSettings::default();
     let params = ascentmc::sim::bench_params(runs);
-    let be = CpuBackend;
+    // Warm-up: a small batch (shader compilation on first dispatch, thread pools).
+    be.run_batch(&g.schedule, &r.problem.vehicle, &params[..runs.min(64)], &settings)?;
     let time = |threads: Option<usize>| -> Result<f64> {
         let t = std::time::Instant::now();
         let res = match threads {
-            Some(n) => rayon::ThreadPoolBuilder::new().num_threads(n).build()?.install(|| be.run_batch(&g.schedule, &r.problem.vehicle, &params, &settings)),
-            None => be.run_batch(&g.schedule, &r.problem.vehicle, &params, &settings),
+            Some(n) => rayon::ThreadPoolBuilder::new().num_threads(n).build()?.install(|| be.run_batch(&g.schedule, &r.problem.vehicle, &params, &settings))?,
+            None => be.run_batch(&g.schedule, &r.problem.vehicle, &params, &settings)?,
         };
         let dt = t.elapsed().as_secs_f64();
         anyhow::ensure!(res.len() == runs, "batch returned {} results", res.len());
         Ok(runs as f64 / dt)
     };
-    let one = time(Some(1))?;
     let all = time(None)?;
+    let is_cpu = be.name() == "cpu";
+    let one = if is_cpu { Some(time(Some(1))?) } else { None };
     let v = serde_json::json!({
-        "backend": be.name(), "adapter": "cpu", "precision": be.mode(), "runs": runs, "dt_s": settings.dt,
+        "backend": if is_cpu { "cpu" } else { "gpu" }, "adapter": be.name(), "precision": be.mode(), "runs": runs, "dt_s": settings.dt,
         "trajectories_per_second": all, "trajectories_per_second_one_core": one, "threads": rayon::current_num_threads(),
     });
     if json { println!("{}", serde_json::to_string_pretty(&v)?); } else {
-        println!("cpu backend, {runs} dispersed closed-loop runs, RK4 dt = {} s: {:.0} trajectories/s on {} threads, {:.0} on one core", settings.dt, all, rayon::current_num_threads(), one);
+        println!("{} ({}), {runs} dispersed closed-loop runs, RK4 dt = {} s: {:.0} trajectories/s{}", be.name(), be.mode(), settings.dt, all, one.map(|o| format!(" ({o:.0} on one core)")).unwrap_or_default());
     }
     Ok(())
 }

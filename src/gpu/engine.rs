@@ -1,0 +1,319 @@
+//! The GPU closed-loop engine (shaders/closed_loop.wgsl): buffers, the pipeline built once,
+//! batching to the adapter's limits, the integration split over several dispatches, readback.
+//!
+//! Buffers are flat arrays of the shader's real type R (f64 or f32); the position of every
+//! quantity in them is defined once, here, and handed to the shader as generated constants.
+
+use super::context::{GpuContext, GpuError};
+use super::prelude;
+use crate::guidance::schedule::{Schedule, FIELDS};
+use crate::model::constants::{ALPHA_SWITCH_FRACTION, M_STAGE_MINUS};
+use crate::model::{orbit, OrbitElements, Stage, Vehicle};
+use crate::sim::{RunParams, RunResult, SimSettings, Status};
+use bytemuck::{Pod, Zeroable};
+use std::fmt::Write;
+use wgpu::util::DeviceExt;
+
+/// How the shader holds its state.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub enum Precision {
+    /// f64 state and arithmetic, f32 transcendentals (adapters with SHADER_F64).
+    F64,
+    /// f32 throughout, state and time in exact deviation form (anchor + deviation).
+    F32Compensated,
+}
+
+impl Precision {
+    pub fn describe(self) -> &'static str {
+        match self {
+            Precision::F64 => "f64 state and arithmetic, f32 transcendentals",
+            Precision::F32Compensated => "f32, state in exact deviation form (anchor + deviation)",
+        }
+    }
+}
+
+/// The shader's uniform `Dispatch` (shaders/closed_loop.wgsl): four u32, 16 bytes.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable, PartialEq)]
+pub struct DispatchGpu {
+    pub count: u32,
+    pub steps: u32,
+    pub first: u32,
+    pub pad: u32,
+}
+
+/// Globals: one batch's settings and nominal vehicle.
+pub const GLOBALS: [&str; 19] = [
+    "G_DT", "G_T_MAX", "G_GIMBAL_LIMIT", "G_SAT_ALLOWANCE", "G_TAU_P", "G_A_F", "G_PITCH_RATE_REF", "G_CL", "G_CD", "G_CM", "G_DENSITY", "G_MOMENT_ARM", "G_TVAC",
+    "G_EV", "G_IYY", "G_SCHED_OFF1", "G_SCHED_N1", "G_SCHED_OFF2", "G_SCHED_N2",
+];
+/// Per-run parameters.
+pub const PARAMS: [&str; 14] = [
+    "P_R0", "P_V0", "P_GAMMA0", "P_THETA0", "P_Q0", "P_M0", "P_IYY_SCALE", "P_CL_SCALE", "P_CD_SCALE", "P_CM_SCALE", "P_DENSITY_SCALE", "P_THRUST_SCALE", "P_EV_SCALE",
+    "P_ALPHA_CONSTRAINT",
+];
+/// Per-run state (x and its compensation are 7 wide).
+pub const STATE: [(&str, usize); 17] = [
+    ("S_X", 7), ("S_C", 7), ("S_T", 1), ("S_TC", 1), ("S_STAGE", 1), ("S_STATUS", 1), ("S_STARTED", 1), ("S_MAX_QBAR", 1), ("S_MAX_ALPHA", 1), ("S_MAX_BETA", 1),
+    ("S_MAX_Q", 1), ("S_ALPHA_STAGE", 1), ("S_Q_STAGE", 1), ("S_T_STAGE", 1), ("S_T_SWITCH", 1), ("S_SAT", 1), ("S_PAD", 1),
+];
+
+fn offset(name: &str) -> usize {
+    let mut o = 0;
+    for (n, w) in STATE {
+        if n == name {
+            return o;
+        }
+        o += w;
+    }
+    panic!("no state field {name}")
+}
+
+/// Number of R values per run in the state buffer.
+pub fn ns() -> usize {
+    STATE.iter().map(|s| s.1).sum()
+}
+
+fn gi(name: &str) -> usize {
+    GLOBALS.iter().position(|n| *n == name).expect("global")
+}
+
+/// The index constants as WGSL.
+pub fn layout_wgsl(precision: Precision) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "alias R = {};", if precision == Precision::F64 { "f64" } else { "f32" });
+    for (i, n) in GLOBALS.iter().enumerate() {
+        let _ = writeln!(s, "const {n} = {i}u;");
+    }
+    for (i, n) in PARAMS.iter().enumerate() {
+        let _ = writeln!(s, "const {n} = {i}u;");
+    }
+    let _ = writeln!(s, "const NP = {}u;", PARAMS.len());
+    for (n, _) in STATE {
+        let _ = writeln!(s, "const {n} = {}u;", offset(n));
+    }
+    let _ = writeln!(s, "const NS = {}u;", ns());
+    let _ = writeln!(s, "const M_DROPPED_AT_STAGING = {:e};", crate::model::constants::M_DROPPED_AT_STAGING);
+    let anchored = precision == Precision::F32Compensated;
+    let _ = writeln!(s, "const ANCHORED = {anchored};");
+    let q: Vec<String> = ANCHOR_QUANTA.iter().map(|e| format!("R({:e})", 2f64.powi(*e))).collect();
+    let _ = writeln!(s, "const QX = array<R, 7>({});", q.join(", "));
+    let _ = writeln!(s, "const QT = R({:e});", 2f64.powi(ANCHOR_QUANTUM_T));
+    s
+}
+
+/// Deviation-form quanta (powers of two) of (r, phi, V, gamma, m, theta, q): each anchor is a
+/// multiple of its quantum and stays below 2^24 quanta (r < 1.6e7 m, V < 8192 m/s,
+/// m < 2.1e6 kg, angles < 2 rad, |q| < 1 rad/s), so every anchor update is exact in f32.
+pub const ANCHOR_QUANTA: [i32; 7] = [0, -23, -11, -22, -3, -22, -24];
+/// Quantum of the time anchor (t < 2048 s).
+pub const ANCHOR_QUANTUM_T: i32 = -13;
+
+/// The full shader source for a precision.
+pub fn shader_source(precision: Precision) -> String {
+    format!("{}\n{}\n{}", prelude::wgsl(), layout_wgsl(precision), include_str!("../../shaders/closed_loop.wgsl"))
+}
+
+/// The engine: a context and a pipeline built once.
+pub struct GpuEngine {
+    pub ctx: GpuContext,
+    pub precision: Precision,
+    pipeline: wgpu::ComputePipeline,
+    /// RK4 steps per dispatch (keeps each dispatch short for desktop watchdogs).
+    pub steps_per_dispatch: u32,
+}
+
+const WORKGROUP: u32 = 64;
+
+impl GpuEngine {
+    /// Build on `ctx`; f64 where the adapter offers it unless ASCENTMC_GPU_PRECISION=f32.
+    pub fn new(ctx: GpuContext) -> Result<Self, GpuError> {
+        let force32 = std::env::var("ASCENTMC_GPU_PRECISION").map(|v| v == "f32").unwrap_or(false);
+        Self::with_precision(ctx, if force32 { Some(Precision::F32Compensated) } else { None })
+    }
+
+    /// Build with a given precision (None: by adapter features). F64 on an adapter without
+    /// SHADER_F64 falls back to F32Compensated.
+    pub fn with_precision(ctx: GpuContext, want: Option<Precision>) -> Result<Self, GpuError> {
+        let precision = match want {
+            Some(Precision::F32Compensated) => Precision::F32Compensated,
+            _ if ctx.shader_f64 => Precision::F64,
+            _ => Precision::F32Compensated,
+        };
+        let module = ctx.device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("closed_loop"),
+            source: wgpu::ShaderSource::Wgsl(shader_source(precision).into()),
+        });
+        let pipeline = ctx.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some("closed_loop"),
+            layout: None,
+            module: &module,
+            entry_point: Some("main"),
+            compilation_options: Default::default(),
+            cache: None,
+        });
+        Ok(GpuEngine { ctx, precision, pipeline, steps_per_dispatch: 400 })
+    }
+
+    /// Open the default adapter and build.
+    pub fn open() -> Result<Self, GpuError> {
+        Self::new(GpuContext::new()?)
+    }
+
+    fn to_bytes(&self, v: &[f64]) -> Vec<u8> {
+        match self.precision {
+            Precision::F64 => bytemuck::cast_slice(v).to_vec(),
+            Precision::F32Compensated => {
+                let f: Vec<f32> = v.iter().map(|x| *x as f32).collect();
+                bytemuck::cast_slice(&f).to_vec()
+            }
+        }
+    }
+
+    fn real_size(&self) -> usize {
+        if self.precision == Precision::F64 { 8 } else { 4 }
+    }
+
+    /// Runs per batch that fit the adapter's storage binding limit and dispatch limit.
+    pub fn max_batch(&self) -> usize {
+        let lim = self.ctx.limits.max_storage_buffer_binding_size as usize;
+        let per_run = ns().max(PARAMS.len()) * self.real_size();
+        let by_mem = (lim / per_run).max(1);
+        let by_groups = self.ctx.limits.max_compute_workgroups_per_dimension as usize * WORKGROUP as usize;
+        by_mem.min(by_groups).min(1 << 20)
+    }
+
+    /// Fly `params` against `schedule`.
+    pub fn run_batch(&self, schedule: &Schedule, nominal: &Vehicle, params: &[RunParams], s: &SimSettings) -> Result<Vec<RunResult>, GpuError> {
+        let mut out = Vec::with_capacity(params.len());
+        for chunk in params.chunks(self.max_batch()) {
+            out.extend(self.run_chunk(schedule, nominal, chunk, s)?);
+        }
+        Ok(out)
+    }
+
+    fn globals(&self, schedule: &Schedule, nominal: &Vehicle, s: &SimSettings) -> (Vec<f64>, Vec<f64>) {
+        let mut sched = Vec::new();
+        let mut g = vec![0.0; GLOBALS.len()];
+        for (k, stage) in [Stage::One, Stage::Two].iter().enumerate() {
+            let st = schedule.stage(*stage).expect("schedule stage");
+            let (off, n) = (sched.len(), st.len());
+            for f in 0..FIELDS.len() {
+                sched.extend_from_slice(&st.columns[f]);
+            }
+            g[gi(if k == 0 { "G_SCHED_OFF1" } else { "G_SCHED_OFF2" })] = off as f64;
+            g[gi(if k == 0 { "G_SCHED_N1" } else { "G_SCHED_N2" })] = n as f64;
+        }
+        g[gi("G_DT")] = s.dt;
+        g[gi("G_T_MAX")] = s.t_max;
+        g[gi("G_GIMBAL_LIMIT")] = s.gimbal_limit;
+        g[gi("G_SAT_ALLOWANCE")] = s.saturation_allowance;
+        g[gi("G_TAU_P")] = schedule.tau_p;
+        g[gi("G_A_F")] = orbit::target().a;
+        g[gi("G_PITCH_RATE_REF")] = if s.law.pitch_rate_reference { 1.0 } else { 0.0 };
+        g[gi("G_CL")] = nominal.cl_scale;
+        g[gi("G_CD")] = nominal.cd_scale;
+        g[gi("G_CM")] = nominal.cm_scale;
+        g[gi("G_DENSITY")] = nominal.density_scale;
+        g[gi("G_MOMENT_ARM")] = nominal.moment_arm;
+        g[gi("G_TVAC")] = nominal.tvac();
+        g[gi("G_EV")] = nominal.exhaust_velocity();
+        g[gi("G_IYY")] = nominal.iyy_scale;
+        (g, sched)
+    }
+
+    fn run_chunk(&self, schedule: &Schedule, nominal: &Vehicle, params: &[RunParams], s: &SimSettings) -> Result<Vec<RunResult>, GpuError> {
+        let dev = &self.ctx.device;
+        let n = params.len();
+        let (g, sched) = self.globals(schedule, nominal, s);
+        let mut pv = Vec::with_capacity(n * PARAMS.len());
+        let nsv = ns();
+        let mut sv = vec![0.0; n * nsv];
+        for (i, p) in params.iter().enumerate() {
+            pv.extend_from_slice(&[
+                p.r0, p.v0, p.gamma0, p.theta0, p.q0, p.m0, p.iyy_scale, p.cl_scale, p.cd_scale, p.cm_scale, p.density_scale, p.thrust_scale, p.exhaust_velocity_scale,
+                if p.alpha_constraint { 1.0 } else { 0.0 },
+            ]);
+            let veh = p.vehicle(nominal);
+            let mdot1 = veh.mass_flow(Stage::One);
+            let b = i * nsv;
+            let x = [p.r0, 0.0, p.v0, p.gamma0, p.m0, p.theta0, p.q0];
+            sv[b + offset("S_X")..b + offset("S_X") + 7].copy_from_slice(&x);
+            sv[b + offset("S_STAGE")] = 1.0;
+            sv[b + offset("S_STATUS")] = -1.0;
+            sv[b + offset("S_T_STAGE")] = (p.m0 - M_STAGE_MINUS) / mdot1;
+            sv[b + offset("S_T_SWITCH")] = ALPHA_SWITCH_FRACTION * (p.m0 - M_STAGE_MINUS) / mdot1;
+        }
+        let storage = |label: &str, data: &[f64], rw: bool| {
+            let usage = if rw { wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC } else { wgpu::BufferUsages::STORAGE };
+            dev.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents: &self.to_bytes(data), usage })
+        };
+        let gbuf = storage("globals", &g, false);
+        let sbuf = storage("schedule", &sched, false);
+        let pbuf = storage("params", &pv, false);
+        let stbuf = storage("state", &sv, true);
+        let disp = DispatchGpu { count: n as u32, steps: self.steps_per_dispatch, first: 0, pad: 0 };
+        let ubuf = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("dispatch"), contents: bytemuck::bytes_of(&disp), usage: wgpu::BufferUsages::UNIFORM });
+        let bind = dev.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("closed_loop"),
+            layout: &self.pipeline.get_bind_group_layout(0),
+            entries: &[
+                wgpu::BindGroupEntry { binding: 0, resource: ubuf.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 1, resource: gbuf.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 2, resource: sbuf.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 3, resource: pbuf.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 4, resource: stbuf.as_entire_binding() },
+            ],
+        });
+        // Enough dispatches for t_max at dt, plus event steps.
+        let steps_needed = (s.t_max / s.dt).ceil() as u32 + 8;
+        let dispatches = steps_needed.div_ceil(self.steps_per_dispatch);
+        let groups = (n as u32).div_ceil(WORKGROUP);
+        // One submission per few dispatches keeps each command buffer short.
+        for batch in 0..dispatches.div_ceil(4) {
+            let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("closed_loop") });
+            {
+                let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("closed_loop"), timestamp_writes: None });
+                pass.set_pipeline(&self.pipeline);
+                pass.set_bind_group(0, &bind, &[]);
+                for _ in 0..4.min(dispatches - 4 * batch) {
+                    pass.dispatch_workgroups(groups, 1, 1);
+                }
+            }
+            self.ctx.queue.submit([enc.finish()]);
+        }
+        let raw = match self.precision {
+            Precision::F64 => self.ctx.read_buffer::<f64>(&stbuf, n * nsv)?,
+            Precision::F32Compensated => self.ctx.read_buffer::<f32>(&stbuf, n * nsv)?.into_iter().map(f64::from).collect(),
+        };
+        Ok((0..n).map(|i| result_from_state(&raw[i * nsv..(i + 1) * nsv])).collect())
+    }
+}
+
+fn result_from_state(st: &[f64]) -> RunResult {
+    let o = |n: &str| st[offset(n)];
+    let xo = offset("S_X");
+    let co = offset("S_C");
+    // The value is anchor + deviation (the deviation is 0 in f64 mode).
+    let x: [f64; 7] = std::array::from_fn(|i| st[xo + i] + st[co + i]);
+    let status = if o("S_STATUS") < 0.0 { Status::TimeLimit } else { Status::from_code(o("S_STATUS") as u32) };
+    let el = OrbitElements::from_state(x[0], x[2], x[3]);
+    RunResult {
+        status,
+        t_f: o("S_T") + o("S_TC"),
+        m_f: x[4],
+        x_f: x,
+        a: el.a,
+        e: el.e,
+        perigee_alt: el.perigee_alt,
+        apogee_alt: el.apogee_alt,
+        max_qbar: o("S_MAX_QBAR"),
+        max_abs_alpha: o("S_MAX_ALPHA"),
+        max_abs_beta: o("S_MAX_BETA"),
+        max_abs_q: o("S_MAX_Q"),
+        alpha_at_staging: o("S_ALPHA_STAGE"),
+        q_at_staging: o("S_Q_STAGE"),
+        t_stage: o("S_T_STAGE"),
+        saturated_time: o("S_SAT"),
+    }
+}
