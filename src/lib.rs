@@ -4,6 +4,7 @@
 //! (equations of motion) -> `ocp` (the reduced optimal ascent) -> `guidance` (gain schedules)
 //! -> `sim` / `gpu` (closed-loop flight) -> `output` and `report`.
 
+pub mod campaign;
 pub mod dynamics;
 pub mod gpu;
 pub mod guidance;

@@ -69,8 +69,43 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Run a dispersion campaign from a spec (dispersions/*.toml).
+    Campaign {
+        /// The campaign spec.
+        spec: PathBuf,
+        /// Override the spec's backend.
+        #[arg(long, value_enum)]
+        backend: Option<BackendChoice>,
+        /// Override the spec's number of runs.
+        #[arg(long)]
+        runs: Option<usize>,
+        /// Output folder (default results/<name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Run only shard I of N (I/N, 0-based): chunk c belongs to shard c mod N.
+        #[arg(long, value_parser = parse_shard)]
+        shard: Option<(usize, usize)>,
+        /// Finish an interrupted campaign in --out (completed parts are kept).
+        #[arg(long)]
+        resume: bool,
+    },
+    /// Statistics and plots from a campaign's Parquet parts.
+    Report {
+        /// The campaign output folder.
+        dir: PathBuf,
+    },
     /// Print the GPU adapter wgpu finds (or why none).
     Adapter,
+}
+
+fn parse_shard(s: &str) -> std::result::Result<(usize, usize), String> {
+    let (i, n) = s.split_once('/').ok_or_else(|| format!("--shard wants I/N, got '{s}'"))?;
+    let i: usize = i.trim().parse().map_err(|_| format!("--shard: '{i}' is not a number"))?;
+    let n: usize = n.trim().parse().map_err(|_| format!("--shard: '{n}' is not a number"))?;
+    if n == 0 || i >= n {
+        return Err(format!("--shard {i}/{n}: need 0 <= I < N"));
+    }
+    Ok((i, n))
 }
 
 #[derive(clap::Args)]
@@ -133,7 +168,14 @@ struct SimulateArgs {
     json: bool,
 }
 
-fn main() -> Result<()> {
+fn main() {
+    if let Err(e) = run() {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+fn run() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
         Command::Reference { out, dt, arcs1, arcs2, variant, iyy_scale, no_plots, json } => {
@@ -142,6 +184,32 @@ fn main() -> Result<()> {
         Command::Simulate(a) => simulate(a),
         Command::Paper { json, plots, variant } => paper(json, plots, variant),
         Command::Bench { backend, runs, json } => bench(backend, runs, json),
+        Command::Campaign { spec, backend, runs, out, shard, resume } => {
+            let opts = ascentmc::campaign::CampaignOptions { backend, runs, out, shard, resume, progress: true, ..Default::default() };
+            let o = ascentmc::campaign::run(&spec, &opts)?;
+            println!(
+                "campaign {}: {} chunks run, {} already there, on {} in {:.1} s{}",
+                o.out.display(),
+                o.chunks_run,
+                o.chunks_skipped,
+                o.backend,
+                o.seconds,
+                if o.complete { format!("; report: {}/report.md", o.out.display()) } else { " (incomplete: --resume to finish)".to_string() }
+            );
+            if o.complete {
+                if let Ok(md) = std::fs::read_to_string(o.out.join("report.md")) {
+                    for l in md.lines().take(14) {
+                        println!("  {l}");
+                    }
+                }
+            }
+            Ok(())
+        }
+        Command::Report { dir } => {
+            ascentmc::report::campaign::write_report(&dir).map_err(anyhow::Error::msg)?;
+            println!("wrote {}/report.md and summary.json", dir.display());
+            Ok(())
+        }
         Command::Adapter => match ascentmc::gpu::GpuContext::new() {
             Ok(ctx) => {
                 println!("{}", ctx.adapter_line());

@@ -74,3 +74,121 @@ pub fn line_plot(path: &Path, title: &str, x_label: &str, y_label: &str, series:
     root.present().map_err(|x| e(&x))?;
     Ok(())
 }
+
+fn bounds(xs: &[f64]) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for &x in xs.iter().filter(|x| x.is_finite()) {
+        lo = lo.min(x);
+        hi = hi.max(x);
+    }
+    if !(lo < hi) {
+        (lo - 0.5, hi + 0.5)
+    } else {
+        let p = 0.05 * (hi - lo);
+        (lo - p, hi + p)
+    }
+}
+
+/// Scatter of (x, y) with the 1-, 2- and 3-sigma ellipses of their covariance.
+pub fn scatter_with_ellipses(path: &Path, title: &str, xl: &str, yl: &str, pts: &[(f64, f64)]) -> Result<(), String> {
+    let e = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
+    let n = pts.len().max(1) as f64;
+    let (mx, my) = (pts.iter().map(|p| p.0).sum::<f64>() / n, pts.iter().map(|p| p.1).sum::<f64>() / n);
+    let (mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0);
+    for p in pts {
+        sxx += (p.0 - mx).powi(2) / n;
+        syy += (p.1 - my).powi(2) / n;
+        sxy += (p.0 - mx) * (p.1 - my) / n;
+    }
+    // Eigen-decomposition of the 2x2 covariance.
+    let tr = sxx + syy;
+    let det = sxx * syy - sxy * sxy;
+    let disc = (tr * tr / 4.0 - det).max(0.0).sqrt();
+    let (l1, l2) = (tr / 2.0 + disc, (tr / 2.0 - disc).max(0.0));
+    let ang = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+    let ellipse = |k: f64| -> Vec<(f64, f64)> {
+        (0..=120)
+            .map(|i| {
+                let t = i as f64 / 120.0 * std::f64::consts::TAU;
+                let (a, b) = (k * l1.sqrt() * t.cos(), k * l2.sqrt() * t.sin());
+                (mx + a * ang.cos() - b * ang.sin(), my + a * ang.sin() + b * ang.cos())
+            })
+            .collect()
+    };
+    let mut xs: Vec<f64> = pts.iter().map(|p| p.0).collect();
+    let mut ys: Vec<f64> = pts.iter().map(|p| p.1).collect();
+    for p in ellipse(3.0) {
+        xs.push(p.0);
+        ys.push(p.1);
+    }
+    let (x0, x1) = bounds(&xs);
+    let (y0, y1) = bounds(&ys);
+    let root = SVGBackend::new(path, (800, 650)).into_drawing_area();
+    root.fill(&WHITE).map_err(|x| e(&x))?;
+    let mut chart = ChartBuilder::on(&root).caption(title, ("sans-serif", 20)).margin(12).x_label_area_size(40).y_label_area_size(70).build_cartesian_2d(x0..x1, y0..y1).map_err(|x| e(&x))?;
+    chart.configure_mesh().x_desc(xl).y_desc(yl).draw().map_err(|x| e(&x))?;
+    chart.draw_series(pts.iter().map(|p| Circle::new(*p, 2, COLORS[0].mix(0.5).filled()))).map_err(|x| e(&x))?;
+    for (k, c) in [(1.0, COLORS[2]), (2.0, COLORS[4]), (3.0, COLORS[1])] {
+        chart
+            .draw_series(LineSeries::new(ellipse(k), c.stroke_width(2)))
+            .map_err(|x| e(&x))?
+            .label(format!("{k:.0} sigma"))
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+    }
+    chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(|x| e(&x))?;
+    root.present().map_err(|x| e(&x))
+}
+
+/// Histogram of `xs` with `bins` bins.
+pub fn histogram(path: &Path, title: &str, xl: &str, xs: &[f64], bins: usize) -> Result<(), String> {
+    let e = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
+    let v: Vec<f64> = xs.iter().copied().filter(|x| x.is_finite()).collect();
+    let (lo, hi) = bounds(&v);
+    let w = (hi - lo) / bins as f64;
+    let mut counts = vec![0usize; bins];
+    for x in &v {
+        counts[(((x - lo) / w) as usize).min(bins - 1)] += 1;
+    }
+    let top = *counts.iter().max().unwrap_or(&1) as f64 * 1.08;
+    let root = SVGBackend::new(path, (800, 500)).into_drawing_area();
+    root.fill(&WHITE).map_err(|x| e(&x))?;
+    let mut chart = ChartBuilder::on(&root).caption(title, ("sans-serif", 20)).margin(12).x_label_area_size(40).y_label_area_size(60).build_cartesian_2d(lo..hi, 0.0..top.max(1.0)).map_err(|x| e(&x))?;
+    chart.configure_mesh().x_desc(xl).y_desc("runs").draw().map_err(|x| e(&x))?;
+    chart
+        .draw_series(counts.iter().enumerate().map(|(i, c)| Rectangle::new([(lo + i as f64 * w, 0.0), (lo + (i + 1) as f64 * w, *c as f64)], COLORS[0].mix(0.7).filled())))
+        .map_err(|x| e(&x))?;
+    root.present().map_err(|x| e(&x))
+}
+
+/// Horizontal bars of (label, value) (e.g. rank correlations), values in [-1, 1].
+pub fn bars(path: &Path, title: &str, xl: &str, items: &[(String, f64)]) -> Result<(), String> {
+    let e = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
+    let n = items.len().max(1) as i32;
+    let root = SVGBackend::new(path, (800, 120 + 40 * n as u32)).into_drawing_area();
+    root.fill(&WHITE).map_err(|x| e(&x))?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(200)
+        .build_cartesian_2d(-1.0..1.0, (0..n).into_segmented())
+        .map_err(|x| e(&x))?;
+    let labels: Vec<String> = items.iter().map(|i| i.0.clone()).collect();
+    chart
+        .configure_mesh()
+        .x_desc(xl)
+        .y_labels(n as usize)
+        .y_label_formatter(&|y| match y {
+            SegmentValue::CenterOf(i) | SegmentValue::Exact(i) => labels.get(*i as usize).cloned().unwrap_or_default(),
+            SegmentValue::Last => String::new(),
+        })
+        .draw()
+        .map_err(|x| e(&x))?;
+    chart
+        .draw_series(items.iter().enumerate().map(|(i, (_, v))| {
+            let i = i as i32;
+            Rectangle::new([(0.0, SegmentValue::Exact(i)), (*v, SegmentValue::Exact(i + 1))], if *v >= 0.0 { COLORS[0].filled() } else { COLORS[1].filled() })
+        }))
+        .map_err(|x| e(&x))?;
+    root.present().map_err(|x| e(&x))
+}

@@ -1,0 +1,180 @@
+//! Sampling: run i of a campaign gets its parameters from (seed, i) alone (and, for Latin
+//! hypercube, the number of runs), on any backend and any shard: every draw is a counter-based
+//! hash of (seed, run, parameter, draw), never a shared generator's state.
+
+use super::spec::{Dist, Sampling, Spec, PARAMETERS};
+use crate::model::constants::RE;
+use crate::sim::RunParams;
+
+/// SplitMix64 finaliser: a bijective 64-bit mix.
+fn mix(mut z: u64) -> u64 {
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58476d1ce4e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d049bb133111eb);
+    z ^ (z >> 31)
+}
+
+/// A uniform in (0, 1) from (seed, run, parameter, draw), 53 bits.
+pub fn uniform(seed: u64, run: u64, param: u64, draw: u64) -> f64 {
+    let h = mix(mix(mix(mix(seed ^ 0x9e3779b97f4a7c15).wrapping_add(run)).wrapping_add(param.wrapping_mul(0x632be59bd9b4e019))).wrapping_add(draw));
+    ((h >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+}
+
+/// Standard normal CDF.
+pub fn norm_cdf(x: f64) -> f64 {
+    0.5 * libm::erfc(-x / std::f64::consts::SQRT_2)
+}
+
+/// Inverse standard normal CDF: Acklam's rational approximation refined by one Halley step
+/// on erfc (relative error ~1e-15).
+pub fn norm_inv(p: f64) -> f64 {
+    let a = [-3.969683028665376e1, 2.209460984245205e2, -2.759285104469687e2, 1.383577518672690e2, -3.066479806614716e1, 2.506628277459239];
+    let b = [-5.447609879822406e1, 1.615858368580409e2, -1.556989798598866e2, 6.680131188771972e1, -1.328068155288572e1];
+    let c = [-7.784894002430293e-3, -3.223964580411365e-1, -2.400758277161838, -2.549732539343734, 4.374664141464968, 2.938163982698783];
+    let d = [7.784695709041462e-3, 3.224671290700398e-1, 2.445134137142996, 3.754408661907416];
+    let p = p.clamp(1e-300, 1.0 - 1e-16);
+    let x = if p < 0.02425 {
+        let q = (-2.0 * p.ln()).sqrt();
+        (((((c[0] * q + c[1]) * q + c[2]) * q + c[3]) * q + c[4]) * q + c[5]) / ((((d[0] * q + d[1]) * q + d[2]) * q + d[3]) * q + 1.0)
+    } else if p <= 1.0 - 0.02425 {
+        let q = p - 0.5;
+        let r = q * q;
+        (((((a[0] * r + a[1]) * r + a[2]) * r + a[3]) * r + a[4]) * r + a[5]) * q / (((((b[0] * r + b[1]) * r + b[2]) * r + b[3]) * r + b[4]) * r + 1.0)
+    } else {
+        let q = (-2.0 * (1.0 - p).ln()).sqrt();
+        -(((((c[0] * q + c[1]) * q + c[2]) * q + c[3]) * q + c[4]) * q + c[5]) / ((((d[0] * q + d[1]) * q + d[2]) * q + d[3]) * q + 1.0)
+    };
+    let e = norm_cdf(x) - p;
+    let u = e * (2.0 * std::f64::consts::PI).sqrt() * (x * x / 2.0).exp();
+    x - u / (1.0 + x * u / 2.0)
+}
+
+/// A bijection of [0, n) keyed by (seed, param): a 4-round Feistel network on the enclosing
+/// power of four, cycle-walked into range (Latin hypercube strata without shared state).
+fn permute(i: u64, n: u64, seed: u64, param: u64) -> u64 {
+    let bits = (64 - (n.max(2) - 1).leading_zeros()).div_ceil(2).max(1);
+    let mask = (1u64 << bits) - 1;
+    let mut x = i;
+    loop {
+        let (mut l, mut r) = (x >> bits, x & mask);
+        for round in 0..4u64 {
+            let f = mix(r ^ mix(seed ^ param.wrapping_mul(0x9e37) ^ round.wrapping_mul(0x51ed27))) & mask;
+            let nl = r;
+            r = l ^ f;
+            l = nl;
+        }
+        x = (l << bits) | r;
+        if x < n {
+            return x;
+        }
+    }
+}
+
+/// The uniform that drives parameter j of run i under the spec's design (first draw).
+fn design_uniform(spec: &Spec, i: u64, j: u64) -> f64 {
+    match spec.sampling {
+        Sampling::Mc => uniform(spec.seed, i, j, 0),
+        Sampling::Lhs => {
+            let n = spec.runs as u64;
+            (permute(i, n, spec.seed, j) as f64 + uniform(spec.seed, i, j, 0)) / n as f64
+        }
+        Sampling::Sobol => {
+            let u = sobol_burley::sample(i as u32, j as u32, spec.seed as u32) as f64;
+            u.clamp(2f64.powi(-25), 1.0 - 2f64.powi(-25))
+        }
+    }
+}
+
+/// Deviation of parameter j for run i.
+fn deviation(spec: &Spec, i: u64, j: u64, d: &Dist) -> f64 {
+    let u = design_uniform(spec, i, j);
+    match *d {
+        Dist::Fixed { value } => value,
+        Dist::Uniform { lo, hi } => lo + u * (hi - lo),
+        Dist::Normal { sigma } => sigma * norm_inv(u),
+        Dist::TruncatedNormal { sigma, lo, hi } => match spec.sampling {
+            // Monte Carlo: redraw, never clamp.
+            Sampling::Mc => {
+                let mut k = 0;
+                loop {
+                    let x = sigma * norm_inv(if k == 0 { u } else { uniform(spec.seed, i, j, k) });
+                    if (lo..=hi).contains(&x) {
+                        return x;
+                    }
+                    k += 1;
+                }
+            }
+            // Stratified designs keep their strata: the truncated distribution's inverse CDF.
+            _ => {
+                let (a, b) = (norm_cdf(lo / sigma), norm_cdf(hi / sigma));
+                (sigma * norm_inv(a + u * (b - a))).clamp(lo, hi)
+            }
+        },
+    }
+}
+
+/// The deviations of run i, in PARAMETERS order (0 where not dispersed).
+pub fn deviations(spec: &Spec, i: usize) -> [f64; PARAMETERS.len()] {
+    if !spec.cases.is_empty() {
+        let c = &spec.cases[i];
+        return std::array::from_fn(|j| c.values.get(PARAMETERS[j].0).copied().unwrap_or(0.0));
+    }
+    std::array::from_fn(|j| match spec.dispersions.get(PARAMETERS[j].0) {
+        Some(d) => deviation(spec, i as u64, j as u64, d),
+        None => 0.0,
+    })
+}
+
+/// RunParams from deviations (see PARAMETERS for each one's meaning).
+pub fn run_params(spec: &Spec, dev: &[f64; PARAMETERS.len()]) -> RunParams {
+    let b = RunParams::default();
+    let mut p = b;
+    p.r0 = RE + (b.r0 - RE) + dev[0];
+    p.v0 = b.v0 + dev[1];
+    p.gamma0 = b.gamma0 + dev[2].to_radians();
+    p.theta0 = p.gamma0 + dev[3].to_radians();
+    p.q0 = -p.v0 * p.gamma0.cos() / p.r0 + dev[4].to_radians();
+    p.m0 = b.m0 + dev[5];
+    p.iyy_scale = 1.0 + dev[6];
+    let aero = 1.0 + dev[10];
+    p.cl_scale = (1.0 + dev[7]) * aero;
+    p.cd_scale = (1.0 + dev[8]) * aero;
+    p.cm_scale = (1.0 + dev[9]) * aero;
+    p.density_scale = 1.0 + dev[11];
+    p.thrust_scale = 1.0 + dev[12];
+    p.exhaust_velocity_scale = 1.0 + dev[13];
+    p.alpha_constraint = spec.alpha_constraint;
+    p
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn inverse_normal_inverts_the_cdf() {
+        for k in 1..1000 {
+            let p = k as f64 / 1000.0;
+            assert!((norm_cdf(norm_inv(p)) - p).abs() < 1e-14, "p = {p}");
+        }
+        assert!((norm_inv(0.97725) - 2.0).abs() < 1e-4);
+    }
+
+    #[test]
+    fn permutation_is_a_bijection() {
+        for n in [1u64, 2, 7, 100, 1000, 4096] {
+            let mut seen = vec![false; n as usize];
+            for i in 0..n {
+                let j = permute(i, n, 42, 3) as usize;
+                assert!(!seen[j]);
+                seen[j] = true;
+            }
+        }
+    }
+
+    #[test]
+    fn uniforms_are_uniform_enough() {
+        let n = 100_000;
+        let mean: f64 = (0..n).map(|i| uniform(7, i, 0, 0)).sum::<f64>() / n as f64;
+        assert!((mean - 0.5).abs() < 0.005, "{mean}");
+    }
+}

@@ -1,0 +1,289 @@
+//! Campaign specs (dispersions/*.toml): parsing and validation. Every error names the file,
+//! the line and column, and the field.
+
+use crate::guidance::inner::Variant;
+use crate::sim::backend::BackendChoice;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::Path;
+use toml::Spanned;
+
+/// Every parameter a campaign can disperse, in a fixed order (the order fixes the random
+/// stream / Sobol dimension of each, so adding a parameter never reshuffles the others).
+/// (name, unit, meaning).
+pub const PARAMETERS: [(&str, &str, &str); 14] = [
+    ("h0_m", "m", "initial altitude above Re, added to the paper's 893 m"),
+    ("v0_mps", "m/s", "initial speed, added to 118.63 m/s"),
+    ("gamma0_deg", "deg", "initial flight-path angle, added to 78 deg"),
+    ("theta0_deg", "deg", "initial angle of attack: theta0 = gamma0 + value (0 = the paper's alpha0)"),
+    ("q0_degps", "deg/s", "initial pitch rate, added to -V0 cos(gamma0)/r0 (MODEL.md R8)"),
+    ("m0_kg", "kg", "initial mass, added to 1 569 340.69 kg"),
+    ("iyy_scale", "-", "pitch inertia of the true vehicle: Iyy x (1 + value)"),
+    ("cl_scale", "-", "C_L x (1 + value)"),
+    ("cd_scale", "-", "C_D x (1 + value)"),
+    ("cm_scale", "-", "C_M x (1 + value)"),
+    ("aero_scale", "-", "C_L, C_D and C_M together x (1 + value) (tied, on top of the three above)"),
+    ("density_scale", "-", "atmospheric density x (1 + value)"),
+    ("thrust_scale", "-", "vacuum thrust x (1 + value), mass flow follows"),
+    ("exhaust_velocity_scale", "-", "exhaust velocity x (1 + value)"),
+];
+
+/// A parameter's distribution (of its deviation from nominal).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "dist", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Dist {
+    Normal { sigma: f64 },
+    /// Normal, redrawn (not clamped) until inside [lo, hi].
+    TruncatedNormal { sigma: f64, lo: f64, hi: f64 },
+    Uniform { lo: f64, hi: f64 },
+    Fixed { value: f64 },
+}
+
+/// Sampling design.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Sampling {
+    /// Independent pseudo-random draws.
+    #[default]
+    Mc,
+    /// Latin hypercube (stratified in every parameter; depends on `runs`).
+    Lhs,
+    /// Owen-scrambled Sobol (wants a power of two runs, at most 65 536).
+    Sobol,
+}
+
+/// Success criteria on the terminal orbit.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Success {
+    /// Allowed |perigee - 148.164 km| \[km\].
+    pub perigee_tol_km: f64,
+    /// Allowed |apogee - 277.813 km| \[km\].
+    pub apogee_tol_km: f64,
+}
+
+impl Default for Success {
+    fn default() -> Self {
+        Success { perigee_tol_km: 2.0, apogee_tol_km: 2.0 }
+    }
+}
+
+/// A sweep over the true vehicle's pitch inertia (epsilon ~ sqrt(Iyy)); the inner gains are
+/// rebuilt for each point, as in the paper's Table 7.4.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Sweep {
+    pub iyy_scale: Vec<f64>,
+}
+
+/// The file as written (spans kept for validation messages).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSpec {
+    name: Spanned<String>,
+    #[serde(default)]
+    description: String,
+    runs: Spanned<i64>,
+    #[serde(default)]
+    seed: u64,
+    #[serde(default)]
+    sampling: Sampling,
+    #[serde(default)]
+    backend: BackendChoice,
+    #[serde(default)]
+    alpha_constraint: bool,
+    #[serde(default)]
+    pitch_rate_reference: bool,
+    #[serde(default)]
+    variant: Variant,
+    #[serde(default)]
+    chunk: Option<Spanned<i64>>,
+    #[serde(default)]
+    success: Option<Spanned<Success>>,
+    #[serde(default)]
+    dispersions: BTreeMap<Spanned<String>, Spanned<Dist>>,
+    #[serde(default)]
+    sweep: Option<Spanned<Sweep>>,
+    #[serde(default)]
+    case: Vec<Spanned<BTreeMap<Spanned<String>, Spanned<toml::Value>>>>,
+}
+
+/// A fixed case: a name and parameter deviations.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Case {
+    pub name: String,
+    pub values: BTreeMap<String, f64>,
+}
+
+/// A validated spec.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Spec {
+    pub name: String,
+    pub description: String,
+    pub runs: usize,
+    pub seed: u64,
+    pub sampling: Sampling,
+    pub backend: BackendChoice,
+    pub alpha_constraint: bool,
+    pub pitch_rate_reference: bool,
+    pub variant: Variant,
+    pub chunk: usize,
+    pub success: Success,
+    pub dispersions: BTreeMap<String, Dist>,
+    pub sweep: Option<Sweep>,
+    pub cases: Vec<Case>,
+    /// The file's text, kept for provenance.
+    #[serde(skip)]
+    pub text: String,
+}
+
+/// A spec that could not be used: where and why.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{file}:{line}:{column}: {field}: {message}")]
+pub struct SpecError {
+    pub file: String,
+    pub line: usize,
+    pub column: usize,
+    pub field: String,
+    pub message: String,
+}
+
+fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let col = before.len() - before.rfind('\n').map(|i| i + 1).unwrap_or(0) + 1;
+    (line, col)
+}
+
+impl Spec {
+    /// Read and validate a spec file.
+    pub fn load(path: &Path) -> Result<Spec, SpecError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| SpecError { file: file.clone(), line: 0, column: 0, field: "(file)".into(), message: e.to_string() })?;
+        Spec::parse(&text, &file)
+    }
+
+    /// Parse and validate spec text; `file` names it in errors.
+    pub fn parse(text: &str, file: &str) -> Result<Spec, SpecError> {
+        let err = |span: std::ops::Range<usize>, field: &str, message: String| {
+            let (line, column) = line_col(text, span.start);
+            SpecError { file: file.to_string(), line, column, field: field.to_string(), message }
+        };
+        let raw: RawSpec = toml::from_str(text).map_err(|e| {
+            let span = e.span().unwrap_or(0..0);
+            let msg = e.message().to_string();
+            // Name the field: the key on the error's line, if any.
+            let (line, _) = line_col(text, span.start);
+            let field = text.lines().nth(line.saturating_sub(1)).and_then(|l| l.split('=').next()).map(|k| k.trim().trim_matches(|c| c == '[' || c == ']').to_string()).unwrap_or_default();
+            err(span, if field.is_empty() { "(spec)" } else { &field }, msg)
+        })?;
+        if raw.name.get_ref().trim().is_empty() {
+            return Err(err(raw.name.span(), "name", "must not be empty".into()));
+        }
+        if !raw.name.get_ref().chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
+            return Err(err(raw.name.span(), "name", "use letters, digits, '_' and '-' only (it names the output folder)".into()));
+        }
+        let mut cases = Vec::new();
+        for c in &raw.case {
+            let mut name = None;
+            let mut values = BTreeMap::new();
+            for (k, v) in c.get_ref() {
+                if k.get_ref() == "name" {
+                    name = Some(v.get_ref().as_str().ok_or_else(|| err(v.span(), "case.name", "must be a string".into()))?.to_string());
+                    continue;
+                }
+                if !PARAMETERS.iter().any(|p| p.0 == k.get_ref()) {
+                    return Err(err(k.span(), &format!("case.{}", k.get_ref()), format!("unknown parameter; known: {}", names())));
+                }
+                let x = match v.get_ref() {
+                    toml::Value::Float(f) => *f,
+                    toml::Value::Integer(i) => *i as f64,
+                    _ => return Err(err(v.span(), &format!("case.{}", k.get_ref()), "must be a number".into())),
+                };
+                if !x.is_finite() {
+                    return Err(err(v.span(), &format!("case.{}", k.get_ref()), "must be finite".into()));
+                }
+                values.insert(k.get_ref().clone(), x);
+            }
+            let name = name.ok_or_else(|| err(c.span(), "case", "every [[case]] needs a name".into()))?;
+            cases.push(Case { name, values });
+        }
+        let runs = *raw.runs.get_ref();
+        if runs <= 0 {
+            return Err(err(raw.runs.span(), "runs", format!("must be positive, got {runs}")));
+        }
+        if !cases.is_empty() && runs as usize != cases.len() {
+            return Err(err(raw.runs.span(), "runs", format!("the spec lists {} [[case]] tables; runs must equal that", cases.len())));
+        }
+        if raw.sampling == Sampling::Sobol && runs > 65_536 {
+            return Err(err(raw.runs.span(), "runs", format!("Sobol sampling supports at most 65 536 runs, got {runs}")));
+        }
+        let chunk = match &raw.chunk {
+            Some(c) if *c.get_ref() <= 0 => return Err(err(c.span(), "chunk", format!("must be positive, got {}", c.get_ref()))),
+            Some(c) => *c.get_ref() as usize,
+            None => 1000,
+        };
+        let success = match &raw.success {
+            Some(s) => {
+                let v = *s.get_ref();
+                if !(v.perigee_tol_km > 0.0 && v.apogee_tol_km > 0.0) {
+                    return Err(err(s.span(), "success", "tolerances must be positive".into()));
+                }
+                v
+            }
+            None => Success::default(),
+        };
+        let mut dispersions = BTreeMap::new();
+        for (k, v) in &raw.dispersions {
+            let key = k.get_ref();
+            if !PARAMETERS.iter().any(|p| p.0 == key) {
+                return Err(err(k.span(), &format!("dispersions.{key}"), format!("unknown parameter; known: {}", names())));
+            }
+            let d = *v.get_ref();
+            let field = format!("dispersions.{key}");
+            let bad = |m: String| Err(err(v.span(), &field, m));
+            match d {
+                Dist::Normal { sigma } if !(sigma >= 0.0 && sigma.is_finite()) => return bad(format!("sigma must be >= 0, got {sigma}")),
+                Dist::TruncatedNormal { sigma, .. } if !(sigma > 0.0 && sigma.is_finite()) => return bad(format!("sigma must be > 0, got {sigma}")),
+                Dist::TruncatedNormal { lo, hi, .. } | Dist::Uniform { lo, hi } if !(lo < hi) => return bad(format!("lo must be < hi, got lo = {lo}, hi = {hi}")),
+                Dist::TruncatedNormal { sigma, lo, hi } if libm::erfc(-hi / (sigma * 2f64.sqrt())) - libm::erfc(-lo / (sigma * 2f64.sqrt())) < 1e-9 => {
+                    return bad(format!("[lo, hi] = [{lo}, {hi}] holds almost none of a normal of sigma {sigma}"))
+                }
+                Dist::Fixed { value } if !value.is_finite() => return bad("value must be finite".into()),
+                _ => {}
+            }
+            dispersions.insert(key.clone(), d);
+        }
+        let sweep = match &raw.sweep {
+            Some(s) => {
+                let v = s.get_ref();
+                if v.iyy_scale.is_empty() || v.iyy_scale.iter().any(|x| !(*x > 0.0 && x.is_finite())) {
+                    return Err(err(s.span(), "sweep.iyy_scale", "needs one or more positive scales".into()));
+                }
+                Some(v.clone())
+            }
+            None => None,
+        };
+        Ok(Spec {
+            name: raw.name.get_ref().clone(),
+            description: raw.description,
+            runs: runs as usize,
+            seed: raw.seed,
+            sampling: raw.sampling,
+            backend: raw.backend,
+            alpha_constraint: raw.alpha_constraint,
+            pitch_rate_reference: raw.pitch_rate_reference,
+            variant: raw.variant,
+            chunk,
+            success,
+            dispersions,
+            sweep,
+            cases,
+            text: text.to_string(),
+        })
+    }
+}
+
+fn names() -> String {
+    PARAMETERS.iter().map(|p| p.0).collect::<Vec<_>>().join(", ")
+}
