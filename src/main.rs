@@ -155,6 +155,9 @@ struct SimulateArgs {
     /// Track the reference's pitch rate instead of q_ref = 0 (beyond the paper).
     #[arg(long)]
     pitch_rate_reference: bool,
+    /// Diagnostic: fly without the neighboring-optimal (outer-loop) corrections.
+    #[arg(long)]
+    no_outer_loop: bool,
     /// RK4 step [s].
     #[arg(long, default_value_t = ascentmc::sim::SimSettings::default().dt)]
     dt: f64,
@@ -340,6 +343,7 @@ fn simulate(a: SimulateArgs) -> Result<()> {
     p.alpha_constraint = a.alpha_constraint;
     let mut s = SimSettings { dt: a.dt, ..SimSettings::default() };
     s.law.pitch_rate_reference = a.pitch_rate_reference;
+    s.law.no_outer_loop = a.no_outer_loop;
     let r = Reference::solve(&Problem::default(), &SolveSettings::default()).context("solving the reference trajectory")?;
     let g = build(&r, &ScheduleOptions { variant: a.variant, iyy_scale: a.gains_iyy_scale, ..ScheduleOptions::default() }).context("building the gain schedule")?;
     let mut hist = Vec::new();

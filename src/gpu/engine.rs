@@ -185,6 +185,9 @@ impl GpuEngine {
 
     /// Fly `params` against `schedule`.
     pub fn run_batch(&self, schedule: &Schedule, nominal: &Vehicle, params: &[RunParams], s: &SimSettings) -> Result<Vec<RunResult>, GpuError> {
+        if s.law.no_outer_loop {
+            return Err(GpuError::Readback("the no-outer-loop diagnostic runs on the CPU only".into()));
+        }
         let mut out = Vec::with_capacity(params.len());
         for chunk in params.chunks(self.max_batch()) {
             out.extend(self.run_chunk(schedule, nominal, chunk, s)?);

@@ -17,6 +17,10 @@ use crate::model::Stage;
 pub struct LawOptions {
     /// Track the reference's pitch rate instead of q_ref = 0 (beyond the paper).
     pub pitch_rate_reference: bool,
+    /// Diagnostic (CPU only, `ascentmc simulate --no-outer-loop`): fly without the six
+    /// neighboring-optimal corrections, to show what the outer loop does.
+    #[serde(default)]
+    pub no_outer_loop: bool,
 }
 
 /// The gimbal command and its parts at one state.
@@ -31,7 +35,7 @@ pub struct Command {
 pub fn command(schedule: &Schedule, stage: Stage, x: &[f64; 7], alpha_switch: bool, opts: &LawOptions) -> Command {
     let (r, v, gamma, m, theta, q) = (x[0], x[2], x[3], x[4], x[5], x[6]);
     let s = schedule.at(stage, m);
-    let (dr, dv, dg) = (r - s.r, v - s.v, gamma - s.gamma);
+    let (dr, dv, dg) = if opts.no_outer_loop { (0.0, 0.0, 0.0) } else { (r - s.r, v - s.v, gamma - s.gamma) };
     let theta_cmd = if alpha_switch { gamma } else { s.theta + s.k_thetar * dr + s.k_thetav * dv + s.k_thetagamma * dg };
     let q_ref = if opts.pitch_rate_reference { s.q_ref } else { 0.0 };
     let beta = s.beta + s.k_br * dr + s.k_bv * dv + s.k_bgamma * dg + s.k_btheta * (theta - theta_cmd) + s.k_bq * schedule.tau_p * (q - q_ref);
