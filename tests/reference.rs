@@ -125,3 +125,13 @@ fn warm_and_cold_solves_find_the_same_optimum() {
     let (a, b) = (warm.summary().m_f_kg, cold.summary().m_f_kg);
     assert!((a - b).abs() < 1e-6, "warm {a} vs cold {b}");
 }
+
+#[test]
+fn an_impossible_problem_fails_with_the_stage_named_not_a_panic() {
+    // A third of the thrust cannot lift the vehicle to the orbit.
+    let mut p = Problem::default();
+    p.vehicle.thrust_scale = 0.3;
+    let err = Reference::solve(&p, &SolveSettings::default()).expect_err("no orbit is reachable").to_string();
+    println!("impossible problem: {err}");
+    assert!(err.contains("guess") || err.contains("shooting") || err.contains("continuation"), "{err}");
+}
