@@ -178,29 +178,6 @@ impl Table {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_table_round_trips_bit_exactly() {
-        let mut t = Table::default();
-        t.push_f64("x", vec![0.1, 1.0 / 3.0, f64::MIN_POSITIVE, -2.5e300]);
-        t.push("n", Column::I64(vec![1, -2, 3, 4]));
-        t.push("s", Column::Str(vec!["ok".into(), "crashed".into(), "".into(), "é".into()]));
-        t.meta("spec", "name = \"x\"");
-        let dir = std::env::temp_dir().join(format!("ascentmc-out-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join("t.parquet");
-        t.write_parquet(&path).unwrap();
-        let back = Table::read_parquet(&path).unwrap();
-        assert_eq!(back.columns, t.columns);
-        assert_eq!(back.meta_value("spec"), Some("name = \"x\""));
-        assert!(!path.with_extension("parquet.tmp").exists());
-        std::fs::remove_dir_all(&dir).ok();
-    }
-}
-
 /// The time history of one closed-loop run as a table (`ascentmc simulate --history`).
 pub fn history_table(h: &[crate::sim::HistoryRow], p: &crate::sim::RunParams, s: &crate::sim::SimSettings) -> Table {
     use crate::model::constants::RE;
@@ -228,3 +205,27 @@ pub fn history_table(h: &[crate::sim::HistoryRow], p: &crate::sim::RunParams, s:
     t.meta("ascentmc_version", env!("CARGO_PKG_VERSION"));
     t
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_table_round_trips_bit_exactly() {
+        let mut t = Table::default();
+        t.push_f64("x", vec![0.1, 1.0 / 3.0, f64::MIN_POSITIVE, -2.5e300]);
+        t.push("n", Column::I64(vec![1, -2, 3, 4]));
+        t.push("s", Column::Str(vec!["ok".into(), "crashed".into(), "".into(), "é".into()]));
+        t.meta("spec", "name = \"x\"");
+        let dir = std::env::temp_dir().join(format!("ascentmc-out-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("t.parquet");
+        t.write_parquet(&path).unwrap();
+        let back = Table::read_parquet(&path).unwrap();
+        assert_eq!(back.columns, t.columns);
+        assert_eq!(back.meta_value("spec"), Some("name = \"x\""));
+        assert!(!path.with_extension("parquet.tmp").exists());
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}
+
