@@ -176,7 +176,7 @@ impl GpuEngine {
 
     /// Runs per batch that fit the adapter's storage binding limit and dispatch limit.
     pub fn max_batch(&self) -> usize {
-        let lim = self.ctx.limits.max_storage_buffer_binding_size as usize;
+        let lim = (self.ctx.limits.max_storage_buffer_binding_size as u64).min(self.ctx.limits.max_buffer_size) as usize;
         let per_run = ns().max(PARAMS.len()) * self.real_size();
         let by_mem = (lim / per_run).max(1);
         let by_groups = self.ctx.limits.max_compute_workgroups_per_dimension as usize * WORKGROUP as usize;
