@@ -64,14 +64,3 @@ pub fn reduced_rhs<D: DualNum<f64> + Copy>(
     let (r, v, gamma, m) = (x[0], x[2], x[3], x[4]);
     slow_rates(veh, stage, r, v, gamma, m, theta - gamma, beta).0
 }
-
-/// Moment balance of the reduced problem (eq. 3.1g with eps = 0, q = 0): the gimbal that
-/// cancels the aerodynamic moment, sin(beta) = M_aero / (T l). `None` if no gimbal can.
-pub fn trim_gimbal<D: DualNum<f64> + Copy>(veh: &Vehicle, moment: D, thrust: D) -> Option<D> {
-    let s = moment / (thrust * veh.moment_arm);
-    if s.re().abs() >= 1.0 {
-        None
-    } else {
-        Some(s.asin())
-    }
-}

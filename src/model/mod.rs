@@ -24,8 +24,3 @@ pub fn initial_state() -> [f64; 7] {
     let g0 = GAMMA0_DEG.to_radians();
     [R0, 0.0, V0, g0, M0, g0, -V0 * g0.cos() / R0]
 }
-
-/// Mass just after staging \[kg\].
-pub fn stage2_initial_mass() -> f64 {
-    M_STAGE_MINUS - M_DROPPED_AT_STAGING
-}

@@ -352,16 +352,3 @@ pub fn sample(sys: &Shooting, x: &DVector<f64>) -> Vec<Sample> {
     }
     out
 }
-
-/// A warm re-solve helper used by callers that only have a problem and a nearby reference.
-pub fn resolve_or_solve(near: Option<&Reference>, p: &Problem, settings: &SolveSettings) -> Result<Reference, StartError> {
-    if let Some(r) = near {
-        if r.problem.has_staging() == p.has_staging() {
-            if let Ok(x) = r.resolve(p) {
-                return Ok(x);
-            }
-        }
-    }
-    Reference::solve(p, settings)
-}
-

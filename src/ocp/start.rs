@@ -10,7 +10,7 @@
 
 use super::newton::{self, NewtonSettings};
 use super::problem::Problem;
-use super::shooting::{integrate_arc, Layout, Shooting};
+use super::shooting::{Layout, Shooting};
 use crate::model::{scales, Stage};
 use nalgebra::DVector;
 
@@ -40,22 +40,6 @@ pub fn tf_estimate(p: &Problem) -> f64 {
     }
     let m_f = m * (-dv.max(500.0) / c).exp();
     (t + (m - m_f) / veh.mass_flow(Stage::Two)) / scales::time()
-}
-
-/// Set every node of `x` to the integrated value from its predecessor (with the staging jump).
-pub fn fill_nodes(sys: &Shooting, x: &mut DVector<f64>) {
-    for k in 0..sys.layout.arcs() - 1 {
-        let starts = sys.arc_starts(x);
-        let (y0, ph, dur, steps) = starts[k];
-        let mut e = integrate_arc(&ph, y0, dur, steps);
-        if sys.cols.staging && k + 1 == sys.layout.n1 {
-            e[3] -= sys.problem.dropped_normalised();
-            e[7] += x[sys.cols.nu10().unwrap()];
-        }
-        for i in 0..8 {
-            x[sys.cols.node(k + 1) + i] = e[i];
-        }
-    }
 }
 
 /// Build a shooting system with `n1` and `n2` arcs at step `dt` for problem `p` and a
