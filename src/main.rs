@@ -57,6 +57,9 @@ enum Command {
         /// Inner-gain variant (the paper's tables were flown with `paper`).
         #[arg(long, value_enum, default_value_t = Variant::Paper)]
         variant: Variant,
+        /// Fraction of the stage-1 propellant burnt at the alpha switch (MODEL.md: 0.95).
+        #[arg(long, default_value_t = ascentmc::model::constants::ALPHA_SWITCH_FRACTION)]
+        alpha_switch_fraction: f64,
     },
     /// Closed-loop throughput: trajectories per second.
     Bench {
@@ -158,6 +161,9 @@ struct SimulateArgs {
     /// Diagnostic: fly without the neighboring-optimal (outer-loop) corrections.
     #[arg(long)]
     no_outer_loop: bool,
+    /// Fraction of the stage-1 propellant burnt at the alpha switch (MODEL.md: 0.95).
+    #[arg(long, default_value_t = ascentmc::model::constants::ALPHA_SWITCH_FRACTION)]
+    alpha_switch_fraction: f64,
     /// RK4 step [s].
     #[arg(long, default_value_t = ascentmc::sim::SimSettings::default().dt)]
     dt: f64,
@@ -185,7 +191,7 @@ fn run() -> Result<()> {
             reference(out, dt, arcs1, arcs2, variant, iyy_scale, !no_plots, json)
         }
         Command::Simulate(a) => simulate(a),
-        Command::Paper { json, plots, variant } => paper(json, plots, variant),
+        Command::Paper { json, plots, variant, alpha_switch_fraction } => paper(json, plots, variant, alpha_switch_fraction),
         Command::Bench { backend, runs, json } => bench(backend, runs, json),
         Command::Campaign { spec, backend, runs, out, shard, resume } => {
             let opts = ascentmc::campaign::CampaignOptions { backend, runs, out, shard, resume, progress: true, ..Default::default() };
@@ -344,6 +350,8 @@ fn simulate(a: SimulateArgs) -> Result<()> {
     let mut s = SimSettings { dt: a.dt, ..SimSettings::default() };
     s.law.pitch_rate_reference = a.pitch_rate_reference;
     s.law.no_outer_loop = a.no_outer_loop;
+    anyhow::ensure!(a.alpha_switch_fraction > 0.0 && a.alpha_switch_fraction < 1.0, "--alpha-switch-fraction must be in (0, 1)");
+    s.alpha_switch_fraction = a.alpha_switch_fraction;
     let r = Reference::solve(&Problem::default(), &SolveSettings::default()).context("solving the reference trajectory")?;
     let g = build(&r, &ScheduleOptions { variant: a.variant, iyy_scale: a.gains_iyy_scale, ..ScheduleOptions::default() }).context("building the gain schedule")?;
     let mut hist = Vec::new();
@@ -366,8 +374,9 @@ fn simulate(a: SimulateArgs) -> Result<()> {
     Ok(())
 }
 
-fn paper(json: bool, plots: Option<PathBuf>, variant: Variant) -> Result<()> {
-    let settings = ascentmc::sim::SimSettings::default();
+fn paper(json: bool, plots: Option<PathBuf>, variant: Variant, alpha_switch_fraction: f64) -> Result<()> {
+    anyhow::ensure!(alpha_switch_fraction > 0.0 && alpha_switch_fraction < 1.0, "--alpha-switch-fraction must be in (0, 1)");
+    let settings = ascentmc::sim::SimSettings { alpha_switch_fraction, ..ascentmc::sim::SimSettings::default() };
     let rep = ascentmc::report::paper_tables::run(&settings, variant).context("flying the paper's cases")?;
     if let Some(dir) = &plots {
         std::fs::create_dir_all(dir)?;
@@ -378,7 +387,7 @@ fn paper(json: bool, plots: Option<PathBuf>, variant: Variant) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&serde_json::json!({"rows": rep.rows, "dt_s": settings.dt, "variant": variant}))?);
         return Ok(());
     }
-    println!("paper tables, ours (RK4 dt = {} s, {:?} inner gains) vs printed; d = ours - paper", settings.dt, variant);
+    println!("paper tables, ours (RK4 dt = {} s, {:?} inner gains, alpha switch at {:.1}% of the stage-1 propellant) vs printed; d = ours - paper", settings.dt, variant, 100.0 * alpha_switch_fraction);
     println!("{:<5} {:<32} {:>10} {:>10} {:>7} {:>9} {:>9} {:>7} {:>9} {:>9} {:>7} {:>8} {:>5}", "table", "case", "m_f paper", "m_f ours", "d kg", "hp paper", "hp ours", "d km", "ha paper", "ha ours", "d km", "t_f ours", "dir");
     for r in &rep.rows {
         println!("{:<5} {:<32} {:>10.0} {:>10.1} {:>+7.1} {:>9.3} {:>9.3} {:>+7.3} {:>9.3} {:>9.3} {:>+7.3} {:>8.3} {:>5}", r.table, r.case, r.paper.m_f_kg, r.ours.m_f_kg, r.diff.m_f_kg, r.paper.perigee_km, r.ours.perigee_km, r.diff.perigee_km, r.paper.apogee_km, r.ours.apogee_km, r.diff.apogee_km, r.ours.t_f_s, if r.direction_matches { "ok" } else { "NO" });

@@ -134,3 +134,18 @@ fn pitch_rate_reference_recovers_the_feedback_mass_loss() {
     let h = with_q.perigee_alt - (RE * 0.0 + ascentmc::model::constants::PERIGEE_TARGET);
     assert!(h.abs() < 100.0);
 }
+
+#[test]
+fn the_alpha_rows_mass_gap_is_the_switch_point() {
+    // The cause of the alpha-constraint rows' m_f gap, shown: switching when the mass is
+    // within 5% of the staging mass (m = 1.05 m_s, 92.6% of the stage-1 propellant) instead of
+    // at 95% of the propellant (MODEL.md, our default) brings all four rows within 60 kg.
+    use ascentmc::model::constants::{M0, M_STAGE_MINUS};
+    let f = (M0 - 1.05 * M_STAGE_MINUS) / (M0 - M_STAGE_MINUS);
+    let s = SimSettings { alpha_switch_fraction: f, ..SimSettings::default() };
+    let rep = paper_tables::run(&s, ascentmc::guidance::inner::Variant::Paper).expect("paper cases");
+    for row in rep.rows.iter().filter(|r| r.table == "7.3" || r.table == "7.4") {
+        println!("switch at {:.2}%: {} {}: m_f {:+.1} kg against the paper", 100.0 * f, row.table, row.case, row.diff.m_f_kg);
+        assert!(row.diff.m_f_kg.abs() <= 60.0, "{} {}: {}", row.table, row.case, row.diff.m_f_kg);
+    }
+}

@@ -7,7 +7,7 @@
 use super::context::{GpuContext, GpuError};
 use super::prelude;
 use crate::guidance::schedule::{Schedule, FIELDS};
-use crate::model::constants::{ALPHA_SWITCH_FRACTION, M_STAGE_MINUS};
+use crate::model::constants::M_STAGE_MINUS;
 use crate::model::{orbit, OrbitElements, Stage, Vehicle};
 use crate::sim::{RunParams, RunResult, SimSettings, Status};
 use bytemuck::{Pod, Zeroable};
@@ -245,7 +245,7 @@ impl GpuEngine {
             sv[b + offset("S_STAGE")] = 1.0;
             sv[b + offset("S_STATUS")] = -1.0;
             sv[b + offset("S_T_STAGE")] = (p.m0 - M_STAGE_MINUS) / mdot1;
-            sv[b + offset("S_T_SWITCH")] = ALPHA_SWITCH_FRACTION * (p.m0 - M_STAGE_MINUS) / mdot1;
+            sv[b + offset("S_T_SWITCH")] = s.alpha_switch_fraction * (p.m0 - M_STAGE_MINUS) / mdot1;
         }
         let storage = |label: &str, data: &[f64], rw: bool| {
             let usage = if rw { wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC } else { wgpu::BufferUsages::STORAGE };

@@ -134,12 +134,27 @@ pub struct SimSettings {
     pub gimbal_limit: f64,
     /// Total time the command may sit at the limit before the run is flagged \[s\].
     pub saturation_allowance: f64,
+    /// Fraction of the stage-1 propellant (m0 - m_s) burnt when the alpha constraint switches
+    /// the commanded pitch to gamma (paper 7.4, MODEL.md: 0.95).
+    #[serde(default = "default_switch_fraction")]
+    pub alpha_switch_fraction: f64,
     pub law: LawOptions,
+}
+
+fn default_switch_fraction() -> f64 {
+    ALPHA_SWITCH_FRACTION
 }
 
 impl Default for SimSettings {
     fn default() -> Self {
-        SimSettings { dt: 0.2, t_max: 700.0, gimbal_limit: 10f64.to_radians(), saturation_allowance: 1.0, law: LawOptions::default() }
+        SimSettings {
+            dt: 0.2,
+            t_max: 700.0,
+            gimbal_limit: 10f64.to_radians(),
+            saturation_allowance: 1.0,
+            alpha_switch_fraction: ALPHA_SWITCH_FRACTION,
+            law: LawOptions::default(),
+        }
     }
 }
 
@@ -215,8 +230,8 @@ pub fn fly(sched: &Schedule, nominal: &Vehicle, p: &RunParams, s: &SimSettings, 
     let stage_mass = crate::model::constants::M_STAGE_MINUS;
     let mdot1 = veh.mass_flow(Stage::One);
     let t_stage = (p.m0 - stage_mass) / mdot1;
-    // 95% of the stage-1 propellant (m0 - m_s) burnt.
-    let t_switch = ALPHA_SWITCH_FRACTION * (p.m0 - stage_mass) / mdot1;
+    // 95% (by default) of the stage-1 propellant (m0 - m_s) burnt.
+    let t_switch = s.alpha_switch_fraction * (p.m0 - stage_mass) / mdot1;
     let mut x = [p.r0, 0.0, p.v0, p.gamma0, p.m0, p.theta0, p.q0];
     let mut t = 0.0;
     let mut stage = Stage::One;
