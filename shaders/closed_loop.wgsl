@@ -10,7 +10,8 @@
 // dx above QX[i] moves into the anchor, exactly (floor keeps compilers from reassociating it
 // away, which defeats Kahan summation on llvmpipe). Transcendentals are always evaluated in f32
 // (naga's f64 transcendentals are not usable, DESIGN.md GPU notes). Constants and every buffer
-// index come from the generated prelude (src/gpu/prelude.rs, src/gpu/engine.rs).
+// index come from the generated prelude (src/gpu/prelude.rs, src/gpu/engine.rs); the model
+// functions (forces_r and its parts) from shaders/model.wgsl, shared with the smoke kernel.
 
 struct Dispatch {
     count: u32,
@@ -24,84 +25,6 @@ struct Dispatch {
 @group(0) @binding(2) var<storage, read> sched: array<R>;
 @group(0) @binding(3) var<storage, read> params: array<R>;
 @group(0) @binding(4) var<storage, read_write> state: array<R>;
-
-fn sin_r(x: R) -> R { return R(sin(f32(x))); }
-fn cos_r(x: R) -> R { return R(cos(f32(x))); }
-fn exp_r(x: R) -> R { return R(exp(f32(x))); }
-fn atan_r(x: R) -> R { return R(atan(f32(x))); }
-
-struct Veh {
-    cl: R,
-    cd: R,
-    cm: R,
-    dens: R,
-    arm: R,
-    tvac: R,
-    ev: R,
-    iyy: R,
-}
-
-// Speed of sound (Appendix A; R4 hold), Horner in R on the shifted expansion.
-fn sound_speed_r(h_km: R) -> R {
-    let x = min(h_km, R(SOUND_HOLD_KM)) - R(SOUND_SHIFT_KM);
-    var p = R(SOUND_S_6);
-    p = p * x + R(SOUND_S_5);
-    p = p * x + R(SOUND_S_4);
-    p = p * x + R(SOUND_S_3);
-    p = p * x + R(SOUND_S_2);
-    p = p * x + R(SOUND_S_1);
-    p = p * x + R(SOUND_S_0);
-    return p * R(SOUND_A0);
-}
-
-fn density_r(h: R) -> R {
-    let poly = h * (R(RHO_A_0) + h * (R(RHO_A_1) + h * (R(RHO_A_2) + h * R(RHO_A_3))));
-    let alpha1 = -h * R(RHO_B_1) - R(RHO_B_0) + exp_r(-poly) * R(RHO_B_0);
-    return exp_r(alpha1) * R(RHO_B_2);
-}
-
-struct F {
-    thrust: R,
-    lift: R,
-    drag: R,
-    moment: R,
-    qbar: R,
-}
-
-fn forces_r(v: Veh, stage: u32, r: R, vel: R, alpha: R) -> F {
-    let h_km = (r - R(RE)) * R(1e-3);
-    let a = sound_speed_r(h_km);
-    let rho0 = density_r(h_km);
-    let rho = rho0 * v.dens;
-    let p = rho0 * a * a / R(GAMMA_AIR) * v.dens;
-    let mach = vel / a;
-    let qbar = rho * vel * vel * R(0.5);
-    let a_d = alpha * R(180.0 / PI);
-    var engines = R(ENGINES_STAGE1);
-    var dfac = R(1.0);
-    if (stage == 2u) {
-        engines = R(ENGINES_STAGE2);
-        dfac = R(0.5);
-    }
-    let cl = (mach * R(CL_M) + R(CL_0)) * a_d * v.cl;
-    let s = atan_r((mach - R(CD0_D_4)) * R(CD0_D_3)) * R(CD0_D_2) + R(CD0_D_1);
-    let dm7 = mach - R(CD0_D_7);
-    let cd0 = s * (exp_r(dm7 * dm7 * R(CD0_D_6)) * R(CD0_D_5) + R(1.0)) + R(CD0_D_0);
-    let cd = (cd0 + (mach * R(CDK_M) + R(CDK_0)) * a_d * a_d) * (dfac * v.cd);
-    let cm1 = mach * a_d * R(CM1_P_0) + a_d * R(CM1_P_1) + mach * R(CM1_P_2) + R(CM1_P_3);
-    let dm = mach - R(CM2_MACH0);
-    let width = -atan_r(dm * R(CM2_M2)) * R(2.0 / PI) + R(CM2_M1);
-    let cm2 = (a_d * R(CM2_E_0) + R(CM2_E_1)) * exp_r(-(dm * dm) * width / R(CM2_WN));
-    let cm = (cm1 + cm2) * v.cm;
-    let qs = qbar * R(S_REF);
-    var f: F;
-    f.thrust = (v.tvac - p * R(EXIT_AREA_PER_ENGINE)) * engines;
-    f.lift = qs * cl;
-    f.drag = qs * cd;
-    f.moment = qs * cm * R(CBAR);
-    f.qbar = qbar;
-    return f;
-}
 
 fn mass_flow(v: Veh, stage: u32) -> R {
     var engines = R(ENGINES_STAGE1);
@@ -161,7 +84,7 @@ fn rhs(v: Veh, stage: u32, x: array<R, 7>, sw: bool) -> array<R, 7> {
     let gamma = x[3];
     let m = x[4];
     let alpha = x[5] - gamma;
-    let f = forces_r(v, stage, r, vel, alpha);
+    let f = forces_r(v, stage, (r - R(RE)) * R(1e-3), vel, alpha);
     let rr = R(RE) / r;
     let g = rr * rr * R(G0);
     let sg = sin_r(gamma);
@@ -214,7 +137,7 @@ fn finite7(x: array<R, 7>) -> bool {
 fn record(v: Veh, base: u32, stage: u32, x: array<R, 7>, sw: bool) -> R {
     let l = law(stage, x, sw);
     let alpha = x[5] - x[3];
-    let f = forces_r(v, stage, x[0], x[2], alpha);
+    let f = forces_r(v, stage, (x[0] - R(RE)) * R(1e-3), x[2], alpha);
     state[base + S_MAX_QBAR] = max(state[base + S_MAX_QBAR], f.qbar);
     state[base + S_MAX_ALPHA] = max(state[base + S_MAX_ALPHA], abs(alpha));
     state[base + S_MAX_BETA] = max(state[base + S_MAX_BETA], abs(l.x));

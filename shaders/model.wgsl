@@ -1,103 +1,94 @@
-// The vehicle and environment model of MODEL.md in f32, mirroring src/model/ (the Rust model
-// is the source of truth; tests/gpu_model_points.rs keeps the two honest). Constants come from
-// the generated prelude (src/gpu/prelude.rs).
+// The vehicle and environment model of MODEL.md in WGSL, mirroring src/model/ (the Rust model
+// is the source of truth; tests/gpu_model_points.rs and tests/gpu_parity.rs keep the two
+// honest). Written over the real type `R` the host defines (`alias R = f32;` or `f64`);
+// transcendentals always run in f32 (naga's f64 transcendentals are not usable, DESIGN.md).
+// Constants come from the generated prelude (src/gpu/prelude.rs).
 
-struct VehicleParams {
-    cl_scale: f32,
-    cd_scale: f32,
-    cm_scale: f32,
-    density_scale: f32,
-    moment_arm: f32,
-    tvac_per_engine: f32,
-    exhaust_velocity: f32,
-    iyy_scale: f32,
+fn sin_r(x: R) -> R { return R(sin(f32(x))); }
+fn cos_r(x: R) -> R { return R(cos(f32(x))); }
+fn exp_r(x: R) -> R { return R(exp(f32(x))); }
+fn atan_r(x: R) -> R { return R(atan(f32(x))); }
+
+// The vehicle's scales (mirrors model::Vehicle; thrust and exhaust velocity already scaled).
+struct Veh {
+    cl: R,
+    cd: R,
+    cm: R,
+    dens: R,
+    arm: R,
+    tvac: R,
+    ev: R,
+    iyy: R,
 }
 
 // Speed of sound [m/s], h in km, held above 160 km (Appendix A, MODEL.md R4). The same
 // polynomial as Appendix A, expanded about SOUND_SHIFT_KM by the host for f32 accuracy.
-fn sound_speed(h_km: f32) -> f32 {
-    let x = min(h_km, f32(SOUND_HOLD_KM)) - f32(SOUND_SHIFT_KM);
-    var p = f32(SOUND_S_6);
-    p = p * x + f32(SOUND_S_5);
-    p = p * x + f32(SOUND_S_4);
-    p = p * x + f32(SOUND_S_3);
-    p = p * x + f32(SOUND_S_2);
-    p = p * x + f32(SOUND_S_1);
-    p = p * x + f32(SOUND_S_0);
-    return p * f32(SOUND_A0);
+fn sound_speed_r(h_km: R) -> R {
+    let x = min(h_km, R(SOUND_HOLD_KM)) - R(SOUND_SHIFT_KM);
+    var p = R(SOUND_S_6);
+    p = p * x + R(SOUND_S_5);
+    p = p * x + R(SOUND_S_4);
+    p = p * x + R(SOUND_S_3);
+    p = p * x + R(SOUND_S_2);
+    p = p * x + R(SOUND_S_1);
+    p = p * x + R(SOUND_S_0);
+    return p * R(SOUND_A0);
 }
 
 // Density [kg/m^3] (Appendix A, a3 per MODEL.md R1).
-fn density(h_km: f32) -> f32 {
-    let h = h_km;
-    let poly = h * (f32(RHO_A_0) + h * (f32(RHO_A_1) + h * (f32(RHO_A_2) + h * f32(RHO_A_3))));
-    let alpha1 = -h * f32(RHO_B_1) - f32(RHO_B_0) + exp(-poly) * f32(RHO_B_0);
-    return exp(alpha1) * f32(RHO_B_2);
-}
-
-fn lift_coefficient(mach: f32, a_d: f32) -> f32 {
-    return (mach * f32(CL_M) + f32(CL_0)) * a_d;
-}
-
-fn zero_lift_drag(mach: f32) -> f32 {
-    let s = atan((mach - f32(CD0_D_4)) * f32(CD0_D_3)) * f32(CD0_D_2) + f32(CD0_D_1);
-    let dm = mach - f32(CD0_D_7);
-    let bump = exp(dm * dm * f32(CD0_D_6)) * f32(CD0_D_5) + 1.0;
-    return s * bump + f32(CD0_D_0);
-}
-
-fn drag_coefficient(mach: f32, a_d: f32) -> f32 {
-    let k = mach * f32(CDK_M) + f32(CDK_0);
-    return zero_lift_drag(mach) + k * a_d * a_d;
-}
-
-// C_M = C_M1 + C_M2 (Appendix A, exponent per MODEL.md R2), positive nose-up.
-fn moment_coefficient(mach: f32, a_d: f32) -> f32 {
-    let cm1 = mach * a_d * f32(CM1_P_0) + a_d * f32(CM1_P_1) + mach * f32(CM1_P_2) + f32(CM1_P_3);
-    let dm = mach - f32(CM2_MACH0);
-    let width = -atan(dm * f32(CM2_M2)) * f32(2.0 / PI) + f32(CM2_M1);
-    let cm2 = (a_d * f32(CM2_E_0) + f32(CM2_E_1)) * exp(-(dm * dm) * width / f32(CM2_WN));
-    return cm1 + cm2;
+fn density_r(h: R) -> R {
+    let poly = h * (R(RHO_A_0) + h * (R(RHO_A_1) + h * (R(RHO_A_2) + h * R(RHO_A_3))));
+    let alpha1 = -h * R(RHO_B_1) - R(RHO_B_0) + exp_r(-poly) * R(RHO_B_0);
+    return exp_r(alpha1) * R(RHO_B_2);
 }
 
 struct Forces {
-    sound_speed: f32,
-    density: f32,
-    pressure: f32,
-    mach: f32,
-    qbar: f32,
-    cl: f32,
-    cd: f32,
-    cm: f32,
-    thrust: f32,
-    lift: f32,
-    drag: f32,
-    moment: f32,
+    sound_speed: R,
+    density: R,
+    pressure: R,
+    mach: R,
+    qbar: R,
+    cl: R,
+    cd: R,
+    cm: R,
+    thrust: R,
+    lift: R,
+    drag: R,
+    moment: R,
 }
 
-// Forces and moment at altitude h_km, speed v [m/s], alpha [rad], in stage 1 or 2
-// (mirrors Vehicle::forces).
-fn forces(veh: VehicleParams, stage: u32, h_km: f32, v: f32, alpha: f32) -> Forces {
+// Forces and moment at altitude h_km, speed v [m/s], alpha [rad] in stage 1 or 2 (mirrors
+// Vehicle::forces: C_L per degree (R7), C_D halved after staging, C_M2 per R2).
+fn forces_r(veh: Veh, stage: u32, h_km: R, vel: R, alpha: R) -> Forces {
     var f: Forces;
-    f.sound_speed = sound_speed(h_km);
-    f.density = density(h_km) * veh.density_scale;
-    f.pressure = density(h_km) * f.sound_speed * f.sound_speed / f32(GAMMA_AIR) * veh.density_scale;
-    f.mach = v / f.sound_speed;
-    f.qbar = f.density * v * v * 0.5;
-    let a_d = alpha * f32(180.0 / PI);
-    var engines = f32(ENGINES_STAGE1);
-    var drag_factor = 1.0;
+    f.sound_speed = sound_speed_r(h_km);
+    let rho0 = density_r(h_km);
+    f.density = rho0 * veh.dens;
+    f.pressure = rho0 * f.sound_speed * f.sound_speed / R(GAMMA_AIR) * veh.dens;
+    f.mach = vel / f.sound_speed;
+    f.qbar = f.density * vel * vel * R(0.5);
+    let mach = f.mach;
+    let a_d = alpha * R(180.0 / PI);
+    var engines = R(ENGINES_STAGE1);
+    var dfac = R(1.0);
     if (stage == 2u) {
-        engines = f32(ENGINES_STAGE2);
-        drag_factor = 0.5;
+        engines = R(ENGINES_STAGE2);
+        dfac = R(0.5);
     }
-    f.cl = lift_coefficient(f.mach, a_d) * veh.cl_scale;
-    f.cd = drag_coefficient(f.mach, a_d) * (drag_factor * veh.cd_scale);
-    f.cm = moment_coefficient(f.mach, a_d) * veh.cm_scale;
-    let qs = f.qbar * f32(S_REF);
-    f.thrust = (veh.tvac_per_engine - f.pressure * f32(EXIT_AREA_PER_ENGINE)) * engines;
+    f.cl = (mach * R(CL_M) + R(CL_0)) * a_d * veh.cl;
+    let s = atan_r((mach - R(CD0_D_4)) * R(CD0_D_3)) * R(CD0_D_2) + R(CD0_D_1);
+    let dm7 = mach - R(CD0_D_7);
+    let cd0 = s * (exp_r(dm7 * dm7 * R(CD0_D_6)) * R(CD0_D_5) + R(1.0)) + R(CD0_D_0);
+    f.cd = (cd0 + (mach * R(CDK_M) + R(CDK_0)) * a_d * a_d) * (dfac * veh.cd);
+    let cm1 = mach * a_d * R(CM1_P_0) + a_d * R(CM1_P_1) + mach * R(CM1_P_2) + R(CM1_P_3);
+    let dm = mach - R(CM2_MACH0);
+    let width = -atan_r(dm * R(CM2_M2)) * R(2.0 / PI) + R(CM2_M1);
+    let cm2 = (a_d * R(CM2_E_0) + R(CM2_E_1)) * exp_r(-(dm * dm) * width / R(CM2_WN));
+    f.cm = (cm1 + cm2) * veh.cm;
+    let qs = f.qbar * R(S_REF);
+    f.thrust = (veh.tvac - f.pressure * R(EXIT_AREA_PER_ENGINE)) * engines;
     f.lift = qs * f.cl;
     f.drag = qs * f.cd;
-    f.moment = qs * f.cm * f32(CBAR);
+    f.moment = qs * f.cm * R(CBAR);
     return f;
 }

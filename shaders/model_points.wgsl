@@ -1,7 +1,19 @@
-// Smoke kernel: evaluate the atmosphere and aerodynamic model at many (h, V, alpha, stage)
-// points. One invocation per point; 12 outputs per point in the order of src/gpu/model_points.rs.
+// Smoke kernel: evaluate the atmosphere and aerodynamic model (shaders/model.wgsl, R = f32)
+// at many (h, V, alpha, stage) points. One invocation per point; 12 outputs per point in the
+// order of src/gpu/model_points.rs.
 
-@group(0) @binding(0) var<uniform> veh: VehicleParams;
+struct VehicleParams {
+    cl_scale: f32,
+    cd_scale: f32,
+    cm_scale: f32,
+    density_scale: f32,
+    moment_arm: f32,
+    tvac_per_engine: f32,
+    exhaust_velocity: f32,
+    iyy_scale: f32,
+}
+
+@group(0) @binding(0) var<uniform> vp: VehicleParams;
 @group(0) @binding(1) var<storage, read> points: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read_write> out: array<f32>;
 
@@ -12,7 +24,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let p = points[i];
-    let f = forces(veh, u32(p.w), p.x, p.y, p.z);
+    let veh = Veh(vp.cl_scale, vp.cd_scale, vp.cm_scale, vp.density_scale, vp.moment_arm, vp.tvac_per_engine, vp.exhaust_velocity, vp.iyy_scale);
+    let f = forces_r(veh, u32(p.w), p.x, p.y, p.z);
     let o = i * 12u;
     out[o + 0u] = f.mach;
     out[o + 1u] = f.sound_speed;

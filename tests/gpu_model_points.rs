@@ -5,23 +5,9 @@
 mod common;
 
 use ascentmc::gpu::model_points::{evaluate, ModelPoint, VehicleParamsGpu, OUTPUTS};
-use ascentmc::gpu::GpuContext;
 use ascentmc::model::constants::RE;
 use ascentmc::model::{Stage, Vehicle};
 
-fn context() -> Option<GpuContext> {
-    match GpuContext::new() {
-        Ok(c) => {
-            println!("GPU adapter: {}", c.adapter_line());
-            Some(c)
-        }
-        Err(e) if !common::gpu_required() => {
-            println!("SKIPPED (no GPU adapter; set ASCENTMC_REQUIRE_GPU=1 to fail instead): {e}");
-            None
-        }
-        Err(e) => panic!("ASCENTMC_REQUIRE_GPU=1 but no GPU: {e}"),
-    }
-}
 
 #[test]
 fn vehicle_params_layout_is_eight_f32() {
@@ -32,7 +18,7 @@ fn vehicle_params_layout_is_eight_f32() {
 
 #[test]
 fn wgsl_model_matches_rust_model_to_f32_precision() {
-    let Some(ctx) = context() else { return };
+    let Some(ctx) = common::gpu_context() else { return };
     // A grid from sea level to 170 km, Mach 0.1 to ~25, alpha -6..+10 deg, both stages,
     // with the transonic C_M2 peak sampled densely.
     let mut points = Vec::new();

@@ -5,7 +5,6 @@
 mod common;
 
 use ascentmc::gpu::engine::{DispatchGpu, GpuEngine, Precision};
-use ascentmc::gpu::GpuContext;
 use ascentmc::guidance::{build, GainBuild, ScheduleOptions};
 use ascentmc::model::constants::RE;
 use ascentmc::ocp::{Problem, Reference, SolveSettings};
@@ -21,19 +20,6 @@ fn setup() -> &'static (Reference, GainBuild) {
     })
 }
 
-fn context() -> Option<GpuContext> {
-    match GpuContext::new() {
-        Ok(c) => {
-            println!("GPU adapter: {}", c.adapter_line());
-            Some(c)
-        }
-        Err(e) if !common::gpu_required() => {
-            println!("SKIPPED (no GPU adapter; set ASCENTMC_REQUIRE_GPU=1 to fail instead): {e}");
-            None
-        }
-        Err(e) => panic!("ASCENTMC_REQUIRE_GPU=1 but no GPU: {e}"),
-    }
-}
 
 /// 1 024 runs dispersed in initial state, Iyy, aerodynamics, thrust and Isp, half with the
 /// alpha constraint (a fixed low-discrepancy design, so the test is deterministic).
@@ -63,7 +49,7 @@ fn dispersed(n: usize) -> Vec<RunParams> {
 }
 
 fn parity(precision: Precision) {
-    let Some(ctx) = context() else { return };
+    let Some(ctx) = common::gpu_context() else { return };
     let (r, g) = setup();
     let eng = GpuEngine::with_precision(ctx, Some(precision)).expect("engine");
     if precision == Precision::F64 && eng.precision != Precision::F64 {

@@ -111,7 +111,7 @@ pub const ANCHOR_QUANTUM_T: i32 = -13;
 
 /// The full shader source for a precision.
 pub fn shader_source(precision: Precision) -> String {
-    format!("{}\n{}\n{}", prelude::wgsl(), layout_wgsl(precision), include_str!("../../shaders/closed_loop.wgsl"))
+    format!("{}\n{}\n{}\n{}", prelude::wgsl(), layout_wgsl(precision), prelude::MODEL_WGSL, include_str!("../../shaders/closed_loop.wgsl"))
 }
 
 /// The engine: a context and a pipeline built once.

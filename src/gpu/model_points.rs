@@ -7,7 +7,7 @@ use crate::model::{Stage, Vehicle};
 use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
-/// The vehicle parameters as the shaders see them (WGSL `VehicleParams`, shaders/model.wgsl):
+/// The vehicle parameters as the smoke kernel sees them (WGSL `VehicleParams`, shaders/model_points.wgsl):
 /// eight f32, 32 bytes, same field order.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable, PartialEq)]

@@ -87,9 +87,9 @@ pub fn wgsl() -> String {
 /// The shared model functions (shaders/model.wgsl), after the prelude.
 pub const MODEL_WGSL: &str = include_str!("../../shaders/model.wgsl");
 
-/// Prelude + model functions + a kernel's own source.
+/// Prelude + `alias R = f32;` + model functions + a kernel's own source (the f32 kernels).
 pub fn with_model(kernel: &str) -> String {
-    format!("{}\n{}\n{}", wgsl(), MODEL_WGSL, kernel)
+    format!("{}\nalias R = f32;\n{}\n{}", wgsl(), MODEL_WGSL, kernel)
 }
 
 #[cfg(test)]

@@ -33,3 +33,19 @@ pub fn model_points() -> Vec<std::collections::BTreeMap<String, f64>> {
         })
         .collect()
 }
+
+/// The GPU context for a GPU test: prints the adapter line; without an adapter, None (the
+/// test skips with a message) unless ASCENTMC_REQUIRE_GPU=1, where it panics.
+pub fn gpu_context() -> Option<ascentmc::gpu::GpuContext> {
+    match ascentmc::gpu::GpuContext::new() {
+        Ok(c) => {
+            println!("GPU adapter: {}", c.adapter_line());
+            Some(c)
+        }
+        Err(e) if !gpu_required() => {
+            println!("SKIPPED (no GPU adapter; set ASCENTMC_REQUIRE_GPU=1 to fail instead): {e}");
+            None
+        }
+        Err(e) => panic!("ASCENTMC_REQUIRE_GPU=1 but no GPU: {e}"),
+    }
+}
