@@ -279,7 +279,7 @@ fn reference(out: PathBuf, dt: f64, arcs1: usize, arcs2: usize, variant: Variant
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }
-    let p = ascentmc::paper::TABLE_4_1;
+    let p = ascentmc::paper::TABLE_4_1.values;
     println!("reference trajectory (reduced optimal ascent, indirect multiple shooting)");
     println!("  solved in {:.2} s, {} Newton iterations, |F| = {:.2e}", s.solve_seconds, s.newton_iterations, s.residual_norm);
     println!("  |H(ts-) - H(ts+)| = {:.1e}, |H(tf)| = {:.1e}, min H_theta_theta = {:.3e}", s.h_jump_at_staging, s.h_final, s.legendre_clebsch_min);

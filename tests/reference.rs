@@ -29,7 +29,7 @@ fn nominal_reference_reproduces_table_4_1() {
         "nominal: m_f = {:.3} kg, t_f = {:.4} s, staging {:.4} s, max gimbal {:.3} deg at {:.1} s, |F| = {:.1e}, {} Newton iterations, {:.2} s",
         s.m_f_kg, s.t_f_s, s.t_stage_s, s.max_gimbal_deg, s.max_gimbal_t_s, s.residual_norm, s.newton_iterations, s.solve_seconds
     );
-    let p = ascentmc::paper::TABLE_4_1;
+    let p = ascentmc::paper::TABLE_4_1.values;
     assert!((s.m_f_kg - p.m_f_kg).abs() <= 10.0, "m_f {} vs the paper's {}", s.m_f_kg, p.m_f_kg);
     // t_f is tied to m_f by the stage-2 mass flow (MODEL.md).
     let tf_from_mf = 103.1994 + (837_936.0 - s.m_f_kg) / 1839.61;

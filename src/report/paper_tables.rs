@@ -7,27 +7,18 @@ use crate::guidance::{build, GainBuild, GuidanceError, ScheduleOptions};
 use crate::model::constants::RE;
 use crate::model::orbit::OrbitElements;
 use crate::ocp::{Problem, Reference, SolveSettings};
-use crate::paper::{PaperRow, TABLES_7, TABLE_4_1};
+use crate::paper::{PaperRow, Terminal, TABLES_7, TABLE_4_1};
 use crate::sim::{fly, HistoryRow, RunParams, RunResult, SimSettings};
 use serde::Serialize;
 use std::path::Path;
 
-/// The six compared quantities in the CLI contract's keys.
-#[derive(Clone, Copy, Debug, Serialize)]
-pub struct Terminal {
-    pub a_re: f64,
-    pub e: f64,
-    pub perigee_km: f64,
-    pub apogee_km: f64,
-    pub m_f_kg: f64,
-    pub t_f_s: f64,
+trait TerminalExt {
+    fn of_run(r: &RunResult) -> Terminal;
+    fn minus(&self, o: &Terminal) -> Terminal;
 }
 
-impl Terminal {
-    fn of_paper(p: &PaperRow) -> Self {
-        Terminal { a_re: p.a_re, e: p.e, perigee_km: p.perigee_km, apogee_km: p.apogee_km, m_f_kg: p.m_f_kg, t_f_s: p.t_f_s }
-    }
-    fn of_run(r: &RunResult) -> Self {
+impl TerminalExt for Terminal {
+    fn of_run(r: &RunResult) -> Terminal {
         Terminal { a_re: r.a / RE, e: r.e, perigee_km: r.perigee_alt / 1e3, apogee_km: r.apogee_alt / 1e3, m_f_kg: r.m_f, t_f_s: r.t_f }
     }
     fn minus(&self, o: &Terminal) -> Terminal {
@@ -109,7 +100,7 @@ pub fn run(settings: &SimSettings, variant: Variant) -> Result<PaperReport, Guid
     let s = reference.summary();
     let el = OrbitElements::from_state(reference.last().r, reference.last().v, reference.last().gamma);
     let ours41 = Terminal { a_re: el.a / RE, e: el.e, perigee_km: el.perigee_alt / 1e3, apogee_km: el.apogee_alt / 1e3, m_f_kg: s.m_f_kg, t_f_s: s.t_f_s };
-    let p41 = Terminal::of_paper(&TABLE_4_1);
+    let p41 = TABLE_4_1.values;
     rows.push(Row {
         table: "4.1".into(),
         case: TABLE_4_1.case.into(),
@@ -130,9 +121,9 @@ pub fn run(settings: &SimSettings, variant: Variant) -> Result<PaperReport, Guid
         let r = fly(&g.schedule, &nominal, &c.params, settings, Some(&mut hist));
         histories.push((format!("{} {}", c.paper.table, c.paper.case), hist));
         let ours = Terminal::of_run(&r);
-        let paper = Terminal::of_paper(&c.paper);
+        let paper = c.paper.values;
         let dm = ours.m_f_kg - opt_m;
-        let dp = paper.m_f_kg - TABLE_4_1.m_f_kg;
+        let dp = paper.m_f_kg - TABLE_4_1.values.m_f_kg;
         rows.push(Row {
             table: c.paper.table.into(),
             case: c.paper.case.into(),
