@@ -30,6 +30,13 @@ pub fn line_plot(path: &Path, title: &str, x_label: &str, y_label: &str, series:
         y0 = y0.min(p.1);
         y1 = y1.max(p.1);
     }
+    // No finite data (e.g. every run failed): a unit frame rather than an infinite one.
+    if !x0.is_finite() || !x1.is_finite() {
+        (x0, x1) = (0.0, 1.0);
+    }
+    if !y0.is_finite() || !y1.is_finite() {
+        (y0, y1) = (0.0, 1.0);
+    }
     if !(x0 < x1) {
         x1 = x0 + 1.0;
     }
@@ -80,6 +87,10 @@ fn bounds(xs: &[f64]) -> (f64, f64) {
     for &x in xs.iter().filter(|x| x.is_finite()) {
         lo = lo.min(x);
         hi = hi.max(x);
+    }
+    if !lo.is_finite() {
+        // No finite data (e.g. every run failed): a unit frame.
+        return (0.0, 1.0);
     }
     if !(lo < hi) {
         (lo - 0.5, hi + 0.5)
@@ -191,4 +202,21 @@ pub fn bars(path: &Path, title: &str, xl: &str, items: &[(String, f64)]) -> Resu
         }))
         .map_err(|x| e(&x))?;
     root.present().map_err(|x| e(&x))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn plots_of_no_data_are_drawn_not_hung() {
+        let dir = std::env::temp_dir().join(format!("ascentmc-plot-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        histogram(&dir.join("h.svg"), "empty", "x", &[], 10).unwrap();
+        histogram(&dir.join("h1.svg"), "one value", "x", &[3.0, 3.0], 10).unwrap();
+        scatter_with_ellipses(&dir.join("s.svg"), "empty", "x", "y", &[]).unwrap();
+        line_plot(&dir.join("l.svg"), "empty", "x", "y", &[Series::new("nothing", vec![(f64::NAN, 1.0)])], None).unwrap();
+        bars(&dir.join("b.svg"), "empty", "x", &[]).unwrap();
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }
