@@ -122,8 +122,6 @@ pub fn build(reference: &Reference, opts: &ScheduleOptions) -> Result<GainBuild,
         .map(|(i, p)| reference.resolve(p).map_err(|e| GuidanceError::Perturbed { index: i + 1, source: e }))
         .collect::<Result<Vec<_>, _>>()?;
     let p = &reference.problem;
-    let h0 = p.start.r - crate::model::constants::RE;
-    let scale = [h0 * opts.perturbation_fraction, p.start.v * opts.perturbation_fraction, p.start.gamma * opts.perturbation_fraction];
     let mut stages = Vec::new();
     let mut outer = Vec::new();
     let stage_list: Vec<Stage> = if p.has_staging() { vec![Stage::One, Stage::Two] } else { vec![Stage::Two] };
@@ -132,7 +130,7 @@ pub fn build(reference: &Reference, opts: &ScheduleOptions) -> Result<GainBuild,
         let (hi, lo) = (ss[0].m, ss[ss.len() - 1].m);
         let n = if st == Stage::One { opts.nodes_stage1 } else { opts.nodes_stage2 };
         let nodes = grid(hi, lo, n);
-        let og = noc::stage_gains(reference, &perturbed, st, &nodes, scale);
+        let og = noc::stage_gains(reference, &perturbed, st, &nodes);
         // Inner gains of the chosen variant, forward-stable (the closed loop flies those).
         let idx: Vec<usize> = (0..inner.t.len()).filter(|&i| inner.stage[i] == st.number()).collect();
         let masses: Vec<f64> = idx.iter().map(|&i| inner.mass[i]).collect();

@@ -6,8 +6,8 @@
 //!
 //! Near the end the perturbed trajectories converge onto the same orbit, the differences
 //! lose rank and the least-squares gains blow up. The rule that limits them: at each node,
-//! the perturbation matrix (8 x 3, columns scaled by the initial perturbation sizes) has an
-//! inverse condition number kappa = s_min / s_max. From the first node (in flight order) at
+//! the perturbation matrix (8 x 3, columns equilibrated to unit RMS) has an inverse condition
+//! number kappa = s_min / s_max. From the first node (in flight order) at
 //! which kappa falls below `KAPPA_FRACTION` times its median over the stage, every gain is
 //! replaced by the linear extrapolation of the two nodes before it.
 
@@ -73,12 +73,10 @@ pub struct StageGains {
 }
 
 /// Least-squares gains at one node from the perturbation differences.
-fn node_gains(dx: &[[f64; 3]], du: &[[f64; 2]], scale: [f64; 3]) -> ([f64; 6], f64) {
+fn node_gains(dx: &[[f64; 3]], du: &[[f64; 2]]) -> ([f64; 6], f64) {
     let n = dx.len();
-    let _ = scale;
     // Columns equilibrated (unit RMS) so that kappa measures collinearity, not units.
-    let rms: [f64; 3] = std::array::from_fn(|j| (dx.iter().map(|d| d[j] * d[j]).sum::<f64>() / n as f64).sqrt().max(1e-300));
-    let scale = rms;
+    let scale: [f64; 3] = std::array::from_fn(|j| (dx.iter().map(|d| d[j] * d[j]).sum::<f64>() / n as f64).sqrt().max(1e-300));
     let x = DMatrix::from_fn(n, 3, |i, j| dx[i][j] / scale[j]);
     let svd = x.clone().svd(true, true);
     let s = &svd.singular_values;
@@ -112,10 +110,9 @@ pub fn limit_blow_up(gains: &mut [[f64; 6]], kappa: &[f64]) -> Option<usize> {
     Some(from)
 }
 
-/// Outer gains for one stage from the reference and its perturbed re-solves.
-/// `nodes` reference masses in flight order; `perturbation` the sizes (dh \[m\], dV \[m/s\],
-/// dgamma \[rad\]) used to scale the columns.
-pub fn stage_gains(reference: &Reference, perturbed: &[Reference], stage: Stage, nodes: &[f64], perturbation: [f64; 3]) -> StageGains {
+/// Outer gains for one stage from the reference and its perturbed re-solves, at the
+/// reference masses `nodes` (flight order).
+pub fn stage_gains(reference: &Reference, perturbed: &[Reference], stage: Stage, nodes: &[f64]) -> StageGains {
     let rs = stage_samples(reference, stage);
     let m_f_ref = reference.last().m;
     let mut gains = Vec::with_capacity(nodes.len());
@@ -136,7 +133,7 @@ pub fn stage_gains(reference: &Reference, perturbed: &[Reference], stage: Stage,
             dx.push([p[0] - p0[0], p[1] - p0[1], p[2] - p0[2]]);
             du.push([p[4] - p0[4], p[3] - p0[3]]);
         }
-        let (g, k) = node_gains(&dx, &du, perturbation);
+        let (g, k) = node_gains(&dx, &du);
         gains.push(g);
         kappa.push(k);
     }
@@ -194,7 +191,7 @@ mod tests {
         let k = [2.0e-4, -3.0e-3, 0.7, -1.0e-5, 4.0e-4, 0.2];
         let dirs = TABLE_6_1.map(|(a, b, c)| [8.9 * a as f64, 1.19 * b as f64, 0.0136 * c as f64]);
         let du: Vec<[f64; 2]> = dirs.iter().map(|d| [k[0] * d[0] + k[1] * d[1] + k[2] * d[2], k[3] * d[0] + k[4] * d[1] + k[5] * d[2]]).collect();
-        let (g, kappa) = node_gains(&dirs, &du, [8.9, 1.19, 0.0136]);
+        let (g, kappa) = node_gains(&dirs, &du);
         assert!((kappa - 1.0).abs() < 1e-12, "orthogonal design: kappa {kappa}");
         for j in 0..6 {
             assert!((g[j] - k[j]).abs() < 1e-12 * k[j].abs().max(1.0), "gain {j}: {} vs {}", g[j], k[j]);

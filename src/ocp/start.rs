@@ -177,7 +177,6 @@ pub fn resolve(
     // Homotopy from the old problem to the new one.
     let (mut s, mut step) = (0.0f64, 0.5f64);
     let mut xs = x.clone();
-    let mut last = out;
     while s < 1.0 {
         let sn = (s + step).min(1.0);
         let pb = blend(&sys.problem, p, sn);
@@ -193,9 +192,7 @@ pub fn resolve(
                 return Err(StartError::Shooting { stage: format!("warm re-solve (homotopy at {s:.4})"), why: out.why, history: out.history });
             }
         }
-        last = out;
     }
-    let _ = last;
     Ok((target, xs))
 }
 

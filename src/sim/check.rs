@@ -2,7 +2,7 @@
 //! at rtol 1e-11 between the same events (alpha switch, staging), the end located by Newton
 //! on a(t) = a_f with short adaptive integrations.
 
-use super::{closed_loop_rhs_pub as rhs, RunParams, SimSettings};
+use super::{closed_loop_rhs as rhs, RunParams, SimSettings};
 use crate::guidance::schedule::Schedule;
 use crate::integrate::dopri5;
 use crate::model::constants::{M_DROPPED_AT_STAGING, M_STAGE_MINUS};

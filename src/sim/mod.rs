@@ -194,17 +194,12 @@ pub struct HistoryRow {
     pub e: f64,
 }
 
-/// The vehicle's state derivative under the law, with the (clamped) gimbal.
+/// The vehicle's state derivative under the law, with the (clamped) gimbal and theta_cmd.
 #[inline]
-fn closed_loop_rhs(veh: &Vehicle, sched: &Schedule, stage: Stage, x: &[f64; 7], switch: bool, s: &SimSettings) -> ([f64; 7], f64, f64) {
+pub(crate) fn closed_loop_rhs(veh: &Vehicle, sched: &Schedule, stage: Stage, x: &[f64; 7], switch: bool, s: &SimSettings) -> ([f64; 7], f64, f64) {
     let c = command(sched, stage, x, switch, &s.law);
     let beta = c.beta.clamp(-s.gimbal_limit, s.gimbal_limit);
     (full_rhs(veh, stage, x, beta), beta, c.theta_cmd)
-}
-
-/// The closed-loop right-hand side, for the checking integrator.
-pub(crate) fn closed_loop_rhs_pub(veh: &Vehicle, sched: &Schedule, stage: Stage, x: &[f64; 7], switch: bool, s: &SimSettings) -> ([f64; 7], f64, f64) {
-    closed_loop_rhs(veh, sched, stage, x, switch, s)
 }
 
 fn rk4(veh: &Vehicle, sched: &Schedule, stage: Stage, x: &[f64; 7], switch: bool, s: &SimSettings, h: f64) -> [f64; 7] {
