@@ -7,7 +7,7 @@
 pub mod backend;
 pub mod check;
 
-use crate::dynamics::full_rhs;
+use crate::dynamics::full_rhs_with_forces;
 use crate::guidance::law::{command, LawOptions};
 use crate::guidance::schedule::Schedule;
 use crate::model::constants::{ALPHA_SWITCH_FRACTION, RE};
@@ -197,14 +197,25 @@ pub struct HistoryRow {
 /// The vehicle's state derivative under the law, with the (clamped) gimbal and theta_cmd.
 #[inline]
 pub(crate) fn closed_loop_rhs(veh: &Vehicle, sched: &Schedule, stage: Stage, x: &[f64; 7], switch: bool, s: &SimSettings) -> ([f64; 7], f64, f64) {
-    let c = command(sched, stage, x, switch, &s.law);
-    let beta = c.beta.clamp(-s.gimbal_limit, s.gimbal_limit);
-    (full_rhs(veh, stage, x, beta), beta, c.theta_cmd)
+    let (d, beta, theta_cmd, _) = closed_loop_rhs_with_qbar(veh, sched, stage, x, switch, s);
+    (d, beta, theta_cmd)
 }
 
-fn rk4(veh: &Vehicle, sched: &Schedule, stage: Stage, x: &[f64; 7], switch: bool, s: &SimSettings, h: f64) -> [f64; 7] {
+/// `closed_loop_rhs`, also returning the dynamic pressure it used.
+#[inline]
+fn closed_loop_rhs_with_qbar(veh: &Vehicle, sched: &Schedule, stage: Stage, x: &[f64; 7], switch: bool, s: &SimSettings) -> ([f64; 7], f64, f64, f64) {
+    let c = command(sched, stage, x, switch, &s.law);
+    let beta = c.beta.clamp(-s.gimbal_limit, s.gimbal_limit);
+    let (d, f) = full_rhs_with_forces(veh, stage, x, beta);
+    (d, beta, c.theta_cmd, f.qbar)
+}
+
+/// One RK4 step from `x`, whose derivative `k1` the caller already has (it is the one the
+/// step's bookkeeping computed at `x`).
+#[allow(clippy::too_many_arguments)]
+fn rk4(veh: &Vehicle, sched: &Schedule, stage: Stage, x: &[f64; 7], k1: &[f64; 7], switch: bool, s: &SimSettings, h: f64) -> [f64; 7] {
     let f = |x: &[f64; 7]| closed_loop_rhs(veh, sched, stage, x, switch, s).0;
-    let k1 = f(x);
+    let k1 = *k1;
     let a = |k: &[f64; 7], c: f64| std::array::from_fn::<f64, 7, _>(|i| x[i] + c * k[i]);
     let k2 = f(&a(&k1, 0.5 * h));
     let k3 = f(&a(&k2, 0.5 * h));
@@ -249,22 +260,23 @@ pub fn fly(sched: &Schedule, nominal: &Vehicle, p: &RunParams, s: &SimSettings, 
         saturated_time: 0.0,
     };
     let switch_active = |t: f64, stage: Stage| p.alpha_constraint && stage == Stage::One && t >= t_switch - 1e-9;
+    // Bookkeeping at a state: maxima and history. Returns the gimbal and the derivative at
+    // that state, which is the next step's k1 (same stage, same switch state).
     let record = |t: f64, x: &[f64; 7], stage: Stage, res: &mut RunResult, hist: &mut Option<&mut Vec<HistoryRow>>| {
         let sw = switch_active(t, stage);
-        let (_, beta, theta_cmd) = closed_loop_rhs(&veh, sched, stage, x, sw, s);
+        let (d, beta, theta_cmd, qbar) = closed_loop_rhs_with_qbar(&veh, sched, stage, x, sw, s);
         let alpha = x[5] - x[3];
-        let f = veh.forces(stage, x[0], x[2], alpha);
-        res.max_qbar = res.max_qbar.max(f.qbar);
+        res.max_qbar = res.max_qbar.max(qbar);
         res.max_abs_alpha = res.max_abs_alpha.max(alpha.abs());
         res.max_abs_beta = res.max_abs_beta.max(beta.abs());
         res.max_abs_q = res.max_abs_q.max(x[6].abs());
         if let Some(h) = hist.as_deref_mut() {
             let el = OrbitElements::from_state(x[0], x[2], x[3]);
-            h.push(HistoryRow { t, stage: stage.number(), x: *x, alpha, beta, theta_cmd, qbar: f.qbar, a: el.a, e: el.e });
+            h.push(HistoryRow { t, stage: stage.number(), x: *x, alpha, beta, theta_cmd, qbar, a: el.a, e: el.e });
         }
-        beta
+        (beta, d)
     };
-    record(t, &x, stage, &mut res, &mut history);
+    let (_, mut k1) = record(t, &x, stage, &mut res, &mut history);
     loop {
         // Next event time in this stage (staging, alpha switch), so a step lands on it.
         let mut h = s.dt;
@@ -280,7 +292,7 @@ pub fn fly(sched: &Schedule, nominal: &Vehicle, p: &RunParams, s: &SimSettings, 
             }
         }
         let sw = switch_active(t, stage);
-        let xn = rk4(&veh, sched, stage, &x, sw, s, h);
+        let xn = rk4(&veh, sched, stage, &x, &k1, sw, s, h);
         if !xn.iter().all(|v| v.is_finite()) {
             res.status = Status::NonFinite;
             break;
@@ -296,7 +308,7 @@ pub fn fly(sched: &Schedule, nominal: &Vehicle, p: &RunParams, s: &SimSettings, 
             for _ in 0..30 {
                 let hm = if (f1 - f0).abs() > 0.0 { h1 - f1 * (h1 - h0) / (f1 - f0) } else { 0.5 * (h0 + h1) };
                 let hm = hm.clamp(0.0, h);
-                xe = rk4(&veh, sched, stage, &x, false, s, hm);
+                xe = rk4(&veh, sched, stage, &x, &k1, false, s, hm);
                 let fm = orbit::semi_major_axis(xe[0], xe[2]) - a_f;
                 h0 = h1;
                 f0 = f1;
@@ -317,7 +329,8 @@ pub fn fly(sched: &Schedule, nominal: &Vehicle, p: &RunParams, s: &SimSettings, 
             res.status = Status::Crashed;
             break;
         }
-        let beta = record(t, &x, stage, &mut res, &mut history);
+        let (beta, k) = record(t, &x, stage, &mut res, &mut history);
+        k1 = k;
         if beta.abs() >= s.gimbal_limit - 1e-12 {
             res.saturated_time += h;
         }
@@ -326,7 +339,7 @@ pub fn fly(sched: &Schedule, nominal: &Vehicle, p: &RunParams, s: &SimSettings, 
             res.q_at_staging = x[6];
             x[4] -= crate::model::constants::M_DROPPED_AT_STAGING;
             stage = Stage::Two;
-            record(t, &x, stage, &mut res, &mut history);
+            k1 = record(t, &x, stage, &mut res, &mut history).1;
         }
         if t >= s.t_max {
             res.status = Status::TimeLimit;
