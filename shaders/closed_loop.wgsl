@@ -76,8 +76,19 @@ fn law(stage: u32, x: array<R, 7>, sw: bool) -> vec3<R> {
     return vec3<R>(clamp(beta, -lim, lim), theta_cmd, beta);
 }
 
-// Full 7-state equations (mirrors dynamics::full_rhs) under the law.
+// The derivative at a state with what the bookkeeping needs from the same evaluation.
+struct Deriv {
+    d: array<R, 7>,
+    beta: R,
+    qbar: R,
+}
+
 fn rhs(v: Veh, stage: u32, x: array<R, 7>, sw: bool) -> array<R, 7> {
+    return rhs_full(v, stage, x, sw).d;
+}
+
+// Full 7-state equations (mirrors dynamics::full_rhs_with_forces) under the law.
+fn rhs_full(v: Veh, stage: u32, x: array<R, 7>, sw: bool) -> Deriv {
     let beta = law(stage, x, sw).x;
     let r = x[0];
     let vel = x[2];
@@ -99,7 +110,7 @@ fn rhs(v: Veh, stage: u32, x: array<R, 7>, sw: bool) -> array<R, 7> {
     d[5] = x[6] + vel * cg / r;
     let iyy = (m * R(IYY_A / M_T) + R(IYY_B)) * v.iyy;
     d[6] = (f.moment - f.thrust * v.arm * sin_r(beta)) / iyy;
-    return d;
+    return Deriv(d, beta, f.qbar);
 }
 
 fn axpy(x: array<R, 7>, k: array<R, 7>, c: R) -> array<R, 7> {
@@ -108,9 +119,9 @@ fn axpy(x: array<R, 7>, k: array<R, 7>, c: R) -> array<R, 7> {
     return o;
 }
 
-// RK4 increment h/6 (k1 + 2 k2 + 2 k3 + k4).
-fn rk4_inc(v: Veh, stage: u32, x: array<R, 7>, sw: bool, h: R) -> array<R, 7> {
-    let k1 = rhs(v, stage, x, sw);
+// RK4 increment h/6 (k1 + 2 k2 + 2 k3 + k4); k1, the derivative at x, comes from the caller
+// (the bookkeeping at x computed it).
+fn rk4_inc(v: Veh, stage: u32, x: array<R, 7>, k1: array<R, 7>, sw: bool, h: R) -> array<R, 7> {
     let k2 = rhs(v, stage, axpy(x, k1, R(0.5) * h), sw);
     let k3 = rhs(v, stage, axpy(x, k2, R(0.5) * h), sw);
     let k4 = rhs(v, stage, axpy(x, k3, h), sw);
@@ -133,16 +144,16 @@ fn finite7(x: array<R, 7>) -> bool {
     return ok;
 }
 
-// Per-run bookkeeping of CPU `record`: maxima; returns the (clamped) gimbal.
-fn record(v: Veh, base: u32, stage: u32, x: array<R, 7>, sw: bool) -> R {
-    let l = law(stage, x, sw);
+// Per-run bookkeeping of CPU `record`: maxima; returns the derivative at x (the next step's
+// k1) with the (clamped) gimbal.
+fn record(v: Veh, base: u32, stage: u32, x: array<R, 7>, sw: bool) -> Deriv {
+    let k = rhs_full(v, stage, x, sw);
     let alpha = x[5] - x[3];
-    let f = forces_r(v, stage, (x[0] - R(RE)) * R(1e-3), x[2], alpha);
-    state[base + S_MAX_QBAR] = max(state[base + S_MAX_QBAR], f.qbar);
+    state[base + S_MAX_QBAR] = max(state[base + S_MAX_QBAR], k.qbar);
     state[base + S_MAX_ALPHA] = max(state[base + S_MAX_ALPHA], abs(alpha));
-    state[base + S_MAX_BETA] = max(state[base + S_MAX_BETA], abs(l.x));
+    state[base + S_MAX_BETA] = max(state[base + S_MAX_BETA], abs(k.beta));
     state[base + S_MAX_Q] = max(state[base + S_MAX_Q], abs(x[6]));
-    return l.x;
+    return k;
 }
 
 // One step of the deviation form: (x0, dx) += d. Returns the new pair packed as [x0, dx].
@@ -214,9 +225,13 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     var stage = u32(state[base + S_STAGE]);
     var status = R(-1.0);
     var x = value(p);
+    var k1: array<R, 7>;
     if (state[base + S_STARTED] < R(0.5)) {
-        record(v, base, 1u, x, false);
+        k1 = record(v, base, 1u, x, false).d;
         state[base + S_STARTED] = R(1.0);
+    } else {
+        // Resuming in a later dispatch: k1 at the stored state.
+        k1 = rhs(v, stage, x, ac && stage == 1u && t0 + td >= t_switch - R(1e-9));
     }
     for (var step = 0u; step < disp.steps; step++) {
         let t = t0 + td;
@@ -233,7 +248,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             }
         }
         let sw = ac && stage == 1u && t >= t_switch - R(1e-9);
-        let pn = advance(p.x0, p.dx, rk4_inc(v, stage, x, sw, h));
+        let pn = advance(p.x0, p.dx, rk4_inc(v, stage, x, k1, sw, h));
         let xn = value(pn);
         if (!finite7(xn)) {
             status = R(4.0);
@@ -252,7 +267,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
                 var hm = R(0.5) * (h0 + h1);
                 if (abs(f1 - f0) > R(0.0)) { hm = h1 - f1 * (h1 - h0) / (f1 - f0); }
                 hm = clamp(hm, R(0.0), h);
-                pe = advance(p.x0, p.dx, rk4_inc(v, stage, x, false, hm));
+                pe = advance(p.x0, p.dx, rk4_inc(v, stage, x, k1, false, hm));
                 let xe = value(pe);
                 let fm = semi_major(xe[0], xe[2]) - a_f;
                 h0 = h1;
@@ -281,8 +296,9 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         }
         let tn = t0 + td;
         let sw2 = ac && stage == 1u && tn >= t_switch - R(1e-9);
-        let beta = record(v, base, stage, x, sw2);
-        if (abs(beta) >= globals[G_GIMBAL_LIMIT] - R(1e-12)) {
+        let rec = record(v, base, stage, x, sw2);
+        k1 = rec.d;
+        if (abs(rec.beta) >= globals[G_GIMBAL_LIMIT] - R(1e-12)) {
             state[base + S_SAT] = state[base + S_SAT] + h;
         }
         if (ev == 2u) {
@@ -292,7 +308,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             p.x0[4] = p.x0[4] - R(M_DROPPED_AT_STAGING);
             x = value(p);
             stage = 2u;
-            record(v, base, stage, x, false);
+            k1 = record(v, base, stage, x, false).d;
         }
         if (tn >= globals[G_T_MAX]) {
             status = R(1.0);
