@@ -92,10 +92,11 @@ pub struct InnerGains {
 
 /// lambda_x . f and g2 at (theta, beta), normalised, for second derivatives.
 fn h_and_g2<D: DualNum<f64> + Copy>(veh: &Vehicle, p: &OuterPoint, theta: D, beta: D) -> (D, D, D, D) {
-    let (ls, vs, ts, ms) = (scales::LENGTH, scales::velocity(), scales::time(), scales::MASS);
+    let (vs, ts) = (scales::velocity(), scales::time());
     let alpha = theta - p.gamma;
     let (d, f) = slow_rates(veh, p.stage, D::from(p.r), D::from(p.v), D::from(p.gamma), D::from(p.m), alpha, beta);
-    let lf = d[0] * (p.lambda[0] * ts / ls) + d[2] * (p.lambda[1] * ts / vs) + d[3] * (p.lambda[2] * ts) + d[4] * (p.lambda[3] * ts / ms);
+    let n = crate::ocp::hamiltonian::to_normalised(&d);
+    let lf = n[0] * p.lambda[0] + n[1] * p.lambda[1] + n[2] * p.lambda[2] + n[3] * p.lambda[3];
     let iyy_n = veh.iyy(p.m) / scales::iyy_ref();
     let g2 = (f.moment - f.thrust * veh.moment_arm * beta.sin()) / (iyy_n * scales::moment_ref(veh.moment_arm));
     // Drag and lift parts of lambda . f, for the paper's B_beta.

@@ -24,10 +24,17 @@ pub struct Phase {
     pub stage: Stage,
 }
 
+/// Dimensional slow-state rates (r', phi', V', gamma', m') in the paper's normalised units,
+/// d(r, V, gamma, m)/dt (phi dropped).
+pub fn to_normalised<S: DualNum<f64> + Copy>(d: &[S; 5]) -> [S; 4] {
+    let (ls, vs, ts, ms) = (scales::LENGTH, scales::velocity(), scales::time(), scales::MASS);
+    [d[0] * (ts / ls), d[2] * (ts / vs), d[3] * ts, d[4] * (ts / ms)]
+}
+
 /// Slow-state rates in normalised units, d(r, V, gamma, m)/dt, for angle of attack `alpha`,
 /// with beta from moment balance. Returns (rates, beta).
 pub fn normalised_rates<S: DualNum<f64> + Copy>(ph: &Phase, z: &[S; 4], alpha: S) -> ([S; 4], S) {
-    let (ls, vs, ts, ms) = (scales::LENGTH, scales::velocity(), scales::time(), scales::MASS);
+    let (ls, vs, ms) = (scales::LENGTH, scales::velocity(), scales::MASS);
     let r = z[0] * ls;
     let v = z[1] * vs;
     let m = z[3] * ms;
@@ -42,7 +49,7 @@ pub fn normalised_rates<S: DualNum<f64> + Copy>(ph: &Phase, z: &[S; 4], alpha: S
     }
     let beta = s.asin();
     let (d, _) = slow_rates(&ph.vehicle, ph.stage, r, v, z[2], m, alpha, beta);
-    ([d[0] * (ts / ls), d[2] * (ts / vs), d[3] * ts, d[4] * (ts / ms)], beta)
+    (to_normalised(&d), beta)
 }
 
 /// The reduced Hamiltonian H~ = lambda . f(z, alpha, beta(z, alpha)).
@@ -133,9 +140,9 @@ pub fn controls(ph: &Phase, y: &[f64; 8]) -> Controls {
 }
 
 fn slow_beta_derivative(ph: &Phase, z: &[Dual<f64, f64>; 4], alpha: f64, beta: Dual<f64, f64>) -> [f64; 4] {
-    let (ls, vs, ts, ms) = (scales::LENGTH, scales::velocity(), scales::time(), scales::MASS);
+    let (ls, vs, ms) = (scales::LENGTH, scales::velocity(), scales::MASS);
     let (d, _) = slow_rates(&ph.vehicle, ph.stage, z[0] * ls, z[1] * vs, z[2], z[3] * ms, Dual::from_re(alpha), beta);
-    [d[0].eps * (ts / ls), d[2].eps * (ts / vs), d[3].eps * ts, d[4].eps * (ts / ms)]
+    to_normalised(&d).map(|x| x.eps)
 }
 
 /// Controls and multipliers at one point.
