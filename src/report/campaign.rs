@@ -169,8 +169,9 @@ fn markdown(name: &str, s: &CampaignSummary, meta: &Table) -> String {
     md
 }
 
-/// Report one campaign folder: summary.json, report.md and figures.
-pub fn report_folder(dir: &Path) -> Result<CampaignSummary, String> {
+/// Report one campaign folder: summary.json, report.md and figures. Returns the statistics
+/// and the table they came from.
+pub fn report_folder(dir: &Path) -> Result<(CampaignSummary, Table), String> {
     let t = read_runs(dir)?;
     let s = summarize_table(&t)?;
     let name = dir.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
@@ -197,7 +198,7 @@ pub fn report_folder(dir: &Path) -> Result<CampaignSummary, String> {
     line_plot(&dir.join("cdf_m_f.svg"), &format!("{name}: empirical CDF of m_f"), "m_f [kg]", "fraction of runs", &[Series::new("m_f", cdf)], None)?;
     let top: Vec<(String, f64)> = s.perigee_correlations.iter().take(8).cloned().collect();
     bars(&dir.join("perigee_correlations.svg"), &format!("{name}: inputs vs perigee error (Spearman rho)"), "rho", &top)?;
-    Ok(s)
+    Ok((s, t))
 }
 
 /// Report a campaign output folder (a single campaign or an epsilon sweep of several).
@@ -206,7 +207,7 @@ pub fn write_report(dir: &Path) -> Result<(), String> {
         report_folder(dir)?;
         return Ok(());
     }
-    let mut points: Vec<PathBuf> = std::fs::read_dir(dir)
+    let points: Vec<PathBuf> = std::fs::read_dir(dir)
         .map_err(|e| format!("{}: {e}", dir.display()))?
         .flatten()
         .map(|e| e.path())
@@ -220,17 +221,13 @@ pub fn write_report(dir: &Path) -> Result<(), String> {
         rows.push(report_folder(p)?);
     }
     // Sweep table ordered by Iyy scale.
-    let mut idx: Vec<usize> = (0..rows.len()).collect();
-    idx.sort_by(|a, b| rows[*a].sweep_iyy_scale.partial_cmp(&rows[*b].sweep_iyy_scale).unwrap());
-    points = idx.iter().map(|&i| points[i].clone()).collect();
-    let rows: Vec<CampaignSummary> = idx.iter().map(|&i| rows[i].clone()).collect();
+    rows.sort_by(|a, b| a.0.sweep_iyy_scale.partial_cmp(&b.0.sweep_iyy_scale).unwrap());
     let q = |s: &CampaignSummary, name: &str| s.quantities.iter().find(|(n, _)| n == name).map(|(_, v)| v.clone()).unwrap();
     let mut md = String::from("# Epsilon sweep\n\nEach point flies the same dispersions with the true Iyy scaled and the inner gains rebuilt for it (eps ~ sqrt(Iyy), paper Table 7.4).\n\n");
     md += "| Iyy scale | eps / eps_b | runs | success % | m_f mean kg | perigee mean km | perigee sigma km | mean |alpha(ts)| deg | sigma alpha(ts) deg | p99.865 |alpha(ts)| deg |\n|---|---|---|---|---|---|---|---|---|---|\n";
     let mut alpha_pts = Vec::new();
     let mut sweep_json = Vec::new();
-    for (s, p) in rows.iter().zip(&points) {
-        let t = read_runs(p)?;
+    for (s, t) in &rows {
         let status = match t.get("status") {
             Some(Column::Str(v)) => v.clone(),
             _ => vec![],
@@ -254,7 +251,7 @@ pub fn write_report(dir: &Path) -> Result<(), String> {
         alpha_pts.push((s.sweep_iyy_scale.sqrt().ln(), abs_alpha.mean));
         sweep_json.push(serde_json::json!({"iyy_scale": s.sweep_iyy_scale, "mean_abs_alpha_at_staging_deg": abs_alpha.mean, "summary": s}));
     }
-    let best = rows.iter().zip(&alpha_pts).min_by(|a, b| a.1 .1.partial_cmp(&b.1 .1).unwrap()).map(|(s, _)| s.sweep_iyy_scale).unwrap_or(f64::NAN);
+    let best = rows.iter().zip(&alpha_pts).min_by(|a, b| a.1 .1.partial_cmp(&b.1 .1).unwrap()).map(|(r, _)| r.0.sweep_iyy_scale).unwrap_or(f64::NAN);
     md += &format!("\nSmallest mean |alpha at staging| at Iyy scale {best} (paper Fig. 7.32: the smallest Iyy meets alpha = 0 best).\n");
     std::fs::write(dir.join("report.md"), md).map_err(|e| e.to_string())?;
     std::fs::write(dir.join("summary.json"), serde_json::to_string_pretty(&serde_json::json!({"sweep": sweep_json, "best_alpha_at_staging_iyy_scale": best})).unwrap()).map_err(|e| e.to_string())?;
