@@ -1,8 +1,11 @@
 // The closed loop of src/sim/ (the Rust model is the source of truth; tests/gpu_parity.rs keeps
 // the two honest): the 7-state vehicle (paper eq. 2.1) flown by the combined law of paper 7.1
-// with fixed-step RK4, staging and the alpha switch on exact steps, the end where a = a_f located
-// by secant iteration on the step length. One invocation flies one run; a run's integration is
-// split over several dispatches (its state lives in `state`).
+// with RK4 under the step control of src/sim/step.rs (at most dt, at most STIFF / rho with rho the
+// pitch-mode speed bound, the embedded estimate h/6 (k4 - k5) checked on every step, rejected
+// steps retried shorter, a step budget), staging and the alpha switch on exact steps, the end
+// where a = a_f located by secant iteration on the step length. One invocation flies one run; a
+// run's integration is split over several dispatches (its state lives in `state`); the host
+// dispatches until `flying` (runs still flying after a dispatch) reads 0.
 //
 // Precision: `R` is f64 where the adapter has SHADER_F64 (the host prepends `alias R = f64;`),
 // else f32 in deviation form: each state component is an anchor x0 (a multiple of a power of
@@ -25,6 +28,7 @@ struct Dispatch {
 @group(0) @binding(2) var<storage, read> sched: array<R>;
 @group(0) @binding(3) var<storage, read> params: array<R>;
 @group(0) @binding(4) var<storage, read_write> state: array<R>;
+@group(0) @binding(5) var<storage, read_write> flying: atomic<u32>;
 
 fn mass_flow(v: Veh, stage: u32) -> R {
     var engines = R(ENGINES_STAGE1);
@@ -61,8 +65,16 @@ fn sched_at(stage: u32, m: R) -> Sv {
     return Sv(o[1], o[2], o[3], o[4], o[5], o[6], o[7], o[8], o[9], o[10], o[11], o[12], o[13], o[14]);
 }
 
-// The combined law (mirrors guidance::law::command); returns (beta clamped, theta_cmd, beta raw).
-fn law(stage: u32, x: array<R, 7>, sw: bool) -> vec3<R> {
+// The combined law (mirrors guidance::law::command).
+struct Law {
+    beta: R,      // clamped at the gimbal limit
+    theta_cmd: R,
+    beta_cmd: R,  // before the clamp
+    kt: R,        // d(beta)/d(theta)
+    kq: R,        // d(beta)/d(q) = K_bq tau_p
+}
+
+fn law(stage: u32, x: array<R, 7>, sw: bool) -> Law {
     let s = sched_at(stage, x[4]);
     let dr = x[0] - s.r;
     let dv = x[2] - s.v;
@@ -73,23 +85,28 @@ fn law(stage: u32, x: array<R, 7>, sw: bool) -> vec3<R> {
     if (globals[G_PITCH_RATE_REF] > R(0.5)) { q_ref = s.qref; }
     let beta = s.beta + s.kbr * dr + s.kbv * dv + s.kbg * dg + s.kbt * (x[5] - theta_cmd) + s.kbq * globals[G_TAU_P] * (x[6] - q_ref);
     let lim = globals[G_GIMBAL_LIMIT];
-    return vec3<R>(clamp(beta, -lim, lim), theta_cmd, beta);
+    return Law(clamp(beta, -lim, lim), theta_cmd, beta, s.kbt, s.kbq * globals[G_TAU_P]);
 }
 
-// The derivative at a state with what the bookkeeping needs from the same evaluation.
+// The derivative at a state with what the bookkeeping and the step control need from the same
+// evaluation (mirrors sim::Eval).
 struct Deriv {
     d: array<R, 7>,
     beta: R,
+    beta_cmd: R,
     qbar: R,
+    rho: R,
 }
 
 fn rhs(v: Veh, stage: u32, x: array<R, 7>, sw: bool) -> array<R, 7> {
     return rhs_full(v, stage, x, sw).d;
 }
 
-// Full 7-state equations (mirrors dynamics::full_rhs_with_forces) under the law.
+// Full 7-state equations (mirrors dynamics::full_rhs_with_forces) under the law, and the
+// pitch-mode speed bound of sim::step::pitch_mode_rate.
 fn rhs_full(v: Veh, stage: u32, x: array<R, 7>, sw: bool) -> Deriv {
-    let beta = law(stage, x, sw).x;
+    let lw = law(stage, x, sw);
+    let beta = lw.beta;
     let r = x[0];
     let vel = x[2];
     let gamma = x[3];
@@ -110,7 +127,18 @@ fn rhs_full(v: Veh, stage: u32, x: array<R, 7>, sw: bool) -> Deriv {
     d[5] = x[6] + vel * cg / r;
     let iyy = (m * R(IYY_A / M_T) + R(IYY_B)) * v.iyy;
     d[6] = (f.moment - f.thrust * v.arm * sin_r(beta)) / iyy;
-    return Deriv(d, beta, f.qbar);
+    let m_alpha = f.qbar * R(S_REF * CBAR) * abs(v.cm) * (R(CM_SLOPE_BOUND_PER_MACH) * abs(f.mach) + R(CM_SLOPE_BOUND_0)) * R(180.0 / PI);
+    let tl = abs(f.thrust) * v.arm;
+    let b = tl * lw.kq / iyy;
+    let rho = max(pair_radius((-m_alpha - tl * lw.kt) / iyy, b), pair_radius((m_alpha - tl * lw.kt) / iyy, b));
+    return Deriv(d, beta, lw.beta_cmd, f.qbar, rho);
+}
+
+// sim::step::pair_spectral_radius: the spectral radius of [[0, 1], [a, -b]].
+fn pair_radius(a: R, b: R) -> R {
+    let disc = R(0.25) * b * b + a;
+    if (disc >= R(0.0)) { return R(0.5) * abs(b) + sqrt_r(disc); }
+    return sqrt_r(-a);
 }
 
 fn axpy(x: array<R, 7>, k: array<R, 7>, c: R) -> array<R, 7> {
@@ -119,15 +147,20 @@ fn axpy(x: array<R, 7>, k: array<R, 7>, c: R) -> array<R, 7> {
     return o;
 }
 
-// RK4 increment h/6 (k1 + 2 k2 + 2 k3 + k4); k1, the derivative at x, comes from the caller
-// (the bookkeeping at x computed it).
-fn rk4_inc(v: Veh, stage: u32, x: array<R, 7>, k1: array<R, 7>, sw: bool, h: R) -> array<R, 7> {
+// RK4 increment h/6 (k1 + 2 (k2 + k3) + k4) (mirrors integrate::rk4_step_from); k1, the
+// derivative at x, comes from the caller; k4 comes back for the error estimate.
+struct Inc {
+    d: array<R, 7>,
+    k4: array<R, 7>,
+}
+
+fn rk4_inc(v: Veh, stage: u32, x: array<R, 7>, k1: array<R, 7>, sw: bool, h: R) -> Inc {
     let k2 = rhs(v, stage, axpy(x, k1, R(0.5) * h), sw);
     let k3 = rhs(v, stage, axpy(x, k2, R(0.5) * h), sw);
     let k4 = rhs(v, stage, axpy(x, k3, h), sw);
     var d: array<R, 7>;
-    for (var i = 0u; i < 7u; i++) { d[i] = h / R(6.0) * (k1[i] + R(2.0) * k2[i] + R(2.0) * k3[i] + k4[i]); }
-    return d;
+    for (var i = 0u; i < 7u; i++) { d[i] = (k1[i] + (k2[i] + k3[i]) * R(2.0) + k4[i]) * (h / R(6.0)); }
+    return Inc(d, k4);
 }
 
 fn semi_major(r: R, v: R) -> R {
@@ -144,16 +177,42 @@ fn finite7(x: array<R, 7>) -> bool {
     return ok;
 }
 
-// Per-run bookkeeping of CPU `record`: maxima; returns the derivative at x (the next step's
-// k1) with the (clamped) gimbal.
-fn record(v: Veh, base: u32, stage: u32, x: array<R, 7>, sw: bool) -> Deriv {
-    let k = rhs_full(v, stage, x, sw);
+// The error norm of sim::step::error_norm; a value that is not <= 1 rejects the step.
+fn error_norm(x: array<R, 7>, xn: array<R, 7>, k4: array<R, 7>, k5: array<R, 7>, h: R) -> R {
+    var err = R(0.0);
+    for (var i = 0u; i < 7u; i++) {
+        let e = abs(h / R(6.0) * (k4[i] - k5[i]));
+        let sc = globals[G_ATOL_0 + i] + globals[G_RTOL] * max(abs(x[i]), abs(xn[i]));
+        err = max(err, e / sc);
+    }
+    return err;
+}
+
+// sim::step::step_factor.
+fn step_factor(err: R) -> R {
+    if (err <= R(0.0)) { return R(5.0); }
+    return clamp(R(0.9) * R(pow(f32(err), -0.25)), R(0.2), R(5.0));
+}
+
+// Time with the command beyond the limit within a step (sim::time_beyond).
+fn time_beyond(b0: R, b1: R, h: R) -> R {
+    let lim = globals[G_GIMBAL_LIMIT];
+    let s0 = abs(b0) - lim;
+    let s1 = abs(b1) - lim;
+    if (s0 >= R(0.0) && s1 >= R(0.0)) { return h; }
+    if (s0 >= R(0.0)) { return h * s0 / (s0 - s1); }
+    if (s1 >= R(0.0)) { return h * s1 / (s1 - s0); }
+    return R(0.0);
+}
+
+// Per-run bookkeeping of CPU `record`: maxima from an evaluation at x.
+fn record(base: u32, x: array<R, 7>, k: Deriv) {
     let alpha = x[5] - x[3];
     state[base + S_MAX_QBAR] = max(state[base + S_MAX_QBAR], k.qbar);
     state[base + S_MAX_ALPHA] = max(state[base + S_MAX_ALPHA], abs(alpha));
     state[base + S_MAX_BETA] = max(state[base + S_MAX_BETA], abs(k.beta));
+    state[base + S_MAX_BETA_CMD] = max(state[base + S_MAX_BETA_CMD], abs(k.beta_cmd));
     state[base + S_MAX_Q] = max(state[base + S_MAX_Q], abs(x[6]));
-    return k;
 }
 
 // One step of the deviation form: (x0, dx) += d. Returns the new pair packed as [x0, dx].
@@ -194,7 +253,7 @@ fn advance_t(t0: R, td: R, h: R) -> vec2<R> {
     return vec2<R>(t0 + (td + h), R(0.0));
 }
 
-@compute @workgroup_size(64)
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let run = gid.x + disp.first;
     if (gid.x >= disp.count) { return; }
@@ -208,10 +267,13 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     v.dens = globals[G_DENSITY] * params[pb + P_DENSITY_SCALE];
     v.arm = globals[G_MOMENT_ARM];
     v.tvac = globals[G_TVAC] * params[pb + P_THRUST_SCALE];
-    v.ev = globals[G_EV] * params[pb + P_EV_SCALE];
+    v.ev = globals[G_EV] * params[pb + P_EXHAUST_VELOCITY_SCALE];
     v.iyy = globals[G_IYY] * params[pb + P_IYY_SCALE];
     let ac = params[pb + P_ALPHA_CONSTRAINT] > R(0.5);
+    let adaptive = globals[G_STEP_ADAPTIVE] > R(0.5);
     let dt = globals[G_DT];
+    let min_step = globals[G_MIN_STEP];
+    let max_steps = globals[G_MAX_STEPS];
     let a_f = globals[G_A_F];
     let t_stage = state[base + S_T_STAGE];
     let t_switch = state[base + S_T_SWITCH];
@@ -223,19 +285,31 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     var t0 = state[base + S_T];
     var td = state[base + S_TC];
     var stage = u32(state[base + S_STAGE]);
+    var h_ctrl = state[base + S_HCTRL];
+    var steps = state[base + S_STEPS];
+    var rejected = state[base + S_REJECTED];
     var status = R(-1.0);
     var x = value(p);
-    var k1: array<R, 7>;
+    var k1: Deriv;
     if (state[base + S_STARTED] < R(0.5)) {
-        k1 = record(v, base, 1u, x, false).d;
+        k1 = rhs_full(v, 1u, x, false);
+        record(base, x, k1);
         state[base + S_STARTED] = R(1.0);
+        h_ctrl = dt;
     } else {
         // Resuming in a later dispatch: k1 at the stored state.
-        k1 = rhs(v, stage, x, ac && stage == 1u && t0 + td >= t_switch - R(1e-9));
+        k1 = rhs_full(v, stage, x, ac && stage == 1u && t0 + td >= t_switch - R(1e-9));
     }
-    for (var step = 0u; step < disp.steps; step++) {
+    for (var it = 0u; it < disp.steps; it++) {
+        if (steps + rejected >= max_steps) {
+            status = R(5.0);
+            break;
+        }
         let t = t0 + td;
         var h = dt;
+        if (adaptive) {
+            h = max(min(min(h, h_ctrl), globals[G_STIFF] / k1.rho), min_step);
+        }
         var ev = 0u;
         if (stage == 1u) {
             if (ac && t < t_switch - R(1e-12) && t + h >= t_switch - R(1e-12)) {
@@ -248,12 +322,33 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             }
         }
         let sw = ac && stage == 1u && t >= t_switch - R(1e-9);
-        let pn = advance(p.x0, p.dx, rk4_inc(v, stage, x, k1, sw, h));
+        let inc = rk4_inc(v, stage, x, k1.d, sw, h);
+        let pn = advance(p.x0, p.dx, inc.d);
         let xn = value(pn);
-        if (!finite7(xn)) {
+        let finite = finite7(xn);
+        var k5: Deriv;
+        if (finite) { k5 = rhs_full(v, stage, xn, sw); }
+        var err = R(1e30);
+        if (finite && finite7(k5.d)) { err = error_norm(x, xn, inc.k4, k5.d, h); }
+        if (adaptive) {
+            if (!(err <= R(1.0))) {
+                if (h <= min_step * R(1.000001)) {
+                    if (finite) { status = R(5.0); } else { status = R(4.0); }
+                    break;
+                }
+                rejected = rejected + R(1.0);
+                h_ctrl = h * step_factor(err);
+                continue;
+            }
+            let proposal = h * step_factor(err);
+            if (ev == 0u) { h_ctrl = proposal; } else { h_ctrl = max(h_ctrl, proposal); }
+        }
+        if (err < R(1e30)) { state[base + S_MAX_ERR] = max(state[base + S_MAX_ERR], err); }
+        if (!finite) {
             status = R(4.0);
             break;
         }
+        steps = steps + R(1.0);
         let a_now = semi_major(x[0], x[2]);
         let a_next = semi_major(xn[0], xn[2]);
         if (stage == 2u && a_next > R(0.0) && a_next < R(1e30) && a_next >= a_f) {
@@ -263,11 +358,11 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             var h1 = h;
             var f1 = a_next - a_f;
             var pe = pn;
-            for (var it = 0u; it < 30u; it++) {
+            for (var j = 0u; j < 30u; j++) {
                 var hm = R(0.5) * (h0 + h1);
                 if (abs(f1 - f0) > R(0.0)) { hm = h1 - f1 * (h1 - h0) / (f1 - f0); }
                 hm = clamp(hm, R(0.0), h);
-                pe = advance(p.x0, p.dx, rk4_inc(v, stage, x, k1, false, hm));
+                pe = advance(p.x0, p.dx, rk4_inc(v, stage, x, k1.d, false, hm).d);
                 let xe = value(pe);
                 let fm = semi_major(xe[0], xe[2]) - a_f;
                 h0 = h1;
@@ -281,10 +376,13 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             td = tt.y;
             p = pe;
             x = value(p);
-            record(v, base, stage, x, false);
+            let ke = rhs_full(v, stage, x, false);
+            state[base + S_SAT] = state[base + S_SAT] + time_beyond(k1.beta_cmd, ke.beta_cmd, h1);
+            record(base, x, ke);
             status = R(0.0);
             break;
         }
+        state[base + S_SAT] = state[base + S_SAT] + time_beyond(k1.beta_cmd, k5.beta_cmd, h);
         let tt = advance_t(t0, td, h);
         t0 = tt.x;
         td = tt.y;
@@ -295,12 +393,12 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             break;
         }
         let tn = t0 + td;
-        let sw2 = ac && stage == 1u && tn >= t_switch - R(1e-9);
-        let rec = record(v, base, stage, x, sw2);
-        k1 = rec.d;
-        if (abs(rec.beta) >= globals[G_GIMBAL_LIMIT] - R(1e-12)) {
-            state[base + S_SAT] = state[base + S_SAT] + h;
+        if (ev == 0u) {
+            k1 = k5;
+        } else {
+            k1 = rhs_full(v, stage, x, ac && stage == 1u && tn >= t_switch - R(1e-9));
         }
+        record(base, x, k1);
         if (ev == 2u) {
             state[base + S_ALPHA_STAGE] = x[5] - x[3];
             state[base + S_Q_STAGE] = x[6];
@@ -308,7 +406,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             p.x0[4] = p.x0[4] - R(M_DROPPED_AT_STAGING);
             x = value(p);
             stage = 2u;
-            k1 = record(v, base, stage, x, false).d;
+            k1 = rhs_full(v, stage, x, false);
+            record(base, x, k1);
         }
         if (tn >= globals[G_T_MAX]) {
             status = R(1.0);
@@ -322,8 +421,14 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     state[base + S_T] = t0;
     state[base + S_TC] = td;
     state[base + S_STAGE] = R(f32(stage));
+    state[base + S_HCTRL] = h_ctrl;
+    state[base + S_STEPS] = steps;
+    state[base + S_REJECTED] = rejected;
     if (status >= R(0.0)) {
         if (status == R(0.0) && state[base + S_SAT] > globals[G_SAT_ALLOWANCE]) { status = R(3.0); }
+        if (status == R(0.0) && !adaptive && state[base + S_MAX_ERR] > R(1.0)) { status = R(5.0); }
         state[base + S_STATUS] = status;
+    } else {
+        atomicAdd(&flying, 1u);
     }
 }

@@ -8,6 +8,7 @@ fn sin_r(x: R) -> R { return R(sin(f32(x))); }
 fn cos_r(x: R) -> R { return R(cos(f32(x))); }
 fn exp_r(x: R) -> R { return R(exp(f32(x))); }
 fn atan_r(x: R) -> R { return R(atan(f32(x))); }
+fn sqrt_r(x: R) -> R { return R(sqrt(f32(x))); }
 
 // The vehicle's scales (mirrors model::Vehicle; thrust and exhaust velocity already scaled).
 struct Veh {
@@ -73,7 +74,7 @@ fn forces_r(veh: Veh, stage: u32, h_km: R, vel: R, alpha: R) -> Forces {
     var dfac = R(1.0);
     if (stage == 2u) {
         engines = R(ENGINES_STAGE2);
-        dfac = R(0.5);
+        dfac = R(DRAG_FACTOR_STAGE2);
     }
     f.cl = (mach * R(CL_M) + R(CL_0)) * a_d * veh.cl;
     let s = atan_r((mach - R(CD0_D_4)) * R(CD0_D_3)) * R(CD0_D_2) + R(CD0_D_1);

@@ -8,7 +8,17 @@ where
     D: DualNum<f64> + Copy,
 {
     let k1 = f(t, x);
-    let x2 = axpy(x, &k1, 0.5 * h);
+    rk4_step_from(f, t, x, &k1, h).0
+}
+
+/// An RK4 step whose first stage `k1 = f(t, x)` the caller already has (the closed loop's
+/// bookkeeping computed it). Returns the new state and the last stage k4 (the closed loop's
+/// error estimate, sim/step.rs, reads it).
+pub fn rk4_step_from<D, const N: usize>(f: &mut impl FnMut(f64, &[D; N]) -> [D; N], t: f64, x: &[D; N], k1: &[D; N], h: f64) -> ([D; N], [D; N])
+where
+    D: DualNum<f64> + Copy,
+{
+    let x2 = axpy(x, k1, 0.5 * h);
     let k2 = f(t + 0.5 * h, &x2);
     let x3 = axpy(x, &k2, 0.5 * h);
     let k3 = f(t + 0.5 * h, &x3);
@@ -18,7 +28,7 @@ where
     for i in 0..N {
         out[i] += (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * (h / 6.0);
     }
-    out
+    (out, k4)
 }
 
 /// x + a k, elementwise.

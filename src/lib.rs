@@ -4,6 +4,9 @@
 //! (equations of motion) -> `ocp` (the reduced optimal ascent) -> `guidance` (gain schedules)
 //! -> `sim` / `gpu` (closed-loop flight) -> `output` and `report`.
 
+// Negated comparisons such as `!(err <= 1.0)` are deliberate throughout: NaN fails them.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod campaign;
 pub mod dynamics;
 pub mod gpu;

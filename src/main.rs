@@ -60,6 +60,9 @@ enum Command {
         /// Fraction of the stage-1 propellant burnt at the alpha switch (MODEL.md: 0.95).
         #[arg(long, default_value_t = ascentmc::model::constants::ALPHA_SWITCH_FRACTION)]
         alpha_switch_fraction: f64,
+        /// Gimbal limit |beta| [deg], or "none" (MODEL.md R9).
+        #[arg(long, default_value = "10", value_parser = parse_gimbal_limit)]
+        gimbal_limit_deg: f64,
     },
     /// Closed-loop throughput: trajectories per second.
     Bench {
@@ -69,6 +72,14 @@ enum Command {
         /// Number of dispersed runs.
         #[arg(long, default_value_t = 2000)]
         runs: usize,
+        /// Fly the first --runs runs of this campaign spec instead of the built-in +-1% set.
+        #[arg(long)]
+        spec: Option<PathBuf>,
+        /// Time the step control against fixed 0.2 s steps (the integrator before it),
+        /// alternating A/B three times, and print both medians and their ratio.
+        #[arg(long)]
+        compare_step_modes: bool,
+        /// Print the result as JSON.
         #[arg(long)]
         json: bool,
     },
@@ -99,6 +110,11 @@ enum Command {
     },
     /// Print the GPU adapter wgpu finds (or why none).
     Adapter,
+}
+
+/// A gimbal limit in degrees (0 < limit <= 90) or "none"; returns radians (infinity for none).
+fn parse_gimbal_limit(s: &str) -> std::result::Result<f64, String> {
+    ascentmc::sim::parse_gimbal_limit_deg(s)
 }
 
 fn parse_shard(s: &str) -> std::result::Result<(usize, usize), String> {
@@ -164,9 +180,18 @@ struct SimulateArgs {
     /// Fraction of the stage-1 propellant burnt at the alpha switch (MODEL.md: 0.95).
     #[arg(long, default_value_t = ascentmc::model::constants::ALPHA_SWITCH_FRACTION)]
     alpha_switch_fraction: f64,
-    /// RK4 step [s].
+    /// Largest RK4 step [s] (the step control takes shorter ones where needed), 1e-3..2.
     #[arg(long, default_value_t = ascentmc::sim::SimSettings::default().dt)]
     dt: f64,
+    /// Step control: adaptive (pitch-mode bound and error check) or fixed (exactly --dt).
+    #[arg(long, value_enum, default_value_t = ascentmc::sim::StepMode::Adaptive)]
+    step_mode: ascentmc::sim::StepMode,
+    /// Step budget of the run: past it the run ends with status step_unresolved.
+    #[arg(long, default_value_t = ascentmc::sim::StepControl::default().max_steps)]
+    max_steps: u32,
+    /// Gimbal limit |beta| [deg], or "none" (MODEL.md R9: the paper states none).
+    #[arg(long, default_value = "10", value_parser = parse_gimbal_limit)]
+    gimbal_limit_deg: f64,
     #[arg(long, value_enum, default_value_t = Variant::Paper)]
     variant: Variant,
     /// Write the time history to this Parquet file.
@@ -191,8 +216,8 @@ fn run() -> Result<()> {
             reference(out, dt, arcs1, arcs2, variant, iyy_scale, !no_plots, json)
         }
         Command::Simulate(a) => simulate(a),
-        Command::Paper { json, plots, variant, alpha_switch_fraction } => paper(json, plots, variant, alpha_switch_fraction),
-        Command::Bench { backend, runs, json } => bench(backend, runs, json),
+        Command::Paper { json, plots, variant, alpha_switch_fraction, gimbal_limit_deg } => paper(json, plots, variant, alpha_switch_fraction, gimbal_limit_deg),
+        Command::Bench { backend, runs, spec, compare_step_modes, json } => bench(backend, runs, spec, compare_step_modes, json),
         Command::Campaign { spec, backend, runs, out, shard, resume } => {
             let opts = ascentmc::campaign::CampaignOptions { backend, runs, out, shard, resume, progress: true, ..Default::default() };
             let o = ascentmc::campaign::run(&spec, &opts)?;
@@ -319,7 +344,8 @@ fn run_json(r: &ascentmc::sim::RunResult) -> serde_json::Value {
         "alpha_at_staging_deg": r.alpha_at_staging.to_degrees(), "q_at_staging_degps": r.q_at_staging.to_degrees(),
         "max_qbar_pa": r.max_qbar, "max_abs_alpha_deg": r.max_abs_alpha.to_degrees(),
         "max_abs_beta_deg": r.max_abs_beta.to_degrees(), "max_gimbal_deg": r.max_abs_beta.to_degrees(), "max_abs_q_degps": r.max_abs_q.to_degrees(),
-        "gimbal_saturated_s": r.saturated_time,
+        "gimbal_saturated_s": r.saturated_time, "max_abs_beta_cmd_deg": r.max_abs_beta_cmd.to_degrees(),
+        "steps": r.steps, "rejected_steps": r.rejected_steps, "max_error_norm": r.max_error_norm,
         "terminal_state": {"r_m": r.x_f[0], "phi_rad": r.x_f[1], "v_mps": r.x_f[2], "gamma_deg": r.x_f[3].to_degrees(), "m_kg": r.x_f[4], "theta_deg": r.x_f[5].to_degrees(), "q_degps": r.x_f[6].to_degrees()},
     })
 }
@@ -327,7 +353,8 @@ fn run_json(r: &ascentmc::sim::RunResult) -> serde_json::Value {
 fn simulate(a: SimulateArgs) -> Result<()> {
     use ascentmc::model::constants::RE;
     use ascentmc::sim::{fly, RunParams, SimSettings};
-    anyhow::ensure!(a.dt > 0.0 && a.dt <= 2.0, "--dt must be in (0, 2] s, got {}", a.dt);
+    anyhow::ensure!((1e-3..=2.0).contains(&a.dt), "--dt must be in [0.001, 2] s, got {} (the step control shortens steps where the dynamics ask; a smaller --dt only multiplies the work)", a.dt);
+    anyhow::ensure!((1..=50_000_000).contains(&a.max_steps), "--max-steps must be in 1..=50000000, got {}", a.max_steps);
     for (name, v) in [("iyy-scale", a.iyy_scale), ("gains-iyy-scale", a.gains_iyy_scale), ("cl-scale", a.cl_scale), ("cd-scale", a.cd_scale), ("cm-scale", a.cm_scale), ("aero-scale", a.aero_scale), ("density-scale", a.density_scale), ("thrust-scale", a.thrust_scale), ("exhaust-velocity-scale", a.exhaust_velocity_scale)] {
         anyhow::ensure!(v.is_finite() && v >= 0.0, "--{name} must be a finite, non-negative scale, got {v}");
     }
@@ -347,7 +374,9 @@ fn simulate(a: SimulateArgs) -> Result<()> {
     p.thrust_scale = a.thrust_scale;
     p.exhaust_velocity_scale = a.exhaust_velocity_scale;
     p.alpha_constraint = a.alpha_constraint;
-    let mut s = SimSettings { dt: a.dt, ..SimSettings::default() };
+    let mut s = SimSettings { dt: a.dt, gimbal_limit: a.gimbal_limit_deg, ..SimSettings::default() };
+    s.step.mode = a.step_mode;
+    s.step.max_steps = a.max_steps;
     s.law.pitch_rate_reference = a.pitch_rate_reference;
     s.law.no_outer_loop = a.no_outer_loop;
     anyhow::ensure!(a.alpha_switch_fraction > 0.0 && a.alpha_switch_fraction < 1.0, "--alpha-switch-fraction must be in (0, 1)");
@@ -361,22 +390,25 @@ fn simulate(a: SimulateArgs) -> Result<()> {
     }
     let mut v = run_json(&res);
     v["point_mass_m_f_kg"] = r.last().m.into();
+    v["gimbal_limit_deg"] = ascentmc::sim::gimbal_limit_json(s.gimbal_limit);
+    v["integrator"] = ascentmc::sim::step::describe(&s).into();
     if a.json {
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        println!("closed-loop run: {} (RK4, dt = {} s, {:?} inner gains{}{})", res.status.name(), a.dt, a.variant, if a.alpha_constraint { ", alpha constraint" } else { "" }, if a.pitch_rate_reference { ", pitch-rate reference" } else { "" });
+        println!("closed-loop run: {} (RK4, {} steps of at most {} s, {} rejected, {:?} inner gains{}{})", res.status.name(), res.steps, a.dt, res.rejected_steps, a.variant, if a.alpha_constraint { ", alpha constraint" } else { "" }, if a.pitch_rate_reference { ", pitch-rate reference" } else { "" });
         println!("  t_f = {:.3} s, m_f = {:.1} kg (point-mass optimum {:.1} kg)", res.t_f, res.m_f, r.last().m);
         println!("  orbit: a = {:.6} Re, e = {:.5e}, perigee {:.3} km, apogee {:.3} km", res.a / RE, res.e, res.perigee_alt / 1e3, res.apogee_alt / 1e3);
         println!("  staging at {:.3} s: alpha = {:.3} deg, q = {:.4} deg/s", res.t_stage, res.alpha_at_staging.to_degrees(), res.q_at_staging.to_degrees());
-        println!("  max qbar {:.0} Pa, max |alpha| {:.2} deg, max |beta| {:.2} deg, max |q| {:.3} deg/s", res.max_qbar, res.max_abs_alpha.to_degrees(), res.max_abs_beta.to_degrees(), res.max_abs_q.to_degrees());
+        println!("  max qbar {:.0} Pa, max |alpha| {:.2} deg, max |beta| {:.2} deg (commanded {:.2} deg; limit {}), max |q| {:.3} deg/s", res.max_qbar, res.max_abs_alpha.to_degrees(), res.max_abs_beta.to_degrees(), res.max_abs_beta_cmd.to_degrees(), ascentmc::sim::gimbal_limit_text(s.gimbal_limit), res.max_abs_q.to_degrees());
+        println!("  gimbal at its limit for {:.3} s (allowed {:.1} s)", res.saturated_time, s.saturation_allowance);
         if let Some(path) = &a.history { println!("  history: {} ({} rows)", path.display(), hist.len()); }
     }
     Ok(())
 }
 
-fn paper(json: bool, plots: Option<PathBuf>, variant: Variant, alpha_switch_fraction: f64) -> Result<()> {
+fn paper(json: bool, plots: Option<PathBuf>, variant: Variant, alpha_switch_fraction: f64, gimbal_limit: f64) -> Result<()> {
     anyhow::ensure!(alpha_switch_fraction > 0.0 && alpha_switch_fraction < 1.0, "--alpha-switch-fraction must be in (0, 1)");
-    let settings = ascentmc::sim::SimSettings { alpha_switch_fraction, ..ascentmc::sim::SimSettings::default() };
+    let settings = ascentmc::sim::SimSettings { alpha_switch_fraction, gimbal_limit, ..ascentmc::sim::SimSettings::default() };
     let rep = ascentmc::report::paper_tables::run(&settings, variant).context("flying the paper's cases")?;
     if let Some(dir) = &plots {
         std::fs::create_dir_all(dir)?;
@@ -384,10 +416,10 @@ fn paper(json: bool, plots: Option<PathBuf>, variant: Variant, alpha_switch_frac
         eprintln!("wrote {} figures to {}", files.len(), dir.display());
     }
     if json {
-        println!("{}", serde_json::to_string_pretty(&serde_json::json!({"rows": rep.rows, "dt_s": settings.dt, "variant": variant}))?);
+        println!("{}", serde_json::to_string_pretty(&serde_json::json!({"rows": rep.rows, "dt_s": settings.dt, "variant": variant, "gimbal_limit_deg": ascentmc::sim::gimbal_limit_json(gimbal_limit), "integrator": ascentmc::sim::step::describe(&settings)}))?);
         return Ok(());
     }
-    println!("paper tables, ours (RK4 dt = {} s, {:?} inner gains, alpha switch at {:.1}% of the stage-1 propellant) vs printed; d = ours - paper", settings.dt, variant, 100.0 * alpha_switch_fraction);
+    println!("paper tables, ours (RK4 steps <= {} s under step control, {:?} inner gains, alpha switch at {:.1}% of the stage-1 propellant, gimbal limit {} deg) vs printed; d = ours - paper", settings.dt, variant, 100.0 * alpha_switch_fraction, ascentmc::sim::gimbal_limit_text(gimbal_limit));
     println!("{:<5} {:<32} {:>10} {:>10} {:>7} {:>9} {:>9} {:>7} {:>9} {:>9} {:>7} {:>8} {:>5}", "table", "case", "m_f paper", "m_f ours", "d kg", "hp paper", "hp ours", "d km", "ha paper", "ha ours", "d km", "t_f ours", "dir");
     for r in &rep.rows {
         println!("{:<5} {:<32} {:>10.0} {:>10.1} {:>+7.1} {:>9.3} {:>9.3} {:>+7.3} {:>9.3} {:>9.3} {:>+7.3} {:>8.3} {:>5}", r.table, r.case, r.paper.m_f_kg, r.ours.m_f_kg, r.diff.m_f_kg, r.paper.perigee_km, r.ours.perigee_km, r.diff.perigee_km, r.paper.apogee_km, r.ours.apogee_km, r.diff.apogee_km, r.ours.t_f_s, if r.direction_matches { "ok" } else { "NO" });
@@ -400,34 +432,68 @@ fn paper(json: bool, plots: Option<PathBuf>, variant: Variant, alpha_switch_frac
     Ok(())
 }
 
-fn bench(choice: BackendChoice, runs: usize, json: bool) -> Result<()> {
+fn bench(choice: BackendChoice, runs: usize, spec: Option<PathBuf>, compare: bool, json: bool) -> Result<()> {
+    use ascentmc::sim::{SimSettings, StepMode};
     anyhow::ensure!(runs > 0, "--runs must be positive");
     let be = ascentmc::sim::backend::open(choice, &mut |l| eprintln!("{l}"))?;
     let r = Reference::solve(&Problem::default(), &SolveSettings::default()).context("solving the reference trajectory")?;
     let g = build(&r, &ScheduleOptions::default())?;
-    let settings = ascentmc::sim::SimSettings::default();
-    let params = ascentmc::sim::bench_params(runs);
+    let mut settings = SimSettings::default();
+    let params = match &spec {
+        Some(path) => {
+            let sp = ascentmc::campaign::spec::Spec::load(path)?;
+            settings = sp.sim_settings();
+            (0..runs).map(|i| ascentmc::campaign::sampling::run_params(&sp, &ascentmc::campaign::sampling::deviations(&sp, i))).collect::<Vec<_>>()
+        }
+        None => ascentmc::sim::bench_params(runs),
+    };
     // Warm-up: a small batch (shader compilation on first dispatch, thread pools).
     be.run_batch(&g.schedule, &r.problem.vehicle, &params[..runs.min(64)], &settings)?;
-    let time = |threads: Option<usize>| -> Result<f64> {
+    let time = |threads: Option<usize>, s: &SimSettings| -> Result<f64> {
         let t = std::time::Instant::now();
         let res = match threads {
-            Some(n) => rayon::ThreadPoolBuilder::new().num_threads(n).build()?.install(|| be.run_batch(&g.schedule, &r.problem.vehicle, &params, &settings))?,
-            None => be.run_batch(&g.schedule, &r.problem.vehicle, &params, &settings)?,
+            Some(n) => rayon::ThreadPoolBuilder::new().num_threads(n).build()?.install(|| be.run_batch(&g.schedule, &r.problem.vehicle, &params, s))?,
+            None => be.run_batch(&g.schedule, &r.problem.vehicle, &params, s)?,
         };
         let dt = t.elapsed().as_secs_f64();
         anyhow::ensure!(res.len() == runs, "batch returned {} results", res.len());
         Ok(runs as f64 / dt)
     };
-    let all = time(None)?;
     let is_cpu = be.name() == "cpu";
-    let one = if is_cpu { Some(time(Some(1))?) } else { None };
+    let what = spec.as_ref().map(|p| format!("the first {runs} runs of {}", p.display())).unwrap_or_else(|| format!("{runs} dispersed closed-loop runs"));
+    if compare {
+        let mut fixed = settings;
+        fixed.step.mode = StepMode::Fixed;
+        let median = |v: &mut Vec<f64>| {
+            v.sort_by(f64::total_cmp);
+            v[v.len() / 2]
+        };
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        for _ in 0..3 {
+            a.push(time(None, &settings)?);
+            b.push(time(None, &fixed)?);
+        }
+        let (ma, mb) = (median(&mut a), median(&mut b));
+        let v = serde_json::json!({
+            "backend": be.name(), "precision": be.mode(), "runs": runs, "spec": spec, "dt_s": settings.dt,
+            "adaptive_trajectories_per_second": a, "fixed_trajectories_per_second": b,
+            "adaptive_median": ma, "fixed_median": mb, "ratio_adaptive_over_fixed": ma / mb,
+        });
+        if json {
+            println!("{}", serde_json::to_string_pretty(&v)?);
+        } else {
+            println!("{} ({}), {what}: step control {:.0} trajectories/s, fixed {} s steps {:.0} trajectories/s (medians of 3, alternating): ratio {:.3}", be.name(), be.mode(), ma, settings.dt, mb, ma / mb);
+        }
+        return Ok(());
+    }
+    let all = time(None, &settings)?;
+    let one = if is_cpu { Some(time(Some(1), &settings)?) } else { None };
     let v = serde_json::json!({
-        "backend": if is_cpu { "cpu" } else { "gpu" }, "adapter": be.name(), "precision": be.mode(), "runs": runs, "dt_s": settings.dt,
+        "backend": if is_cpu { "cpu" } else { "gpu" }, "adapter": be.name(), "precision": be.mode(), "runs": runs, "dt_s": settings.dt, "spec": spec,
         "trajectories_per_second": all, "trajectories_per_second_one_core": one, "threads": rayon::current_num_threads(),
     });
     if json { println!("{}", serde_json::to_string_pretty(&v)?); } else {
-        println!("{} ({}), {runs} dispersed closed-loop runs, RK4 dt = {} s: {:.0} trajectories/s{}", be.name(), be.mode(), settings.dt, all, one.map(|o| format!(" ({o:.0} on one core)")).unwrap_or_default());
+        println!("{} ({}), {what}, RK4 steps <= {} s under step control: {:.0} trajectories/s{}", be.name(), be.mode(), settings.dt, all, one.map(|o| format!(" ({o:.0} on one core)")).unwrap_or_default());
     }
     Ok(())
 }

@@ -20,6 +20,7 @@ pub struct PaperRow {
     pub values: Terminal,
 }
 
+#[allow(clippy::too_many_arguments)]
 const fn row(table: &'static str, case: &'static str, a_re: f64, e: f64, perigee_km: f64, apogee_km: f64, m_f_kg: f64, t_f_s: f64) -> PaperRow {
     PaperRow { table, case, values: Terminal { a_re, e, perigee_km, apogee_km, m_f_kg, t_f_s } }
 }

@@ -35,7 +35,7 @@ fn wgsl_model_matches_rust_model_to_f32_precision() {
     }
     let veh = Vehicle { cl_scale: 1.1, cd_scale: 0.9, cm_scale: 1.05, density_scale: 0.97, thrust_scale: 1.01, ..Vehicle::default() };
     let gpu = evaluate(&ctx, &veh, &points).expect("GPU evaluation");
-    let mut worst = vec![0.0f64; 12];
+    let mut worst = [0.0f64; 12];
     for (p, g) in points.iter().zip(&gpu) {
         let f = veh.forces(p.stage, RE + p.h_km as f64 * 1000.0, p.v as f64, p.alpha as f64);
         // "Not tiny": a floor below which an absolute error of 1e-5 of the floor is accepted.

@@ -1,5 +1,7 @@
-//! GPU/CPU parity of the closed loop on 1 024 dispersed runs (lavapipe in CI), both shader
-//! precisions; and the WGSL twins of the Pod structs. Without an adapter the GPU tests skip,
+//! GPU/CPU parity of the closed loop (lavapipe in CI), both shader precisions, over every
+//! output: 1 024 dispersed runs, 32 runs that fail in different ways, and 256 with the
+//! pitch-rate reference; same status everywhere, "no staging" NaN on both; and the WGSL twins
+//! of the Pod structs. Without an adapter the GPU tests skip,
 //! except with ASCENTMC_REQUIRE_GPU=1, where they fail.
 
 mod common;
@@ -8,18 +10,18 @@ use ascentmc::gpu::engine::{DispatchGpu, GpuEngine, Precision};
 use ascentmc::guidance::{build, GainBuild, ScheduleOptions};
 use ascentmc::model::constants::RE;
 use ascentmc::ocp::{Problem, Reference, SolveSettings};
-use ascentmc::sim::{fly_batch, RunParams, SimSettings};
+use ascentmc::sim::{fly_batch, RunParams, RunResult, SimSettings, Status};
 use std::sync::OnceLock;
 
 fn setup() -> &'static (Reference, GainBuild) {
     static S: OnceLock<(Reference, GainBuild)> = OnceLock::new();
     S.get_or_init(|| {
-        let r = Reference::solve(&Problem::default(), &SolveSettings::default()).expect("reference");
+        let r =
+            Reference::solve(&Problem::default(), &SolveSettings::default()).expect("reference");
         let g = build(&r, &ScheduleOptions::default()).expect("schedule");
         (r, g)
     })
 }
-
 
 /// 1 024 runs dispersed in initial state, Iyy, aerodynamics, thrust and Isp, half with the
 /// alpha constraint (a fixed low-discrepancy design, so the test is deterministic).
@@ -28,7 +30,10 @@ fn dispersed(n: usize) -> Vec<RunParams> {
     let h0 = b.r0 - RE;
     (0..n)
         .map(|i| {
-            let u = |k: usize| ((i as f64 + 0.5) * (2f64.sqrt() * (k + 1) as f64 + 0.1 * k as f64)).fract() * 2.0 - 1.0;
+            let u = |k: usize| {
+                ((i as f64 + 0.5) * (2f64.sqrt() * (k + 1) as f64 + 0.1 * k as f64)).fract() * 2.0
+                    - 1.0
+            };
             let mut p = b;
             p.r0 = RE + h0 + 50.0 * u(0);
             p.v0 *= 1.0 + 0.03 * u(1);
@@ -48,44 +53,167 @@ fn dispersed(n: usize) -> Vec<RunParams> {
         .collect()
 }
 
+/// Runs that fail, each for its own reason, and runs that end before staging: the parity set
+/// must hold statuses and the NaN of "no staging" too.
+fn failing() -> Vec<RunParams> {
+    let b = RunParams::default();
+    let mut v = Vec::new();
+    for k in 0..8 {
+        let f = k as f64 / 8.0;
+        v.push(RunParams {
+            thrust_scale: 0.45 + 0.1 * f,
+            ..b
+        }); // falls back before staging
+        v.push(RunParams {
+            cm_scale: 6.0 + 4.0 * f,
+            ..b
+        }); // gimbal saturated
+        v.push(RunParams {
+            iyy_scale: 80.0 + 40.0 * f,
+            alpha_constraint: true,
+            ..b
+        }); // tumbles: step_unresolved
+        v.push(RunParams {
+            exhaust_velocity_scale: 0.75 + 0.05 * f,
+            ..b
+        }); // out of orbit energy: time limit / crash
+    }
+    v
+}
+
+/// Every output of a run, by name, for the parity comparison.
+fn outputs(r: &RunResult) -> Vec<(&'static str, f64)> {
+    vec![
+        ("perigee_m", r.perigee_alt),
+        ("apogee_m", r.apogee_alt),
+        ("m_f_kg", r.m_f),
+        ("t_f_s", r.t_f),
+        ("a_m", r.a),
+        ("e", r.e),
+        ("r_f_m", r.x_f[0]),
+        ("phi_f_rad", r.x_f[1]),
+        ("v_f_mps", r.x_f[2]),
+        ("gamma_f_rad", r.x_f[3]),
+        ("theta_f_rad", r.x_f[5]),
+        ("q_f_radps", r.x_f[6]),
+        ("max_qbar_pa", r.max_qbar),
+        ("max_abs_alpha_rad", r.max_abs_alpha),
+        ("max_abs_beta_rad", r.max_abs_beta),
+        ("max_abs_beta_cmd_rad", r.max_abs_beta_cmd),
+        ("max_abs_q_radps", r.max_abs_q),
+        ("alpha_at_staging_rad", r.alpha_at_staging),
+        ("q_at_staging_radps", r.q_at_staging),
+        ("t_stage_s", r.t_stage),
+        ("saturated_s", r.saturated_time),
+        ("steps", r.steps as f64),
+        ("rejected_steps", r.rejected_steps as f64),
+    ]
+}
+
+/// Parity tolerance of each output for runs that reach orbit, (f64 state, f32 deviation form):
+/// 2-3x the worst deviation measured on lavapipe (Mesa 22.3.6), which is given beside it.
+fn tolerance(name: &str) -> (f64, f64) {
+    match name {
+        "perigee_m" | "apogee_m" => (8e-3, 10.0), // measured 3.0e-3 / 4.47
+        "a_m" => (4e-6, 4.0),                     // 1.4e-6 / 1.55
+        "r_f_m" => (3e-4, 0.3),                   // 9.8e-5 / 0.10
+        "m_f_kg" => (0.01, 1.2),                  // 4.0e-3 / 0.53
+        "t_f_s" => (6e-6, 1e-3),                  // 2.2e-6 / 3.8e-4
+        "e" => (1.2e-9, 1.5e-6),                  // 4.5e-10 / 6.7e-7
+        "phi_f_rad" => (1e-8, 1.5e-6),            // 3.8e-9 / 5.5e-7
+        "v_f_mps" => (3e-7, 2e-3),                // 1.2e-7 / 8.8e-4
+        "gamma_f_rad" => (2e-9, 4e-6),            // 8.1e-10 / 1.4e-6
+        "theta_f_rad" => (2e-8, 2e-4),            // 7.0e-9 / 8.0e-5
+        "q_f_radps" => (2e-9, 4e-4),              // 5.9e-10 / 1.5e-4
+        "max_qbar_pa" => (0.03, 4.0),             // 1.1e-2 / 1.6
+        "max_abs_alpha_rad" => (4e-8, 4e-6),      // 1.5e-8 / 1.4e-6
+        "max_abs_beta_rad" | "max_abs_beta_cmd_rad" => (6e-7, 3e-5), // 2.2e-7 / 1.2e-5
+        "max_abs_q_radps" => (1.2e-7, 1e-4),      // 4.3e-8 / 3.4e-5
+        "alpha_at_staging_rad" => (2.5e-8, 8e-6), // 9.0e-9 / 2.9e-6
+        "q_at_staging_radps" => (5e-9, 8e-7),     // 1.7e-9 / 2.8e-7
+        "t_stage_s" => (1e-9, 1e-5),              // 0 / 3.8e-6
+        "saturated_s" => (2e-7, 6e-5),            // 6.3e-8 / 2.1e-5
+        "steps" => (2.0, 40.0),                   // 0 / 14
+        "rejected_steps" => (2.0, 120.0),         // 0 / 49
+        other => panic!("no parity tolerance for {other}"),
+    }
+}
+
 fn parity(precision: Precision) {
-    let Some(ctx) = common::gpu_context() else { return };
+    let Some(ctx) = common::gpu_context() else {
+        return;
+    };
     let (r, g) = setup();
     let eng = GpuEngine::with_precision(ctx, Some(precision)).expect("engine");
     if precision == Precision::F64 && eng.precision != Precision::F64 {
         println!("SKIPPED f64 parity: adapter has no SHADER_F64");
         return;
     }
-    let params = dispersed(1024);
+    let mut params = dispersed(1024);
+    params.extend(failing());
     let s = SimSettings::default();
-    let cpu = fly_batch(&g.schedule, &r.problem.vehicle, &params, &s);
-    let gpu = eng.run_batch(&g.schedule, &r.problem.vehicle, &params, &s).expect("GPU batch");
-    assert_eq!(gpu.len(), cpu.len());
-    let mut worst = [0.0f64; 4];
-    let mut ok = 0;
-    for (i, (a, b)) in cpu.iter().zip(&gpu).enumerate() {
-        assert_eq!(a.status, b.status, "run {i}: cpu {:?} gpu {:?} ({:?})", a.status, b.status, params[i]);
-        if a.status != ascentmc::sim::Status::Ok {
-            continue;
+    let mut sq = s;
+    sq.law.pitch_rate_reference = true;
+    let mut worst: std::collections::BTreeMap<&str, f64> = Default::default();
+    let mut statuses: std::collections::BTreeMap<&str, usize> = Default::default();
+    for (settings, set) in [(&s, &params[..]), (&sq, &params[..256])] {
+        let cpu = fly_batch(&g.schedule, &r.problem.vehicle, set, settings);
+        let gpu = eng
+            .run_batch(&g.schedule, &r.problem.vehicle, set, settings)
+            .expect("GPU batch");
+        assert_eq!(gpu.len(), cpu.len());
+        for (i, (a, b)) in cpu.iter().zip(&gpu).enumerate() {
+            assert_eq!(
+                a.status, b.status,
+                "run {i}: cpu {:?} gpu {:?} ({:?})",
+                a.status, b.status, set[i]
+            );
+            *statuses.entry(a.status.name()).or_default() += 1;
+            // "No staging" is NaN on both.
+            assert_eq!(
+                a.alpha_at_staging.is_nan(),
+                b.alpha_at_staging.is_nan(),
+                "run {i}: alpha at staging {} vs {}",
+                a.alpha_at_staging,
+                b.alpha_at_staging
+            );
+            assert_eq!(
+                a.q_at_staging.is_nan(),
+                b.q_at_staging.is_nan(),
+                "run {i}: q at staging"
+            );
+            if a.status != Status::Ok {
+                continue;
+            }
+            for ((name, x), (_, y)) in outputs(a).into_iter().zip(outputs(b)) {
+                let d = (x - y).abs();
+                let w = worst.entry(name).or_default();
+                *w = w.max(d);
+            }
         }
-        ok += 1;
-        let d = [(a.perigee_alt - b.perigee_alt).abs(), (a.apogee_alt - b.apogee_alt).abs(), (a.m_f - b.m_f).abs(), (a.t_f - b.t_f).abs()];
-        for k in 0..4 {
-            worst[k] = worst[k].max(d[k]);
-        }
-        assert!(d[0] <= 20.0 && d[1] <= 20.0 && d[2] <= 1.0 && d[3] <= 5e-3, "run {i}: d perigee {} m, d apogee {} m, d m_f {} kg, d t_f {} s", d[0], d[1], d[2], d[3]);
     }
     println!(
-        "{:?} parity over {} runs ({} ok): worst |d perigee| {:.3} m, |d apogee| {:.3} m, |d m_f| {:.4} kg, |d t_f| {:.2e} s; same status for every run",
+        "{:?} parity over {} + 256 (pitch-rate reference) runs, same status for every run: {:?}",
         eng.precision,
         params.len(),
-        ok,
-        worst[0],
-        worst[1],
-        worst[2],
-        worst[3]
+        statuses
     );
-    assert!(ok > 1000, "most dispersed runs should reach orbit ({ok})");
+    for (name, w) in &worst {
+        println!("  worst |d {name}| = {w:.3e}");
+    }
+    assert!(
+        statuses.len() >= 4,
+        "the parity set must include failing runs of several kinds: {statuses:?}"
+    );
+    for (name, w) in &worst {
+        let (t64, t32) = tolerance(name);
+        let tol = if eng.precision == Precision::F64 {
+            t64
+        } else {
+            t32
+        };
+        assert!(*w <= tol, "{name}: worst {w} > {tol}");
+    }
 }
 
 #[test]
@@ -104,11 +232,22 @@ fn pod_structs_match_their_wgsl_twins() {
     let module = naga::front::wgsl::parse_str(&src).expect("closed_loop.wgsl parses");
     let mut layouter = naga::proc::Layouter::default();
     layouter.update(module.to_ctx()).expect("layout");
-    let find = |m: &naga::Module, name: &str| m.types.iter().find(|(_, t)| t.name.as_deref() == Some(name)).map(|(h, t)| (h, t.clone())).expect(name);
+    let find = |m: &naga::Module, name: &str| {
+        m.types
+            .iter()
+            .find(|(_, t)| t.name.as_deref() == Some(name))
+            .map(|(h, t)| (h, t.clone()))
+            .expect(name)
+    };
     let (h, t) = find(&module, "Dispatch");
-    let naga::TypeInner::Struct { members, span } = t.inner else { panic!("Dispatch is a struct") };
+    let naga::TypeInner::Struct { members, span } = t.inner else {
+        panic!("Dispatch is a struct")
+    };
     assert_eq!(span as usize, std::mem::size_of::<DispatchGpu>());
-    assert_eq!(layouter[h].size as usize, std::mem::size_of::<DispatchGpu>());
+    assert_eq!(
+        layouter[h].size as usize,
+        std::mem::size_of::<DispatchGpu>()
+    );
     let rust = [
         ("count", std::mem::offset_of!(DispatchGpu, count)),
         ("steps", std::mem::offset_of!(DispatchGpu, steps)),
@@ -125,7 +264,9 @@ fn pod_structs_match_their_wgsl_twins() {
     let src = ascentmc::gpu::prelude::with_model(include_str!("../shaders/model_points.wgsl"));
     let module = naga::front::wgsl::parse_str(&src).expect("model_points.wgsl parses");
     let (_, t) = find(&module, "VehicleParams");
-    let naga::TypeInner::Struct { members, span } = t.inner else { panic!() };
+    let naga::TypeInner::Struct { members, span } = t.inner else {
+        panic!()
+    };
     assert_eq!(span as usize, std::mem::size_of::<VehicleParamsGpu>());
     let offs = [
         std::mem::offset_of!(VehicleParamsGpu, cl_scale),
@@ -146,8 +287,15 @@ fn pod_structs_match_their_wgsl_twins() {
 fn both_shader_precisions_validate() {
     for p in [Precision::F64, Precision::F32Compensated] {
         let src = ascentmc::gpu::engine::shader_source(p);
-        let module = naga::front::wgsl::parse_str(&src).unwrap_or_else(|e| panic!("{p:?}: {}", e.emit_to_string(&src)));
-        let caps = if p == Precision::F64 { naga::valid::Capabilities::FLOAT64 } else { naga::valid::Capabilities::empty() };
-        naga::valid::Validator::new(naga::valid::ValidationFlags::all(), caps).validate(&module).unwrap_or_else(|e| panic!("{p:?}: {e:?}"));
+        let module = naga::front::wgsl::parse_str(&src)
+            .unwrap_or_else(|e| panic!("{p:?}: {}", e.emit_to_string(&src)));
+        let caps = if p == Precision::F64 {
+            naga::valid::Capabilities::FLOAT64
+        } else {
+            naga::valid::Capabilities::empty()
+        };
+        naga::valid::Validator::new(naga::valid::ValidationFlags::all(), caps)
+            .validate(&module)
+            .unwrap_or_else(|e| panic!("{p:?}: {e:?}"));
     }
 }

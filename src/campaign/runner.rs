@@ -128,6 +128,10 @@ pub fn part_table(spec: &Spec, first: usize, devs: &[[f64; PARAMETERS.len()]], r
     t.push_f64("q_at_staging_degps", col(&|r| r.q_at_staging.to_degrees()));
     t.push_f64("t_stage_s", col(&|r| r.t_stage));
     t.push_f64("gimbal_saturated_s", col(&|r| r.saturated_time));
+    t.push_f64("max_abs_beta_cmd_deg", col(&|r| r.max_abs_beta_cmd.to_degrees()));
+    t.push("steps", Column::I64(res.iter().map(|r| r.steps as i64).collect()));
+    t.push("rejected_steps", Column::I64(res.iter().map(|r| r.rejected_steps as i64).collect()));
+    t.push_f64("max_error_norm", col(&|r| r.max_error_norm));
     let ok = |r: &RunResult| {
         r.status == crate::sim::Status::Ok
             && ((r.perigee_alt - PERIGEE_TARGET) / 1e3).abs() <= spec.success.perigee_tol_km
@@ -174,8 +178,7 @@ pub fn run(spec_path: &Path, opts: &CampaignOptions) -> Result<CampaignOutcome, 
     }
     let choice = opts.backend.unwrap_or(spec.backend);
     let be: Box<dyn Backend> = backend::open(choice, &mut |l| eprintln!("{l}"))?;
-    let mut settings = SimSettings::default();
-    settings.law.pitch_rate_reference = spec.pitch_rate_reference;
+    let settings: SimSettings = spec.sim_settings();
     let nominal = Vehicle::default();
     let n_chunks = spec.runs.div_ceil(spec.chunk);
     let mine: Vec<usize> = (0..n_chunks).filter(|c| opts.shard.map(|(i, n)| c % n == i).unwrap_or(true)).collect();
@@ -228,7 +231,9 @@ pub fn run(spec_path: &Path, opts: &CampaignOptions) -> Result<CampaignOutcome, 
             t.meta("git_revision", super::GIT_REV);
             t.meta("backend", be.name());
             t.meta("backend_mode", be.mode());
-            t.meta("integrator", format!("RK4 fixed step {} s; staging and alpha switch on exact steps; end at a = a_f by secant", settings.dt));
+            t.meta("integrator", crate::sim::step::describe(&settings));
+            t.meta("gimbal_limit_deg", crate::sim::gimbal_limit_text(settings.gimbal_limit));
+            t.meta("sim_settings", serde_json::to_string(&settings).unwrap_or_default());
             t.meta("seed", spec.seed.to_string());
             t.meta("sampling", format!("{:?}", spec.sampling).to_lowercase());
             t.meta("chunk", format!("{c} of {n_chunks} (runs {first}..{last})"));

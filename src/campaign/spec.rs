@@ -76,6 +76,25 @@ pub struct Sweep {
     pub iyy_scale: Vec<f64>,
 }
 
+/// How the closed loop is integrated (`[integration]`; sim::StepControl has the rest).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Integration {
+    /// Largest RK4 step \[s\], 0.001..2.
+    pub dt: f64,
+    /// "adaptive" (default) or "fixed".
+    pub mode: crate::sim::StepMode,
+    /// Step budget of a run (past it: status step_unresolved), 1..50 000 000.
+    pub max_steps: u32,
+}
+
+impl Default for Integration {
+    fn default() -> Self {
+        let s = crate::sim::SimSettings::default();
+        Integration { dt: s.dt, mode: s.step.mode, max_steps: s.step.max_steps }
+    }
+}
+
 /// The file as written (spans kept for validation messages).
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -96,6 +115,10 @@ struct RawSpec {
     pitch_rate_reference: bool,
     #[serde(default)]
     variant: Variant,
+    #[serde(default)]
+    gimbal_limit_deg: Option<Spanned<toml::Value>>,
+    #[serde(default)]
+    integration: Option<Spanned<Integration>>,
     #[serde(default)]
     chunk: Option<Spanned<i64>>,
     #[serde(default)]
@@ -127,6 +150,9 @@ pub struct Spec {
     pub alpha_constraint: bool,
     pub pitch_rate_reference: bool,
     pub variant: Variant,
+    /// Gimbal limit \[rad\] (MODEL.md R9; infinity for `"none"`).
+    pub gimbal_limit: f64,
+    pub integration: Integration,
     pub chunk: usize,
     pub success: Success,
     pub dispersions: BTreeMap<String, Dist>,
@@ -233,6 +259,31 @@ impl Spec {
             }
             None => Success::default(),
         };
+        let gimbal_limit = match &raw.gimbal_limit_deg {
+            None => crate::sim::SimSettings::default().gimbal_limit,
+            Some(v) => {
+                let text = match v.get_ref() {
+                    toml::Value::Float(f) => f.to_string(),
+                    toml::Value::Integer(i) => i.to_string(),
+                    toml::Value::String(s) => s.clone(),
+                    _ => return Err(err(v.span(), "gimbal_limit_deg", "a number of degrees or \"none\"".into())),
+                };
+                crate::sim::parse_gimbal_limit_deg(&text).map_err(|m| err(v.span(), "gimbal_limit_deg", m))?
+            }
+        };
+        let integration = match &raw.integration {
+            None => Integration::default(),
+            Some(i) => {
+                let v = *i.get_ref();
+                if !(0.001..=2.0).contains(&v.dt) {
+                    return Err(err(i.span(), "integration.dt", format!("must be in [0.001, 2] s, got {}", v.dt)));
+                }
+                if !(1..=50_000_000).contains(&v.max_steps) {
+                    return Err(err(i.span(), "integration.max_steps", format!("must be in 1..=50000000, got {}", v.max_steps)));
+                }
+                v
+            }
+        };
         let mut dispersions = BTreeMap::new();
         for (k, v) in &raw.dispersions {
             let key = k.get_ref();
@@ -274,6 +325,8 @@ impl Spec {
             alpha_constraint: raw.alpha_constraint,
             pitch_rate_reference: raw.pitch_rate_reference,
             variant: raw.variant,
+            gimbal_limit,
+            integration,
             chunk,
             success,
             dispersions,
@@ -281,6 +334,17 @@ impl Spec {
             cases,
             text: text.to_string(),
         })
+    }
+}
+
+impl Spec {
+    /// The closed loop's settings for this spec's runs.
+    pub fn sim_settings(&self) -> crate::sim::SimSettings {
+        let mut s = crate::sim::SimSettings { dt: self.integration.dt, gimbal_limit: self.gimbal_limit, ..Default::default() };
+        s.step.mode = self.integration.mode;
+        s.step.max_steps = self.integration.max_steps;
+        s.law.pitch_rate_reference = self.pitch_rate_reference;
+        s
     }
 }
 

@@ -7,7 +7,6 @@
 use super::context::{GpuContext, GpuError};
 use super::prelude;
 use crate::guidance::schedule::{Schedule, FIELDS};
-use crate::model::constants::M_STAGE_MINUS;
 use crate::model::{orbit, OrbitElements, Stage, Vehicle};
 use crate::sim::{RunParams, RunResult, SimSettings, Status};
 use bytemuck::{Pod, Zeroable};
@@ -43,20 +42,46 @@ pub struct DispatchGpu {
 }
 
 /// Globals: one batch's settings and nominal vehicle.
-pub const GLOBALS: [&str; 19] = [
+pub const GLOBALS: [&str; 29] = [
     "G_DT", "G_T_MAX", "G_GIMBAL_LIMIT", "G_SAT_ALLOWANCE", "G_TAU_P", "G_A_F", "G_PITCH_RATE_REF", "G_CL", "G_CD", "G_CM", "G_DENSITY", "G_MOMENT_ARM", "G_TVAC",
-    "G_EV", "G_IYY", "G_SCHED_OFF1", "G_SCHED_N1", "G_SCHED_OFF2", "G_SCHED_N2",
+    "G_EV", "G_IYY", "G_SCHED_OFF1", "G_SCHED_N1", "G_SCHED_OFF2", "G_SCHED_N2", "G_STEP_ADAPTIVE", "G_STIFF", "G_RTOL", "G_ATOL_0", "G_ATOL_1", "G_ATOL_2",
+    "G_ATOL_3", "G_ATOL_4", "G_ATOL_5", "G_ATOL_6",
 ];
-/// Per-run parameters.
-pub const PARAMS: [&str; 14] = [
-    "P_R0", "P_V0", "P_GAMMA0", "P_THETA0", "P_Q0", "P_M0", "P_IYY_SCALE", "P_CL_SCALE", "P_CD_SCALE", "P_CM_SCALE", "P_DENSITY_SCALE", "P_THRUST_SCALE", "P_EV_SCALE",
-    "P_ALPHA_CONSTRAINT",
+/// More globals, after GLOBALS (kept apart only for line length).
+pub const GLOBALS_STEP: [&str; 2] = ["G_MIN_STEP", "G_MAX_STEPS"];
+
+/// Per-run parameters: the one list that fixes both the buffer order (the host packs by it)
+/// and the shader's index names (generated from it), so the two cannot drift.
+/// Reads one packed parameter off a run.
+pub type ParamGetter = fn(&RunParams) -> f64;
+
+pub const PARAMS: [(&str, ParamGetter); 14] = [
+    ("P_R0", |p| p.r0),
+    ("P_V0", |p| p.v0),
+    ("P_GAMMA0", |p| p.gamma0),
+    ("P_THETA0", |p| p.theta0),
+    ("P_Q0", |p| p.q0),
+    ("P_M0", |p| p.m0),
+    ("P_IYY_SCALE", |p| p.iyy_scale),
+    ("P_CL_SCALE", |p| p.cl_scale),
+    ("P_CD_SCALE", |p| p.cd_scale),
+    ("P_CM_SCALE", |p| p.cm_scale),
+    ("P_DENSITY_SCALE", |p| p.density_scale),
+    ("P_THRUST_SCALE", |p| p.thrust_scale),
+    ("P_EXHAUST_VELOCITY_SCALE", |p| p.exhaust_velocity_scale),
+    ("P_ALPHA_CONSTRAINT", |p| if p.alpha_constraint { 1.0 } else { 0.0 }),
 ];
+
 /// Per-run state (x and its compensation are 7 wide).
-pub const STATE: [(&str, usize); 17] = [
+pub const STATE: [(&str, usize); 21] = [
     ("S_X", 7), ("S_C", 7), ("S_T", 1), ("S_TC", 1), ("S_STAGE", 1), ("S_STATUS", 1), ("S_STARTED", 1), ("S_MAX_QBAR", 1), ("S_MAX_ALPHA", 1), ("S_MAX_BETA", 1),
-    ("S_MAX_Q", 1), ("S_ALPHA_STAGE", 1), ("S_Q_STAGE", 1), ("S_T_STAGE", 1), ("S_T_SWITCH", 1), ("S_SAT", 1), ("S_PAD", 1),
+    ("S_MAX_BETA_CMD", 1), ("S_MAX_Q", 1), ("S_ALPHA_STAGE", 1), ("S_Q_STAGE", 1), ("S_T_STAGE", 1), ("S_T_SWITCH", 1), ("S_SAT", 1), ("S_HCTRL", 1), ("S_STEPS", 1),
+    ("S_REJECTED", 1), ("S_MAX_ERR", 1),
 ];
+
+/// Gimbal limit handed to the shader for "none" (finite, so that no compiler's fast-math
+/// meets an infinity).
+const NO_GIMBAL_LIMIT: f64 = 1e30;
 
 fn offset(name: &str) -> usize {
     let mut o = 0;
@@ -75,17 +100,18 @@ pub fn ns() -> usize {
 }
 
 fn gi(name: &str) -> usize {
-    GLOBALS.iter().position(|n| *n == name).expect("global")
+    GLOBALS.iter().chain(GLOBALS_STEP.iter()).position(|n| *n == name).expect("global")
 }
 
 /// The index constants as WGSL.
 pub fn layout_wgsl(precision: Precision) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "alias R = {};", if precision == Precision::F64 { "f64" } else { "f32" });
-    for (i, n) in GLOBALS.iter().enumerate() {
+    for (i, n) in GLOBALS.iter().chain(GLOBALS_STEP.iter()).enumerate() {
         let _ = writeln!(s, "const {n} = {i}u;");
     }
-    for (i, n) in PARAMS.iter().enumerate() {
+    let _ = writeln!(s, "const WORKGROUP_SIZE = {WORKGROUP}u;");
+    for (i, (n, _)) in PARAMS.iter().enumerate() {
         let _ = writeln!(s, "const {n} = {i}u;");
     }
     let _ = writeln!(s, "const NP = {}u;", PARAMS.len());
@@ -176,7 +202,7 @@ impl GpuEngine {
 
     /// Runs per batch that fit the adapter's storage binding limit and dispatch limit.
     pub fn max_batch(&self) -> usize {
-        let lim = (self.ctx.limits.max_storage_buffer_binding_size as u64).min(self.ctx.limits.max_buffer_size) as usize;
+        let lim = self.ctx.limits.max_storage_buffer_binding_size.min(self.ctx.limits.max_buffer_size) as usize;
         let per_run = ns().max(PARAMS.len()) * self.real_size();
         let by_mem = (lim / per_run).max(1);
         let by_groups = self.ctx.limits.max_compute_workgroups_per_dimension as usize * WORKGROUP as usize;
@@ -197,7 +223,7 @@ impl GpuEngine {
 
     fn globals(&self, schedule: &Schedule, nominal: &Vehicle, s: &SimSettings) -> (Vec<f64>, Vec<f64>) {
         let mut sched = Vec::new();
-        let mut g = vec![0.0; GLOBALS.len()];
+        let mut g = vec![0.0; GLOBALS.len() + GLOBALS_STEP.len()];
         for (k, stage) in [Stage::One, Stage::Two].iter().enumerate() {
             let st = schedule.stage(*stage).expect("schedule stage");
             let (off, n) = (sched.len(), st.len());
@@ -209,7 +235,7 @@ impl GpuEngine {
         }
         g[gi("G_DT")] = s.dt;
         g[gi("G_T_MAX")] = s.t_max;
-        g[gi("G_GIMBAL_LIMIT")] = s.gimbal_limit;
+        g[gi("G_GIMBAL_LIMIT")] = if s.gimbal_limit.is_finite() { s.gimbal_limit } else { NO_GIMBAL_LIMIT };
         g[gi("G_SAT_ALLOWANCE")] = s.saturation_allowance;
         g[gi("G_TAU_P")] = schedule.tau_p;
         g[gi("G_A_F")] = orbit::target().a;
@@ -222,6 +248,15 @@ impl GpuEngine {
         g[gi("G_TVAC")] = nominal.tvac();
         g[gi("G_EV")] = nominal.exhaust_velocity();
         g[gi("G_IYY")] = nominal.iyy_scale;
+        let c = &s.step;
+        g[gi("G_STEP_ADAPTIVE")] = if c.mode == crate::sim::StepMode::Adaptive { 1.0 } else { 0.0 };
+        g[gi("G_STIFF")] = c.stiffness_factor;
+        g[gi("G_RTOL")] = c.rtol;
+        for (i, a) in c.atol.iter().enumerate() {
+            g[gi("G_ATOL_0") + i] = *a;
+        }
+        g[gi("G_MIN_STEP")] = c.min_step;
+        g[gi("G_MAX_STEPS")] = c.max_steps as f64;
         (g, sched)
     }
 
@@ -233,19 +268,18 @@ impl GpuEngine {
         let nsv = ns();
         let mut sv = vec![0.0; n * nsv];
         for (i, p) in params.iter().enumerate() {
-            pv.extend_from_slice(&[
-                p.r0, p.v0, p.gamma0, p.theta0, p.q0, p.m0, p.iyy_scale, p.cl_scale, p.cd_scale, p.cm_scale, p.density_scale, p.thrust_scale, p.exhaust_velocity_scale,
-                if p.alpha_constraint { 1.0 } else { 0.0 },
-            ]);
-            let veh = p.vehicle(nominal);
-            let mdot1 = veh.mass_flow(Stage::One);
+            pv.extend(PARAMS.iter().map(|(_, get)| get(p)));
+            let (t_stage, t_switch) = crate::sim::event_times(&p.vehicle(nominal), p.m0, s.alpha_switch_fraction);
             let b = i * nsv;
             let x = [p.r0, 0.0, p.v0, p.gamma0, p.m0, p.theta0, p.q0];
             sv[b + offset("S_X")..b + offset("S_X") + 7].copy_from_slice(&x);
             sv[b + offset("S_STAGE")] = 1.0;
             sv[b + offset("S_STATUS")] = -1.0;
-            sv[b + offset("S_T_STAGE")] = (p.m0 - M_STAGE_MINUS) / mdot1;
-            sv[b + offset("S_T_SWITCH")] = s.alpha_switch_fraction * (p.m0 - M_STAGE_MINUS) / mdot1;
+            sv[b + offset("S_T_STAGE")] = t_stage;
+            sv[b + offset("S_T_SWITCH")] = t_switch;
+            // A run that ends before staging reports NaN there, as on the CPU.
+            sv[b + offset("S_ALPHA_STAGE")] = f64::NAN;
+            sv[b + offset("S_Q_STAGE")] = f64::NAN;
         }
         let storage = |label: &str, data: &[f64], rw: bool| {
             let usage = if rw { wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC } else { wgpu::BufferUsages::STORAGE };
@@ -257,6 +291,12 @@ impl GpuEngine {
         let stbuf = storage("state", &sv, true);
         let disp = DispatchGpu { count: n as u32, steps: self.steps_per_dispatch, first: 0, pad: 0 };
         let ubuf = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("dispatch"), contents: bytemuck::bytes_of(&disp), usage: wgpu::BufferUsages::UNIFORM });
+        let counter = dev.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("active"),
+            size: 4,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
         let bind = dev.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("closed_loop"),
             layout: &self.pipeline.get_bind_group_layout(0),
@@ -266,24 +306,37 @@ impl GpuEngine {
                 wgpu::BindGroupEntry { binding: 2, resource: sbuf.as_entire_binding() },
                 wgpu::BindGroupEntry { binding: 3, resource: pbuf.as_entire_binding() },
                 wgpu::BindGroupEntry { binding: 4, resource: stbuf.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 5, resource: counter.as_entire_binding() },
             ],
         });
-        // Enough dispatches for t_max at dt, plus event steps.
-        let steps_needed = (s.t_max / s.dt).ceil() as u32 + 8;
-        let dispatches = steps_needed.div_ceil(self.steps_per_dispatch);
         let groups = (n as u32).div_ceil(WORKGROUP);
-        // One submission per few dispatches keeps each command buffer short.
-        for batch in 0..dispatches.div_ceil(4) {
+        // Rounds of dispatches: the first covers t_max at dt (the nominal's step count), each
+        // later one 4 more dispatches; the counter, cleared before a round's last dispatch,
+        // then holds the runs still flying. Every run ends within its step budget, so the
+        // rounds end; the cap is a second guard.
+        let spd = self.steps_per_dispatch;
+        let first_round = ((s.t_max / s.dt).ceil() as u32 + 8).div_ceil(spd);
+        let cap = first_round + s.step.max_steps.div_ceil(spd) + 2;
+        let mut done = 0u32;
+        let mut round = first_round;
+        loop {
             let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("closed_loop") });
-            {
+            for k in 0..round {
+                if k + 1 == round {
+                    enc.clear_buffer(&counter, 0, None);
+                }
                 let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("closed_loop"), timestamp_writes: None });
                 pass.set_pipeline(&self.pipeline);
                 pass.set_bind_group(0, &bind, &[]);
-                for _ in 0..4.min(dispatches - 4 * batch) {
-                    pass.dispatch_workgroups(groups, 1, 1);
-                }
+                pass.dispatch_workgroups(groups, 1, 1);
             }
             self.ctx.queue.submit([enc.finish()]);
+            done += round;
+            let flying = self.ctx.read_buffer::<u32>(&counter, 1)?[0];
+            if flying == 0 || done >= cap {
+                break;
+            }
+            round = 4;
         }
         let raw = match self.precision {
             Precision::F64 => self.ctx.read_buffer::<f64>(&stbuf, n * nsv)?,
@@ -313,10 +366,14 @@ fn result_from_state(st: &[f64]) -> RunResult {
         max_qbar: o("S_MAX_QBAR"),
         max_abs_alpha: o("S_MAX_ALPHA"),
         max_abs_beta: o("S_MAX_BETA"),
+        max_abs_beta_cmd: o("S_MAX_BETA_CMD"),
         max_abs_q: o("S_MAX_Q"),
         alpha_at_staging: o("S_ALPHA_STAGE"),
         q_at_staging: o("S_Q_STAGE"),
         t_stage: o("S_T_STAGE"),
         saturated_time: o("S_SAT"),
+        steps: o("S_STEPS") as u32,
+        rejected_steps: o("S_REJECTED") as u32,
+        max_error_norm: o("S_MAX_ERR"),
     }
 }

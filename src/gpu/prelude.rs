@@ -31,6 +31,9 @@ pub fn constants() -> Vec<(String, f64)> {
         ("CM2_M2".into(), CM2_M2),
         ("CM2_WN".into(), CM2_WN),
         ("PI".into(), std::f64::consts::PI),
+        ("DRAG_FACTOR_STAGE2".into(), crate::model::Stage::Two.drag_factor()),
+        ("CM_SLOPE_BOUND_PER_MACH".into(), crate::model::aero::moment_slope_bound_coefficients().0),
+        ("CM_SLOPE_BOUND_0".into(), crate::model::aero::moment_slope_bound_coefficients().1),
     ];
     let arrays: [(&str, &[f64]); 6] = [
         ("SOUND_C", &SOUND_C),

@@ -26,8 +26,13 @@ pub struct LawOptions {
 /// The gimbal command and its parts at one state.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Command {
+    /// The commanded gimbal angle before any limit \[rad\].
     pub beta: f64,
     pub theta_cmd: f64,
+    /// The pitch-loop gains in force at this mass, dimensional: d(beta)/d(theta) \[rad/rad\]
+    /// and d(beta)/d(q) = K_bq tau_p \[s\] (the step control reads the loop's speed off them).
+    pub k_theta: f64,
+    pub k_q: f64,
 }
 
 /// Evaluate the law. `x` = (r, phi, V, gamma, m, theta, q); `alpha_switch` true while the
@@ -39,5 +44,5 @@ pub fn command(schedule: &Schedule, stage: Stage, x: &[f64; 7], alpha_switch: bo
     let theta_cmd = if alpha_switch { gamma } else { s.theta + s.k_thetar * dr + s.k_thetav * dv + s.k_thetagamma * dg };
     let q_ref = if opts.pitch_rate_reference { s.q_ref } else { 0.0 };
     let beta = s.beta + s.k_br * dr + s.k_bv * dv + s.k_bgamma * dg + s.k_btheta * (theta - theta_cmd) + s.k_bq * schedule.tau_p * (q - q_ref);
-    Command { beta, theta_cmd }
+    Command { beta, theta_cmd, k_theta: s.k_btheta, k_q: s.k_bq * schedule.tau_p }
 }

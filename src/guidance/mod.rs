@@ -114,13 +114,25 @@ fn grid(hi: f64, lo: f64, n: usize) -> Vec<f64> {
 /// Build the schedule: inner gains, the eight re-solves, outer gains, reference values.
 pub fn build(reference: &Reference, opts: &ScheduleOptions) -> Result<GainBuild, GuidanceError> {
     let t0 = std::time::Instant::now();
-    let inner = inner_history(reference, opts.iyy_scale)?;
     let problems = noc::perturbed_problems(reference, opts.perturbation_fraction);
     let perturbed = problems
         .par_iter()
         .enumerate()
         .map(|(i, p)| reference.resolve(p).map_err(|e| GuidanceError::Perturbed { index: i + 1, source: e }))
         .collect::<Result<Vec<_>, _>>()?;
+    build_from(reference, opts, perturbed, t0)
+}
+
+/// The same schedule with its inner gains rebuilt for another Iyy scale: only the inner
+/// gains depend on Iyy (eq. 5.6), so the eight re-solved optima of `base` are reused.
+pub fn rebuild_for_iyy(reference: &Reference, base: &GainBuild, iyy_scale: f64) -> Result<GainBuild, GuidanceError> {
+    let opts = ScheduleOptions { iyy_scale, ..base.options };
+    build_from(reference, &opts, base.perturbed.clone(), std::time::Instant::now())
+}
+
+/// Assemble a schedule from the reference and its re-solved perturbations.
+fn build_from(reference: &Reference, opts: &ScheduleOptions, perturbed: Vec<Reference>, t0: std::time::Instant) -> Result<GainBuild, GuidanceError> {
+    let inner = inner_history(reference, opts.iyy_scale)?;
     let p = &reference.problem;
     let mut stages = Vec::new();
     let mut outer = Vec::new();

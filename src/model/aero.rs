@@ -36,3 +36,17 @@ pub fn moment_coefficient<D: DualNum<f64> + Copy>(mach: D, a_d: D) -> D {
     let cm2 = (a_d * CM2_E[0] + CM2_E[1]) * (-(dm * dm) * width / CM2_WN).exp();
     cm1 + cm2
 }
+
+/// An upper bound on |dC_M/d(a_d)| (per degree) at Mach `mach`: |P1| M + |P2| + |E1|, since the
+/// C_M2 envelope exp(-(M - M0)^2 w / wn) is at most 1 (w = M1 - (2/pi) atan(M2 (M - M0)) lies
+/// in [M1 - 1, M1 + 1] = [0.5, 2.5] > 0). The closed loop's step control uses it to bound the
+/// aerodynamic part of the pitch-mode speed without another transcendental.
+pub fn moment_slope_bound(mach: f64) -> f64 {
+    let (per_mach, constant) = moment_slope_bound_coefficients();
+    per_mach * mach.abs() + constant
+}
+
+/// The two coefficients of `moment_slope_bound` (per Mach, constant), for the shader prelude.
+pub fn moment_slope_bound_coefficients() -> (f64, f64) {
+    (CM1_P[0].abs(), CM1_P[1].abs() + CM2_E[0].abs())
+}

@@ -11,6 +11,7 @@
 //!    direction of (nu_12, nu_13) is the least-squares solution of H_alpha = 0 along the flight
 //!    (H_alpha is linear in lambda), the scale comes from H(t_f) = 0 with lambda_m(t_f) = -1,
 //!    and nu_10 from H continuous at staging.
+//!
 //! The result seeds multiple shooting: node states from the flight, node costates from 2.
 
 use super::hamiltonian::{normalised_rates, rates_at_control, Phase};

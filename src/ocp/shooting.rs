@@ -68,6 +68,10 @@ impl Columns {
     pub fn len(&self) -> usize {
         self.t_f() + 1
     }
+    /// Never true (t_f is always an unknown); for API symmetry with `len`.
+    pub fn is_empty(&self) -> bool {
+        false
+    }
     /// Columns of the 8 start values of arc k (None where fixed: the state at t0).
     pub fn start(&self, k: usize) -> [Option<usize>; 8] {
         if k == 0 {
@@ -121,6 +125,10 @@ impl Shooting {
     /// Number of unknowns (= number of residuals).
     pub fn len(&self) -> usize {
         self.cols.len()
+    }
+    /// Never true (there is always t_f to solve for).
+    pub fn is_empty(&self) -> bool {
+        self.cols.is_empty()
     }
 
     fn arc_specs(&self, x: &DVector<f64>) -> Vec<ArcSpec> {
@@ -274,8 +282,8 @@ impl Shooting {
         row += term.len();
         f[row] = hf;
         if let Some(j) = jac.as_mut() {
-            for q in 0..8 {
-                add_end(j, row, k_arcs - 1, q, ghf[q]);
+            for (q, g) in ghf.iter().enumerate().take(8) {
+                add_end(j, row, k_arcs - 1, q, *g);
             }
         }
         row += 1;
@@ -292,8 +300,8 @@ pub fn h_and_grad(ph: &Phase, y: &[f64; 8]) -> (f64, [f64; 8]) {
     (h.re, std::array::from_fn(|i| g[i]))
 }
 
-/// Terminal point conditions psi_12 = 2/r - V^2 - 1/a_f, psi_13 = cos^2(gamma)(V^4 r^2 - 2 V^2 r)
-/// + 1 - e_f^2 (paper 3.2, normalised units) and the transversality conditions (eq. 3.6d)
+/// Terminal point conditions psi_12 = 2/r - V^2 - 1/a_f and
+/// psi_13 = cos^2(gamma)(V^4 r^2 - 2 V^2 r) + 1 - e_f^2 (paper 3.2, normalised units) and the transversality conditions (eq. 3.6d)
 /// lambda(t_f) = d(-m)/dz + nu_12 dpsi_12/dz + nu_13 dpsi_13/dz, gradients by AD.
 pub fn terminal_residual<T: DualNum<f64> + Copy>(y: &[T; 8], nu12: T, nu13: T, inv_a: f64, e2: f64) -> [T; 6] {
     let zs: [DualVec<T, f64, nalgebra::Const<3>>; 3] = std::array::from_fn(|i| num_dual::DualSVec::<T, f64, 3>::from_re(y[i]).derivative(i));

@@ -195,13 +195,15 @@ pub fn history_table(h: &[crate::sim::HistoryRow], p: &crate::sim::RunParams, s:
     t.push_f64("q_degps", col(&|r| r.x[6].to_degrees()));
     t.push_f64("alpha_deg", col(&|r| r.alpha.to_degrees()));
     t.push_f64("beta_deg", col(&|r| r.beta.to_degrees()));
+    t.push_f64("beta_cmd_deg", col(&|r| r.beta_cmd.to_degrees()));
     t.push_f64("theta_cmd_deg", col(&|r| r.theta_cmd.to_degrees()));
     t.push_f64("qbar_pa", col(&|r| r.qbar));
     t.push_f64("a_re", col(&|r| r.a / RE));
     t.push_f64("e", col(&|r| r.e));
     t.meta("run_params", serde_json::to_string(p).unwrap_or_default());
     t.meta("sim_settings", serde_json::to_string(s).unwrap_or_default());
-    t.meta("integrator", format!("RK4 fixed step {} s, events on exact steps", s.dt));
+    t.meta("integrator", crate::sim::step::describe(s));
+    t.meta("gimbal_limit_deg", crate::sim::gimbal_limit_text(s.gimbal_limit));
     t.meta("ascentmc_version", env!("CARGO_PKG_VERSION"));
     t
 }

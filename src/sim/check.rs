@@ -5,15 +5,13 @@
 use super::{closed_loop_rhs as rhs, RunParams, SimSettings};
 use crate::guidance::schedule::Schedule;
 use crate::integrate::dopri5;
-use crate::model::constants::{M_DROPPED_AT_STAGING, M_STAGE_MINUS};
+use crate::model::constants::M_DROPPED_AT_STAGING;
 use crate::model::{orbit, OrbitElements, Stage, Vehicle};
 
 /// (t_f, m_f, perigee altitude, apogee altitude) from the adaptive integration.
 pub fn fly_adaptive(sched: &Schedule, nominal: &Vehicle, p: &RunParams, s: &SimSettings) -> (f64, f64, f64, f64) {
     let veh = p.vehicle(nominal);
-    let mdot1 = veh.mass_flow(Stage::One);
-    let t_stage = (p.m0 - M_STAGE_MINUS) / mdot1;
-    let t_switch = s.alpha_switch_fraction * (p.m0 - M_STAGE_MINUS) / mdot1;
+    let (t_stage, t_switch) = super::event_times(&veh, p.m0, s.alpha_switch_fraction);
     let atol = [1e-4, 1e-12, 1e-7, 1e-11, 1e-4, 1e-11, 1e-12];
     let mut x = [p.r0, 0.0, p.v0, p.gamma0, p.m0, p.theta0, p.q0];
     let seg = |t0: f64, t1: f64, x: [f64; 7], stage: Stage, sw: bool| {

@@ -1,13 +1,17 @@
 //! Closed-loop flight on the CPU (paper ch. 7): the 7-state vehicle (eq. 2.1) flown by the
-//! combined law (guidance::law) with fixed-step RK4, events handled exactly: staging and the
-//! alpha switch at their mass thresholds (a step lands on each: the mass flow is constant),
-//! the end where a reaches a_f (located within the last step by secant iteration on the step
-//! length). This is the CPU fallback of every campaign and the yardstick of the GPU path.
+//! combined law (guidance::law) with RK4 under step control (step.rs: at most dt, bounded by
+//! the run's own pitch-mode speed, error-checked on every step), events handled exactly:
+//! staging and the alpha switch at their mass thresholds (a step lands on each: the mass flow
+//! is constant), the end where a reaches a_f (located within the last step by secant
+//! iteration on the step length). This is the CPU fallback of every campaign and the
+//! yardstick of the GPU path.
 
 pub mod backend;
 pub mod check;
+pub mod step;
 
 use crate::dynamics::full_rhs_with_forces;
+pub use step::{StepControl, StepMode};
 use crate::guidance::law::{command, LawOptions};
 use crate::guidance::schedule::Schedule;
 use crate::model::constants::{ALPHA_SWITCH_FRACTION, RE};
@@ -88,8 +92,12 @@ pub enum Status {
     Crashed,
     /// The gimbal command exceeded the limit for longer than allowed.
     GimbalSaturated,
-    /// A state became NaN or infinite.
+    /// A state became NaN or infinite (at the smallest step the control allows).
     NonFinite,
+    /// The step control could not meet its error bound: at its smallest step, or within its
+    /// step budget (StepControl::min_step, max_steps). The numbers of such a run are not
+    /// trustworthy; no "ok" run is in this state.
+    StepUnresolved,
 }
 
 impl Status {
@@ -100,6 +108,7 @@ impl Status {
             Status::Crashed => 2,
             Status::GimbalSaturated => 3,
             Status::NonFinite => 4,
+            Status::StepUnresolved => 5,
         }
     }
     pub fn from_code(c: u32) -> Status {
@@ -108,6 +117,7 @@ impl Status {
             1 => Status::TimeLimit,
             2 => Status::Crashed,
             3 => Status::GimbalSaturated,
+            5 => Status::StepUnresolved,
             _ => Status::NonFinite,
         }
     }
@@ -118,19 +128,25 @@ impl Status {
             Status::Crashed => "crashed",
             Status::GimbalSaturated => "gimbal_saturated",
             Status::NonFinite => "non_finite",
+            Status::StepUnresolved => "step_unresolved",
         }
     }
+    /// Every status, in code order.
+    pub const ALL: [Status; 6] = [Status::Ok, Status::TimeLimit, Status::Crashed, Status::GimbalSaturated, Status::NonFinite, Status::StepUnresolved];
 }
 
 /// Settings of the closed-loop integration.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SimSettings {
-    /// RK4 step \[s\]. 0.2 s: halving it changes perigee and apogee by < 1 m and m_f by
-    /// < 0.2 kg on the paper's cases, Iyy / 10 included (tests/closed_loop.rs).
+    /// Largest RK4 step \[s\] (the step control takes shorter ones where the pitch loop is
+    /// fast or the error estimate asks; `StepMode::Fixed` takes exactly this). 0.2 s: halving
+    /// it changes perigee and apogee by < 1 m and m_f by < 0.3 kg on the paper's cases
+    /// (tests/closed_loop.rs).
     pub dt: f64,
     /// No orbit by this time: status time_limit \[s\].
     pub t_max: f64,
-    /// Gimbal command limit \[rad\]; the command is clamped there.
+    /// Gimbal limit |beta| <= gimbal_limit \[rad\] (MODEL.md R9: the paper states none; 10 deg
+    /// by default); the command is clamped there. `f64::INFINITY` for none.
     pub gimbal_limit: f64,
     /// Total time the command may sit at the limit before the run is flagged \[s\].
     pub saturation_allowance: f64,
@@ -139,6 +155,9 @@ pub struct SimSettings {
     #[serde(default = "default_switch_fraction")]
     pub alpha_switch_fraction: f64,
     pub law: LawOptions,
+    /// How steps are chosen (step.rs).
+    #[serde(default)]
+    pub step: StepControl,
 }
 
 fn default_switch_fraction() -> f64 {
@@ -154,6 +173,7 @@ impl Default for SimSettings {
             saturation_allowance: 1.0,
             alpha_switch_fraction: ALPHA_SWITCH_FRACTION,
             law: LawOptions::default(),
+            step: StepControl::default(),
         }
     }
 }
@@ -172,12 +192,64 @@ pub struct RunResult {
     pub apogee_alt: f64,
     pub max_qbar: f64,
     pub max_abs_alpha: f64,
+    /// Largest gimbal angle flown (at most the limit) \[rad\].
     pub max_abs_beta: f64,
+    /// Largest gimbal angle commanded, before the limit \[rad\].
+    pub max_abs_beta_cmd: f64,
     pub max_abs_q: f64,
+    /// Angle of attack and pitch rate at staging; NaN for a run that ended before it.
     pub alpha_at_staging: f64,
     pub q_at_staging: f64,
     pub t_stage: f64,
+    /// Time with the command beyond the gimbal limit \[s\] (crossings located within a step
+    /// by linear interpolation of the command).
     pub saturated_time: f64,
+    /// Accepted and rejected steps.
+    pub steps: u32,
+    pub rejected_steps: u32,
+    /// Largest error norm of an accepted step (step.rs): <= 1 under step control; in fixed
+    /// mode a value above 1 says the fixed step did not resolve the run.
+    pub max_error_norm: f64,
+}
+
+impl RunResult {
+    /// A run about to start: no terminal values, no maxima yet.
+    pub fn unfinished(t_stage: f64) -> Self {
+        RunResult {
+            status: Status::Ok,
+            t_f: f64::NAN,
+            m_f: f64::NAN,
+            x_f: [f64::NAN; 7],
+            a: f64::NAN,
+            e: f64::NAN,
+            perigee_alt: f64::NAN,
+            apogee_alt: f64::NAN,
+            max_qbar: 0.0,
+            max_abs_alpha: 0.0,
+            max_abs_beta: 0.0,
+            max_abs_beta_cmd: 0.0,
+            max_abs_q: 0.0,
+            alpha_at_staging: f64::NAN,
+            q_at_staging: f64::NAN,
+            t_stage,
+            saturated_time: 0.0,
+            steps: 0,
+            rejected_steps: 0,
+            max_error_norm: 0.0,
+        }
+    }
+
+    /// Fill in the terminal values from the final time and state.
+    pub fn finish(&mut self, t: f64, x: &[f64; 7]) {
+        let el = OrbitElements::from_state(x[0], x[2], x[3]);
+        self.t_f = t;
+        self.m_f = x[4];
+        self.x_f = *x;
+        self.a = el.a;
+        self.e = el.e;
+        self.perigee_alt = el.perigee_alt;
+        self.apogee_alt = el.apogee_alt;
+    }
 }
 
 /// One row of a run's time history.
@@ -188,39 +260,70 @@ pub struct HistoryRow {
     pub x: [f64; 7],
     pub alpha: f64,
     pub beta: f64,
+    /// Commanded gimbal angle before the limit \[rad\].
+    pub beta_cmd: f64,
     pub theta_cmd: f64,
     pub qbar: f64,
     pub a: f64,
     pub e: f64,
 }
 
-/// The vehicle's state derivative under the law, with the (clamped) gimbal and theta_cmd.
-#[inline]
-pub(crate) fn closed_loop_rhs(veh: &Vehicle, sched: &Schedule, stage: Stage, x: &[f64; 7], switch: bool, s: &SimSettings) -> ([f64; 7], f64, f64) {
-    let (d, beta, theta_cmd, _) = closed_loop_rhs_with_qbar(veh, sched, stage, x, switch, s);
-    (d, beta, theta_cmd)
+/// The law and the vehicle at one state: the derivative and what the bookkeeping and the step
+/// control read from the same evaluation.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Eval {
+    pub d: [f64; 7],
+    /// Gimbal angle flown (the command clamped at the limit) \[rad\].
+    pub beta: f64,
+    /// The commanded gimbal angle before the clamp \[rad\].
+    pub beta_cmd: f64,
+    pub theta_cmd: f64,
+    pub qbar: f64,
+    /// Pitch-mode speed bound rho \[1/s\] (step::pitch_mode_rate).
+    pub rho: f64,
 }
 
-/// `closed_loop_rhs`, also returning the dynamic pressure it used.
+/// Evaluate the law and the equations of motion at `x`.
 #[inline]
-fn closed_loop_rhs_with_qbar(veh: &Vehicle, sched: &Schedule, stage: Stage, x: &[f64; 7], switch: bool, s: &SimSettings) -> ([f64; 7], f64, f64, f64) {
+pub(crate) fn eval(veh: &Vehicle, sched: &Schedule, stage: Stage, x: &[f64; 7], switch: bool, s: &SimSettings) -> Eval {
+    use crate::model::constants::{CBAR, S_REF};
     let c = command(sched, stage, x, switch, &s.law);
     let beta = c.beta.clamp(-s.gimbal_limit, s.gimbal_limit);
     let (d, f) = full_rhs_with_forces(veh, stage, x, beta);
-    (d, beta, c.theta_cmd, f.qbar)
+    let m_alpha = f.qbar * S_REF * CBAR * veh.cm_scale.abs() * crate::model::aero::moment_slope_bound(f.mach) * (180.0 / std::f64::consts::PI);
+    let rho = step::pitch_mode_rate(f.thrust, veh.moment_arm, veh.iyy(x[4]), m_alpha, c.k_theta, c.k_q);
+    Eval { d, beta, beta_cmd: c.beta, theta_cmd: c.theta_cmd, qbar: f.qbar, rho }
+}
+
+/// The vehicle's state derivative under the law, with the (clamped) gimbal and theta_cmd.
+#[inline]
+pub(crate) fn closed_loop_rhs(veh: &Vehicle, sched: &Schedule, stage: Stage, x: &[f64; 7], switch: bool, s: &SimSettings) -> ([f64; 7], f64, f64) {
+    let c = command(sched, stage, x, switch, &s.law);
+    let beta = c.beta.clamp(-s.gimbal_limit, s.gimbal_limit);
+    (crate::dynamics::full_rhs(veh, stage, x, beta), beta, c.theta_cmd)
 }
 
 /// One RK4 step from `x`, whose derivative `k1` the caller already has (it is the one the
-/// step's bookkeeping computed at `x`).
+/// step's bookkeeping computed at `x`). Returns the new state and the last stage k4 (for the
+/// error estimate, step.rs).
 #[allow(clippy::too_many_arguments)]
-fn rk4(veh: &Vehicle, sched: &Schedule, stage: Stage, x: &[f64; 7], k1: &[f64; 7], switch: bool, s: &SimSettings, h: f64) -> [f64; 7] {
-    let f = |x: &[f64; 7]| closed_loop_rhs(veh, sched, stage, x, switch, s).0;
-    let k1 = *k1;
-    let a = |k: &[f64; 7], c: f64| std::array::from_fn::<f64, 7, _>(|i| x[i] + c * k[i]);
-    let k2 = f(&a(&k1, 0.5 * h));
-    let k3 = f(&a(&k2, 0.5 * h));
-    let k4 = f(&a(&k3, h));
-    std::array::from_fn(|i| x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
+fn rk4(veh: &Vehicle, sched: &Schedule, stage: Stage, x: &[f64; 7], k1: &[f64; 7], switch: bool, s: &SimSettings, h: f64) -> ([f64; 7], [f64; 7]) {
+    let mut f = |_t: f64, y: &[f64; 7]| closed_loop_rhs(veh, sched, stage, y, switch, s).0;
+    crate::integrate::rk4_step_from(&mut f, 0.0, x, k1, h)
+}
+
+/// Time within a step spent with the commanded gimbal beyond the limit, from the command at
+/// the step's two ends (linear in between): the whole step, none of it, or the part on the
+/// far side of the crossing.
+#[inline]
+fn time_beyond(limit: f64, b0: f64, b1: f64, h: f64) -> f64 {
+    let (s0, s1) = (b0.abs() - limit, b1.abs() - limit);
+    match (s0 >= 0.0, s1 >= 0.0) {
+        (true, true) => h,
+        (false, false) => 0.0,
+        (true, false) => h * s0 / (s0 - s1),
+        (false, true) => h * s1 / (s1 - s0),
+    }
 }
 
 /// The target semi-major axis the runs fly to.
@@ -229,74 +332,89 @@ pub fn target_a() -> f64 {
 }
 
 /// Fly one run. `nominal` is the vehicle the schedule was built for; `history` collects
-/// every step when given.
+/// every accepted step when given.
 pub fn fly(sched: &Schedule, nominal: &Vehicle, p: &RunParams, s: &SimSettings, mut history: Option<&mut Vec<HistoryRow>>) -> RunResult {
     let veh = p.vehicle(nominal);
     let a_f = target_a();
-    let stage_mass = crate::model::constants::M_STAGE_MINUS;
-    let mdot1 = veh.mass_flow(Stage::One);
-    let t_stage = (p.m0 - stage_mass) / mdot1;
-    // 95% (by default) of the stage-1 propellant (m0 - m_s) burnt.
-    let t_switch = s.alpha_switch_fraction * (p.m0 - stage_mass) / mdot1;
+    let (t_stage, t_switch) = event_times(&veh, p.m0, s.alpha_switch_fraction);
+    let ctl = &s.step;
+    let adaptive = ctl.mode == StepMode::Adaptive;
     let mut x = [p.r0, 0.0, p.v0, p.gamma0, p.m0, p.theta0, p.q0];
     let mut t = 0.0;
     let mut stage = Stage::One;
-    let mut res = RunResult {
-        status: Status::Ok,
-        t_f: f64::NAN,
-        m_f: f64::NAN,
-        x_f: [f64::NAN; 7],
-        a: f64::NAN,
-        e: f64::NAN,
-        perigee_alt: f64::NAN,
-        apogee_alt: f64::NAN,
-        max_qbar: 0.0,
-        max_abs_alpha: 0.0,
-        max_abs_beta: 0.0,
-        max_abs_q: 0.0,
-        alpha_at_staging: f64::NAN,
-        q_at_staging: f64::NAN,
-        t_stage,
-        saturated_time: 0.0,
-    };
+    let mut res = RunResult::unfinished(t_stage);
     let switch_active = |t: f64, stage: Stage| p.alpha_constraint && stage == Stage::One && t >= t_switch - 1e-9;
-    // Bookkeeping at a state: maxima and history. Returns the gimbal and the derivative at
-    // that state, which is the next step's k1 (same stage, same switch state).
-    let record = |t: f64, x: &[f64; 7], stage: Stage, res: &mut RunResult, hist: &mut Option<&mut Vec<HistoryRow>>| {
-        let sw = switch_active(t, stage);
-        let (d, beta, theta_cmd, qbar) = closed_loop_rhs_with_qbar(&veh, sched, stage, x, sw, s);
+    // Bookkeeping at a state from its evaluation: maxima and history.
+    let record = |t: f64, x: &[f64; 7], stage: Stage, e: &Eval, res: &mut RunResult, hist: &mut Option<&mut Vec<HistoryRow>>| {
         let alpha = x[5] - x[3];
-        res.max_qbar = res.max_qbar.max(qbar);
+        res.max_qbar = res.max_qbar.max(e.qbar);
         res.max_abs_alpha = res.max_abs_alpha.max(alpha.abs());
-        res.max_abs_beta = res.max_abs_beta.max(beta.abs());
+        res.max_abs_beta = res.max_abs_beta.max(e.beta.abs());
+        res.max_abs_beta_cmd = res.max_abs_beta_cmd.max(e.beta_cmd.abs());
         res.max_abs_q = res.max_abs_q.max(x[6].abs());
         if let Some(h) = hist.as_deref_mut() {
             let el = OrbitElements::from_state(x[0], x[2], x[3]);
-            h.push(HistoryRow { t, stage: stage.number(), x: *x, alpha, beta, theta_cmd, qbar, a: el.a, e: el.e });
+            h.push(HistoryRow { t, stage: stage.number(), x: *x, alpha, beta: e.beta, beta_cmd: e.beta_cmd, theta_cmd: e.theta_cmd, qbar: e.qbar, a: el.a, e: el.e });
         }
-        (beta, d)
     };
-    let (_, mut k1) = record(t, &x, stage, &mut res, &mut history);
+    // k1: the evaluation at the current state under the current law.
+    let mut k1 = eval(&veh, sched, stage, &x, false, s);
+    record(t, &x, stage, &k1, &mut res, &mut history);
+    // The step the error control proposes next.
+    let mut h_ctrl = s.dt;
     loop {
-        // Next event time in this stage (staging, alpha switch), so a step lands on it.
+        if res.steps + res.rejected_steps >= ctl.max_steps {
+            res.status = Status::StepUnresolved;
+            break;
+        }
         let mut h = s.dt;
-        let mut event = None;
+        if adaptive {
+            h = h.min(h_ctrl).min(ctl.stiffness_factor / k1.rho).max(ctl.min_step);
+        }
+        // Next event time in this stage (staging, alpha switch), so a step lands on it.
+        let mut event = Event::None;
         if stage == Stage::One {
             if p.alpha_constraint && t < t_switch - 1e-12 && t + h >= t_switch - 1e-12 {
                 h = t_switch - t;
-                event = Some("switch");
+                event = Event::Switch;
             }
             if t + h >= t_stage - 1e-12 {
                 h = t_stage - t;
-                event = Some("stage");
+                event = Event::Staging;
             }
         }
         let sw = switch_active(t, stage);
-        let xn = rk4(&veh, sched, stage, &x, &k1, sw, s, h);
-        if !xn.iter().all(|v| v.is_finite()) {
+        let (xn, k4) = rk4(&veh, sched, stage, &x, &k1.d, sw, s, h);
+        let finite = xn.iter().all(|v| v.is_finite());
+        // The derivative at the new state under the law of this step: k5 of the estimate,
+        // and the next step's k1 unless an event changes the law.
+        let k5 = if finite { Some(eval(&veh, sched, stage, &xn, sw, s)) } else { None };
+        // The estimate on every step: it steers the adaptive mode and, in fixed mode, says
+        // (max_error_norm > 1) where the fixed step did not resolve the dynamics.
+        let err = k5.map(|e| step::error_norm(ctl, &x, &xn, &k4, &e.d, h)).unwrap_or(f64::NAN);
+        if adaptive {
+            // NaN is not <= 1: rejected.
+            if !(err <= 1.0) {
+                if h <= ctl.min_step * (1.0 + 1e-9) {
+                    res.status = if finite { Status::StepUnresolved } else { Status::NonFinite };
+                    break;
+                }
+                res.rejected_steps += 1;
+                h_ctrl = h * step::step_factor(err);
+                continue;
+            }
+            let proposal = h * step::step_factor(err);
+            // A step cut short by an event says little about the next one.
+            h_ctrl = if event == Event::None { proposal } else { h_ctrl.max(proposal) };
+        }
+        if err.is_finite() {
+            res.max_error_norm = res.max_error_norm.max(err);
+        }
+        let Some(k5) = k5 else {
             res.status = Status::NonFinite;
             break;
-        }
+        };
+        res.steps += 1;
         // The end: a crosses a_f during this step (a grows monotonically under thrust).
         let a_now = orbit::semi_major_axis(x[0], x[2]);
         let a_next = orbit::semi_major_axis(xn[0], xn[2]);
@@ -308,7 +426,7 @@ pub fn fly(sched: &Schedule, nominal: &Vehicle, p: &RunParams, s: &SimSettings, 
             for _ in 0..30 {
                 let hm = if (f1 - f0).abs() > 0.0 { h1 - f1 * (h1 - h0) / (f1 - f0) } else { 0.5 * (h0 + h1) };
                 let hm = hm.clamp(0.0, h);
-                xe = rk4(&veh, sched, stage, &x, &k1, false, s, hm);
+                xe = rk4(&veh, sched, stage, &x, &k1.d, false, s, hm).0;
                 let fm = orbit::semi_major_axis(xe[0], xe[2]) - a_f;
                 h0 = h1;
                 f0 = f1;
@@ -318,28 +436,32 @@ pub fn fly(sched: &Schedule, nominal: &Vehicle, p: &RunParams, s: &SimSettings, 
                     break;
                 }
             }
+            let e = eval(&veh, sched, stage, &xe, false, s);
+            res.saturated_time += time_beyond(s.gimbal_limit, k1.beta_cmd, e.beta_cmd, h1);
             t += h1;
             x = xe;
-            record(t, &x, stage, &mut res, &mut history);
+            record(t, &x, stage, &e, &mut res, &mut history);
             break;
         }
+        res.saturated_time += time_beyond(s.gimbal_limit, k1.beta_cmd, k5.beta_cmd, h);
         t += h;
         x = xn;
         if x[0] < RE {
             res.status = Status::Crashed;
             break;
         }
-        let (beta, k) = record(t, &x, stage, &mut res, &mut history);
-        k1 = k;
-        if beta.abs() >= s.gimbal_limit - 1e-12 {
-            res.saturated_time += h;
-        }
-        if event == Some("stage") {
+        k1 = match event {
+            Event::None => k5,
+            _ => eval(&veh, sched, stage, &x, switch_active(t, stage), s),
+        };
+        record(t, &x, stage, &k1, &mut res, &mut history);
+        if event == Event::Staging {
             res.alpha_at_staging = x[5] - x[3];
             res.q_at_staging = x[6];
             x[4] -= crate::model::constants::M_DROPPED_AT_STAGING;
             stage = Stage::Two;
-            k1 = record(t, &x, stage, &mut res, &mut history).1;
+            k1 = eval(&veh, sched, stage, &x, false, s);
+            record(t, &x, stage, &k1, &mut res, &mut history);
         }
         if t >= s.t_max {
             res.status = Status::TimeLimit;
@@ -349,15 +471,60 @@ pub fn fly(sched: &Schedule, nominal: &Vehicle, p: &RunParams, s: &SimSettings, 
     if res.status == Status::Ok && res.saturated_time > s.saturation_allowance {
         res.status = Status::GimbalSaturated;
     }
-    let el = OrbitElements::from_state(x[0], x[2], x[3]);
-    res.t_f = t;
-    res.m_f = x[4];
-    res.x_f = x;
-    res.a = el.a;
-    res.e = el.e;
-    res.perigee_alt = el.perigee_alt;
-    res.apogee_alt = el.apogee_alt;
+    // A fixed step that broke the error bound anywhere is not "ok" either.
+    if res.status == Status::Ok && !adaptive && res.max_error_norm > 1.0 {
+        res.status = Status::StepUnresolved;
+    }
+    res.finish(t, &x);
     res
+}
+
+/// Which event a step lands on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Event {
+    None,
+    Switch,
+    Staging,
+}
+
+/// Staging and alpha-switch times \[s\] of a run: the stage-1 mass flow is constant, so the
+/// staging mass (paper 2.1) and the switch point (a fraction of the stage-1 propellant burnt,
+/// paper 7.4) are reached at known times.
+pub fn event_times(veh: &Vehicle, m0: f64, alpha_switch_fraction: f64) -> (f64, f64) {
+    let burn = m0 - crate::model::constants::M_STAGE_MINUS;
+    let mdot1 = veh.mass_flow(Stage::One);
+    (burn / mdot1, alpha_switch_fraction * burn / mdot1)
+}
+/// The gimbal limit as outputs write it: degrees, or "none".
+pub fn gimbal_limit_text(limit: f64) -> String {
+    if limit.is_finite() {
+        format!("{}", limit.to_degrees())
+    } else {
+        "none".into()
+    }
+}
+
+/// The gimbal limit for JSON outputs: degrees, or the string "none".
+pub fn gimbal_limit_json(limit: f64) -> serde_json::Value {
+    if limit.is_finite() {
+        limit.to_degrees().into()
+    } else {
+        "none".into()
+    }
+}
+
+/// Parse a gimbal limit given in degrees (0 < limit <= 90) or "none"; radians back
+/// (infinity for none).
+pub fn parse_gimbal_limit_deg(s: &str) -> Result<f64, String> {
+    let t = s.trim();
+    if t.eq_ignore_ascii_case("none") {
+        return Ok(f64::INFINITY);
+    }
+    let v: f64 = t.parse().map_err(|_| format!("gimbal limit: '{s}' is neither a number of degrees nor 'none'"))?;
+    if !(v > 0.0 && v <= 90.0) {
+        return Err(format!("gimbal limit: {v} deg is outside (0, 90] (use 'none' for no limit)"));
+    }
+    Ok(v.to_radians())
 }
 
 /// Fly a batch in parallel (rayon), results in input order.

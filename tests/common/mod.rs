@@ -8,27 +8,40 @@ pub fn shared_dir() -> PathBuf {
     if let Some(p) = std::env::var_os("ASCENTMC_SHARED") {
         return PathBuf::from(p);
     }
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..").join("shared")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .join("shared")
 }
 
 /// True when the environment demands a GPU (CI): "no adapter" is then a failure, not a skip.
 pub fn gpu_required() -> bool {
-    std::env::var("ASCENTMC_REQUIRE_GPU").map(|v| v == "1").unwrap_or(false)
+    std::env::var("ASCENTMC_REQUIRE_GPU")
+        .map(|v| v == "1")
+        .unwrap_or(false)
 }
 
 /// Rows of `shared/vectors/model_points.csv` as name -> value maps, in file order.
 pub fn model_points() -> Vec<std::collections::BTreeMap<String, f64>> {
     let path = shared_dir().join("vectors").join("model_points.csv");
-    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+    let text = std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
     let mut lines = text.lines();
-    let header: Vec<String> = lines.next().expect("header").split(',').map(|s| s.trim().to_string()).collect();
+    let header: Vec<String> = lines
+        .next()
+        .expect("header")
+        .split(',')
+        .map(|s| s.trim().to_string())
+        .collect();
     lines
         .filter(|l| !l.trim().is_empty())
         .map(|l| {
             header
                 .iter()
                 .cloned()
-                .zip(l.split(',').map(|v| v.trim().parse::<f64>().expect("number")))
+                .zip(
+                    l.split(',')
+                        .map(|v| v.trim().parse::<f64>().expect("number")),
+                )
                 .collect()
         })
         .collect()

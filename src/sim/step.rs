@@ -1,0 +1,215 @@
+//! Step control of the closed loop (MODEL.md R10): a step bounded by the speed of the run's
+//! own pitch mode, and an error estimate on every step that rejects and retries what that
+//! bound alone would get wrong. A run that cannot meet its error bound within the step budget
+//! ends with status `step_unresolved`, never "ok".
+//!
+//! ## The pitch-mode bound
+//!
+//! Linearise the pitch pair (theta, q) of eq. 2.1 under the combined law of paper 7.1,
+//! beta = ... + K_theta (theta - theta_cmd) + K_q q (theta_cmd does not depend on theta; with
+//! the alpha switch it is gamma):
+//!
+//! ```text
+//! d/dt [dtheta]   [ 0  1 ] [dtheta]        a = (M_alpha - T l cos(beta) K_theta) / Iyy
+//!      [dq    ] = [ a  b ] [dq    ],       b = -T l cos(beta) K_q / Iyy
+//! ```
+//!
+//! with M_alpha = qbar S cbar dC_M/dalpha. Its eigenvalues b/2 +- sqrt(b^2/4 + a) have the
+//! largest modulus rho = |b|/2 + sqrt(b^2/4 + a) where they are real and sqrt(-a) where they
+//! are complex. M_alpha is known only within |dC_M/dalpha| <= aero::moment_slope_bound (no
+//! extra transcendental per step), so rho is taken at the worse end of the interval of a it
+//! allows, and cos(beta) <= 1: rho is never below the true speed. RK4 is
+//! stable for |lambda| h < 2.78 on the real axis and 2.83 on the imaginary one; the step is held
+//! to h <= `stiffness_factor` / rho (default 2: a real fast mode is still damped, R(-2) = 0.33).
+//! With the nominal vehicle the bound never binds at the default 0.2 s step; at Iyy x 0.1
+//! with the nominal's gains rho reaches ~45 /s late in stage 2, and the step follows it.
+//!
+//! ## The error estimate
+//!
+//! Classical RK4 with its stages k1..k4 and the derivative at the new point k5 = f(x_{n+1})
+//! (which the closed loop computes anyway: it is the next step's k1, "first same as last")
+//! has the embedded third-order solution with weights (1/6, 1/3, 1/3, 0, 1/6), so
+//!
+//! ```text
+//! x4 - x3 = h/6 (k4 - k5)
+//! ```
+//!
+//! estimates the local error of the third-order solution, an upper estimate of RK4's own.
+//! Scaled per component by atol_i + rtol |x_i| and maximised, it is the step's error norm:
+//! above 1 the step is rejected and retried shorter (h x max(0.2, 0.9 err^-1/4), the estimate
+//! being O(h^4)); otherwise the next step may grow again, up to dt and the pitch-mode bound.
+
+use serde::{Deserialize, Serialize};
+
+/// How the closed loop chooses its steps.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum StepMode {
+    /// At most dt, at most `stiffness_factor / rho` (the pitch-mode bound), error-checked on
+    /// every step (rejected and retried where the estimate exceeds the tolerance).
+    #[default]
+    Adaptive,
+    /// Exactly dt on every step (but those cut short by an event), no bound, no retry; the
+    /// estimate is still computed, and a run with a step above the error bound ends
+    /// `step_unresolved` instead of "ok". For step-convergence studies.
+    Fixed,
+}
+
+/// Settings of the step control.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct StepControl {
+    pub mode: StepMode,
+    /// h <= stiffness_factor / rho, rho the pitch-mode speed bound \[1/s\].
+    pub stiffness_factor: f64,
+    /// Relative tolerance of the per-step error estimate.
+    pub rtol: f64,
+    /// Absolute tolerances of (r \[m\], phi \[rad\], V \[m/s\], gamma \[rad\], m \[kg\],
+    /// theta \[rad\], q \[rad/s\]).
+    pub atol: [f64; 7],
+    /// Smallest step the control may take \[s\]; an error above tolerance there ends the run
+    /// with `step_unresolved`.
+    pub min_step: f64,
+    /// Most steps (accepted and rejected) a run may take; past it the run ends with
+    /// `step_unresolved`.
+    pub max_steps: u32,
+}
+
+impl Default for StepControl {
+    fn default() -> Self {
+        StepControl {
+            mode: StepMode::Adaptive,
+            stiffness_factor: 2.0,
+            rtol: 0.0,
+            atol: DEFAULT_ATOL,
+            min_step: 1e-4,
+            max_steps: 400_000,
+        }
+    }
+}
+
+/// Default absolute tolerances (see `StepControl::atol`): chosen so that the nominal
+/// campaign's 0.2 s steps pass with a wide margin (README "Step control" gives the measured
+/// estimates) while an unstable or under-resolved pitch loop does not.
+pub const DEFAULT_ATOL: [f64; 7] = [1e-2, 1e-9, 1e-4, 3e-7, 1e-3, 3e-6, 3e-5];
+
+/// The spectral-radius bound rho \[1/s\] of the linearised pitch loop (module docs).
+/// `thrust` \[N\], `arm` \[m\], `iyy` \[kg m^2\], `m_alpha_bound` \[N m/rad\] (|dMaero/dalpha|
+/// bound), `k_theta` \[rad/rad\] and `k_q` \[s\] the law's gains on theta and q.
+#[inline]
+pub fn pitch_mode_rate(thrust: f64, arm: f64, iyy: f64, m_alpha_bound: f64, k_theta: f64, k_q: f64) -> f64 {
+    let tl = thrust.abs() * arm;
+    let b = tl * k_q / iyy;
+    // a lies in [a_lo, a_hi] (M_alpha known only within its bound); rho grows with a where
+    // the roots are real and with -a where they are complex, so its largest value over the
+    // interval is at one of its ends.
+    let a_lo = (-m_alpha_bound - tl * k_theta) / iyy;
+    let a_hi = (m_alpha_bound - tl * k_theta) / iyy;
+    pair_spectral_radius(a_lo, b).max(pair_spectral_radius(a_hi, b))
+}
+
+/// Spectral radius of [[0, 1], [a, -b]]: |b|/2 + sqrt(b^2/4 + a) for real roots, sqrt(-a) for
+/// complex ones.
+#[inline]
+pub fn pair_spectral_radius(a: f64, b: f64) -> f64 {
+    let disc = 0.25 * b * b + a;
+    if disc >= 0.0 {
+        0.5 * b.abs() + disc.sqrt()
+    } else {
+        (-a).sqrt()
+    }
+}
+
+/// The error norm of one step: max_i |h/6 (k4_i - k5_i)| / (atol_i + rtol max(|x_i|, |xn_i|)).
+/// NaN when the estimate is not finite (a NaN is never <= 1: the step is rejected).
+#[inline]
+pub fn error_norm(c: &StepControl, x: &[f64; 7], xn: &[f64; 7], k4: &[f64; 7], k5: &[f64; 7], h: f64) -> f64 {
+    let mut err = 0.0f64;
+    let mut bad = false;
+    for i in 0..7 {
+        let e = (h / 6.0 * (k4[i] - k5[i])).abs();
+        bad |= e.is_nan();
+        let sc = if c.rtol == 0.0 { c.atol[i] } else { c.atol[i] + c.rtol * x[i].abs().max(xn[i].abs()) };
+        err = err.max(e / sc);
+    }
+    if bad {
+        f64::NAN
+    } else {
+        err
+    }
+}
+
+/// The factor on h after a step with error norm `err` (the estimate is O(h^4)).
+#[inline]
+pub fn step_factor(err: f64) -> f64 {
+    if err.is_nan() {
+        return 0.2;
+    }
+    if err == 0.0 {
+        return 5.0;
+    }
+    (0.9 * err.powf(-0.25)).clamp(0.2, 5.0)
+}
+
+/// One line saying how a run was integrated, for outputs' metadata.
+pub fn describe(s: &super::SimSettings) -> String {
+    let c = &s.step;
+    match c.mode {
+        StepMode::Adaptive => format!(
+            "RK4, step <= {} s and <= {} / rho (pitch-mode bound), embedded error estimate h/6 (k4 - k5) <= atol {:?} + rtol {} |x| (rejected steps retried), min step {} s, budget {} steps; staging and alpha switch on exact steps; end at a = a_f by secant",
+            s.dt, c.stiffness_factor, c.atol, c.rtol, c.min_step, c.max_steps
+        ),
+        StepMode::Fixed => format!("RK4 fixed step {} s (no step control), budget {} steps; staging and alpha switch on exact steps; end at a = a_f by secant", s.dt, c.max_steps),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_bound_is_the_spectral_radius_of_the_pitch_pair() {
+        // Against an eigen-solve of [[0, 1], [a, b]]: exact where M_alpha is known (bound 0),
+        // and never below the true radius for any M_alpha within its bound.
+        for (tl, iyy, ma, kt, kq) in [(8e8, 5e8, 0.0, 1.1, 1.6), (2.6e8, 5.5e6, 0.0, 1.0, 1.6), (9e8, 5e8, 2e8, 1.1, 0.1), (1e8, 1e9, 0.0, 1.0, 0.0), (9e8, 5e8, 2e9, 0.3, 1.0)] {
+            let rho = pitch_mode_rate(tl, 1.0, iyy, ma, kt, kq);
+            for f in [-1.0, -0.5, 0.0, 0.5, 1.0] {
+                let a = (f * ma - tl * kt) / iyy;
+                let b = -tl * kq / iyy;
+                let ev = nalgebra::Matrix2::new(0.0, 1.0, a, b).complex_eigenvalues();
+                let true_rho = ev.iter().map(|z| z.norm()).fold(0.0, f64::max);
+                assert!(rho >= true_rho * (1.0 - 1e-12), "rho {rho} < {true_rho}");
+                if ma == 0.0 {
+                    assert!((rho - true_rho).abs() <= 1e-9 * true_rho, "exact without aerodynamics: {rho} vs {true_rho}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_embedded_estimate_is_third_order() {
+        // x' = -x from 1: the estimate h/6 (k4 - k5) shrinks as h^4.
+        let est = |h: f64| {
+            let f = |x: f64| -x;
+            let k1 = f(1.0);
+            let k2 = f(1.0 + 0.5 * h * k1);
+            let k3 = f(1.0 + 0.5 * h * k2);
+            let k4 = f(1.0 + h * k3);
+            let xn = 1.0 + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+            (h / 6.0 * (k4 - f(xn))).abs()
+        };
+        let ratio = est(0.02) / est(0.01);
+        assert!((ratio - 16.0).abs() < 0.5, "ratio {ratio}");
+    }
+
+    #[test]
+    fn a_nan_estimate_shrinks_the_step() {
+        let c = StepControl::default();
+        let x = [1.0; 7];
+        let mut k5 = [0.0; 7];
+        k5[2] = f64::NAN;
+        let e = error_norm(&c, &x, &x, &[0.0; 7], &k5, 0.1);
+        assert!(e.is_nan());
+        assert_eq!(step_factor(e), 0.2);
+    }
+}

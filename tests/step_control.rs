@@ -1,0 +1,352 @@
+//! Step control (src/sim/step.rs, MODEL.md R10): every run is right or flagged. For the Iyy
+//! scales of an epsilon study, with the nominal's gains and with gains rebuilt for that
+//! inertia, with and without the alpha constraint, `simulate`'s default settings either give
+//! "ok" within 1 kg and 20 m of the step-converged answer, or a non-ok status; the GPU gives
+//! the same statuses and numbers; a campaign with Iyy spread over x0.05..x10 has no silent
+//! outliers on either backend; a step budget ends a run that asks for too many steps.
+
+mod common;
+
+use ascentmc::guidance::{build, rebuild_for_iyy, GainBuild, ScheduleOptions};
+use ascentmc::ocp::{Problem, Reference, SolveSettings};
+use ascentmc::sim::{fly, fly_batch, RunParams, RunResult, SimSettings, Status, StepMode};
+use std::sync::OnceLock;
+
+const IYY_SCALES: [f64; 9] = [0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0, 30.0, 100.0];
+
+fn setup() -> &'static (Reference, GainBuild, Vec<GainBuild>) {
+    static S: OnceLock<(Reference, GainBuild, Vec<GainBuild>)> = OnceLock::new();
+    S.get_or_init(|| {
+        let r =
+            Reference::solve(&Problem::default(), &SolveSettings::default()).expect("reference");
+        let g = build(&r, &ScheduleOptions::default()).expect("schedule");
+        let rebuilt = IYY_SCALES
+            .iter()
+            .map(|k| rebuild_for_iyy(&r, &g, *k).expect("rebuilt gains"))
+            .collect();
+        (r, g, rebuilt)
+    })
+}
+
+/// The step-converged answer: fixed RK4 steps halved from 0.05 s until two in a row agree
+/// within 0.02 kg and 0.5 m; None when they never settle (down to 0.4 ms).
+fn converged(g: &GainBuild, r: &Reference, p: &RunParams) -> Option<(RunResult, f64)> {
+    let mut s = SimSettings::default();
+    s.step.mode = StepMode::Fixed;
+    s.step.max_steps = 5_000_000;
+    // Plain RK4: no tolerance for the estimate to flag against (the refinement decides).
+    s.step.atol = [f64::INFINITY; 7];
+    let mut dt = 0.05;
+    s.dt = dt;
+    let mut prev = fly(&g.schedule, &r.problem.vehicle, p, &s, None);
+    while dt > 4e-4 {
+        dt /= 2.0;
+        s.dt = dt;
+        let next = fly(&g.schedule, &r.problem.vehicle, p, &s, None);
+        let settled = next.status == prev.status
+            && (next.m_f - prev.m_f).abs() < 0.02
+            && (next.perigee_alt - prev.perigee_alt).abs() < 0.5
+            && (next.apogee_alt - prev.apogee_alt).abs() < 0.5;
+        if settled {
+            return Some((next, dt));
+        }
+        prev = next;
+    }
+    None
+}
+
+#[test]
+fn every_run_of_the_epsilon_grid_is_right_or_flagged() {
+    let (r, g, rebuilt) = setup();
+    let s = SimSettings::default();
+    let mut flagged = 0;
+    for (k, &iyy) in IYY_SCALES.iter().enumerate() {
+        for (gname, gains) in [("nominal gains", g), ("rebuilt gains", &rebuilt[k])] {
+            for alpha in [false, true] {
+                let p = RunParams {
+                    iyy_scale: iyy,
+                    alpha_constraint: alpha,
+                    ..RunParams::default()
+                };
+                let a = fly(&gains.schedule, &r.problem.vehicle, &p, &s, None);
+                let c = converged(gains, r, &p);
+                let line = format!(
+                    "Iyy x {iyy:<5} {gname}, alpha constraint {alpha:<5}: {:<16} m_f {:>10.2} kg, {:>6} steps ({} rejected)",
+                    a.status.name(),
+                    a.m_f,
+                    a.steps,
+                    a.rejected_steps
+                );
+                match &c {
+                    Some((c, dt)) => println!(
+                        "{line}; converged ({} at dt {dt}) {:>10.2} kg: d m_f {:+.3} kg, d perigee {:+.2} m, d apogee {:+.2} m",
+                        c.status.name(),
+                        c.m_f,
+                        a.m_f - c.m_f,
+                        a.perigee_alt - c.perigee_alt,
+                        a.apogee_alt - c.apogee_alt
+                    ),
+                    None => println!("{line}; fixed steps never settle"),
+                }
+                if a.status != Status::Ok {
+                    flagged += 1;
+                    continue;
+                }
+                let (c, _) =
+                    c.unwrap_or_else(|| panic!("{line}: 'ok' where fixed steps never converge"));
+                assert_eq!(
+                    c.status,
+                    Status::Ok,
+                    "{line}: 'ok' where the converged run is {:?}",
+                    c.status
+                );
+                assert!(
+                    (a.m_f - c.m_f).abs() <= 1.0,
+                    "{line}: m_f off by {} kg",
+                    a.m_f - c.m_f
+                );
+                assert!(
+                    (a.perigee_alt - c.perigee_alt).abs() <= 20.0
+                        && (a.apogee_alt - c.apogee_alt).abs() <= 20.0,
+                    "{line}: orbit off"
+                );
+            }
+        }
+    }
+    println!("{flagged} of 36 runs flagged non-ok");
+}
+
+/// The epsilon grid flown on the GPU (f64 state where the adapter has it) gives the CPU's
+/// statuses and, for runs that reach orbit, its numbers within the parity tolerances of
+/// tests/gpu_parity.rs.
+#[test]
+fn the_gpu_flies_the_epsilon_grid_like_the_cpu() {
+    let Some(ctx) = common::gpu_context() else {
+        return;
+    };
+    let eng = ascentmc::gpu::engine::GpuEngine::new(ctx).expect("engine");
+    let f64_mode = eng.precision == ascentmc::gpu::engine::Precision::F64;
+    let (r, g, rebuilt) = setup();
+    let s = SimSettings::default();
+    let mut n = 0;
+    for (k, &iyy) in IYY_SCALES.iter().enumerate() {
+        for gains in [g, &rebuilt[k]] {
+            let params: Vec<RunParams> = [false, true]
+                .iter()
+                .map(|&a| RunParams {
+                    iyy_scale: iyy,
+                    alpha_constraint: a,
+                    ..RunParams::default()
+                })
+                .collect();
+            let cpu = fly_batch(&gains.schedule, &r.problem.vehicle, &params, &s);
+            let gpu = eng
+                .run_batch(&gains.schedule, &r.problem.vehicle, &params, &s)
+                .expect("GPU batch");
+            for (p, (a, b)) in params.iter().zip(cpu.iter().zip(&gpu)) {
+                assert_eq!(
+                    a.status, b.status,
+                    "Iyy x {iyy}, alpha {}: cpu {:?}, gpu {:?}",
+                    p.alpha_constraint, a.status, b.status
+                );
+                n += 1;
+                if a.status != Status::Ok {
+                    continue;
+                }
+                let (tol_m, tol_kg) = if f64_mode { (8e-3, 0.01) } else { (10.0, 1.2) };
+                let (dp, da, dm) = (
+                    (a.perigee_alt - b.perigee_alt).abs(),
+                    (a.apogee_alt - b.apogee_alt).abs(),
+                    (a.m_f - b.m_f).abs(),
+                );
+                println!("Iyy x {iyy:<5} alpha {:<5}: {:>6} / {:>6} steps, |d perigee| {dp:.2e} m, |d apogee| {da:.2e} m, |d m_f| {dm:.2e} kg", p.alpha_constraint, a.steps, b.steps);
+                assert!(
+                    dp <= tol_m && da <= tol_m && dm <= tol_kg,
+                    "Iyy x {iyy}: {dp} m, {da} m, {dm} kg"
+                );
+            }
+        }
+    }
+    assert_eq!(n, 36);
+}
+
+/// A campaign with iyy_scale uniform over -0.95..+9 (Iyy x 0.05..x10, the nominal's gains),
+/// on the CPU and on the GPU: every run either is flagged or agrees within 1 kg and 20 m with
+/// the same run flown at half the step, half the pitch-mode bound and a tenth of the
+/// tolerances; the two backends give the same statuses.
+#[test]
+fn a_campaign_over_a_wide_inertia_spread_has_no_silent_outliers() {
+    use ascentmc::campaign::{run, CampaignOptions};
+    use ascentmc::report::campaign::read_runs;
+    let dir = std::env::temp_dir().join(format!("ascentmc-step-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let spec = dir.join("spec.toml");
+    std::fs::write(
+        &spec,
+        "name = \"wide_iyy\"\nruns = 48\nseed = 5\nbackend = \"cpu\"\nalpha_constraint = true\nchunk = 16\n[dispersions]\niyy_scale = { dist = \"uniform\", lo = -0.95, hi = 9.0 }\ncd_scale = { dist = \"normal\", sigma = 0.05 }\n",
+    )
+    .unwrap();
+    let cache = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("schedule-cache");
+    let gpu_ok = ascentmc::gpu::GpuContext::new().is_ok();
+    if !gpu_ok && common::gpu_required() {
+        panic!("ASCENTMC_REQUIRE_GPU=1 but no GPU");
+    }
+    let backends: Vec<ascentmc::sim::backend::BackendChoice> = if gpu_ok {
+        vec![
+            ascentmc::sim::backend::BackendChoice::Cpu,
+            ascentmc::sim::backend::BackendChoice::Gpu,
+        ]
+    } else {
+        vec![ascentmc::sim::backend::BackendChoice::Cpu]
+    };
+    let (r, g, _) = setup();
+    let spec_v = ascentmc::campaign::Spec::load(&spec).unwrap();
+    let params: Vec<RunParams> = (0..48)
+        .map(|i| {
+            ascentmc::campaign::sampling::run_params(
+                &spec_v,
+                &ascentmc::campaign::sampling::deviations(&spec_v, i),
+            )
+        })
+        .collect();
+    let mut tight = spec_v.sim_settings();
+    tight.dt /= 2.0;
+    tight.step.stiffness_factor /= 2.0;
+    for a in tight.step.atol.iter_mut() {
+        *a /= 10.0;
+    }
+    let truth = fly_batch(&g.schedule, &r.problem.vehicle, &params, &tight);
+    let mut statuses = Vec::new();
+    for be in backends {
+        let out = dir.join(format!("{be:?}"));
+        let o = run(
+            &spec,
+            &CampaignOptions {
+                out: Some(out.clone()),
+                cache: Some(cache.clone()),
+                backend: Some(be),
+                ..Default::default()
+            },
+        )
+        .expect("campaign");
+        assert!(o.complete);
+        let t = read_runs(&out).expect("parts");
+        let st: Vec<String> = match t.get("status") {
+            Some(ascentmc::output::Column::Str(v)) => v.clone(),
+            _ => panic!("no status column"),
+        };
+        let mf = t.f64("m_f_kg").unwrap();
+        let hp = t.f64("perigee_km").unwrap();
+        let ha = t.f64("apogee_km").unwrap();
+        let iyy = t.f64("iyy_scale").unwrap();
+        let id = t.f64("run_id").unwrap();
+        let mut flagged = 0;
+        for k in 0..st.len() {
+            let i = id[k] as usize;
+            let tr = &truth[i];
+            if st[k] != "ok" {
+                flagged += 1;
+                continue;
+            }
+            assert_eq!(
+                tr.status,
+                Status::Ok,
+                "{be:?} run {i} (Iyy x {:.3}): ok, but {:?} at the tight settings",
+                1.0 + iyy[k],
+                tr.status
+            );
+            let (dm, dp, da) = (
+                (mf[k] - tr.m_f).abs(),
+                (hp[k] * 1e3 - tr.perigee_alt).abs(),
+                (ha[k] * 1e3 - tr.apogee_alt).abs(),
+            );
+            assert!(
+                dm <= 1.0 && dp <= 20.0 && da <= 20.0,
+                "{be:?} run {i} (Iyy x {:.3}): {dm} kg, {dp} m, {da} m from the tight run",
+                1.0 + iyy[k]
+            );
+        }
+        println!(
+            "{be:?}: {} runs, {flagged} flagged, the rest within 1 kg / 20 m of the tight run",
+            st.len()
+        );
+        let mut by_id: Vec<(i64, String)> = id
+            .iter()
+            .map(|x| *x as i64)
+            .zip(st.iter().cloned())
+            .collect();
+        by_id.sort();
+        statuses.push(by_id);
+    }
+    if statuses.len() == 2 {
+        assert_eq!(
+            statuses[0], statuses[1],
+            "CPU and GPU campaigns give different statuses"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_run_past_its_step_budget_ends_step_unresolved() {
+    let (r, g, _) = setup();
+    let mut s = SimSettings::default();
+    s.step.max_steps = 500;
+    let a = fly(
+        &g.schedule,
+        &r.problem.vehicle,
+        &RunParams::default(),
+        &s,
+        None,
+    );
+    assert_eq!(a.status, Status::StepUnresolved);
+    assert_eq!(a.steps + a.rejected_steps, 500);
+    // A fixed step that cannot reach orbit within the budget is flagged the same way.
+    s.step.mode = StepMode::Fixed;
+    s.dt = 0.001;
+    s.step.max_steps = 100_000;
+    let b = fly(
+        &g.schedule,
+        &r.problem.vehicle,
+        &RunParams::default(),
+        &s,
+        None,
+    );
+    assert_eq!(b.status, Status::StepUnresolved);
+}
+
+#[test]
+fn the_fixed_step_that_was_silently_wrong_is_now_caught_by_the_estimate() {
+    // Iyy x 0.1 with the nominal's gains, alpha constraint: fixed 0.1 s steps gave "ok" 600 kg
+    // off (the report). The step control's estimate on that step is far above 1.
+    let (r, g, _) = setup();
+    let p = RunParams {
+        iyy_scale: 0.1,
+        alpha_constraint: true,
+        ..RunParams::default()
+    };
+    let a = fly(
+        &g.schedule,
+        &r.problem.vehicle,
+        &p,
+        &SimSettings::default(),
+        None,
+    );
+    let mut fx = SimSettings {
+        dt: 0.1,
+        ..SimSettings::default()
+    };
+    fx.step.mode = StepMode::Fixed;
+    let b = fly(&g.schedule, &r.problem.vehicle, &p, &fx, None);
+    println!(
+        "adaptive: {:?} {:.2} kg in {} steps ({} rejected); fixed 0.1 s: {:?} {:.2} kg, error norm up to {:.1}",
+        a.status, a.m_f, a.steps, a.rejected_steps, b.status, b.m_f, b.max_error_norm
+    );
+    assert_eq!(a.status, Status::Ok);
+    // MODEL.md R10: the independent check converges to 149 816.58 kg.
+    assert!((a.m_f - 149_816.58).abs() < 0.05, "{}", a.m_f);
+    assert!(b.max_error_norm > 10.0, "the estimate must flag the fixed 0.1 s step ({})", b.max_error_norm);
+    assert_eq!(b.status, Status::StepUnresolved, "a fixed step above the error bound is not 'ok'");
+    assert!(a.max_error_norm <= 1.0 && a.steps > 2 * 2400, "the step control takes shorter steps here ({} steps)", a.steps);
+}
