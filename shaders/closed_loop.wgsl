@@ -124,7 +124,7 @@ fn rhs_full(v: Veh, stage: u32, x: array<R, 7>, sw: bool) -> Deriv {
     d[2] = (f.thrust * cos_r(ab) - f.drag) / m - g * sg;
     d[3] = (f.thrust * sin_r(ab) + f.lift) / (m * vel) + (vel / r - g / vel) * cg;
     d[4] = -mass_flow(v, stage);
-    d[5] = x[6] + vel * cg / r;
+    d[5] = x[6] + d[1];
     let iyy = (m * R(IYY_A / M_T) + R(IYY_B)) * v.iyy;
     d[6] = (f.moment - f.thrust * v.arm * sin_r(beta)) / iyy;
     let m_alpha = f.qbar * R(S_REF * CBAR) * abs(v.cm) * (R(CM_SLOPE_BOUND_PER_MACH) * abs(f.mach) + R(CM_SLOPE_BOUND_0)) * R(180.0 / PI);
@@ -191,7 +191,7 @@ fn error_norm(x: array<R, 7>, xn: array<R, 7>, k4: array<R, 7>, k5: array<R, 7>,
 // sim::step::step_factor.
 fn step_factor(err: R) -> R {
     if (err <= R(0.0)) { return R(5.0); }
-    return clamp(R(0.9) * R(pow(f32(err), -0.25)), R(0.2), R(5.0));
+    return clamp(R(0.9) / sqrt_r(sqrt_r(err)), R(0.2), R(5.0));
 }
 
 // Time with the command beyond the limit within a step (sim::time_beyond).

@@ -52,7 +52,8 @@ pub fn full_rhs_with_forces<D: DualNum<f64> + Copy>(veh: &Vehicle, stage: Stage,
     let (r, v, gamma, m, theta, q) = (x[0], x[2], x[3], x[4], x[5], x[6]);
     let alpha = theta - gamma;
     let (s, f) = slow_rates(veh, stage, r, v, gamma, m, alpha, beta);
-    let theta_dot = q + v * gamma.cos() / r;
+    // theta' = q + V cos(gamma) / r: the second term is phi' (eq. 2.1b).
+    let theta_dot = q + s[1];
     let q_dot = (f.moment - f.thrust * veh.moment_arm * beta.sin()) / veh.iyy(m);
     ([s[0], s[1], s[2], s[3], s[4], theta_dot, q_dot], f)
 }

@@ -45,6 +45,7 @@ enum Command {
         json: bool,
     },
     /// Fly one closed-loop run (7-state, combined feedback law) and print its terminal summary.
+    #[command(allow_negative_numbers = true)]
     Simulate(SimulateArgs),
     /// Tables 4.1 and 7.1-7.4 flown again, next to the paper's printed values.
     Paper {
@@ -419,7 +420,7 @@ fn paper(json: bool, plots: Option<PathBuf>, variant: Variant, alpha_switch_frac
         println!("{}", serde_json::to_string_pretty(&serde_json::json!({"rows": rep.rows, "dt_s": settings.dt, "variant": variant, "gimbal_limit_deg": ascentmc::sim::gimbal_limit_json(gimbal_limit), "integrator": ascentmc::sim::step::describe(&settings)}))?);
         return Ok(());
     }
-    println!("paper tables, ours (RK4 steps <= {} s under step control, {:?} inner gains, alpha switch at {:.1}% of the stage-1 propellant, gimbal limit {} deg) vs printed; d = ours - paper", settings.dt, variant, 100.0 * alpha_switch_fraction, ascentmc::sim::gimbal_limit_text(gimbal_limit));
+    println!("paper tables, ours (RK4 steps <= {} s under step control, {:?} inner gains, alpha switch at {:.1}% of the stage-1 propellant, gimbal limit {}) vs printed; d = ours - paper", settings.dt, variant, 100.0 * alpha_switch_fraction, if gimbal_limit.is_finite() { format!("{} deg", ascentmc::sim::gimbal_limit_text(gimbal_limit)) } else { "none".into() });
     println!("{:<5} {:<32} {:>10} {:>10} {:>7} {:>9} {:>9} {:>7} {:>9} {:>9} {:>7} {:>8} {:>5}", "table", "case", "m_f paper", "m_f ours", "d kg", "hp paper", "hp ours", "d km", "ha paper", "ha ours", "d km", "t_f ours", "dir");
     for r in &rep.rows {
         println!("{:<5} {:<32} {:>10.0} {:>10.1} {:>+7.1} {:>9.3} {:>9.3} {:>+7.3} {:>9.3} {:>9.3} {:>+7.3} {:>8.3} {:>5}", r.table, r.case, r.paper.m_f_kg, r.ours.m_f_kg, r.diff.m_f_kg, r.paper.perigee_km, r.ours.perigee_km, r.diff.perigee_km, r.paper.apogee_km, r.ours.apogee_km, r.diff.apogee_km, r.ours.t_f_s, if r.direction_matches { "ok" } else { "NO" });

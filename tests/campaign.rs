@@ -54,7 +54,11 @@ fn opts(out: &Path) -> CampaignOptions {
 
 #[test]
 fn bad_specs_are_rejected_with_file_line_column_and_field_and_nothing_is_written() {
-    let cases: [(&str, &str, &str, &str); 7] = [
+    let cases: [(&str, &str, &str, &str); 11] = [
+        ("gimbal limit not a number", "name = \"x\"\nruns = 10\ngimbal_limit_deg = \"wide\"\n", "3:20", "gimbal_limit_deg"),
+        ("gimbal limit zero", "name = \"x\"\nruns = 10\ngimbal_limit_deg = 0\n", "3:20", "gimbal_limit_deg"),
+        ("step below 1 ms", "name = \"x\"\nruns = 10\n[integration]\ndt = 1e-9\n", "4:1", "integration.dt"),
+        ("step budget zero", "name = \"x\"\nruns = 10\n[integration]\nmax_steps = 0\n", "4:1", "integration.max_steps"),
         ("unknown key", "name = \"x\"\nruns = 10\nbogus = 3\n", "3:1", "bogus"),
         ("wrong type", "name = \"x\"\nruns = \"ten\"\n", "2:8", "runs"),
         ("runs <= 0", "name = \"x\"\nruns = 0\n", "2:8", "runs"),

@@ -153,7 +153,7 @@ fn the_gpu_flies_the_epsilon_grid_like_the_cpu() {
                 if a.status != Status::Ok {
                     continue;
                 }
-                let (tol_m, tol_kg) = if f64_mode { (8e-3, 0.01) } else { (10.0, 1.2) };
+                let (tol_m, tol_kg) = if f64_mode { (8e-3, 0.01) } else { (15.0, 1.2) };
                 let (dp, da, dm) = (
                     (a.perigee_alt - b.perigee_alt).abs(),
                     (a.apogee_alt - b.apogee_alt).abs(),

@@ -174,6 +174,25 @@ pub struct SpecError {
     pub message: String,
 }
 
+/// The span of `key = ...` in the table that starts at `table` (up to the next table header;
+/// the table's own span when not found).
+fn key_span(text: &str, table: std::ops::Range<usize>, key: &str) -> std::ops::Range<usize> {
+    let body = &text[table.start.min(text.len())..];
+    let mut off = 0;
+    for (n, line) in body.split_inclusive('\n').enumerate() {
+        let t = line.trim_start();
+        if n > 0 && t.starts_with('[') {
+            break;
+        }
+        if t.strip_prefix(key).map(|r| r.trim_start().starts_with('=')).unwrap_or(false) {
+            let s = table.start + off + (line.len() - t.len());
+            return s..s + key.len();
+        }
+        off += line.len();
+    }
+    table
+}
+
 fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let before = &text[..offset.min(text.len())];
     let line = before.matches('\n').count() + 1;
@@ -275,11 +294,12 @@ impl Spec {
             None => Integration::default(),
             Some(i) => {
                 let v = *i.get_ref();
+                let at = |key: &str| key_span(text, i.span(), key);
                 if !(0.001..=2.0).contains(&v.dt) {
-                    return Err(err(i.span(), "integration.dt", format!("must be in [0.001, 2] s, got {}", v.dt)));
+                    return Err(err(at("dt"), "integration.dt", format!("must be in [0.001, 2] s, got {}", v.dt)));
                 }
                 if !(1..=50_000_000).contains(&v.max_steps) {
-                    return Err(err(i.span(), "integration.max_steps", format!("must be in 1..=50000000, got {}", v.max_steps)));
+                    return Err(err(at("max_steps"), "integration.max_steps", format!("must be in 1..=50000000, got {}", v.max_steps)));
                 }
                 v
             }

@@ -1,0 +1,50 @@
+//! The binary's error paths: bad inputs refused at once with a message naming the option, and
+//! exit code 1, before any solving starts.
+
+use std::process::Command;
+
+fn ascentmc(args: &[&str]) -> (i32, String, String) {
+    let o = Command::new(env!("CARGO_BIN_EXE_ascentmc")).args(args).output().expect("run ascentmc");
+    (o.status.code().unwrap_or(-1), String::from_utf8_lossy(&o.stdout).into_owned(), String::from_utf8_lossy(&o.stderr).into_owned())
+}
+
+#[test]
+fn simulate_refuses_a_step_no_run_could_finish_with() {
+    let t = std::time::Instant::now();
+    let (code, _, err) = ascentmc(&["simulate", "--dt", "1e-9"]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("--dt must be in [0.001, 2] s"), "{err}");
+    assert!(t.elapsed().as_secs_f64() < 5.0, "refused at once, not after a flight");
+    let (code, _, err) = ascentmc(&["simulate", "--max-steps", "0"]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("--max-steps"), "{err}");
+}
+
+#[test]
+fn simulate_takes_a_gimbal_limit_in_degrees_or_none_and_nothing_else() {
+    for bad in ["0", "-3", "91", "wide"] {
+        let (code, _, err) = ascentmc(&["simulate", "--gimbal-limit-deg", bad]);
+        assert_eq!(code, 2, "{bad}: clap usage error expected: {err}");
+        assert!(err.contains("gimbal limit"), "{bad}: {err}");
+    }
+}
+
+#[test]
+fn simulate_takes_negative_values_in_their_own_argument() {
+    // The default q0 is negative: a user must be able to type one.
+    let (code, out, err) = ascentmc(&["simulate", "--json", "--q0-degps", "-0.069"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("\"status\""));
+}
+
+#[test]
+fn simulate_json_reports_the_gimbal_limit_the_integrator_and_the_step_counts() {
+    let (code, out, err) = ascentmc(&["simulate", "--json", "--gimbal-limit-deg", "none"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).expect("JSON");
+    assert_eq!(v["gimbal_limit_deg"], "none");
+    assert_eq!(v["status"], "ok");
+    assert!(v["steps"].as_u64().unwrap() > 2000);
+    assert!(v["integrator"].as_str().unwrap().contains("pitch-mode bound"));
+    assert!(v["max_abs_beta_cmd_deg"].as_f64().unwrap() >= v["max_abs_beta_deg"].as_f64().unwrap());
+}
