@@ -33,7 +33,8 @@ fn run(label: &str) {
     for _ in 0..3 {
         let t = Instant::now();
         let rr = Reference::solve(&p, &s).expect("solve");
-        let _ = ascentmc::guidance::build(&rr, &ascentmc::guidance::ScheduleOptions::default()).expect("schedule");
+        let _ = ascentmc::guidance::build(&rr, &ascentmc::guidance::ScheduleOptions::default())
+            .expect("schedule");
         sched.push(t.elapsed().as_secs_f64());
     }
     println!(
@@ -46,6 +47,10 @@ fn run(label: &str) {
 }
 
 fn main() {
-    rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(|| run("1"));
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap()
+        .install(|| run("1"));
     run(&rayon::current_num_threads().to_string());
 }

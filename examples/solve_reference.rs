@@ -6,7 +6,10 @@ use ascentmc::ocp::Problem;
 fn main() {
     let p = Problem::default();
     for dt in [1.0, 0.5, 0.25, 0.125] {
-        let s = SolveSettings { dt, ..SolveSettings::default() };
+        let s = SolveSettings {
+            dt,
+            ..SolveSettings::default()
+        };
         let t = std::time::Instant::now();
         match solve_from_scratch(&p, &s) {
             Ok((sys, x, log)) => {

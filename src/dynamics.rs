@@ -43,12 +43,22 @@ pub fn slow_rates<D: DualNum<f64> + Copy>(
 
 /// Full 7-state equations of motion (paper eq. 2.1) for gimbal angle `beta`
 /// (+ gives nose-down q-dot). x = (r, phi, V, gamma, m, theta, q).
-pub fn full_rhs<D: DualNum<f64> + Copy>(veh: &Vehicle, stage: Stage, x: &[D; 7], beta: D) -> [D; 7] {
+pub fn full_rhs<D: DualNum<f64> + Copy>(
+    veh: &Vehicle,
+    stage: Stage,
+    x: &[D; 7],
+    beta: D,
+) -> [D; 7] {
     full_rhs_with_forces(veh, stage, x, beta).0
 }
 
 /// `full_rhs`, also returning the forces it used (for outputs such as qbar).
-pub fn full_rhs_with_forces<D: DualNum<f64> + Copy>(veh: &Vehicle, stage: Stage, x: &[D; 7], beta: D) -> ([D; 7], crate::model::Forces<D>) {
+pub fn full_rhs_with_forces<D: DualNum<f64> + Copy>(
+    veh: &Vehicle,
+    stage: Stage,
+    x: &[D; 7],
+    beta: D,
+) -> ([D; 7], crate::model::Forces<D>) {
     let (r, v, gamma, m, theta, q) = (x[0], x[2], x[3], x[4], x[5], x[6]);
     let alpha = theta - gamma;
     let (s, f) = slow_rates(veh, stage, r, v, gamma, m, alpha, beta);

@@ -3,7 +3,12 @@
 use num_dual::DualNum;
 
 /// One classical fourth-order Runge-Kutta step of `x' = f(t, x)` from `t` with step `h`.
-pub fn rk4_step<D, const N: usize>(f: &mut impl FnMut(f64, &[D; N]) -> [D; N], t: f64, x: &[D; N], h: f64) -> [D; N]
+pub fn rk4_step<D, const N: usize>(
+    f: &mut impl FnMut(f64, &[D; N]) -> [D; N],
+    t: f64,
+    x: &[D; N],
+    h: f64,
+) -> [D; N]
 where
     D: DualNum<f64> + Copy,
 {
@@ -14,7 +19,13 @@ where
 /// An RK4 step whose first stage `k1 = f(t, x)` the caller already has (the closed loop's
 /// bookkeeping computed it). Returns the new state and the last stage k4 (the closed loop's
 /// error estimate, sim/step.rs, reads it).
-pub fn rk4_step_from<D, const N: usize>(f: &mut impl FnMut(f64, &[D; N]) -> [D; N], t: f64, x: &[D; N], k1: &[D; N], h: f64) -> ([D; N], [D; N])
+pub fn rk4_step_from<D, const N: usize>(
+    f: &mut impl FnMut(f64, &[D; N]) -> [D; N],
+    t: f64,
+    x: &[D; N],
+    k1: &[D; N],
+    h: f64,
+) -> ([D; N], [D; N])
 where
     D: DualNum<f64> + Copy,
 {
@@ -56,11 +67,40 @@ pub fn dopri5<const N: usize>(
         [0.2, 0.0, 0.0, 0.0, 0.0, 0.0],
         [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
         [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
-        [19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0, 0.0, 0.0],
-        [9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0, 0.0],
-        [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0],
+        [
+            19372.0 / 6561.0,
+            -25360.0 / 2187.0,
+            64448.0 / 6561.0,
+            -212.0 / 729.0,
+            0.0,
+            0.0,
+        ],
+        [
+            9017.0 / 3168.0,
+            -355.0 / 33.0,
+            46732.0 / 5247.0,
+            49.0 / 176.0,
+            -5103.0 / 18656.0,
+            0.0,
+        ],
+        [
+            35.0 / 384.0,
+            0.0,
+            500.0 / 1113.0,
+            125.0 / 192.0,
+            -2187.0 / 6784.0,
+            11.0 / 84.0,
+        ],
     ];
-    const B: [f64; 7] = [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0, 0.0];
+    const B: [f64; 7] = [
+        35.0 / 384.0,
+        0.0,
+        500.0 / 1113.0,
+        125.0 / 192.0,
+        -2187.0 / 6784.0,
+        11.0 / 84.0,
+        0.0,
+    ];
     const E: [f64; 7] = [
         71.0 / 57600.0,
         0.0,
@@ -102,7 +142,11 @@ pub fn dopri5<const N: usize>(
             t += h;
             x = xn;
         }
-        let fac = if err == 0.0 { 5.0 } else { (0.9 * err.powf(-0.2)).clamp(0.2, 5.0) };
+        let fac = if err == 0.0 {
+            5.0
+        } else {
+            (0.9 * err.powf(-0.2)).clamp(0.2, 5.0)
+        };
         h *= fac;
     }
     x
@@ -116,6 +160,9 @@ mod tests {
     fn dopri5_integrates_a_harmonic_oscillator() {
         let mut f = |_t: f64, x: &[f64; 2]| [x[1], -x[0]];
         let x = dopri5(&mut f, 0.0, 10.0, &[1.0, 0.0], 1e-12, &[1e-14, 1e-14]);
-        assert!((x[0] - 10f64.cos()).abs() < 1e-9 && (x[1] + 10f64.sin()).abs() < 1e-9, "{x:?}");
+        assert!(
+            (x[0] - 10f64.cos()).abs() < 1e-9 && (x[1] + 10f64.sin()).abs() < 1e-9,
+            "{x:?}"
+        );
     }
 }

@@ -9,7 +9,11 @@ use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 
 #[derive(Parser)]
-#[command(name = "ascentmc", version, about = "Monte Carlo dispersion engine for booster ascent guidance with pitch dynamics")]
+#[command(
+    name = "ascentmc",
+    version,
+    about = "Monte Carlo dispersion engine for booster ascent guidance with pitch dynamics"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -119,9 +123,17 @@ fn parse_gimbal_limit(s: &str) -> std::result::Result<f64, String> {
 }
 
 fn parse_shard(s: &str) -> std::result::Result<(usize, usize), String> {
-    let (i, n) = s.split_once('/').ok_or_else(|| format!("--shard wants I/N, got '{s}'"))?;
-    let i: usize = i.trim().parse().map_err(|_| format!("--shard: '{i}' is not a number"))?;
-    let n: usize = n.trim().parse().map_err(|_| format!("--shard: '{n}' is not a number"))?;
+    let (i, n) = s
+        .split_once('/')
+        .ok_or_else(|| format!("--shard wants I/N, got '{s}'"))?;
+    let i: usize = i
+        .trim()
+        .parse()
+        .map_err(|_| format!("--shard: '{i}' is not a number"))?;
+    let n: usize = n
+        .trim()
+        .parse()
+        .map_err(|_| format!("--shard: '{n}' is not a number"))?;
     if n == 0 || i >= n {
         return Err(format!("--shard {i}/{n}: need 0 <= I < N"));
     }
@@ -213,14 +225,54 @@ fn main() {
 fn run() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
-        Command::Reference { out, dt, arcs1, arcs2, variant, iyy_scale, no_plots, json } => {
-            reference(out, dt, arcs1, arcs2, variant, iyy_scale, !no_plots, json)
-        }
+        Command::Reference {
+            out,
+            dt,
+            arcs1,
+            arcs2,
+            variant,
+            iyy_scale,
+            no_plots,
+            json,
+        } => reference(out, dt, arcs1, arcs2, variant, iyy_scale, !no_plots, json),
         Command::Simulate(a) => simulate(a),
-        Command::Paper { json, plots, variant, alpha_switch_fraction, gimbal_limit_deg } => paper(json, plots, variant, alpha_switch_fraction, gimbal_limit_deg),
-        Command::Bench { backend, runs, spec, compare_step_modes, json } => bench(backend, runs, spec, compare_step_modes, json),
-        Command::Campaign { spec, backend, runs, out, shard, resume } => {
-            let opts = ascentmc::campaign::CampaignOptions { backend, runs, out, shard, resume, progress: true, ..Default::default() };
+        Command::Paper {
+            json,
+            plots,
+            variant,
+            alpha_switch_fraction,
+            gimbal_limit_deg,
+        } => paper(
+            json,
+            plots,
+            variant,
+            alpha_switch_fraction,
+            gimbal_limit_deg,
+        ),
+        Command::Bench {
+            backend,
+            runs,
+            spec,
+            compare_step_modes,
+            json,
+        } => bench(backend, runs, spec, compare_step_modes, json),
+        Command::Campaign {
+            spec,
+            backend,
+            runs,
+            out,
+            shard,
+            resume,
+        } => {
+            let opts = ascentmc::campaign::CampaignOptions {
+                backend,
+                runs,
+                out,
+                shard,
+                resume,
+                progress: true,
+                ..Default::default()
+            };
             let o = ascentmc::campaign::run(&spec, &opts)?;
             println!(
                 "campaign {}: {} chunks run, {} already there, on {} in {:.1} s{}",
@@ -229,7 +281,11 @@ fn run() -> Result<()> {
                 o.chunks_skipped,
                 o.backend,
                 o.seconds,
-                if o.complete { format!("; report: {}/report.md", o.out.display()) } else { " (incomplete: --resume to finish)".to_string() }
+                if o.complete {
+                    format!("; report: {}/report.md", o.out.display())
+                } else {
+                    " (incomplete: --resume to finish)".to_string()
+                }
             );
             if o.complete {
                 if let Ok(md) = std::fs::read_to_string(o.out.join("report.md")) {
@@ -259,13 +315,38 @@ fn run() -> Result<()> {
 }
 
 #[allow(clippy::too_many_arguments)]
-fn reference(out: PathBuf, dt: f64, arcs1: usize, arcs2: usize, variant: Variant, iyy_scale: f64, plots: bool, json: bool) -> Result<()> {
+fn reference(
+    out: PathBuf,
+    dt: f64,
+    arcs1: usize,
+    arcs2: usize,
+    variant: Variant,
+    iyy_scale: f64,
+    plots: bool,
+    json: bool,
+) -> Result<()> {
     anyhow::ensure!(dt > 0.0 && dt <= 5.0, "--dt must be in (0, 5] s, got {dt}");
-    anyhow::ensure!(arcs1 >= 1 && arcs2 >= 1, "--arcs1 and --arcs2 must be at least 1");
-    anyhow::ensure!(iyy_scale > 0.0 && iyy_scale.is_finite(), "--iyy-scale must be positive, got {iyy_scale}");
-    let settings = SolveSettings { dt, n1: arcs1, n2: arcs2, ..SolveSettings::default() };
-    let r = Reference::solve(&Problem::default(), &settings).context("solving the reference trajectory")?;
-    let opts = ScheduleOptions { variant, iyy_scale, ..ScheduleOptions::default() };
+    anyhow::ensure!(
+        arcs1 >= 1 && arcs2 >= 1,
+        "--arcs1 and --arcs2 must be at least 1"
+    );
+    anyhow::ensure!(
+        iyy_scale > 0.0 && iyy_scale.is_finite(),
+        "--iyy-scale must be positive, got {iyy_scale}"
+    );
+    let settings = SolveSettings {
+        dt,
+        n1: arcs1,
+        n2: arcs2,
+        ..SolveSettings::default()
+    };
+    let r = Reference::solve(&Problem::default(), &settings)
+        .context("solving the reference trajectory")?;
+    let opts = ScheduleOptions {
+        variant,
+        iyy_scale,
+        ..ScheduleOptions::default()
+    };
     let g = build(&r, &opts).context("building the gain schedule")?;
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     let s = r.summary();
@@ -290,7 +371,12 @@ fn reference(out: PathBuf, dt: f64, arcs1: usize, arcs2: usize, variant: Variant
     v["schedule_iyy_scale"] = iyy_scale.into();
     v["schedule_build_seconds"] = g.seconds.into();
     v["tau_p_s"] = g.schedule.tau_p.into();
-    v["noc_limited_from_mass_kg"] = serde_json::to_value(g.outer.iter().map(|o| o.limited_from.map(|i| o.mass[i])).collect::<Vec<_>>())?;
+    v["noc_limited_from_mass_kg"] = serde_json::to_value(
+        g.outer
+            .iter()
+            .map(|o| o.limited_from.map(|i| o.mass[i]))
+            .collect::<Vec<_>>(),
+    )?;
     std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&v)?)?;
     r.table().write_parquet(&out.join("reference.parquet"))?;
     g.schedule.write_parquet(&out.join("schedule.parquet"))?;
@@ -307,31 +393,82 @@ fn reference(out: PathBuf, dt: f64, arcs1: usize, arcs2: usize, variant: Variant
     }
     let p = ascentmc::paper::TABLE_4_1.values;
     println!("reference trajectory (reduced optimal ascent, indirect multiple shooting)");
-    println!("  solved in {:.2} s, {} Newton iterations, |F| = {:.2e}", s.solve_seconds, s.newton_iterations, s.residual_norm);
-    println!("  |H(ts-) - H(ts+)| = {:.1e}, |H(tf)| = {:.1e}, min H_theta_theta = {:.3e}", s.h_jump_at_staging, s.h_final, s.legendre_clebsch_min);
-    println!("  staging at {:.4} s: h = {:.2} km, V = {:.1} m/s, gamma = {:.2} deg, alpha = {:.2} deg", s.t_stage_s, s.stage_altitude_km, s.stage_v_mps, s.stage_gamma_deg, s.stage_alpha_deg);
-    println!("  max gimbal {:.3} deg at t = {:.1} s; max qbar {:.0} Pa", s.max_gimbal_deg, s.max_gimbal_t_s, s.max_qbar_pa);
-    println!("  re-integration check: |dr| = {:.2e} m, |dV| = {:.2e} m/s, |dm| = {:.2e} kg", check[0], check[1], check[3]);
+    println!(
+        "  solved in {:.2} s, {} Newton iterations, |F| = {:.2e}",
+        s.solve_seconds, s.newton_iterations, s.residual_norm
+    );
+    println!(
+        "  |H(ts-) - H(ts+)| = {:.1e}, |H(tf)| = {:.1e}, min H_theta_theta = {:.3e}",
+        s.h_jump_at_staging, s.h_final, s.legendre_clebsch_min
+    );
+    println!(
+        "  staging at {:.4} s: h = {:.2} km, V = {:.1} m/s, gamma = {:.2} deg, alpha = {:.2} deg",
+        s.t_stage_s, s.stage_altitude_km, s.stage_v_mps, s.stage_gamma_deg, s.stage_alpha_deg
+    );
+    println!(
+        "  max gimbal {:.3} deg at t = {:.1} s; max qbar {:.0} Pa",
+        s.max_gimbal_deg, s.max_gimbal_t_s, s.max_qbar_pa
+    );
+    println!(
+        "  re-integration check: |dr| = {:.2e} m, |dV| = {:.2e} m/s, |dm| = {:.2e} kg",
+        check[0], check[1], check[3]
+    );
     println!();
     println!("  Table 4.1          paper        ours     difference");
     let row = |name: &str, paper: f64, ours: f64, fmt: &dyn Fn(f64) -> String| {
-        println!("  {:<10} {:>13} {:>13} {:>12}", name, fmt(paper), fmt(ours), fmt(ours - paper));
+        println!(
+            "  {:<10} {:>13} {:>13} {:>12}",
+            name,
+            fmt(paper),
+            fmt(ours),
+            fmt(ours - paper)
+        );
     };
     row("a (Re)", p.a_re, s.a_re, &|x| format!("{x:.6}"));
     row("e", p.e, s.e, &|x| format!("{x:.5e}"));
-    row("perigee km", p.perigee_km, s.perigee_km, &|x| format!("{x:.3}"));
-    row("apogee km", p.apogee_km, s.apogee_km, &|x| format!("{x:.3}"));
+    row("perigee km", p.perigee_km, s.perigee_km, &|x| {
+        format!("{x:.3}")
+    });
+    row("apogee km", p.apogee_km, s.apogee_km, &|x| {
+        format!("{x:.3}")
+    });
     row("m_f kg", p.m_f_kg, s.m_f_kg, &|x| format!("{x:.1}"));
     row("t_f s", p.t_f_s, s.t_f_s, &|x| format!("{x:.3}"));
     println!();
-    println!("  inner gains (q scaled by tau_p = {:.3} s)   paper   printed   consistent", g.schedule.tau_p);
-    println!("  K_btheta(t0)                        {:>8.4} {:>9.4} {:>12.4}", pf.k_btheta, 1.1335, cf.k_btheta);
-    println!("  K_bq(t0)                            {:>8.4} {:>9.4} {:>12.4}", pf.k_bq, 0.2684, cf.k_bq);
-    println!("  K_btheta(ts-), backward-stable      {:>8.4} {:>9.4} {:>12.4}", pb.k_btheta, 1.0506, cb.k_btheta);
-    println!("  K_bq(ts-), backward-stable          {:>8.4} {:>9.4} {:>12.4}", pb.k_bq, -0.1980, cb.k_bq);
-    println!("  schedule ({:?} variant) built in {:.2} s from 8 re-solved Table 6.1 perturbations", variant, g.seconds);
+    println!(
+        "  inner gains (q scaled by tau_p = {:.3} s)   paper   printed   consistent",
+        g.schedule.tau_p
+    );
+    println!(
+        "  K_btheta(t0)                        {:>8.4} {:>9.4} {:>12.4}",
+        pf.k_btheta, 1.1335, cf.k_btheta
+    );
+    println!(
+        "  K_bq(t0)                            {:>8.4} {:>9.4} {:>12.4}",
+        pf.k_bq, 0.2684, cf.k_bq
+    );
+    println!(
+        "  K_btheta(ts-), backward-stable      {:>8.4} {:>9.4} {:>12.4}",
+        pb.k_btheta, 1.0506, cb.k_btheta
+    );
+    println!(
+        "  K_bq(ts-), backward-stable          {:>8.4} {:>9.4} {:>12.4}",
+        pb.k_bq, -0.1980, cb.k_bq
+    );
+    println!(
+        "  schedule ({:?} variant) built in {:.2} s from 8 re-solved Table 6.1 perturbations",
+        variant, g.seconds
+    );
     println!();
-    println!("  wrote {0}/summary.json, {0}/reference.parquet, {0}/schedule.parquet{1}", out.display(), if figures.is_empty() { String::new() } else { format!(" and {} figures in {}/plots", figures.len(), out.display()) });
+    println!(
+        "  wrote {0}/summary.json, {0}/reference.parquet, {0}/schedule.parquet{1}",
+        out.display(),
+        if figures.is_empty() {
+            String::new()
+        } else {
+            format!(" and {} figures in {}/plots", figures.len(), out.display())
+        }
+    );
     Ok(())
 }
 
@@ -355,18 +492,56 @@ fn simulate(a: SimulateArgs) -> Result<()> {
     use ascentmc::model::constants::RE;
     use ascentmc::sim::{fly, RunParams, SimSettings};
     anyhow::ensure!((1e-3..=2.0).contains(&a.dt), "--dt must be in [0.001, 2] s, got {} (the step control shortens steps where the dynamics ask; a smaller --dt only multiplies the work)", a.dt);
-    anyhow::ensure!((1..=50_000_000).contains(&a.max_steps), "--max-steps must be in 1..=50000000, got {}", a.max_steps);
-    for (name, v) in [("iyy-scale", a.iyy_scale), ("gains-iyy-scale", a.gains_iyy_scale), ("cl-scale", a.cl_scale), ("cd-scale", a.cd_scale), ("cm-scale", a.cm_scale), ("aero-scale", a.aero_scale), ("density-scale", a.density_scale), ("thrust-scale", a.thrust_scale), ("exhaust-velocity-scale", a.exhaust_velocity_scale)] {
-        anyhow::ensure!(v.is_finite() && v >= 0.0, "--{name} must be a finite, non-negative scale, got {v}");
+    anyhow::ensure!(
+        (1..=50_000_000).contains(&a.max_steps),
+        "--max-steps must be in 1..=50000000, got {}",
+        a.max_steps
+    );
+    for (name, v) in [
+        ("iyy-scale", a.iyy_scale),
+        ("gains-iyy-scale", a.gains_iyy_scale),
+        ("cl-scale", a.cl_scale),
+        ("cd-scale", a.cd_scale),
+        ("cm-scale", a.cm_scale),
+        ("aero-scale", a.aero_scale),
+        ("density-scale", a.density_scale),
+        ("thrust-scale", a.thrust_scale),
+        ("exhaust-velocity-scale", a.exhaust_velocity_scale),
+    ] {
+        anyhow::ensure!(
+            v.is_finite() && v >= 0.0,
+            "--{name} must be a finite, non-negative scale, got {v}"
+        );
     }
-    anyhow::ensure!(a.iyy_scale > 0.0 && a.gains_iyy_scale > 0.0 && a.thrust_scale > 0.0 && a.exhaust_velocity_scale > 0.0, "Iyy, thrust and exhaust-velocity scales must be positive");
+    anyhow::ensure!(
+        a.iyy_scale > 0.0
+            && a.gains_iyy_scale > 0.0
+            && a.thrust_scale > 0.0
+            && a.exhaust_velocity_scale > 0.0,
+        "Iyy, thrust and exhaust-velocity scales must be positive"
+    );
     let mut p = RunParams::default();
-    if let Some(h) = a.h0_km { p.r0 = RE + h * 1e3; }
-    if let Some(v) = a.v0 { p.v0 = v; }
-    if let Some(g) = a.gamma0_deg { p.gamma0 = g.to_radians(); }
+    if let Some(h) = a.h0_km {
+        p.r0 = RE + h * 1e3;
+    }
+    if let Some(v) = a.v0 {
+        p.v0 = v;
+    }
+    if let Some(g) = a.gamma0_deg {
+        p.gamma0 = g.to_radians();
+    }
     p.theta0 = a.theta0_deg.map(f64::to_radians).unwrap_or(p.gamma0);
-    p.q0 = a.q0_degps.map(f64::to_radians).unwrap_or(-p.v0 * p.gamma0.cos() / p.r0);
-    if let Some(m) = a.m0 { anyhow::ensure!(m > ascentmc::model::constants::M_STAGE_MINUS, "--m0 must exceed the staging mass 936 518 kg"); p.m0 = m; }
+    p.q0 = a
+        .q0_degps
+        .map(f64::to_radians)
+        .unwrap_or(-p.v0 * p.gamma0.cos() / p.r0);
+    if let Some(m) = a.m0 {
+        anyhow::ensure!(
+            m > ascentmc::model::constants::M_STAGE_MINUS,
+            "--m0 must exceed the staging mass 936 518 kg"
+        );
+        p.m0 = m;
+    }
     p.iyy_scale = a.iyy_scale;
     p.cl_scale = a.cl_scale * a.aero_scale;
     p.cd_scale = a.cd_scale * a.aero_scale;
@@ -375,19 +550,43 @@ fn simulate(a: SimulateArgs) -> Result<()> {
     p.thrust_scale = a.thrust_scale;
     p.exhaust_velocity_scale = a.exhaust_velocity_scale;
     p.alpha_constraint = a.alpha_constraint;
-    let mut s = SimSettings { dt: a.dt, gimbal_limit: a.gimbal_limit_deg, ..SimSettings::default() };
+    let mut s = SimSettings {
+        dt: a.dt,
+        gimbal_limit: a.gimbal_limit_deg,
+        ..SimSettings::default()
+    };
     s.step.mode = a.step_mode;
     s.step.max_steps = a.max_steps;
     s.law.pitch_rate_reference = a.pitch_rate_reference;
     s.law.no_outer_loop = a.no_outer_loop;
-    anyhow::ensure!(a.alpha_switch_fraction > 0.0 && a.alpha_switch_fraction < 1.0, "--alpha-switch-fraction must be in (0, 1)");
+    anyhow::ensure!(
+        a.alpha_switch_fraction > 0.0 && a.alpha_switch_fraction < 1.0,
+        "--alpha-switch-fraction must be in (0, 1)"
+    );
     s.alpha_switch_fraction = a.alpha_switch_fraction;
-    let r = Reference::solve(&Problem::default(), &SolveSettings::default()).context("solving the reference trajectory")?;
-    let g = build(&r, &ScheduleOptions { variant: a.variant, iyy_scale: a.gains_iyy_scale, ..ScheduleOptions::default() }).context("building the gain schedule")?;
+    let r = Reference::solve(&Problem::default(), &SolveSettings::default())
+        .context("solving the reference trajectory")?;
+    let g = build(
+        &r,
+        &ScheduleOptions {
+            variant: a.variant,
+            iyy_scale: a.gains_iyy_scale,
+            ..ScheduleOptions::default()
+        },
+    )
+    .context("building the gain schedule")?;
     let mut hist = Vec::new();
-    let res = fly(&g.schedule, &r.problem.vehicle, &p, &s, a.history.as_ref().map(|_| &mut hist));
+    let res = fly(
+        &g.schedule,
+        &r.problem.vehicle,
+        &p,
+        &s,
+        a.history.as_ref().map(|_| &mut hist),
+    );
     if let Some(path) = &a.history {
-        ascentmc::output::history_table(&hist, &p, &s).write_parquet(path).with_context(|| format!("writing {}", path.display()))?;
+        ascentmc::output::history_table(&hist, &p, &s)
+            .write_parquet(path)
+            .with_context(|| format!("writing {}", path.display()))?;
     }
     let mut v = run_json(&res);
     v["point_mass_m_f_kg"] = r.last().m.into();
@@ -397,63 +596,145 @@ fn simulate(a: SimulateArgs) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         println!("closed-loop run: {} (RK4, {} steps of at most {} s, {} rejected, {:?} inner gains{}{})", res.status.name(), res.steps, a.dt, res.rejected_steps, a.variant, if a.alpha_constraint { ", alpha constraint" } else { "" }, if a.pitch_rate_reference { ", pitch-rate reference" } else { "" });
-        println!("  t_f = {:.3} s, m_f = {:.1} kg (point-mass optimum {:.1} kg)", res.t_f, res.m_f, r.last().m);
-        println!("  orbit: a = {:.6} Re, e = {:.5e}, perigee {:.3} km, apogee {:.3} km", res.a / RE, res.e, res.perigee_alt / 1e3, res.apogee_alt / 1e3);
-        println!("  staging at {:.3} s: alpha = {:.3} deg, q = {:.4} deg/s", res.t_stage, res.alpha_at_staging.to_degrees(), res.q_at_staging.to_degrees());
+        println!(
+            "  t_f = {:.3} s, m_f = {:.1} kg (point-mass optimum {:.1} kg)",
+            res.t_f,
+            res.m_f,
+            r.last().m
+        );
+        println!(
+            "  orbit: a = {:.6} Re, e = {:.5e}, perigee {:.3} km, apogee {:.3} km",
+            res.a / RE,
+            res.e,
+            res.perigee_alt / 1e3,
+            res.apogee_alt / 1e3
+        );
+        println!(
+            "  staging at {:.3} s: alpha = {:.3} deg, q = {:.4} deg/s",
+            res.t_stage,
+            res.alpha_at_staging.to_degrees(),
+            res.q_at_staging.to_degrees()
+        );
         println!("  max qbar {:.0} Pa, max |alpha| {:.2} deg, max |beta| {:.2} deg (commanded {:.2} deg; limit {}), max |q| {:.3} deg/s", res.max_qbar, res.max_abs_alpha.to_degrees(), res.max_abs_beta.to_degrees(), res.max_abs_beta_cmd.to_degrees(), ascentmc::sim::gimbal_limit_text(s.gimbal_limit), res.max_abs_q.to_degrees());
-        println!("  gimbal at its limit for {:.3} s (allowed {:.1} s)", res.saturated_time, s.saturation_allowance);
-        if let Some(path) = &a.history { println!("  history: {} ({} rows)", path.display(), hist.len()); }
+        println!(
+            "  gimbal at its limit for {:.3} s (allowed {:.1} s)",
+            res.saturated_time, s.saturation_allowance
+        );
+        if let Some(path) = &a.history {
+            println!("  history: {} ({} rows)", path.display(), hist.len());
+        }
     }
     Ok(())
 }
 
-fn paper(json: bool, plots: Option<PathBuf>, variant: Variant, alpha_switch_fraction: f64, gimbal_limit: f64) -> Result<()> {
-    anyhow::ensure!(alpha_switch_fraction > 0.0 && alpha_switch_fraction < 1.0, "--alpha-switch-fraction must be in (0, 1)");
-    let settings = ascentmc::sim::SimSettings { alpha_switch_fraction, gimbal_limit, ..ascentmc::sim::SimSettings::default() };
-    let rep = ascentmc::report::paper_tables::run(&settings, variant).context("flying the paper's cases")?;
+fn paper(
+    json: bool,
+    plots: Option<PathBuf>,
+    variant: Variant,
+    alpha_switch_fraction: f64,
+    gimbal_limit: f64,
+) -> Result<()> {
+    anyhow::ensure!(
+        alpha_switch_fraction > 0.0 && alpha_switch_fraction < 1.0,
+        "--alpha-switch-fraction must be in (0, 1)"
+    );
+    let settings = ascentmc::sim::SimSettings {
+        alpha_switch_fraction,
+        gimbal_limit,
+        ..ascentmc::sim::SimSettings::default()
+    };
+    let rep = ascentmc::report::paper_tables::run(&settings, variant)
+        .context("flying the paper's cases")?;
     if let Some(dir) = &plots {
         std::fs::create_dir_all(dir)?;
-        let files = ascentmc::report::paper_tables::write_figures(dir, &rep).map_err(anyhow::Error::msg)?;
+        let files =
+            ascentmc::report::paper_tables::write_figures(dir, &rep).map_err(anyhow::Error::msg)?;
         eprintln!("wrote {} figures to {}", files.len(), dir.display());
     }
     if json {
-        println!("{}", serde_json::to_string_pretty(&serde_json::json!({"rows": rep.rows, "dt_s": settings.dt, "variant": variant, "gimbal_limit_deg": ascentmc::sim::gimbal_limit_json(gimbal_limit), "integrator": ascentmc::sim::step::describe(&settings)}))?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(
+                &serde_json::json!({"rows": rep.rows, "dt_s": settings.dt, "variant": variant, "gimbal_limit_deg": ascentmc::sim::gimbal_limit_json(gimbal_limit), "integrator": ascentmc::sim::step::describe(&settings)})
+            )?
+        );
         return Ok(());
     }
     println!("paper tables, ours (RK4 steps <= {} s under step control, {:?} inner gains, alpha switch at {:.1}% of the stage-1 propellant, gimbal limit {}) vs printed; d = ours - paper", settings.dt, variant, 100.0 * alpha_switch_fraction, if gimbal_limit.is_finite() { format!("{} deg", ascentmc::sim::gimbal_limit_text(gimbal_limit)) } else { "none".into() });
-    println!("{:<5} {:<32} {:>10} {:>10} {:>7} {:>9} {:>9} {:>7} {:>9} {:>9} {:>7} {:>8} {:>5}", "table", "case", "m_f paper", "m_f ours", "d kg", "hp paper", "hp ours", "d km", "ha paper", "ha ours", "d km", "t_f ours", "dir");
+    println!(
+        "{:<5} {:<32} {:>10} {:>10} {:>7} {:>9} {:>9} {:>7} {:>9} {:>9} {:>7} {:>8} {:>5}",
+        "table",
+        "case",
+        "m_f paper",
+        "m_f ours",
+        "d kg",
+        "hp paper",
+        "hp ours",
+        "d km",
+        "ha paper",
+        "ha ours",
+        "d km",
+        "t_f ours",
+        "dir"
+    );
     for r in &rep.rows {
         println!("{:<5} {:<32} {:>10.0} {:>10.1} {:>+7.1} {:>9.3} {:>9.3} {:>+7.3} {:>9.3} {:>9.3} {:>+7.3} {:>8.3} {:>5}", r.table, r.case, r.paper.m_f_kg, r.ours.m_f_kg, r.diff.m_f_kg, r.paper.perigee_km, r.ours.perigee_km, r.diff.perigee_km, r.paper.apogee_km, r.ours.apogee_km, r.diff.apogee_km, r.ours.t_f_s, if r.direction_matches { "ok" } else { "NO" });
     }
     println!();
     println!("alpha at staging with the constraint on (paper Fig. 7.32: the smallest Iyy meets alpha = 0 best):");
     for r in rep.rows.iter().filter(|r| r.table == "7.4") {
-        println!("  {:<32} alpha(ts) = {:+.3} deg", r.case, r.alpha_at_staging_deg.unwrap_or(f64::NAN));
+        println!(
+            "  {:<32} alpha(ts) = {:+.3} deg",
+            r.case,
+            r.alpha_at_staging_deg.unwrap_or(f64::NAN)
+        );
     }
     Ok(())
 }
 
-fn bench(choice: BackendChoice, runs: usize, spec: Option<PathBuf>, compare: bool, json: bool) -> Result<()> {
+fn bench(
+    choice: BackendChoice,
+    runs: usize,
+    spec: Option<PathBuf>,
+    compare: bool,
+    json: bool,
+) -> Result<()> {
     use ascentmc::sim::{SimSettings, StepMode};
     anyhow::ensure!(runs > 0, "--runs must be positive");
     let be = ascentmc::sim::backend::open(choice, &mut |l| eprintln!("{l}"))?;
-    let r = Reference::solve(&Problem::default(), &SolveSettings::default()).context("solving the reference trajectory")?;
+    let r = Reference::solve(&Problem::default(), &SolveSettings::default())
+        .context("solving the reference trajectory")?;
     let g = build(&r, &ScheduleOptions::default())?;
     let mut settings = SimSettings::default();
     let params = match &spec {
         Some(path) => {
             let sp = ascentmc::campaign::spec::Spec::load(path)?;
             settings = sp.sim_settings();
-            (0..runs).map(|i| ascentmc::campaign::sampling::run_params(&sp, &ascentmc::campaign::sampling::deviations(&sp, i))).collect::<Vec<_>>()
+            (0..runs)
+                .map(|i| {
+                    ascentmc::campaign::sampling::run_params(
+                        &sp,
+                        &ascentmc::campaign::sampling::deviations(&sp, i),
+                    )
+                })
+                .collect::<Vec<_>>()
         }
         None => ascentmc::sim::bench_params(runs),
     };
     // Warm-up: a small batch (shader compilation on first dispatch, thread pools).
-    be.run_batch(&g.schedule, &r.problem.vehicle, &params[..runs.min(64)], &settings)?;
+    be.run_batch(
+        &g.schedule,
+        &r.problem.vehicle,
+        &params[..runs.min(64)],
+        &settings,
+    )?;
     let time = |threads: Option<usize>, s: &SimSettings| -> Result<f64> {
         let t = std::time::Instant::now();
         let res = match threads {
-            Some(n) => rayon::ThreadPoolBuilder::new().num_threads(n).build()?.install(|| be.run_batch(&g.schedule, &r.problem.vehicle, &params, s))?,
+            Some(n) => rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()?
+                .install(|| be.run_batch(&g.schedule, &r.problem.vehicle, &params, s))?,
             None => be.run_batch(&g.schedule, &r.problem.vehicle, &params, s)?,
         };
         let dt = t.elapsed().as_secs_f64();
@@ -461,7 +742,10 @@ fn bench(choice: BackendChoice, runs: usize, spec: Option<PathBuf>, compare: boo
         Ok(runs as f64 / dt)
     };
     let is_cpu = be.name() == "cpu";
-    let what = spec.as_ref().map(|p| format!("the first {runs} runs of {}", p.display())).unwrap_or_else(|| format!("{runs} dispersed closed-loop runs"));
+    let what = spec
+        .as_ref()
+        .map(|p| format!("the first {runs} runs of {}", p.display()))
+        .unwrap_or_else(|| format!("{runs} dispersed closed-loop runs"));
     if compare {
         let mut fixed = settings;
         fixed.step.mode = StepMode::Fixed;
@@ -488,13 +772,27 @@ fn bench(choice: BackendChoice, runs: usize, spec: Option<PathBuf>, compare: boo
         return Ok(());
     }
     let all = time(None, &settings)?;
-    let one = if is_cpu { Some(time(Some(1), &settings)?) } else { None };
+    let one = if is_cpu {
+        Some(time(Some(1), &settings)?)
+    } else {
+        None
+    };
     let v = serde_json::json!({
         "backend": if is_cpu { "cpu" } else { "gpu" }, "adapter": be.name(), "precision": be.mode(), "runs": runs, "dt_s": settings.dt, "spec": spec,
         "trajectories_per_second": all, "trajectories_per_second_one_core": one, "threads": rayon::current_num_threads(),
     });
-    if json { println!("{}", serde_json::to_string_pretty(&v)?); } else {
-        println!("{} ({}), {what}, RK4 steps <= {} s under step control: {:.0} trajectories/s{}", be.name(), be.mode(), settings.dt, all, one.map(|o| format!(" ({o:.0} on one core)")).unwrap_or_default());
+    if json {
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        println!(
+            "{} ({}), {what}, RK4 steps <= {} s under step control: {:.0} trajectories/s{}",
+            be.name(),
+            be.mode(),
+            settings.dt,
+            all,
+            one.map(|o| format!(" ({o:.0} on one core)"))
+                .unwrap_or_default()
+        );
     }
     Ok(())
 }

@@ -49,7 +49,11 @@ fn write_spec(dir: &Path, text: &str) -> PathBuf {
 }
 
 fn opts(out: &Path) -> CampaignOptions {
-    CampaignOptions { out: Some(out.to_path_buf()), cache: Some(cache()), ..Default::default() }
+    CampaignOptions {
+        out: Some(out.to_path_buf()),
+        cache: Some(cache()),
+        ..Default::default()
+    }
 }
 
 #[test]
@@ -68,14 +72,26 @@ fn bad_specs_are_rejected_with_file_line_column_and_field_and_nothing_is_written
         ("unknown distribution", "name = \"x\"\nruns = 10\n[dispersions]\nv0_mps = { dist = \"cauchy\", sigma = 1.0 }\n", "4:", "v0_mps"),
     ];
     for (what, text, at, field) in cases {
-        let dir = tmp(&format!("bad-{}", what.replace(' ', "_").replace(['<', '=', '>'], "")));
+        let dir = tmp(&format!(
+            "bad-{}",
+            what.replace(' ', "_").replace(['<', '=', '>'], "")
+        ));
         let spec = write_spec(&dir, text);
         let out = dir.join("out");
         let err = run(&spec, &opts(&out)).expect_err(what).to_string();
         println!("{what}: {err}");
-        assert!(err.starts_with(&spec.display().to_string()), "{what}: names the file: {err}");
-        assert!(err.contains(&format!(":{at}")), "{what}: line:column {at}: {err}");
-        assert!(err.contains(field), "{what}: names the field {field}: {err}");
+        assert!(
+            err.starts_with(&spec.display().to_string()),
+            "{what}: names the file: {err}"
+        );
+        assert!(
+            err.contains(&format!(":{at}")),
+            "{what}: line:column {at}: {err}"
+        );
+        assert!(
+            err.contains(field),
+            "{what}: names the field {field}: {err}"
+        );
         assert!(!out.exists(), "{what}: nothing written");
     }
 }
@@ -126,12 +142,33 @@ fn killed_and_resumed_campaign_equals_the_uninterrupted_one() {
     assert!(o.complete && o.chunks_run == 4);
     let part = dir.join("part");
     // A "kill" after two chunks: two parts on disk, one chunk lost in flight.
-    let o = run(&spec, &CampaignOptions { max_chunks: Some(2), ..opts(&part) }).unwrap();
+    let o = run(
+        &spec,
+        &CampaignOptions {
+            max_chunks: Some(2),
+            ..opts(&part)
+        },
+    )
+    .unwrap();
     assert!(!o.complete && o.chunks_run == 2);
-    std::fs::write(part.join("runs").join("part-00002.parquet.tmp"), b"half-written").unwrap();
+    std::fs::write(
+        part.join("runs").join("part-00002.parquet.tmp"),
+        b"half-written",
+    )
+    .unwrap();
     // Without --resume the folder is refused; with it the campaign finishes.
-    assert!(run(&spec, &opts(&part)).unwrap_err().to_string().contains("--resume"));
-    let o = run(&spec, &CampaignOptions { resume: true, ..opts(&part) }).unwrap();
+    assert!(run(&spec, &opts(&part))
+        .unwrap_err()
+        .to_string()
+        .contains("--resume"));
+    let o = run(
+        &spec,
+        &CampaignOptions {
+            resume: true,
+            ..opts(&part)
+        },
+    )
+    .unwrap();
     assert!(o.complete && o.chunks_run == 2 && o.chunks_skipped == 2);
     tables_equal(&read_runs(&full).unwrap(), &read_runs(&part).unwrap());
     assert!(full.join("report.md").exists() && full.join("summary.json").exists());
@@ -145,11 +182,22 @@ fn four_shards_together_equal_the_unsharded_campaign() {
     run(&spec, &opts(&full)).unwrap();
     let sharded = dir.join("sharded");
     for i in 0..4 {
-        let o = run(&spec, &CampaignOptions { shard: Some((i, 4)), resume: true, ..opts(&sharded) }).unwrap();
+        let o = run(
+            &spec,
+            &CampaignOptions {
+                shard: Some((i, 4)),
+                resume: true,
+                ..opts(&sharded)
+            },
+        )
+        .unwrap();
         assert_eq!(o.chunks_run, 1, "shard {i}");
     }
     tables_equal(&read_runs(&full).unwrap(), &read_runs(&sharded).unwrap());
-    assert!(sharded.join("report.md").exists(), "the shard that completes the campaign writes the report");
+    assert!(
+        sharded.join("report.md").exists(),
+        "the shard that completes the campaign writes the report"
+    );
 }
 
 #[test]
@@ -164,12 +212,17 @@ fn pyarrow_reads_the_runs_and_finds_the_columns() {
         out.join("runs").join("part-00000.parquet").display()
     );
     let py = std::env::var("PYTHON").unwrap_or_else(|_| "python3".into());
-    let r = std::process::Command::new(&py).arg("-c").arg(&script).output();
+    let r = std::process::Command::new(&py)
+        .arg("-c")
+        .arg(&script)
+        .output();
     match r {
         Ok(o) if o.status.success() => println!("{}", String::from_utf8_lossy(&o.stdout).trim()),
         Ok(o) => {
             let err = String::from_utf8_lossy(&o.stderr);
-            if err.contains("No module named 'pyarrow'") && std::env::var("ASCENTMC_REQUIRE_PYARROW").as_deref() != Ok("1") {
+            if err.contains("No module named 'pyarrow'")
+                && std::env::var("ASCENTMC_REQUIRE_PYARROW").as_deref() != Ok("1")
+            {
                 println!("SKIPPED: pyarrow not installed (set ASCENTMC_REQUIRE_PYARROW=1 to fail instead)");
             } else {
                 panic!("pyarrow read-back failed: {err}");
@@ -182,14 +235,31 @@ fn pyarrow_reads_the_runs_and_finds_the_columns() {
 #[test]
 fn epsilon_sweep_smallest_iyy_meets_alpha_zero_at_staging_best() {
     let dir = tmp("sweep");
-    let text = std::fs::read_to_string(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("dispersions/eps_sweep.toml")).unwrap();
+    let text = std::fs::read_to_string(
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("dispersions/eps_sweep.toml"),
+    )
+    .unwrap();
     let spec = write_spec(&dir, &text);
     let out = dir.join("out");
-    let o = run(&spec, &CampaignOptions { runs: Some(192), backend: Some(BackendChoice::Cpu), ..opts(&out) }).unwrap();
+    let o = run(
+        &spec,
+        &CampaignOptions {
+            runs: Some(192),
+            backend: Some(BackendChoice::Cpu),
+            ..opts(&out)
+        },
+    )
+    .unwrap();
     assert!(o.complete);
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     for p in v["sweep"].as_array().unwrap() {
-        println!("Iyy x {}: mean |alpha(ts)| = {:.4} deg over {} runs", p["iyy_scale"], p["mean_abs_alpha_at_staging_deg"].as_f64().unwrap(), p["summary"]["count"]);
+        println!(
+            "Iyy x {}: mean |alpha(ts)| = {:.4} deg over {} runs",
+            p["iyy_scale"],
+            p["mean_abs_alpha_at_staging_deg"].as_f64().unwrap(),
+            p["summary"]["count"]
+        );
     }
     assert_eq!(v["best_alpha_at_staging_iyy_scale"].as_f64(), Some(0.1));
     assert!(out.join("report.md").exists() && out.join("alpha_at_staging_vs_epsilon.svg").exists());
@@ -198,9 +268,16 @@ fn epsilon_sweep_smallest_iyy_meets_alpha_zero_at_staging_best() {
 #[test]
 fn the_shipped_specs_validate() {
     for f in ["baseline.toml", "paper_table_7_2.toml", "eps_sweep.toml"] {
-        let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("dispersions").join(f);
+        let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("dispersions")
+            .join(f);
         let s = Spec::load(&p).unwrap_or_else(|e| panic!("{e}"));
-        println!("{f}: {} runs, {} dispersed parameters, {} cases", s.runs, s.dispersions.len(), s.cases.len());
+        println!(
+            "{f}: {} runs, {} dispersed parameters, {} cases",
+            s.runs,
+            s.dispersions.len(),
+            s.cases.len()
+        );
     }
 }
 
@@ -214,14 +291,37 @@ fn the_gpu_backend_drops_into_a_campaign() {
     let dir = tmp("gpu");
     let spec = write_spec(&dir, SMALL);
     let (c, g) = (dir.join("cpu"), dir.join("gpu"));
-    run(&spec, &CampaignOptions { backend: Some(BackendChoice::Cpu), ..opts(&c) }).unwrap();
-    run(&spec, &CampaignOptions { backend: Some(BackendChoice::Gpu), ..opts(&g) }).unwrap();
+    run(
+        &spec,
+        &CampaignOptions {
+            backend: Some(BackendChoice::Cpu),
+            ..opts(&c)
+        },
+    )
+    .unwrap();
+    run(
+        &spec,
+        &CampaignOptions {
+            backend: Some(BackendChoice::Gpu),
+            ..opts(&g)
+        },
+    )
+    .unwrap();
     let (a, b) = (read_runs(&c).unwrap(), read_runs(&g).unwrap());
     assert_eq!(a.get("status"), b.get("status"));
-    for (x, y) in a.f64("perigee_km").unwrap().iter().zip(b.f64("perigee_km").unwrap()) {
+    for (x, y) in a
+        .f64("perigee_km")
+        .unwrap()
+        .iter()
+        .zip(b.f64("perigee_km").unwrap())
+    {
         assert!((x - y).abs() < 0.02, "{x} vs {y}");
     }
-    assert_eq!(a.f64("v0_mps"), b.f64("v0_mps"), "same sampled inputs on both backends");
+    assert_eq!(
+        a.f64("v0_mps"),
+        b.f64("v0_mps"),
+        "same sampled inputs on both backends"
+    );
     let gm = Table::read_parquet(&g.join("runs/part-00000.parquet")).unwrap();
     println!("gpu campaign part backend: {:?}", gm.meta_value("backend"));
 }

@@ -4,8 +4,15 @@
 use std::process::Command;
 
 fn ascentmc(args: &[&str]) -> (i32, String, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_ascentmc")).args(args).output().expect("run ascentmc");
-    (o.status.code().unwrap_or(-1), String::from_utf8_lossy(&o.stdout).into_owned(), String::from_utf8_lossy(&o.stderr).into_owned())
+    let o = Command::new(env!("CARGO_BIN_EXE_ascentmc"))
+        .args(args)
+        .output()
+        .expect("run ascentmc");
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
 }
 
 #[test]
@@ -14,7 +21,10 @@ fn simulate_refuses_a_step_no_run_could_finish_with() {
     let (code, _, err) = ascentmc(&["simulate", "--dt", "1e-9"]);
     assert_eq!(code, 1, "{err}");
     assert!(err.contains("--dt must be in [0.001, 2] s"), "{err}");
-    assert!(t.elapsed().as_secs_f64() < 5.0, "refused at once, not after a flight");
+    assert!(
+        t.elapsed().as_secs_f64() < 5.0,
+        "refused at once, not after a flight"
+    );
     let (code, _, err) = ascentmc(&["simulate", "--max-steps", "0"]);
     assert_eq!(code, 1, "{err}");
     assert!(err.contains("--max-steps"), "{err}");
@@ -45,6 +55,9 @@ fn simulate_json_reports_the_gimbal_limit_the_integrator_and_the_step_counts() {
     assert_eq!(v["gimbal_limit_deg"], "none");
     assert_eq!(v["status"], "ok");
     assert!(v["steps"].as_u64().unwrap() > 2000);
-    assert!(v["integrator"].as_str().unwrap().contains("pitch-mode bound"));
+    assert!(v["integrator"]
+        .as_str()
+        .unwrap()
+        .contains("pitch-mode bound"));
     assert!(v["max_abs_beta_cmd_deg"].as_f64().unwrap() >= v["max_abs_beta_deg"].as_f64().unwrap());
 }

@@ -12,7 +12,8 @@ use std::sync::OnceLock;
 fn nominal() -> &'static (Reference, GainBuild) {
     static R: OnceLock<(Reference, GainBuild)> = OnceLock::new();
     R.get_or_init(|| {
-        let r = Reference::solve(&Problem::default(), &SolveSettings::default()).expect("reference");
+        let r =
+            Reference::solve(&Problem::default(), &SolveSettings::default()).expect("reference");
         let b = build(&r, &ScheduleOptions::default()).expect("schedule");
         (r, b)
     })
@@ -22,8 +23,14 @@ fn nominal() -> &'static (Reference, GainBuild) {
 fn paper_inner_gains_match_the_printed_values_within_3_percent() {
     let (_, b) = nominal();
     let [pf, pb, cf, cb] = b.inner.headline();
-    println!("paper:      t0 K_btheta {:.4} K_bq {:.4}; staging (backward) K_btheta {:.4} K_bq {:.4}", pf.k_btheta, pf.k_bq, pb.k_btheta, pb.k_bq);
-    println!("consistent: t0 K_btheta {:.4} K_bq {:.4}; staging (backward) K_btheta {:.4} K_bq {:.4}", cf.k_btheta, cf.k_bq, cb.k_btheta, cb.k_bq);
+    println!(
+        "paper:      t0 K_btheta {:.4} K_bq {:.4}; staging (backward) K_btheta {:.4} K_bq {:.4}",
+        pf.k_btheta, pf.k_bq, pb.k_btheta, pb.k_bq
+    );
+    println!(
+        "consistent: t0 K_btheta {:.4} K_bq {:.4}; staging (backward) K_btheta {:.4} K_bq {:.4}",
+        cf.k_btheta, cf.k_bq, cb.k_btheta, cb.k_bq
+    );
     let near = |x: f64, p: f64| ((x - p) / p).abs() <= 0.03;
     assert!(near(pf.k_btheta, 1.1335), "K_btheta(t0) = {}", pf.k_btheta);
     assert!(near(pf.k_bq, 0.2684), "K_bq(t0) = {}", pf.k_bq);
@@ -36,14 +43,20 @@ fn forward_and_backward_gains_are_symmetric_at_every_node() {
     let (_, b) = nominal();
     let h = &b.inner;
     let mut worst = 0.0f64;
-    for (f, k) in [(&h.paper_fwd, &h.paper_bwd), (&h.consistent_fwd, &h.consistent_bwd)] {
+    for (f, k) in [
+        (&h.paper_fwd, &h.paper_bwd),
+        (&h.consistent_fwd, &h.consistent_bwd),
+    ] {
         for (a, c) in f.iter().zip(k.iter()) {
             let e = (a.k_btheta - c.k_btheta).abs().max((a.k_bq + c.k_bq).abs());
             worst = worst.max(e);
             assert!(e <= 1e-9, "forward {a:?} vs backward {c:?}");
         }
     }
-    println!("symmetry: worst |K_btheta_f - K_btheta_b|, |K_bq_f + K_bq_b| = {worst:.1e} over {} nodes", h.t.len());
+    println!(
+        "symmetry: worst |K_btheta_f - K_btheta_b|, |K_bq_f + K_bq_b| = {worst:.1e} over {} nodes",
+        h.t.len()
+    );
 }
 
 #[test]
@@ -56,7 +69,11 @@ fn schedule_parquet_round_trips_bit_exactly() {
     let back = Schedule::read_parquet(&path).unwrap();
     assert_eq!(back, b.schedule);
     for st in &back.stages {
-        for (c, o) in st.columns.iter().zip(&b.schedule.stage(st.stage).unwrap().columns) {
+        for (c, o) in st
+            .columns
+            .iter()
+            .zip(&b.schedule.stage(st.stage).unwrap().columns)
+        {
             assert!(c.iter().zip(o).all(|(x, y)| x.to_bits() == y.to_bits()));
         }
     }
@@ -70,13 +87,23 @@ fn schedule_interpolates_the_reference_at_its_nodes_and_between() {
     let mut worst = [0.0f64; 3];
     for s in &r.samples {
         let v = b.schedule.at(s.stage, s.m);
-        let d = [(v.r - s.r).abs(), (v.v - s.v).abs(), (v.gamma - s.gamma).abs()];
+        let d = [
+            (v.r - s.r).abs(),
+            (v.v - s.v).abs(),
+            (v.gamma - s.gamma).abs(),
+        ];
         for k in 0..3 {
             worst[k] = worst[k].max(d[k]);
         }
     }
-    println!("schedule vs reference samples: |dr| {:.2} m, |dV| {:.3} m/s, |dgamma| {:.2e} rad", worst[0], worst[1], worst[2]);
-    assert!(worst[0] < 50.0 && worst[1] < 0.5 && worst[2] < 1e-3, "{worst:?}");
+    println!(
+        "schedule vs reference samples: |dr| {:.2} m, |dV| {:.3} m/s, |dgamma| {:.2e} rad",
+        worst[0], worst[1], worst[2]
+    );
+    assert!(
+        worst[0] < 50.0 && worst[1] < 0.5 && worst[2] < 1e-3,
+        "{worst:?}"
+    );
 }
 
 /// Re-solve from a reference state at time `t` with the state perturbed, and compare the
@@ -87,15 +114,32 @@ fn outer_check(t: f64) -> Vec<(String, [f64; 2], [f64; 2])> {
     let (r, b) = nominal();
     let i = r.samples.iter().position(|s| s.t >= t).unwrap();
     let s = r.samples[i];
-    let start = Start { r: s.r, v: s.v, gamma: s.gamma, m: s.m, stage: s.stage };
+    let start = Start {
+        r: s.r,
+        v: s.v,
+        gamma: s.gamma,
+        m: s.m,
+        stage: s.stage,
+    };
     let base_p = Problem { start, ..r.problem };
-    let base = Reference::solve(&base_p, &SolveSettings::default()).expect("re-solve from the reference state");
+    let base = Reference::solve(&base_p, &SolveSettings::default())
+        .expect("re-solve from the reference state");
     // Principle of optimality: the re-solve continues the reference.
-    assert!((base.last().m - r.last().m).abs() < 0.05, "re-solve m_f {} vs reference {}", base.last().m, r.last().m);
+    assert!(
+        (base.last().m - r.last().m).abs() < 0.05,
+        "re-solve m_f {} vs reference {}",
+        base.last().m,
+        r.last().m
+    );
     let g = b.schedule.at(s.stage, s.m);
     let h = s.r - RE;
     let mut out = Vec::new();
-    for (name, dh, dv, dg) in [("+0.5% h", 0.005, 0.0, 0.0), ("+0.5% V", 0.0, 0.005, 0.0), ("+0.5% gamma", 0.0, 0.0, 0.005), ("+0.5% all", 0.005, 0.005, 0.005)] {
+    for (name, dh, dv, dg) in [
+        ("+0.5% h", 0.005, 0.0, 0.0),
+        ("+0.5% V", 0.0, 0.005, 0.0),
+        ("+0.5% gamma", 0.0, 0.0, 0.005),
+        ("+0.5% all", 0.005, 0.005, 0.005),
+    ] {
         let mut p = base_p;
         p.start.r = RE + h * (1.0 + dh);
         p.start.v *= 1.0 + dv;
@@ -109,7 +153,10 @@ fn outer_check(t: f64) -> Vec<(String, [f64; 2], [f64; 2])> {
         let x1 = at_mass(stage_samples(&q, s.stage), mq);
         let (dr, dvv, dgg) = (x1[0] - x0[0], x1[1] - x0[1], x1[2] - x0[2]);
         let actual = [x1[4] - x0[4], x1[3] - x0[3]];
-        let predicted = [g.k_br * dr + g.k_bv * dvv + g.k_bgamma * dgg, g.k_thetar * dr + g.k_thetav * dvv + g.k_thetagamma * dgg];
+        let predicted = [
+            g.k_br * dr + g.k_bv * dvv + g.k_bgamma * dgg,
+            g.k_thetar * dr + g.k_thetav * dvv + g.k_thetagamma * dgg,
+        ];
         out.push((name.to_string(), actual, predicted));
     }
     out
@@ -119,7 +166,10 @@ fn outer_check(t: f64) -> Vec<(String, [f64; 2], [f64; 2])> {
 fn outer_gains_predict_the_re_solved_optimum_to_first_order() {
     let (r, _) = nominal();
     let ts = r.samples[r.stage2_index().unwrap()].t;
-    for (label, t) in [("mid stage 1", 0.5 * ts), ("mid stage 2", 0.5 * (ts + r.last().t))] {
+    for (label, t) in [
+        ("mid stage 1", 0.5 * ts),
+        ("mid stage 2", 0.5 * (ts + r.last().t)),
+    ] {
         for (name, a, p) in outer_check(t) {
             println!(
                 "{label} {name}: dbeta actual {:+.4e} predicted {:+.4e}; dtheta actual {:+.4e} predicted {:+.4e} (deg)",
@@ -127,7 +177,13 @@ fn outer_gains_predict_the_re_solved_optimum_to_first_order() {
             );
             for k in 0..2 {
                 let tol = 0.10 * a[k].abs() + 1e-6f64.to_radians();
-                assert!((a[k] - p[k]).abs() <= tol, "{label} {name} {}: actual {:e} predicted {:e}", ["beta", "theta"][k], a[k], p[k]);
+                assert!(
+                    (a[k] - p[k]).abs() <= tol,
+                    "{label} {name} {}: actual {:e} predicted {:e}",
+                    ["beta", "theta"][k],
+                    a[k],
+                    p[k]
+                );
             }
         }
     }

@@ -17,11 +17,19 @@ fn rel_err(got: f64, want: f64) -> f64 {
 #[test]
 fn every_column_matches_the_independent_vectors() {
     let rows = common::model_points();
-    assert_eq!(rows.len(), 44, "expected the 44 flight conditions of vectors/README.md");
+    assert_eq!(
+        rows.len(),
+        44,
+        "expected the 44 flight conditions of vectors/README.md"
+    );
     let veh = Vehicle::default();
     let mut worst = (0.0f64, String::new());
     for (i, row) in rows.iter().enumerate() {
-        let stage = if row["stage"] == 1.0 { Stage::One } else { Stage::Two };
+        let stage = if row["stage"] == 1.0 {
+            Stage::One
+        } else {
+            Stage::Two
+        };
         let r = RE + row["h_km"] * 1000.0;
         let f = veh.forces(stage, r, row["V_mps"], row["alpha_deg"].to_radians());
         let ours = [
@@ -51,7 +59,10 @@ fn every_column_matches_the_independent_vectors() {
             }
         }
     }
-    println!("model vs vectors: worst relative error {:.2e} ({})", worst.0, worst.1);
+    println!(
+        "model vs vectors: worst relative error {:.2e} ({})",
+        worst.0, worst.1
+    );
 }
 
 #[test]
@@ -60,7 +71,11 @@ fn printed_atmosphere_checks_of_model_md() {
     let near = |x: f64, want: f64, rel: f64| ((x - want) / want).abs() < rel;
     assert!(near(sound_speed(0.0), 340.30, 1e-5));
     assert!(near(density(0.0), 1.2250, 1e-6));
-    assert!(near(pressure(density(0.0), sound_speed(0.0)), 1.0133e5, 1e-4));
+    assert!(near(
+        pressure(density(0.0), sound_speed(0.0)),
+        1.0133e5,
+        1e-4
+    ));
     assert!(near(sound_speed(10.0), 291.28, 2e-5));
     assert!(near(density(10.0), 0.39227, 2e-5));
     assert!(near(density(50.0), 1.0502e-3, 1e-4));
@@ -86,6 +101,13 @@ fn target_orbit_matches_model_md() {
     let t = ascentmc::model::orbit::target();
     assert!((t.a / RE - 1.03339456).abs() < 1e-8, "a_f = {}", t.a / RE);
     assert!((t.e - 9.835412e-3).abs() < 1e-9, "e_f = {}", t.e);
-    let back = ascentmc::model::OrbitElements::from_state(t.a * (1.0 - t.e), (ascentmc::model::constants::MU * (1.0 + t.e) / (t.a * (1.0 - t.e))).sqrt(), 0.0);
-    assert!((back.perigee_alt - 148_164.0).abs() < 1e-6 && (back.apogee_alt - 277_813.0).abs() < 1e-6, "{back:?}");
+    let back = ascentmc::model::OrbitElements::from_state(
+        t.a * (1.0 - t.e),
+        (ascentmc::model::constants::MU * (1.0 + t.e) / (t.a * (1.0 - t.e))).sqrt(),
+        0.0,
+    );
+    assert!(
+        (back.perigee_alt - 148_164.0).abs() < 1e-6 && (back.apogee_alt - 277_813.0).abs() < 1e-6,
+        "{back:?}"
+    );
 }

@@ -13,7 +13,16 @@ fn point() -> (Phase, [f64; 8]) {
     let p = Problem::default();
     let ph = p.phase(Stage::One);
     // r = Re + 12 km, V = 450 m/s, gamma = 50 deg, m = 0.8 m_t; costates of plausible shape.
-    let y = [1.0 + 12e3 / 6_377_940.0, 450.0 / 7908.76, 50f64.to_radians(), 0.8, -3.0, -1.0, -0.02, 0.3];
+    let y = [
+        1.0 + 12e3 / 6_377_940.0,
+        450.0 / 7908.76,
+        50f64.to_radians(),
+        0.8,
+        -3.0,
+        -1.0,
+        -0.02,
+        0.3,
+    ];
     (ph, y)
 }
 
@@ -76,7 +85,11 @@ fn control_sensitivity_matches_finite_differences() {
         yp[i] += h;
         ym[i] -= h;
         let fd = (optimal_alpha(&ph, &yp).0 - optimal_alpha(&ph, &ym).0) / (2.0 * h);
-        assert!((g[i] - fd).abs() <= 1e-5 * fd.abs().max(1e-3), "d alpha / d y[{i}]: AD {} FD {fd}", g[i]);
+        assert!(
+            (g[i] - fd).abs() <= 1e-5 * fd.abs().max(1e-3),
+            "d alpha / d y[{i}]: AD {} FD {fd}",
+            g[i]
+        );
     }
 }
 
@@ -100,5 +113,8 @@ fn shooting_jacobian_matches_finite_differences_of_the_residual() {
         worst = worst.max(e);
         assert!(e < 1e-5, "column {c}: |AD - FD| / scale = {e:e}");
     }
-    println!("shooting Jacobian ({} unknowns): worst column difference {worst:.2e}", sys.len());
+    println!(
+        "shooting Jacobian ({} unknowns): worst column difference {worst:.2e}",
+        sys.len()
+    );
 }

@@ -8,16 +8,36 @@ use std::sync::OnceLock;
 
 fn nominal() -> &'static Reference {
     static R: OnceLock<Reference> = OnceLock::new();
-    R.get_or_init(|| Reference::solve(&Problem::default(), &SolveSettings::default()).expect("nominal reference"))
+    R.get_or_init(|| {
+        Reference::solve(&Problem::default(), &SolveSettings::default()).expect("nominal reference")
+    })
 }
 
 fn assert_converged(r: &Reference, what: &str) {
     let s = r.summary();
-    assert!(s.residual_norm <= 1e-10, "{what}: |F| = {:e}", s.residual_norm);
-    assert!(s.h_jump_at_staging <= 1e-9 && s.h_final <= 1e-9, "{what}: H jump {:e}, H(tf) {:e}", s.h_jump_at_staging, s.h_final);
-    assert!(s.legendre_clebsch_min > 0.0, "{what}: Legendre-Clebsch violated ({:e})", s.legendre_clebsch_min);
+    assert!(
+        s.residual_norm <= 1e-10,
+        "{what}: |F| = {:e}",
+        s.residual_norm
+    );
+    assert!(
+        s.h_jump_at_staging <= 1e-9 && s.h_final <= 1e-9,
+        "{what}: H jump {:e}, H(tf) {:e}",
+        s.h_jump_at_staging,
+        s.h_final
+    );
+    assert!(
+        s.legendre_clebsch_min > 0.0,
+        "{what}: Legendre-Clebsch violated ({:e})",
+        s.legendre_clebsch_min
+    );
     let t = r.problem.target();
-    assert!(((s.a_re * RE - t.a) / t.a).abs() < 1e-10 && (s.e - t.e).abs() < 1e-10, "{what}: orbit a = {} Re, e = {}", s.a_re, s.e);
+    assert!(
+        ((s.a_re * RE - t.a) / t.a).abs() < 1e-10 && (s.e - t.e).abs() < 1e-10,
+        "{what}: orbit a = {} Re, e = {}",
+        s.a_re,
+        s.e
+    );
 }
 
 #[test]
@@ -30,12 +50,31 @@ fn nominal_reference_reproduces_table_4_1() {
         s.m_f_kg, s.t_f_s, s.t_stage_s, s.max_gimbal_deg, s.max_gimbal_t_s, s.residual_norm, s.newton_iterations, s.solve_seconds
     );
     let p = ascentmc::paper::TABLE_4_1.values;
-    assert!((s.m_f_kg - p.m_f_kg).abs() <= 10.0, "m_f {} vs the paper's {}", s.m_f_kg, p.m_f_kg);
+    assert!(
+        (s.m_f_kg - p.m_f_kg).abs() <= 10.0,
+        "m_f {} vs the paper's {}",
+        s.m_f_kg,
+        p.m_f_kg
+    );
     // t_f is tied to m_f by the stage-2 mass flow (MODEL.md).
     let tf_from_mf = 103.1994 + (837_936.0 - s.m_f_kg) / 1839.61;
-    assert!((s.t_f_s - tf_from_mf).abs() < 1e-3, "t_f {} vs {} from m_f", s.t_f_s, tf_from_mf);
-    assert!((s.t_stage_s - 103.199).abs() < 1e-3, "staging at {}", s.t_stage_s);
-    assert!((s.max_gimbal_deg - 2.2).abs() < 0.1 && s.max_gimbal_t_s < s.t_stage_s, "max gimbal {} deg at {} s", s.max_gimbal_deg, s.max_gimbal_t_s);
+    assert!(
+        (s.t_f_s - tf_from_mf).abs() < 1e-3,
+        "t_f {} vs {} from m_f",
+        s.t_f_s,
+        tf_from_mf
+    );
+    assert!(
+        (s.t_stage_s - 103.199).abs() < 1e-3,
+        "staging at {}",
+        s.t_stage_s
+    );
+    assert!(
+        (s.max_gimbal_deg - 2.2).abs() < 0.1 && s.max_gimbal_t_s < s.t_stage_s,
+        "max gimbal {} deg at {} s",
+        s.max_gimbal_deg,
+        s.max_gimbal_t_s
+    );
     assert!((s.perigee_km - 148.164).abs() < 1e-3 && (s.apogee_km - 277.813).abs() < 1e-3);
 }
 
@@ -43,7 +82,10 @@ fn nominal_reference_reproduces_table_4_1() {
 fn independent_reintegration_of_the_controls_agrees() {
     let c = nominal().reintegration_check();
     println!("re-integration: |dr| = {:.2e} m, |dV| = {:.2e} m/s, |dgamma| = {:.2e} rad, |dm| = {:.2e} kg", c[0], c[1], c[2], c[3]);
-    assert!(c[0] < 1.0 && c[1] < 1e-3 && c[2] < 1e-6 && c[3] < 1e-3, "{c:?}");
+    assert!(
+        c[0] < 1.0 && c[1] < 1e-3 && c[2] < 1e-6 && c[3] < 1e-3,
+        "{c:?}"
+    );
 }
 
 #[test]
@@ -51,20 +93,33 @@ fn output_rows_are_at_most_half_a_second_apart_and_staging_is_on_both_sides() {
     let r = nominal();
     let s = &r.samples;
     for w in s.windows(2) {
-        assert!(w[1].t - w[0].t <= 0.5 + 1e-9, "gap {} s at t = {}", w[1].t - w[0].t, w[0].t);
+        assert!(
+            w[1].t - w[0].t <= 0.5 + 1e-9,
+            "gap {} s at t = {}",
+            w[1].t - w[0].t,
+            w[0].t
+        );
         assert!(w[1].t >= w[0].t);
     }
     let i = r.stage2_index().expect("staging");
     assert_eq!(s[i - 1].stage, Stage::One);
-    assert!((s[i].t - s[i - 1].t).abs() < 1e-9, "both sides of staging at the same time");
-    assert!((s[i - 1].m - s[i].m - 98_582.0).abs() < 1e-6, "mass drop {}", s[i - 1].m - s[i].m);
+    assert!(
+        (s[i].t - s[i - 1].t).abs() < 1e-9,
+        "both sides of staging at the same time"
+    );
+    assert!(
+        (s[i - 1].m - s[i].m - 98_582.0).abs() < 1e-6,
+        "mass drop {}",
+        s[i - 1].m - s[i].m
+    );
 }
 
 #[test]
 fn robust_to_aerodynamic_scale_from_scratch() {
     for k in [0.8, 1.2] {
         let p = Problem::default().with_aero_scale(k);
-        let r = Reference::solve(&p, &SolveSettings::default()).unwrap_or_else(|e| panic!("aero scale {k}: {e}"));
+        let r = Reference::solve(&p, &SolveSettings::default())
+            .unwrap_or_else(|e| panic!("aero scale {k}: {e}"));
         assert_converged(&r, &format!("aero scale {k}"));
         let m = r.summary().m_f_kg;
         println!("aero scale {k}: m_f = {m:.3} kg ({:.2} s)", r.solve_seconds);
@@ -89,24 +144,50 @@ fn perturbed(dh: f64, dv: f64, dg: f64, dm: f64) -> Problem {
 
 #[test]
 fn the_eight_starts_of_table_6_1_resolve_warm() {
-    let signs = [(1, 1, 1), (1, 1, -1), (1, -1, 1), (-1, 1, 1), (-1, -1, 1), (-1, 1, -1), (1, -1, -1), (-1, -1, -1)];
+    let signs = [
+        (1, 1, 1),
+        (1, 1, -1),
+        (1, -1, 1),
+        (-1, 1, 1),
+        (-1, -1, 1),
+        (-1, 1, -1),
+        (1, -1, -1),
+        (-1, -1, -1),
+    ];
     for (a, b, c) in signs {
         let p = perturbed(0.01 * a as f64, 0.01 * b as f64, 0.01 * c as f64, 0.0);
-        let r = nominal().resolve(&p).unwrap_or_else(|e| panic!("Table 6.1 ({a},{b},{c}): {e}"));
+        let r = nominal()
+            .resolve(&p)
+            .unwrap_or_else(|e| panic!("Table 6.1 ({a},{b},{c}): {e}"));
         assert_converged(&r, &format!("Table 6.1 ({a},{b},{c})"));
-        println!("Table 6.1 ({a:+},{b:+},{c:+}): m_f = {:.3} kg, warm re-solve {:.3} s", r.summary().m_f_kg, r.solve_seconds);
+        println!(
+            "Table 6.1 ({a:+},{b:+},{c:+}): m_f = {:.3} kg, warm re-solve {:.3} s",
+            r.summary().m_f_kg,
+            r.solve_seconds
+        );
     }
 }
 
 #[test]
 fn the_starts_of_table_7_2_resolve_and_move_the_optimum_the_right_way() {
     let m0 = nominal().summary().m_f_kg;
-    let cases = [("+5% altitude", perturbed(0.05, 0.0, 0.0, 0.0)), ("+5% V0", perturbed(0.0, 0.05, 0.0, 0.0)), ("+5% gamma0", perturbed(0.0, 0.0, 0.05, 0.0)), ("+2% m0", perturbed(0.0, 0.0, 0.0, 0.02))];
+    let cases = [
+        ("+5% altitude", perturbed(0.05, 0.0, 0.0, 0.0)),
+        ("+5% V0", perturbed(0.0, 0.05, 0.0, 0.0)),
+        ("+5% gamma0", perturbed(0.0, 0.0, 0.05, 0.0)),
+        ("+2% m0", perturbed(0.0, 0.0, 0.0, 0.02)),
+    ];
     for (name, p) in cases {
-        let r = nominal().resolve(&p).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let r = nominal()
+            .resolve(&p)
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
         assert_converged(&r, name);
         let m = r.summary().m_f_kg;
-        println!("{name}: m_f = {m:.3} kg (optimum moves {:+.1} kg), warm re-solve {:.3} s", m - m0, r.solve_seconds);
+        println!(
+            "{name}: m_f = {m:.3} kg (optimum moves {:+.1} kg), warm re-solve {:.3} s",
+            m - m0,
+            r.solve_seconds
+        );
         match name {
             // A faster, higher start saves propellant; a heavier vehicle burns longer to orbit
             // with more mass left (its extra mass is propellant).
@@ -131,7 +212,12 @@ fn an_impossible_problem_fails_with_the_stage_named_not_a_panic() {
     // A third of the thrust cannot lift the vehicle to the orbit.
     let mut p = Problem::default();
     p.vehicle.thrust_scale = 0.3;
-    let err = Reference::solve(&p, &SolveSettings::default()).expect_err("no orbit is reachable").to_string();
+    let err = Reference::solve(&p, &SolveSettings::default())
+        .expect_err("no orbit is reachable")
+        .to_string();
     println!("impossible problem: {err}");
-    assert!(err.contains("guess") || err.contains("shooting") || err.contains("continuation"), "{err}");
+    assert!(
+        err.contains("guess") || err.contains("shooting") || err.contains("continuation"),
+        "{err}"
+    );
 }

@@ -346,7 +346,19 @@ fn the_fixed_step_that_was_silently_wrong_is_now_caught_by_the_estimate() {
     assert_eq!(a.status, Status::Ok);
     // MODEL.md R10: the independent check converges to 149 816.58 kg.
     assert!((a.m_f - 149_816.58).abs() < 0.05, "{}", a.m_f);
-    assert!(b.max_error_norm > 10.0, "the estimate must flag the fixed 0.1 s step ({})", b.max_error_norm);
-    assert_eq!(b.status, Status::StepUnresolved, "a fixed step above the error bound is not 'ok'");
-    assert!(a.max_error_norm <= 1.0 && a.steps > 2 * 2400, "the step control takes shorter steps here ({} steps)", a.steps);
+    assert!(
+        b.max_error_norm > 10.0,
+        "the estimate must flag the fixed 0.1 s step ({})",
+        b.max_error_norm
+    );
+    assert_eq!(
+        b.status,
+        Status::StepUnresolved,
+        "a fixed step above the error bound is not 'ok'"
+    );
+    assert!(
+        a.max_error_norm <= 1.0 && a.steps > 2 * 2400,
+        "the step control takes shorter steps here ({} steps)",
+        a.steps
+    );
 }

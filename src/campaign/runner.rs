@@ -57,13 +57,19 @@ pub enum CampaignError {
     #[error("output: {0}")]
     Output(#[from] crate::output::OutputError),
     #[error("{path}: {source}")]
-    Io { path: String, source: std::io::Error },
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
     #[error("report: {0}")]
     Report(String),
 }
 
 fn io(path: &Path) -> impl FnOnce(std::io::Error) -> CampaignError + '_ {
-    move |source| CampaignError::Io { path: path.display().to_string(), source }
+    move |source| CampaignError::Io {
+        path: path.display().to_string(),
+        source,
+    }
 }
 
 /// FNV-1a 64-bit, for cache keys (stable across builds and platforms).
@@ -77,10 +83,18 @@ pub fn fnv64(data: &[u8]) -> u64 {
 }
 
 /// Reference and schedule for (variant, gains Iyy scale), from the cache or solved and stored.
-pub fn reference_and_schedule(cache: &Path, variant: Variant, iyy_scale: f64) -> Result<(Schedule, f64, String), CampaignError> {
+pub fn reference_and_schedule(
+    cache: &Path,
+    variant: Variant,
+    iyy_scale: f64,
+) -> Result<(Schedule, f64, String), CampaignError> {
     let problem = Problem::default();
     let settings = SolveSettings::default();
-    let opts = ScheduleOptions { variant, iyy_scale, ..ScheduleOptions::default() };
+    let opts = ScheduleOptions {
+        variant,
+        iyy_scale,
+        ..ScheduleOptions::default()
+    };
     let key_src = serde_json::json!({
         "version": env!("CARGO_PKG_VERSION"), "model": crate::gpu::prelude::wgsl(), "problem": problem, "settings": settings, "schedule": opts,
     })
@@ -89,7 +103,10 @@ pub fn reference_and_schedule(cache: &Path, variant: Variant, iyy_scale: f64) ->
     let dir = cache.join(&key);
     let sched_path = dir.join("schedule.parquet");
     let meta_path = dir.join("reference.json");
-    if let (Ok(s), Ok(m)) = (Schedule::read_parquet(&sched_path), std::fs::read_to_string(&meta_path)) {
+    if let (Ok(s), Ok(m)) = (
+        Schedule::read_parquet(&sched_path),
+        std::fs::read_to_string(&meta_path),
+    ) {
         let v: serde_json::Value = serde_json::from_str(&m).unwrap_or_default();
         if let Some(mf) = v["m_f_kg"].as_f64() {
             return Ok((s, mf, key));
@@ -99,16 +116,33 @@ pub fn reference_and_schedule(cache: &Path, variant: Variant, iyy_scale: f64) ->
     let g = build(&r, &opts)?;
     std::fs::create_dir_all(&dir).map_err(io(&dir))?;
     g.schedule.write_parquet(&sched_path)?;
-    let meta = serde_json::json!({"m_f_kg": r.last().m, "summary": r.summary(), "key_source": key_src});
-    std::fs::write(&meta_path, serde_json::to_string_pretty(&meta).unwrap_or_default()).map_err(io(&meta_path))?;
+    let meta =
+        serde_json::json!({"m_f_kg": r.last().m, "summary": r.summary(), "key_source": key_src});
+    std::fs::write(
+        &meta_path,
+        serde_json::to_string_pretty(&meta).unwrap_or_default(),
+    )
+    .map_err(io(&meta_path))?;
     Ok((g.schedule, r.last().m, key))
 }
 
 /// The columns of a chunk's part.
-pub fn part_table(spec: &Spec, first: usize, devs: &[[f64; PARAMETERS.len()]], res: &[RunResult], iyy_point: f64) -> Table {
+pub fn part_table(
+    spec: &Spec,
+    first: usize,
+    devs: &[[f64; PARAMETERS.len()]],
+    res: &[RunResult],
+    iyy_point: f64,
+) -> Table {
     let mut t = Table::default();
-    t.push("run_id", Column::I64((first..first + res.len()).map(|i| i as i64).collect()));
-    t.push("status", Column::Str(res.iter().map(|r| r.status.name().to_string()).collect()));
+    t.push(
+        "run_id",
+        Column::I64((first..first + res.len()).map(|i| i as i64).collect()),
+    );
+    t.push(
+        "status",
+        Column::Str(res.iter().map(|r| r.status.name().to_string()).collect()),
+    );
     for (j, (name, _, _)) in PARAMETERS.iter().enumerate() {
         t.push_f64(name, devs.iter().map(|d| d[j]).collect());
     }
@@ -124,20 +158,35 @@ pub fn part_table(spec: &Spec, first: usize, devs: &[[f64; PARAMETERS.len()]], r
     t.push_f64("max_abs_alpha_deg", col(&|r| r.max_abs_alpha.to_degrees()));
     t.push_f64("max_abs_beta_deg", col(&|r| r.max_abs_beta.to_degrees()));
     t.push_f64("max_abs_q_degps", col(&|r| r.max_abs_q.to_degrees()));
-    t.push_f64("alpha_at_staging_deg", col(&|r| r.alpha_at_staging.to_degrees()));
+    t.push_f64(
+        "alpha_at_staging_deg",
+        col(&|r| r.alpha_at_staging.to_degrees()),
+    );
     t.push_f64("q_at_staging_degps", col(&|r| r.q_at_staging.to_degrees()));
     t.push_f64("t_stage_s", col(&|r| r.t_stage));
     t.push_f64("gimbal_saturated_s", col(&|r| r.saturated_time));
-    t.push_f64("max_abs_beta_cmd_deg", col(&|r| r.max_abs_beta_cmd.to_degrees()));
-    t.push("steps", Column::I64(res.iter().map(|r| r.steps as i64).collect()));
-    t.push("rejected_steps", Column::I64(res.iter().map(|r| r.rejected_steps as i64).collect()));
+    t.push_f64(
+        "max_abs_beta_cmd_deg",
+        col(&|r| r.max_abs_beta_cmd.to_degrees()),
+    );
+    t.push(
+        "steps",
+        Column::I64(res.iter().map(|r| r.steps as i64).collect()),
+    );
+    t.push(
+        "rejected_steps",
+        Column::I64(res.iter().map(|r| r.rejected_steps as i64).collect()),
+    );
     t.push_f64("max_error_norm", col(&|r| r.max_error_norm));
     let ok = |r: &RunResult| {
         r.status == crate::sim::Status::Ok
             && ((r.perigee_alt - PERIGEE_TARGET) / 1e3).abs() <= spec.success.perigee_tol_km
             && ((r.apogee_alt - APOGEE_TARGET) / 1e3).abs() <= spec.success.apogee_tol_km
     };
-    t.push("success", Column::I64(res.iter().map(|r| ok(r) as i64).collect()));
+    t.push(
+        "success",
+        Column::I64(res.iter().map(|r| ok(r) as i64).collect()),
+    );
     t
 }
 
@@ -150,28 +199,51 @@ pub fn run(spec_path: &Path, opts: &CampaignOptions) -> Result<CampaignOutcome, 
             return Err(CampaignError::Usage("--runs must be positive".into()));
         }
         if !spec.cases.is_empty() {
-            return Err(CampaignError::Usage(format!("{}: a spec of fixed [[case]] tables cannot take --runs", spec_path.display())));
+            return Err(CampaignError::Usage(format!(
+                "{}: a spec of fixed [[case]] tables cannot take --runs",
+                spec_path.display()
+            )));
         }
         if spec.sampling == super::spec::Sampling::Sobol && n > 65_536 {
-            return Err(CampaignError::Usage("Sobol sampling supports at most 65 536 runs".into()));
+            return Err(CampaignError::Usage(
+                "Sobol sampling supports at most 65 536 runs".into(),
+            ));
         }
         spec.runs = n;
     }
     if let Some((i, n)) = opts.shard {
         if n == 0 || i >= n {
-            return Err(CampaignError::Usage(format!("--shard {i}/{n}: need 0 <= I < N")));
+            return Err(CampaignError::Usage(format!(
+                "--shard {i}/{n}: need 0 <= I < N"
+            )));
         }
     }
-    let out = opts.out.clone().unwrap_or_else(|| PathBuf::from("results").join(&spec.name));
-    let cache = opts.cache.clone().unwrap_or_else(|| out.parent().map(|p| p.join(".cache")).unwrap_or_else(|| PathBuf::from(".cache")));
+    let out = opts
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("results").join(&spec.name));
+    let cache = opts.cache.clone().unwrap_or_else(|| {
+        out.parent()
+            .map(|p| p.join(".cache"))
+            .unwrap_or_else(|| PathBuf::from(".cache"))
+    });
     let points: Vec<(Option<f64>, PathBuf)> = match &spec.sweep {
-        Some(s) => s.iyy_scale.iter().map(|k| (Some(*k), out.join(format!("iyy_{k}")))).collect(),
+        Some(s) => s
+            .iyy_scale
+            .iter()
+            .map(|k| (Some(*k), out.join(format!("iyy_{k}"))))
+            .collect(),
         None => vec![(None, out.clone())],
     };
     // Refuse to mix with an earlier campaign's parts unless resuming.
     for (_, dir) in &points {
         let runs = dir.join("runs");
-        let has_parts = std::fs::read_dir(&runs).map(|d| d.flatten().any(|e| e.file_name().to_string_lossy().ends_with(".parquet"))).unwrap_or(false);
+        let has_parts = std::fs::read_dir(&runs)
+            .map(|d| {
+                d.flatten()
+                    .any(|e| e.file_name().to_string_lossy().ends_with(".parquet"))
+            })
+            .unwrap_or(false);
         if has_parts && !opts.resume {
             return Err(CampaignError::Usage(format!("{} already holds parts of a campaign: pass --resume to finish it, or choose another --out", runs.display())));
         }
@@ -181,11 +253,19 @@ pub fn run(spec_path: &Path, opts: &CampaignOptions) -> Result<CampaignOutcome, 
     let settings: SimSettings = spec.sim_settings();
     let nominal = Vehicle::default();
     let n_chunks = spec.runs.div_ceil(spec.chunk);
-    let mine: Vec<usize> = (0..n_chunks).filter(|c| opts.shard.map(|(i, n)| c % n == i).unwrap_or(true)).collect();
+    let mine: Vec<usize> = (0..n_chunks)
+        .filter(|c| opts.shard.map(|(i, n)| c % n == i).unwrap_or(true))
+        .collect();
     let total = mine.len() * points.len();
     let bar = if opts.progress && std::io::IsTerminal::is_terminal(&std::io::stderr()) {
-        let b = indicatif::ProgressBar::new((total * spec.chunk).min(spec.runs * points.len()) as u64);
-        b.set_style(indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} runs, {per_sec}, eta {eta}").unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()));
+        let b =
+            indicatif::ProgressBar::new((total * spec.chunk).min(spec.runs * points.len()) as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{msg} [{bar:40}] {pos}/{len} runs, {per_sec}, eta {eta}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
         b.set_message(spec.name.clone());
         Some(b)
     } else {
@@ -216,7 +296,8 @@ pub fn run(spec_path: &Path, opts: &CampaignOptions) -> Result<CampaignOutcome, 
             }
             let first = c * spec.chunk;
             let last = (first + spec.chunk).min(spec.runs);
-            let devs: Vec<[f64; PARAMETERS.len()]> = (first..last).map(|i| deviations(&spec, i)).collect();
+            let devs: Vec<[f64; PARAMETERS.len()]> =
+                (first..last).map(|i| deviations(&spec, i)).collect();
             let mut params: Vec<_> = devs.iter().map(|d| run_params(&spec, d)).collect();
             if let Some(k) = point {
                 for p in &mut params {
@@ -232,13 +313,22 @@ pub fn run(spec_path: &Path, opts: &CampaignOptions) -> Result<CampaignOutcome, 
             t.meta("backend", be.name());
             t.meta("backend_mode", be.mode());
             t.meta("integrator", crate::sim::step::describe(&settings));
-            t.meta("gimbal_limit_deg", crate::sim::gimbal_limit_text(settings.gimbal_limit));
-            t.meta("sim_settings", serde_json::to_string(&settings).unwrap_or_default());
+            t.meta(
+                "gimbal_limit_deg",
+                crate::sim::gimbal_limit_text(settings.gimbal_limit),
+            );
+            t.meta(
+                "sim_settings",
+                serde_json::to_string(&settings).unwrap_or_default(),
+            );
             t.meta("seed", spec.seed.to_string());
             t.meta("sampling", format!("{:?}", spec.sampling).to_lowercase());
             t.meta("chunk", format!("{c} of {n_chunks} (runs {first}..{last})"));
             t.meta("schedule_cache_key", key.clone());
-            t.meta("inner_gain_variant", format!("{:?}", spec.variant).to_lowercase());
+            t.meta(
+                "inner_gain_variant",
+                format!("{:?}", spec.variant).to_lowercase(),
+            );
             t.meta("gains_iyy_scale", gains_iyy.to_string());
             t.write_parquet(&path)?;
             ran += 1;
@@ -253,9 +343,19 @@ pub fn run(spec_path: &Path, opts: &CampaignOptions) -> Result<CampaignOutcome, 
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
-    let complete = !stopped && points.iter().all(|(_, d)| (0..n_chunks).all(|c| d.join("runs").join(format!("part-{c:05}.parquet")).exists()));
+    let complete = !stopped
+        && points.iter().all(|(_, d)| {
+            (0..n_chunks).all(|c| d.join("runs").join(format!("part-{c:05}.parquet")).exists())
+        });
     if complete {
         crate::report::campaign::write_report(&out).map_err(CampaignError::Report)?;
     }
-    Ok(CampaignOutcome { out, chunks_run: ran, chunks_skipped: skipped, complete, backend: be.name(), seconds: t0.elapsed().as_secs_f64() })
+    Ok(CampaignOutcome {
+        out,
+        chunks_run: ran,
+        chunks_skipped: skipped,
+        complete,
+        backend: be.name(),
+        seconds: t0.elapsed().as_secs_f64(),
+    })
 }

@@ -12,31 +12,74 @@ use toml::Spanned;
 /// stream / Sobol dimension of each, so adding a parameter never reshuffles the others).
 /// (name, unit, meaning).
 pub const PARAMETERS: [(&str, &str, &str); 14] = [
-    ("h0_m", "m", "initial altitude above Re, added to the paper's 893 m"),
+    (
+        "h0_m",
+        "m",
+        "initial altitude above Re, added to the paper's 893 m",
+    ),
     ("v0_mps", "m/s", "initial speed, added to 118.63 m/s"),
-    ("gamma0_deg", "deg", "initial flight-path angle, added to 78 deg"),
-    ("theta0_deg", "deg", "initial angle of attack: theta0 = gamma0 + value (0 = the paper's alpha0)"),
-    ("q0_degps", "deg/s", "initial pitch rate, added to -V0 cos(gamma0)/r0 (MODEL.md R8)"),
+    (
+        "gamma0_deg",
+        "deg",
+        "initial flight-path angle, added to 78 deg",
+    ),
+    (
+        "theta0_deg",
+        "deg",
+        "initial angle of attack: theta0 = gamma0 + value (0 = the paper's alpha0)",
+    ),
+    (
+        "q0_degps",
+        "deg/s",
+        "initial pitch rate, added to -V0 cos(gamma0)/r0 (MODEL.md R8)",
+    ),
     ("m0_kg", "kg", "initial mass, added to 1 569 340.69 kg"),
-    ("iyy_scale", "-", "pitch inertia of the true vehicle: Iyy x (1 + value)"),
+    (
+        "iyy_scale",
+        "-",
+        "pitch inertia of the true vehicle: Iyy x (1 + value)",
+    ),
     ("cl_scale", "-", "C_L x (1 + value)"),
     ("cd_scale", "-", "C_D x (1 + value)"),
     ("cm_scale", "-", "C_M x (1 + value)"),
-    ("aero_scale", "-", "C_L, C_D and C_M together x (1 + value) (tied, on top of the three above)"),
+    (
+        "aero_scale",
+        "-",
+        "C_L, C_D and C_M together x (1 + value) (tied, on top of the three above)",
+    ),
     ("density_scale", "-", "atmospheric density x (1 + value)"),
-    ("thrust_scale", "-", "vacuum thrust x (1 + value), mass flow follows"),
-    ("exhaust_velocity_scale", "-", "exhaust velocity x (1 + value)"),
+    (
+        "thrust_scale",
+        "-",
+        "vacuum thrust x (1 + value), mass flow follows",
+    ),
+    (
+        "exhaust_velocity_scale",
+        "-",
+        "exhaust velocity x (1 + value)",
+    ),
 ];
 
 /// A parameter's distribution (of its deviation from nominal).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "dist", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Dist {
-    Normal { sigma: f64 },
+    Normal {
+        sigma: f64,
+    },
     /// Normal, redrawn (not clamped) until inside [lo, hi].
-    TruncatedNormal { sigma: f64, lo: f64, hi: f64 },
-    Uniform { lo: f64, hi: f64 },
-    Fixed { value: f64 },
+    TruncatedNormal {
+        sigma: f64,
+        lo: f64,
+        hi: f64,
+    },
+    Uniform {
+        lo: f64,
+        hi: f64,
+    },
+    Fixed {
+        value: f64,
+    },
 }
 
 /// Sampling design.
@@ -64,7 +107,10 @@ pub struct Success {
 
 impl Default for Success {
     fn default() -> Self {
-        Success { perigee_tol_km: 2.0, apogee_tol_km: 2.0 }
+        Success {
+            perigee_tol_km: 2.0,
+            apogee_tol_km: 2.0,
+        }
     }
 }
 
@@ -91,7 +137,11 @@ pub struct Integration {
 impl Default for Integration {
     fn default() -> Self {
         let s = crate::sim::SimSettings::default();
-        Integration { dt: s.dt, mode: s.step.mode, max_steps: s.step.max_steps }
+        Integration {
+            dt: s.dt,
+            mode: s.step.mode,
+            max_steps: s.step.max_steps,
+        }
     }
 }
 
@@ -184,7 +234,10 @@ fn key_span(text: &str, table: std::ops::Range<usize>, key: &str) -> std::ops::R
         if n > 0 && t.starts_with('[') {
             break;
         }
-        if t.strip_prefix(key).map(|r| r.trim_start().starts_with('=')).unwrap_or(false) {
+        if t.strip_prefix(key)
+            .map(|r| r.trim_start().starts_with('='))
+            .unwrap_or(false)
+        {
             let s = table.start + off + (line.len() - t.len());
             return s..s + key.len();
         }
@@ -204,7 +257,13 @@ impl Spec {
     /// Read and validate a spec file.
     pub fn load(path: &Path) -> Result<Spec, SpecError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| SpecError { file: file.clone(), line: 0, column: 0, field: "(file)".into(), message: e.to_string() })?;
+        let text = std::fs::read_to_string(path).map_err(|e| SpecError {
+            file: file.clone(),
+            line: 0,
+            column: 0,
+            field: "(file)".into(),
+            message: e.to_string(),
+        })?;
         Spec::parse(&text, &file)
     }
 
@@ -212,21 +271,41 @@ impl Spec {
     pub fn parse(text: &str, file: &str) -> Result<Spec, SpecError> {
         let err = |span: std::ops::Range<usize>, field: &str, message: String| {
             let (line, column) = line_col(text, span.start);
-            SpecError { file: file.to_string(), line, column, field: field.to_string(), message }
+            SpecError {
+                file: file.to_string(),
+                line,
+                column,
+                field: field.to_string(),
+                message,
+            }
         };
         let raw: RawSpec = toml::from_str(text).map_err(|e| {
             let span = e.span().unwrap_or(0..0);
             let msg = e.message().to_string();
             // Name the field: the key on the error's line, if any.
             let (line, _) = line_col(text, span.start);
-            let field = text.lines().nth(line.saturating_sub(1)).and_then(|l| l.split('=').next()).map(|k| k.trim().trim_matches(|c| c == '[' || c == ']').to_string()).unwrap_or_default();
+            let field = text
+                .lines()
+                .nth(line.saturating_sub(1))
+                .and_then(|l| l.split('=').next())
+                .map(|k| k.trim().trim_matches(|c| c == '[' || c == ']').to_string())
+                .unwrap_or_default();
             err(span, if field.is_empty() { "(spec)" } else { &field }, msg)
         })?;
         if raw.name.get_ref().trim().is_empty() {
             return Err(err(raw.name.span(), "name", "must not be empty".into()));
         }
-        if !raw.name.get_ref().chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
-            return Err(err(raw.name.span(), "name", "use letters, digits, '_' and '-' only (it names the output folder)".into()));
+        if !raw
+            .name
+            .get_ref()
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+        {
+            return Err(err(
+                raw.name.span(),
+                "name",
+                "use letters, digits, '_' and '-' only (it names the output folder)".into(),
+            ));
         }
         let mut cases = Vec::new();
         for c in &raw.case {
@@ -234,37 +313,78 @@ impl Spec {
             let mut values = BTreeMap::new();
             for (k, v) in c.get_ref() {
                 if k.get_ref() == "name" {
-                    name = Some(v.get_ref().as_str().ok_or_else(|| err(v.span(), "case.name", "must be a string".into()))?.to_string());
+                    name = Some(
+                        v.get_ref()
+                            .as_str()
+                            .ok_or_else(|| err(v.span(), "case.name", "must be a string".into()))?
+                            .to_string(),
+                    );
                     continue;
                 }
                 if !PARAMETERS.iter().any(|p| p.0 == k.get_ref()) {
-                    return Err(err(k.span(), &format!("case.{}", k.get_ref()), format!("unknown parameter; known: {}", names())));
+                    return Err(err(
+                        k.span(),
+                        &format!("case.{}", k.get_ref()),
+                        format!("unknown parameter; known: {}", names()),
+                    ));
                 }
                 let x = match v.get_ref() {
                     toml::Value::Float(f) => *f,
                     toml::Value::Integer(i) => *i as f64,
-                    _ => return Err(err(v.span(), &format!("case.{}", k.get_ref()), "must be a number".into())),
+                    _ => {
+                        return Err(err(
+                            v.span(),
+                            &format!("case.{}", k.get_ref()),
+                            "must be a number".into(),
+                        ))
+                    }
                 };
                 if !x.is_finite() {
-                    return Err(err(v.span(), &format!("case.{}", k.get_ref()), "must be finite".into()));
+                    return Err(err(
+                        v.span(),
+                        &format!("case.{}", k.get_ref()),
+                        "must be finite".into(),
+                    ));
                 }
                 values.insert(k.get_ref().clone(), x);
             }
-            let name = name.ok_or_else(|| err(c.span(), "case", "every [[case]] needs a name".into()))?;
+            let name =
+                name.ok_or_else(|| err(c.span(), "case", "every [[case]] needs a name".into()))?;
             cases.push(Case { name, values });
         }
         let runs = *raw.runs.get_ref();
         if runs <= 0 {
-            return Err(err(raw.runs.span(), "runs", format!("must be positive, got {runs}")));
+            return Err(err(
+                raw.runs.span(),
+                "runs",
+                format!("must be positive, got {runs}"),
+            ));
         }
         if !cases.is_empty() && runs as usize != cases.len() {
-            return Err(err(raw.runs.span(), "runs", format!("the spec lists {} [[case]] tables; runs must equal that", cases.len())));
+            return Err(err(
+                raw.runs.span(),
+                "runs",
+                format!(
+                    "the spec lists {} [[case]] tables; runs must equal that",
+                    cases.len()
+                ),
+            ));
         }
         if raw.sampling == Sampling::Sobol && runs > 65_536 {
-            return Err(err(raw.runs.span(), "runs", format!("Sobol sampling supports at most 65 536 runs, got {runs}")));
+            return Err(err(
+                raw.runs.span(),
+                "runs",
+                format!("Sobol sampling supports at most 65 536 runs, got {runs}"),
+            ));
         }
         let chunk = match &raw.chunk {
-            Some(c) if *c.get_ref() <= 0 => return Err(err(c.span(), "chunk", format!("must be positive, got {}", c.get_ref()))),
+            Some(c) if *c.get_ref() <= 0 => {
+                return Err(err(
+                    c.span(),
+                    "chunk",
+                    format!("must be positive, got {}", c.get_ref()),
+                ))
+            }
             Some(c) => *c.get_ref() as usize,
             None => 1000,
         };
@@ -272,7 +392,11 @@ impl Spec {
             Some(s) => {
                 let v = *s.get_ref();
                 if !(v.perigee_tol_km > 0.0 && v.apogee_tol_km > 0.0) {
-                    return Err(err(s.span(), "success", "tolerances must be positive".into()));
+                    return Err(err(
+                        s.span(),
+                        "success",
+                        "tolerances must be positive".into(),
+                    ));
                 }
                 v
             }
@@ -285,9 +409,16 @@ impl Spec {
                     toml::Value::Float(f) => f.to_string(),
                     toml::Value::Integer(i) => i.to_string(),
                     toml::Value::String(s) => s.clone(),
-                    _ => return Err(err(v.span(), "gimbal_limit_deg", "a number of degrees or \"none\"".into())),
+                    _ => {
+                        return Err(err(
+                            v.span(),
+                            "gimbal_limit_deg",
+                            "a number of degrees or \"none\"".into(),
+                        ))
+                    }
                 };
-                crate::sim::parse_gimbal_limit_deg(&text).map_err(|m| err(v.span(), "gimbal_limit_deg", m))?
+                crate::sim::parse_gimbal_limit_deg(&text)
+                    .map_err(|m| err(v.span(), "gimbal_limit_deg", m))?
             }
         };
         let integration = match &raw.integration {
@@ -296,10 +427,18 @@ impl Spec {
                 let v = *i.get_ref();
                 let at = |key: &str| key_span(text, i.span(), key);
                 if !(0.001..=2.0).contains(&v.dt) {
-                    return Err(err(at("dt"), "integration.dt", format!("must be in [0.001, 2] s, got {}", v.dt)));
+                    return Err(err(
+                        at("dt"),
+                        "integration.dt",
+                        format!("must be in [0.001, 2] s, got {}", v.dt),
+                    ));
                 }
                 if !(1..=50_000_000).contains(&v.max_steps) {
-                    return Err(err(at("max_steps"), "integration.max_steps", format!("must be in 1..=50000000, got {}", v.max_steps)));
+                    return Err(err(
+                        at("max_steps"),
+                        "integration.max_steps",
+                        format!("must be in 1..=50000000, got {}", v.max_steps),
+                    ));
                 }
                 v
             }
@@ -308,19 +447,37 @@ impl Spec {
         for (k, v) in &raw.dispersions {
             let key = k.get_ref();
             if !PARAMETERS.iter().any(|p| p.0 == key) {
-                return Err(err(k.span(), &format!("dispersions.{key}"), format!("unknown parameter; known: {}", names())));
+                return Err(err(
+                    k.span(),
+                    &format!("dispersions.{key}"),
+                    format!("unknown parameter; known: {}", names()),
+                ));
             }
             let d = *v.get_ref();
             let field = format!("dispersions.{key}");
             let bad = |m: String| Err(err(v.span(), &field, m));
             match d {
-                Dist::Normal { sigma } if !(sigma >= 0.0 && sigma.is_finite()) => return bad(format!("sigma must be >= 0, got {sigma}")),
-                Dist::TruncatedNormal { sigma, .. } if !(sigma > 0.0 && sigma.is_finite()) => return bad(format!("sigma must be > 0, got {sigma}")),
-                Dist::TruncatedNormal { lo, hi, .. } | Dist::Uniform { lo, hi } if !(lo < hi) => return bad(format!("lo must be < hi, got lo = {lo}, hi = {hi}")),
-                Dist::TruncatedNormal { sigma, lo, hi } if libm::erfc(-hi / (sigma * 2f64.sqrt())) - libm::erfc(-lo / (sigma * 2f64.sqrt())) < 1e-9 => {
-                    return bad(format!("[lo, hi] = [{lo}, {hi}] holds almost none of a normal of sigma {sigma}"))
+                Dist::Normal { sigma } if !(sigma >= 0.0 && sigma.is_finite()) => {
+                    return bad(format!("sigma must be >= 0, got {sigma}"))
                 }
-                Dist::Fixed { value } if !value.is_finite() => return bad("value must be finite".into()),
+                Dist::TruncatedNormal { sigma, .. } if !(sigma > 0.0 && sigma.is_finite()) => {
+                    return bad(format!("sigma must be > 0, got {sigma}"))
+                }
+                Dist::TruncatedNormal { lo, hi, .. } | Dist::Uniform { lo, hi } if !(lo < hi) => {
+                    return bad(format!("lo must be < hi, got lo = {lo}, hi = {hi}"))
+                }
+                Dist::TruncatedNormal { sigma, lo, hi }
+                    if libm::erfc(-hi / (sigma * 2f64.sqrt()))
+                        - libm::erfc(-lo / (sigma * 2f64.sqrt()))
+                        < 1e-9 =>
+                {
+                    return bad(format!(
+                        "[lo, hi] = [{lo}, {hi}] holds almost none of a normal of sigma {sigma}"
+                    ))
+                }
+                Dist::Fixed { value } if !value.is_finite() => {
+                    return bad("value must be finite".into())
+                }
                 _ => {}
             }
             dispersions.insert(key.clone(), d);
@@ -328,8 +485,14 @@ impl Spec {
         let sweep = match &raw.sweep {
             Some(s) => {
                 let v = s.get_ref();
-                if v.iyy_scale.is_empty() || v.iyy_scale.iter().any(|x| !(*x > 0.0 && x.is_finite())) {
-                    return Err(err(s.span(), "sweep.iyy_scale", "needs one or more positive scales".into()));
+                if v.iyy_scale.is_empty()
+                    || v.iyy_scale.iter().any(|x| !(*x > 0.0 && x.is_finite()))
+                {
+                    return Err(err(
+                        s.span(),
+                        "sweep.iyy_scale",
+                        "needs one or more positive scales".into(),
+                    ));
                 }
                 Some(v.clone())
             }
@@ -360,7 +523,11 @@ impl Spec {
 impl Spec {
     /// The closed loop's settings for this spec's runs.
     pub fn sim_settings(&self) -> crate::sim::SimSettings {
-        let mut s = crate::sim::SimSettings { dt: self.integration.dt, gimbal_limit: self.gimbal_limit, ..Default::default() };
+        let mut s = crate::sim::SimSettings {
+            dt: self.integration.dt,
+            gimbal_limit: self.gimbal_limit,
+            ..Default::default()
+        };
         s.step.mode = self.integration.mode;
         s.step.max_steps = self.integration.max_steps;
         s.law.pitch_rate_reference = self.pitch_rate_reference;
@@ -369,5 +536,9 @@ impl Spec {
 }
 
 fn names() -> String {
-    PARAMETERS.iter().map(|p| p.0).collect::<Vec<_>>().join(", ")
+    PARAMETERS
+        .iter()
+        .map(|p| p.0)
+        .collect::<Vec<_>>()
+        .join(", ")
 }

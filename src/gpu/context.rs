@@ -50,15 +50,29 @@ impl GpuContext {
             required_limits: limits.clone(),
             ..Default::default()
         }))
-        .map_err(|e| GpuError::NoDevice { adapter: info.name.clone(), reason: e.to_string() })?;
-        Ok(GpuContext { device, queue, info, shader_f64, limits })
+        .map_err(|e| GpuError::NoDevice {
+            adapter: info.name.clone(),
+            reason: e.to_string(),
+        })?;
+        Ok(GpuContext {
+            device,
+            queue,
+            info,
+            shader_f64,
+            limits,
+        })
     }
 
     /// One line naming the adapter, its driver and type, for logs and test output.
     pub fn adapter_line(&self) -> String {
         format!(
             "{} ({:?}, driver {} {}, backend {:?}, shader_f64 {})",
-            self.info.name, self.info.device_type, self.info.driver, self.info.driver_info, self.info.backend, self.shader_f64
+            self.info.name,
+            self.info.device_type,
+            self.info.driver,
+            self.info.driver_info,
+            self.info.backend,
+            self.shader_f64
         )
     }
 
@@ -68,7 +82,11 @@ impl GpuContext {
     }
 
     /// Copy a storage buffer back to the host (blocking).
-    pub fn read_buffer<T: bytemuck::Pod>(&self, src: &wgpu::Buffer, len: usize) -> Result<Vec<T>, GpuError> {
+    pub fn read_buffer<T: bytemuck::Pod>(
+        &self,
+        src: &wgpu::Buffer,
+        len: usize,
+    ) -> Result<Vec<T>, GpuError> {
         let size = (len * std::mem::size_of::<T>()) as u64;
         let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("readback"),
@@ -76,7 +94,11 @@ impl GpuContext {
             usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let mut enc = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("readback") });
+        let mut enc = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("readback"),
+            });
         enc.copy_buffer_to_buffer(src, 0, &staging, 0, size);
         self.queue.submit([enc.finish()]);
         let slice = staging.slice(..);
@@ -90,7 +112,9 @@ impl GpuContext {
         rx.recv()
             .map_err(|e| GpuError::Readback(e.to_string()))?
             .map_err(|e| GpuError::Readback(e.to_string()))?;
-        let data = slice.get_mapped_range().map_err(|e| GpuError::Readback(e.to_string()))?;
+        let data = slice
+            .get_mapped_range()
+            .map_err(|e| GpuError::Readback(e.to_string()))?;
         let out = bytemuck::cast_slice(&data).to_vec();
         drop(data);
         staging.unmap();

@@ -43,9 +43,35 @@ pub struct DispatchGpu {
 
 /// Globals: one batch's settings and nominal vehicle.
 pub const GLOBALS: [&str; 29] = [
-    "G_DT", "G_T_MAX", "G_GIMBAL_LIMIT", "G_SAT_ALLOWANCE", "G_TAU_P", "G_A_F", "G_PITCH_RATE_REF", "G_CL", "G_CD", "G_CM", "G_DENSITY", "G_MOMENT_ARM", "G_TVAC",
-    "G_EV", "G_IYY", "G_SCHED_OFF1", "G_SCHED_N1", "G_SCHED_OFF2", "G_SCHED_N2", "G_STEP_ADAPTIVE", "G_STIFF", "G_RTOL", "G_ATOL_0", "G_ATOL_1", "G_ATOL_2",
-    "G_ATOL_3", "G_ATOL_4", "G_ATOL_5", "G_ATOL_6",
+    "G_DT",
+    "G_T_MAX",
+    "G_GIMBAL_LIMIT",
+    "G_SAT_ALLOWANCE",
+    "G_TAU_P",
+    "G_A_F",
+    "G_PITCH_RATE_REF",
+    "G_CL",
+    "G_CD",
+    "G_CM",
+    "G_DENSITY",
+    "G_MOMENT_ARM",
+    "G_TVAC",
+    "G_EV",
+    "G_IYY",
+    "G_SCHED_OFF1",
+    "G_SCHED_N1",
+    "G_SCHED_OFF2",
+    "G_SCHED_N2",
+    "G_STEP_ADAPTIVE",
+    "G_STIFF",
+    "G_RTOL",
+    "G_ATOL_0",
+    "G_ATOL_1",
+    "G_ATOL_2",
+    "G_ATOL_3",
+    "G_ATOL_4",
+    "G_ATOL_5",
+    "G_ATOL_6",
 ];
 /// More globals, after GLOBALS (kept apart only for line length).
 pub const GLOBALS_STEP: [&str; 2] = ["G_MIN_STEP", "G_MAX_STEPS"];
@@ -69,14 +95,38 @@ pub const PARAMS: [(&str, ParamGetter); 14] = [
     ("P_DENSITY_SCALE", |p| p.density_scale),
     ("P_THRUST_SCALE", |p| p.thrust_scale),
     ("P_EXHAUST_VELOCITY_SCALE", |p| p.exhaust_velocity_scale),
-    ("P_ALPHA_CONSTRAINT", |p| if p.alpha_constraint { 1.0 } else { 0.0 }),
+    ("P_ALPHA_CONSTRAINT", |p| {
+        if p.alpha_constraint {
+            1.0
+        } else {
+            0.0
+        }
+    }),
 ];
 
 /// Per-run state (x and its compensation are 7 wide).
 pub const STATE: [(&str, usize); 21] = [
-    ("S_X", 7), ("S_C", 7), ("S_T", 1), ("S_TC", 1), ("S_STAGE", 1), ("S_STATUS", 1), ("S_STARTED", 1), ("S_MAX_QBAR", 1), ("S_MAX_ALPHA", 1), ("S_MAX_BETA", 1),
-    ("S_MAX_BETA_CMD", 1), ("S_MAX_Q", 1), ("S_ALPHA_STAGE", 1), ("S_Q_STAGE", 1), ("S_T_STAGE", 1), ("S_T_SWITCH", 1), ("S_SAT", 1), ("S_HCTRL", 1), ("S_STEPS", 1),
-    ("S_REJECTED", 1), ("S_MAX_ERR", 1),
+    ("S_X", 7),
+    ("S_C", 7),
+    ("S_T", 1),
+    ("S_TC", 1),
+    ("S_STAGE", 1),
+    ("S_STATUS", 1),
+    ("S_STARTED", 1),
+    ("S_MAX_QBAR", 1),
+    ("S_MAX_ALPHA", 1),
+    ("S_MAX_BETA", 1),
+    ("S_MAX_BETA_CMD", 1),
+    ("S_MAX_Q", 1),
+    ("S_ALPHA_STAGE", 1),
+    ("S_Q_STAGE", 1),
+    ("S_T_STAGE", 1),
+    ("S_T_SWITCH", 1),
+    ("S_SAT", 1),
+    ("S_HCTRL", 1),
+    ("S_STEPS", 1),
+    ("S_REJECTED", 1),
+    ("S_MAX_ERR", 1),
 ];
 
 /// Gimbal limit handed to the shader for "none" (finite, so that no compiler's fast-math
@@ -100,13 +150,25 @@ pub fn ns() -> usize {
 }
 
 fn gi(name: &str) -> usize {
-    GLOBALS.iter().chain(GLOBALS_STEP.iter()).position(|n| *n == name).expect("global")
+    GLOBALS
+        .iter()
+        .chain(GLOBALS_STEP.iter())
+        .position(|n| *n == name)
+        .expect("global")
 }
 
 /// The index constants as WGSL.
 pub fn layout_wgsl(precision: Precision) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "alias R = {};", if precision == Precision::F64 { "f64" } else { "f32" });
+    let _ = writeln!(
+        s,
+        "alias R = {};",
+        if precision == Precision::F64 {
+            "f64"
+        } else {
+            "f32"
+        }
+    );
     for (i, n) in GLOBALS.iter().chain(GLOBALS_STEP.iter()).enumerate() {
         let _ = writeln!(s, "const {n} = {i}u;");
     }
@@ -119,10 +181,17 @@ pub fn layout_wgsl(precision: Precision) -> String {
         let _ = writeln!(s, "const {n} = {}u;", offset(n));
     }
     let _ = writeln!(s, "const NS = {}u;", ns());
-    let _ = writeln!(s, "const M_DROPPED_AT_STAGING = {:e};", crate::model::constants::M_DROPPED_AT_STAGING);
+    let _ = writeln!(
+        s,
+        "const M_DROPPED_AT_STAGING = {:e};",
+        crate::model::constants::M_DROPPED_AT_STAGING
+    );
     let anchored = precision == Precision::F32Compensated;
     let _ = writeln!(s, "const ANCHORED = {anchored};");
-    let q: Vec<String> = ANCHOR_QUANTA.iter().map(|e| format!("R({:e})", 2f64.powi(*e))).collect();
+    let q: Vec<String> = ANCHOR_QUANTA
+        .iter()
+        .map(|e| format!("R({:e})", 2f64.powi(*e)))
+        .collect();
     let _ = writeln!(s, "const QX = array<R, 7>({});", q.join(", "));
     let _ = writeln!(s, "const QT = R({:e});", 2f64.powi(ANCHOR_QUANTUM_T));
     s
@@ -137,7 +206,13 @@ pub const ANCHOR_QUANTUM_T: i32 = -13;
 
 /// The full shader source for a precision.
 pub fn shader_source(precision: Precision) -> String {
-    format!("{}\n{}\n{}\n{}", prelude::wgsl(), layout_wgsl(precision), prelude::MODEL_WGSL, include_str!("../../shaders/closed_loop.wgsl"))
+    format!(
+        "{}\n{}\n{}\n{}",
+        prelude::wgsl(),
+        layout_wgsl(precision),
+        prelude::MODEL_WGSL,
+        include_str!("../../shaders/closed_loop.wgsl")
+    )
 }
 
 /// The engine: a context and a pipeline built once.
@@ -154,8 +229,17 @@ const WORKGROUP: u32 = 64;
 impl GpuEngine {
     /// Build on `ctx`; f64 where the adapter offers it unless ASCENTMC_GPU_PRECISION=f32.
     pub fn new(ctx: GpuContext) -> Result<Self, GpuError> {
-        let force32 = std::env::var("ASCENTMC_GPU_PRECISION").map(|v| v == "f32").unwrap_or(false);
-        Self::with_precision(ctx, if force32 { Some(Precision::F32Compensated) } else { None })
+        let force32 = std::env::var("ASCENTMC_GPU_PRECISION")
+            .map(|v| v == "f32")
+            .unwrap_or(false);
+        Self::with_precision(
+            ctx,
+            if force32 {
+                Some(Precision::F32Compensated)
+            } else {
+                None
+            },
+        )
     }
 
     /// Build with a given precision (None: by adapter features). F64 on an adapter without
@@ -166,19 +250,28 @@ impl GpuEngine {
             _ if ctx.shader_f64 => Precision::F64,
             _ => Precision::F32Compensated,
         };
-        let module = ctx.device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("closed_loop"),
-            source: wgpu::ShaderSource::Wgsl(shader_source(precision).into()),
-        });
-        let pipeline = ctx.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some("closed_loop"),
-            layout: None,
-            module: &module,
-            entry_point: Some("main"),
-            compilation_options: Default::default(),
-            cache: None,
-        });
-        Ok(GpuEngine { ctx, precision, pipeline, steps_per_dispatch: 400 })
+        let module = ctx
+            .device
+            .create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some("closed_loop"),
+                source: wgpu::ShaderSource::Wgsl(shader_source(precision).into()),
+            });
+        let pipeline = ctx
+            .device
+            .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some("closed_loop"),
+                layout: None,
+                module: &module,
+                entry_point: Some("main"),
+                compilation_options: Default::default(),
+                cache: None,
+            });
+        Ok(GpuEngine {
+            ctx,
+            precision,
+            pipeline,
+            steps_per_dispatch: 400,
+        })
     }
 
     /// Open the default adapter and build.
@@ -197,22 +290,39 @@ impl GpuEngine {
     }
 
     fn real_size(&self) -> usize {
-        if self.precision == Precision::F64 { 8 } else { 4 }
+        if self.precision == Precision::F64 {
+            8
+        } else {
+            4
+        }
     }
 
     /// Runs per batch that fit the adapter's storage binding limit and dispatch limit.
     pub fn max_batch(&self) -> usize {
-        let lim = self.ctx.limits.max_storage_buffer_binding_size.min(self.ctx.limits.max_buffer_size) as usize;
+        let lim = self
+            .ctx
+            .limits
+            .max_storage_buffer_binding_size
+            .min(self.ctx.limits.max_buffer_size) as usize;
         let per_run = ns().max(PARAMS.len()) * self.real_size();
         let by_mem = (lim / per_run).max(1);
-        let by_groups = self.ctx.limits.max_compute_workgroups_per_dimension as usize * WORKGROUP as usize;
+        let by_groups =
+            self.ctx.limits.max_compute_workgroups_per_dimension as usize * WORKGROUP as usize;
         by_mem.min(by_groups).min(1 << 20)
     }
 
     /// Fly `params` against `schedule`.
-    pub fn run_batch(&self, schedule: &Schedule, nominal: &Vehicle, params: &[RunParams], s: &SimSettings) -> Result<Vec<RunResult>, GpuError> {
+    pub fn run_batch(
+        &self,
+        schedule: &Schedule,
+        nominal: &Vehicle,
+        params: &[RunParams],
+        s: &SimSettings,
+    ) -> Result<Vec<RunResult>, GpuError> {
         if s.law.no_outer_loop {
-            return Err(GpuError::Readback("the no-outer-loop diagnostic runs on the CPU only".into()));
+            return Err(GpuError::Readback(
+                "the no-outer-loop diagnostic runs on the CPU only".into(),
+            ));
         }
         let mut out = Vec::with_capacity(params.len());
         for chunk in params.chunks(self.max_batch()) {
@@ -221,7 +331,12 @@ impl GpuEngine {
         Ok(out)
     }
 
-    fn globals(&self, schedule: &Schedule, nominal: &Vehicle, s: &SimSettings) -> (Vec<f64>, Vec<f64>) {
+    fn globals(
+        &self,
+        schedule: &Schedule,
+        nominal: &Vehicle,
+        s: &SimSettings,
+    ) -> (Vec<f64>, Vec<f64>) {
         let mut sched = Vec::new();
         let mut g = vec![0.0; GLOBALS.len() + GLOBALS_STEP.len()];
         for (k, stage) in [Stage::One, Stage::Two].iter().enumerate() {
@@ -230,12 +345,20 @@ impl GpuEngine {
             for f in 0..FIELDS.len() {
                 sched.extend_from_slice(&st.columns[f]);
             }
-            g[gi(if k == 0 { "G_SCHED_OFF1" } else { "G_SCHED_OFF2" })] = off as f64;
+            g[gi(if k == 0 {
+                "G_SCHED_OFF1"
+            } else {
+                "G_SCHED_OFF2"
+            })] = off as f64;
             g[gi(if k == 0 { "G_SCHED_N1" } else { "G_SCHED_N2" })] = n as f64;
         }
         g[gi("G_DT")] = s.dt;
         g[gi("G_T_MAX")] = s.t_max;
-        g[gi("G_GIMBAL_LIMIT")] = if s.gimbal_limit.is_finite() { s.gimbal_limit } else { NO_GIMBAL_LIMIT };
+        g[gi("G_GIMBAL_LIMIT")] = if s.gimbal_limit.is_finite() {
+            s.gimbal_limit
+        } else {
+            NO_GIMBAL_LIMIT
+        };
         g[gi("G_SAT_ALLOWANCE")] = s.saturation_allowance;
         g[gi("G_TAU_P")] = schedule.tau_p;
         g[gi("G_A_F")] = orbit::target().a;
@@ -249,7 +372,11 @@ impl GpuEngine {
         g[gi("G_EV")] = nominal.exhaust_velocity();
         g[gi("G_IYY")] = nominal.iyy_scale;
         let c = &s.step;
-        g[gi("G_STEP_ADAPTIVE")] = if c.mode == crate::sim::StepMode::Adaptive { 1.0 } else { 0.0 };
+        g[gi("G_STEP_ADAPTIVE")] = if c.mode == crate::sim::StepMode::Adaptive {
+            1.0
+        } else {
+            0.0
+        };
         g[gi("G_STIFF")] = c.stiffness_factor;
         g[gi("G_RTOL")] = c.rtol;
         for (i, a) in c.atol.iter().enumerate() {
@@ -260,7 +387,13 @@ impl GpuEngine {
         (g, sched)
     }
 
-    fn run_chunk(&self, schedule: &Schedule, nominal: &Vehicle, params: &[RunParams], s: &SimSettings) -> Result<Vec<RunResult>, GpuError> {
+    fn run_chunk(
+        &self,
+        schedule: &Schedule,
+        nominal: &Vehicle,
+        params: &[RunParams],
+        s: &SimSettings,
+    ) -> Result<Vec<RunResult>, GpuError> {
         let dev = &self.ctx.device;
         let n = params.len();
         let (g, sched) = self.globals(schedule, nominal, s);
@@ -269,7 +402,8 @@ impl GpuEngine {
         let mut sv = vec![0.0; n * nsv];
         for (i, p) in params.iter().enumerate() {
             pv.extend(PARAMS.iter().map(|(_, get)| get(p)));
-            let (t_stage, t_switch) = crate::sim::event_times(&p.vehicle(nominal), p.m0, s.alpha_switch_fraction);
+            let (t_stage, t_switch) =
+                crate::sim::event_times(&p.vehicle(nominal), p.m0, s.alpha_switch_fraction);
             let b = i * nsv;
             let x = [p.r0, 0.0, p.v0, p.gamma0, p.m0, p.theta0, p.q0];
             sv[b + offset("S_X")..b + offset("S_X") + 7].copy_from_slice(&x);
@@ -282,31 +416,68 @@ impl GpuEngine {
             sv[b + offset("S_Q_STAGE")] = f64::NAN;
         }
         let storage = |label: &str, data: &[f64], rw: bool| {
-            let usage = if rw { wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC } else { wgpu::BufferUsages::STORAGE };
-            dev.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents: &self.to_bytes(data), usage })
+            let usage = if rw {
+                wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC
+            } else {
+                wgpu::BufferUsages::STORAGE
+            };
+            dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents: &self.to_bytes(data),
+                usage,
+            })
         };
         let gbuf = storage("globals", &g, false);
         let sbuf = storage("schedule", &sched, false);
         let pbuf = storage("params", &pv, false);
         let stbuf = storage("state", &sv, true);
-        let disp = DispatchGpu { count: n as u32, steps: self.steps_per_dispatch, first: 0, pad: 0 };
-        let ubuf = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some("dispatch"), contents: bytemuck::bytes_of(&disp), usage: wgpu::BufferUsages::UNIFORM });
+        let disp = DispatchGpu {
+            count: n as u32,
+            steps: self.steps_per_dispatch,
+            first: 0,
+            pad: 0,
+        };
+        let ubuf = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("dispatch"),
+            contents: bytemuck::bytes_of(&disp),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
         let counter = dev.create_buffer(&wgpu::BufferDescriptor {
             label: Some("active"),
             size: 4,
-            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
+            usage: wgpu::BufferUsages::STORAGE
+                | wgpu::BufferUsages::COPY_SRC
+                | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
         let bind = dev.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("closed_loop"),
             layout: &self.pipeline.get_bind_group_layout(0),
             entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: ubuf.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 1, resource: gbuf.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 2, resource: sbuf.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 3, resource: pbuf.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 4, resource: stbuf.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 5, resource: counter.as_entire_binding() },
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: ubuf.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: gbuf.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: sbuf.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: pbuf.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 4,
+                    resource: stbuf.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 5,
+                    resource: counter.as_entire_binding(),
+                },
             ],
         });
         let groups = (n as u32).div_ceil(WORKGROUP);
@@ -320,12 +491,17 @@ impl GpuEngine {
         let mut done = 0u32;
         let mut round = first_round;
         loop {
-            let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("closed_loop") });
+            let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("closed_loop"),
+            });
             for k in 0..round {
                 if k + 1 == round {
                     enc.clear_buffer(&counter, 0, None);
                 }
-                let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("closed_loop"), timestamp_writes: None });
+                let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some("closed_loop"),
+                    timestamp_writes: None,
+                });
                 pass.set_pipeline(&self.pipeline);
                 pass.set_bind_group(0, &bind, &[]);
                 pass.dispatch_workgroups(groups, 1, 1);
@@ -340,9 +516,16 @@ impl GpuEngine {
         }
         let raw = match self.precision {
             Precision::F64 => self.ctx.read_buffer::<f64>(&stbuf, n * nsv)?,
-            Precision::F32Compensated => self.ctx.read_buffer::<f32>(&stbuf, n * nsv)?.into_iter().map(f64::from).collect(),
+            Precision::F32Compensated => self
+                .ctx
+                .read_buffer::<f32>(&stbuf, n * nsv)?
+                .into_iter()
+                .map(f64::from)
+                .collect(),
         };
-        Ok((0..n).map(|i| result_from_state(&raw[i * nsv..(i + 1) * nsv])).collect())
+        Ok((0..n)
+            .map(|i| result_from_state(&raw[i * nsv..(i + 1) * nsv]))
+            .collect())
     }
 }
 
@@ -352,7 +535,11 @@ fn result_from_state(st: &[f64]) -> RunResult {
     let co = offset("S_C");
     // The value is anchor + deviation (the deviation is 0 in f64 mode).
     let x: [f64; 7] = std::array::from_fn(|i| st[xo + i] + st[co + i]);
-    let status = if o("S_STATUS") < 0.0 { Status::TimeLimit } else { Status::from_code(o("S_STATUS") as u32) };
+    let status = if o("S_STATUS") < 0.0 {
+        Status::TimeLimit
+    } else {
+        Status::from_code(o("S_STATUS") as u32)
+    };
     let el = OrbitElements::from_state(x[0], x[2], x[3]);
     RunResult {
         status,

@@ -20,7 +20,9 @@ pub struct GpuBackend {
 
 impl GpuBackend {
     pub fn open() -> Result<Self, GpuError> {
-        Ok(GpuBackend { engine: engine::GpuEngine::open()? })
+        Ok(GpuBackend {
+            engine: engine::GpuEngine::open()?,
+        })
     }
     /// A software adapter (lavapipe, device type Cpu).
     pub fn is_software(&self) -> bool {
@@ -35,7 +37,18 @@ impl Backend for GpuBackend {
     fn mode(&self) -> String {
         self.engine.precision.describe().to_string()
     }
-    fn run_batch(&self, schedule: &Schedule, nominal: &Vehicle, params: &[RunParams], settings: &SimSettings) -> Result<Vec<RunResult>, BackendError> {
-        self.engine.run_batch(schedule, nominal, params, settings).map_err(|e| BackendError { backend: self.name(), message: e.to_string() })
+    fn run_batch(
+        &self,
+        schedule: &Schedule,
+        nominal: &Vehicle,
+        params: &[RunParams],
+        settings: &SimSettings,
+    ) -> Result<Vec<RunResult>, BackendError> {
+        self.engine
+            .run_batch(schedule, nominal, params, settings)
+            .map_err(|e| BackendError {
+                backend: self.name(),
+                message: e.to_string(),
+            })
     }
 }

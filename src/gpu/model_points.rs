@@ -47,11 +47,27 @@ pub struct ModelPoint {
 }
 
 /// Output names, in the kernel's order.
-pub const OUTPUTS: [&str; 12] =
-    ["mach", "sound_speed", "rho", "pressure", "qbar", "CL", "CD", "CM", "thrust_total_N", "lift_N", "drag_N", "moment_Nm"];
+pub const OUTPUTS: [&str; 12] = [
+    "mach",
+    "sound_speed",
+    "rho",
+    "pressure",
+    "qbar",
+    "CL",
+    "CD",
+    "CM",
+    "thrust_total_N",
+    "lift_N",
+    "drag_N",
+    "moment_Nm",
+];
 
 /// Evaluate the model at `points` on the GPU; one row of 12 values per point.
-pub fn evaluate(ctx: &GpuContext, veh: &Vehicle, points: &[ModelPoint]) -> Result<Vec<[f32; 12]>, GpuError> {
+pub fn evaluate(
+    ctx: &GpuContext,
+    veh: &Vehicle,
+    points: &[ModelPoint],
+) -> Result<Vec<[f32; 12]>, GpuError> {
     let dev = &ctx.device;
     let src = prelude::with_model(include_str!("../../shaders/model_points.wgsl"));
     let module = dev.create_shader_module(wgpu::ShaderModuleDescriptor {
@@ -67,7 +83,10 @@ pub fn evaluate(ctx: &GpuContext, veh: &Vehicle, points: &[ModelPoint]) -> Resul
         cache: None,
     });
     let params = VehicleParamsGpu::from(veh);
-    let input: Vec<[f32; 4]> = points.iter().map(|p| [p.h_km, p.v, p.alpha, p.stage.number() as f32]).collect();
+    let input: Vec<[f32; 4]> = points
+        .iter()
+        .map(|p| [p.h_km, p.v, p.alpha, p.stage.number() as f32])
+        .collect();
     let ubuf = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
         label: Some("vehicle"),
         contents: bytemuck::bytes_of(&params),
@@ -89,19 +108,36 @@ pub fn evaluate(ctx: &GpuContext, veh: &Vehicle, points: &[ModelPoint]) -> Resul
         label: Some("model_points"),
         layout: &pipeline.get_bind_group_layout(0),
         entries: &[
-            wgpu::BindGroupEntry { binding: 0, resource: ubuf.as_entire_binding() },
-            wgpu::BindGroupEntry { binding: 1, resource: pbuf.as_entire_binding() },
-            wgpu::BindGroupEntry { binding: 2, resource: obuf.as_entire_binding() },
+            wgpu::BindGroupEntry {
+                binding: 0,
+                resource: ubuf.as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 1,
+                resource: pbuf.as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 2,
+                resource: obuf.as_entire_binding(),
+            },
         ],
     });
-    let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("model_points") });
+    let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+        label: Some("model_points"),
+    });
     {
-        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("model_points"), timestamp_writes: None });
+        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("model_points"),
+            timestamp_writes: None,
+        });
         pass.set_pipeline(&pipeline);
         pass.set_bind_group(0, &bind, &[]);
         pass.dispatch_workgroups((points.len() as u32).div_ceil(64), 1, 1);
     }
     ctx.queue.submit([enc.finish()]);
     let flat: Vec<f32> = ctx.read_buffer(&obuf, out_len)?;
-    Ok(flat.chunks_exact(12).map(|c| c.try_into().expect("12 values")).collect())
+    Ok(flat
+        .chunks_exact(12)
+        .map(|c| c.try_into().expect("12 values"))
+        .collect())
 }

@@ -91,14 +91,29 @@ pub struct InnerGains {
 }
 
 /// lambda_x . f and g2 at (theta, beta), normalised, for second derivatives.
-fn h_and_g2<D: DualNum<f64> + Copy>(veh: &Vehicle, p: &OuterPoint, theta: D, beta: D) -> (D, D, D, D) {
+fn h_and_g2<D: DualNum<f64> + Copy>(
+    veh: &Vehicle,
+    p: &OuterPoint,
+    theta: D,
+    beta: D,
+) -> (D, D, D, D) {
     let (vs, ts) = (scales::velocity(), scales::time());
     let alpha = theta - p.gamma;
-    let (d, f) = slow_rates(veh, p.stage, D::from(p.r), D::from(p.v), D::from(p.gamma), D::from(p.m), alpha, beta);
+    let (d, f) = slow_rates(
+        veh,
+        p.stage,
+        D::from(p.r),
+        D::from(p.v),
+        D::from(p.gamma),
+        D::from(p.m),
+        alpha,
+        beta,
+    );
     let n = crate::ocp::hamiltonian::to_normalised(&d);
     let lf = n[0] * p.lambda[0] + n[1] * p.lambda[1] + n[2] * p.lambda[2] + n[3] * p.lambda[3];
     let iyy_n = veh.iyy(p.m) / scales::iyy_ref();
-    let g2 = (f.moment - f.thrust * veh.moment_arm * beta.sin()) / (iyy_n * scales::moment_ref(veh.moment_arm));
+    let g2 = (f.moment - f.thrust * veh.moment_arm * beta.sin())
+        / (iyy_n * scales::moment_ref(veh.moment_arm));
     // Drag and lift parts of lambda . f, for the paper's B_beta.
     let drag_part = -f.drag / p.m * (p.lambda[1] * ts / vs);
     let lift_part = f.lift / (p.m * p.v) * (p.lambda[2] * ts);
@@ -106,7 +121,11 @@ fn h_and_g2<D: DualNum<f64> + Copy>(veh: &Vehicle, p: &OuterPoint, theta: D, bet
 }
 
 /// Build the linearised inner system at `p` for vehicle `veh` (its Iyy scale included).
-pub fn inner_system(veh: &Vehicle, p: &OuterPoint, variant: Variant) -> Result<InnerSystem, InnerError> {
+pub fn inner_system(
+    veh: &Vehicle,
+    p: &OuterPoint,
+    variant: Variant,
+) -> Result<InnerSystem, InnerError> {
     let x = SVector::<f64, 2>::new(p.theta, p.beta);
     let (_, _, hh) = hessian(|v| h_and_g2(veh, p, v[0], v[1]).0, &x);
     let (_, gg, g2h) = hessian(|v| h_and_g2(veh, p, v[0], v[1]).1, &x);
@@ -134,7 +153,12 @@ pub fn inner_system(veh: &Vehicle, p: &OuterPoint, variant: Variant) -> Result<I
     let a24 = g2_b * kl;
     let a31 = -(h_tt + h_tb * kt);
     let a34 = -(g2_t + h_tb * kl);
-    let a = [[0.0, 1.0, 0.0, 0.0], [a21, 0.0, 0.0, a24], [a31, 0.0, 0.0, a34], [0.0, 0.0, -1.0, 0.0]];
+    let a = [
+        [0.0, 1.0, 0.0, 0.0],
+        [a21, 0.0, 0.0, a24],
+        [a31, 0.0, 0.0, a34],
+        [0.0, 0.0, -1.0, 0.0],
+    ];
     let prod = a24 * a31;
     let scale = a34 * a34;
     let case = if prod.abs() <= 1e-14 * scale {
@@ -149,7 +173,12 @@ pub fn inner_system(veh: &Vehicle, p: &OuterPoint, variant: Variant) -> Result<I
     if case == EigenCase::RepeatedReal && a34 >= 0.0 {
         return Err(InnerError::Case4 { a34, a24a31: prod });
     }
-    Ok(InnerSystem { a, dbeta_dtheta: kt, dbeta_dlambda_q: kl, case })
+    Ok(InnerSystem {
+        a,
+        dbeta_dtheta: kt,
+        dbeta_dlambda_q: kl,
+        case,
+    })
 }
 
 impl InnerSystem {
@@ -189,7 +218,9 @@ impl InnerSystem {
     pub fn gains(&self, layer: Layer) -> InnerGains {
         let [m1, m2] = self.layer_eigenvalues(layer);
         let (v1, v2): ([f64; 4], [f64; 4]) = match self.case {
-            EigenCase::DistinctReal => (self.eigvec(m1).map(|c| c.re), self.eigvec(m2).map(|c| c.re)),
+            EigenCase::DistinctReal => {
+                (self.eigvec(m1).map(|c| c.re), self.eigvec(m2).map(|c| c.re))
+            }
             EigenCase::Complex => {
                 let v = self.eigvec(m2);
                 (v.map(|c| c.re), v.map(|c| c.im))
@@ -204,7 +235,10 @@ impl InnerSystem {
                         m[(i, j)] = self.a[i][j] - if i == j { mu } else { 0.0 };
                     }
                 }
-                let u = m.svd(true, true).solve(&nalgebra::Vector4::from(v), 1e-12).expect("svd");
+                let u = m
+                    .svd(true, true)
+                    .solve(&nalgebra::Vector4::from(v), 1e-12)
+                    .expect("svd");
                 (v, [u[0], u[1], u[2], u[3]])
             }
         };
@@ -213,12 +247,19 @@ impl InnerSystem {
         let inv = [[v2[1] / det, -v2[0] / det], [-v1[1] / det, v1[0] / det]];
         let c_theta = v1[3] * inv[0][0] + v2[3] * inv[1][0];
         let c_q = v1[3] * inv[0][1] + v2[3] * inv[1][1];
-        InnerGains { k_btheta: self.dbeta_dtheta + self.dbeta_dlambda_q * c_theta, k_bq: self.dbeta_dlambda_q * c_q }
+        InnerGains {
+            k_btheta: self.dbeta_dtheta + self.dbeta_dlambda_q * c_theta,
+            k_bq: self.dbeta_dlambda_q * c_q,
+        }
     }
 }
 
 /// Forward- and backward-stable gains at one outer point.
-pub fn gains_at(veh: &Vehicle, p: &OuterPoint, variant: Variant) -> Result<(InnerGains, InnerGains), InnerError> {
+pub fn gains_at(
+    veh: &Vehicle,
+    p: &OuterPoint,
+    variant: Variant,
+) -> Result<(InnerGains, InnerGains), InnerError> {
     let s = inner_system(veh, p, variant)?;
     Ok((s.gains(Layer::Forward), s.gains(Layer::Backward)))
 }

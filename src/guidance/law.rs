@@ -37,12 +37,40 @@ pub struct Command {
 
 /// Evaluate the law. `x` = (r, phi, V, gamma, m, theta, q); `alpha_switch` true while the
 /// commanded pitch is gamma (the run's alpha constraint is active: RunParams).
-pub fn command(schedule: &Schedule, stage: Stage, x: &[f64; 7], alpha_switch: bool, opts: &LawOptions) -> Command {
+pub fn command(
+    schedule: &Schedule,
+    stage: Stage,
+    x: &[f64; 7],
+    alpha_switch: bool,
+    opts: &LawOptions,
+) -> Command {
     let (r, v, gamma, m, theta, q) = (x[0], x[2], x[3], x[4], x[5], x[6]);
     let s = schedule.at(stage, m);
-    let (dr, dv, dg) = if opts.no_outer_loop { (0.0, 0.0, 0.0) } else { (r - s.r, v - s.v, gamma - s.gamma) };
-    let theta_cmd = if alpha_switch { gamma } else { s.theta + s.k_thetar * dr + s.k_thetav * dv + s.k_thetagamma * dg };
-    let q_ref = if opts.pitch_rate_reference { s.q_ref } else { 0.0 };
-    let beta = s.beta + s.k_br * dr + s.k_bv * dv + s.k_bgamma * dg + s.k_btheta * (theta - theta_cmd) + s.k_bq * schedule.tau_p * (q - q_ref);
-    Command { beta, theta_cmd, k_theta: s.k_btheta, k_q: s.k_bq * schedule.tau_p }
+    let (dr, dv, dg) = if opts.no_outer_loop {
+        (0.0, 0.0, 0.0)
+    } else {
+        (r - s.r, v - s.v, gamma - s.gamma)
+    };
+    let theta_cmd = if alpha_switch {
+        gamma
+    } else {
+        s.theta + s.k_thetar * dr + s.k_thetav * dv + s.k_thetagamma * dg
+    };
+    let q_ref = if opts.pitch_rate_reference {
+        s.q_ref
+    } else {
+        0.0
+    };
+    let beta = s.beta
+        + s.k_br * dr
+        + s.k_bv * dv
+        + s.k_bgamma * dg
+        + s.k_btheta * (theta - theta_cmd)
+        + s.k_bq * schedule.tau_p * (q - q_ref);
+    Command {
+        beta,
+        theta_cmd,
+        k_theta: s.k_btheta,
+        k_q: s.k_bq * schedule.tau_p,
+    }
 }

@@ -29,7 +29,13 @@ pub struct ScheduleOptions {
 
 impl Default for ScheduleOptions {
     fn default() -> Self {
-        ScheduleOptions { variant: Variant::Paper, iyy_scale: 1.0, nodes_stage1: 104, nodes_stage2: 375, perturbation_fraction: 0.01 }
+        ScheduleOptions {
+            variant: Variant::Paper,
+            iyy_scale: 1.0,
+            nodes_stage1: 104,
+            nodes_stage2: 375,
+            perturbation_fraction: 0.01,
+        }
     }
 }
 
@@ -37,9 +43,16 @@ impl Default for ScheduleOptions {
 #[derive(Debug, thiserror::Error)]
 pub enum GuidanceError {
     #[error("inner gains at t = {t:.3} s (stage {stage}): {source}")]
-    Inner { t: f64, stage: u8, source: InnerError },
+    Inner {
+        t: f64,
+        stage: u8,
+        source: InnerError,
+    },
     #[error("re-solve of Table 6.1 perturbation {index}: {source}")]
-    Perturbed { index: usize, source: crate::ocp::start::StartError },
+    Perturbed {
+        index: usize,
+        source: crate::ocp::start::StartError,
+    },
     #[error("reference trajectory: {0}")]
     Reference(#[from] crate::ocp::start::StartError),
 }
@@ -69,7 +82,17 @@ pub struct GainBuild {
 
 /// The outer point of a reference sample.
 pub fn outer_point(s: &Sample) -> OuterPoint {
-    OuterPoint { stage: s.stage, r: s.r, v: s.v, gamma: s.gamma, m: s.m, lambda: s.lambda, theta: s.theta, beta: s.beta, lambda_q: s.lambda_q }
+    OuterPoint {
+        stage: s.stage,
+        r: s.r,
+        v: s.v,
+        gamma: s.gamma,
+        m: s.m,
+        lambda: s.lambda,
+        theta: s.theta,
+        beta: s.beta,
+        lambda_q: s.lambda_q,
+    }
 }
 
 /// Inner gains at every sample of `reference` for a vehicle with `iyy_scale`.
@@ -81,7 +104,11 @@ pub fn inner_history(reference: &Reference, iyy_scale: f64) -> Result<InnerHisto
         .par_iter()
         .map(|s| {
             let p = outer_point(s);
-            let err = |e| GuidanceError::Inner { t: s.t, stage: s.stage.number(), source: e };
+            let err = |e| GuidanceError::Inner {
+                t: s.t,
+                stage: s.stage.number(),
+                source: e,
+            };
             let (pf, pb) = gains_at(&veh, &p, Variant::Paper).map_err(err)?;
             let (cf, cb) = gains_at(&veh, &p, Variant::Consistent).map_err(err)?;
             Ok((pf, pb, cf, cb))
@@ -101,14 +128,19 @@ pub fn inner_history(reference: &Reference, iyy_scale: f64) -> Result<InnerHisto
 /// Linear interpolation in mass over one stage's samples (mass decreasing), extrapolated.
 fn linear_in_mass(mass: &[f64], val: &[f64], m: f64) -> f64 {
     let n = mass.len();
-    let i = mass.partition_point(|&x| x > m).saturating_sub(1).min(n - 2);
+    let i = mass
+        .partition_point(|&x| x > m)
+        .saturating_sub(1)
+        .min(n - 2);
     let w = (m - mass[i]) / (mass[i + 1] - mass[i]);
     val[i] + w * (val[i + 1] - val[i])
 }
 
 /// Uniform mass grid from `hi` down to `lo` with `n` nodes.
 fn grid(hi: f64, lo: f64, n: usize) -> Vec<f64> {
-    (0..n).map(|i| hi + (lo - hi) * i as f64 / (n - 1) as f64).collect()
+    (0..n)
+        .map(|i| hi + (lo - hi) * i as f64 / (n - 1) as f64)
+        .collect()
 }
 
 /// Build the schedule: inner gains, the eight re-solves, outer gains, reference values.
@@ -118,33 +150,65 @@ pub fn build(reference: &Reference, opts: &ScheduleOptions) -> Result<GainBuild,
     let perturbed = problems
         .par_iter()
         .enumerate()
-        .map(|(i, p)| reference.resolve(p).map_err(|e| GuidanceError::Perturbed { index: i + 1, source: e }))
+        .map(|(i, p)| {
+            reference.resolve(p).map_err(|e| GuidanceError::Perturbed {
+                index: i + 1,
+                source: e,
+            })
+        })
         .collect::<Result<Vec<_>, _>>()?;
     build_from(reference, opts, perturbed, t0)
 }
 
 /// The same schedule with its inner gains rebuilt for another Iyy scale: only the inner
 /// gains depend on Iyy (eq. 5.6), so the eight re-solved optima of `base` are reused.
-pub fn rebuild_for_iyy(reference: &Reference, base: &GainBuild, iyy_scale: f64) -> Result<GainBuild, GuidanceError> {
-    let opts = ScheduleOptions { iyy_scale, ..base.options };
-    build_from(reference, &opts, base.perturbed.clone(), std::time::Instant::now())
+pub fn rebuild_for_iyy(
+    reference: &Reference,
+    base: &GainBuild,
+    iyy_scale: f64,
+) -> Result<GainBuild, GuidanceError> {
+    let opts = ScheduleOptions {
+        iyy_scale,
+        ..base.options
+    };
+    build_from(
+        reference,
+        &opts,
+        base.perturbed.clone(),
+        std::time::Instant::now(),
+    )
 }
 
 /// Assemble a schedule from the reference and its re-solved perturbations.
-fn build_from(reference: &Reference, opts: &ScheduleOptions, perturbed: Vec<Reference>, t0: std::time::Instant) -> Result<GainBuild, GuidanceError> {
+fn build_from(
+    reference: &Reference,
+    opts: &ScheduleOptions,
+    perturbed: Vec<Reference>,
+    t0: std::time::Instant,
+) -> Result<GainBuild, GuidanceError> {
     let inner = inner_history(reference, opts.iyy_scale)?;
     let p = &reference.problem;
     let mut stages = Vec::new();
     let mut outer = Vec::new();
-    let stage_list: Vec<Stage> = if p.has_staging() { vec![Stage::One, Stage::Two] } else { vec![Stage::Two] };
+    let stage_list: Vec<Stage> = if p.has_staging() {
+        vec![Stage::One, Stage::Two]
+    } else {
+        vec![Stage::Two]
+    };
     for st in stage_list {
         let ss = noc::stage_samples(reference, st);
         let (hi, lo) = (ss[0].m, ss[ss.len() - 1].m);
-        let n = if st == Stage::One { opts.nodes_stage1 } else { opts.nodes_stage2 };
+        let n = if st == Stage::One {
+            opts.nodes_stage1
+        } else {
+            opts.nodes_stage2
+        };
         let nodes = grid(hi, lo, n);
         let og = noc::stage_gains(reference, &perturbed, st, &nodes);
         // Inner gains of the chosen variant, forward-stable (the closed loop flies those).
-        let idx: Vec<usize> = (0..inner.t.len()).filter(|&i| inner.stage[i] == st.number()).collect();
+        let idx: Vec<usize> = (0..inner.t.len())
+            .filter(|&i| inner.stage[i] == st.number())
+            .collect();
         let masses: Vec<f64> = idx.iter().map(|&i| inner.mass[i]).collect();
         let fwd = match opts.variant {
             Variant::Paper => &inner.paper_fwd,
@@ -153,18 +217,40 @@ fn build_from(reference: &Reference, opts: &ScheduleOptions, perturbed: Vec<Refe
         let kt: Vec<f64> = idx.iter().map(|&i| fwd[i].k_btheta).collect();
         let kq: Vec<f64> = idx.iter().map(|&i| fwd[i].k_bq).collect();
         let ss_mass: Vec<f64> = ss.iter().map(|s| s.m).collect();
-        let ss_qref: Vec<f64> = ss.iter().map(|s| s.rates[3] - s.v * s.gamma.cos() / s.r).collect();
+        let ss_qref: Vec<f64> = ss
+            .iter()
+            .map(|s| s.rates[3] - s.v * s.gamma.cos() / s.r)
+            .collect();
         let mut cols: Vec<Vec<f64>> = vec![Vec::with_capacity(n); schedule::FIELDS.len()];
         for (j, &m) in nodes.iter().enumerate() {
             let v = noc::at_mass(ss, m);
             let g = og.gains[j];
             let q_ref = linear_in_mass(&ss_mass, &ss_qref, m);
-            let row = [m, v[0], v[1], v[2], v[3], v[4], linear_in_mass(&masses, &kt, m), linear_in_mass(&masses, &kq, m), g[0], g[1], g[2], g[3], g[4], g[5], q_ref];
+            let row = [
+                m,
+                v[0],
+                v[1],
+                v[2],
+                v[3],
+                v[4],
+                linear_in_mass(&masses, &kt, m),
+                linear_in_mass(&masses, &kq, m),
+                g[0],
+                g[1],
+                g[2],
+                g[3],
+                g[4],
+                g[5],
+                q_ref,
+            ];
             for (c, x) in row.iter().enumerate() {
                 cols[c].push(*x);
             }
         }
-        stages.push(StageSchedule { stage: st, columns: cols });
+        stages.push(StageSchedule {
+            stage: st,
+            columns: cols,
+        });
         outer.push(og);
     }
     let veh = reference.problem.vehicle;
@@ -178,15 +264,36 @@ fn build_from(reference: &Reference, opts: &ScheduleOptions, perturbed: Vec<Refe
         "reference_m_f_kg": reference.last().m,
         "perturbed_m_f_kg": perturbed.iter().map(|r| r.last().m).collect::<Vec<_>>(),
     });
-    let schedule = Schedule { stages, tau_p, build_info: info.to_string() };
-    Ok(GainBuild { schedule, inner, outer, perturbed, options: *opts, seconds: t0.elapsed().as_secs_f64() })
+    let schedule = Schedule {
+        stages,
+        tau_p,
+        build_info: info.to_string(),
+    };
+    Ok(GainBuild {
+        schedule,
+        inner,
+        outer,
+        perturbed,
+        options: *opts,
+        seconds: t0.elapsed().as_secs_f64(),
+    })
 }
 
 impl InnerHistory {
     /// (paper forward at t0, paper backward at t_s-, consistent forward at t0, consistent
     /// backward at t_s-) for the summary.
     pub fn headline(&self) -> [InnerGains; 4] {
-        let is = self.stage.iter().position(|&s| s == 2).map(|i| i - 1).unwrap_or(0);
-        [self.paper_fwd[0], self.paper_bwd[is], self.consistent_fwd[0], self.consistent_bwd[is]]
+        let is = self
+            .stage
+            .iter()
+            .position(|&s| s == 2)
+            .map(|i| i - 1)
+            .unwrap_or(0);
+        [
+            self.paper_fwd[0],
+            self.paper_bwd[is],
+            self.consistent_fwd[0],
+            self.consistent_bwd[is],
+        ]
     }
 }

@@ -19,7 +19,16 @@ use nalgebra::{DMatrix, DVector};
 pub const KAPPA_FRACTION: f64 = 0.05;
 
 /// The perturbations of Table 6.1: signs of (+-1% altitude, +-1% V, +-1% gamma).
-pub const TABLE_6_1: [(i8, i8, i8); 8] = [(1, 1, 1), (1, 1, -1), (1, -1, 1), (-1, 1, 1), (-1, -1, 1), (-1, 1, -1), (1, -1, -1), (-1, -1, -1)];
+pub const TABLE_6_1: [(i8, i8, i8); 8] = [
+    (1, 1, 1),
+    (1, 1, -1),
+    (1, -1, 1),
+    (-1, 1, 1),
+    (-1, -1, 1),
+    (-1, 1, -1),
+    (1, -1, -1),
+    (-1, -1, -1),
+];
 
 /// Values of a trajectory at one mass: (r, V, gamma, theta, beta).
 pub type Point = [f64; 5];
@@ -30,7 +39,7 @@ pub fn at_mass(samples: &[Sample], m: f64) -> Point {
     let n = samples.len();
     let val = |s: &Sample| [s.r, s.v, s.gamma, s.theta, s.beta];
     let mdot = (samples[n - 1].m - samples[0].m) / (samples[n - 1].t - samples[0].t); // negative
-    // d/dm = (d/dt) / mdot
+                                                                                      // d/dm = (d/dt) / mdot
     let der = |s: &Sample| s.rates.map(|x| x / mdot);
     if m >= samples[0].m {
         let (v, d) = (val(&samples[0]), der(&samples[0]));
@@ -40,11 +49,19 @@ pub fn at_mass(samples: &[Sample], m: f64) -> Point {
         let (v, d) = (val(&samples[n - 1]), der(&samples[n - 1]));
         return std::array::from_fn(|k| v[k] + d[k] * (m - samples[n - 1].m));
     }
-    let i = samples.partition_point(|s| s.m > m).saturating_sub(1).min(n - 2);
+    let i = samples
+        .partition_point(|s| s.m > m)
+        .saturating_sub(1)
+        .min(n - 2);
     let (a, b) = (&samples[i], &samples[i + 1]);
     let h = b.m - a.m;
     let u = (m - a.m) / h;
-    let (h00, h10, h01, h11) = (2.0 * u.powi(3) - 3.0 * u * u + 1.0, u.powi(3) - 2.0 * u * u + u, -2.0 * u.powi(3) + 3.0 * u * u, u.powi(3) - u * u);
+    let (h00, h10, h01, h11) = (
+        2.0 * u.powi(3) - 3.0 * u * u + 1.0,
+        u.powi(3) - 2.0 * u * u + u,
+        -2.0 * u.powi(3) + 3.0 * u * u,
+        u.powi(3) - u * u,
+    );
     let (va, vb, da, db) = (val(a), val(b), der(a), der(b));
     std::array::from_fn(|k| h00 * va[k] + h10 * h * da[k] + h01 * vb[k] + h11 * h * db[k])
 }
@@ -76,7 +93,11 @@ pub struct StageGains {
 fn node_gains(dx: &[[f64; 3]], du: &[[f64; 2]]) -> ([f64; 6], f64) {
     let n = dx.len();
     // Columns equilibrated (unit RMS) so that kappa measures collinearity, not units.
-    let scale: [f64; 3] = std::array::from_fn(|j| (dx.iter().map(|d| d[j] * d[j]).sum::<f64>() / n as f64).sqrt().max(1e-300));
+    let scale: [f64; 3] = std::array::from_fn(|j| {
+        (dx.iter().map(|d| d[j] * d[j]).sum::<f64>() / n as f64)
+            .sqrt()
+            .max(1e-300)
+    });
     let x = DMatrix::from_fn(n, 3, |i, j| dx[i][j] / scale[j]);
     let svd = x.clone().svd(true, true);
     let s = &svd.singular_values;
@@ -112,7 +133,12 @@ pub fn limit_blow_up(gains: &mut [[f64; 6]], kappa: &[f64]) -> Option<usize> {
 
 /// Outer gains for one stage from the reference and its perturbed re-solves, at the
 /// reference masses `nodes` (flight order).
-pub fn stage_gains(reference: &Reference, perturbed: &[Reference], stage: Stage, nodes: &[f64]) -> StageGains {
+pub fn stage_gains(
+    reference: &Reference,
+    perturbed: &[Reference],
+    stage: Stage,
+    nodes: &[f64],
+) -> StageGains {
     let rs = stage_samples(reference, stage);
     let m_f_ref = reference.last().m;
     let mut gains = Vec::with_capacity(nodes.len());
@@ -138,7 +164,13 @@ pub fn stage_gains(reference: &Reference, perturbed: &[Reference], stage: Stage,
         kappa.push(k);
     }
     let limited_from = limit_blow_up(&mut gains, &kappa);
-    StageGains { stage, mass: nodes.to_vec(), gains, kappa, limited_from }
+    StageGains {
+        stage,
+        mass: nodes.to_vec(),
+        gains,
+        kappa,
+        limited_from,
+    }
 }
 
 /// The perturbed starts of Table 6.1 for a reference problem, scaled by `fraction` (0.01).
@@ -190,11 +222,27 @@ mod tests {
     fn least_squares_recovers_exact_linear_gains() {
         let k = [2.0e-4, -3.0e-3, 0.7, -1.0e-5, 4.0e-4, 0.2];
         let dirs = TABLE_6_1.map(|(a, b, c)| [8.9 * a as f64, 1.19 * b as f64, 0.0136 * c as f64]);
-        let du: Vec<[f64; 2]> = dirs.iter().map(|d| [k[0] * d[0] + k[1] * d[1] + k[2] * d[2], k[3] * d[0] + k[4] * d[1] + k[5] * d[2]]).collect();
+        let du: Vec<[f64; 2]> = dirs
+            .iter()
+            .map(|d| {
+                [
+                    k[0] * d[0] + k[1] * d[1] + k[2] * d[2],
+                    k[3] * d[0] + k[4] * d[1] + k[5] * d[2],
+                ]
+            })
+            .collect();
         let (g, kappa) = node_gains(&dirs, &du);
-        assert!((kappa - 1.0).abs() < 1e-12, "orthogonal design: kappa {kappa}");
+        assert!(
+            (kappa - 1.0).abs() < 1e-12,
+            "orthogonal design: kappa {kappa}"
+        );
         for j in 0..6 {
-            assert!((g[j] - k[j]).abs() < 1e-12 * k[j].abs().max(1.0), "gain {j}: {} vs {}", g[j], k[j]);
+            assert!(
+                (g[j] - k[j]).abs() < 1e-12 * k[j].abs().max(1.0),
+                "gain {j}: {} vs {}",
+                g[j],
+                k[j]
+            );
         }
     }
 }

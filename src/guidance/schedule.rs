@@ -10,7 +10,21 @@ use std::path::Path;
 /// Names of the per-node quantities, in table order (SI units, radians; inner gains
 /// non-dimensional with q scaled by tau_p; outer gains per m, per m/s, per rad).
 pub const FIELDS: [&str; 15] = [
-    "mass_kg", "r_m", "v_mps", "gamma_rad", "theta_rad", "beta_rad", "k_btheta", "k_bq", "k_br", "k_bv", "k_bgamma", "k_thetar", "k_thetav", "k_thetagamma", "q_ref_radps",
+    "mass_kg",
+    "r_m",
+    "v_mps",
+    "gamma_rad",
+    "theta_rad",
+    "beta_rad",
+    "k_btheta",
+    "k_bq",
+    "k_br",
+    "k_bv",
+    "k_bgamma",
+    "k_thetar",
+    "k_thetav",
+    "k_thetagamma",
+    "q_ref_radps",
 ];
 
 /// One stage of the schedule, nodes in flight order (mass decreasing).
@@ -69,7 +83,11 @@ impl StageSchedule {
         let n = ms.len();
         // Nodes are uniform in mass, decreasing: the interval index is direct.
         let u = (ms[0] - m) / (ms[0] - ms[n - 1]) * (n - 1) as f64;
-        let i = if u.is_nan() { 0 } else { (u.floor().max(0.0) as usize).min(n - 2) };
+        let i = if u.is_nan() {
+            0
+        } else {
+            (u.floor().max(0.0) as usize).min(n - 2)
+        };
         let w = (m - ms[i]) / (ms[i + 1] - ms[i]);
         let c = |k: usize| self.columns[k][i] + w * (self.columns[k][i + 1] - self.columns[k][i]);
         ScheduleValues {
@@ -104,15 +122,32 @@ impl Schedule {
     /// As a table: one row per node, a `stage` column, metadata with tau_p and build info.
     pub fn table(&self) -> Table {
         let mut t = Table::default();
-        t.push("stage", Column::I64(self.stages.iter().flat_map(|s| std::iter::repeat_n(s.stage.number() as i64, s.len())).collect()));
+        t.push(
+            "stage",
+            Column::I64(
+                self.stages
+                    .iter()
+                    .flat_map(|s| std::iter::repeat_n(s.stage.number() as i64, s.len()))
+                    .collect(),
+            ),
+        );
         for (k, name) in FIELDS.iter().enumerate() {
-            t.push_f64(name, self.stages.iter().flat_map(|s| s.columns[k].iter().copied()).collect());
+            t.push_f64(
+                name,
+                self.stages
+                    .iter()
+                    .flat_map(|s| s.columns[k].iter().copied())
+                    .collect(),
+            );
         }
         t.meta("tau_p_s", format!("{:e}", self.tau_p));
         t.meta("tau_p_bits", format!("{}", self.tau_p.to_bits()));
         t.meta("build_info", self.build_info.clone());
         t.meta("ascentmc_version", env!("CARGO_PKG_VERSION"));
-        t.meta("interpolation", "linear in mass within a stage, linear extrapolation beyond its ends");
+        t.meta(
+            "interpolation",
+            "linear in mass within a stage, linear extrapolation beyond its ends",
+        );
         t
     }
 
@@ -123,22 +158,40 @@ impl Schedule {
     /// Read a schedule written by `write_parquet` (bit-exact: f64 columns round-trip).
     pub fn read_parquet(path: &Path) -> Result<Schedule, OutputError> {
         let t = Table::read_parquet(path)?;
-        let bad = |msg: &str| OutputError::Parquet { path: path.display().to_string(), msg: msg.to_string() };
+        let bad = |msg: &str| OutputError::Parquet {
+            path: path.display().to_string(),
+            msg: msg.to_string(),
+        };
         let stage_col = t.f64("stage").ok_or_else(|| bad("no stage column"))?;
-        let cols: Vec<Vec<f64>> = FIELDS.iter().map(|f| t.f64(f).ok_or_else(|| bad(&format!("no column {f}")))).collect::<Result<_, _>>()?;
+        let cols: Vec<Vec<f64>> = FIELDS
+            .iter()
+            .map(|f| t.f64(f).ok_or_else(|| bad(&format!("no column {f}"))))
+            .collect::<Result<_, _>>()?;
         let mut stages = Vec::new();
         for (num, st) in [(1.0, Stage::One), (2.0, Stage::Two)] {
-            let idx: Vec<usize> = (0..stage_col.len()).filter(|&i| stage_col[i] == num).collect();
+            let idx: Vec<usize> = (0..stage_col.len())
+                .filter(|&i| stage_col[i] == num)
+                .collect();
             if idx.is_empty() {
                 continue;
             }
-            stages.push(StageSchedule { stage: st, columns: cols.iter().map(|c| idx.iter().map(|&i| c[i]).collect()).collect() });
+            stages.push(StageSchedule {
+                stage: st,
+                columns: cols
+                    .iter()
+                    .map(|c| idx.iter().map(|&i| c[i]).collect())
+                    .collect(),
+            });
         }
         let tau_p = t
             .meta_value("tau_p_bits")
             .and_then(|b| b.parse::<u64>().ok())
             .map(f64::from_bits)
             .ok_or_else(|| bad("no tau_p_bits metadata"))?;
-        Ok(Schedule { stages, tau_p, build_info: t.meta_value("build_info").unwrap_or("").to_string() })
+        Ok(Schedule {
+            stages,
+            tau_p,
+            build_info: t.meta_value("build_info").unwrap_or("").to_string(),
+        })
     }
 }

@@ -8,7 +8,11 @@ use num_dual::DualNum;
 /// Speed of sound \[m/s\]: a = a0 sum c_i h^i (Appendix A), held at its 160 km value above
 /// 160 km (MODEL.md R4). Horner form.
 pub fn sound_speed<D: DualNum<f64> + Copy>(h_km: D) -> D {
-    let h = if h_km.re() > SOUND_HOLD_KM { D::from(SOUND_HOLD_KM) } else { h_km };
+    let h = if h_km.re() > SOUND_HOLD_KM {
+        D::from(SOUND_HOLD_KM)
+    } else {
+        h_km
+    };
     let mut p = D::from(SOUND_C[6]);
     for i in (0..6).rev() {
         p = p * h + SOUND_C[i];
@@ -20,7 +24,8 @@ pub fn sound_speed<D: DualNum<f64> + Copy>(h_km: D) -> D {
 /// (Appendix A, with a3 per MODEL.md R1).
 pub fn density<D: DualNum<f64> + Copy>(h_km: D) -> D {
     let h = h_km;
-    let poly = h * (D::from(RHO_A[0]) + h * (D::from(RHO_A[1]) + h * (D::from(RHO_A[2]) + h * RHO_A[3])));
+    let poly =
+        h * (D::from(RHO_A[0]) + h * (D::from(RHO_A[1]) + h * (D::from(RHO_A[2]) + h * RHO_A[3])));
     let alpha2 = -poly;
     let alpha1 = -h * RHO_B[1] - RHO_B[0] + alpha2.exp() * RHO_B[0];
     alpha1.exp() * RHO_B[2]
@@ -44,6 +49,10 @@ impl<D: DualNum<f64> + Copy> Atmosphere<D> {
     pub fn at(h_km: D) -> Self {
         let a = sound_speed(h_km);
         let rho = density(h_km);
-        Atmosphere { sound_speed: a, density: rho, pressure: pressure(rho, a) }
+        Atmosphere {
+            sound_speed: a,
+            density: rho,
+            pressure: pressure(rho, a),
+        }
     }
 }

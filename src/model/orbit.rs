@@ -1,7 +1,7 @@
 //! Orbit elements from (r, V, gamma) (MODEL.md): a = (2/r - V^2/mu)^-1,
 //! e^2 = 1 + (r V^2 cos^2 gamma / mu)(r V^2 / mu - 2).
 
-use super::constants::{MU, RE, APOGEE_TARGET, PERIGEE_TARGET};
+use super::constants::{APOGEE_TARGET, MU, PERIGEE_TARGET, RE};
 use num_dual::DualNum;
 
 /// Semi-major axis \[m\].
@@ -14,7 +14,11 @@ pub fn eccentricity<D: DualNum<f64> + Copy>(r: D, v: D, gamma: D) -> D {
     let nu = r * v * v / MU;
     let c = gamma.cos();
     let e2 = nu * c * c * (nu - 2.0) + 1.0;
-    if e2.re() <= 0.0 { D::from(0.0) } else { e2.sqrt() }
+    if e2.re() <= 0.0 {
+        D::from(0.0)
+    } else {
+        e2.sqrt()
+    }
 }
 
 /// Osculating orbit of a state, SI units.
@@ -35,7 +39,12 @@ impl OrbitElements {
     pub fn from_state(r: f64, v: f64, gamma: f64) -> Self {
         let a = semi_major_axis(r, v);
         let e = eccentricity(r, v, gamma);
-        OrbitElements { a, e, perigee_alt: a * (1.0 - e) - RE, apogee_alt: a * (1.0 + e) - RE }
+        OrbitElements {
+            a,
+            e,
+            perigee_alt: a * (1.0 - e) - RE,
+            apogee_alt: a * (1.0 + e) - RE,
+        }
     }
 }
 
@@ -43,5 +52,10 @@ impl OrbitElements {
 pub fn target() -> OrbitElements {
     let a = RE + 0.5 * (PERIGEE_TARGET + APOGEE_TARGET);
     let e = (APOGEE_TARGET - PERIGEE_TARGET) / (2.0 * a);
-    OrbitElements { a, e, perigee_alt: PERIGEE_TARGET, apogee_alt: APOGEE_TARGET }
+    OrbitElements {
+        a,
+        e,
+        perigee_alt: PERIGEE_TARGET,
+        apogee_alt: APOGEE_TARGET,
+    }
 }

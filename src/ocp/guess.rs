@@ -72,7 +72,16 @@ pub fn fly(p: &Problem, law: &GuessLaw, dt: f64) -> Option<Flight> {
     let h = dt / ts;
     let t1 = p.stage1_duration();
     let (ia, _) = p.target_normalised();
-    let mut fl = Flight { t: vec![], z: vec![], zdot: vec![], stage: vec![], law: *law, t_f: 0.0, t1, i_stage2: 0 };
+    let mut fl = Flight {
+        t: vec![],
+        z: vec![],
+        zdot: vec![],
+        stage: vec![],
+        law: *law,
+        t_f: 0.0,
+        t1,
+        i_stage2: 0,
+    };
     let push = |fl: &mut Flight, t: f64, z: [f64; 4], st: Stage| {
         let zd = normalised_rates(&p.phase(st), &z, law.alpha(t, t1, z[2])).0;
         fl.t.push(t);
@@ -137,13 +146,25 @@ fn end_residual(p: &Problem, fl: &Flight) -> [f64; 2] {
 pub fn fit_stage2(p: &Problem, alpha1: f64, dt: f64) -> Option<Flight> {
     let t1 = p.stage1_duration();
     // Start: thrust along the velocity at staging, turning to horizontal at a rocket-equation t_f.
-    let law0 = GuessLaw { alpha1, chi2: 0.0, k: 0.0 };
+    let law0 = GuessLaw {
+        alpha1,
+        chi2: 0.0,
+        k: 0.0,
+    };
     let coast = fly_stage1_end(p, &law0, dt)?;
     let tf_est = super::start::tf_estimate(p);
     let chi2 = coast.max(0.05);
     let mut x = [chi2, chi2.tan() / (tf_est - t1).max(0.05)];
     let eval = |x: &[f64; 2]| -> Option<([f64; 2], Flight)> {
-        let fl = fly(p, &GuessLaw { alpha1, chi2: x[0], k: x[1] }, dt)?;
+        let fl = fly(
+            p,
+            &GuessLaw {
+                alpha1,
+                chi2: x[0],
+                k: x[1],
+            },
+            dt,
+        )?;
         Some((end_residual(p, &fl), fl))
     };
     let (mut f, mut fl) = eval(&x)?;
@@ -166,7 +187,10 @@ pub fn fit_stage2(p: &Problem, alpha1: f64, dt: f64) -> Option<Flight> {
         if det.abs() < 1e-300 {
             return None;
         }
-        let dx = [-(j[1][1] * f[0] - j[0][1] * f[1]) / det, -(-j[1][0] * f[0] + j[0][0] * f[1]) / det];
+        let dx = [
+            -(j[1][1] * f[0] - j[0][1] * f[1]) / det,
+            -(-j[1][0] * f[0] + j[0][0] * f[1]) / det,
+        ];
         let mut lam = 1.0;
         let mut ok = false;
         while lam > 1e-4 {
@@ -216,7 +240,11 @@ pub fn best_flight(p: &Problem, dt: f64) -> Option<Flight> {
         let alpha1 = (i as f64).to_radians();
         if let Some(fl) = fit_stage2(p, alpha1, dt) {
             let m = fl.z.last().unwrap()[3];
-            if best.as_ref().map(|b| m > b.z.last().unwrap()[3]).unwrap_or(true) {
+            if best
+                .as_ref()
+                .map(|b| m > b.z.last().unwrap()[3])
+                .unwrap_or(true)
+            {
                 best = Some(fl);
             }
         }
@@ -235,8 +263,18 @@ pub struct FlightCostates {
 /// Hermite interpolation of the flown state inside step i at fraction s.
 fn interp(fl: &Flight, i: usize, s: f64) -> [f64; 4] {
     let h = fl.t[i + 1] - fl.t[i];
-    let (h00, h10, h01, h11) = (2.0 * s.powi(3) - 3.0 * s * s + 1.0, s.powi(3) - 2.0 * s * s + s, -2.0 * s.powi(3) + 3.0 * s * s, s.powi(3) - s * s);
-    std::array::from_fn(|k| h00 * fl.z[i][k] + h10 * h * fl.zdot[i][k] + h01 * fl.z[i + 1][k] + h11 * h * fl.zdot[i + 1][k])
+    let (h00, h10, h01, h11) = (
+        2.0 * s.powi(3) - 3.0 * s * s + 1.0,
+        s.powi(3) - 2.0 * s * s + s,
+        -2.0 * s.powi(3) + 3.0 * s * s,
+        s.powi(3) - s * s,
+    );
+    std::array::from_fn(|k| {
+        h00 * fl.z[i][k]
+            + h10 * h * fl.zdot[i][k]
+            + h01 * fl.z[i + 1][k]
+            + h11 * h * fl.zdot[i + 1][k]
+    })
 }
 
 pub fn costates(p: &Problem, fl: &Flight) -> FlightCostates {
@@ -255,7 +293,13 @@ pub fn costates(p: &Problem, fl: &Flight) -> FlightCostates {
     l12[n - 1] = [g12[0], g12[1], g12[2], 0.0];
     l13[n - 1] = [g13[0], g13[1], g13[2], 0.0];
     let lam_rate = |i: usize, s: f64, l: &[f64; 4]| -> [f64; 4] {
-        let z = if s <= 0.0 { fl.z[i] } else if s >= 1.0 { fl.z[i + 1] } else { interp(fl, i, s) };
+        let z = if s <= 0.0 {
+            fl.z[i]
+        } else if s >= 1.0 {
+            fl.z[i + 1]
+        } else {
+            interp(fl, i, s)
+        };
         let t = fl.t[i] + s * (fl.t[i + 1] - fl.t[i]);
         let st = fl.stage[i + 1];
         let a = fl.law.alpha(t, fl.t1, z[2]);
@@ -276,7 +320,9 @@ pub fn costates(p: &Problem, fl: &Flight) -> FlightCostates {
             let k2 = lam_rate(i, 0.5, &ax(&k1, 0.5 * h));
             let k3 = lam_rate(i, 0.5, &ax(&k2, 0.5 * h));
             let k4 = lam_rate(i, 0.0, &ax(&k3, h));
-            l[i] = std::array::from_fn(|j| x[j] - h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]));
+            l[i] = std::array::from_fn(|j| {
+                x[j] - h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+            });
         }
     }
     // Least squares for the direction of (nu_12, nu_13) from H_alpha = 0 along the flight.
@@ -294,7 +340,14 @@ pub fn costates(p: &Problem, fl: &Flight) -> FlightCostates {
     }
     let svd = a.svd(false, true);
     let vt = svd.v_t.unwrap();
-    let (imin, _) = svd.singular_values.iter().enumerate().fold((0, f64::INFINITY), |acc, (i, v)| if *v < acc.1 { (i, *v) } else { acc });
+    let (imin, _) =
+        svd.singular_values
+            .iter()
+            .enumerate()
+            .fold(
+                (0, f64::INFINITY),
+                |acc, (i, v)| if *v < acc.1 { (i, *v) } else { acc },
+            );
     let mut d = [vt[(imin, 0)], vt[(imin, 1)]];
     // Sign: lambda_V(t_f) must be negative (more speed, more final mass).
     if d[0] * l12[n - 1][1] + d[1] * l13[n - 1][1] > 0.0 {
@@ -308,7 +361,13 @@ pub fn costates(p: &Problem, fl: &Flight) -> FlightCostates {
         let (f, _) = normalised_rates(&p.phase(fl.stage[i]), &z, al);
         lam[0] * f[0] + lam[1] * f[1] + lam[2] * f[2]
     };
-    let dir = |i: usize| [d[0] * l12[i][0] + d[1] * l13[i][0], d[0] * l12[i][1] + d[1] * l13[i][1], d[0] * l12[i][2] + d[1] * l13[i][2]];
+    let dir = |i: usize| {
+        [
+            d[0] * l12[i][0] + d[1] * l13[i][0],
+            d[0] * l12[i][1] + d[1] * l13[i][1],
+            d[0] * l12[i][2] + d[1] * l13[i][2],
+        ]
+    };
     let c = md(Stage::Two) / hs(n - 1, dir(n - 1));
     let (nu12, nu13) = (c * d[0], c * d[1]);
     let lm_part = |i: usize| c * (d[0] * l12[i][3] + d[1] * l13[i][3]);
@@ -333,5 +392,10 @@ pub fn costates(p: &Problem, fl: &Flight) -> FlightCostates {
             [c * dv[0], c * dv[1], c * dv[2], lm]
         })
         .collect();
-    FlightCostates { lambda, nu10, nu12, nu13 }
+    FlightCostates {
+        lambda,
+        nu10,
+        nu12,
+        nu13,
+    }
 }

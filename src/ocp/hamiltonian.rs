@@ -27,8 +27,18 @@ pub struct Phase {
 /// Dimensional slow-state rates (r', phi', V', gamma', m') in the paper's normalised units,
 /// d(r, V, gamma, m)/dt (phi dropped).
 pub fn to_normalised<S: DualNum<f64> + Copy>(d: &[S; 5]) -> [S; 4] {
-    let (ls, vs, ts, ms) = (scales::LENGTH, scales::velocity(), scales::time(), scales::MASS);
-    [d[0] * (ts / ls), d[2] * (ts / vs), d[3] * ts, d[4] * (ts / ms)]
+    let (ls, vs, ts, ms) = (
+        scales::LENGTH,
+        scales::velocity(),
+        scales::time(),
+        scales::MASS,
+    );
+    [
+        d[0] * (ts / ls),
+        d[2] * (ts / vs),
+        d[3] * ts,
+        d[4] * (ts / ms),
+    ]
 }
 
 /// Slow-state rates in normalised units, d(r, V, gamma, m)/dt, for angle of attack `alpha`,
@@ -70,7 +80,11 @@ pub fn optimal_alpha(ph: &Phase, y: &[f64; 8]) -> (f64, f64) {
         let h = hamiltonian(ph, &ys, Dual2_64::from_re(alpha).derivative());
         let (h1, hh) = (h.v1, h.v2);
         h2 = hh;
-        let mut step = if hh > 0.0 { -h1 / hh } else { -0.05 * h1.signum() };
+        let mut step = if hh > 0.0 {
+            -h1 / hh
+        } else {
+            -0.05 * h1.signum()
+        };
         step = step.clamp(-0.2, 0.2);
         alpha += step;
         if step.abs() < 1e-14 * (1.0 + alpha.abs()) {
@@ -101,13 +115,19 @@ pub fn rates<T: DualNum<f64> + Copy>(ph: &Phase, y: &[T; 8]) -> [T; 8] {
 pub fn rates_at_control<T: DualNum<f64> + Copy>(ph: &Phase, y: &[T; 8], alpha: T) -> [T; 8] {
     let yg: [DualVec<T, f64, Const<4>>; 8] = std::array::from_fn(|i| {
         let v = num_dual::DualSVec::<T, f64, 4>::from_re(y[i]);
-        if i < 4 { v.derivative(i) } else { v }
+        if i < 4 {
+            v.derivative(i)
+        } else {
+            v
+        }
     });
     let z = [yg[0], yg[1], yg[2], yg[3]];
     let (f, _) = normalised_rates(ph, &z, DualVec::from_re(alpha));
     let h = yg[4] * f[0] + yg[5] * f[1] + yg[6] * f[2] + yg[7] * f[3];
     let grad = h.eps.unwrap_generic(Const::<4>, U1);
-    [f[0].re, f[1].re, f[2].re, f[3].re, -grad[0], -grad[1], -grad[2], -grad[3]]
+    [
+        f[0].re, f[1].re, f[2].re, f[3].re, -grad[0], -grad[1], -grad[2], -grad[3],
+    ]
 }
 
 /// H at the optimal control, differentiable in y.
@@ -136,12 +156,31 @@ pub fn controls(ph: &Phase, y: &[f64; 8]) -> Controls {
     let m_ref = scales::moment_ref(veh.moment_arm);
     // d g2 / d beta = -T l cos(beta) / (Iyy_n M_ref)
     let g2_beta = -force.thrust * veh.moment_arm * beta.cos() / (iyy_n * m_ref);
-    Controls { alpha, beta, lambda_q: -lf_beta / g2_beta, h_alpha_alpha: h_aa }
+    Controls {
+        alpha,
+        beta,
+        lambda_q: -lf_beta / g2_beta,
+        h_alpha_alpha: h_aa,
+    }
 }
 
-fn slow_beta_derivative(ph: &Phase, z: &[Dual<f64, f64>; 4], alpha: f64, beta: Dual<f64, f64>) -> [f64; 4] {
+fn slow_beta_derivative(
+    ph: &Phase,
+    z: &[Dual<f64, f64>; 4],
+    alpha: f64,
+    beta: Dual<f64, f64>,
+) -> [f64; 4] {
     let (ls, vs, ms) = (scales::LENGTH, scales::velocity(), scales::MASS);
-    let (d, _) = slow_rates(&ph.vehicle, ph.stage, z[0] * ls, z[1] * vs, z[2], z[3] * ms, Dual::from_re(alpha), beta);
+    let (d, _) = slow_rates(
+        &ph.vehicle,
+        ph.stage,
+        z[0] * ls,
+        z[1] * vs,
+        z[2],
+        z[3] * ms,
+        Dual::from_re(alpha),
+        beta,
+    );
     to_normalised(&d).map(|x| x.eps)
 }
 

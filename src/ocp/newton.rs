@@ -13,7 +13,10 @@ pub struct NewtonSettings {
 
 impl Default for NewtonSettings {
     fn default() -> Self {
-        NewtonSettings { tol: 1e-11, max_iter: 40 }
+        NewtonSettings {
+            tol: 1e-11,
+            max_iter: 40,
+        }
     }
 }
 
@@ -38,16 +41,36 @@ pub fn solve(sys: &Shooting, x0: DVector<f64>, settings: &NewtonSettings) -> New
         let norm = f.norm();
         history.push(norm);
         if !norm.is_finite() {
-            return NewtonOutcome { x, jacobian: None, history, converged: false, why: "non-finite residual".into() };
+            return NewtonOutcome {
+                x,
+                jacobian: None,
+                history,
+                converged: false,
+                why: "non-finite residual".into(),
+            };
         }
         if norm <= settings.tol {
-            return NewtonOutcome { x, jacobian: Some(j), history, converged: true, why: "converged".into() };
+            return NewtonOutcome {
+                x,
+                jacobian: Some(j),
+                history,
+                converged: true,
+                why: "converged".into(),
+            };
         }
         let dx = match j.clone().lu().solve(&(-&f)) {
             Some(dx) if dx.iter().all(|v| v.is_finite()) => dx,
             _ => match j.svd(true, true).solve(&(-&f), 1e-14) {
                 Ok(dx) => dx,
-                Err(e) => return NewtonOutcome { x, jacobian: None, history, converged: false, why: format!("singular Jacobian: {e}") },
+                Err(e) => {
+                    return NewtonOutcome {
+                        x,
+                        jacobian: None,
+                        history,
+                        converged: false,
+                        why: format!("singular Jacobian: {e}"),
+                    }
+                }
             },
         };
         let mut lambda = 1.0;
@@ -65,21 +88,48 @@ pub fn solve(sys: &Shooting, x0: DVector<f64>, settings: &NewtonSettings) -> New
         if !accepted {
             // At the floor of round-off a full step may not decrease |F| any more.
             if norm <= 100.0 * settings.tol {
-                return NewtonOutcome { x, jacobian: None, history, converged: true, why: "converged (round-off floor)".into() };
+                return NewtonOutcome {
+                    x,
+                    jacobian: None,
+                    history,
+                    converged: true,
+                    why: "converged (round-off floor)".into(),
+                };
             }
-            return NewtonOutcome { x, jacobian: None, history, converged: false, why: "line search failed".into() };
+            return NewtonOutcome {
+                x,
+                jacobian: None,
+                history,
+                converged: false,
+                why: "line search failed".into(),
+            };
         }
     }
     let f = sys.residual(&x).norm();
     history.push(f);
     let converged = f <= settings.tol;
-    NewtonOutcome { x, jacobian: None, history, converged, why: if converged { "converged".into() } else { "iteration limit".into() } }
+    NewtonOutcome {
+        x,
+        jacobian: None,
+        history,
+        converged,
+        why: if converged {
+            "converged".into()
+        } else {
+            "iteration limit".into()
+        },
+    }
 }
 
 /// Chord iterations for a warm re-solve: the Jacobian of a nearby solved problem, factored
 /// once, with only residual evaluations per iteration. Stops (unconverged) as soon as an
 /// iteration fails to halve |F|; the caller then falls back to Newton.
-pub fn chord(sys: &Shooting, x0: DVector<f64>, lu: &nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>, settings: &NewtonSettings) -> NewtonOutcome {
+pub fn chord(
+    sys: &Shooting,
+    x0: DVector<f64>,
+    lu: &nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>,
+    settings: &NewtonSettings,
+) -> NewtonOutcome {
     let mut x = x0;
     let mut history = Vec::new();
     let mut f = sys.residual(&x);
@@ -90,7 +140,13 @@ pub fn chord(sys: &Shooting, x0: DVector<f64>, lu: &nalgebra::LU<f64, nalgebra::
             break;
         }
         if norm <= settings.tol {
-            return NewtonOutcome { x, jacobian: None, history, converged: true, why: "converged (chord)".into() };
+            return NewtonOutcome {
+                x,
+                jacobian: None,
+                history,
+                converged: true,
+                why: "converged (chord)".into(),
+            };
         }
         let Some(dx) = lu.solve(&(-&f)) else { break };
         let xn = &x + dx;
@@ -101,5 +157,11 @@ pub fn chord(sys: &Shooting, x0: DVector<f64>, lu: &nalgebra::LU<f64, nalgebra::
         x = xn;
         f = fnew;
     }
-    NewtonOutcome { x, jacobian: None, history, converged: false, why: "chord iterations stalled".into() }
+    NewtonOutcome {
+        x,
+        jacobian: None,
+        history,
+        converged: false,
+        why: "chord iterations stalled".into(),
+    }
 }

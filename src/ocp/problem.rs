@@ -27,12 +27,23 @@ impl Start {
     /// The paper's initial state at t0 (paper 2.1).
     pub fn paper() -> Self {
         let x = initial_state();
-        Start { r: x[0], v: x[2], gamma: x[3], m: x[4], stage: Stage::One }
+        Start {
+            r: x[0],
+            v: x[2],
+            gamma: x[3],
+            m: x[4],
+            stage: Stage::One,
+        }
     }
 
     /// Normalised slow state (r / Re, V / sqrt(Re g0), gamma, m / m_t).
     pub fn normalised(&self) -> [f64; 4] {
-        [self.r / scales::LENGTH, self.v / scales::velocity(), self.gamma, self.m / scales::MASS]
+        [
+            self.r / scales::LENGTH,
+            self.v / scales::velocity(),
+            self.gamma,
+            self.m / scales::MASS,
+        ]
     }
 }
 
@@ -95,11 +106,17 @@ impl Problem {
 
     /// Normalised target (1/a_f, e_f^2) as they enter psi_12 and psi_13.
     pub fn target_normalised(&self) -> (f64, f64) {
-        (scales::LENGTH / self.target_a, self.target_e * self.target_e)
+        (
+            scales::LENGTH / self.target_a,
+            self.target_e * self.target_e,
+        )
     }
 
     pub fn phase(&self, stage: Stage) -> Phase {
-        Phase { vehicle: self.vehicle, stage }
+        Phase {
+            vehicle: self.vehicle,
+            stage,
+        }
     }
 
     /// The target orbit's elements.

@@ -112,12 +112,32 @@ impl Reference {
     /// Re-solve a nearby problem warm-started from this solution.
     pub fn resolve(&self, problem: &Problem) -> Result<Self, StartError> {
         let t0 = std::time::Instant::now();
-        let (sys, x) = start::resolve(problem, &self.shooting, &self.x, self.jacobian_lu.as_ref(), &self.settings.newton)?;
+        let (sys, x) = start::resolve(
+            problem,
+            &self.shooting,
+            &self.x,
+            self.jacobian_lu.as_ref(),
+            &self.settings.newton,
+        )?;
         let hist = vec![sys.residual(&x).norm()];
-        Ok(Self::finish(sys, x, self.settings, hist, StartLog::default(), t0))
+        Ok(Self::finish(
+            sys,
+            x,
+            self.settings,
+            hist,
+            StartLog::default(),
+            t0,
+        ))
     }
 
-    fn finish(sys: Shooting, x: DVector<f64>, settings: SolveSettings, hist: Vec<f64>, log: StartLog, t0: std::time::Instant) -> Self {
+    fn finish(
+        sys: Shooting,
+        x: DVector<f64>,
+        settings: SolveSettings,
+        hist: Vec<f64>,
+        log: StartLog,
+        t0: std::time::Instant,
+    ) -> Self {
         let residual_norm = sys.residual(&x).norm();
         let samples = sample(&sys, &x);
         Reference {
@@ -150,14 +170,32 @@ impl Reference {
     pub fn summary(&self) -> ReferenceSummary {
         let last = self.last();
         let el = OrbitElements::from_state(last.r, last.v, last.gamma);
-        let (imax, _) = self.samples.iter().enumerate().fold((0, -1.0), |acc, (i, s)| if s.beta.abs() > acc.1 { (i, s.beta.abs()) } else { acc });
+        let (imax, _) = self
+            .samples
+            .iter()
+            .enumerate()
+            .fold((0, -1.0), |acc, (i, s)| {
+                if s.beta.abs() > acc.1 {
+                    (i, s.beta.abs())
+                } else {
+                    acc
+                }
+            });
         let c = self.shooting.cols;
         let is = self.stage2_index();
         let (t_stage, h_jump, st) = match is {
-            Some(i) => (self.samples[i].t, (self.samples[i - 1].hamiltonian - self.samples[i].hamiltonian).abs(), Some(self.samples[i - 1])),
+            Some(i) => (
+                self.samples[i].t,
+                (self.samples[i - 1].hamiltonian - self.samples[i].hamiltonian).abs(),
+                Some(self.samples[i - 1]),
+            ),
             None => (f64::NAN, 0.0, None),
         };
-        let lc_min = self.samples.iter().map(|s| s.h_theta_theta).fold(f64::INFINITY, f64::min);
+        let lc_min = self
+            .samples
+            .iter()
+            .map(|s| s.h_theta_theta)
+            .fold(f64::INFINITY, f64::min);
         ReferenceSummary {
             t_f_s: last.t,
             m_f_kg: last.m,
@@ -174,7 +212,11 @@ impl Reference {
             newton_iterations: self.newton_history.len(),
             h_jump_at_staging: h_jump,
             h_final: last.hamiltonian.abs(),
-            h_max_abs: self.samples.iter().map(|s| s.hamiltonian.abs()).fold(0.0, f64::max),
+            h_max_abs: self
+                .samples
+                .iter()
+                .map(|s| s.hamiltonian.abs())
+                .fold(0.0, f64::max),
             legendre_clebsch_min: lc_min,
             legendre_clebsch_max_violation: (-lc_min).max(0.0),
             lambda_r0: self.x[0],
@@ -198,7 +240,10 @@ impl Reference {
         let col = |f: &dyn Fn(&Sample) -> f64| s.iter().map(f).collect::<Vec<f64>>();
         let mut t = Table::default();
         t.push_f64("t_s", col(&|x| x.t));
-        t.push("stage", Column::I64(s.iter().map(|x| x.stage.number() as i64).collect()));
+        t.push(
+            "stage",
+            Column::I64(s.iter().map(|x| x.stage.number() as i64).collect()),
+        );
         t.push_f64("r_m", col(&|x| x.r));
         t.push_f64("h_km", col(&|x| (x.r - RE) / 1e3));
         t.push_f64("phi_rad", col(&|x| x.phi));
@@ -222,10 +267,22 @@ impl Reference {
         t.push_f64("e", col(&|x| x.e));
         t.meta("ascentmc_version", env!("CARGO_PKG_VERSION"));
         t.meta("units", "SI; angles in degrees where the column says _deg; costates normalised (Re, sqrt(Re g0), m_t, sqrt(Re/g0))");
-        t.meta("solver_settings", serde_json::to_string(&self.settings).unwrap_or_default());
-        t.meta("problem", serde_json::to_string(&self.problem).unwrap_or_default());
+        t.meta(
+            "solver_settings",
+            serde_json::to_string(&self.settings).unwrap_or_default(),
+        );
+        t.meta(
+            "problem",
+            serde_json::to_string(&self.problem).unwrap_or_default(),
+        );
         t.meta("residual_norm", format!("{:e}", self.residual_norm));
-        t.meta("integrator", format!("RK4, fixed steps per shooting arc, {:?}", self.shooting.layout.steps));
+        t.meta(
+            "integrator",
+            format!(
+                "RK4, fixed steps per shooting arc, {:?}",
+                self.shooting.layout.steps
+            ),
+        );
         t
     }
 
@@ -263,7 +320,12 @@ impl Reference {
                 };
                 let herm = |f: &dyn Fn(&Sample) -> f64| {
                     let (m0, m1) = (slope(i, f), slope(i + 1, f));
-                    let (h00, h10, h01, h11) = (2.0 * u.powi(3) - 3.0 * u * u + 1.0, u.powi(3) - 2.0 * u * u + u, -2.0 * u.powi(3) + 3.0 * u * u, u.powi(3) - u * u);
+                    let (h00, h10, h01, h11) = (
+                        2.0 * u.powi(3) - 3.0 * u * u + 1.0,
+                        u.powi(3) - 2.0 * u * u + u,
+                        -2.0 * u.powi(3) + 3.0 * u * u,
+                        u.powi(3) - u * u,
+                    );
                     h00 * f(p0) + h10 * h * m0 + h01 * f(p1) + h11 * h * m1
                 };
                 (herm(&|p| p.theta), herm(&|p| p.beta))
@@ -272,17 +334,34 @@ impl Reference {
                 let (th, be) = ctrl(t);
                 reduced_rhs(&veh, stage, x, th, be)
             };
-            x = crate::integrate::dopri5(&mut f, s[a].t, s[b].t, &x, 1e-11, &[1e-6, 1e-12, 1e-9, 1e-12, 1e-6]);
+            x = crate::integrate::dopri5(
+                &mut f,
+                s[a].t,
+                s[b].t,
+                &x,
+                1e-11,
+                &[1e-6, 1e-12, 1e-9, 1e-12, 1e-6],
+            );
         }
         let l = self.last();
-        [(x[0] - l.r).abs(), (x[2] - l.v).abs(), (x[3] - l.gamma).abs(), (x[4] - l.m).abs()]
+        [
+            (x[0] - l.r).abs(),
+            (x[2] - l.v).abs(),
+            (x[3] - l.gamma).abs(),
+            (x[4] - l.m).abs(),
+        ]
     }
 }
 
 /// Sample a converged shooting solution at every integration step of every arc (both sides
 /// of staging), integrating phi alongside.
 pub fn sample(sys: &Shooting, x: &DVector<f64>) -> Vec<Sample> {
-    let (ls, vs, ts, ms) = (scales::LENGTH, scales::velocity(), scales::time(), scales::MASS);
+    let (ls, vs, ts, ms) = (
+        scales::LENGTH,
+        scales::velocity(),
+        scales::time(),
+        scales::MASS,
+    );
     let mut out = Vec::new();
     let mut t = 0.0;
     let mut phi = 0.0;
@@ -299,11 +378,18 @@ pub fn sample(sys: &Shooting, x: &DVector<f64>) -> Vec<Sample> {
             let el = OrbitElements::from_state(r, v, y[2]);
             // Directional derivative along the flow: y + eps y'.
             let yd0 = rates(&ph, y);
-            let yd: [num_dual::Dual64; 8] = std::array::from_fn(|i| num_dual::Dual64::new(y[i], yd0[i]));
+            let yd: [num_dual::Dual64; 8] =
+                std::array::from_fn(|i| num_dual::Dual64::new(y[i], yd0[i]));
             let ad = super::hamiltonian::alpha_of(&ph, &yd);
             let zd = [yd[0], yd[1], yd[2], yd[3]];
             let (_, bd) = super::hamiltonian::normalised_rates(&ph, &zd, ad);
-            let rates_si = [yd0[0] * ls / ts, yd0[1] * vs / ts, yd0[2] / ts, (yd0[2] + ad.eps) / ts, bd.eps / ts];
+            let rates_si = [
+                yd0[0] * ls / ts,
+                yd0[1] * vs / ts,
+                yd0[2] / ts,
+                (yd0[2] + ad.eps) / ts,
+                bd.eps / ts,
+            ];
             out.push(Sample {
                 rates: rates_si,
                 t: t * ts,
@@ -337,7 +423,9 @@ pub fn sample(sys: &Shooting, x: &DVector<f64>) -> Vec<Sample> {
             let y4 = std::array::from_fn(|i| y[i] + h * k3[i]);
             let k4 = f(&y4);
             phi += h / 6.0 * (phidot(&y) + 2.0 * phidot(&y2) + 2.0 * phidot(&y3) + phidot(&y4));
-            y = std::array::from_fn(|i| y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
+            y = std::array::from_fn(|i| {
+                y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            });
             if k + 1 < steps {
                 record(&y, t + dur * (k + 1) as f64 * h, phi, &mut out);
             }

@@ -83,7 +83,12 @@ impl Columns {
 }
 
 /// Integrate y' = duration * rates(y) over s in [0, 1] with `steps` RK4 steps.
-pub fn integrate_arc<T: DualNum<f64> + Copy>(ph: &Phase, y0: [T; 8], duration: T, steps: usize) -> [T; 8] {
+pub fn integrate_arc<T: DualNum<f64> + Copy>(
+    ph: &Phase,
+    y0: [T; 8],
+    duration: T,
+    steps: usize,
+) -> [T; 8] {
     let h = 1.0 / steps as f64;
     let mut y = y0;
     let f = |y: &[T; 8]| {
@@ -117,9 +122,19 @@ struct ArcSpec {
 impl Shooting {
     pub fn new(problem: Problem, layout: Layout) -> Self {
         let staging = problem.has_staging();
-        assert!(staging == (layout.n1 > 0), "stage-1 arcs exist exactly when the start is in stage 1");
-        let cols = Columns { arcs: layout.arcs(), staging };
-        Shooting { problem, layout, cols }
+        assert!(
+            staging == (layout.n1 > 0),
+            "stage-1 arcs exist exactly when the start is in stage 1"
+        );
+        let cols = Columns {
+            arcs: layout.arcs(),
+            staging,
+        };
+        Shooting {
+            problem,
+            layout,
+            cols,
+        }
     }
 
     /// Number of unknowns (= number of residuals).
@@ -149,7 +164,13 @@ impl Shooting {
                 } else {
                     (Stage::Two, (tf - t1) / n2 as f64, 1.0 / n2 as f64)
                 };
-                ArcSpec { phase: p.phase(stage), y0, duration, steps: self.layout.steps[k], dur_dtf }
+                ArcSpec {
+                    phase: p.phase(stage),
+                    y0,
+                    duration,
+                    steps: self.layout.steps[k],
+                    dur_dtf,
+                }
             })
             .collect()
     }
@@ -164,7 +185,10 @@ impl Shooting {
 
     /// Starts of every arc (f64), with each arc's phase and duration.
     pub fn arc_starts(&self, x: &DVector<f64>) -> Vec<([f64; 8], Phase, f64, usize)> {
-        self.arc_specs(x).into_iter().map(|a| (a.y0, a.phase, a.duration, a.steps)).collect()
+        self.arc_specs(x)
+            .into_iter()
+            .map(|a| (a.y0, a.phase, a.duration, a.steps))
+            .collect()
     }
 
     /// The residual vector F(X).
@@ -179,7 +203,8 @@ impl Shooting {
         let duals: Vec<([f64; 8], [[f64; 9]; 8])> = specs
             .par_iter()
             .map(|a| {
-                let y0: [ArcDual; 8] = std::array::from_fn(|i| ArcDual::from_re(a.y0[i]).derivative(i));
+                let y0: [ArcDual; 8] =
+                    std::array::from_fn(|i| ArcDual::from_re(a.y0[i]).derivative(i));
                 let dur = ArcDual::from_re(a.duration).derivative(8);
                 let e = integrate_arc(&a.phase, y0, dur, a.steps);
                 let re = e.map(|v| v.re);
@@ -303,8 +328,15 @@ pub fn h_and_grad(ph: &Phase, y: &[f64; 8]) -> (f64, [f64; 8]) {
 /// Terminal point conditions psi_12 = 2/r - V^2 - 1/a_f and
 /// psi_13 = cos^2(gamma)(V^4 r^2 - 2 V^2 r) + 1 - e_f^2 (paper 3.2, normalised units) and the transversality conditions (eq. 3.6d)
 /// lambda(t_f) = d(-m)/dz + nu_12 dpsi_12/dz + nu_13 dpsi_13/dz, gradients by AD.
-pub fn terminal_residual<T: DualNum<f64> + Copy>(y: &[T; 8], nu12: T, nu13: T, inv_a: f64, e2: f64) -> [T; 6] {
-    let zs: [DualVec<T, f64, nalgebra::Const<3>>; 3] = std::array::from_fn(|i| num_dual::DualSVec::<T, f64, 3>::from_re(y[i]).derivative(i));
+pub fn terminal_residual<T: DualNum<f64> + Copy>(
+    y: &[T; 8],
+    nu12: T,
+    nu13: T,
+    inv_a: f64,
+    e2: f64,
+) -> [T; 6] {
+    let zs: [DualVec<T, f64, nalgebra::Const<3>>; 3] =
+        std::array::from_fn(|i| num_dual::DualSVec::<T, f64, 3>::from_re(y[i]).derivative(i));
     let (psi12, psi13) = psi(&zs, inv_a, e2);
     let g12 = psi12.eps.unwrap_generic(nalgebra::Const::<3>, U1);
     let g13 = psi13.eps.unwrap_generic(nalgebra::Const::<3>, U1);

@@ -56,8 +56,14 @@ pub fn system(p: &Problem, tf: f64, n1: usize, n2: usize, dt: f64) -> Shooting {
 pub enum StartError {
     #[error("flown first guess: no steering of the stage-1 alpha grid reached the target orbit")]
     Guess,
-    #[error("multiple shooting at {stage}: did not converge ({why}); residual history {history:?}")]
-    Shooting { stage: String, why: String, history: Vec<f64> },
+    #[error(
+        "multiple shooting at {stage}: did not converge ({why}); residual history {history:?}"
+    )]
+    Shooting {
+        stage: String,
+        why: String,
+        history: Vec<f64>,
+    },
 }
 
 /// Settings of a solve.
@@ -75,20 +81,39 @@ pub struct SolveSettings {
 
 impl Default for SolveSettings {
     fn default() -> Self {
-        SolveSettings { n1: 4, n2: 8, dt: 0.5, newton: NewtonSettings::default() }
+        SolveSettings {
+            n1: 4,
+            n2: 8,
+            dt: 0.5,
+            newton: NewtonSettings::default(),
+        }
     }
 }
 
 /// Solve `p` from nothing: flown guess, multiple shooting, and (only if that fails)
 /// continuation in the aerodynamic scale.
-pub fn solve_from_scratch(p: &Problem, s: &SolveSettings) -> Result<(Shooting, DVector<f64>, StartLog), StartError> {
+pub fn solve_from_scratch(
+    p: &Problem,
+    s: &SolveSettings,
+) -> Result<(Shooting, DVector<f64>, StartLog), StartError> {
     let (sys, x, log, _) = solve_from_scratch_with_jacobian(p, s)?;
     Ok((sys, x, log))
 }
 
 /// `solve_from_scratch`, also returning the Jacobian at the solution when Newton computed it.
 #[allow(clippy::type_complexity)]
-pub fn solve_from_scratch_with_jacobian(p: &Problem, s: &SolveSettings) -> Result<(Shooting, DVector<f64>, StartLog, Option<nalgebra::DMatrix<f64>>), StartError> {
+pub fn solve_from_scratch_with_jacobian(
+    p: &Problem,
+    s: &SolveSettings,
+) -> Result<
+    (
+        Shooting,
+        DVector<f64>,
+        StartLog,
+        Option<nalgebra::DMatrix<f64>>,
+    ),
+    StartError,
+> {
     let mut log = StartLog::default();
     let (sys, x0, fl) = from_flight(p, s.n1, s.n2, s.dt).ok_or(StartError::Guess)?;
     log.guess_law = Some(fl.law);
@@ -105,7 +130,11 @@ pub fn solve_from_scratch_with_jacobian(p: &Problem, s: &SolveSettings) -> Resul
     let (sys0, x0, _) = from_flight(&pv, s.n1, s.n2, s.dt).ok_or(StartError::Guess)?;
     let out = newton::solve(&sys0, x0, &s.newton);
     if !out.converged {
-        return Err(StartError::Shooting { stage: "vacuum problem (k = 0) of the continuation".into(), why: out.why, history: out.history });
+        return Err(StartError::Shooting {
+            stage: "vacuum problem (k = 0) of the continuation".into(),
+            why: out.why,
+            history: out.history,
+        });
     }
     log.continuation_steps.push((0.0, out.history.len()));
     let mut x = out.x;
@@ -114,7 +143,14 @@ pub fn solve_from_scratch_with_jacobian(p: &Problem, s: &SolveSettings) -> Resul
     while k < 1.0 {
         let kn = (k + step).min(1.0);
         let sys = Shooting::new(p.with_aero_scale(kn), layout.clone());
-        let out = newton::solve(&sys, x.clone(), &NewtonSettings { max_iter: 15, ..s.newton });
+        let out = newton::solve(
+            &sys,
+            x.clone(),
+            &NewtonSettings {
+                max_iter: 15,
+                ..s.newton
+            },
+        );
         if out.converged {
             log.continuation_steps.push((kn, out.history.len()));
             x = out.x;
@@ -135,7 +171,10 @@ pub fn solve_from_scratch_with_jacobian(p: &Problem, s: &SolveSettings) -> Resul
     if final_mass(&sys, &x) < log.guess_m_f_kg {
         return Err(StartError::Shooting {
             stage: "continuation end".into(),
-            why: format!("converged to an extremal with less final mass than the flown guess ({:.0} kg)", log.guess_m_f_kg),
+            why: format!(
+                "converged to an extremal with less final mass than the flown guess ({:.0} kg)",
+                log.guess_m_f_kg
+            ),
             history: vec![],
         });
     }
@@ -144,7 +183,10 @@ pub fn solve_from_scratch_with_jacobian(p: &Problem, s: &SolveSettings) -> Resul
 
 /// Final mass \[kg\] of a shooting solution.
 pub fn final_mass(sys: &Shooting, x: &DVector<f64>) -> f64 {
-    sys.arc_ends(x).last().map(|y| y[3] * scales::MASS).unwrap_or(f64::NAN)
+    sys.arc_ends(x)
+        .last()
+        .map(|y| y[3] * scales::MASS)
+        .unwrap_or(f64::NAN)
 }
 
 /// Re-solve a nearby problem warm-started from a solution `(sys, x)` of another one: the
@@ -161,7 +203,11 @@ pub fn resolve(
     let layout = if p.has_staging() == sys.problem.has_staging() {
         sys.layout.clone()
     } else {
-        return Err(StartError::Shooting { stage: "warm start".into(), why: "the start changed stage; solve from scratch".into(), history: vec![] });
+        return Err(StartError::Shooting {
+            stage: "warm start".into(),
+            why: "the start changed stage; solve from scratch".into(),
+            history: vec![],
+        });
     };
     let target = Shooting::new(*p, layout.clone());
     if let Some(lu) = lu {
@@ -189,7 +235,11 @@ pub fn resolve(
         } else {
             step *= 0.5;
             if step < 1e-3 {
-                return Err(StartError::Shooting { stage: format!("warm re-solve (homotopy at {s:.4})"), why: out.why, history: out.history });
+                return Err(StartError::Shooting {
+                    stage: format!("warm re-solve (homotopy at {s:.4})"),
+                    why: out.why,
+                    history: out.history,
+                });
             }
         }
     }
@@ -221,7 +271,12 @@ fn blend(a: &Problem, b: &Problem, s: f64) -> Problem {
 pub const GUESS_DT: f64 = 0.5;
 
 /// Seed a multiple-shooting system from the best flown guess (src/ocp/guess.rs).
-pub fn from_flight(p: &Problem, n1: usize, n2: usize, dt: f64) -> Option<(Shooting, DVector<f64>, super::guess::Flight)> {
+pub fn from_flight(
+    p: &Problem,
+    n1: usize,
+    n2: usize,
+    dt: f64,
+) -> Option<(Shooting, DVector<f64>, super::guess::Flight)> {
     use super::guess;
     // The guess is flown at a fixed fine step, whatever the solve's step.
     let fl = guess::best_flight(p, GUESS_DT)?;
@@ -243,7 +298,14 @@ pub fn from_flight(p: &Problem, n1: usize, n2: usize, dt: f64) -> Option<(Shooti
         };
         let lo = if after { fl.i_stage2 } else { 0 };
         let hi = if after { fl.t.len() } else { fl.i_stage2 };
-        let i = (lo..hi).min_by(|&a, &b| (fl.t[a] - t).abs().partial_cmp(&(fl.t[b] - t).abs()).unwrap()).unwrap();
+        let i = (lo..hi)
+            .min_by(|&a, &b| {
+                (fl.t[a] - t)
+                    .abs()
+                    .partial_cmp(&(fl.t[b] - t).abs())
+                    .unwrap()
+            })
+            .unwrap();
         let (z, l) = (fl.z[i], co.lambda[i]);
         for q in 0..4 {
             x[sys.cols.node(k) + q] = z[q];

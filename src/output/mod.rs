@@ -7,8 +7,8 @@ use arrow::record_batch::RecordBatch;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use parquet::arrow::ArrowWriter;
 use parquet::basic::{Compression, ZstdLevel};
-use parquet::file::properties::WriterProperties;
 use parquet::file::metadata::KeyValue;
+use parquet::file::properties::WriterProperties;
 use std::path::Path;
 use std::sync::Arc;
 
@@ -52,11 +52,18 @@ pub struct Table {
 #[derive(Debug, thiserror::Error)]
 pub enum OutputError {
     #[error("{path}: {source}")]
-    Io { path: String, source: std::io::Error },
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
     #[error("{path}: parquet: {msg}")]
     Parquet { path: String, msg: String },
     #[error("table: column '{name}' has {len} rows, expected {expected}")]
-    Ragged { name: String, len: usize, expected: usize },
+    Ragged {
+        name: String,
+        len: usize,
+        expected: usize,
+    },
 }
 
 impl Table {
@@ -76,7 +83,10 @@ impl Table {
         self.get(name).and_then(|c| c.as_f64())
     }
     pub fn meta_value(&self, k: &str) -> Option<&str> {
-        self.metadata.iter().find(|(n, _)| n == k).map(|(_, v)| v.as_str())
+        self.metadata
+            .iter()
+            .find(|(n, _)| n == k)
+            .map(|(_, v)| v.as_str())
     }
     pub fn rows(&self) -> usize {
         self.columns.first().map(|(_, c)| c.len()).unwrap_or(0)
@@ -88,7 +98,11 @@ impl Table {
         let mut arrays: Vec<ArrayRef> = Vec::new();
         for (name, col) in &self.columns {
             if col.len() != n {
-                return Err(OutputError::Ragged { name: name.clone(), len: col.len(), expected: n });
+                return Err(OutputError::Ragged {
+                    name: name.clone(),
+                    len: col.len(),
+                    expected: n,
+                });
             }
             match col {
                 Column::F64(v) => {
@@ -105,40 +119,69 @@ impl Table {
                 }
             }
         }
-        RecordBatch::try_new(Arc::new(Schema::new(fields)), arrays)
-            .map_err(|e| OutputError::Parquet { path: String::new(), msg: e.to_string() })
+        RecordBatch::try_new(Arc::new(Schema::new(fields)), arrays).map_err(|e| {
+            OutputError::Parquet {
+                path: String::new(),
+                msg: e.to_string(),
+            }
+        })
     }
 
     /// Write to `path` (zstd), via a temporary file renamed into place when complete.
     pub fn write_parquet(&self, path: &Path) -> Result<(), OutputError> {
         let p = path.display().to_string();
-        let pq = |e: &dyn std::fmt::Display| OutputError::Parquet { path: p.clone(), msg: e.to_string() };
+        let pq = |e: &dyn std::fmt::Display| OutputError::Parquet {
+            path: p.clone(),
+            msg: e.to_string(),
+        };
         let batch = self.record_batch().map_err(|e| pq(&e))?;
         let tmp = path.with_extension("parquet.tmp");
-        let file = std::fs::File::create(&tmp).map_err(|e| OutputError::Io { path: tmp.display().to_string(), source: e })?;
-        let kv = self.metadata.iter().map(|(k, v)| KeyValue::new(k.clone(), v.clone())).collect();
+        let file = std::fs::File::create(&tmp).map_err(|e| OutputError::Io {
+            path: tmp.display().to_string(),
+            source: e,
+        })?;
+        let kv = self
+            .metadata
+            .iter()
+            .map(|(k, v)| KeyValue::new(k.clone(), v.clone()))
+            .collect();
         let props = WriterProperties::builder()
-            .set_compression(Compression::ZSTD(ZstdLevel::try_new(3).map_err(|e| pq(&e))?))
+            .set_compression(Compression::ZSTD(
+                ZstdLevel::try_new(3).map_err(|e| pq(&e))?,
+            ))
             .set_key_value_metadata(Some(kv))
             .build();
         let mut w = ArrowWriter::try_new(file, batch.schema(), Some(props)).map_err(|e| pq(&e))?;
         w.write(&batch).map_err(|e| pq(&e))?;
         w.close().map_err(|e| pq(&e))?;
-        std::fs::rename(&tmp, path).map_err(|e| OutputError::Io { path: p.clone(), source: e })?;
+        std::fs::rename(&tmp, path).map_err(|e| OutputError::Io {
+            path: p.clone(),
+            source: e,
+        })?;
         Ok(())
     }
 
     /// Read a table written by `write_parquet` (or any flat table of f64/i64/utf8 columns).
     pub fn read_parquet(path: &Path) -> Result<Table, OutputError> {
         let p = path.display().to_string();
-        let pq = |e: &dyn std::fmt::Display| OutputError::Parquet { path: p.clone(), msg: e.to_string() };
-        let file = std::fs::File::open(path).map_err(|e| OutputError::Io { path: p.clone(), source: e })?;
+        let pq = |e: &dyn std::fmt::Display| OutputError::Parquet {
+            path: p.clone(),
+            msg: e.to_string(),
+        };
+        let file = std::fs::File::open(path).map_err(|e| OutputError::Io {
+            path: p.clone(),
+            source: e,
+        })?;
         let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| pq(&e))?;
         let metadata = builder
             .metadata()
             .file_metadata()
             .key_value_metadata()
-            .map(|kv| kv.iter().map(|k| (k.key.clone(), k.value.clone().unwrap_or_default())).collect())
+            .map(|kv| {
+                kv.iter()
+                    .map(|k| (k.key.clone(), k.value.clone().unwrap_or_default()))
+                    .collect()
+            })
             .unwrap_or_default();
         let schema = builder.schema().clone();
         let reader = builder.build().map_err(|e| pq(&e))?;
@@ -160,15 +203,24 @@ impl Table {
                 let a = batch.column(i);
                 match col {
                     Column::F64(v) => {
-                        let a = a.as_any().downcast_ref::<Float64Array>().ok_or_else(|| pq(&"column is not f64"))?;
+                        let a = a
+                            .as_any()
+                            .downcast_ref::<Float64Array>()
+                            .ok_or_else(|| pq(&"column is not f64"))?;
                         v.extend(a.values().iter());
                     }
                     Column::I64(v) => {
-                        let a = a.as_any().downcast_ref::<Int64Array>().ok_or_else(|| pq(&"column is not i64"))?;
+                        let a = a
+                            .as_any()
+                            .downcast_ref::<Int64Array>()
+                            .ok_or_else(|| pq(&"column is not i64"))?;
                         v.extend(a.values().iter());
                     }
                     Column::Str(v) => {
-                        let a = a.as_any().downcast_ref::<StringArray>().ok_or_else(|| pq(&"column is not utf8"))?;
+                        let a = a
+                            .as_any()
+                            .downcast_ref::<StringArray>()
+                            .ok_or_else(|| pq(&"column is not utf8"))?;
                         v.extend((0..a.len()).map(|j| a.value(j).to_string()));
                     }
                 }
@@ -179,12 +231,19 @@ impl Table {
 }
 
 /// The time history of one closed-loop run as a table (`ascentmc simulate --history`).
-pub fn history_table(h: &[crate::sim::HistoryRow], p: &crate::sim::RunParams, s: &crate::sim::SimSettings) -> Table {
+pub fn history_table(
+    h: &[crate::sim::HistoryRow],
+    p: &crate::sim::RunParams,
+    s: &crate::sim::SimSettings,
+) -> Table {
     use crate::model::constants::RE;
     let col = |f: &dyn Fn(&crate::sim::HistoryRow) -> f64| h.iter().map(f).collect::<Vec<f64>>();
     let mut t = Table::default();
     t.push_f64("t_s", col(&|r| r.t));
-    t.push("stage", Column::I64(h.iter().map(|r| r.stage as i64).collect()));
+    t.push(
+        "stage",
+        Column::I64(h.iter().map(|r| r.stage as i64).collect()),
+    );
     t.push_f64("r_m", col(&|r| r.x[0]));
     t.push_f64("h_km", col(&|r| (r.x[0] - RE) / 1e3));
     t.push_f64("phi_rad", col(&|r| r.x[1]));
@@ -203,7 +262,10 @@ pub fn history_table(h: &[crate::sim::HistoryRow], p: &crate::sim::RunParams, s:
     t.meta("run_params", serde_json::to_string(p).unwrap_or_default());
     t.meta("sim_settings", serde_json::to_string(s).unwrap_or_default());
     t.meta("integrator", crate::sim::step::describe(s));
-    t.meta("gimbal_limit_deg", crate::sim::gimbal_limit_text(s.gimbal_limit));
+    t.meta(
+        "gimbal_limit_deg",
+        crate::sim::gimbal_limit_text(s.gimbal_limit),
+    );
     t.meta("ascentmc_version", env!("CARGO_PKG_VERSION"));
     t
 }
@@ -217,7 +279,10 @@ mod tests {
         let mut t = Table::default();
         t.push_f64("x", vec![0.1, 1.0 / 3.0, f64::MIN_POSITIVE, -2.5e300]);
         t.push("n", Column::I64(vec![1, -2, 3, 4]));
-        t.push("s", Column::Str(vec!["ok".into(), "crashed".into(), "".into(), "é".into()]));
+        t.push(
+            "s",
+            Column::Str(vec!["ok".into(), "crashed".into(), "".into(), "é".into()]),
+        );
         t.meta("spec", "name = \"x\"");
         let dir = std::env::temp_dir().join(format!("ascentmc-out-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
@@ -230,4 +295,3 @@ mod tests {
         std::fs::remove_dir_all(&dir).ok();
     }
 }
-

@@ -30,7 +30,10 @@ pub fn read_runs(dir: &Path) -> Result<Table, String> {
         }
         for ((name, col), (n2, c2)) in all.columns.iter_mut().zip(t.columns) {
             if *name != n2 {
-                return Err(format!("{}: column {n2} where {name} was expected", f.display()));
+                return Err(format!(
+                    "{}: column {n2} where {name} was expected",
+                    f.display()
+                ));
             }
             match (col, c2) {
                 (Column::F64(a), Column::F64(b)) => a.extend(b),
@@ -100,7 +103,10 @@ pub fn summarize_table(t: &Table) -> Result<CampaignSummary, String> {
     for (q, _) in QUANTITIES {
         quantities.push((q.to_string(), summarize(&pick(q)?)));
     }
-    let perigee_err: Vec<f64> = pick("perigee_km")?.iter().map(|p| p - PERIGEE_TARGET / 1e3).collect();
+    let perigee_err: Vec<f64> = pick("perigee_km")?
+        .iter()
+        .map(|p| p - PERIGEE_TARGET / 1e3)
+        .collect();
     let mut cors: Vec<(String, f64)> = PARAMETERS
         .iter()
         .filter_map(|(name, _, _)| {
@@ -110,7 +116,10 @@ pub fn summarize_table(t: &Table) -> Result<CampaignSummary, String> {
         })
         .collect();
     cors.sort_by(|a, b| b.1.abs().partial_cmp(&a.1.abs()).unwrap());
-    let sweep = t.f64("sweep_iyy_scale").and_then(|v| v.first().copied()).unwrap_or(1.0);
+    let sweep = t
+        .f64("sweep_iyy_scale")
+        .and_then(|v| v.first().copied())
+        .unwrap_or(1.0);
     Ok(CampaignSummary {
         count: n,
         ok: ok_idx.len(),
@@ -147,20 +156,32 @@ fn markdown(name: &str, s: &CampaignSummary, meta: &Table) -> String {
         100.0 * s.success_wilson_95.1
     );
     md += "Status counts: ";
-    md += &s.status_counts.iter().map(|(k, v)| format!("{k} {v}")).collect::<Vec<_>>().join(", ");
+    md += &s
+        .status_counts
+        .iter()
+        .map(|(k, v)| format!("{k} {v}"))
+        .collect::<Vec<_>>()
+        .join(", ");
     md += "\n\n| quantity (runs that reached orbit) | mean | sigma | min | max |";
     for p in PERCENTS {
         md += &format!(" p{p} |");
     }
     md += "\n|---|---|---|---|---|---|---|---|---|---|\n";
     for (q, v) in &s.quantities {
-        md += &format!("| {q} | {:.4} | {:.4} | {:.4} | {:.4} |", v.mean, v.sigma, v.min, v.max);
+        md += &format!(
+            "| {q} | {:.4} | {:.4} | {:.4} | {:.4} |",
+            v.mean, v.sigma, v.min, v.max
+        );
         for (_, x) in &v.percentiles {
             md += &format!(" {x:.4} |");
         }
         md += "\n";
     }
-    md += &format!("\nTarget orbit: perigee {:.3} km, apogee {:.3} km.\n\n", PERIGEE_TARGET / 1e3, APOGEE_TARGET / 1e3);
+    md += &format!(
+        "\nTarget orbit: perigee {:.3} km, apogee {:.3} km.\n\n",
+        PERIGEE_TARGET / 1e3,
+        APOGEE_TARGET / 1e3
+    );
     md += "Inputs most correlated with the perigee error (Spearman rank correlation):\n\n| input | rho |\n|---|---|\n";
     for (k, r) in s.perigee_correlations.iter().take(8) {
         md += &format!("| {k} | {r:+.3} |\n");
@@ -174,8 +195,15 @@ fn markdown(name: &str, s: &CampaignSummary, meta: &Table) -> String {
 pub fn report_folder(dir: &Path) -> Result<(CampaignSummary, Table), String> {
     let t = read_runs(dir)?;
     let s = summarize_table(&t)?;
-    let name = dir.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
-    std::fs::write(dir.join("summary.json"), serde_json::to_string_pretty(&s).map_err(|e| e.to_string())?).map_err(|e| e.to_string())?;
+    let name = dir
+        .file_name()
+        .map(|n| n.to_string_lossy().to_string())
+        .unwrap_or_default();
+    std::fs::write(
+        dir.join("summary.json"),
+        serde_json::to_string_pretty(&s).map_err(|e| e.to_string())?,
+    )
+    .map_err(|e| e.to_string())?;
     std::fs::write(dir.join("report.md"), markdown(&name, &s, &t)).map_err(|e| e.to_string())?;
     let status = match t.get("status") {
         Some(Column::Str(v)) => v.clone(),
@@ -183,21 +211,53 @@ pub fn report_folder(dir: &Path) -> Result<(CampaignSummary, Table), String> {
     };
     let okv = |c: &str| -> Vec<f64> {
         let v = t.f64(c).unwrap_or_default();
-        v.iter().zip(&status).filter(|(_, s)| *s == "ok").map(|(x, _)| *x).collect()
+        v.iter()
+            .zip(&status)
+            .filter(|(_, s)| *s == "ok")
+            .map(|(x, _)| *x)
+            .collect()
     };
     let (hp, ha) = (okv("perigee_km"), okv("apogee_km"));
     let pts: Vec<(f64, f64)> = hp.iter().zip(&ha).map(|(a, b)| (*a, *b)).collect();
-    scatter_with_ellipses(&dir.join("perigee_apogee.svg"), &format!("{name}: perigee vs apogee"), "perigee [km]", "apogee [km]", &pts)?;
+    scatter_with_ellipses(
+        &dir.join("perigee_apogee.svg"),
+        &format!("{name}: perigee vs apogee"),
+        "perigee [km]",
+        "apogee [km]",
+        &pts,
+    )?;
     for (q, label) in QUANTITIES {
-        histogram(&dir.join(format!("hist_{q}.svg")), &format!("{name}: {label}"), label, &okv(q), 40)?;
+        histogram(
+            &dir.join(format!("hist_{q}.svg")),
+            &format!("{name}: {label}"),
+            label,
+            &okv(q),
+            40,
+        )?;
     }
     let mut mf = okv("m_f_kg");
     mf.sort_by(|a, b| a.partial_cmp(b).unwrap());
     let n = mf.len().max(1) as f64;
-    let cdf: Vec<(f64, f64)> = mf.iter().enumerate().map(|(i, m)| (*m, (i + 1) as f64 / n)).collect();
-    line_plot(&dir.join("cdf_m_f.svg"), &format!("{name}: empirical CDF of m_f"), "m_f [kg]", "fraction of runs", &[Series::new("m_f", cdf)], None)?;
+    let cdf: Vec<(f64, f64)> = mf
+        .iter()
+        .enumerate()
+        .map(|(i, m)| (*m, (i + 1) as f64 / n))
+        .collect();
+    line_plot(
+        &dir.join("cdf_m_f.svg"),
+        &format!("{name}: empirical CDF of m_f"),
+        "m_f [kg]",
+        "fraction of runs",
+        &[Series::new("m_f", cdf)],
+        None,
+    )?;
     let top: Vec<(String, f64)> = s.perigee_correlations.iter().take(8).cloned().collect();
-    bars(&dir.join("perigee_correlations.svg"), &format!("{name}: inputs vs perigee error (Spearman rho)"), "rho", &top)?;
+    bars(
+        &dir.join("perigee_correlations.svg"),
+        &format!("{name}: inputs vs perigee error (Spearman rho)"),
+        "rho",
+        &top,
+    )?;
     Ok((s, t))
 }
 
@@ -214,15 +274,28 @@ pub fn write_report(dir: &Path) -> Result<(), String> {
         .filter(|p| p.join("runs").is_dir())
         .collect();
     if points.is_empty() {
-        return Err(format!("{}: neither runs/ nor sweep folders with runs/", dir.display()));
+        return Err(format!(
+            "{}: neither runs/ nor sweep folders with runs/",
+            dir.display()
+        ));
     }
     let mut rows = Vec::new();
     for p in &points {
         rows.push(report_folder(p)?);
     }
     // Sweep table ordered by Iyy scale.
-    rows.sort_by(|a, b| a.0.sweep_iyy_scale.partial_cmp(&b.0.sweep_iyy_scale).unwrap());
-    let q = |s: &CampaignSummary, name: &str| s.quantities.iter().find(|(n, _)| n == name).map(|(_, v)| v.clone()).unwrap();
+    rows.sort_by(|a, b| {
+        a.0.sweep_iyy_scale
+            .partial_cmp(&b.0.sweep_iyy_scale)
+            .unwrap()
+    });
+    let q = |s: &CampaignSummary, name: &str| {
+        s.quantities
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, v)| v.clone())
+            .unwrap()
+    };
     let mut md = String::from("# Epsilon sweep\n\nEach point flies the same dispersions with the true Iyy scaled and the inner gains rebuilt for it (eps ~ sqrt(Iyy), paper Table 7.4).\n\n");
     md += "| Iyy scale | eps / eps_b | runs | success % | m_f mean kg | perigee mean km | perigee sigma km | mean |alpha(ts)| deg | sigma alpha(ts) deg | p99.865 |alpha(ts)| deg |\n|---|---|---|---|---|---|---|---|---|---|\n";
     let mut alpha_pts = Vec::new();
@@ -232,9 +305,20 @@ pub fn write_report(dir: &Path) -> Result<(), String> {
             Some(Column::Str(v)) => v.clone(),
             _ => vec![],
         };
-        let a: Vec<f64> = t.f64("alpha_at_staging_deg").unwrap_or_default().iter().zip(&status).filter(|(_, st)| *st == "ok").map(|(x, _)| x.abs()).collect();
+        let a: Vec<f64> = t
+            .f64("alpha_at_staging_deg")
+            .unwrap_or_default()
+            .iter()
+            .zip(&status)
+            .filter(|(_, st)| *st == "ok")
+            .map(|(x, _)| x.abs())
+            .collect();
         let abs_alpha = summarize(&a);
-        let (m, hp, al) = (q(s, "m_f_kg"), q(s, "perigee_km"), q(s, "alpha_at_staging_deg"));
+        let (m, hp, al) = (
+            q(s, "m_f_kg"),
+            q(s, "perigee_km"),
+            q(s, "alpha_at_staging_deg"),
+        );
         md += &format!(
             "| {} | {:.3} | {} | {:.2} | {:.1} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} |\n",
             s.sweep_iyy_scale,
@@ -251,10 +335,29 @@ pub fn write_report(dir: &Path) -> Result<(), String> {
         alpha_pts.push((s.sweep_iyy_scale.sqrt().ln(), abs_alpha.mean));
         sweep_json.push(serde_json::json!({"iyy_scale": s.sweep_iyy_scale, "mean_abs_alpha_at_staging_deg": abs_alpha.mean, "summary": s}));
     }
-    let best = rows.iter().zip(&alpha_pts).min_by(|a, b| a.1 .1.partial_cmp(&b.1 .1).unwrap()).map(|(r, _)| r.0.sweep_iyy_scale).unwrap_or(f64::NAN);
+    let best = rows
+        .iter()
+        .zip(&alpha_pts)
+        .min_by(|a, b| a.1 .1.partial_cmp(&b.1 .1).unwrap())
+        .map(|(r, _)| r.0.sweep_iyy_scale)
+        .unwrap_or(f64::NAN);
     md += &format!("\nSmallest mean |alpha at staging| at Iyy scale {best} (paper Fig. 7.32: the smallest Iyy meets alpha = 0 best).\n");
     std::fs::write(dir.join("report.md"), md).map_err(|e| e.to_string())?;
-    std::fs::write(dir.join("summary.json"), serde_json::to_string_pretty(&serde_json::json!({"sweep": sweep_json, "best_alpha_at_staging_iyy_scale": best})).unwrap()).map_err(|e| e.to_string())?;
-    line_plot(&dir.join("alpha_at_staging_vs_epsilon.svg"), "Mean |alpha at staging| vs ln(eps / eps_b)", "ln(eps / eps_b) = ln(sqrt(Iyy scale))", "mean |alpha(ts)| [deg]", &[Series::new("mean |alpha(ts)|", alpha_pts)], None)?;
+    std::fs::write(
+        dir.join("summary.json"),
+        serde_json::to_string_pretty(
+            &serde_json::json!({"sweep": sweep_json, "best_alpha_at_staging_iyy_scale": best}),
+        )
+        .unwrap(),
+    )
+    .map_err(|e| e.to_string())?;
+    line_plot(
+        &dir.join("alpha_at_staging_vs_epsilon.svg"),
+        "Mean |alpha at staging| vs ln(eps / eps_b)",
+        "ln(eps / eps_b) = ln(sqrt(Iyy scale))",
+        "mean |alpha(ts)| [deg]",
+        &[Series::new("mean |alpha(ts)|", alpha_pts)],
+        None,
+    )?;
     Ok(())
 }

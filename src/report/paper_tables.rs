@@ -19,10 +19,24 @@ trait TerminalExt {
 
 impl TerminalExt for Terminal {
     fn of_run(r: &RunResult) -> Terminal {
-        Terminal { a_re: r.a / RE, e: r.e, perigee_km: r.perigee_alt / 1e3, apogee_km: r.apogee_alt / 1e3, m_f_kg: r.m_f, t_f_s: r.t_f }
+        Terminal {
+            a_re: r.a / RE,
+            e: r.e,
+            perigee_km: r.perigee_alt / 1e3,
+            apogee_km: r.apogee_alt / 1e3,
+            m_f_kg: r.m_f,
+            t_f_s: r.t_f,
+        }
     }
     fn minus(&self, o: &Terminal) -> Terminal {
-        Terminal { a_re: self.a_re - o.a_re, e: self.e - o.e, perigee_km: self.perigee_km - o.perigee_km, apogee_km: self.apogee_km - o.apogee_km, m_f_kg: self.m_f_kg - o.m_f_kg, t_f_s: self.t_f_s - o.t_f_s }
+        Terminal {
+            a_re: self.a_re - o.a_re,
+            e: self.e - o.e,
+            perigee_km: self.perigee_km - o.perigee_km,
+            apogee_km: self.apogee_km - o.apogee_km,
+            m_f_kg: self.m_f_kg - o.m_f_kg,
+            t_f_s: self.t_f_s - o.t_f_s,
+        }
     }
 }
 
@@ -73,22 +87,88 @@ pub fn cases() -> Vec<Case> {
     };
     let t = TABLES_7;
     vec![
-        Case { paper: t[0], params: base, gains_iyy_scale: 1.0, note: "" },
-        Case { paper: t[1], params: with(&|p| p.r0 = RE + 1.05 * h0), gains_iyy_scale: 1.0, note: "5% of the initial altitude above Re" },
-        Case { paper: t[2], params: with(&|p| p.v0 *= 1.05), gains_iyy_scale: 1.0, note: "" },
-        Case { paper: t[3], params: with(&|p| { p.gamma0 *= 1.05; p.theta0 = p.gamma0; }), gains_iyy_scale: 1.0, note: "theta0 = gamma0 (alpha0 = 0)" },
-        Case { paper: t[4], params: with(&|p| p.m0 *= 1.02), gains_iyy_scale: 1.0, note: "" },
-        Case { paper: t[5], params: RunParams { alpha_constraint: true, ..base }, gains_iyy_scale: 1.0, note: "" },
-        Case { paper: t[6], params: RunParams { alpha_constraint: true, iyy_scale: 0.1, ..base }, gains_iyy_scale: 0.1, note: "inner gains rebuilt for Iyy / 10" },
-        Case { paper: t[7], params: RunParams { alpha_constraint: true, ..base }, gains_iyy_scale: 1.0, note: "" },
-        Case { paper: t[8], params: RunParams { alpha_constraint: true, iyy_scale: 10.0, ..base }, gains_iyy_scale: 10.0, note: "inner gains rebuilt for Iyy x 10" },
+        Case {
+            paper: t[0],
+            params: base,
+            gains_iyy_scale: 1.0,
+            note: "",
+        },
+        Case {
+            paper: t[1],
+            params: with(&|p| p.r0 = RE + 1.05 * h0),
+            gains_iyy_scale: 1.0,
+            note: "5% of the initial altitude above Re",
+        },
+        Case {
+            paper: t[2],
+            params: with(&|p| p.v0 *= 1.05),
+            gains_iyy_scale: 1.0,
+            note: "",
+        },
+        Case {
+            paper: t[3],
+            params: with(&|p| {
+                p.gamma0 *= 1.05;
+                p.theta0 = p.gamma0;
+            }),
+            gains_iyy_scale: 1.0,
+            note: "theta0 = gamma0 (alpha0 = 0)",
+        },
+        Case {
+            paper: t[4],
+            params: with(&|p| p.m0 *= 1.02),
+            gains_iyy_scale: 1.0,
+            note: "",
+        },
+        Case {
+            paper: t[5],
+            params: RunParams {
+                alpha_constraint: true,
+                ..base
+            },
+            gains_iyy_scale: 1.0,
+            note: "",
+        },
+        Case {
+            paper: t[6],
+            params: RunParams {
+                alpha_constraint: true,
+                iyy_scale: 0.1,
+                ..base
+            },
+            gains_iyy_scale: 0.1,
+            note: "inner gains rebuilt for Iyy / 10",
+        },
+        Case {
+            paper: t[7],
+            params: RunParams {
+                alpha_constraint: true,
+                ..base
+            },
+            gains_iyy_scale: 1.0,
+            note: "",
+        },
+        Case {
+            paper: t[8],
+            params: RunParams {
+                alpha_constraint: true,
+                iyy_scale: 10.0,
+                ..base
+            },
+            gains_iyy_scale: 10.0,
+            note: "inner gains rebuilt for Iyy x 10",
+        },
     ]
 }
 
 /// Fly every case. The paper variant of the inner gains is the one its tables were flown with.
 pub fn run(settings: &SimSettings, variant: Variant) -> Result<PaperReport, GuidanceError> {
     let reference = Reference::solve(&Problem::default(), &SolveSettings::default())?;
-    let opts = |k: f64| ScheduleOptions { variant, iyy_scale: k, ..ScheduleOptions::default() };
+    let opts = |k: f64| ScheduleOptions {
+        variant,
+        iyy_scale: k,
+        ..ScheduleOptions::default()
+    };
     let mut builds: Vec<(f64, GainBuild)> = Vec::new();
     for k in [1.0, 0.1, 10.0] {
         builds.push((k, build(&reference, &opts(k))?));
@@ -98,8 +178,19 @@ pub fn run(settings: &SimSettings, variant: Variant) -> Result<PaperReport, Guid
     let mut rows = Vec::new();
     // Table 4.1: the reference itself.
     let s = reference.summary();
-    let el = OrbitElements::from_state(reference.last().r, reference.last().v, reference.last().gamma);
-    let ours41 = Terminal { a_re: el.a / RE, e: el.e, perigee_km: el.perigee_alt / 1e3, apogee_km: el.apogee_alt / 1e3, m_f_kg: s.m_f_kg, t_f_s: s.t_f_s };
+    let el = OrbitElements::from_state(
+        reference.last().r,
+        reference.last().v,
+        reference.last().gamma,
+    );
+    let ours41 = Terminal {
+        a_re: el.a / RE,
+        e: el.e,
+        perigee_km: el.perigee_alt / 1e3,
+        apogee_km: el.apogee_alt / 1e3,
+        m_f_kg: s.m_f_kg,
+        t_f_s: s.t_f_s,
+    };
     let p41 = TABLE_4_1.values;
     rows.push(Row {
         table: "4.1".into(),
@@ -116,7 +207,11 @@ pub fn run(settings: &SimSettings, variant: Variant) -> Result<PaperReport, Guid
     });
     let mut histories = Vec::new();
     for c in cases() {
-        let g = &builds.iter().find(|(k, _)| *k == c.gains_iyy_scale).unwrap().1;
+        let g = &builds
+            .iter()
+            .find(|(k, _)| *k == c.gains_iyy_scale)
+            .unwrap()
+            .1;
         let mut hist = Vec::new();
         let r = fly(&g.schedule, &nominal, &c.params, settings, Some(&mut hist));
         histories.push((format!("{} {}", c.paper.table, c.paper.case), hist));
@@ -138,7 +233,12 @@ pub fn run(settings: &SimSettings, variant: Variant) -> Result<PaperReport, Guid
             note: c.note.into(),
         });
     }
-    Ok(PaperReport { rows, reference, histories, settings: *settings })
+    Ok(PaperReport {
+        rows,
+        reference,
+        histories,
+        settings: *settings,
+    })
 }
 
 /// The comparison figures: feedback vs point mass for Table 7.1 (Figs. 7.1-7.13) and 7.3
@@ -146,40 +246,115 @@ pub fn run(settings: &SimSettings, variant: Variant) -> Result<PaperReport, Guid
 pub fn write_figures(dir: &Path, rep: &PaperReport) -> Result<Vec<String>, String> {
     let mut out = Vec::new();
     let refs = &rep.reference.samples;
-    let pm = |f: &dyn Fn(&crate::ocp::reference::Sample) -> f64| refs.iter().map(|s| (s.t, f(s))).collect::<Vec<_>>();
-    let fb = |h: &[HistoryRow], f: &dyn Fn(&HistoryRow) -> f64| h.iter().map(|r| (r.t, f(r))).collect::<Vec<_>>();
-    type Q<'a> = (&'a str, &'a str, Box<dyn Fn(&crate::ocp::reference::Sample) -> f64>, Box<dyn Fn(&HistoryRow) -> f64>);
+    let pm = |f: &dyn Fn(&crate::ocp::reference::Sample) -> f64| {
+        refs.iter().map(|s| (s.t, f(s))).collect::<Vec<_>>()
+    };
+    let fb = |h: &[HistoryRow], f: &dyn Fn(&HistoryRow) -> f64| {
+        h.iter().map(|r| (r.t, f(r))).collect::<Vec<_>>()
+    };
+    type Q<'a> = (
+        &'a str,
+        &'a str,
+        Box<dyn Fn(&crate::ocp::reference::Sample) -> f64>,
+        Box<dyn Fn(&HistoryRow) -> f64>,
+    );
     let quantities: Vec<Q> = vec![
-        ("altitude", "h [km]", Box::new(|s| (s.r - RE) / 1e3), Box::new(|r| (r.x[0] - RE) / 1e3)),
-        ("gamma", "gamma [deg]", Box::new(|s| s.gamma.to_degrees()), Box::new(|r| r.x[3].to_degrees())),
-        ("theta", "theta [deg]", Box::new(|s| s.theta.to_degrees()), Box::new(|r| r.x[5].to_degrees())),
-        ("q", "q [deg/s]", Box::new(|_| 0.0), Box::new(|r| r.x[6].to_degrees())),
-        ("beta", "beta [deg]", Box::new(|s| s.beta.to_degrees()), Box::new(|r| r.beta.to_degrees())),
-        ("alpha", "alpha [deg]", Box::new(|s| s.alpha.to_degrees()), Box::new(|r| r.alpha.to_degrees())),
-        ("qbar", "qbar [kPa]", Box::new(|s| s.qbar / 1e3), Box::new(|r| r.qbar / 1e3)),
-        ("a", "a [Re]", Box::new(|s| s.a / RE), Box::new(|r| r.a / RE)),
+        (
+            "altitude",
+            "h [km]",
+            Box::new(|s| (s.r - RE) / 1e3),
+            Box::new(|r| (r.x[0] - RE) / 1e3),
+        ),
+        (
+            "gamma",
+            "gamma [deg]",
+            Box::new(|s| s.gamma.to_degrees()),
+            Box::new(|r| r.x[3].to_degrees()),
+        ),
+        (
+            "theta",
+            "theta [deg]",
+            Box::new(|s| s.theta.to_degrees()),
+            Box::new(|r| r.x[5].to_degrees()),
+        ),
+        (
+            "q",
+            "q [deg/s]",
+            Box::new(|_| 0.0),
+            Box::new(|r| r.x[6].to_degrees()),
+        ),
+        (
+            "beta",
+            "beta [deg]",
+            Box::new(|s| s.beta.to_degrees()),
+            Box::new(|r| r.beta.to_degrees()),
+        ),
+        (
+            "alpha",
+            "alpha [deg]",
+            Box::new(|s| s.alpha.to_degrees()),
+            Box::new(|r| r.alpha.to_degrees()),
+        ),
+        (
+            "qbar",
+            "qbar [kPa]",
+            Box::new(|s| s.qbar / 1e3),
+            Box::new(|r| r.qbar / 1e3),
+        ),
+        (
+            "a",
+            "a [Re]",
+            Box::new(|s| s.a / RE),
+            Box::new(|r| r.a / RE),
+        ),
         ("e", "e", Box::new(|s| s.e), Box::new(|r| r.e)),
     ];
     for (tag, idx) in [("7_1", 0usize), ("7_3", 5usize)] {
         let (name, h) = &rep.histories[idx];
         for (q, label, fp, ff) in &quantities {
             let file = format!("fig_{tag}_{q}.svg");
-            let series = vec![Series::new("feedback (7-state)", fb(h, ff.as_ref())), Series::new("point mass (reference)", pm(fp.as_ref()))];
-            line_plot(&dir.join(&file), &format!("{name}: {q}, feedback vs point mass"), "t [s]", label, &series, None)?;
+            let series = vec![
+                Series::new("feedback (7-state)", fb(h, ff.as_ref())),
+                Series::new("point mass (reference)", pm(fp.as_ref())),
+            ];
+            line_plot(
+                &dir.join(&file),
+                &format!("{name}: {q}, feedback vs point mass"),
+                "t [s]",
+                label,
+                &series,
+                None,
+            )?;
             out.push(file);
         }
     }
     // Epsilon family near staging (Table 7.4 cases: indices 6, 7, 8).
-    for (q, label, _, ff) in quantities.iter().filter(|q| ["theta", "q", "beta", "alpha"].contains(&q.0)) {
+    for (q, label, _, ff) in quantities
+        .iter()
+        .filter(|q| ["theta", "q", "beta", "alpha"].contains(&q.0))
+    {
         let series: Vec<Series> = [6usize, 7, 8]
             .iter()
             .map(|&i| {
                 let (name, h) = &rep.histories[i];
-                Series::new(name.trim_start_matches("7.4 "), h.iter().filter(|r| r.t > 60.0 && r.t < 160.0).map(|r| (r.t, ff(r))).collect())
+                Series::new(
+                    name.trim_start_matches("7.4 "),
+                    h.iter()
+                        .filter(|r| r.t > 60.0 && r.t < 160.0)
+                        .map(|r| (r.t, ff(r)))
+                        .collect(),
+                )
             })
             .collect();
         let file = format!("fig_7_4_epsilon_{q}.svg");
-        line_plot(&dir.join(&file), &format!("Epsilon family near staging (alpha constraint on): {q}"), "t [s]", label, &series, None)?;
+        line_plot(
+            &dir.join(&file),
+            &format!("Epsilon family near staging (alpha constraint on): {q}"),
+            "t [s]",
+            label,
+            &series,
+            None,
+        )?;
         out.push(file);
     }
     Ok(out)

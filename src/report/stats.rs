@@ -30,7 +30,11 @@ pub fn summarize(xs: &[f64]) -> Summary {
     let mut v: Vec<f64> = xs.iter().copied().filter(|x| x.is_finite()).collect();
     v.sort_by(|a, b| a.partial_cmp(b).unwrap());
     let n = v.len();
-    let mean = if n > 0 { v.iter().sum::<f64>() / n as f64 } else { f64::NAN };
+    let mean = if n > 0 {
+        v.iter().sum::<f64>() / n as f64
+    } else {
+        f64::NAN
+    };
     let var = match n {
         0 => f64::NAN,
         1 => 0.0,
@@ -104,7 +108,10 @@ mod tests {
     #[test]
     fn wilson_interval_of_known_cases() {
         let (lo, hi) = wilson(50, 100);
-        assert!((lo - 0.4038).abs() < 1e-3 && (hi - 0.5962).abs() < 1e-3, "{lo} {hi}");
+        assert!(
+            (lo - 0.4038).abs() < 1e-3 && (hi - 0.5962).abs() < 1e-3,
+            "{lo} {hi}"
+        );
         let (lo, hi) = wilson(100, 100);
         assert!(hi == 1.0 && (lo - 0.9630).abs() < 1e-3);
     }

@@ -11,7 +11,13 @@ pub trait Backend: Send + Sync {
     fn name(&self) -> String;
     /// Precision or integration mode, for provenance.
     fn mode(&self) -> String;
-    fn run_batch(&self, schedule: &Schedule, nominal: &Vehicle, params: &[RunParams], settings: &SimSettings) -> Result<Vec<RunResult>, BackendError>;
+    fn run_batch(
+        &self,
+        schedule: &Schedule,
+        nominal: &Vehicle,
+        params: &[RunParams],
+        settings: &SimSettings,
+    ) -> Result<Vec<RunResult>, BackendError>;
 }
 
 /// A batch that could not be flown (the GPU failed; a CPU batch does not fail: failing runs
@@ -24,7 +30,17 @@ pub struct BackendError {
 }
 
 /// Which backend a batch runs on.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum, Default)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    PartialEq,
+    Eq,
+    serde::Serialize,
+    serde::Deserialize,
+    clap::ValueEnum,
+    Default,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum BackendChoice {
     /// A hardware GPU when one is found, else the CPU (a software adapter such as lavapipe
@@ -38,20 +54,30 @@ pub enum BackendChoice {
 }
 
 /// Open the backend for a choice. `log` receives one line saying what was chosen and why.
-pub fn open(choice: BackendChoice, log: &mut dyn FnMut(&str)) -> Result<Box<dyn Backend>, BackendError> {
+pub fn open(
+    choice: BackendChoice,
+    log: &mut dyn FnMut(&str),
+) -> Result<Box<dyn Backend>, BackendError> {
     match choice {
         BackendChoice::Cpu => {
             log("backend: cpu (rayon, f64)");
             Ok(Box::new(CpuBackend))
         }
         BackendChoice::Gpu => {
-            let g = crate::gpu::GpuBackend::open().map_err(|e| BackendError { backend: "gpu".into(), message: e.to_string() })?;
+            let g = crate::gpu::GpuBackend::open().map_err(|e| BackendError {
+                backend: "gpu".into(),
+                message: e.to_string(),
+            })?;
             log(&format!("backend: gpu on {} ({})", g.name(), g.mode()));
             Ok(Box::new(g))
         }
         BackendChoice::Auto => match crate::gpu::GpuBackend::open() {
             Ok(g) if !g.is_software() => {
-                log(&format!("backend: auto -> gpu on {} ({})", g.name(), g.mode()));
+                log(&format!(
+                    "backend: auto -> gpu on {} ({})",
+                    g.name(),
+                    g.mode()
+                ));
                 Ok(Box::new(g))
             }
             Ok(g) => {
@@ -77,7 +103,13 @@ impl Backend for CpuBackend {
     fn mode(&self) -> String {
         format!("f64, rayon on {} threads", rayon::current_num_threads())
     }
-    fn run_batch(&self, schedule: &Schedule, nominal: &Vehicle, params: &[RunParams], settings: &SimSettings) -> Result<Vec<RunResult>, BackendError> {
+    fn run_batch(
+        &self,
+        schedule: &Schedule,
+        nominal: &Vehicle,
+        params: &[RunParams],
+        settings: &SimSettings,
+    ) -> Result<Vec<RunResult>, BackendError> {
         Ok(fly_batch(schedule, nominal, params, settings))
     }
 }

@@ -9,7 +9,12 @@ use crate::model::constants::M_DROPPED_AT_STAGING;
 use crate::model::{orbit, OrbitElements, Stage, Vehicle};
 
 /// (t_f, m_f, perigee altitude, apogee altitude) from the adaptive integration.
-pub fn fly_adaptive(sched: &Schedule, nominal: &Vehicle, p: &RunParams, s: &SimSettings) -> (f64, f64, f64, f64) {
+pub fn fly_adaptive(
+    sched: &Schedule,
+    nominal: &Vehicle,
+    p: &RunParams,
+    s: &SimSettings,
+) -> (f64, f64, f64, f64) {
     let veh = p.vehicle(nominal);
     let (t_stage, t_switch) = super::event_times(&veh, p.m0, s.alpha_switch_fraction);
     let atol = [1e-4, 1e-12, 1e-7, 1e-11, 1e-4, 1e-11, 1e-12];
@@ -43,7 +48,8 @@ pub fn fly_adaptive(sched: &Schedule, nominal: &Vehicle, p: &RunParams, s: &SimS
         let a = orbit::semi_major_axis(xe[0], xe[2]);
         let d = rhs(&veh, sched, Stage::Two, &xe, false, s).0;
         // da/dt = 2 a^2 (V V' / mu + r' / r^2)
-        let adot = 2.0 * a * a * (xe[2] * d[2] / crate::model::constants::MU + d[0] / (xe[0] * xe[0]));
+        let adot =
+            2.0 * a * a * (xe[2] * d[2] / crate::model::constants::MU + d[0] / (xe[0] * xe[0]));
         let step = (a_f - a) / adot;
         h += step;
         if step.abs() < 1e-9 {

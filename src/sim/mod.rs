@@ -11,12 +11,12 @@ pub mod check;
 pub mod step;
 
 use crate::dynamics::full_rhs_with_forces;
-pub use step::{StepControl, StepMode};
 use crate::guidance::law::{command, LawOptions};
 use crate::guidance::schedule::Schedule;
 use crate::model::constants::{ALPHA_SWITCH_FRACTION, RE};
 use crate::model::{initial_state, orbit, OrbitElements, Stage, Vehicle};
 use serde::{Deserialize, Serialize};
+pub use step::{StepControl, StepMode};
 
 /// Everything one run can vary (the same set the GPU and campaigns use).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -132,7 +132,14 @@ impl Status {
         }
     }
     /// Every status, in code order.
-    pub const ALL: [Status; 6] = [Status::Ok, Status::TimeLimit, Status::Crashed, Status::GimbalSaturated, Status::NonFinite, Status::StepUnresolved];
+    pub const ALL: [Status; 6] = [
+        Status::Ok,
+        Status::TimeLimit,
+        Status::Crashed,
+        Status::GimbalSaturated,
+        Status::NonFinite,
+        Status::StepUnresolved,
+    ];
 }
 
 /// Settings of the closed-loop integration.
@@ -285,29 +292,75 @@ pub(crate) struct Eval {
 
 /// Evaluate the law and the equations of motion at `x`.
 #[inline]
-pub(crate) fn eval(veh: &Vehicle, sched: &Schedule, stage: Stage, x: &[f64; 7], switch: bool, s: &SimSettings) -> Eval {
+pub(crate) fn eval(
+    veh: &Vehicle,
+    sched: &Schedule,
+    stage: Stage,
+    x: &[f64; 7],
+    switch: bool,
+    s: &SimSettings,
+) -> Eval {
     use crate::model::constants::{CBAR, S_REF};
     let c = command(sched, stage, x, switch, &s.law);
     let beta = c.beta.clamp(-s.gimbal_limit, s.gimbal_limit);
     let (d, f) = full_rhs_with_forces(veh, stage, x, beta);
-    let m_alpha = f.qbar * S_REF * CBAR * veh.cm_scale.abs() * crate::model::aero::moment_slope_bound(f.mach) * (180.0 / std::f64::consts::PI);
-    let rho = step::pitch_mode_rate(f.thrust, veh.moment_arm, veh.iyy(x[4]), m_alpha, c.k_theta, c.k_q);
-    Eval { d, beta, beta_cmd: c.beta, theta_cmd: c.theta_cmd, qbar: f.qbar, rho }
+    let m_alpha = f.qbar
+        * S_REF
+        * CBAR
+        * veh.cm_scale.abs()
+        * crate::model::aero::moment_slope_bound(f.mach)
+        * (180.0 / std::f64::consts::PI);
+    let rho = step::pitch_mode_rate(
+        f.thrust,
+        veh.moment_arm,
+        veh.iyy(x[4]),
+        m_alpha,
+        c.k_theta,
+        c.k_q,
+    );
+    Eval {
+        d,
+        beta,
+        beta_cmd: c.beta,
+        theta_cmd: c.theta_cmd,
+        qbar: f.qbar,
+        rho,
+    }
 }
 
 /// The vehicle's state derivative under the law, with the (clamped) gimbal and theta_cmd.
 #[inline]
-pub(crate) fn closed_loop_rhs(veh: &Vehicle, sched: &Schedule, stage: Stage, x: &[f64; 7], switch: bool, s: &SimSettings) -> ([f64; 7], f64, f64) {
+pub(crate) fn closed_loop_rhs(
+    veh: &Vehicle,
+    sched: &Schedule,
+    stage: Stage,
+    x: &[f64; 7],
+    switch: bool,
+    s: &SimSettings,
+) -> ([f64; 7], f64, f64) {
     let c = command(sched, stage, x, switch, &s.law);
     let beta = c.beta.clamp(-s.gimbal_limit, s.gimbal_limit);
-    (crate::dynamics::full_rhs(veh, stage, x, beta), beta, c.theta_cmd)
+    (
+        crate::dynamics::full_rhs(veh, stage, x, beta),
+        beta,
+        c.theta_cmd,
+    )
 }
 
 /// One RK4 step from `x`, whose derivative `k1` the caller already has (it is the one the
 /// step's bookkeeping computed at `x`). Returns the new state and the last stage k4 (for the
 /// error estimate, step.rs).
 #[allow(clippy::too_many_arguments)]
-fn rk4(veh: &Vehicle, sched: &Schedule, stage: Stage, x: &[f64; 7], k1: &[f64; 7], switch: bool, s: &SimSettings, h: f64) -> ([f64; 7], [f64; 7]) {
+fn rk4(
+    veh: &Vehicle,
+    sched: &Schedule,
+    stage: Stage,
+    x: &[f64; 7],
+    k1: &[f64; 7],
+    switch: bool,
+    s: &SimSettings,
+    h: f64,
+) -> ([f64; 7], [f64; 7]) {
     let mut f = |_t: f64, y: &[f64; 7]| closed_loop_rhs(veh, sched, stage, y, switch, s).0;
     crate::integrate::rk4_step_from(&mut f, 0.0, x, k1, h)
 }
@@ -333,7 +386,13 @@ pub fn target_a() -> f64 {
 
 /// Fly one run. `nominal` is the vehicle the schedule was built for; `history` collects
 /// every accepted step when given.
-pub fn fly(sched: &Schedule, nominal: &Vehicle, p: &RunParams, s: &SimSettings, mut history: Option<&mut Vec<HistoryRow>>) -> RunResult {
+pub fn fly(
+    sched: &Schedule,
+    nominal: &Vehicle,
+    p: &RunParams,
+    s: &SimSettings,
+    mut history: Option<&mut Vec<HistoryRow>>,
+) -> RunResult {
     let veh = p.vehicle(nominal);
     let a_f = target_a();
     let (t_stage, t_switch) = event_times(&veh, p.m0, s.alpha_switch_fraction);
@@ -343,9 +402,15 @@ pub fn fly(sched: &Schedule, nominal: &Vehicle, p: &RunParams, s: &SimSettings, 
     let mut t = 0.0;
     let mut stage = Stage::One;
     let mut res = RunResult::unfinished(t_stage);
-    let switch_active = |t: f64, stage: Stage| p.alpha_constraint && stage == Stage::One && t >= t_switch - 1e-9;
+    let switch_active =
+        |t: f64, stage: Stage| p.alpha_constraint && stage == Stage::One && t >= t_switch - 1e-9;
     // Bookkeeping at a state from its evaluation: maxima and history.
-    let record = |t: f64, x: &[f64; 7], stage: Stage, e: &Eval, res: &mut RunResult, hist: &mut Option<&mut Vec<HistoryRow>>| {
+    let record = |t: f64,
+                  x: &[f64; 7],
+                  stage: Stage,
+                  e: &Eval,
+                  res: &mut RunResult,
+                  hist: &mut Option<&mut Vec<HistoryRow>>| {
         let alpha = x[5] - x[3];
         res.max_qbar = res.max_qbar.max(e.qbar);
         res.max_abs_alpha = res.max_abs_alpha.max(alpha.abs());
@@ -354,7 +419,18 @@ pub fn fly(sched: &Schedule, nominal: &Vehicle, p: &RunParams, s: &SimSettings, 
         res.max_abs_q = res.max_abs_q.max(x[6].abs());
         if let Some(h) = hist.as_deref_mut() {
             let el = OrbitElements::from_state(x[0], x[2], x[3]);
-            h.push(HistoryRow { t, stage: stage.number(), x: *x, alpha, beta: e.beta, beta_cmd: e.beta_cmd, theta_cmd: e.theta_cmd, qbar: e.qbar, a: el.a, e: el.e });
+            h.push(HistoryRow {
+                t,
+                stage: stage.number(),
+                x: *x,
+                alpha,
+                beta: e.beta,
+                beta_cmd: e.beta_cmd,
+                theta_cmd: e.theta_cmd,
+                qbar: e.qbar,
+                a: el.a,
+                e: el.e,
+            });
         }
     };
     // k1: the evaluation at the current state under the current law.
@@ -369,7 +445,10 @@ pub fn fly(sched: &Schedule, nominal: &Vehicle, p: &RunParams, s: &SimSettings, 
         }
         let mut h = s.dt;
         if adaptive {
-            h = h.min(h_ctrl).min(ctl.stiffness_factor / k1.rho).max(ctl.min_step);
+            h = h
+                .min(h_ctrl)
+                .min(ctl.stiffness_factor / k1.rho)
+                .max(ctl.min_step);
         }
         // Next event time in this stage (staging, alpha switch), so a step lands on it.
         let mut event = Event::None;
@@ -388,15 +467,25 @@ pub fn fly(sched: &Schedule, nominal: &Vehicle, p: &RunParams, s: &SimSettings, 
         let finite = xn.iter().all(|v| v.is_finite());
         // The derivative at the new state under the law of this step: k5 of the estimate,
         // and the next step's k1 unless an event changes the law.
-        let k5 = if finite { Some(eval(&veh, sched, stage, &xn, sw, s)) } else { None };
+        let k5 = if finite {
+            Some(eval(&veh, sched, stage, &xn, sw, s))
+        } else {
+            None
+        };
         // The estimate on every step: it steers the adaptive mode and, in fixed mode, says
         // (max_error_norm > 1) where the fixed step did not resolve the dynamics.
-        let err = k5.map(|e| step::error_norm(ctl, &x, &xn, &k4, &e.d, h)).unwrap_or(f64::NAN);
+        let err = k5
+            .map(|e| step::error_norm(ctl, &x, &xn, &k4, &e.d, h))
+            .unwrap_or(f64::NAN);
         if adaptive {
             // NaN is not <= 1: rejected.
             if !(err <= 1.0) {
                 if h <= ctl.min_step * (1.0 + 1e-9) {
-                    res.status = if finite { Status::StepUnresolved } else { Status::NonFinite };
+                    res.status = if finite {
+                        Status::StepUnresolved
+                    } else {
+                        Status::NonFinite
+                    };
                     break;
                 }
                 res.rejected_steps += 1;
@@ -405,7 +494,11 @@ pub fn fly(sched: &Schedule, nominal: &Vehicle, p: &RunParams, s: &SimSettings, 
             }
             let proposal = h * step::step_factor(err);
             // A step cut short by an event says little about the next one.
-            h_ctrl = if event == Event::None { proposal } else { h_ctrl.max(proposal) };
+            h_ctrl = if event == Event::None {
+                proposal
+            } else {
+                h_ctrl.max(proposal)
+            };
         }
         if err.is_finite() {
             res.max_error_norm = res.max_error_norm.max(err);
@@ -424,7 +517,11 @@ pub fn fly(sched: &Schedule, nominal: &Vehicle, p: &RunParams, s: &SimSettings, 
             let (mut h1, mut f1) = (h, a_next - a_f);
             let mut xe = xn;
             for _ in 0..30 {
-                let hm = if (f1 - f0).abs() > 0.0 { h1 - f1 * (h1 - h0) / (f1 - f0) } else { 0.5 * (h0 + h1) };
+                let hm = if (f1 - f0).abs() > 0.0 {
+                    h1 - f1 * (h1 - h0) / (f1 - f0)
+                } else {
+                    0.5 * (h0 + h1)
+                };
                 let hm = hm.clamp(0.0, h);
                 xe = rk4(&veh, sched, stage, &x, &k1.d, false, s, hm).0;
                 let fm = orbit::semi_major_axis(xe[0], xe[2]) - a_f;
@@ -520,17 +617,29 @@ pub fn parse_gimbal_limit_deg(s: &str) -> Result<f64, String> {
     if t.eq_ignore_ascii_case("none") {
         return Ok(f64::INFINITY);
     }
-    let v: f64 = t.parse().map_err(|_| format!("gimbal limit: '{s}' is neither a number of degrees nor 'none'"))?;
+    let v: f64 = t
+        .parse()
+        .map_err(|_| format!("gimbal limit: '{s}' is neither a number of degrees nor 'none'"))?;
     if !(v > 0.0 && v <= 90.0) {
-        return Err(format!("gimbal limit: {v} deg is outside (0, 90] (use 'none' for no limit)"));
+        return Err(format!(
+            "gimbal limit: {v} deg is outside (0, 90] (use 'none' for no limit)"
+        ));
     }
     Ok(v.to_radians())
 }
 
 /// Fly a batch in parallel (rayon), results in input order.
-pub fn fly_batch(sched: &Schedule, nominal: &Vehicle, params: &[RunParams], s: &SimSettings) -> Vec<RunResult> {
+pub fn fly_batch(
+    sched: &Schedule,
+    nominal: &Vehicle,
+    params: &[RunParams],
+    s: &SimSettings,
+) -> Vec<RunResult> {
     use rayon::prelude::*;
-    params.par_iter().map(|p| fly(sched, nominal, p, s, None)).collect()
+    params
+        .par_iter()
+        .map(|p| fly(sched, nominal, p, s, None))
+        .collect()
 }
 
 /// A deterministic set of mildly dispersed runs for throughput benchmarks (not a campaign:
@@ -540,7 +649,18 @@ pub fn bench_params(n: usize) -> Vec<RunParams> {
     (0..n)
         .map(|i| {
             // A low-discrepancy walk over +-1% in V0, gamma0 and the aerodynamic scales.
-            let u = |k: u32| ((i as f64 + 0.5) * [0.618_033_988_7, 0.414_213_562_4, 0.732_050_807_6, 0.236_067_977_5][k as usize]).fract() * 2.0 - 1.0;
+            let u = |k: u32| {
+                ((i as f64 + 0.5)
+                    * [
+                        0.618_033_988_7,
+                        0.414_213_562_4,
+                        0.732_050_807_6,
+                        0.236_067_977_5,
+                    ][k as usize])
+                    .fract()
+                    * 2.0
+                    - 1.0
+            };
             let mut p = base;
             p.v0 *= 1.0 + 0.01 * u(0);
             p.gamma0 *= 1.0 + 0.01 * u(1);

@@ -97,7 +97,14 @@ pub const DEFAULT_ATOL: [f64; 7] = [1e-2, 1e-9, 1e-4, 3e-7, 1e-3, 3e-6, 3e-5];
 /// `thrust` \[N\], `arm` \[m\], `iyy` \[kg m^2\], `m_alpha_bound` \[N m/rad\] (|dMaero/dalpha|
 /// bound), `k_theta` \[rad/rad\] and `k_q` \[s\] the law's gains on theta and q.
 #[inline]
-pub fn pitch_mode_rate(thrust: f64, arm: f64, iyy: f64, m_alpha_bound: f64, k_theta: f64, k_q: f64) -> f64 {
+pub fn pitch_mode_rate(
+    thrust: f64,
+    arm: f64,
+    iyy: f64,
+    m_alpha_bound: f64,
+    k_theta: f64,
+    k_q: f64,
+) -> f64 {
     let tl = thrust.abs() * arm;
     let b = tl * k_q / iyy;
     // a lies in [a_lo, a_hi] (M_alpha known only within its bound); rho grows with a where
@@ -123,13 +130,24 @@ pub fn pair_spectral_radius(a: f64, b: f64) -> f64 {
 /// The error norm of one step: max_i |h/6 (k4_i - k5_i)| / (atol_i + rtol max(|x_i|, |xn_i|)).
 /// NaN when the estimate is not finite (a NaN is never <= 1: the step is rejected).
 #[inline]
-pub fn error_norm(c: &StepControl, x: &[f64; 7], xn: &[f64; 7], k4: &[f64; 7], k5: &[f64; 7], h: f64) -> f64 {
+pub fn error_norm(
+    c: &StepControl,
+    x: &[f64; 7],
+    xn: &[f64; 7],
+    k4: &[f64; 7],
+    k5: &[f64; 7],
+    h: f64,
+) -> f64 {
     let mut err = 0.0f64;
     let mut bad = false;
     for i in 0..7 {
         let e = (h / 6.0 * (k4[i] - k5[i])).abs();
         bad |= e.is_nan();
-        let sc = if c.rtol == 0.0 { c.atol[i] } else { c.atol[i] + c.rtol * x[i].abs().max(xn[i].abs()) };
+        let sc = if c.rtol == 0.0 {
+            c.atol[i]
+        } else {
+            c.atol[i] + c.rtol * x[i].abs().max(xn[i].abs())
+        };
         err = err.max(e / sc);
     }
     if bad {
@@ -172,7 +190,13 @@ mod tests {
     fn the_bound_is_the_spectral_radius_of_the_pitch_pair() {
         // Against an eigen-solve of [[0, 1], [a, b]]: exact where M_alpha is known (bound 0),
         // and never below the true radius for any M_alpha within its bound.
-        for (tl, iyy, ma, kt, kq) in [(8e8, 5e8, 0.0, 1.1, 1.6), (2.6e8, 5.5e6, 0.0, 1.0, 1.6), (9e8, 5e8, 2e8, 1.1, 0.1), (1e8, 1e9, 0.0, 1.0, 0.0), (9e8, 5e8, 2e9, 0.3, 1.0)] {
+        for (tl, iyy, ma, kt, kq) in [
+            (8e8, 5e8, 0.0, 1.1, 1.6),
+            (2.6e8, 5.5e6, 0.0, 1.0, 1.6),
+            (9e8, 5e8, 2e8, 1.1, 0.1),
+            (1e8, 1e9, 0.0, 1.0, 0.0),
+            (9e8, 5e8, 2e9, 0.3, 1.0),
+        ] {
             let rho = pitch_mode_rate(tl, 1.0, iyy, ma, kt, kq);
             for f in [-1.0, -0.5, 0.0, 0.5, 1.0] {
                 let a = (f * ma - tl * kt) / iyy;
@@ -181,7 +205,10 @@ mod tests {
                 let true_rho = ev.iter().map(|z| z.norm()).fold(0.0, f64::max);
                 assert!(rho >= true_rho * (1.0 - 1e-12), "rho {rho} < {true_rho}");
                 if ma == 0.0 {
-                    assert!((rho - true_rho).abs() <= 1e-9 * true_rho, "exact without aerodynamics: {rho} vs {true_rho}");
+                    assert!(
+                        (rho - true_rho).abs() <= 1e-9 * true_rho,
+                        "exact without aerodynamics: {rho} vs {true_rho}"
+                    );
                 }
             }
         }
