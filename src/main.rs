@@ -112,6 +112,9 @@ enum Command {
     Report {
         /// The campaign output folder.
         dir: PathBuf,
+        /// Report an unfinished campaign's runs so far (the report says how many of how many).
+        #[arg(long)]
+        partial: bool,
     },
     /// Print the GPU adapter wgpu finds (or why none).
     Adapter,
@@ -217,9 +220,23 @@ struct SimulateArgs {
 
 fn main() {
     if let Err(e) = run() {
-        eprintln!("error: {e:#}");
+        eprintln!("error: {}", error_chain(&e));
         std::process::exit(1);
     }
+}
+
+/// The error and its causes, each said once ("a: b: c"; a cause whose text its parent already
+/// holds is not repeated).
+fn error_chain(e: &anyhow::Error) -> String {
+    let mut parts: Vec<String> = Vec::new();
+    for c in e.chain() {
+        let s = c.to_string();
+        if parts.last().map(|p| p.contains(&s)).unwrap_or(false) {
+            continue;
+        }
+        parts.push(s);
+    }
+    parts.join(": ")
 }
 
 fn run() -> Result<()> {
@@ -275,9 +292,10 @@ fn run() -> Result<()> {
             };
             let o = ascentmc::campaign::run(&spec, &opts)?;
             println!(
-                "campaign {}: {} chunks run, {} already there, on {} in {:.1} s{}",
+                "campaign {}: {} chunks run ({} of them damaged parts run again), {} already there, on {} in {:.1} s{}",
                 o.out.display(),
                 o.chunks_run,
+                o.chunks_repaired,
                 o.chunks_skipped,
                 o.backend,
                 o.seconds,
@@ -296,8 +314,8 @@ fn run() -> Result<()> {
             }
             Ok(())
         }
-        Command::Report { dir } => {
-            ascentmc::report::campaign::write_report(&dir).map_err(anyhow::Error::msg)?;
+        Command::Report { dir, partial } => {
+            ascentmc::report::campaign::write_report(&dir, partial).map_err(anyhow::Error::msg)?;
             println!("wrote {}/report.md and summary.json", dir.display());
             Ok(())
         }

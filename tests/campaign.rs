@@ -109,11 +109,17 @@ fn run_i_draws_from_seed_and_i_alone() {
     c.seed = 12;
     assert_ne!(deviations(&a, 3), deviations(&c, 3));
     // Sobol: the same (seed, i) gives the same point whatever the campaign size.
-    let s1 = Spec::parse(&SMALL.replace("\"mc\"", "\"sobol\""), "s").unwrap();
+    let s1 = Spec::parse(
+        &SMALL
+            .replace("\"mc\"", "\"sobol\"")
+            .replace("runs = 60", "runs = 64"),
+        "s",
+    )
+    .unwrap();
     let mut s2 = s1.clone();
     s2.runs = 1024;
     assert_eq!(deviations(&s1, 5), deviations(&s2, 5));
-    // Truncated normals stay inside their bounds (redrawn, not clamped to the edge).
+    // Truncated normals stay inside their bounds (drawn by inverse CDF, never clamped to the edge).
     let mut edge = 0;
     for i in 0..2000 {
         let d = deviations(&b, i)[6];

@@ -4,6 +4,8 @@
 //! `--resume` to finish, `--shard I/N` for a deterministic slice (chunk c belongs to shard
 //! c mod N, so the shards' parts together are exactly the unsharded campaign's).
 
+use super::lock;
+use super::manifest::{part_path, verify_part, Manifest, PartRecord, MANIFEST};
 use super::sampling::{deviations, run_params};
 use super::spec::{Spec, SpecError, PARAMETERS};
 use crate::guidance::inner::Variant;
@@ -29,7 +31,7 @@ pub struct CampaignOptions {
     pub progress: bool,
     /// Stop after this many chunks (tests use it to stand for a kill).
     pub max_chunks: Option<usize>,
-    /// Where reference/schedule caches live (default: <out>/../.cache).
+    /// Where reference/schedule caches live (default: `default_cache_dir`).
     pub cache: Option<PathBuf>,
 }
 
@@ -39,6 +41,8 @@ pub struct CampaignOutcome {
     pub out: PathBuf,
     pub chunks_run: usize,
     pub chunks_skipped: usize,
+    /// Parts found damaged (unreadable, truncated, altered, of another campaign) and run again.
+    pub chunks_repaired: usize,
     pub complete: bool,
     pub backend: String,
     pub seconds: f64,
@@ -74,15 +78,42 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> CampaignError + '_ {
 
 /// FNV-1a 64-bit, for cache keys (stable across builds and platforms).
 pub fn fnv64(data: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf29ce484222325;
-    for b in data {
-        h ^= *b as u64;
-        h = h.wrapping_mul(0x100000001b3);
+    crate::output::fnv64(data)
+}
+
+/// The default reference/schedule cache: $ASCENTMC_CACHE_DIR, else $XDG_CACHE_HOME/ascentmc,
+/// else ~/.cache/ascentmc, else `<out>/.cache` (never a folder beside `--out`).
+pub fn default_cache_dir(out: &Path) -> PathBuf {
+    if let Some(d) = std::env::var_os("ASCENTMC_CACHE_DIR").filter(|d| !d.is_empty()) {
+        return PathBuf::from(d);
     }
-    h
+    if let Some(d) = std::env::var_os("XDG_CACHE_HOME").filter(|d| !d.is_empty()) {
+        return PathBuf::from(d).join("ascentmc");
+    }
+    if let Some(h) = std::env::var_os("HOME").filter(|d| !d.is_empty()) {
+        return PathBuf::from(h).join(".cache").join("ascentmc");
+    }
+    out.join(".cache")
+}
+
+/// The cache key of a schedule: the build fingerprint (every source that decides the numbers),
+/// the problem, the solver settings and the schedule options.
+pub fn schedule_cache_key(variant: Variant, iyy_scale: f64) -> (String, String) {
+    let opts = ScheduleOptions {
+        variant,
+        iyy_scale,
+        ..ScheduleOptions::default()
+    };
+    let key_src = serde_json::json!({
+        "build_fingerprint": super::BUILD_FINGERPRINT, "problem": Problem::default(), "settings": SolveSettings::default(), "schedule": opts,
+    })
+    .to_string();
+    (format!("{:016x}", fnv64(key_src.as_bytes())), key_src)
 }
 
 /// Reference and schedule for (variant, gains Iyy scale), from the cache or solved and stored.
+/// A cache entry is a folder written under a temporary name and renamed into place, so
+/// concurrent shards never see half an entry; the first rename wins and the others use it.
 pub fn reference_and_schedule(
     cache: &Path,
     variant: Variant,
@@ -95,34 +126,49 @@ pub fn reference_and_schedule(
         iyy_scale,
         ..ScheduleOptions::default()
     };
-    let key_src = serde_json::json!({
-        "version": env!("CARGO_PKG_VERSION"), "model": crate::gpu::prelude::wgsl(), "problem": problem, "settings": settings, "schedule": opts,
-    })
-    .to_string();
-    let key = format!("{:016x}", fnv64(key_src.as_bytes()));
+    let (key, key_src) = schedule_cache_key(variant, iyy_scale);
     let dir = cache.join(&key);
-    let sched_path = dir.join("schedule.parquet");
-    let meta_path = dir.join("reference.json");
-    if let (Ok(s), Ok(m)) = (
-        Schedule::read_parquet(&sched_path),
-        std::fs::read_to_string(&meta_path),
-    ) {
-        let v: serde_json::Value = serde_json::from_str(&m).unwrap_or_default();
-        if let Some(mf) = v["m_f_kg"].as_f64() {
-            return Ok((s, mf, key));
-        }
+    let read = |dir: &Path| -> Option<(Schedule, f64)> {
+        let s = Schedule::read_parquet(&dir.join("schedule.parquet")).ok()?;
+        let m = std::fs::read_to_string(dir.join("reference.json")).ok()?;
+        let v: serde_json::Value = serde_json::from_str(&m).ok()?;
+        (v["key_source"].as_str() == Some(key_src.as_str())).then_some(())?;
+        Some((s, v["m_f_kg"].as_f64()?))
+    };
+    if let Some((s, mf)) = read(&dir) {
+        return Ok((s, mf, key));
     }
     let r = Reference::solve(&problem, &settings).map_err(crate::guidance::GuidanceError::from)?;
     let g = build(&r, &opts)?;
-    std::fs::create_dir_all(&dir).map_err(io(&dir))?;
-    g.schedule.write_parquet(&sched_path)?;
+    std::fs::create_dir_all(cache).map_err(io(cache))?;
+    let tmp = crate::output::temp_path(&dir);
+    std::fs::create_dir_all(&tmp).map_err(io(&tmp))?;
     let meta =
         serde_json::json!({"m_f_kg": r.last().m, "summary": r.summary(), "key_source": key_src});
-    std::fs::write(
-        &meta_path,
-        serde_json::to_string_pretty(&meta).unwrap_or_default(),
-    )
-    .map_err(io(&meta_path))?;
+    let written = g
+        .schedule
+        .write_parquet(&tmp.join("schedule.parquet"))
+        .map_err(CampaignError::from)
+        .and_then(|_| {
+            crate::output::write_atomic(
+                &tmp.join("reference.json"),
+                serde_json::to_string_pretty(&meta)
+                    .unwrap_or_default()
+                    .as_bytes(),
+            )
+            .map_err(CampaignError::from)
+        });
+    if let Err(e) = written {
+        let _ = std::fs::remove_dir_all(&tmp);
+        return Err(e);
+    }
+    if std::fs::rename(&tmp, &dir).is_err() {
+        // Another process stored the same entry first (or a damaged one is in the way).
+        let _ = std::fs::remove_dir_all(&tmp);
+        if read(&dir).is_none() {
+            let _ = std::fs::remove_dir_all(&dir);
+        }
+    }
     Ok((g.schedule, r.last().m, key))
 }
 
@@ -190,6 +236,83 @@ pub fn part_table(
     t
 }
 
+/// Fly one chunk: runs whose deviations leave their physical domain are not flown (status
+/// invalid_input), the rest go to the backend in one batch; results in input order.
+pub fn fly_chunk(
+    be: &dyn Backend,
+    schedule: &Schedule,
+    nominal: &Vehicle,
+    settings: &SimSettings,
+    params: &[crate::sim::RunParams],
+    devs: &[[f64; PARAMETERS.len()]],
+) -> Result<Vec<RunResult>, CampaignError> {
+    let valid: Vec<bool> = devs
+        .iter()
+        .map(|d| super::sampling::domain_violation(d).is_none())
+        .collect();
+    let fly: Vec<_> = params
+        .iter()
+        .zip(&valid)
+        .filter(|(_, v)| **v)
+        .map(|(p, _)| *p)
+        .collect();
+    let flown = be.run_batch(schedule, nominal, &fly, settings)?;
+    if flown.len() != fly.len() {
+        return Err(CampaignError::Usage(format!(
+            "{}: {} results for {} runs",
+            be.name(),
+            flown.len(),
+            fly.len()
+        )));
+    }
+    let mut flown = flown.into_iter();
+    Ok(params
+        .iter()
+        .zip(&valid)
+        .map(|(p, v)| match v {
+            true => flown.next().expect("one result per flown run (checked)"),
+            false => {
+                RunResult::invalid_input(p.vehicle(nominal), p.m0, settings.alpha_switch_fraction)
+            }
+        })
+        .collect())
+}
+
+/// Remove temporary files left in `dir` by processes that no longer run.
+fn remove_stale_temporaries(dir: &Path) {
+    let Ok(rd) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in rd.flatten() {
+        let n = e.file_name().to_string_lossy().to_string();
+        if !(n.starts_with('.') && n.ends_with(".tmp")) {
+            continue;
+        }
+        // .NAME.PID.N.tmp
+        let pid = n.rsplit('.').nth(2).and_then(|p| p.parse::<u32>().ok());
+        if let Some(pid) = pid {
+            if pid != std::process::id() && !Path::new(&format!("/proc/{pid}")).exists() {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
+}
+
+/// Any part files in a folder's runs/?
+fn has_parts(dir: &Path) -> bool {
+    std::fs::read_dir(dir.join("runs"))
+        .map(|d| {
+            d.flatten()
+                .any(|e| e.file_name().to_string_lossy().ends_with(".parquet"))
+        })
+        .unwrap_or(false)
+}
+
+/// The sweep-point label of a point folder ("" for a campaign without a sweep).
+pub fn point_label(point: Option<f64>) -> String {
+    point.map(|k| format!("iyy_{k}")).unwrap_or_default()
+}
+
 /// Run a campaign.
 pub fn run(spec_path: &Path, opts: &CampaignOptions) -> Result<CampaignOutcome, CampaignError> {
     let t0 = std::time::Instant::now();
@@ -204,12 +327,8 @@ pub fn run(spec_path: &Path, opts: &CampaignOptions) -> Result<CampaignOutcome, 
                 spec_path.display()
             )));
         }
-        if spec.sampling == super::spec::Sampling::Sobol && n > 65_536 {
-            return Err(CampaignError::Usage(
-                "Sobol sampling supports at most 65 536 runs".into(),
-            ));
-        }
-        spec.runs = n;
+        spec.set_runs(n)
+            .map_err(|m| CampaignError::Usage(format!("--runs {n}: {m}")))?;
     }
     if let Some((i, n)) = opts.shard {
         if n == 0 || i >= n {
@@ -222,44 +341,114 @@ pub fn run(spec_path: &Path, opts: &CampaignOptions) -> Result<CampaignOutcome, 
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("results").join(&spec.name));
-    let cache = opts.cache.clone().unwrap_or_else(|| {
-        out.parent()
-            .map(|p| p.join(".cache"))
-            .unwrap_or_else(|| PathBuf::from(".cache"))
-    });
+    let cache = opts
+        .cache
+        .clone()
+        .unwrap_or_else(|| default_cache_dir(&out));
     let points: Vec<(Option<f64>, PathBuf)> = match &spec.sweep {
         Some(s) => s
             .iyy_scale
             .iter()
-            .map(|k| (Some(*k), out.join(format!("iyy_{k}"))))
+            .map(|k| (Some(*k), out.join(point_label(Some(*k)))))
             .collect(),
         None => vec![(None, out.clone())],
     };
-    // Refuse to mix with an earlier campaign's parts unless resuming.
-    for (_, dir) in &points {
-        let runs = dir.join("runs");
-        let has_parts = std::fs::read_dir(&runs)
-            .map(|d| {
-                d.flatten()
-                    .any(|e| e.file_name().to_string_lossy().ends_with(".parquet"))
-            })
-            .unwrap_or(false);
-        if has_parts && !opts.resume {
-            return Err(CampaignError::Usage(format!("{} already holds parts of a campaign: pass --resume to finish it, or choose another --out", runs.display())));
-        }
-    }
     let choice = opts.backend.unwrap_or(spec.backend);
     let be: Box<dyn Backend> = backend::open(choice, &mut |l| eprintln!("{l}"))?;
+    // Every sweep point's schedule before anything is written: a point that cannot be built
+    // stops the campaign with nothing on disk.
+    let schedules = points
+        .iter()
+        .map(|(p, _)| reference_and_schedule(&cache, spec.variant, p.unwrap_or(1.0)))
+        .collect::<Result<Vec<_>, _>>()?;
+    let keys: Vec<String> = schedules.iter().map(|s| s.2.clone()).collect();
+    let mut manifest = Manifest::new(&spec, (&be.name(), &be.mode()), &keys);
+    let _lock =
+        lock::acquire(&out, opts.shard, &mut |m| eprintln!("{m}")).map_err(CampaignError::Usage)?;
+    let existing = match Manifest::load(&out).map_err(CampaignError::Usage)? {
+        Some(m) => Some(m),
+        None => {
+            if points.iter().any(|(_, d)| has_parts(d)) {
+                return Err(CampaignError::Usage(format!("{} holds parts but no {MANIFEST}: not a campaign this version can check; choose another --out", out.display())));
+            }
+            if manifest.create(&out).map_err(CampaignError::Usage)? {
+                None
+            } else {
+                // Another shard wrote it between our look and our write.
+                Manifest::load(&out).map_err(CampaignError::Usage)?
+            }
+        }
+    };
+    if let Some(old) = existing {
+        let diffs = old.differences(&manifest);
+        let only_runs = !diffs.is_empty() && diffs.iter().all(|d| d.0 == "runs");
+        if !(diffs.is_empty() || only_runs && opts.resume) {
+            let list: Vec<String> = diffs
+                .iter()
+                .map(|(k, a, b)| format!("{k}: {a} there, {b} now"))
+                .collect();
+            return Err(CampaignError::Usage(format!(
+                "{} holds a campaign that differs from this one in {}: nothing was run (same spec and options to resume it, or choose another --out)",
+                out.display(),
+                list.join("; ")
+            )));
+        }
+        if only_runs {
+            old.extension_allowed(&manifest)
+                .map_err(CampaignError::Usage)?;
+            eprintln!(
+                "extending {} from {} to {} runs (run i depends on (seed, i) alone)",
+                out.display(),
+                old.runs(),
+                manifest.runs()
+            );
+            manifest.provenance = old.provenance.clone();
+            manifest.store(&out).map_err(CampaignError::Usage)?;
+        } else {
+            manifest = old;
+        }
+        if !opts.resume {
+            let n_chunks = manifest.chunks();
+            match opts.shard {
+                None => {
+                    return Err(CampaignError::Usage(format!("{} already holds this campaign: pass --resume to finish it, or choose another --out", out.display())));
+                }
+                Some((i, n)) => {
+                    let mine_present = points.iter().any(|(_, d)| {
+                        (i..n_chunks)
+                            .step_by(n)
+                            .any(|c| part_path(&d.join("runs"), c).exists())
+                    });
+                    if mine_present {
+                        return Err(CampaignError::Usage(format!(
+                            "shard {i}/{n} of {} already has parts: pass --resume to finish it",
+                            out.display()
+                        )));
+                    }
+                }
+            }
+        }
+    }
     let settings: SimSettings = spec.sim_settings();
     let nominal = Vehicle::default();
-    let n_chunks = spec.runs.div_ceil(spec.chunk);
-    let mine: Vec<usize> = (0..n_chunks)
-        .filter(|c| opts.shard.map(|(i, n)| c % n == i).unwrap_or(true))
-        .collect();
-    let total = mine.len() * points.len();
+    let n_chunks = manifest.chunks();
+    let (first_chunk, stride) = opts.shard.unwrap_or((0, 1));
+    let mine = || (first_chunk..n_chunks).step_by(stride);
+    // Runs in my chunks, counted without walking them (a campaign may have 10^9 chunks).
+    let my_chunks = if first_chunk < n_chunks {
+        (n_chunks - 1 - first_chunk) / stride + 1
+    } else {
+        0
+    };
+    let last = n_chunks.saturating_sub(1);
+    let short = if n_chunks > 0 && last % stride == first_chunk {
+        spec.chunk - (spec.runs - last * spec.chunk)
+    } else {
+        0
+    };
+    let my_runs = (my_chunks * spec.chunk).saturating_sub(short) * points.len();
     let bar = if opts.progress && std::io::IsTerminal::is_terminal(&std::io::stderr()) {
-        let b =
-            indicatif::ProgressBar::new((total * spec.chunk).min(spec.runs * points.len()) as u64);
+        let b = indicatif::ProgressBar::new(my_runs as u64);
         b.set_style(
             indicatif::ProgressStyle::with_template(
                 "{msg} [{bar:40}] {pos}/{len} runs, {per_sec}, eta {eta}",
@@ -271,31 +460,45 @@ pub fn run(spec_path: &Path, opts: &CampaignOptions) -> Result<CampaignOutcome, 
     } else {
         None
     };
-    let (mut ran, mut skipped) = (0usize, 0usize);
+    let (mut ran, mut skipped, mut repaired) = (0usize, 0usize, 0usize);
     let mut stopped = false;
-    for (point, dir) in &points {
+    for ((point, dir), (schedule, m_f_ref, key)) in points.iter().zip(&schedules) {
         let gains_iyy = point.unwrap_or(1.0);
-        let (schedule, m_f_ref, key) = reference_and_schedule(&cache, spec.variant, gains_iyy)?;
+        let label = point_label(*point);
         let runs_dir = dir.join("runs");
         std::fs::create_dir_all(&runs_dir).map_err(io(&runs_dir))?;
-        std::fs::write(dir.join("spec.toml"), &spec.text).map_err(io(dir))?;
-        let meta = serde_json::json!({"m_f_point_mass_kg": m_f_ref, "schedule_cache_key": key, "sweep_iyy_scale": point});
-        std::fs::write(dir.join("campaign.json"), meta.to_string()).map_err(io(dir))?;
-        for &c in &mine {
-            let path = runs_dir.join(format!("part-{c:05}.parquet"));
+        remove_stale_temporaries(&runs_dir);
+        crate::output::write_atomic(&dir.join("spec.toml"), spec.text.as_bytes())?;
+        let meta = serde_json::json!({"m_f_point_mass_kg": m_f_ref, "schedule_cache_key": key, "sweep_iyy_scale": point, "campaign_id": manifest.campaign_id});
+        crate::output::write_atomic(&dir.join("campaign.json"), meta.to_string().as_bytes())?;
+        for c in mine() {
+            let path = part_path(&runs_dir, c);
+            let first = c * spec.chunk;
+            let last = (first + spec.chunk).min(spec.runs);
             if path.exists() {
-                skipped += 1;
-                if let Some(b) = &bar {
-                    b.inc(spec.chunk as u64);
+                match verify_part(&path, &manifest, &label, c) {
+                    Ok(_) => {
+                        skipped += 1;
+                        if let Some(b) = &bar {
+                            b.inc((last - first) as u64);
+                        }
+                        continue;
+                    }
+                    Err(why) => {
+                        eprintln!(
+                            "{} is damaged ({why}): running chunk {c} again",
+                            path.display()
+                        );
+                        std::fs::remove_file(&path).map_err(io(&path))?;
+                        let _ = std::fs::remove_file(super::manifest::record_path(&path));
+                        repaired += 1;
+                    }
                 }
-                continue;
             }
             if opts.max_chunks.map(|m| ran >= m).unwrap_or(false) {
                 stopped = true;
                 break;
             }
-            let first = c * spec.chunk;
-            let last = (first + spec.chunk).min(spec.runs);
             let devs: Vec<[f64; PARAMETERS.len()]> =
                 (first..last).map(|i| deviations(&spec, i)).collect();
             let mut params: Vec<_> = devs.iter().map(|d| run_params(&spec, d)).collect();
@@ -304,12 +507,13 @@ pub fn run(spec_path: &Path, opts: &CampaignOptions) -> Result<CampaignOutcome, 
                     p.iyy_scale *= k;
                 }
             }
-            let res = be.run_batch(&schedule, &nominal, &params, &settings)?;
-            let mut t = part_table(&spec, first, &devs, &res, point.unwrap_or(1.0));
+            let res = fly_chunk(be.as_ref(), schedule, &nominal, &settings, &params, &devs)?;
+            let mut t = part_table(&spec, first, &devs, &res, gains_iyy);
             t.meta("spec", spec.text.clone());
             t.meta("spec_file", spec_path.display().to_string());
             t.meta("ascentmc_version", env!("CARGO_PKG_VERSION"));
             t.meta("git_revision", super::GIT_REV);
+            t.meta("build_fingerprint", super::BUILD_FINGERPRINT);
             t.meta("backend", be.name());
             t.meta("backend_mode", be.mode());
             t.meta("integrator", crate::sim::step::describe(&settings));
@@ -330,7 +534,16 @@ pub fn run(spec_path: &Path, opts: &CampaignOptions) -> Result<CampaignOutcome, 
                 format!("{:?}", spec.variant).to_lowercase(),
             );
             t.meta("gains_iyy_scale", gains_iyy.to_string());
-            t.write_parquet(&path)?;
+            PartRecord {
+                campaign_id: manifest.campaign_id.clone(),
+                point: label.clone(),
+                chunk: c,
+                first_run: first,
+                rows: last - first,
+                content_hash: String::new(),
+            }
+            .stamp(&mut t);
+            super::manifest::write_part(&path, &t)?;
             ran += 1;
             if let Some(b) = &bar {
                 b.inc((last - first) as u64);
@@ -344,16 +557,17 @@ pub fn run(spec_path: &Path, opts: &CampaignOptions) -> Result<CampaignOutcome, 
         b.finish_and_clear();
     }
     let complete = !stopped
-        && points.iter().all(|(_, d)| {
-            (0..n_chunks).all(|c| d.join("runs").join(format!("part-{c:05}.parquet")).exists())
-        });
+        && points
+            .iter()
+            .all(|(_, d)| (0..n_chunks).all(|c| part_path(&d.join("runs"), c).exists()));
     if complete {
-        crate::report::campaign::write_report(&out).map_err(CampaignError::Report)?;
+        crate::report::campaign::write_report(&out, false).map_err(CampaignError::Report)?;
     }
     Ok(CampaignOutcome {
         out,
         chunks_run: ran,
         chunks_skipped: skipped,
+        chunks_repaired: repaired,
         complete,
         backend: be.name(),
         seconds: t0.elapsed().as_secs_f64(),

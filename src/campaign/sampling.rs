@@ -109,7 +109,9 @@ fn design_uniform(spec: &Spec, i: u64, j: u64) -> f64 {
             (permute(i, n, spec.seed, j) as f64 + uniform(spec.seed, i, j, 0)) / n as f64
         }
         Sampling::Sobol => {
-            let u = sobol_burley::sample(i as u32, j as u32, spec.seed as u32) as f64;
+            // The scramble seed is 32 bits: all 64 bits of the spec's seed are mixed into it.
+            let m = mix(spec.seed);
+            let u = sobol_burley::sample(i as u32, j as u32, (m ^ (m >> 32)) as u32) as f64;
             u.clamp(2f64.powi(-25), 1.0 - 2f64.powi(-25))
         }
     }
@@ -122,30 +124,35 @@ fn deviation(spec: &Spec, i: u64, j: u64, d: &Dist) -> f64 {
         Dist::Fixed { value } => value,
         Dist::Uniform { lo, hi } => lo + u * (hi - lo),
         Dist::Normal { sigma } => sigma * norm_inv(u),
-        Dist::TruncatedNormal { sigma, lo, hi } => match spec.sampling {
-            // Monte Carlo: redraw, never clamp.
-            Sampling::Mc => {
-                let mut k = 0;
-                loop {
-                    let x = sigma
-                        * norm_inv(if k == 0 {
-                            u
-                        } else {
-                            uniform(spec.seed, i, j, k)
-                        });
-                    if (lo..=hi).contains(&x) {
-                        return x;
-                    }
-                    k += 1;
-                }
-            }
-            // Stratified designs keep their strata: the truncated distribution's inverse CDF.
-            _ => {
-                let (a, b) = (norm_cdf(lo / sigma), norm_cdf(hi / sigma));
-                (sigma * norm_inv(a + u * (b - a))).clamp(lo, hi)
-            }
-        },
+        // Every design: the truncated distribution's inverse CDF (constant time however far
+        // in a tail the interval lies; strata of LHS and Sobol survive).
+        Dist::TruncatedNormal { sigma, lo, hi } => truncated_normal(sigma, lo, hi, u),
     }
+}
+
+/// The inverse CDF of N(0, sigma) truncated to [lo, hi] at u, accurate in either tail (an
+/// interval in the upper tail is drawn through the survival function).
+pub fn truncated_normal(sigma: f64, lo: f64, hi: f64, u: f64) -> f64 {
+    let (a, b) = (lo / sigma, hi / sigma);
+    let x = if a >= 0.0 {
+        let (qa, qb) = (norm_cdf(-a), norm_cdf(-b));
+        -norm_inv(qa - u * (qa - qb))
+    } else {
+        let (pa, pb) = (norm_cdf(a), norm_cdf(b));
+        norm_inv(pa + u * (pb - pa))
+    };
+    (sigma * x).clamp(lo, hi)
+}
+
+/// The first parameter whose deviation lies outside its physical domain (spec::domain), or
+/// None: such a run is not flown (status invalid_input).
+pub fn domain_violation(dev: &[f64; PARAMETERS.len()]) -> Option<&'static str> {
+    (0..PARAMETERS.len())
+        .find(|&j| {
+            let (lo, hi) = super::spec::domain(j);
+            !(lo..=hi).contains(&dev[j])
+        })
+        .map(|j| PARAMETERS[j].0)
 }
 
 /// The deviations of run i, in PARAMETERS order (0 where not dispersed).

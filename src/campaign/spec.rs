@@ -215,7 +215,7 @@ pub struct Spec {
 
 /// A spec that could not be used: where and why.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{file}:{line}:{column}: {field}: {message}")]
+#[error("{}", self.located())]
 pub struct SpecError {
     pub file: String,
     pub line: usize,
@@ -251,6 +251,79 @@ fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let line = before.matches('\n').count() + 1;
     let col = before.len() - before.rfind('\n').map(|i| i + 1).unwrap_or(0) + 1;
     (line, col)
+}
+
+impl SpecError {
+    /// "file:line:column: field: message", or "file: message" where there is no location (the
+    /// file could not be read).
+    fn located(&self) -> String {
+        if self.line == 0 {
+            format!("{}: {}", self.file, self.message)
+        } else {
+            format!(
+                "{}:{}:{}: {}: {}",
+                self.file, self.line, self.column, self.field, self.message
+            )
+        }
+    }
+}
+
+/// Most runs a campaign may ask for (run ids stay exact in f64 columns; memory is O(chunk)).
+pub const MAX_RUNS: usize = 1_000_000_000_000;
+/// Most runs in one chunk (one Parquet part, held in memory while it is flown).
+pub const MAX_CHUNK: usize = 1_000_000;
+/// A distribution may leave its parameter's physical domain with at most this probability;
+/// a draw that still leaves it is not flown (status invalid_input).
+pub const DOMAIN_TOLERANCE: f64 = 1e-6;
+
+/// The physical domain of each parameter's deviation (PARAMETERS order), closed: initial
+/// altitude at or above the surface; speed 1..8000 m/s; flight-path angle 1..90 deg; angle of
+/// attack within +-90 deg; pitch rate within +-10 deg/s; mass above the staging mass, below
+/// 10^7 kg; Iyy, thrust and exhaust velocity x 1e-6..1000; C_L, C_D, C_M, the tied aero
+/// scale and density x 0..1000.
+pub fn domain(j: usize) -> (f64, f64) {
+    use crate::model::constants::{GAMMA0_DEG, M0, M_STAGE_MINUS, R0, RE, V0};
+    match PARAMETERS[j].0 {
+        "h0_m" => (-(R0 - RE), 1e5),
+        "v0_mps" => (1.0 - V0, 8000.0 - V0),
+        "gamma0_deg" => (1.0 - GAMMA0_DEG, 90.0 - GAMMA0_DEG),
+        "theta0_deg" => (-90.0, 90.0),
+        "q0_degps" => (-10.0, 10.0),
+        "m0_kg" => (M_STAGE_MINUS + 1.0 - M0, 1e7 - M0),
+        "iyy_scale" | "thrust_scale" | "exhaust_velocity_scale" => (1e-6 - 1.0, 999.0),
+        _ => (-1.0, 999.0),
+    }
+}
+
+/// Probability that a draw of `d` leaves [lo, hi].
+pub fn leave_probability(d: &Dist, lo: f64, hi: f64) -> f64 {
+    use super::sampling::norm_cdf as phi;
+    // Mass of N(0, sigma) on [a, b], accurate in either tail.
+    let mass = |sigma: f64, a: f64, b: f64| {
+        if b <= a {
+            0.0
+        } else if a >= 0.0 {
+            phi(-a / sigma) - phi(-b / sigma)
+        } else {
+            phi(b / sigma) - phi(a / sigma)
+        }
+    };
+    match *d {
+        Dist::Fixed { value } => f64::from(!(lo..=hi).contains(&value)),
+        Dist::Uniform { lo: a, hi: b } => {
+            ((lo - a).max(0.0) + (b - hi).max(0.0)).min(b - a) / (b - a)
+        }
+        Dist::Normal { sigma: 0.0 } => f64::from(!(lo..=hi).contains(&0.0)),
+        Dist::Normal { sigma } => phi(lo / sigma) + phi(-hi / sigma),
+        Dist::TruncatedNormal {
+            sigma,
+            lo: a,
+            hi: b,
+        } => {
+            let all = mass(sigma, a, b);
+            (mass(sigma, a, b.min(lo)) + mass(sigma, a.max(hi), b)) / all
+        }
+    }
 }
 
 impl Spec {
@@ -350,6 +423,22 @@ impl Spec {
             }
             let name =
                 name.ok_or_else(|| err(c.span(), "case", "every [[case]] needs a name".into()))?;
+            for (k, v) in c.get_ref() {
+                if let Some(j) = PARAMETERS.iter().position(|p| p.0 == k.get_ref()) {
+                    let (dlo, dhi) = domain(j);
+                    let x = values[k.get_ref()];
+                    if !(dlo..=dhi).contains(&x) {
+                        return Err(err(
+                            v.span(),
+                            &format!("case.{}", k.get_ref()),
+                            format!(
+                                "{x} is outside the physical domain [{dlo}, {dhi}] ({})",
+                                PARAMETERS[j].2
+                            ),
+                        ));
+                    }
+                }
+            }
             cases.push(Case { name, values });
         }
         let runs = *raw.runs.get_ref();
@@ -358,6 +447,26 @@ impl Spec {
                 raw.runs.span(),
                 "runs",
                 format!("must be positive, got {runs}"),
+            ));
+        }
+        if runs as u64 > MAX_RUNS as u64 {
+            return Err(err(
+                raw.runs.span(),
+                "runs",
+                format!("at most {MAX_RUNS}, got {runs}"),
+            ));
+        }
+        if !cases.is_empty() && !raw.dispersions.is_empty() {
+            let first = raw
+                .dispersions
+                .keys()
+                .next()
+                .map(|k| k.span())
+                .unwrap_or(0..0);
+            return Err(err(
+                first,
+                "dispersions",
+                "a spec of [[case]] tables flies exactly those cases: remove [dispersions], or put them in a campaign of their own".into(),
             ));
         }
         if !cases.is_empty() && runs as usize != cases.len() {
@@ -370,19 +479,17 @@ impl Spec {
                 ),
             ));
         }
-        if raw.sampling == Sampling::Sobol && runs > 65_536 {
-            return Err(err(
-                raw.runs.span(),
-                "runs",
-                format!("Sobol sampling supports at most 65 536 runs, got {runs}"),
-            ));
+        if raw.sampling == Sampling::Sobol {
+            if let Err(m) = sobol_runs(runs as usize) {
+                return Err(err(raw.runs.span(), "runs", m));
+            }
         }
         let chunk = match &raw.chunk {
-            Some(c) if *c.get_ref() <= 0 => {
+            Some(c) if *c.get_ref() <= 0 || *c.get_ref() as u64 > MAX_CHUNK as u64 => {
                 return Err(err(
                     c.span(),
                     "chunk",
-                    format!("must be positive, got {}", c.get_ref()),
+                    format!("must be in 1..={MAX_CHUNK}, got {}", c.get_ref()),
                 ))
             }
             Some(c) => *c.get_ref() as usize,
@@ -478,20 +585,33 @@ impl Spec {
                 Dist::Fixed { value } if !value.is_finite() => {
                     return bad("value must be finite".into())
                 }
+                Dist::TruncatedNormal { lo, hi, .. } | Dist::Uniform { lo, hi }
+                    if !(lo.is_finite() && hi.is_finite()) =>
+                {
+                    return bad(format!("bounds must be finite, got lo = {lo}, hi = {hi}"))
+                }
                 _ => {}
+            }
+            let j = PARAMETERS.iter().position(|p| p.0 == key).unwrap_or(0);
+            let (dlo, dhi) = domain(j);
+            let p_out = leave_probability(&d, dlo, dhi);
+            if !(p_out <= DOMAIN_TOLERANCE) {
+                return bad(format!(
+                    "draws leave the physical domain [{dlo}, {dhi}] of {key} with probability {p_out:.3e} (at most {DOMAIN_TOLERANCE:e} allowed; {})",
+                    PARAMETERS[j].2
+                ));
             }
             dispersions.insert(key.clone(), d);
         }
         let sweep = match &raw.sweep {
             Some(s) => {
                 let v = s.get_ref();
-                if v.iyy_scale.is_empty()
-                    || v.iyy_scale.iter().any(|x| !(*x > 0.0 && x.is_finite()))
+                if v.iyy_scale.is_empty() || v.iyy_scale.iter().any(|x| !(*x > 0.0 && *x <= 1000.0))
                 {
                     return Err(err(
                         s.span(),
                         "sweep.iyy_scale",
-                        "needs one or more positive scales".into(),
+                        "needs one or more scales in (0, 1000]".into(),
                     ));
                 }
                 Some(v.clone())
@@ -520,7 +640,36 @@ impl Spec {
     }
 }
 
+/// Sobol designs: a power of two runs, at most 65 536 (the balance of the design holds for
+/// powers of two only).
+pub fn sobol_runs(runs: usize) -> Result<(), String> {
+    if runs > 65_536 {
+        return Err(format!(
+            "Sobol sampling supports at most 65 536 runs, got {runs}"
+        ));
+    }
+    if !runs.is_power_of_two() {
+        return Err(format!(
+            "Sobol sampling wants a power of two runs, got {runs} ({} would do)",
+            runs.next_power_of_two()
+        ));
+    }
+    Ok(())
+}
+
 impl Spec {
+    /// Override the number of runs (the command line's --runs), with the spec's own checks.
+    pub fn set_runs(&mut self, runs: usize) -> Result<(), String> {
+        if runs == 0 || runs > MAX_RUNS {
+            return Err(format!("runs must be in 1..={MAX_RUNS}"));
+        }
+        if self.sampling == Sampling::Sobol {
+            sobol_runs(runs)?;
+        }
+        self.runs = runs;
+        Ok(())
+    }
+
     /// The closed loop's settings for this spec's runs.
     pub fn sim_settings(&self) -> crate::sim::SimSettings {
         let mut s = crate::sim::SimSettings {

@@ -12,6 +12,80 @@ use parquet::file::properties::WriterProperties;
 use std::path::Path;
 use std::sync::Arc;
 
+/// FNV-1a, 64 bits: stable across builds and platforms (cache keys, content hashes).
+#[derive(Clone, Copy, Debug)]
+pub struct Fnv64(u64);
+
+impl Fnv64 {
+    pub fn new() -> Self {
+        Fnv64(0xcbf29ce484222325)
+    }
+    pub fn write(&mut self, data: &[u8]) {
+        for b in data {
+            self.0 ^= *b as u64;
+            self.0 = self.0.wrapping_mul(0x100000001b3);
+        }
+    }
+    pub fn finish(&self) -> u64 {
+        self.0
+    }
+}
+
+impl Default for Fnv64 {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// FNV-1a 64 of a byte string.
+pub fn fnv64(data: &[u8]) -> u64 {
+    let mut h = Fnv64::new();
+    h.write(data);
+    h.finish()
+}
+
+/// A temporary name beside `path` that no other writer uses (process id and a counter).
+pub fn temp_path(path: &Path) -> std::path::PathBuf {
+    static COUNTER: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let n = COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let name = path
+        .file_name()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_default();
+    path.with_file_name(format!(".{name}.{}.{n}.tmp", std::process::id()))
+}
+
+/// Write `data` to `path` atomically: a temporary file of our own, synced, renamed into place,
+/// the directory synced; on any failure the temporary file is removed and `path` untouched.
+pub fn write_atomic(path: &Path, data: &[u8]) -> Result<(), OutputError> {
+    use std::io::Write;
+    let tmp = temp_path(path);
+    let io = |p: &Path, e: std::io::Error| OutputError::Io {
+        path: p.display().to_string(),
+        source: e,
+    };
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp).map_err(|e| io(&tmp, e))?;
+        f.write_all(data).map_err(|e| io(&tmp, e))?;
+        f.sync_all().map_err(|e| io(&tmp, e))?;
+        drop(f);
+        std::fs::rename(&tmp, path).map_err(|e| io(path, e))?;
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            if let Ok(d) = std::fs::File::open(dir) {
+                let _ = d.sync_all();
+            }
+        }
+        Ok(())
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+/// The metadata key under which a part records its content hash (left out of the hash).
+pub const CONTENT_HASH_KEY: &str = "part_content_fnv64";
+
 /// One column of a table.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Column {
@@ -127,19 +201,21 @@ impl Table {
         })
     }
 
-    /// Write to `path` (zstd), via a temporary file renamed into place when complete.
+    /// Write to `path` (zstd), via a temporary file of this process's own (never shared with
+    /// another writer), synced, then renamed into place; the temporary file is removed when
+    /// anything fails.
     pub fn write_parquet(&self, path: &Path) -> Result<(), OutputError> {
+        write_atomic(path, &self.parquet_bytes(path)?)
+    }
+
+    /// The Parquet file's bytes (zstd; `path` names it in errors).
+    pub fn parquet_bytes(&self, path: &Path) -> Result<Vec<u8>, OutputError> {
         let p = path.display().to_string();
         let pq = |e: &dyn std::fmt::Display| OutputError::Parquet {
             path: p.clone(),
             msg: e.to_string(),
         };
         let batch = self.record_batch().map_err(|e| pq(&e))?;
-        let tmp = path.with_extension("parquet.tmp");
-        let file = std::fs::File::create(&tmp).map_err(|e| OutputError::Io {
-            path: tmp.display().to_string(),
-            source: e,
-        })?;
         let kv = self
             .metadata
             .iter()
@@ -151,14 +227,60 @@ impl Table {
             ))
             .set_key_value_metadata(Some(kv))
             .build();
-        let mut w = ArrowWriter::try_new(file, batch.schema(), Some(props)).map_err(|e| pq(&e))?;
+        let mut buf = Vec::new();
+        let mut w =
+            ArrowWriter::try_new(&mut buf, batch.schema(), Some(props)).map_err(|e| pq(&e))?;
         w.write(&batch).map_err(|e| pq(&e))?;
         w.close().map_err(|e| pq(&e))?;
-        std::fs::rename(&tmp, path).map_err(|e| OutputError::Io {
-            path: p.clone(),
-            source: e,
-        })?;
-        Ok(())
+        Ok(buf)
+    }
+
+    /// A hash of the table's contents (metadata, column names, types and every value, bit
+    /// for bit), independent of the file it came from: a part's record holds it, and a part read back
+    /// with another hash is damaged.
+    pub fn content_hash(&self) -> u64 {
+        let mut h = Fnv64::new();
+        // The metadata too (all but the hash's own entry), so that no byte of a part can
+        // change unseen.
+        let mut meta: Vec<&(String, String)> = self
+            .metadata
+            .iter()
+            .filter(|(k, _)| !k.starts_with("ARROW:"))
+            .collect();
+        meta.sort();
+        for (k, v) in meta {
+            if k != CONTENT_HASH_KEY {
+                h.write(k.as_bytes());
+                h.write(&[0]);
+                h.write(v.as_bytes());
+                h.write(&[0]);
+            }
+        }
+        for (name, col) in &self.columns {
+            h.write(name.as_bytes());
+            match col {
+                Column::F64(v) => {
+                    h.write(b"f64");
+                    for x in v {
+                        h.write(&x.to_bits().to_le_bytes());
+                    }
+                }
+                Column::I64(v) => {
+                    h.write(b"i64");
+                    for x in v {
+                        h.write(&x.to_le_bytes());
+                    }
+                }
+                Column::Str(v) => {
+                    h.write(b"str");
+                    for x in v {
+                        h.write(&(x.len() as u64).to_le_bytes());
+                        h.write(x.as_bytes());
+                    }
+                }
+            }
+        }
+        h.finish()
     }
 
     /// Read a table written by `write_parquet` (or any flat table of f64/i64/utf8 columns).

@@ -3,10 +3,16 @@
 
 use super::plot::{bars, histogram, line_plot, scatter_with_ellipses, Series};
 use super::stats::{spearman, summarize, wilson, Summary, PERCENTS};
+use crate::campaign::manifest::{part_path, verify_part, Manifest, MANIFEST};
 use crate::campaign::spec::PARAMETERS;
 use crate::model::constants::{APOGEE_TARGET, PERIGEE_TARGET};
+use crate::output::write_atomic;
 use crate::output::{Column, Table};
 use std::path::{Path, PathBuf};
+
+fn p_is_single(points: &[Option<f64>]) -> bool {
+    points.len() == 1 && points[0].is_none()
+}
 
 /// All parts of a campaign folder as one table, rows in run order.
 pub fn read_runs(dir: &Path) -> Result<Table, String> {
@@ -192,19 +198,129 @@ fn markdown(name: &str, s: &CampaignSummary, meta: &Table) -> String {
 
 /// Report one campaign folder: summary.json, report.md and figures. Returns the statistics
 /// and the table they came from.
-pub fn report_folder(dir: &Path) -> Result<(CampaignSummary, Table), String> {
-    let t = read_runs(dir)?;
-    let s = summarize_table(&t)?;
-    let name = dir
-        .file_name()
-        .map(|n| n.to_string_lossy().to_string())
+/// The verified runs of one campaign folder (a sweep point's, or the campaign's own): every
+/// part of the manifest's chunks checked against its record, no part file the manifest does
+/// not know. Missing parts are an error unless `partial`; the table back with the number of
+/// runs it holds.
+pub fn verified_runs(
+    dir: &Path,
+    m: &Manifest,
+    label: &str,
+    partial: bool,
+) -> Result<(Table, usize), String> {
+    let runs = dir.join("runs");
+    let n = m.chunks();
+    for e in std::fs::read_dir(&runs)
+        .map_err(|e| format!("{}: {e}", runs.display()))?
+        .flatten()
+    {
+        let name = e.file_name().to_string_lossy().to_string();
+        if !name.ends_with(".parquet") {
+            continue;
+        }
+        let idx = name
+            .strip_prefix("part-")
+            .and_then(|r| r.strip_suffix(".parquet"))
+            .and_then(|k| k.parse::<usize>().ok());
+        if !matches!(idx, Some(c) if c < n && name == format!("part-{c:05}.parquet")) {
+            return Err(format!("{}: not one of this campaign's {n} parts (a copy, or another campaign's): remove it", e.path().display()));
+        }
+    }
+    let mut all = Table::default();
+    let mut missing = Vec::new();
+    for c in 0..n {
+        let path = part_path(&runs, c);
+        if !path.exists() {
+            missing.push(c);
+            continue;
+        }
+        let t = verify_part(&path, m, label, c).map_err(|why| format!("{}: {why}: delete it and finish the campaign with `ascentmc campaign SPEC --out {} --resume`", path.display(), dir.display()))?;
+        append(&mut all, t, &path)?;
+    }
+    let have = all.rows();
+    if !missing.is_empty() && !partial {
+        let list: Vec<String> = missing
+            .iter()
+            .take(5)
+            .map(|c| format!("part-{c:05}"))
+            .collect();
+        return Err(format!(
+            "{}: {have} of {} runs ({} of {n} parts missing: {}{}): finish it with `ascentmc campaign SPEC --out {} --resume`, or pass --partial to report what is there",
+            dir.display(),
+            m.runs(),
+            missing.len(),
+            list.join(", "),
+            if missing.len() > 5 { ", ..." } else { "" },
+            dir.display()
+        ));
+    }
+    if have == 0 {
+        return Err(format!("{}: no parts yet", dir.display()));
+    }
+    Ok((all, have))
+}
+
+fn append(all: &mut Table, t: Table, path: &Path) -> Result<(), String> {
+    if all.columns.is_empty() {
+        *all = t;
+        return Ok(());
+    }
+    for ((name, col), (n2, c2)) in all.columns.iter_mut().zip(t.columns) {
+        if *name != n2 {
+            return Err(format!(
+                "{}: column {n2} where {name} was expected",
+                path.display()
+            ));
+        }
+        match (col, c2) {
+            (Column::F64(a), Column::F64(b)) => a.extend(b),
+            (Column::I64(a), Column::I64(b)) => a.extend(b),
+            (Column::Str(a), Column::Str(b)) => a.extend(b),
+            _ => return Err(format!("{}: column {name} changed type", path.display())),
+        }
+    }
+    Ok(())
+}
+
+/// Why a folder is not a campaign, with the campaigns it holds.
+fn not_a_campaign(dir: &Path) -> String {
+    let inside: Vec<String> = std::fs::read_dir(dir)
+        .map(|rd| {
+            rd.flatten()
+                .filter(|e| e.path().join(MANIFEST).exists())
+                .map(|e| e.file_name().to_string_lossy().to_string())
+                .collect()
+        })
         .unwrap_or_default();
-    std::fs::write(
-        dir.join("summary.json"),
-        serde_json::to_string_pretty(&s).map_err(|e| e.to_string())?,
+    if inside.is_empty() {
+        format!("{} is not a campaign folder (no {MANIFEST})", dir.display())
+    } else {
+        format!(
+            "{} is not a campaign folder (no {MANIFEST}); the campaigns in it: {}",
+            dir.display(),
+            inside.join(", ")
+        )
+    }
+}
+
+/// Statistics, report.md, summary.json and figures of one campaign folder from its runs.
+pub fn report_folder(
+    dir: &Path,
+    t: Table,
+    name: &str,
+    note: &str,
+) -> Result<(CampaignSummary, Table), String> {
+    let s = summarize_table(&t)?;
+    let name = name.to_string();
+    write_atomic(
+        &dir.join("summary.json"),
+        serde_json::to_string_pretty(&s)
+            .map_err(|e| e.to_string())?
+            .as_bytes(),
     )
     .map_err(|e| e.to_string())?;
-    std::fs::write(dir.join("report.md"), markdown(&name, &s, &t)).map_err(|e| e.to_string())?;
+    let md = markdown(&name, &s, &t).replacen("\n\n", &format!("\n\n{note}"), 1);
+    write_atomic(&dir.join("report.md"), md.as_bytes()).map_err(|e| e.to_string())?;
     let status = match t.get("status") {
         Some(Column::Str(v)) => v.clone(),
         _ => vec![],
@@ -262,26 +378,44 @@ pub fn report_folder(dir: &Path) -> Result<(CampaignSummary, Table), String> {
 }
 
 /// Report a campaign output folder (a single campaign or an epsilon sweep of several).
-pub fn write_report(dir: &Path) -> Result<(), String> {
-    if dir.join("runs").is_dir() {
-        report_folder(dir)?;
-        return Ok(());
-    }
-    let points: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map_err(|e| format!("{}: {e}", dir.display()))?
-        .flatten()
-        .map(|e| e.path())
-        .filter(|p| p.join("runs").is_dir())
-        .collect();
-    if points.is_empty() {
-        return Err(format!(
-            "{}: neither runs/ nor sweep folders with runs/",
-            dir.display()
-        ));
-    }
+pub fn write_report(dir: &Path, partial: bool) -> Result<(), String> {
+    let m = Manifest::load(dir)?.ok_or_else(|| not_a_campaign(dir))?;
+    let name = m.fields["spec_name"]
+        .as_str()
+        .unwrap_or("campaign")
+        .to_string();
+    let sweep: Vec<f64> = m.fields["sweep"]["iyy_scale"]
+        .as_array()
+        .map(|v| v.iter().filter_map(|x| x.as_f64()).collect())
+        .unwrap_or_default();
+    let points: Vec<Option<f64>> = if sweep.is_empty() {
+        vec![None]
+    } else {
+        sweep.iter().map(|k| Some(*k)).collect()
+    };
     let mut rows = Vec::new();
     for p in &points {
-        rows.push(report_folder(p)?);
+        let label = crate::campaign::runner::point_label(*p);
+        let pdir = if p.is_some() {
+            dir.join(&label)
+        } else {
+            dir.to_path_buf()
+        };
+        let (t, have) = verified_runs(&pdir, &m, &label, partial)?;
+        let note = if have < m.runs() {
+            format!("**Partial: {have} of {} runs** (the campaign is not finished; these numbers describe the runs done so far).\n\n", m.runs())
+        } else {
+            String::new()
+        };
+        let title = if p.is_some() {
+            format!("{name} ({label})")
+        } else {
+            name.clone()
+        };
+        rows.push(report_folder(&pdir, t, &title, &note)?);
+    }
+    if p_is_single(&points) {
+        return Ok(());
     }
     // Sweep table ordered by Iyy scale.
     rows.sort_by(|a, b| {
@@ -342,7 +476,7 @@ pub fn write_report(dir: &Path) -> Result<(), String> {
         .map(|(r, _)| r.0.sweep_iyy_scale)
         .unwrap_or(f64::NAN);
     md += &format!("\nSmallest mean |alpha at staging| at Iyy scale {best} (paper Fig. 7.32: the smallest Iyy meets alpha = 0 best).\n");
-    std::fs::write(dir.join("report.md"), md).map_err(|e| e.to_string())?;
+    write_atomic(&dir.join("report.md"), md.as_bytes()).map_err(|e| e.to_string())?;
     std::fs::write(
         dir.join("summary.json"),
         serde_json::to_string_pretty(

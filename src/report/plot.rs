@@ -30,6 +30,14 @@ const COLORS: [RGBColor; 6] = [
 
 /// Draw `series` as lines into an SVG at `path`. Segments are split where consecutive x
 /// differ by more than `gap` (None: never).
+/// Move a figure drawn under a temporary name into place (figures appear whole or not at all).
+fn finish_svg(tmp: &Path, path: &Path) -> Result<(), String> {
+    std::fs::rename(tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(tmp);
+        format!("{}: {e}", path.display())
+    })
+}
+
 pub fn line_plot(
     path: &Path,
     title: &str,
@@ -70,7 +78,8 @@ pub fn line_plot(
         y1 += 0.5;
     }
     let pad = 0.05 * (y1 - y0);
-    let root = SVGBackend::new(path, (800, 500)).into_drawing_area();
+    let tmp = crate::output::temp_path(path);
+    let root = SVGBackend::new(&tmp, (800, 500)).into_drawing_area();
     let e = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
     root.fill(&WHITE).map_err(|x| e(&x))?;
     let mut chart = ChartBuilder::on(&root)
@@ -118,7 +127,8 @@ pub fn line_plot(
             .map_err(|x| e(&x))?;
     }
     root.present().map_err(|x| e(&x))?;
-    Ok(())
+    drop(root);
+    finish_svg(&tmp, path)
 }
 
 fn bounds(xs: &[f64]) -> (f64, f64) {
@@ -185,7 +195,8 @@ pub fn scatter_with_ellipses(
     }
     let (x0, x1) = bounds(&xs);
     let (y0, y1) = bounds(&ys);
-    let root = SVGBackend::new(path, (800, 650)).into_drawing_area();
+    let tmp = crate::output::temp_path(path);
+    let root = SVGBackend::new(&tmp, (800, 650)).into_drawing_area();
     root.fill(&WHITE).map_err(|x| e(&x))?;
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 20))
@@ -219,7 +230,9 @@ pub fn scatter_with_ellipses(
         .border_style(BLACK)
         .draw()
         .map_err(|x| e(&x))?;
-    root.present().map_err(|x| e(&x))
+    root.present().map_err(|x| e(&x))?;
+    drop(root);
+    finish_svg(&tmp, path)
 }
 
 /// Histogram of `xs` with `bins` bins.
@@ -239,7 +252,8 @@ pub fn histogram(
         counts[(((x - lo) / w) as usize).min(bins - 1)] += 1;
     }
     let top = *counts.iter().max().unwrap_or(&1) as f64 * 1.08;
-    let root = SVGBackend::new(path, (800, 500)).into_drawing_area();
+    let tmp = crate::output::temp_path(path);
+    let root = SVGBackend::new(&tmp, (800, 500)).into_drawing_area();
     root.fill(&WHITE).map_err(|x| e(&x))?;
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 20))
@@ -265,14 +279,17 @@ pub fn histogram(
             )
         }))
         .map_err(|x| e(&x))?;
-    root.present().map_err(|x| e(&x))
+    root.present().map_err(|x| e(&x))?;
+    drop(root);
+    finish_svg(&tmp, path)
 }
 
 /// Horizontal bars of (label, value) (e.g. rank correlations), values in [-1, 1].
 pub fn bars(path: &Path, title: &str, xl: &str, items: &[(String, f64)]) -> Result<(), String> {
     let e = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
     let n = items.len().max(1) as i32;
-    let root = SVGBackend::new(path, (800, 120 + 40 * n as u32)).into_drawing_area();
+    let tmp = crate::output::temp_path(path);
+    let root = SVGBackend::new(&tmp, (800, 120 + 40 * n as u32)).into_drawing_area();
     root.fill(&WHITE).map_err(|x| e(&x))?;
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 20))
@@ -310,7 +327,9 @@ pub fn bars(path: &Path, title: &str, xl: &str, items: &[(String, f64)]) -> Resu
             )
         }))
         .map_err(|x| e(&x))?;
-    root.present().map_err(|x| e(&x))
+    root.present().map_err(|x| e(&x))?;
+    drop(root);
+    finish_svg(&tmp, path)
 }
 
 #[cfg(test)]

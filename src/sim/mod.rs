@@ -98,6 +98,9 @@ pub enum Status {
     /// step budget (StepControl::min_step, max_steps). The numbers of such a run are not
     /// trustworthy; no "ok" run is in this state.
     StepUnresolved,
+    /// Not flown: a dispersed input fell outside its physical domain (negative density, a
+    /// mass below the staging mass...; campaign::spec::domain).
+    InvalidInput,
 }
 
 impl Status {
@@ -109,6 +112,7 @@ impl Status {
             Status::GimbalSaturated => 3,
             Status::NonFinite => 4,
             Status::StepUnresolved => 5,
+            Status::InvalidInput => 6,
         }
     }
     pub fn from_code(c: u32) -> Status {
@@ -118,6 +122,7 @@ impl Status {
             2 => Status::Crashed,
             3 => Status::GimbalSaturated,
             5 => Status::StepUnresolved,
+            6 => Status::InvalidInput,
             _ => Status::NonFinite,
         }
     }
@@ -129,16 +134,18 @@ impl Status {
             Status::GimbalSaturated => "gimbal_saturated",
             Status::NonFinite => "non_finite",
             Status::StepUnresolved => "step_unresolved",
+            Status::InvalidInput => "invalid_input",
         }
     }
     /// Every status, in code order.
-    pub const ALL: [Status; 6] = [
+    pub const ALL: [Status; 7] = [
         Status::Ok,
         Status::TimeLimit,
         Status::Crashed,
         Status::GimbalSaturated,
         Status::NonFinite,
         Status::StepUnresolved,
+        Status::InvalidInput,
     ];
 }
 
@@ -243,6 +250,26 @@ impl RunResult {
             steps: 0,
             rejected_steps: 0,
             max_error_norm: 0.0,
+        }
+    }
+
+    /// A run whose inputs lie outside their physical domain: not flown, nothing to report.
+    pub fn invalid_input(veh: Vehicle, m0: f64, alpha_switch_fraction: f64) -> Self {
+        let t_stage = if veh.mass_flow(Stage::One) > 0.0 {
+            event_times(&veh, m0, alpha_switch_fraction).0
+        } else {
+            f64::NAN
+        };
+        RunResult {
+            status: Status::InvalidInput,
+            max_qbar: f64::NAN,
+            max_abs_alpha: f64::NAN,
+            max_abs_beta: f64::NAN,
+            max_abs_beta_cmd: f64::NAN,
+            max_abs_q: f64::NAN,
+            saturated_time: f64::NAN,
+            max_error_norm: f64::NAN,
+            ..RunResult::unfinished(t_stage)
         }
     }
 

@@ -1,0 +1,326 @@
+//! The campaign manifest (`<out>/manifest.json`), written before any run: everything that
+//! decides a campaign's numbers (the spec's text and effective values after command-line
+//! overrides, the backend and its precision, the build fingerprint, the schedules' cache
+//! keys), and an id derived from them that every part records. `--resume`, a shard joining a
+//! running campaign, and `report` compare against it field by field; each part carries its
+//! own record (campaign id, chunk, run range, rows, content hash) in its Parquet metadata and
+//! is verified against it before it counts.
+
+use super::spec::{Sampling, Spec};
+use crate::output::{fnv64, write_atomic, Table};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// Manifest file name inside a campaign folder.
+pub const MANIFEST: &str = "manifest.json";
+
+/// What a campaign is.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    pub format: u32,
+    /// Hash of every field but `runs` (an extended Monte Carlo campaign keeps its id).
+    pub campaign_id: String,
+    /// The compared fields, by name.
+    pub fields: BTreeMap<String, serde_json::Value>,
+    /// Recorded, not compared: git revision, when and where it was first written.
+    pub provenance: serde_json::Value,
+}
+
+impl Manifest {
+    /// The manifest of `spec` (runs already overridden) on `backend` (name, mode) with the
+    /// schedules' cache keys (one per sweep point).
+    pub fn new(spec: &Spec, backend: (&str, &str), schedule_keys: &[String]) -> Manifest {
+        let mut f = BTreeMap::new();
+        let mut put = |k: &str, v: serde_json::Value| {
+            f.insert(k.to_string(), v);
+        };
+        put("spec_name", spec.name.clone().into());
+        put(
+            "spec_text_fnv64",
+            format!("{:016x}", fnv64(spec.text.as_bytes())).into(),
+        );
+        put("runs", spec.runs.into());
+        put("seed", spec.seed.to_string().into());
+        put(
+            "sampling",
+            serde_json::to_value(spec.sampling).unwrap_or_default(),
+        );
+        put("chunk", spec.chunk.into());
+        put("alpha_constraint", spec.alpha_constraint.into());
+        put("pitch_rate_reference", spec.pitch_rate_reference.into());
+        put(
+            "variant",
+            serde_json::to_value(spec.variant).unwrap_or_default(),
+        );
+        put(
+            "gimbal_limit_deg",
+            crate::sim::gimbal_limit_json(spec.gimbal_limit),
+        );
+        put(
+            "integration",
+            serde_json::to_value(spec.integration).unwrap_or_default(),
+        );
+        put(
+            "success",
+            serde_json::to_value(spec.success).unwrap_or_default(),
+        );
+        put(
+            "dispersions",
+            serde_json::to_value(&spec.dispersions).unwrap_or_default(),
+        );
+        put(
+            "sweep",
+            serde_json::to_value(&spec.sweep).unwrap_or_default(),
+        );
+        put(
+            "cases",
+            serde_json::to_value(&spec.cases).unwrap_or_default(),
+        );
+        put("backend", backend.0.into());
+        put("backend_mode", backend.1.into());
+        put("build_fingerprint", super::BUILD_FINGERPRINT.into());
+        put(
+            "schedule_cache_keys",
+            serde_json::to_value(schedule_keys).unwrap_or_default(),
+        );
+        let id_src: BTreeMap<_, _> = f.iter().filter(|(k, _)| k.as_str() != "runs").collect();
+        let campaign_id = format!(
+            "{:016x}",
+            fnv64(
+                serde_json::to_string(&id_src)
+                    .unwrap_or_default()
+                    .as_bytes()
+            )
+        );
+        Manifest {
+            format: 1,
+            campaign_id,
+            fields: f,
+            provenance: serde_json::json!({
+                "git_revision": super::GIT_REV,
+                "ascentmc_version": env!("CARGO_PKG_VERSION"),
+                "written": format!("{:?}", std::time::SystemTime::now()),
+            }),
+        }
+    }
+
+    pub fn runs(&self) -> usize {
+        self.fields["runs"].as_u64().unwrap_or(0) as usize
+    }
+
+    pub fn chunk(&self) -> usize {
+        self.fields["chunk"].as_u64().unwrap_or(1).max(1) as usize
+    }
+
+    pub fn chunks(&self) -> usize {
+        self.runs().div_ceil(self.chunk())
+    }
+
+    /// The fields in which `other` differs from `self`: (name, ours, theirs).
+    pub fn differences(&self, other: &Manifest) -> Vec<(String, String, String)> {
+        let mut keys: Vec<&String> = self.fields.keys().chain(other.fields.keys()).collect();
+        keys.sort();
+        keys.dedup();
+        keys.into_iter()
+            .filter(|k| self.fields.get(*k) != other.fields.get(*k))
+            .map(|k| {
+                let show = |v: Option<&serde_json::Value>| {
+                    v.map(|v| v.to_string())
+                        .unwrap_or_else(|| "(absent)".into())
+                };
+                (
+                    k.clone(),
+                    show(self.fields.get(k)),
+                    show(other.fields.get(k)),
+                )
+            })
+            .collect()
+    }
+
+    pub fn path(dir: &Path) -> PathBuf {
+        dir.join(MANIFEST)
+    }
+
+    pub fn load(dir: &Path) -> Result<Option<Manifest>, String> {
+        let p = Manifest::path(dir);
+        match std::fs::read_to_string(&p) {
+            Ok(t) => serde_json::from_str(&t)
+                .map(Some)
+                .map_err(|e| format!("{}: not a campaign manifest ({e})", p.display())),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+            Err(e) => Err(format!("{}: {e}", p.display())),
+        }
+    }
+
+    /// Write atomically (replacing any earlier one).
+    pub fn store(&self, dir: &Path) -> Result<(), String> {
+        let text = serde_json::to_string_pretty(self).map_err(|e| e.to_string())?;
+        write_atomic(&Manifest::path(dir), text.as_bytes()).map_err(|e| e.to_string())
+    }
+
+    /// Write only if no manifest is there yet (atomic create: a temporary file hard-linked
+    /// into place); false when another process wrote one first.
+    pub fn create(&self, dir: &Path) -> Result<bool, String> {
+        let text = serde_json::to_string_pretty(self).map_err(|e| e.to_string())?;
+        let target = Manifest::path(dir);
+        let tmp = crate::output::temp_path(&target);
+        std::fs::write(&tmp, text).map_err(|e| format!("{}: {e}", tmp.display()))?;
+        let r = std::fs::hard_link(&tmp, &target);
+        let _ = std::fs::remove_file(&tmp);
+        match r {
+            Ok(()) => Ok(true),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => Ok(false),
+            Err(e) => Err(format!("{}: {e}", target.display())),
+        }
+    }
+
+    /// Whether raising `runs` from ours to `other`'s extends this campaign (Monte Carlo only:
+    /// run i depends on (seed, i) alone; Latin hypercube and Sobol designs depend on the count).
+    pub fn extension_allowed(&self, other: &Manifest) -> Result<(), String> {
+        let (a, b) = (self.runs(), other.runs());
+        if b < a {
+            return Err(format!("runs: the campaign has {a} runs; --resume cannot shrink it to {b} (use another --out)"));
+        }
+        let sampling: Sampling =
+            serde_json::from_value(self.fields["sampling"].clone()).unwrap_or_default();
+        if sampling != Sampling::Mc {
+            return Err(format!("runs: {a} -> {b}: only Monte Carlo campaigns can be extended ({sampling:?} designs depend on the number of runs)"));
+        }
+        if self.fields["cases"]
+            .as_array()
+            .map(|c| !c.is_empty())
+            .unwrap_or(false)
+        {
+            return Err("runs: a campaign of fixed cases cannot be extended".into());
+        }
+        Ok(())
+    }
+}
+
+/// A part's record, as its Parquet metadata holds it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PartRecord {
+    pub campaign_id: String,
+    pub point: String,
+    pub chunk: usize,
+    pub first_run: usize,
+    pub rows: usize,
+    pub content_hash: String,
+}
+
+impl PartRecord {
+    /// Put the record into a part's metadata (content hash of the table as it is now).
+    pub fn stamp(&self, t: &mut Table) {
+        t.meta("campaign_id", self.campaign_id.clone());
+        t.meta("sweep_point", self.point.clone());
+        t.meta("part_chunk", self.chunk.to_string());
+        t.meta("part_first_run", self.first_run.to_string());
+        t.meta("part_rows", self.rows.to_string());
+        t.meta(
+            crate::output::CONTENT_HASH_KEY,
+            format!("{:016x}", t.content_hash()),
+        );
+    }
+}
+
+/// The record beside a part: the file's length and hash, written after the part itself (a
+/// part without one was interrupted between the two and does not count). A hidden file, so
+/// that readers of `runs/` as a Parquet dataset (pyarrow, polars, DuckDB) skip it.
+pub fn record_path(part: &Path) -> PathBuf {
+    let name = part
+        .file_name()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_default();
+    part.with_file_name(format!(".{name}.record"))
+}
+
+/// Write a part and then its record, each atomically.
+pub fn write_part(path: &Path, t: &Table) -> Result<(), crate::output::OutputError> {
+    let bytes = t.parquet_bytes(path)?;
+    write_atomic(path, &bytes)?;
+    let rec = serde_json::json!({"bytes": bytes.len(), "file_fnv64": format!("{:016x}", fnv64(&bytes)), "rows": t.rows()});
+    write_atomic(&record_path(path), rec.to_string().as_bytes())
+}
+
+/// The part file of chunk `c`.
+pub fn part_path(runs_dir: &Path, c: usize) -> PathBuf {
+    runs_dir.join(format!("part-{c:05}.parquet"))
+}
+
+/// Read and verify the part of chunk `c` of point `point` of campaign `m`: readable, its
+/// record matching the manifest, the chunk's run range, its rows and its content hash. The
+/// table back, or why it does not count.
+pub fn verify_part(path: &Path, m: &Manifest, point: &str, c: usize) -> Result<Table, String> {
+    let rec: Option<serde_json::Value> = std::fs::read_to_string(record_path(path))
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok());
+    let bytes = std::fs::read(path).map_err(|e| format!("unreadable ({e})"))?;
+    let size_note = match &rec {
+        Some(r) if r["bytes"].as_u64() != Some(bytes.len() as u64) => format!(
+            "; {} bytes where its record says {} (truncated?)",
+            bytes.len(),
+            r["bytes"]
+        ),
+        _ => String::new(),
+    };
+    let t = Table::read_parquet(path).map_err(|e| format!("unreadable ({e}){size_note}"))?;
+    let meta = |k: &str| t.meta_value(k).unwrap_or("").to_string();
+    if meta("campaign_id") != m.campaign_id {
+        return Err(format!(
+            "belongs to another campaign (id {:?}, this one is {})",
+            meta("campaign_id"),
+            m.campaign_id
+        ));
+    }
+    if meta("sweep_point") != point {
+        return Err(format!(
+            "belongs to sweep point {:?}, not {point:?}",
+            meta("sweep_point")
+        ));
+    }
+    let rec = rec.ok_or("it has no record beside it (its write was interrupted)")?;
+    if !size_note.is_empty() {
+        return Err(size_note.trim_start_matches("; ").to_string());
+    }
+    let got = format!("{:016x}", fnv64(&bytes));
+    if rec["file_fnv64"].as_str() != Some(got.as_str()) {
+        return Err(format!(
+            "its bytes hash to {got}, its record says {} (altered on disk)",
+            rec["file_fnv64"]
+        ));
+    }
+    let first = c * m.chunk();
+    let rows = m.chunk().min(m.runs().saturating_sub(first));
+    if meta("part_chunk") != c.to_string() || meta("part_first_run") != first.to_string() {
+        return Err(format!(
+            "records chunk {} from run {}, expected chunk {c} from run {first}",
+            meta("part_chunk"),
+            meta("part_first_run")
+        ));
+    }
+    if meta("part_rows") != rows.to_string() || t.rows() != rows {
+        return Err(format!(
+            "holds {} rows (record: {}), the chunk has {rows}",
+            t.rows(),
+            meta("part_rows")
+        ));
+    }
+    let ids = t.f64("run_id").ok_or("no run_id column")?;
+    if ids
+        .iter()
+        .enumerate()
+        .any(|(k, id)| *id != (first + k) as f64)
+    {
+        return Err(format!(
+            "its run_id column is not {first}..{}",
+            first + rows
+        ));
+    }
+    let want = meta(crate::output::CONTENT_HASH_KEY);
+    let got = format!("{:016x}", t.content_hash());
+    if want != got {
+        return Err(format!("content hash {got} differs from its record {want}"));
+    }
+    Ok(t)
+}

@@ -1,0 +1,521 @@
+//! Campaign integrity: a results folder is one campaign, complete and verifiable, or it says
+//! why not. One test per failure the integrity issue numbered (1-7), named after it.
+
+use ascentmc::campaign::manifest::Manifest;
+use ascentmc::campaign::runner::{
+    default_cache_dir, fly_chunk, reference_and_schedule, schedule_cache_key,
+};
+use ascentmc::campaign::sampling::{deviations, domain_violation, run_params};
+use ascentmc::campaign::{run, CampaignOptions, Spec};
+use ascentmc::guidance::inner::Variant;
+use ascentmc::output::Table;
+use ascentmc::report::campaign::{read_runs, write_report};
+use ascentmc::sim::backend::{BackendChoice, CpuBackend};
+use std::path::{Path, PathBuf};
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("ascentmc-integrity-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn cache() -> PathBuf {
+    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("schedule-cache");
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+const SMALL: &str = r#"
+name = "small"
+runs = 60
+seed = 11
+sampling = "mc"
+backend = "cpu"
+alpha_constraint = true
+chunk = 16
+
+[dispersions]
+v0_mps = { dist = "normal", sigma = 1.0 }
+cd_scale = { dist = "normal", sigma = 0.05 }
+"#;
+
+fn spec_file(dir: &Path, text: &str) -> PathBuf {
+    let p = dir.join("spec.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn opts(out: &Path) -> CampaignOptions {
+    CampaignOptions {
+        out: Some(out.to_path_buf()),
+        cache: Some(cache()),
+        backend: Some(BackendChoice::Cpu),
+        ..Default::default()
+    }
+}
+
+fn tables_equal(a: &Table, b: &Table) {
+    assert_eq!(a.columns.len(), b.columns.len());
+    for ((n1, c1), (n2, c2)) in a.columns.iter().zip(&b.columns) {
+        assert_eq!(n1, n2);
+        assert_eq!(c1, c2, "column {n1}");
+    }
+}
+
+#[test]
+fn item1_resume_checks_what_it_resumes_and_names_the_field() {
+    let d = tmp("item1");
+    let spec = spec_file(&d, SMALL);
+    let out = d.join("out");
+    // Killed after two of four chunks.
+    let o = run(
+        &spec,
+        &CampaignOptions {
+            max_chunks: Some(2),
+            ..opts(&out)
+        },
+    )
+    .unwrap();
+    assert!(!o.complete);
+    let before = std::fs::read_to_string(out.join("spec.toml")).unwrap();
+    let resume = |text: &str, runs: Option<usize>| {
+        let s = spec_file(&d, text);
+        run(
+            &s,
+            &CampaignOptions {
+                resume: true,
+                runs,
+                ..opts(&out)
+            },
+        )
+    };
+    let e = resume(&SMALL.replace("sigma = 1.0", "sigma = 2.0"), None)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("dispersions:") && e.contains("nothing was run"),
+        "{e}"
+    );
+    let e = resume(&SMALL.replace("chunk = 16", "chunk = 10"), None)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("chunk:"), "{e}");
+    let e = resume(SMALL, Some(40)).unwrap_err().to_string();
+    assert!(e.contains("cannot shrink"), "{e}");
+    assert_eq!(
+        std::fs::read_to_string(out.join("spec.toml")).unwrap(),
+        before,
+        "spec.toml not overwritten by a refused resume"
+    );
+    // The one exception: raising --runs of a Monte Carlo campaign extends it.
+    let o = resume(SMALL, Some(100)).unwrap();
+    assert!(o.complete);
+    let fresh = d.join("fresh");
+    run(
+        &spec_file(&d, SMALL),
+        &CampaignOptions {
+            runs: Some(100),
+            ..opts(&fresh)
+        },
+    )
+    .unwrap();
+    tables_equal(&read_runs(&out).unwrap(), &read_runs(&fresh).unwrap());
+    assert_eq!(Manifest::load(&out).unwrap().unwrap().runs(), 100);
+    // ... and is refused for designs that depend on the number of runs.
+    let lhs = SMALL.replace("\"mc\"", "\"lhs\"");
+    let out2 = d.join("lhs");
+    run(
+        &spec_file(&d, &lhs),
+        &CampaignOptions {
+            max_chunks: Some(1),
+            ..opts(&out2)
+        },
+    )
+    .unwrap();
+    let e = run(
+        &spec_file(&d, &lhs),
+        &CampaignOptions {
+            resume: true,
+            runs: Some(100),
+            ..opts(&out2)
+        },
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("only Monte Carlo campaigns can be extended"),
+        "{e}"
+    );
+}
+
+#[test]
+fn item2_one_folder_one_campaign_process_per_shard() {
+    let d = tmp("item2");
+    let spec = spec_file(&d, SMALL);
+    let out = d.join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    // A live holder (this very process) of the whole-campaign lock.
+    std::fs::write(
+        out.join(".lock-all"),
+        serde_json::json!({"pid": std::process::id(), "host": std::fs::read_to_string("/proc/sys/kernel/hostname").unwrap_or_default().trim(), "since": "test", "command": "another campaign"}).to_string(),
+    )
+    .unwrap();
+    let e = run(&spec, &opts(&out)).unwrap_err().to_string();
+    assert!(
+        e.contains("already being run by pid") && e.contains("another campaign"),
+        "{e}"
+    );
+    let e = run(
+        &spec,
+        &CampaignOptions {
+            shard: Some((0, 2)),
+            ..opts(&out)
+        },
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("in use by another campaign process"), "{e}");
+    std::fs::remove_file(out.join(".lock-all")).unwrap();
+    // Shards of one campaign still share the folder; the result is the unsharded campaign.
+    let a = std::thread::spawn({
+        let (s, o) = (spec.clone(), out.clone());
+        move || {
+            run(
+                &s,
+                &CampaignOptions {
+                    shard: Some((0, 2)),
+                    ..opts(&o)
+                },
+            )
+            .map(|_| ())
+            .map_err(|e| e.to_string())
+        }
+    });
+    let b = run(
+        &spec,
+        &CampaignOptions {
+            shard: Some((1, 2)),
+            ..opts(&out)
+        },
+    )
+    .map(|_| ())
+    .map_err(|e| e.to_string());
+    a.join().unwrap().unwrap();
+    b.unwrap();
+    let whole = d.join("whole");
+    run(&spec, &opts(&whole)).unwrap();
+    tables_equal(&read_runs(&out).unwrap(), &read_runs(&whole).unwrap());
+    // A campaign on another backend (or with other options) into the same folder is refused.
+    let mut other = Manifest::load(&out).unwrap().unwrap();
+    other.fields.insert("backend".into(), "some GPU".into());
+    let e = Manifest::load(&out).unwrap().unwrap().differences(&other);
+    assert_eq!(e.len(), 1);
+    assert_eq!(e[0].0, "backend");
+    let e = run(
+        &spec,
+        &CampaignOptions {
+            resume: true,
+            ..opts(&out)
+        },
+    )
+    .map(|_| ())
+    .map_err(|e| e.to_string());
+    assert!(e.is_ok(), "the same campaign resumes: {e:?}");
+}
+
+#[test]
+fn item3_the_schedule_cache_is_keyed_by_the_build_and_kept_apart() {
+    let (key, src) = schedule_cache_key(Variant::Paper, 1.0);
+    assert!(src.contains(ascentmc::campaign::BUILD_FINGERPRINT), "{src}");
+    assert_eq!(key.len(), 16);
+    assert_ne!(key, schedule_cache_key(Variant::Paper, 0.5).0);
+    let out = PathBuf::from("/somewhere/results/baseline");
+    assert_ne!(
+        default_cache_dir(&out),
+        PathBuf::from("/somewhere/results/.cache"),
+        "never beside --out"
+    );
+    // Two shards building the same entry at once: both succeed, one entry, no temporaries.
+    let c = tmp("item3");
+    let a = std::thread::spawn({
+        let c = c.clone();
+        move || {
+            reference_and_schedule(&c, Variant::Paper, 1.0)
+                .map(|r| r.2)
+                .map_err(|e| e.to_string())
+        }
+    });
+    let b = reference_and_schedule(&c, Variant::Paper, 1.0)
+        .map(|r| r.2)
+        .map_err(|e| e.to_string());
+    assert_eq!(a.join().unwrap().unwrap(), b.unwrap());
+    let names: Vec<String> = std::fs::read_dir(&c)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().to_string())
+        .collect();
+    assert_eq!(
+        names,
+        vec![key.clone()],
+        "one entry and nothing else: {names:?}"
+    );
+}
+
+#[test]
+fn item4_specs_that_cannot_be_flown_are_refused_and_stray_draws_are_invalid_input() {
+    let d = tmp("item4");
+    let bad: [(&str, &str, &str); 11] = [
+        (
+            "negative air",
+            "density_scale = { dist = \"fixed\", value = -4.0 }",
+            "dispersions.density_scale",
+        ),
+        (
+            "thrust through zero",
+            "thrust_scale = { dist = \"uniform\", lo = -2.0, hi = 0.5 }",
+            "dispersions.thrust_scale",
+        ),
+        (
+            "exhaust velocity through zero",
+            "exhaust_velocity_scale = { dist = \"normal\", sigma = 0.5 }",
+            "dispersions.exhaust_velocity_scale",
+        ),
+        (
+            "Iyy through zero",
+            "iyy_scale = { dist = \"fixed\", value = -1.0 }",
+            "dispersions.iyy_scale",
+        ),
+        (
+            "m0 below staging",
+            "m0_kg = { dist = \"normal\", sigma = 300000.0 }",
+            "dispersions.m0_kg",
+        ),
+        (
+            "infinite bounds",
+            "cd_scale = { dist = \"uniform\", lo = -inf, hi = inf }",
+            "dispersions.cd_scale",
+        ),
+        (
+            "absurd bounds",
+            "h0_m = { dist = \"uniform\", lo = -1e308, hi = 1e308 }",
+            "dispersions.h0_m",
+        ),
+        (
+            "absurd sigma",
+            "v0_mps = { dist = \"normal\", sigma = 1e300 }",
+            "dispersions.v0_mps",
+        ),
+        ("runs beyond streaming", "", "runs"),
+        ("sobol not a power of two", "", "runs"),
+        ("cases with dispersions", "", "dispersions"),
+    ];
+    for (what, line, field) in bad {
+        let text = match what {
+            "runs beyond streaming" => "name = \"x\"\nruns = 9000000000000000\n".to_string(),
+            "sobol not a power of two" => "name = \"x\"\nruns = 1000\nsampling = \"sobol\"\n".to_string(),
+            "cases with dispersions" => "name = \"x\"\nruns = 1\n[dispersions]\nv0_mps = { dist = \"normal\", sigma = 1.0 }\n[[case]]\nname = \"a\"\nv0_mps = 1.0\n".to_string(),
+            _ => format!("name = \"x\"\nruns = 10\n[dispersions]\n{line}\n"),
+        };
+        let out = d.join(what.replace(' ', "_"));
+        let e = run(&spec_file(&d, &text), &opts(&out))
+            .unwrap_err()
+            .to_string();
+        println!("{what}: {e}");
+        assert!(e.contains(field) && e.contains("spec.toml:"), "{what}: {e}");
+        assert!(!out.exists(), "{what}: nothing written");
+    }
+    // A campaign of 10^12 runs streams: one chunk runs without O(runs) memory or time.
+    let huge = "name = \"huge\"\nruns = 1000000000000\nbackend = \"cpu\"\nchunk = 8\n";
+    let t = std::time::Instant::now();
+    let o = run(
+        &spec_file(&d, huge),
+        &CampaignOptions {
+            max_chunks: Some(1),
+            ..opts(&d.join("huge"))
+        },
+    )
+    .unwrap();
+    assert_eq!(o.chunks_run, 1);
+    assert!(t.elapsed().as_secs_f64() < 60.0);
+    // A truncated normal far in its tail is drawn in constant time, inside its bounds.
+    let tail = Spec::parse("name = \"t\"\nruns = 2000\n[dispersions]\ncd_scale = { dist = \"truncated_normal\", sigma = 0.01, lo = 0.05, hi = 0.06 }\n", "t").unwrap();
+    let t = std::time::Instant::now();
+    for i in 0..2000 {
+        let x = deviations(&tail, i)[8];
+        assert!((0.05..=0.06).contains(&x), "{x}");
+    }
+    assert!(t.elapsed().as_secs_f64() < 1.0, "{:?}", t.elapsed());
+    // 64-bit seeds: seed 1 and 2^32 + 1 are different Sobol campaigns.
+    let s = |seed: u64| {
+        Spec::parse(&format!("name = \"s\"\nruns = 64\nsampling = \"sobol\"\nseed = {seed}\n[dispersions]\nv0_mps = {{ dist = \"normal\", sigma = 1.0 }}\n"), "s").unwrap()
+    };
+    assert_ne!(deviations(&s(1), 3), deviations(&s((1 << 32) + 1), 3));
+    // A sweep point whose gains cannot be built stops the campaign before anything is written.
+    let sweep = "name = \"sw\"\nruns = 4\nbackend = \"cpu\"\n[sweep]\niyy_scale = [1.0, 1e-6]\n";
+    let out = d.join("sweep");
+    let e = run(&spec_file(&d, sweep), &opts(&out)).unwrap_err();
+    println!("sweep: {e:#}");
+    assert!(
+        !out.exists(),
+        "nothing written for a sweep that cannot be built"
+    );
+    // A draw that still leaves its domain is not flown: status invalid_input.
+    let spec = Spec::parse(SMALL, "s").unwrap();
+    let mut devs = vec![deviations(&spec, 0), deviations(&spec, 1)];
+    devs[1][11] = -3.0; // density x -2
+    assert_eq!(domain_violation(&devs[1]), Some("density_scale"));
+    let params: Vec<_> = devs.iter().map(|d| run_params(&spec, d)).collect();
+    let (sched, _, _) = reference_and_schedule(&cache(), Variant::Paper, 1.0).unwrap();
+    let res = fly_chunk(
+        &CpuBackend,
+        &sched,
+        &Default::default(),
+        &spec.sim_settings(),
+        &params,
+        &devs,
+    )
+    .unwrap();
+    assert_eq!(res[0].status, ascentmc::sim::Status::Ok);
+    assert_eq!(res[1].status, ascentmc::sim::Status::InvalidInput);
+    assert!(res[1].m_f.is_nan() && res[1].steps == 0);
+}
+
+#[test]
+fn item5_a_damaged_part_is_found_named_and_run_again() {
+    let d = tmp("item5");
+    let spec = spec_file(&d, SMALL);
+    let out = d.join("out");
+    run(&spec, &opts(&out)).unwrap();
+    let good = read_runs(&out).unwrap();
+    let p1 = out.join("runs/part-00001.parquet");
+    let p2 = out.join("runs/part-00002.parquet");
+    let bytes = std::fs::read(&p1).unwrap();
+    std::fs::write(&p1, &bytes[..bytes.len() / 2]).unwrap(); // truncated
+    let mut b2 = std::fs::read(&p2).unwrap();
+    let k = b2.len() / 3;
+    b2[k] ^= 0x10; // one flipped bit inside the data
+    std::fs::write(&p2, &b2).unwrap();
+    let e = write_report(&out, false).unwrap_err();
+    assert!(e.contains("part-0000") && e.contains("--resume"), "{e}");
+    let o = run(
+        &spec,
+        &CampaignOptions {
+            resume: true,
+            ..opts(&out)
+        },
+    )
+    .unwrap();
+    assert_eq!(
+        o.chunks_repaired, 2,
+        "both damaged parts found and run again"
+    );
+    assert!(o.complete);
+    tables_equal(&read_runs(&out).unwrap(), &good);
+    let left: Vec<_> = std::fs::read_dir(out.join("runs"))
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
+        .collect();
+    assert!(left.is_empty());
+}
+
+#[test]
+fn item6_report_refuses_what_is_not_one_complete_campaign() {
+    let d = tmp("item6");
+    let spec = spec_file(&d, SMALL);
+    let out = d.join("results").join("small");
+    run(&spec, &opts(&out)).unwrap();
+    let runs = out.join("runs");
+    // Duplicated part.
+    std::fs::copy(
+        runs.join("part-00000.parquet"),
+        runs.join("part-00009.parquet"),
+    )
+    .unwrap();
+    let e = write_report(&out, false).unwrap_err();
+    assert!(
+        e.contains("part-00009") && e.contains("not one of this campaign's 4 parts"),
+        "{e}"
+    );
+    std::fs::remove_file(runs.join("part-00009.parquet")).unwrap();
+    // Another campaign's part in place of one of ours.
+    let other = d.join("other");
+    run(
+        &spec_file(&d, &SMALL.replace("seed = 11", "seed = 12")),
+        &opts(&other),
+    )
+    .unwrap();
+    let mine = std::fs::read(runs.join("part-00001.parquet")).unwrap();
+    std::fs::copy(
+        other.join("runs/part-00001.parquet"),
+        runs.join("part-00001.parquet"),
+    )
+    .unwrap();
+    let e = write_report(&out, false).unwrap_err();
+    assert!(e.contains("belongs to another campaign"), "{e}");
+    std::fs::write(runs.join("part-00001.parquet"), mine).unwrap();
+    // Missing part: refused, or reported as partial with the count at the top.
+    std::fs::remove_file(runs.join("part-00003.parquet")).unwrap();
+    let e = write_report(&out, false).unwrap_err();
+    assert!(
+        e.contains("48 of 60 runs") && e.contains("--partial"),
+        "{e}"
+    );
+    write_report(&out, true).unwrap();
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(
+        md.lines()
+            .take(4)
+            .any(|l| l.contains("Partial: 48 of 60 runs")),
+        "{md}"
+    );
+    // The parent folder is not a campaign.
+    let e = write_report(&d.join("results"), false).unwrap_err();
+    assert!(
+        e.contains("not a campaign folder") && e.contains("small"),
+        "{e}"
+    );
+}
+
+#[test]
+fn item7_failed_writes_leave_no_temporaries_and_errors_print_once() {
+    let d = tmp("item7");
+    // A write that fails at the rename (the target is a non-empty folder) leaves nothing.
+    let target = d.join("taken");
+    std::fs::create_dir_all(target.join("inside")).unwrap();
+    assert!(ascentmc::output::write_atomic(&target, b"data").is_err());
+    let mut t = Table::default();
+    t.push_f64("x", vec![1.0]);
+    assert!(t.write_parquet(&target).is_err());
+    let left: Vec<String> = std::fs::read_dir(&d)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().to_string())
+        .filter(|n| n.ends_with(".tmp"))
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
+    // Errors once, with their chain; an unreadable spec without a made-up location.
+    let bin = env!("CARGO_BIN_EXE_ascentmc");
+    let bad = spec_file(
+        &d,
+        "name = \"x\"\nruns = 10\n[dispersions]\nv0_mps = { dist = \"normal\", sigma = -1.0 }\n",
+    );
+    let o = std::process::Command::new(bin)
+        .args(["campaign", bad.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(err.matches("sigma must be >= 0").count(), 1, "{err}");
+    let o = std::process::Command::new(bin)
+        .args(["campaign", "/nonexistent/spec.toml"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("/nonexistent/spec.toml: ") && !err.contains(":0:0"),
+        "{err}"
+    );
+    assert_eq!(err.matches("No such file").count(), 1, "{err}");
+}
