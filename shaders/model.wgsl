@@ -1,4 +1,4 @@
-// The vehicle and environment model of MODEL.md in WGSL, mirroring src/model/ (the Rust model
+// The vehicle and environment model of docs/model.md in WGSL, mirroring src/model/ (the Rust model
 // is the source of truth; tests/gpu_model_points.rs and tests/gpu_parity.rs keep the two
 // honest). Written over the real type `R` the host defines (`alias R = f32;` or `f64`);
 // transcendentals always run in f32 (naga's f64 transcendentals are not usable, DESIGN.md).
@@ -22,7 +22,7 @@ struct Veh {
     iyy: R,
 }
 
-// Speed of sound [m/s], h in km, held above 160 km (Appendix A, MODEL.md R4). The same
+// Speed of sound [m/s], h in km, held above 160 km (Appendix A, docs/model.md R4). The same
 // polynomial as Appendix A, expanded about SOUND_SHIFT_KM by the host for f32 accuracy.
 fn sound_speed_r(h_km: R) -> R {
     let x = min(h_km, R(SOUND_HOLD_KM)) - R(SOUND_SHIFT_KM);
@@ -36,7 +36,7 @@ fn sound_speed_r(h_km: R) -> R {
     return p * R(SOUND_A0);
 }
 
-// Density [kg/m^3] (Appendix A, a3 per MODEL.md R1).
+// Density [kg/m^3] (Appendix A, a3 per docs/model.md R1).
 fn density_r(h: R) -> R {
     let poly = h * (R(RHO_A_0) + h * (R(RHO_A_1) + h * (R(RHO_A_2) + h * R(RHO_A_3))));
     let alpha1 = -h * R(RHO_B_1) - R(RHO_B_0) + exp_r(-poly) * R(RHO_B_0);

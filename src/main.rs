@@ -35,7 +35,7 @@ enum Command {
         /// Shooting arcs after staging.
         #[arg(long, default_value_t = SolveSettings::default().n2)]
         arcs2: usize,
-        /// Inner-gain variant of the schedule (MODEL.md R6): paper or consistent.
+        /// Inner-gain variant of the schedule (docs/model.md R6): paper or consistent.
         #[arg(long, value_enum, default_value_t = Variant::Paper)]
         variant: Variant,
         /// Iyy scale the inner gains are built for (epsilon studies).
@@ -62,10 +62,10 @@ enum Command {
         /// Inner-gain variant (the paper's tables were flown with `paper`).
         #[arg(long, value_enum, default_value_t = Variant::Paper)]
         variant: Variant,
-        /// Fraction of the stage-1 propellant burnt at the alpha switch (MODEL.md: 0.95).
+        /// Fraction of the stage-1 propellant burnt at the alpha switch (docs/model.md: 0.95).
         #[arg(long, default_value_t = ascentmc::model::constants::ALPHA_SWITCH_FRACTION)]
         alpha_switch_fraction: f64,
-        /// Gimbal limit |beta| [deg], or "none" (MODEL.md R9).
+        /// Gimbal limit |beta| [deg], or "none" (docs/model.md R9).
         #[arg(long, default_value = "10", value_parser = parse_gimbal_limit)]
         gimbal_limit_deg: f64,
     },
@@ -157,7 +157,7 @@ struct SimulateArgs {
     /// Initial pitch angle [deg] (default: gamma0, alpha0 = 0).
     #[arg(long)]
     theta0_deg: Option<f64>,
-    /// Initial pitch rate [deg/s] (default: -V0 cos(gamma0)/r0, MODEL.md R8).
+    /// Initial pitch rate [deg/s] (default: -V0 cos(gamma0)/r0, docs/model.md R8).
     #[arg(long)]
     q0_degps: Option<f64>,
     /// Initial mass [kg].
@@ -193,7 +193,7 @@ struct SimulateArgs {
     /// Diagnostic: fly without the neighboring-optimal (outer-loop) corrections.
     #[arg(long)]
     no_outer_loop: bool,
-    /// Fraction of the stage-1 propellant burnt at the alpha switch (MODEL.md: 0.95).
+    /// Fraction of the stage-1 propellant burnt at the alpha switch (docs/model.md: 0.95).
     #[arg(long, default_value_t = ascentmc::model::constants::ALPHA_SWITCH_FRACTION)]
     alpha_switch_fraction: f64,
     /// Largest RK4 step [s] (the step control takes shorter ones where needed), 1e-3..2.
@@ -205,7 +205,7 @@ struct SimulateArgs {
     /// Step budget of the run: past it the run ends with status step_unresolved.
     #[arg(long, default_value_t = ascentmc::sim::StepControl::default().max_steps)]
     max_steps: u32,
-    /// Gimbal limit |beta| [deg], or "none" (MODEL.md R9: the paper states none).
+    /// Gimbal limit |beta| [deg], or "none" (docs/model.md R9: the paper states none).
     #[arg(long, default_value = "10", value_parser = parse_gimbal_limit)]
     gimbal_limit_deg: f64,
     #[arg(long, value_enum, default_value_t = Variant::Paper)]

@@ -1,4 +1,4 @@
-//! The paper's printed numbers (MODEL.md "Targets"), for side-by-side comparison in reports
+//! The paper's printed numbers (docs/model.md and the paper's tables), for side-by-side comparison in reports
 //! and tests. Never used to seed or steer a solver.
 
 /// The six compared terminal quantities, in the CLI contract's keys.

@@ -273,7 +273,7 @@ fn pitch_rate_reference_recovers_the_feedback_mass_loss() {
 fn the_alpha_rows_mass_gap_is_the_switch_point() {
     // The cause of the alpha-constraint rows' m_f gap, shown: switching when the mass is
     // within 5% of the staging mass (m = 1.05 m_s, 92.6% of the stage-1 propellant) instead of
-    // at 95% of the propellant (MODEL.md, our default) brings all four rows within 60 kg.
+    // at 95% of the propellant (docs/model.md, our default) brings all four rows within 60 kg.
     use ascentmc::model::constants::{M0, M_STAGE_MINUS};
     let f = (M0 - 1.05 * M_STAGE_MINUS) / (M0 - M_STAGE_MINUS);
     let s = SimSettings {

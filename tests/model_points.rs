@@ -1,5 +1,5 @@
-//! The Rust model against shared/vectors/model_points.csv, values from an independent
-//! implementation of MODEL.md: every column, relative error <= 1e-10.
+//! The Rust model against tests/data/model_points.csv, values from an independent
+//! implementation of docs/model.md: every column, relative error <= 1e-10.
 
 mod common;
 

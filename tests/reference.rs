@@ -56,7 +56,7 @@ fn nominal_reference_reproduces_table_4_1() {
         s.m_f_kg,
         p.m_f_kg
     );
-    // t_f is tied to m_f by the stage-2 mass flow (MODEL.md).
+    // t_f is tied to m_f by the stage-2 mass flow (docs/model.md).
     let tf_from_mf = 103.1994 + (837_936.0 - s.m_f_kg) / 1839.61;
     assert!(
         (s.t_f_s - tf_from_mf).abs() < 1e-3,

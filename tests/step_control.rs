@@ -1,4 +1,4 @@
-//! Step control (src/sim/step.rs, MODEL.md R10): every run is right or flagged. For the Iyy
+//! Step control (src/sim/step.rs, docs/model.md R10): every run is right or flagged. For the Iyy
 //! scales of an epsilon study, with the nominal's gains and with gains rebuilt for that
 //! inertia, with and without the alpha constraint, `simulate`'s default settings either give
 //! "ok" within 1 kg and 20 m of the step-converged answer, or a non-ok status; the GPU gives
@@ -344,7 +344,7 @@ fn the_fixed_step_that_was_silently_wrong_is_now_caught_by_the_estimate() {
         a.status, a.m_f, a.steps, a.rejected_steps, b.status, b.m_f, b.max_error_norm
     );
     assert_eq!(a.status, Status::Ok);
-    // MODEL.md R10: the independent check converges to 149 816.58 kg.
+    // docs/model.md R10: the independent check converges to 149 816.58 kg.
     assert!((a.m_f - 149_816.58).abs() < 0.05, "{}", a.m_f);
     assert!(
         b.max_error_norm > 10.0,

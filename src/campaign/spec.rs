@@ -31,7 +31,7 @@ pub const PARAMETERS: [(&str, &str, &str); 14] = [
     (
         "q0_degps",
         "deg/s",
-        "initial pitch rate, added to -V0 cos(gamma0)/r0 (MODEL.md R8)",
+        "initial pitch rate, added to -V0 cos(gamma0)/r0 (docs/model.md R8)",
     ),
     ("m0_kg", "kg", "initial mass, added to 1 569 340.69 kg"),
     (
@@ -200,7 +200,7 @@ pub struct Spec {
     pub alpha_constraint: bool,
     pub pitch_rate_reference: bool,
     pub variant: Variant,
-    /// Gimbal limit \[rad\] (MODEL.md R9; infinity for `"none"`).
+    /// Gimbal limit \[rad\] (docs/model.md R9; infinity for `"none"`).
     pub gimbal_limit: f64,
     pub integration: Integration,
     pub chunk: usize,

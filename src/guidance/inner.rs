@@ -6,11 +6,11 @@
 //! The Hamiltonian is H = lambda_x . f(x, theta, beta) + lambda_theta q + lambda_q g2, with
 //! g2 = (M - T l sin beta) / (Iyy_n M_ref) (eq. 3.1g) and lambda_x the outer solution's
 //! normalised costates. Every coefficient is a derivative of H or g2 taken by automatic
-//! differentiation (MODEL.md R6). The gimbal perturbation comes from the linearised
+//! differentiation (docs/model.md R6). The gimbal perturbation comes from the linearised
 //! H_beta = 0, dbeta = -(H_betatheta dtheta + g2_beta dlambda_q) / B_beta, where B_beta is
 //! - `Consistent`: the true H_betabeta;
 //! - `Paper`: the paper's printed B_beta (eq. 5.5), which adds the theta-curvature of drag
-//!   and lift, -lambda_V D_thetatheta / m - lambda_gamma L_thetatheta / (m V) (MODEL.md R6).
+//!   and lift, -lambda_V D_thetatheta / m - lambda_gamma L_thetatheta / (m V) (docs/model.md R6).
 
 use crate::dynamics::slow_rates;
 use crate::model::{scales, Stage, Vehicle};
@@ -18,7 +18,7 @@ use nalgebra::{Complex, SVector};
 use num_dual::{hessian, DualNum};
 use serde::{Deserialize, Serialize};
 
-/// Which B_beta the linearised H_beta = 0 uses (MODEL.md R6).
+/// Which B_beta the linearised H_beta = 0 uses (docs/model.md R6).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Variant {

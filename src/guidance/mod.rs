@@ -16,7 +16,7 @@ use serde::Serialize;
 /// How to build a schedule.
 #[derive(Clone, Copy, Debug, Serialize)]
 pub struct ScheduleOptions {
-    /// Inner-gain variant of the schedule (MODEL.md R6).
+    /// Inner-gain variant of the schedule (docs/model.md R6).
     pub variant: Variant,
     /// Iyy scale of the vehicle the inner gains are built for (epsilon studies).
     pub iyy_scale: f64,

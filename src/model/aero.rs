@@ -1,11 +1,11 @@
 //! Aerodynamic coefficients of Appendix A. Mach number `mach`, angle of attack in degrees
-//! `a_d` (MODEL.md R7: C_L takes alpha in degrees, as do C_D and C_M).
+//! `a_d` (docs/model.md R7: C_L takes alpha in degrees, as do C_D and C_M).
 
 use super::constants::*;
 use num_dual::DualNum;
 use std::f64::consts::PI;
 
-/// Lift coefficient C_L = (0.043 + 1.625e-3 M) a_d (Appendix A, MODEL.md R7).
+/// Lift coefficient C_L = (0.043 + 1.625e-3 M) a_d (Appendix A, docs/model.md R7).
 pub fn lift_coefficient<D: DualNum<f64> + Copy>(mach: D, a_d: D) -> D {
     (mach * CL_M + CL_0) * a_d
 }
@@ -27,7 +27,7 @@ pub fn drag_coefficient<D: DualNum<f64> + Copy>(mach: D, a_d: D) -> D {
 }
 
 /// Pitching-moment coefficient C_M = C_M1 + C_M2, positive nose-up (Appendix A; C_M2's
-/// exponent as read in MODEL.md R2).
+/// exponent as read in docs/model.md R2).
 pub fn moment_coefficient<D: DualNum<f64> + Copy>(mach: D, a_d: D) -> D {
     let p = CM1_P;
     let cm1 = mach * a_d * p[0] + a_d * p[1] + mach * p[2] + p[3];

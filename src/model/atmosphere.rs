@@ -6,7 +6,7 @@ use super::constants::*;
 use num_dual::DualNum;
 
 /// Speed of sound \[m/s\]: a = a0 sum c_i h^i (Appendix A), held at its 160 km value above
-/// 160 km (MODEL.md R4). Horner form.
+/// 160 km (docs/model.md R4). Horner form.
 pub fn sound_speed<D: DualNum<f64> + Copy>(h_km: D) -> D {
     let h = if h_km.re() > SOUND_HOLD_KM {
         D::from(SOUND_HOLD_KM)
@@ -21,7 +21,7 @@ pub fn sound_speed<D: DualNum<f64> + Copy>(h_km: D) -> D {
 }
 
 /// Density \[kg/m^3\]: rho = b3 exp(-b1 - b2 h + b1 exp(-(a1 h + a2 h^2 + a3 h^3 + a4 h^4)))
-/// (Appendix A, with a3 per MODEL.md R1).
+/// (Appendix A, with a3 per docs/model.md R1).
 pub fn density<D: DualNum<f64> + Copy>(h_km: D) -> D {
     let h = h_km;
     let poly =

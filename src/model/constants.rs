@@ -1,7 +1,7 @@
 //! Every physical constant of the model, in one place, SI units, with its source.
 //!
-//! "paper" is the dissertation in `shared/seed/`; "MODEL.md" is the project's specification,
-//! which records the reconstructions R1-R8 where the paper's text is wrong or silent.
+//! "paper" is the dissertation the project reproduces; docs/model.md describes the model and
+//! records the reconstructions R1-R10 where the paper's text is wrong or silent.
 
 /// Earth radius Re \[m\] (paper 2.1).
 pub const RE: f64 = 6_377_940.0;
@@ -10,7 +10,7 @@ pub const G0: f64 = 9.807;
 /// Gravitational parameter mu = g0 Re^2 \[m^3/s^2\] (paper 2.1).
 pub const MU: f64 = G0 * RE * RE;
 
-/// Vacuum thrust per engine \[N\] (paper 2.1; Appendix A prints 2 585 879, MODEL.md keeps 2 585 880).
+/// Vacuum thrust per engine \[N\] (paper 2.1; Appendix A prints 2 585 879, docs/model.md keeps 2 585 880).
 pub const TVAC_PER_ENGINE: f64 = 2_585_880.0;
 /// Exhaust velocity c \[m/s\] (paper 2.1).
 pub const EXHAUST_VELOCITY: f64 = 4217.0;
@@ -26,9 +26,9 @@ pub const IYY_A: f64 = 5.47844e8;
 /// Iyy fit: coefficient B \[kg m^2\] (paper 2.1).
 pub const IYY_B: f64 = 2.62200e6;
 
-/// Initial (full-fuel) mass m0 \[kg\] (paper 2.1); also m_t (MODEL.md R5).
+/// Initial (full-fuel) mass m0 \[kg\] (paper 2.1); also m_t (docs/model.md R5).
 pub const M0: f64 = 1_569_340.69;
-/// m_t, "total mass with full fuel load", the Iyy-fit and normalisation mass (MODEL.md R5: = m0).
+/// m_t, "total mass with full fuel load", the Iyy-fit and normalisation mass (docs/model.md R5: = m0).
 pub const M_T: f64 = M0;
 /// Mass just before staging m_s- \[kg\] (paper 2.1).
 pub const M_STAGE_MINUS: f64 = 936_518.0;
@@ -42,7 +42,7 @@ pub const CBAR: f64 = 84.205877;
 /// Ratio of specific heats (Appendix A).
 pub const GAMMA_AIR: f64 = 1.4;
 
-/// Thrust moment arm l \[m\] (MODEL.md R3: fitted to the paper's printed K_btheta values).
+/// Thrust moment arm l \[m\] (docs/model.md R3: fitted to the paper's printed K_btheta values).
 pub const MOMENT_ARM: f64 = 34.2;
 
 /// Initial radius r0 \[m\] (paper 2.1).
@@ -52,9 +52,9 @@ pub const V0: f64 = 118.63;
 /// Initial flight-path and pitch angle \[deg\] (paper 2.1).
 pub const GAMMA0_DEG: f64 = 78.0;
 
-/// Target perigee altitude, 80 nmi \[m\] (paper 2.1; MODEL.md target orbit).
+/// Target perigee altitude, 80 nmi \[m\] (paper 2.1; docs/model.md target orbit).
 pub const PERIGEE_TARGET: f64 = 148_164.0;
-/// Target apogee altitude, 150 nmi \[m\] (paper 2.1; MODEL.md target orbit).
+/// Target apogee altitude, 150 nmi \[m\] (paper 2.1; docs/model.md target orbit).
 pub const APOGEE_TARGET: f64 = 277_813.0;
 
 /// Speed of sound polynomial: a = A0 * sum c_i h^i, h in km (Appendix A).
@@ -69,15 +69,15 @@ pub const SOUND_C: [f64; 7] = [
     -1.09152741878e-9,
     1.47617851753e-12,
 ];
-/// Altitude above which the speed of sound is held constant \[km\] (MODEL.md R4).
+/// Altitude above which the speed of sound is held constant \[km\] (docs/model.md R4).
 pub const SOUND_HOLD_KM: f64 = 160.0;
 
-/// Density model a1..a4 (Appendix A; a3 per MODEL.md R1: -8.33000535e-5, not the printed e-3).
+/// Density model a1..a4 (Appendix A; a3 per docs/model.md R1: -8.33000535e-5, not the printed e-3).
 pub const RHO_A: [f64; 4] = [-3.48643241e-2, 3.50991865e-3, -8.33000535e-5, 1.15219733e-6];
 /// Density model b1, b2, b3 (Appendix A).
 pub const RHO_B: [f64; 3] = [1.02280550, 0.12122693, 1.225];
 
-/// Lift slope C_L = (CL_0 + CL_M M) a_d, a_d in degrees (Appendix A; MODEL.md R7).
+/// Lift slope C_L = (CL_0 + CL_M M) a_d, a_d in degrees (Appendix A; docs/model.md R7).
 pub const CL_0: f64 = 0.043;
 /// Mach term of the lift slope (Appendix A).
 pub const CL_M: f64 = 1.625e-3;
@@ -98,9 +98,9 @@ pub const CM1_P: [f64; 4] = [
 pub const CM2_E: [f64; 2] = [0.31816920579938e-2, 0.35019268019610e-1];
 /// C_M2 transonic bump: M0 (Appendix A).
 pub const CM2_MACH0: f64 = 1.3713067220255;
-/// C_M2 width factor M1 (Appendix A; MODEL.md R2 reading).
+/// C_M2 width factor M1 (Appendix A; docs/model.md R2 reading).
 pub const CM2_M1: f64 = 1.5;
-/// C_M2 atan sharpness M2 (Appendix A; MODEL.md R2 reading).
+/// C_M2 atan sharpness M2 (Appendix A; docs/model.md R2 reading).
 pub const CM2_M2: f64 = 1.0e6;
 /// C_M2 width wn (Appendix A).
 pub const CM2_WN: f64 = 0.84593773937827;

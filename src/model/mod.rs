@@ -1,4 +1,4 @@
-//! The vehicle and environment of MODEL.md: pure functions, SI units, f64 or dual numbers.
+//! The vehicle and environment of docs/model.md: pure functions, SI units, f64 or dual numbers.
 
 pub mod aero;
 pub mod atmosphere;
@@ -19,7 +19,7 @@ pub fn gravity<D: num_dual::DualNum<f64> + Copy>(r: D) -> D {
     x * x * G0
 }
 
-/// The paper's initial state (MODEL.md; q0 per R8: -V0 cos(gamma0)/r0 so that theta-dot = 0).
+/// The paper's initial state (docs/model.md; q0 per R8: -V0 cos(gamma0)/r0 so that theta-dot = 0).
 pub fn initial_state() -> [f64; 7] {
     let g0 = GAMMA0_DEG.to_radians();
     [R0, 0.0, V0, g0, M0, g0, -V0 * g0.cos() / R0]

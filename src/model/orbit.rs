@@ -1,4 +1,4 @@
-//! Orbit elements from (r, V, gamma) (MODEL.md): a = (2/r - V^2/mu)^-1,
+//! Orbit elements from (r, V, gamma) (docs/model.md): a = (2/r - V^2/mu)^-1,
 //! e^2 = 1 + (r V^2 cos^2 gamma / mu)(r V^2 / mu - 2).
 
 use super::constants::{APOGEE_TARGET, MU, PERIGEE_TARGET, RE};
@@ -48,7 +48,7 @@ impl OrbitElements {
     }
 }
 
-/// The target orbit, 80 x 150 nmi: a_f = Re + (hp + ha)/2, e_f = (ha - hp)/(2 a_f) (MODEL.md).
+/// The target orbit, 80 x 150 nmi: a_f = Re + (hp + ha)/2, e_f = (ha - hp)/(2 a_f) (docs/model.md).
 pub fn target() -> OrbitElements {
     let a = RE + 0.5 * (PERIGEE_TARGET + APOGEE_TARGET);
     let e = (APOGEE_TARGET - PERIGEE_TARGET) / (2.0 * a);

@@ -6,7 +6,7 @@ use super::constants::*;
 pub const LENGTH: f64 = RE;
 /// Acceleration scale: g0 \[m/s^2\].
 pub const ACCEL: f64 = G0;
-/// Mass scale: m_t \[kg\] (MODEL.md R5).
+/// Mass scale: m_t \[kg\] (docs/model.md R5).
 pub const MASS: f64 = M_T;
 
 /// Velocity scale sqrt(Re g0) \[m/s\] (about 7908.76).

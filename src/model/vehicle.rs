@@ -58,7 +58,7 @@ pub struct Vehicle {
     /// Scale on atmospheric density (0 switches the atmosphere off: no aerodynamics, no
     /// back-pressure).
     pub density_scale: f64,
-    /// Thrust moment arm l \[m\] (MODEL.md R3).
+    /// Thrust moment arm l \[m\] (docs/model.md R3).
     pub moment_arm: f64,
     /// Scale on the per-engine vacuum thrust (mass flow follows at fixed exhaust velocity).
     pub thrust_scale: f64,

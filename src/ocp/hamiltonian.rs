@@ -10,7 +10,7 @@
 //! H~(z, lambda, theta) = lambda . f(z, theta, beta(z, theta)) vanishes. By the same
 //! multiplier identity, dH~/dz at fixed theta equals H_z, so the costate equations (eq. 3.3)
 //! are lambda' = -dH~/dz. Every derivative here is taken by automatic differentiation
-//! (MODEL.md R6): nothing is transcribed from the paper.
+//! (docs/model.md R6): nothing is transcribed from the paper.
 
 use crate::dynamics::slow_rates;
 use crate::model::{scales, Stage, Vehicle};

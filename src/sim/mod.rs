@@ -159,13 +159,13 @@ pub struct SimSettings {
     pub dt: f64,
     /// No orbit by this time: status time_limit \[s\].
     pub t_max: f64,
-    /// Gimbal limit |beta| <= gimbal_limit \[rad\] (MODEL.md R9: the paper states none; 10 deg
+    /// Gimbal limit |beta| <= gimbal_limit \[rad\] (docs/model.md R9: the paper states none; 10 deg
     /// by default); the command is clamped there. `f64::INFINITY` for none.
     pub gimbal_limit: f64,
     /// Total time the command may sit at the limit before the run is flagged \[s\].
     pub saturation_allowance: f64,
     /// Fraction of the stage-1 propellant (m0 - m_s) burnt when the alpha constraint switches
-    /// the commanded pitch to gamma (paper 7.4, MODEL.md: 0.95).
+    /// the commanded pitch to gamma (paper 7.4, docs/model.md: 0.95).
     #[serde(default = "default_switch_fraction")]
     pub alpha_switch_fraction: f64,
     pub law: LawOptions,

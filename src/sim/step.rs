@@ -1,4 +1,4 @@
-//! Step control of the closed loop (MODEL.md R10): a step bounded by the speed of the run's
+//! Step control of the closed loop (docs/model.md R10): a step bounded by the speed of the run's
 //! own pitch mode, and an error estimate on every step that rejects and retries what that
 //! bound alone would get wrong. A run that cannot meet its error bound within the step budget
 //! ends with status `step_unresolved`, never "ok".

@@ -3,14 +3,11 @@
 
 use std::path::PathBuf;
 
-/// The project's shared folder: $ASCENTMC_SHARED, else ../shared beside the repository.
-pub fn shared_dir() -> PathBuf {
-    if let Some(p) = std::env::var_os("ASCENTMC_SHARED") {
-        return PathBuf::from(p);
-    }
+/// The test data shipped with the repository (tests/data/).
+pub fn data_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("..")
-        .join("shared")
+        .join("tests")
+        .join("data")
 }
 
 /// True when the environment demands a GPU (CI): "no adapter" is then a failure, not a skip.
@@ -20,9 +17,10 @@ pub fn gpu_required() -> bool {
         .unwrap_or(false)
 }
 
-/// Rows of `shared/vectors/model_points.csv` as name -> value maps, in file order.
+/// Rows of `tests/data/model_points.csv` (independent test values, tests/data/README.md) as
+/// name -> value maps, in file order.
 pub fn model_points() -> Vec<std::collections::BTreeMap<String, f64>> {
-    let path = shared_dir().join("vectors").join("model_points.csv");
+    let path = data_dir().join("model_points.csv");
     let text = std::fs::read_to_string(&path)
         .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
     let mut lines = text.lines();
