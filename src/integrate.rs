@@ -51,6 +51,9 @@ pub fn axpy<D: DualNum<f64> + Copy, const N: usize>(x: &[D; N], k: &[D; N], a: f
     out
 }
 
+/// Most steps (accepted and rejected) one `dopri5` call may take.
+pub const DOPRI5_MAX_STEPS: u64 = 10_000_000;
+
 /// Adaptive Dormand-Prince 5(4) integration of `x' = f(t, x)` from `t0` to `t1` with mixed
 /// tolerance `atol + rtol |x|` per component; returns x(t1). For checking fixed-step results.
 pub fn dopri5<const N: usize>(
@@ -113,7 +116,14 @@ pub fn dopri5<const N: usize>(
     let mut t = t0;
     let mut x = *x0;
     let mut h = (t1 - t0) / 100.0;
+    let mut steps = 0u64;
     while t < t1 {
+        // A non-finite state or error estimate, or a step budget spent, ends the integration
+        // with a NaN state (the caller sees it) instead of looping for ever.
+        steps += 1;
+        if steps > DOPRI5_MAX_STEPS || !h.is_finite() || h <= 0.0 {
+            return [f64::NAN; N];
+        }
         if t + h > t1 {
             h = t1 - t;
         }
@@ -136,7 +146,15 @@ pub fn dopri5<const N: usize>(
                 e += h * E[s] * k[s][i];
             }
             let sc = atol[i] + rtol * x[i].abs().max(xn[i].abs());
-            err = err.max((e / sc).abs());
+            let r = (e / sc).abs();
+            err = if r.is_nan() {
+                f64::INFINITY
+            } else {
+                err.max(r)
+            };
+        }
+        if !err.is_finite() && h.abs() < 1e-12 {
+            return [f64::NAN; N];
         }
         if err <= 1.0 || h.abs() < 1e-12 {
             t += h;
@@ -155,6 +173,15 @@ pub fn dopri5<const N: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn dopri5_ends_with_nan_instead_of_looping_on_a_nan_derivative() {
+        let mut f = |t: f64, x: &[f64; 1]| if t > 0.5 { [f64::NAN] } else { [-x[0]] };
+        let t = std::time::Instant::now();
+        let x = dopri5(&mut f, 0.0, 1.0, &[1.0], 1e-10, &[1e-12]);
+        assert!(x[0].is_nan());
+        assert!(t.elapsed().as_secs_f64() < 5.0);
+    }
 
     #[test]
     fn dopri5_integrates_a_harmonic_oscillator() {

@@ -299,3 +299,19 @@ fn both_shader_precisions_validate() {
             .unwrap_or_else(|e| panic!("{p:?}: {e:?}"));
     }
 }
+
+#[test]
+fn a_shader_the_device_refuses_is_an_error_not_a_panic() {
+    let Some(ctx) = common::gpu_context() else {
+        return;
+    };
+    let e = ctx
+        .compute_pipeline(
+            "broken",
+            "@compute @workgroup_size(1) fn main() { let x: f32 = undefined_thing; }",
+            "main",
+        )
+        .expect_err("refused");
+    let msg = e.to_string();
+    assert!(msg.contains("broken") && msg.contains("refused"), "{msg}");
+}

@@ -11,6 +11,46 @@ pub enum GpuError {
     NoDevice { adapter: String, reason: String },
     #[error("GPU buffer readback failed: {0}")]
     Readback(String),
+    #[error("cannot fly this batch: {0}")]
+    Input(String),
+    #[error("the {what} shader was refused by the device: {message}")]
+    Shader { what: String, message: String },
+}
+
+impl GpuContext {
+    /// Build a compute pipeline from WGSL source, turning a validation or compile error into
+    /// `GpuError::Shader` (wgpu would otherwise report it through its panicking handler).
+    pub fn compute_pipeline(
+        &self,
+        what: &str,
+        source: &str,
+        entry: &str,
+    ) -> Result<wgpu::ComputePipeline, GpuError> {
+        let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let module = self
+            .device
+            .create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some(what),
+                source: wgpu::ShaderSource::Wgsl(source.into()),
+            });
+        let pipeline = self
+            .device
+            .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(what),
+                layout: None,
+                module: &module,
+                entry_point: Some(entry),
+                compilation_options: Default::default(),
+                cache: None,
+            });
+        match pollster::block_on(scope.pop()) {
+            None => Ok(pipeline),
+            Some(e) => Err(GpuError::Shader {
+                what: what.into(),
+                message: e.to_string(),
+            }),
+        }
+    }
 }
 
 /// A device and queue on one adapter, and what we know about that adapter.

@@ -250,22 +250,7 @@ impl GpuEngine {
             _ if ctx.shader_f64 => Precision::F64,
             _ => Precision::F32Compensated,
         };
-        let module = ctx
-            .device
-            .create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some("closed_loop"),
-                source: wgpu::ShaderSource::Wgsl(shader_source(precision).into()),
-            });
-        let pipeline = ctx
-            .device
-            .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some("closed_loop"),
-                layout: None,
-                module: &module,
-                entry_point: Some("main"),
-                compilation_options: Default::default(),
-                cache: None,
-            });
+        let pipeline = ctx.compute_pipeline("closed_loop", &shader_source(precision), "main")?;
         Ok(GpuEngine {
             ctx,
             precision,
@@ -319,6 +304,7 @@ impl GpuEngine {
         params: &[RunParams],
         s: &SimSettings,
     ) -> Result<Vec<RunResult>, GpuError> {
+        schedule.validate().map_err(GpuError::Input)?;
         if s.law.no_outer_loop {
             return Err(GpuError::Readback(
                 "the no-outer-loop diagnostic runs on the CPU only".into(),

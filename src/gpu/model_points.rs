@@ -70,18 +70,7 @@ pub fn evaluate(
 ) -> Result<Vec<[f32; 12]>, GpuError> {
     let dev = &ctx.device;
     let src = prelude::with_model(include_str!("../../shaders/model_points.wgsl"));
-    let module = dev.create_shader_module(wgpu::ShaderModuleDescriptor {
-        label: Some("model_points"),
-        source: wgpu::ShaderSource::Wgsl(src.into()),
-    });
-    let pipeline = dev.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-        label: Some("model_points"),
-        layout: None,
-        module: &module,
-        entry_point: Some("main"),
-        compilation_options: Default::default(),
-        cache: None,
-    });
+    let pipeline = ctx.compute_pipeline("model_points", &src, "main")?;
     let params = VehicleParamsGpu::from(veh);
     let input: Vec<[f32; 4]> = points
         .iter()

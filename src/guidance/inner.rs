@@ -38,6 +38,15 @@ pub enum Layer {
     Backward,
 }
 
+impl Layer {
+    pub fn name(self) -> &'static str {
+        match self {
+            Layer::Forward => "forward-stable",
+            Layer::Backward => "backward-stable",
+        }
+    }
+}
+
 /// The eigenvalue structure of the inner matrix (the paper's four cases).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub enum EigenCase {
@@ -56,6 +65,10 @@ pub enum InnerError {
     Case4 { a34: f64, a24a31: f64 },
     #[error("B_beta = 0: the linearised H_beta = 0 cannot be solved for dbeta")]
     SingularBbeta,
+    #[error("the {layer} layer has {found} eigenvalues on its side of the imaginary axis, not 2")]
+    Layer { layer: &'static str, found: usize },
+    #[error("the {layer} layer's eigenvectors do not span (dtheta, dq): det = {det:e}")]
+    Degenerate { layer: &'static str, det: f64 },
 }
 
 /// A point of the outer solution: slow state (SI), normalised costates, controls.
@@ -192,15 +205,21 @@ impl InnerSystem {
     }
 
     /// The two eigenvalues of the requested layer (Re < 0 forward, Re > 0 backward).
-    fn layer_eigenvalues(&self, layer: Layer) -> [Complex<f64>; 2] {
+    fn layer_eigenvalues(&self, layer: Layer) -> Result<[Complex<f64>; 2], InnerError> {
         let ev = self.eigenvalues();
         let want = |z: &Complex<f64>| match layer {
             Layer::Forward => z.re < 0.0,
             Layer::Backward => z.re > 0.0,
         };
         let mut out: Vec<Complex<f64>> = ev.iter().copied().filter(want).collect();
-        out.sort_by(|a, b| a.im.partial_cmp(&b.im).unwrap());
-        [out[0], out[1]]
+        if out.len() != 2 {
+            return Err(InnerError::Layer {
+                layer: layer.name(),
+                found: out.len(),
+            });
+        }
+        out.sort_by(|a, b| a.im.total_cmp(&b.im));
+        Ok([out[0], out[1]])
     }
 
     /// Eigenvector (or generalised eigenvector) components. For an eigenvalue mu of eq. 5.6,
@@ -215,8 +234,8 @@ impl InnerSystem {
     /// two real eigenvectors; case 2: real and imaginary parts of one complex eigenvector;
     /// case 1: an eigenvector and a generalised eigenvector), dtheta and dq fix (alpha_1,
     /// alpha_2) of eq. 5.7, which fix dlambda_q, which fixes dbeta by eq. 5.5.
-    pub fn gains(&self, layer: Layer) -> InnerGains {
-        let [m1, m2] = self.layer_eigenvalues(layer);
+    pub fn gains(&self, layer: Layer) -> Result<InnerGains, InnerError> {
+        let [m1, m2] = self.layer_eigenvalues(layer)?;
         let (v1, v2): ([f64; 4], [f64; 4]) = match self.case {
             EigenCase::DistinctReal => {
                 (self.eigvec(m1).map(|c| c.re), self.eigvec(m2).map(|c| c.re))
@@ -238,19 +257,29 @@ impl InnerSystem {
                 let u = m
                     .svd(true, true)
                     .solve(&nalgebra::Vector4::from(v), 1e-12)
-                    .expect("svd");
+                    .map_err(|_| InnerError::Degenerate {
+                        layer: layer.name(),
+                        det: 0.0,
+                    })?;
                 (v, [u[0], u[1], u[2], u[3]])
             }
         };
         // [dtheta, dq] = V12 [a1, a2];  dlambda_q = [v1_4, v2_4] [a1, a2].
         let det = v1[0] * v2[1] - v2[0] * v1[1];
+        let scale = (v1[0].abs() + v1[1].abs()) * (v2[0].abs() + v2[1].abs());
+        if !(det.abs() > 1e-12 * scale) {
+            return Err(InnerError::Degenerate {
+                layer: layer.name(),
+                det,
+            });
+        }
         let inv = [[v2[1] / det, -v2[0] / det], [-v1[1] / det, v1[0] / det]];
         let c_theta = v1[3] * inv[0][0] + v2[3] * inv[1][0];
         let c_q = v1[3] * inv[0][1] + v2[3] * inv[1][1];
-        InnerGains {
+        Ok(InnerGains {
             k_btheta: self.dbeta_dtheta + self.dbeta_dlambda_q * c_theta,
             k_bq: self.dbeta_dlambda_q * c_q,
-        }
+        })
     }
 }
 
@@ -261,5 +290,5 @@ pub fn gains_at(
     variant: Variant,
 ) -> Result<(InnerGains, InnerGains), InnerError> {
     let s = inner_system(veh, p, variant)?;
-    Ok((s.gains(Layer::Forward), s.gains(Layer::Backward)))
+    Ok((s.gains(Layer::Forward)?, s.gains(Layer::Backward)?))
 }

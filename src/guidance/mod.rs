@@ -55,6 +55,8 @@ pub enum GuidanceError {
     },
     #[error("reference trajectory: {0}")]
     Reference(#[from] crate::ocp::start::StartError),
+    #[error("schedule: {0}")]
+    Schedule(String),
 }
 
 /// Inner gains along the reference, both variants, both layers.
@@ -269,6 +271,7 @@ fn build_from(
         tau_p,
         build_info: info.to_string(),
     };
+    schedule.validate().map_err(GuidanceError::Schedule)?;
     Ok(GainBuild {
         schedule,
         inner,

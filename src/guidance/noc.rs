@@ -120,7 +120,17 @@ pub fn limit_blow_up(gains: &mut [[f64; 6]], kappa: &[f64]) -> Option<usize> {
         return None;
     }
     let mut sorted = kappa.to_vec();
-    sorted.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    // NaN (a perturbation matrix that could not be measured) counts as ill-conditioned.
+    let kappa: Vec<f64> = kappa
+        .iter()
+        .map(|k| if k.is_nan() { 0.0 } else { *k })
+        .collect();
+    sorted.iter_mut().for_each(|k| {
+        if k.is_nan() {
+            *k = 0.0
+        }
+    });
+    sorted.sort_by(f64::total_cmp);
     let median = sorted[n / 2];
     let from = (2..n).find(|&i| kappa[i] < KAPPA_FRACTION * median)?;
     let (a, b) = (gains[from - 2], gains[from - 1]);
@@ -191,6 +201,14 @@ pub fn perturbed_problems(reference: &Reference, fraction: f64) -> Vec<crate::oc
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_nan_conditioning_is_ill_conditioned_not_a_panic() {
+        let mut gains: Vec<[f64; 6]> = (0..10).map(|i| [i as f64; 6]).collect();
+        let mut kappa = vec![0.5; 10];
+        kappa[7] = f64::NAN;
+        assert_eq!(limit_blow_up(&mut gains, &kappa), Some(7));
+    }
 
     #[test]
     fn blow_up_rule_extrapolates_from_the_first_ill_conditioned_node() {

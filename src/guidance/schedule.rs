@@ -78,9 +78,14 @@ impl StageSchedule {
     }
 
     /// Linear interpolation in mass, linear extrapolation beyond the ends.
+    /// (Every stage holds at least two nodes, `Schedule::validate`.)
     pub fn at(&self, m: f64) -> ScheduleValues {
         let ms = self.mass();
         let n = ms.len();
+        debug_assert!(
+            n >= 2,
+            "a schedule stage needs two nodes (Schedule::validate)"
+        );
         // Nodes are uniform in mass, decreasing: the interval index is direct.
         let u = (ms[0] - m) / (ms[0] - ms[n - 1]) * (n - 1) as f64;
         let i = if u.is_nan() {
@@ -110,6 +115,38 @@ impl StageSchedule {
 }
 
 impl Schedule {
+    /// What the closed loop (CPU and shader) relies on: stage 2 present, every stage with at
+    /// least two nodes of strictly decreasing, finite mass and columns of one length.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.stage(Stage::Two).is_none() {
+            return Err("the schedule has no stage 2".into());
+        }
+        for s in &self.stages {
+            let n = s.len();
+            if s.columns.len() != FIELDS.len() || s.columns.iter().any(|c| c.len() != n) {
+                return Err(format!(
+                    "stage {}: columns of unequal length",
+                    s.stage.number()
+                ));
+            }
+            if n < 2 {
+                return Err(format!(
+                    "stage {}: {n} node(s); interpolation in mass needs at least 2",
+                    s.stage.number()
+                ));
+            }
+            if s.mass().windows(2).any(|w| !(w[1] < w[0]))
+                || s.mass().iter().any(|m| !m.is_finite())
+            {
+                return Err(format!(
+                    "stage {}: node masses must be finite and strictly decreasing",
+                    s.stage.number()
+                ));
+            }
+        }
+        Ok(())
+    }
+
     pub fn stage(&self, stage: Stage) -> Option<&StageSchedule> {
         self.stages.iter().find(|s| s.stage == stage)
     }
@@ -188,10 +225,54 @@ impl Schedule {
             .and_then(|b| b.parse::<u64>().ok())
             .map(f64::from_bits)
             .ok_or_else(|| bad("no tau_p_bits metadata"))?;
-        Ok(Schedule {
+        let s = Schedule {
             stages,
             tau_p,
             build_info: t.meta_value("build_info").unwrap_or("").to_string(),
-        })
+        };
+        s.validate().map_err(|m| bad(&m))?;
+        Ok(s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn stage(stage: Stage, masses: &[f64]) -> StageSchedule {
+        let mut columns = vec![vec![0.0; masses.len()]; FIELDS.len()];
+        columns[0] = masses.to_vec();
+        StageSchedule { stage, columns }
+    }
+
+    #[test]
+    fn a_schedule_the_closed_loop_cannot_interpolate_is_refused() {
+        let ok = Schedule {
+            stages: vec![
+                stage(Stage::One, &[3.0, 2.0]),
+                stage(Stage::Two, &[2.0, 1.0]),
+            ],
+            tau_p: 6.0,
+            build_info: String::new(),
+        };
+        assert!(ok.validate().is_ok());
+        let one_node = Schedule {
+            stages: vec![stage(Stage::Two, &[2.0])],
+            ..ok.clone()
+        };
+        assert!(one_node.validate().unwrap_err().contains("1 node"));
+        let rising = Schedule {
+            stages: vec![stage(Stage::Two, &[1.0, 2.0])],
+            ..ok.clone()
+        };
+        assert!(rising
+            .validate()
+            .unwrap_err()
+            .contains("strictly decreasing"));
+        let no_stage2 = Schedule {
+            stages: vec![stage(Stage::One, &[3.0, 2.0])],
+            ..ok
+        };
+        assert!(no_stage2.validate().unwrap_err().contains("no stage 2"));
     }
 }

@@ -71,10 +71,23 @@ pub fn hamiltonian<S: DualNum<f64> + Copy>(ph: &Phase, y: &[S; 8], alpha: S) -> 
 
 /// The optimal control at a real point: alpha minimising H~ (H~_alpha = 0, H~_alpha_alpha > 0),
 /// by Newton's method from the vacuum thrust direction alpha + beta = atan2(-lambda_gamma / V, -lambda_V).
-/// Returns (alpha, H~_alpha_alpha).
+/// Returns (alpha, H~_alpha_alpha); alpha is NaN where Newton does not converge to a minimum
+/// within 40 iterations (no minimum there, or H~_alpha_alpha <= 0 at the end): the NaN reaches
+/// the shooting residual, whose line search and convergence test refuse it.
 pub fn optimal_alpha(ph: &Phase, y: &[f64; 8]) -> (f64, f64) {
+    let (alpha, h2, converged) = optimal_alpha_newton(ph, y);
+    if converged && h2 > 0.0 {
+        (alpha, h2)
+    } else {
+        (f64::NAN, h2)
+    }
+}
+
+/// Newton on H~_alpha = 0: (alpha, H~_alpha_alpha, converged).
+pub fn optimal_alpha_newton(ph: &Phase, y: &[f64; 8]) -> (f64, f64, bool) {
     let mut alpha = (-y[6] / y[1]).atan2(-y[5]);
     let mut h2 = 0.0;
+    let mut converged = false;
     for _ in 0..40 {
         let ys: [Dual2_64; 8] = y.map(Dual2_64::from_re);
         let h = hamiltonian(ph, &ys, Dual2_64::from_re(alpha).derivative());
@@ -88,10 +101,11 @@ pub fn optimal_alpha(ph: &Phase, y: &[f64; 8]) -> (f64, f64) {
         step = step.clamp(-0.2, 0.2);
         alpha += step;
         if step.abs() < 1e-14 * (1.0 + alpha.abs()) {
+            converged = true;
             break;
         }
     }
-    (alpha, h2)
+    (alpha, h2, converged)
 }
 
 /// The optimal alpha as a differentiable function of y: the real optimum plus one Newton

@@ -86,22 +86,16 @@ pub fn solve(sys: &Shooting, x0: DVector<f64>, settings: &NewtonSettings) -> New
             lambda *= 0.5;
         }
         if !accepted {
-            // At the floor of round-off a full step may not decrease |F| any more.
-            if norm <= 100.0 * settings.tol {
-                return NewtonOutcome {
-                    x,
-                    jacobian: None,
-                    history,
-                    converged: true,
-                    why: "converged (round-off floor)".into(),
-                };
-            }
+            // Not converged, whatever |F| is: the tolerance is the contract.
             return NewtonOutcome {
                 x,
                 jacobian: None,
                 history,
                 converged: false,
-                why: "line search failed".into(),
+                why: format!(
+                    "line search failed at |F| = {norm:.3e} (tolerance {:.1e})",
+                    settings.tol
+                ),
             };
         }
     }
