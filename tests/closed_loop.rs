@@ -76,7 +76,7 @@ fn halving_the_step_changes_the_orbit_by_less_than_10_m_and_the_mass_by_less_tha
             (a.m_f - b.m_f).abs(),
         );
         println!(
-            "{name}: dt {} vs {}: |d perigee| {dp:.3} m, |d apogee| {da:.3} m, |d m_f| {dm:.4} kg",
+            "{name}: dt {} vs {}: |d perigee| {dp:.2e} m, |d apogee| {da:.2e} m, |d m_f| {dm:.2e} kg",
             s.dt, half.dt
         );
         assert!(
@@ -85,8 +85,9 @@ fn halving_the_step_changes_the_orbit_by_less_than_10_m_and_the_mass_by_less_tha
             a.status,
             b.status
         );
+        // Measured worst: 2.1e-4 m, 2.6e-4 kg (+2% m0, nominal); held at about 3x.
         assert!(
-            dp < 10.0 && da < 10.0 && dm < 0.5,
+            dp < 6e-4 && da < 6e-4 && dm < 8e-4,
             "{name}: {dp} m, {da} m, {dm} kg"
         );
     }
@@ -104,12 +105,13 @@ fn fixed_step_agrees_with_the_tight_adaptive_integrator() {
         };
         let a = fly(sc, &r.problem.vehicle, &p, &s, None);
         let (tf, mf, hp, ha) = fly_adaptive(sc, &r.problem.vehicle, &p, &s);
-        println!("{name}: RK4 vs DOPRI5: d t_f {:.2e} s, d m_f {:.3} kg, d perigee {:.2} m, d apogee {:.2} m", a.t_f - tf, a.m_f - mf, a.perigee_alt - hp, a.apogee_alt - ha);
+        println!("{name}: RK4 vs DOPRI5: d t_f {:.2e} s, d m_f {:.2e} kg, d perigee {:.2e} m, d apogee {:.2e} m", a.t_f - tf, a.m_f - mf, a.perigee_alt - hp, a.apogee_alt - ha);
+        // Measured worst: 1.8e-7 s, 3.3e-4 kg, 1.9e-4 m; held at about 3x.
         assert!(
-            (a.t_f - tf).abs() < 1e-3
-                && (a.m_f - mf).abs() < 0.5
-                && (a.perigee_alt - hp).abs() < 10.0
-                && (a.apogee_alt - ha).abs() < 10.0,
+            (a.t_f - tf).abs() < 5e-7
+                && (a.m_f - mf).abs() < 1e-3
+                && (a.perigee_alt - hp).abs() < 5e-4
+                && (a.apogee_alt - ha).abs() < 5e-4,
             "{name}"
         );
     }
@@ -199,7 +201,7 @@ fn paper_tables_7_1_to_7_4() {
         // The tolerances each row is held to (README "Results" gives the causes of the gaps):
         // 7.1 and 7.2 meet the 60 kg; the alpha-constraint rows (7.3, 7.4) sit ~75 kg
         // above the paper. Perigee/apogee: 7.1 and +2% m0 meet 0.3 km; the three +5% rows of
-        // 7.2 and the constraint rows miss (our outer loop holds the orbit to < 30 m).
+        // 7.2 and the constraint rows miss (our outer loop holds the orbit within 75 m).
         let (tol_m, tol_km) = match (row.table.as_str(), row.case.as_str()) {
             ("4.1", _) => (10.0, 0.01),
             ("7.1", _) | ("7.2", "+2% m0") => (60.0, 0.3),

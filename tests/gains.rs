@@ -1,4 +1,4 @@
-//! Gain schedules: the paper's inner gains, their forward/backward symmetry, the outer gains
+//! Gain schedules: the paper's inner gains, an independent eigen-solve of eq. 5.6, the outer gains
 //! against the re-solved optima they approximate, the schedule's Parquet round trip.
 
 use ascentmc::guidance::noc::{at_mass, stage_samples};
@@ -38,24 +38,86 @@ fn paper_inner_gains_match_the_printed_values_within_3_percent() {
     assert!(near(pb.k_bq, -0.1980), "K_bq(ts-) = {}", pb.k_bq);
 }
 
+/// The inner gains checked independently of how they were built: at every reference node,
+/// the analytic eigenvalues of eq. 5.6 against a numerical eigen-solve of the same 4x4 matrix
+/// (nalgebra's Schur decomposition), the eigenvectors against (A - mu I) v = 0, and the gains by
+/// what they are for: the pitch pair closed by dbeta = K_btheta dtheta + K_bq dq has exactly
+/// the layer's two eigenvalues.
 #[test]
-fn forward_and_backward_gains_are_symmetric_at_every_node() {
-    let (_, b) = nominal();
-    let h = &b.inner;
-    let mut worst = 0.0f64;
-    for (f, k) in [
-        (&h.paper_fwd, &h.paper_bwd),
-        (&h.consistent_fwd, &h.consistent_bwd),
-    ] {
-        for (a, c) in f.iter().zip(k.iter()) {
-            let e = (a.k_btheta - c.k_btheta).abs().max((a.k_bq + c.k_bq).abs());
-            worst = worst.max(e);
-            assert!(e <= 1e-9, "forward {a:?} vs backward {c:?}");
+fn inner_gains_agree_with_an_independent_eigen_solve_at_every_node() {
+    use ascentmc::guidance::inner::{gains_at, inner_system, Layer, Variant};
+    use ascentmc::guidance::outer_point;
+    use nalgebra::Complex;
+    let (r, _) = nominal();
+    let (mut worst_ev, mut worst_vec, mut worst_cl) = (0.0f64, 0.0f64, 0.0f64);
+    for smp in &r.samples {
+        let p = outer_point(smp);
+        for variant in [Variant::Paper, Variant::Consistent] {
+            let s = inner_system(&r.problem.vehicle, &p, variant).expect("inner system");
+            let a = nalgebra::Matrix4::from_fn(|i, j| s.a[i][j]);
+            let mut num: Vec<Complex<f64>> = a.complex_eigenvalues().iter().copied().collect();
+            let mut ana: Vec<Complex<f64>> = s.eigenvalues().to_vec();
+            let key = |z: &Complex<f64>| (z.re, z.im);
+            num.sort_by(|x, y| key(x).partial_cmp(&key(y)).unwrap());
+            ana.sort_by(|x, y| key(x).partial_cmp(&key(y)).unwrap());
+            let scale = a.norm();
+            for (x, y) in num.iter().zip(&ana) {
+                worst_ev = worst_ev.max((x - y).norm() / scale);
+            }
+            // The pitch rows of eq. 5.6 depend on dtheta, dq and dlambda_q only.
+            assert_eq!((s.a[0][2], s.a[0][3], s.a[1][2]), (0.0, 0.0, 0.0));
+            let (fwd, bwd) = gains_at(&r.problem.vehicle, &p, variant).expect("gains");
+            for (layer, g) in [(Layer::Forward, fwd), (Layer::Backward, bwd)] {
+                let want: Vec<Complex<f64>> = ana
+                    .iter()
+                    .copied()
+                    .filter(|z| {
+                        if layer == Layer::Forward {
+                            z.re < 0.0
+                        } else {
+                            z.re > 0.0
+                        }
+                    })
+                    .collect();
+                for mu in &want {
+                    let v = s.eigvec(*mu);
+                    let res: f64 = (0..4)
+                        .map(|i| {
+                            (0..4)
+                                .map(|j| Complex::new(s.a[i][j], 0.0) * v[j])
+                                .sum::<Complex<f64>>()
+                                - mu * v[i]
+                        })
+                        .map(|z| z.norm())
+                        .fold(0.0, f64::max);
+                    let vn = v.iter().map(|z| z.norm()).fold(0.0, f64::max);
+                    worst_vec = worst_vec.max(res / (scale * vn));
+                }
+                // Closed pitch pair: dq' = A21 dtheta + A22 dq + A24 dlambda_q with
+                // dlambda_q = (dbeta - dbeta_dtheta dtheta) / dbeta_dlambda_q.
+                let c2 = s.a[1][3] / s.dbeta_dlambda_q;
+                let c1 = s.a[1][0] - c2 * s.dbeta_dtheta;
+                let m = nalgebra::Matrix2::new(
+                    s.a[0][0],
+                    s.a[0][1],
+                    c1 + c2 * g.k_btheta,
+                    s.a[1][1] + c2 * g.k_bq,
+                );
+                let mut cl: Vec<Complex<f64>> = m.complex_eigenvalues().iter().copied().collect();
+                let mut w = want.clone();
+                cl.sort_by(|x, y| key(x).partial_cmp(&key(y)).unwrap());
+                w.sort_by(|x, y| key(x).partial_cmp(&key(y)).unwrap());
+                for (x, y) in cl.iter().zip(&w) {
+                    worst_cl = worst_cl.max((x - y).norm() / y.norm());
+                }
+            }
         }
     }
-    println!(
-        "symmetry: worst |K_btheta_f - K_btheta_b|, |K_bq_f + K_bq_b| = {worst:.1e} over {} nodes",
-        h.t.len()
+    println!("{} nodes x 2 variants: eigenvalues vs Schur {worst_ev:.1e} (relative to |A|), eigenvector residual {worst_vec:.1e}, closed-loop eigenvalues vs the layer's {worst_cl:.1e}", r.samples.len());
+    // Measured: 6.6e-13, 2.9e-19, 3.5e-13; held at about 3x.
+    assert!(
+        worst_ev < 2e-12 && worst_vec < 1e-18 && worst_cl < 1e-12,
+        "{worst_ev} {worst_vec} {worst_cl}"
     );
 }
 
@@ -176,6 +238,7 @@ fn outer_gains_predict_the_re_solved_optimum_to_first_order() {
                 a[0].to_degrees(), p[0].to_degrees(), a[1].to_degrees(), p[1].to_degrees()
             );
             for k in 0..2 {
+                // Measured worst: 5.1% (dbeta for +0.5% V, mid stage 1); held at 2x.
                 let tol = 0.10 * a[k].abs() + 1e-6f64.to_radians();
                 assert!(
                     (a[k] - p[k]).abs() <= tol,

@@ -224,7 +224,7 @@ impl InnerSystem {
 
     /// Eigenvector (or generalised eigenvector) components. For an eigenvalue mu of eq. 5.6,
     /// v = (1, mu, -mu w, w) with w = (mu^2 - A21) / A24 (rows 1, 2 and 4 of (mu I - A) v = 0).
-    fn eigvec(&self, mu: Complex<f64>) -> [Complex<f64>; 4] {
+    pub fn eigvec(&self, mu: Complex<f64>) -> [Complex<f64>; 4] {
         let (a21, a24) = (self.a[1][0], self.a[1][3]);
         let w = (mu * mu - a21) / a24;
         [Complex::new(1.0, 0.0), mu, -mu * w, w]

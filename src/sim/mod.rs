@@ -154,7 +154,7 @@ impl Status {
 pub struct SimSettings {
     /// Largest RK4 step \[s\] (the step control takes shorter ones where the pitch loop is
     /// fast or the error estimate asks; `StepMode::Fixed` takes exactly this). 0.2 s: halving
-    /// it changes perigee and apogee by < 1 m and m_f by < 0.3 kg on the paper's cases
+    /// it changes perigee and apogee by < 0.3 mm and m_f by < 0.3 g on the paper's cases
     /// (tests/closed_loop.rs).
     pub dt: f64,
     /// No orbit by this time: status time_limit \[s\].
