@@ -137,10 +137,20 @@ fn mass_rate_gives_staging_at_103_1994_s() {
     let mdot = veh.mass_flow(Stage::One);
     assert!((mdot - 6132.04).abs() < 0.01, "stage-1 mass flow {mdot}");
     assert!((veh.mass_flow(Stage::Two) - 1839.61).abs() < 0.01);
-    // Integrate m' with the equations of motion and find the staging mass crossing.
-    let x0 = ascentmc::model::initial_state();
-    let f = |x: &[f64; 7]| full_rhs(&veh, Stage::One, x, 0.0)[4];
-    let t_s = (M_STAGE_MINUS - x0[4]) / f(&x0);
+    // Integrate the 7-state equations (RK4, 0.05 s) and locate the staging mass crossing by
+    // linear interpolation within the step that crosses it.
+    let mut x = ascentmc::model::initial_state();
+    let mut f = |_t: f64, x: &[f64; 7]| full_rhs(&veh, Stage::One, x, 0.0);
+    let (h, mut t) = (0.05, 0.0);
+    let t_s = loop {
+        let xn = ascentmc::integrate::rk4_step(&mut f, t, &x, h);
+        if xn[4] <= M_STAGE_MINUS {
+            break t + h * (x[4] - M_STAGE_MINUS) / (x[4] - xn[4]);
+        }
+        x = xn;
+        t += h;
+        assert!(t < 200.0, "no staging by 200 s");
+    };
     println!("staging at t = {t_s:.4} s");
     assert!((t_s - 103.1994).abs() < 5e-5, "t_s = {t_s}");
 }

@@ -47,7 +47,24 @@ fn vacuum_optimal_thrust_follows_the_primer_direction() {
     let y = [1.02, 0.6, 0.3, 0.3, -2.0, -1.0, -0.15, 0.5];
     let (a, _) = optimal_alpha(&ph, &y);
     let primer = (-y[6] / y[1]).atan2(-y[5]);
-    assert!((a - primer).abs() < 1e-12, "alpha {a} vs primer {primer}");
+    // Newton starts at the primer direction, so check the minimum independently: a golden-
+    // section search of H~ over a 2 rad bracket that does not start there.
+    let h = |al: f64| hamiltonian(&ph, &y, al);
+    let g = (5f64.sqrt() - 1.0) / 2.0;
+    let (mut lo, mut hi) = (primer - 1.3, primer + 0.7);
+    for _ in 0..200 {
+        let (c, d) = (hi - g * (hi - lo), lo + g * (hi - lo));
+        if h(c) < h(d) {
+            hi = d;
+        } else {
+            lo = c;
+        }
+    }
+    let golden = 0.5 * (lo + hi);
+    println!("vacuum: Newton {a:.12}, golden section {golden:.12}, primer {primer:.12}");
+    // Measured: 7.8e-9 (the golden section resolves a flat minimum to ~sqrt(eps)).
+    assert!((a - golden).abs() < 3e-8, "alpha {a} vs golden-section minimum {golden}");
+    assert!((golden - primer).abs() < 3e-8, "the vacuum optimum is the primer direction");
 }
 
 #[test]

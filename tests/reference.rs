@@ -56,14 +56,14 @@ fn nominal_reference_reproduces_table_4_1() {
         s.m_f_kg,
         p.m_f_kg
     );
-    // t_f is tied to m_f by the stage-2 mass flow (docs/model.md).
-    let tf_from_mf = 103.1994 + (837_936.0 - s.m_f_kg) / 1839.61;
-    assert!(
-        (s.t_f_s - tf_from_mf).abs() < 1e-3,
-        "t_f {} vs {} from m_f",
-        s.t_f_s,
-        tf_from_mf
-    );
+    // The orbit and mass the solved controls really fly to, by the independent re-integration
+    // (not the solver's own residuals).
+    let x = r.reintegrated_final_state();
+    let el = ascentmc::model::OrbitElements::from_state(x[0], x[2], x[3]);
+    let (dhp, dha, dmf) = (el.perigee_alt / 1e3 - p.perigee_km, el.apogee_alt / 1e3 - p.apogee_km, x[4] - s.m_f_kg);
+    println!("re-integrated: perigee {:+.2e} km, apogee {:+.2e} km from the target; m_f {dmf:+.2e} kg from the solve", dhp, dha);
+    // Measured: 7.0e-7 km, 4.8e-6 km, 1.6e-8 kg (held at about 3x).
+    assert!(dhp.abs() < 2e-6 && dha.abs() < 1.5e-5 && dmf.abs() < 5e-8, "{dhp} {dha} {dmf}");
     assert!(
         (s.t_stage_s - 103.199).abs() < 1e-3,
         "staging at {}",
@@ -75,7 +75,6 @@ fn nominal_reference_reproduces_table_4_1() {
         s.max_gimbal_deg,
         s.max_gimbal_t_s
     );
-    assert!((s.perigee_km - 148.164).abs() < 1e-3 && (s.apogee_km - 277.813).abs() < 1e-3);
 }
 
 #[test]
@@ -83,7 +82,8 @@ fn independent_reintegration_of_the_controls_agrees() {
     let c = nominal().reintegration_check();
     println!("re-integration: |dr| = {:.2e} m, |dV| = {:.2e} m/s, |dgamma| = {:.2e} rad, |dm| = {:.2e} kg", c[0], c[1], c[2], c[3]);
     assert!(
-        c[0] < 1.0 && c[1] < 1e-3 && c[2] < 1e-6 && c[3] < 1e-3,
+        // Measured: 6.9e-4 m, 2.0e-6 m/s, 1.8e-10 rad, 1.6e-8 kg (held at about 3x).
+        c[0] < 2e-3 && c[1] < 6e-6 && c[2] < 6e-10 && c[3] < 5e-8,
         "{c:?}"
     );
 }

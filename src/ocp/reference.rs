@@ -291,6 +291,14 @@ impl Reference {
     /// (cubic Hermite) from the samples, adaptive Dormand-Prince 5(4) at rtol 1e-11. Returns the
     /// largest differences at the final time: (|dr| m, |dV| m/s, |dgamma| rad, |dm| kg).
     pub fn reintegration_check(&self) -> [f64; 4] {
+        let x = self.reintegrated_final_state();
+        let l = self.last();
+        [(x[0] - l.r).abs(), (x[2] - l.v).abs(), (x[3] - l.gamma).abs(), (x[4] - l.m).abs()]
+    }
+
+    /// The final (r, phi, V, gamma, m) of the independent re-integration (see
+    /// `reintegration_check`).
+    pub fn reintegrated_final_state(&self) -> [f64; 5] {
         use crate::dynamics::reduced_rhs;
         let veh = self.problem.vehicle;
         let s = &self.samples;
@@ -343,13 +351,7 @@ impl Reference {
                 &[1e-6, 1e-12, 1e-9, 1e-12, 1e-6],
             );
         }
-        let l = self.last();
-        [
-            (x[0] - l.r).abs(),
-            (x[2] - l.v).abs(),
-            (x[3] - l.gamma).abs(),
-            (x[4] - l.m).abs(),
-        ]
+        x
     }
 }
 
