@@ -169,19 +169,25 @@ struct SimulateArgs {
     /// Rebuild the inner gains for this Iyy scale (epsilon studies; default: the nominal's).
     #[arg(long, default_value_t = 1.0)]
     gains_iyy_scale: f64,
+    /// Factor on C_L of the true vehicle (1 = nominal; unlike the spec's cl_scale, a factor, not a deviation).
     #[arg(long, default_value_t = 1.0)]
     cl_scale: f64,
+    /// Factor on C_D of the true vehicle (1 = nominal).
     #[arg(long, default_value_t = 1.0)]
     cd_scale: f64,
+    /// Factor on C_M of the true vehicle (1 = nominal).
     #[arg(long, default_value_t = 1.0)]
     cm_scale: f64,
     /// One scale on C_L, C_D and C_M together (multiplies the three above).
     #[arg(long, default_value_t = 1.0)]
     aero_scale: f64,
+    /// Factor on atmospheric density (1 = nominal, 0 = vacuum).
     #[arg(long, default_value_t = 1.0)]
     density_scale: f64,
+    /// Factor on vacuum thrust (mass flow follows at fixed exhaust velocity).
     #[arg(long, default_value_t = 1.0)]
     thrust_scale: f64,
+    /// Factor on the exhaust velocity (mass flow = N Tvac / c).
     #[arg(long, default_value_t = 1.0)]
     exhaust_velocity_scale: f64,
     /// Switch the commanded pitch to gamma at 95% of the stage-1 burn (alpha = 0 at staging).
@@ -208,6 +214,7 @@ struct SimulateArgs {
     /// Gimbal limit |beta| [deg], or "none" (docs/model.md R9: the paper states none).
     #[arg(long, default_value = "10", value_parser = parse_gimbal_limit)]
     gimbal_limit_deg: f64,
+    /// Inner-gain variant (docs/model.md R6): paper (printed B_beta) or consistent.
     #[arg(long, value_enum, default_value_t = Variant::Paper)]
     variant: Variant,
     /// Write the time history to this Parquet file.
@@ -454,23 +461,23 @@ fn reference(
     row("t_f s", p.t_f_s, s.t_f_s, &|x| format!("{x:.3}"));
     println!();
     println!(
-        "  inner gains (q scaled by tau_p = {:.3} s)   paper   printed   consistent",
+        "  inner gains (q scaled by tau_p = {:.3} s)   ours:paper  printed  ours:consistent",
         g.schedule.tau_p
     );
     println!(
-        "  K_btheta(t0)                        {:>8.4} {:>9.4} {:>12.4}",
+        "  K_btheta(t0)                        {:>10.4} {:>8.4} {:>16.4}",
         pf.k_btheta, 1.1335, cf.k_btheta
     );
     println!(
-        "  K_bq(t0)                            {:>8.4} {:>9.4} {:>12.4}",
+        "  K_bq(t0)                            {:>10.4} {:>8.4} {:>16.4}",
         pf.k_bq, 0.2684, cf.k_bq
     );
     println!(
-        "  K_btheta(ts-), backward-stable      {:>8.4} {:>9.4} {:>12.4}",
+        "  K_btheta(ts-), backward-stable      {:>10.4} {:>8.4} {:>16.4}",
         pb.k_btheta, 1.0506, cb.k_btheta
     );
     println!(
-        "  K_bq(ts-), backward-stable          {:>8.4} {:>9.4} {:>12.4}",
+        "  K_bq(ts-), backward-stable          {:>10.4} {:>8.4} {:>16.4}",
         pb.k_bq, -0.1980, cb.k_bq
     );
     println!(
@@ -698,6 +705,7 @@ fn paper(
     for r in &rep.rows {
         println!("{:<5} {:<32} {:>10.0} {:>10.1} {:>+7.1} {:>9.3} {:>9.3} {:>+7.3} {:>9.3} {:>9.3} {:>+7.3} {:>8.3} {:>5}", r.table, r.case, r.paper.m_f_kg, r.ours.m_f_kg, r.diff.m_f_kg, r.paper.perigee_km, r.ours.perigee_km, r.diff.perigee_km, r.paper.apogee_km, r.ours.apogee_km, r.diff.apogee_km, r.ours.t_f_s, if r.direction_matches { "ok" } else { "NO" });
     }
+    println!("(dir: \"ok\" where our m_f moves from our point-mass optimum in the same direction as the paper's moves from its own; \"NO\" where it does not.)");
     println!();
     println!("alpha at staging with the constraint on (paper Fig. 7.32: the smallest Iyy meets alpha = 0 best):");
     for r in rep.rows.iter().filter(|r| r.table == "7.4") {

@@ -61,3 +61,78 @@ fn simulate_json_reports_the_gimbal_limit_the_integrator_and_the_step_counts() {
         .contains("pitch-mode bound"));
     assert!(v["max_abs_beta_cmd_deg"].as_f64().unwrap() >= v["max_abs_beta_deg"].as_f64().unwrap());
 }
+
+fn tmpdir(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("ascentmc-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+#[test]
+fn every_command_exits_as_documented() {
+    // Usage errors are clap's: exit 2.
+    assert_eq!(ascentmc(&["no-such-command"]).0, 2);
+    assert_eq!(ascentmc(&["simulate", "--no-such-flag"]).0, 2);
+    // Refused inputs: exit 1 and a message naming the input.
+    let (code, _, err) = ascentmc(&["reference", "--dt", "0"]);
+    assert_eq!(code, 1);
+    assert!(err.contains("--dt must be in (0, 5]"), "{err}");
+    let (code, _, err) = ascentmc(&["bench", "--runs", "0"]);
+    assert_eq!(code, 1);
+    assert!(err.contains("--runs must be positive"), "{err}");
+    let (code, _, err) = ascentmc(&["paper", "--alpha-switch-fraction", "1.5"]);
+    assert_eq!(code, 1);
+    assert!(err.contains("--alpha-switch-fraction"), "{err}");
+    let nothing = tmpdir("nothing");
+    std::fs::create_dir_all(&nothing).unwrap();
+    let (code, _, err) = ascentmc(&["report", nothing.to_str().unwrap()]);
+    assert_eq!(code, 1);
+    assert!(err.contains("not a campaign folder"), "{err}");
+    let (code, _, err) = ascentmc(&["campaign", "/no/such/spec.toml"]);
+    assert_eq!(code, 1);
+    assert!(err.contains("/no/such/spec.toml"), "{err}");
+    // adapter: 0 with an adapter line, 2 without one.
+    let (code, out, err) = ascentmc(&["adapter"]);
+    assert!(
+        code == 0 && out.contains("backend") || code == 2 && !err.is_empty(),
+        "{code} {out} {err}"
+    );
+}
+
+#[test]
+fn the_json_contracts_hold() {
+    let out = tmpdir("reference");
+    let (code, text, err) = ascentmc(&[
+        "reference",
+        "--json",
+        "--no-plots",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&text).expect("reference --json");
+    for k in [
+        "m_f_kg",
+        "t_f_s",
+        "k_btheta_t0",
+        "k_bq_t0",
+        "k_btheta_t0_consistent",
+        "tau_p_s",
+        "reintegration_check",
+    ] {
+        assert!(!v[k].is_null(), "reference --json lacks {k}");
+    }
+    for f in ["summary.json", "reference.parquet", "schedule.parquet"] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+    let (code, text, err) = ascentmc(&["paper", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&text).expect("paper --json");
+    assert_eq!(v["rows"].as_array().map(|r| r.len()), Some(10));
+    assert_eq!(v["gimbal_limit_deg"], 10.0);
+    let (code, text, err) = ascentmc(&["bench", "--backend", "cpu", "--runs", "16", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&text).expect("bench --json");
+    assert!(v["trajectories_per_second"].as_f64().unwrap() > 0.0);
+    assert_eq!(v["backend"], "cpu");
+}

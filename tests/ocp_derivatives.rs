@@ -63,8 +63,14 @@ fn vacuum_optimal_thrust_follows_the_primer_direction() {
     let golden = 0.5 * (lo + hi);
     println!("vacuum: Newton {a:.12}, golden section {golden:.12}, primer {primer:.12}");
     // Measured: 7.8e-9 (the golden section resolves a flat minimum to ~sqrt(eps)).
-    assert!((a - golden).abs() < 3e-8, "alpha {a} vs golden-section minimum {golden}");
-    assert!((golden - primer).abs() < 3e-8, "the vacuum optimum is the primer direction");
+    assert!(
+        (a - golden).abs() < 3e-8,
+        "alpha {a} vs golden-section minimum {golden}"
+    );
+    assert!(
+        (golden - primer).abs() < 3e-8,
+        "the vacuum optimum is the primer direction"
+    );
 }
 
 #[test]

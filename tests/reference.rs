@@ -60,10 +60,17 @@ fn nominal_reference_reproduces_table_4_1() {
     // (not the solver's own residuals).
     let x = r.reintegrated_final_state();
     let el = ascentmc::model::OrbitElements::from_state(x[0], x[2], x[3]);
-    let (dhp, dha, dmf) = (el.perigee_alt / 1e3 - p.perigee_km, el.apogee_alt / 1e3 - p.apogee_km, x[4] - s.m_f_kg);
+    let (dhp, dha, dmf) = (
+        el.perigee_alt / 1e3 - p.perigee_km,
+        el.apogee_alt / 1e3 - p.apogee_km,
+        x[4] - s.m_f_kg,
+    );
     println!("re-integrated: perigee {:+.2e} km, apogee {:+.2e} km from the target; m_f {dmf:+.2e} kg from the solve", dhp, dha);
     // Measured: 7.0e-7 km, 4.8e-6 km, 1.6e-8 kg (held at about 3x).
-    assert!(dhp.abs() < 2e-6 && dha.abs() < 1.5e-5 && dmf.abs() < 5e-8, "{dhp} {dha} {dmf}");
+    assert!(
+        dhp.abs() < 2e-6 && dha.abs() < 1.5e-5 && dmf.abs() < 5e-8,
+        "{dhp} {dha} {dmf}"
+    );
     assert!(
         (s.t_stage_s - 103.199).abs() < 1e-3,
         "staging at {}",

@@ -293,7 +293,12 @@ impl Reference {
     pub fn reintegration_check(&self) -> [f64; 4] {
         let x = self.reintegrated_final_state();
         let l = self.last();
-        [(x[0] - l.r).abs(), (x[2] - l.v).abs(), (x[3] - l.gamma).abs(), (x[4] - l.m).abs()]
+        [
+            (x[0] - l.r).abs(),
+            (x[2] - l.v).abs(),
+            (x[3] - l.gamma).abs(),
+            (x[4] - l.m).abs(),
+        ]
     }
 
     /// The final (r, phi, V, gamma, m) of the independent re-integration (see
