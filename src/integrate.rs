@@ -42,6 +42,27 @@ where
     (out, k4)
 }
 
+/// The cubic Hermite basis (h00, h10, h01, h11) at u in [0, 1]: the interpolant on an
+/// interval of length h is h00 v0 + h10 h d0 + h01 v1 + h11 h d1.
+#[inline]
+pub fn hermite_basis(u: f64) -> [f64; 4] {
+    let (u2, u3) = (u * u, u * u * u);
+    [
+        2.0 * u3 - 3.0 * u2 + 1.0,
+        u3 - 2.0 * u2 + u,
+        -2.0 * u3 + 3.0 * u2,
+        u3 - u2,
+    ]
+}
+
+/// Cubic Hermite interpolation between (v0, slope d0) and (v1, slope d1) over an interval of
+/// length h, at the fraction u.
+#[inline]
+pub fn hermite(v0: f64, d0: f64, v1: f64, d1: f64, h: f64, u: f64) -> f64 {
+    let [h00, h10, h01, h11] = hermite_basis(u);
+    h00 * v0 + h10 * h * d0 + h01 * v1 + h11 * h * d1
+}
+
 /// x + a k, elementwise.
 pub fn axpy<D: DualNum<f64> + Copy, const N: usize>(x: &[D; N], k: &[D; N], a: f64) -> [D; N] {
     let mut out = *x;

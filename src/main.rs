@@ -568,9 +568,7 @@ fn simulate(a: SimulateArgs) -> Result<()> {
         p.m0 = m;
     }
     p.iyy_scale = a.iyy_scale;
-    p.cl_scale = a.cl_scale * a.aero_scale;
-    p.cd_scale = a.cd_scale * a.aero_scale;
-    p.cm_scale = a.cm_scale * a.aero_scale;
+    p.set_aero(a.cl_scale, a.cd_scale, a.cm_scale, a.aero_scale);
     p.density_scale = a.density_scale;
     p.thrust_scale = a.thrust_scale;
     p.exhaust_velocity_scale = a.exhaust_velocity_scale;

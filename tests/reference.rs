@@ -66,7 +66,7 @@ fn nominal_reference_reproduces_table_4_1() {
         x[4] - s.m_f_kg,
     );
     println!("re-integrated: perigee {:+.2e} km, apogee {:+.2e} km from the target; m_f {dmf:+.2e} kg from the solve", dhp, dha);
-    // Measured: 7.0e-7 km, 4.8e-6 km, 1.6e-8 kg (held at about 3x).
+    // Measured: 5.2e-7 km, 3.7e-6 km, 9.8e-9 kg (held at 3-5x).
     assert!(
         dhp.abs() < 2e-6 && dha.abs() < 1.5e-5 && dmf.abs() < 5e-8,
         "{dhp} {dha} {dmf}"
@@ -89,7 +89,7 @@ fn independent_reintegration_of_the_controls_agrees() {
     let c = nominal().reintegration_check();
     println!("re-integration: |dr| = {:.2e} m, |dV| = {:.2e} m/s, |dgamma| = {:.2e} rad, |dm| = {:.2e} kg", c[0], c[1], c[2], c[3]);
     assert!(
-        // Measured: 6.9e-4 m, 2.0e-6 m/s, 1.8e-10 rad, 1.6e-8 kg (held at about 3x).
+        // Measured: 5.1e-4 m, 1.5e-6 m/s, 2.3e-10 rad, 9.8e-9 kg (held at 2.6-5x).
         c[0] < 2e-3 && c[1] < 6e-6 && c[2] < 6e-10 && c[3] < 5e-8,
         "{c:?}"
     );

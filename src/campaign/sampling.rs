@@ -178,10 +178,7 @@ pub fn run_params(spec: &Spec, dev: &[f64; PARAMETERS.len()]) -> RunParams {
     p.q0 = -p.v0 * p.gamma0.cos() / p.r0 + dev[4].to_radians();
     p.m0 = b.m0 + dev[5];
     p.iyy_scale = 1.0 + dev[6];
-    let aero = 1.0 + dev[10];
-    p.cl_scale = (1.0 + dev[7]) * aero;
-    p.cd_scale = (1.0 + dev[8]) * aero;
-    p.cm_scale = (1.0 + dev[9]) * aero;
+    p.set_aero(1.0 + dev[7], 1.0 + dev[8], 1.0 + dev[9], 1.0 + dev[10]);
     p.density_scale = 1.0 + dev[11];
     p.thrust_scale = 1.0 + dev[12];
     p.exhaust_velocity_scale = 1.0 + dev[13];

@@ -56,14 +56,8 @@ pub fn at_mass(samples: &[Sample], m: f64) -> Point {
     let (a, b) = (&samples[i], &samples[i + 1]);
     let h = b.m - a.m;
     let u = (m - a.m) / h;
-    let (h00, h10, h01, h11) = (
-        2.0 * u.powi(3) - 3.0 * u * u + 1.0,
-        u.powi(3) - 2.0 * u * u + u,
-        -2.0 * u.powi(3) + 3.0 * u * u,
-        u.powi(3) - u * u,
-    );
     let (va, vb, da, db) = (val(a), val(b), der(a), der(b));
-    std::array::from_fn(|k| h00 * va[k] + h10 * h * da[k] + h01 * vb[k] + h11 * h * db[k])
+    std::array::from_fn(|k| crate::integrate::hermite(va[k], da[k], vb[k], db[k], h, u))
 }
 
 /// The samples of one stage of a reference (staging recorded on both sides).

@@ -56,13 +56,8 @@ pub struct Flight {
 }
 
 fn rk4(ph: &Phase, z: [f64; 4], t: f64, h: f64, law: &GuessLaw, t1: f64) -> [f64; 4] {
-    let f = |t: f64, z: &[f64; 4]| normalised_rates(ph, z, law.alpha(t, t1, z[2])).0;
-    let k1 = f(t, &z);
-    let a = |k: &[f64; 4], s: f64| std::array::from_fn::<f64, 4, _>(|i| z[i] + s * k[i]);
-    let k2 = f(t + 0.5 * h, &a(&k1, 0.5 * h));
-    let k3 = f(t + 0.5 * h, &a(&k2, 0.5 * h));
-    let k4 = f(t + h, &a(&k3, h));
-    std::array::from_fn(|i| z[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
+    let mut f = |t: f64, z: &[f64; 4]| normalised_rates(ph, z, law.alpha(t, t1, z[2])).0;
+    crate::integrate::rk4_step(&mut f, t, &z, h)
 }
 
 /// Fly the guess law until a = a_f (or failure). Returns the flight with its last sample
@@ -263,17 +258,15 @@ pub struct FlightCostates {
 /// Hermite interpolation of the flown state inside step i at fraction s.
 fn interp(fl: &Flight, i: usize, s: f64) -> [f64; 4] {
     let h = fl.t[i + 1] - fl.t[i];
-    let (h00, h10, h01, h11) = (
-        2.0 * s.powi(3) - 3.0 * s * s + 1.0,
-        s.powi(3) - 2.0 * s * s + s,
-        -2.0 * s.powi(3) + 3.0 * s * s,
-        s.powi(3) - s * s,
-    );
     std::array::from_fn(|k| {
-        h00 * fl.z[i][k]
-            + h10 * h * fl.zdot[i][k]
-            + h01 * fl.z[i + 1][k]
-            + h11 * h * fl.zdot[i + 1][k]
+        crate::integrate::hermite(
+            fl.z[i][k],
+            fl.zdot[i][k],
+            fl.z[i + 1][k],
+            fl.zdot[i + 1][k],
+            h,
+            s,
+        )
     })
 }
 
@@ -315,14 +308,10 @@ pub fn costates(p: &Problem, fl: &Flight) -> FlightCostates {
                 l[i] = x; // the staging point (same time, two samples)
                 continue;
             }
-            let ax = |k: &[f64; 4], c: f64| std::array::from_fn::<f64, 4, _>(|j| x[j] - c * k[j]);
-            let k1 = lam_rate(i, 1.0, &x);
-            let k2 = lam_rate(i, 0.5, &ax(&k1, 0.5 * h));
-            let k3 = lam_rate(i, 0.5, &ax(&k2, 0.5 * h));
-            let k4 = lam_rate(i, 0.0, &ax(&k3, h));
-            l[i] = std::array::from_fn(|j| {
-                x[j] - h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
-            });
+            // Backward over the step: in s, the fraction of the step (1 at t_{i+1}, 0 at t_i),
+            // dlambda/ds = h lambda'; one RK4 step of -1 in s.
+            let mut g = |s: f64, x: &[f64; 4]| lam_rate(i, s, x).map(|v| h * v);
+            l[i] = crate::integrate::rk4_step(&mut g, 1.0, &x, -1.0);
         }
     }
     // Least squares for the direction of (nu_12, nu_13) from H_alpha = 0 along the flight.

@@ -332,14 +332,7 @@ impl Reference {
                     (f(&s[r]) - f(&s[l])) / (s[r].t - s[l].t)
                 };
                 let herm = |f: &dyn Fn(&Sample) -> f64| {
-                    let (m0, m1) = (slope(i, f), slope(i + 1, f));
-                    let (h00, h10, h01, h11) = (
-                        2.0 * u.powi(3) - 3.0 * u * u + 1.0,
-                        u.powi(3) - 2.0 * u * u + u,
-                        -2.0 * u.powi(3) + 3.0 * u * u,
-                        u.powi(3) - u * u,
-                    );
-                    h00 * f(p0) + h10 * h * m0 + h01 * f(p1) + h11 * h * m1
+                    crate::integrate::hermite(f(p0), slope(i, f), f(p1), slope(i + 1, f), h, u)
                 };
                 (herm(&|p| p.theta), herm(&|p| p.beta))
             };
@@ -421,18 +414,17 @@ pub fn sample(sys: &Shooting, x: &DVector<f64>) -> Vec<Sample> {
             });
         };
         record(&y, t, phi, &mut out);
+        // The arc's state and costates with phi alongside (phi feeds nothing back).
+        let mut g = |_t: f64, w: &[f64; 9]| {
+            let y: [f64; 8] = std::array::from_fn(|i| w[i]);
+            let d = f(&y);
+            std::array::from_fn::<f64, 9, _>(|i| if i < 8 { d[i] } else { phidot(&y) })
+        };
         for k in 0..steps {
-            let k1 = f(&y);
-            let y2 = std::array::from_fn(|i| y[i] + 0.5 * h * k1[i]);
-            let k2 = f(&y2);
-            let y3 = std::array::from_fn(|i| y[i] + 0.5 * h * k2[i]);
-            let k3 = f(&y3);
-            let y4 = std::array::from_fn(|i| y[i] + h * k3[i]);
-            let k4 = f(&y4);
-            phi += h / 6.0 * (phidot(&y) + 2.0 * phidot(&y2) + 2.0 * phidot(&y3) + phidot(&y4));
-            y = std::array::from_fn(|i| {
-                y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-            });
+            let w: [f64; 9] = std::array::from_fn(|i| if i < 8 { y[i] } else { phi });
+            let wn = crate::integrate::rk4_step(&mut g, 0.0, &w, h);
+            y = std::array::from_fn(|i| wn[i]);
+            phi = wn[8];
             if k + 1 < steps {
                 record(&y, t + dur * (k + 1) as f64 * h, phi, &mut out);
             }

@@ -137,36 +137,22 @@ pub fn solve_from_scratch_with_jacobian(
         });
     }
     log.continuation_steps.push((0.0, out.history.len()));
-    let mut x = out.x;
     let layout = sys0.layout.clone();
-    let (mut k, mut step) = (0.0f64, 0.25f64);
-    while k < 1.0 {
-        let kn = (k + step).min(1.0);
-        let sys = Shooting::new(p.with_aero_scale(kn), layout.clone());
-        let out = newton::solve(
-            &sys,
-            x.clone(),
-            &NewtonSettings {
-                max_iter: 15,
-                ..s.newton
-            },
-        );
-        if out.converged {
-            log.continuation_steps.push((kn, out.history.len()));
-            x = out.x;
-            k = kn;
-            step = (step * 1.5).min(0.5);
-        } else {
-            step *= 0.5;
-            if step < 1e-3 {
-                return Err(StartError::Shooting {
-                    stage: format!("continuation in the aerodynamic scale, from k = {k:.4}"),
-                    why: out.why,
-                    history: out.history,
-                });
-            }
-        }
-    }
+    let settings = NewtonSettings {
+        max_iter: 15,
+        ..s.newton
+    };
+    let mut steps = Vec::new();
+    let x = continuation(
+        0.25,
+        &settings,
+        &layout,
+        out.x,
+        |k| p.with_aero_scale(k),
+        |k, it| steps.push((k, it)),
+        |k| format!("continuation in the aerodynamic scale, from k = {k:.4}"),
+    )?;
+    log.continuation_steps.extend(steps);
     let sys = Shooting::new(*p, layout);
     if final_mass(&sys, &x) < log.guess_m_f_kg {
         return Err(StartError::Shooting {
@@ -221,29 +207,53 @@ pub fn resolve(
         return Ok((target, out.x));
     }
     // Homotopy from the old problem to the new one.
-    let (mut s, mut step) = (0.0f64, 0.5f64);
-    let mut xs = x.clone();
+    let xs = continuation(
+        0.5,
+        newton_settings,
+        &layout,
+        x.clone(),
+        |s| blend(&sys.problem, p, s),
+        |_, _| {},
+        |s| format!("warm re-solve (homotopy at {s:.4})"),
+    )?;
+    Ok((target, xs))
+}
+
+/// Continuation in a parameter s from 0 to 1 (the problem at s from `problem_at`): Newton at
+/// s + step, warm-started from the last solution; a converged step lets the next grow by 1.5
+/// (to at most 0.5), a failed one halves it; below 1e-3 the continuation fails, naming where
+/// (`what`). `on_step` hears (s, Newton iterations) of each converged step.
+fn continuation(
+    first_step: f64,
+    settings: &NewtonSettings,
+    layout: &Layout,
+    mut x: DVector<f64>,
+    problem_at: impl Fn(f64) -> Problem,
+    mut on_step: impl FnMut(f64, usize),
+    what: impl Fn(f64) -> String,
+) -> Result<DVector<f64>, StartError> {
+    let (mut s, mut step) = (0.0f64, first_step);
     while s < 1.0 {
         let sn = (s + step).min(1.0);
-        let pb = blend(&sys.problem, p, sn);
-        let sb = Shooting::new(pb, layout.clone());
-        let out = newton::solve(&sb, xs.clone(), newton_settings);
+        let sys = Shooting::new(problem_at(sn), layout.clone());
+        let out = newton::solve(&sys, x.clone(), settings);
         if out.converged {
-            xs = out.x.clone();
+            on_step(sn, out.history.len());
+            x = out.x;
             s = sn;
             step = (step * 1.5).min(0.5);
         } else {
             step *= 0.5;
             if step < 1e-3 {
                 return Err(StartError::Shooting {
-                    stage: format!("warm re-solve (homotopy at {s:.4})"),
+                    stage: what(s),
                     why: out.why,
                     history: out.history,
                 });
             }
         }
     }
-    Ok((target, xs))
+    Ok(x)
 }
 
 /// The problem a fraction `s` of the way from `a` to `b` (starts, vehicle scales and target).

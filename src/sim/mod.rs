@@ -65,6 +65,14 @@ impl Default for RunParams {
 }
 
 impl RunParams {
+    /// Set C_L, C_D and C_M from their own factors and one tied aerodynamic factor on all
+    /// three (the spec's aero_scale, `simulate --aero-scale`).
+    pub fn set_aero(&mut self, cl: f64, cd: f64, cm: f64, aero: f64) {
+        self.cl_scale = cl * aero;
+        self.cd_scale = cd * aero;
+        self.cm_scale = cm * aero;
+    }
+
     /// The vehicle this run flies.
     pub fn vehicle(&self, nominal: &Vehicle) -> Vehicle {
         Vehicle {
