@@ -1,10 +1,10 @@
 //! The ascentmc command line (thin: the work is in the library).
 
 use anyhow::{Context, Result};
+use ascentmc::backend::BackendChoice;
 use ascentmc::guidance::inner::Variant;
 use ascentmc::guidance::{build, ScheduleOptions};
 use ascentmc::ocp::{Problem, Reference, SolveSettings};
-use ascentmc::sim::backend::BackendChoice;
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 
@@ -322,7 +322,7 @@ fn run() -> Result<()> {
             Ok(())
         }
         Command::Report { dir, partial } => {
-            ascentmc::report::campaign::write_report(&dir, partial).map_err(anyhow::Error::msg)?;
+            ascentmc::campaign::report::write_report(&dir, partial).map_err(anyhow::Error::msg)?;
             println!("wrote {}/report.md and summary.json", dir.display());
             Ok(())
         }
@@ -607,7 +607,7 @@ fn simulate(a: SimulateArgs) -> Result<()> {
         a.history.as_ref().map(|_| &mut hist),
     );
     if let Some(path) = &a.history {
-        ascentmc::output::history_table(&hist, &p, &s)
+        ascentmc::sim::history::history_table(&hist, &p, &s)
             .write_parquet(path)
             .with_context(|| format!("writing {}", path.display()))?;
     }
@@ -725,7 +725,7 @@ fn bench(
 ) -> Result<()> {
     use ascentmc::sim::{SimSettings, StepMode};
     anyhow::ensure!(runs > 0, "--runs must be positive");
-    let be = ascentmc::sim::backend::open(choice, &mut |l| eprintln!("{l}"))?;
+    let be = ascentmc::backend::open(choice, &mut |l| eprintln!("{l}"))?;
     let r = Reference::solve(&Problem::default(), &SolveSettings::default())
         .context("solving the reference trajectory")?;
     let g = build(&r, &ScheduleOptions::default())?;

@@ -4,11 +4,11 @@
 
 mod common;
 
+use ascentmc::backend::BackendChoice;
+use ascentmc::campaign::report::read_runs;
 use ascentmc::campaign::sampling::deviations;
 use ascentmc::campaign::{run, CampaignOptions, Spec};
 use ascentmc::output::Table;
-use ascentmc::report::campaign::read_runs;
-use ascentmc::sim::backend::BackendChoice;
 use std::path::{Path, PathBuf};
 
 fn tmp(name: &str) -> PathBuf {

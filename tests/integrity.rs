@@ -1,7 +1,9 @@
 //! Campaign integrity: a results folder is one campaign, complete and verifiable, or it says
 //! why not. One test per failure the integrity issue numbered (1-7), named after it.
 
+use ascentmc::backend::{BackendChoice, CpuBackend};
 use ascentmc::campaign::manifest::Manifest;
+use ascentmc::campaign::report::{read_runs, write_report};
 use ascentmc::campaign::runner::{
     default_cache_dir, fly_chunk, reference_and_schedule, schedule_cache_key,
 };
@@ -9,8 +11,6 @@ use ascentmc::campaign::sampling::{deviations, domain_violation, run_params};
 use ascentmc::campaign::{run, CampaignOptions, Spec};
 use ascentmc::guidance::inner::Variant;
 use ascentmc::output::Table;
-use ascentmc::report::campaign::{read_runs, write_report};
-use ascentmc::sim::backend::{BackendChoice, CpuBackend};
 use std::path::{Path, PathBuf};
 
 fn tmp(name: &str) -> PathBuf {

@@ -176,8 +176,8 @@ fn the_gpu_flies_the_epsilon_grid_like_the_cpu() {
 /// tolerances; the two backends give the same statuses.
 #[test]
 fn a_campaign_over_a_wide_inertia_spread_has_no_silent_outliers() {
+    use ascentmc::campaign::report::read_runs;
     use ascentmc::campaign::{run, CampaignOptions};
-    use ascentmc::report::campaign::read_runs;
     let dir = std::env::temp_dir().join(format!("ascentmc-step-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
@@ -192,13 +192,13 @@ fn a_campaign_over_a_wide_inertia_spread_has_no_silent_outliers() {
     if !gpu_ok && common::gpu_required() {
         panic!("ASCENTMC_REQUIRE_GPU=1 but no GPU");
     }
-    let backends: Vec<ascentmc::sim::backend::BackendChoice> = if gpu_ok {
+    let backends: Vec<ascentmc::backend::BackendChoice> = if gpu_ok {
         vec![
-            ascentmc::sim::backend::BackendChoice::Cpu,
-            ascentmc::sim::backend::BackendChoice::Gpu,
+            ascentmc::backend::BackendChoice::Cpu,
+            ascentmc::backend::BackendChoice::Gpu,
         ]
     } else {
-        vec![ascentmc::sim::backend::BackendChoice::Cpu]
+        vec![ascentmc::backend::BackendChoice::Cpu]
     };
     let (r, g, _) = setup();
     let spec_v = ascentmc::campaign::Spec::load(&spec).unwrap();

@@ -324,3 +324,8 @@ pub fn verify_part(path: &Path, m: &Manifest, point: &str, c: usize) -> Result<T
     }
     Ok(t)
 }
+
+/// The sweep-point label of a point folder ("" for a campaign without a sweep).
+pub fn point_label(point: Option<f64>) -> String {
+    point.map(|k| format!("iyy_{k}")).unwrap_or_default()
+}

@@ -3,6 +3,8 @@
 
 pub mod lock;
 pub mod manifest;
+pub mod normal;
+pub mod report;
 pub mod runner;
 pub mod sampling;
 pub mod spec;

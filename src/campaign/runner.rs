@@ -5,9 +5,10 @@
 //! c mod N, so the shards' parts together are exactly the unsharded campaign's).
 
 use super::lock;
-use super::manifest::{part_path, verify_part, Manifest, PartRecord, MANIFEST};
+use super::manifest::{part_path, point_label, verify_part, Manifest, PartRecord, MANIFEST};
 use super::sampling::{deviations, run_params};
 use super::spec::{Spec, SpecError, PARAMETERS};
+use crate::backend::{self, Backend, BackendChoice};
 use crate::guidance::inner::Variant;
 use crate::guidance::schedule::Schedule;
 use crate::guidance::{build, ScheduleOptions};
@@ -15,7 +16,6 @@ use crate::model::constants::{APOGEE_TARGET, PERIGEE_TARGET, RE};
 use crate::model::Vehicle;
 use crate::ocp::{Problem, Reference, SolveSettings};
 use crate::output::{Column, Table};
-use crate::sim::backend::{self, Backend, BackendChoice};
 use crate::sim::{RunResult, SimSettings};
 use std::path::{Path, PathBuf};
 
@@ -308,11 +308,6 @@ fn has_parts(dir: &Path) -> bool {
         .unwrap_or(false)
 }
 
-/// The sweep-point label of a point folder ("" for a campaign without a sweep).
-pub fn point_label(point: Option<f64>) -> String {
-    point.map(|k| format!("iyy_{k}")).unwrap_or_default()
-}
-
 /// Run a campaign.
 pub fn run(spec_path: &Path, opts: &CampaignOptions) -> Result<CampaignOutcome, CampaignError> {
     let t0 = std::time::Instant::now();
@@ -561,7 +556,7 @@ pub fn run(spec_path: &Path, opts: &CampaignOptions) -> Result<CampaignOutcome, 
             .iter()
             .all(|(_, d)| (0..n_chunks).all(|c| part_path(&d.join("runs"), c).exists()));
     if complete {
-        crate::report::campaign::write_report(&out, false).map_err(CampaignError::Report)?;
+        crate::campaign::report::write_report(&out, false).map_err(CampaignError::Report)?;
     }
     Ok(CampaignOutcome {
         out,

@@ -1,8 +1,8 @@
 //! Campaign specs (dispersions/*.toml): parsing and validation. Every error names the file,
 //! the line and column, and the field.
 
+use crate::backend::BackendChoice;
 use crate::guidance::inner::Variant;
-use crate::sim::backend::BackendChoice;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -297,7 +297,7 @@ pub fn domain(j: usize) -> (f64, f64) {
 
 /// Probability that a draw of `d` leaves [lo, hi].
 pub fn leave_probability(d: &Dist, lo: f64, hi: f64) -> f64 {
-    use super::sampling::norm_cdf as phi;
+    use super::normal::norm_cdf as phi;
     // Mass of N(0, sigma) on [a, b], accurate in either tail.
     let mass = |sigma: f64, a: f64, b: f64| {
         if b <= a {

@@ -147,7 +147,7 @@ pub fn fit_stage2(p: &Problem, alpha1: f64, dt: f64) -> Option<Flight> {
         k: 0.0,
     };
     let coast = fly_stage1_end(p, &law0, dt)?;
-    let tf_est = super::start::tf_estimate(p);
+    let tf_est = tf_estimate(p);
     let chi2 = coast.max(0.05);
     let mut x = [chi2, chi2.tan() / (tf_est - t1).max(0.05)];
     let eval = |x: &[f64; 2]| -> Option<([f64; 2], Flight)> {
@@ -387,4 +387,20 @@ pub fn costates(p: &Problem, fl: &Flight) -> FlightCostates {
         nu12,
         nu13,
     }
+}
+
+/// A rocket-equation estimate of the normalised t_f for a generic 9 km/s ascent budget.
+pub fn tf_estimate(p: &Problem) -> f64 {
+    let veh = &p.vehicle;
+    let c = veh.exhaust_velocity();
+    let mut dv = 9000.0 - p.start.v;
+    let mut t = 0.0;
+    let mut m = p.start.m;
+    if p.has_staging() {
+        dv -= c * (p.start.m / p.stage_mass).ln();
+        t += (p.start.m - p.stage_mass) / veh.mass_flow(Stage::One);
+        m = p.stage_mass - p.dropped_mass;
+    }
+    let m_f = m * (-dv.max(500.0) / c).exp();
+    (t + (m - m_f) / veh.mass_flow(Stage::Two)) / scales::time()
 }

@@ -11,7 +11,7 @@
 use super::newton::{self, NewtonSettings};
 use super::problem::Problem;
 use super::shooting::{Layout, Shooting};
-use crate::model::{scales, Stage};
+use crate::model::scales;
 use nalgebra::DVector;
 
 /// Record of the automatic start, for the summary and for errors.
@@ -24,22 +24,6 @@ pub struct StartLog {
     pub residual_history: Vec<f64>,
     /// (aerodynamic scale, Newton iterations) of each continuation step, if any were needed.
     pub continuation_steps: Vec<(f64, usize)>,
-}
-
-/// A rocket-equation estimate of the normalised t_f for a generic 9 km/s ascent budget.
-pub fn tf_estimate(p: &Problem) -> f64 {
-    let veh = &p.vehicle;
-    let c = veh.exhaust_velocity();
-    let mut dv = 9000.0 - p.start.v;
-    let mut t = 0.0;
-    let mut m = p.start.m;
-    if p.has_staging() {
-        dv -= c * (p.start.m / p.stage_mass).ln();
-        t += (p.start.m - p.stage_mass) / veh.mass_flow(Stage::One);
-        m = p.stage_mass - p.dropped_mass;
-    }
-    let m_f = m * (-dv.max(500.0) / c).exp();
-    (t + (m - m_f) / veh.mass_flow(Stage::Two)) / scales::time()
 }
 
 /// Build a shooting system with `n1` and `n2` arcs at step `dt` for problem `p` and a

@@ -352,46 +352,6 @@ impl Table {
     }
 }
 
-/// The time history of one closed-loop run as a table (`ascentmc simulate --history`).
-pub fn history_table(
-    h: &[crate::sim::HistoryRow],
-    p: &crate::sim::RunParams,
-    s: &crate::sim::SimSettings,
-) -> Table {
-    use crate::model::constants::RE;
-    let col = |f: &dyn Fn(&crate::sim::HistoryRow) -> f64| h.iter().map(f).collect::<Vec<f64>>();
-    let mut t = Table::default();
-    t.push_f64("t_s", col(&|r| r.t));
-    t.push(
-        "stage",
-        Column::I64(h.iter().map(|r| r.stage as i64).collect()),
-    );
-    t.push_f64("r_m", col(&|r| r.x[0]));
-    t.push_f64("h_km", col(&|r| (r.x[0] - RE) / 1e3));
-    t.push_f64("phi_rad", col(&|r| r.x[1]));
-    t.push_f64("v_mps", col(&|r| r.x[2]));
-    t.push_f64("gamma_deg", col(&|r| r.x[3].to_degrees()));
-    t.push_f64("m_kg", col(&|r| r.x[4]));
-    t.push_f64("theta_deg", col(&|r| r.x[5].to_degrees()));
-    t.push_f64("q_degps", col(&|r| r.x[6].to_degrees()));
-    t.push_f64("alpha_deg", col(&|r| r.alpha.to_degrees()));
-    t.push_f64("beta_deg", col(&|r| r.beta.to_degrees()));
-    t.push_f64("beta_cmd_deg", col(&|r| r.beta_cmd.to_degrees()));
-    t.push_f64("theta_cmd_deg", col(&|r| r.theta_cmd.to_degrees()));
-    t.push_f64("qbar_pa", col(&|r| r.qbar));
-    t.push_f64("a_re", col(&|r| r.a / RE));
-    t.push_f64("e", col(&|r| r.e));
-    t.meta("run_params", serde_json::to_string(p).unwrap_or_default());
-    t.meta("sim_settings", serde_json::to_string(s).unwrap_or_default());
-    t.meta("integrator", crate::sim::step::describe(s));
-    t.meta(
-        "gimbal_limit_deg",
-        crate::sim::gimbal_limit_text(s.gimbal_limit),
-    );
-    t.meta("ascentmc_version", env!("CARGO_PKG_VERSION"));
-    t
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,6 +1,5 @@
 //! Reports: statistics, plots and the report files.
 
-pub mod campaign;
 pub mod paper_tables;
 pub mod plot;
 pub mod reference;

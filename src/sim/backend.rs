@@ -1,5 +1,6 @@
 //! The Backend abstraction: run a batch of RunParams against a Schedule, get RunResults.
-//! The CPU implementation is here; the GPU one lives in crate::gpu.
+//! The CPU implementation is here; the GPU one lives in crate::gpu; choosing between them is
+//! crate::backend's job (above both).
 
 use super::{fly_batch, RunParams, RunResult, SimSettings};
 use crate::guidance::schedule::Schedule;
@@ -27,69 +28,6 @@ pub trait Backend: Send + Sync {
 pub struct BackendError {
     pub backend: String,
     pub message: String,
-}
-
-/// Which backend a batch runs on.
-#[derive(
-    Clone,
-    Copy,
-    Debug,
-    PartialEq,
-    Eq,
-    serde::Serialize,
-    serde::Deserialize,
-    clap::ValueEnum,
-    Default,
-)]
-#[serde(rename_all = "lowercase")]
-pub enum BackendChoice {
-    /// A hardware GPU when one is found, else the CPU (a software adapter such as lavapipe
-    /// is not chosen: measured no faster than rayon on the 2-core machine, see README).
-    #[default]
-    Auto,
-    /// The wgpu engine on whatever adapter exists (lavapipe included); an error without one.
-    Gpu,
-    /// The rayon CPU path.
-    Cpu,
-}
-
-/// Open the backend for a choice. `log` receives one line saying what was chosen and why.
-pub fn open(
-    choice: BackendChoice,
-    log: &mut dyn FnMut(&str),
-) -> Result<Box<dyn Backend>, BackendError> {
-    match choice {
-        BackendChoice::Cpu => {
-            log("backend: cpu (rayon, f64)");
-            Ok(Box::new(CpuBackend))
-        }
-        BackendChoice::Gpu => {
-            let g = crate::gpu::GpuBackend::open().map_err(|e| BackendError {
-                backend: "gpu".into(),
-                message: e.to_string(),
-            })?;
-            log(&format!("backend: gpu on {} ({})", g.name(), g.mode()));
-            Ok(Box::new(g))
-        }
-        BackendChoice::Auto => match crate::gpu::GpuBackend::open() {
-            Ok(g) if !g.is_software() => {
-                log(&format!(
-                    "backend: auto -> gpu on {} ({})",
-                    g.name(),
-                    g.mode()
-                ));
-                Ok(Box::new(g))
-            }
-            Ok(g) => {
-                log(&format!("backend: auto -> cpu (the only adapter, {}, is a software rasteriser; rayon is as fast on this machine)", g.name()));
-                Ok(Box::new(CpuBackend))
-            }
-            Err(e) => {
-                log(&format!("backend: auto -> cpu (no GPU: {e})"));
-                Ok(Box::new(CpuBackend))
-            }
-        },
-    }
 }
 
 /// The rayon CPU path, f64 throughout.

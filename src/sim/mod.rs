@@ -8,6 +8,7 @@
 
 pub mod backend;
 pub mod check;
+pub mod history;
 pub mod step;
 
 use crate::dynamics::full_rhs_with_forces;

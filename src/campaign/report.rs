@@ -1,13 +1,13 @@
 //! `ascentmc report DIR`: statistics and figures from a campaign's Parquet parts (shards'
 //! parts read as one table), and for an epsilon sweep a table across the sweep.
 
-use super::plot::{bars, histogram, line_plot, scatter_with_ellipses, Series};
-use super::stats::{spearman, summarize, wilson, Summary, PERCENTS};
-use crate::campaign::manifest::{part_path, verify_part, Manifest, MANIFEST};
-use crate::campaign::spec::PARAMETERS;
+use super::manifest::{part_path, verify_part, Manifest, MANIFEST};
+use super::spec::PARAMETERS;
 use crate::model::constants::{APOGEE_TARGET, PERIGEE_TARGET};
 use crate::output::write_atomic;
 use crate::output::{Column, Table};
+use crate::report::plot::{bars, histogram, line_plot, scatter_with_ellipses, Series};
+use crate::report::stats::{spearman, summarize, wilson, Summary, PERCENTS};
 use std::path::{Path, PathBuf};
 
 fn p_is_single(points: &[Option<f64>]) -> bool {
@@ -395,7 +395,7 @@ pub fn write_report(dir: &Path, partial: bool) -> Result<(), String> {
     };
     let mut rows = Vec::new();
     for p in &points {
-        let label = crate::campaign::runner::point_label(*p);
+        let label = super::manifest::point_label(*p);
         let pdir = if p.is_some() {
             dir.join(&label)
         } else {
