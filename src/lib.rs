@@ -22,6 +22,7 @@ pub mod output;
 pub mod paper;
 pub mod report;
 pub mod sim;
+pub mod studies;
 
 // The API a program built on ascentmc needs, in one place. The modules stay public for tools
 // and tests that go deeper; what is re-exported here is what we keep stable.

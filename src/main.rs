@@ -666,8 +666,8 @@ fn paper(
         gimbal_limit,
         ..ascentmc::sim::SimSettings::default()
     };
-    let rep = ascentmc::report::paper_tables::run(&settings, variant)
-        .context("flying the paper's cases")?;
+    let rep =
+        ascentmc::studies::paper_tables(&settings, variant).context("flying the paper's cases")?;
     if let Some(dir) = &plots {
         std::fs::create_dir_all(dir)?;
         let files =

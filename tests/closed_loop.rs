@@ -4,7 +4,6 @@
 use ascentmc::guidance::{build, GainBuild, ScheduleOptions};
 use ascentmc::model::constants::RE;
 use ascentmc::ocp::{Problem, Reference, SolveSettings};
-use ascentmc::report::paper_tables;
 use ascentmc::sim::check::fly_adaptive;
 use ascentmc::sim::{fly, RunParams, SimSettings, Status};
 use std::sync::OnceLock;
@@ -177,7 +176,7 @@ fn failing_runs_report_why_and_do_not_panic() {
 
 #[test]
 fn paper_tables_7_1_to_7_4() {
-    let rep = paper_tables::run(
+    let rep = ascentmc::studies::paper_tables(
         &SimSettings::default(),
         ascentmc::guidance::inner::Variant::Paper,
     )
@@ -282,8 +281,8 @@ fn the_alpha_rows_mass_gap_is_the_switch_point() {
         alpha_switch_fraction: f,
         ..SimSettings::default()
     };
-    let rep =
-        paper_tables::run(&s, ascentmc::guidance::inner::Variant::Paper).expect("paper cases");
+    let rep = ascentmc::studies::paper_tables(&s, ascentmc::guidance::inner::Variant::Paper)
+        .expect("paper cases");
     for row in rep
         .rows
         .iter()

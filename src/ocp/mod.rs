@@ -6,9 +6,13 @@ pub mod hamiltonian;
 pub mod newton;
 pub mod problem;
 pub mod reference;
+pub mod reintegration;
+pub mod sampling;
 pub mod shooting;
 pub mod start;
+pub mod summary;
 
 pub use problem::{Problem, Start};
-pub use reference::{Reference, ReferenceSummary};
+pub use reference::Reference;
 pub use start::SolveSettings;
+pub use summary::ReferenceSummary;

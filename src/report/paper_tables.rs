@@ -2,13 +2,11 @@
 //! and the comparison figures (feedback vs point mass, the epsilon family).
 
 use super::plot::{line_plot, Series};
-use crate::guidance::inner::Variant;
-use crate::guidance::{build, GainBuild, GuidanceError, ScheduleOptions};
 use crate::model::constants::RE;
 use crate::model::orbit::OrbitElements;
-use crate::ocp::{Problem, Reference, SolveSettings};
+use crate::ocp::Reference;
 use crate::paper::{PaperRow, Terminal, TABLES_7, TABLE_4_1};
-use crate::sim::{fly, HistoryRow, RunParams, RunResult, SimSettings};
+use crate::sim::{HistoryRow, RunParams, RunResult, SimSettings};
 use serde::Serialize;
 use std::path::Path;
 
@@ -161,19 +159,16 @@ pub fn cases() -> Vec<Case> {
     ]
 }
 
-/// Fly every case. The paper variant of the inner gains is the one its tables were flown with.
-pub fn run(settings: &SimSettings, variant: Variant) -> Result<PaperReport, GuidanceError> {
-    let reference = Reference::solve(&Problem::default(), &SolveSettings::default())?;
-    let opts = |k: f64| ScheduleOptions {
-        variant,
-        iyy_scale: k,
-        ..ScheduleOptions::default()
-    };
-    let mut builds: Vec<(f64, GainBuild)> = Vec::new();
-    for k in [1.0, 0.1, 10.0] {
-        builds.push((k, build(&reference, &opts(k))?));
-    }
-    let nominal = reference.problem.vehicle;
+/// A case flown: its run and time history.
+pub struct Flown {
+    pub case: Case,
+    pub result: RunResult,
+    pub history: Vec<HistoryRow>,
+}
+
+/// Tabulate the reference (Table 4.1) and the flown cases (Tables 7.1-7.4) against the paper's
+/// printed values. Handed results (crate::studies makes them), it computes only the comparison.
+pub fn tabulate(reference: Reference, flown: Vec<Flown>, settings: &SimSettings) -> PaperReport {
     let opt_m = reference.last().m;
     let mut rows = Vec::new();
     // Table 4.1: the reference itself.
@@ -206,14 +201,12 @@ pub fn run(settings: &SimSettings, variant: Variant) -> Result<PaperReport, Guid
         note: "the reduced optimum (indirect multiple shooting)".into(),
     });
     let mut histories = Vec::new();
-    for c in cases() {
-        let g = &builds
-            .iter()
-            .find(|(k, _)| *k == c.gains_iyy_scale)
-            .unwrap()
-            .1;
-        let mut hist = Vec::new();
-        let r = fly(&g.schedule, &nominal, &c.params, settings, Some(&mut hist));
+    for Flown {
+        case: c,
+        result: r,
+        history: hist,
+    } in flown
+    {
         histories.push((format!("{} {}", c.paper.table, c.paper.case), hist));
         let ours = Terminal::of_run(&r);
         let paper = c.paper.values;
@@ -233,12 +226,12 @@ pub fn run(settings: &SimSettings, variant: Variant) -> Result<PaperReport, Guid
             note: c.note.into(),
         });
     }
-    Ok(PaperReport {
+    PaperReport {
         rows,
         reference,
         histories,
         settings: *settings,
-    })
+    }
 }
 
 /// The comparison figures: feedback vs point mass for Table 7.1 (Figs. 7.1-7.13) and 7.3

@@ -1,0 +1,96 @@
+//! Sampling a converged shooting solution for output: every integration step of every arc,
+//! both sides of staging, with phi integrated alongside.
+
+use super::hamiltonian::{controls, hamiltonian_at, rates};
+use super::reference::Sample;
+use super::shooting::Shooting;
+use crate::model::orbit::OrbitElements;
+use crate::model::scales;
+use nalgebra::DVector;
+
+/// Sample a converged shooting solution at every integration step of every arc (both sides
+/// of staging), integrating phi alongside.
+pub fn sample(sys: &Shooting, x: &DVector<f64>) -> Vec<Sample> {
+    let (ls, vs, ts, ms) = (
+        scales::LENGTH,
+        scales::velocity(),
+        scales::time(),
+        scales::MASS,
+    );
+    let mut out = Vec::new();
+    let mut t = 0.0;
+    let mut phi = 0.0;
+    let mut k_arc = 0;
+    for (y0, ph, dur, steps) in sys.arc_starts(x) {
+        let h = 1.0 / steps as f64;
+        let mut y = y0;
+        let f = |y: &[f64; 8]| rates(&ph, y).map(|v| v * dur);
+        let phidot = |y: &[f64; 8]| dur * y[1] * y[2].cos() / y[0];
+        let record = |y: &[f64; 8], t: f64, phi: f64, out: &mut Vec<Sample>| {
+            let c = controls(&ph, y);
+            let (r, v, m) = (y[0] * ls, y[1] * vs, y[3] * ms);
+            let fo = ph.vehicle.forces(ph.stage, r, v, c.alpha);
+            let el = OrbitElements::from_state(r, v, y[2]);
+            // Directional derivative along the flow: y + eps y'.
+            let yd0 = rates(&ph, y);
+            let yd: [num_dual::Dual64; 8] =
+                std::array::from_fn(|i| num_dual::Dual64::new(y[i], yd0[i]));
+            let ad = super::hamiltonian::alpha_of(&ph, &yd);
+            let zd = [yd[0], yd[1], yd[2], yd[3]];
+            let (_, bd) = super::hamiltonian::normalised_rates(&ph, &zd, ad);
+            let rates_si = [
+                yd0[0] * ls / ts,
+                yd0[1] * vs / ts,
+                yd0[2] / ts,
+                (yd0[2] + ad.eps) / ts,
+                bd.eps / ts,
+            ];
+            out.push(Sample {
+                rates: rates_si,
+                t: t * ts,
+                stage: ph.stage,
+                r,
+                phi,
+                v,
+                gamma: y[2],
+                m,
+                lambda: [y[4], y[5], y[6], y[7]],
+                theta: y[2] + c.alpha,
+                alpha: c.alpha,
+                beta: c.beta,
+                lambda_q: c.lambda_q,
+                hamiltonian: hamiltonian_at(&ph, y),
+                h_theta_theta: c.h_alpha_alpha,
+                qbar: fo.qbar,
+                mach: fo.mach,
+                thrust: fo.thrust,
+                a: el.a,
+                e: el.e,
+            });
+        };
+        record(&y, t, phi, &mut out);
+        // The arc's state and costates with phi alongside (phi feeds nothing back).
+        let mut g = |_t: f64, w: &[f64; 9]| {
+            let y: [f64; 8] = std::array::from_fn(|i| w[i]);
+            let d = f(&y);
+            std::array::from_fn::<f64, 9, _>(|i| if i < 8 { d[i] } else { phidot(&y) })
+        };
+        for k in 0..steps {
+            let w: [f64; 9] = std::array::from_fn(|i| if i < 8 { y[i] } else { phi });
+            let wn = crate::integrate::rk4_step(&mut g, 0.0, &w, h);
+            y = std::array::from_fn(|i| wn[i]);
+            phi = wn[8];
+            if k + 1 < steps {
+                record(&y, t + dur * (k + 1) as f64 * h, phi, &mut out);
+            }
+        }
+        t += dur;
+        // An interior arc end is recorded by the next arc's start (its shooting node), except
+        // at staging (the state before the jump) and at the final time.
+        k_arc += 1;
+        if k_arc == sys.layout.n1 || k_arc == sys.layout.arcs() {
+            record(&y, t, phi, &mut out);
+        }
+    }
+    out
+}
