@@ -402,8 +402,16 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         if (ev == 2u) {
             state[base + S_ALPHA_STAGE] = x[5] - x[3];
             state[base + S_Q_STAGE] = x[6];
-            // The dropped mass is a multiple of QX[4]: the anchor stays exact.
-            p.x0[4] = p.x0[4] - R(M_DROPPED_AT_STAGING);
+            // The dropped mass (from the schedule) in whole quanta off the anchor, the rest off
+            // the deviation: the anchor stays exact.
+            let drop = globals[G_DROPPED];
+            if (ANCHORED) {
+                let whole = floor(drop / QX[4]) * QX[4];
+                p.x0[4] = p.x0[4] - whole;
+                p.dx[4] = p.dx[4] - (drop - whole);
+            } else {
+                p.x0[4] = p.x0[4] - drop;
+            }
             x = value(p);
             stage = 2u;
             k1 = rhs_full(v, stage, x, false);

@@ -317,3 +317,47 @@ fn a_shader_the_device_refuses_is_an_error_not_a_panic() {
     let msg = e.to_string();
     assert!(msg.contains("broken") && msg.contains("refused"), "{msg}");
 }
+
+/// The closed loop takes its staging from the schedule (one source, the problem it was built
+/// for), on both backends: a schedule that stages 10 t earlier and drops a mass that is not a
+/// whole f32 quantum stages there, on the CPU and the GPU alike.
+#[test]
+fn staging_comes_from_the_schedule_on_both_backends() {
+    let (r, g) = setup();
+    let mut sched = g.schedule.clone();
+    sched.stage_mass += 10_000.0;
+    sched.dropped_mass += 0.3;
+    let p = vec![RunParams::default()];
+    let s = SimSettings::default();
+    let cpu = fly_batch(&sched, &r.problem.vehicle, &p, &s);
+    let mdot = r.problem.vehicle.mass_flow(ascentmc::model::Stage::One);
+    let want = (p[0].m0 - sched.stage_mass) / mdot;
+    assert!(
+        (cpu[0].t_stage - want).abs() < 1e-9,
+        "{} vs {want}",
+        cpu[0].t_stage
+    );
+    assert!((cpu[0].t_stage - (p[0].m0 - g.schedule.stage_mass) / mdot).abs() > 1.0);
+    for precision in [Precision::F64, Precision::F32Compensated] {
+        let Some(ctx) = common::gpu_context() else {
+            return;
+        };
+        let eng = GpuEngine::with_precision(ctx, Some(precision)).expect("engine");
+        let gpu = eng
+            .run_batch(&sched, &r.problem.vehicle, &p, &s)
+            .expect("GPU batch");
+        let (t1, t2) = if eng.precision == Precision::F64 {
+            (0.01, 1e-5)
+        } else {
+            (1.2, 1e-3)
+        };
+        assert_eq!(gpu[0].status, cpu[0].status);
+        assert!(
+            (gpu[0].m_f - cpu[0].m_f).abs() < t1 && (gpu[0].t_stage - cpu[0].t_stage).abs() < t2,
+            "{:?}: m_f {} vs {}",
+            eng.precision,
+            gpu[0].m_f,
+            cpu[0].m_f
+        );
+    }
+}

@@ -271,9 +271,12 @@ pub fn fly_chunk(
         .zip(&valid)
         .map(|(p, v)| match v {
             true => flown.next().expect("one result per flown run (checked)"),
-            false => {
-                RunResult::invalid_input(p.vehicle(nominal), p.m0, settings.alpha_switch_fraction)
-            }
+            false => RunResult::invalid_input(
+                p.vehicle(nominal),
+                p.m0,
+                schedule.stage_mass,
+                settings.alpha_switch_fraction,
+            ),
         })
         .collect())
 }

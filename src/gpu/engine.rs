@@ -74,7 +74,7 @@ pub const GLOBALS: [&str; 29] = [
     "G_ATOL_6",
 ];
 /// More globals, after GLOBALS (kept apart only for line length).
-pub const GLOBALS_STEP: [&str; 2] = ["G_MIN_STEP", "G_MAX_STEPS"];
+pub const GLOBALS_STEP: [&str; 3] = ["G_MIN_STEP", "G_MAX_STEPS", "G_DROPPED"];
 
 /// Per-run parameters: the one list that fixes both the buffer order (the host packs by it)
 /// and the shader's index names (generated from it), so the two cannot drift.
@@ -181,11 +181,6 @@ pub fn layout_wgsl(precision: Precision) -> String {
         let _ = writeln!(s, "const {n} = {}u;", offset(n));
     }
     let _ = writeln!(s, "const NS = {}u;", ns());
-    let _ = writeln!(
-        s,
-        "const M_DROPPED_AT_STAGING = {:e};",
-        crate::model::constants::M_DROPPED_AT_STAGING
-    );
     let anchored = precision == Precision::F32Compensated;
     let _ = writeln!(s, "const ANCHORED = {anchored};");
     let q: Vec<String> = ANCHOR_QUANTA
@@ -369,6 +364,7 @@ impl GpuEngine {
             g[gi("G_ATOL_0") + i] = *a;
         }
         g[gi("G_MIN_STEP")] = c.min_step;
+        g[gi("G_DROPPED")] = schedule.dropped_mass;
         g[gi("G_MAX_STEPS")] = c.max_steps as f64;
         (g, sched)
     }
@@ -388,8 +384,12 @@ impl GpuEngine {
         let mut sv = vec![0.0; n * nsv];
         for (i, p) in params.iter().enumerate() {
             pv.extend(PARAMS.iter().map(|(_, get)| get(p)));
-            let (t_stage, t_switch) =
-                crate::sim::event_times(&p.vehicle(nominal), p.m0, s.alpha_switch_fraction);
+            let (t_stage, t_switch) = crate::sim::event_times(
+                &p.vehicle(nominal),
+                p.m0,
+                schedule.stage_mass,
+                s.alpha_switch_fraction,
+            );
             let b = i * nsv;
             let x = [p.r0, 0.0, p.v0, p.gamma0, p.m0, p.theta0, p.q0];
             sv[b + offset("S_X")..b + offset("S_X") + 7].copy_from_slice(&x);

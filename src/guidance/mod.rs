@@ -270,6 +270,8 @@ fn build_from(
         stages,
         tau_p,
         build_info: info.to_string(),
+        stage_mass: reference.problem.stage_mass,
+        dropped_mass: reference.problem.dropped_mass,
     };
     schedule.validate().map_err(GuidanceError::Schedule)?;
     Ok(GainBuild {

@@ -64,6 +64,11 @@ pub struct Schedule {
     pub tau_p: f64,
     /// How it was built (variant, Iyy scale, perturbations, blow-up rule...), as JSON text.
     pub build_info: String,
+    /// The staging of the problem the schedule was built for: stage 1 separates at this mass
+    /// \[kg\] and drops `dropped_mass` \[kg\] (paper 2.1; ocp::Problem). The closed loop, CPU
+    /// and GPU, takes its staging from here: one source.
+    pub stage_mass: f64,
+    pub dropped_mass: f64,
 }
 
 impl StageSchedule {
@@ -179,6 +184,11 @@ impl Schedule {
         }
         t.meta("tau_p_s", format!("{:e}", self.tau_p));
         t.meta("tau_p_bits", format!("{}", self.tau_p.to_bits()));
+        t.meta("stage_mass_bits", format!("{}", self.stage_mass.to_bits()));
+        t.meta(
+            "dropped_mass_bits",
+            format!("{}", self.dropped_mass.to_bits()),
+        );
         t.meta("build_info", self.build_info.clone());
         t.meta("ascentmc_version", env!("CARGO_PKG_VERSION"));
         t.meta(
@@ -225,10 +235,18 @@ impl Schedule {
             .and_then(|b| b.parse::<u64>().ok())
             .map(f64::from_bits)
             .ok_or_else(|| bad("no tau_p_bits metadata"))?;
+        let bits = |k: &str| {
+            t.meta_value(k)
+                .and_then(|b| b.parse::<u64>().ok())
+                .map(f64::from_bits)
+                .ok_or_else(|| bad(&format!("no {k} metadata")))
+        };
         let s = Schedule {
             stages,
             tau_p,
             build_info: t.meta_value("build_info").unwrap_or("").to_string(),
+            stage_mass: bits("stage_mass_bits")?,
+            dropped_mass: bits("dropped_mass_bits")?,
         };
         s.validate().map_err(|m| bad(&m))?;
         Ok(s)
@@ -254,6 +272,8 @@ mod tests {
             ],
             tau_p: 6.0,
             build_info: String::new(),
+            stage_mass: 2.5,
+            dropped_mass: 0.5,
         };
         assert!(ok.validate().is_ok());
         let one_node = Schedule {

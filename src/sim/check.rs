@@ -5,7 +5,6 @@
 use super::{closed_loop_rhs as rhs, RunParams, SimSettings};
 use crate::guidance::schedule::Schedule;
 use crate::integrate::dopri5;
-use crate::model::constants::M_DROPPED_AT_STAGING;
 use crate::model::{orbit, OrbitElements, Stage, Vehicle};
 
 /// (t_f, m_f, perigee altitude, apogee altitude) from the adaptive integration.
@@ -16,7 +15,8 @@ pub fn fly_adaptive(
     s: &SimSettings,
 ) -> (f64, f64, f64, f64) {
     let veh = p.vehicle(nominal);
-    let (t_stage, t_switch) = super::event_times(&veh, p.m0, s.alpha_switch_fraction);
+    let (t_stage, t_switch) =
+        super::event_times(&veh, p.m0, sched.stage_mass, s.alpha_switch_fraction);
     let atol = [1e-4, 1e-12, 1e-7, 1e-11, 1e-4, 1e-11, 1e-12];
     let mut x = [p.r0, 0.0, p.v0, p.gamma0, p.m0, p.theta0, p.q0];
     let seg = |t0: f64, t1: f64, x: [f64; 7], stage: Stage, sw: bool| {
@@ -29,7 +29,7 @@ pub fn fly_adaptive(
     } else {
         x = seg(0.0, t_stage, x, Stage::One, false);
     }
-    x[4] -= M_DROPPED_AT_STAGING;
+    x[4] -= sched.dropped_mass;
     let a_f = orbit::target().a;
     // March in 5 s pieces until a passes a_f, then Newton on the time of the crossing.
     let mut t = t_stage;

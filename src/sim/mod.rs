@@ -263,9 +263,14 @@ impl RunResult {
     }
 
     /// A run whose inputs lie outside their physical domain: not flown, nothing to report.
-    pub fn invalid_input(veh: Vehicle, m0: f64, alpha_switch_fraction: f64) -> Self {
+    pub fn invalid_input(
+        veh: Vehicle,
+        m0: f64,
+        stage_mass: f64,
+        alpha_switch_fraction: f64,
+    ) -> Self {
         let t_stage = if veh.mass_flow(Stage::One) > 0.0 {
-            event_times(&veh, m0, alpha_switch_fraction).0
+            event_times(&veh, m0, stage_mass, alpha_switch_fraction).0
         } else {
             f64::NAN
         };
@@ -431,7 +436,7 @@ pub fn fly(
 ) -> RunResult {
     let veh = p.vehicle(nominal);
     let a_f = target_a();
-    let (t_stage, t_switch) = event_times(&veh, p.m0, s.alpha_switch_fraction);
+    let (t_stage, t_switch) = event_times(&veh, p.m0, sched.stage_mass, s.alpha_switch_fraction);
     let ctl = &s.step;
     let adaptive = ctl.mode == StepMode::Adaptive;
     let mut x = [p.r0, 0.0, p.v0, p.gamma0, p.m0, p.theta0, p.q0];
@@ -591,7 +596,7 @@ pub fn fly(
         if event == Event::Staging {
             res.alpha_at_staging = x[5] - x[3];
             res.q_at_staging = x[6];
-            x[4] -= crate::model::constants::M_DROPPED_AT_STAGING;
+            x[4] -= sched.dropped_mass;
             stage = Stage::Two;
             k1 = eval(&veh, sched, stage, &x, false, s);
             record(t, &x, stage, &k1, &mut res, &mut history);
@@ -623,8 +628,13 @@ enum Event {
 /// Staging and alpha-switch times \[s\] of a run: the stage-1 mass flow is constant, so the
 /// staging mass (paper 2.1) and the switch point (a fraction of the stage-1 propellant burnt,
 /// paper 7.4) are reached at known times.
-pub fn event_times(veh: &Vehicle, m0: f64, alpha_switch_fraction: f64) -> (f64, f64) {
-    let burn = m0 - crate::model::constants::M_STAGE_MINUS;
+pub fn event_times(
+    veh: &Vehicle,
+    m0: f64,
+    stage_mass: f64,
+    alpha_switch_fraction: f64,
+) -> (f64, f64) {
+    let burn = m0 - stage_mass;
     let mdot1 = veh.mass_flow(Stage::One);
     (burn / mdot1, alpha_switch_fraction * burn / mdot1)
 }
