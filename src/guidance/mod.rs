@@ -127,16 +127,7 @@ pub fn inner_history(reference: &Reference, iyy_scale: f64) -> Result<InnerHisto
     })
 }
 
-/// Linear interpolation in mass over one stage's samples (mass decreasing), extrapolated.
-fn linear_in_mass(mass: &[f64], val: &[f64], m: f64) -> f64 {
-    let n = mass.len();
-    let i = mass
-        .partition_point(|&x| x > m)
-        .saturating_sub(1)
-        .min(n - 2);
-    let w = (m - mass[i]) / (mass[i + 1] - mass[i]);
-    val[i] + w * (val[i + 1] - val[i])
-}
+use schedule::linear_in_mass;
 
 /// Uniform mass grid from `hi` down to `lo` with `n` nodes.
 fn grid(hi: f64, lo: f64, n: usize) -> Vec<f64> {

@@ -71,6 +71,33 @@ pub struct Schedule {
     pub dropped_mass: f64,
 }
 
+/// Where mass `m` falls among nodes of decreasing mass: the interval index i (clamped to the
+/// first and last interval, so that values beyond the ends extrapolate linearly) and the
+/// weight w of node i + 1. `uniform` says the nodes are evenly spaced (the index is then direct
+/// instead of searched). The one place the closed loop's and the schedule builder's linear
+/// interpolation in mass is written.
+#[inline]
+pub fn mass_interval(ms: &[f64], m: f64, uniform: bool) -> (usize, f64) {
+    let n = ms.len();
+    let i = if uniform {
+        let u = (ms[0] - m) / (ms[0] - ms[n - 1]) * (n - 1) as f64;
+        if u.is_nan() {
+            0
+        } else {
+            (u.floor().max(0.0) as usize).min(n - 2)
+        }
+    } else {
+        ms.partition_point(|&x| x > m).saturating_sub(1).min(n - 2)
+    };
+    (i, (m - ms[i]) / (ms[i + 1] - ms[i]))
+}
+
+/// Linear interpolation in mass over nodes of decreasing mass, extrapolated beyond the ends.
+pub fn linear_in_mass(ms: &[f64], val: &[f64], m: f64) -> f64 {
+    let (i, w) = mass_interval(ms, m, false);
+    val[i] + w * (val[i + 1] - val[i])
+}
+
 impl StageSchedule {
     pub fn len(&self) -> usize {
         self.columns[0].len()
@@ -92,13 +119,7 @@ impl StageSchedule {
             "a schedule stage needs two nodes (Schedule::validate)"
         );
         // Nodes are uniform in mass, decreasing: the interval index is direct.
-        let u = (ms[0] - m) / (ms[0] - ms[n - 1]) * (n - 1) as f64;
-        let i = if u.is_nan() {
-            0
-        } else {
-            (u.floor().max(0.0) as usize).min(n - 2)
-        };
-        let w = (m - ms[i]) / (ms[i + 1] - ms[i]);
+        let (i, w) = mass_interval(ms, m, true);
         let c = |k: usize| self.columns[k][i] + w * (self.columns[k][i + 1] - self.columns[k][i]);
         ScheduleValues {
             r: c(1),
