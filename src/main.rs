@@ -116,6 +116,17 @@ enum Command {
         #[arg(long)]
         partial: bool,
     },
+    /// Which chunks of a campaign folder are done, missing, damaged or in flight, per shard.
+    Status {
+        /// The campaign output folder.
+        dir: PathBuf,
+        /// Group the chunks by the shards of an N-way split (chunk c belongs to shard c mod N).
+        #[arg(long, default_value_t = 1)]
+        shards: usize,
+        /// Print the chunk states as JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Print the GPU adapter wgpu finds (or why none).
     Adapter,
 }
@@ -326,6 +337,7 @@ fn run() -> Result<()> {
             println!("wrote {}/report.md and summary.json", dir.display());
             Ok(())
         }
+        Command::Status { dir, shards, json } => status(&dir, shards, json),
         Command::Adapter => match ascentmc::gpu::GpuContext::new() {
             Ok(ctx) => {
                 println!("{}", ctx.adapter_line());
@@ -816,6 +828,74 @@ fn bench(
             all,
             one.map(|o| format!(" ({o:.0} on one core)"))
                 .unwrap_or_default()
+        );
+    }
+    Ok(())
+}
+
+fn status(dir: &std::path::Path, shards: usize, json: bool) -> Result<()> {
+    use ascentmc::campaign::manifest::{chunk_states, ChunkState};
+    anyhow::ensure!(shards >= 1, "--shards must be at least 1");
+    let (m, points) = chunk_states(dir).map_err(anyhow::Error::msg)?;
+    if json {
+        let v: Vec<serde_json::Value> = points
+            .iter()
+            .map(|(label, st)| serde_json::json!({"point": label, "chunks": st.iter().enumerate().map(|(c, s)| serde_json::json!({"chunk": c, "shard": c % shards, "state": s})).collect::<Vec<_>>()}))
+            .collect();
+        println!(
+            "{}",
+            serde_json::to_string_pretty(
+                &serde_json::json!({"campaign_id": m.campaign_id, "runs": m.runs(), "chunks": m.chunks(), "shards": shards, "points": v})
+            )?
+        );
+        return Ok(());
+    }
+    println!(
+        "{}: campaign {} ({} runs in {} chunks of {})",
+        dir.display(),
+        m.fields["spec_name"].as_str().unwrap_or("?"),
+        m.runs(),
+        m.chunks(),
+        m.chunk()
+    );
+    let mut all_done = true;
+    for (label, st) in &points {
+        for shard in 0..shards {
+            let mine: Vec<(usize, &ChunkState)> = st
+                .iter()
+                .enumerate()
+                .filter(|(c, _)| c % shards == shard)
+                .collect();
+            let count = |f: &dyn Fn(&ChunkState) -> bool| mine.iter().filter(|(_, s)| f(s)).count();
+            let (done, missing, flight, damaged) = (
+                count(&|s| *s == ChunkState::Done),
+                count(&|s| *s == ChunkState::Missing),
+                count(&|s| *s == ChunkState::InFlight),
+                count(&|s| matches!(s, ChunkState::Damaged { .. })),
+            );
+            all_done &= done == mine.len();
+            let name = if label.is_empty() {
+                String::new()
+            } else {
+                format!("{label} ")
+            };
+            let which = if shards > 1 {
+                format!("shard {shard}/{shards}: ")
+            } else {
+                String::new()
+            };
+            println!("  {name}{which}{done} done, {missing} missing, {flight} in flight, {damaged} damaged");
+            for (c, s) in &mine {
+                if let ChunkState::Damaged { why } = s {
+                    println!("    part-{c:05}: damaged ({why})");
+                }
+            }
+        }
+    }
+    if !all_done {
+        println!(
+            "  finish with: ascentmc campaign SPEC --out {} --resume [--shard I/N]",
+            dir.display()
         );
     }
     Ok(())

@@ -519,3 +519,43 @@ fn item7_failed_writes_leave_no_temporaries_and_errors_print_once() {
     );
     assert_eq!(err.matches("No such file").count(), 1, "{err}");
 }
+
+#[test]
+fn status_says_which_chunks_are_done_missing_or_damaged_per_shard() {
+    use ascentmc::campaign::manifest::{chunk_states, ChunkState};
+    let d = tmp("status");
+    let spec = spec_file(&d, SMALL);
+    let out = d.join("out");
+    run(
+        &spec,
+        &CampaignOptions {
+            max_chunks: Some(2),
+            ..opts(&out)
+        },
+    )
+    .unwrap();
+    let p0 = out.join("runs/part-00000.parquet");
+    let b = std::fs::read(&p0).unwrap();
+    std::fs::write(&p0, &b[..b.len() - 10]).unwrap();
+    let (m, points) = chunk_states(&out).unwrap();
+    assert_eq!(m.chunks(), 4);
+    let st = &points[0].1;
+    assert!(matches!(st[0], ChunkState::Damaged { .. }), "{:?}", st[0]);
+    assert_eq!(st[1], ChunkState::Done);
+    assert_eq!(
+        (st[2].clone(), st[3].clone()),
+        (ChunkState::Missing, ChunkState::Missing)
+    );
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_ascentmc"))
+        .args(["status", out.to_str().unwrap(), "--shards", "2"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        text.contains("shard 0/2: 0 done, 1 missing, 0 in flight, 1 damaged")
+            && text.contains("shard 1/2: 1 done, 1 missing"),
+        "{text}"
+    );
+    assert!(text.contains("--resume"), "{text}");
+}

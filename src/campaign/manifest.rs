@@ -329,3 +329,80 @@ pub fn verify_part(path: &Path, m: &Manifest, point: &str, c: usize) -> Result<T
 pub fn point_label(point: Option<f64>) -> String {
     point.map(|k| format!("iyy_{k}")).unwrap_or_default()
 }
+
+/// The state of one chunk of a campaign folder (`ascentmc status`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "state", rename_all = "snake_case")]
+pub enum ChunkState {
+    Done,
+    Missing,
+    /// A process that still runs is writing it (its temporary file is there).
+    InFlight,
+    Damaged {
+        why: String,
+    },
+}
+
+/// One sweep point's chunk states: (point label, states in chunk order).
+pub type PointStates = (String, Vec<ChunkState>);
+
+/// Every chunk's state, per sweep point.
+pub fn chunk_states(dir: &Path) -> Result<(Manifest, Vec<PointStates>), String> {
+    let m = Manifest::load(dir)?
+        .ok_or_else(|| format!("{} is not a campaign folder (no {MANIFEST})", dir.display()))?;
+    let sweep: Vec<f64> = m.fields["sweep"]["iyy_scale"]
+        .as_array()
+        .map(|v| v.iter().filter_map(|x| x.as_f64()).collect())
+        .unwrap_or_default();
+    let points: Vec<Option<f64>> = if sweep.is_empty() {
+        vec![None]
+    } else {
+        sweep.iter().map(|k| Some(*k)).collect()
+    };
+    let mut out = Vec::new();
+    for p in points {
+        let label = point_label(p);
+        let runs = if p.is_some() {
+            dir.join(&label).join("runs")
+        } else {
+            dir.join("runs")
+        };
+        // Temporary part files of live processes: .part-NNNNN.parquet.PID.K.tmp
+        let in_flight: std::collections::BTreeSet<String> = std::fs::read_dir(&runs)
+            .map(|rd| {
+                rd.flatten()
+                    .filter_map(|e| {
+                        let n = e.file_name().to_string_lossy().to_string();
+                        let rest = n.strip_prefix('.')?.strip_suffix(".tmp")?;
+                        let mut parts = rest.rsplitn(3, '.');
+                        let (_k, pid, name) = (parts.next()?, parts.next()?, parts.next()?);
+                        let alive = Path::new(&format!("/proc/{pid}")).exists();
+                        (alive && name.starts_with("part-") && name.ends_with(".parquet"))
+                            .then(|| name.to_string())
+                    })
+                    .collect()
+            })
+            .unwrap_or_default();
+        let states = (0..m.chunks())
+            .map(|c| {
+                let path = part_path(&runs, c);
+                let name = path
+                    .file_name()
+                    .map(|s| s.to_string_lossy().to_string())
+                    .unwrap_or_default();
+                if path.exists() {
+                    match verify_part(&path, &m, &label, c) {
+                        Ok(_) => ChunkState::Done,
+                        Err(why) => ChunkState::Damaged { why },
+                    }
+                } else if in_flight.contains(&name) {
+                    ChunkState::InFlight
+                } else {
+                    ChunkState::Missing
+                }
+            })
+            .collect();
+        out.push((label, states));
+    }
+    Ok((m, out))
+}
