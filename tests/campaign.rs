@@ -12,17 +12,11 @@ use ascentmc::output::Table;
 use std::path::{Path, PathBuf};
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("ascentmc-campaign-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::tmp_dir("campaign", name)
 }
 
-/// A shared schedule cache so the reference is solved once per test binary.
 fn cache() -> PathBuf {
-    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("schedule-cache");
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::schedule_cache()
 }
 
 const SMALL: &str = r#"
@@ -132,11 +126,7 @@ fn run_i_draws_from_seed_and_i_alone() {
 }
 
 fn tables_equal(a: &Table, b: &Table) {
-    assert_eq!(a.columns.len(), b.columns.len());
-    for ((n1, c1), (n2, c2)) in a.columns.iter().zip(&b.columns) {
-        assert_eq!(n1, n2);
-        assert_eq!(c1, c2, "column {n1}");
-    }
+    common::tables_equal(a, b)
 }
 
 #[test]

@@ -1,6 +1,8 @@
 //! Campaign integrity: a results folder is one campaign, complete and verifiable, or it says
 //! why not. One test per failure the integrity issue numbered (1-7), named after it.
 
+mod common;
+
 use ascentmc::backend::{BackendChoice, CpuBackend};
 use ascentmc::campaign::manifest::Manifest;
 use ascentmc::campaign::report::{read_runs, write_report};
@@ -14,16 +16,11 @@ use ascentmc::output::Table;
 use std::path::{Path, PathBuf};
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("ascentmc-integrity-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::tmp_dir("integrity", name)
 }
 
 fn cache() -> PathBuf {
-    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("schedule-cache");
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::schedule_cache()
 }
 
 const SMALL: &str = r#"
@@ -56,11 +53,7 @@ fn opts(out: &Path) -> CampaignOptions {
 }
 
 fn tables_equal(a: &Table, b: &Table) {
-    assert_eq!(a.columns.len(), b.columns.len());
-    for ((n1, c1), (n2, c2)) in a.columns.iter().zip(&b.columns) {
-        assert_eq!(n1, n2);
-        assert_eq!(c1, c2, "column {n1}");
-    }
+    common::tables_equal(a, b)
 }
 
 #[test]

@@ -113,6 +113,19 @@ impl Manifest {
         self.fields["chunk"].as_u64().unwrap_or(1).max(1) as usize
     }
 
+    /// The campaign's points: the sweep's Iyy scales, or one point (None) without a sweep.
+    pub fn points(&self) -> Vec<Option<f64>> {
+        let sweep: Vec<f64> = self.fields["sweep"]["iyy_scale"]
+            .as_array()
+            .map(|v| v.iter().filter_map(|x| x.as_f64()).collect())
+            .unwrap_or_default();
+        if sweep.is_empty() {
+            vec![None]
+        } else {
+            sweep.into_iter().map(Some).collect()
+        }
+    }
+
     pub fn chunks(&self) -> usize {
         self.runs().div_ceil(self.chunk())
     }
@@ -350,15 +363,7 @@ pub type PointStates = (String, Vec<ChunkState>);
 pub fn chunk_states(dir: &Path) -> Result<(Manifest, Vec<PointStates>), String> {
     let m = Manifest::load(dir)?
         .ok_or_else(|| format!("{} is not a campaign folder (no {MANIFEST})", dir.display()))?;
-    let sweep: Vec<f64> = m.fields["sweep"]["iyy_scale"]
-        .as_array()
-        .map(|v| v.iter().filter_map(|x| x.as_f64()).collect())
-        .unwrap_or_default();
-    let points: Vec<Option<f64>> = if sweep.is_empty() {
-        vec![None]
-    } else {
-        sweep.iter().map(|k| Some(*k)).collect()
-    };
+    let points = m.points();
     let mut out = Vec::new();
     for p in points {
         let label = point_label(p);

@@ -384,15 +384,7 @@ pub fn write_report(dir: &Path, partial: bool) -> Result<(), String> {
         .as_str()
         .unwrap_or("campaign")
         .to_string();
-    let sweep: Vec<f64> = m.fields["sweep"]["iyy_scale"]
-        .as_array()
-        .map(|v| v.iter().filter_map(|x| x.as_f64()).collect())
-        .unwrap_or_default();
-    let points: Vec<Option<f64>> = if sweep.is_empty() {
-        vec![None]
-    } else {
-        sweep.iter().map(|k| Some(*k)).collect()
-    };
+    let points = m.points();
     let mut rows = Vec::new();
     for p in &points {
         let label = super::manifest::point_label(*p);

@@ -60,3 +60,27 @@ pub fn gpu_context() -> Option<ascentmc::gpu::GpuContext> {
         Err(e) => panic!("ASCENTMC_REQUIRE_GPU=1 but no GPU: {e}"),
     }
 }
+
+/// A fresh temporary folder for one test (`prefix` names the test binary).
+pub fn tmp_dir(prefix: &str, name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("ascentmc-{prefix}-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// The schedule cache the test binaries share (the reference is solved once per build).
+pub fn schedule_cache() -> PathBuf {
+    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("schedule-cache");
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Two tables equal column by column, bit for bit.
+pub fn tables_equal(a: &ascentmc::output::Table, b: &ascentmc::output::Table) {
+    assert_eq!(a.columns.len(), b.columns.len());
+    for ((n1, c1), (n2, c2)) in a.columns.iter().zip(&b.columns) {
+        assert_eq!(n1, n2);
+        assert_eq!(c1, c2, "column {n1}");
+    }
+}
