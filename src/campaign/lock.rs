@@ -42,7 +42,9 @@ fn holder(path: &Path) -> Option<(String, bool)> {
     let pid = v["pid"].as_u64().unwrap_or(0);
     let h = v["host"].as_str().unwrap_or("?").to_string();
     let alive = if h == host() {
-        pid != 0 && Path::new(&format!("/proc/{pid}")).exists()
+        u32::try_from(pid)
+            .map(crate::output::process_alive)
+            .unwrap_or(false)
     } else {
         true
     };

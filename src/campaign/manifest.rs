@@ -151,6 +151,30 @@ impl Manifest {
             .collect()
     }
 
+    /// The manifest of the campaign folder `dir`, or why `dir` is not one (naming the
+    /// campaigns inside it, if any).
+    pub fn require(dir: &Path) -> Result<Manifest, String> {
+        Manifest::load(dir)?.ok_or_else(|| {
+            let inside: Vec<String> = std::fs::read_dir(dir)
+                .map(|rd| {
+                    rd.flatten()
+                        .filter(|e| e.path().join(MANIFEST).exists())
+                        .map(|e| e.file_name().to_string_lossy().to_string())
+                        .collect()
+                })
+                .unwrap_or_default();
+            if inside.is_empty() {
+                format!("{} is not a campaign folder (no {MANIFEST})", dir.display())
+            } else {
+                format!(
+                    "{} is not a campaign folder (no {MANIFEST}); the campaigns in it: {}",
+                    dir.display(),
+                    inside.join(", ")
+                )
+            }
+        })
+    }
+
     pub fn path(dir: &Path) -> PathBuf {
         dir.join(MANIFEST)
     }
@@ -338,6 +362,23 @@ pub fn verify_part(path: &Path, m: &Manifest, point: &str, c: usize) -> Result<T
     Ok(t)
 }
 
+/// The chunks of shard I of N (chunk c belongs to shard c mod N; None: all of them), lazily.
+pub fn shard_chunks(
+    shard: Option<(usize, usize)>,
+    n_chunks: usize,
+) -> std::iter::StepBy<std::ops::Range<usize>> {
+    let (first, stride) = shard.unwrap_or((0, 1));
+    (first..n_chunks).step_by(stride)
+}
+
+/// The folder of a sweep point inside the campaign folder `out` (`out` itself without a sweep).
+pub fn point_dir(out: &Path, point: Option<f64>) -> PathBuf {
+    match point {
+        Some(_) => out.join(point_label(point)),
+        None => out.to_path_buf(),
+    }
+}
+
 /// The sweep-point label of a point folder ("" for a campaign without a sweep).
 pub fn point_label(point: Option<f64>) -> String {
     point.map(|k| format!("iyy_{k}")).unwrap_or_default()
@@ -361,29 +402,23 @@ pub type PointStates = (String, Vec<ChunkState>);
 
 /// Every chunk's state, per sweep point.
 pub fn chunk_states(dir: &Path) -> Result<(Manifest, Vec<PointStates>), String> {
-    let m = Manifest::load(dir)?
-        .ok_or_else(|| format!("{} is not a campaign folder (no {MANIFEST})", dir.display()))?;
+    let m = Manifest::require(dir)?;
     let points = m.points();
     let mut out = Vec::new();
     for p in points {
         let label = point_label(p);
-        let runs = if p.is_some() {
-            dir.join(&label).join("runs")
-        } else {
-            dir.join("runs")
-        };
+        let runs = point_dir(dir, p).join("runs");
         // Temporary part files of live processes: .part-NNNNN.parquet.PID.K.tmp
         let in_flight: std::collections::BTreeSet<String> = std::fs::read_dir(&runs)
             .map(|rd| {
                 rd.flatten()
                     .filter_map(|e| {
                         let n = e.file_name().to_string_lossy().to_string();
-                        let rest = n.strip_prefix('.')?.strip_suffix(".tmp")?;
-                        let mut parts = rest.rsplitn(3, '.');
-                        let (_k, pid, name) = (parts.next()?, parts.next()?, parts.next()?);
-                        let alive = Path::new(&format!("/proc/{pid}")).exists();
-                        (alive && name.starts_with("part-") && name.ends_with(".parquet"))
-                            .then(|| name.to_string())
+                        let (name, pid) = crate::output::temp_owner(&n)?;
+                        (crate::output::process_alive(pid)
+                            && name.starts_with("part-")
+                            && name.ends_with(".parquet"))
+                        .then(|| name.to_string())
                     })
                     .collect()
             })

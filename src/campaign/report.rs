@@ -1,7 +1,7 @@
 //! `ascentmc report DIR`: statistics and figures from a campaign's Parquet parts (shards'
 //! parts read as one table), and for an epsilon sweep a table across the sweep.
 
-use super::manifest::{part_path, verify_part, Manifest, MANIFEST};
+use super::manifest::{part_path, verify_part, Manifest};
 use super::spec::PARAMETERS;
 use crate::model::constants::{APOGEE_TARGET, PERIGEE_TARGET};
 use crate::output::write_atomic;
@@ -29,25 +29,11 @@ pub fn read_runs(dir: &Path) -> Result<Table, String> {
     }
     let mut all = Table::default();
     for f in &files {
-        let t = Table::read_parquet(f).map_err(|e| e.to_string())?;
-        if all.columns.is_empty() {
-            all = t;
-            continue;
-        }
-        for ((name, col), (n2, c2)) in all.columns.iter_mut().zip(t.columns) {
-            if *name != n2 {
-                return Err(format!(
-                    "{}: column {n2} where {name} was expected",
-                    f.display()
-                ));
-            }
-            match (col, c2) {
-                (Column::F64(a), Column::F64(b)) => a.extend(b),
-                (Column::I64(a), Column::I64(b)) => a.extend(b),
-                (Column::Str(a), Column::Str(b)) => a.extend(b),
-                _ => return Err(format!("{}: column {name} changed type", f.display())),
-            }
-        }
+        append(
+            &mut all,
+            Table::read_parquet(f).map_err(|e| e.to_string())?,
+            f,
+        )?;
     }
     // Sort rows by run_id (parts may come from several shards).
     let ids = all.f64("run_id").ok_or("no run_id column")?;
@@ -282,27 +268,6 @@ fn append(all: &mut Table, t: Table, path: &Path) -> Result<(), String> {
     Ok(())
 }
 
-/// Why a folder is not a campaign, with the campaigns it holds.
-fn not_a_campaign(dir: &Path) -> String {
-    let inside: Vec<String> = std::fs::read_dir(dir)
-        .map(|rd| {
-            rd.flatten()
-                .filter(|e| e.path().join(MANIFEST).exists())
-                .map(|e| e.file_name().to_string_lossy().to_string())
-                .collect()
-        })
-        .unwrap_or_default();
-    if inside.is_empty() {
-        format!("{} is not a campaign folder (no {MANIFEST})", dir.display())
-    } else {
-        format!(
-            "{} is not a campaign folder (no {MANIFEST}); the campaigns in it: {}",
-            dir.display(),
-            inside.join(", ")
-        )
-    }
-}
-
 /// Statistics, report.md, summary.json and figures of one campaign folder from its runs.
 pub fn report_folder(
     dir: &Path,
@@ -379,7 +344,7 @@ pub fn report_folder(
 
 /// Report a campaign output folder (a single campaign or an epsilon sweep of several).
 pub fn write_report(dir: &Path, partial: bool) -> Result<(), String> {
-    let m = Manifest::load(dir)?.ok_or_else(|| not_a_campaign(dir))?;
+    let m = Manifest::require(dir)?;
     let name = m.fields["spec_name"]
         .as_str()
         .unwrap_or("campaign")
@@ -388,11 +353,7 @@ pub fn write_report(dir: &Path, partial: bool) -> Result<(), String> {
     let mut rows = Vec::new();
     for p in &points {
         let label = super::manifest::point_label(*p);
-        let pdir = if p.is_some() {
-            dir.join(&label)
-        } else {
-            dir.to_path_buf()
-        };
+        let pdir = super::manifest::point_dir(dir, *p);
         let (t, have) = verified_runs(&pdir, &m, &label, partial)?;
         let note = if have < m.runs() {
             format!("**Partial: {have} of {} runs** (the campaign is not finished; these numbers describe the runs done so far).\n\n", m.runs())

@@ -5,7 +5,9 @@
 //! c mod N, so the shards' parts together are exactly the unsharded campaign's).
 
 use super::lock;
-use super::manifest::{part_path, point_label, verify_part, Manifest, PartRecord, MANIFEST};
+use super::manifest::{
+    part_path, point_dir, point_label, shard_chunks, verify_part, Manifest, PartRecord, MANIFEST,
+};
 use super::sampling::{deviations, run_params};
 use super::spec::{Spec, SpecError, PARAMETERS};
 use crate::backend::{self, Backend, BackendChoice};
@@ -288,13 +290,8 @@ fn remove_stale_temporaries(dir: &Path) {
     };
     for e in rd.flatten() {
         let n = e.file_name().to_string_lossy().to_string();
-        if !(n.starts_with('.') && n.ends_with(".tmp")) {
-            continue;
-        }
-        // .NAME.PID.N.tmp
-        let pid = n.rsplit('.').nth(2).and_then(|p| p.parse::<u32>().ok());
-        if let Some(pid) = pid {
-            if pid != std::process::id() && !Path::new(&format!("/proc/{pid}")).exists() {
+        if let Some((_, pid)) = crate::output::temp_owner(&n) {
+            if pid != std::process::id() && !crate::output::process_alive(pid) {
                 let _ = std::fs::remove_file(e.path());
             }
         }
@@ -347,7 +344,7 @@ pub fn run(spec_path: &Path, opts: &CampaignOptions) -> Result<CampaignOutcome, 
         Some(s) => s
             .iyy_scale
             .iter()
-            .map(|k| (Some(*k), out.join(point_label(Some(*k)))))
+            .map(|k| (Some(*k), point_dir(&out, Some(*k))))
             .collect(),
         None => vec![(None, out.clone())],
     };
@@ -413,8 +410,7 @@ pub fn run(spec_path: &Path, opts: &CampaignOptions) -> Result<CampaignOutcome, 
                 }
                 Some((i, n)) => {
                     let mine_present = points.iter().any(|(_, d)| {
-                        (i..n_chunks)
-                            .step_by(n)
+                        shard_chunks(opts.shard, n_chunks)
                             .any(|c| part_path(&d.join("runs"), c).exists())
                     });
                     if mine_present {
@@ -430,21 +426,14 @@ pub fn run(spec_path: &Path, opts: &CampaignOptions) -> Result<CampaignOutcome, 
     let settings: SimSettings = spec.sim_settings();
     let nominal = Vehicle::default();
     let n_chunks = manifest.chunks();
-    let (first_chunk, stride) = opts.shard.unwrap_or((0, 1));
-    let mine = || (first_chunk..n_chunks).step_by(stride);
-    // Runs in my chunks, counted without walking them (a campaign may have 10^9 chunks).
-    let my_chunks = if first_chunk < n_chunks {
-        (n_chunks - 1 - first_chunk) / stride + 1
-    } else {
-        0
+    let mine = || shard_chunks(opts.shard, n_chunks);
+    // Runs in my chunks, counted without walking them (a campaign may have 10^9 chunks): the
+    // chunk range's length and its last element are O(1).
+    let short = match mine().next_back() {
+        Some(last) if last == n_chunks - 1 => spec.chunk - (spec.runs - last * spec.chunk),
+        _ => 0,
     };
-    let last = n_chunks.saturating_sub(1);
-    let short = if n_chunks > 0 && last % stride == first_chunk {
-        spec.chunk - (spec.runs - last * spec.chunk)
-    } else {
-        0
-    };
-    let my_runs = (my_chunks * spec.chunk).saturating_sub(short) * points.len();
+    let my_runs = (mine().len() * spec.chunk).saturating_sub(short) * points.len();
     let bar = if opts.progress && std::io::IsTerminal::is_terminal(&std::io::stderr()) {
         let b = indicatif::ProgressBar::new(my_runs as u64);
         b.set_style(

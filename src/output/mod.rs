@@ -55,6 +55,19 @@ pub fn temp_path(path: &Path) -> std::path::PathBuf {
     path.with_file_name(format!(".{name}.{}.{n}.tmp", std::process::id()))
 }
 
+/// The other side of `temp_path`: for a file name `.NAME.PID.N.tmp`, (NAME, PID).
+pub fn temp_owner(file_name: &str) -> Option<(&str, u32)> {
+    let rest = file_name.strip_prefix('.')?.strip_suffix(".tmp")?;
+    let mut parts = rest.rsplitn(3, '.');
+    let (_n, pid, name) = (parts.next()?, parts.next()?, parts.next()?);
+    Some((name, pid.parse().ok()?))
+}
+
+/// Whether a process of this host still runs (Linux: /proc/PID exists).
+pub fn process_alive(pid: u32) -> bool {
+    pid != 0 && std::path::Path::new(&format!("/proc/{pid}")).exists()
+}
+
 /// Write `data` to `path` atomically: a temporary file of our own, synced, renamed into place,
 /// the directory synced; on any failure the temporary file is removed and `path` untouched.
 pub fn write_atomic(path: &Path, data: &[u8]) -> Result<(), OutputError> {
