@@ -98,13 +98,37 @@ struct Deriv {
     rho: R,
 }
 
-fn rhs(v: Veh, stage: u32, x: array<R, 7>, sw: bool) -> array<R, 7> {
-    return rhs_full(v, stage, x, sw).d;
+// The equations at a state and what the pitch-mode bound needs from the same evaluation.
+struct Core {
+    d: array<R, 7>,
+    beta: R,
+    beta_cmd: R,
+    qbar: R,
+    mach: R,
+    thrust: R,
+    iyy: R,
+    kt: R,
+    kq: R,
 }
 
-// Full 7-state equations (mirrors dynamics::full_rhs_with_forces) under the law, and the
-// pitch-mode speed bound of sim::step::pitch_mode_rate.
+// The derivative alone: the RK4 stages (no pitch-mode bound computed there).
+fn rhs(v: Veh, stage: u32, x: array<R, 7>, sw: bool) -> array<R, 7> {
+    return rhs_core(v, stage, x, sw).d;
+}
+
+// The derivative with the bookkeeping and the pitch-mode speed bound of
+// sim::step::pitch_mode_rate (mirrors sim::eval): at step ends only.
 fn rhs_full(v: Veh, stage: u32, x: array<R, 7>, sw: bool) -> Deriv {
+    let c = rhs_core(v, stage, x, sw);
+    let m_alpha = c.qbar * R(S_REF * CBAR) * abs(v.cm) * (R(CM_SLOPE_BOUND_PER_MACH) * abs(c.mach) + R(CM_SLOPE_BOUND_0)) * R(180.0 / PI);
+    let tl = abs(c.thrust) * v.arm;
+    let b = tl * c.kq / c.iyy;
+    let rho = max(pair_radius((-m_alpha - tl * c.kt) / c.iyy, b), pair_radius((m_alpha - tl * c.kt) / c.iyy, b));
+    return Deriv(c.d, c.beta, c.beta_cmd, c.qbar, rho);
+}
+
+// Full 7-state equations (mirrors dynamics::full_rhs_with_forces) under the law.
+fn rhs_core(v: Veh, stage: u32, x: array<R, 7>, sw: bool) -> Core {
     let lw = law(stage, x, sw);
     let beta = lw.beta;
     let r = x[0];
@@ -127,11 +151,7 @@ fn rhs_full(v: Veh, stage: u32, x: array<R, 7>, sw: bool) -> Deriv {
     d[5] = x[6] + d[1];
     let iyy = (m * R(IYY_A / M_T) + R(IYY_B)) * v.iyy;
     d[6] = (f.moment - f.thrust * v.arm * sin_r(beta)) / iyy;
-    let m_alpha = f.qbar * R(S_REF * CBAR) * abs(v.cm) * (R(CM_SLOPE_BOUND_PER_MACH) * abs(f.mach) + R(CM_SLOPE_BOUND_0)) * R(180.0 / PI);
-    let tl = abs(f.thrust) * v.arm;
-    let b = tl * lw.kq / iyy;
-    let rho = max(pair_radius((-m_alpha - tl * lw.kt) / iyy, b), pair_radius((m_alpha - tl * lw.kt) / iyy, b));
-    return Deriv(d, beta, lw.beta_cmd, f.qbar, rho);
+    return Core(d, beta, lw.beta_cmd, f.qbar, f.mach, f.thrust, iyy, lw.kt, lw.kq);
 }
 
 // sim::step::pair_spectral_radius: the spectral radius of [[0, 1], [a, -b]].

@@ -42,7 +42,7 @@ pub struct DispatchGpu {
 }
 
 /// Globals: one batch's settings and nominal vehicle.
-pub const GLOBALS: [&str; 29] = [
+pub const GLOBALS: [&str; 32] = [
     "G_DT",
     "G_T_MAX",
     "G_GIMBAL_LIMIT",
@@ -72,15 +72,16 @@ pub const GLOBALS: [&str; 29] = [
     "G_ATOL_4",
     "G_ATOL_5",
     "G_ATOL_6",
+    "G_MIN_STEP",
+    "G_MAX_STEPS",
+    "G_DROPPED",
 ];
-/// More globals, after GLOBALS (kept apart only for line length).
-pub const GLOBALS_STEP: [&str; 3] = ["G_MIN_STEP", "G_MAX_STEPS", "G_DROPPED"];
 
-/// Per-run parameters: the one list that fixes both the buffer order (the host packs by it)
-/// and the shader's index names (generated from it), so the two cannot drift.
 /// Reads one packed parameter off a run.
 pub type ParamGetter = fn(&RunParams) -> f64;
 
+/// Per-run parameters: the one list that fixes both the buffer order (the host packs by it)
+/// and the shader's index names (generated from it), so the two cannot drift.
 pub const PARAMS: [(&str, ParamGetter); 14] = [
     ("P_R0", |p| p.r0),
     ("P_V0", |p| p.v0),
@@ -150,11 +151,7 @@ pub fn ns() -> usize {
 }
 
 fn gi(name: &str) -> usize {
-    GLOBALS
-        .iter()
-        .chain(GLOBALS_STEP.iter())
-        .position(|n| *n == name)
-        .expect("global")
+    GLOBALS.iter().position(|n| *n == name).expect("global")
 }
 
 /// The index constants as WGSL.
@@ -169,7 +166,7 @@ pub fn layout_wgsl(precision: Precision) -> String {
             "f32"
         }
     );
-    for (i, n) in GLOBALS.iter().chain(GLOBALS_STEP.iter()).enumerate() {
+    for (i, n) in GLOBALS.iter().enumerate() {
         let _ = writeln!(s, "const {n} = {i}u;");
     }
     let _ = writeln!(s, "const WORKGROUP_SIZE = {WORKGROUP}u;");
@@ -319,7 +316,7 @@ impl GpuEngine {
         s: &SimSettings,
     ) -> (Vec<f64>, Vec<f64>) {
         let mut sched = Vec::new();
-        let mut g = vec![0.0; GLOBALS.len() + GLOBALS_STEP.len()];
+        let mut g = vec![0.0; GLOBALS.len()];
         for (k, stage) in [Stage::One, Stage::Two].iter().enumerate() {
             let st = schedule.stage(*stage).expect("schedule stage");
             let (off, n) = (sched.len(), st.len());

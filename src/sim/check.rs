@@ -20,7 +20,7 @@ pub fn fly_adaptive(
     let atol = [1e-4, 1e-12, 1e-7, 1e-11, 1e-4, 1e-11, 1e-12];
     let mut x = [p.r0, 0.0, p.v0, p.gamma0, p.m0, p.theta0, p.q0];
     let seg = |t0: f64, t1: f64, x: [f64; 7], stage: Stage, sw: bool| {
-        let mut f = |_t: f64, x: &[f64; 7]| rhs(&veh, sched, stage, x, sw, s).0;
+        let mut f = |_t: f64, x: &[f64; 7]| rhs(&veh, sched, stage, x, sw, s);
         dopri5(&mut f, t0, t1, &x, 1e-11, &atol)
     };
     if p.alpha_constraint {
@@ -46,7 +46,7 @@ pub fn fly_adaptive(
     for _ in 0..20 {
         xe = seg(t, t + h, x, Stage::Two, false);
         let a = orbit::semi_major_axis(xe[0], xe[2]);
-        let d = rhs(&veh, sched, Stage::Two, &xe, false, s).0;
+        let d = rhs(&veh, sched, Stage::Two, &xe, false, s);
         // da/dt = 2 a^2 (V V' / mu + r' / r^2)
         let adot =
             2.0 * a * a * (xe[2] * d[2] / crate::model::constants::MU + d[0] / (xe[0] * xe[0]));

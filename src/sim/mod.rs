@@ -342,8 +342,7 @@ pub(crate) fn eval(
     s: &SimSettings,
 ) -> Eval {
     use crate::model::constants::{CBAR, S_REF};
-    let c = command(sched, stage, x, switch, &s.law);
-    let beta = c.beta.clamp(-s.gimbal_limit, s.gimbal_limit);
+    let (c, beta) = law(sched, stage, x, switch, s);
     let (d, f) = full_rhs_with_forces(veh, stage, x, beta);
     let m_alpha = f.qbar
         * S_REF
@@ -369,7 +368,21 @@ pub(crate) fn eval(
     }
 }
 
-/// The vehicle's state derivative under the law, with the (clamped) gimbal and theta_cmd.
+/// The law's command at `x` and the gimbal angle flown (the command clamped at the limit).
+#[inline]
+fn law(
+    sched: &Schedule,
+    stage: Stage,
+    x: &[f64; 7],
+    switch: bool,
+    s: &SimSettings,
+) -> (crate::guidance::law::Command, f64) {
+    let c = command(sched, stage, x, switch, &s.law);
+    let beta = c.beta.clamp(-s.gimbal_limit, s.gimbal_limit);
+    (c, beta)
+}
+
+/// The vehicle's state derivative under the law (the RK4 stages and the DOPRI5 check).
 #[inline]
 pub(crate) fn closed_loop_rhs(
     veh: &Vehicle,
@@ -378,14 +391,8 @@ pub(crate) fn closed_loop_rhs(
     x: &[f64; 7],
     switch: bool,
     s: &SimSettings,
-) -> ([f64; 7], f64, f64) {
-    let c = command(sched, stage, x, switch, &s.law);
-    let beta = c.beta.clamp(-s.gimbal_limit, s.gimbal_limit);
-    (
-        crate::dynamics::full_rhs(veh, stage, x, beta),
-        beta,
-        c.theta_cmd,
-    )
+) -> [f64; 7] {
+    crate::dynamics::full_rhs(veh, stage, x, law(sched, stage, x, switch, s).1)
 }
 
 /// One RK4 step from `x`, whose derivative `k1` the caller already has (it is the one the
@@ -402,7 +409,7 @@ fn rk4(
     s: &SimSettings,
     h: f64,
 ) -> ([f64; 7], [f64; 7]) {
-    let mut f = |_t: f64, y: &[f64; 7]| closed_loop_rhs(veh, sched, stage, y, switch, s).0;
+    let mut f = |_t: f64, y: &[f64; 7]| closed_loop_rhs(veh, sched, stage, y, switch, s);
     crate::integrate::rk4_step_from(&mut f, 0.0, x, k1, h)
 }
 
