@@ -528,12 +528,14 @@ fn run_json(r: &ascentmc::sim::RunResult) -> serde_json::Value {
 fn simulate(a: SimulateArgs) -> Result<()> {
     use ascentmc::model::constants::RE;
     use ascentmc::sim::{fly, RunParams, SimSettings};
-    anyhow::ensure!((1e-3..=2.0).contains(&a.dt), "--dt must be in [0.001, 2] s, got {} (the step control shortens steps where the dynamics ask; a smaller --dt only multiplies the work)", a.dt);
-    anyhow::ensure!(
-        (1..=50_000_000).contains(&a.max_steps),
-        "--max-steps must be in 1..=50000000, got {}",
-        a.max_steps
-    );
+    if let Err((what, why)) = ascentmc::sim::step::check_request(a.dt, a.max_steps) {
+        let hint = if what == "dt" {
+            " (the step control shortens steps where the dynamics ask; a smaller --dt only multiplies the work)"
+        } else {
+            ""
+        };
+        anyhow::bail!("--{} {why}{hint}", what.replace('_', "-"));
+    }
     for (name, v) in [
         ("iyy-scale", a.iyy_scale),
         ("gains-iyy-scale", a.gains_iyy_scale),
@@ -861,11 +863,10 @@ fn status(dir: &std::path::Path, shards: usize, json: bool) -> Result<()> {
     let mut all_done = true;
     for (label, st) in &points {
         for shard in 0..shards {
-            let mine: Vec<(usize, &ChunkState)> = st
-                .iter()
-                .enumerate()
-                .filter(|(c, _)| c % shards == shard)
-                .collect();
+            let mine: Vec<(usize, &ChunkState)> =
+                ascentmc::campaign::manifest::shard_chunks(Some((shard, shards)), st.len())
+                    .map(|c| (c, &st[c]))
+                    .collect();
             let count = |f: &dyn Fn(&ChunkState) -> bool| mine.iter().filter(|(_, s)| f(s)).count();
             let (done, missing, flight, damaged) = (
                 count(&|s| *s == ChunkState::Done),

@@ -151,17 +151,7 @@ fn perturbed(dh: f64, dv: f64, dg: f64, dm: f64) -> Problem {
 
 #[test]
 fn the_eight_starts_of_table_6_1_resolve_warm() {
-    let signs = [
-        (1, 1, 1),
-        (1, 1, -1),
-        (1, -1, 1),
-        (-1, 1, 1),
-        (-1, -1, 1),
-        (-1, 1, -1),
-        (1, -1, -1),
-        (-1, -1, -1),
-    ];
-    for (a, b, c) in signs {
+    for (a, b, c) in ascentmc::guidance::noc::TABLE_6_1 {
         let p = perturbed(0.01 * a as f64, 0.01 * b as f64, 0.01 * c as f64, 0.0);
         let r = nominal()
             .resolve(&p)

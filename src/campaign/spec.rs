@@ -533,19 +533,8 @@ impl Spec {
             Some(i) => {
                 let v = *i.get_ref();
                 let at = |key: &str| key_span(text, i.span(), key);
-                if !(0.001..=2.0).contains(&v.dt) {
-                    return Err(err(
-                        at("dt"),
-                        "integration.dt",
-                        format!("must be in [0.001, 2] s, got {}", v.dt),
-                    ));
-                }
-                if !(1..=50_000_000).contains(&v.max_steps) {
-                    return Err(err(
-                        at("max_steps"),
-                        "integration.max_steps",
-                        format!("must be in 1..=50000000, got {}", v.max_steps),
-                    ));
+                if let Err((what, why)) = crate::sim::step::check_request(v.dt, v.max_steps) {
+                    return Err(err(at(what), &format!("integration.{what}"), why));
                 }
                 v
             }

@@ -88,6 +88,39 @@ impl Default for StepControl {
     }
 }
 
+/// What a user may ask for as the largest step \[s\] (`simulate --dt`, spec `[integration]
+/// dt`), and the message when it is outside: below a millisecond no run finishes within any
+/// sensible budget, and the step control shortens steps where the dynamics ask anyway.
+pub const DT_RANGE: std::ops::RangeInclusive<f64> = 0.001..=2.0;
+/// What a user may ask for as a run's step budget.
+pub const MAX_STEPS_RANGE: std::ops::RangeInclusive<u32> = 1..=50_000_000;
+
+/// Check a requested largest step and step budget against DT_RANGE and MAX_STEPS_RANGE: the
+/// name of the offending setting ("dt" or "max_steps") and the reason.
+pub fn check_request(dt: f64, max_steps: u32) -> Result<(), (&'static str, String)> {
+    if !DT_RANGE.contains(&dt) {
+        return Err((
+            "dt",
+            format!(
+                "must be in [{}, {}] s, got {dt}",
+                DT_RANGE.start(),
+                DT_RANGE.end()
+            ),
+        ));
+    }
+    if !MAX_STEPS_RANGE.contains(&max_steps) {
+        return Err((
+            "max_steps",
+            format!(
+                "must be in {}..={}, got {max_steps}",
+                MAX_STEPS_RANGE.start(),
+                MAX_STEPS_RANGE.end()
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// Default absolute tolerances (see `StepControl::atol`): chosen so that the nominal
 /// campaign's 0.2 s steps pass with a wide margin (README "Step control" gives the measured
 /// estimates) while an unstable or under-resolved pitch loop does not.
