@@ -229,6 +229,7 @@ fn time_beyond(b0: R, b1: R, h: R) -> R {
 fn record(base: u32, x: array<R, 7>, k: Deriv) {
     let alpha = x[5] - x[3];
     state[base + S_MAX_QBAR] = max(state[base + S_MAX_QBAR], k.qbar);
+    state[base + S_MAX_QBAR_ALPHA] = max(state[base + S_MAX_QBAR_ALPHA], k.qbar * abs(alpha));
     state[base + S_MAX_ALPHA] = max(state[base + S_MAX_ALPHA], abs(alpha));
     state[base + S_MAX_BETA] = max(state[base + S_MAX_BETA], abs(k.beta));
     state[base + S_MAX_BETA_CMD] = max(state[base + S_MAX_BETA_CMD], abs(k.beta_cmd));

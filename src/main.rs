@@ -116,6 +116,16 @@ enum Command {
         #[arg(long)]
         partial: bool,
     },
+    /// Two campaigns side by side: their statistics and the differences with intervals.
+    Compare {
+        /// Campaign folder A (a single campaign or one sweep point's folder).
+        a: PathBuf,
+        /// Campaign folder B.
+        b: PathBuf,
+        /// Output folder for compare.md, compare.html and figures [default: results/compare-A-vs-B].
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Which chunks of a campaign folder are done, missing, damaged or in flight, per shard.
     Status {
         /// The campaign output folder.
@@ -324,9 +334,17 @@ fn run() -> Result<()> {
                 }
             );
             if o.complete {
+                // The verdict table and the success line.
                 if let Ok(md) = std::fs::read_to_string(o.out.join("report.md")) {
-                    for l in md.lines().take(14) {
-                        println!("  {l}");
+                    let lines: Vec<&str> = md.lines().collect();
+                    let from = lines.iter().position(|l| l.starts_with("| requirement"));
+                    let to = lines.iter().position(|l| l.starts_with("## Orbit"));
+                    if let (Some(a), Some(b)) = (from, to) {
+                        for l in &lines[a..b] {
+                            if !l.is_empty() {
+                                println!("  {l}");
+                            }
+                        }
                     }
                 }
             }
@@ -334,7 +352,23 @@ fn run() -> Result<()> {
         }
         Command::Report { dir, partial } => {
             ascentmc::campaign::report::write_report(&dir, partial).map_err(anyhow::Error::msg)?;
-            println!("wrote {}/report.md and summary.json", dir.display());
+            println!(
+                "wrote {0}/report.md, {0}/report.html and {0}/summary.json",
+                dir.display()
+            );
+            Ok(())
+        }
+        Command::Compare { a, b, out } => {
+            let name = |p: &std::path::Path| {
+                p.file_name()
+                    .map(|s| s.to_string_lossy().to_string())
+                    .unwrap_or_default()
+            };
+            let out = out.unwrap_or_else(|| {
+                PathBuf::from("results").join(format!("compare-{}-vs-{}", name(&a), name(&b)))
+            });
+            ascentmc::campaign::compare::compare(&a, &b, &out).map_err(anyhow::Error::msg)?;
+            println!("wrote {0}/compare.md and {0}/compare.html", out.display());
             Ok(())
         }
         Command::Status { dir, shards, json } => status(&dir, shards, json),

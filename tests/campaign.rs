@@ -249,12 +249,12 @@ fn epsilon_sweep_smallest_iyy_meets_alpha_zero_at_staging_best() {
     assert!(o.complete);
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    for p in v["sweep"].as_array().unwrap() {
+    for p in v["points"].as_array().unwrap() {
         println!(
             "Iyy x {}: mean |alpha(ts)| = {:.4} deg over {} runs",
-            p["iyy_scale"],
+            p["sweep_iyy_scale"],
             p["mean_abs_alpha_at_staging_deg"].as_f64().unwrap(),
-            p["summary"]["count"]
+            p["reached_orbit"]
         );
     }
     assert_eq!(v["best_alpha_at_staging_iyy_scale"].as_f64(), Some(0.1));

@@ -97,6 +97,7 @@ fn outputs(r: &RunResult) -> Vec<(&'static str, f64)> {
         ("theta_f_rad", r.x_f[5]),
         ("q_f_radps", r.x_f[6]),
         ("max_qbar_pa", r.max_qbar),
+        ("max_qbar_alpha_pa_rad", r.max_qbar_alpha),
         ("max_abs_alpha_rad", r.max_abs_alpha),
         ("max_abs_beta_rad", r.max_abs_beta),
         ("max_abs_beta_cmd_rad", r.max_abs_beta_cmd),
@@ -118,25 +119,26 @@ fn tolerance(name: &str) -> (f64, f64) {
         // a at the end is fixed by the end-location rule (secant to 1e-6 s or 1e-6 m in a), not by
         // the trajectory: measured 1.4e-6..1.1e-4 (f64) across builds, 1.5 (f32); 1e-6 s is ~0.05 m of a.
         "a_m" => (0.05, 4.0),
-        "r_f_m" => (3e-4, 0.3),              // 9.8e-5 / 0.10
-        "m_f_kg" => (0.01, 1.2),             // 4.0e-3 / 0.53
-        "t_f_s" => (6e-6, 1e-3),             // 2.2e-6 / 3.8e-4
-        "e" => (1.2e-9, 2.5e-6),             // 4.5e-10 / 9.6e-7
-        "phi_f_rad" => (1e-8, 1.5e-6),       // 3.8e-9 / 5.5e-7
-        "v_f_mps" => (3e-7, 2e-3),           // 1.2e-7 / 8.8e-4
-        "gamma_f_rad" => (2e-9, 4e-6),       // 8.1e-10 / 1.4e-6
-        "theta_f_rad" => (2e-8, 2e-4),       // 7.0e-9 / 8.0e-5
-        "q_f_radps" => (2e-9, 3e-4),         // 5.9e-10 / 9.8e-5
-        "max_qbar_pa" => (0.03, 4.0),        // 1.1e-2 / 1.6
-        "max_abs_alpha_rad" => (4e-8, 4e-6), // 1.5e-8 / 1.4e-6
+        "r_f_m" => (3e-4, 0.3),                 // 9.8e-5 / 0.10
+        "m_f_kg" => (0.01, 1.2),                // 4.0e-3 / 0.53
+        "t_f_s" => (6e-6, 1e-3),                // 2.2e-6 / 3.8e-4
+        "e" => (1.2e-9, 2.5e-6),                // 4.5e-10 / 9.6e-7
+        "phi_f_rad" => (1e-8, 1.5e-6),          // 3.8e-9 / 5.5e-7
+        "v_f_mps" => (3e-7, 2e-3),              // 1.2e-7 / 8.8e-4
+        "gamma_f_rad" => (2e-9, 4e-6),          // 8.1e-10 / 1.4e-6
+        "theta_f_rad" => (2e-8, 2e-4),          // 7.0e-9 / 8.0e-5
+        "q_f_radps" => (2e-9, 3e-4),            // 5.9e-10 / 9.8e-5
+        "max_qbar_pa" => (0.03, 4.0),           // 1.1e-2 / 1.6
+        "max_qbar_alpha_pa_rad" => (5e-3, 0.3), // 1.9e-3 / 0.11
+        "max_abs_alpha_rad" => (4e-8, 4e-6),    // 1.5e-8 / 1.4e-6
         "max_abs_beta_rad" | "max_abs_beta_cmd_rad" => (6e-7, 3e-5), // 2.2e-7 / 1.2e-5
-        "max_abs_q_radps" => (1.2e-7, 1e-4), // 4.3e-8 / 3.4e-5
+        "max_abs_q_radps" => (1.2e-7, 1e-4),    // 4.3e-8 / 3.4e-5
         "alpha_at_staging_rad" => (2.5e-8, 8e-6), // 9.0e-9 / 2.9e-6
-        "q_at_staging_radps" => (5e-9, 8e-7), // 1.7e-9 / 2.8e-7
-        "t_stage_s" => (1e-9, 1e-5),         // 0 / 3.8e-6
-        "saturated_s" => (2e-7, 6e-5),       // 6.3e-8 / 2.1e-5
-        "steps" => (2.0, 40.0),              // 0 / 15
-        "rejected_steps" => (2.0, 120.0),    // 0 / 59
+        "q_at_staging_radps" => (5e-9, 8e-7),   // 1.7e-9 / 2.8e-7
+        "t_stage_s" => (1e-9, 1e-5),            // 0 / 3.8e-6
+        "saturated_s" => (2e-7, 6e-5),          // 6.3e-8 / 2.1e-5
+        "steps" => (2.0, 40.0),                 // 0 / 15
+        "rejected_steps" => (2.0, 120.0),       // 0 / 59
         other => panic!("no parity tolerance for {other}"),
     }
 }

@@ -1,10 +1,14 @@
 //! Dispersion campaigns: specs (dispersions/*.toml), sampling, chunked runs on a Backend,
 //! Parquet parts written atomically, resume and shards, and the report at the end.
 
+pub mod analysis;
+pub mod compare;
+pub mod histories;
 pub mod lock;
 pub mod manifest;
 pub mod normal;
 pub mod report;
+pub mod report_page;
 pub mod runner;
 pub mod sampling;
 pub mod spec;

@@ -174,35 +174,65 @@ pub fn reference_and_schedule(
     Ok((g.schedule, r.last().m, key))
 }
 
-/// The columns of a chunk's part.
+/// Where a part's rows come from: the campaign (spec name) and the engine that flew them.
+pub struct Provenance<'a> {
+    pub campaign: &'a str,
+    /// "cpu" or "gpu".
+    pub backend: &'a str,
+    /// The GPU adapter's name, or "rayon" on the CPU.
+    pub adapter: &'a str,
+}
+
+/// The columns of a chunk's part: identity and outcome, the inputs as flown (sampling::RECORDED),
+/// the orbit, the insertion state at cutoff, control and loads, the integrator's counts.
 pub fn part_table(
     spec: &Spec,
     first: usize,
     devs: &[[f64; PARAMETERS.len()]],
     res: &[RunResult],
     iyy_point: f64,
+    prov: &Provenance,
 ) -> Table {
+    let n = res.len();
     let mut t = Table::default();
     t.push(
         "run_id",
-        Column::I64((first..first + res.len()).map(|i| i as i64).collect()),
+        Column::I64((first..first + n).map(|i| i as i64).collect()),
     );
+    t.push("campaign", Column::Str(vec![prov.campaign.to_string(); n]));
     t.push(
         "status",
         Column::Str(res.iter().map(|r| r.status.name().to_string()).collect()),
     );
-    for (j, (name, _, _)) in PARAMETERS.iter().enumerate() {
-        t.push_f64(name, devs.iter().map(|d| d[j]).collect());
+    let ok = |r: &RunResult| {
+        r.status == crate::sim::Status::Ok
+            && ((r.perigee_alt - PERIGEE_TARGET) / 1e3).abs() <= spec.success.perigee_tol_km
+            && ((r.apogee_alt - APOGEE_TARGET) / 1e3).abs() <= spec.success.apogee_tol_km
+    };
+    t.push("success", Column::Bool(res.iter().map(ok).collect()));
+    let inputs: Vec<[f64; PARAMETERS.len()]> = devs
+        .iter()
+        .map(|d| super::sampling::recorded(d, &super::sampling::run_params(spec, d)))
+        .collect();
+    for (j, (name, _, _)) in super::sampling::RECORDED.iter().enumerate() {
+        t.push_f64(name, inputs.iter().map(|d| d[j]).collect());
     }
     let col = |f: &dyn Fn(&RunResult) -> f64| res.iter().map(f).collect::<Vec<f64>>();
-    t.push_f64("sweep_iyy_scale", vec![iyy_point; res.len()]);
+    t.push_f64("sweep_iyy_scale", vec![iyy_point; n]);
     t.push_f64("t_f_s", col(&|r| r.t_f));
     t.push_f64("m_f_kg", col(&|r| r.m_f));
     t.push_f64("perigee_km", col(&|r| r.perigee_alt / 1e3));
     t.push_f64("apogee_km", col(&|r| r.apogee_alt / 1e3));
     t.push_f64("a_re", col(&|r| r.a / RE));
     t.push_f64("e", col(&|r| r.e));
+    t.push_f64("h_f_km", col(&|r| (r.x_f[0] - RE) / 1e3));
+    t.push_f64("v_f_mps", col(&|r| r.x_f[2]));
+    t.push_f64("gamma_f_deg", col(&|r| r.x_f[3].to_degrees()));
     t.push_f64("max_qbar_pa", col(&|r| r.max_qbar));
+    t.push_f64(
+        "max_qbar_alpha_pa_deg",
+        col(&|r| r.max_qbar_alpha.to_degrees()),
+    );
     t.push_f64("max_abs_alpha_deg", col(&|r| r.max_abs_alpha.to_degrees()));
     t.push_f64("max_abs_beta_deg", col(&|r| r.max_abs_beta.to_degrees()));
     t.push_f64("max_abs_q_degps", col(&|r| r.max_abs_q.to_degrees()));
@@ -226,15 +256,8 @@ pub fn part_table(
         Column::I64(res.iter().map(|r| r.rejected_steps as i64).collect()),
     );
     t.push_f64("max_error_norm", col(&|r| r.max_error_norm));
-    let ok = |r: &RunResult| {
-        r.status == crate::sim::Status::Ok
-            && ((r.perigee_alt - PERIGEE_TARGET) / 1e3).abs() <= spec.success.perigee_tol_km
-            && ((r.apogee_alt - APOGEE_TARGET) / 1e3).abs() <= spec.success.apogee_tol_km
-    };
-    t.push(
-        "success",
-        Column::I64(res.iter().map(|r| ok(r) as i64).collect()),
-    );
+    t.push("backend", Column::Str(vec![prov.backend.to_string(); n]));
+    t.push("adapter", Column::Str(vec![prov.adapter.to_string(); n]));
     t
 }
 
@@ -456,8 +479,45 @@ pub fn run(spec_path: &Path, opts: &CampaignOptions) -> Result<CampaignOutcome, 
         std::fs::create_dir_all(&runs_dir).map_err(io(&runs_dir))?;
         remove_stale_temporaries(&runs_dir);
         crate::output::write_atomic(&dir.join("spec.toml"), spec.text.as_bytes())?;
-        let meta = serde_json::json!({"m_f_point_mass_kg": m_f_ref, "schedule_cache_key": key, "sweep_iyy_scale": point, "campaign_id": manifest.campaign_id});
+        let nom = super::histories::nominal_run(&spec, schedule, &nominal, &settings, *point);
+        let meta = serde_json::json!({
+            "m_f_point_mass_kg": m_f_ref,
+            "schedule_cache_key": key,
+            "sweep_iyy_scale": point,
+            "campaign_id": manifest.campaign_id,
+            "nominal_closed_loop": {
+                "status": nom.status.name(),
+                "m_f_kg": nom.m_f,
+                "perigee_km": nom.perigee_alt / 1e3,
+                "apogee_km": nom.apogee_alt / 1e3,
+                "e": nom.e,
+                "t_f_s": nom.t_f,
+                "h_f_km": (nom.x_f[0] - RE) / 1e3,
+                "v_f_mps": nom.x_f[2],
+                "gamma_f_deg": nom.x_f[3].to_degrees(),
+                "t_stage_s": nom.t_stage,
+                "max_qbar_pa": nom.max_qbar,
+                "max_qbar_alpha_pa_deg": nom.max_qbar_alpha.to_degrees(),
+            },
+        });
         crate::output::write_atomic(&dir.join("campaign.json"), meta.to_string().as_bytes())?;
+        let hpath = dir.join(super::histories::HISTORIES);
+        let fresh = Table::read_parquet(&hpath)
+            .map(|t| t.meta_value("campaign_id") == Some(manifest.campaign_id.as_str()))
+            .unwrap_or(false);
+        if spec.report.histories > 0 && !fresh {
+            let mut t = super::histories::histories_table(
+                &spec,
+                schedule,
+                &nominal,
+                &settings,
+                *point,
+                spec.report.histories,
+            );
+            t.meta("campaign_id", manifest.campaign_id.clone());
+            t.meta("campaign", spec.name.clone());
+            t.write_parquet(&hpath)?;
+        }
         for c in mine() {
             let path = part_path(&runs_dir, c);
             let first = c * spec.chunk;
@@ -495,13 +555,24 @@ pub fn run(spec_path: &Path, opts: &CampaignOptions) -> Result<CampaignOutcome, 
                 }
             }
             let res = fly_chunk(be.as_ref(), schedule, &nominal, &settings, &params, &devs)?;
-            let mut t = part_table(&spec, first, &devs, &res, gains_iyy);
+            let adapter = if be.kind() == "cpu" {
+                "rayon".to_string()
+            } else {
+                be.name()
+            };
+            let prov = Provenance {
+                campaign: &spec.name,
+                backend: be.kind(),
+                adapter: &adapter,
+            };
+            let mut t = part_table(&spec, first, &devs, &res, gains_iyy, &prov);
             t.meta("spec", spec.text.clone());
             t.meta("spec_file", spec_path.display().to_string());
             t.meta("ascentmc_version", env!("CARGO_PKG_VERSION"));
             t.meta("git_revision", super::GIT_REV);
             t.meta("build_fingerprint", super::BUILD_FINGERPRINT);
-            t.meta("backend", be.name());
+            t.meta("backend", be.kind());
+            t.meta("adapter", adapter.clone());
             t.meta("backend_mode", be.mode());
             t.meta("integrator", crate::sim::step::describe(&settings));
             t.meta(

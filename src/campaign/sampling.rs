@@ -111,6 +111,49 @@ pub fn deviations(spec: &Spec, i: usize) -> [f64; PARAMETERS.len()] {
     })
 }
 
+/// How each input is recorded in a part, PARAMETERS order: (column, unit, meaning). The spec
+/// states dispersions as deviations from nominal; a part records what was flown: the initial
+/// state as absolute values and every scale as a factor (1 = nominal), the words `simulate`
+/// uses (`--h0-km`, `--cd-scale 1.05`).
+pub const RECORDED: [(&str, &str, &str); PARAMETERS.len()] = [
+    ("h0_m", "m", "initial altitude above Re"),
+    ("v0_mps", "m/s", "initial speed"),
+    ("gamma0_deg", "deg", "initial flight-path angle"),
+    (
+        "alpha0_deg",
+        "deg",
+        "initial angle of attack, theta0 - gamma0",
+    ),
+    ("q0_degps", "deg/s", "initial pitch rate"),
+    ("m0_kg", "kg", "initial mass"),
+    ("iyy_scale", "factor", "pitch inertia of the true vehicle"),
+    ("cl_scale", "factor", "C_L (before the tied aero_scale)"),
+    ("cd_scale", "factor", "C_D (before the tied aero_scale)"),
+    ("cm_scale", "factor", "C_M (before the tied aero_scale)"),
+    ("aero_scale", "factor", "C_L, C_D and C_M together"),
+    ("density_scale", "factor", "atmospheric density"),
+    (
+        "thrust_scale",
+        "factor",
+        "vacuum thrust (mass flow follows)",
+    ),
+    ("exhaust_velocity_scale", "factor", "exhaust velocity (Isp)"),
+];
+
+/// The recorded value of each input of a run (RECORDED's order), from its deviations and the
+/// parameters they give.
+pub fn recorded(dev: &[f64; PARAMETERS.len()], p: &RunParams) -> [f64; PARAMETERS.len()] {
+    std::array::from_fn(|j| match j {
+        0 => p.r0 - RE,
+        1 => p.v0,
+        2 => p.gamma0.to_degrees(),
+        3 => dev[3],
+        4 => p.q0.to_degrees(),
+        5 => p.m0,
+        _ => 1.0 + dev[j],
+    })
+}
+
 /// RunParams from deviations (see PARAMETERS for each one's meaning).
 pub fn run_params(spec: &Spec, dev: &[f64; PARAMETERS.len()]) -> RunParams {
     let b = RunParams::default();

@@ -114,6 +114,38 @@ impl Default for Success {
     }
 }
 
+/// What the report verifies and records (`[report]`): the share of cases each requirement
+/// must hold for and with what confidence (Hanson & Beard, NASA/TP-2010-216447: 99.865% with
+/// 90% confidence by default), optional requirements beyond the orbit tolerances of
+/// `[success]`, and how many runs are flown again with time histories for the envelopes.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ReportSettings {
+    /// Share of cases a requirement must hold for, in (0, 1).
+    pub probability: f64,
+    /// Confidence of that statement, in (0, 1).
+    pub confidence: f64,
+    /// Propellant reserve: m_f at cutoff at least this \[kg\] (none when absent).
+    pub m_f_min_kg: Option<f64>,
+    /// Loads: max qbar |alpha| at most this \[Pa deg\] (none when absent).
+    pub max_qbar_alpha_pa_deg: Option<f64>,
+    /// Runs (the first of the campaign) flown again on the CPU with time histories for the
+    /// dispersed envelopes, 0..=10 000 (0: no envelopes).
+    pub histories: usize,
+}
+
+impl Default for ReportSettings {
+    fn default() -> Self {
+        ReportSettings {
+            probability: 0.99865,
+            confidence: 0.90,
+            m_f_min_kg: None,
+            max_qbar_alpha_pa_deg: None,
+            histories: 200,
+        }
+    }
+}
+
 /// A sweep over the true vehicle's pitch inertia (epsilon ~ sqrt(Iyy)); the inner gains are
 /// rebuilt for each point, as in the paper's Table 7.4.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -174,6 +206,8 @@ struct RawSpec {
     #[serde(default)]
     success: Option<Spanned<Success>>,
     #[serde(default)]
+    report: Option<Spanned<ReportSettings>>,
+    #[serde(default)]
     dispersions: BTreeMap<Spanned<String>, Spanned<Dist>>,
     #[serde(default)]
     sweep: Option<Spanned<Sweep>>,
@@ -205,6 +239,7 @@ pub struct Spec {
     pub integration: Integration,
     pub chunk: usize,
     pub success: Success,
+    pub report: ReportSettings,
     pub dispersions: BTreeMap<String, Dist>,
     pub sweep: Option<Sweep>,
     pub cases: Vec<Case>,
@@ -509,6 +544,48 @@ impl Spec {
             }
             None => Success::default(),
         };
+        let report = match &raw.report {
+            None => ReportSettings::default(),
+            Some(r) => {
+                let v = *r.get_ref();
+                let at = |key: &str| key_span(text, r.span(), key);
+                let open01 = |x: f64| x > 0.0 && x < 1.0;
+                if !open01(v.probability) {
+                    return Err(err(
+                        at("probability"),
+                        "report.probability",
+                        format!("{} is not a share in (0, 1), e.g. 0.99865", v.probability),
+                    ));
+                }
+                if !open01(v.confidence) {
+                    return Err(err(
+                        at("confidence"),
+                        "report.confidence",
+                        format!("{} is not a confidence in (0, 1), e.g. 0.9", v.confidence),
+                    ));
+                }
+                if v.histories > 10_000 {
+                    return Err(err(
+                        at("histories"),
+                        "report.histories",
+                        format!("{} runs with histories; at most 10000", v.histories),
+                    ));
+                }
+                for (key, x) in [
+                    ("m_f_min_kg", v.m_f_min_kg),
+                    ("max_qbar_alpha_pa_deg", v.max_qbar_alpha_pa_deg),
+                ] {
+                    if matches!(x, Some(x) if !(x.is_finite() && x > 0.0)) {
+                        return Err(err(
+                            at(key),
+                            &format!("report.{key}"),
+                            "must be a positive number".into(),
+                        ));
+                    }
+                }
+                v
+            }
+        };
         let gimbal_limit = match &raw.gimbal_limit_deg {
             None => crate::sim::SimSettings::default().gimbal_limit,
             Some(v) => {
@@ -621,6 +698,7 @@ impl Spec {
             integration,
             chunk,
             success,
+            report,
             dispersions,
             sweep,
             cases,

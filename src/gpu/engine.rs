@@ -106,7 +106,7 @@ pub const PARAMS: [(&str, ParamGetter); 14] = [
 ];
 
 /// Per-run state (x and its compensation are 7 wide).
-pub const STATE: [(&str, usize); 21] = [
+pub const STATE: [(&str, usize); 22] = [
     ("S_X", 7),
     ("S_C", 7),
     ("S_T", 1),
@@ -115,6 +115,7 @@ pub const STATE: [(&str, usize); 21] = [
     ("S_STATUS", 1),
     ("S_STARTED", 1),
     ("S_MAX_QBAR", 1),
+    ("S_MAX_QBAR_ALPHA", 1),
     ("S_MAX_ALPHA", 1),
     ("S_MAX_BETA", 1),
     ("S_MAX_BETA_CMD", 1),
@@ -534,6 +535,7 @@ fn result_from_state(st: &[f64]) -> RunResult {
         perigee_alt: el.perigee_alt,
         apogee_alt: el.apogee_alt,
         max_qbar: o("S_MAX_QBAR"),
+        max_qbar_alpha: o("S_MAX_QBAR_ALPHA"),
         max_abs_alpha: o("S_MAX_ALPHA"),
         max_abs_beta: o("S_MAX_BETA"),
         max_abs_beta_cmd: o("S_MAX_BETA_CMD"),

@@ -34,6 +34,9 @@ impl Backend for GpuBackend {
     fn name(&self) -> String {
         self.engine.ctx.info.name.clone()
     }
+    fn kind(&self) -> &'static str {
+        "gpu"
+    }
     fn mode(&self) -> String {
         self.engine.precision.describe().to_string()
     }

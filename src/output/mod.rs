@@ -1,7 +1,7 @@
 //! Parquet writers and readers (arrow, parquet crates): a table of named columns with
 //! key-value metadata, written atomically (temporary name, then rename).
 
-use arrow::array::{Array, ArrayRef, Float64Array, Int64Array, StringArray};
+use arrow::array::{Array, ArrayRef, BooleanArray, Float64Array, Int64Array, StringArray};
 use arrow::datatypes::{DataType, Field, Schema};
 use arrow::record_batch::RecordBatch;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
@@ -105,6 +105,7 @@ pub enum Column {
     F64(Vec<f64>),
     I64(Vec<i64>),
     Str(Vec<String>),
+    Bool(Vec<bool>),
 }
 
 impl Column {
@@ -113,6 +114,7 @@ impl Column {
             Column::F64(v) => v.len(),
             Column::I64(v) => v.len(),
             Column::Str(v) => v.len(),
+            Column::Bool(v) => v.len(),
         }
     }
     pub fn is_empty(&self) -> bool {
@@ -123,6 +125,7 @@ impl Column {
         match self {
             Column::F64(v) => Some(v.clone()),
             Column::I64(v) => Some(v.iter().map(|x| *x as f64).collect()),
+            Column::Bool(v) => Some(v.iter().map(|x| f64::from(u8::from(*x))).collect()),
             Column::Str(_) => None,
         }
     }
@@ -204,6 +207,10 @@ impl Table {
                     fields.push(Field::new(name, DataType::Utf8, false));
                     arrays.push(Arc::new(StringArray::from(v.clone())));
                 }
+                Column::Bool(v) => {
+                    fields.push(Field::new(name, DataType::Boolean, false));
+                    arrays.push(Arc::new(BooleanArray::from(v.clone())));
+                }
             }
         }
         RecordBatch::try_new(Arc::new(Schema::new(fields)), arrays).map_err(|e| {
@@ -284,6 +291,12 @@ impl Table {
                         h.write(&x.to_le_bytes());
                     }
                 }
+                Column::Bool(v) => {
+                    h.write(b"bool");
+                    for x in v {
+                        h.write(&[u8::from(*x)]);
+                    }
+                }
                 Column::Str(v) => {
                     h.write(b"str");
                     for x in v {
@@ -327,6 +340,7 @@ impl Table {
                 let c = match f.data_type() {
                     DataType::Int64 => Column::I64(vec![]),
                     DataType::Utf8 => Column::Str(vec![]),
+                    DataType::Boolean => Column::Bool(vec![]),
                     _ => Column::F64(vec![]),
                 };
                 (f.name().clone(), c)
@@ -350,6 +364,13 @@ impl Table {
                             .downcast_ref::<Int64Array>()
                             .ok_or_else(|| pq(&"column is not i64"))?;
                         v.extend(a.values().iter());
+                    }
+                    Column::Bool(v) => {
+                        let a = a
+                            .as_any()
+                            .downcast_ref::<BooleanArray>()
+                            .ok_or_else(|| pq(&"column is not boolean"))?;
+                        v.extend((0..a.len()).map(|j| a.value(j)));
                     }
                     Column::Str(v) => {
                         let a = a
@@ -378,6 +399,7 @@ mod tests {
             "s",
             Column::Str(vec!["ok".into(), "crashed".into(), "".into(), "é".into()]),
         );
+        t.push("b", Column::Bool(vec![true, false, false, true]));
         t.meta("spec", "name = \"x\"");
         let dir = std::env::temp_dir().join(format!("ascentmc-out-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();

@@ -1,7 +1,7 @@
 //! `ascentmc paper`: Tables 4.1 and 7.1-7.4 flown again, next to the paper's printed values,
 //! and the comparison figures (feedback vs point mass, the epsilon family).
 
-use super::plot::{line_plot, Series};
+use super::plot::{line_figure, Series};
 use crate::model::constants::RE;
 use crate::model::orbit::OrbitElements;
 use crate::ocp::Reference;
@@ -239,6 +239,7 @@ pub fn tabulate(reference: Reference, flown: Vec<Flown>, settings: &SimSettings)
 pub fn write_figures(dir: &Path, rep: &PaperReport) -> Result<Vec<String>, String> {
     let mut out = Vec::new();
     let refs = &rep.reference.samples;
+    let t_stage = rep.reference.summary().t_stage_s;
     let pm = |f: &dyn Fn(&crate::ocp::reference::Sample) -> f64| {
         refs.iter().map(|s| (s.t, f(s))).collect::<Vec<_>>()
     };
@@ -300,7 +301,7 @@ pub fn write_figures(dir: &Path, rep: &PaperReport) -> Result<Vec<String>, Strin
             Box::new(|s| s.a / RE),
             Box::new(|r| r.a / RE),
         ),
-        ("e", "e", Box::new(|s| s.e), Box::new(|r| r.e)),
+        ("e", "e [-]", Box::new(|s| s.e), Box::new(|r| r.e)),
     ];
     for (tag, idx) in [("7_1", 0usize), ("7_3", 5usize)] {
         let (name, h) = &rep.histories[idx];
@@ -308,16 +309,17 @@ pub fn write_figures(dir: &Path, rep: &PaperReport) -> Result<Vec<String>, Strin
             let file = format!("fig_{tag}_{q}.svg");
             let series = vec![
                 Series::new("feedback (7-state)", fb(h, ff.as_ref())),
-                Series::new("point mass (reference)", pm(fp.as_ref())),
+                Series::new("point mass (reference)", pm(fp.as_ref())).dashed(),
             ];
-            line_plot(
-                &dir.join(&file),
+            line_figure(
                 &format!("{name}: {q}, feedback vs point mass"),
                 "t [s]",
                 label,
                 &series,
                 None,
-            )?;
+            )
+            .vline(t_stage, "staging", true)
+            .write(&dir.join(&file))?;
             out.push(file);
         }
     }
@@ -340,14 +342,15 @@ pub fn write_figures(dir: &Path, rep: &PaperReport) -> Result<Vec<String>, Strin
             })
             .collect();
         let file = format!("fig_7_4_epsilon_{q}.svg");
-        line_plot(
-            &dir.join(&file),
+        line_figure(
             &format!("Epsilon family near staging (alpha constraint on): {q}"),
             "t [s]",
             label,
             &series,
             None,
-        )?;
+        )
+        .vline(t_stage, "staging", true)
+        .write(&dir.join(&file))?;
         out.push(file);
     }
     Ok(out)

@@ -1,7 +1,7 @@
 //! The figures of `ascentmc reference`: the reference trajectory, the inner gains against
 //! time (paper Fig. 5.1) and the eight gains against mass (Figs. 6.3-6.10).
 
-use super::plot::{line_plot, Series};
+use super::plot::{line_figure, Series};
 use crate::guidance::GainBuild;
 use crate::model::constants::RE;
 use crate::ocp::Reference;
@@ -11,6 +11,7 @@ use std::path::Path;
 pub fn write_figures(dir: &Path, r: &Reference, g: &GainBuild) -> Result<Vec<String>, String> {
     let mut out = Vec::new();
     let t: Vec<f64> = r.samples.iter().map(|s| s.t).collect();
+    let t_stage = r.summary().t_stage_s;
     let mut fig = |name: &str,
                    title: &str,
                    xl: &str,
@@ -18,7 +19,11 @@ pub fn write_figures(dir: &Path, r: &Reference, g: &GainBuild) -> Result<Vec<Str
                    series: Vec<Series>,
                    gap: Option<f64>|
      -> Result<(), String> {
-        line_plot(&dir.join(name), title, xl, yl, &series, gap)?;
+        let mut f = line_figure(title, xl, yl, &series, gap);
+        if xl == "t [s]" {
+            f = f.vline(t_stage, "staging", true);
+        }
+        f.write(&dir.join(name))?;
         out.push(name.to_string());
         Ok(())
     };
@@ -40,7 +45,7 @@ pub fn write_figures(dir: &Path, r: &Reference, g: &GainBuild) -> Result<Vec<Str
         "reference_gamma_theta.svg",
         "Reference: flight-path and pitch angle",
         "t [s]",
-        "deg",
+        "angle [deg]",
         vec![
             Series::new("gamma", ts(&|s| s.gamma.to_degrees())),
             Series::new("theta", ts(&|s| s.theta.to_degrees())),
@@ -51,7 +56,7 @@ pub fn write_figures(dir: &Path, r: &Reference, g: &GainBuild) -> Result<Vec<Str
         "reference_alpha_beta.svg",
         "Reference: angle of attack and gimbal",
         "t [s]",
-        "deg",
+        "angle [deg]",
         vec![
             Series::new("alpha", ts(&|s| s.alpha.to_degrees())),
             Series::new("beta", ts(&|s| s.beta.to_degrees())),
@@ -80,7 +85,7 @@ pub fn write_figures(dir: &Path, r: &Reference, g: &GainBuild) -> Result<Vec<Str
         "K_btheta [-]",
         vec![
             Series::new("paper", tg(&h.paper_fwd, 0)),
-            Series::new("consistent", tg(&h.consistent_fwd, 0)),
+            Series::new("consistent", tg(&h.consistent_fwd, 0)).dashed(),
         ],
         None,
     )?;
@@ -91,7 +96,7 @@ pub fn write_figures(dir: &Path, r: &Reference, g: &GainBuild) -> Result<Vec<Str
         "K_bq [-]",
         vec![
             Series::new("paper", tg(&h.paper_fwd, 1)),
-            Series::new("consistent", tg(&h.consistent_fwd, 1)),
+            Series::new("consistent", tg(&h.consistent_fwd, 1)).dashed(),
         ],
         None,
     )?;
@@ -124,7 +129,10 @@ pub fn write_figures(dir: &Path, r: &Reference, g: &GainBuild) -> Result<Vec<Str
             Some(20.0),
         )?;
     }
-    for (key, col, fign) in [("k_btheta", 6usize, "6.9"), ("k_bq", 7, "6.10")] {
+    for (key, col, fign, label) in [
+        ("k_btheta", 6usize, "6.9", "K_btheta [rad/rad]"),
+        ("k_bq", 7, "6.10", "K_bq [-] (q scaled by tau_p)"),
+    ] {
         let pts: Vec<(f64, f64)> = g
             .schedule
             .stages
@@ -140,7 +148,7 @@ pub fn write_figures(dir: &Path, r: &Reference, g: &GainBuild) -> Result<Vec<Str
             &format!("schedule_{key}.svg"),
             &format!("Inner gain {key} vs mass (Fig. {fign})"),
             "mass [t]",
-            key,
+            label,
             vec![Series::new(key, pts)],
             Some(20.0),
         )?;

@@ -10,6 +10,8 @@ use crate::model::Vehicle;
 pub trait Backend: Send + Sync {
     /// "cpu" or the GPU adapter's name.
     fn name(&self) -> String;
+    /// "cpu" or "gpu".
+    fn kind(&self) -> &'static str;
     /// Precision or integration mode, for provenance.
     fn mode(&self) -> String;
     fn run_batch(
@@ -37,6 +39,9 @@ pub struct CpuBackend;
 impl Backend for CpuBackend {
     fn name(&self) -> String {
         "cpu".into()
+    }
+    fn kind(&self) -> &'static str {
+        "cpu"
     }
     fn mode(&self) -> String {
         format!("f64, rayon on {} threads", rayon::current_num_threads())

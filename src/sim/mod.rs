@@ -214,6 +214,9 @@ pub struct RunResult {
     pub perigee_alt: f64,
     pub apogee_alt: f64,
     pub max_qbar: f64,
+    /// Largest qbar |alpha| \[Pa rad\]: the aerodynamic load indicator (normal force per unit
+    /// C_N_alpha and area) read first by loads engineers.
+    pub max_qbar_alpha: f64,
     pub max_abs_alpha: f64,
     /// Largest gimbal angle flown (at most the limit) \[rad\].
     pub max_abs_beta: f64,
@@ -248,6 +251,7 @@ impl RunResult {
             perigee_alt: f64::NAN,
             apogee_alt: f64::NAN,
             max_qbar: 0.0,
+            max_qbar_alpha: 0.0,
             max_abs_alpha: 0.0,
             max_abs_beta: 0.0,
             max_abs_beta_cmd: 0.0,
@@ -277,6 +281,7 @@ impl RunResult {
         RunResult {
             status: Status::InvalidInput,
             max_qbar: f64::NAN,
+            max_qbar_alpha: f64::NAN,
             max_abs_alpha: f64::NAN,
             max_abs_beta: f64::NAN,
             max_abs_beta_cmd: f64::NAN,
@@ -461,6 +466,7 @@ pub fn fly(
                   hist: &mut Option<&mut Vec<HistoryRow>>| {
         let alpha = x[5] - x[3];
         res.max_qbar = res.max_qbar.max(e.qbar);
+        res.max_qbar_alpha = res.max_qbar_alpha.max(e.qbar * alpha.abs());
         res.max_abs_alpha = res.max_abs_alpha.max(alpha.abs());
         res.max_abs_beta = res.max_abs_beta.max(e.beta.abs());
         res.max_abs_beta_cmd = res.max_abs_beta_cmd.max(e.beta_cmd.abs());

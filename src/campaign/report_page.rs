@@ -1,0 +1,577 @@
+//! The report page of one campaign folder: the Analysis set out for a guidance engineer,
+//! verdict first, with its figures (report.md + SVG files, and report.html with the same
+//! content inline).
+
+use super::analysis::{Analysis, QuantityStats};
+use super::histories::{GRID_S, HISTORY_COLUMNS};
+use crate::model::constants::{APOGEE_TARGET, PERIGEE_TARGET};
+use crate::output::{Column, Table};
+use crate::report::document::Document;
+use crate::report::figure::{hbars, Figure};
+use crate::report::plot::{covariance_ellipse, histogram};
+use crate::report::stats::percentile;
+
+/// A number with `d` decimals, "-" for NaN.
+fn f(x: f64, d: usize) -> String {
+    if x.is_finite() {
+        format!("{x:.d$}")
+    } else if x.is_nan() {
+        "-".into()
+    } else if x > 0.0 {
+        "+inf".into()
+    } else {
+        "-inf".into()
+    }
+}
+
+/// 1st, 2nd, 3rd, 4th, ... 11th, 12th, 13th, 21st.
+fn ordinal(n: u64) -> String {
+    let suffix = match (n % 10, n % 100) {
+        (_, 11..=13) => "th",
+        (1, _) => "st",
+        (2, _) => "nd",
+        (3, _) => "rd",
+        _ => "th",
+    };
+    format!("{n}{suffix}")
+}
+
+/// Decimals that show a quantity's spread (three significant digits of its sigma).
+fn decimals(q: &QuantityStats) -> usize {
+    let s = q.sigma.abs();
+    if !(s > 0.0) || !s.is_finite() {
+        return 3;
+    }
+    ((2.0 - s.log10().floor()).max(0.0) as usize).min(10)
+}
+
+fn values_ok(t: &Table, c: &str) -> Vec<f64> {
+    let status = match t.get("status") {
+        Some(Column::Str(s)) => s.clone(),
+        _ => vec![],
+    };
+    t.get(c)
+        .and_then(|x| x.as_f64())
+        .unwrap_or_default()
+        .into_iter()
+        .zip(&status)
+        .filter(|(_, s)| *s == "ok")
+        .map(|(x, _)| x)
+        .collect()
+}
+
+fn pct(p: f64) -> String {
+    let s = format!("{:.3}", 100.0 * p);
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    format!("{s}%")
+}
+
+/// One quantity's envelope: (t, p0.135, median, p99.865) on the grid.
+pub type Envelope = Vec<(f64, f64, f64, f64)>;
+
+/// The time-history envelopes of every recorded quantity, kept while at least half the
+/// recorded runs are still flying.
+pub fn envelopes(h: &Table) -> Vec<(&'static str, Envelope)> {
+    let (Some(ids), Some(ts)) = (h.f64("run_id"), h.f64("t_s")) else {
+        return vec![];
+    };
+    let runs = {
+        let mut u = ids.clone();
+        u.dedup();
+        u.len()
+    };
+    let mut out = Vec::new();
+    for name in HISTORY_COLUMNS {
+        let Some(v) = h.f64(name) else { continue };
+        let mut by_k: Vec<Vec<f64>> = Vec::new();
+        for i in 0..ts.len() {
+            let k = (ts[i] / GRID_S).round();
+            if (ts[i] - k * GRID_S).abs() > 1e-9 || !v[i].is_finite() {
+                continue;
+            }
+            let k = k as usize;
+            if by_k.len() <= k {
+                by_k.resize(k + 1, vec![]);
+            }
+            by_k[k].push(v[i]);
+        }
+        let mut env = Vec::new();
+        for (k, mut xs) in by_k.into_iter().enumerate() {
+            if 2 * xs.len() < runs {
+                break;
+            }
+            xs.sort_by(|a, b| a.total_cmp(b));
+            env.push((
+                k as f64 * GRID_S,
+                percentile(&xs, 0.135),
+                percentile(&xs, 50.0),
+                percentile(&xs, 99.865),
+            ));
+        }
+        out.push((name, env));
+    }
+    out
+}
+
+const ENVELOPE_LABELS: [(&str, &str); 7] = [
+    ("h_km", "h [km]"),
+    ("v_mps", "V [m/s]"),
+    ("gamma_deg", "gamma [deg]"),
+    ("alpha_deg", "alpha [deg]"),
+    ("beta_deg", "beta [deg]"),
+    ("qbar_pa", "qbar [Pa]"),
+    ("qbar_alpha_pa_deg", "qbar |alpha| [Pa deg]"),
+];
+
+/// The report of one folder as a Document (figures inside).
+pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> Document {
+    let mut d = Document::default();
+    let p = |k: &str| a.provenance.get(k).cloned().unwrap_or_else(|| "?".into());
+    d.h(1, format!("Campaign report: {}", a.title));
+    if !note.is_empty() {
+        d.p(note.trim());
+    }
+    d.p(format!(
+        "Backend: {} on {} ({}); integrator: {}; gimbal limit {} deg; seed {}; sampling {}; ascentmc {} (git {}).",
+        p("backend"),
+        p("adapter"),
+        p("precision"),
+        p("integrator"),
+        p("gimbal_limit_deg"),
+        p("seed"),
+        p("sampling"),
+        p("version"),
+        p("revision")
+    ));
+
+    // Verdict.
+    let (prob, conf) = (pct(a.probability), pct(a.confidence));
+    d.h(2, "Verdict");
+    d.p(format!(
+        "Each requirement is checked for at least {prob} of cases with {conf} confidence by order statistics (Hanson & Beard, NASA/TP-2010-216447): with {} runs it is demonstrated when no more than the allowed number of runs fail, and the bound is the order statistic that bounds the {prob} quantile with {conf} confidence (k-th largest). A run that did not reach orbit fails every requirement.",
+        a.runs
+    ));
+    let mut rows = Vec::new();
+    for r in &a.requirements {
+        let v = &r.verification;
+        let allowed = v
+            .allowed_failures
+            .map(|x| x.to_string())
+            .unwrap_or_else(|| "none: too few runs".into());
+        let (bound, margin) = if r.unit.is_empty() {
+            ("-".to_string(), "-".to_string())
+        } else {
+            (
+                format!(
+                    "{} {} ({} largest)",
+                    f(v.bound, 4),
+                    r.unit,
+                    ordinal(v.bounding_rank.unwrap_or(0))
+                ),
+                format!("{} {}", f(v.margin, 4), r.unit),
+            )
+        };
+        let needed = if v.met {
+            "-".to_string()
+        } else {
+            match v.runs_needed_at_rate {
+                Some(n) => format!(
+                    "{n} at this failure rate ({} without failure)",
+                    v.runs_needed_without_failure
+                ),
+                None => format!(
+                    "never at this failure rate ({} without failure)",
+                    v.runs_needed_without_failure
+                ),
+            }
+        };
+        rows.push(vec![
+            r.name.clone(),
+            r.statement.clone(),
+            if v.met {
+                "**met**".into()
+            } else {
+                "**not met**".into()
+            },
+            v.failures.to_string(),
+            allowed,
+            bound,
+            margin,
+            needed,
+        ]);
+    }
+    d.table(
+        &[
+            "requirement",
+            "statement",
+            "verdict",
+            "failures",
+            "allowed failures",
+            "bound",
+            "margin",
+            "runs needed",
+        ],
+        rows,
+    );
+    d.p(format!(
+        "Runs: {}; reached orbit: {}; success (orbit within the spec's tolerances): {} = {:.2}% (95% Wilson interval {:.2}% to {:.2}%). Status counts: {}.",
+        a.runs,
+        a.ok,
+        a.successes,
+        100.0 * a.success_rate,
+        100.0 * a.success_ci95.0,
+        100.0 * a.success_ci95.1,
+        a.status_counts
+            .iter()
+            .map(|(k, v)| format!("{k} {v}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    ));
+
+    // Headline statistics.
+    let stat_rows = |cols: &[&str]| -> Vec<Vec<String>> {
+        cols.iter()
+            .filter_map(|c| a.quantity(c))
+            .map(|q| {
+                let k = decimals(q);
+                vec![
+                    q.label.clone(),
+                    q.target.map(|x| f(x, k)).unwrap_or("-".into()),
+                    f(q.mean, k),
+                    f(q.sigma, k),
+                    format!(
+                        "{} [{}, {}]",
+                        f(q.p_low, k),
+                        f(q.p_low_ci.0, k),
+                        f(q.p_low_ci.1, k)
+                    ),
+                    format!(
+                        "{} [{}, {}]",
+                        f(q.p_high, k),
+                        f(q.p_high_ci.0, k),
+                        f(q.p_high_ci.1, k)
+                    ),
+                    format!("{} (run {})", f(q.worst, k), q.worst_run),
+                    q.margin
+                        .map(|m| {
+                            format!(
+                                "{} (tolerance +-{})",
+                                f(m, k),
+                                q.tolerance.unwrap_or(f64::NAN)
+                            )
+                        })
+                        .unwrap_or("-".into()),
+                ]
+            })
+            .collect()
+    };
+    let header = [
+        "quantity (runs that reached orbit)",
+        "target",
+        "mean",
+        "sigma",
+        "p0.135 [90% CI]",
+        "p99.865 [90% CI]",
+        "worst run",
+        "margin",
+    ];
+    let header: Vec<String> = header.iter().map(|h| h.replace("90%", &conf)).collect();
+    let header: Vec<&str> = header.iter().map(|s| s.as_str()).collect();
+    d.h(2, "Orbit");
+    d.p("Every run ends on the target semi-major axis (the cutoff condition), so perigee and apogee move together: the orbit miss is one-dimensional, in eccentricity, and perigee + apogee is the same in every run. The miss comes from the insertion state (next section).");
+    d.table(&header, stat_rows(&["perigee_km", "apogee_km", "e"]));
+    if let Some(q) = a.quantity("perigee_km") {
+        let tol = q.tolerance.unwrap_or(f64::NAN);
+        let miss: Vec<f64> = values_ok(t, "perigee_km")
+            .iter()
+            .map(|x| (x - PERIGEE_TARGET / 1e3) * 1e3)
+            .collect();
+        let mut fig = histogram("Perigee miss", "perigee - target [m]", &miss, 50)
+            .vline(0.0, "target", false);
+        if (q.max - q.min) * 1e3 > 0.2 * tol * 1e3 {
+            fig = fig
+                .vline(-tol * 1e3, "-tolerance", true)
+                .vline(tol * 1e3, "+tolerance", true);
+        }
+        d.p(format!(
+            "Perigee bias {:+.1} m, sigma {:.1} m; the tolerance is +-{tol} km{}.",
+            (q.mean - PERIGEE_TARGET / 1e3) * 1e3,
+            q.sigma * 1e3,
+            if (q.max - q.min) * 1e3 > 0.2 * tol * 1e3 {
+                " (dashed lines)"
+            } else {
+                ", far outside this plot: every run is within a fraction of it"
+            }
+        ));
+        d.figure(
+            "perigee_miss.svg",
+            "Perigee miss (runs that reached orbit), target at 0",
+            fig.svg(),
+        );
+    }
+    let e = values_ok(t, "e");
+    let mut fe = histogram("Eccentricity at cutoff", "e [-]", &e, 50);
+    let target_e = (APOGEE_TARGET - PERIGEE_TARGET)
+        / (APOGEE_TARGET + PERIGEE_TARGET + 2.0 * crate::model::constants::RE);
+    fe = fe.vline(target_e, "target", false);
+    d.figure(
+        "eccentricity.svg",
+        "Eccentricity at cutoff with the target orbit's",
+        fe.svg(),
+    );
+
+    // Insertion state.
+    d.h(2, "Insertion state at cutoff");
+    d.p("Altitude, speed and flight-path angle when the target semi-major axis is reached; (V, gamma) sets the eccentricity, so its ellipse is the one that matters.");
+    d.table(
+        &header,
+        stat_rows(&["h_f_km", "v_f_mps", "gamma_f_deg", "t_f_s"]),
+    );
+    let (v, g) = (values_ok(t, "v_f_mps"), values_ok(t, "gamma_f_deg"));
+    let pts: Vec<(f64, f64)> = v.iter().copied().zip(g.iter().copied()).collect();
+    let mut fig = Figure::new("Insertion (V, gamma) at cutoff", "V [m/s]", "gamma [deg]").points(
+        "runs",
+        pts.clone(),
+        1.8,
+    );
+    for k in [1.0, 2.0, 3.0] {
+        fig = fig.line(&format!("{k:.0} sigma"), covariance_ellipse(&pts, k));
+    }
+    if let (Some(nv), Some(ng)) = (a.nominal_value("v_f_mps"), a.nominal_value("gamma_f_deg")) {
+        fig = fig.vline(nv, "nominal", true).hline(ng, "nominal", true);
+    }
+    fig.height = 560.0;
+    d.figure("insertion_v_gamma.svg", "Insertion speed and flight-path angle with 1/2/3-sigma ellipses; dashed: the nominal closed loop", fig.svg());
+
+    // Propellant.
+    d.h(2, "Propellant");
+    d.table(&header, stat_rows(&["m_f_kg"]));
+    let mf = values_ok(t, "m_f_kg");
+    let mut fm = histogram("Mass at cutoff", "m_f [kg]", &mf, 50);
+    let mut lines = Vec::new();
+    if let Some(q) = a.quantity("m_f_kg") {
+        if let Some(n) = a.nominal_value("m_f_kg") {
+            fm = fm.vline(n, "nominal closed loop", true);
+            lines.push(format!(
+                "Deficit against the nominal closed loop ({:.1} kg): mean {:.1} kg, at the p0.135 quantile {:.1} kg, worst run {:.1} kg.",
+                n,
+                n - q.mean,
+                n - q.p_low,
+                n - q.worst
+            ));
+        }
+        if let Some(pm) = a.m_f_point_mass_kg {
+            fm = fm.vline(pm, "point-mass optimum", false);
+            lines.push(format!(
+                "Against the point-mass optimum ({pm:.1} kg): mean {:.1} kg, at the p0.135 quantile {:.1} kg (the 7-state loop flies the vehicle's pitch dynamics the optimum ignores).",
+                pm - q.mean,
+                pm - q.p_low
+            ));
+        }
+    }
+    if !lines.is_empty() {
+        d.list(lines);
+    }
+    d.figure(
+        "m_f.svg",
+        "Mass at cutoff against the nominal closed loop and the point-mass optimum",
+        fm.svg(),
+    );
+
+    // Control and loads.
+    d.h(2, "Control and loads");
+    d.p(format!(
+        "{:.1}% of runs command the gimbal to its limit at some point (time at the limit below).",
+        100.0 * a.saturated_share
+    ));
+    d.table(
+        &header,
+        stat_rows(&[
+            "max_abs_beta_deg",
+            "gimbal_saturated_s",
+            "max_abs_q_degps",
+            "alpha_at_staging_deg",
+            "max_abs_alpha_deg",
+            "max_qbar_pa",
+            "max_qbar_alpha_pa_deg",
+        ]),
+    );
+    let qa = values_ok(t, "max_qbar_alpha_pa_deg");
+    let mut fq = histogram(
+        "Largest qbar |alpha| of each run",
+        "max qbar |alpha| [Pa deg]",
+        &qa,
+        50,
+    );
+    if let Some(n) = a.nominal_value("max_qbar_alpha_pa_deg") {
+        fq = fq.vline(n, "nominal", true);
+    }
+    if let Some(r) = a.requirements.iter().find(|r| r.name == "aerodynamic load") {
+        let lim: f64 = r
+            .statement
+            .split("<= ")
+            .nth(1)
+            .and_then(|s| s.split(' ').next())
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(f64::NAN);
+        fq = fq.vline(lim, "limit", false);
+    }
+    d.figure(
+        "max_qbar_alpha.svg",
+        "Aerodynamic load indicator qbar |alpha|, largest per run",
+        fq.svg(),
+    );
+    let al = values_ok(t, "alpha_at_staging_deg");
+    let fa = histogram("Angle of attack at staging", "alpha(t_s) [deg]", &al, 50).vline(
+        0.0,
+        "constraint alpha = 0",
+        false,
+    );
+    d.figure(
+        "alpha_at_staging.svg",
+        "Angle of attack at staging",
+        fa.svg(),
+    );
+
+    // Drivers.
+    d.h(2, "Drivers");
+    d.p("For each output, every dispersed input with its Spearman rank correlation and its standardized regression coefficient (SRC) in a linear fit on all inputs at once; SRC^2 is the share of the output's variance the input explains when inputs are independent, and the shares add up to the fit's R^2.");
+    for dr in &a.drivers {
+        let label = a
+            .quantity(&dr.output)
+            .map(|q| q.label.clone())
+            .unwrap_or(dr.output.clone());
+        d.h(3, format!("{label}: R^2 = {}", f(dr.r_squared, 3)));
+        d.table(
+            &["input", "Spearman rho", "SRC", "variance share"],
+            dr.drivers
+                .iter()
+                .map(|x| {
+                    vec![
+                        x.input.clone(),
+                        format!("{:+.3}", x.spearman),
+                        format!("{:+.3}", x.src),
+                        format!("{:.1}%", 100.0 * x.variance_share),
+                    ]
+                })
+                .collect(),
+        );
+        let labels: Vec<String> = dr.drivers.iter().map(|x| x.input.clone()).collect();
+        let rho: Vec<f64> = dr.drivers.iter().map(|x| x.spearman).collect();
+        let src: Vec<f64> = dr.drivers.iter().map(|x| x.src).collect();
+        d.figure(
+            &format!("drivers_{}.svg", dr.output),
+            &format!("What drives {label}"),
+            hbars(
+                &format!("Drivers of {label}"),
+                "correlation / coefficient [-]",
+                &labels,
+                &[("Spearman rho", rho), ("SRC", src)],
+            ),
+        );
+        let y = values_ok(t, &dr.output);
+        for x in dr.drivers.iter().take(2) {
+            let xs = values_ok(t, &x.input);
+            let unit = super::sampling::RECORDED
+                .iter()
+                .find(|r| r.0 == x.input)
+                .map(|r| r.1)
+                .unwrap_or("-");
+            let fig = Figure::new(
+                &format!("{label} against {}", x.input),
+                &format!("{} [{unit}]", x.input),
+                &label,
+            )
+            .points("", xs.into_iter().zip(y.iter().copied()).collect(), 1.8);
+            d.figure(
+                &format!("scatter_{}_{}.svg", dr.output, x.input),
+                &format!(
+                    "{label} against its driver {} (rho {:+.2})",
+                    x.input, x.spearman
+                ),
+                fig.svg(),
+            );
+        }
+    }
+
+    // Envelopes.
+    d.h(2, "Dispersed time histories");
+    match histories {
+        Some(h) => {
+            let n = {
+                let mut u = h.f64("run_id").unwrap_or_default();
+                u.dedup();
+                u.len()
+            };
+            d.p(format!("Median and 0.135% / 99.865% band over time of the first {n} runs, flown again on the CPU with histories (spec `[report] histories`); with {n} runs the band's edges are close to the sample's extremes. The band stops when fewer than half the runs are still flying."));
+            let t_stage = a.nominal_value("t_stage_s");
+            for (name, env) in envelopes(h) {
+                let label = ENVELOPE_LABELS
+                    .iter()
+                    .find(|l| l.0 == name)
+                    .map(|l| l.1)
+                    .unwrap_or(name);
+                let ts: Vec<f64> = env.iter().map(|e| e.0).collect();
+                let mut fig = Figure::new(&format!("Envelope: {label}"), "t [s]", label)
+                    .band(
+                        "0.135% - 99.865%",
+                        ts.clone(),
+                        env.iter().map(|e| e.1).collect(),
+                        env.iter().map(|e| e.3).collect(),
+                    )
+                    .line("median", env.iter().map(|e| (e.0, e.2)).collect());
+                if let Some(ts) = t_stage {
+                    fig = fig.vline(ts, "staging (nominal)", true);
+                }
+                d.figure(
+                    &format!("envelope_{name}.svg"),
+                    &format!("Dispersed envelope of {label}"),
+                    fig.svg(),
+                );
+            }
+        }
+        None => d.p("No histories were recorded (spec `[report] histories = 0`)."),
+    }
+
+    // Inputs.
+    d.h(2, "Inputs");
+    d.p("The spec states each dispersion as a deviation from nominal; the runs table records what was flown (initial state absolute, scales as factors, 1 = nominal).");
+    d.table(
+        &[
+            "spec key (deviation)",
+            "distribution",
+            "column (as flown)",
+            "meaning",
+            "mean",
+            "sigma",
+            "min",
+            "max",
+        ],
+        a.inputs
+            .iter()
+            .map(|i| {
+                let unit = if i.unit == "factor" {
+                    String::new()
+                } else {
+                    format!(" {}", i.unit)
+                };
+                let k = if i.sigma > 0.0 {
+                    ((3.0 - i.sigma.log10().floor()).max(0.0) as usize).min(10)
+                } else {
+                    3
+                };
+                vec![
+                    i.spec_key.clone(),
+                    i.distribution.clone(),
+                    format!("{} [{}]", i.column, i.unit),
+                    i.meaning.clone(),
+                    format!("{}{unit}", f(i.mean, k)),
+                    format!("{}{unit}", f(i.sigma, k)),
+                    format!("{}{unit}", f(i.min, k)),
+                    format!("{}{unit}", f(i.max, k)),
+                ]
+            })
+            .collect(),
+    );
+    d
+}

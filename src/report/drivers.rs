@@ -1,0 +1,139 @@
+//! What drives an output: for every input, the Spearman rank correlation and the standardized
+//! regression coefficient (SRC) of a linear fit of the output on all inputs at once, with the
+//! fit's R^2. For independent inputs SRC^2 is the share of the output's variance the input
+//! explains (the shares add up to R^2); R^2 well below 1 says the response is not linear and
+//! the rank correlations are the better guide.
+
+use super::stats::spearman;
+use nalgebra::{DMatrix, DVector};
+
+/// One input's influence on one output.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Driver {
+    pub input: String,
+    pub spearman: f64,
+    pub src: f64,
+    /// SRC^2, the variance share under independent inputs.
+    pub variance_share: f64,
+}
+
+/// The drivers of an output, ranked by variance share (then |rho|), and the fit's R^2.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Drivers {
+    pub output: String,
+    pub r_squared: f64,
+    pub drivers: Vec<Driver>,
+}
+
+fn standardize(v: &[f64]) -> Option<Vec<f64>> {
+    let n = v.len() as f64;
+    let m = v.iter().sum::<f64>() / n;
+    let s = (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+    (s > 0.0 && s.is_finite()).then(|| v.iter().map(|x| (x - m) / s).collect())
+}
+
+/// Drivers of `y` among `inputs` (name, values), over the rows where y and every input are
+/// finite. Constant inputs (not dispersed) are left out.
+pub fn drivers(output: &str, y: &[f64], inputs: &[(String, Vec<f64>)]) -> Drivers {
+    let rows: Vec<usize> = (0..y.len())
+        .filter(|&i| y[i].is_finite() && inputs.iter().all(|(_, x)| x[i].is_finite()))
+        .collect();
+    let ys: Vec<f64> = rows.iter().map(|&i| y[i]).collect();
+    let mut cols = Vec::new();
+    for (name, x) in inputs {
+        let xs: Vec<f64> = rows.iter().map(|&i| x[i]).collect();
+        if let Some(z) = standardize(&xs) {
+            cols.push((name.clone(), xs, z));
+        }
+    }
+    let empty = Drivers {
+        output: output.into(),
+        r_squared: f64::NAN,
+        drivers: vec![],
+    };
+    let Some(zy) = standardize(&ys) else {
+        return empty;
+    };
+    let (n, k) = (rows.len(), cols.len());
+    if k == 0 || n <= k + 1 {
+        return empty;
+    }
+    let a = DMatrix::from_fn(n, k, |i, j| cols[j].2[i]);
+    let b = DVector::from_vec(zy.clone());
+    // Least squares through the normal equations of standardized data (well conditioned for
+    // independent inputs; k is at most a few dozen).
+    let ata = a.transpose() * &a;
+    let atb = a.transpose() * &b;
+    let beta = ata
+        .cholesky()
+        .map(|c| c.solve(&atb))
+        .unwrap_or_else(|| DVector::from_element(k, f64::NAN));
+    let resid = &b - &a * &beta;
+    let r_squared = 1.0 - resid.norm_squared() / b.norm_squared();
+    let mut drivers: Vec<Driver> = cols
+        .iter()
+        .enumerate()
+        .map(|(j, (name, xs, _))| Driver {
+            input: name.clone(),
+            spearman: spearman(xs, &ys),
+            src: beta[j],
+            variance_share: beta[j] * beta[j],
+        })
+        .collect();
+    drivers.sort_by(|a, b| {
+        b.variance_share
+            .total_cmp(&a.variance_share)
+            .then(b.spearman.abs().total_cmp(&a.spearman.abs()))
+    });
+    Drivers {
+        output: output.into(),
+        r_squared,
+        drivers,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_linear_response_is_split_by_its_coefficients() {
+        // y = 3 a + 1 b + 0 c with a, b, c independent of equal spread: SRC = 3/sqrt(10),
+        // 1/sqrt(10), 0 and R^2 = 1.
+        let n = 2000;
+        let mut s = 12345u64;
+        let mut u = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let (a, b, c): (Vec<f64>, Vec<f64>, Vec<f64>) =
+            (0..n)
+                .map(|_| (u(), u(), u()))
+                .fold((vec![], vec![], vec![]), |mut acc, (x, y, z)| {
+                    acc.0.push(x);
+                    acc.1.push(y);
+                    acc.2.push(z);
+                    acc
+                });
+        let y: Vec<f64> = (0..n).map(|i| 3.0 * a[i] + b[i]).collect();
+        let d = drivers(
+            "y",
+            &y,
+            &[
+                ("a".into(), a),
+                ("b".into(), b),
+                ("c".into(), c),
+                ("k".into(), vec![1.0; n]),
+            ],
+        );
+        assert!((d.r_squared - 1.0).abs() < 1e-9);
+        assert_eq!(d.drivers.len(), 3, "the constant input is left out");
+        assert_eq!(d.drivers[0].input, "a");
+        // Sample correlations between a, b, c are O(1/sqrt(n)); SRC within 0.05 of theory.
+        assert!((d.drivers[0].src - 3.0 / 10f64.sqrt()).abs() < 0.05);
+        assert!((d.drivers[1].src - 1.0 / 10f64.sqrt()).abs() < 0.05);
+        assert!(d.drivers[2].src.abs() < 0.01);
+    }
+}

@@ -1,0 +1,301 @@
+//! The campaign report: its numbers against statistics recomputed independently from the
+//! Parquet parts (pyarrow and plain Python), its Markdown tables well-formed, every figure
+//! present as a valid SVG file and inline in report.html, `compare`, and report.html
+//! rendered by headless Chromium.
+
+mod common;
+
+use ascentmc::campaign::{run, CampaignOptions};
+use ascentmc::report::document::check_markdown_tables;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+/// The baseline's dispersions at 2 000 runs (enough to demonstrate 99.865% / 90%: 1 705) with 50 recorded histories and the optional
+/// requirements on, one campaign shared by the tests of this file.
+fn campaign() -> &'static PathBuf {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let dir = common::tmp_dir("report", "baseline");
+        let text = std::fs::read_to_string(
+            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("dispersions/baseline.toml"),
+        )
+        .unwrap()
+        .replace("runs = 10000", "runs = 2000")
+        .replace("chunk = 1000", "chunk = 500")
+        .replace("backend = \"auto\"", "backend = \"cpu\"");
+        let text = format!(
+            "{text}\n[report]\nhistories = 50\nm_f_min_kg = 146000.0\nmax_qbar_alpha_pa_deg = 120000.0\n"
+        );
+        let spec = dir.join("spec.toml");
+        std::fs::write(&spec, text).unwrap();
+        let out = dir.join("out");
+        let o = run(
+            &spec,
+            &CampaignOptions {
+                out: Some(out.clone()),
+                cache: Some(common::schedule_cache()),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        assert!(o.complete);
+        out
+    })
+}
+
+fn python(script: &str) -> Option<String> {
+    let py = std::env::var("PYTHON").unwrap_or_else(|_| "python3".into());
+    let o = std::process::Command::new(&py)
+        .arg("-c")
+        .arg(script)
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run {py}: {e}"));
+    if o.status.success() {
+        return Some(String::from_utf8_lossy(&o.stdout).to_string());
+    }
+    let err = String::from_utf8_lossy(&o.stderr);
+    if err.contains("No module named 'pyarrow'")
+        && std::env::var("ASCENTMC_REQUIRE_PYARROW").as_deref() != Ok("1")
+    {
+        println!("SKIPPED: pyarrow not installed (set ASCENTMC_REQUIRE_PYARROW=1 to fail instead)");
+        return None;
+    }
+    panic!("python check failed:\n{err}");
+}
+
+/// The statistics recomputed in Python from the parts alone, compared with summary.json:
+/// moments, the type-7 quantile, success, the order-statistic verdict (binomial from
+/// math.lgamma), the worst run and Spearman's rho of the top driver.
+const RECOMPUTE: &str = r#"
+import json, math, sys
+import pyarrow.dataset as ds
+out = sys.argv[1]
+t = ds.dataset(out + '/runs', format='parquet').to_table().to_pydict()
+s = json.load(open(out + '/summary.json'))
+n = len(t['run_id'])
+ok = [i for i in range(n) if t['status'][i] == 'ok']
+def close(name, a, b, rel=1e-9):
+    if not (abs(a - b) <= rel * max(1.0, abs(a), abs(b))):
+        raise SystemExit(f'{name}: python {a!r} vs report {b!r}')
+assert isinstance(t['success'][0], bool), 'success is boolean'
+assert set(t['backend']) == {'cpu'} and set(t['adapter']) == {'rayon'}
+assert set(t['campaign']) == {'baseline'}
+assert s['campaign'] == 'baseline' and s['backend'] == 'cpu' and s['seed'] == '20261213'
+assert min(t['cd_scale']) > 0.5 and abs(sum(t['cd_scale']) / n - 1) < 0.01, 'scales are factors'
+close('runs', n, s['runs'])
+close('successes', sum(t['success']), s['successes'])
+def quantile(v, p):
+    v = sorted(v); h = (len(v) - 1) * p; i = math.floor(h); j = min(i + 1, len(v) - 1)
+    return v[i] + (h - i) * (v[j] - v[i])
+for c in ['perigee_km', 'm_f_kg', 'e', 'max_qbar_alpha_pa_deg', 'v_f_mps']:
+    v = [t[c][i] for i in ok]
+    m = sum(v) / len(v)
+    sd = math.sqrt(sum((x - m) ** 2 for x in v) / (len(v) - 1))
+    close(c + '.mean', m, s[c + '.mean'])
+    close(c + '.sigma', sd, s[c + '.sigma'], 1e-7)
+    close(c + '.p99_865', quantile(v, 0.99865), s[c + '.p99_865'])
+    close(c + '.p0_135', quantile(v, 0.00135), s[c + '.p0_135'])
+# The order-statistic verdict on the perigee miss (99.865% / 90%).
+def cdf(k, n, q):
+    return sum(math.exp(math.lgamma(n + 1) - math.lgamma(j + 1) - math.lgamma(n - j + 1) + j * math.log(q) + (n - j) * math.log1p(-q)) for j in range(k + 1))
+allowed = -1
+while cdf(allowed + 1, n, 0.00135) <= 0.1:
+    allowed += 1
+assert s['verdict.perigee_miss.allowed_failures'] == (allowed if allowed >= 0 else None), (allowed, s['verdict.perigee_miss.allowed_failures'])
+miss = sorted(abs(t['perigee_km'][i] - 148.164) if t['status'][i] == 'ok' else float('inf') for i in range(n))
+assert allowed >= 0, '2000 runs demonstrate 99.865% / 90% with no failure'
+close('perigee bound', miss[n - (allowed + 1)], s['verdict.perigee_miss.bound'])
+close('perigee margin', 2.0 - miss[n - (allowed + 1)], s['verdict.perigee_miss.margin'])
+fails = sum(1 for x in miss if not x <= 2.0)
+assert s['verdict.perigee_miss.met'] == (fails <= allowed), 'verdict'
+mf_fail = sum(1 for i in range(n) if not (t['status'][i] == 'ok' and t['m_f_kg'][i] >= 146000.0))
+assert s['verdict.propellant_reserve.failures'] == mf_fail, (mf_fail, s['verdict.propellant_reserve.failures'])
+w = max(ok, key=lambda i: abs(t['perigee_km'][i] - 148.164))
+assert s['perigee_km.worst_run'] == t['run_id'][w]
+def ranks(v):
+    o = sorted(range(len(v)), key=lambda i: v[i]); r = [0.0] * len(v); i = 0
+    while i < len(o):
+        j = i
+        while j + 1 < len(o) and v[o[j + 1]] == v[o[i]]: j += 1
+        for k in range(i, j + 1): r[o[k]] = (i + j) / 2 + 1
+        i = j + 1
+    return r
+def spearman(x, y):
+    rx, ry = ranks(x), ranks(y); mx, my = sum(rx) / len(rx), sum(ry) / len(ry)
+    sxy = sum((a - mx) * (b - my) for a, b in zip(rx, ry))
+    return sxy / math.sqrt(sum((a - mx) ** 2 for a in rx) * sum((b - my) ** 2 for b in ry))
+y = [t['m_f_kg'][i] for i in ok]
+x = [t['exhaust_velocity_scale'][i] for i in ok]
+close('rho(m_f, Isp)', spearman(x, y), s['drivers.m_f_kg.exhaust_velocity_scale.spearman'], 1e-9)
+print(f"recomputed from {n} runs: perigee mean {s['perigee_km.mean']:.5f} km, rho(m_f, Isp) {s['drivers.m_f_kg.exhaust_velocity_scale.spearman']:+.3f}, perigee margin {s['verdict.perigee_miss.margin']:.4f} km")
+"#;
+
+#[test]
+fn the_reports_numbers_match_statistics_recomputed_from_the_parquet() {
+    let out = campaign();
+    let script = format!(
+        "import sys\nsys.argv = ['x', {:?}]\n{RECOMPUTE}",
+        out.display().to_string()
+    );
+    if let Some(s) = python(&script) {
+        println!("{}", s.trim());
+    }
+}
+
+fn figures_of(md: &str) -> Vec<String> {
+    md.lines()
+        .filter_map(|l| {
+            let r = l.strip_prefix("![")?;
+            let (_, rest) = r.split_once("](")?;
+            Some(rest.trim_end_matches(')').to_string())
+        })
+        .collect()
+}
+
+#[test]
+fn markdown_tables_are_well_formed_and_every_figure_is_there() {
+    let out = campaign();
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    let tables = check_markdown_tables(&md).unwrap();
+    let figs = figures_of(&md);
+    println!("report.md: {tables} tables, {} figures", figs.len());
+    for section in [
+        "## Verdict",
+        "## Orbit",
+        "## Insertion state at cutoff",
+        "## Propellant",
+        "## Control and loads",
+        "## Drivers",
+        "## Dispersed time histories",
+        "## Inputs",
+    ] {
+        assert!(md.contains(section), "no {section}");
+    }
+    // Every headline output has its drivers over all 14 inputs, and envelopes were drawn.
+    for f in [
+        "drivers_perigee_km.svg",
+        "drivers_m_f_kg.svg",
+        "drivers_max_qbar_alpha_pa_deg.svg",
+        "envelope_qbar_alpha_pa_deg.svg",
+        "envelope_h_km.svg",
+        "insertion_v_gamma.svg",
+    ] {
+        assert!(figs.iter().any(|x| x == f), "no figure {f}");
+    }
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert_eq!(html.matches("<figure").count(), figs.len());
+    assert!(
+        !html.contains("http://")
+            || html.matches("http://").count()
+                == html.matches("xmlns=\"http://www.w3.org/2000/svg\"").count(),
+        "no network references"
+    );
+    // Every figure a file of well-formed XML (Python's strict parser).
+    let list: Vec<String> = figs
+        .iter()
+        .map(|f| out.join(f).display().to_string())
+        .collect();
+    for f in &list {
+        assert!(Path::new(f).exists(), "{f} missing");
+    }
+    let script = format!(
+        "import xml.etree.ElementTree as ET\nfor f in {list:?}:\n    r = ET.parse(f).getroot()\n    assert r.tag.endswith('svg'), f\nprint(len({list:?}), 'SVG files parse')\n"
+    );
+    let o = std::process::Command::new("python3")
+        .arg("-c")
+        .arg(&script)
+        .output()
+        .expect("python3");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // The eps sweep's header has pipes in it: they are escaped.
+    let mut d = ascentmc::report::document::Document::default();
+    d.table(
+        &["mean |alpha(ts)| deg", "x"],
+        vec![vec!["1".into(), "2".into()]],
+    );
+    assert_eq!(check_markdown_tables(&d.markdown()), Ok(1));
+}
+
+#[test]
+fn compare_sets_two_campaigns_side_by_side() {
+    let a = campaign();
+    let out = common::tmp_dir("report", "compare");
+    let d = ascentmc::campaign::compare::compare(a, a, &out).unwrap();
+    let md = std::fs::read_to_string(out.join("compare.md")).unwrap();
+    check_markdown_tables(&md).unwrap();
+    assert!(out.join("compare.html").exists() && out.join("compare_cdf_m_f_kg.svg").exists());
+    // A campaign against itself: every mean difference is zero.
+    assert!(md.contains("B - A = +0.00 points"), "{md}");
+    assert!(md.contains("| +0.000000 [") && !d.blocks.is_empty());
+    // A folder that is not a campaign is refused with a reason.
+    let e = ascentmc::campaign::compare::compare(&out, a, &out).unwrap_err();
+    assert!(e.contains("not a campaign"), "{e}");
+}
+
+/// Chromium's binary, if installed.
+fn chromium() -> Option<PathBuf> {
+    ["chromium", "chromium-browser", "google-chrome"]
+        .iter()
+        .find_map(|b| {
+            let o = std::process::Command::new("which").arg(b).output().ok()?;
+            o.status
+                .success()
+                .then(|| PathBuf::from(String::from_utf8_lossy(&o.stdout).trim()))
+        })
+}
+
+#[test]
+fn report_html_renders_in_headless_chromium() {
+    let Some(chrome) = chromium() else {
+        assert!(
+            std::env::var("ASCENTMC_REQUIRE_CHROMIUM").as_deref() != Ok("1"),
+            "ASCENTMC_REQUIRE_CHROMIUM=1 but no chromium"
+        );
+        println!(
+            "SKIPPED: chromium not installed (set ASCENTMC_REQUIRE_CHROMIUM=1 to fail instead)"
+        );
+        return;
+    };
+    let out = campaign();
+    let page = format!("file://{}", out.join("report.html").display());
+    let png = out.join("report.png");
+    let profile = common::tmp_dir("report", "chromium-profile");
+    let base = |extra: &[&str]| {
+        let mut c = std::process::Command::new(&chrome);
+        c.args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--hide-scrollbars",
+            "--enable-logging=stderr",
+            "--v=0",
+            &format!("--user-data-dir={}", profile.display()),
+        ]);
+        c.args(extra);
+        c.arg(&page);
+        c.output().expect("run chromium")
+    };
+    let shot = base(&[
+        "--window-size=1200,2400",
+        &format!("--screenshot={}", png.display()),
+    ]);
+    let err = String::from_utf8_lossy(&shot.stderr);
+    let console: Vec<&str> = err
+        .lines()
+        .filter(|l| l.contains("CONSOLE") || l.contains("Uncaught"))
+        .collect();
+    assert!(console.is_empty(), "console messages: {console:?}");
+    let size = std::fs::metadata(&png).map(|m| m.len()).unwrap_or(0);
+    assert!(
+        shot.status.success() && size > 20_000,
+        "no screenshot ({size} bytes): {err}"
+    );
+    // The rendered page holds every figure as an SVG element.
+    let dom = base(&["--dump-dom"]);
+    let dom = String::from_utf8_lossy(&dom.stdout);
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    let figs = figures_of(&md).len();
+    assert_eq!(dom.matches("<figure").count(), figs, "figures in the DOM");
+    assert!(dom.matches("<svg").count() >= figs);
+    println!("chromium rendered report.html: {figs} figures, screenshot {size} bytes");
+}
