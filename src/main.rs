@@ -813,7 +813,7 @@ fn bench(
         anyhow::ensure!(res.len() == runs, "batch returned {} results", res.len());
         Ok(runs as f64 / dt)
     };
-    let is_cpu = be.name() == "cpu";
+    let is_cpu = be.kind() == "cpu";
     let what = spec
         .as_ref()
         .map(|p| format!("the first {runs} runs of {}", p.display()))
@@ -832,7 +832,7 @@ fn bench(
         }
         let (ma, mb) = (median(&mut a), median(&mut b));
         let v = serde_json::json!({
-            "backend": be.name(), "precision": be.mode(), "runs": runs, "spec": spec, "dt_s": settings.dt,
+            "backend": be.kind(), "adapter": be.name(), "precision": be.mode(), "runs": runs, "spec": spec, "dt_s": settings.dt,
             "adaptive_trajectories_per_second": a, "fixed_trajectories_per_second": b,
             "adaptive_median": ma, "fixed_median": mb, "ratio_adaptive_over_fixed": ma / mb,
         });
@@ -850,7 +850,7 @@ fn bench(
         None
     };
     let v = serde_json::json!({
-        "backend": if is_cpu { "cpu" } else { "gpu" }, "adapter": be.name(), "precision": be.mode(), "runs": runs, "dt_s": settings.dt, "spec": spec,
+        "backend": be.kind(), "adapter": be.name(), "precision": be.mode(), "runs": runs, "dt_s": settings.dt, "spec": spec,
         "trajectories_per_second": all, "trajectories_per_second_one_core": one, "threads": rayon::current_num_threads(),
     });
     if json {

@@ -136,3 +136,24 @@ fn the_json_contracts_hold() {
     assert!(v["trajectories_per_second"].as_f64().unwrap() > 0.0);
     assert_eq!(v["backend"], "cpu");
 }
+
+#[test]
+fn compare_refuses_folders_that_are_not_campaigns() {
+    let dir = std::env::temp_dir().join(format!("ascentmc-cli-compare-{}", std::process::id()));
+    std::fs::create_dir_all(dir.join("a")).unwrap();
+    let a = dir.join("a").display().to_string();
+    let (code, _, err) = ascentmc(&[
+        "compare",
+        &a,
+        &a,
+        "--out",
+        &dir.join("o").display().to_string(),
+    ]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("not a campaign folder"), "{err}");
+    assert!(
+        !dir.join("o").exists(),
+        "nothing written for a refused comparison"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
