@@ -101,12 +101,52 @@ enum Command {
         /// Output folder (default results/<name>).
         #[arg(long)]
         out: Option<PathBuf>,
-        /// Run only shard I of N (I/N, 0-based): chunk c belongs to shard c mod N.
-        #[arg(long, value_parser = parse_shard)]
-        shard: Option<(usize, usize)>,
+        /// Run only shard I of N (I/N, 0-based): chunk c belongs to shard c mod N; `slurm`:
+        /// the shard of this Slurm array task (SLURM_ARRAY_TASK_ID of SLURM_ARRAY_TASK_COUNT).
+        #[arg(long, value_parser = parse_shard_arg)]
+        shard: Option<ShardArg>,
         /// Finish an interrupted campaign in --out (completed parts are kept).
         #[arg(long)]
         resume: bool,
+        /// Do not write the report even if this process completes the campaign (a dependent
+        /// job or a later `ascentmc report` does).
+        #[arg(long)]
+        no_report: bool,
+    },
+    /// Submit a campaign to Slurm: a job array of --tasks shards and a report job after it.
+    Submit {
+        /// The campaign spec.
+        spec: PathBuf,
+        /// Slurm is the scheduler (the only one supported).
+        #[arg(long, required = true)]
+        slurm: bool,
+        /// Array tasks (shards).
+        #[arg(long)]
+        tasks: usize,
+        /// Output folder on the shared filesystem (default results/<name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Slurm partition.
+        #[arg(long)]
+        partition: Option<String>,
+        /// Time limit per task (Slurm's format, e.g. 01:00:00).
+        #[arg(long)]
+        time: Option<String>,
+        /// GPUs per task (asks for --gres=gpu:K).
+        #[arg(long)]
+        gpus_per_task: Option<usize>,
+        /// CPUs per task (rayon is sized from it on the node) [default: 1].
+        #[arg(long)]
+        cpus_per_task: Option<usize>,
+        /// Override the spec's backend on the nodes.
+        #[arg(long, value_enum)]
+        backend: Option<BackendChoice>,
+        /// Submit the array held (start it with `scontrol release ID`).
+        #[arg(long)]
+        hold: bool,
+        /// Print the scripts and the sbatch commands; submit and write nothing.
+        #[arg(long)]
+        dry_run: bool,
     },
     /// Statistics and plots from a campaign's Parquet parts.
     Report {
@@ -144,6 +184,20 @@ enum Command {
 /// A gimbal limit in degrees (0 < limit <= 90) or "none"; returns radians (infinity for none).
 fn parse_gimbal_limit(s: &str) -> std::result::Result<f64, String> {
     ascentmc::sim::parse_gimbal_limit_deg(s)
+}
+
+/// `--shard`: I/N, or `slurm` (from the job array's variables, read when the campaign starts).
+#[derive(Clone, Copy, Debug)]
+enum ShardArg {
+    Fixed(usize, usize),
+    Slurm,
+}
+
+fn parse_shard_arg(s: &str) -> std::result::Result<ShardArg, String> {
+    if s.trim() == "slurm" {
+        return Ok(ShardArg::Slurm);
+    }
+    parse_shard(s).map(|(i, n)| ShardArg::Fixed(i, n))
 }
 
 fn parse_shard(s: &str) -> std::result::Result<(usize, usize), String> {
@@ -247,6 +301,7 @@ struct SimulateArgs {
 }
 
 fn main() {
+    ascentmc::campaign::slurm::size_rayon_from_env();
     if let Err(e) = run() {
         eprintln!("error: {}", error_chain(&e));
         std::process::exit(1);
@@ -308,7 +363,20 @@ fn run() -> Result<()> {
             out,
             shard,
             resume,
+            no_report,
         } => {
+            let (shard, skip_report) = match shard {
+                None => (None, no_report),
+                Some(ShardArg::Fixed(i, n)) => (Some((i, n)), no_report),
+                // An array task never writes the report: the dependent job does.
+                Some(ShardArg::Slurm) => (
+                    Some(
+                        ascentmc::campaign::slurm::shard_from_env(&|k| std::env::var(k).ok())
+                            .map_err(anyhow::Error::msg)?,
+                    ),
+                    true,
+                ),
+            };
             let opts = ascentmc::campaign::CampaignOptions {
                 backend,
                 runs,
@@ -316,6 +384,7 @@ fn run() -> Result<()> {
                 shard,
                 resume,
                 progress: true,
+                skip_report,
                 ..Default::default()
             };
             let o = ascentmc::campaign::run(&spec, &opts)?;
@@ -327,13 +396,23 @@ fn run() -> Result<()> {
                 o.chunks_skipped,
                 o.backend,
                 o.seconds,
-                if o.complete {
-                    format!("; report: {}/report.md", o.out.display())
-                } else {
-                    " (incomplete: --resume to finish)".to_string()
+                match (o.complete, skip_report, shard) {
+                    (true, false, _) => format!(
+                        "; report: {0}/report.html and {0}/report.md",
+                        o.out.display()
+                    ),
+                    (true, true, _) => format!(
+                        "; complete, the report is left to `ascentmc report {}`",
+                        o.out.display()
+                    ),
+                    (false, _, Some((i, n))) => format!(
+                        " (shard {i}/{n} done; the campaign is complete when every shard is: `ascentmc status {} --shards {n}`)",
+                        o.out.display()
+                    ),
+                    (false, _, None) => " (incomplete: --resume to finish)".to_string(),
                 }
             );
-            if o.complete {
+            if o.complete && !skip_report {
                 // The verdict table and the success line.
                 if let Ok(md) = std::fs::read_to_string(o.out.join("report.md")) {
                     let lines: Vec<&str> = md.lines().collect();
@@ -350,6 +429,32 @@ fn run() -> Result<()> {
             }
             Ok(())
         }
+        Command::Submit {
+            spec,
+            slurm: _,
+            tasks,
+            out,
+            partition,
+            time,
+            gpus_per_task,
+            cpus_per_task,
+            backend,
+            hold,
+            dry_run,
+        } => submit(
+            &spec,
+            out,
+            &ascentmc::campaign::slurm::SubmitOptions {
+                tasks,
+                partition,
+                time,
+                gpus_per_task,
+                cpus_per_task,
+                backend,
+                hold,
+            },
+            dry_run,
+        ),
         Command::Report { dir, partial } => {
             ascentmc::campaign::report::write_report(&dir, partial).map_err(anyhow::Error::msg)?;
             println!(
@@ -895,6 +1000,7 @@ fn status(dir: &std::path::Path, shards: usize, json: bool) -> Result<()> {
         m.chunk()
     );
     let mut all_done = true;
+    let mut unfinished: Vec<usize> = Vec::new();
     for (label, st) in &points {
         for shard in 0..shards {
             let mine: Vec<(usize, &ChunkState)> =
@@ -909,6 +1015,9 @@ fn status(dir: &std::path::Path, shards: usize, json: bool) -> Result<()> {
                 count(&|s| matches!(s, ChunkState::Damaged { .. })),
             );
             all_done &= done == mine.len();
+            if done < mine.len() && !unfinished.contains(&shard) {
+                unfinished.push(shard);
+            }
             let name = if label.is_empty() {
                 String::new()
             } else {
@@ -928,10 +1037,111 @@ fn status(dir: &std::path::Path, shards: usize, json: bool) -> Result<()> {
         }
     }
     if !all_done {
-        println!(
-            "  finish with: ascentmc campaign SPEC --out {} --resume [--shard I/N]",
-            dir.display()
+        let script = dir.join("slurm").join("campaign.sbatch");
+        if script.exists() && shards > 1 {
+            let list: Vec<String> = unfinished.iter().map(|s| s.to_string()).collect();
+            println!(
+                "  finish with: sbatch --array={} {} --resume, then sbatch {}",
+                list.join(","),
+                script.display(),
+                dir.join("slurm").join("report.sbatch").display()
+            );
+        } else {
+            println!(
+                "  finish with: ascentmc campaign SPEC --out {} --resume [--shard I/N]",
+                dir.display()
+            );
+        }
+    }
+    Ok(())
+}
+
+/// `ascentmc submit`: validate the spec, write the array and report scripts into OUT/slurm/
+/// and submit them (or print them with --dry-run).
+fn submit(
+    spec_path: &std::path::Path,
+    out: Option<PathBuf>,
+    o: &ascentmc::campaign::slurm::SubmitOptions,
+    dry_run: bool,
+) -> Result<()> {
+    use ascentmc::campaign::slurm;
+    let spec = ascentmc::campaign::Spec::load(spec_path)?;
+    if o.tasks == 0 {
+        anyhow::bail!("--tasks must be at least 1");
+    }
+    let chunks = spec.runs.div_ceil(spec.chunk);
+    if o.tasks > chunks {
+        anyhow::bail!(
+            "--tasks {}: the campaign has {chunks} chunks of {} runs, so at most {chunks} tasks have work (lower --tasks or the spec's chunk)",
+            o.tasks,
+            spec.chunk
         );
     }
+    let abs = |p: &std::path::Path| -> Result<PathBuf> {
+        Ok(if p.is_absolute() {
+            p.to_path_buf()
+        } else {
+            std::env::current_dir()?.join(p)
+        })
+    };
+    let out = abs(&out.unwrap_or_else(|| PathBuf::from("results").join(&spec.name)))?;
+    let spec_abs = abs(spec_path)?;
+    let exe = std::env::current_exe()?;
+    if dry_run {
+        let (a, r) = slurm::scripts(&spec.name, &spec_abs, &out, &exe, o);
+        println!("# {}/slurm/campaign.sbatch\n{a}", out.display());
+        println!("# {}/slurm/report.sbatch\n{r}", out.display());
+        println!(
+            "# would run: sbatch --parsable{1} {0}/slurm/campaign.sbatch, then sbatch --parsable --dependency=afterany:ID {0}/slurm/report.sbatch",
+            out.display(),
+            if o.hold { " --hold" } else { "" }
+        );
+        return Ok(());
+    }
+    if ascentmc::campaign::manifest::Manifest::load(&out)
+        .map_err(anyhow::Error::msg)?
+        .is_some()
+    {
+        anyhow::bail!(
+            "{} already holds a campaign: resubmit its unfinished tasks with `sbatch --array=I {}/slurm/campaign.sbatch --resume` (`ascentmc status {} --shards {}` lists them), or choose another --out",
+            out.display(),
+            out.display(),
+            out.display(),
+            o.tasks
+        );
+    }
+    let s = slurm::submit(&spec.name, &spec_abs, &out, &exe, o).map_err(anyhow::Error::msg)?;
+    println!(
+        "submitted array job {} ({} tasks{}) and report job {} (runs after every task has ended)",
+        s.array_job,
+        o.tasks,
+        if o.hold {
+            ", held: scontrol release it"
+        } else {
+            ""
+        },
+        s.report_job
+    );
+    println!(
+        "  scripts:  {} and {}",
+        s.array_script.display(),
+        s.report_script.display()
+    );
+    println!("  watch:    squeue -j {},{}", s.array_job, s.report_job);
+    println!(
+        "            sacct -j {},{} --format=JobID,State,Elapsed,ExitCode",
+        s.array_job, s.report_job
+    );
+    println!(
+        "  progress: ascentmc status {} --shards {}",
+        out.display(),
+        o.tasks
+    );
+    println!(
+        "  a failed task I: sbatch --array=I {} --resume, then sbatch {}",
+        s.array_script.display(),
+        s.report_script.display()
+    );
+    println!("  logs:     {}/slurm/", out.display());
     Ok(())
 }

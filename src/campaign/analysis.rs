@@ -389,9 +389,13 @@ pub fn analyze(
     let saturated_share = sat.iter().filter(|s| **s > 0.0).count() as f64 / n.max(1) as f64;
     // Drivers: every recorded input that varies, against each headline output (runs that
     // reached orbit).
+    // Only the inputs the spec disperses: an undispersed one may still vary as flown (q0
+    // follows V0 and gamma0) and would share their influence.
     let inputs_cols: Vec<(String, Vec<f64>)> = RECORDED
         .iter()
-        .filter_map(|(c, _, _)| {
+        .enumerate()
+        .filter(|(j, _)| spec.dispersions.contains_key(PARAMETERS[*j].0))
+        .filter_map(|(_, (c, _, _))| {
             let v = column(t, c).ok()?;
             Some((c.to_string(), ok.iter().map(|&i| v[i]).collect()))
         })

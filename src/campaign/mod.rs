@@ -11,6 +11,7 @@ pub mod report;
 pub mod report_page;
 pub mod runner;
 pub mod sampling;
+pub mod slurm;
 pub mod spec;
 
 pub use runner::{run, CampaignError, CampaignOptions, CampaignOutcome};

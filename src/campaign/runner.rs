@@ -35,6 +35,9 @@ pub struct CampaignOptions {
     pub max_chunks: Option<usize>,
     /// Where reference/schedule caches live (default: `default_cache_dir`).
     pub cache: Option<PathBuf>,
+    /// Leave the report to a later `ascentmc report` (a Slurm array's dependent job) even when
+    /// this process completes the campaign.
+    pub skip_report: bool,
 }
 
 /// What a campaign did.
@@ -505,7 +508,9 @@ pub fn run(spec_path: &Path, opts: &CampaignOptions) -> Result<CampaignOutcome, 
         let fresh = Table::read_parquet(&hpath)
             .map(|t| t.meta_value("campaign_id") == Some(manifest.campaign_id.as_str()))
             .unwrap_or(false);
-        if spec.report.histories > 0 && !fresh {
+        // The shard that owns chunk 0 records them (they depend on the spec alone).
+        let owner = mine().next() == Some(0);
+        if spec.report.histories > 0 && !fresh && owner {
             let mut t = super::histories::histories_table(
                 &spec,
                 schedule,
@@ -618,7 +623,7 @@ pub fn run(spec_path: &Path, opts: &CampaignOptions) -> Result<CampaignOutcome, 
         && points
             .iter()
             .all(|(_, d)| (0..n_chunks).all(|c| part_path(&d.join("runs"), c).exists()));
-    if complete {
+    if complete && !opts.skip_report {
         crate::campaign::report::write_report(&out, false).map_err(CampaignError::Report)?;
     }
     Ok(CampaignOutcome {
