@@ -55,7 +55,11 @@ pub fn open(
                 Ok(Box::new(g))
             }
             Ok(g) => {
-                log(&format!("backend: auto -> cpu (the only adapter, {}, is a software rasteriser; rayon is as fast on this machine)", g.name()));
+                log(&format!(
+                    "backend: auto -> cpu (the only adapter, {}, is a software \
+                    rasteriser; rayon is as fast on this machine)",
+                    g.name()
+                ));
                 Ok(Box::new(CpuBackend))
             }
             Err(e) => {

@@ -19,7 +19,7 @@ pub mod idx {
 /// Slow-state derivatives (paper eqs. 2.1a-e) for angle of attack `alpha` and gimbal `beta`:
 /// returns (r', phi', V', gamma', m') and the forces used.
 #[allow(clippy::too_many_arguments)]
-pub fn slow_rates<D: DualNum<f64> + Copy>(
+pub(crate) fn slow_rates<D: DualNum<f64> + Copy>(
     veh: &Vehicle,
     stage: Stage,
     r: D,
@@ -53,7 +53,7 @@ pub fn full_rhs<D: DualNum<f64> + Copy>(
 }
 
 /// `full_rhs`, also returning the forces it used (for outputs such as qbar).
-pub fn full_rhs_with_forces<D: DualNum<f64> + Copy>(
+pub(crate) fn full_rhs_with_forces<D: DualNum<f64> + Copy>(
     veh: &Vehicle,
     stage: Stage,
     x: &[D; 7],

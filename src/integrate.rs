@@ -19,7 +19,7 @@ where
 /// An RK4 step whose first stage `k1 = f(t, x)` the caller already has (the closed loop's
 /// bookkeeping computed it). Returns the new state and the last stage k4 (the closed loop's
 /// error estimate, sim/step.rs, reads it).
-pub fn rk4_step_from<D, const N: usize>(
+pub(crate) fn rk4_step_from<D, const N: usize>(
     f: &mut impl FnMut(f64, &[D; N]) -> [D; N],
     t: f64,
     x: &[D; N],
@@ -45,7 +45,7 @@ where
 /// The cubic Hermite basis (h00, h10, h01, h11) at u in [0, 1]: the interpolant on an
 /// interval of length h is h00 v0 + h10 h d0 + h01 v1 + h11 h d1.
 #[inline]
-pub fn hermite_basis(u: f64) -> [f64; 4] {
+pub(crate) fn hermite_basis(u: f64) -> [f64; 4] {
     let (u2, u3) = (u * u, u * u * u);
     [
         2.0 * u3 - 3.0 * u2 + 1.0,
@@ -58,13 +58,17 @@ pub fn hermite_basis(u: f64) -> [f64; 4] {
 /// Cubic Hermite interpolation between (v0, slope d0) and (v1, slope d1) over an interval of
 /// length h, at the fraction u.
 #[inline]
-pub fn hermite(v0: f64, d0: f64, v1: f64, d1: f64, h: f64, u: f64) -> f64 {
+pub(crate) fn hermite(v0: f64, d0: f64, v1: f64, d1: f64, h: f64, u: f64) -> f64 {
     let [h00, h10, h01, h11] = hermite_basis(u);
     h00 * v0 + h10 * h * d0 + h01 * v1 + h11 * h * d1
 }
 
 /// x + a k, elementwise.
-pub fn axpy<D: DualNum<f64> + Copy, const N: usize>(x: &[D; N], k: &[D; N], a: f64) -> [D; N] {
+pub(crate) fn axpy<D: DualNum<f64> + Copy, const N: usize>(
+    x: &[D; N],
+    k: &[D; N],
+    a: f64,
+) -> [D; N] {
     let mut out = *x;
     for i in 0..N {
         out[i] += k[i] * a;
@@ -73,11 +77,11 @@ pub fn axpy<D: DualNum<f64> + Copy, const N: usize>(x: &[D; N], k: &[D; N], a: f
 }
 
 /// Most steps (accepted and rejected) one `dopri5` call may take.
-pub const DOPRI5_MAX_STEPS: u64 = 10_000_000;
+pub(crate) const DOPRI5_MAX_STEPS: u64 = 10_000_000;
 
 /// Adaptive Dormand-Prince 5(4) integration of `x' = f(t, x)` from `t0` to `t1` with mixed
 /// tolerance `atol + rtol |x|` per component; returns x(t1). For checking fixed-step results.
-pub fn dopri5<const N: usize>(
+pub(crate) fn dopri5<const N: usize>(
     f: &mut impl FnMut(f64, &[f64; N]) -> [f64; N],
     t0: f64,
     t1: f64,

@@ -12,6 +12,7 @@
 
 pub mod backend;
 pub mod campaign;
+pub mod commands;
 pub mod dynamics;
 pub mod gpu;
 pub mod guidance;

@@ -58,7 +58,7 @@ pub const TABLE_4_1: PaperRow = row(
 );
 
 /// Tables 7.1-7.4 (closed loop).
-pub const TABLES_7: [PaperRow; 9] = [
+pub(crate) const TABLES_7: [PaperRow; 9] = [
     row(
         "7.1",
         "feedback, no alpha constraint",

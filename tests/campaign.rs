@@ -53,17 +53,71 @@ fn opts(out: &Path) -> CampaignOptions {
 #[test]
 fn bad_specs_are_rejected_with_file_line_column_and_field_and_nothing_is_written() {
     let cases: [(&str, &str, &str, &str); 11] = [
-        ("gimbal limit not a number", "name = \"x\"\nruns = 10\ngimbal_limit_deg = \"wide\"\n", "3:20", "gimbal_limit_deg"),
-        ("gimbal limit zero", "name = \"x\"\nruns = 10\ngimbal_limit_deg = 0\n", "3:20", "gimbal_limit_deg"),
-        ("step below 1 ms", "name = \"x\"\nruns = 10\n[integration]\ndt = 1e-9\n", "4:1", "integration.dt"),
-        ("step budget zero", "name = \"x\"\nruns = 10\n[integration]\nmax_steps = 0\n", "4:1", "integration.max_steps"),
-        ("unknown key", "name = \"x\"\nruns = 10\nbogus = 3\n", "3:1", "bogus"),
-        ("wrong type", "name = \"x\"\nruns = \"ten\"\n", "2:8", "runs"),
+        (
+            "gimbal limit not a number",
+            "name = \"x\"\nruns = 10\ngimbal_limit_deg = \"wide\"\n",
+            "3:20",
+            "gimbal_limit_deg",
+        ),
+        (
+            "gimbal limit zero",
+            "name = \"x\"\nruns = 10\ngimbal_limit_deg = 0\n",
+            "3:20",
+            "gimbal_limit_deg",
+        ),
+        (
+            "step below 1 ms",
+            "name = \"x\"\nruns = 10\n[integration]\ndt = 1e-9\n",
+            "4:1",
+            "integration.dt",
+        ),
+        (
+            "step budget zero",
+            "name = \"x\"\nruns = 10\n[integration]\nmax_steps = 0\n",
+            "4:1",
+            "integration.max_steps",
+        ),
+        (
+            "unknown key",
+            "name = \"x\"\nruns = 10\nbogus = 3\n",
+            "3:1",
+            "bogus",
+        ),
+        (
+            "wrong type",
+            "name = \"x\"\nruns = \"ten\"\n",
+            "2:8",
+            "runs",
+        ),
         ("runs <= 0", "name = \"x\"\nruns = 0\n", "2:8", "runs"),
-        ("sigma < 0", "name = \"x\"\nruns = 10\n[dispersions]\nv0_mps = { dist = \"normal\", sigma = -1.0 }\n", "4:10", "dispersions.v0_mps"),
-        ("lo >= hi", "name = \"x\"\nruns = 10\n[dispersions]\nh0_m = { dist = \"uniform\", lo = 5.0, hi = 1.0 }\n", "4:8", "dispersions.h0_m"),
-        ("unknown parameter", "name = \"x\"\nruns = 10\n[dispersions]\nwind_mps = { dist = \"normal\", sigma = 1.0 }\n", "4:1", "dispersions.wind_mps"),
-        ("unknown distribution", "name = \"x\"\nruns = 10\n[dispersions]\nv0_mps = { dist = \"cauchy\", sigma = 1.0 }\n", "4:", "v0_mps"),
+        (
+            "sigma < 0",
+            "name = \"x\"\nruns = 10\n[dispersions]\nv0_mps = { dist = \"normal\", sigma \
+            = -1.0 }\n",
+            "4:10",
+            "dispersions.v0_mps",
+        ),
+        (
+            "lo >= hi",
+            "name = \"x\"\nruns = 10\n[dispersions]\nh0_m = { dist = \"uniform\", lo = \
+            5.0, hi = 1.0 }\n",
+            "4:8",
+            "dispersions.h0_m",
+        ),
+        (
+            "unknown parameter",
+            "name = \"x\"\nruns = 10\n[dispersions]\nwind_mps = { dist = \
+            \"normal\", sigma = 1.0 }\n",
+            "4:1",
+            "dispersions.wind_mps",
+        ),
+        (
+            "unknown distribution",
+            "name = \"x\"\nruns = 10\n[dispersions]\nv0_mps = { dist = \
+            \"cauchy\", sigma = 1.0 }\n",
+            "4:",
+            "v0_mps",
+        ),
     ];
     for (what, text, at, field) in cases {
         let dir = tmp(&format!(
@@ -203,7 +257,13 @@ fn pyarrow_reads_the_runs_and_finds_the_columns() {
     let out = dir.join("out");
     run(&spec, &opts(&out)).unwrap();
     let script = format!(
-        "import pyarrow.parquet as pq, pyarrow.dataset as ds\nt = ds.dataset('{}', format='parquet').to_table()\nneed = ['run_id','status','t_f_s','m_f_kg','perigee_km','apogee_km','a_re','e','max_qbar_pa','alpha_at_staging_deg','v0_mps','iyy_scale','success']\nmissing = [c for c in need if c not in t.column_names]\nassert not missing, missing\nassert t.num_rows == 60, t.num_rows\nmd = pq.read_metadata('{}').metadata\nassert b'spec' in md and b'git_revision' in md and b'seed' in md, md.keys()\nprint('pyarrow', t.num_rows, 'rows', len(t.column_names), 'columns')\n",
+        "import pyarrow.parquet as pq, pyarrow.dataset as ds\nt = ds.dataset('{}', \
+            format='parquet').to_table()\nneed = \
+            ['run_id','status','t_f_s','m_f_kg','perigee_km','apogee_km','a_re','e','max_qbar_pa','alpha_at_staging_deg','v0_mps','iyy_scale','success']\nmissing \
+            = [c for c in need if c not in t.column_names]\nassert not missing, missing\nassert \
+            t.num_rows == 60, t.num_rows\nmd = pq.read_metadata('{}').metadata\nassert b'spec' in \
+            md and b'git_revision' in md and b'seed' in md, md.keys()\nprint('pyarrow', \
+            t.num_rows, 'rows', len(t.column_names), 'columns')\n",
         out.join("runs").display(),
         out.join("runs").join("part-00000.parquet").display()
     );
@@ -219,7 +279,10 @@ fn pyarrow_reads_the_runs_and_finds_the_columns() {
             if err.contains("No module named 'pyarrow'")
                 && std::env::var("ASCENTMC_REQUIRE_PYARROW").as_deref() != Ok("1")
             {
-                println!("SKIPPED: pyarrow not installed (set ASCENTMC_REQUIRE_PYARROW=1 to fail instead)");
+                println!(
+                    "SKIPPED: pyarrow not installed (set ASCENTMC_REQUIRE_PYARROW=1 to fail \
+                    instead)"
+                );
             } else {
                 panic!("pyarrow read-back failed: {err}");
             }

@@ -75,7 +75,8 @@ fn halving_the_step_changes_the_orbit_by_less_than_10_m_and_the_mass_by_less_tha
             (a.m_f - b.m_f).abs(),
         );
         println!(
-            "{name}: dt {} vs {}: |d perigee| {dp:.2e} m, |d apogee| {da:.2e} m, |d m_f| {dm:.2e} kg",
+            "{name}: dt {} vs {}: |d perigee| {dp:.2e} m, |d apogee| {da:.2e} m, |d m_f| {dm:.2e} \
+                kg",
             s.dt, half.dt
         );
         assert!(
@@ -104,7 +105,14 @@ fn fixed_step_agrees_with_the_tight_adaptive_integrator() {
         };
         let a = fly(sc, &r.problem.vehicle, &p, &s, None);
         let (tf, mf, hp, ha) = fly_adaptive(sc, &r.problem.vehicle, &p, &s);
-        println!("{name}: RK4 vs DOPRI5: d t_f {:.2e} s, d m_f {:.2e} kg, d perigee {:.2e} m, d apogee {:.2e} m", a.t_f - tf, a.m_f - mf, a.perigee_alt - hp, a.apogee_alt - ha);
+        println!(
+            "{name}: RK4 vs DOPRI5: d t_f {:.2e} s, d m_f {:.2e} kg, d perigee {:.2e} m, d \
+            apogee {:.2e} m",
+            a.t_f - tf,
+            a.m_f - mf,
+            a.perigee_alt - hp,
+            a.apogee_alt - ha
+        );
         // Measured worst: 1.8e-7 s, 3.3e-4 kg, 1.9e-4 m; held at about 3x.
         assert!(
             (a.t_f - tf).abs() < 5e-7
@@ -264,7 +272,13 @@ fn pitch_rate_reference_recovers_the_feedback_mass_loss() {
         None,
     );
     let recovered = (with_q.m_f - plain.m_f) / (opt - plain.m_f);
-    println!("feedback loses {:.1} kg against the point mass; the pitch-rate reference recovers {:.1} kg ({:.0}%)", opt - plain.m_f, with_q.m_f - plain.m_f, 100.0 * recovered);
+    println!(
+        "feedback loses {:.1} kg against the point mass; the pitch-rate reference recovers \
+        {:.1} kg ({:.0}%)",
+        opt - plain.m_f,
+        with_q.m_f - plain.m_f,
+        100.0 * recovered
+    );
     assert!(recovered > 0.5, "recovered {recovered}");
     let h = with_q.perigee_alt - (RE * 0.0 + ascentmc::model::constants::PERIGEE_TARGET);
     assert!(h.abs() < 100.0);

@@ -27,7 +27,11 @@ fn ballistic_orbit_keeps_a_and_e_over_one_revolution() {
     let el = OrbitElements::from_state(x[0], x[2], x[3]);
     let da = ((el.a - el0.a) / el0.a).abs();
     let de = ((el.e - el0.e) / el0.e).abs();
-    println!("one orbit ({period:.1} s, {n} RK4 steps): |da/a| = {da:.2e}, |de/e| = {de:.2e}, phi = {:.9} rad", x[1]);
+    println!(
+        "one orbit ({period:.1} s, {n} RK4 steps): |da/a| = {da:.2e}, |de/e| = {de:.2e}, phi \
+        = {:.9} rad",
+        x[1]
+    );
     assert!(da < 1e-9 && de < 1e-9, "da/a = {da:e}, de/e = {de:e}");
     // The vehicle came back to its start: one revolution of true anomaly is 2 pi.
     assert!(

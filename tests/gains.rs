@@ -113,7 +113,12 @@ fn inner_gains_agree_with_an_independent_eigen_solve_at_every_node() {
             }
         }
     }
-    println!("{} nodes x 2 variants: eigenvalues vs Schur {worst_ev:.1e} (relative to |A|), eigenvector residual {worst_vec:.1e}, closed-loop eigenvalues vs the layer's {worst_cl:.1e}", r.samples.len());
+    println!(
+        "{} nodes x 2 variants: eigenvalues vs Schur {worst_ev:.1e} (relative to |A|), \
+        eigenvector residual {worst_vec:.1e}, closed-loop eigenvalues vs the layer's \
+        {worst_cl:.1e}",
+        r.samples.len()
+    );
     // Measured: 6.6e-13, 2.9e-19, 3.5e-13; held at about 3x.
     assert!(
         worst_ev < 2e-12 && worst_vec < 1e-18 && worst_cl < 1e-12,
@@ -234,8 +239,12 @@ fn outer_gains_predict_the_re_solved_optimum_to_first_order() {
     ] {
         for (name, a, p) in outer_check(t) {
             println!(
-                "{label} {name}: dbeta actual {:+.4e} predicted {:+.4e}; dtheta actual {:+.4e} predicted {:+.4e} (deg)",
-                a[0].to_degrees(), p[0].to_degrees(), a[1].to_degrees(), p[1].to_degrees()
+                "{label} {name}: dbeta actual {:+.4e} predicted {:+.4e}; dtheta actual {:+.4e} \
+                    predicted {:+.4e} (deg)",
+                a[0].to_degrees(),
+                p[0].to_degrees(),
+                a[1].to_degrees(),
+                p[1].to_degrees()
             );
             for k in 0..2 {
                 // Measured worst: 5.1% (dbeta for +0.5% V, mid stage 1); held at 2x.

@@ -306,8 +306,12 @@ fn item4_specs_that_cannot_be_flown_are_refused_and_stray_draws_are_invalid_inpu
     for (what, line, field) in bad {
         let text = match what {
             "runs beyond streaming" => "name = \"x\"\nruns = 9000000000000000\n".to_string(),
-            "sobol not a power of two" => "name = \"x\"\nruns = 1000\nsampling = \"sobol\"\n".to_string(),
-            "cases with dispersions" => "name = \"x\"\nruns = 1\n[dispersions]\nv0_mps = { dist = \"normal\", sigma = 1.0 }\n[[case]]\nname = \"a\"\nv0_mps = 1.0\n".to_string(),
+            "sobol not a power of two" => {
+                "name = \"x\"\nruns = 1000\nsampling = \"sobol\"\n".to_string()
+            }
+            "cases with dispersions" => "name = \"x\"\nruns = 1\n[dispersions]\nv0_mps = { dist = \
+                \"normal\", sigma = 1.0 }\n[[case]]\nname = \"a\"\nv0_mps = 1.0\n"
+                .to_string(),
             _ => format!("name = \"x\"\nruns = 10\n[dispersions]\n{line}\n"),
         };
         let out = d.join(what.replace(' ', "_"));
@@ -332,7 +336,12 @@ fn item4_specs_that_cannot_be_flown_are_refused_and_stray_draws_are_invalid_inpu
     assert_eq!(o.chunks_run, 1);
     assert!(t.elapsed().as_secs_f64() < 60.0);
     // A truncated normal far in its tail is drawn in constant time, inside its bounds.
-    let tail = Spec::parse("name = \"t\"\nruns = 2000\n[dispersions]\ncd_scale = { dist = \"truncated_normal\", sigma = 0.01, lo = 0.05, hi = 0.06 }\n", "t").unwrap();
+    let tail = Spec::parse(
+        "name = \"t\"\nruns = 2000\n[dispersions]\ncd_scale = { dist = \
+        \"truncated_normal\", sigma = 0.01, lo = 0.05, hi = 0.06 }\n",
+        "t",
+    )
+    .unwrap();
     let t = std::time::Instant::now();
     for i in 0..2000 {
         let x = deviations(&tail, i)[8];
@@ -341,7 +350,14 @@ fn item4_specs_that_cannot_be_flown_are_refused_and_stray_draws_are_invalid_inpu
     assert!(t.elapsed().as_secs_f64() < 1.0, "{:?}", t.elapsed());
     // 64-bit seeds: seed 1 and 2^32 + 1 are different Sobol campaigns.
     let s = |seed: u64| {
-        Spec::parse(&format!("name = \"s\"\nruns = 64\nsampling = \"sobol\"\nseed = {seed}\n[dispersions]\nv0_mps = {{ dist = \"normal\", sigma = 1.0 }}\n"), "s").unwrap()
+        Spec::parse(
+            &format!(
+                "name = \"s\"\nruns = 64\nsampling = \"sobol\"\nseed = \
+            {seed}\n[dispersions]\nv0_mps = {{ dist = \"normal\", sigma = 1.0 }}\n"
+            ),
+            "s",
+        )
+        .unwrap()
     };
     assert_ne!(deviations(&s(1), 3), deviations(&s((1 << 32) + 1), 3));
     // A sweep point whose gains cannot be built stops the campaign before anything is written.

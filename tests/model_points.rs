@@ -51,7 +51,8 @@ fn every_column_matches_the_independent_vectors() {
             let e = rel_err(got, want);
             assert!(
                 e <= 1e-10,
-                "row {i} (h={} km, V={}, alpha={} deg, stage {}): {name} = {got:.17e}, vectors say {want:.17e} (rel {e:.2e})",
+                "row {i} (h={} km, V={}, alpha={} deg, stage {}): {name} = {got:.17e}, vectors say \
+                    {want:.17e} (rel {e:.2e})",
                 row["h_km"], row["V_mps"], row["alpha_deg"], row["stage"]
             );
             if e > worst.0 {

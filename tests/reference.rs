@@ -46,7 +46,8 @@ fn nominal_reference_reproduces_table_4_1() {
     assert_converged(r, "nominal");
     let s = r.summary();
     println!(
-        "nominal: m_f = {:.3} kg, t_f = {:.4} s, staging {:.4} s, max gimbal {:.3} deg at {:.1} s, |F| = {:.1e}, {} Newton iterations, {:.2} s",
+        "nominal: m_f = {:.3} kg, t_f = {:.4} s, staging {:.4} s, max gimbal {:.3} deg at {:.1} s, \
+            |F| = {:.1e}, {} Newton iterations, {:.2} s",
         s.m_f_kg, s.t_f_s, s.t_stage_s, s.max_gimbal_deg, s.max_gimbal_t_s, s.residual_norm, s.newton_iterations, s.solve_seconds
     );
     let p = ascentmc::paper::TABLE_4_1.values;
@@ -65,19 +66,24 @@ fn nominal_reference_reproduces_table_4_1() {
         el.apogee_alt / 1e3 - p.apogee_km,
         x[4] - s.m_f_kg,
     );
-    println!("re-integrated: perigee {:+.2e} km, apogee {:+.2e} km from the target; m_f {dmf:+.2e} kg from the solve", dhp, dha);
+    println!(
+        "re-integrated: perigee {:+.2e} km, apogee {:+.2e} km from the target; m_f {dmf:+.2e} \
+        kg from the solve",
+        dhp, dha
+    );
     // Measured: 5.2e-7 km, 3.7e-6 km, 9.8e-9 kg (held at 3-5x).
     assert!(
         dhp.abs() < 2e-6 && dha.abs() < 1.5e-5 && dmf.abs() < 5e-8,
         "{dhp} {dha} {dmf}"
     );
     assert!(
-        (s.t_stage_s - 103.199).abs() < 1e-3,
+        (s.t_stage_s - ascentmc::paper::STAGING_TIME_S).abs() < 1e-3,
         "staging at {}",
         s.t_stage_s
     );
     assert!(
-        (s.max_gimbal_deg - 2.2).abs() < 0.1 && s.max_gimbal_t_s < s.t_stage_s,
+        (s.max_gimbal_deg - ascentmc::paper::MAX_GIMBAL_DEG).abs() < 0.1
+            && s.max_gimbal_t_s < s.t_stage_s,
         "max gimbal {} deg at {} s",
         s.max_gimbal_deg,
         s.max_gimbal_t_s
@@ -87,7 +93,11 @@ fn nominal_reference_reproduces_table_4_1() {
 #[test]
 fn independent_reintegration_of_the_controls_agrees() {
     let c = nominal().reintegration_check();
-    println!("re-integration: |dr| = {:.2e} m, |dV| = {:.2e} m/s, |dgamma| = {:.2e} rad, |dm| = {:.2e} kg", c[0], c[1], c[2], c[3]);
+    println!(
+        "re-integration: |dr| = {:.2e} m, |dV| = {:.2e} m/s, |dgamma| = {:.2e} rad, |dm| = \
+        {:.2e} kg",
+        c[0], c[1], c[2], c[3]
+    );
     assert!(
         // Measured: 5.1e-4 m, 1.5e-6 m/s, 2.3e-10 rad, 9.8e-9 kg (held at 2.6-5x).
         c[0] < 2e-3 && c[1] < 6e-6 && c[2] < 6e-10 && c[3] < 5e-8,

@@ -24,7 +24,8 @@ fn campaign() -> &'static PathBuf {
         .replace("chunk = 1000", "chunk = 500")
         .replace("backend = \"auto\"", "backend = \"cpu\"");
         let text = format!(
-            "{text}\n[report]\nhistories = 50\nm_f_min_kg = 146000.0\nmax_qbar_alpha_pa_deg = 120000.0\n"
+            "{text}\n[report]\nhistories = 50\nm_f_min_kg = 146000.0\nmax_qbar_alpha_pa_deg = \
+                120000.0\n"
         );
         let spec = dir.join("spec.toml");
         std::fs::write(&spec, text).unwrap();
@@ -199,7 +200,8 @@ fn markdown_tables_are_well_formed_and_every_figure_is_there() {
         assert!(Path::new(f).exists(), "{f} missing");
     }
     let script = format!(
-        "import xml.etree.ElementTree as ET\nfor f in {list:?}:\n    r = ET.parse(f).getroot()\n    assert r.tag.endswith('svg'), f\nprint(len({list:?}), 'SVG files parse')\n"
+        "import xml.etree.ElementTree as ET\nfor f in {list:?}:\n    r = ET.parse(f).getroot()\n    \
+         assert r.tag.endswith('svg'), f\nprint(len({list:?}), 'SVG files parse')\n"
     );
     let o = std::process::Command::new("python3")
         .arg("-c")

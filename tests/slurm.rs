@@ -48,7 +48,10 @@ fn slurm_up() -> bool {
             std::env::var("ASCENTMC_REQUIRE_SLURM").as_deref() != Ok("1"),
             "ASCENTMC_REQUIRE_SLURM=1 but no Slurm cluster answers (scripts/slurm_cluster.sh start)"
         );
-        println!("SKIPPED: no Slurm cluster (sinfo finds no node; scripts/slurm_cluster.sh start stands one up; ASCENTMC_REQUIRE_SLURM=1 makes this a failure)");
+        println!(
+            "SKIPPED: no Slurm cluster (sinfo finds no node; scripts/slurm_cluster.sh start \
+            stands one up; ASCENTMC_REQUIRE_SLURM=1 makes this a failure)"
+        );
     }
     up
 }

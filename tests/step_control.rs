@@ -71,7 +71,8 @@ fn every_run_of_the_epsilon_grid_is_right_or_flagged() {
                 let a = fly(&gains.schedule, &r.problem.vehicle, &p, &s, None);
                 let c = converged(gains, r, &p);
                 let line = format!(
-                    "Iyy x {iyy:<5} {gname}, alpha constraint {alpha:<5}: {:<16} m_f {:>10.2} kg, {:>6} steps ({} rejected)",
+                    "Iyy x {iyy:<5} {gname}, alpha constraint {alpha:<5}: {:<16} m_f {:>10.2} kg, \
+                        {:>6} steps ({} rejected)",
                     a.status.name(),
                     a.m_f,
                     a.steps,
@@ -79,7 +80,8 @@ fn every_run_of_the_epsilon_grid_is_right_or_flagged() {
                 );
                 match &c {
                     Some((c, dt)) => println!(
-                        "{line}; converged ({} at dt {dt}) {:>10.2} kg: d m_f {:+.3} kg, d perigee {:+.2} m, d apogee {:+.2} m",
+                        "{line}; converged ({} at dt {dt}) {:>10.2} kg: d m_f {:+.3} kg, d perigee \
+                            {:+.2} m, d apogee {:+.2} m",
                         c.status.name(),
                         c.m_f,
                         a.m_f - c.m_f,
@@ -159,7 +161,11 @@ fn the_gpu_flies_the_epsilon_grid_like_the_cpu() {
                     (a.apogee_alt - b.apogee_alt).abs(),
                     (a.m_f - b.m_f).abs(),
                 );
-                println!("Iyy x {iyy:<5} alpha {:<5}: {:>6} / {:>6} steps, |d perigee| {dp:.2e} m, |d apogee| {da:.2e} m, |d m_f| {dm:.2e} kg", p.alpha_constraint, a.steps, b.steps);
+                println!(
+                    "Iyy x {iyy:<5} alpha {:<5}: {:>6} / {:>6} steps, |d perigee| {dp:.2e} m, \
+                    |d apogee| {da:.2e} m, |d m_f| {dm:.2e} kg",
+                    p.alpha_constraint, a.steps, b.steps
+                );
                 assert!(
                     dp <= tol_m && da <= tol_m && dm <= tol_kg,
                     "Iyy x {iyy}: {dp} m, {da} m, {dm} kg"
@@ -184,7 +190,9 @@ fn a_campaign_over_a_wide_inertia_spread_has_no_silent_outliers() {
     let spec = dir.join("spec.toml");
     std::fs::write(
         &spec,
-        "name = \"wide_iyy\"\nruns = 48\nseed = 5\nbackend = \"cpu\"\nalpha_constraint = true\nchunk = 16\n[dispersions]\niyy_scale = { dist = \"uniform\", lo = -0.95, hi = 9.0 }\ncd_scale = { dist = \"normal\", sigma = 0.05 }\n",
+        "name = \"wide_iyy\"\nruns = 48\nseed = 5\nbackend = \"cpu\"\nalpha_constraint = \
+            true\nchunk = 16\n[dispersions]\niyy_scale = { dist = \"uniform\", lo = -0.95, hi = \
+            9.0 }\ncd_scale = { dist = \"normal\", sigma = 0.05 }\n",
     )
     .unwrap();
     let cache = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("schedule-cache");
@@ -340,7 +348,8 @@ fn the_fixed_step_that_was_silently_wrong_is_now_caught_by_the_estimate() {
     fx.step.mode = StepMode::Fixed;
     let b = fly(&g.schedule, &r.problem.vehicle, &p, &fx, None);
     println!(
-        "adaptive: {:?} {:.2} kg in {} steps ({} rejected); fixed 0.1 s: {:?} {:.2} kg, error norm up to {:.1}",
+        "adaptive: {:?} {:.2} kg in {} steps ({} rejected); fixed 0.1 s: {:?} {:.2} kg, error norm \
+            up to {:.1}",
         a.status, a.m_f, a.steps, a.rejected_steps, b.status, b.m_f, b.max_error_norm
     );
     assert_eq!(a.status, Status::Ok);

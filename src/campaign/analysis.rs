@@ -32,7 +32,7 @@ pub enum Worst {
 }
 
 /// The quantities tabulated, in report order: orbit, propellant, insertion, control, loads.
-pub const QUANTITIES: [Quantity; 15] = [
+pub(crate) const QUANTITIES: [Quantity; 15] = [
     Quantity {
         column: "perigee_km",
         label: "perigee [km]",
@@ -111,7 +111,7 @@ pub const QUANTITIES: [Quantity; 15] = [
 ];
 
 /// The outputs whose drivers are reported.
-pub const DRIVEN: [&str; 5] = [
+pub(crate) const DRIVEN: [&str; 5] = [
     "perigee_km",
     "apogee_km",
     "e",
@@ -196,7 +196,7 @@ pub struct Analysis {
 }
 
 /// A distribution in words (of the deviation, in the spec's unit).
-pub fn describe_dist(d: &Dist, unit: &str) -> String {
+pub(crate) fn describe_dist(d: &Dist, unit: &str) -> String {
     let u = if unit == "-" {
         String::new()
     } else {
@@ -293,7 +293,7 @@ fn quantity_stats(
 /// The analysis of one folder's runs. `spec` is the campaign's spec (its requirements and
 /// dispersions), `meta` the campaign.json beside the runs (nominal closed loop), `title` the
 /// report's title.
-pub fn analyze(
+pub(crate) fn analyze(
     t: &Table,
     spec: &Spec,
     meta: Option<&Value>,
@@ -468,12 +468,12 @@ pub fn analyze(
 }
 
 impl Analysis {
-    pub fn quantity(&self, column: &str) -> Option<&QuantityStats> {
+    pub(crate) fn quantity(&self, column: &str) -> Option<&QuantityStats> {
         self.quantities.iter().find(|q| q.column == column)
     }
 
     /// The nominal closed loop's value of a column, if recorded.
-    pub fn nominal_value(&self, column: &str) -> Option<f64> {
+    pub(crate) fn nominal_value(&self, column: &str) -> Option<f64> {
         self.nominal.as_ref()?.get(column)?.as_f64()
     }
 

@@ -13,7 +13,7 @@ use crate::report::figure::Figure;
 use std::path::Path;
 
 /// The difference of two proportions with its 95% interval (Newcombe 1998, method 10).
-pub fn proportion_difference(a: (usize, usize), b: (usize, usize)) -> (f64, f64, f64) {
+pub(crate) fn proportion_difference(a: (usize, usize), b: (usize, usize)) -> (f64, f64, f64) {
     let p = |k: usize, n: usize| k as f64 / n.max(1) as f64;
     let (pa, pb) = (p(a.0, a.1), p(b.0, b.1));
     let (la, ua) = crate::report::stats::wilson(a.0, a.1);
@@ -27,7 +27,7 @@ pub fn proportion_difference(a: (usize, usize), b: (usize, usize)) -> (f64, f64,
 }
 
 /// B's mean minus A's with its 95% (normal, Welch) interval.
-pub fn mean_difference(a: (f64, f64, usize), b: (f64, f64, usize)) -> (f64, f64, f64) {
+pub(crate) fn mean_difference(a: (f64, f64, usize), b: (f64, f64, usize)) -> (f64, f64, f64) {
     let d = b.0 - a.0;
     let se = (a.1 * a.1 / a.2.max(1) as f64 + b.1 * b.1 / b.2.max(1) as f64).sqrt();
     (d, d - 1.959963984540054 * se, d + 1.959963984540054 * se)
@@ -113,7 +113,10 @@ pub fn compare(a_dir: &Path, b_dir: &Path, out: &Path) -> Result<Document, Strin
     let (an, bn) = (a_dir.display().to_string(), b_dir.display().to_string());
     let mut d = Document::default();
     d.h(1, format!("Comparison: A = {} vs B = {}", a.title, b.title));
-    d.p(format!("A: `{an}`; B: `{bn}`. Differences are B - A with 95% intervals (success rates: Newcombe's hybrid score interval; means: Welch's normal interval)."));
+    d.p(format!(
+        "A: `{an}`; B: `{bn}`. Differences are B - A with 95% intervals (success rates: \
+        Newcombe's hybrid score interval; means: Welch's normal interval)."
+    ));
     let keys = [
         "campaign",
         "backend",

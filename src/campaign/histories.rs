@@ -13,13 +13,13 @@ use crate::sim::{fly, HistoryRow, RunResult, SimSettings};
 use rayon::prelude::*;
 
 /// The file of the recorded histories in a campaign (or sweep point) folder.
-pub const HISTORIES: &str = "histories.parquet";
+pub(crate) const HISTORIES: &str = "histories.parquet";
 
 /// The grid of the recorded histories \[s\].
-pub const GRID_S: f64 = 1.0;
+pub(crate) const GRID_S: f64 = 1.0;
 
 /// The nominal closed loop: every deviation zero, the spec's alpha constraint and settings.
-pub fn nominal_run(
+pub(crate) fn nominal_run(
     spec: &Spec,
     schedule: &Schedule,
     nominal: &Vehicle,
@@ -76,7 +76,7 @@ fn resample(h: &[HistoryRow]) -> Vec<(f64, [f64; 7])> {
 }
 
 /// The columns of the histories table besides run_id and t_s.
-pub const HISTORY_COLUMNS: [&str; 7] = [
+pub(crate) const HISTORY_COLUMNS: [&str; 7] = [
     "h_km",
     "v_mps",
     "gamma_deg",
@@ -88,7 +88,7 @@ pub const HISTORY_COLUMNS: [&str; 7] = [
 
 /// Fly the first `n` runs of the campaign again with histories; one table of every run's
 /// resampled history (run_id, t_s, HISTORY_COLUMNS), rows in run order.
-pub fn histories_table(
+pub(crate) fn histories_table(
     spec: &Spec,
     schedule: &Schedule,
     nominal: &Vehicle,

@@ -20,7 +20,7 @@ impl Drop for FolderLock {
 }
 
 /// The lock file name for a shard (or for the whole campaign).
-pub fn lock_name(shard: Option<(usize, usize)>) -> String {
+pub(crate) fn lock_name(shard: Option<(usize, usize)>) -> String {
     match shard {
         Some((i, n)) => format!(".lock-shard-{i}-of-{n}"),
         None => ".lock-all".to_string(),
@@ -83,7 +83,7 @@ fn conflicting(dir: &Path, shard: Option<(usize, usize)>) -> Vec<PathBuf> {
 
 /// Take the lock of `shard` on `dir` (created if needed). `log` hears about stale locks taken
 /// over.
-pub fn acquire(
+pub(crate) fn acquire(
     dir: &Path,
     shard: Option<(usize, usize)>,
     log: &mut dyn FnMut(&str),
@@ -92,7 +92,8 @@ pub fn acquire(
     for other in conflicting(dir, shard) {
         if let Some((who, true)) = holder(&other) {
             return Err(format!(
-                "{} is in use by another campaign process ({who}; lock {}): wait for it, or choose another --out",
+                "{} is in use by another campaign process ({who}; lock {}): wait for it, or choose \
+                    another --out",
                 dir.display(),
                 other.display()
             ));
@@ -107,16 +108,22 @@ pub fn acquire(
     })
     .to_string();
     for _ in 0..2 {
-        match std::fs::OpenOptions::new().write(true).create_new(true).open(&path) {
+        match std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&path)
+        {
             Ok(mut f) => {
-                f.write_all(body.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))?;
+                f.write_all(body.as_bytes())
+                    .map_err(|e| format!("{}: {e}", path.display()))?;
                 let _ = f.sync_all();
                 return Ok(FolderLock { path });
             }
             Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => match holder(&path) {
                 Some((who, true)) => {
                     return Err(format!(
-                        "{} ({}) is already being run by {who}: wait for it to finish, or choose another --out",
+                        "{} ({}) is already being run by {who}: wait for it to finish, or choose \
+                            another --out",
                         dir.display(),
                         match shard {
                             Some((i, n)) => format!("shard {i}/{n}"),
@@ -125,7 +132,10 @@ pub fn acquire(
                     ))
                 }
                 Some((who, false)) => {
-                    log(&format!("taking over a stale lock {} (held by {who}, no longer running)", path.display()));
+                    log(&format!(
+                        "taking over a stale lock {} (held by {who}, no longer running)",
+                        path.display()
+                    ));
                     let _ = std::fs::remove_file(&path);
                 }
                 None => {

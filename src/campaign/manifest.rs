@@ -13,7 +13,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// Manifest file name inside a campaign folder.
-pub const MANIFEST: &str = "manifest.json";
+pub(crate) const MANIFEST: &str = "manifest.json";
 
 /// What a campaign is.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -153,7 +153,7 @@ impl Manifest {
 
     /// The manifest of the campaign folder `dir`, or why `dir` is not one (naming the
     /// campaigns inside it, if any).
-    pub fn require(dir: &Path) -> Result<Manifest, String> {
+    pub(crate) fn require(dir: &Path) -> Result<Manifest, String> {
         Manifest::load(dir)?.ok_or_else(|| {
             let inside: Vec<String> = std::fs::read_dir(dir)
                 .map(|rd| {
@@ -191,14 +191,14 @@ impl Manifest {
     }
 
     /// Write atomically (replacing any earlier one).
-    pub fn store(&self, dir: &Path) -> Result<(), String> {
+    pub(crate) fn store(&self, dir: &Path) -> Result<(), String> {
         let text = serde_json::to_string_pretty(self).map_err(|e| e.to_string())?;
         write_atomic(&Manifest::path(dir), text.as_bytes()).map_err(|e| e.to_string())
     }
 
     /// Write only if no manifest is there yet (atomic create: a temporary file hard-linked
     /// into place); false when another process wrote one first.
-    pub fn create(&self, dir: &Path) -> Result<bool, String> {
+    pub(crate) fn create(&self, dir: &Path) -> Result<bool, String> {
         let text = serde_json::to_string_pretty(self).map_err(|e| e.to_string())?;
         let target = Manifest::path(dir);
         let tmp = crate::output::temp_path(&target);
@@ -214,15 +214,21 @@ impl Manifest {
 
     /// Whether raising `runs` from ours to `other`'s extends this campaign (Monte Carlo only:
     /// run i depends on (seed, i) alone; Latin hypercube and Sobol designs depend on the count).
-    pub fn extension_allowed(&self, other: &Manifest) -> Result<(), String> {
+    pub(crate) fn extension_allowed(&self, other: &Manifest) -> Result<(), String> {
         let (a, b) = (self.runs(), other.runs());
         if b < a {
-            return Err(format!("runs: the campaign has {a} runs; --resume cannot shrink it to {b} (use another --out)"));
+            return Err(format!(
+                "runs: the campaign has {a} runs; --resume cannot shrink it to {b} \
+                (use another --out)"
+            ));
         }
         let sampling: Sampling =
             serde_json::from_value(self.fields["sampling"].clone()).unwrap_or_default();
         if sampling != Sampling::Mc {
-            return Err(format!("runs: {a} -> {b}: only Monte Carlo campaigns can be extended ({sampling:?} designs depend on the number of runs)"));
+            return Err(format!(
+                "runs: {a} -> {b}: only Monte Carlo campaigns can be extended \
+                ({sampling:?} designs depend on the number of runs)"
+            ));
         }
         if self.fields["cases"]
             .as_array()
@@ -248,7 +254,7 @@ pub struct PartRecord {
 
 impl PartRecord {
     /// Put the record into a part's metadata (content hash of the table as it is now).
-    pub fn stamp(&self, t: &mut Table) {
+    pub(crate) fn stamp(&self, t: &mut Table) {
         t.meta("campaign_id", self.campaign_id.clone());
         t.meta("sweep_point", self.point.clone());
         t.meta("part_chunk", self.chunk.to_string());
@@ -264,7 +270,7 @@ impl PartRecord {
 /// The record beside a part: the file's length and hash, written after the part itself (a
 /// part without one was interrupted between the two and does not count). A hidden file, so
 /// that readers of `runs/` as a Parquet dataset (pyarrow, polars, DuckDB) skip it.
-pub fn record_path(part: &Path) -> PathBuf {
+pub(crate) fn record_path(part: &Path) -> PathBuf {
     let name = part
         .file_name()
         .map(|s| s.to_string_lossy().to_string())
@@ -273,7 +279,7 @@ pub fn record_path(part: &Path) -> PathBuf {
 }
 
 /// Write a part and then its record, each atomically.
-pub fn write_part(path: &Path, t: &Table) -> Result<(), crate::output::OutputError> {
+pub(crate) fn write_part(path: &Path, t: &Table) -> Result<(), crate::output::OutputError> {
     let bytes = t.parquet_bytes(path)?;
     write_atomic(path, &bytes)?;
     let rec = serde_json::json!({"bytes": bytes.len(), "file_fnv64": format!("{:016x}", fnv64(&bytes)), "rows": t.rows()});
@@ -281,14 +287,19 @@ pub fn write_part(path: &Path, t: &Table) -> Result<(), crate::output::OutputErr
 }
 
 /// The part file of chunk `c`.
-pub fn part_path(runs_dir: &Path, c: usize) -> PathBuf {
+pub(crate) fn part_path(runs_dir: &Path, c: usize) -> PathBuf {
     runs_dir.join(format!("part-{c:05}.parquet"))
 }
 
 /// Read and verify the part of chunk `c` of point `point` of campaign `m`: readable, its
 /// record matching the manifest, the chunk's run range, its rows and its content hash. The
 /// table back, or why it does not count.
-pub fn verify_part(path: &Path, m: &Manifest, point: &str, c: usize) -> Result<Table, String> {
+pub(crate) fn verify_part(
+    path: &Path,
+    m: &Manifest,
+    point: &str,
+    c: usize,
+) -> Result<Table, String> {
     let rec: Option<serde_json::Value> = std::fs::read_to_string(record_path(path))
         .ok()
         .and_then(|t| serde_json::from_str(&t).ok());
@@ -363,7 +374,7 @@ pub fn verify_part(path: &Path, m: &Manifest, point: &str, c: usize) -> Result<T
 }
 
 /// The chunks of shard I of N (chunk c belongs to shard c mod N; None: all of them), lazily.
-pub fn shard_chunks(
+pub(crate) fn shard_chunks(
     shard: Option<(usize, usize)>,
     n_chunks: usize,
 ) -> std::iter::StepBy<std::ops::Range<usize>> {
@@ -372,7 +383,7 @@ pub fn shard_chunks(
 }
 
 /// The folder of a sweep point inside the campaign folder `out` (`out` itself without a sweep).
-pub fn point_dir(out: &Path, point: Option<f64>) -> PathBuf {
+pub(crate) fn point_dir(out: &Path, point: Option<f64>) -> PathBuf {
     match point {
         Some(_) => out.join(point_label(point)),
         None => out.to_path_buf(),
@@ -380,7 +391,7 @@ pub fn point_dir(out: &Path, point: Option<f64>) -> PathBuf {
 }
 
 /// The sweep-point label of a point folder ("" for a campaign without a sweep).
-pub fn point_label(point: Option<f64>) -> String {
+pub(crate) fn point_label(point: Option<f64>) -> String {
     point.map(|k| format!("iyy_{k}")).unwrap_or_default()
 }
 

@@ -18,7 +18,7 @@ pub use runner::{run, CampaignError, CampaignOptions, CampaignOutcome};
 pub use spec::{Spec, SpecError};
 
 /// The crate's git revision at build time.
-pub const GIT_REV: &str = env!("ASCENTMC_GIT_REV");
+pub(crate) const GIT_REV: &str = env!("ASCENTMC_GIT_REV");
 
 /// A hash of every source that decides the numbers (src/, shaders/, Cargo.toml, Cargo.lock),
 /// computed at build time (build.rs): caches and manifests are keyed by it.

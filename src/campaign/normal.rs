@@ -2,13 +2,13 @@
 //! validation weighs domains with them).
 
 /// Standard normal CDF.
-pub fn norm_cdf(x: f64) -> f64 {
+pub(crate) fn norm_cdf(x: f64) -> f64 {
     0.5 * libm::erfc(-x / std::f64::consts::SQRT_2)
 }
 
 /// Inverse standard normal CDF: Acklam's rational approximation refined by one Halley step
 /// on erfc (relative error ~1e-15).
-pub fn norm_inv(p: f64) -> f64 {
+pub(crate) fn norm_inv(p: f64) -> f64 {
     let a = [
         -3.969683028665376e1,
         2.209460984245205e2,

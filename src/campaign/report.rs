@@ -56,7 +56,7 @@ pub fn read_runs(dir: &Path) -> Result<Table, String> {
 /// part of the manifest's chunks checked against its record, no part file the manifest does
 /// not know. Missing parts are an error unless `partial`; the table back with the number of
 /// runs it holds.
-pub fn verified_runs(
+pub(crate) fn verified_runs(
     dir: &Path,
     m: &Manifest,
     label: &str,
@@ -77,7 +77,11 @@ pub fn verified_runs(
             .and_then(|r| r.strip_suffix(".parquet"))
             .and_then(|k| k.parse::<usize>().ok());
         if !matches!(idx, Some(c) if c < n && name == format!("part-{c:05}.parquet")) {
-            return Err(format!("{}: not one of this campaign's {n} parts (a copy, or another campaign's): remove it", e.path().display()));
+            return Err(format!(
+                "{}: not one of this campaign's {n} parts (a copy, or another \
+                campaign's): remove it",
+                e.path().display()
+            ));
         }
     }
     let mut all = Table::default();
@@ -88,7 +92,14 @@ pub fn verified_runs(
             missing.push(c);
             continue;
         }
-        let t = verify_part(&path, m, label, c).map_err(|why| format!("{}: {why}: delete it and finish the campaign with `ascentmc campaign SPEC --out {} --resume`", path.display(), dir.display()))?;
+        let t = verify_part(&path, m, label, c).map_err(|why| {
+            format!(
+                "{}: {why}: delete it and \
+            finish the campaign with `ascentmc campaign SPEC --out {} --resume`",
+                path.display(),
+                dir.display()
+            )
+        })?;
         append(&mut all, t, &path)?;
     }
     let have = all.rows();
@@ -99,7 +110,8 @@ pub fn verified_runs(
             .map(|c| format!("part-{c:05}"))
             .collect();
         return Err(format!(
-            "{}: {have} of {} runs ({} of {n} parts missing: {}{}): finish it with `ascentmc campaign SPEC --out {} --resume`, or pass --partial to report what is there",
+            "{}: {have} of {} runs ({} of {n} parts missing: {}{}): finish it with `ascentmc \
+                campaign SPEC --out {} --resume`, or pass --partial to report what is there",
             dir.display(),
             m.runs(),
             missing.len(),
@@ -138,7 +150,7 @@ fn append(all: &mut Table, t: Table, path: &Path) -> Result<(), String> {
 }
 
 /// Write a Document's figures, report.md and report.html into `dir`.
-pub fn write_document(dir: &Path, d: &Document, title: &str) -> Result<(), String> {
+pub(crate) fn write_document(dir: &Path, d: &Document, title: &str) -> Result<(), String> {
     for (file, svg) in d.figures() {
         write_atomic(&dir.join(file), svg.as_bytes()).map_err(|e| e.to_string())?;
     }
@@ -154,7 +166,7 @@ fn histories_of(dir: &Path, campaign_id: &str) -> Option<Table> {
 
 /// Statistics, report.md, report.html, summary.json and figures of one campaign folder from
 /// its runs.
-pub fn report_folder(
+pub(crate) fn report_folder(
     dir: &Path,
     t: Table,
     m: &Manifest,
@@ -194,7 +206,11 @@ pub fn write_report(dir: &Path, partial: bool) -> Result<(), String> {
         let pdir = super::manifest::point_dir(dir, *p);
         let (t, have) = verified_runs(&pdir, &m, &label, partial)?;
         let note = if have < m.runs() {
-            format!("**Partial: {have} of {} runs** (the campaign is not finished; these numbers describe the runs done so far).", m.runs())
+            format!(
+                "**Partial: {have} of {} runs** (the campaign is not finished; these numbers \
+                describe the runs done so far).",
+                m.runs()
+            )
         } else {
             String::new()
         };
@@ -212,7 +228,11 @@ pub fn write_report(dir: &Path, partial: bool) -> Result<(), String> {
     rows.sort_by(|a, b| a.0.sweep_iyy_scale.total_cmp(&b.0.sweep_iyy_scale));
     let mut d = Document::default();
     d.h(1, format!("Epsilon sweep: {name}"));
-    d.p("Each point flies the same dispersions with the true Iyy scaled and the inner gains rebuilt for it (eps ~ sqrt(Iyy), paper Table 7.4). Each point's folder holds its full report.");
+    d.p(
+        "Each point flies the same dispersions with the true Iyy scaled and the inner gains \
+        rebuilt for it (eps ~ sqrt(Iyy), paper Table 7.4). Each point's folder holds its full \
+        report.",
+    );
     let mut table = Vec::new();
     let mut alpha_pts = Vec::new();
     let mut alpha_bars = Vec::new();
@@ -282,7 +302,10 @@ pub fn write_report(dir: &Path, partial: bool) -> Result<(), String> {
         .min_by(|a, b| a.1 .1.total_cmp(&b.1 .1))
         .map(|(r, _)| r.0.sweep_iyy_scale)
         .unwrap_or(f64::NAN);
-    d.p(format!("Smallest mean |alpha at staging| at Iyy scale {best} (paper Fig. 7.32: the smallest Iyy meets alpha = 0 best)."));
+    d.p(format!(
+        "Smallest mean |alpha at staging| at Iyy scale {best} (paper Fig. 7.32: the \
+        smallest Iyy meets alpha = 0 best)."
+    ));
     let fig = Figure::new(
         "Mean |alpha at staging| vs ln(eps / eps_b)",
         "ln(eps / eps_b) = ln(sqrt(Iyy scale)) [-]",

@@ -132,7 +132,8 @@ pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> D
         d.p(note.trim());
     }
     d.p(format!(
-        "Backend: {} on {} ({}); integrator: {}; gimbal limit {} deg; seed {}; sampling {}; ascentmc {} (git {}).",
+        "Backend: {} on {} ({}); integrator: {}; gimbal limit {} deg; seed {}; sampling {}; \
+            ascentmc {} (git {}).",
         p("backend"),
         p("adapter"),
         p("precision"),
@@ -148,7 +149,11 @@ pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> D
     let (prob, conf) = (pct(a.probability), pct(a.confidence));
     d.h(2, "Verdict");
     d.p(format!(
-        "Each requirement is checked for at least {prob} of cases with {conf} confidence by order statistics (Hanson & Beard, NASA/TP-2010-216447): with {} runs it is demonstrated when no more than the allowed number of runs fail, and the bound is the order statistic that bounds the {prob} quantile with {conf} confidence (k-th largest). A run that did not reach orbit fails every requirement.",
+        "Each requirement is checked for at least {prob} of cases with {conf} confidence by order \
+            statistics (Hanson & Beard, NASA/TP-2010-216447): with {} runs it is demonstrated \
+            when no more than the allowed number of runs fail, and the bound is the order \
+            statistic that bounds the {prob} quantile with {conf} confidence (k-th largest). A \
+            run that did not reach orbit fails every requirement.",
         a.runs
     ));
     let mut rows = Vec::new();
@@ -214,7 +219,8 @@ pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> D
         rows,
     );
     d.p(format!(
-        "Runs: {}; reached orbit: {}; success (orbit within the spec's tolerances): {} = {:.2}% (95% Wilson interval {:.2}% to {:.2}%). Status counts: {}.",
+        "Runs: {}; reached orbit: {}; success (orbit within the spec's tolerances): {} = {:.2}% \
+            (95% Wilson interval {:.2}% to {:.2}%). Status counts: {}.",
         a.runs,
         a.ok,
         a.successes,
@@ -278,7 +284,11 @@ pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> D
     let header: Vec<String> = header.iter().map(|h| h.replace("90%", &conf)).collect();
     let header: Vec<&str> = header.iter().map(|s| s.as_str()).collect();
     d.h(2, "Orbit");
-    d.p("Every run ends on the target semi-major axis (the cutoff condition), so perigee and apogee move together: the orbit miss is one-dimensional, in eccentricity, and perigee + apogee is the same in every run. The miss comes from the insertion state (next section).");
+    d.p(
+        "Every run ends on the target semi-major axis (the cutoff condition), so perigee and \
+        apogee move together: the orbit miss is one-dimensional, in eccentricity, and perigee + \
+        apogee is the same in every run. The miss comes from the insertion state (next section).",
+    );
     d.table(&header, stat_rows(&["perigee_km", "apogee_km", "e"]));
     if let Some(q) = a.quantity("perigee_km") {
         let tol = q.tolerance.unwrap_or(f64::NAN);
@@ -322,7 +332,10 @@ pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> D
 
     // Insertion state.
     d.h(2, "Insertion state at cutoff");
-    d.p("Altitude, speed and flight-path angle when the target semi-major axis is reached; (V, gamma) sets the eccentricity, so its ellipse is the one that matters.");
+    d.p(
+        "Altitude, speed and flight-path angle when the target semi-major axis is reached; (V, \
+        gamma) sets the eccentricity, so its ellipse is the one that matters.",
+    );
     d.table(
         &header,
         stat_rows(&["h_f_km", "v_f_mps", "gamma_f_deg", "t_f_s"]),
@@ -341,7 +354,12 @@ pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> D
         fig = fig.vline(nv, "nominal", true).hline(ng, "nominal", true);
     }
     fig.height = 560.0;
-    d.figure("insertion_v_gamma.svg", "Insertion speed and flight-path angle with 1/2/3-sigma ellipses; dashed: the nominal closed loop", fig.svg());
+    d.figure(
+        "insertion_v_gamma.svg",
+        "Insertion speed and flight-path angle with 1/2/3-sigma \
+        ellipses; dashed: the nominal closed loop",
+        fig.svg(),
+    );
 
     // Propellant.
     d.h(2, "Propellant");
@@ -353,7 +371,8 @@ pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> D
         if let Some(n) = a.nominal_value("m_f_kg") {
             fm = fm.vline(n, "nominal closed loop", true);
             lines.push(format!(
-                "Deficit against the nominal closed loop ({:.1} kg): mean {:.1} kg, at the p0.135 quantile {:.1} kg, worst run {:.1} kg.",
+                "Deficit against the nominal closed loop ({:.1} kg): mean {:.1} kg, at the p0.135 \
+                    quantile {:.1} kg, worst run {:.1} kg.",
                 n,
                 n - q.mean,
                 n - q.p_low,
@@ -363,7 +382,9 @@ pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> D
         if let Some(pm) = a.m_f_point_mass_kg {
             fm = fm.vline(pm, "point-mass optimum", false);
             lines.push(format!(
-                "Against the point-mass optimum ({pm:.1} kg): mean {:.1} kg, at the p0.135 quantile {:.1} kg (the 7-state loop flies the vehicle's pitch dynamics the optimum ignores).",
+                "Against the point-mass optimum ({pm:.1} kg): mean {:.1} kg, at the p0.135 \
+                    quantile {:.1} kg (the 7-state loop flies the vehicle's pitch dynamics the \
+                    optimum ignores).",
                 pm - q.mean,
                 pm - q.p_low
             ));
@@ -435,7 +456,12 @@ pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> D
 
     // Drivers.
     d.h(2, "Drivers");
-    d.p("For each output, every dispersed input with its Spearman rank correlation and its standardized regression coefficient (SRC) in a linear fit on all inputs at once; SRC^2 is the share of the output's variance the input explains when inputs are independent, and the shares add up to the fit's R^2.");
+    d.p(
+        "For each output, every dispersed input with its Spearman rank correlation and its \
+        standardized regression coefficient (SRC) in a linear fit on all inputs at once; SRC^2 is \
+        the share of the output's variance the input explains when inputs are independent, and \
+        the shares add up to the fit's R^2.",
+    );
     for dr in &a.drivers {
         let label = a
             .quantity(&dr.output)
@@ -503,7 +529,12 @@ pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> D
                 u.dedup();
                 u.len()
             };
-            d.p(format!("Median and 0.135% / 99.865% band over time of the first {n} runs, flown again on the CPU with histories (spec `[report] histories`); with {n} runs the band's edges are close to the sample's extremes. The band stops when fewer than half the runs are still flying."));
+            d.p(format!(
+                "Median and 0.135% / 99.865% band over time of the first {n} runs, flown \
+                again on the CPU with histories (spec `[report] histories`); with {n} runs the \
+                band's edges are close to the sample's extremes. The band stops when fewer than \
+                half the runs are still flying."
+            ));
             let t_stage = a.nominal_value("t_stage_s");
             for (name, env) in envelopes(h) {
                 let label = ENVELOPE_LABELS
@@ -535,7 +566,10 @@ pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> D
 
     // Inputs.
     d.h(2, "Inputs");
-    d.p("The spec states each dispersion as a deviation from nominal; the runs table records what was flown (initial state absolute, scales as factors, 1 = nominal).");
+    d.p(
+        "The spec states each dispersion as a deviation from nominal; the runs table records what \
+        was flown (initial state absolute, scales as factors, 1 = nominal).",
+    );
     d.table(
         &[
             "spec key (deviation)",

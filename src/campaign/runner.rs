@@ -82,7 +82,7 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> CampaignError + '_ {
 }
 
 /// FNV-1a 64-bit, for cache keys (stable across builds and platforms).
-pub fn fnv64(data: &[u8]) -> u64 {
+pub(crate) fn fnv64(data: &[u8]) -> u64 {
     crate::output::fnv64(data)
 }
 
@@ -188,7 +188,7 @@ pub struct Provenance<'a> {
 
 /// The columns of a chunk's part: identity and outcome, the inputs as flown (sampling::RECORDED),
 /// the orbit, the insertion state at cutoff, control and loads, the integrator's counts.
-pub fn part_table(
+pub(crate) fn part_table(
     spec: &Spec,
     first: usize,
     devs: &[[f64; PARAMETERS.len()]],
@@ -390,7 +390,11 @@ pub fn run(spec_path: &Path, opts: &CampaignOptions) -> Result<CampaignOutcome, 
         Some(m) => Some(m),
         None => {
             if points.iter().any(|(_, d)| has_parts(d)) {
-                return Err(CampaignError::Usage(format!("{} holds parts but no {MANIFEST}: not a campaign this version can check; choose another --out", out.display())));
+                return Err(CampaignError::Usage(format!(
+                    "{} holds parts but no {MANIFEST}: not a \
+                    campaign this version can check; choose another --out",
+                    out.display()
+                )));
             }
             if manifest.create(&out).map_err(CampaignError::Usage)? {
                 None
@@ -409,7 +413,8 @@ pub fn run(spec_path: &Path, opts: &CampaignOptions) -> Result<CampaignOutcome, 
                 .map(|(k, a, b)| format!("{k}: {a} there, {b} now"))
                 .collect();
             return Err(CampaignError::Usage(format!(
-                "{} holds a campaign that differs from this one in {}: nothing was run (same spec and options to resume it, or choose another --out)",
+                "{} holds a campaign that differs from this one in {}: nothing was run (same spec \
+                    and options to resume it, or choose another --out)",
                 out.display(),
                 list.join("; ")
             )));
@@ -432,7 +437,11 @@ pub fn run(spec_path: &Path, opts: &CampaignOptions) -> Result<CampaignOutcome, 
             let n_chunks = manifest.chunks();
             match opts.shard {
                 None => {
-                    return Err(CampaignError::Usage(format!("{} already holds this campaign: pass --resume to finish it, or choose another --out", out.display())));
+                    return Err(CampaignError::Usage(format!(
+                        "{} already holds this campaign: pass \
+                        --resume to finish it, or choose another --out",
+                        out.display()
+                    )));
                 }
                 Some((i, n)) => {
                     let mine_present = points.iter().any(|(_, d)| {

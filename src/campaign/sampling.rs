@@ -2,7 +2,7 @@
 //! hypercube, the number of runs), on any backend and any shard: every draw is a counter-based
 //! hash of (seed, run, parameter, draw), never a shared generator's state.
 
-pub use super::normal::{norm_cdf, norm_inv};
+pub(crate) use super::normal::{norm_cdf, norm_inv};
 use super::spec::{Dist, Sampling, Spec, PARAMETERS};
 use crate::model::constants::RE;
 use crate::sim::RunParams;
@@ -115,7 +115,7 @@ pub fn deviations(spec: &Spec, i: usize) -> [f64; PARAMETERS.len()] {
 /// states dispersions as deviations from nominal; a part records what was flown: the initial
 /// state as absolute values and every scale as a factor (1 = nominal), the words `simulate`
 /// uses (`--h0-km`, `--cd-scale 1.05`).
-pub const RECORDED: [(&str, &str, &str); PARAMETERS.len()] = [
+pub(crate) const RECORDED: [(&str, &str, &str); PARAMETERS.len()] = [
     ("h0_m", "m", "initial altitude above Re"),
     ("v0_mps", "m/s", "initial speed"),
     ("gamma0_deg", "deg", "initial flight-path angle"),

@@ -19,7 +19,8 @@ pub fn shard_from_env(env: &dyn Fn(&str) -> Option<String>) -> Result<(usize, us
         }
     };
     let id = num("SLURM_ARRAY_TASK_ID")?.ok_or(
-        "--shard slurm: SLURM_ARRAY_TASK_ID is not set (not inside a Slurm job array; use --shard I/N)",
+        "--shard slurm: SLURM_ARRAY_TASK_ID is not set (not inside a Slurm job array; use --shard \
+            I/N)",
     )?;
     let min = num("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
     let count = match num("SLURM_ARRAY_TASK_COUNT")? {
@@ -36,7 +37,8 @@ pub fn shard_from_env(env: &dyn Fn(&str) -> Option<String>) -> Result<(usize, us
         .ok_or("SLURM_ARRAY_TASK_ID < SLURM_ARRAY_TASK_MIN")?;
     if count == 0 || i >= count {
         return Err(format!(
-            "--shard slurm: task {id} of an array {min}..{} is not one of {count} shards (an array with gaps? use --shard I/N)",
+            "--shard slurm: task {id} of an array {min}..{} is not one of {count} shards (an array \
+                with gaps? use --shard I/N)",
             min + count.saturating_sub(1)
         ));
     }
@@ -74,7 +76,7 @@ pub struct SubmitOptions {
 }
 
 /// A word for a POSIX shell, single-quoted.
-pub fn shell_quote(s: &str) -> String {
+pub(crate) fn shell_quote(s: &str) -> String {
     if !s.is_empty()
         && s.chars()
             .all(|c| c.is_ascii_alphanumeric() || "/._-+=:,@".contains(c))
@@ -121,7 +123,13 @@ pub fn scripts(
         .unwrap_or_default();
     let n = o.tasks;
     let array = format!(
-        "#!/bin/bash\n#SBATCH --job-name=ascentmc-{name}\n#SBATCH --array=0-{last}\n#SBATCH --cpus-per-task={cpus}\n{gres}{head}#SBATCH --output={logs}/task-%A_%a.log\n# Written by `ascentmc submit`: array task I flies shard I/{n} of the campaign into the shared\n# folder (rayon sized from SLURM_CPUS_PER_TASK). Resubmit one failed task with\n#   sbatch --array=I {me} --resume\nset -euo pipefail\nexec {exe} campaign {spec} --out {outq} --shard \"${{SLURM_ARRAY_TASK_ID}}/{n}\" --no-report{backend} \"$@\"\n",
+        "#!/bin/bash\n#SBATCH --job-name=ascentmc-{name}\n#SBATCH --array=0-{last}\n#SBATCH \
+            --cpus-per-task={cpus}\n{gres}{head}#SBATCH --output={logs}/task-%A_%a.log\n# Written \
+            by `ascentmc submit`: array task I flies shard I/{n} of the campaign into the \
+            shared\n# folder (rayon sized from SLURM_CPUS_PER_TASK). Resubmit one failed task \
+            with\n#   sbatch --array=I {me} --resume\nset -euo pipefail\nexec {exe} campaign \
+            {spec} --out {outq} --shard \"${{SLURM_ARRAY_TASK_ID}}/{n}\" --no-report{backend} \
+            \"$@\"\n",
         last = n.saturating_sub(1),
         logs = q(&logs),
         me = q(&logs.join("campaign.sbatch")),
@@ -130,7 +138,12 @@ pub fn scripts(
         outq = q(out),
     );
     let report = format!(
-        "#!/bin/bash\n#SBATCH --job-name=ascentmc-{name}-report\n#SBATCH --cpus-per-task={cpus}\n{head}#SBATCH --output={logs}/report-%j.log\n# Written by `ascentmc submit`: runs after every array task has ended (afterany): the\n# campaign's status, then its report (which refuses an unfinished campaign, naming what is\n# missing and how to finish it).\nset -uo pipefail\n{exe} status {outq} --shards {n}\nexec {exe} report {outq}\n",
+        "#!/bin/bash\n#SBATCH --job-name=ascentmc-{name}-report\n#SBATCH \
+            --cpus-per-task={cpus}\n{head}#SBATCH --output={logs}/report-%j.log\n# Written by \
+            `ascentmc submit`: runs after every array task has ended (afterany): the\n# \
+            campaign's status, then its report (which refuses an unfinished campaign, naming what \
+            is\n# missing and how to finish it).\nset -uo pipefail\n{exe} status {outq} --shards \
+            {n}\nexec {exe} report {outq}\n",
         logs = q(&logs),
         exe = q(exe),
         outq = q(out),

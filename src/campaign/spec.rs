@@ -11,7 +11,7 @@ use toml::Spanned;
 /// Every parameter a campaign can disperse, in a fixed order (the order fixes the random
 /// stream / Sobol dimension of each, so adding a parameter never reshuffles the others).
 /// (name, unit, meaning).
-pub const PARAMETERS: [(&str, &str, &str); 14] = [
+pub(crate) const PARAMETERS: [(&str, &str, &str); 14] = [
     (
         "h0_m",
         "m",
@@ -304,12 +304,12 @@ impl SpecError {
 }
 
 /// Most runs a campaign may ask for (run ids stay exact in f64 columns; memory is O(chunk)).
-pub const MAX_RUNS: usize = 1_000_000_000_000;
+pub(crate) const MAX_RUNS: usize = 1_000_000_000_000;
 /// Most runs in one chunk (one Parquet part, held in memory while it is flown).
-pub const MAX_CHUNK: usize = 1_000_000;
+pub(crate) const MAX_CHUNK: usize = 1_000_000;
 /// A distribution may leave its parameter's physical domain with at most this probability;
 /// a draw that still leaves it is not flown (status invalid_input).
-pub const DOMAIN_TOLERANCE: f64 = 1e-6;
+pub(crate) const DOMAIN_TOLERANCE: f64 = 1e-6;
 
 /// The physical domain of each parameter's deviation (PARAMETERS order), closed: initial
 /// altitude at or above the surface; speed 1..8000 m/s; flight-path angle 1..90 deg; angle of
@@ -331,7 +331,7 @@ pub fn domain(j: usize) -> (f64, f64) {
 }
 
 /// Probability that a draw of `d` leaves [lo, hi].
-pub fn leave_probability(d: &Dist, lo: f64, hi: f64) -> f64 {
+pub(crate) fn leave_probability(d: &Dist, lo: f64, hi: f64) -> f64 {
     use super::normal::norm_cdf as phi;
     // Mass of N(0, sigma) on [a, b], accurate in either tail.
     let mass = |sigma: f64, a: f64, b: f64| {
@@ -501,7 +501,8 @@ impl Spec {
             return Err(err(
                 first,
                 "dispersions",
-                "a spec of [[case]] tables flies exactly those cases: remove [dispersions], or put them in a campaign of their own".into(),
+                "a spec of [[case]] tables flies exactly those cases: remove [dispersions], or put \
+                    them in a campaign of their own".into(),
             ));
         }
         if !cases.is_empty() && runs as usize != cases.len() {
@@ -663,7 +664,8 @@ impl Spec {
             let p_out = leave_probability(&d, dlo, dhi);
             if !(p_out <= DOMAIN_TOLERANCE) {
                 return bad(format!(
-                    "draws leave the physical domain [{dlo}, {dhi}] of {key} with probability {p_out:.3e} (at most {DOMAIN_TOLERANCE:e} allowed; {})",
+                    "draws leave the physical domain [{dlo}, {dhi}] of {key} with probability \
+                        {p_out:.3e} (at most {DOMAIN_TOLERANCE:e} allowed; {})",
                     PARAMETERS[j].2
                 ));
             }
@@ -709,7 +711,7 @@ impl Spec {
 
 /// Sobol designs: a power of two runs, at most 65 536 (the balance of the design holds for
 /// powers of two only).
-pub fn sobol_runs(runs: usize) -> Result<(), String> {
+pub(crate) fn sobol_runs(runs: usize) -> Result<(), String> {
     if runs > 65_536 {
         return Err(format!(
             "Sobol sampling supports at most 65 536 runs, got {runs}"
@@ -726,7 +728,7 @@ pub fn sobol_runs(runs: usize) -> Result<(), String> {
 
 impl Spec {
     /// Override the number of runs (the command line's --runs), with the spec's own checks.
-    pub fn set_runs(&mut self, runs: usize) -> Result<(), String> {
+    pub(crate) fn set_runs(&mut self, runs: usize) -> Result<(), String> {
         if runs == 0 || runs > MAX_RUNS {
             return Err(format!("runs must be in 1..={MAX_RUNS}"));
         }

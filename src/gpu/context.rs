@@ -5,7 +5,10 @@ use thiserror::Error;
 /// Why no GPU context could be made.
 #[derive(Debug, Error)]
 pub enum GpuError {
-    #[error("no GPU adapter found (Vulkan): {0}. Install a Vulkan driver (e.g. mesa-vulkan-drivers for lavapipe) or use --backend cpu")]
+    #[error(
+        "no GPU adapter found (Vulkan): {0}. Install a Vulkan driver (e.g. mesa-vulkan-drivers \
+        for lavapipe) or use --backend cpu"
+    )]
     NoAdapter(String),
     #[error("the adapter '{adapter}' refused a device: {reason}")]
     NoDevice { adapter: String, reason: String },
@@ -117,12 +120,12 @@ impl GpuContext {
     }
 
     /// Whether this adapter is a software rasteriser (lavapipe and the like).
-    pub fn is_software(&self) -> bool {
+    pub(crate) fn is_software(&self) -> bool {
         self.info.device_type == wgpu::DeviceType::Cpu
     }
 
     /// Copy a storage buffer back to the host (blocking).
-    pub fn read_buffer<T: bytemuck::Pod>(
+    pub(crate) fn read_buffer<T: bytemuck::Pod>(
         &self,
         src: &wgpu::Buffer,
         len: usize,

@@ -23,7 +23,7 @@ pub enum Precision {
 }
 
 impl Precision {
-    pub fn describe(self) -> &'static str {
+    pub(crate) fn describe(self) -> &'static str {
         match self {
             Precision::F64 => "f64 state and arithmetic, f32 transcendentals",
             Precision::F32Compensated => "f32, state in exact deviation form (anchor + deviation)",
@@ -42,7 +42,7 @@ pub struct DispatchGpu {
 }
 
 /// Globals: one batch's settings and nominal vehicle.
-pub const GLOBALS: [&str; 32] = [
+pub(crate) const GLOBALS: [&str; 32] = [
     "G_DT",
     "G_T_MAX",
     "G_GIMBAL_LIMIT",
@@ -82,7 +82,7 @@ pub type ParamGetter = fn(&RunParams) -> f64;
 
 /// Per-run parameters: the one list that fixes both the buffer order (the host packs by it)
 /// and the shader's index names (generated from it), so the two cannot drift.
-pub const PARAMS: [(&str, ParamGetter); 14] = [
+pub(crate) const PARAMS: [(&str, ParamGetter); 14] = [
     ("P_R0", |p| p.r0),
     ("P_V0", |p| p.v0),
     ("P_GAMMA0", |p| p.gamma0),
@@ -106,7 +106,7 @@ pub const PARAMS: [(&str, ParamGetter); 14] = [
 ];
 
 /// Per-run state (x and its compensation are 7 wide).
-pub const STATE: [(&str, usize); 22] = [
+pub(crate) const STATE: [(&str, usize); 22] = [
     ("S_X", 7),
     ("S_C", 7),
     ("S_T", 1),
@@ -147,7 +147,7 @@ fn offset(name: &str) -> usize {
 }
 
 /// Number of R values per run in the state buffer.
-pub fn ns() -> usize {
+pub(crate) fn ns() -> usize {
     STATE.iter().map(|s| s.1).sum()
 }
 
@@ -156,7 +156,7 @@ fn gi(name: &str) -> usize {
 }
 
 /// The index constants as WGSL.
-pub fn layout_wgsl(precision: Precision) -> String {
+pub(crate) fn layout_wgsl(precision: Precision) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -193,9 +193,9 @@ pub fn layout_wgsl(precision: Precision) -> String {
 /// Deviation-form quanta (powers of two) of (r, phi, V, gamma, m, theta, q): each anchor is a
 /// multiple of its quantum and stays below 2^24 quanta (r < 1.6e7 m, V < 8192 m/s,
 /// m < 2.1e6 kg, angles < 2 rad, |q| < 1 rad/s), so every anchor update is exact in f32.
-pub const ANCHOR_QUANTA: [i32; 7] = [0, -23, -11, -22, -3, -22, -24];
+pub(crate) const ANCHOR_QUANTA: [i32; 7] = [0, -23, -11, -22, -3, -22, -24];
 /// Quantum of the time anchor (t < 2048 s).
-pub const ANCHOR_QUANTUM_T: i32 = -13;
+pub(crate) const ANCHOR_QUANTUM_T: i32 = -13;
 
 /// The full shader source for a precision.
 pub fn shader_source(precision: Precision) -> String {
@@ -276,7 +276,7 @@ impl GpuEngine {
     }
 
     /// Runs per batch that fit the adapter's storage binding limit and dispatch limit.
-    pub fn max_batch(&self) -> usize {
+    pub(crate) fn max_batch(&self) -> usize {
         let lim = self
             .ctx
             .limits

@@ -25,7 +25,7 @@ impl GpuBackend {
         })
     }
     /// A software adapter (lavapipe, device type Cpu).
-    pub fn is_software(&self) -> bool {
+    pub(crate) fn is_software(&self) -> bool {
         self.engine.ctx.is_software()
     }
 }

@@ -68,11 +68,11 @@ pub fn constants() -> Vec<(String, f64)> {
 }
 
 /// Centre of the shifted speed-of-sound expansion \[km\].
-pub const SOUND_SHIFT_KM: f64 = 80.0;
+pub(crate) const SOUND_SHIFT_KM: f64 = 80.0;
 
 /// Coefficients d_k of a(h)/a0 = sum d_k (h - SOUND_SHIFT_KM)^k, from Appendix A's c_i:
 /// d_k = sum_{i >= k} c_i C(i, k) h_c^(i-k).
-pub fn shifted_sound_coefficients() -> [f64; 7] {
+pub(crate) fn shifted_sound_coefficients() -> [f64; 7] {
     let mut d = [0.0; 7];
     for (k, dk) in d.iter_mut().enumerate() {
         for (i, ci) in SOUND_C.iter().enumerate().skip(k) {
@@ -99,7 +99,7 @@ pub fn wgsl() -> String {
 }
 
 /// The shared model functions (shaders/model.wgsl), after the prelude.
-pub const MODEL_WGSL: &str = include_str!("../../shaders/model.wgsl");
+pub(crate) const MODEL_WGSL: &str = include_str!("../../shaders/model.wgsl");
 
 /// Prelude + `alias R = f32;` + model functions + a kernel's own source (the f32 kernels).
 pub fn with_model(kernel: &str) -> String {

@@ -61,7 +61,10 @@ pub enum EigenCase {
 /// Why no inner gains exist at a point.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum InnerError {
-    #[error("case 4 (zero or imaginary eigenvalues: A34 = {a34:e}, A24 A31 = {a24a31:e}): the stable-eigenvector construction fails at this node")]
+    #[error(
+        "case 4 (zero or imaginary eigenvalues: A34 = {a34:e}, A24 A31 = {a24a31:e}): the \
+        stable-eigenvector construction fails at this node"
+    )]
     Case4 { a34: f64, a24a31: f64 },
     #[error("B_beta = 0: the linearised H_beta = 0 cannot be solved for dbeta")]
     SingularBbeta,

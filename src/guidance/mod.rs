@@ -98,7 +98,10 @@ pub fn outer_point(s: &Sample) -> OuterPoint {
 }
 
 /// Inner gains at every sample of `reference` for a vehicle with `iyy_scale`.
-pub fn inner_history(reference: &Reference, iyy_scale: f64) -> Result<InnerHistory, GuidanceError> {
+pub(crate) fn inner_history(
+    reference: &Reference,
+    iyy_scale: f64,
+) -> Result<InnerHistory, GuidanceError> {
     let mut veh = reference.problem.vehicle;
     veh.iyy_scale = iyy_scale;
     let rows: Vec<_> = reference
@@ -250,9 +253,13 @@ fn build_from(
     let tau_p = scales::tau_p(scales::iyy_ref(), veh.moment_arm);
     let info = serde_json::json!({
         "options": opts,
-        "inner_gains": "forward-stable, eq. 5.8, stable eigen-pair of eq. 5.6 at every reference sample, linear in mass",
-        "outer_gains": "least squares over the 8 re-solved Table 6.1 perturbations at each mass node, transverse comparison (stage 1 mass-to-staging, stage 2 mass-to-go)",
-        "blow_up_rule": format!("from the first node where kappa = s_min/s_max of the scaled perturbation matrix < {} x its stage median, gains extrapolated linearly from the two nodes before", noc::KAPPA_FRACTION),
+        "inner_gains": "forward-stable, eq. 5.8, stable eigen-pair of eq. 5.6 at every reference \
+            sample, linear in mass",
+        "outer_gains": "least squares over the 8 re-solved Table 6.1 perturbations at each mass \
+            node, transverse comparison (stage 1 mass-to-staging, stage 2 mass-to-go)",
+        "blow_up_rule": format!("from the first node where kappa = s_min/s_max of the scaled \
+            perturbation matrix < {} x its stage median, gains extrapolated linearly from the two \
+            nodes before", noc::KAPPA_FRACTION),
         "limited_from_mass_kg": outer.iter().map(|o| o.limited_from.map(|i| o.mass[i])).collect::<Vec<_>>(),
         "reference_m_f_kg": reference.last().m,
         "perturbed_m_f_kg": perturbed.iter().map(|r| r.last().m).collect::<Vec<_>>(),

@@ -16,7 +16,7 @@ use crate::ocp::reference::{Reference, Sample};
 use nalgebra::{DMatrix, DVector};
 
 /// The kappa threshold of the blow-up rule, relative to the stage median.
-pub const KAPPA_FRACTION: f64 = 0.05;
+pub(crate) const KAPPA_FRACTION: f64 = 0.05;
 
 /// The perturbations of Table 6.1: signs of (+-1% altitude, +-1% V, +-1% gamma).
 pub const TABLE_6_1: [(i8, i8, i8); 8] = [
@@ -108,7 +108,7 @@ fn node_gains(dx: &[[f64; 3]], du: &[[f64; 2]]) -> ([f64; 6], f64) {
 }
 
 /// Apply the blow-up rule to a stage (see the module doc). Returns the first limited node.
-pub fn limit_blow_up(gains: &mut [[f64; 6]], kappa: &[f64]) -> Option<usize> {
+pub(crate) fn limit_blow_up(gains: &mut [[f64; 6]], kappa: &[f64]) -> Option<usize> {
     let n = kappa.len();
     if n < 4 {
         return None;
@@ -137,7 +137,7 @@ pub fn limit_blow_up(gains: &mut [[f64; 6]], kappa: &[f64]) -> Option<usize> {
 
 /// Outer gains for one stage from the reference and its perturbed re-solves, at the
 /// reference masses `nodes` (flight order).
-pub fn stage_gains(
+pub(crate) fn stage_gains(
     reference: &Reference,
     perturbed: &[Reference],
     stage: Stage,
@@ -178,7 +178,7 @@ pub fn stage_gains(
 }
 
 /// The perturbed starts of Table 6.1 for a reference problem, scaled by `fraction` (0.01).
-pub fn perturbed_problems(reference: &Reference, fraction: f64) -> Vec<crate::ocp::Problem> {
+pub(crate) fn perturbed_problems(reference: &Reference, fraction: f64) -> Vec<crate::ocp::Problem> {
     TABLE_6_1
         .iter()
         .map(|&(a, b, c)| {

@@ -9,7 +9,7 @@ use std::path::Path;
 
 /// Names of the per-node quantities, in table order (SI units, radians; inner gains
 /// non-dimensional with q scaled by tau_p; outer gains per m, per m/s, per rad).
-pub const FIELDS: [&str; 15] = [
+pub(crate) const FIELDS: [&str; 15] = [
     "mass_kg",
     "r_m",
     "v_mps",
@@ -77,7 +77,7 @@ pub struct Schedule {
 /// instead of searched). The one place the closed loop's and the schedule builder's linear
 /// interpolation in mass is written.
 #[inline]
-pub fn mass_interval(ms: &[f64], m: f64, uniform: bool) -> (usize, f64) {
+pub(crate) fn mass_interval(ms: &[f64], m: f64, uniform: bool) -> (usize, f64) {
     let n = ms.len();
     let i = if uniform {
         let u = (ms[0] - m) / (ms[0] - ms[n - 1]) * (n - 1) as f64;
@@ -93,7 +93,7 @@ pub fn mass_interval(ms: &[f64], m: f64, uniform: bool) -> (usize, f64) {
 }
 
 /// Linear interpolation in mass over nodes of decreasing mass, extrapolated beyond the ends.
-pub fn linear_in_mass(ms: &[f64], val: &[f64], m: f64) -> f64 {
+pub(crate) fn linear_in_mass(ms: &[f64], val: &[f64], m: f64) -> f64 {
     let (i, w) = mass_interval(ms, m, false);
     val[i] + w * (val[i + 1] - val[i])
 }

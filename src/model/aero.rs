@@ -6,12 +6,12 @@ use num_dual::DualNum;
 use std::f64::consts::PI;
 
 /// Lift coefficient C_L = (0.043 + 1.625e-3 M) a_d (Appendix A, docs/model.md R7).
-pub fn lift_coefficient<D: DualNum<f64> + Copy>(mach: D, a_d: D) -> D {
+pub(crate) fn lift_coefficient<D: DualNum<f64> + Copy>(mach: D, a_d: D) -> D {
     (mach * CL_M + CL_0) * a_d
 }
 
 /// Zero-lift drag C_D0 = D0 + (D1 + D2 atan(D3 (M - D4))) (1 + D5 exp(D6 (M - D7)^2)).
-pub fn zero_lift_drag<D: DualNum<f64> + Copy>(mach: D) -> D {
+pub(crate) fn zero_lift_drag<D: DualNum<f64> + Copy>(mach: D) -> D {
     let d = CD0_D;
     let s = ((mach - d[4]) * d[3]).atan() * d[2] + d[1];
     let dm = mach - d[7];
@@ -21,14 +21,14 @@ pub fn zero_lift_drag<D: DualNum<f64> + Copy>(mach: D) -> D {
 
 /// Drag coefficient C_D = C_D0(M) + k(M) a_d^2, k = -3.125e-5 M + 1.3e-3 (Appendix A),
 /// before the stage factor (halved after staging) is applied.
-pub fn drag_coefficient<D: DualNum<f64> + Copy>(mach: D, a_d: D) -> D {
+pub(crate) fn drag_coefficient<D: DualNum<f64> + Copy>(mach: D, a_d: D) -> D {
     let k = mach * CDK_M + CDK_0;
     zero_lift_drag(mach) + k * a_d * a_d
 }
 
 /// Pitching-moment coefficient C_M = C_M1 + C_M2, positive nose-up (Appendix A; C_M2's
 /// exponent as read in docs/model.md R2).
-pub fn moment_coefficient<D: DualNum<f64> + Copy>(mach: D, a_d: D) -> D {
+pub(crate) fn moment_coefficient<D: DualNum<f64> + Copy>(mach: D, a_d: D) -> D {
     let p = CM1_P;
     let cm1 = mach * a_d * p[0] + a_d * p[1] + mach * p[2] + p[3];
     let dm = mach - CM2_MACH0;
@@ -41,12 +41,12 @@ pub fn moment_coefficient<D: DualNum<f64> + Copy>(mach: D, a_d: D) -> D {
 /// C_M2 envelope exp(-(M - M0)^2 w / wn) is at most 1 (w = M1 - (2/pi) atan(M2 (M - M0)) lies
 /// in [M1 - 1, M1 + 1] = [0.5, 2.5] > 0). The closed loop's step control uses it to bound the
 /// aerodynamic part of the pitch-mode speed without another transcendental.
-pub fn moment_slope_bound(mach: f64) -> f64 {
+pub(crate) fn moment_slope_bound(mach: f64) -> f64 {
     let (per_mach, constant) = moment_slope_bound_coefficients();
     per_mach * mach.abs() + constant
 }
 
 /// The two coefficients of `moment_slope_bound` (per Mach, constant), for the shader prelude.
-pub fn moment_slope_bound_coefficients() -> (f64, f64) {
+pub(crate) fn moment_slope_bound_coefficients() -> (f64, f64) {
     (CM1_P[0].abs(), CM1_P[1].abs() + CM2_E[0].abs())
 }

@@ -14,7 +14,7 @@ pub use vehicle::{Forces, Stage, Vehicle};
 use constants::*;
 
 /// Gravity g = g0 (Re / r)^2 \[m/s^2\] (paper 2.1).
-pub fn gravity<D: num_dual::DualNum<f64> + Copy>(r: D) -> D {
+pub(crate) fn gravity<D: num_dual::DualNum<f64> + Copy>(r: D) -> D {
     let x = r.recip() * RE;
     x * x * G0
 }

@@ -5,12 +5,12 @@ use super::constants::{APOGEE_TARGET, MU, PERIGEE_TARGET, RE};
 use num_dual::DualNum;
 
 /// Semi-major axis \[m\].
-pub fn semi_major_axis<D: DualNum<f64> + Copy>(r: D, v: D) -> D {
+pub(crate) fn semi_major_axis<D: DualNum<f64> + Copy>(r: D, v: D) -> D {
     (r.recip() * 2.0 - v * v / MU).recip()
 }
 
 /// Eccentricity (non-negative).
-pub fn eccentricity<D: DualNum<f64> + Copy>(r: D, v: D, gamma: D) -> D {
+pub(crate) fn eccentricity<D: DualNum<f64> + Copy>(r: D, v: D, gamma: D) -> D {
     let nu = r * v * v / MU;
     let c = gamma.cos();
     let e2 = nu * c * c * (nu - 2.0) + 1.0;

@@ -3,11 +3,11 @@
 use super::constants::*;
 
 /// Length scale: Re \[m\].
-pub const LENGTH: f64 = RE;
+pub(crate) const LENGTH: f64 = RE;
 /// Acceleration scale: g0 \[m/s^2\].
-pub const ACCEL: f64 = G0;
+pub(crate) const ACCEL: f64 = G0;
 /// Mass scale: m_t \[kg\] (docs/model.md R5).
-pub const MASS: f64 = M_T;
+pub(crate) const MASS: f64 = M_T;
 
 /// Velocity scale sqrt(Re g0) \[m/s\] (about 7908.76).
 pub fn velocity() -> f64 {
@@ -19,18 +19,13 @@ pub fn time() -> f64 {
     (LENGTH / ACCEL).sqrt()
 }
 
-/// Force scale m_t g0 \[N\].
-pub fn force() -> f64 {
-    MASS * ACCEL
-}
-
 /// Reference pitch inertia Iyy_ref = A + B \[kg m^2\] (full fuel, paper ch. 3).
 pub fn iyy_ref() -> f64 {
     IYY_A + IYY_B
 }
 
 /// Reference moment: ten engines deflected one degree in vacuum, M_ref = 10 Tvac l sin(1 deg).
-pub fn moment_ref(moment_arm: f64) -> f64 {
+pub(crate) fn moment_ref(moment_arm: f64) -> f64 {
     ENGINES_STAGE1 * TVAC_PER_ENGINE * moment_arm * 1f64.to_radians().sin()
 }
 

@@ -20,14 +20,14 @@ pub enum Stage {
 
 impl Stage {
     /// Number of engines burning (paper 2.1).
-    pub fn engines(self) -> f64 {
+    pub(crate) fn engines(self) -> f64 {
         match self {
             Stage::One => ENGINES_STAGE1,
             Stage::Two => ENGINES_STAGE2,
         }
     }
     /// Factor on C_D: halved after staging (paper 2.1).
-    pub fn drag_factor(self) -> f64 {
+    pub(crate) fn drag_factor(self) -> f64 {
         match self {
             Stage::One => 1.0,
             Stage::Two => 0.5,
@@ -104,7 +104,7 @@ pub struct Forces<D> {
 
 impl Vehicle {
     /// Per-engine vacuum thrust \[N\].
-    pub fn tvac(&self) -> f64 {
+    pub(crate) fn tvac(&self) -> f64 {
         TVAC_PER_ENGINE * self.thrust_scale
     }
 

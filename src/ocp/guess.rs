@@ -138,7 +138,7 @@ fn end_residual(p: &Problem, fl: &Flight) -> [f64; 2] {
 }
 
 /// Solve (chi_2, k) for one alpha_1 by damped Newton with a finite-difference Jacobian.
-pub fn fit_stage2(p: &Problem, alpha1: f64, dt: f64) -> Option<Flight> {
+pub(crate) fn fit_stage2(p: &Problem, alpha1: f64, dt: f64) -> Option<Flight> {
     let t1 = p.stage1_duration();
     // Start: thrust along the velocity at staging, turning to horizontal at a rocket-equation t_f.
     let law0 = GuessLaw {
@@ -229,7 +229,7 @@ fn fly_stage1_end(p: &Problem, law: &GuessLaw, dt: f64) -> Option<f64> {
 }
 
 /// The best flown guess over a grid of stage-1 angles of attack (0..10 deg).
-pub fn best_flight(p: &Problem, dt: f64) -> Option<Flight> {
+pub(crate) fn best_flight(p: &Problem, dt: f64) -> Option<Flight> {
     let mut best: Option<Flight> = None;
     for i in 0..=10 {
         let alpha1 = (i as f64).to_radians();
@@ -390,7 +390,7 @@ pub fn costates(p: &Problem, fl: &Flight) -> FlightCostates {
 }
 
 /// A rocket-equation estimate of the normalised t_f for a generic 9 km/s ascent budget.
-pub fn tf_estimate(p: &Problem) -> f64 {
+pub(crate) fn tf_estimate(p: &Problem) -> f64 {
     let veh = &p.vehicle;
     let c = veh.exhaust_velocity();
     let mut dv = 9000.0 - p.start.v;

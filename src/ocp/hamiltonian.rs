@@ -26,7 +26,7 @@ pub struct Phase {
 
 /// Dimensional slow-state rates (r', phi', V', gamma', m') in the paper's normalised units,
 /// d(r, V, gamma, m)/dt (phi dropped).
-pub fn to_normalised<S: DualNum<f64> + Copy>(d: &[S; 5]) -> [S; 4] {
+pub(crate) fn to_normalised<S: DualNum<f64> + Copy>(d: &[S; 5]) -> [S; 4] {
     let (ls, vs, ts, ms) = (
         scales::LENGTH,
         scales::velocity(),
@@ -43,7 +43,11 @@ pub fn to_normalised<S: DualNum<f64> + Copy>(d: &[S; 5]) -> [S; 4] {
 
 /// Slow-state rates in normalised units, d(r, V, gamma, m)/dt, for angle of attack `alpha`,
 /// with beta from moment balance. Returns (rates, beta).
-pub fn normalised_rates<S: DualNum<f64> + Copy>(ph: &Phase, z: &[S; 4], alpha: S) -> ([S; 4], S) {
+pub(crate) fn normalised_rates<S: DualNum<f64> + Copy>(
+    ph: &Phase,
+    z: &[S; 4],
+    alpha: S,
+) -> ([S; 4], S) {
     let (ls, vs, ms) = (scales::LENGTH, scales::velocity(), scales::MASS);
     let r = z[0] * ls;
     let v = z[1] * vs;
@@ -84,7 +88,7 @@ pub fn optimal_alpha(ph: &Phase, y: &[f64; 8]) -> (f64, f64) {
 }
 
 /// Newton on H~_alpha = 0: (alpha, H~_alpha_alpha, converged).
-pub fn optimal_alpha_newton(ph: &Phase, y: &[f64; 8]) -> (f64, f64, bool) {
+pub(crate) fn optimal_alpha_newton(ph: &Phase, y: &[f64; 8]) -> (f64, f64, bool) {
     let mut alpha = (-y[6] / y[1]).atan2(-y[5]);
     let mut h2 = 0.0;
     let mut converged = false;
@@ -126,7 +130,7 @@ pub fn rates<T: DualNum<f64> + Copy>(ph: &Phase, y: &[T; 8]) -> [T; 8] {
 
 /// State and costate rates y' = (f, -dH~/dz) at a given angle of attack (not necessarily
 /// the optimal one: the automatic start integrates costates along a flown guess).
-pub fn rates_at_control<T: DualNum<f64> + Copy>(ph: &Phase, y: &[T; 8], alpha: T) -> [T; 8] {
+pub(crate) fn rates_at_control<T: DualNum<f64> + Copy>(ph: &Phase, y: &[T; 8], alpha: T) -> [T; 8] {
     let yg: [DualVec<T, f64, Const<4>>; 8] = std::array::from_fn(|i| {
         let v = num_dual::DualSVec::<T, f64, 4>::from_re(y[i]);
         if i < 4 {
@@ -145,7 +149,7 @@ pub fn rates_at_control<T: DualNum<f64> + Copy>(ph: &Phase, y: &[T; 8], alpha: T
 }
 
 /// H at the optimal control, differentiable in y.
-pub fn hamiltonian_at<T: DualNum<f64> + Copy>(ph: &Phase, y: &[T; 8]) -> T {
+pub(crate) fn hamiltonian_at<T: DualNum<f64> + Copy>(ph: &Phase, y: &[T; 8]) -> T {
     let alpha = alpha_of(ph, y);
     hamiltonian(ph, y, alpha)
 }

@@ -118,7 +118,7 @@ pub fn solve(sys: &Shooting, x0: DVector<f64>, settings: &NewtonSettings) -> New
 /// Chord iterations for a warm re-solve: the Jacobian of a nearby solved problem, factored
 /// once, with only residual evaluations per iteration. Stops (unconverged) as soon as an
 /// iteration fails to halve |F|; the caller then falls back to Newton.
-pub fn chord(
+pub(crate) fn chord(
     sys: &Shooting,
     x0: DVector<f64>,
     lu: &nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>,

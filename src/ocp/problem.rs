@@ -87,12 +87,12 @@ impl Problem {
     }
 
     /// Whether the solve includes the staging event.
-    pub fn has_staging(&self) -> bool {
+    pub(crate) fn has_staging(&self) -> bool {
         self.start.stage == Stage::One
     }
 
     /// Normalised duration of the stage-1 burn from the start (0 if the start is in stage 2).
-    pub fn stage1_duration(&self) -> f64 {
+    pub(crate) fn stage1_duration(&self) -> f64 {
         if !self.has_staging() {
             return 0.0;
         }
@@ -100,12 +100,12 @@ impl Problem {
     }
 
     /// Normalised mass dropped at staging.
-    pub fn dropped_normalised(&self) -> f64 {
+    pub(crate) fn dropped_normalised(&self) -> f64 {
         self.dropped_mass / scales::MASS
     }
 
     /// Normalised target (1/a_f, e_f^2) as they enter psi_12 and psi_13.
-    pub fn target_normalised(&self) -> (f64, f64) {
+    pub(crate) fn target_normalised(&self) -> (f64, f64) {
         (
             scales::LENGTH / self.target_a,
             self.target_e * self.target_e,

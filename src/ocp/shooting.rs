@@ -53,13 +53,13 @@ impl Columns {
     pub fn node(&self, k: usize) -> usize {
         4 + 8 * (k - 1)
     }
-    pub fn nu10(&self) -> Option<usize> {
+    pub(crate) fn nu10(&self) -> Option<usize> {
         self.staging.then(|| 4 + 8 * (self.arcs - 1))
     }
-    pub fn nu12(&self) -> usize {
+    pub(crate) fn nu12(&self) -> usize {
         4 + 8 * (self.arcs - 1) + usize::from(self.staging)
     }
-    pub fn nu13(&self) -> usize {
+    pub(crate) fn nu13(&self) -> usize {
         self.nu12() + 1
     }
     pub fn t_f(&self) -> usize {
@@ -83,7 +83,7 @@ impl Columns {
 }
 
 /// Integrate y' = duration * rates(y) over s in [0, 1] with `steps` RK4 steps.
-pub fn integrate_arc<T: DualNum<f64> + Copy>(
+pub(crate) fn integrate_arc<T: DualNum<f64> + Copy>(
     ph: &Phase,
     y0: [T; 8],
     duration: T,
@@ -176,7 +176,7 @@ impl Shooting {
     }
 
     /// Ends of every arc (f64).
-    pub fn arc_ends(&self, x: &DVector<f64>) -> Vec<[f64; 8]> {
+    pub(crate) fn arc_ends(&self, x: &DVector<f64>) -> Vec<[f64; 8]> {
         self.arc_specs(x)
             .par_iter()
             .map(|a| integrate_arc(&a.phase, a.y0, a.duration, a.steps))
@@ -184,7 +184,7 @@ impl Shooting {
     }
 
     /// Starts of every arc (f64), with each arc's phase and duration.
-    pub fn arc_starts(&self, x: &DVector<f64>) -> Vec<([f64; 8], Phase, f64, usize)> {
+    pub(crate) fn arc_starts(&self, x: &DVector<f64>) -> Vec<([f64; 8], Phase, f64, usize)> {
         self.arc_specs(x)
             .into_iter()
             .map(|a| (a.y0, a.phase, a.duration, a.steps))
@@ -318,7 +318,7 @@ impl Shooting {
 }
 
 /// H at the optimal control and its gradient in y.
-pub fn h_and_grad(ph: &Phase, y: &[f64; 8]) -> (f64, [f64; 8]) {
+pub(crate) fn h_and_grad(ph: &Phase, y: &[f64; 8]) -> (f64, [f64; 8]) {
     let yd: [DualSVec64<8>; 8] = std::array::from_fn(|i| DualSVec64::from_re(y[i]).derivative(i));
     let h = hamiltonian_at(ph, &yd);
     let g = h.eps.unwrap_generic(nalgebra::Const::<8>, U1);
@@ -328,7 +328,7 @@ pub fn h_and_grad(ph: &Phase, y: &[f64; 8]) -> (f64, [f64; 8]) {
 /// Terminal point conditions psi_12 = 2/r - V^2 - 1/a_f and
 /// psi_13 = cos^2(gamma)(V^4 r^2 - 2 V^2 r) + 1 - e_f^2 (paper 3.2, normalised units) and the transversality conditions (eq. 3.6d)
 /// lambda(t_f) = d(-m)/dz + nu_12 dpsi_12/dz + nu_13 dpsi_13/dz, gradients by AD.
-pub fn terminal_residual<T: DualNum<f64> + Copy>(
+pub(crate) fn terminal_residual<T: DualNum<f64> + Copy>(
     y: &[T; 8],
     nu12: T,
     nu13: T,
@@ -351,7 +351,7 @@ pub fn terminal_residual<T: DualNum<f64> + Copy>(
 }
 
 /// (psi_12, psi_13) at (r, V, gamma), normalised.
-pub fn psi<S: DualNum<f64> + Copy>(z: &[S; 3], inv_a: f64, e2: f64) -> (S, S) {
+pub(crate) fn psi<S: DualNum<f64> + Copy>(z: &[S; 3], inv_a: f64, e2: f64) -> (S, S) {
     let (r, v, g) = (z[0], z[1], z[2]);
     let p12 = r.recip() * 2.0 - v * v - inv_a;
     let c = g.cos();

@@ -75,18 +75,10 @@ impl Default for SolveSettings {
 }
 
 /// Solve `p` from nothing: flown guess, multiple shooting, and (only if that fails)
-/// continuation in the aerodynamic scale.
-pub fn solve_from_scratch(
-    p: &Problem,
-    s: &SolveSettings,
-) -> Result<(Shooting, DVector<f64>, StartLog), StartError> {
-    let (sys, x, log, _) = solve_from_scratch_with_jacobian(p, s)?;
-    Ok((sys, x, log))
-}
-
-/// `solve_from_scratch`, also returning the Jacobian at the solution when Newton computed it.
+/// continuation in the aerodynamic scale; with the Jacobian at the solution when Newton
+/// computed it.
 #[allow(clippy::type_complexity)]
-pub fn solve_from_scratch_with_jacobian(
+pub(crate) fn solve_from_scratch_with_jacobian(
     p: &Problem,
     s: &SolveSettings,
 ) -> Result<
@@ -152,7 +144,7 @@ pub fn solve_from_scratch_with_jacobian(
 }
 
 /// Final mass \[kg\] of a shooting solution.
-pub fn final_mass(sys: &Shooting, x: &DVector<f64>) -> f64 {
+pub(crate) fn final_mass(sys: &Shooting, x: &DVector<f64>) -> f64 {
     sys.arc_ends(x)
         .last()
         .map(|y| y[3] * scales::MASS)
@@ -262,7 +254,7 @@ fn blend(a: &Problem, b: &Problem, s: f64) -> Problem {
 }
 
 /// Step of the flown guess \[s\].
-pub const GUESS_DT: f64 = 0.5;
+pub(crate) const GUESS_DT: f64 = 0.5;
 
 /// Seed a multiple-shooting system from the best flown guess (src/ocp/guess.rs).
 pub fn from_flight(

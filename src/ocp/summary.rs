@@ -148,7 +148,11 @@ impl Reference {
         t.push_f64("a_re", col(&|x| x.a / RE));
         t.push_f64("e", col(&|x| x.e));
         t.meta("ascentmc_version", env!("CARGO_PKG_VERSION"));
-        t.meta("units", "SI; angles in degrees where the column says _deg; costates normalised (Re, sqrt(Re g0), m_t, sqrt(Re/g0))");
+        t.meta(
+            "units",
+            "SI; angles in degrees where the column says _deg; costates normalised \
+            (Re, sqrt(Re g0), m_t, sqrt(Re/g0))",
+        );
         t.meta(
             "solver_settings",
             serde_json::to_string(&self.settings).unwrap_or_default(),

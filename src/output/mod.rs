@@ -38,14 +38,14 @@ impl Default for Fnv64 {
 }
 
 /// FNV-1a 64 of a byte string.
-pub fn fnv64(data: &[u8]) -> u64 {
+pub(crate) fn fnv64(data: &[u8]) -> u64 {
     let mut h = Fnv64::new();
     h.write(data);
     h.finish()
 }
 
 /// A temporary name beside `path` that no other writer uses (process id and a counter).
-pub fn temp_path(path: &Path) -> std::path::PathBuf {
+pub(crate) fn temp_path(path: &Path) -> std::path::PathBuf {
     static COUNTER: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
     let n = COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let name = path
@@ -56,7 +56,7 @@ pub fn temp_path(path: &Path) -> std::path::PathBuf {
 }
 
 /// The other side of `temp_path`: for a file name `.NAME.PID.N.tmp`, (NAME, PID).
-pub fn temp_owner(file_name: &str) -> Option<(&str, u32)> {
+pub(crate) fn temp_owner(file_name: &str) -> Option<(&str, u32)> {
     let rest = file_name.strip_prefix('.')?.strip_suffix(".tmp")?;
     let mut parts = rest.rsplitn(3, '.');
     let (_n, pid, name) = (parts.next()?, parts.next()?, parts.next()?);
@@ -64,7 +64,7 @@ pub fn temp_owner(file_name: &str) -> Option<(&str, u32)> {
 }
 
 /// Whether a process of this host still runs (Linux: /proc/PID exists).
-pub fn process_alive(pid: u32) -> bool {
+pub(crate) fn process_alive(pid: u32) -> bool {
     pid != 0 && std::path::Path::new(&format!("/proc/{pid}")).exists()
 }
 
@@ -97,7 +97,7 @@ pub fn write_atomic(path: &Path, data: &[u8]) -> Result<(), OutputError> {
 }
 
 /// The metadata key under which a part records its content hash (left out of the hash).
-pub const CONTENT_HASH_KEY: &str = "part_content_fnv64";
+pub(crate) const CONTENT_HASH_KEY: &str = "part_content_fnv64";
 
 /// One column of a table.
 #[derive(Clone, Debug, PartialEq)]
@@ -163,7 +163,7 @@ impl Table {
     pub fn push_f64(&mut self, name: &str, v: Vec<f64>) {
         self.push(name, Column::F64(v));
     }
-    pub fn meta(&mut self, k: &str, v: impl Into<String>) {
+    pub(crate) fn meta(&mut self, k: &str, v: impl Into<String>) {
         self.metadata.push((k.to_string(), v.into()));
     }
     pub fn get(&self, name: &str) -> Option<&Column> {
@@ -229,7 +229,7 @@ impl Table {
     }
 
     /// The Parquet file's bytes (zstd; `path` names it in errors).
-    pub fn parquet_bytes(&self, path: &Path) -> Result<Vec<u8>, OutputError> {
+    pub(crate) fn parquet_bytes(&self, path: &Path) -> Result<Vec<u8>, OutputError> {
         let p = path.display().to_string();
         let pq = |e: &dyn std::fmt::Display| OutputError::Parquet {
             path: p.clone(),
@@ -258,7 +258,7 @@ impl Table {
     /// A hash of the table's contents (metadata, column names, types and every value, bit
     /// for bit), independent of the file it came from: a part's record holds it, and a part read back
     /// with another hash is damaged.
-    pub fn content_hash(&self) -> u64 {
+    pub(crate) fn content_hash(&self) -> u64 {
         let mut h = Fnv64::new();
         // The metadata too (all but the hash's own entry), so that no byte of a part can
         // change unseen.

@@ -134,7 +134,8 @@ impl Document {
 
     pub fn html(&self, title: &str) -> String {
         let mut h = format!(
-            "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{}</title><style>{}</style></head><body>\n",
+            "<!DOCTYPE html>\n<html lang=\"en\"><head><meta \
+                charset=\"utf-8\"><title>{}</title><style>{}</style></head><body>\n",
             esc(title),
             "body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}\
              table{border-collapse:collapse;margin:0.5em 0 1.5em}\

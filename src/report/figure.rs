@@ -7,7 +7,7 @@
 use std::fmt::Write;
 
 /// The colour cycle (the Tableau 10 palette's first eight).
-pub const COLORS: [&str; 8] = [
+pub(crate) const COLORS: [&str; 8] = [
     "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf", "#8c564b", "#7f7f7f",
 ];
 
@@ -147,7 +147,7 @@ impl Figure {
     }
 
     /// The next colour of the cycle (by the number of layers so far).
-    pub fn next_color(&self) -> String {
+    pub(crate) fn next_color(&self) -> String {
         COLORS[self.layers.len() % COLORS.len()].to_string()
     }
 
@@ -164,7 +164,7 @@ impl Figure {
     }
 
     /// A line with a marker at every point (few points, e.g. a sweep).
-    pub fn line_markers(mut self, name: &str, points: Vec<(f64, f64)>) -> Self {
+    pub(crate) fn line_markers(mut self, name: &str, points: Vec<(f64, f64)>) -> Self {
         let color = self.next_color();
         self.layers.push(Layer::Line {
             name: name.into(),
@@ -176,7 +176,7 @@ impl Figure {
         self
     }
 
-    pub fn dashed(mut self, name: &str, points: Vec<(f64, f64)>) -> Self {
+    pub(crate) fn dashed(mut self, name: &str, points: Vec<(f64, f64)>) -> Self {
         let color = self.next_color();
         self.layers.push(Layer::Line {
             name: name.into(),
@@ -199,7 +199,13 @@ impl Figure {
         self
     }
 
-    pub fn band(mut self, name: &str, x: Vec<f64>, lower: Vec<f64>, upper: Vec<f64>) -> Self {
+    pub(crate) fn band(
+        mut self,
+        name: &str,
+        x: Vec<f64>,
+        lower: Vec<f64>,
+        upper: Vec<f64>,
+    ) -> Self {
         let color = self.next_color();
         self.layers.push(Layer::Band {
             name: name.into(),
@@ -211,7 +217,7 @@ impl Figure {
         self
     }
 
-    pub fn error_bars(mut self, name: &str, bars: Vec<(f64, f64, f64)>) -> Self {
+    pub(crate) fn error_bars(mut self, name: &str, bars: Vec<(f64, f64, f64)>) -> Self {
         let color = self.next_color();
         self.layers.push(Layer::ErrorBars {
             name: name.into(),
@@ -221,7 +227,7 @@ impl Figure {
         self
     }
 
-    pub fn bars(mut self, name: &str, bars: Vec<(f64, f64, f64)>) -> Self {
+    pub(crate) fn bars(mut self, name: &str, bars: Vec<(f64, f64, f64)>) -> Self {
         let color = self.next_color();
         self.layers.push(Layer::Bars {
             name: name.into(),
@@ -232,7 +238,7 @@ impl Figure {
         self
     }
 
-    pub fn vline(mut self, at: f64, label: &str, dashed: bool) -> Self {
+    pub(crate) fn vline(mut self, at: f64, label: &str, dashed: bool) -> Self {
         self.x_lines.push(RefLine {
             at,
             label: label.into(),
@@ -242,7 +248,7 @@ impl Figure {
         self
     }
 
-    pub fn hline(mut self, at: f64, label: &str, dashed: bool) -> Self {
+    pub(crate) fn hline(mut self, at: f64, label: &str, dashed: bool) -> Self {
         self.y_lines.push(RefLine {
             at,
             label: label.into(),
@@ -554,7 +560,7 @@ pub fn padded(v: &[f64], pad: f64) -> (f64, f64) {
 }
 
 /// Tick positions on a 1-2-5 step inside [lo, hi], about `target` of them.
-pub fn ticks(lo: f64, hi: f64, target: usize, integer: bool) -> Vec<f64> {
+pub(crate) fn ticks(lo: f64, hi: f64, target: usize, integer: bool) -> Vec<f64> {
     let raw = (hi - lo) / target.max(1) as f64;
     if !(raw > 0.0) || !raw.is_finite() {
         return vec![lo];
@@ -582,7 +588,7 @@ pub fn ticks(lo: f64, hi: f64, target: usize, integer: bool) -> Vec<f64> {
 
 /// A tick's label with as many decimals as the step needs; scientific notation for very small
 /// or very large values.
-pub fn tick_label(v: f64, all: &[f64]) -> String {
+pub(crate) fn tick_label(v: f64, all: &[f64]) -> String {
     let step = if all.len() > 1 {
         (all[1] - all[0]).abs()
     } else {
@@ -610,7 +616,7 @@ pub fn tick_label(v: f64, all: &[f64]) -> String {
 }
 
 /// Escape text for SVG/HTML.
-pub fn esc(s: &str) -> String {
+pub(crate) fn esc(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")
@@ -620,7 +626,12 @@ pub fn esc(s: &str) -> String {
 /// Horizontal grouped bars: one row per label, one bar per series (e.g. rank correlation and
 /// standardized regression coefficient), values in [-1, 1], with a legend and a gap between
 /// rows.
-pub fn hbars(title: &str, x_label: &str, labels: &[String], series: &[(&str, Vec<f64>)]) -> String {
+pub(crate) fn hbars(
+    title: &str,
+    x_label: &str,
+    labels: &[String],
+    series: &[(&str, Vec<f64>)],
+) -> String {
     let rows = labels.len().max(1) as f64;
     let k = series.len().max(1) as f64;
     let (ml, mr, mt, mb) = (190.0, 190.0, 40.0, 50.0);

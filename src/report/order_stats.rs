@@ -20,7 +20,7 @@ fn ln_pmf(k: u64, n: u64, p: f64) -> f64 {
 }
 
 /// P(X <= k) for X ~ Binomial(n, p), summed from the nearer tail (accurate in both tails).
-pub fn binom_cdf(k: i64, n: u64, p: f64) -> f64 {
+pub(crate) fn binom_cdf(k: i64, n: u64, p: f64) -> f64 {
     if k < 0 {
         return 0.0;
     }
@@ -54,14 +54,14 @@ pub fn allowed_failures(n: u64, prob: f64, conf: f64) -> Option<u64> {
 
 /// The fewest runs that demonstrate the requirement with no failure at all: the smallest n
 /// with prob^n <= 1 - conf (1 705 for 99.865% / 90%).
-pub fn runs_needed_without_failure(prob: f64, conf: f64) -> u64 {
+pub(crate) fn runs_needed_without_failure(prob: f64, conf: f64) -> u64 {
     ((1.0 - conf).ln() / prob.ln()).ceil() as u64
 }
 
 /// The fewest runs that demonstrate the requirement if failures keep occurring at `rate`:
 /// None when the rate is at or above 1 - prob (no number of runs demonstrates it) or the
 /// answer exceeds 10^9.
-pub fn runs_needed_at_rate(rate: f64, prob: f64, conf: f64) -> Option<u64> {
+pub(crate) fn runs_needed_at_rate(rate: f64, prob: f64, conf: f64) -> Option<u64> {
     if !(rate < 1.0 - prob) {
         return None;
     }
@@ -113,7 +113,7 @@ pub struct Verification {
 
 /// Verify "x <= limit" over every run (a NaN, e.g. a run that never reached orbit, is a
 /// failure and sorts as +infinity).
-pub fn verify_upper(x: &[f64], limit: f64, prob: f64, conf: f64) -> Verification {
+pub(crate) fn verify_upper(x: &[f64], limit: f64, prob: f64, conf: f64) -> Verification {
     let n = x.len() as u64;
     let mut v: Vec<f64> = x
         .iter()
@@ -140,7 +140,7 @@ pub fn verify_upper(x: &[f64], limit: f64, prob: f64, conf: f64) -> Verification
 /// A two-sided, distribution-free confidence interval of the p-quantile (p in (0, 1)) from
 /// sorted data: order statistics X_(l) <= x_p <= X_(u) with probability >= conf, the tails
 /// split evenly; NaN at an end the sample is too small to bound.
-pub fn quantile_interval(sorted: &[f64], p: f64, conf: f64) -> (f64, f64) {
+pub(crate) fn quantile_interval(sorted: &[f64], p: f64, conf: f64) -> (f64, f64) {
     let n = sorted.len() as u64;
     if n == 0 {
         return (f64::NAN, f64::NAN);

@@ -168,7 +168,11 @@ pub struct Flown {
 
 /// Tabulate the reference (Table 4.1) and the flown cases (Tables 7.1-7.4) against the paper's
 /// printed values. Handed results (crate::studies makes them), it computes only the comparison.
-pub fn tabulate(reference: Reference, flown: Vec<Flown>, settings: &SimSettings) -> PaperReport {
+pub(crate) fn tabulate(
+    reference: Reference,
+    flown: Vec<Flown>,
+    settings: &SimSettings,
+) -> PaperReport {
     let opt_m = reference.last().m;
     let mut rows = Vec::new();
     // Table 4.1: the reference itself.
@@ -236,7 +240,7 @@ pub fn tabulate(reference: Reference, flown: Vec<Flown>, settings: &SimSettings)
 
 /// The comparison figures: feedback vs point mass for Table 7.1 (Figs. 7.1-7.13) and 7.3
 /// (7.14-7.26), and the epsilon family near staging (7.27-7.32).
-pub fn write_figures(dir: &Path, rep: &PaperReport) -> Result<Vec<String>, String> {
+pub(crate) fn write_figures(dir: &Path, rep: &PaperReport) -> Result<Vec<String>, String> {
     let mut out = Vec::new();
     let refs = &rep.reference.samples;
     let t_stage = rep.reference.summary().t_stage_s;

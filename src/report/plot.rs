@@ -3,7 +3,6 @@
 //! reference lines, and bars of correlations.
 
 use super::figure::Figure;
-use std::path::Path;
 
 /// One named series of (x, y) points.
 pub struct Series {
@@ -24,11 +23,7 @@ impl Series {
             dashed: false,
         }
     }
-    pub fn with_markers(mut self) -> Self {
-        self.markers = true;
-        self
-    }
-    pub fn dashed(mut self) -> Self {
+    pub(crate) fn dashed(mut self) -> Self {
         self.dashed = true;
         self
     }
@@ -51,7 +46,7 @@ fn with_breaks(points: &[(f64, f64)], gap: Option<f64>) -> Vec<(f64, f64)> {
 
 /// The figure of `series` as lines (a legend only when there is more than one), segments
 /// split where consecutive x differ by more than `gap`.
-pub fn line_figure(
+pub(crate) fn line_figure(
     title: &str,
     x_label: &str,
     y_label: &str,
@@ -74,20 +69,8 @@ pub fn line_figure(
     f
 }
 
-/// `line_figure` written to `path`.
-pub fn line_plot(
-    path: &Path,
-    title: &str,
-    x_label: &str,
-    y_label: &str,
-    series: &[Series],
-    gap: Option<f64>,
-) -> Result<(), String> {
-    line_figure(title, x_label, y_label, series, gap).write(path)
-}
-
 /// The k-sigma ellipse of the points' covariance (121 points), empty for fewer than 2 points.
-pub fn covariance_ellipse(pts: &[(f64, f64)], k: f64) -> Vec<(f64, f64)> {
+pub(crate) fn covariance_ellipse(pts: &[(f64, f64)], k: f64) -> Vec<(f64, f64)> {
     if pts.len() < 2 {
         return vec![];
     }
@@ -120,18 +103,8 @@ pub fn covariance_ellipse(pts: &[(f64, f64)], k: f64) -> Vec<(f64, f64)> {
         .collect()
 }
 
-/// Scatter of (x, y) with the 1-, 2- and 3-sigma ellipses of their covariance.
-pub fn scatter_with_ellipses(title: &str, xl: &str, yl: &str, pts: &[(f64, f64)]) -> Figure {
-    let mut f = Figure::new(title, xl, yl).points("runs", pts.to_vec(), 1.8);
-    for k in [1.0, 2.0, 3.0] {
-        f = f.line(&format!("{k:.0} sigma"), covariance_ellipse(pts, k));
-    }
-    f.height = 600.0;
-    f
-}
-
 /// Histogram of the finite values of `xs` in `bins` bins (counts on whole-number ticks).
-pub fn histogram(title: &str, xl: &str, xs: &[f64], bins: usize) -> Figure {
+pub(crate) fn histogram(title: &str, xl: &str, xs: &[f64], bins: usize) -> Figure {
     let v: Vec<f64> = xs.iter().copied().filter(|x| x.is_finite()).collect();
     let (lo, hi) = super::figure::padded(&v, 0.0);
     let w = (hi - lo) / bins.max(1) as f64;
@@ -156,7 +129,6 @@ mod tests {
         for f in [
             histogram("empty", "x", &[], 10),
             histogram("one value", "x", &[3.0, 3.0], 10),
-            scatter_with_ellipses("empty", "x", "y", &[]),
             line_figure(
                 "empty",
                 "x",

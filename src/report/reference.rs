@@ -8,7 +8,11 @@ use crate::ocp::Reference;
 use std::path::Path;
 
 /// Write every figure into `dir`; returns the file names written.
-pub fn write_figures(dir: &Path, r: &Reference, g: &GainBuild) -> Result<Vec<String>, String> {
+pub(crate) fn write_figures(
+    dir: &Path,
+    r: &Reference,
+    g: &GainBuild,
+) -> Result<Vec<String>, String> {
     let mut out = Vec::new();
     let t: Vec<f64> = r.samples.iter().map(|s| s.t).collect();
     let t_stage = r.summary().t_stage_s;

@@ -13,10 +13,10 @@ pub struct Summary {
 }
 
 /// The percent points reported (the normal's -3, -2, 0, +2, +3 sigma).
-pub const PERCENTS: [f64; 5] = [0.135, 2.275, 50.0, 97.725, 99.865];
+pub(crate) const PERCENTS: [f64; 5] = [0.135, 2.275, 50.0, 97.725, 99.865];
 
 /// Percentile by linear interpolation between order statistics (type 7).
-pub fn percentile(sorted: &[f64], pct: f64) -> f64 {
+pub(crate) fn percentile(sorted: &[f64], pct: f64) -> f64 {
     if sorted.is_empty() {
         return f64::NAN;
     }
@@ -26,7 +26,7 @@ pub fn percentile(sorted: &[f64], pct: f64) -> f64 {
     sorted[i] + (h - i as f64) * (sorted[j] - sorted[i])
 }
 
-pub fn summarize(xs: &[f64]) -> Summary {
+pub(crate) fn summarize(xs: &[f64]) -> Summary {
     let mut v: Vec<f64> = xs.iter().copied().filter(|x| x.is_finite()).collect();
     v.sort_by(|a, b| a.partial_cmp(b).unwrap());
     let n = v.len();
@@ -51,7 +51,7 @@ pub fn summarize(xs: &[f64]) -> Summary {
 }
 
 /// Wilson score interval (95%, z = 1.96) for k successes in n trials.
-pub fn wilson(k: usize, n: usize) -> (f64, f64) {
+pub(crate) fn wilson(k: usize, n: usize) -> (f64, f64) {
     if n == 0 {
         return (0.0, 1.0);
     }

@@ -4,7 +4,7 @@ use super::{HistoryRow, RunParams, SimSettings};
 use crate::output::{Column, Table};
 
 /// The time history of one closed-loop run as a table (`ascentmc simulate --history`).
-pub fn history_table(h: &[HistoryRow], p: &RunParams, s: &SimSettings) -> Table {
+pub(crate) fn history_table(h: &[HistoryRow], p: &RunParams, s: &SimSettings) -> Table {
     use crate::model::constants::RE;
     let col = |f: &dyn Fn(&HistoryRow) -> f64| h.iter().map(f).collect::<Vec<f64>>();
     let mut t = Table::default();

@@ -68,7 +68,7 @@ impl Default for RunParams {
 impl RunParams {
     /// Set C_L, C_D and C_M from their own factors and one tied aerodynamic factor on all
     /// three (the spec's aero_scale, `simulate --aero-scale`).
-    pub fn set_aero(&mut self, cl: f64, cd: f64, cm: f64, aero: f64) {
+    pub(crate) fn set_aero(&mut self, cl: f64, cd: f64, cm: f64, aero: f64) {
         self.cl_scale = cl * aero;
         self.cd_scale = cd * aero;
         self.cm_scale = cm * aero;
@@ -124,7 +124,7 @@ impl Status {
             Status::InvalidInput => 6,
         }
     }
-    pub fn from_code(c: u32) -> Status {
+    pub(crate) fn from_code(c: u32) -> Status {
         match c {
             0 => Status::Ok,
             1 => Status::TimeLimit,
@@ -146,16 +146,6 @@ impl Status {
             Status::InvalidInput => "invalid_input",
         }
     }
-    /// Every status, in code order.
-    pub const ALL: [Status; 7] = [
-        Status::Ok,
-        Status::TimeLimit,
-        Status::Crashed,
-        Status::GimbalSaturated,
-        Status::NonFinite,
-        Status::StepUnresolved,
-        Status::InvalidInput,
-    ];
 }
 
 /// Settings of the closed-loop integration.
@@ -433,7 +423,7 @@ fn time_beyond(limit: f64, b0: f64, b1: f64, h: f64) -> f64 {
 }
 
 /// The target semi-major axis the runs fly to.
-pub fn target_a() -> f64 {
+pub(crate) fn target_a() -> f64 {
     orbit::target().a
 }
 
@@ -641,7 +631,7 @@ enum Event {
 /// Staging and alpha-switch times \[s\] of a run: the stage-1 mass flow is constant, so the
 /// staging mass (paper 2.1) and the switch point (a fraction of the stage-1 propellant burnt,
 /// paper 7.4) are reached at known times.
-pub fn event_times(
+pub(crate) fn event_times(
     veh: &Vehicle,
     m0: f64,
     stage_mass: f64,
@@ -652,7 +642,7 @@ pub fn event_times(
     (burn / mdot1, alpha_switch_fraction * burn / mdot1)
 }
 /// The gimbal limit as outputs write it: degrees, or "none".
-pub fn gimbal_limit_text(limit: f64) -> String {
+pub(crate) fn gimbal_limit_text(limit: f64) -> String {
     if limit.is_finite() {
         format!("{}", limit.to_degrees())
     } else {
@@ -661,7 +651,7 @@ pub fn gimbal_limit_text(limit: f64) -> String {
 }
 
 /// The gimbal limit for JSON outputs: degrees, or the string "none".
-pub fn gimbal_limit_json(limit: f64) -> serde_json::Value {
+pub(crate) fn gimbal_limit_json(limit: f64) -> serde_json::Value {
     if limit.is_finite() {
         limit.to_degrees().into()
     } else {
@@ -671,7 +661,7 @@ pub fn gimbal_limit_json(limit: f64) -> serde_json::Value {
 
 /// Parse a gimbal limit given in degrees (0 < limit <= 90) or "none"; radians back
 /// (infinity for none).
-pub fn parse_gimbal_limit_deg(s: &str) -> Result<f64, String> {
+pub(crate) fn parse_gimbal_limit_deg(s: &str) -> Result<f64, String> {
     let t = s.trim();
     if t.eq_ignore_ascii_case("none") {
         return Ok(f64::INFINITY);
@@ -703,7 +693,7 @@ pub fn fly_batch(
 
 /// A deterministic set of mildly dispersed runs for throughput benchmarks (not a campaign:
 /// campaigns sample from their spec).
-pub fn bench_params(n: usize) -> Vec<RunParams> {
+pub(crate) fn bench_params(n: usize) -> Vec<RunParams> {
     let base = RunParams::default();
     (0..n)
         .map(|i| {

@@ -91,13 +91,13 @@ impl Default for StepControl {
 /// What a user may ask for as the largest step \[s\] (`simulate --dt`, spec `[integration]
 /// dt`), and the message when it is outside: below a millisecond no run finishes within any
 /// sensible budget, and the step control shortens steps where the dynamics ask anyway.
-pub const DT_RANGE: std::ops::RangeInclusive<f64> = 0.001..=2.0;
+pub(crate) const DT_RANGE: std::ops::RangeInclusive<f64> = 0.001..=2.0;
 /// What a user may ask for as a run's step budget.
-pub const MAX_STEPS_RANGE: std::ops::RangeInclusive<u32> = 1..=50_000_000;
+pub(crate) const MAX_STEPS_RANGE: std::ops::RangeInclusive<u32> = 1..=50_000_000;
 
 /// Check a requested largest step and step budget against DT_RANGE and MAX_STEPS_RANGE: the
 /// name of the offending setting ("dt" or "max_steps") and the reason.
-pub fn check_request(dt: f64, max_steps: u32) -> Result<(), (&'static str, String)> {
+pub(crate) fn check_request(dt: f64, max_steps: u32) -> Result<(), (&'static str, String)> {
     if !DT_RANGE.contains(&dt) {
         return Err((
             "dt",
@@ -124,13 +124,13 @@ pub fn check_request(dt: f64, max_steps: u32) -> Result<(), (&'static str, Strin
 /// Default absolute tolerances (see `StepControl::atol`): chosen so that the nominal
 /// campaign's 0.2 s steps pass with a wide margin (README "Step control" gives the measured
 /// estimates) while an unstable or under-resolved pitch loop does not.
-pub const DEFAULT_ATOL: [f64; 7] = [1e-2, 1e-9, 1e-4, 3e-7, 1e-3, 3e-6, 3e-5];
+pub(crate) const DEFAULT_ATOL: [f64; 7] = [1e-2, 1e-9, 1e-4, 3e-7, 1e-3, 3e-6, 3e-5];
 
 /// The spectral-radius bound rho \[1/s\] of the linearised pitch loop (module docs).
 /// `thrust` \[N\], `arm` \[m\], `iyy` \[kg m^2\], `m_alpha_bound` \[N m/rad\] (|dMaero/dalpha|
 /// bound), `k_theta` \[rad/rad\] and `k_q` \[s\] the law's gains on theta and q.
 #[inline]
-pub fn pitch_mode_rate(
+pub(crate) fn pitch_mode_rate(
     thrust: f64,
     arm: f64,
     iyy: f64,
@@ -151,7 +151,7 @@ pub fn pitch_mode_rate(
 /// Spectral radius of [[0, 1], [a, -b]]: |b|/2 + sqrt(b^2/4 + a) for real roots, sqrt(-a) for
 /// complex ones.
 #[inline]
-pub fn pair_spectral_radius(a: f64, b: f64) -> f64 {
+pub(crate) fn pair_spectral_radius(a: f64, b: f64) -> f64 {
     let disc = 0.25 * b * b + a;
     if disc >= 0.0 {
         0.5 * b.abs() + disc.sqrt()
@@ -163,7 +163,7 @@ pub fn pair_spectral_radius(a: f64, b: f64) -> f64 {
 /// The error norm of one step: max_i |h/6 (k4_i - k5_i)| / (atol_i + rtol max(|x_i|, |xn_i|)).
 /// NaN when the estimate is not finite (a NaN is never <= 1: the step is rejected).
 #[inline]
-pub fn error_norm(
+pub(crate) fn error_norm(
     c: &StepControl,
     x: &[f64; 7],
     xn: &[f64; 7],
@@ -192,7 +192,7 @@ pub fn error_norm(
 
 /// The factor on h after a step with error norm `err` (the estimate is O(h^4)).
 #[inline]
-pub fn step_factor(err: f64) -> f64 {
+pub(crate) fn step_factor(err: f64) -> f64 {
     if err.is_nan() {
         return 0.2;
     }
@@ -204,14 +204,20 @@ pub fn step_factor(err: f64) -> f64 {
 }
 
 /// One line saying how a run was integrated, for outputs' metadata.
-pub fn describe(s: &super::SimSettings) -> String {
+pub(crate) fn describe(s: &super::SimSettings) -> String {
     let c = &s.step;
     match c.mode {
         StepMode::Adaptive => format!(
-            "RK4, step <= {} s and <= {} / rho (pitch-mode bound), embedded error estimate h/6 (k4 - k5) <= atol {:?} + rtol {} |x| (rejected steps retried), min step {} s, budget {} steps; staging and alpha switch on exact steps; end at a = a_f by secant",
+            "RK4, step <= {} s and <= {} / rho (pitch-mode bound), embedded error estimate h/6 (k4 \
+                - k5) <= atol {:?} + rtol {} |x| (rejected steps retried), min step {} s, budget \
+                {} steps; staging and alpha switch on exact steps; end at a = a_f by secant",
             s.dt, c.stiffness_factor, c.atol, c.rtol, c.min_step, c.max_steps
         ),
-        StepMode::Fixed => format!("RK4 fixed step {} s (no step control), budget {} steps; staging and alpha switch on exact steps; end at a = a_f by secant", s.dt, c.max_steps),
+        StepMode::Fixed => format!(
+            "RK4 fixed step {} s (no step control), budget {} steps; \
+            staging and alpha switch on exact steps; end at a = a_f by secant",
+            s.dt, c.max_steps
+        ),
     }
 }
 

@@ -1,0 +1,121 @@
+//! `ascentmc bench`: closed-loop trajectories per second.
+
+use crate::backend::BackendChoice;
+use crate::guidance::{build, ScheduleOptions};
+use crate::ocp::{Problem, Reference, SolveSettings};
+use anyhow::{Context, Result};
+use std::path::PathBuf;
+
+pub fn bench(
+    choice: BackendChoice,
+    runs: usize,
+    spec: Option<PathBuf>,
+    compare: bool,
+    json: bool,
+) -> Result<()> {
+    use crate::sim::{SimSettings, StepMode};
+    anyhow::ensure!(runs > 0, "--runs must be positive");
+    let be = crate::backend::open(choice, &mut |l| eprintln!("{l}"))?;
+    let r = Reference::solve(&Problem::default(), &SolveSettings::default())
+        .context("solving the reference trajectory")?;
+    let g = build(&r, &ScheduleOptions::default())?;
+    let mut settings = SimSettings::default();
+    let params = match &spec {
+        Some(path) => {
+            let sp = crate::campaign::spec::Spec::load(path)?;
+            settings = sp.sim_settings();
+            (0..runs)
+                .map(|i| {
+                    crate::campaign::sampling::run_params(
+                        &sp,
+                        &crate::campaign::sampling::deviations(&sp, i),
+                    )
+                })
+                .collect::<Vec<_>>()
+        }
+        None => crate::sim::bench_params(runs),
+    };
+    // Warm-up: a small batch (shader compilation on first dispatch, thread pools).
+    be.run_batch(
+        &g.schedule,
+        &r.problem.vehicle,
+        &params[..runs.min(64)],
+        &settings,
+    )?;
+    let time = |threads: Option<usize>, s: &SimSettings| -> Result<f64> {
+        let t = std::time::Instant::now();
+        let res = match threads {
+            Some(n) => rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()?
+                .install(|| be.run_batch(&g.schedule, &r.problem.vehicle, &params, s))?,
+            None => be.run_batch(&g.schedule, &r.problem.vehicle, &params, s)?,
+        };
+        let dt = t.elapsed().as_secs_f64();
+        anyhow::ensure!(res.len() == runs, "batch returned {} results", res.len());
+        Ok(runs as f64 / dt)
+    };
+    let is_cpu = be.kind() == "cpu";
+    let what = spec
+        .as_ref()
+        .map(|p| format!("the first {runs} runs of {}", p.display()))
+        .unwrap_or_else(|| format!("{runs} dispersed closed-loop runs"));
+    if compare {
+        let mut fixed = settings;
+        fixed.step.mode = StepMode::Fixed;
+        let median = |v: &mut Vec<f64>| {
+            v.sort_by(f64::total_cmp);
+            v[v.len() / 2]
+        };
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        for _ in 0..3 {
+            a.push(time(None, &settings)?);
+            b.push(time(None, &fixed)?);
+        }
+        let (ma, mb) = (median(&mut a), median(&mut b));
+        let v = serde_json::json!({
+            "backend": be.kind(), "adapter": be.name(), "precision": be.mode(), "runs": runs, "spec": spec, "dt_s": settings.dt,
+            "adaptive_trajectories_per_second": a, "fixed_trajectories_per_second": b,
+            "adaptive_median": ma, "fixed_median": mb, "ratio_adaptive_over_fixed": ma / mb,
+        });
+        if json {
+            println!("{}", serde_json::to_string_pretty(&v)?);
+        } else {
+            println!(
+                "{} ({}), {what}: step control {:.0} trajectories/s, fixed {} s steps {:.0} \
+                trajectories/s (medians of 3, alternating): ratio {:.3}",
+                be.name(),
+                be.mode(),
+                ma,
+                settings.dt,
+                mb,
+                ma / mb
+            );
+        }
+        return Ok(());
+    }
+    let all = time(None, &settings)?;
+    let one = if is_cpu {
+        Some(time(Some(1), &settings)?)
+    } else {
+        None
+    };
+    let v = serde_json::json!({
+        "backend": be.kind(), "adapter": be.name(), "precision": be.mode(), "runs": runs, "dt_s": settings.dt, "spec": spec,
+        "trajectories_per_second": all, "trajectories_per_second_one_core": one, "threads": rayon::current_num_threads(),
+    });
+    if json {
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        println!(
+            "{} ({}), {what}, RK4 steps <= {} s under step control: {:.0} trajectories/s{}",
+            be.name(),
+            be.mode(),
+            settings.dt,
+            all,
+            one.map(|o| format!(" ({o:.0} on one core)"))
+                .unwrap_or_default()
+        );
+    }
+    Ok(())
+}

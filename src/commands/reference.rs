@@ -1,0 +1,168 @@
+//! `ascentmc reference`: solve the reduced optimum from scratch, build the gain schedule,
+//! write summary.json, reference.parquet, schedule.parquet and the figures, and print Table 4.1
+//! and the inner gains beside the paper's.
+
+use crate::guidance::inner::Variant;
+use crate::guidance::{build, ScheduleOptions};
+use crate::ocp::{Problem, Reference, SolveSettings};
+use anyhow::{Context, Result};
+use std::path::PathBuf;
+
+#[allow(clippy::too_many_arguments)]
+pub fn reference(
+    out: PathBuf,
+    dt: f64,
+    arcs1: usize,
+    arcs2: usize,
+    variant: Variant,
+    iyy_scale: f64,
+    plots: bool,
+    json: bool,
+) -> Result<()> {
+    anyhow::ensure!(dt > 0.0 && dt <= 5.0, "--dt must be in (0, 5] s, got {dt}");
+    anyhow::ensure!(
+        arcs1 >= 1 && arcs2 >= 1,
+        "--arcs1 and --arcs2 must be at least 1"
+    );
+    anyhow::ensure!(
+        iyy_scale > 0.0 && iyy_scale.is_finite(),
+        "--iyy-scale must be positive, got {iyy_scale}"
+    );
+    let settings = SolveSettings {
+        dt,
+        n1: arcs1,
+        n2: arcs2,
+        ..SolveSettings::default()
+    };
+    let r = Reference::solve(&Problem::default(), &settings)
+        .context("solving the reference trajectory")?;
+    let opts = ScheduleOptions {
+        variant,
+        iyy_scale,
+        ..ScheduleOptions::default()
+    };
+    let g = build(&r, &opts).context("building the gain schedule")?;
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    let s = r.summary();
+    let check = r.reintegration_check();
+    let mut v = serde_json::to_value(&s)?;
+    v["reintegration_check"] = serde_json::json!({
+        "final_dr_m": check[0], "final_dv_mps": check[1], "final_dgamma_rad": check[2], "final_dm_kg": check[3],
+        "method": "dimensional reduced equations, controls interpolated (cubic Hermite), \
+            Dormand-Prince 5(4) rtol 1e-11"
+    });
+    v["settings"] = serde_json::to_value(settings)?;
+    v["start"] = serde_json::to_value(&r.start_log)?;
+    let [pf, pb, cf, cb] = g.inner.headline();
+    v["k_btheta_t0"] = pf.k_btheta.into();
+    v["k_bq_t0"] = pf.k_bq.into();
+    v["k_btheta_stage_bwd"] = pb.k_btheta.into();
+    v["k_bq_stage_bwd"] = pb.k_bq.into();
+    v["k_btheta_t0_consistent"] = cf.k_btheta.into();
+    v["k_bq_t0_consistent"] = cf.k_bq.into();
+    v["k_btheta_stage_bwd_consistent"] = cb.k_btheta.into();
+    v["k_bq_stage_bwd_consistent"] = cb.k_bq.into();
+    v["schedule_variant"] = serde_json::to_value(variant)?;
+    v["schedule_iyy_scale"] = iyy_scale.into();
+    v["schedule_build_seconds"] = g.seconds.into();
+    v["tau_p_s"] = g.schedule.tau_p.into();
+    v["noc_limited_from_mass_kg"] = serde_json::to_value(
+        g.outer
+            .iter()
+            .map(|o| o.limited_from.map(|i| o.mass[i]))
+            .collect::<Vec<_>>(),
+    )?;
+    std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&v)?)?;
+    r.table().write_parquet(&out.join("reference.parquet"))?;
+    g.schedule.write_parquet(&out.join("schedule.parquet"))?;
+    let figures = if plots {
+        let dir = out.join("plots");
+        std::fs::create_dir_all(&dir)?;
+        crate::report::reference::write_figures(&dir, &r, &g).map_err(anyhow::Error::msg)?
+    } else {
+        vec![]
+    };
+    if json {
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    let p = crate::paper::TABLE_4_1.values;
+    println!("reference trajectory (reduced optimal ascent, indirect multiple shooting)");
+    println!(
+        "  solved in {:.2} s, {} Newton iterations, |F| = {:.2e}",
+        s.solve_seconds, s.newton_iterations, s.residual_norm
+    );
+    println!(
+        "  |H(ts-) - H(ts+)| = {:.1e}, |H(tf)| = {:.1e}, min H_theta_theta = {:.3e}",
+        s.h_jump_at_staging, s.h_final, s.legendre_clebsch_min
+    );
+    println!(
+        "  staging at {:.4} s: h = {:.2} km, V = {:.1} m/s, gamma = {:.2} deg, alpha = {:.2} deg",
+        s.t_stage_s, s.stage_altitude_km, s.stage_v_mps, s.stage_gamma_deg, s.stage_alpha_deg
+    );
+    println!(
+        "  max gimbal {:.3} deg at t = {:.1} s; max qbar {:.0} Pa",
+        s.max_gimbal_deg, s.max_gimbal_t_s, s.max_qbar_pa
+    );
+    println!(
+        "  re-integration check: |dr| = {:.2e} m, |dV| = {:.2e} m/s, |dm| = {:.2e} kg",
+        check[0], check[1], check[3]
+    );
+    println!();
+    println!("  Table 4.1          paper        ours     difference");
+    let row = |name: &str, paper: f64, ours: f64, fmt: &dyn Fn(f64) -> String| {
+        println!(
+            "  {:<10} {:>13} {:>13} {:>12}",
+            name,
+            fmt(paper),
+            fmt(ours),
+            fmt(ours - paper)
+        );
+    };
+    row("a (Re)", p.a_re, s.a_re, &|x| format!("{x:.6}"));
+    row("e", p.e, s.e, &|x| format!("{x:.5e}"));
+    row("perigee km", p.perigee_km, s.perigee_km, &|x| {
+        format!("{x:.3}")
+    });
+    row("apogee km", p.apogee_km, s.apogee_km, &|x| {
+        format!("{x:.3}")
+    });
+    row("m_f kg", p.m_f_kg, s.m_f_kg, &|x| format!("{x:.1}"));
+    row("t_f s", p.t_f_s, s.t_f_s, &|x| format!("{x:.3}"));
+    println!();
+    println!(
+        "  inner gains (q scaled by tau_p = {:.3} s)   ours:paper  printed  ours:consistent",
+        g.schedule.tau_p
+    );
+    println!(
+        "  K_btheta(t0)                        {:>10.4} {:>8.4} {:>16.4}",
+        pf.k_btheta, 1.1335, cf.k_btheta
+    );
+    println!(
+        "  K_bq(t0)                            {:>10.4} {:>8.4} {:>16.4}",
+        pf.k_bq, 0.2684, cf.k_bq
+    );
+    println!(
+        "  K_btheta(ts-), backward-stable      {:>10.4} {:>8.4} {:>16.4}",
+        pb.k_btheta, 1.0506, cb.k_btheta
+    );
+    println!(
+        "  K_bq(ts-), backward-stable          {:>10.4} {:>8.4} {:>16.4}",
+        pb.k_bq, -0.1980, cb.k_bq
+    );
+    println!(
+        "  schedule ({:?} variant) built in {:.2} s from 8 re-solved Table 6.1 perturbations",
+        variant, g.seconds
+    );
+    println!();
+    println!(
+        "  wrote {0}/summary.json, {0}/reference.parquet, {0}/schedule.parquet{1}",
+        out.display(),
+        if figures.is_empty() {
+            String::new()
+        } else {
+            format!(" and {} figures in {}/plots", figures.len(), out.display())
+        }
+    );
+    Ok(())
+}

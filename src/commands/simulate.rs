@@ -1,0 +1,277 @@
+//! `ascentmc simulate`: one closed-loop 7-state run from the command line's inputs.
+
+use crate::guidance::inner::Variant;
+use crate::guidance::{build, ScheduleOptions};
+use crate::ocp::{Problem, Reference, SolveSettings};
+use anyhow::{Context, Result};
+use std::path::PathBuf;
+
+/// A gimbal limit in degrees (0 < limit <= 90) or "none"; returns radians (infinity for none).
+pub fn parse_gimbal_limit(s: &str) -> std::result::Result<f64, String> {
+    crate::sim::parse_gimbal_limit_deg(s)
+}
+
+#[derive(clap::Args)]
+pub struct SimulateArgs {
+    /// Initial altitude above Re [km] (default: the paper's 0.893 km).
+    #[arg(long)]
+    pub h0_km: Option<f64>,
+    /// Initial speed [m/s].
+    #[arg(long)]
+    pub v0: Option<f64>,
+    /// Initial flight-path angle [deg].
+    #[arg(long)]
+    pub gamma0_deg: Option<f64>,
+    /// Initial pitch angle [deg] (default: gamma0, alpha0 = 0).
+    #[arg(long)]
+    pub theta0_deg: Option<f64>,
+    /// Initial pitch rate [deg/s] (default: -V0 cos(gamma0)/r0, docs/model.md R8).
+    #[arg(long)]
+    pub q0_degps: Option<f64>,
+    /// Initial mass [kg].
+    #[arg(long)]
+    pub m0: Option<f64>,
+    /// True vehicle's Iyy against the nominal the gains were built for.
+    #[arg(long, default_value_t = 1.0)]
+    pub iyy_scale: f64,
+    /// Rebuild the inner gains for this Iyy scale (epsilon studies; default: the nominal's).
+    #[arg(long, default_value_t = 1.0)]
+    pub gains_iyy_scale: f64,
+    /// Factor on C_L of the true vehicle (1 = nominal; unlike the spec's cl_scale, a factor, not a deviation).
+    #[arg(long, default_value_t = 1.0)]
+    pub cl_scale: f64,
+    /// Factor on C_D of the true vehicle (1 = nominal).
+    #[arg(long, default_value_t = 1.0)]
+    pub cd_scale: f64,
+    /// Factor on C_M of the true vehicle (1 = nominal).
+    #[arg(long, default_value_t = 1.0)]
+    pub cm_scale: f64,
+    /// One scale on C_L, C_D and C_M together (multiplies the three above).
+    #[arg(long, default_value_t = 1.0)]
+    pub aero_scale: f64,
+    /// Factor on atmospheric density (1 = nominal, 0 = vacuum).
+    #[arg(long, default_value_t = 1.0)]
+    pub density_scale: f64,
+    /// Factor on vacuum thrust (mass flow follows at fixed exhaust velocity).
+    #[arg(long, default_value_t = 1.0)]
+    pub thrust_scale: f64,
+    /// Factor on the exhaust velocity (mass flow = N Tvac / c).
+    #[arg(long, default_value_t = 1.0)]
+    pub exhaust_velocity_scale: f64,
+    /// Switch the commanded pitch to gamma at 95% of the stage-1 burn (alpha = 0 at staging).
+    #[arg(long)]
+    pub alpha_constraint: bool,
+    /// Track the reference's pitch rate instead of q_ref = 0 (beyond the paper).
+    #[arg(long)]
+    pub pitch_rate_reference: bool,
+    /// Diagnostic: fly without the neighboring-optimal (outer-loop) corrections.
+    #[arg(long)]
+    pub no_outer_loop: bool,
+    /// Fraction of the stage-1 propellant burnt at the alpha switch (docs/model.md: 0.95).
+    #[arg(long, default_value_t = crate::model::constants::ALPHA_SWITCH_FRACTION)]
+    pub alpha_switch_fraction: f64,
+    /// Largest RK4 step [s] (the step control takes shorter ones where needed), 1e-3..2.
+    #[arg(long, default_value_t = crate::sim::SimSettings::default().dt)]
+    pub dt: f64,
+    /// Step control: adaptive (pitch-mode bound and error check) or fixed (exactly --dt).
+    #[arg(long, value_enum, default_value_t = crate::sim::StepMode::Adaptive)]
+    pub step_mode: crate::sim::StepMode,
+    /// Step budget of the run: past it the run ends with status step_unresolved.
+    #[arg(long, default_value_t = crate::sim::StepControl::default().max_steps)]
+    pub max_steps: u32,
+    /// Gimbal limit |beta| [deg], or "none" (docs/model.md R9: the paper states none).
+    #[arg(long, default_value = "10", value_parser = parse_gimbal_limit)]
+    pub gimbal_limit_deg: f64,
+    /// Inner-gain variant (docs/model.md R6): paper (printed B_beta) or consistent.
+    #[arg(long, value_enum, default_value_t = Variant::Paper)]
+    pub variant: Variant,
+    /// Write the time history to this Parquet file.
+    #[arg(long)]
+    pub history: Option<PathBuf>,
+    /// Print the terminal summary as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub(crate) fn run_json(r: &crate::sim::RunResult) -> serde_json::Value {
+    use crate::model::constants::RE;
+    serde_json::json!({
+        "status": r.status.name(),
+        "t_f_s": r.t_f, "m_f_kg": r.m_f, "a_re": r.a / RE, "e": r.e,
+        "perigee_km": r.perigee_alt / 1e3, "apogee_km": r.apogee_alt / 1e3,
+        "t_stage_s": r.t_stage,
+        "alpha_at_staging_deg": r.alpha_at_staging.to_degrees(), "q_at_staging_degps": r.q_at_staging.to_degrees(),
+        "max_qbar_pa": r.max_qbar, "max_abs_alpha_deg": r.max_abs_alpha.to_degrees(),
+        "max_abs_beta_deg": r.max_abs_beta.to_degrees(), "max_gimbal_deg": r.max_abs_beta.to_degrees(), "max_abs_q_degps": r.max_abs_q.to_degrees(),
+        "gimbal_saturated_s": r.saturated_time, "max_abs_beta_cmd_deg": r.max_abs_beta_cmd.to_degrees(),
+        "steps": r.steps, "rejected_steps": r.rejected_steps, "max_error_norm": r.max_error_norm,
+        "terminal_state": {"r_m": r.x_f[0], "phi_rad": r.x_f[1], "v_mps": r.x_f[2], "gamma_deg": r.x_f[3].to_degrees(), "m_kg": r.x_f[4], "theta_deg": r.x_f[5].to_degrees(), "q_degps": r.x_f[6].to_degrees()},
+    })
+}
+
+pub fn simulate(a: SimulateArgs) -> Result<()> {
+    use crate::model::constants::RE;
+    use crate::sim::{fly, RunParams, SimSettings};
+    if let Err((what, why)) = crate::sim::step::check_request(a.dt, a.max_steps) {
+        let hint = if what == "dt" {
+            " (the step control shortens steps where the dynamics ask; a smaller --dt only \
+                multiplies the work)"
+        } else {
+            ""
+        };
+        anyhow::bail!("--{} {why}{hint}", what.replace('_', "-"));
+    }
+    for (name, v) in [
+        ("iyy-scale", a.iyy_scale),
+        ("gains-iyy-scale", a.gains_iyy_scale),
+        ("cl-scale", a.cl_scale),
+        ("cd-scale", a.cd_scale),
+        ("cm-scale", a.cm_scale),
+        ("aero-scale", a.aero_scale),
+        ("density-scale", a.density_scale),
+        ("thrust-scale", a.thrust_scale),
+        ("exhaust-velocity-scale", a.exhaust_velocity_scale),
+    ] {
+        anyhow::ensure!(
+            v.is_finite() && v >= 0.0,
+            "--{name} must be a finite, non-negative scale, got {v}"
+        );
+    }
+    anyhow::ensure!(
+        a.iyy_scale > 0.0
+            && a.gains_iyy_scale > 0.0
+            && a.thrust_scale > 0.0
+            && a.exhaust_velocity_scale > 0.0,
+        "Iyy, thrust and exhaust-velocity scales must be positive"
+    );
+    let mut p = RunParams::default();
+    if let Some(h) = a.h0_km {
+        p.r0 = RE + h * 1e3;
+    }
+    if let Some(v) = a.v0 {
+        p.v0 = v;
+    }
+    if let Some(g) = a.gamma0_deg {
+        p.gamma0 = g.to_radians();
+    }
+    p.theta0 = a.theta0_deg.map(f64::to_radians).unwrap_or(p.gamma0);
+    p.q0 = a
+        .q0_degps
+        .map(f64::to_radians)
+        .unwrap_or(-p.v0 * p.gamma0.cos() / p.r0);
+    if let Some(m) = a.m0 {
+        anyhow::ensure!(
+            m > crate::model::constants::M_STAGE_MINUS,
+            "--m0 must exceed the staging mass 936 518 kg"
+        );
+        p.m0 = m;
+    }
+    p.iyy_scale = a.iyy_scale;
+    p.set_aero(a.cl_scale, a.cd_scale, a.cm_scale, a.aero_scale);
+    p.density_scale = a.density_scale;
+    p.thrust_scale = a.thrust_scale;
+    p.exhaust_velocity_scale = a.exhaust_velocity_scale;
+    p.alpha_constraint = a.alpha_constraint;
+    let mut s = SimSettings {
+        dt: a.dt,
+        gimbal_limit: a.gimbal_limit_deg,
+        ..SimSettings::default()
+    };
+    s.step.mode = a.step_mode;
+    s.step.max_steps = a.max_steps;
+    s.law.pitch_rate_reference = a.pitch_rate_reference;
+    s.law.no_outer_loop = a.no_outer_loop;
+    anyhow::ensure!(
+        a.alpha_switch_fraction > 0.0 && a.alpha_switch_fraction < 1.0,
+        "--alpha-switch-fraction must be in (0, 1)"
+    );
+    s.alpha_switch_fraction = a.alpha_switch_fraction;
+    let r = Reference::solve(&Problem::default(), &SolveSettings::default())
+        .context("solving the reference trajectory")?;
+    let g = build(
+        &r,
+        &ScheduleOptions {
+            variant: a.variant,
+            iyy_scale: a.gains_iyy_scale,
+            ..ScheduleOptions::default()
+        },
+    )
+    .context("building the gain schedule")?;
+    let mut hist = Vec::new();
+    let res = fly(
+        &g.schedule,
+        &r.problem.vehicle,
+        &p,
+        &s,
+        a.history.as_ref().map(|_| &mut hist),
+    );
+    if let Some(path) = &a.history {
+        crate::sim::history::history_table(&hist, &p, &s)
+            .write_parquet(path)
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    let mut v = run_json(&res);
+    v["point_mass_m_f_kg"] = r.last().m.into();
+    v["gimbal_limit_deg"] = crate::sim::gimbal_limit_json(s.gimbal_limit);
+    v["integrator"] = crate::sim::step::describe(&s).into();
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        println!(
+            "closed-loop run: {} (RK4, {} steps of at most {} s, {} rejected, {:?} inner \
+            gains{}{})",
+            res.status.name(),
+            res.steps,
+            a.dt,
+            res.rejected_steps,
+            a.variant,
+            if a.alpha_constraint {
+                ", alpha constraint"
+            } else {
+                ""
+            },
+            if a.pitch_rate_reference {
+                ", pitch-rate reference"
+            } else {
+                ""
+            }
+        );
+        println!(
+            "  t_f = {:.3} s, m_f = {:.1} kg (point-mass optimum {:.1} kg)",
+            res.t_f,
+            res.m_f,
+            r.last().m
+        );
+        println!(
+            "  orbit: a = {:.6} Re, e = {:.5e}, perigee {:.3} km, apogee {:.3} km",
+            res.a / RE,
+            res.e,
+            res.perigee_alt / 1e3,
+            res.apogee_alt / 1e3
+        );
+        println!(
+            "  staging at {:.3} s: alpha = {:.3} deg, q = {:.4} deg/s",
+            res.t_stage,
+            res.alpha_at_staging.to_degrees(),
+            res.q_at_staging.to_degrees()
+        );
+        println!(
+            "  max qbar {:.0} Pa, max |alpha| {:.2} deg, max |beta| {:.2} deg (commanded \
+            {:.2} deg; limit {}), max |q| {:.3} deg/s",
+            res.max_qbar,
+            res.max_abs_alpha.to_degrees(),
+            res.max_abs_beta.to_degrees(),
+            res.max_abs_beta_cmd.to_degrees(),
+            crate::sim::gimbal_limit_text(s.gimbal_limit),
+            res.max_abs_q.to_degrees()
+        );
+        println!(
+            "  gimbal at its limit for {:.3} s (allowed {:.1} s)",
+            res.saturated_time, s.saturation_allowance
+        );
+        if let Some(path) = &a.history {
+            println!("  history: {} ({} rows)", path.display(), hist.len());
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,89 @@
+//! `ascentmc status`: which chunks of a campaign folder are done, missing, damaged or in
+//! flight, per shard, and what to run to finish.
+
+use anyhow::Result;
+
+pub fn status(dir: &std::path::Path, shards: usize, json: bool) -> Result<()> {
+    use crate::campaign::manifest::{chunk_states, ChunkState};
+    anyhow::ensure!(shards >= 1, "--shards must be at least 1");
+    let (m, points) = chunk_states(dir).map_err(anyhow::Error::msg)?;
+    if json {
+        let v: Vec<serde_json::Value> = points
+            .iter()
+            .map(|(label, st)| serde_json::json!({"point": label, "chunks": st.iter().enumerate().map(|(c, s)| serde_json::json!({"chunk": c, "shard": c % shards, "state": s})).collect::<Vec<_>>()}))
+            .collect();
+        println!(
+            "{}",
+            serde_json::to_string_pretty(
+                &serde_json::json!({"campaign_id": m.campaign_id, "runs": m.runs(), "chunks": m.chunks(), "shards": shards, "points": v})
+            )?
+        );
+        return Ok(());
+    }
+    println!(
+        "{}: campaign {} ({} runs in {} chunks of {})",
+        dir.display(),
+        m.fields["spec_name"].as_str().unwrap_or("?"),
+        m.runs(),
+        m.chunks(),
+        m.chunk()
+    );
+    let mut all_done = true;
+    let mut unfinished: Vec<usize> = Vec::new();
+    for (label, st) in &points {
+        for shard in 0..shards {
+            let mine: Vec<(usize, &ChunkState)> =
+                crate::campaign::manifest::shard_chunks(Some((shard, shards)), st.len())
+                    .map(|c| (c, &st[c]))
+                    .collect();
+            let count = |f: &dyn Fn(&ChunkState) -> bool| mine.iter().filter(|(_, s)| f(s)).count();
+            let (done, missing, flight, damaged) = (
+                count(&|s| *s == ChunkState::Done),
+                count(&|s| *s == ChunkState::Missing),
+                count(&|s| *s == ChunkState::InFlight),
+                count(&|s| matches!(s, ChunkState::Damaged { .. })),
+            );
+            all_done &= done == mine.len();
+            if done < mine.len() && !unfinished.contains(&shard) {
+                unfinished.push(shard);
+            }
+            let name = if label.is_empty() {
+                String::new()
+            } else {
+                format!("{label} ")
+            };
+            let which = if shards > 1 {
+                format!("shard {shard}/{shards}: ")
+            } else {
+                String::new()
+            };
+            println!(
+                "  {name}{which}{done} done, {missing} missing, {flight} in flight, {damaged} \
+                damaged"
+            );
+            for (c, s) in &mine {
+                if let ChunkState::Damaged { why } = s {
+                    println!("    part-{c:05}: damaged ({why})");
+                }
+            }
+        }
+    }
+    if !all_done {
+        let script = dir.join("slurm").join("campaign.sbatch");
+        if script.exists() && shards > 1 {
+            let list: Vec<String> = unfinished.iter().map(|s| s.to_string()).collect();
+            println!(
+                "  finish with: sbatch --array={} {} --resume, then sbatch {}",
+                list.join(","),
+                script.display(),
+                dir.join("slurm").join("report.sbatch").display()
+            );
+        } else {
+            println!(
+                "  finish with: ascentmc campaign SPEC --out {} --resume [--shard I/N]",
+                dir.display()
+            );
+        }
+    }
+    Ok(())
+}
