@@ -96,6 +96,45 @@ struct Deriv {
     beta_cmd: R,
     qbar: R,
     rho: R,
+    alpha: R,
+}
+
+// The along-track wind at h_km [m/s] (mirrors model::wind::WindProfile::at): table (from the
+// globals at G_WIND_OFF: G_WIND_N altitudes, then as many speeds) plus jet, scaled by the run's
+// factor, plus the 1-cosine gust.
+fn wind_at(v: Veh, h_km: R) -> R {
+    var w = R(0.0);
+    let n = u32(globals[G_WIND_N]);
+    let off = u32(globals[G_WIND_OFF]);
+    if (n > 0u) {
+        if (h_km <= globals[off]) {
+            w = globals[off + n];
+        } else if (h_km >= globals[off + n - 1u]) {
+            w = globals[off + 2u * n - 1u];
+        } else {
+            for (var i = 0u; i + 1u < n; i++) {
+                let a0 = globals[off + i];
+                let a1 = globals[off + i + 1u];
+                if (h_km >= a0 && h_km < a1) {
+                    let w0 = globals[off + n + i];
+                    w = w0 + (h_km - a0) / (a1 - a0) * (globals[off + n + i + 1u] - w0);
+                }
+            }
+        }
+    }
+    let peak = globals[G_JET_PEAK];
+    if (peak != R(0.0)) {
+        let u = (h_km - v.jet_alt) / globals[G_JET_FWHM];
+        w = w + peak * exp_r(-R(JET_SHAPE) * u * u);
+    }
+    w = w * v.wscale;
+    if (v.gust_amp != R(0.0)) {
+        let z = (h_km - v.gust_alt) / globals[G_GUST_THICK];
+        if (z >= R(0.0) && z <= R(1.0)) {
+            w = w + R(0.5) * v.gust_amp * (R(1.0) - cos_r(R(2.0 * PI) * z));
+        }
+    }
+    return w;
 }
 
 // The equations at a state and what the pitch-mode bound needs from the same evaluation.
@@ -109,6 +148,7 @@ struct Core {
     iyy: R,
     kt: R,
     kq: R,
+    alpha: R,
 }
 
 // The derivative alone: the RK4 stages (no pitch-mode bound computed there).
@@ -124,7 +164,7 @@ fn rhs_full(v: Veh, stage: u32, x: array<R, 7>, sw: bool) -> Deriv {
     let tl = abs(c.thrust) * v.arm;
     let b = tl * c.kq / c.iyy;
     let rho = max(pair_radius((-m_alpha - tl * c.kt) / c.iyy, b), pair_radius((m_alpha - tl * c.kt) / c.iyy, b));
-    return Deriv(c.d, c.beta, c.beta_cmd, c.qbar, rho);
+    return Deriv(c.d, c.beta, c.beta_cmd, c.qbar, rho, c.alpha);
 }
 
 // Full 7-state equations (mirrors dynamics::full_rhs_with_forces) under the law.
@@ -136,7 +176,9 @@ fn rhs_core(v: Veh, stage: u32, x: array<R, 7>, sw: bool) -> Core {
     let gamma = x[3];
     let m = x[4];
     let alpha = x[5] - gamma;
-    let f = forces_r(v, stage, (r - R(RE)) * R(1e-3), vel, alpha);
+    let h_km = (r - R(RE)) * R(1e-3);
+    let air = airflow(vel, gamma, wind_at(v, h_km));
+    let f = forces_r(v, stage, h_km, air.speed, alpha - air.delta);
     let rr = R(RE) / r;
     let g = rr * rr * R(G0);
     let sg = sin_r(gamma);
@@ -145,13 +187,16 @@ fn rhs_core(v: Veh, stage: u32, x: array<R, 7>, sw: bool) -> Core {
     var d: array<R, 7>;
     d[0] = vel * sg;
     d[1] = vel * cg / r;
-    d[2] = (f.thrust * cos_r(ab) - f.drag) / m - g * sg;
-    d[3] = (f.thrust * sin_r(ab) + f.lift) / (m * vel) + (vel / r - g / vel) * cg;
+    // Lift and drag rotated by delta into the inertial flight-path frame (wind::rotate_aero).
+    let along = -f.drag * air.cd - f.lift * air.sd;
+    let perp = f.lift * air.cd - f.drag * air.sd;
+    d[2] = (f.thrust * cos_r(ab) + along) / m - g * sg;
+    d[3] = (f.thrust * sin_r(ab) + perp) / (m * vel) + (vel / r - g / vel) * cg;
     d[4] = -mass_flow(v, stage);
     d[5] = x[6] + d[1];
     let iyy = (m * R(IYY_A / M_T) + R(IYY_B)) * v.iyy;
     d[6] = (f.moment - f.thrust * v.arm * sin_r(beta)) / iyy;
-    return Core(d, beta, lw.beta_cmd, f.qbar, f.mach, f.thrust, iyy, lw.kt, lw.kq);
+    return Core(d, beta, lw.beta_cmd, f.qbar, f.mach, f.thrust, iyy, lw.kt, lw.kq, alpha - air.delta);
 }
 
 // sim::step::pair_spectral_radius: the spectral radius of [[0, 1], [a, -b]].
@@ -226,9 +271,14 @@ fn time_beyond(b0: R, b1: R, h: R) -> R {
 }
 
 // Per-run bookkeeping of CPU `record`: maxima from an evaluation at x.
-fn record(base: u32, x: array<R, 7>, k: Deriv) {
-    let alpha = x[5] - x[3];
+fn record(base: u32, x: array<R, 7>, k: Deriv, t: R) {
+    let alpha = k.alpha;
+    if (k.qbar > state[base + S_MAX_QBAR]) { state[base + S_ALPHA_MAXQ] = alpha; }
     state[base + S_MAX_QBAR] = max(state[base + S_MAX_QBAR], k.qbar);
+    if (k.qbar * abs(alpha) > state[base + S_MAX_QBAR_ALPHA]) {
+        state[base + S_T_QA] = t;
+        state[base + S_H_QA] = x[0] - R(RE);
+    }
     state[base + S_MAX_QBAR_ALPHA] = max(state[base + S_MAX_QBAR_ALPHA], k.qbar * abs(alpha));
     state[base + S_MAX_ALPHA] = max(state[base + S_MAX_ALPHA], abs(alpha));
     state[base + S_MAX_BETA] = max(state[base + S_MAX_BETA], abs(k.beta));
@@ -290,6 +340,10 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     v.tvac = globals[G_TVAC] * params[pb + P_THRUST_SCALE];
     v.ev = globals[G_EV] * params[pb + P_EXHAUST_VELOCITY_SCALE];
     v.iyy = globals[G_IYY] * params[pb + P_IYY_SCALE];
+    v.wscale = params[pb + P_WIND_SCALE];
+    v.jet_alt = globals[G_JET_ALT] + params[pb + P_WIND_JET_ALT_SHIFT];
+    v.gust_amp = globals[G_GUST_AMP] + params[pb + P_GUST_AMP_SHIFT];
+    v.gust_alt = globals[G_GUST_ALT] + params[pb + P_GUST_ALT_SHIFT];
     let ac = params[pb + P_ALPHA_CONSTRAINT] > R(0.5);
     let adaptive = globals[G_STEP_ADAPTIVE] > R(0.5);
     let dt = globals[G_DT];
@@ -314,7 +368,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     var k1: Deriv;
     if (state[base + S_STARTED] < R(0.5)) {
         k1 = rhs_full(v, 1u, x, false);
-        record(base, x, k1);
+        record(base, x, k1, t0 + td);
         state[base + S_STARTED] = R(1.0);
         h_ctrl = dt;
     } else {
@@ -399,7 +453,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             x = value(p);
             let ke = rhs_full(v, stage, x, false);
             state[base + S_SAT] = state[base + S_SAT] + time_beyond(k1.beta_cmd, ke.beta_cmd, h1);
-            record(base, x, ke);
+            record(base, x, ke, t0 + td);
             status = R(0.0);
             break;
         }
@@ -419,9 +473,9 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         } else {
             k1 = rhs_full(v, stage, x, ac && stage == 1u && tn >= t_switch - R(1e-9));
         }
-        record(base, x, k1);
+        record(base, x, k1, t0 + td);
         if (ev == 2u) {
-            state[base + S_ALPHA_STAGE] = x[5] - x[3];
+            state[base + S_ALPHA_STAGE] = k1.alpha;
             state[base + S_Q_STAGE] = x[6];
             // The dropped mass (from the schedule) in whole quanta off the anchor, the rest off
             // the deviation: the anchor stays exact.
@@ -436,7 +490,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             x = value(p);
             stage = 2u;
             k1 = rhs_full(v, stage, x, false);
-            record(base, x, k1);
+            record(base, x, k1, t0 + td);
         }
         if (tn >= globals[G_T_MAX]) {
             status = R(1.0);

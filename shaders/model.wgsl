@@ -20,6 +20,11 @@ struct Veh {
     tvac: R,
     ev: R,
     iyy: R,
+    // The run's wind (mirrors model::wind::WindProfile::at with the run's WindRun applied).
+    wscale: R,
+    jet_alt: R,
+    gust_amp: R,
+    gust_alt: R,
 }
 
 // Speed of sound [m/s], h in km, held above 160 km (Appendix A, docs/model.md R4). The same
@@ -92,4 +97,34 @@ fn forces_r(veh: Veh, stage: u32, h_km: R, vel: R, alpha: R) -> Forces {
     f.drag = qs * f.cd;
     f.moment = qs * f.cm * R(CBAR);
     return f;
+}
+
+// atan2 from atan_r, quadrants by hand (the x > 0 case is the one flight meets).
+fn atan2_r(y: R, x: R) -> R {
+    if (x > R(0.0)) { return atan_r(y / x); }
+    if (x < R(0.0)) {
+        if (y >= R(0.0)) { return atan_r(y / x) + R(PI); }
+        return atan_r(y / x) - R(PI);
+    }
+    if (y > R(0.0)) { return R(PI / 2.0); }
+    if (y < R(0.0)) { return R(-PI / 2.0); }
+    return R(0.0);
+}
+
+// The airflow (mirrors model::wind::airflow): air-relative speed, the angle delta from the
+// inertial to the air-relative velocity, its cosine and sine; still air exactly for w = 0.
+struct Air {
+    speed: R,
+    delta: R,
+    cd: R,
+    sd: R,
+}
+
+fn airflow(vel: R, gamma: R, w: R) -> Air {
+    if (w == R(0.0)) { return Air(vel, R(0.0), R(1.0), R(0.0)); }
+    let ua = vel - w * cos_r(gamma);
+    let wa = w * sin_r(gamma);
+    let va = sqrt_r(ua * ua + wa * wa);
+    if (!(va > R(1e-9))) { return Air(va, R(0.0), R(1.0), R(0.0)); }
+    return Air(va, atan2_r(wa, ua), ua / va, wa / va);
 }

@@ -24,7 +24,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let p = points[i];
-    let veh = Veh(vp.cl_scale, vp.cd_scale, vp.cm_scale, vp.density_scale, vp.moment_arm, vp.tvac_per_engine, vp.exhaust_velocity, vp.iyy_scale);
+    let veh = Veh(vp.cl_scale, vp.cd_scale, vp.cm_scale, vp.density_scale, vp.moment_arm, vp.tvac_per_engine, vp.exhaust_velocity, vp.iyy_scale, 1.0, 0.0, 0.0, 0.0);
     let f = forces_r(veh, u32(p.w), p.x, p.y, p.z);
     let o = i * 12u;
     out[o + 0u] = f.mach;

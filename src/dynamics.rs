@@ -16,8 +16,43 @@ pub mod idx {
     pub const Q: usize = 6;
 }
 
-/// Slow-state derivatives (paper eqs. 2.1a-e) for angle of attack `alpha` and gimbal `beta`:
-/// returns (r', phi', V', gamma', m') and the forces used.
+/// The airflow the aerodynamics see (model::wind::airflow): air-relative speed, the angle
+/// delta from the inertial to the air-relative velocity, its cosine and sine.
+#[derive(Clone, Copy, Debug)]
+pub struct Air<D> {
+    pub speed: D,
+    pub delta: D,
+    pub cos_d: D,
+    pub sin_d: D,
+}
+
+impl<D: DualNum<f64> + Copy> Air<D> {
+    /// Still air: the air-relative velocity is the inertial one.
+    pub fn still(v: D) -> Self {
+        Air {
+            speed: v,
+            delta: D::from(0.0),
+            cos_d: D::from(1.0),
+            sin_d: D::from(0.0),
+        }
+    }
+}
+
+impl Air<f64> {
+    /// The airflow at speed `v`, flight-path angle `gamma` in the along-track wind `w`.
+    pub fn in_wind(v: f64, gamma: f64, w: f64) -> Self {
+        let (speed, delta, cos_d, sin_d) = crate::model::wind::airflow(v, gamma, w);
+        Air {
+            speed,
+            delta,
+            cos_d,
+            sin_d,
+        }
+    }
+}
+
+/// Slow-state derivatives (paper eqs. 2.1a-e) for angle of attack `alpha` and gimbal `beta`
+/// in still air: returns (r', phi', V', gamma', m') and the forces used.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn slow_rates<D: DualNum<f64> + Copy>(
     veh: &Vehicle,
@@ -29,14 +64,36 @@ pub(crate) fn slow_rates<D: DualNum<f64> + Copy>(
     alpha: D,
     beta: D,
 ) -> ([D; 5], crate::model::Forces<D>) {
-    let f = veh.forces(stage, r, v, alpha);
+    slow_rates_in(veh, stage, r, v, gamma, m, alpha, beta, Air::still(v))
+}
+
+/// Slow-state derivatives in the airflow `air`: Mach, qbar and the coefficients from the
+/// air-relative speed and angle of attack alpha - delta, lift and drag rotated by delta into
+/// the inertial flight-path frame (model::wind::rotate_aero); thrust stays along the body,
+/// at alpha + beta from the inertial velocity. In still air (delta = 0, cos 1, sin 0) every
+/// term is the still-air one bit for bit: -D cos - L sin = -D - 0 and L cos - D sin = L - 0.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn slow_rates_in<D: DualNum<f64> + Copy>(
+    veh: &Vehicle,
+    stage: Stage,
+    r: D,
+    v: D,
+    gamma: D,
+    m: D,
+    alpha: D,
+    beta: D,
+    air: Air<D>,
+) -> ([D; 5], crate::model::Forces<D>) {
+    let f = veh.forces(stage, r, air.speed, alpha - air.delta);
     let g = gravity(r);
     let (sg, cg) = (gamma.sin(), gamma.cos());
     let ab = alpha + beta;
+    let along = -f.drag * air.cos_d - f.lift * air.sin_d;
+    let perp = f.lift * air.cos_d - f.drag * air.sin_d;
     let r_dot = v * sg;
     let phi_dot = v * cg / r;
-    let v_dot = (f.thrust * ab.cos() - f.drag) / m - g * sg;
-    let gamma_dot = (f.thrust * ab.sin() + f.lift) / (m * v) + (v / r - g / v) * cg;
+    let v_dot = (f.thrust * ab.cos() + along) / m - g * sg;
+    let gamma_dot = (f.thrust * ab.sin() + perp) / (m * v) + (v / r - g / v) * cg;
     let m_dot = D::from(-veh.mass_flow(stage));
     ([r_dot, phi_dot, v_dot, gamma_dot, m_dot], f)
 }
@@ -49,7 +106,7 @@ pub fn full_rhs<D: DualNum<f64> + Copy>(
     x: &[D; 7],
     beta: D,
 ) -> [D; 7] {
-    full_rhs_with_forces(veh, stage, x, beta).0
+    full_rhs_with_forces(veh, stage, x, beta, Air::still(x[2])).0
 }
 
 /// `full_rhs`, also returning the forces it used (for outputs such as qbar).
@@ -58,10 +115,11 @@ pub(crate) fn full_rhs_with_forces<D: DualNum<f64> + Copy>(
     stage: Stage,
     x: &[D; 7],
     beta: D,
+    air: Air<D>,
 ) -> ([D; 7], crate::model::Forces<D>) {
     let (r, v, gamma, m, theta, q) = (x[0], x[2], x[3], x[4], x[5], x[6]);
     let alpha = theta - gamma;
-    let (s, f) = slow_rates(veh, stage, r, v, gamma, m, alpha, beta);
+    let (s, f) = slow_rates_in(veh, stage, r, v, gamma, m, alpha, beta, air);
     // theta' = q + V cos(gamma) / r: the second term is phi' (eq. 2.1b).
     let theta_dot = q + s[1];
     let q_dot = (f.moment - f.thrust * veh.moment_arm * beta.sin()) / veh.iyy(m);

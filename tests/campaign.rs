@@ -326,7 +326,12 @@ fn epsilon_sweep_smallest_iyy_meets_alpha_zero_at_staging_best() {
 
 #[test]
 fn the_shipped_specs_validate() {
-    for f in ["baseline.toml", "paper_table_7_2.toml", "eps_sweep.toml"] {
+    for f in [
+        "baseline.toml",
+        "paper_table_7_2.toml",
+        "eps_sweep.toml",
+        "winds.toml",
+    ] {
         let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
             .join("dispersions")
             .join(f);

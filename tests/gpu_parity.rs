@@ -81,6 +81,46 @@ fn failing() -> Vec<RunParams> {
     v
 }
 
+/// The wind profile of the parity set: a table, a jet and a gust together (model::wind).
+fn windy_settings() -> SimSettings {
+    let mut w = ascentmc::model::wind::WindProfile {
+        table_len: 4,
+        jet_peak_mps: 35.0,
+        jet_alt_km: 11.0,
+        jet_fwhm_km: 7.0,
+        gust_amplitude_mps: 8.0,
+        gust_alt_km: 9.0,
+        gust_thickness_km: 1.5,
+        ..Default::default()
+    };
+    w.table_alt_km[..4].copy_from_slice(&[0.0, 5.0, 15.0, 40.0]);
+    w.table_mps[..4].copy_from_slice(&[2.0, 10.0, -6.0, 0.0]);
+    SimSettings {
+        wind: w,
+        ..SimSettings::default()
+    }
+}
+
+/// Runs of `base` with their wind dispersed: factor -1.5..1.5 (head and tail), jet and gust
+/// altitude shifts of +-3 km, gust amplitude shifts of +-6 m/s.
+fn with_wind(base: &[RunParams]) -> Vec<RunParams> {
+    base.iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let u =
+                |k: usize| ((i as f64 + 0.5) * (3f64.sqrt() + 0.37 * k as f64)).fract() * 2.0 - 1.0;
+            let mut q = *p;
+            q.wind = ascentmc::model::wind::WindRun {
+                scale: 1.5 * u(0),
+                jet_alt_shift_km: 3.0 * u(1),
+                gust_amplitude_shift_mps: 6.0 * u(2),
+                gust_alt_shift_km: 3.0 * u(3),
+            };
+            q
+        })
+        .collect()
+}
+
 /// Every output of a run, by name, for the parity comparison.
 fn outputs(r: &RunResult) -> Vec<(&'static str, f64)> {
     vec![
@@ -98,6 +138,9 @@ fn outputs(r: &RunResult) -> Vec<(&'static str, f64)> {
         ("q_f_radps", r.x_f[6]),
         ("max_qbar_pa", r.max_qbar),
         ("max_qbar_alpha_pa_rad", r.max_qbar_alpha),
+        ("t_max_qbar_alpha_s", r.t_max_qbar_alpha),
+        ("h_max_qbar_alpha_m", r.h_max_qbar_alpha),
+        ("alpha_at_max_qbar_rad", r.alpha_at_max_qbar),
         ("max_abs_alpha_rad", r.max_abs_alpha),
         ("max_abs_beta_rad", r.max_abs_beta),
         ("max_abs_beta_cmd_rad", r.max_abs_beta_cmd),
@@ -109,6 +152,34 @@ fn outputs(r: &RunResult) -> Vec<(&'static str, f64)> {
         ("steps", r.steps as f64),
         ("rejected_steps", r.rejected_steps as f64),
     ]
+}
+
+/// In wind the air-relative angle of attack goes through the shader's f32 transcendentals
+/// (atan2, sin, cos of the airflow), so the f64 state's parity in wind is looser on what
+/// depends on alpha: 2-3x the worst measured in wind (given beside it), never tighter than
+/// the still-air tolerance.
+fn wind_tolerance(name: &str) -> (f64, f64) {
+    let (a, b) = tolerance(name);
+    let (wa, wb) = match name {
+        "alpha_at_staging_rad" => (1.2e-6, 8e-6), // 4.7e-7 / 3.0e-6
+        "max_abs_alpha_rad" => (8e-7, 4e-6),      // 2.6e-7 / 1.3e-6
+        "max_abs_beta_rad" | "max_abs_beta_cmd_rad" => (1.5e-6, 3e-5), // 5.9e-7 / 1.2e-5
+        "max_abs_q_radps" => (1e-6, 1e-4),        // 3.3e-7 / 3.4e-5
+        "max_qbar_pa" => (0.15, 4.0),             // 5.8e-2 / 1.6
+        "max_qbar_alpha_pa_rad" => (0.1, 0.4),    // 3.6e-2 / 0.16
+        "m_f_kg" => (0.025, 1.2),                 // 9.2e-3 / 0.52
+        "phi_f_rad" => (6e-8, 1.5e-6),            // 2.1e-8 / 5.5e-7
+        "gamma_f_rad" => (1e-8, 4e-6),            // 3.6e-9 / 1.6e-6
+        "theta_f_rad" => (2e-7, 2e-4),            // 6.3e-8 / 8.0e-5
+        "q_f_radps" => (1.5e-8, 3e-4),            // 5.3e-9 / 1.6e-4
+        "r_f_m" => (5e-4, 0.3),                   // 1.6e-4 / 0.10
+        "v_f_mps" => (6e-7, 2e-3),                // 1.9e-7 / 8.8e-4
+        "t_f_s" => (1.5e-5, 1e-3),                // 5.0e-6 / 3.8e-4
+        "saturated_s" => (6e-6, 6e-5),            // 2.1e-6 / 2.1e-5
+        "q_at_staging_radps" => (2e-8, 8e-7),     // 6.8e-9 / 2.8e-7
+        _ => (0.0, 0.0),
+    };
+    (a.max(wa), b.max(wb))
 }
 
 /// Parity tolerance of each output for runs that reach orbit, (f64 state, f32 deviation form):
@@ -130,15 +201,21 @@ fn tolerance(name: &str) -> (f64, f64) {
         "q_f_radps" => (2e-9, 3e-4),            // 5.9e-10 / 9.8e-5
         "max_qbar_pa" => (0.03, 4.0),           // 1.1e-2 / 1.6
         "max_qbar_alpha_pa_rad" => (5e-3, 0.3), // 1.9e-3 / 0.11
-        "max_abs_alpha_rad" => (4e-8, 4e-6),    // 1.5e-8 / 1.4e-6
+        // Where a maximum falls is an argmax over accepted steps: a near-tie between two steps
+        // moves it by one step (0.2 s, ~100 m of altitude), measured 0.2 s / 84 m / 6.3e-5 rad
+        // (f64, in wind) and 0.6 s / 216 m / 1.7e-3 rad (f32).
+        "t_max_qbar_alpha_s" => (0.5, 1.5),
+        "h_max_qbar_alpha_m" => (250.0, 600.0),
+        "alpha_at_max_qbar_rad" => (2e-4, 5e-3),
+        "max_abs_alpha_rad" => (4e-8, 4e-6), // 1.5e-8 / 1.4e-6
         "max_abs_beta_rad" | "max_abs_beta_cmd_rad" => (6e-7, 3e-5), // 2.2e-7 / 1.2e-5
-        "max_abs_q_radps" => (1.2e-7, 1e-4),    // 4.3e-8 / 3.4e-5
+        "max_abs_q_radps" => (1.2e-7, 1e-4), // 4.3e-8 / 3.4e-5
         "alpha_at_staging_rad" => (2.5e-8, 8e-6), // 9.0e-9 / 2.9e-6
-        "q_at_staging_radps" => (5e-9, 8e-7),   // 1.7e-9 / 2.8e-7
-        "t_stage_s" => (1e-9, 1e-5),            // 0 / 3.8e-6
-        "saturated_s" => (2e-7, 6e-5),          // 6.3e-8 / 2.1e-5
-        "steps" => (2.0, 40.0),                 // 0 / 15
-        "rejected_steps" => (2.0, 120.0),       // 0 / 59
+        "q_at_staging_radps" => (5e-9, 8e-7), // 1.7e-9 / 2.8e-7
+        "t_stage_s" => (1e-9, 1e-5),         // 0 / 3.8e-6
+        "saturated_s" => (2e-7, 6e-5),       // 6.3e-8 / 2.1e-5
+        "steps" => (2.0, 40.0),              // 0 / 15
+        "rejected_steps" => (2.0, 120.0),    // 0 / 59
         other => panic!("no parity tolerance for {other}"),
     }
 }
@@ -158,9 +235,15 @@ fn parity(precision: Precision) {
     let s = SimSettings::default();
     let mut sq = s;
     sq.law.pitch_rate_reference = true;
+    let sw = windy_settings();
+    let windy = with_wind(&params[..256]);
     let mut worst: std::collections::BTreeMap<&str, f64> = Default::default();
+    let mut worst_wind: std::collections::BTreeMap<&str, f64> = Default::default();
     let mut statuses: std::collections::BTreeMap<&str, usize> = Default::default();
-    for (settings, set) in [(&s, &params[..]), (&sq, &params[..256])] {
+    for (k, (settings, set)) in [(&s, &params[..]), (&sq, &params[..256]), (&sw, &windy[..])]
+        .into_iter()
+        .enumerate()
+    {
         let cpu = fly_batch(&g.schedule, &r.problem.vehicle, set, settings);
         let gpu = eng
             .run_batch(&g.schedule, &r.problem.vehicle, set, settings)
@@ -191,19 +274,24 @@ fn parity(precision: Precision) {
             }
             for ((name, x), (_, y)) in outputs(a).into_iter().zip(outputs(b)) {
                 let d = (x - y).abs();
-                let w = worst.entry(name).or_default();
+                let w = if k == 2 { &mut worst_wind } else { &mut worst }
+                    .entry(name)
+                    .or_default();
                 *w = w.max(d);
             }
         }
     }
     println!(
-        "{:?} parity over {} + 256 (pitch-rate reference) runs, same status for every run: {:?}",
+        "{:?} parity over {} + 256 (pitch-rate reference) + 256 (in wind) runs, same status for every run: {:?}",
         eng.precision,
         params.len(),
         statuses
     );
     for (name, w) in &worst {
         println!("  worst |d {name}| = {w:.3e}");
+    }
+    for (name, w) in &worst_wind {
+        println!("  in wind: worst |d {name}| = {w:.3e}");
     }
     assert!(
         statuses.len() >= 4,
@@ -217,6 +305,15 @@ fn parity(precision: Precision) {
             t32
         };
         assert!(*w <= tol, "{name}: worst {w} > {tol}");
+    }
+    for (name, w) in &worst_wind {
+        let (t64, t32) = wind_tolerance(name);
+        let tol = if eng.precision == Precision::F64 {
+            t64
+        } else {
+            t32
+        };
+        assert!(*w <= tol, "in wind, {name}: worst {w} > {tol}");
     }
 }
 

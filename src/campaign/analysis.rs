@@ -32,7 +32,7 @@ pub enum Worst {
 }
 
 /// The quantities tabulated, in report order: orbit, propellant, insertion, control, loads.
-pub(crate) const QUANTITIES: [Quantity; 15] = [
+pub(crate) const QUANTITIES: [Quantity; 18] = [
     Quantity {
         column: "perigee_km",
         label: "perigee [km]",
@@ -107,6 +107,21 @@ pub(crate) const QUANTITIES: [Quantity; 15] = [
         column: "max_qbar_alpha_pa_deg",
         label: "max qbar |alpha| [Pa deg]",
         worst: Worst::High,
+    },
+    Quantity {
+        column: "max_qbar_alpha_h_km",
+        label: "altitude of max qbar |alpha| [km]",
+        worst: Worst::FarFrom(f64::NAN),
+    },
+    Quantity {
+        column: "max_qbar_alpha_t_s",
+        label: "time of max qbar |alpha| [s]",
+        worst: Worst::FarFrom(f64::NAN),
+    },
+    Quantity {
+        column: "alpha_at_max_qbar_deg",
+        label: "alpha at max qbar [deg]",
+        worst: Worst::FarFrom(0.0),
     },
 ];
 

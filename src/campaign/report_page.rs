@@ -402,7 +402,11 @@ pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> D
     // Control and loads.
     d.h(2, "Control and loads");
     d.p(format!(
-        "{:.1}% of runs command the gimbal to its limit at some point (time at the limit below).",
+        "{:.1}% of runs command the gimbal to its limit at some point (time at the limit below). \
+         Loads are read as a loads engineer reads them first: qbar |alpha| (the normal-force \
+         indicator, alpha against the air-relative velocity), where and when it peaks, and alpha \
+         at max qbar (where design winds are checked); the angle of attack at staging is the \
+         paper's alpha = 0 constraint.",
         100.0 * a.saturated_share
     ));
     d.table(
@@ -414,7 +418,10 @@ pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> D
             "alpha_at_staging_deg",
             "max_abs_alpha_deg",
             "max_qbar_pa",
+            "alpha_at_max_qbar_deg",
             "max_qbar_alpha_pa_deg",
+            "max_qbar_alpha_h_km",
+            "max_qbar_alpha_t_s",
         ]),
     );
     let qa = values_ok(t, "max_qbar_alpha_pa_deg");

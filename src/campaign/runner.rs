@@ -236,6 +236,12 @@ pub(crate) fn part_table(
         "max_qbar_alpha_pa_deg",
         col(&|r| r.max_qbar_alpha.to_degrees()),
     );
+    t.push_f64("max_qbar_alpha_t_s", col(&|r| r.t_max_qbar_alpha));
+    t.push_f64("max_qbar_alpha_h_km", col(&|r| r.h_max_qbar_alpha / 1e3));
+    t.push_f64(
+        "alpha_at_max_qbar_deg",
+        col(&|r| r.alpha_at_max_qbar.to_degrees()),
+    );
     t.push_f64("max_abs_alpha_deg", col(&|r| r.max_abs_alpha.to_degrees()));
     t.push_f64("max_abs_beta_deg", col(&|r| r.max_abs_beta.to_degrees()));
     t.push_f64("max_abs_q_degps", col(&|r| r.max_abs_q.to_degrees()));

@@ -138,6 +138,22 @@ pub(crate) const RECORDED: [(&str, &str, &str); PARAMETERS.len()] = [
         "vacuum thrust (mass flow follows)",
     ),
     ("exhaust_velocity_scale", "factor", "exhaust velocity (Isp)"),
+    ("wind_scale", "factor", "the wind table and jet"),
+    (
+        "wind_peak_alt_shift_km",
+        "km",
+        "shift of the jet's peak altitude",
+    ),
+    (
+        "gust_amplitude_shift_mps",
+        "m/s",
+        "added to the gust's amplitude",
+    ),
+    (
+        "gust_alt_shift_km",
+        "km",
+        "shift of the gust's onset altitude",
+    ),
 ];
 
 /// The recorded value of each input of a run (RECORDED's order), from its deviations and the
@@ -150,6 +166,7 @@ pub fn recorded(dev: &[f64; PARAMETERS.len()], p: &RunParams) -> [f64; PARAMETER
         3 => dev[3],
         4 => p.q0.to_degrees(),
         5 => p.m0,
+        15..=17 => dev[j],
         _ => 1.0 + dev[j],
     })
 }
@@ -169,6 +186,12 @@ pub fn run_params(spec: &Spec, dev: &[f64; PARAMETERS.len()]) -> RunParams {
     p.density_scale = 1.0 + dev[11];
     p.thrust_scale = 1.0 + dev[12];
     p.exhaust_velocity_scale = 1.0 + dev[13];
+    p.wind = crate::model::wind::WindRun {
+        scale: 1.0 + dev[14],
+        jet_alt_shift_km: dev[15],
+        gust_amplitude_shift_mps: dev[16],
+        gust_alt_shift_km: dev[17],
+    };
     p.alpha_constraint = spec.alpha_constraint;
     p
 }

@@ -11,7 +11,7 @@ use toml::Spanned;
 /// Every parameter a campaign can disperse, in a fixed order (the order fixes the random
 /// stream / Sobol dimension of each, so adding a parameter never reshuffles the others).
 /// (name, unit, meaning).
-pub(crate) const PARAMETERS: [(&str, &str, &str); 14] = [
+pub(crate) const PARAMETERS: [(&str, &str, &str); 18] = [
     (
         "h0_m",
         "m",
@@ -58,6 +58,18 @@ pub(crate) const PARAMETERS: [(&str, &str, &str); 14] = [
         "-",
         "exhaust velocity x (1 + value)",
     ),
+    (
+        "wind_scale",
+        "-",
+        "the [wind] table and jet x (1 + value); below -1 the wind reverses (head for tail)",
+    ),
+    ("wind_peak_alt_km", "km", "added to the jet's peak altitude"),
+    (
+        "gust_amplitude_mps",
+        "m/s",
+        "added to the 1-cosine gust's amplitude (signed: + tail, - head)",
+    ),
+    ("gust_alt_km", "km", "added to the gust's onset altitude"),
 ];
 
 /// A parameter's distribution (of its deviation from nominal).
@@ -146,6 +158,24 @@ impl Default for ReportSettings {
     }
 }
 
+/// The wind the dispersed runs fly through (`[wind]`, model::wind): a table (inline arrays
+/// or a CSV file of altitude_km,wind_mps beside the spec), a jet, a gust; any may be absent.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WindSpec {
+    pub altitude_km: Vec<f64>,
+    pub speed_mps: Vec<f64>,
+    /// A CSV file (altitude_km,wind_mps per line, '#' comments, a header allowed), relative
+    /// to the spec's folder.
+    pub file: Option<String>,
+    pub jet_peak_mps: f64,
+    pub jet_alt_km: Option<f64>,
+    pub jet_fwhm_km: Option<f64>,
+    pub gust_amplitude_mps: f64,
+    pub gust_alt_km: Option<f64>,
+    pub gust_thickness_km: Option<f64>,
+}
+
 /// A sweep over the true vehicle's pitch inertia (epsilon ~ sqrt(Iyy)); the inner gains are
 /// rebuilt for each point, as in the paper's Table 7.4.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -208,6 +238,8 @@ struct RawSpec {
     #[serde(default)]
     report: Option<Spanned<ReportSettings>>,
     #[serde(default)]
+    wind: Option<Spanned<WindSpec>>,
+    #[serde(default)]
     dispersions: BTreeMap<Spanned<String>, Spanned<Dist>>,
     #[serde(default)]
     sweep: Option<Spanned<Sweep>>,
@@ -240,6 +272,8 @@ pub struct Spec {
     pub chunk: usize,
     pub success: Success,
     pub report: ReportSettings,
+    /// The wind profile (still air without `[wind]`).
+    pub wind: crate::model::wind::WindProfile,
     pub dispersions: BTreeMap<String, Dist>,
     pub sweep: Option<Sweep>,
     pub cases: Vec<Case>,
@@ -326,6 +360,11 @@ pub fn domain(j: usize) -> (f64, f64) {
         "q0_degps" => (-10.0, 10.0),
         "m0_kg" => (M_STAGE_MINUS + 1.0 - M0, 1e7 - M0),
         "iyy_scale" | "thrust_scale" | "exhaust_velocity_scale" => (1e-6 - 1.0, 999.0),
+        // Wind: a factor within +-1000; jet and gust altitudes within 100 km of their own; gust
+        // amplitudes within +-200 m/s.
+        "wind_scale" => (-1001.0, 999.0),
+        "wind_peak_alt_km" | "gust_alt_km" => (-100.0, 100.0),
+        "gust_amplitude_mps" => (-200.0, 200.0),
         _ => (-1.0, 999.0),
     }
 }
@@ -587,6 +626,14 @@ impl Spec {
                 v
             }
         };
+        let wind = match &raw.wind {
+            None => crate::model::wind::WindProfile::default(),
+            Some(w) => {
+                let at = |key: &str| key_span(text, w.span(), key);
+                wind_profile(w.get_ref(), file)
+                    .map_err(|(key, why)| err(at(key), &format!("wind.{key}"), why))?
+            }
+        };
         let gimbal_limit = match &raw.gimbal_limit_deg {
             None => crate::sim::SimSettings::default().gimbal_limit,
             Some(v) => {
@@ -701,6 +748,7 @@ impl Spec {
             chunk,
             success,
             report,
+            wind,
             dispersions,
             sweep,
             cases,
@@ -749,8 +797,108 @@ impl Spec {
         s.step.mode = self.integration.mode;
         s.step.max_steps = self.integration.max_steps;
         s.law.pitch_rate_reference = self.pitch_rate_reference;
+        s.wind = self.wind;
         s
     }
+}
+
+/// The profile of a `[wind]` table: the field at fault and why on error.
+fn wind_profile(
+    w: &WindSpec,
+    spec_file: &str,
+) -> Result<crate::model::wind::WindProfile, (&'static str, String)> {
+    use crate::model::wind::{WindProfile, MAX_TABLE};
+    let d = WindProfile::default();
+    let (alt, spd) = match &w.file {
+        Some(f) => {
+            if !w.altitude_km.is_empty() || !w.speed_mps.is_empty() {
+                return Err((
+                    "file",
+                    "give the table inline or as a file, not both".into(),
+                ));
+            }
+            let path = Path::new(spec_file)
+                .parent()
+                .unwrap_or(Path::new("."))
+                .join(f);
+            let text = std::fs::read_to_string(&path)
+                .map_err(|e| ("file", format!("{}: {e}", path.display())))?;
+            let (mut a, mut s) = (Vec::new(), Vec::new());
+            for (n, line) in text.lines().enumerate() {
+                let l = line.split('#').next().unwrap_or("").trim();
+                if l.is_empty() {
+                    continue;
+                }
+                let cells: Vec<&str> = l.split(',').map(str::trim).collect();
+                let nums: Option<Vec<f64>> = cells.iter().map(|c| c.parse().ok()).collect();
+                match nums {
+                    Some(v) if v.len() == 2 => {
+                        a.push(v[0]);
+                        s.push(v[1]);
+                    }
+                    _ if a.is_empty() => {} // a header
+                    _ => {
+                        return Err((
+                            "file",
+                            format!(
+                                "{}:{}: want altitude_km,wind_mps, got '{l}'",
+                                path.display(),
+                                n + 1
+                            ),
+                        ))
+                    }
+                }
+            }
+            (a, s)
+        }
+        None => (w.altitude_km.clone(), w.speed_mps.clone()),
+    };
+    if alt.len() != spd.len() {
+        return Err((
+            "speed_mps",
+            format!("{} altitudes but {} speeds", alt.len(), spd.len()),
+        ));
+    }
+    if alt.len() > MAX_TABLE || alt.len() == 1 {
+        return Err((
+            "altitude_km",
+            format!("a table has 2..{MAX_TABLE} points, got {}", alt.len()),
+        ));
+    }
+    if alt.windows(2).any(|p| !(p[0] < p[1])) || alt.iter().chain(&spd).any(|x| !x.is_finite()) {
+        return Err((
+            "altitude_km",
+            "altitudes must increase and every value be finite".into(),
+        ));
+    }
+    if spd.iter().any(|x| x.abs() > 300.0) {
+        return Err(("speed_mps", "winds beyond 300 m/s".into()));
+    }
+    let mut p = WindProfile {
+        table_len: alt.len(),
+        jet_peak_mps: w.jet_peak_mps,
+        jet_alt_km: w.jet_alt_km.unwrap_or(d.jet_alt_km),
+        jet_fwhm_km: w.jet_fwhm_km.unwrap_or(d.jet_fwhm_km),
+        gust_amplitude_mps: w.gust_amplitude_mps,
+        gust_alt_km: w.gust_alt_km.unwrap_or(d.gust_alt_km),
+        gust_thickness_km: w.gust_thickness_km.unwrap_or(d.gust_thickness_km),
+        ..d
+    };
+    p.table_alt_km[..alt.len()].copy_from_slice(&alt);
+    p.table_mps[..spd.len()].copy_from_slice(&spd);
+    for (key, x, lo, hi) in [
+        ("jet_peak_mps", p.jet_peak_mps, -300.0, 300.0),
+        ("jet_alt_km", p.jet_alt_km, 0.0, 100.0),
+        ("jet_fwhm_km", p.jet_fwhm_km, 0.1, 100.0),
+        ("gust_amplitude_mps", p.gust_amplitude_mps, -200.0, 200.0),
+        ("gust_alt_km", p.gust_alt_km, 0.0, 150.0),
+        ("gust_thickness_km", p.gust_thickness_km, 0.01, 50.0),
+    ] {
+        if !(lo..=hi).contains(&x) {
+            return Err((key, format!("{x} is outside [{lo}, {hi}]")));
+        }
+    }
+    Ok(p)
 }
 
 fn names() -> String {

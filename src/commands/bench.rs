@@ -42,7 +42,10 @@ pub fn bench(
         &params[..runs.min(64)],
         &settings,
     )?;
-    let time = |threads: Option<usize>, s: &SimSettings| -> Result<f64> {
+    // Trajectories per second and wall nanoseconds per right-hand-side evaluation (every step
+    // attempt, accepted or rejected, evaluates the law and the vehicle four times: k2, k3, k4
+    // and the derivative at the new point that is the error estimate's k5 and the next k1).
+    let time2 = |threads: Option<usize>, s: &SimSettings| -> Result<(f64, f64)> {
         let t = std::time::Instant::now();
         let res = match threads {
             Some(n) => rayon::ThreadPoolBuilder::new()
@@ -53,8 +56,13 @@ pub fn bench(
         };
         let dt = t.elapsed().as_secs_f64();
         anyhow::ensure!(res.len() == runs, "batch returned {} results", res.len());
-        Ok(runs as f64 / dt)
+        let evals: f64 = res
+            .iter()
+            .map(|r| 4.0 * f64::from(r.steps + r.rejected_steps))
+            .sum();
+        Ok((runs as f64 / dt, dt * 1e9 / evals.max(1.0)))
     };
+    let time = |threads: Option<usize>, s: &SimSettings| time2(threads, s).map(|x| x.0);
     let is_cpu = be.kind() == "cpu";
     let what = spec
         .as_ref()
@@ -94,27 +102,33 @@ pub fn bench(
         }
         return Ok(());
     }
-    let all = time(None, &settings)?;
+    let (all, ns_all) = time2(None, &settings)?;
     let one = if is_cpu {
-        Some(time(Some(1), &settings)?)
+        Some(time2(Some(1), &settings)?)
     } else {
         None
     };
     let v = serde_json::json!({
         "backend": be.kind(), "adapter": be.name(), "precision": be.mode(), "runs": runs, "dt_s": settings.dt, "spec": spec,
-        "trajectories_per_second": all, "trajectories_per_second_one_core": one, "threads": rayon::current_num_threads(),
+        "trajectories_per_second": all, "trajectories_per_second_one_core": one.map(|o| o.0), "threads": rayon::current_num_threads(),
+        "ns_per_rhs_all_cores": ns_all, "ns_per_rhs_one_core": one.map(|o| o.1),
     });
     if json {
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         println!(
-            "{} ({}), {what}, RK4 steps <= {} s under step control: {:.0} trajectories/s{}",
+            "{} ({}), {what}, RK4 steps <= {} s under step control: {:.0} trajectories/s, \
+             {:.0} ns per right-hand side{}",
             be.name(),
             be.mode(),
             settings.dt,
             all,
-            one.map(|o| format!(" ({o:.0} on one core)"))
-                .unwrap_or_default()
+            ns_all,
+            one.map(|o| format!(
+                " ({:.0} trajectories/s, {:.0} ns per right-hand side on one core)",
+                o.0, o.1
+            ))
+            .unwrap_or_default()
         );
     }
     Ok(())

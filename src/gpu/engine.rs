@@ -42,7 +42,7 @@ pub struct DispatchGpu {
 }
 
 /// Globals: one batch's settings and nominal vehicle.
-pub(crate) const GLOBALS: [&str; 32] = [
+pub(crate) const GLOBALS: [&str; 40] = [
     "G_DT",
     "G_T_MAX",
     "G_GIMBAL_LIMIT",
@@ -75,6 +75,14 @@ pub(crate) const GLOBALS: [&str; 32] = [
     "G_MIN_STEP",
     "G_MAX_STEPS",
     "G_DROPPED",
+    "G_WIND_N",
+    "G_WIND_OFF",
+    "G_JET_PEAK",
+    "G_JET_ALT",
+    "G_JET_FWHM",
+    "G_GUST_AMP",
+    "G_GUST_ALT",
+    "G_GUST_THICK",
 ];
 
 /// Reads one packed parameter off a run.
@@ -82,7 +90,7 @@ pub type ParamGetter = fn(&RunParams) -> f64;
 
 /// Per-run parameters: the one list that fixes both the buffer order (the host packs by it)
 /// and the shader's index names (generated from it), so the two cannot drift.
-pub(crate) const PARAMS: [(&str, ParamGetter); 14] = [
+pub(crate) const PARAMS: [(&str, ParamGetter); 18] = [
     ("P_R0", |p| p.r0),
     ("P_V0", |p| p.v0),
     ("P_GAMMA0", |p| p.gamma0),
@@ -96,6 +104,10 @@ pub(crate) const PARAMS: [(&str, ParamGetter); 14] = [
     ("P_DENSITY_SCALE", |p| p.density_scale),
     ("P_THRUST_SCALE", |p| p.thrust_scale),
     ("P_EXHAUST_VELOCITY_SCALE", |p| p.exhaust_velocity_scale),
+    ("P_WIND_SCALE", |p| p.wind.scale),
+    ("P_WIND_JET_ALT_SHIFT", |p| p.wind.jet_alt_shift_km),
+    ("P_GUST_AMP_SHIFT", |p| p.wind.gust_amplitude_shift_mps),
+    ("P_GUST_ALT_SHIFT", |p| p.wind.gust_alt_shift_km),
     ("P_ALPHA_CONSTRAINT", |p| {
         if p.alpha_constraint {
             1.0
@@ -106,7 +118,7 @@ pub(crate) const PARAMS: [(&str, ParamGetter); 14] = [
 ];
 
 /// Per-run state (x and its compensation are 7 wide).
-pub(crate) const STATE: [(&str, usize); 22] = [
+pub(crate) const STATE: [(&str, usize); 25] = [
     ("S_X", 7),
     ("S_C", 7),
     ("S_T", 1),
@@ -116,6 +128,9 @@ pub(crate) const STATE: [(&str, usize); 22] = [
     ("S_STARTED", 1),
     ("S_MAX_QBAR", 1),
     ("S_MAX_QBAR_ALPHA", 1),
+    ("S_T_QA", 1),
+    ("S_H_QA", 1),
+    ("S_ALPHA_MAXQ", 1),
     ("S_MAX_ALPHA", 1),
     ("S_MAX_BETA", 1),
     ("S_MAX_BETA_CMD", 1),
@@ -364,6 +379,18 @@ impl GpuEngine {
         g[gi("G_MIN_STEP")] = c.min_step;
         g[gi("G_DROPPED")] = schedule.dropped_mass;
         g[gi("G_MAX_STEPS")] = c.max_steps as f64;
+        // The wind profile: its scalars, and the table appended after the named globals.
+        let w = &s.wind;
+        g[gi("G_JET_PEAK")] = w.jet_peak_mps;
+        g[gi("G_JET_ALT")] = w.jet_alt_km;
+        g[gi("G_JET_FWHM")] = w.jet_fwhm_km;
+        g[gi("G_GUST_AMP")] = w.gust_amplitude_mps;
+        g[gi("G_GUST_ALT")] = w.gust_alt_km;
+        g[gi("G_GUST_THICK")] = w.gust_thickness_km;
+        g[gi("G_WIND_N")] = w.table_len as f64;
+        g[gi("G_WIND_OFF")] = g.len() as f64;
+        g.extend_from_slice(&w.table_alt_km[..w.table_len]);
+        g.extend_from_slice(&w.table_mps[..w.table_len]);
         (g, sched)
     }
 
@@ -397,6 +424,9 @@ impl GpuEngine {
             sv[b + offset("S_T_SWITCH")] = t_switch;
             // A run that ends before staging reports NaN there, as on the CPU.
             sv[b + offset("S_ALPHA_STAGE")] = f64::NAN;
+            sv[b + offset("S_T_QA")] = f64::NAN;
+            sv[b + offset("S_H_QA")] = f64::NAN;
+            sv[b + offset("S_ALPHA_MAXQ")] = f64::NAN;
             sv[b + offset("S_Q_STAGE")] = f64::NAN;
         }
         let storage = |label: &str, data: &[f64], rw: bool| {
@@ -536,6 +566,9 @@ fn result_from_state(st: &[f64]) -> RunResult {
         apogee_alt: el.apogee_alt,
         max_qbar: o("S_MAX_QBAR"),
         max_qbar_alpha: o("S_MAX_QBAR_ALPHA"),
+        t_max_qbar_alpha: o("S_T_QA"),
+        h_max_qbar_alpha: o("S_H_QA"),
+        alpha_at_max_qbar: o("S_ALPHA_MAXQ"),
         max_abs_alpha: o("S_MAX_ALPHA"),
         max_abs_beta: o("S_MAX_BETA"),
         max_abs_beta_cmd: o("S_MAX_BETA_CMD"),

@@ -31,6 +31,7 @@ pub fn constants() -> Vec<(String, f64)> {
         ("CM2_M2".into(), CM2_M2),
         ("CM2_WN".into(), CM2_WN),
         ("PI".into(), std::f64::consts::PI),
+        ("JET_SHAPE".into(), crate::model::wind::JET_SHAPE),
         (
             "DRAG_FACTOR_STAGE2".into(),
             crate::model::Stage::Two.drag_factor(),

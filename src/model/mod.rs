@@ -7,6 +7,7 @@ pub mod orbit;
 pub mod propulsion;
 pub mod scales;
 pub mod vehicle;
+pub mod wind;
 
 pub use orbit::OrbitElements;
 pub use vehicle::{Forces, Stage, Vehicle};

@@ -64,6 +64,9 @@ pub struct Vehicle {
     pub thrust_scale: f64,
     /// Scale on the exhaust velocity c (mass flow = N Tvac / c).
     pub exhaust_velocity_scale: f64,
+    /// The run's wind dispersion (the air it flies through, as `density_scale`; the profile
+    /// itself is the campaign's, SimSettings::wind).
+    pub wind: super::wind::WindRun,
 }
 
 impl Default for Vehicle {
@@ -77,6 +80,7 @@ impl Default for Vehicle {
             moment_arm: MOMENT_ARM,
             thrust_scale: 1.0,
             exhaust_velocity_scale: 1.0,
+            wind: super::wind::WindRun::default(),
         }
     }
 }
@@ -100,6 +104,8 @@ pub struct Forces<D> {
     pub drag: D,
     /// Aerodynamic pitching moment, positive nose-up \[N m\].
     pub moment: D,
+    /// The angle of attack the aerodynamics saw \[rad\] (air-relative in wind).
+    pub alpha: D,
 }
 
 impl Vehicle {
@@ -150,6 +156,7 @@ impl Vehicle {
             lift: qs * cl,
             drag: qs * cd,
             moment: qs * cm * CBAR,
+            alpha,
         }
     }
 }

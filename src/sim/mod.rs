@@ -40,6 +40,8 @@ pub struct RunParams {
     pub thrust_scale: f64,
     pub exhaust_velocity_scale: f64,
     pub alpha_constraint: bool,
+    /// The run's wind dispersion (of the campaign's SimSettings::wind profile).
+    pub wind: crate::model::wind::WindRun,
 }
 
 impl Default for RunParams {
@@ -61,6 +63,7 @@ impl Default for RunParams {
             thrust_scale: 1.0,
             exhaust_velocity_scale: 1.0,
             alpha_constraint: false,
+            wind: crate::model::wind::WindRun::default(),
         }
     }
 }
@@ -85,6 +88,7 @@ impl RunParams {
             moment_arm: nominal.moment_arm,
             thrust_scale: nominal.thrust_scale * self.thrust_scale,
             exhaust_velocity_scale: nominal.exhaust_velocity_scale * self.exhaust_velocity_scale,
+            wind: self.wind,
         }
     }
 }
@@ -171,6 +175,9 @@ pub struct SimSettings {
     /// How steps are chosen (step.rs).
     #[serde(default)]
     pub step: StepControl,
+    /// The along-track wind profile the runs fly through (model::wind; still air by default).
+    #[serde(default)]
+    pub wind: crate::model::wind::WindProfile,
 }
 
 fn default_switch_fraction() -> f64 {
@@ -187,6 +194,7 @@ impl Default for SimSettings {
             alpha_switch_fraction: ALPHA_SWITCH_FRACTION,
             law: LawOptions::default(),
             step: StepControl::default(),
+            wind: crate::model::wind::WindProfile::default(),
         }
     }
 }
@@ -205,8 +213,14 @@ pub struct RunResult {
     pub apogee_alt: f64,
     pub max_qbar: f64,
     /// Largest qbar |alpha| \[Pa rad\]: the aerodynamic load indicator (normal force per unit
-    /// C_N_alpha and area) read first by loads engineers.
+    /// C_N_alpha and area) read first by loads engineers; alpha air-relative.
     pub max_qbar_alpha: f64,
+    /// When and at what altitude above Re \[s, m\] it occurred.
+    pub t_max_qbar_alpha: f64,
+    pub h_max_qbar_alpha: f64,
+    /// Angle of attack at the run's maximum dynamic pressure \[rad\] (the condition design
+    /// winds are checked at).
+    pub alpha_at_max_qbar: f64,
     pub max_abs_alpha: f64,
     /// Largest gimbal angle flown (at most the limit) \[rad\].
     pub max_abs_beta: f64,
@@ -242,6 +256,9 @@ impl RunResult {
             apogee_alt: f64::NAN,
             max_qbar: 0.0,
             max_qbar_alpha: 0.0,
+            t_max_qbar_alpha: f64::NAN,
+            h_max_qbar_alpha: f64::NAN,
+            alpha_at_max_qbar: f64::NAN,
             max_abs_alpha: 0.0,
             max_abs_beta: 0.0,
             max_abs_beta_cmd: 0.0,
@@ -272,6 +289,9 @@ impl RunResult {
             status: Status::InvalidInput,
             max_qbar: f64::NAN,
             max_qbar_alpha: f64::NAN,
+            t_max_qbar_alpha: f64::NAN,
+            h_max_qbar_alpha: f64::NAN,
+            alpha_at_max_qbar: f64::NAN,
             max_abs_alpha: f64::NAN,
             max_abs_beta: f64::NAN,
             max_abs_beta_cmd: f64::NAN,
@@ -322,6 +342,9 @@ pub(crate) struct Eval {
     pub beta_cmd: f64,
     pub theta_cmd: f64,
     pub qbar: f64,
+    /// The angle of attack the aerodynamics saw \[rad\]: theta - gamma in still air, against
+    /// the air-relative velocity in wind.
+    pub alpha: f64,
     /// Pitch-mode speed bound rho \[1/s\] (step::pitch_mode_rate).
     pub rho: f64,
 }
@@ -338,7 +361,7 @@ pub(crate) fn eval(
 ) -> Eval {
     use crate::model::constants::{CBAR, S_REF};
     let (c, beta) = law(sched, stage, x, switch, s);
-    let (d, f) = full_rhs_with_forces(veh, stage, x, beta);
+    let (d, f) = full_rhs_with_forces(veh, stage, x, beta, air(veh, x, s));
     let m_alpha = f.qbar
         * S_REF
         * CBAR
@@ -359,8 +382,22 @@ pub(crate) fn eval(
         beta_cmd: c.beta,
         theta_cmd: c.theta_cmd,
         qbar: f.qbar,
+        alpha: f.alpha,
         rho,
     }
+}
+
+/// The airflow at `x`: the profile's wind at the altitude for this run (still air exactly when
+/// the profile is).
+#[inline]
+fn air(veh: &Vehicle, x: &[f64; 7], s: &SimSettings) -> crate::dynamics::Air<f64> {
+    if s.wind.is_still() && veh.wind.gust_amplitude_shift_mps == 0.0 {
+        return crate::dynamics::Air::still(x[2]);
+    }
+    let w = s
+        .wind
+        .at((x[0] - crate::model::constants::RE) * 1e-3, &veh.wind);
+    crate::dynamics::Air::in_wind(x[2], x[3], w)
 }
 
 /// The law's command at `x` and the gimbal angle flown (the command clamped at the limit).
@@ -387,7 +424,14 @@ pub(crate) fn closed_loop_rhs(
     switch: bool,
     s: &SimSettings,
 ) -> [f64; 7] {
-    crate::dynamics::full_rhs(veh, stage, x, law(sched, stage, x, switch, s).1)
+    full_rhs_with_forces(
+        veh,
+        stage,
+        x,
+        law(sched, stage, x, switch, s).1,
+        air(veh, x, s),
+    )
+    .0
 }
 
 /// One RK4 step from `x`, whose derivative `k1` the caller already has (it is the one the
@@ -454,8 +498,15 @@ pub fn fly(
                   e: &Eval,
                   res: &mut RunResult,
                   hist: &mut Option<&mut Vec<HistoryRow>>| {
-        let alpha = x[5] - x[3];
+        let alpha = e.alpha;
+        if e.qbar > res.max_qbar {
+            res.alpha_at_max_qbar = alpha;
+        }
         res.max_qbar = res.max_qbar.max(e.qbar);
+        if e.qbar * alpha.abs() > res.max_qbar_alpha {
+            res.t_max_qbar_alpha = t;
+            res.h_max_qbar_alpha = x[0] - crate::model::constants::RE;
+        }
         res.max_qbar_alpha = res.max_qbar_alpha.max(e.qbar * alpha.abs());
         res.max_abs_alpha = res.max_abs_alpha.max(alpha.abs());
         res.max_abs_beta = res.max_abs_beta.max(e.beta.abs());
@@ -597,7 +648,7 @@ pub fn fly(
         };
         record(t, &x, stage, &k1, &mut res, &mut history);
         if event == Event::Staging {
-            res.alpha_at_staging = x[5] - x[3];
+            res.alpha_at_staging = k1.alpha;
             res.q_at_staging = x[6];
             x[4] -= sched.dropped_mass;
             stage = Stage::Two;

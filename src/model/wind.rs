@@ -1,0 +1,232 @@
+//! Along-track horizontal wind w(h) in the vertical plane, positive with the flight direction
+//! (a tailwind), for the dispersed closed loop (beyond the paper: the reference and the gains
+//! stay still-air designs). A campaign's profile (spec `[wind]`) is the sum of
+//!
+//! - a tabulated profile (altitude km, wind m/s), linear in altitude, held at its end values;
+//! - a parametric jet stream: W exp(-4 ln 2 ((h - h_p) / T)^2), peak W at altitude h_p, T the
+//!   full width at half maximum (the bell of the jet-stream maximum in design wind profiles);
+//! - a discrete 1-cosine gust: (A / 2)(1 - cos(2 pi (h - h_0) / T)) for h_0 <= h <= h_0 + T,
+//!   zero elsewhere: the gust shape of launch-vehicle design criteria (e.g. NASA-HDBK-1001,
+//!   the "1-cosine" discrete gust), here in altitude, which the vehicle crosses once;
+//!
+//! with the table and the jet multiplied by a run's `wind_scale` (negative reverses them: head
+//! for tail) and the jet's altitude, the gust's amplitude and altitude shifted per run.
+
+use serde::{Deserialize, Serialize};
+
+/// The most table points a profile holds (a fixed size keeps the settings `Copy` and the
+/// shader's copy of the table in its globals).
+pub const MAX_TABLE: usize = 32;
+
+/// A campaign's wind profile. `Default` is still air.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WindProfile {
+    /// Points of the table in use (0: no table).
+    pub table_len: usize,
+    /// Table altitudes \[km\], increasing.
+    pub table_alt_km: [f64; MAX_TABLE],
+    /// Table winds \[m/s\].
+    pub table_mps: [f64; MAX_TABLE],
+    /// Jet peak \[m/s\] (0: no jet), its altitude \[km\] and full width at half maximum \[km\].
+    pub jet_peak_mps: f64,
+    pub jet_alt_km: f64,
+    pub jet_fwhm_km: f64,
+    /// Gust amplitude \[m/s\] (0: no gust), onset altitude \[km\] and thickness \[km\].
+    pub gust_amplitude_mps: f64,
+    pub gust_alt_km: f64,
+    pub gust_thickness_km: f64,
+}
+
+impl Default for WindProfile {
+    fn default() -> Self {
+        WindProfile {
+            table_len: 0,
+            table_alt_km: [0.0; MAX_TABLE],
+            table_mps: [0.0; MAX_TABLE],
+            jet_peak_mps: 0.0,
+            jet_alt_km: 12.0,
+            jet_fwhm_km: 8.0,
+            gust_amplitude_mps: 0.0,
+            gust_alt_km: 10.0,
+            gust_thickness_km: 1.0,
+        }
+    }
+}
+
+/// One run's wind dispersion.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct WindRun {
+    /// Factor on the table and the jet (1 = as specified; negative reverses the wind).
+    pub scale: f64,
+    /// Added to the jet's altitude \[km\].
+    pub jet_alt_shift_km: f64,
+    /// Added to the gust's amplitude \[m/s\] (a gust may appear in a run of a still profile).
+    pub gust_amplitude_shift_mps: f64,
+    /// Added to the gust's onset altitude \[km\].
+    pub gust_alt_shift_km: f64,
+}
+
+impl Default for WindRun {
+    fn default() -> Self {
+        WindRun {
+            scale: 1.0,
+            jet_alt_shift_km: 0.0,
+            gust_amplitude_shift_mps: 0.0,
+            gust_alt_shift_km: 0.0,
+        }
+    }
+}
+
+/// 4 ln 2: the jet's bell has half its peak at +-T/2.
+pub const JET_SHAPE: f64 = 4.0 * std::f64::consts::LN_2;
+
+impl WindProfile {
+    /// Whether the profile can blow at all (some run could see wind).
+    pub fn is_still(&self) -> bool {
+        self.table_len == 0 && self.jet_peak_mps == 0.0 && self.gust_amplitude_mps == 0.0
+    }
+
+    /// The tabulated wind at `h_km`, linear between points, held beyond the ends.
+    pub fn table_at(&self, h_km: f64) -> f64 {
+        let n = self.table_len;
+        if n == 0 {
+            return 0.0;
+        }
+        let (a, w) = (&self.table_alt_km[..n], &self.table_mps[..n]);
+        if h_km <= a[0] {
+            return w[0];
+        }
+        if h_km >= a[n - 1] {
+            return w[n - 1];
+        }
+        let i = a.partition_point(|&x| x <= h_km) - 1;
+        w[i] + (h_km - a[i]) / (a[i + 1] - a[i]) * (w[i + 1] - w[i])
+    }
+
+    /// The wind of run `run` at altitude `h_km` \[m/s\], positive with the flight direction.
+    pub fn at(&self, h_km: f64, run: &WindRun) -> f64 {
+        let mut w = 0.0;
+        if self.table_len > 0 {
+            w += self.table_at(h_km);
+        }
+        if self.jet_peak_mps != 0.0 {
+            let u = (h_km - (self.jet_alt_km + run.jet_alt_shift_km)) / self.jet_fwhm_km;
+            w += self.jet_peak_mps * (-JET_SHAPE * u * u).exp();
+        }
+        w *= run.scale;
+        let amp = self.gust_amplitude_mps + run.gust_amplitude_shift_mps;
+        if amp != 0.0 {
+            let z = (h_km - (self.gust_alt_km + run.gust_alt_shift_km)) / self.gust_thickness_km;
+            if (0.0..=1.0).contains(&z) {
+                w += 0.5 * amp * (1.0 - (std::f64::consts::TAU * z).cos());
+            }
+        }
+        w
+    }
+}
+
+/// The airflow the vehicle meets: air-relative speed V_a, the angle delta from the inertial
+/// velocity to the air-relative one (positive towards increasing gamma) and its cosine and
+/// sine. With V ê_V the inertial velocity at flight-path angle gamma and the wind w ê_h along
+/// the horizontal, ê_h = cos(gamma) ê_V - sin(gamma) ê_perp, so
+///
+///   V_air = (V - w cos gamma) ê_V + (w sin gamma) ê_perp,
+///   V_a = |V_air|, delta = atan2(w sin gamma, V - w cos gamma),
+///
+/// the air-relative flight-path angle is gamma + delta and the angle of attack the
+/// aerodynamics see is theta - gamma - delta. Zero airspeed (the wind carries the vehicle)
+/// is guarded: delta = 0. Still air gives (V, 0, 1, 0) exactly.
+pub fn airflow(v: f64, gamma: f64, w: f64) -> (f64, f64, f64, f64) {
+    if w == 0.0 {
+        return (v, 0.0, 1.0, 0.0);
+    }
+    let (sg, cg) = gamma.sin_cos();
+    let ua = v - w * cg;
+    let wa = w * sg;
+    let va = (ua * ua + wa * wa).sqrt();
+    if !(va > 1e-9) {
+        return (va, 0.0, 1.0, 0.0);
+    }
+    (va, wa.atan2(ua), ua / va, wa / va)
+}
+
+/// The aerodynamic force of lift L (perpendicular to the air-relative velocity, towards
+/// increasing gamma) and drag D (against it) in the inertial flight-path frame of eq. 2.1:
+/// (along V, perpendicular), rotated by delta: (-D cos d - L sin d, L cos d - D sin d).
+pub fn rotate_aero(lift: f64, drag: f64, cos_d: f64, sin_d: f64) -> (f64, f64) {
+    (-drag * cos_d - lift * sin_d, lift * cos_d - drag * sin_d)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::FRAC_PI_2;
+
+    #[test]
+    fn airflow_by_hand() {
+        // Level flight (gamma = 0) into a 20 m/s headwind: airspeed 120 m/s, no rotation.
+        let (va, d, c, s) = airflow(100.0, 0.0, -20.0);
+        assert!(
+            (va - 120.0).abs() < 1e-12
+                && d.abs() < 1e-15
+                && (c - 1.0).abs() < 1e-15
+                && s.abs() < 1e-15
+        );
+        // A 20 m/s tailwind: airspeed 80 m/s.
+        assert!((airflow(100.0, 0.0, 20.0).0 - 80.0).abs() < 1e-12);
+        // Vertical flight (gamma = 90 deg), 30 m/s tailwind: the air comes from ahead and
+        // behind-below, V_a = sqrt(100^2 + 30^2), the air-relative path tilts forward of
+        // vertical... away from the wind: gamma_a = 90 deg + atan(30/100).
+        let (va, d, _, _) = airflow(100.0, FRAC_PI_2, 30.0);
+        assert!((va - (100f64 * 100.0 + 900.0).sqrt()).abs() < 1e-9);
+        assert!((d - (0.3f64).atan()).abs() < 1e-12, "{d}");
+        // Still air is exact; zero airspeed is guarded.
+        assert_eq!(airflow(123.4, 0.7, 0.0), (123.4, 0.0, 1.0, 0.0));
+        let (va, d, c, s) = airflow(10.0, 0.0, 10.0);
+        assert!(va.abs() < 1e-12 && d == 0.0 && c == 1.0 && s == 0.0);
+    }
+
+    #[test]
+    fn aero_rotation_by_hand() {
+        // No rotation: (-D, L).
+        assert_eq!(rotate_aero(3.0, 2.0, 1.0, 0.0), (-2.0, 3.0));
+        // delta = 90 deg: drag points along -ê_perp, lift along -ê_V.
+        let (a, p) = rotate_aero(3.0, 2.0, 0.0, 1.0);
+        assert!((a + 3.0).abs() < 1e-15 && (p + 2.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn profiles_by_hand() {
+        let mut p = WindProfile {
+            table_len: 3,
+            ..Default::default()
+        };
+        p.table_alt_km[..3].copy_from_slice(&[0.0, 10.0, 20.0]);
+        p.table_mps[..3].copy_from_slice(&[0.0, 40.0, 10.0]);
+        let run = WindRun::default();
+        assert_eq!(p.at(5.0, &run), 20.0);
+        assert_eq!(p.at(15.0, &run), 25.0);
+        assert_eq!(p.at(30.0, &run), 10.0);
+        assert_eq!(p.at(5.0, &WindRun { scale: -1.0, ..run }), -20.0);
+        // Jet: the peak at its altitude, half of it FWHM/2 away.
+        let j = WindProfile {
+            jet_peak_mps: 50.0,
+            jet_alt_km: 12.0,
+            jet_fwhm_km: 8.0,
+            ..Default::default()
+        };
+        assert!((j.at(12.0, &run) - 50.0).abs() < 1e-12);
+        assert!((j.at(16.0, &run) - 25.0).abs() < 1e-12);
+        // Gust: zero at onset and end, the full amplitude halfway.
+        let g = WindProfile {
+            gust_amplitude_mps: 9.0,
+            gust_alt_km: 10.0,
+            gust_thickness_km: 2.0,
+            ..Default::default()
+        };
+        assert!(g.at(10.0, &run).abs() < 1e-12 && (g.at(11.0, &run) - 9.0).abs() < 1e-12);
+        assert!(g.at(12.0, &run).abs() < 1e-12 && g.at(12.5, &run) == 0.0);
+        assert!(WindProfile::default().is_still());
+    }
+}

@@ -1,0 +1,145 @@
+//! Winds in the closed loop: still air bit for bit when the wind is zero, a headwind at max
+//! qbar raising qbar and |alpha| (the sign of the air-relative kinematics in flight), a
+//! campaign through the shipped winds spec recording the loads, and `[wind]` errors located.
+//! (The air-relative kinematics and the force rotation by hand: src/model/wind.rs; CPU/GPU
+//! parity in wind: tests/gpu_parity.rs.)
+
+mod common;
+
+use ascentmc::guidance::{build, GainBuild, ScheduleOptions};
+use ascentmc::model::wind::{WindProfile, WindRun};
+use ascentmc::ocp::{Problem, Reference, SolveSettings};
+use ascentmc::sim::{fly, RunParams, SimSettings};
+use std::sync::OnceLock;
+
+fn setup() -> &'static (Reference, GainBuild) {
+    static S: OnceLock<(Reference, GainBuild)> = OnceLock::new();
+    S.get_or_init(|| {
+        let r =
+            Reference::solve(&Problem::default(), &SolveSettings::default()).expect("reference");
+        let g = build(&r, &ScheduleOptions::default()).expect("schedule");
+        (r, g)
+    })
+}
+
+fn jet(peak: f64, alt_km: f64) -> SimSettings {
+    SimSettings {
+        wind: WindProfile {
+            jet_peak_mps: peak,
+            jet_alt_km: alt_km,
+            jet_fwhm_km: 6.0,
+            ..Default::default()
+        },
+        ..SimSettings::default()
+    }
+}
+
+#[test]
+fn zero_wind_is_still_air_bit_for_bit() {
+    let (r, g) = setup();
+    let p = RunParams {
+        alpha_constraint: true,
+        ..RunParams::default()
+    };
+    let still = fly(
+        &g.schedule,
+        &r.problem.vehicle,
+        &p,
+        &SimSettings::default(),
+        None,
+    );
+    // A profile that blows, flown with a zero factor: w = 0 everywhere, the still-air path.
+    let zero = RunParams {
+        wind: WindRun {
+            scale: 0.0,
+            ..WindRun::default()
+        },
+        ..p
+    };
+    let calm = fly(
+        &g.schedule,
+        &r.problem.vehicle,
+        &zero,
+        &jet(40.0, 12.0),
+        None,
+    );
+    assert_eq!(format!("{still:?}"), format!("{calm:?}"));
+    // And the same profile at full strength moves the orbit: the test can fail.
+    let windy = fly(&g.schedule, &r.problem.vehicle, &p, &jet(40.0, 12.0), None);
+    assert!((windy.perigee_alt - still.perigee_alt).abs() > 0.01);
+}
+
+#[test]
+fn a_headwind_at_max_qbar_raises_qbar_and_alpha() {
+    let (r, g) = setup();
+    let p = RunParams::default();
+    let still = fly(
+        &g.schedule,
+        &r.problem.vehicle,
+        &p,
+        &SimSettings::default(),
+        None,
+    );
+    // Where max qbar |alpha| occurs in still air, the jet's peak.
+    let h_km = still.h_max_qbar_alpha / 1e3;
+    let head = fly(&g.schedule, &r.problem.vehicle, &p, &jet(-30.0, h_km), None);
+    let tail = fly(&g.schedule, &r.problem.vehicle, &p, &jet(30.0, h_km), None);
+    println!(
+        "max qbar: still {:.0} Pa, head {:.0}, tail {:.0}; max qbar |alpha|: still {:.0} Pa deg, head {:.0}, tail {:.0} (jet at {h_km:.2} km)",
+        still.max_qbar,
+        head.max_qbar,
+        tail.max_qbar,
+        still.max_qbar_alpha.to_degrees(),
+        head.max_qbar_alpha.to_degrees(),
+        tail.max_qbar_alpha.to_degrees()
+    );
+    assert!(head.max_qbar > still.max_qbar && still.max_qbar > tail.max_qbar);
+    assert!(head.max_qbar_alpha > still.max_qbar_alpha);
+    println!(
+        "alpha at max qbar: still {:.3} deg, head {:.3}, tail {:.3}",
+        still.alpha_at_max_qbar.to_degrees(),
+        head.alpha_at_max_qbar.to_degrees(),
+        tail.alpha_at_max_qbar.to_degrees()
+    );
+    assert!(head.alpha_at_max_qbar.abs() > still.alpha_at_max_qbar.abs());
+    assert!(still.alpha_at_max_qbar.abs() > tail.alpha_at_max_qbar.abs());
+}
+
+#[test]
+fn wind_spec_errors_name_the_field() {
+    use ascentmc::campaign::Spec;
+    for (text, field) in [
+        (
+            "name = \"w\"\nruns = 4\n[wind]\naltitude_km = [0.0, 10.0]\nspeed_mps = [1.0]\n",
+            "wind.speed_mps",
+        ),
+        (
+            "name = \"w\"\nruns = 4\n[wind]\naltitude_km = [10.0, 5.0]\nspeed_mps = [1.0, 2.0]\n",
+            "wind.altitude_km",
+        ),
+        (
+            "name = \"w\"\nruns = 4\n[wind]\njet_peak_mps = 40.0\njet_fwhm_km = 0.0\n",
+            "wind.jet_fwhm_km",
+        ),
+        (
+            "name = \"w\"\nruns = 4\n[wind]\nfile = \"nope.csv\"\n",
+            "wind.file",
+        ),
+    ] {
+        let e = Spec::parse(text, "/tmp/w.toml").unwrap_err();
+        assert_eq!(e.field, field, "{e}");
+        assert!(e.line >= 3, "{e}");
+    }
+    // A CSV table beside the spec, with a header and a comment.
+    let dir = common::tmp_dir("winds", "csv");
+    std::fs::write(
+        dir.join("w.csv"),
+        "altitude_km,wind_mps\n0,0\n# the jet\n12,45\n30,5\n",
+    )
+    .unwrap();
+    let spec = dir.join("s.toml");
+    std::fs::write(&spec, "name = \"w\"\nruns = 4\n[wind]\nfile = \"w.csv\"\n").unwrap();
+    let s = Spec::load(&spec).unwrap();
+    assert_eq!(s.wind.table_len, 3);
+    assert_eq!(s.wind.at(6.0, &WindRun::default()), 22.5);
+}
