@@ -120,30 +120,11 @@ enum Command {
         /// Slurm is the scheduler (the only one supported).
         #[arg(long, required = true)]
         slurm: bool,
-        /// Array tasks (shards).
-        #[arg(long)]
-        tasks: usize,
         /// Output folder on the shared filesystem (default results/<name>).
         #[arg(long)]
         out: Option<PathBuf>,
-        /// Slurm partition.
-        #[arg(long)]
-        partition: Option<String>,
-        /// Time limit per task (Slurm's format, e.g. 01:00:00).
-        #[arg(long)]
-        time: Option<String>,
-        /// GPUs per task (asks for --gres=gpu:K).
-        #[arg(long)]
-        gpus_per_task: Option<usize>,
-        /// CPUs per task (rayon is sized from it on the node) [default: 1].
-        #[arg(long)]
-        cpus_per_task: Option<usize>,
-        /// Override the spec's backend on the nodes.
-        #[arg(long, value_enum)]
-        backend: Option<BackendChoice>,
-        /// Submit the array held (start it with `scontrol release ID`).
-        #[arg(long)]
-        hold: bool,
+        #[command(flatten)]
+        opts: ascentmc::campaign::slurm::SubmitOptions,
         /// Print the scripts and the sbatch commands; submit and write nothing.
         #[arg(long)]
         dry_run: bool,
@@ -309,29 +290,10 @@ fn run() -> Result<()> {
         Command::Submit {
             spec,
             slurm: _,
-            tasks,
             out,
-            partition,
-            time,
-            gpus_per_task,
-            cpus_per_task,
-            backend,
-            hold,
+            opts,
             dry_run,
-        } => commands::submit::submit(
-            &spec,
-            out,
-            &ascentmc::campaign::slurm::SubmitOptions {
-                tasks,
-                partition,
-                time,
-                gpus_per_task,
-                cpus_per_task,
-                backend,
-                hold,
-            },
-            dry_run,
-        ),
+        } => commands::submit::submit(&spec, out, &opts, dry_run),
         Command::Report { dir, partial } => {
             ascentmc::campaign::report::write_report(&dir, partial).map_err(anyhow::Error::msg)?;
             println!(

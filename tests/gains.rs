@@ -1,22 +1,16 @@
 //! Gain schedules: the paper's inner gains, an independent eigen-solve of eq. 5.6, the outer gains
 //! against the re-solved optima they approximate, the schedule's Parquet round trip.
 
+mod common;
+
 use ascentmc::guidance::noc::{at_mass, stage_samples};
 use ascentmc::guidance::schedule::Schedule;
-use ascentmc::guidance::{build, GainBuild, ScheduleOptions};
 use ascentmc::model::constants::RE;
 use ascentmc::model::Stage;
 use ascentmc::ocp::{Problem, Reference, SolveSettings, Start};
-use std::sync::OnceLock;
 
-fn nominal() -> &'static (Reference, GainBuild) {
-    static R: OnceLock<(Reference, GainBuild)> = OnceLock::new();
-    R.get_or_init(|| {
-        let r =
-            Reference::solve(&Problem::default(), &SolveSettings::default()).expect("reference");
-        let b = build(&r, &ScheduleOptions::default()).expect("schedule");
-        (r, b)
-    })
+fn nominal() -> &'static (ascentmc::ocp::Reference, ascentmc::guidance::GainBuild) {
+    common::nominal()
 }
 
 #[test]

@@ -7,20 +7,11 @@
 mod common;
 
 use ascentmc::gpu::engine::{DispatchGpu, GpuEngine, Precision};
-use ascentmc::guidance::{build, GainBuild, ScheduleOptions};
 use ascentmc::model::constants::RE;
-use ascentmc::ocp::{Problem, Reference, SolveSettings};
 use ascentmc::sim::{fly_batch, RunParams, RunResult, SimSettings, Status};
-use std::sync::OnceLock;
 
-fn setup() -> &'static (Reference, GainBuild) {
-    static S: OnceLock<(Reference, GainBuild)> = OnceLock::new();
-    S.get_or_init(|| {
-        let r =
-            Reference::solve(&Problem::default(), &SolveSettings::default()).expect("reference");
-        let g = build(&r, &ScheduleOptions::default()).expect("schedule");
-        (r, g)
-    })
+fn setup() -> &'static (ascentmc::ocp::Reference, ascentmc::guidance::GainBuild) {
+    common::nominal()
 }
 
 /// 1 024 runs dispersed in initial state, Iyy, aerodynamics, thrust and Isp, half with the

@@ -110,6 +110,22 @@ fn job_ids(out: &str) -> (String, String) {
     (w[3].to_string(), report)
 }
 
+/// `ascentmc submit` of the test's spec as 4 tasks into a fresh folder (with `extra` options):
+/// the folder, what it printed and the (array, report) job ids.
+fn submit(name: &str, extra: &[&str]) -> (PathBuf, String, (String, String)) {
+    let (dir, spec) = spec_file(name);
+    let out = dir.join("out");
+    let (spec_s, out_s) = (spec.display().to_string(), out.display().to_string());
+    let mut args = vec![
+        "submit", &spec_s, "--slurm", "--tasks", "4", "--out", &out_s,
+    ];
+    args.extend_from_slice(extra);
+    let (code, so, se) = ascentmc(&args);
+    assert_eq!(code, 0, "{se}");
+    let ids = job_ids(&so);
+    (out, so, ids)
+}
+
 /// Wait until none of `jobs` is queued or running.
 fn wait_for(jobs: &[&str], limit_s: u64) {
     let t = Instant::now();
@@ -142,21 +158,9 @@ fn a_four_task_array_and_its_report_equal_the_unsharded_campaign() {
         return;
     }
     let expected = unsharded();
-    let (dir, spec) = spec_file("array");
-    let out = dir.join("out");
     let t0 = Instant::now();
-    let (code, so, se) = ascentmc(&[
-        "submit",
-        &spec.display().to_string(),
-        "--slurm",
-        "--tasks",
-        "4",
-        "--out",
-        &out.display().to_string(),
-    ]);
-    assert_eq!(code, 0, "{se}");
+    let (out, so, (array, report)) = submit("array", &[]);
     println!("{}", so.trim());
-    let (array, report) = job_ids(&so);
     wait_for(&[&array, &report], 600);
     println!(
         "array {array} (4 tasks x 500 runs) and report {report} done in {:.1} s",
@@ -185,20 +189,7 @@ fn a_cancelled_task_resubmitted_with_resume_completes_the_same_table() {
         return;
     }
     let expected = unsharded();
-    let (dir, spec) = spec_file("cancel");
-    let out = dir.join("out");
-    let (code, so, se) = ascentmc(&[
-        "submit",
-        &spec.display().to_string(),
-        "--slurm",
-        "--tasks",
-        "4",
-        "--hold",
-        "--out",
-        &out.display().to_string(),
-    ]);
-    assert_eq!(code, 0, "{se}");
-    let (array, report) = job_ids(&so);
+    let (out, _, (array, report)) = submit("cancel", &["--hold"]);
     // Cancel task 2 while the array is held, then let the rest run.
     let ok = |c: &mut Command| assert!(c.status().unwrap().success(), "{c:?}");
     ok(Command::new("scancel").arg(format!("{array}_2")));

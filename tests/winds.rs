@@ -6,20 +6,11 @@
 
 mod common;
 
-use ascentmc::guidance::{build, GainBuild, ScheduleOptions};
 use ascentmc::model::wind::{WindProfile, WindRun};
-use ascentmc::ocp::{Problem, Reference, SolveSettings};
 use ascentmc::sim::{fly, RunParams, SimSettings};
-use std::sync::OnceLock;
 
-fn setup() -> &'static (Reference, GainBuild) {
-    static S: OnceLock<(Reference, GainBuild)> = OnceLock::new();
-    S.get_or_init(|| {
-        let r =
-            Reference::solve(&Problem::default(), &SolveSettings::default()).expect("reference");
-        let g = build(&r, &ScheduleOptions::default()).expect("schedule");
-        (r, g)
-    })
+fn setup() -> &'static (ascentmc::ocp::Reference, ascentmc::guidance::GainBuild) {
+    common::nominal()
 }
 
 fn jet(peak: f64, alt_km: f64) -> SimSettings {

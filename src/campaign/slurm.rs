@@ -62,16 +62,29 @@ pub fn size_rayon_from_env() {
     }
 }
 
-/// What `ascentmc submit` asks of the cluster.
-#[derive(Clone, Debug, Default)]
+/// What `ascentmc submit` asks of the cluster (its command-line options).
+#[derive(Clone, Debug, Default, clap::Args)]
 pub struct SubmitOptions {
+    /// Array tasks (shards).
+    #[arg(long)]
     pub tasks: usize,
+    /// Slurm partition.
+    #[arg(long)]
     pub partition: Option<String>,
+    /// Time limit per task (Slurm's format, e.g. 01:00:00).
+    #[arg(long)]
     pub time: Option<String>,
+    /// GPUs per task (asks for --gres=gpu:K).
+    #[arg(long)]
     pub gpus_per_task: Option<usize>,
+    /// CPUs per task (rayon is sized from it on the node) [default: 1].
+    #[arg(long)]
     pub cpus_per_task: Option<usize>,
+    /// Override the spec's backend on the nodes.
+    #[arg(long, value_enum)]
     pub backend: Option<crate::backend::BackendChoice>,
-    /// Submit the array held (`scontrol release ID` starts it).
+    /// Submit the array held (start it with `scontrol release ID`).
+    #[arg(long)]
     pub hold: bool,
 }
 

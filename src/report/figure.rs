@@ -151,41 +151,36 @@ impl Figure {
         COLORS[self.layers.len() % COLORS.len()].to_string()
     }
 
-    pub fn line(mut self, name: &str, points: Vec<(f64, f64)>) -> Self {
+    /// A polyline layer in the next colour.
+    fn polyline(
+        mut self,
+        name: &str,
+        points: Vec<(f64, f64)>,
+        dashed: bool,
+        markers: bool,
+    ) -> Self {
         let color = self.next_color();
         self.layers.push(Layer::Line {
             name: name.into(),
             points,
             color,
-            dashed: false,
-            markers: false,
+            dashed,
+            markers,
         });
         self
+    }
+
+    pub fn line(self, name: &str, points: Vec<(f64, f64)>) -> Self {
+        self.polyline(name, points, false, false)
     }
 
     /// A line with a marker at every point (few points, e.g. a sweep).
-    pub(crate) fn line_markers(mut self, name: &str, points: Vec<(f64, f64)>) -> Self {
-        let color = self.next_color();
-        self.layers.push(Layer::Line {
-            name: name.into(),
-            points,
-            color,
-            dashed: false,
-            markers: true,
-        });
-        self
+    pub(crate) fn line_markers(self, name: &str, points: Vec<(f64, f64)>) -> Self {
+        self.polyline(name, points, false, true)
     }
 
-    pub(crate) fn dashed(mut self, name: &str, points: Vec<(f64, f64)>) -> Self {
-        let color = self.next_color();
-        self.layers.push(Layer::Line {
-            name: name.into(),
-            points,
-            color,
-            dashed: true,
-            markers: false,
-        });
-        self
+    pub(crate) fn dashed(self, name: &str, points: Vec<(f64, f64)>) -> Self {
+        self.polyline(name, points, true, false)
     }
 
     pub fn points(mut self, name: &str, points: Vec<(f64, f64)>, radius: f64) -> Self {

@@ -84,3 +84,17 @@ pub fn tables_equal(a: &ascentmc::output::Table, b: &ascentmc::output::Table) {
         assert_eq!(c1, c2, "column {n1}");
     }
 }
+
+/// The nominal reference and its gain build (default settings), solved once per test binary.
+pub fn nominal() -> &'static (ascentmc::ocp::Reference, ascentmc::guidance::GainBuild) {
+    use ascentmc::ocp::{Problem, Reference, SolveSettings};
+    static R: std::sync::OnceLock<(Reference, ascentmc::guidance::GainBuild)> =
+        std::sync::OnceLock::new();
+    R.get_or_init(|| {
+        let r =
+            Reference::solve(&Problem::default(), &SolveSettings::default()).expect("reference");
+        let b = ascentmc::guidance::build(&r, &ascentmc::guidance::ScheduleOptions::default())
+            .expect("schedule");
+        (r, b)
+    })
+}
