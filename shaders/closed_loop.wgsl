@@ -20,10 +20,13 @@ struct Dispatch {
     count: u32,
     steps: u32,
     first: u32,
-    pad: u32,
+    total: u32,
 }
 
 @group(0) @binding(0) var<uniform> disp: Dispatch;
+
+// Index of field f of run r in the state buffer (structure of arrays).
+fn si(r: u32, f: u32) -> u32 { return f * disp.total + r; }
 @group(0) @binding(1) var<storage, read> globals: array<R>;
 @group(0) @binding(2) var<storage, read> sched: array<R>;
 @group(0) @binding(3) var<storage, read> params: array<R>;
@@ -56,13 +59,22 @@ fn sched_at(stage: u32, m: R) -> Sv {
     let ma = sched[off + i];
     let mb = sched[off + i + 1u];
     let w = (m - ma) / (mb - ma);
-    var o: array<R, 15>;
-    for (var k = 1u; k < 15u; k++) {
-        let a = sched[off + k * n + i];
-        let b = sched[off + k * n + i + 1u];
-        o[k] = a + w * (b - a);
-    }
-    return Sv(o[1], o[2], o[3], o[4], o[5], o[6], o[7], o[8], o[9], o[10], o[11], o[12], o[13], o[14]);
+    // Each column read straight from the schedule buffer (no dynamically indexed private
+    // array, which real GPUs spill to local memory); neighbouring invocations at similar
+    // masses read the same nodes.
+    let c = off + i;
+    return Sv(
+        lerp_col(c + n, w), lerp_col(c + 2u * n, w), lerp_col(c + 3u * n, w),
+        lerp_col(c + 4u * n, w), lerp_col(c + 5u * n, w), lerp_col(c + 6u * n, w),
+        lerp_col(c + 7u * n, w), lerp_col(c + 8u * n, w), lerp_col(c + 9u * n, w),
+        lerp_col(c + 10u * n, w), lerp_col(c + 11u * n, w), lerp_col(c + 12u * n, w),
+        lerp_col(c + 13u * n, w), lerp_col(c + 14u * n, w));
+}
+
+// Linear interpolation between the node at index j of the schedule buffer and the next.
+fn lerp_col(j: u32, w: R) -> R {
+    let a = sched[j];
+    return a + w * (sched[j + 1u] - a);
 }
 
 // The combined law (mirrors guidance::law::command).
@@ -273,17 +285,17 @@ fn time_beyond(b0: R, b1: R, h: R) -> R {
 // Per-run bookkeeping of CPU `record`: maxima from an evaluation at x.
 fn record(base: u32, x: array<R, 7>, k: Deriv, t: R) {
     let alpha = k.alpha;
-    if (k.qbar > state[base + S_MAX_QBAR]) { state[base + S_ALPHA_MAXQ] = alpha; }
-    state[base + S_MAX_QBAR] = max(state[base + S_MAX_QBAR], k.qbar);
-    if (k.qbar * abs(alpha) > state[base + S_MAX_QBAR_ALPHA]) {
-        state[base + S_T_QA] = t;
-        state[base + S_H_QA] = x[0] - R(RE);
+    if (k.qbar > state[si(base, S_MAX_QBAR)]) { state[si(base, S_ALPHA_MAXQ)] = alpha; }
+    state[si(base, S_MAX_QBAR)] = max(state[si(base, S_MAX_QBAR)], k.qbar);
+    if (k.qbar * abs(alpha) > state[si(base, S_MAX_QBAR_ALPHA)]) {
+        state[si(base, S_T_QA)] = t;
+        state[si(base, S_H_QA)] = x[0] - R(RE);
     }
-    state[base + S_MAX_QBAR_ALPHA] = max(state[base + S_MAX_QBAR_ALPHA], k.qbar * abs(alpha));
-    state[base + S_MAX_ALPHA] = max(state[base + S_MAX_ALPHA], abs(alpha));
-    state[base + S_MAX_BETA] = max(state[base + S_MAX_BETA], abs(k.beta));
-    state[base + S_MAX_BETA_CMD] = max(state[base + S_MAX_BETA_CMD], abs(k.beta_cmd));
-    state[base + S_MAX_Q] = max(state[base + S_MAX_Q], abs(x[6]));
+    state[si(base, S_MAX_QBAR_ALPHA)] = max(state[si(base, S_MAX_QBAR_ALPHA)], k.qbar * abs(alpha));
+    state[si(base, S_MAX_ALPHA)] = max(state[si(base, S_MAX_ALPHA)], abs(alpha));
+    state[si(base, S_MAX_BETA)] = max(state[si(base, S_MAX_BETA)], abs(k.beta));
+    state[si(base, S_MAX_BETA_CMD)] = max(state[si(base, S_MAX_BETA_CMD)], abs(k.beta_cmd));
+    state[si(base, S_MAX_Q)] = max(state[si(base, S_MAX_Q)], abs(x[6]));
 }
 
 // One step of the deviation form: (x0, dx) += d. Returns the new pair packed as [x0, dx].
@@ -328,48 +340,50 @@ fn advance_t(t0: R, td: R, h: R) -> vec2<R> {
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let run = gid.x + disp.first;
     if (gid.x >= disp.count) { return; }
-    let base = run * NS;
-    if (state[base + S_STATUS] >= R(0.0)) { return; } // finished in an earlier dispatch
-    let pb = run * NP;
+    // State and parameters are laid out field by field (structure of arrays): field f of run
+    // `run` at f * total + run, so that neighbouring invocations read neighbouring words.
+    let base = run;
+    if (state[si(base, S_STATUS)] >= R(0.0)) { return; } // finished in an earlier dispatch
+    let pb = run;
     var v: Veh;
-    v.cl = globals[G_CL] * params[pb + P_CL_SCALE];
-    v.cd = globals[G_CD] * params[pb + P_CD_SCALE];
-    v.cm = globals[G_CM] * params[pb + P_CM_SCALE];
-    v.dens = globals[G_DENSITY] * params[pb + P_DENSITY_SCALE];
+    v.cl = globals[G_CL] * params[P_CL_SCALE * disp.total + pb];
+    v.cd = globals[G_CD] * params[P_CD_SCALE * disp.total + pb];
+    v.cm = globals[G_CM] * params[P_CM_SCALE * disp.total + pb];
+    v.dens = globals[G_DENSITY] * params[P_DENSITY_SCALE * disp.total + pb];
     v.arm = globals[G_MOMENT_ARM];
-    v.tvac = globals[G_TVAC] * params[pb + P_THRUST_SCALE];
-    v.ev = globals[G_EV] * params[pb + P_EXHAUST_VELOCITY_SCALE];
-    v.iyy = globals[G_IYY] * params[pb + P_IYY_SCALE];
-    v.wscale = params[pb + P_WIND_SCALE];
-    v.jet_alt = globals[G_JET_ALT] + params[pb + P_WIND_JET_ALT_SHIFT];
-    v.gust_amp = globals[G_GUST_AMP] + params[pb + P_GUST_AMP_SHIFT];
-    v.gust_alt = globals[G_GUST_ALT] + params[pb + P_GUST_ALT_SHIFT];
-    let ac = params[pb + P_ALPHA_CONSTRAINT] > R(0.5);
+    v.tvac = globals[G_TVAC] * params[P_THRUST_SCALE * disp.total + pb];
+    v.ev = globals[G_EV] * params[P_EXHAUST_VELOCITY_SCALE * disp.total + pb];
+    v.iyy = globals[G_IYY] * params[P_IYY_SCALE * disp.total + pb];
+    v.wscale = params[P_WIND_SCALE * disp.total + pb];
+    v.jet_alt = globals[G_JET_ALT] + params[P_WIND_JET_ALT_SHIFT * disp.total + pb];
+    v.gust_amp = globals[G_GUST_AMP] + params[P_GUST_AMP_SHIFT * disp.total + pb];
+    v.gust_alt = globals[G_GUST_ALT] + params[P_GUST_ALT_SHIFT * disp.total + pb];
+    let ac = params[P_ALPHA_CONSTRAINT * disp.total + pb] > R(0.5);
     let adaptive = globals[G_STEP_ADAPTIVE] > R(0.5);
     let dt = globals[G_DT];
     let min_step = globals[G_MIN_STEP];
     let max_steps = globals[G_MAX_STEPS];
     let a_f = globals[G_A_F];
-    let t_stage = state[base + S_T_STAGE];
-    let t_switch = state[base + S_T_SWITCH];
+    let t_stage = state[si(base, S_T_STAGE)];
+    let t_switch = state[si(base, S_T_SWITCH)];
     var p: Pair;
     for (var i = 0u; i < 7u; i++) {
-        p.x0[i] = state[base + S_X + i];
-        p.dx[i] = state[base + S_C + i];
+        p.x0[i] = state[si(base, S_X + i)];
+        p.dx[i] = state[si(base, S_C + i)];
     }
-    var t0 = state[base + S_T];
-    var td = state[base + S_TC];
-    var stage = u32(state[base + S_STAGE]);
-    var h_ctrl = state[base + S_HCTRL];
-    var steps = state[base + S_STEPS];
-    var rejected = state[base + S_REJECTED];
+    var t0 = state[si(base, S_T)];
+    var td = state[si(base, S_TC)];
+    var stage = u32(state[si(base, S_STAGE)]);
+    var h_ctrl = state[si(base, S_HCTRL)];
+    var steps = state[si(base, S_STEPS)];
+    var rejected = state[si(base, S_REJECTED)];
     var status = R(-1.0);
     var x = value(p);
     var k1: Deriv;
-    if (state[base + S_STARTED] < R(0.5)) {
+    if (state[si(base, S_STARTED)] < R(0.5)) {
         k1 = rhs_full(v, 1u, x, false);
         record(base, x, k1, t0 + td);
-        state[base + S_STARTED] = R(1.0);
+        state[si(base, S_STARTED)] = R(1.0);
         h_ctrl = dt;
     } else {
         // Resuming in a later dispatch: k1 at the stored state.
@@ -418,7 +432,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             let proposal = h * step_factor(err);
             if (ev == 0u) { h_ctrl = proposal; } else { h_ctrl = max(h_ctrl, proposal); }
         }
-        if (err < R(1e30)) { state[base + S_MAX_ERR] = max(state[base + S_MAX_ERR], err); }
+        if (err < R(1e30)) { state[si(base, S_MAX_ERR)] = max(state[si(base, S_MAX_ERR)], err); }
         if (!finite) {
             status = R(4.0);
             break;
@@ -452,12 +466,12 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             p = pe;
             x = value(p);
             let ke = rhs_full(v, stage, x, false);
-            state[base + S_SAT] = state[base + S_SAT] + time_beyond(k1.beta_cmd, ke.beta_cmd, h1);
+            state[si(base, S_SAT)] = state[si(base, S_SAT)] + time_beyond(k1.beta_cmd, ke.beta_cmd, h1);
             record(base, x, ke, t0 + td);
             status = R(0.0);
             break;
         }
-        state[base + S_SAT] = state[base + S_SAT] + time_beyond(k1.beta_cmd, k5.beta_cmd, h);
+        state[si(base, S_SAT)] = state[si(base, S_SAT)] + time_beyond(k1.beta_cmd, k5.beta_cmd, h);
         let tt = advance_t(t0, td, h);
         t0 = tt.x;
         td = tt.y;
@@ -475,8 +489,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         }
         record(base, x, k1, t0 + td);
         if (ev == 2u) {
-            state[base + S_ALPHA_STAGE] = k1.alpha;
-            state[base + S_Q_STAGE] = x[6];
+            state[si(base, S_ALPHA_STAGE)] = k1.alpha;
+            state[si(base, S_Q_STAGE)] = x[6];
             // The dropped mass (from the schedule) in whole quanta off the anchor, the rest off
             // the deviation: the anchor stays exact.
             let drop = globals[G_DROPPED];
@@ -498,19 +512,19 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         }
     }
     for (var i = 0u; i < 7u; i++) {
-        state[base + S_X + i] = p.x0[i];
-        state[base + S_C + i] = p.dx[i];
+        state[si(base, S_X + i)] = p.x0[i];
+        state[si(base, S_C + i)] = p.dx[i];
     }
-    state[base + S_T] = t0;
-    state[base + S_TC] = td;
-    state[base + S_STAGE] = R(f32(stage));
-    state[base + S_HCTRL] = h_ctrl;
-    state[base + S_STEPS] = steps;
-    state[base + S_REJECTED] = rejected;
+    state[si(base, S_T)] = t0;
+    state[si(base, S_TC)] = td;
+    state[si(base, S_STAGE)] = R(f32(stage));
+    state[si(base, S_HCTRL)] = h_ctrl;
+    state[si(base, S_STEPS)] = steps;
+    state[si(base, S_REJECTED)] = rejected;
     if (status >= R(0.0)) {
-        if (status == R(0.0) && state[base + S_SAT] > globals[G_SAT_ALLOWANCE]) { status = R(3.0); }
-        if (status == R(0.0) && !adaptive && state[base + S_MAX_ERR] > R(1.0)) { status = R(5.0); }
-        state[base + S_STATUS] = status;
+        if (status == R(0.0) && state[si(base, S_SAT)] > globals[G_SAT_ALLOWANCE]) { status = R(3.0); }
+        if (status == R(0.0) && !adaptive && state[si(base, S_MAX_ERR)] > R(1.0)) { status = R(5.0); }
+        state[si(base, S_STATUS)] = status;
     } else {
         atomicAdd(&flying, 1u);
     }

@@ -159,7 +159,11 @@ enum Command {
         json: bool,
     },
     /// Print the GPU adapter wgpu finds (or why none).
-    Adapter,
+    Adapter {
+        /// Print the adapter and its limits as JSON.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 /// `--shard`: I/N, or `slurm` (from the job array's variables, read when the campaign starts).
@@ -316,9 +320,13 @@ fn run() -> Result<()> {
             Ok(())
         }
         Command::Status { dir, shards, json } => commands::status::status(&dir, shards, json),
-        Command::Adapter => match ascentmc::gpu::GpuContext::new() {
+        Command::Adapter { json } => match ascentmc::gpu::GpuContext::new() {
             Ok(ctx) => {
-                println!("{}", ctx.adapter_line());
+                if json {
+                    println!("{}", ctx.adapter_json());
+                } else {
+                    println!("{}", ctx.adapter_line());
+                }
                 Ok(())
             }
             Err(e) => {

@@ -344,7 +344,7 @@ fn pod_structs_match_their_wgsl_twins() {
         ("count", std::mem::offset_of!(DispatchGpu, count)),
         ("steps", std::mem::offset_of!(DispatchGpu, steps)),
         ("first", std::mem::offset_of!(DispatchGpu, first)),
-        ("pad", std::mem::offset_of!(DispatchGpu, pad)),
+        ("total", std::mem::offset_of!(DispatchGpu, total)),
     ];
     assert_eq!(members.len(), rust.len());
     for (m, (name, off)) in members.iter().zip(rust) {
@@ -450,4 +450,37 @@ fn staging_comes_from_the_schedule_on_both_backends() {
             cpu[0].m_f
         );
     }
+}
+
+#[test]
+fn the_workgroup_size_changes_no_result() {
+    let Some(ctx) = common::gpu_context() else {
+        return;
+    };
+    let (r, g) = setup();
+    let params = dispersed(300);
+    let s = SimSettings::default();
+    let run = |wg: u32| {
+        let ctx = ascentmc::gpu::GpuContext::new().expect("adapter");
+        let eng = GpuEngine::with_options(ctx, None, wg).expect("engine");
+        assert_eq!(eng.workgroup, wg);
+        eng.run_batch(&g.schedule, &r.problem.vehicle, &params, &s)
+            .expect("GPU batch")
+    };
+    let a = run(64);
+    for wg in [128, 256] {
+        let b = run(wg);
+        assert_eq!(format!("{a:?}"), format!("{b:?}"), "workgroup {wg}");
+    }
+    // A size that is not a power of two, or beyond the range, is an error, not a panic.
+    for bad in [100, 16, 2048] {
+        assert!(GpuEngine::with_options(
+            ascentmc::gpu::GpuContext::new().expect("adapter"),
+            None,
+            bad
+        )
+        .is_err());
+    }
+    drop(ctx);
+    println!("300 runs: identical results at workgroups 64, 128 and 256");
 }

@@ -119,6 +119,24 @@ impl GpuContext {
         )
     }
 
+    /// The adapter and the limits the engine sizes its batches and workgroups by, as JSON.
+    pub fn adapter_json(&self) -> serde_json::Value {
+        let l = &self.limits;
+        serde_json::json!({
+            "name": self.info.name,
+            "device_type": format!("{:?}", self.info.device_type),
+            "driver": self.info.driver,
+            "driver_info": self.info.driver_info,
+            "backend": format!("{:?}", self.info.backend),
+            "shader_f64": self.shader_f64,
+            "max_compute_invocations_per_workgroup": l.max_compute_invocations_per_workgroup,
+            "max_compute_workgroup_size_x": l.max_compute_workgroup_size_x,
+            "max_compute_workgroups_per_dimension": l.max_compute_workgroups_per_dimension,
+            "max_storage_buffer_binding_size": l.max_storage_buffer_binding_size,
+            "max_buffer_size": l.max_buffer_size,
+        })
+    }
+
     /// Whether this adapter is a software rasteriser (lavapipe and the like).
     pub(crate) fn is_software(&self) -> bool {
         self.info.device_type == wgpu::DeviceType::Cpu

@@ -31,14 +31,15 @@ impl Precision {
     }
 }
 
-/// The shader's uniform `Dispatch` (shaders/closed_loop.wgsl): four u32, 16 bytes.
+/// The shader's uniform `Dispatch` (shaders/closed_loop.wgsl): four u32, 16 bytes. `total` is
+/// the batch's run count, the stride of the structure-of-arrays state and parameters.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable, PartialEq)]
 pub struct DispatchGpu {
     pub count: u32,
     pub steps: u32,
     pub first: u32,
-    pub pad: u32,
+    pub total: u32,
 }
 
 /// Globals: one batch's settings and nominal vehicle.
@@ -171,7 +172,7 @@ fn gi(name: &str) -> usize {
 }
 
 /// The index constants as WGSL.
-pub(crate) fn layout_wgsl(precision: Precision) -> String {
+pub(crate) fn layout_wgsl(precision: Precision, workgroup: u32) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -185,7 +186,7 @@ pub(crate) fn layout_wgsl(precision: Precision) -> String {
     for (i, n) in GLOBALS.iter().enumerate() {
         let _ = writeln!(s, "const {n} = {i}u;");
     }
-    let _ = writeln!(s, "const WORKGROUP_SIZE = {WORKGROUP}u;");
+    let _ = writeln!(s, "const WORKGROUP_SIZE = {workgroup}u;");
     for (i, (n, _)) in PARAMS.iter().enumerate() {
         let _ = writeln!(s, "const {n} = {i}u;");
     }
@@ -212,12 +213,17 @@ pub(crate) const ANCHOR_QUANTA: [i32; 7] = [0, -23, -11, -22, -3, -22, -24];
 /// Quantum of the time anchor (t < 2048 s).
 pub(crate) const ANCHOR_QUANTUM_T: i32 = -13;
 
-/// The full shader source for a precision.
+/// The full shader source for a precision (default workgroup).
 pub fn shader_source(precision: Precision) -> String {
+    shader_source_with(precision, WORKGROUP)
+}
+
+/// The full shader source for a precision and workgroup size.
+pub fn shader_source_with(precision: Precision, workgroup: u32) -> String {
     format!(
         "{}\n{}\n{}\n{}",
         prelude::wgsl(),
-        layout_wgsl(precision),
+        layout_wgsl(precision, workgroup),
         prelude::MODEL_WGSL,
         include_str!("../../shaders/closed_loop.wgsl")
     )
@@ -230,9 +236,26 @@ pub struct GpuEngine {
     pipeline: wgpu::ComputePipeline,
     /// RK4 steps per dispatch (keeps each dispatch short for desktop watchdogs).
     pub steps_per_dispatch: u32,
+    /// Invocations per workgroup (ASCENTMC_GPU_WORKGROUP, default 64).
+    pub workgroup: u32,
 }
 
-const WORKGROUP: u32 = 64;
+/// Default invocations per workgroup.
+pub const WORKGROUP: u32 = 64;
+
+/// The workgroup size ASCENTMC_GPU_WORKGROUP asks for: a power of two in 32..=1024 (default 64).
+pub fn workgroup_from_env() -> Result<u32, GpuError> {
+    match std::env::var("ASCENTMC_GPU_WORKGROUP") {
+        Err(_) => Ok(WORKGROUP),
+        Ok(v) => match v.trim().parse::<u32>() {
+            Ok(w) if w.is_power_of_two() && (32..=1024).contains(&w) => Ok(w),
+            _ => Err(GpuError::Shader {
+                what: "closed_loop".into(),
+                message: format!("ASCENTMC_GPU_WORKGROUP={v}: want a power of two in 32..=1024"),
+            }),
+        },
+    }
+}
 
 impl GpuEngine {
     /// Build on `ctx`; f64 where the adapter offers it unless ASCENTMC_GPU_PRECISION=f32.
@@ -253,17 +276,51 @@ impl GpuEngine {
     /// Build with a given precision (None: by adapter features). F64 on an adapter without
     /// SHADER_F64 falls back to F32Compensated.
     pub fn with_precision(ctx: GpuContext, want: Option<Precision>) -> Result<Self, GpuError> {
+        Self::with_options(ctx, want, workgroup_from_env()?)
+    }
+
+    /// Build with a given precision and workgroup size (a power of two in 32..=1024 that the
+    /// adapter allows).
+    pub fn with_options(
+        ctx: GpuContext,
+        want: Option<Precision>,
+        workgroup: u32,
+    ) -> Result<Self, GpuError> {
+        if !(workgroup.is_power_of_two() && (32..=1024).contains(&workgroup)) {
+            return Err(GpuError::Shader {
+                what: "closed_loop".into(),
+                message: format!("workgroup of {workgroup}: want a power of two in 32..=1024"),
+            });
+        }
         let precision = match want {
             Some(Precision::F32Compensated) => Precision::F32Compensated,
             _ if ctx.shader_f64 => Precision::F64,
             _ => Precision::F32Compensated,
         };
-        let pipeline = ctx.compute_pipeline("closed_loop", &shader_source(precision), "main")?;
+        if workgroup > ctx.limits.max_compute_invocations_per_workgroup
+            || workgroup > ctx.limits.max_compute_workgroup_size_x
+        {
+            return Err(GpuError::Shader {
+                what: "closed_loop".into(),
+                message: format!(
+                    "workgroup of {workgroup}: the adapter allows at most {} invocations",
+                    ctx.limits
+                        .max_compute_invocations_per_workgroup
+                        .min(ctx.limits.max_compute_workgroup_size_x)
+                ),
+            });
+        }
+        let pipeline = ctx.compute_pipeline(
+            "closed_loop",
+            &shader_source_with(precision, workgroup),
+            "main",
+        )?;
         Ok(GpuEngine {
             ctx,
             precision,
             pipeline,
             steps_per_dispatch: 400,
+            workgroup,
         })
     }
 
@@ -300,7 +357,7 @@ impl GpuEngine {
         let per_run = ns().max(PARAMS.len()) * self.real_size();
         let by_mem = (lim / per_run).max(1);
         let by_groups =
-            self.ctx.limits.max_compute_workgroups_per_dimension as usize * WORKGROUP as usize;
+            self.ctx.limits.max_compute_workgroups_per_dimension as usize * self.workgroup as usize;
         by_mem.min(by_groups).min(1 << 20)
     }
 
@@ -443,13 +500,14 @@ impl GpuEngine {
         };
         let gbuf = storage("globals", &g, false);
         let sbuf = storage("schedule", &sched, false);
-        let pbuf = storage("params", &pv, false);
-        let stbuf = storage("state", &sv, true);
+        // Uploaded field by field (structure of arrays: field f of run i at f * n + i).
+        let pbuf = storage("params", &transpose(&pv, n, PARAMS.len()), false);
+        let stbuf = storage("state", &transpose(&sv, n, nsv), true);
         let disp = DispatchGpu {
             count: n as u32,
             steps: self.steps_per_dispatch,
             first: 0,
-            pad: 0,
+            total: n as u32,
         };
         let ubuf = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("dispatch"),
@@ -494,7 +552,7 @@ impl GpuEngine {
                 },
             ],
         });
-        let groups = (n as u32).div_ceil(WORKGROUP);
+        let groups = (n as u32).div_ceil(self.workgroup);
         // Rounds of dispatches: the first covers t_max at dt (the nominal's step count), each
         // later one 4 more dispatches; the counter, cleared before a round's last dispatch,
         // then holds the runs still flying. Every run ends within its step budget, so the
@@ -537,10 +595,22 @@ impl GpuEngine {
                 .map(f64::from)
                 .collect(),
         };
+        let raw = transpose(&raw, nsv, n);
         Ok((0..n)
             .map(|i| result_from_state(&raw[i * nsv..(i + 1) * nsv]))
             .collect())
     }
+}
+
+/// `rows` x `cols` row-major to `cols` x `rows` row-major (run-major to field-major and back).
+fn transpose(v: &[f64], rows: usize, cols: usize) -> Vec<f64> {
+    let mut out = vec![0.0; v.len()];
+    for r in 0..rows {
+        for c in 0..cols {
+            out[c * rows + r] = v[r * cols + c];
+        }
+    }
+    out
 }
 
 fn result_from_state(st: &[f64]) -> RunResult {

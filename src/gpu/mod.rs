@@ -38,7 +38,11 @@ impl Backend for GpuBackend {
         "gpu"
     }
     fn mode(&self) -> String {
-        self.engine.precision.describe().to_string()
+        format!(
+            "{}, workgroup {}",
+            self.engine.precision.describe(),
+            self.engine.workgroup
+        )
     }
     fn run_batch(
         &self,
