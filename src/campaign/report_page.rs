@@ -60,6 +60,23 @@ fn values_ok(t: &Table, c: &str) -> Vec<f64> {
         .collect()
 }
 
+/// At most this many points drawn in a scatter (every k-th run beyond it, statistics and
+/// ellipses from all): a 10 000-point SVG is megabytes a browser redraws slowly.
+pub const SCATTER_POINTS: usize = 2000;
+
+/// The points a scatter draws, and a caption note when they are a subset.
+fn thinned(pts: Vec<(f64, f64)>) -> (Vec<(f64, f64)>, String) {
+    let n = pts.len();
+    if n <= SCATTER_POINTS {
+        return (pts, String::new());
+    }
+    let k = n.div_ceil(SCATTER_POINTS);
+    (
+        pts.into_iter().step_by(k).collect(),
+        format!(" (every {k}th of {n} runs drawn)"),
+    )
+}
+
 fn pct(p: f64) -> String {
     let s = format!("{:.3}", 100.0 * p);
     let s = s.trim_end_matches('0').trim_end_matches('.');
@@ -342,11 +359,9 @@ pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> D
     );
     let (v, g) = (values_ok(t, "v_f_mps"), values_ok(t, "gamma_f_deg"));
     let pts: Vec<(f64, f64)> = v.iter().copied().zip(g.iter().copied()).collect();
-    let mut fig = Figure::new("Insertion (V, gamma) at cutoff", "V [m/s]", "gamma [deg]").points(
-        "runs",
-        pts.clone(),
-        1.8,
-    );
+    let (shown, thin_note) = thinned(pts.clone());
+    let mut fig = Figure::new("Insertion (V, gamma) at cutoff", "V [m/s]", "gamma [deg]")
+        .points("runs", shown, 1.8);
     for k in [1.0, 2.0, 3.0] {
         fig = fig.line(&format!("{k:.0} sigma"), covariance_ellipse(&pts, k));
     }
@@ -356,8 +371,10 @@ pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> D
     fig.height = 560.0;
     d.figure(
         "insertion_v_gamma.svg",
-        "Insertion speed and flight-path angle with 1/2/3-sigma \
-        ellipses; dashed: the nominal closed loop",
+        &format!(
+            "Insertion speed and flight-path angle with 1/2/3-sigma ellipses (of all runs); \
+             dashed: the nominal closed loop{thin_note}"
+        ),
         fig.svg(),
     );
 
@@ -510,16 +527,17 @@ pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> D
                 .find(|r| r.0 == x.input)
                 .map(|r| r.1)
                 .unwrap_or("-");
+            let (shown, thin_note) = thinned(xs.into_iter().zip(y.iter().copied()).collect());
             let fig = Figure::new(
                 &format!("{label} against {}", x.input),
                 &format!("{} [{unit}]", x.input),
                 &label,
             )
-            .points("", xs.into_iter().zip(y.iter().copied()).collect(), 1.8);
+            .points("", shown, 1.8);
             d.figure(
                 &format!("scatter_{}_{}.svg", dr.output, x.input),
                 &format!(
-                    "{label} against its driver {} (rho {:+.2})",
+                    "{label} against its driver {} (rho {:+.2}){thin_note}",
                     x.input, x.spearman
                 ),
                 fig.svg(),
