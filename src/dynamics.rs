@@ -73,6 +73,7 @@ pub(crate) fn slow_rates<D: DualNum<f64> + Copy>(
 /// at alpha + beta from the inertial velocity. In still air (delta = 0, cos 1, sin 0) every
 /// term is the still-air one bit for bit: -D cos - L sin = -D - 0 and L cos - D sin = L - 0.
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 pub(crate) fn slow_rates_in<D: DualNum<f64> + Copy>(
     veh: &Vehicle,
     stage: Stage,
@@ -110,6 +111,7 @@ pub fn full_rhs<D: DualNum<f64> + Copy>(
 }
 
 /// `full_rhs`, also returning the forces it used (for outputs such as qbar).
+#[inline(always)]
 pub(crate) fn full_rhs_with_forces<D: DualNum<f64> + Copy>(
     veh: &Vehicle,
     stage: Stage,

@@ -37,6 +37,7 @@ pub struct Command {
 
 /// Evaluate the law. `x` = (r, phi, V, gamma, m, theta, q); `alpha_switch` true while the
 /// commanded pitch is gamma (the run's alpha constraint is active: RunParams).
+#[inline(always)]
 pub fn command(
     schedule: &Schedule,
     stage: Stage,

@@ -111,6 +111,7 @@ impl StageSchedule {
 
     /// Linear interpolation in mass, linear extrapolation beyond the ends.
     /// (Every stage holds at least two nodes, `Schedule::validate`.)
+    #[inline(always)]
     pub fn at(&self, m: f64) -> ScheduleValues {
         let ms = self.mass();
         let n = ms.len();
@@ -178,6 +179,7 @@ impl Schedule {
     }
 
     /// Values at mass `m` in `stage`.
+    #[inline(always)]
     pub fn at(&self, stage: Stage, m: f64) -> ScheduleValues {
         self.stage(stage).expect("schedule has this stage").at(m)
     }

@@ -6,11 +6,13 @@ use num_dual::DualNum;
 use std::f64::consts::PI;
 
 /// Lift coefficient C_L = (0.043 + 1.625e-3 M) a_d (Appendix A, docs/model.md R7).
+#[inline(always)]
 pub(crate) fn lift_coefficient<D: DualNum<f64> + Copy>(mach: D, a_d: D) -> D {
     (mach * CL_M + CL_0) * a_d
 }
 
 /// Zero-lift drag C_D0 = D0 + (D1 + D2 atan(D3 (M - D4))) (1 + D5 exp(D6 (M - D7)^2)).
+#[inline(always)]
 pub(crate) fn zero_lift_drag<D: DualNum<f64> + Copy>(mach: D) -> D {
     let d = CD0_D;
     let s = ((mach - d[4]) * d[3]).atan() * d[2] + d[1];
@@ -21,6 +23,7 @@ pub(crate) fn zero_lift_drag<D: DualNum<f64> + Copy>(mach: D) -> D {
 
 /// Drag coefficient C_D = C_D0(M) + k(M) a_d^2, k = -3.125e-5 M + 1.3e-3 (Appendix A),
 /// before the stage factor (halved after staging) is applied.
+#[inline(always)]
 pub(crate) fn drag_coefficient<D: DualNum<f64> + Copy>(mach: D, a_d: D) -> D {
     let k = mach * CDK_M + CDK_0;
     zero_lift_drag(mach) + k * a_d * a_d
@@ -28,6 +31,7 @@ pub(crate) fn drag_coefficient<D: DualNum<f64> + Copy>(mach: D, a_d: D) -> D {
 
 /// Pitching-moment coefficient C_M = C_M1 + C_M2, positive nose-up (Appendix A; C_M2's
 /// exponent as read in docs/model.md R2).
+#[inline(always)]
 pub(crate) fn moment_coefficient<D: DualNum<f64> + Copy>(mach: D, a_d: D) -> D {
     let p = CM1_P;
     let cm1 = mach * a_d * p[0] + a_d * p[1] + mach * p[2] + p[3];

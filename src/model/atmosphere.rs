@@ -7,6 +7,7 @@ use num_dual::DualNum;
 
 /// Speed of sound \[m/s\]: a = a0 sum c_i h^i (Appendix A), held at its 160 km value above
 /// 160 km (docs/model.md R4). Horner form.
+#[inline(always)]
 pub fn sound_speed<D: DualNum<f64> + Copy>(h_km: D) -> D {
     let h = if h_km.re() > SOUND_HOLD_KM {
         D::from(SOUND_HOLD_KM)
@@ -22,6 +23,7 @@ pub fn sound_speed<D: DualNum<f64> + Copy>(h_km: D) -> D {
 
 /// Density \[kg/m^3\]: rho = b3 exp(-b1 - b2 h + b1 exp(-(a1 h + a2 h^2 + a3 h^3 + a4 h^4)))
 /// (Appendix A, with a3 per docs/model.md R1).
+#[inline(always)]
 pub fn density<D: DualNum<f64> + Copy>(h_km: D) -> D {
     let h = h_km;
     let poly =
@@ -46,6 +48,7 @@ pub struct Atmosphere<D> {
 
 impl<D: DualNum<f64> + Copy> Atmosphere<D> {
     /// Evaluate the atmosphere at altitude `h_km` above Re.
+    #[inline(always)]
     pub fn at(h_km: D) -> Self {
         let a = sound_speed(h_km);
         let rho = density(h_km);

@@ -131,6 +131,7 @@ impl Vehicle {
 
     /// Forces and moment at radius `r` \[m\], speed `v` \[m/s\] and angle of attack `alpha`
     /// \[rad\] in `stage`.
+    #[inline(always)]
     pub fn forces<D: DualNum<f64> + Copy>(&self, stage: Stage, r: D, v: D, alpha: D) -> Forces<D> {
         let h_km = (r - RE) * 1e-3;
         let atm = Atmosphere::at(h_km);
