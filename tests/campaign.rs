@@ -15,10 +15,6 @@ fn tmp(name: &str) -> PathBuf {
     common::tmp_dir("campaign", name)
 }
 
-fn cache() -> PathBuf {
-    common::schedule_cache()
-}
-
 const SMALL: &str = r#"
 name = "small"
 runs = 60
@@ -37,17 +33,11 @@ m0_kg = { dist = "fixed", value = 100.0 }
 "#;
 
 fn write_spec(dir: &Path, text: &str) -> PathBuf {
-    let p = dir.join("spec.toml");
-    std::fs::write(&p, text).unwrap();
-    p
+    common::write_spec(dir, text)
 }
 
 fn opts(out: &Path) -> CampaignOptions {
-    CampaignOptions {
-        out: Some(out.to_path_buf()),
-        cache: Some(cache()),
-        ..Default::default()
-    }
+    common::campaign_options(out)
 }
 
 #[test]

@@ -38,17 +38,13 @@ cd_scale = { dist = "normal", sigma = 0.05 }
 "#;
 
 fn spec_file(dir: &Path, text: &str) -> PathBuf {
-    let p = dir.join("spec.toml");
-    std::fs::write(&p, text).unwrap();
-    p
+    common::write_spec(dir, text)
 }
 
 fn opts(out: &Path) -> CampaignOptions {
     CampaignOptions {
-        out: Some(out.to_path_buf()),
-        cache: Some(cache()),
         backend: Some(BackendChoice::Cpu),
-        ..Default::default()
+        ..common::campaign_options(out)
     }
 }
 

@@ -5,7 +5,7 @@
 
 mod common;
 
-use ascentmc::campaign::{run, CampaignOptions};
+use ascentmc::campaign::run;
 use ascentmc::report::document::check_markdown_tables;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -30,15 +30,7 @@ fn campaign() -> &'static PathBuf {
         let spec = dir.join("spec.toml");
         std::fs::write(&spec, text).unwrap();
         let out = dir.join("out");
-        let o = run(
-            &spec,
-            &CampaignOptions {
-                out: Some(out.clone()),
-                cache: Some(common::schedule_cache()),
-                ..Default::default()
-            },
-        )
-        .unwrap();
+        let o = run(&spec, &common::campaign_options(&out)).unwrap();
         assert!(o.complete);
         out
     })

@@ -7,7 +7,7 @@
 mod common;
 
 use ascentmc::campaign::report::read_runs;
-use ascentmc::campaign::{run, CampaignOptions};
+use ascentmc::campaign::run;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
@@ -69,15 +69,7 @@ fn unsharded() -> &'static ascentmc::output::Table {
     T.get_or_init(|| {
         let (dir, spec) = spec_file("unsharded");
         let out = dir.join("out");
-        run(
-            &spec,
-            &CampaignOptions {
-                out: Some(out.clone()),
-                cache: Some(common::schedule_cache()),
-                ..Default::default()
-            },
-        )
-        .unwrap();
+        run(&spec, &common::campaign_options(&out)).unwrap();
         read_runs(&out).unwrap()
     })
 }

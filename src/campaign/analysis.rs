@@ -227,6 +227,38 @@ pub(crate) fn describe_dist(d: &Dist, unit: &str) -> String {
     }
 }
 
+/// A column's values over the runs that reached orbit (status ok), in run order; empty when the
+/// table lacks the column.
+pub(crate) fn ok_values(t: &Table, c: &str) -> Vec<f64> {
+    let status = match t.get("status") {
+        Some(Column::Str(s)) => s.as_slice(),
+        _ => &[],
+    };
+    t.get(c)
+        .and_then(|x| x.as_f64())
+        .unwrap_or_default()
+        .into_iter()
+        .zip(status)
+        .filter(|(_, s)| *s == "ok")
+        .map(|(x, _)| x)
+        .collect()
+}
+
+/// The analysis of a campaign folder's runs `t`: the spec the parts carry and the nominal
+/// closed loop of the folder's campaign.json (`report`, `compare`).
+pub(crate) fn analyze_folder(
+    dir: &std::path::Path,
+    t: &Table,
+    title: &str,
+) -> Result<Analysis, String> {
+    let spec_text = t.meta_value("spec").ok_or("the parts carry no spec")?;
+    let spec = Spec::parse(spec_text, "the parts' spec").map_err(|e| e.to_string())?;
+    let meta: Option<Value> = std::fs::read_to_string(dir.join("campaign.json"))
+        .ok()
+        .and_then(|s| serde_json::from_str(&s).ok());
+    analyze(t, &spec, meta.as_ref(), title)
+}
+
 fn column(t: &Table, name: &str) -> Result<Vec<f64>, String> {
     t.get(name).and_then(|c| c.as_f64()).ok_or_else(|| {
         format!("no column {name} (a part of an older version? run the campaign again)")

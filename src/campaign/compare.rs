@@ -3,11 +3,10 @@
 //! from the two Wilson intervals; means: Welch's normal interval), in compare.md and
 //! compare.html.
 
-use super::analysis::{analyze, Analysis};
+use super::analysis::{analyze_folder, ok_values, Analysis};
 use super::manifest::Manifest;
 use super::report::{verified_runs, write_document};
-use super::spec::Spec;
-use crate::output::{Column, Table};
+use crate::output::Table;
 use crate::report::document::Document;
 use crate::report::figure::Figure;
 use std::path::Path;
@@ -73,30 +72,17 @@ fn load(dir: &Path) -> Result<(Analysis, Table), String> {
     };
     let label = super::manifest::point_label(point);
     let (t, _) = verified_runs(dir, &m, &label, false)?;
-    let spec_text = t.meta_value("spec").ok_or("the parts carry no spec")?;
-    let spec = Spec::parse(spec_text, "the parts' spec").map_err(|e| e.to_string())?;
-    let meta: Option<serde_json::Value> = std::fs::read_to_string(dir.join("campaign.json"))
-        .ok()
-        .and_then(|s| serde_json::from_str(&s).ok());
     let title = dir
         .file_name()
         .map(|s| s.to_string_lossy().to_string())
         .unwrap_or_default();
-    analyze(&t, &spec, meta.as_ref(), &title).map(|a| (a, t))
+    analyze_folder(dir, &t, &title).map(|a| (a, t))
 }
 
 fn ecdf(t: &Table, c: &str) -> Vec<(f64, f64)> {
-    let status = match t.get("status") {
-        Some(Column::Str(s)) => s.clone(),
-        _ => vec![],
-    };
-    let mut v: Vec<f64> = t
-        .f64(c)
-        .unwrap_or_default()
+    let mut v: Vec<f64> = ok_values(t, c)
         .into_iter()
-        .zip(&status)
-        .filter(|(x, s)| *s == "ok" && x.is_finite())
-        .map(|(x, _)| x)
+        .filter(|x| x.is_finite())
         .collect();
     v.sort_by(|a, b| a.total_cmp(b));
     let n = v.len().max(1) as f64;

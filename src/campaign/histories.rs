@@ -15,6 +15,12 @@ use rayon::prelude::*;
 /// The file of the recorded histories in a campaign (or sweep point) folder.
 pub(crate) const HISTORIES: &str = "histories.parquet";
 
+/// The histories recorded in `dir`, if they are this campaign's (the file's campaign id).
+pub(crate) fn read(dir: &std::path::Path, campaign_id: &str) -> Option<Table> {
+    let h = Table::read_parquet(&dir.join(HISTORIES)).ok()?;
+    (h.meta_value("campaign_id") == Some(campaign_id)).then_some(h)
+}
+
 /// The grid of the recorded histories \[s\].
 pub(crate) const GRID_S: f64 = 1.0;
 

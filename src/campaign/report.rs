@@ -1,10 +1,9 @@
 //! `ascentmc report DIR`: statistics and figures from a campaign's Parquet parts (shards'
 //! parts read as one table), and for an epsilon sweep a table across the sweep.
 
-use super::analysis::{analyze, Analysis};
+use super::analysis::{analyze_folder, ok_values, Analysis};
 use super::manifest::{part_path, verify_part, Manifest};
 use super::report_page::page;
-use super::spec::Spec;
 use crate::output::write_atomic;
 use crate::output::{Column, Table};
 use crate::report::document::Document;
@@ -158,12 +157,6 @@ pub(crate) fn write_document(dir: &Path, d: &Document, title: &str) -> Result<()
     write_atomic(&dir.join("report.html"), d.html(title).as_bytes()).map_err(|e| e.to_string())
 }
 
-/// The histories a campaign recorded in `dir`, if they belong to this campaign.
-fn histories_of(dir: &Path, campaign_id: &str) -> Option<Table> {
-    let h = Table::read_parquet(&dir.join(super::histories::HISTORIES)).ok()?;
-    (h.meta_value("campaign_id") == Some(campaign_id)).then_some(h)
-}
-
 /// Statistics, report.md, report.html, summary.json and figures of one campaign folder from
 /// its runs.
 pub(crate) fn report_folder(
@@ -173,13 +166,8 @@ pub(crate) fn report_folder(
     title: &str,
     note: &str,
 ) -> Result<(Analysis, Table), String> {
-    let spec_text = t.meta_value("spec").ok_or("the parts carry no spec")?;
-    let spec = Spec::parse(spec_text, "the parts' spec").map_err(|e| e.to_string())?;
-    let meta: Option<serde_json::Value> = std::fs::read_to_string(dir.join("campaign.json"))
-        .ok()
-        .and_then(|s| serde_json::from_str(&s).ok());
-    let a = analyze(&t, &spec, meta.as_ref(), title)?;
-    let h = histories_of(dir, &m.campaign_id);
+    let a = analyze_folder(dir, &t, title)?;
+    let h = super::histories::read(dir, &m.campaign_id);
     let doc = page(&a, &t, h.as_ref(), note);
     write_document(dir, &doc, &format!("Campaign report: {title}"))?;
     write_atomic(
@@ -238,17 +226,9 @@ pub fn write_report(dir: &Path, partial: bool) -> Result<(), String> {
     let mut alpha_bars = Vec::new();
     let mut sweep_json = Vec::new();
     for (s, t) in &rows {
-        let status = match t.get("status") {
-            Some(Column::Str(v)) => v.clone(),
-            _ => vec![],
-        };
-        let a: Vec<f64> = t
-            .f64("alpha_at_staging_deg")
-            .unwrap_or_default()
+        let a: Vec<f64> = ok_values(t, "alpha_at_staging_deg")
             .iter()
-            .zip(&status)
-            .filter(|(_, st)| *st == "ok")
-            .map(|(x, _)| x.abs())
+            .map(|x| x.abs())
             .collect();
         let abs_alpha = summarize(&a);
         let q = |c: &str| s.quantity(c).cloned();

@@ -2,10 +2,10 @@
 //! verdict first, with its figures (report.md + SVG files, and report.html with the same
 //! content inline).
 
-use super::analysis::{Analysis, QuantityStats};
+use super::analysis::{ok_values, Analysis, QuantityStats};
 use super::histories::{GRID_S, HISTORY_COLUMNS};
 use crate::model::constants::{APOGEE_TARGET, PERIGEE_TARGET};
-use crate::output::{Column, Table};
+use crate::output::Table;
 use crate::report::document::Document;
 use crate::report::figure::{hbars, Figure};
 use crate::report::plot::{covariance_ellipse, histogram};
@@ -43,21 +43,6 @@ fn decimals(q: &QuantityStats) -> usize {
         return 3;
     }
     ((2.0 - s.log10().floor()).max(0.0) as usize).min(10)
-}
-
-fn values_ok(t: &Table, c: &str) -> Vec<f64> {
-    let status = match t.get("status") {
-        Some(Column::Str(s)) => s.clone(),
-        _ => vec![],
-    };
-    t.get(c)
-        .and_then(|x| x.as_f64())
-        .unwrap_or_default()
-        .into_iter()
-        .zip(&status)
-        .filter(|(_, s)| *s == "ok")
-        .map(|(x, _)| x)
-        .collect()
 }
 
 /// At most this many points drawn in a scatter (every k-th run beyond it, statistics and
@@ -309,7 +294,7 @@ pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> D
     d.table(&header, stat_rows(&["perigee_km", "apogee_km", "e"]));
     if let Some(q) = a.quantity("perigee_km") {
         let tol = q.tolerance.unwrap_or(f64::NAN);
-        let miss: Vec<f64> = values_ok(t, "perigee_km")
+        let miss: Vec<f64> = ok_values(t, "perigee_km")
             .iter()
             .map(|x| (x - PERIGEE_TARGET / 1e3) * 1e3)
             .collect();
@@ -336,7 +321,7 @@ pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> D
             fig.svg(),
         );
     }
-    let e = values_ok(t, "e");
+    let e = ok_values(t, "e");
     let mut fe = histogram("Eccentricity at cutoff", "e [-]", &e, 50);
     let target_e = (APOGEE_TARGET - PERIGEE_TARGET)
         / (APOGEE_TARGET + PERIGEE_TARGET + 2.0 * crate::model::constants::RE);
@@ -357,7 +342,7 @@ pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> D
         &header,
         stat_rows(&["h_f_km", "v_f_mps", "gamma_f_deg", "t_f_s"]),
     );
-    let (v, g) = (values_ok(t, "v_f_mps"), values_ok(t, "gamma_f_deg"));
+    let (v, g) = (ok_values(t, "v_f_mps"), ok_values(t, "gamma_f_deg"));
     let pts: Vec<(f64, f64)> = v.iter().copied().zip(g.iter().copied()).collect();
     let (shown, thin_note) = thinned(pts.clone());
     let mut fig = Figure::new("Insertion (V, gamma) at cutoff", "V [m/s]", "gamma [deg]")
@@ -381,7 +366,7 @@ pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> D
     // Propellant.
     d.h(2, "Propellant");
     d.table(&header, stat_rows(&["m_f_kg"]));
-    let mf = values_ok(t, "m_f_kg");
+    let mf = ok_values(t, "m_f_kg");
     let mut fm = histogram("Mass at cutoff", "m_f [kg]", &mf, 50);
     let mut lines = Vec::new();
     if let Some(q) = a.quantity("m_f_kg") {
@@ -441,7 +426,7 @@ pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> D
             "max_qbar_alpha_t_s",
         ]),
     );
-    let qa = values_ok(t, "max_qbar_alpha_pa_deg");
+    let qa = ok_values(t, "max_qbar_alpha_pa_deg");
     let mut fq = histogram(
         "Largest qbar |alpha| of each run",
         "max qbar |alpha| [Pa deg]",
@@ -466,7 +451,7 @@ pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> D
         "Aerodynamic load indicator qbar |alpha|, largest per run",
         fq.svg(),
     );
-    let al = values_ok(t, "alpha_at_staging_deg");
+    let al = ok_values(t, "alpha_at_staging_deg");
     let fa = histogram("Angle of attack at staging", "alpha(t_s) [deg]", &al, 50).vline(
         0.0,
         "constraint alpha = 0",
@@ -519,9 +504,9 @@ pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> D
                 &[("Spearman rho", rho), ("SRC", src)],
             ),
         );
-        let y = values_ok(t, &dr.output);
+        let y = ok_values(t, &dr.output);
         for x in dr.drivers.iter().take(2) {
-            let xs = values_ok(t, &x.input);
+            let xs = ok_values(t, &x.input);
             let unit = super::sampling::RECORDED
                 .iter()
                 .find(|r| r.0 == x.input)

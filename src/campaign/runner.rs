@@ -520,9 +520,7 @@ pub fn run(spec_path: &Path, opts: &CampaignOptions) -> Result<CampaignOutcome, 
         });
         crate::output::write_atomic(&dir.join("campaign.json"), meta.to_string().as_bytes())?;
         let hpath = dir.join(super::histories::HISTORIES);
-        let fresh = Table::read_parquet(&hpath)
-            .map(|t| t.meta_value("campaign_id") == Some(manifest.campaign_id.as_str()))
-            .unwrap_or(false);
+        let fresh = super::histories::read(dir, &manifest.campaign_id).is_some();
         // The shard that owns chunk 0 records them (they depend on the spec alone).
         let owner = mine().next() == Some(0);
         if spec.report.histories > 0 && !fresh && owner {

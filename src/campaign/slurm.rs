@@ -118,17 +118,11 @@ pub fn scripts(
         head += &format!("#SBATCH --time={t}\n");
     }
     let cpus = o.cpus_per_task.unwrap_or(1);
+    // The choice as `campaign --backend` spells it (the same clap value names).
     let backend = o
         .backend
-        .map(|b| {
-            format!(
-                " --backend {}",
-                serde_json::to_value(b)
-                    .ok()
-                    .and_then(|v| v.as_str().map(str::to_string))
-                    .unwrap_or_default()
-            )
-        })
+        .and_then(|b| clap::ValueEnum::to_possible_value(&b))
+        .map(|v| format!(" --backend {}", v.get_name()))
         .unwrap_or_default();
     let gres = o
         .gpus_per_task
@@ -275,6 +269,7 @@ mod tests {
             time: Some("01:00:00".into()),
             gpus_per_task: Some(1),
             cpus_per_task: Some(8),
+            backend: Some(crate::backend::BackendChoice::Gpu),
             ..Default::default()
         };
         let (a, r) = scripts(
@@ -291,7 +286,7 @@ mod tests {
             "#SBATCH --partition=gpu",
             "#SBATCH --time=01:00:00",
             "'/s/my spec.toml'",
-            "--shard \"${SLURM_ARRAY_TASK_ID}/4\" --no-report",
+            "--shard \"${SLURM_ARRAY_TASK_ID}/4\" --no-report --backend gpu",
         ] {
             assert!(a.contains(l), "{l} not in\n{a}");
         }

@@ -98,3 +98,19 @@ pub fn nominal() -> &'static (ascentmc::ocp::Reference, ascentmc::guidance::Gain
         (r, b)
     })
 }
+
+/// Campaign options writing into `out` with the tests' shared schedule cache.
+pub fn campaign_options(out: &std::path::Path) -> ascentmc::campaign::CampaignOptions {
+    ascentmc::campaign::CampaignOptions {
+        out: Some(out.to_path_buf()),
+        cache: Some(schedule_cache()),
+        ..Default::default()
+    }
+}
+
+/// Write a spec's text as `dir/spec.toml`; its path.
+pub fn write_spec(dir: &std::path::Path, text: &str) -> PathBuf {
+    let p = dir.join("spec.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
