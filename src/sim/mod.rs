@@ -8,14 +8,16 @@
 
 pub mod backend;
 pub mod check;
+pub(crate) mod flight;
 pub mod history;
 pub mod step;
 
 use crate::dynamics::full_rhs_with_forces;
 use crate::guidance::law::{command, LawOptions};
 use crate::guidance::schedule::Schedule;
-use crate::model::constants::{ALPHA_SWITCH_FRACTION, RE};
+use crate::model::constants::ALPHA_SWITCH_FRACTION;
 use crate::model::{initial_state, orbit, OrbitElements, Stage, Vehicle};
+use flight::Evaluator as _;
 use serde::{Deserialize, Serialize};
 pub use step::{StepControl, StepMode};
 
@@ -434,35 +436,22 @@ pub(crate) fn closed_loop_rhs(
     .0
 }
 
-/// One RK4 step from `x`, whose derivative `k1` the caller already has (it is the one the
-/// step's bookkeeping computed at `x`). Returns the new state and the last stage k4 (for the
-/// error estimate, step.rs).
-#[allow(clippy::too_many_arguments)]
-fn rk4(
-    veh: &Vehicle,
-    sched: &Schedule,
-    stage: Stage,
-    x: &[f64; 7],
-    k1: &[f64; 7],
-    switch: bool,
-    s: &SimSettings,
-    h: f64,
-) -> ([f64; 7], [f64; 7]) {
-    let mut f = |_t: f64, y: &[f64; 7]| closed_loop_rhs(veh, sched, stage, y, switch, s);
-    crate::integrate::rk4_step_from(&mut f, 0.0, x, k1, h)
+/// The scalar model as the flight's evaluator: libm transcendentals, one run at a time (the
+/// reference the lane engine is held to).
+pub(crate) struct ScalarEval<'a> {
+    pub veh: &'a Vehicle,
+    pub sched: &'a Schedule,
+    pub s: &'a SimSettings,
 }
 
-/// Time within a step spent with the commanded gimbal beyond the limit, from the command at
-/// the step's two ends (linear in between): the whole step, none of it, or the part on the
-/// far side of the crossing.
-#[inline]
-fn time_beyond(limit: f64, b0: f64, b1: f64, h: f64) -> f64 {
-    let (s0, s1) = (b0.abs() - limit, b1.abs() - limit);
-    match (s0 >= 0.0, s1 >= 0.0) {
-        (true, true) => h,
-        (false, false) => 0.0,
-        (true, false) => h * s0 / (s0 - s1),
-        (false, true) => h * s1 / (s1 - s0),
+impl flight::Evaluator for ScalarEval<'_> {
+    #[inline]
+    fn eval(&mut self, stage: Stage, x: &[f64; 7], switch: bool) -> Eval {
+        eval(self.veh, self.sched, stage, x, switch, self.s)
+    }
+    #[inline]
+    fn rhs(&mut self, stage: Stage, x: &[f64; 7], switch: bool) -> [f64; 7] {
+        closed_loop_rhs(self.veh, self.sched, stage, x, switch, self.s)
     }
 }
 
@@ -471,212 +460,43 @@ pub(crate) fn target_a() -> f64 {
     orbit::target().a
 }
 
-/// Fly one run. `nominal` is the vehicle the schedule was built for; `history` collects
-/// every accepted step when given.
+/// Fly one run on the scalar path. `nominal` is the vehicle the schedule was built for;
+/// `history` collects every accepted step when given.
 pub fn fly(
     sched: &Schedule,
     nominal: &Vehicle,
     p: &RunParams,
     s: &SimSettings,
-    mut history: Option<&mut Vec<HistoryRow>>,
+    history: Option<&mut Vec<HistoryRow>>,
 ) -> RunResult {
     let veh = p.vehicle(nominal);
-    let a_f = target_a();
-    let (t_stage, t_switch) = event_times(&veh, p.m0, sched.stage_mass, s.alpha_switch_fraction);
-    let ctl = &s.step;
-    let adaptive = ctl.mode == StepMode::Adaptive;
-    let mut x = [p.r0, 0.0, p.v0, p.gamma0, p.m0, p.theta0, p.q0];
-    let mut t = 0.0;
-    let mut stage = Stage::One;
-    let mut res = RunResult::unfinished(t_stage);
-    let switch_active =
-        |t: f64, stage: Stage| p.alpha_constraint && stage == Stage::One && t >= t_switch - 1e-9;
-    // Bookkeeping at a state from its evaluation: maxima and history.
-    let record = |t: f64,
-                  x: &[f64; 7],
-                  stage: Stage,
-                  e: &Eval,
-                  res: &mut RunResult,
-                  hist: &mut Option<&mut Vec<HistoryRow>>| {
-        let alpha = e.alpha;
-        if e.qbar > res.max_qbar {
-            res.alpha_at_max_qbar = alpha;
-        }
-        res.max_qbar = res.max_qbar.max(e.qbar);
-        if e.qbar * alpha.abs() > res.max_qbar_alpha {
-            res.t_max_qbar_alpha = t;
-            res.h_max_qbar_alpha = x[0] - crate::model::constants::RE;
-        }
-        res.max_qbar_alpha = res.max_qbar_alpha.max(e.qbar * alpha.abs());
-        res.max_abs_alpha = res.max_abs_alpha.max(alpha.abs());
-        res.max_abs_beta = res.max_abs_beta.max(e.beta.abs());
-        res.max_abs_beta_cmd = res.max_abs_beta_cmd.max(e.beta_cmd.abs());
-        res.max_abs_q = res.max_abs_q.max(x[6].abs());
-        if let Some(h) = hist.as_deref_mut() {
-            let el = OrbitElements::from_state(x[0], x[2], x[3]);
-            h.push(HistoryRow {
-                t,
-                stage: stage.number(),
-                x: *x,
-                alpha,
-                beta: e.beta,
-                beta_cmd: e.beta_cmd,
-                theta_cmd: e.theta_cmd,
-                qbar: e.qbar,
-                a: el.a,
-                e: el.e,
-            });
-        }
+    let mut ev = ScalarEval {
+        veh: &veh,
+        sched,
+        s,
     };
-    // k1: the evaluation at the current state under the current law.
-    let mut k1 = eval(&veh, sched, stage, &x, false, s);
-    record(t, &x, stage, &k1, &mut res, &mut history);
-    // The step the error control proposes next.
-    let mut h_ctrl = s.dt;
-    loop {
-        if res.steps + res.rejected_steps >= ctl.max_steps {
-            res.status = Status::StepUnresolved;
-            break;
-        }
-        let mut h = s.dt;
-        if adaptive {
-            h = h
-                .min(h_ctrl)
-                .min(ctl.stiffness_factor / k1.rho)
-                .max(ctl.min_step);
-        }
-        // Next event time in this stage (staging, alpha switch), so a step lands on it.
-        let mut event = Event::None;
-        if stage == Stage::One {
-            if p.alpha_constraint && t < t_switch - 1e-12 && t + h >= t_switch - 1e-12 {
-                h = t_switch - t;
-                event = Event::Switch;
-            }
-            if t + h >= t_stage - 1e-12 {
-                h = t_stage - t;
-                event = Event::Staging;
-            }
-        }
-        let sw = switch_active(t, stage);
-        let (xn, k4) = rk4(&veh, sched, stage, &x, &k1.d, sw, s, h);
-        let finite = xn.iter().all(|v| v.is_finite());
+    let mut f = flight::Flight::start(
+        p,
+        &veh,
+        sched.stage_mass,
+        sched.dropped_mass,
+        s,
+        &mut ev,
+        history,
+    );
+    while f.plan(s) {
+        let (xn, k4) = flight::rk4_with(&mut ev, f.stage, &f.x, &f.k1.d, f.sw, f.h);
         // The derivative at the new state under the law of this step: k5 of the estimate,
         // and the next step's k1 unless an event changes the law.
-        let k5 = if finite {
-            Some(eval(&veh, sched, stage, &xn, sw, s))
-        } else {
-            None
-        };
-        // The estimate on every step: it steers the adaptive mode and, in fixed mode, says
-        // (max_error_norm > 1) where the fixed step did not resolve the dynamics.
-        let err = k5
-            .map(|e| step::error_norm(ctl, &x, &xn, &k4, &e.d, h))
-            .unwrap_or(f64::NAN);
-        if adaptive {
-            // NaN is not <= 1: rejected.
-            if !(err <= 1.0) {
-                if h <= ctl.min_step * (1.0 + 1e-9) {
-                    res.status = if finite {
-                        Status::StepUnresolved
-                    } else {
-                        Status::NonFinite
-                    };
-                    break;
-                }
-                res.rejected_steps += 1;
-                h_ctrl = h * step::step_factor(err);
-                continue;
-            }
-            let proposal = h * step::step_factor(err);
-            // A step cut short by an event says little about the next one.
-            h_ctrl = if event == Event::None {
-                proposal
-            } else {
-                h_ctrl.max(proposal)
-            };
-        }
-        if err.is_finite() {
-            res.max_error_norm = res.max_error_norm.max(err);
-        }
-        let Some(k5) = k5 else {
-            res.status = Status::NonFinite;
-            break;
-        };
-        res.steps += 1;
-        // The end: a crosses a_f during this step (a grows monotonically under thrust).
-        let a_now = orbit::semi_major_axis(x[0], x[2]);
-        let a_next = orbit::semi_major_axis(xn[0], xn[2]);
-        if stage == Stage::Two && a_next.is_finite() && a_next > 0.0 && a_next >= a_f {
-            // Secant on the step length for a(h*) = a_f.
-            let (mut h0, mut f0) = (0.0, a_now - a_f);
-            let (mut h1, mut f1) = (h, a_next - a_f);
-            let mut xe = xn;
-            for _ in 0..30 {
-                let hm = if (f1 - f0).abs() > 0.0 {
-                    h1 - f1 * (h1 - h0) / (f1 - f0)
-                } else {
-                    0.5 * (h0 + h1)
-                };
-                let hm = hm.clamp(0.0, h);
-                xe = rk4(&veh, sched, stage, &x, &k1.d, false, s, hm).0;
-                let fm = orbit::semi_major_axis(xe[0], xe[2]) - a_f;
-                h0 = h1;
-                f0 = f1;
-                h1 = hm;
-                f1 = fm;
-                if (h1 - h0).abs() < 1e-6 || fm.abs() < 1e-6 {
-                    break;
-                }
-            }
-            let e = eval(&veh, sched, stage, &xe, false, s);
-            res.saturated_time += time_beyond(s.gimbal_limit, k1.beta_cmd, e.beta_cmd, h1);
-            t += h1;
-            x = xe;
-            record(t, &x, stage, &e, &mut res, &mut history);
-            break;
-        }
-        res.saturated_time += time_beyond(s.gimbal_limit, k1.beta_cmd, k5.beta_cmd, h);
-        t += h;
-        x = xn;
-        if x[0] < RE {
-            res.status = Status::Crashed;
-            break;
-        }
-        k1 = match event {
-            Event::None => k5,
-            _ => eval(&veh, sched, stage, &x, switch_active(t, stage), s),
-        };
-        record(t, &x, stage, &k1, &mut res, &mut history);
-        if event == Event::Staging {
-            res.alpha_at_staging = k1.alpha;
-            res.q_at_staging = x[6];
-            x[4] -= sched.dropped_mass;
-            stage = Stage::Two;
-            k1 = eval(&veh, sched, stage, &x, false, s);
-            record(t, &x, stage, &k1, &mut res, &mut history);
-        }
-        if t >= s.t_max {
-            res.status = Status::TimeLimit;
+        let k5 = xn
+            .iter()
+            .all(|v| v.is_finite())
+            .then(|| ev.eval(f.stage, &xn, f.sw));
+        if !f.complete(s, xn, k4, k5, &mut ev) {
             break;
         }
     }
-    if res.status == Status::Ok && res.saturated_time > s.saturation_allowance {
-        res.status = Status::GimbalSaturated;
-    }
-    // A fixed step that broke the error bound anywhere is not "ok" either.
-    if res.status == Status::Ok && !adaptive && res.max_error_norm > 1.0 {
-        res.status = Status::StepUnresolved;
-    }
-    res.finish(t, &x);
-    res
-}
-
-/// Which event a step lands on.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Event {
-    None,
-    Switch,
-    Staging,
+    f.finish(s)
 }
 
 /// Staging and alpha-switch times \[s\] of a run: the stage-1 mass flow is constant, so the
