@@ -1,7 +1,7 @@
 //! Choosing the engine a batch runs on: a hardware GPU (crate::gpu) or the rayon CPU path
 //! (crate::sim). It sits above both, so that neither depends on the other.
 
-pub use crate::sim::backend::{Backend, BackendError, CpuBackend};
+pub use crate::sim::backend::{Backend, BackendError, CpuBackend, CpuEngine};
 
 /// Which backend a batch runs on.
 #[derive(
@@ -23,8 +23,12 @@ pub enum BackendChoice {
     Auto,
     /// The wgpu engine on whatever adapter exists (lavapipe included); an error without one.
     Gpu,
-    /// The rayon CPU path.
+    /// The rayon CPU path: the lane engine (SIMD across runs).
     Cpu,
+    /// The scalar CPU reference path (one run at a time per thread, libm).
+    #[value(name = "cpu-scalar")]
+    #[serde(rename = "cpu-scalar")]
+    CpuScalar,
 }
 
 /// Open the backend for a choice. `log` receives one line saying what was chosen and why.
@@ -34,8 +38,14 @@ pub fn open(
 ) -> Result<Box<dyn Backend>, BackendError> {
     match choice {
         BackendChoice::Cpu => {
-            log("backend: cpu (rayon, f64)");
-            Ok(Box::new(CpuBackend))
+            let b = CpuBackend::lanes_from_env()?;
+            log(&format!("backend: cpu ({})", b.mode()));
+            Ok(Box::new(b))
+        }
+        BackendChoice::CpuScalar => {
+            let b = CpuBackend::scalar();
+            log(&format!("backend: cpu ({})", b.mode()));
+            Ok(Box::new(b))
         }
         BackendChoice::Gpu => {
             let g = crate::gpu::GpuBackend::open().map_err(|e| BackendError {
@@ -57,14 +67,14 @@ pub fn open(
             Ok(g) => {
                 log(&format!(
                     "backend: auto -> cpu (the only adapter, {}, is a software \
-                    rasteriser; rayon is as fast on this machine)",
+                    rasteriser; the CPU lane engine is faster)",
                     g.name()
                 ));
-                Ok(Box::new(CpuBackend))
+                Ok(Box::new(CpuBackend::lanes_from_env()?))
             }
             Err(e) => {
                 log(&format!("backend: auto -> cpu (no GPU: {e})"));
-                Ok(Box::new(CpuBackend))
+                Ok(Box::new(CpuBackend::lanes_from_env()?))
             }
         },
     }

@@ -373,7 +373,7 @@ fn item4_specs_that_cannot_be_flown_are_refused_and_stray_draws_are_invalid_inpu
     let params: Vec<_> = devs.iter().map(|d| run_params(&spec, d)).collect();
     let (sched, _, _) = reference_and_schedule(&cache(), Variant::Paper, 1.0).unwrap();
     let res = fly_chunk(
-        &CpuBackend,
+        &CpuBackend::default(),
         &sched,
         &Default::default(),
         &spec.sim_settings(),

@@ -32,9 +32,49 @@ pub struct BackendError {
     pub message: String,
 }
 
+/// Which CPU engine flies the runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CpuEngine {
+    /// The lane engine (sim::lanes): W runs per SIMD register, the default.
+    Lanes(super::lanes::LaneWidth),
+    /// The scalar reference path (sim::fly, libm), one run at a time per thread.
+    Scalar,
+}
+
 /// The rayon CPU path, f64 throughout.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct CpuBackend;
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct CpuBackend {
+    pub engine: CpuEngine,
+}
+
+impl Default for CpuBackend {
+    /// The lane engine at this machine's widest lanes.
+    fn default() -> Self {
+        CpuBackend {
+            engine: CpuEngine::Lanes(super::lanes::LaneWidth::detect()),
+        }
+    }
+}
+
+impl CpuBackend {
+    /// The lane engine at the width `ASCENTMC_CPU_LANES` asks for, else the widest.
+    pub fn lanes_from_env() -> Result<Self, BackendError> {
+        let w = super::lanes::LaneWidth::from_env().map_err(|message| BackendError {
+            backend: "cpu".into(),
+            message,
+        })?;
+        Ok(CpuBackend {
+            engine: CpuEngine::Lanes(w),
+        })
+    }
+
+    /// The scalar reference path.
+    pub fn scalar() -> Self {
+        CpuBackend {
+            engine: CpuEngine::Scalar,
+        }
+    }
+}
 
 impl Backend for CpuBackend {
     fn name(&self) -> String {
@@ -44,7 +84,15 @@ impl Backend for CpuBackend {
         "cpu"
     }
     fn mode(&self) -> String {
-        format!("f64, rayon on {} threads", rayon::current_num_threads())
+        let threads = rayon::current_num_threads();
+        match self.engine {
+            CpuEngine::Lanes(w) => format!(
+                "f64 lane engine, {} lanes ({}), rayon on {threads} threads",
+                w.lanes(),
+                w.isa()
+            ),
+            CpuEngine::Scalar => format!("f64 scalar path, rayon on {threads} threads"),
+        }
     }
     fn run_batch(
         &self,
@@ -53,6 +101,11 @@ impl Backend for CpuBackend {
         params: &[RunParams],
         settings: &SimSettings,
     ) -> Result<Vec<RunResult>, BackendError> {
-        Ok(fly_batch(schedule, nominal, params, settings))
+        Ok(match self.engine {
+            CpuEngine::Lanes(w) => {
+                super::lanes::fly_batch_lanes(schedule, nominal, params, settings, w)
+            }
+            CpuEngine::Scalar => fly_batch(schedule, nominal, params, settings),
+        })
     }
 }

@@ -10,6 +10,7 @@ pub mod backend;
 pub mod check;
 pub(crate) mod flight;
 pub mod history;
+pub mod lanes;
 pub mod step;
 
 use crate::dynamics::full_rhs_with_forces;
