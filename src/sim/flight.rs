@@ -33,6 +33,39 @@ pub(crate) fn rk4_with(
     crate::integrate::rk4_step_from(&mut f, 0.0, x, k1, h)
 }
 
+/// What a step attempt produced, as `Flight::complete` reads it: the new state, the evaluation
+/// there under the step's law (None where the state is not finite), the step's error norm
+/// (step::error_norm; NaN without the evaluation) and the semi-major axis before and after.
+pub(crate) struct Attempt {
+    pub xn: [f64; 7],
+    pub k5: Option<Eval>,
+    pub err: f64,
+    pub a_now: f64,
+    pub a_next: f64,
+}
+
+impl Attempt {
+    /// The attempt's figures from its new state and stages, one run at a time.
+    pub fn new(
+        ctl: &step::StepControl,
+        x: &[f64; 7],
+        xn: [f64; 7],
+        k4: &[f64; 7],
+        k5: Option<Eval>,
+        h: f64,
+    ) -> Self {
+        Attempt {
+            err: k5
+                .map(|e| step::error_norm(ctl, x, &xn, k4, &e.d, h))
+                .unwrap_or(f64::NAN),
+            a_now: orbit::semi_major_axis(x[0], x[2]),
+            a_next: orbit::semi_major_axis(xn[0], xn[2]),
+            xn,
+            k5,
+        }
+    }
+}
+
 /// Which event a step lands on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum Event {
@@ -155,25 +188,20 @@ impl<'h> Flight<'h> {
         true
     }
 
-    /// Take the attempted step's outcome: the new state `xn`, the last RK4 stage `k4`, and the
-    /// evaluation at `xn` under the step's law (None where `xn` is not finite). Returns false
-    /// when the run has ended.
-    pub fn complete(
-        &mut self,
-        s: &SimSettings,
-        xn: [f64; 7],
-        k4: [f64; 7],
-        k5: Option<Eval>,
-        ev: &mut impl Evaluator,
-    ) -> bool {
+    /// Take the attempted step's outcome (`Attempt`). The error estimate on every step steers
+    /// the adaptive mode and, in fixed mode, says (max_error_norm > 1) where the fixed step did
+    /// not resolve the dynamics. Returns false when the run has ended.
+    pub fn complete(&mut self, s: &SimSettings, at: Attempt, ev: &mut impl Evaluator) -> bool {
         let ctl = &s.step;
         let (h, x) = (self.h, self.x);
+        let Attempt {
+            xn,
+            k5,
+            err,
+            a_now,
+            a_next,
+        } = at;
         let finite = k5.is_some();
-        // The estimate on every step: it steers the adaptive mode and, in fixed mode, says
-        // (max_error_norm > 1) where the fixed step did not resolve the dynamics.
-        let err = k5
-            .map(|e| step::error_norm(ctl, &x, &xn, &k4, &e.d, h))
-            .unwrap_or(f64::NAN);
         if self.adaptive {
             // NaN is not <= 1: rejected.
             if !(err <= 1.0) {
@@ -207,8 +235,6 @@ impl<'h> Flight<'h> {
         self.res.steps += 1;
         let stage = self.stage;
         // The end: a crosses a_f during this step (a grows monotonically under thrust).
-        let a_now = orbit::semi_major_axis(x[0], x[2]);
-        let a_next = orbit::semi_major_axis(xn[0], xn[2]);
         if stage == Stage::Two && a_next.is_finite() && a_next > 0.0 && a_next >= self.a_f {
             // Secant on the step length for a(h*) = a_f.
             let a_f = self.a_f;

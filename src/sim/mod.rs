@@ -493,7 +493,8 @@ pub fn fly(
             .iter()
             .all(|v| v.is_finite())
             .then(|| ev.eval(f.stage, &xn, f.sw));
-        if !f.complete(s, xn, k4, k5, &mut ev) {
+        let at = flight::Attempt::new(&s.step, &f.x, xn, &k4, k5, f.h);
+        if !f.complete(s, at, &mut ev) {
             break;
         }
     }

@@ -18,13 +18,13 @@ pub(crate) mod math;
 pub(crate) mod rhs;
 pub(crate) mod simd;
 
-use super::flight::{Evaluator, Flight};
+use super::flight::{Attempt, Evaluator, Flight};
 use super::{Eval, RunParams, RunResult, SimSettings};
 use crate::guidance::schedule::Schedule;
 use crate::model::{Stage, Vehicle};
 use math::{Kernels, Poly};
 use rhs::{LaneIn, LaneModel, SchedCache};
-use simd::L;
+use simd::{L, M};
 
 /// How many runs fly side by side.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -199,6 +199,8 @@ struct Occupant {
     index: usize,
     veh: Vehicle,
     flight: Flight<'static>,
+    /// The stage and law its lane's inputs were last set for.
+    in_lane: Option<(Stage, bool)>,
 }
 
 /// Fly a task's runs in W lanes.
@@ -243,6 +245,7 @@ fn fly_lanes<const W: usize>(
                         index: next,
                         veh,
                         flight,
+                        in_lane: None,
                     });
                     next += 1;
                 }
@@ -255,7 +258,10 @@ fn fly_lanes<const W: usize>(
             }
             if let Some(occ) = slot {
                 let f = &occ.flight;
-                lin.set(j, model, &occ.veh, f.stage, f.sw);
+                if occ.in_lane != Some((f.stage, f.sw)) {
+                    lin.set(j, model, &occ.veh, f.stage, f.sw);
+                    occ.in_lane = Some((f.stage, f.sw));
+                }
                 for i in 0..7 {
                     x[i].0[j] = f.x[i];
                     k1[i].0[j] = f.k1.d[i];
@@ -270,24 +276,67 @@ fn fly_lanes<const W: usize>(
         // The step in every lane (integrate::rk4_step_from, operation for operation).
         let (xn, k4) = rk4_lanes::<W, Poly>(model, &lin, &mut cache, &x, &k1, h);
         let k5 = rhs::eval::<W, Poly, true>(model, &lin, &mut cache, &xn);
+        // The step's error norm and the semi-major axes before and after, in every lane.
+        let err = error_norm(&s.step, &x, &xn, &k4, &k5.d, h);
+        let a_now = semi_major_axis(x[0], x[2]);
+        let a_next = semi_major_axis(xn[0], xn[2]);
         for (j, slot) in lanes.iter_mut().enumerate() {
             let Some(occ) = slot else { continue };
-            let (mut xj, mut k4j) = ([0.0; 7], [0.0; 7]);
+            let mut xj = [0.0; 7];
             for i in 0..7 {
                 xj[i] = xn[i].0[j];
-                k4j[i] = k4[i].0[j];
             }
-            let k5j = xj.iter().all(|v| v.is_finite()).then(|| k5.lane(j));
+            let finite = xj.iter().all(|v| v.is_finite());
+            let at = Attempt {
+                xn: xj,
+                k5: finite.then(|| k5.lane(j)),
+                err: if finite { err.0[j] } else { f64::NAN },
+                a_now: a_now.0[j],
+                a_next: a_next.0[j],
+            };
             let mut one = OneLane {
                 model,
                 veh: occ.veh,
             };
-            if !occ.flight.complete(s, xj, k4j, k5j, &mut one) {
+            if !occ.flight.complete(s, at, &mut one) {
                 let occ = slot.take().expect("occupied");
                 out[occ.index] = occ.flight.finish(s);
             }
         }
     }
+}
+
+/// step::error_norm in every lane: max_i |h/6 (k4_i - k5_i)| / (atol_i + rtol max(|x_i|,
+/// |xn_i|)), NaN where any component's estimate is NaN.
+#[inline(always)]
+fn error_norm<const W: usize>(
+    c: &super::step::StepControl,
+    x: &[L<W>; 7],
+    xn: &[L<W>; 7],
+    k4: &[L<W>; 7],
+    k5: &[L<W>; 7],
+    h: L<W>,
+) -> L<W> {
+    let h6 = h / 6.0;
+    let mut err = L::splat(0.0);
+    let mut bad = M::splat(false);
+    for i in 0..7 {
+        let e = (h6 * (k4[i] - k5[i])).abs();
+        bad = bad.or(e.is_nan());
+        let sc = if c.rtol == 0.0 {
+            L::splat(c.atol[i])
+        } else {
+            c.atol[i] + c.rtol * x[i].abs().max(xn[i].abs())
+        };
+        err = err.max(e / sc);
+    }
+    bad.select(L::splat(f64::NAN), err)
+}
+
+/// orbit::semi_major_axis in every lane: (2/r - V^2/mu)^-1.
+#[inline(always)]
+fn semi_major_axis<const W: usize>(r: L<W>, v: L<W>) -> L<W> {
+    (r.recip() * 2.0 - v * v / crate::model::constants::MU).recip()
 }
 
 /// x + a k, lane by lane (integrate::axpy).
