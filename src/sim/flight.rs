@@ -35,11 +35,13 @@ pub(crate) fn rk4_with(
 
 /// What a step attempt produced, as `Flight::complete` reads it: the new state, the evaluation
 /// there under the step's law (None where the state is not finite), the step's error norm
-/// (step::error_norm; NaN without the evaluation) and the semi-major axis before and after.
+/// (step::error_norm; NaN without the evaluation) with the step factor it implies
+/// (step::step_factor), and the semi-major axis before and after.
 pub(crate) struct Attempt {
     pub xn: [f64; 7],
     pub k5: Option<Eval>,
     pub err: f64,
+    pub factor: f64,
     pub a_now: f64,
     pub a_next: f64,
 }
@@ -54,10 +56,12 @@ impl Attempt {
         k5: Option<Eval>,
         h: f64,
     ) -> Self {
+        let err = k5
+            .map(|e| step::error_norm(ctl, x, &xn, k4, &e.d, h))
+            .unwrap_or(f64::NAN);
         Attempt {
-            err: k5
-                .map(|e| step::error_norm(ctl, x, &xn, k4, &e.d, h))
-                .unwrap_or(f64::NAN),
+            err,
+            factor: step::step_factor(err),
             a_now: orbit::semi_major_axis(x[0], x[2]),
             a_next: orbit::semi_major_axis(xn[0], xn[2]),
             xn,
@@ -198,6 +202,7 @@ impl<'h> Flight<'h> {
             xn,
             k5,
             err,
+            factor,
             a_now,
             a_next,
         } = at;
@@ -214,10 +219,10 @@ impl<'h> Flight<'h> {
                     return false;
                 }
                 self.res.rejected_steps += 1;
-                self.h_ctrl = h * step::step_factor(err);
+                self.h_ctrl = h * factor;
                 return true;
             }
-            let proposal = h * step::step_factor(err);
+            let proposal = h * factor;
             // A step cut short by an event says little about the next one.
             self.h_ctrl = if self.event == Event::None {
                 proposal

@@ -278,6 +278,7 @@ fn fly_lanes<const W: usize>(
         let k5 = rhs::eval::<W, Poly, true>(model, &lin, &mut cache, &xn);
         // The step's error norm and the semi-major axes before and after, in every lane.
         let err = error_norm(&s.step, &x, &xn, &k4, &k5.d, h);
+        let factor = step_factor(err);
         let a_now = semi_major_axis(x[0], x[2]);
         let a_next = semi_major_axis(xn[0], xn[2]);
         for (j, slot) in lanes.iter_mut().enumerate() {
@@ -291,6 +292,7 @@ fn fly_lanes<const W: usize>(
                 xn: xj,
                 k5: finite.then(|| k5.lane(j)),
                 err: if finite { err.0[j] } else { f64::NAN },
+                factor: if finite { factor.0[j] } else { 0.2 },
                 a_now: a_now.0[j],
                 a_next: a_next.0[j],
             };
@@ -331,6 +333,14 @@ fn error_norm<const W: usize>(
         err = err.max(e / sc);
     }
     bad.select(L::splat(f64::NAN), err)
+}
+
+/// step::step_factor in every lane: 0.9 err^(-1/4) within [0.2, 5]; 0.2 for NaN, 5 for 0.
+#[inline(always)]
+fn step_factor<const W: usize>(err: L<W>) -> L<W> {
+    let f = (L::splat(0.9) / err.sqrt().sqrt()).clamp(0.2, 5.0);
+    let f = err.eq(L::splat(0.0)).select(L::splat(5.0), f);
+    err.is_nan().select(L::splat(0.2), f)
 }
 
 /// orbit::semi_major_axis in every lane: (2/r - V^2/mu)^-1.
