@@ -45,14 +45,17 @@ pub fn bench(
     // Trajectories per second and wall nanoseconds per right-hand-side evaluation (every step
     // attempt, accepted or rejected, evaluates the law and the vehicle four times: k2, k3, k4
     // and the derivative at the new point that is the error estimate's k5 and the next k1).
-    let time2 = |threads: Option<usize>, s: &SimSettings| -> Result<(f64, f64)> {
+    let time_on = |b: &dyn crate::sim::backend::Backend,
+                   threads: Option<usize>,
+                   s: &SimSettings|
+     -> Result<(f64, f64)> {
         let t = std::time::Instant::now();
         let res = match threads {
             Some(n) => rayon::ThreadPoolBuilder::new()
                 .num_threads(n)
                 .build()?
-                .install(|| be.run_batch(&g.schedule, &r.problem.vehicle, &params, s))?,
-            None => be.run_batch(&g.schedule, &r.problem.vehicle, &params, s)?,
+                .install(|| b.run_batch(&g.schedule, &r.problem.vehicle, &params, s))?,
+            None => b.run_batch(&g.schedule, &r.problem.vehicle, &params, s)?,
         };
         let dt = t.elapsed().as_secs_f64();
         anyhow::ensure!(res.len() == runs, "batch returned {} results", res.len());
@@ -62,6 +65,7 @@ pub fn bench(
             .sum();
         Ok((runs as f64 / dt, dt * 1e9 / evals.max(1.0)))
     };
+    let time2 = |threads: Option<usize>, s: &SimSettings| time_on(be.as_ref(), threads, s);
     let time = |threads: Option<usize>, s: &SimSettings| time2(threads, s).map(|x| x.0);
     let is_cpu = be.kind() == "cpu";
     let what = spec
@@ -108,28 +112,51 @@ pub fn bench(
     } else {
         None
     };
+    // The CPU backend also times the scalar reference path on the same runs.
+    let scalar = if is_cpu && choice != BackendChoice::CpuScalar {
+        let sc = crate::backend::CpuBackend::scalar();
+        Some((
+            time_on(&sc, None, &settings)?,
+            time_on(&sc, Some(1), &settings)?,
+        ))
+    } else {
+        None
+    };
     let v = serde_json::json!({
         "backend": be.kind(), "adapter": be.name(), "precision": be.mode(), "runs": runs, "dt_s": settings.dt, "spec": spec,
         "trajectories_per_second": all, "trajectories_per_second_one_core": one.map(|o| o.0), "threads": rayon::current_num_threads(),
         "ns_per_rhs_all_cores": ns_all, "ns_per_rhs_one_core": one.map(|o| o.1),
+        "scalar_trajectories_per_second": scalar.map(|s| s.0 .0),
+        "scalar_trajectories_per_second_one_core": scalar.map(|s| s.1 .0),
+        "scalar_ns_per_rhs_all_cores": scalar.map(|s| s.0 .1),
+        "scalar_ns_per_rhs_one_core": scalar.map(|s| s.1 .1),
+        "speedup_over_scalar": scalar.map(|s| all / s.0 .0),
     });
     if json {
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         println!(
             "{} ({}), {what}, RK4 steps <= {} s under step control: {:.0} trajectories/s, \
-             {:.0} ns per right-hand side{}",
+             {:.1} ns per right-hand side{}",
             be.name(),
             be.mode(),
             settings.dt,
             all,
             ns_all,
             one.map(|o| format!(
-                " ({:.0} trajectories/s, {:.0} ns per right-hand side on one core)",
+                " ({:.0} trajectories/s, {:.1} ns per right-hand side on one core)",
                 o.0, o.1
             ))
             .unwrap_or_default()
         );
+        if let Some(((sa, sna), (so, sno))) = scalar {
+            println!(
+                "scalar reference path on the same runs: {sa:.0} trajectories/s, {sna:.1} ns per \
+                 right-hand side ({so:.0} trajectories/s, {sno:.1} ns on one core): the lane \
+                 engine is {:.2}x the scalar path",
+                all / sa
+            );
+        }
     }
     Ok(())
 }

@@ -98,14 +98,26 @@ fn round_magic<const W: usize>(x: L<W>) -> (L<W>, super::simd::U<W>) {
     (t - ROUND_MAGIC, t.to_bits())
 }
 
-/// Horner evaluation of c[0] + c[1] x + ... (coefficients in increasing degree).
+/// Horner evaluation of c[0] + c[1] x + ... (coefficients in increasing degree), fused.
 #[inline(always)]
 fn horner<const W: usize, const N: usize>(x: L<W>, c: &[f64; N]) -> L<W> {
     let mut p = L::splat(c[N - 1]);
     for k in (0..N - 1).rev() {
-        p = p * x + c[k];
+        p = p.mul_add(x, L::splat(c[k]));
     }
     p
+}
+
+/// a + b z, fused.
+#[inline(always)]
+fn lin<const W: usize>(z: L<W>, a: f64, b: f64) -> L<W> {
+    z.mul_add(L::splat(b), L::splat(a))
+}
+
+/// One Horner step p z + c, fused.
+#[inline(always)]
+fn step<const W: usize>(p: L<W>, z: L<W>, c: f64) -> L<W> {
+    p.mul_add(z, L::splat(c))
 }
 
 /// e^x.
@@ -167,13 +179,16 @@ pub fn sin_cos<const W: usize>(x: L<W>) -> (L<W>, L<W>) {
     let z = r * r;
     let w = z * z;
     // musl __sin(r, 0, 0).
-    let sr = (S[1] + z * (S[2] + z * S[3])) + z * w * (S[4] + z * S[5]);
-    let s = r + z * r * (S[0] + z * sr);
+    let sr = (z * w).mul_add(lin(z, S[4], S[5]), z.mul_add(lin(z, S[2], S[3]), L::splat(S[1])));
+    let s = (z * r).mul_add(z.mul_add(sr, L::splat(S[0])), r);
     // musl __cos(r, 0).
-    let cr = z * (C[0] + z * (C[1] + z * C[2])) + w * w * (C[3] + z * (C[4] + z * C[5]));
+    let cr = (w * w).mul_add(
+        z.mul_add(lin(z, C[4], C[5]), L::splat(C[3])),
+        z * z.mul_add(lin(z, C[1], C[2]), L::splat(C[0])),
+    );
     let hz = z * 0.5;
     let one_m = 1.0 - hz;
-    let c = one_m + (((1.0 - one_m) - hz) + z * cr);
+    let c = one_m + z.mul_add(cr, (1.0 - one_m) - hz);
     // Quadrant q = n mod 4: sin = (s, c, -s, -c)[q], cos = (c, -s, -c, s)[q].
     let q = bits.and(3);
     let swap = q.and(1).ne0();
@@ -221,9 +236,9 @@ pub fn atan<const W: usize>(x: L<W>) -> L<W> {
     );
     let t = num / den;
     let z = t * t;
-    let p = ((((z * P[0] + P[1]) * z + P[2]) * z + P[3]) * z + P[4]) * z;
-    let q = ((((z + Q[0]) * z + Q[1]) * z + Q[2]) * z + Q[3]) * z + Q[4];
-    let r = y0 + ((t * (p / q) + t) + more);
+    let p = step(step(step(step(L::splat(P[0]), z, P[1]), z, P[2]), z, P[3]), z, P[4]) * z;
+    let q = step(step(step(step(z + Q[0], z, Q[1]), z, Q[2]), z, Q[3]), z, Q[4]);
+    let r = y0 + (t.mul_add(p / q, t) + more);
     // The sign of x.
     let sign = x.to_bits().and(1 << 63);
     r.to_bits().xor(sign).to_f64()

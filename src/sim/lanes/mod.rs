@@ -31,7 +31,7 @@ use simd::{L, M};
 pub enum LaneWidth {
     /// 8 lanes: AVX-512 (F, DQ, VL).
     X8,
-    /// 4 lanes: AVX2.
+    /// 4 lanes: AVX2 and FMA.
     X4,
     /// 2 lanes: SSE2 (every x86-64) or the target's baseline.
     X2,
@@ -48,7 +48,7 @@ impl LaneWidth {
             {
                 return LaneWidth::X8;
             }
-            if std::is_x86_feature_detected!("avx2") {
+            if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
                 return LaneWidth::X4;
             }
         }
@@ -135,7 +135,7 @@ fn fly_task(
         }
         #[cfg(target_arch = "x86_64")]
         LaneWidth::X4 => {
-            // SAFETY: as above, for AVX2.
+            // SAFETY: as above, for AVX2 and FMA.
             unsafe { fly_task_avx2(model, sched, nominal, params, s, out) }
         }
         _ => fly_lanes::<2>(model, sched, nominal, params, s, out),
@@ -143,7 +143,7 @@ fn fly_task(
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512dq,avx512vl")]
+#[target_feature(enable = "avx512f,avx512dq,avx512vl,fma")]
 unsafe fn fly_task_avx512(
     model: &LaneModel,
     sched: &Schedule,
@@ -156,7 +156,7 @@ unsafe fn fly_task_avx512(
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 unsafe fn fly_task_avx2(
     model: &LaneModel,
     sched: &Schedule,

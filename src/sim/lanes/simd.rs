@@ -1,5 +1,5 @@
 //! `L<W>`: W f64 lanes, one run per lane, with the arithmetic the lane engine needs. At W = 8
-//! every operation is one AVX-512 instruction and at W = 4 one AVX2 instruction (core::arch
+//! every operation is one AVX-512 instruction and at W = 4 one AVX2 (and FMA) instruction (core::arch
 //! intrinsics, inlined into the engine's `#[target_feature]` entry points, so the compiler
 //! cannot choose another packing); other widths loop over the lanes. No fused multiply-add and
 //! no reassociation: lane i of any result is the same IEEE operation sequence as the scalar
@@ -173,6 +173,25 @@ impl<const W: usize> L<W> {
                 { _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC },
             >(reg::<_, __m256d>(&self))),
             L(lanewise!(W, |i| self.0[i].floor()))
+        )
+    }
+    /// self * a + b with one rounding (f64::mul_add): the kernels' polynomials only, never the
+    /// model's own arithmetic (which mirrors the scalar path operation for operation).
+    #[inline(always)]
+    pub fn mul_add(self, a: Self, b: Self) -> Self {
+        by_width!(
+            W,
+            unreg(_mm512_fmadd_pd(
+                reg::<_, __m512d>(&self),
+                reg::<_, __m512d>(&a),
+                reg::<_, __m512d>(&b)
+            )),
+            unreg(_mm256_fmadd_pd(
+                reg::<_, __m256d>(&self),
+                reg::<_, __m256d>(&a),
+                reg::<_, __m256d>(&b)
+            )),
+            L(lanewise!(W, |i| self.0[i].mul_add(a.0[i], b.0[i])))
         )
     }
     /// 1 / x (f64::recip is exactly this division).
@@ -422,6 +441,7 @@ mod tests {
             same(-la, &|x, _| -x);
             same(la.abs(), &|x, _| x.abs());
             same(la.sqrt(), &|x, _| x.sqrt());
+            same(la.mul_add(lb, la), &|x, y| x.mul_add(y, x));
             same(la.floor(), &|x, _| x.floor());
             same(la.max(lb), &|x, y| x.max(y));
             same(la.clamp(-2.0, 2.0), &|x, _| x.clamp(-2.0, 2.0));
