@@ -78,6 +78,31 @@ pub(crate) enum Event {
     Staging,
 }
 
+/// What an ordinary step (no event, no end) changes in a flight: the state, the time, the
+/// error control's proposal, the next step's k1, the counters and the maxima. The lane engine
+/// keeps this in registers between events and hands it back to the flight (`set_ordinary`)
+/// before anything else happens to the run.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Ordinary {
+    pub x: [f64; 7],
+    pub t: f64,
+    pub h_ctrl: f64,
+    pub k1: Eval,
+    pub steps: u32,
+    pub rejected_steps: u32,
+    pub max_error_norm: f64,
+    pub saturated_time: f64,
+    pub max_qbar: f64,
+    pub alpha_at_max_qbar: f64,
+    pub max_qbar_alpha: f64,
+    pub t_max_qbar_alpha: f64,
+    pub h_max_qbar_alpha: f64,
+    pub max_abs_alpha: f64,
+    pub max_abs_beta: f64,
+    pub max_abs_beta_cmd: f64,
+    pub max_abs_q: f64,
+}
+
 /// A run in flight.
 pub(crate) struct Flight<'h> {
     a_f: f64,
@@ -137,6 +162,61 @@ impl<'h> Flight<'h> {
         };
         f.record_k1();
         f
+    }
+
+    /// Staging and alpha-switch times, and whether the run flies the alpha constraint.
+    pub fn events(&self) -> (f64, f64, bool) {
+        (self.t_stage, self.t_switch, self.alpha_constraint)
+    }
+
+    /// The ordinary part of the flight (see `Ordinary`).
+    pub fn ordinary(&self) -> Ordinary {
+        let r = &self.res;
+        Ordinary {
+            x: self.x,
+            t: self.t,
+            h_ctrl: self.h_ctrl,
+            k1: self.k1,
+            steps: r.steps,
+            rejected_steps: r.rejected_steps,
+            max_error_norm: r.max_error_norm,
+            saturated_time: r.saturated_time,
+            max_qbar: r.max_qbar,
+            alpha_at_max_qbar: r.alpha_at_max_qbar,
+            max_qbar_alpha: r.max_qbar_alpha,
+            t_max_qbar_alpha: r.t_max_qbar_alpha,
+            h_max_qbar_alpha: r.h_max_qbar_alpha,
+            max_abs_alpha: r.max_abs_alpha,
+            max_abs_beta: r.max_abs_beta,
+            max_abs_beta_cmd: r.max_abs_beta_cmd,
+            max_abs_q: r.max_abs_q,
+        }
+    }
+
+    /// Take back the ordinary part flown elsewhere, with the attempt planned there (an
+    /// ordinary one: step `h`, no event, law `sw`).
+    pub fn set_ordinary(&mut self, o: &Ordinary, h: f64, sw: bool) {
+        self.x = o.x;
+        self.t = o.t;
+        self.h_ctrl = o.h_ctrl;
+        self.k1 = o.k1;
+        let r = &mut self.res;
+        r.steps = o.steps;
+        r.rejected_steps = o.rejected_steps;
+        r.max_error_norm = o.max_error_norm;
+        r.saturated_time = o.saturated_time;
+        r.max_qbar = o.max_qbar;
+        r.alpha_at_max_qbar = o.alpha_at_max_qbar;
+        r.max_qbar_alpha = o.max_qbar_alpha;
+        r.t_max_qbar_alpha = o.t_max_qbar_alpha;
+        r.h_max_qbar_alpha = o.h_max_qbar_alpha;
+        r.max_abs_alpha = o.max_abs_alpha;
+        r.max_abs_beta = o.max_abs_beta;
+        r.max_abs_beta_cmd = o.max_abs_beta_cmd;
+        r.max_abs_q = o.max_abs_q;
+        self.h = h;
+        self.event = Event::None;
+        self.sw = sw;
     }
 
     /// Is the commanded pitch gamma at time `t` in `stage` (paper 7.4)?

@@ -179,7 +179,10 @@ pub fn sin_cos<const W: usize>(x: L<W>) -> (L<W>, L<W>) {
     let z = r * r;
     let w = z * z;
     // musl __sin(r, 0, 0).
-    let sr = (z * w).mul_add(lin(z, S[4], S[5]), z.mul_add(lin(z, S[2], S[3]), L::splat(S[1])));
+    let sr = (z * w).mul_add(
+        lin(z, S[4], S[5]),
+        z.mul_add(lin(z, S[2], S[3]), L::splat(S[1])),
+    );
     let s = (z * r).mul_add(z.mul_add(sr, L::splat(S[0])), r);
     // musl __cos(r, 0).
     let cr = (w * w).mul_add(
@@ -236,8 +239,16 @@ pub fn atan<const W: usize>(x: L<W>) -> L<W> {
     );
     let t = num / den;
     let z = t * t;
-    let p = step(step(step(step(L::splat(P[0]), z, P[1]), z, P[2]), z, P[3]), z, P[4]) * z;
-    let q = step(step(step(step(z + Q[0], z, Q[1]), z, Q[2]), z, Q[3]), z, Q[4]);
+    let p = step(
+        step(step(step(L::splat(P[0]), z, P[1]), z, P[2]), z, P[3]),
+        z,
+        P[4],
+    ) * z;
+    let q = step(
+        step(step(step(z + Q[0], z, Q[1]), z, Q[2]), z, Q[3]),
+        z,
+        Q[4],
+    );
     let r = y0 + (t.mul_add(p / q, t) + more);
     // The sign of x.
     let sign = x.to_bits().and(1 << 63);

@@ -18,12 +18,13 @@ pub(crate) mod math;
 pub(crate) mod rhs;
 pub(crate) mod simd;
 
-use super::flight::{Attempt, Evaluator, Flight};
+use super::flight::{Attempt, Evaluator, Flight, Ordinary};
 use super::{Eval, RunParams, RunResult, SimSettings};
 use crate::guidance::schedule::Schedule;
+use crate::model::constants::RE;
 use crate::model::{Stage, Vehicle};
 use math::{Kernels, Poly};
-use rhs::{LaneIn, LaneModel, SchedCache};
+use rhs::{LaneEval, LaneIn, LaneModel, SchedCache};
 use simd::{L, M};
 
 /// How many runs fly side by side.
@@ -171,14 +172,14 @@ unsafe fn fly_task_avx2(
 /// One lane's run evaluated alone (the flight's event evaluations): the lane code at W = 1.
 struct OneLane<'a> {
     model: &'a LaneModel,
-    veh: Vehicle,
+    veh: &'a Vehicle,
 }
 
 impl OneLane<'_> {
     #[inline(always)]
     fn at<const FULL: bool>(&mut self, stage: Stage, x: &[f64; 7], switch: bool) -> Eval {
         let mut lane = LaneIn::<1>::new(self.model);
-        lane.set(0, self.model, &self.veh, stage, switch);
+        lane.set(0, self.model, self.veh, stage, switch);
         let xl = x.map(|v| L([v]));
         rhs::eval::<1, Poly, FULL>(self.model, &lane, &mut SchedCache::new(), &xl).lane(0)
     }
@@ -199,11 +200,205 @@ struct Occupant {
     index: usize,
     veh: Vehicle,
     flight: Flight<'static>,
-    /// The stage and law its lane's inputs were last set for.
-    in_lane: Option<(Stage, bool)>,
+    /// The stage its lane's inputs were last set for.
+    in_lane: Option<Stage>,
 }
 
-/// Fly a task's runs in W lanes.
+/// The ordinary part of every lane's flight (flight::Ordinary) in registers, and each run's
+/// event constants: what the engine updates itself on an ordinary step.
+struct Hot<const W: usize> {
+    x: [L<W>; 7],
+    t: L<W>,
+    h_ctrl: L<W>,
+    k1: LaneEval<W>,
+    steps: L<W>,
+    rejected: L<W>,
+    max_err: L<W>,
+    sat: L<W>,
+    max_qbar: L<W>,
+    alpha_at_max_qbar: L<W>,
+    max_qbar_alpha: L<W>,
+    t_max_qbar_alpha: L<W>,
+    h_max_qbar_alpha: L<W>,
+    max_abs_alpha: L<W>,
+    max_abs_beta: L<W>,
+    max_abs_beta_cmd: L<W>,
+    max_abs_q: L<W>,
+    stage_one: M<W>,
+    constrained: M<W>,
+    t_stage: L<W>,
+    t_switch: L<W>,
+}
+
+impl<const W: usize> Hot<W> {
+    fn new() -> Self {
+        let z = L::splat(0.0);
+        let e = LaneEval {
+            d: [z; 7],
+            beta: z,
+            beta_cmd: z,
+            theta_cmd: z,
+            qbar: z,
+            alpha: z,
+            rho: L::splat(1.0),
+        };
+        Hot {
+            x: [L::splat(1.0); 7],
+            t: z,
+            h_ctrl: z,
+            k1: e,
+            steps: z,
+            rejected: z,
+            max_err: z,
+            sat: z,
+            max_qbar: z,
+            alpha_at_max_qbar: z,
+            max_qbar_alpha: z,
+            t_max_qbar_alpha: z,
+            h_max_qbar_alpha: z,
+            max_abs_alpha: z,
+            max_abs_beta: z,
+            max_abs_beta_cmd: z,
+            max_abs_q: z,
+            stage_one: M::splat(true),
+            constrained: M::splat(false),
+            t_stage: z,
+            t_switch: z,
+        }
+    }
+
+    /// Lane `j` takes the flight's ordinary part and event constants.
+    fn put(&mut self, j: usize, f: &Flight) {
+        let o = f.ordinary();
+        for i in 0..7 {
+            self.x[i].0[j] = o.x[i];
+            self.k1.d[i].0[j] = o.k1.d[i];
+        }
+        self.t.0[j] = o.t;
+        self.h_ctrl.0[j] = o.h_ctrl;
+        self.k1.beta.0[j] = o.k1.beta;
+        self.k1.beta_cmd.0[j] = o.k1.beta_cmd;
+        self.k1.theta_cmd.0[j] = o.k1.theta_cmd;
+        self.k1.qbar.0[j] = o.k1.qbar;
+        self.k1.alpha.0[j] = o.k1.alpha;
+        self.k1.rho.0[j] = o.k1.rho;
+        self.steps.0[j] = f64::from(o.steps);
+        self.rejected.0[j] = f64::from(o.rejected_steps);
+        self.max_err.0[j] = o.max_error_norm;
+        self.sat.0[j] = o.saturated_time;
+        self.max_qbar.0[j] = o.max_qbar;
+        self.alpha_at_max_qbar.0[j] = o.alpha_at_max_qbar;
+        self.max_qbar_alpha.0[j] = o.max_qbar_alpha;
+        self.t_max_qbar_alpha.0[j] = o.t_max_qbar_alpha;
+        self.h_max_qbar_alpha.0[j] = o.h_max_qbar_alpha;
+        self.max_abs_alpha.0[j] = o.max_abs_alpha;
+        self.max_abs_beta.0[j] = o.max_abs_beta;
+        self.max_abs_beta_cmd.0[j] = o.max_abs_beta_cmd;
+        self.max_abs_q.0[j] = o.max_abs_q;
+        let (t_stage, t_switch, constrained) = f.events();
+        self.stage_one.set(j, f.stage == Stage::One);
+        self.constrained.set(j, constrained);
+        self.t_stage.0[j] = t_stage;
+        self.t_switch.0[j] = t_switch;
+    }
+
+    /// Lane `j`'s ordinary part.
+    fn get(&self, j: usize) -> Ordinary {
+        Ordinary {
+            x: self.x.map(|v| v.0[j]),
+            t: self.t.0[j],
+            h_ctrl: self.h_ctrl.0[j],
+            k1: self.k1.lane(j),
+            steps: self.steps.0[j] as u32,
+            rejected_steps: self.rejected.0[j] as u32,
+            max_error_norm: self.max_err.0[j],
+            saturated_time: self.sat.0[j],
+            max_qbar: self.max_qbar.0[j],
+            alpha_at_max_qbar: self.alpha_at_max_qbar.0[j],
+            max_qbar_alpha: self.max_qbar_alpha.0[j],
+            t_max_qbar_alpha: self.t_max_qbar_alpha.0[j],
+            h_max_qbar_alpha: self.h_max_qbar_alpha.0[j],
+            max_abs_alpha: self.max_abs_alpha.0[j],
+            max_abs_beta: self.max_abs_beta.0[j],
+            max_abs_beta_cmd: self.max_abs_beta_cmd.0[j],
+            max_abs_q: self.max_abs_q.0[j],
+        }
+    }
+
+    /// flight::record in the lanes of `m`: the maxima at the new state `x` and its evaluation.
+    #[inline(always)]
+    fn record(&mut self, m: M<W>, t: L<W>, x: &[L<W>; 7], e: &LaneEval<W>) {
+        let alpha = e.alpha;
+        let qa = e.qbar * alpha.abs();
+        self.alpha_at_max_qbar = m
+            .and(e.qbar.gt(self.max_qbar))
+            .select(alpha, self.alpha_at_max_qbar);
+        self.max_qbar = m.select(self.max_qbar.max(e.qbar), self.max_qbar);
+        let up = m.and(qa.gt(self.max_qbar_alpha));
+        self.t_max_qbar_alpha = up.select(t, self.t_max_qbar_alpha);
+        self.h_max_qbar_alpha = up.select(x[0] - RE, self.h_max_qbar_alpha);
+        self.max_qbar_alpha = m.select(self.max_qbar_alpha.max(qa), self.max_qbar_alpha);
+        self.max_abs_alpha = m.select(self.max_abs_alpha.max(alpha.abs()), self.max_abs_alpha);
+        self.max_abs_beta = m.select(self.max_abs_beta.max(e.beta.abs()), self.max_abs_beta);
+        self.max_abs_beta_cmd = m.select(
+            self.max_abs_beta_cmd.max(e.beta_cmd.abs()),
+            self.max_abs_beta_cmd,
+        );
+        self.max_abs_q = m.select(self.max_abs_q.max(x[6].abs()), self.max_abs_q);
+    }
+}
+
+/// flight::time_beyond in every lane.
+#[inline(always)]
+fn time_beyond<const W: usize>(limit: f64, b0: L<W>, b1: L<W>, h: L<W>) -> L<W> {
+    let (s0, s1) = (b0.abs() - limit, b1.abs() - limit);
+    let zero = L::splat(0.0);
+    let (p0, p1) = (s0.ge(zero), s1.ge(zero));
+    let into = h * s1 / (s1 - s0);
+    let out = h * s0 / (s0 - s1);
+    p0.select(p1.select(h, out), p1.select(into, zero))
+}
+
+/// Start the batch's next run in an empty lane: false when there is none left.
+#[allow(clippy::too_many_arguments)]
+fn occupy<const W: usize>(
+    slot: &mut Option<Occupant>,
+    next: &mut usize,
+    model: &LaneModel,
+    sched: &Schedule,
+    nominal: &Vehicle,
+    params: &[RunParams],
+    s: &SimSettings,
+) -> bool {
+    if *next == params.len() {
+        return false;
+    }
+    let p = &params[*next];
+    let veh = p.vehicle(nominal);
+    let mut one = OneLane { model, veh: &veh };
+    let flight = Flight::start(
+        p,
+        &veh,
+        sched.stage_mass,
+        sched.dropped_mass,
+        s,
+        &mut one,
+        None,
+    );
+    *slot = Some(Occupant {
+        index: *next,
+        veh,
+        flight,
+        in_lane: None,
+    });
+    *next += 1;
+    true
+}
+
+/// Fly a task's runs in W lanes. Ordinary steps (no event, no end, accepted or rejected) are
+/// planned and completed in the registers (`Hot`, with the flight's own rules transcribed
+/// lane-wise); a lane whose step is anything else hands its ordinary part back to its flight
+/// (flight::Flight), which plans or completes that step exactly as `sim::fly` does.
 #[inline(always)]
 fn fly_lanes<const W: usize>(
     model: &LaneModel,
@@ -213,94 +408,166 @@ fn fly_lanes<const W: usize>(
     s: &SimSettings,
     out: &mut [RunResult],
 ) {
+    let ctl = &s.step;
+    let adaptive = ctl.mode == super::StepMode::Adaptive;
+    let a_f = super::target_a();
     let mut lanes: [Option<Occupant>; W] = std::array::from_fn(|_| None);
     let mut lin = LaneIn::<W>::new(model);
-    let mut next = 0;
-    let mut x = [L::<W>::splat(0.0); 7];
-    let mut k1 = [L::<W>::splat(0.0); 7];
-    let mut h = L::<W>::splat(0.0);
+    let mut hot = Hot::<W>::new();
     let mut cache = SchedCache::<W>::new();
+    let mut next = 0;
     loop {
-        // Plan each lane's next step; a lane whose run ended takes the next run.
+        // The ordinary plan in every lane (Flight::plan).
+        let mut h = L::splat(s.dt);
+        if adaptive {
+            h = h
+                .min(hot.h_ctrl)
+                .min(L::splat(ctl.stiffness_factor) / hot.k1.rho)
+                .max(L::splat(ctl.min_step));
+        }
+        let t_end = hot.t + h;
+        let budget = (hot.steps + hot.rejected).ge(L::splat(f64::from(ctl.max_steps)));
+        let to_switch = hot.stage_one.and(hot.constrained).and(
+            hot.t
+                .lt(hot.t_switch - 1e-12)
+                .and(t_end.ge(hot.t_switch - 1e-12)),
+        );
+        let to_staging = hot.stage_one.and(t_end.ge(hot.t_stage - 1e-12));
+        let mut special = budget.or(to_switch).or(to_staging);
+        let mut sw = hot
+            .constrained
+            .and(hot.stage_one)
+            .and(hot.t.ge(hot.t_switch - 1e-9));
+        // Lanes whose plan is not ordinary, and empty lanes, plan on their flight.
         let mut active = 0;
         for (j, slot) in lanes.iter_mut().enumerate() {
-            loop {
-                if slot.is_none() {
-                    if next == params.len() {
+            if slot.is_none() || special.get(j) {
+                let mut new_run = false;
+                loop {
+                    if slot.is_none() {
+                        if !occupy::<W>(slot, &mut next, model, sched, nominal, params, s) {
+                            break;
+                        }
+                        new_run = true;
+                    }
+                    let occ = slot.as_mut().expect("occupied");
+                    if !new_run {
+                        occ.flight.set_ordinary(&hot.get(j), h.0[j], sw.get(j));
+                    }
+                    if occ.flight.plan(s) {
+                        hot.put(j, &occ.flight);
+                        h.0[j] = occ.flight.h;
+                        sw.set(j, occ.flight.sw);
+                        special.set(j, true);
                         break;
                     }
-                    let p = &params[next];
-                    let veh = p.vehicle(nominal);
-                    let mut one = OneLane { model, veh };
-                    let flight = Flight::start(
-                        p,
-                        &veh,
-                        sched.stage_mass,
-                        sched.dropped_mass,
-                        s,
-                        &mut one,
-                        None,
-                    );
-                    *slot = Some(Occupant {
-                        index: next,
-                        veh,
-                        flight,
-                        in_lane: None,
-                    });
-                    next += 1;
+                    let occ = slot.take().expect("occupied");
+                    out[occ.index] = occ.flight.finish(s);
                 }
-                let occ = slot.as_mut().expect("occupied");
-                if occ.flight.plan(s) {
-                    break;
-                }
-                let occ = slot.take().expect("occupied");
-                out[occ.index] = occ.flight.finish(s);
             }
             if let Some(occ) = slot {
-                let f = &occ.flight;
-                if occ.in_lane != Some((f.stage, f.sw)) {
-                    lin.set(j, model, &occ.veh, f.stage, f.sw);
-                    occ.in_lane = Some((f.stage, f.sw));
+                let stage = occ.flight.stage;
+                if occ.in_lane != Some(stage) {
+                    lin.set(j, model, &occ.veh, stage, false);
+                    occ.in_lane = Some(stage);
                 }
-                for i in 0..7 {
-                    x[i].0[j] = f.x[i];
-                    k1[i].0[j] = f.k1.d[i];
-                }
-                h.0[j] = f.h;
                 active += 1;
             }
         }
         if active == 0 {
             break;
         }
-        // The step in every lane (integrate::rk4_step_from, operation for operation).
-        let (xn, k4) = rk4_lanes::<W, Poly>(model, &lin, &mut cache, &x, &k1, h);
+        lin.switch = sw;
+        // The step in every lane (integrate::rk4_step_from, operation for operation), the
+        // evaluation at the new state, the error norm and the semi-major axes.
+        let (xn, k4) = rk4_lanes::<W, Poly>(model, &lin, &mut cache, &hot.x, &hot.k1.d, h);
         let k5 = rhs::eval::<W, Poly, true>(model, &lin, &mut cache, &xn);
-        // The step's error norm and the semi-major axes before and after, in every lane.
-        let err = error_norm(&s.step, &x, &xn, &k4, &k5.d, h);
-        let factor = step_factor(err);
-        let a_now = semi_major_axis(x[0], x[2]);
+        let mut finite = M::splat(true);
+        for v in &xn {
+            finite = finite.and(v.is_finite());
+        }
+        let err = finite.select(
+            error_norm(ctl, &hot.x, &xn, &k4, &k5.d, h),
+            L::splat(f64::NAN),
+        );
+        let factor = finite.select(step_factor(err), L::splat(0.2));
+        let a_now = semi_major_axis(hot.x[0], hot.x[2]);
         let a_next = semi_major_axis(xn[0], xn[2]);
+        // Ordinary completions (Flight::complete without events or an end).
+        let ordinary = special.not();
+        let accepted = if adaptive {
+            err.le(L::splat(1.0))
+        } else {
+            M::splat(true)
+        };
+        let t_new = hot.t + h;
+        let ends = hot
+            .stage_one
+            .not()
+            .and(a_next.is_finite())
+            .and(a_next.gt(L::splat(0.0)))
+            .and(a_next.ge(L::splat(a_f)))
+            .or(xn[0].lt(L::splat(RE)))
+            .or(t_new.ge(L::splat(s.t_max)));
+        let take = ordinary.and(accepted).and(finite).and(ends.not());
+        let retry = if adaptive {
+            ordinary
+                .and(accepted.not())
+                .and(h.gt(L::splat(ctl.min_step * (1.0 + 1e-9))))
+        } else {
+            M::splat(false)
+        };
+        if adaptive {
+            hot.h_ctrl = take.or(retry).select(h * factor, hot.h_ctrl);
+        }
+        hot.rejected = retry.select(hot.rejected + 1.0, hot.rejected);
+        hot.max_err = take
+            .and(err.is_finite())
+            .select(hot.max_err.max(err), hot.max_err);
+        hot.steps = take.select(hot.steps + 1.0, hot.steps);
+        hot.sat = take.select(
+            hot.sat + time_beyond(s.gimbal_limit, hot.k1.beta_cmd, k5.beta_cmd, h),
+            hot.sat,
+        );
+        hot.t = take.select(t_new, hot.t);
+        for (hx, v) in hot.x.iter_mut().zip(&xn) {
+            *hx = take.select(*v, *hx);
+        }
+        for (hd, v) in hot.k1.d.iter_mut().zip(&k5.d) {
+            *hd = take.select(*v, *hd);
+        }
+        hot.k1.beta = take.select(k5.beta, hot.k1.beta);
+        hot.k1.beta_cmd = take.select(k5.beta_cmd, hot.k1.beta_cmd);
+        hot.k1.theta_cmd = take.select(k5.theta_cmd, hot.k1.theta_cmd);
+        hot.k1.qbar = take.select(k5.qbar, hot.k1.qbar);
+        hot.k1.alpha = take.select(k5.alpha, hot.k1.alpha);
+        hot.k1.rho = take.select(k5.rho, hot.k1.rho);
+        let (t, x) = (hot.t, hot.x);
+        hot.record(take, t, &x, &k5);
+        // Everything else completes on the lane's flight.
+        let done = take.or(retry);
         for (j, slot) in lanes.iter_mut().enumerate() {
             let Some(occ) = slot else { continue };
-            let mut xj = [0.0; 7];
-            for i in 0..7 {
-                xj[i] = xn[i].0[j];
+            if done.get(j) {
+                continue;
             }
-            let finite = xj.iter().all(|v| v.is_finite());
+            let Occupant { veh, flight, .. } = occ;
+            if !special.get(j) {
+                flight.set_ordinary(&hot.get(j), h.0[j], sw.get(j));
+            }
+            let fin = finite.get(j);
             let at = Attempt {
-                xn: xj,
-                k5: finite.then(|| k5.lane(j)),
-                err: if finite { err.0[j] } else { f64::NAN },
-                factor: if finite { factor.0[j] } else { 0.2 },
+                xn: xn.map(|v| v.0[j]),
+                k5: fin.then(|| k5.lane(j)),
+                err: err.0[j],
+                factor: factor.0[j],
                 a_now: a_now.0[j],
                 a_next: a_next.0[j],
             };
-            let mut one = OneLane {
-                model,
-                veh: occ.veh,
-            };
-            if !occ.flight.complete(s, at, &mut one) {
+            let mut one = OneLane { model, veh };
+            if flight.complete(s, at, &mut one) {
+                hot.put(j, flight);
+            } else {
                 let occ = slot.take().expect("occupied");
                 out[occ.index] = occ.flight.finish(s);
             }

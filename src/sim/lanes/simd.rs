@@ -206,6 +206,17 @@ impl<const W: usize> L<W> {
         // o NaN: self; self NaN (and o not): o, which `bigger` already is.
         o.is_nan().select(self, bigger)
     }
+    /// Lane-wise `f64::min`: the smaller, and the other operand where one is NaN.
+    #[inline(always)]
+    pub fn min(self, o: Self) -> Self {
+        let smaller = self.lt(o).select(self, o);
+        o.is_nan().select(self, smaller)
+    }
+    /// Lanes holding a finite value.
+    #[inline(always)]
+    pub fn is_finite(self) -> M<W> {
+        self.abs().lt(L::splat(f64::INFINITY))
+    }
     /// Lane-wise `f64::clamp` (NaN stays NaN).
     #[inline(always)]
     pub fn clamp(self, lo: f64, hi: f64) -> Self {
@@ -216,6 +227,7 @@ impl<const W: usize> L<W> {
     cmp!(gt, >, _CMP_GT_OQ);
     cmp!(ge, >=, _CMP_GE_OQ);
     cmp!(lt, <, _CMP_LT_OQ);
+    cmp!(le, <=, _CMP_LE_OQ);
     cmp!(eq, ==, _CMP_EQ_OQ);
     #[inline(always)]
     pub fn is_nan(self) -> M<W> {
@@ -286,6 +298,11 @@ impl<const W: usize> M<W> {
     #[inline(always)]
     pub fn not(self) -> Self {
         M(U(self.0).xor(U::splat(u64::MAX)).0)
+    }
+    /// Any lane set.
+    #[inline(always)]
+    pub fn any(&self) -> bool {
+        self.0.iter().any(|m| *m != 0)
     }
     /// Lane `j` is set.
     #[inline(always)]
@@ -444,6 +461,11 @@ mod tests {
             same(la.mul_add(lb, la), &|x, y| x.mul_add(y, x));
             same(la.floor(), &|x, _| x.floor());
             same(la.max(lb), &|x, y| x.max(y));
+            same(la.min(lb), &|x, y| x.min(y));
+            same(la.le(lb).select(la, lb), &|x, y| x.le(y).select(x, y));
+            same(la.is_finite().select(la, lb), &|x, y| {
+                x.is_finite().select(x, y)
+            });
             same(la.clamp(-2.0, 2.0), &|x, _| x.clamp(-2.0, 2.0));
             same(la.gt(lb).select(la, lb), &|x, y| x.gt(y).select(x, y));
             same(la.ge(lb).select(la, lb), &|x, y| x.ge(y).select(x, y));
@@ -459,6 +481,8 @@ mod tests {
             );
             for j in 0..W {
                 assert_eq!(la.max(lb).0[j].to_bits(), la.0[j].max(lb.0[j]).to_bits());
+                assert_eq!(la.min(lb).0[j].to_bits(), la.0[j].min(lb.0[j]).to_bits());
+                assert_eq!(la.is_finite().get(j), la.0[j].is_finite());
                 assert_eq!(
                     la.clamp(-2.0, 2.0).0[j].to_bits(),
                     la.0[j].clamp(-2.0, 2.0).to_bits()
