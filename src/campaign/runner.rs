@@ -389,7 +389,7 @@ pub fn run(spec_path: &Path, opts: &CampaignOptions) -> Result<CampaignOutcome, 
         .map(|(p, _)| reference_and_schedule(&cache, spec.variant, p.unwrap_or(1.0)))
         .collect::<Result<Vec<_>, _>>()?;
     let keys: Vec<String> = schedules.iter().map(|s| s.2.clone()).collect();
-    let mut manifest = Manifest::new(&spec, (&be.name(), &be.mode()), &keys);
+    let mut manifest = Manifest::new(&spec, (&be.name(), &be.results_mode()), &keys);
     let _lock =
         lock::acquire(&out, opts.shard, &mut |m| eprintln!("{m}")).map_err(CampaignError::Usage)?;
     let existing = match Manifest::load(&out).map_err(CampaignError::Usage)? {

@@ -14,6 +14,12 @@ pub trait Backend: Send + Sync {
     fn kind(&self) -> &'static str;
     /// Precision or integration mode, for provenance.
     fn mode(&self) -> String;
+    /// What a batch's numbers depend on, of `mode` (a campaign's manifest compares it, so that
+    /// a resumed or sharded campaign is flown by the same arithmetic): details that change no
+    /// result (the CPU's thread count and lane width) are left out.
+    fn results_mode(&self) -> String {
+        self.mode()
+    }
     fn run_batch(
         &self,
         schedule: &Schedule,
@@ -48,23 +54,36 @@ pub struct CpuBackend {
 }
 
 impl Default for CpuBackend {
-    /// The lane engine at this machine's widest lanes.
+    /// The lane engine at this machine's widest lanes (the scalar path without AVX2 or
+    /// AVX-512).
     fn default() -> Self {
+        let w = super::lanes::LaneWidth::detect();
         CpuBackend {
-            engine: CpuEngine::Lanes(super::lanes::LaneWidth::detect()),
+            engine: if w == super::lanes::LaneWidth::X2 {
+                CpuEngine::Scalar
+            } else {
+                CpuEngine::Lanes(w)
+            },
         }
     }
 }
 
 impl CpuBackend {
-    /// The lane engine at the width `ASCENTMC_CPU_LANES` asks for, else the widest.
+    /// The lane engine at the width `ASCENTMC_CPU_LANES` asks for, else the widest; where the
+    /// CPU has neither AVX2 nor AVX-512 (2 lanes, measured slower than one run at a time) the
+    /// scalar path, unless 2 lanes are asked for.
     pub fn lanes_from_env() -> Result<Self, BackendError> {
         let w = super::lanes::LaneWidth::from_env().map_err(|message| BackendError {
             backend: "cpu".into(),
             message,
         })?;
+        let asked = std::env::var_os("ASCENTMC_CPU_LANES").is_some();
         Ok(CpuBackend {
-            engine: CpuEngine::Lanes(w),
+            engine: if w == super::lanes::LaneWidth::X2 && !asked {
+                CpuEngine::Scalar
+            } else {
+                CpuEngine::Lanes(w)
+            },
         })
     }
 
@@ -92,6 +111,12 @@ impl Backend for CpuBackend {
                 w.isa()
             ),
             CpuEngine::Scalar => format!("f64 scalar path, rayon on {threads} threads"),
+        }
+    }
+    fn results_mode(&self) -> String {
+        match self.engine {
+            CpuEngine::Lanes(_) => "f64 lane engine".into(),
+            CpuEngine::Scalar => "f64 scalar path".into(),
         }
     }
     fn run_batch(

@@ -61,23 +61,27 @@ impl LaneWidth {
         let best = LaneWidth::detect();
         match std::env::var("ASCENTMC_CPU_LANES") {
             Err(_) => Ok(best),
-            Ok(v) => {
-                let want = match v.trim() {
-                    "8" => LaneWidth::X8,
-                    "4" => LaneWidth::X4,
-                    "2" => LaneWidth::X2,
-                    other => return Err(format!("ASCENTMC_CPU_LANES={other}: expected 2, 4 or 8")),
-                };
-                if want.lanes() > best.lanes() {
-                    return Err(format!(
-                        "ASCENTMC_CPU_LANES={v}: this CPU runs at most {} lanes ({})",
-                        best.lanes(),
-                        best.isa()
-                    ));
-                }
-                Ok(want)
-            }
+            Ok(v) => LaneWidth::parse(&v, best),
         }
+    }
+
+    /// A requested width (`ASCENTMC_CPU_LANES`) on a CPU whose widest is `best`.
+    pub(crate) fn parse(v: &str, best: LaneWidth) -> Result<LaneWidth, String> {
+        let want = match v.trim() {
+            "8" => LaneWidth::X8,
+            "4" => LaneWidth::X4,
+            "2" => LaneWidth::X2,
+            other => return Err(format!("ASCENTMC_CPU_LANES={other}: expected 2, 4 or 8")),
+        };
+        if want.lanes() > best.lanes() {
+            return Err(format!(
+                "ASCENTMC_CPU_LANES={}: this CPU runs at most {} lanes ({})",
+                v.trim(),
+                best.lanes(),
+                best.isa()
+            ));
+        }
+        Ok(want)
     }
 
     pub fn lanes(self) -> usize {
@@ -670,6 +674,23 @@ pub(crate) mod tests_support {
     }
 }
 
+#[cfg(test)]
+mod width {
+    use super::LaneWidth;
+
+    #[test]
+    fn a_requested_width_is_checked_against_the_cpu() {
+        assert_eq!(LaneWidth::parse(" 4", LaneWidth::X8), Ok(LaneWidth::X4));
+        assert_eq!(LaneWidth::parse("2", LaneWidth::X2), Ok(LaneWidth::X2));
+        let e = LaneWidth::parse("8", LaneWidth::X4).unwrap_err();
+        assert!(e.contains("at most 4 lanes (avx2)"), "{e}");
+        let e = LaneWidth::parse("16", LaneWidth::X8).unwrap_err();
+        assert!(e.contains("expected 2, 4 or 8"), "{e}");
+    }
+}
+
+/// The lane right-hand side alone, for the README's breakdown (`cargo test --release --lib
+/// time_the_lane_rhs -- --ignored --nocapture`; a timing, never a pass/fail).
 #[cfg(test)]
 mod timing {
     use super::*;
