@@ -115,62 +115,55 @@ pub fn fly_batch_lanes(
 ) -> Vec<RunResult> {
     use rayon::prelude::*;
     let model = LaneModel::new(sched, s);
+    let task = Task {
+        model: &model,
+        sched,
+        nominal,
+        s,
+    };
     let mut out = vec![RunResult::unfinished(f64::NAN); params.len()];
     out.par_chunks_mut(RUNS_PER_TASK)
         .zip(params.par_chunks(RUNS_PER_TASK))
-        .for_each(|(o, p)| fly_task(&model, sched, nominal, p, s, o, width));
+        .for_each(|(o, p)| fly_task(&task, p, o, width));
     out
 }
 
-fn fly_task(
-    model: &LaneModel,
-    sched: &Schedule,
-    nominal: &Vehicle,
-    params: &[RunParams],
-    s: &SimSettings,
-    out: &mut [RunResult],
-    width: LaneWidth,
-) {
+/// What every run of a batch shares.
+#[derive(Clone, Copy)]
+struct Task<'a> {
+    model: &'a LaneModel,
+    sched: &'a Schedule,
+    nominal: &'a Vehicle,
+    s: &'a SimSettings,
+}
+
+fn fly_task(task: &Task, params: &[RunParams], out: &mut [RunResult], width: LaneWidth) {
     match width {
         #[cfg(target_arch = "x86_64")]
         LaneWidth::X8 => {
             // SAFETY: X8 is chosen only where the CPU has these features (LaneWidth::detect,
             // from_env refuses a wider width than detected).
-            unsafe { fly_task_avx512(model, sched, nominal, params, s, out) }
+            unsafe { fly_task_avx512(task, params, out) }
         }
         #[cfg(target_arch = "x86_64")]
         LaneWidth::X4 => {
             // SAFETY: as above, for AVX2 and FMA.
-            unsafe { fly_task_avx2(model, sched, nominal, params, s, out) }
+            unsafe { fly_task_avx2(task, params, out) }
         }
-        _ => fly_lanes::<2>(model, sched, nominal, params, s, out),
+        _ => fly_lanes::<2>(task, params, out),
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512dq,avx512vl,fma")]
-unsafe fn fly_task_avx512(
-    model: &LaneModel,
-    sched: &Schedule,
-    nominal: &Vehicle,
-    params: &[RunParams],
-    s: &SimSettings,
-    out: &mut [RunResult],
-) {
-    fly_lanes::<8>(model, sched, nominal, params, s, out)
+unsafe fn fly_task_avx512(task: &Task, params: &[RunParams], out: &mut [RunResult]) {
+    fly_lanes::<8>(task, params, out)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn fly_task_avx2(
-    model: &LaneModel,
-    sched: &Schedule,
-    nominal: &Vehicle,
-    params: &[RunParams],
-    s: &SimSettings,
-    out: &mut [RunResult],
-) {
-    fly_lanes::<4>(model, sched, nominal, params, s, out)
+unsafe fn fly_task_avx2(task: &Task, params: &[RunParams], out: &mut [RunResult]) {
+    fly_lanes::<4>(task, params, out)
 }
 
 /// One lane's run evaluated alone (the flight's event evaluations): the lane code at W = 1.
@@ -364,16 +357,18 @@ fn time_beyond<const W: usize>(limit: f64, b0: L<W>, b1: L<W>, h: L<W>) -> L<W> 
 }
 
 /// Start the batch's next run in an empty lane: false when there is none left.
-#[allow(clippy::too_many_arguments)]
-fn occupy<const W: usize>(
+fn occupy(
     slot: &mut Option<Occupant>,
     next: &mut usize,
-    model: &LaneModel,
-    sched: &Schedule,
-    nominal: &Vehicle,
+    task: &Task,
     params: &[RunParams],
-    s: &SimSettings,
 ) -> bool {
+    let Task {
+        model,
+        sched,
+        nominal,
+        s,
+    } = *task;
     if *next == params.len() {
         return false;
     }
@@ -404,14 +399,8 @@ fn occupy<const W: usize>(
 /// lane-wise); a lane whose step is anything else hands its ordinary part back to its flight
 /// (flight::Flight), which plans or completes that step exactly as `sim::fly` does.
 #[inline(always)]
-fn fly_lanes<const W: usize>(
-    model: &LaneModel,
-    sched: &Schedule,
-    nominal: &Vehicle,
-    params: &[RunParams],
-    s: &SimSettings,
-    out: &mut [RunResult],
-) {
+fn fly_lanes<const W: usize>(task: &Task, params: &[RunParams], out: &mut [RunResult]) {
+    let Task { model, s, .. } = *task;
     let ctl = &s.step;
     let adaptive = ctl.mode == super::StepMode::Adaptive;
     let a_f = super::target_a();
@@ -449,7 +438,7 @@ fn fly_lanes<const W: usize>(
                 let mut new_run = false;
                 loop {
                     if slot.is_none() {
-                        if !occupy::<W>(slot, &mut next, model, sched, nominal, params, s) {
+                        if !occupy(slot, &mut next, task, params) {
                             break;
                         }
                         new_run = true;
