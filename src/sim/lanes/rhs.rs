@@ -214,6 +214,11 @@ fn schedule_at<const W: usize>(
 ) -> [L<W>; 14] {
     let u = (p.m_first - mass) / p.m_span * p.intervals;
     let uf = u.floor();
+    let mut idx = [0.0; W];
+    for (i, v) in idx.iter_mut().enumerate() {
+        *v = i as f64;
+    }
+    let lane_index = L(idx);
     for j in 0..W {
         let i = if u.0[j].is_nan() {
             0
@@ -222,14 +227,17 @@ fn schedule_at<const W: usize>(
         };
         let at = (p.first_row[j] + i) * ROW;
         if at != c.key[j] {
+            // Blend the lane's new values in register-wide (a scalar store into a vector
+            // that is then loaded whole would stall the load on every refresh).
             let r0 = &m.rows[at..at + ROW];
             let r1 = &m.rows[at + ROW..at + 2 * ROW];
+            let lane = lane_index.eq(L::splat(j as f64));
             c.key[j] = at;
-            c.m0.0[j] = r0[0];
-            c.dm.0[j] = r1[0] - r0[0];
+            c.m0 = lane.select(L::splat(r0[0]), c.m0);
+            c.dm = lane.select(L::splat(r1[0] - r0[0]), c.dm);
             for f in 0..14 {
-                c.lo[f].0[j] = r0[f + 1];
-                c.step[f].0[j] = r1[f + 1] - r0[f + 1];
+                c.lo[f] = lane.select(L::splat(r0[f + 1]), c.lo[f]);
+                c.step[f] = lane.select(L::splat(r1[f + 1] - r0[f + 1]), c.step[f]);
             }
         }
     }
