@@ -80,8 +80,8 @@ pub(crate) struct LaneIn<const W: usize> {
     pub mass_flow: L<W>,
     pub arm: L<W>,
     /// The schedule stage: first row, last interval (n - 2), first mass, mass span, n - 1.
-    pub first_row: [usize; W],
-    pub last_interval: [usize; W],
+    pub first_row: L<W>,
+    pub last_interval: L<W>,
     pub m_first: L<W>,
     pub m_span: L<W>,
     pub intervals: L<W>,
@@ -108,8 +108,8 @@ impl<const W: usize> LaneIn<W> {
             engines: one,
             mass_flow: one,
             arm: one,
-            first_row: [row; W],
-            last_interval: [n - 2; W],
+            first_row: L::splat(row as f64),
+            last_interval: L::splat((n - 2) as f64),
             m_first: L::splat(m0),
             m_span: L::splat(span),
             intervals: L::splat((n - 1) as f64),
@@ -136,8 +136,8 @@ impl<const W: usize> LaneIn<W> {
             Stage::One => 0,
             Stage::Two => 1,
         }];
-        self.first_row[j] = row;
-        self.last_interval[j] = n - 2;
+        self.first_row.0[j] = row as f64;
+        self.last_interval.0[j] = (n - 2) as f64;
         self.m_first.0[j] = m0;
         self.m_span.0[j] = span;
         self.intervals.0[j] = (n - 1) as f64;
@@ -181,7 +181,8 @@ impl<const W: usize> LaneEval<W> {
 /// a lane enters another interval (about one evaluation in twenty), never gathered.
 #[derive(Clone, Copy)]
 pub(crate) struct SchedCache<const W: usize> {
-    key: [usize; W],
+    /// The first value of each lane's rows (NaN: none read yet).
+    key: L<W>,
     m0: L<W>,
     dm: L<W>,
     lo: [L<W>; 14],
@@ -192,7 +193,7 @@ impl<const W: usize> SchedCache<W> {
     /// Nothing read yet.
     pub fn new() -> Self {
         SchedCache {
-            key: [usize::MAX; W],
+            key: L::splat(f64::NAN),
             m0: L::splat(0.0),
             dm: L::splat(1.0),
             lo: [L::splat(0.0); 14],
@@ -214,25 +215,28 @@ fn schedule_at<const W: usize>(
 ) -> [L<W>; 14] {
     let u = (p.m_first - mass) / p.m_span * p.intervals;
     let uf = u.floor();
-    let mut idx = [0.0; W];
-    for (i, v) in idx.iter_mut().enumerate() {
-        *v = i as f64;
-    }
-    let lane_index = L(idx);
-    for j in 0..W {
-        let i = if u.0[j].is_nan() {
-            0
-        } else {
-            (uf.0[j].max(0.0) as usize).min(p.last_interval[j])
-        };
-        let at = (p.first_row[j] + i) * ROW;
-        if at != c.key[j] {
+    // The interval (Schedule::at: 0 for NaN, else floor(u) within [0, n - 2]) and its first
+    // value in the rows, lane-wise, in f64 (exact for these integers).
+    let zero = L::splat(0.0);
+    let i = u.is_nan().select(zero, uf.max(zero).min(p.last_interval));
+    let at = (p.first_row + i) * ROW as f64;
+    let stale = at.eq(c.key).not();
+    if stale.any() {
+        let mut idx = [0.0; W];
+        for (i, v) in idx.iter_mut().enumerate() {
+            *v = i as f64;
+        }
+        let lane_index = L(idx);
+        for j in 0..W {
+            if !stale.get(j) {
+                continue;
+            }
             // Blend the lane's new values in register-wide (a scalar store into a vector
             // that is then loaded whole would stall the load on every refresh).
-            let r0 = &m.rows[at..at + ROW];
-            let r1 = &m.rows[at + ROW..at + 2 * ROW];
+            let k = at.0[j] as usize;
+            let r0 = &m.rows[k..k + ROW];
+            let r1 = &m.rows[k + ROW..k + 2 * ROW];
             let lane = lane_index.eq(L::splat(j as f64));
-            c.key[j] = at;
             c.m0 = lane.select(L::splat(r0[0]), c.m0);
             c.dm = lane.select(L::splat(r1[0] - r0[0]), c.dm);
             for f in 0..14 {
@@ -240,6 +244,7 @@ fn schedule_at<const W: usize>(
                 c.step[f] = lane.select(L::splat(r1[f + 1] - r0[f + 1]), c.step[f]);
             }
         }
+        c.key = at;
     }
     let w = (mass - c.m0) / c.dm;
     let mut v = [L::splat(0.0); 14];
