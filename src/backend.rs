@@ -17,8 +17,9 @@ pub use crate::sim::backend::{Backend, BackendError, CpuBackend, CpuEngine};
 )]
 #[serde(rename_all = "lowercase")]
 pub enum BackendChoice {
-    /// A hardware GPU when one is found, else the CPU (a software adapter such as lavapipe
-    /// is not chosen: measured no faster than rayon on the 2-core machine, see README).
+    /// A hardware GPU when one is found, else the CPU lane engine (a software adapter such as
+    /// lavapipe is not chosen: the lane engine measured 8x its throughput on the 2-core
+    /// machine, see README).
     #[default]
     Auto,
     /// The wgpu engine on whatever adapter exists (lavapipe included); an error without one.

@@ -71,7 +71,7 @@ enum Command {
     },
     /// Closed-loop throughput: trajectories per second.
     Bench {
-        /// Backend: auto, gpu or cpu.
+        /// Backend: auto, gpu, cpu (the lane engine) or cpu-scalar (the reference path).
         #[arg(long, value_enum, default_value_t = BackendChoice::Auto)]
         backend: BackendChoice,
         /// Number of dispersed runs.
