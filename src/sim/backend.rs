@@ -57,14 +57,7 @@ impl Default for CpuBackend {
     /// The lane engine at this machine's widest lanes (the scalar path without AVX2 or
     /// AVX-512).
     fn default() -> Self {
-        let w = super::lanes::LaneWidth::detect();
-        CpuBackend {
-            engine: if w == super::lanes::LaneWidth::X2 {
-                CpuEngine::Scalar
-            } else {
-                CpuEngine::Lanes(w)
-            },
-        }
+        CpuBackend::at_width(super::lanes::LaneWidth::detect(), false)
     }
 }
 
@@ -78,13 +71,18 @@ impl CpuBackend {
             message,
         })?;
         let asked = std::env::var_os("ASCENTMC_CPU_LANES").is_some();
-        Ok(CpuBackend {
+        Ok(CpuBackend::at_width(w, asked))
+    }
+
+    /// The lane engine at `w`, or the scalar path where `w` is 2 lanes and was not `asked` for.
+    fn at_width(w: super::lanes::LaneWidth, asked: bool) -> Self {
+        CpuBackend {
             engine: if w == super::lanes::LaneWidth::X2 && !asked {
                 CpuEngine::Scalar
             } else {
                 CpuEngine::Lanes(w)
             },
-        })
+        }
     }
 
     /// The scalar reference path.

@@ -175,13 +175,13 @@ impl<const W: usize> LaneEval<W> {
     }
 }
 
-/// Each lane's schedule interval, as last read: its first row, the mass at its start and the
-/// mass step, the 14 values at its start and their steps to the next node. A lane's mass moves
-/// by a fraction of an interval per step, so the rows are read again (scalar loads) only when
-/// a lane enters another interval (about one evaluation in twenty), never gathered.
+/// Each lane's schedule interval, as last read: where its rows start, the mass at its start and
+/// the mass step, the 14 values at its start and their steps to the next node. A lane's mass
+/// moves by a fraction of an interval per step, so its rows are read again (and blended into
+/// the registers) only when it enters another interval, about one evaluation in twenty.
 #[derive(Clone, Copy)]
 pub(crate) struct SchedCache<const W: usize> {
-    /// The first value of each lane's rows (NaN: none read yet).
+    /// The offset in LaneModel::rows of each lane's first row (NaN: none read yet).
     key: L<W>,
     m0: L<W>,
     dm: L<W>,
@@ -292,9 +292,9 @@ pub(crate) fn eval<const W: usize, K: Kernels, const FULL: bool>(
         s[4] + s[7] * dr + s[8] * dv + s[9] * dg + s[5] * (theta - theta_cmd) + k_q * (q - q_ref);
     let beta = beta_cmd.clamp(-m.gimbal_limit, m.gimbal_limit);
     // The airflow (model::wind::airflow).
+    let h_km = (r - RE) * 1e-3;
     let (sg, cg) = K::sin_cos(gamma);
     let (speed, delta, cos_d, sin_d) = if m.windy || !p.still.iter().all(|s| *s) {
-        let h_km = (r - RE) * 1e-3;
         let mut w = L::splat(0.0);
         for j in 0..W {
             if !p.still[j] {
@@ -318,7 +318,6 @@ pub(crate) fn eval<const W: usize, K: Kernels, const FULL: bool>(
     let alpha = theta - gamma;
     let alpha_aero = alpha - delta;
     // The forces (Vehicle::forces, Atmosphere::at, aero).
-    let h_km = (r - RE) * 1e-3;
     let hs = h_km
         .gt(L::splat(SOUND_HOLD_KM))
         .select(L::splat(SOUND_HOLD_KM), h_km);
