@@ -1,6 +1,21 @@
 //! Fixed-step integrators over small state arrays, generic over the number type.
 
 use num_dual::DualNum;
+use std::ops::{Add, Div, Mul};
+
+/// A right-hand side x' = f(t, x) for the integrators: any closure, or a type whose evaluation
+/// is always inlined (the lane engine's: a closure compiled apart from its target-feature
+/// caller would call every vector instruction out of line).
+pub trait Rhs<H, D, const N: usize> {
+    fn at(&mut self, t: H, x: &[D; N]) -> [D; N];
+}
+
+impl<H, D, const N: usize, F: FnMut(H, &[D; N]) -> [D; N]> Rhs<H, D, N> for F {
+    #[inline(always)]
+    fn at(&mut self, t: H, x: &[D; N]) -> [D; N] {
+        self(t, x)
+    }
+}
 
 /// One classical fourth-order Runge-Kutta step of `x' = f(t, x)` from `t` with step `h`.
 pub fn rk4_step<D, const N: usize>(
@@ -18,26 +33,32 @@ where
 
 /// An RK4 step whose first stage `k1 = f(t, x)` the caller already has (the closed loop's
 /// bookkeeping computed it). Returns the new state and the last stage k4 (the closed loop's
-/// error estimate, sim/step.rs, reads it).
-pub(crate) fn rk4_step_from<D, const N: usize>(
-    f: &mut impl FnMut(f64, &[D; N]) -> [D; N],
-    t: f64,
+/// error estimate, sim/step.rs, reads it). The state's numbers D and the step's H may differ:
+/// dual states with an f64 step (the optimal-control solver), or one step per lane (the
+/// closed loop, D = H).
+#[inline(always)]
+pub(crate) fn rk4_step_from<D, H, const N: usize>(
+    f: &mut impl Rhs<H, D, N>,
+    t: H,
     x: &[D; N],
     k1: &[D; N],
-    h: f64,
+    h: H,
 ) -> ([D; N], [D; N])
 where
-    D: DualNum<f64> + Copy,
+    D: Copy + Add<Output = D> + Mul<H, Output = D> + Mul<f64, Output = D>,
+    H: Copy + Add<Output = H> + Mul<f64, Output = H> + Div<f64, Output = H>,
 {
-    let x2 = axpy(x, k1, 0.5 * h);
-    let k2 = f(t + 0.5 * h, &x2);
-    let x3 = axpy(x, &k2, 0.5 * h);
-    let k3 = f(t + 0.5 * h, &x3);
+    let hh = h * 0.5;
+    let x2 = axpy(x, k1, hh);
+    let k2 = f.at(t + hh, &x2);
+    let x3 = axpy(x, &k2, hh);
+    let k3 = f.at(t + hh, &x3);
     let x4 = axpy(x, &k3, h);
-    let k4 = f(t + h, &x4);
+    let k4 = f.at(t + h, &x4);
+    let h6 = h / 6.0;
     let mut out = *x;
     for i in 0..N {
-        out[i] += (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * (h / 6.0);
+        out[i] = x[i] + (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * h6;
     }
     (out, k4)
 }
@@ -64,14 +85,15 @@ pub(crate) fn hermite(v0: f64, d0: f64, v1: f64, d1: f64, h: f64, u: f64) -> f64
 }
 
 /// x + a k, elementwise.
-pub(crate) fn axpy<D: DualNum<f64> + Copy, const N: usize>(
-    x: &[D; N],
-    k: &[D; N],
-    a: f64,
-) -> [D; N] {
+#[inline(always)]
+pub(crate) fn axpy<D, H, const N: usize>(x: &[D; N], k: &[D; N], a: H) -> [D; N]
+where
+    D: Copy + Add<Output = D> + Mul<H, Output = D>,
+    H: Copy,
+{
     let mut out = *x;
     for i in 0..N {
-        out[i] += k[i] * a;
+        out[i] = x[i] + k[i] * a;
     }
     out
 }

@@ -18,6 +18,7 @@ pub mod gpu;
 pub mod guidance;
 pub mod integrate;
 pub mod model;
+pub mod num;
 pub mod ocp;
 pub mod output;
 pub mod paper;

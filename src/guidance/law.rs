@@ -9,8 +9,8 @@
 //! rate with `pitch_rate_reference`), and the angle-of-attack constraint (paper 7.4): from the
 //! moment 95% of the stage-1 propellant is burnt until staging, theta_cmd = gamma.
 
-use super::schedule::Schedule;
-use crate::model::Stage;
+use super::schedule::{Cursor, ScheduleRows, StageIndex};
+use crate::num::{Lanes, Mask};
 
 /// Options of the law.
 #[derive(Clone, Copy, Debug, Default, serde::Serialize, serde::Deserialize, PartialEq)]
@@ -24,54 +24,57 @@ pub struct LawOptions {
 }
 
 /// The gimbal command and its parts at one state.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct Command {
+#[derive(Clone, Copy, Debug)]
+pub struct Command<R> {
     /// The commanded gimbal angle before any limit \[rad\].
-    pub beta: f64,
-    pub theta_cmd: f64,
+    pub beta: R,
+    pub theta_cmd: R,
     /// The pitch-loop gains in force at this mass, dimensional: d(beta)/d(theta) \[rad/rad\]
     /// and d(beta)/d(q) = K_bq tau_p \[s\] (the step control reads the loop's speed off them).
-    pub k_theta: f64,
-    pub k_q: f64,
+    pub k_theta: R,
+    pub k_q: R,
 }
 
-/// Evaluate the law. `x` = (r, phi, V, gamma, m, theta, q); `alpha_switch` true while the
-/// commanded pitch is gamma (the run's alpha constraint is active: RunParams).
+/// Evaluate the law (one run or lanes). `x` = (r, phi, V, gamma, m, theta, q) in the stage
+/// `ix` of the schedule `rows` (the cursor keeps each lane's interval); `alpha_switch` set
+/// where the commanded pitch is gamma (the run's alpha constraint is active).
 #[inline(always)]
-pub fn command(
-    schedule: &Schedule,
-    stage: Stage,
-    x: &[f64; 7],
-    alpha_switch: bool,
+pub(crate) fn command<R: Lanes>(
+    rows: &ScheduleRows,
+    ix: &StageIndex<R>,
+    cursor: &mut Cursor<R>,
+    x: &[R; 7],
+    alpha_switch: R::Mask,
     opts: &LawOptions,
-) -> Command {
+) -> Command<R> {
     let (r, v, gamma, m, theta, q) = (x[0], x[2], x[3], x[4], x[5], x[6]);
-    let s = schedule.at(stage, m);
+    let s = rows.at(ix, cursor, m);
+    let zero = R::splat(0.0);
     let (dr, dv, dg) = if opts.no_outer_loop {
-        (0.0, 0.0, 0.0)
+        (zero, zero, zero)
     } else {
         (r - s.r, v - s.v, gamma - s.gamma)
     };
-    let theta_cmd = if alpha_switch {
-        gamma
-    } else {
-        s.theta + s.k_thetar * dr + s.k_thetav * dv + s.k_thetagamma * dg
-    };
+    let theta_cmd = alpha_switch.select(
+        gamma,
+        s.theta + s.k_thetar * dr + s.k_thetav * dv + s.k_thetagamma * dg,
+    );
     let q_ref = if opts.pitch_rate_reference {
         s.q_ref
     } else {
-        0.0
+        zero
     };
+    let k_q = s.k_bq * rows.tau_p;
     let beta = s.beta
         + s.k_br * dr
         + s.k_bv * dv
         + s.k_bgamma * dg
         + s.k_btheta * (theta - theta_cmd)
-        + s.k_bq * schedule.tau_p * (q - q_ref);
+        + k_q * (q - q_ref);
     Command {
         beta,
         theta_cmd,
         k_theta: s.k_btheta,
-        k_q: s.k_bq * schedule.tau_p,
+        k_q,
     }
 }

@@ -3,6 +3,7 @@
 //! neighboring-optimal), interpolated linearly in mass and extrapolated beyond its ends.
 
 use crate::model::Stage;
+use crate::num::{lane_struct, Lanes, Mask};
 use crate::output::{Column, OutputError, Table};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -35,25 +36,26 @@ pub struct StageSchedule {
     pub columns: Vec<Vec<f64>>,
 }
 
-/// The interpolated values at one mass.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct ScheduleValues {
-    pub r: f64,
-    pub v: f64,
-    pub gamma: f64,
-    pub theta: f64,
-    pub beta: f64,
-    pub k_btheta: f64,
-    pub k_bq: f64,
-    pub k_br: f64,
-    pub k_bv: f64,
-    pub k_bgamma: f64,
-    pub k_thetar: f64,
-    pub k_thetav: f64,
-    pub k_thetagamma: f64,
-    /// The reference's inertial pitch rate q = theta' - V cos(gamma) / r \[rad/s\] (used only
-    /// with the pitch-rate reference; the paper flies q_ref = 0).
-    pub q_ref: f64,
+lane_struct! {
+    /// The interpolated values at one mass (FIELDS after the mass), for one run or for lanes.
+    pub struct ScheduleValues<R> {
+        pub r: R,
+        pub v: R,
+        pub gamma: R,
+        pub theta: R,
+        pub beta: R,
+        pub k_btheta: R,
+        pub k_bq: R,
+        pub k_br: R,
+        pub k_bv: R,
+        pub k_bgamma: R,
+        pub k_thetar: R,
+        pub k_thetav: R,
+        pub k_thetagamma: R,
+        /// The reference's inertial pitch rate q = theta' - V cos(gamma) / r \[rad/s\] (used
+        /// only with the pitch-rate reference; the paper flies q_ref = 0).
+        pub q_ref: R,
+    }
 }
 
 /// The whole schedule.
@@ -73,29 +75,185 @@ pub struct Schedule {
 
 /// Where mass `m` falls among nodes of decreasing mass: the interval index i (clamped to the
 /// first and last interval, so that values beyond the ends extrapolate linearly) and the
-/// weight w of node i + 1. `uniform` says the nodes are evenly spaced (the index is then direct
-/// instead of searched). The one place the closed loop's and the schedule builder's linear
-/// interpolation in mass is written.
+/// weight w of node i + 1 (the schedule builder's interpolation; the closed loop's is
+/// `ScheduleRows::at`, direct on the uniform grid).
 #[inline]
-pub(crate) fn mass_interval(ms: &[f64], m: f64, uniform: bool) -> (usize, f64) {
+pub(crate) fn mass_interval(ms: &[f64], m: f64) -> (usize, f64) {
     let n = ms.len();
-    let i = if uniform {
-        let u = (ms[0] - m) / (ms[0] - ms[n - 1]) * (n - 1) as f64;
-        if u.is_nan() {
-            0
-        } else {
-            (u.floor().max(0.0) as usize).min(n - 2)
-        }
-    } else {
-        ms.partition_point(|&x| x > m).saturating_sub(1).min(n - 2)
-    };
+    let i = ms.partition_point(|&x| x > m).saturating_sub(1).min(n - 2);
     (i, (m - ms[i]) / (ms[i + 1] - ms[i]))
 }
 
 /// Linear interpolation in mass over nodes of decreasing mass, extrapolated beyond the ends.
 pub(crate) fn linear_in_mass(ms: &[f64], val: &[f64], m: f64) -> f64 {
-    let (i, w) = mass_interval(ms, m, false);
+    let (i, w) = mass_interval(ms, m);
     val[i] + w * (val[i + 1] - val[i])
+}
+
+/// Values per row of `ScheduleRows` (FIELDS, padded).
+const ROW: usize = 16;
+
+/// Values after the mass in a row (FIELDS[1..]).
+const VALUES: usize = 14;
+
+/// The schedule as the closed loop reads it (CPU, one run or lanes): node rows, stage 1 then
+/// stage 2, FIELDS order (mass first), ROW values each, so that a run's two nodes are two
+/// contiguous rows.
+#[derive(Clone, Debug)]
+pub(crate) struct ScheduleRows {
+    rows: Vec<f64>,
+    /// Per stage (index 0: stage 1, 1: stage 2).
+    stages: [StageIndex<f64>; 2],
+    /// Pitch time scale tau_p \[s\] of the inner gains.
+    pub tau_p: f64,
+}
+
+lane_struct! {
+    /// Where a run's stage lies in `ScheduleRows`: its first row, its last interval (n - 2),
+    /// the mass at its first node, its mass span (first - last) and its interval count n - 1.
+    /// Integers are held as f64 (exact), so that lanes compute their intervals lane-wise.
+    pub(crate) struct StageIndex<R> {
+        pub first_row: R,
+        pub last_interval: R,
+        pub m_first: R,
+        pub m_span: R,
+        pub intervals: R,
+    }
+}
+
+/// Each lane's schedule interval as last read: its key (the offset of its first row), the mass
+/// at its start and the mass step, the values at its start and their steps to the next node.
+/// A run's mass moves by a fraction of an interval per step, so its rows are read again (and
+/// blended into the registers) only when it enters another interval, about one evaluation in
+/// twenty.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Cursor<R> {
+    key: R,
+    m0: R,
+    dm: R,
+    lo: [R; VALUES],
+    step: [R; VALUES],
+}
+
+impl<R: Lanes> Cursor<R> {
+    /// Nothing read yet (NaN keys match no row).
+    pub fn new() -> Self {
+        Cursor {
+            key: R::splat(f64::NAN),
+            m0: R::splat(0.0),
+            dm: R::splat(1.0),
+            lo: [R::splat(0.0); VALUES],
+            step: [R::splat(0.0); VALUES],
+        }
+    }
+}
+
+impl ScheduleRows {
+    pub fn new(sched: &Schedule) -> Self {
+        let mut rows = Vec::new();
+        let mut stages = [StageIndex {
+            first_row: 0.0,
+            last_interval: 0.0,
+            m_first: f64::NAN,
+            m_span: f64::NAN,
+            intervals: 0.0,
+        }; 2];
+        for (k, st) in [Stage::One, Stage::Two].into_iter().enumerate() {
+            let Some(ss) = sched.stage(st) else { continue };
+            let n = ss.len();
+            let m = ss.mass();
+            stages[k] = StageIndex {
+                first_row: (rows.len() / ROW) as f64,
+                last_interval: n.saturating_sub(2) as f64,
+                m_first: m[0],
+                m_span: m[0] - m[n - 1],
+                intervals: n.saturating_sub(1) as f64,
+            };
+            for i in 0..n {
+                let mut r = [0.0; ROW];
+                for (f, v) in r.iter_mut().enumerate().take(FIELDS.len()) {
+                    *v = ss.columns[f][i];
+                }
+                rows.extend_from_slice(&r);
+            }
+        }
+        ScheduleRows {
+            rows,
+            stages,
+            tau_p: sched.tau_p,
+        }
+    }
+
+    /// Where `stage` lies in the rows.
+    pub fn stage_index(&self, stage: Stage) -> StageIndex<f64> {
+        self.stages[match stage {
+            Stage::One => 0,
+            Stage::Two => 1,
+        }]
+    }
+
+    /// The schedule at each lane's mass: linear in mass, extrapolated beyond the ends; the
+    /// interval index direct on the uniform grid, u = (m_first - m) / span x (n - 1), interval
+    /// floor(u) within [0, n - 2] (0 for NaN); value_i + w (value_i+1 - value_i).
+    #[inline(always)]
+    pub fn at<R: Lanes>(
+        &self,
+        ix: &StageIndex<R>,
+        c: &mut Cursor<R>,
+        mass: R,
+    ) -> ScheduleValues<R> {
+        let u = (ix.m_first - mass) / ix.m_span * ix.intervals;
+        let zero = R::splat(0.0);
+        let i = u
+            .is_nan()
+            .select(zero, u.floor().max(zero).min(ix.last_interval));
+        let at = (ix.first_row + i) * ROW as f64;
+        let stale = at.eq(c.key).not();
+        if stale.any() {
+            let lane_index = R::from_fn(|j| j as f64);
+            for j in 0..R::N {
+                if !R::mask_lane(stale, j) {
+                    continue;
+                }
+                // Blend the lane's new values in register-wide (a scalar store into a vector
+                // that is then loaded whole would stall the load on every refresh).
+                let k = at.lane(j) as usize;
+                let r0 = &self.rows[k..k + ROW];
+                let r1 = &self.rows[k + ROW..k + 2 * ROW];
+                let lane = lane_index.eq(R::splat(j as f64));
+                c.m0 = lane.select(R::splat(r0[0]), c.m0);
+                c.dm = lane.select(R::splat(r1[0] - r0[0]), c.dm);
+                for f in 0..VALUES {
+                    c.lo[f] = lane.select(R::splat(r0[f + 1]), c.lo[f]);
+                    c.step[f] = lane.select(R::splat(r1[f + 1] - r0[f + 1]), c.step[f]);
+                }
+            }
+            c.key = at;
+        }
+        let w = (mass - c.m0) / c.dm;
+        // A loop, not a closure: inlined into the lane engine's target-feature entry points
+        // (a closure compiled apart would call every vector instruction out of line).
+        let mut v = [R::splat(0.0); VALUES];
+        for (f, vf) in v.iter_mut().enumerate() {
+            *vf = c.lo[f] + w * c.step[f];
+        }
+        ScheduleValues {
+            r: v[0],
+            v: v[1],
+            gamma: v[2],
+            theta: v[3],
+            beta: v[4],
+            k_btheta: v[5],
+            k_bq: v[6],
+            k_br: v[7],
+            k_bv: v[8],
+            k_bgamma: v[9],
+            k_thetar: v[10],
+            k_thetav: v[11],
+            k_thetagamma: v[12],
+            q_ref: v[13],
+        }
+    }
 }
 
 impl StageSchedule {
@@ -107,37 +265,6 @@ impl StageSchedule {
     }
     pub fn mass(&self) -> &[f64] {
         &self.columns[0]
-    }
-
-    /// Linear interpolation in mass, linear extrapolation beyond the ends.
-    /// (Every stage holds at least two nodes, `Schedule::validate`.)
-    #[inline(always)]
-    pub fn at(&self, m: f64) -> ScheduleValues {
-        let ms = self.mass();
-        let n = ms.len();
-        debug_assert!(
-            n >= 2,
-            "a schedule stage needs two nodes (Schedule::validate)"
-        );
-        // Nodes are uniform in mass, decreasing: the interval index is direct.
-        let (i, w) = mass_interval(ms, m, true);
-        let c = |k: usize| self.columns[k][i] + w * (self.columns[k][i + 1] - self.columns[k][i]);
-        ScheduleValues {
-            r: c(1),
-            v: c(2),
-            gamma: c(3),
-            theta: c(4),
-            beta: c(5),
-            k_btheta: c(6),
-            k_bq: c(7),
-            k_br: c(8),
-            k_bv: c(9),
-            k_bgamma: c(10),
-            k_thetar: c(11),
-            k_thetav: c(12),
-            k_thetagamma: c(13),
-            q_ref: c(14),
-        }
     }
 }
 
@@ -178,10 +305,11 @@ impl Schedule {
         self.stages.iter().find(|s| s.stage == stage)
     }
 
-    /// Values at mass `m` in `stage`.
-    #[inline(always)]
-    pub fn at(&self, stage: Stage, m: f64) -> ScheduleValues {
-        self.stage(stage).expect("schedule has this stage").at(m)
+    /// Values at mass `m` in `stage` (as the closed loop interpolates them; builds the rows
+    /// on every call: for inspection, not for flight).
+    pub fn at(&self, stage: Stage, m: f64) -> ScheduleValues<f64> {
+        let rows = ScheduleRows::new(self);
+        rows.at(&rows.stage_index(stage), &mut Cursor::new(), m)
     }
 
     /// As a table: one row per node, a `stage` column, metadata with tau_p and build info.

@@ -1,4 +1,5 @@
-//! The vehicle and environment of docs/model.md: pure functions, SI units, f64 or dual numbers.
+//! The vehicle and environment of docs/model.md: pure functions, SI units, over any number of
+//! the model (crate::num: one run as f64, its dual numbers, or lanes).
 
 pub mod aero;
 pub mod atmosphere;
@@ -10,12 +11,13 @@ pub mod vehicle;
 pub mod wind;
 
 pub use orbit::OrbitElements;
-pub use vehicle::{Forces, Stage, Vehicle};
+pub use vehicle::{Forces, Stage, StageVehicle, Vehicle};
 
 use constants::*;
 
 /// Gravity g = g0 (Re / r)^2 \[m/s^2\] (paper 2.1).
-pub(crate) fn gravity<D: num_dual::DualNum<f64> + Copy>(r: D) -> D {
+#[inline(always)]
+pub(crate) fn gravity<R: crate::num::Real>(r: R) -> R {
     let x = r.recip() * RE;
     x * x * G0
 }

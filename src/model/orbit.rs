@@ -2,23 +2,22 @@
 //! e^2 = 1 + (r V^2 cos^2 gamma / mu)(r V^2 / mu - 2).
 
 use super::constants::{APOGEE_TARGET, MU, PERIGEE_TARGET, RE};
-use num_dual::DualNum;
+use crate::num::{Kernels, Libm, Mask, Real};
 
 /// Semi-major axis \[m\].
-pub(crate) fn semi_major_axis<D: DualNum<f64> + Copy>(r: D, v: D) -> D {
+#[inline(always)]
+pub(crate) fn semi_major_axis<R: Real>(r: R, v: R) -> R {
     (r.recip() * 2.0 - v * v / MU).recip()
 }
 
 /// Eccentricity (non-negative).
-pub(crate) fn eccentricity<D: DualNum<f64> + Copy>(r: D, v: D, gamma: D) -> D {
+#[inline(always)]
+pub(crate) fn eccentricity<R: Real, K: Kernels<R>>(r: R, v: R, gamma: R) -> R {
     let nu = r * v * v / MU;
-    let c = gamma.cos();
+    let c = K::sin_cos(gamma).1;
     let e2 = nu * c * c * (nu - 2.0) + 1.0;
-    if e2.re() <= 0.0 {
-        D::from(0.0)
-    } else {
-        e2.sqrt()
-    }
+    let zero = R::splat(0.0);
+    e2.le(zero).select(zero, e2.sqrt())
 }
 
 /// Osculating orbit of a state, SI units.
@@ -38,7 +37,7 @@ impl OrbitElements {
     /// Elements of the orbit through (r, V, gamma).
     pub fn from_state(r: f64, v: f64, gamma: f64) -> Self {
         let a = semi_major_axis(r, v);
-        let e = eccentricity(r, v, gamma);
+        let e = eccentricity::<f64, Libm>(r, v, gamma);
         OrbitElements {
             a,
             e,

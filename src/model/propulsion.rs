@@ -1,11 +1,12 @@
 //! Thrust and mass flow (paper 2.1): T = N (Tvac - p Ae), m' = -N Tvac / c.
 
 use super::constants::*;
-use num_dual::DualNum;
+use crate::num::Real;
 
 /// Total thrust \[N\] of `engines` engines of vacuum thrust `tvac` each at ambient pressure
 /// `p` \[Pa\]: per-engine thrust minus back-pressure on the exit area (paper 2.1).
-pub fn thrust<D: DualNum<f64> + Copy>(engines: f64, tvac: f64, p: D) -> D {
+#[inline(always)]
+pub fn thrust<R: Real>(engines: R, tvac: R, p: R) -> R {
     (-p * EXIT_AREA_PER_ENGINE + tvac) * engines
 }
 

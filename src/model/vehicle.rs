@@ -1,12 +1,13 @@
 //! The vehicle: the nominal ALS-like booster of the paper plus the parameters a dispersion
-//! varies (fields with the nominal as default, never globals), and the forces and moment it
-//! feels at a flight condition.
+//! varies (fields with the nominal as default, never globals); the vehicle in one stage as the
+//! right-hand side sees it (`StageVehicle`, over any number of the model: one run, its duals,
+//! or lanes), and the forces and moment it feels at a flight condition.
 
 use super::aero;
 use super::atmosphere::Atmosphere;
 use super::constants::*;
 use super::propulsion;
-use num_dual::DualNum;
+use crate::num::{lane_struct, Kernels, Libm, Real};
 use serde::{Deserialize, Serialize};
 
 /// Which stage is burning.
@@ -85,27 +86,52 @@ impl Default for Vehicle {
     }
 }
 
+lane_struct! {
+    /// The vehicle in one stage, as the right-hand side reads it: for one run (R = f64, or a dual
+    /// number's constants) or for W runs side by side (R = L<W>, each lane its run's).
+    pub struct StageVehicle<R> {
+        /// Scale on the pitch inertia Iyy(m).
+        pub iyy_scale: R,
+        /// Scale on C_L.
+        pub cl_scale: R,
+        /// The stage's factor on C_D (paper 2.1: halved after staging) times the C_D scale.
+        pub cd_factor: R,
+        /// Scale on C_M.
+        pub cm_scale: R,
+        /// Scale on atmospheric density (and pressure).
+        pub density_scale: R,
+        /// Per-engine vacuum thrust \[N\].
+        pub tvac: R,
+        /// Engines burning.
+        pub engines: R,
+        /// Propellant mass flow \[kg/s\], positive (paper eq. 2.1e).
+        pub mass_flow: R,
+        /// Thrust moment arm l \[m\] (docs/model.md R3).
+        pub arm: R,
+    }
+}
+
 /// Everything the vehicle feels at one flight condition, SI units.
 #[derive(Clone, Copy, Debug)]
-pub struct Forces<D> {
-    pub sound_speed: D,
-    pub density: D,
-    pub pressure: D,
-    pub mach: D,
+pub struct Forces<R> {
+    pub sound_speed: R,
+    pub density: R,
+    pub pressure: R,
+    pub mach: R,
     /// Dynamic pressure qbar = rho V^2 / 2 \[Pa\].
-    pub qbar: D,
-    pub cl: D,
+    pub qbar: R,
+    pub cl: R,
     /// C_D including the stage factor and scale.
-    pub cd: D,
-    pub cm: D,
+    pub cd: R,
+    pub cm: R,
     /// Total thrust, all engines, with back-pressure \[N\].
-    pub thrust: D,
-    pub lift: D,
-    pub drag: D,
+    pub thrust: R,
+    pub lift: R,
+    pub drag: R,
     /// Aerodynamic pitching moment, positive nose-up \[N m\].
-    pub moment: D,
+    pub moment: R,
     /// The angle of attack the aerodynamics saw \[rad\] (air-relative in wind).
-    pub alpha: D,
+    pub alpha: R,
 }
 
 impl Vehicle {
@@ -124,40 +150,72 @@ impl Vehicle {
         propulsion::mass_flow(stage.engines(), self.tvac(), self.exhaust_velocity())
     }
 
+    /// The vehicle in `stage`, for one run.
+    #[inline]
+    pub fn in_stage(&self, stage: Stage) -> StageVehicle<f64> {
+        StageVehicle {
+            iyy_scale: self.iyy_scale,
+            cl_scale: self.cl_scale,
+            cd_factor: stage.drag_factor() * self.cd_scale,
+            cm_scale: self.cm_scale,
+            density_scale: self.density_scale,
+            tvac: self.tvac(),
+            engines: stage.engines(),
+            mass_flow: self.mass_flow(stage),
+            arm: self.moment_arm,
+        }
+    }
+
     /// Pitch moment of inertia Iyy = A m / m_t + B \[kg m^2\] (paper 2.1), times `iyy_scale`.
-    pub fn iyy<D: DualNum<f64> + Copy>(&self, m: D) -> D {
-        (m * (IYY_A / M_T) + IYY_B) * self.iyy_scale
+    pub fn iyy<R: Real>(&self, m: R) -> R {
+        iyy(R::splat(self.iyy_scale), m)
     }
 
     /// Forces and moment at radius `r` \[m\], speed `v` \[m/s\] and angle of attack `alpha`
-    /// \[rad\] in `stage`.
+    /// \[rad\] in `stage` (libm; one run or its dual numbers).
     #[inline(always)]
-    pub fn forces<D: DualNum<f64> + Copy>(&self, stage: Stage, r: D, v: D, alpha: D) -> Forces<D> {
-        let h_km = (r - RE) * 1e-3;
-        let atm = Atmosphere::at(h_km);
-        let rho = atm.density * self.density_scale;
-        let p = atm.pressure * self.density_scale;
-        let mach = v / atm.sound_speed;
-        let qbar = rho * v * v * 0.5;
-        let a_d = alpha * (180.0 / std::f64::consts::PI);
-        let cl = aero::lift_coefficient(mach, a_d) * self.cl_scale;
-        let cd = aero::drag_coefficient(mach, a_d) * (stage.drag_factor() * self.cd_scale);
-        let cm = aero::moment_coefficient(mach, a_d) * self.cm_scale;
-        let qs = qbar * S_REF;
-        Forces {
-            sound_speed: atm.sound_speed,
-            density: rho,
-            pressure: p,
-            mach,
-            qbar,
-            cl,
-            cd,
-            cm,
-            thrust: propulsion::thrust(stage.engines(), self.tvac(), p),
-            lift: qs * cl,
-            drag: qs * cd,
-            moment: qs * cm * CBAR,
-            alpha,
-        }
+    pub fn forces<R: Real>(&self, stage: Stage, r: R, v: R, alpha: R) -> Forces<R>
+    where
+        Libm: Kernels<R>,
+    {
+        forces::<R, Libm>(&self.in_stage(stage).map(R::splat), r, v, alpha)
+    }
+}
+
+/// Pitch moment of inertia Iyy = (A m / m_t + B) x scale \[kg m^2\] (paper 2.1).
+#[inline(always)]
+pub(crate) fn iyy<R: Real>(scale: R, m: R) -> R {
+    (m * (IYY_A / M_T) + IYY_B) * scale
+}
+
+/// Forces and moment on the vehicle `v` at radius `r` \[m\], air-relative speed `speed`
+/// \[m/s\] and angle of attack `alpha` \[rad\] (Appendix A; paper 2.1 for the thrust).
+#[inline(always)]
+pub fn forces<R: Real, K: Kernels<R>>(v: &StageVehicle<R>, r: R, speed: R, alpha: R) -> Forces<R> {
+    let h_km = (r - RE) * 1e-3;
+    let atm = Atmosphere::at::<K>(h_km);
+    let rho = atm.density * v.density_scale;
+    let p = atm.pressure * v.density_scale;
+    let mach = speed / atm.sound_speed;
+    let qbar = rho * speed * speed * 0.5;
+    let a_d = alpha * (180.0 / std::f64::consts::PI);
+    let cl = aero::lift_coefficient(mach, a_d) * v.cl_scale;
+    let cd = aero::drag_coefficient::<R, K>(mach, a_d) * v.cd_factor;
+    let cm = aero::moment_coefficient::<R, K>(mach, a_d) * v.cm_scale;
+    let qs = qbar * S_REF;
+    Forces {
+        sound_speed: atm.sound_speed,
+        density: rho,
+        pressure: p,
+        mach,
+        qbar,
+        cl,
+        cd,
+        cm,
+        thrust: propulsion::thrust(v.engines, v.tvac, p),
+        lift: qs * cl,
+        drag: qs * cd,
+        moment: qs * cm * CBAR,
+        alpha,
     }
 }

@@ -12,6 +12,7 @@
 //! with the table and the jet multiplied by a run's `wind_scale` (negative reverses them: head
 //! for tail) and the jet's altitude, the gust's amplitude and altitude shifted per run.
 
+use crate::num::{Kernels, Mask, Real};
 use serde::{Deserialize, Serialize};
 
 /// The most table points a profile holds (a fixed size keeps the settings `Copy` and the
@@ -126,42 +127,87 @@ impl WindProfile {
     }
 }
 
-/// The airflow the vehicle meets: air-relative speed V_a, the angle delta from the inertial
-/// velocity to the air-relative one (positive towards increasing gamma) and its cosine and
-/// sine. With V ê_V the inertial velocity at flight-path angle gamma and the wind w ê_h along
-/// the horizontal, ê_h = cos(gamma) ê_V - sin(gamma) ê_perp, so
+/// The airflow the aerodynamics see: air-relative speed, the angle delta from the inertial to
+/// the air-relative velocity (positive towards increasing gamma), its cosine and sine.
+#[derive(Clone, Copy, Debug)]
+pub struct Air<R> {
+    pub speed: R,
+    pub delta: R,
+    pub cos_d: R,
+    pub sin_d: R,
+}
+
+impl<R: Real> Air<R> {
+    /// Still air: the air-relative velocity is the inertial one.
+    #[inline(always)]
+    pub fn still(v: R) -> Self {
+        Air {
+            speed: v,
+            delta: R::splat(0.0),
+            cos_d: R::splat(1.0),
+            sin_d: R::splat(0.0),
+        }
+    }
+}
+
+/// The airflow the vehicle meets at speed `v` and flight-path angle gamma (its sine `sg` and
+/// cosine `cg`) in the along-track wind `w`. With V ê_V the inertial velocity and the wind
+/// w ê_h along the horizontal, ê_h = cos(gamma) ê_V - sin(gamma) ê_perp, so
 ///
 ///   V_air = (V - w cos gamma) ê_V + (w sin gamma) ê_perp,
 ///   V_a = |V_air|, delta = atan2(w sin gamma, V - w cos gamma),
 ///
 /// the air-relative flight-path angle is gamma + delta and the angle of attack the
 /// aerodynamics see is theta - gamma - delta. Zero airspeed (the wind carries the vehicle)
-/// is guarded: delta = 0. Still air gives (V, 0, 1, 0) exactly.
-pub fn airflow(v: f64, gamma: f64, w: f64) -> (f64, f64, f64, f64) {
-    if w == 0.0 {
-        return (v, 0.0, 1.0, 0.0);
-    }
-    let (sg, cg) = gamma.sin_cos();
+/// is guarded: delta = 0. No wind (w = 0) gives still air (V, 0, 1, 0) exactly.
+#[inline(always)]
+pub fn airflow<R: Real, K: Kernels<R>>(v: R, sg: R, cg: R, w: R) -> Air<R> {
     let ua = v - w * cg;
     let wa = w * sg;
     let va = (ua * ua + wa * wa).sqrt();
-    if !(va > 1e-9) {
-        return (va, 0.0, 1.0, 0.0);
+    let calm = w.eq(R::splat(0.0));
+    let none = calm.or(va.gt(R::splat(1e-9)).not());
+    Air {
+        speed: calm.select(v, va),
+        delta: none.select(R::splat(0.0), K::atan2(wa, ua)),
+        cos_d: none.select(R::splat(1.0), ua / va),
+        sin_d: none.select(R::splat(0.0), wa / va),
     }
-    (va, wa.atan2(ua), ua / va, wa / va)
 }
 
 /// The aerodynamic force of lift L (perpendicular to the air-relative velocity, towards
 /// increasing gamma) and drag D (against it) in the inertial flight-path frame of eq. 2.1:
 /// (along V, perpendicular), rotated by delta: (-D cos d - L sin d, L cos d - D sin d).
-pub fn rotate_aero(lift: f64, drag: f64, cos_d: f64, sin_d: f64) -> (f64, f64) {
-    (-drag * cos_d - lift * sin_d, lift * cos_d - drag * sin_d)
+#[inline(always)]
+pub fn rotate_aero<R: Real>(lift: R, drag: R, air: &Air<R>) -> (R, R) {
+    (
+        -drag * air.cos_d - lift * air.sin_d,
+        lift * air.cos_d - drag * air.sin_d,
+    )
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::num::Libm;
     use std::f64::consts::FRAC_PI_2;
+
+    /// The airflow at speed v, flight-path angle gamma, wind w, as a tuple (libm).
+    fn airflow(v: f64, gamma: f64, w: f64) -> (f64, f64, f64, f64) {
+        let (sg, cg) = gamma.sin_cos();
+        let a = super::airflow::<f64, Libm>(v, sg, cg, w);
+        (a.speed, a.delta, a.cos_d, a.sin_d)
+    }
+
+    fn rotate(lift: f64, drag: f64, cos_d: f64, sin_d: f64) -> (f64, f64) {
+        let air = Air {
+            speed: 0.0,
+            delta: 0.0,
+            cos_d,
+            sin_d,
+        };
+        rotate_aero(lift, drag, &air)
+    }
 
     #[test]
     fn airflow_by_hand() {
@@ -190,9 +236,9 @@ mod tests {
     #[test]
     fn aero_rotation_by_hand() {
         // No rotation: (-D, L).
-        assert_eq!(rotate_aero(3.0, 2.0, 1.0, 0.0), (-2.0, 3.0));
+        assert_eq!(rotate(3.0, 2.0, 1.0, 0.0), (-2.0, 3.0));
         // delta = 90 deg: drag points along -ê_perp, lift along -ê_V.
-        let (a, p) = rotate_aero(3.0, 2.0, 0.0, 1.0);
+        let (a, p) = rotate(3.0, 2.0, 0.0, 1.0);
         assert!((a + 3.0).abs() < 1e-15 && (p + 2.0).abs() < 1e-15);
     }
 

@@ -2,7 +2,8 @@
 //! at rtol 1e-11 between the same events (alpha switch, staging), the end located by Newton
 //! on a(t) = a_f with short adaptive integrations.
 
-use super::{closed_loop_rhs as rhs, RunParams, SimSettings};
+use super::closed_loop::ClosedLoop;
+use super::{closed_loop_rhs, RunParams, SimSettings};
 use crate::guidance::schedule::Schedule;
 use crate::integrate::dopri5;
 use crate::model::{orbit, OrbitElements, Stage, Vehicle};
@@ -15,12 +16,14 @@ pub fn fly_adaptive(
     s: &SimSettings,
 ) -> (f64, f64, f64, f64) {
     let veh = p.vehicle(nominal);
+    let m = ClosedLoop::new(sched, s);
+    let rhs = |stage: Stage, x: &[f64; 7], sw: bool| closed_loop_rhs(&m, &veh, stage, x, sw);
     let (t_stage, t_switch) =
         super::event_times(&veh, p.m0, sched.stage_mass, s.alpha_switch_fraction);
     let atol = [1e-4, 1e-12, 1e-7, 1e-11, 1e-4, 1e-11, 1e-12];
     let mut x = [p.r0, 0.0, p.v0, p.gamma0, p.m0, p.theta0, p.q0];
     let seg = |t0: f64, t1: f64, x: [f64; 7], stage: Stage, sw: bool| {
-        let mut f = |_t: f64, x: &[f64; 7]| rhs(&veh, sched, stage, x, sw, s);
+        let mut f = |_t: f64, x: &[f64; 7]| rhs(stage, x, sw);
         dopri5(&mut f, t0, t1, &x, 1e-11, &atol)
     };
     if p.alpha_constraint {
@@ -46,7 +49,7 @@ pub fn fly_adaptive(
     for _ in 0..20 {
         xe = seg(t, t + h, x, Stage::Two, false);
         let a = orbit::semi_major_axis(xe[0], xe[2]);
-        let d = rhs(&veh, sched, Stage::Two, &xe, false, s);
+        let d = rhs(Stage::Two, &xe, false);
         // da/dt = 2 a^2 (V V' / mu + r' / r^2)
         let adot =
             2.0 * a * a * (xe[2] * d[2] / crate::model::constants::MU + d[0] / (xe[0] * xe[0]));

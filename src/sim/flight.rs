@@ -1,125 +1,316 @@
-//! One run's flight as a step machine (the closed loop of sim/mod.rs, paper ch. 7): `plan` says
-//! which RK4 step to attempt next (its length under step control, the event it lands on, the
-//! law in force), the caller takes it, and `complete` accepts or rejects it, handles the events
-//! (alpha switch, staging, the end at a = a_f by secant) and keeps the run's maxima. The caller
-//! owns the step itself, so one machine serves the scalar path (`sim::fly`, one run at a time)
-//! and the lane engine (`sim::lanes`, W runs in lockstep, each lane with its own step): both fly
-//! exactly the same logic; they differ only in how the right-hand side is evaluated.
+//! One run's flight as a step machine (the closed loop of sim/mod.rs, paper ch. 7), and the
+//! step rules written once over the numbers of crate::num.
+//!
+//! `plan` says which RK4 step to attempt next in every lane (its length under step control,
+//! whether it meets an event or the run's step budget) and `complete` accepts or rejects it,
+//! advances the run and keeps its maxima: one run (R = f64) or W runs in lockstep (R = L<W>,
+//! each lane with its own step), the same rules. What only some runs meet now and then (the
+//! alpha switch, staging, the end at a = a_f by secant, failures) is the `Flight` of that run,
+//! one run at a time: the scalar path (`sim::fly`) flies every step through it, the lane
+//! engine (`sim::engine`) hands a lane to it for those steps only. Both fly the same logic;
+//! they differ only in how many runs share an evaluation and in its transcendental kernels.
 
-use super::step::{self, StepMode};
-use super::{Eval, HistoryRow, RunParams, RunResult, SimSettings, Status};
+use super::closed_loop::Eval;
+use super::step::{
+    self, error_norm, step_factor, StepControl, StepMode, EVENT_TOL, MIN_STEP_REL, SWITCH_TOL,
+};
+use super::{HistoryRow, RunParams, RunResult, SimSettings, Status};
 use crate::model::constants::RE;
 use crate::model::{orbit, OrbitElements, Stage, Vehicle};
+use crate::num::{lane_struct, Lanes, Mask, Real};
 
-/// How a flight evaluates the law and the vehicle (the scalar model, or one lane of the lane
-/// engine's).
+/// How a flight evaluates the law and the vehicle for its events (its run alone).
 pub(crate) trait Evaluator {
     /// The law and the equations of motion at `x`, with what the bookkeeping reads.
-    fn eval(&mut self, stage: Stage, x: &[f64; 7], switch: bool) -> Eval;
-    /// The state derivative alone (an RK4 stage).
-    fn rhs(&mut self, stage: Stage, x: &[f64; 7], switch: bool) -> [f64; 7];
-}
-
-/// One RK4 step from `x` whose derivative `k1` is known: the new state and the last stage k4.
-pub(crate) fn rk4_with(
-    ev: &mut impl Evaluator,
-    stage: Stage,
-    x: &[f64; 7],
-    k1: &[f64; 7],
-    switch: bool,
-    h: f64,
-) -> ([f64; 7], [f64; 7]) {
-    let mut f = |_t: f64, y: &[f64; 7]| ev.rhs(stage, y, switch);
-    crate::integrate::rk4_step_from(&mut f, 0.0, x, k1, h)
-}
-
-/// What a step attempt produced, as `Flight::complete` reads it: the new state, the evaluation
-/// there under the step's law (None where the state is not finite), the step's error norm
-/// (step::error_norm; NaN without the evaluation) with the step factor it implies
-/// (step::step_factor), and the semi-major axis before and after.
-pub(crate) struct Attempt {
-    pub xn: [f64; 7],
-    pub k5: Option<Eval>,
-    pub err: f64,
-    pub factor: f64,
-    pub a_now: f64,
-    pub a_next: f64,
-}
-
-impl Attempt {
-    /// The attempt's figures from its new state and stages, one run at a time.
-    pub fn new(
-        ctl: &step::StepControl,
+    fn eval(&mut self, stage: Stage, x: &[f64; 7], switch: bool) -> Eval<f64>;
+    /// One RK4 step from `x` with known derivative `k1`: the new state and k4.
+    fn rk4(
+        &mut self,
+        stage: Stage,
         x: &[f64; 7],
-        xn: [f64; 7],
-        k4: &[f64; 7],
-        k5: Option<Eval>,
+        k1: &[f64; 7],
+        switch: bool,
         h: f64,
-    ) -> Self {
-        let err = k5
-            .map(|e| step::error_norm(ctl, x, &xn, k4, &e.d, h))
-            .unwrap_or(f64::NAN);
+    ) -> ([f64; 7], [f64; 7]);
+}
+
+lane_struct! {
+    /// What an ordinary step (no event, no end) changes in a run: the state, the time, the
+    /// error control's proposal, the counters and the maxima. The lane engine keeps it in
+    /// registers between events.
+    pub(crate) struct Ordinary<R> {
+        pub x: [R; 7],
+        pub t: R,
+        /// The step the error control proposes next \[s\].
+        pub h_ctrl: R,
+        /// Accepted and rejected steps (integers, exact in f64).
+        pub steps: R,
+        pub rejected: R,
+        /// Largest error norm of an accepted step.
+        pub max_err: R,
+        /// Time with the command beyond the gimbal limit \[s\].
+        pub sat: R,
+        pub max_qbar: R,
+        pub alpha_at_max_qbar: R,
+        pub max_qbar_alpha: R,
+        pub t_max_qbar_alpha: R,
+        pub h_max_qbar_alpha: R,
+        pub max_abs_alpha: R,
+        pub max_abs_beta: R,
+        pub max_abs_beta_cmd: R,
+        pub max_abs_q: R,
+    }
+}
+
+lane_struct! {
+    /// A run's events as its steps see them.
+    pub(crate) struct Events<R> {
+        /// When the alpha switch takes over the commanded pitch \[s\]; +inf where none is
+        /// ahead (no constraint, or staged).
+        pub t_switch: R,
+        /// The next staging \[s\]; +inf in the last stage.
+        pub t_stage: R,
+        /// 1 in the last stage (where the run ends at a = a_f), 0 before.
+        pub last: R,
+    }
+}
+
+/// What a step attempt produced: the new state, the evaluation there under the step's law,
+/// whether the new state is finite, the step's error norm (step::error_norm; NaN where not
+/// finite) with the step factor it implies (step::step_factor), and the semi-major axis
+/// before and after.
+#[derive(Clone, Copy)]
+pub(crate) struct Attempt<R: Lanes> {
+    pub xn: [R; 7],
+    pub k5: Eval<R>,
+    pub finite: R::Mask,
+    pub err: R,
+    pub factor: R,
+    pub a_now: R,
+    pub a_next: R,
+}
+
+impl<R: Lanes> Attempt<R> {
+    /// The attempt's figures from its new state `xn`, its last stage `k4` and the evaluation
+    /// `k5` at `xn`.
+    #[inline(always)]
+    pub fn new(ctl: &StepControl, x: &[R; 7], xn: [R; 7], k4: &[R; 7], k5: Eval<R>, h: R) -> Self {
+        let mut finite = <R::Mask as Mask>::splat(true);
+        for v in &xn {
+            finite = finite.and(v.is_finite());
+        }
+        let err = finite.select(error_norm(ctl, x, &xn, k4, &k5.d, h), R::splat(f64::NAN));
         Attempt {
-            err,
-            factor: step::step_factor(err),
-            a_now: orbit::semi_major_axis(x[0], x[2]),
-            a_next: orbit::semi_major_axis(xn[0], xn[2]),
             xn,
             k5,
+            finite,
+            err,
+            factor: step_factor(err),
+            a_now: orbit::semi_major_axis(x[0], x[2]),
+            a_next: orbit::semi_major_axis(xn[0], xn[2]),
+        }
+    }
+
+    /// Lane `j` as one run's attempt.
+    #[inline]
+    pub fn lane(&self, j: usize) -> Attempt<f64> {
+        Attempt {
+            xn: self.xn.map(|v| v.lane(j)),
+            k5: self.k5.lane(j),
+            finite: R::mask_lane(self.finite, j),
+            err: self.err.lane(j),
+            factor: self.factor.lane(j),
+            a_now: self.a_now.lane(j),
+            a_next: self.a_next.lane(j),
         }
     }
 }
 
+/// The step an ordinary plan attempts in every lane, the law it flies, and what stops it
+/// from being ordinary: the step budget spent, or the alpha switch or staging within reach.
+pub(crate) struct Plan<R: Real> {
+    pub h: R,
+    pub sw: R::Mask,
+    pub budget: R::Mask,
+    pub to_switch: R::Mask,
+    pub to_staging: R::Mask,
+}
+
+impl<R: Real> Plan<R> {
+    /// Lanes whose step is not ordinary: their flight plans it.
+    #[inline(always)]
+    pub fn special(&self) -> R::Mask {
+        self.budget.or(self.to_switch).or(self.to_staging)
+    }
+}
+
+/// A step of length `h` from `t` reaches the event at `t_event` (and so lands on it).
+#[inline(always)]
+fn reaches<R: Real>(t: R, h: R, t_event: R) -> R::Mask {
+    (t + h).ge(t_event - EVENT_TOL)
+}
+
+/// The next step in every lane: at most dt; under step control also at most the error
+/// control's proposal and stiffness_factor / rho (the pitch-mode bound at the run's state),
+/// at least min_step (step.rs).
+#[inline(always)]
+pub(crate) fn plan<R: Real>(o: &Ordinary<R>, rho: R, ev: &Events<R>, s: &SimSettings) -> Plan<R> {
+    let ctl = &s.step;
+    let mut h = R::splat(s.dt);
+    if ctl.mode == StepMode::Adaptive {
+        h = h
+            .min(o.h_ctrl)
+            .min(R::splat(ctl.stiffness_factor) / rho)
+            .max(R::splat(ctl.min_step));
+    }
+    let t = o.t;
+    Plan {
+        h,
+        sw: t.ge(ev.t_switch - SWITCH_TOL),
+        budget: (o.steps + o.rejected).ge(R::splat(f64::from(ctl.max_steps))),
+        to_switch: t
+            .lt(ev.t_switch - EVENT_TOL)
+            .and(reaches(t, h, ev.t_switch)),
+        to_staging: reaches(t, h, ev.t_stage),
+    }
+}
+
+/// The run reaches its orbit within the step: a crosses a_f in the last stage (a grows
+/// monotonically under thrust).
+#[inline(always)]
+fn reaches_orbit<R: Real>(ev: &Events<R>, a_next: R, a_f: f64) -> R::Mask {
+    ev.last
+        .gt(R::splat(0.5))
+        .and(a_next.is_finite())
+        .and(a_next.gt(R::splat(0.0)))
+        .and(a_next.ge(R::splat(a_f)))
+}
+
+/// Complete the attempted step `at` of length `h` in every lane: a step the error estimate
+/// rejects is retried shorter (h x factor; at the smallest step it is the flight's); in the
+/// lanes `ordinary` (no event), an accepted step that does not end the run is taken. Returns
+/// (taken, retried); the other lanes' steps are their flights' to complete.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(crate) fn complete<R: Lanes>(
+    o: &mut Ordinary<R>,
+    k1: &mut Eval<R>,
+    ordinary: R::Mask,
+    at: &Attempt<R>,
+    h: R,
+    ev: &Events<R>,
+    s: &SimSettings,
+    a_f: f64,
+) -> (R::Mask, R::Mask) {
+    let ctl = &s.step;
+    let adaptive = ctl.mode == StepMode::Adaptive;
+    let accepted = if adaptive {
+        at.err.le(R::splat(1.0))
+    } else {
+        <R::Mask as Mask>::splat(true)
+    };
+    let ends = reaches_orbit(ev, at.a_next, a_f)
+        .or(at.xn[0].lt(R::splat(RE)))
+        .or((o.t + h).ge(R::splat(s.t_max)));
+    let take = ordinary.and(accepted).and(at.finite).and(ends.not());
+    let retry = if adaptive {
+        accepted
+            .not()
+            .and(h.gt(R::splat(ctl.min_step * (1.0 + MIN_STEP_REL))))
+    } else {
+        <R::Mask as Mask>::splat(false)
+    };
+    if adaptive {
+        o.h_ctrl = take.or(retry).select(h * at.factor, o.h_ctrl);
+    }
+    o.rejected = retry.select(o.rejected + 1.0, o.rejected);
+    count(o, take, at.err);
+    advance(
+        o,
+        take,
+        h,
+        &at.xn,
+        k1.beta_cmd,
+        at.k5.beta_cmd,
+        s.gimbal_limit,
+    );
+    *k1 = Eval::select(take, &at.k5, k1);
+    record(o, take, k1);
+    (take, retry)
+}
+
+/// An accepted step in the lanes `m`: one more step, and its error norm in the largest.
+#[inline(always)]
+fn count<R: Real>(o: &mut Ordinary<R>, m: R::Mask, err: R) {
+    o.max_err = m.and(err.is_finite()).select(o.max_err.max(err), o.max_err);
+    o.steps = m.select(o.steps + 1.0, o.steps);
+}
+
+/// The run moves on by `h` to `xn` in the lanes `m`, the command going from `b0` to `b1`.
+#[inline(always)]
+fn advance<R: Real>(o: &mut Ordinary<R>, m: R::Mask, h: R, xn: &[R; 7], b0: R, b1: R, limit: f64) {
+    o.sat = m.select(o.sat + time_beyond(limit, b0, b1, h), o.sat);
+    o.t = m.select(o.t + h, o.t);
+    for (x, v) in o.x.iter_mut().zip(xn) {
+        *x = m.select(*v, *x);
+    }
+}
+
+/// The maxima at the run's state and its evaluation `e` there, in the lanes `m`.
+#[inline(always)]
+fn record<R: Lanes>(o: &mut Ordinary<R>, m: R::Mask, e: &Eval<R>) {
+    let alpha = e.alpha;
+    let qa = e.qbar * alpha.abs();
+    o.alpha_at_max_qbar = m
+        .and(e.qbar.gt(o.max_qbar))
+        .select(alpha, o.alpha_at_max_qbar);
+    o.max_qbar = m.select(o.max_qbar.max(e.qbar), o.max_qbar);
+    let up = m.and(qa.gt(o.max_qbar_alpha));
+    o.t_max_qbar_alpha = up.select(o.t, o.t_max_qbar_alpha);
+    o.h_max_qbar_alpha = up.select(o.x[0] - RE, o.h_max_qbar_alpha);
+    o.max_qbar_alpha = m.select(o.max_qbar_alpha.max(qa), o.max_qbar_alpha);
+    o.max_abs_alpha = m.select(o.max_abs_alpha.max(alpha.abs()), o.max_abs_alpha);
+    o.max_abs_beta = m.select(o.max_abs_beta.max(e.beta.abs()), o.max_abs_beta);
+    o.max_abs_beta_cmd = m.select(o.max_abs_beta_cmd.max(e.beta_cmd.abs()), o.max_abs_beta_cmd);
+    o.max_abs_q = m.select(o.max_abs_q.max(o.x[6].abs()), o.max_abs_q);
+}
+
+/// Time within a step spent with the commanded gimbal beyond the limit, from the command at
+/// the step's two ends (linear in between): the whole step, none of it, or the part on the
+/// far side of the crossing.
+#[inline(always)]
+pub(crate) fn time_beyond<R: Real>(limit: f64, b0: R, b1: R, h: R) -> R {
+    let (s0, s1) = (b0.abs() - limit, b1.abs() - limit);
+    let zero = R::splat(0.0);
+    let (p0, p1) = (s0.ge(zero), s1.ge(zero));
+    let into = h * s1 / (s1 - s0);
+    let out = h * s0 / (s0 - s1);
+    p0.select(p1.select(h, out), p1.select(into, zero))
+}
+
 /// Which event a step lands on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) enum Event {
+enum Event {
     None,
     Switch,
     Staging,
-}
-
-/// What an ordinary step (no event, no end) changes in a flight: the state, the time, the
-/// error control's proposal, the next step's k1, the counters and the maxima. The lane engine
-/// keeps this in registers between events and hands it back to the flight (`set_ordinary`)
-/// before anything else happens to the run.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct Ordinary {
-    pub x: [f64; 7],
-    pub t: f64,
-    pub h_ctrl: f64,
-    pub k1: Eval,
-    pub steps: u32,
-    pub rejected_steps: u32,
-    pub max_error_norm: f64,
-    pub saturated_time: f64,
-    pub max_qbar: f64,
-    pub alpha_at_max_qbar: f64,
-    pub max_qbar_alpha: f64,
-    pub t_max_qbar_alpha: f64,
-    pub h_max_qbar_alpha: f64,
-    pub max_abs_alpha: f64,
-    pub max_abs_beta: f64,
-    pub max_abs_beta_cmd: f64,
-    pub max_abs_q: f64,
 }
 
 /// A run in flight.
 pub(crate) struct Flight<'h> {
     a_f: f64,
     t_stage: f64,
-    t_switch: f64,
-    alpha_constraint: bool,
     dropped_mass: f64,
     adaptive: bool,
-    /// State, time and stage after the last accepted step.
-    pub x: [f64; 7],
-    pub t: f64,
     pub stage: Stage,
-    /// The evaluation at `x` under the law now in force (the next step's k1).
-    pub k1: Eval,
-    /// The step the error control proposes next.
-    h_ctrl: f64,
-    pub res: RunResult,
+    /// State, time, counters and maxima after the last accepted step.
+    pub o: Ordinary<f64>,
+    /// The evaluation at `o.x` under the law now in force (the next step's k1).
+    pub k1: Eval<f64>,
+    pub ev: Events<f64>,
+    status: Status,
+    alpha_at_staging: f64,
+    q_at_staging: f64,
     /// The attempt `plan` set up: its length, the event it lands on, the law (alpha switch).
     pub h: f64,
     event: Event,
@@ -145,16 +336,40 @@ impl<'h> Flight<'h> {
         let mut f = Flight {
             a_f: super::target_a(),
             t_stage,
-            t_switch,
-            alpha_constraint: p.alpha_constraint,
             dropped_mass,
             adaptive: s.step.mode == StepMode::Adaptive,
-            x,
-            t: 0.0,
             stage: Stage::One,
+            o: Ordinary {
+                x,
+                t: 0.0,
+                h_ctrl: s.dt,
+                steps: 0.0,
+                rejected: 0.0,
+                max_err: 0.0,
+                sat: 0.0,
+                max_qbar: 0.0,
+                alpha_at_max_qbar: f64::NAN,
+                max_qbar_alpha: 0.0,
+                t_max_qbar_alpha: f64::NAN,
+                h_max_qbar_alpha: f64::NAN,
+                max_abs_alpha: 0.0,
+                max_abs_beta: 0.0,
+                max_abs_beta_cmd: 0.0,
+                max_abs_q: 0.0,
+            },
             k1,
-            h_ctrl: s.dt,
-            res: RunResult::unfinished(t_stage),
+            ev: Events {
+                t_switch: if p.alpha_constraint {
+                    t_switch
+                } else {
+                    f64::INFINITY
+                },
+                t_stage,
+                last: 0.0,
+            },
+            status: Status::Ok,
+            alpha_at_staging: f64::NAN,
+            q_at_staging: f64::NAN,
             h: s.dt,
             event: Event::None,
             sw: false,
@@ -164,266 +379,34 @@ impl<'h> Flight<'h> {
         f
     }
 
-    /// Staging and alpha-switch times, and whether the run flies the alpha constraint.
-    pub fn events(&self) -> (f64, f64, bool) {
-        (self.t_stage, self.t_switch, self.alpha_constraint)
-    }
-
-    /// The ordinary part of the flight (see `Ordinary`).
-    pub fn ordinary(&self) -> Ordinary {
-        let r = &self.res;
-        Ordinary {
-            x: self.x,
-            t: self.t,
-            h_ctrl: self.h_ctrl,
-            k1: self.k1,
-            steps: r.steps,
-            rejected_steps: r.rejected_steps,
-            max_error_norm: r.max_error_norm,
-            saturated_time: r.saturated_time,
-            max_qbar: r.max_qbar,
-            alpha_at_max_qbar: r.alpha_at_max_qbar,
-            max_qbar_alpha: r.max_qbar_alpha,
-            t_max_qbar_alpha: r.t_max_qbar_alpha,
-            h_max_qbar_alpha: r.h_max_qbar_alpha,
-            max_abs_alpha: r.max_abs_alpha,
-            max_abs_beta: r.max_abs_beta,
-            max_abs_beta_cmd: r.max_abs_beta_cmd,
-            max_abs_q: r.max_abs_q,
-        }
-    }
-
     /// Take back the ordinary part flown elsewhere, with the attempt planned there (an
     /// ordinary one: step `h`, no event, law `sw`).
-    pub fn set_ordinary(&mut self, o: &Ordinary, h: f64, sw: bool) {
-        self.x = o.x;
-        self.t = o.t;
-        self.h_ctrl = o.h_ctrl;
-        self.k1 = o.k1;
-        let r = &mut self.res;
-        r.steps = o.steps;
-        r.rejected_steps = o.rejected_steps;
-        r.max_error_norm = o.max_error_norm;
-        r.saturated_time = o.saturated_time;
-        r.max_qbar = o.max_qbar;
-        r.alpha_at_max_qbar = o.alpha_at_max_qbar;
-        r.max_qbar_alpha = o.max_qbar_alpha;
-        r.t_max_qbar_alpha = o.t_max_qbar_alpha;
-        r.h_max_qbar_alpha = o.h_max_qbar_alpha;
-        r.max_abs_alpha = o.max_abs_alpha;
-        r.max_abs_beta = o.max_abs_beta;
-        r.max_abs_beta_cmd = o.max_abs_beta_cmd;
-        r.max_abs_q = o.max_abs_q;
+    pub fn set_ordinary(&mut self, o: &Ordinary<f64>, k1: &Eval<f64>, h: f64, sw: bool) {
+        self.o = *o;
+        self.k1 = *k1;
         self.h = h;
         self.event = Event::None;
         self.sw = sw;
     }
 
-    /// Is the commanded pitch gamma at time `t` in `stage` (paper 7.4)?
-    fn switch_active(&self, t: f64, stage: Stage) -> bool {
-        self.alpha_constraint && stage == Stage::One && t >= self.t_switch - 1e-9
-    }
-
     /// Bookkeeping at the current state from `self.k1`: maxima and history.
     fn record_k1(&mut self) {
-        let e = self.k1;
-        record(
-            self.t,
-            &self.x,
-            self.stage,
-            &e,
-            &mut self.res,
-            &mut self.history,
-        );
+        record(&mut self.o, true, &self.k1);
+        self.push_history();
     }
 
-    /// Set up the next attempt (`h`, `sw`, the event); false when the run has ended (its step
-    /// budget spent).
-    pub fn plan(&mut self, s: &SimSettings) -> bool {
-        let ctl = &s.step;
-        if self.res.steps + self.res.rejected_steps >= ctl.max_steps {
-            self.res.status = Status::StepUnresolved;
-            return false;
-        }
-        let (t, stage) = (self.t, self.stage);
-        let mut h = s.dt;
-        if self.adaptive {
-            h = h
-                .min(self.h_ctrl)
-                .min(ctl.stiffness_factor / self.k1.rho)
-                .max(ctl.min_step);
-        }
-        // Next event time in this stage (staging, alpha switch), so a step lands on it.
-        let mut event = Event::None;
-        if stage == Stage::One {
-            if self.alpha_constraint && t < self.t_switch - 1e-12 && t + h >= self.t_switch - 1e-12
-            {
-                h = self.t_switch - t;
-                event = Event::Switch;
-            }
-            if t + h >= self.t_stage - 1e-12 {
-                h = self.t_stage - t;
-                event = Event::Staging;
-            }
-        }
-        self.h = h;
-        self.event = event;
-        self.sw = self.switch_active(t, stage);
-        true
-    }
-
-    /// Take the attempted step's outcome (`Attempt`). The error estimate on every step steers
-    /// the adaptive mode and, in fixed mode, says (max_error_norm > 1) where the fixed step did
-    /// not resolve the dynamics. Returns false when the run has ended.
-    pub fn complete(&mut self, s: &SimSettings, at: Attempt, ev: &mut impl Evaluator) -> bool {
-        let ctl = &s.step;
-        let (h, x) = (self.h, self.x);
-        let Attempt {
-            xn,
-            k5,
-            err,
-            factor,
-            a_now,
-            a_next,
-        } = at;
-        let finite = k5.is_some();
-        if self.adaptive {
-            // NaN is not <= 1: rejected.
-            if !(err <= 1.0) {
-                if h <= ctl.min_step * (1.0 + 1e-9) {
-                    self.res.status = if finite {
-                        Status::StepUnresolved
-                    } else {
-                        Status::NonFinite
-                    };
-                    return false;
-                }
-                self.res.rejected_steps += 1;
-                self.h_ctrl = h * factor;
-                return true;
-            }
-            let proposal = h * factor;
-            // A step cut short by an event says little about the next one.
-            self.h_ctrl = if self.event == Event::None {
-                proposal
-            } else {
-                self.h_ctrl.max(proposal)
-            };
-        }
-        if err.is_finite() {
-            self.res.max_error_norm = self.res.max_error_norm.max(err);
-        }
-        let Some(k5) = k5 else {
-            self.res.status = Status::NonFinite;
-            return false;
+    /// The history row of the current state (where a history is kept).
+    fn push_history(&mut self) {
+        let Some(h) = self.history.as_deref_mut() else {
+            return;
         };
-        self.res.steps += 1;
-        let stage = self.stage;
-        // The end: a crosses a_f during this step (a grows monotonically under thrust).
-        if stage == Stage::Two && a_next.is_finite() && a_next > 0.0 && a_next >= self.a_f {
-            // Secant on the step length for a(h*) = a_f.
-            let a_f = self.a_f;
-            let (mut h0, mut f0) = (0.0, a_now - a_f);
-            let (mut h1, mut f1) = (h, a_next - a_f);
-            let mut xe = xn;
-            for _ in 0..30 {
-                let hm = if (f1 - f0).abs() > 0.0 {
-                    h1 - f1 * (h1 - h0) / (f1 - f0)
-                } else {
-                    0.5 * (h0 + h1)
-                };
-                let hm = hm.clamp(0.0, h);
-                xe = rk4_with(ev, stage, &x, &self.k1.d, false, hm).0;
-                let fm = orbit::semi_major_axis(xe[0], xe[2]) - a_f;
-                h0 = h1;
-                f0 = f1;
-                h1 = hm;
-                f1 = fm;
-                if (h1 - h0).abs() < 1e-6 || fm.abs() < 1e-6 {
-                    break;
-                }
-            }
-            let e = ev.eval(stage, &xe, false);
-            self.res.saturated_time +=
-                time_beyond(s.gimbal_limit, self.k1.beta_cmd, e.beta_cmd, h1);
-            self.t += h1;
-            self.x = xe;
-            self.k1 = e;
-            self.record_k1();
-            return false;
-        }
-        self.res.saturated_time += time_beyond(s.gimbal_limit, self.k1.beta_cmd, k5.beta_cmd, h);
-        self.t += h;
-        self.x = xn;
-        if self.x[0] < RE {
-            self.res.status = Status::Crashed;
-            return false;
-        }
-        self.k1 = match self.event {
-            Event::None => k5,
-            _ => ev.eval(stage, &self.x, self.switch_active(self.t, stage)),
-        };
-        self.record_k1();
-        if self.event == Event::Staging {
-            self.res.alpha_at_staging = self.k1.alpha;
-            self.res.q_at_staging = self.x[6];
-            self.x[4] -= self.dropped_mass;
-            self.stage = Stage::Two;
-            self.k1 = ev.eval(Stage::Two, &self.x, false);
-            self.record_k1();
-        }
-        if self.t >= s.t_max {
-            self.res.status = Status::TimeLimit;
-            return false;
-        }
-        true
-    }
-
-    /// The run's result once `plan` or `complete` said it ended.
-    pub fn finish(mut self, s: &SimSettings) -> RunResult {
-        let res = &mut self.res;
-        if res.status == Status::Ok && res.saturated_time > s.saturation_allowance {
-            res.status = Status::GimbalSaturated;
-        }
-        // A fixed step that broke the error bound anywhere is not "ok" either.
-        if res.status == Status::Ok && !self.adaptive && res.max_error_norm > 1.0 {
-            res.status = Status::StepUnresolved;
-        }
-        res.finish(self.t, &self.x);
-        self.res
-    }
-}
-
-/// Bookkeeping at a state from its evaluation: maxima and history.
-fn record(
-    t: f64,
-    x: &[f64; 7],
-    stage: Stage,
-    e: &Eval,
-    res: &mut RunResult,
-    hist: &mut Option<&mut Vec<HistoryRow>>,
-) {
-    let alpha = e.alpha;
-    if e.qbar > res.max_qbar {
-        res.alpha_at_max_qbar = alpha;
-    }
-    res.max_qbar = res.max_qbar.max(e.qbar);
-    if e.qbar * alpha.abs() > res.max_qbar_alpha {
-        res.t_max_qbar_alpha = t;
-        res.h_max_qbar_alpha = x[0] - RE;
-    }
-    res.max_qbar_alpha = res.max_qbar_alpha.max(e.qbar * alpha.abs());
-    res.max_abs_alpha = res.max_abs_alpha.max(alpha.abs());
-    res.max_abs_beta = res.max_abs_beta.max(e.beta.abs());
-    res.max_abs_beta_cmd = res.max_abs_beta_cmd.max(e.beta_cmd.abs());
-    res.max_abs_q = res.max_abs_q.max(x[6].abs());
-    if let Some(h) = hist.as_deref_mut() {
+        let (x, e) = (&self.o.x, &self.k1);
         let el = OrbitElements::from_state(x[0], x[2], x[3]);
         h.push(HistoryRow {
-            t,
-            stage: stage.number(),
+            t: self.o.t,
+            stage: self.stage.number(),
             x: *x,
-            alpha,
+            alpha: e.alpha,
             beta: e.beta,
             beta_cmd: e.beta_cmd,
             theta_cmd: e.theta_cmd,
@@ -432,18 +415,204 @@ fn record(
             e: el.e,
         });
     }
+
+    /// Set up the next attempt (`h`, `sw`, the event it lands on); false when the run has
+    /// ended (its step budget spent).
+    pub fn plan(&mut self, s: &SimSettings) -> bool {
+        let p = plan(&self.o, self.k1.rho, &self.ev, s);
+        if p.budget {
+            self.status = Status::StepUnresolved;
+            return false;
+        }
+        let t = self.o.t;
+        let (mut h, mut event) = (p.h, Event::None);
+        if p.to_switch {
+            h = self.ev.t_switch - t;
+            event = Event::Switch;
+        }
+        if reaches(t, h, self.ev.t_stage) {
+            h = self.ev.t_stage - t;
+            event = Event::Staging;
+        }
+        self.h = h;
+        self.event = event;
+        self.sw = p.sw;
+        true
+    }
+
+    /// Take the attempted step's outcome (`Attempt`). The error estimate on every step steers
+    /// the adaptive mode and, in fixed mode, says (max_error_norm > 1) where the fixed step did
+    /// not resolve the dynamics. Returns false when the run has ended.
+    pub fn complete(&mut self, s: &SimSettings, at: Attempt<f64>, ev: &mut impl Evaluator) -> bool {
+        let h = self.h;
+        let ordinary = self.event == Event::None;
+        let (take, retry) = complete(
+            &mut self.o,
+            &mut self.k1,
+            ordinary,
+            &at,
+            h,
+            &self.ev,
+            s,
+            self.a_f,
+        );
+        if take {
+            self.push_history();
+        }
+        if take || retry {
+            return true;
+        }
+        // What is left: a rejection at the smallest step, an accepted step that lands on an
+        // event, ends the run or is not finite.
+        if self.adaptive {
+            // NaN is not <= 1: rejected.
+            if !(at.err <= 1.0) {
+                self.status = if at.finite {
+                    Status::StepUnresolved
+                } else {
+                    Status::NonFinite
+                };
+                return false;
+            }
+            let proposal = h * at.factor;
+            // A step cut short by an event says little about the next one.
+            self.o.h_ctrl = if ordinary {
+                proposal
+            } else {
+                self.o.h_ctrl.max(proposal)
+            };
+        }
+        if !at.finite {
+            self.status = Status::NonFinite;
+            return false;
+        }
+        count(&mut self.o, true, at.err);
+        if reaches_orbit(&self.ev, at.a_next, self.a_f) {
+            self.end_at_orbit(s, &at, ev);
+            return false;
+        }
+        let b0 = self.k1.beta_cmd;
+        advance(
+            &mut self.o,
+            true,
+            h,
+            &at.xn,
+            b0,
+            at.k5.beta_cmd,
+            s.gimbal_limit,
+        );
+        if self.o.x[0] < RE {
+            self.status = Status::Crashed;
+            return false;
+        }
+        self.k1 = match self.event {
+            Event::None => at.k5,
+            _ => ev.eval(
+                self.stage,
+                &self.o.x,
+                self.o.t >= self.ev.t_switch - SWITCH_TOL,
+            ),
+        };
+        self.record_k1();
+        if self.event == Event::Staging {
+            self.stage_off(ev);
+        }
+        if self.o.t >= s.t_max {
+            self.status = Status::TimeLimit;
+            return false;
+        }
+        true
+    }
+
+    /// The end: a reaches a_f within the step just taken. Secant on the step length for
+    /// a(h*) = a_f, then the state there.
+    fn end_at_orbit(&mut self, s: &SimSettings, at: &Attempt<f64>, ev: &mut impl Evaluator) {
+        let (a_f, h, x, stage) = (self.a_f, self.h, self.o.x, self.stage);
+        let (mut h0, mut f0) = (0.0, at.a_now - a_f);
+        let (mut h1, mut f1) = (h, at.a_next - a_f);
+        let mut xe = at.xn;
+        for _ in 0..30 {
+            let hm = if (f1 - f0).abs() > 0.0 {
+                h1 - f1 * (h1 - h0) / (f1 - f0)
+            } else {
+                0.5 * (h0 + h1)
+            };
+            let hm = hm.clamp(0.0, h);
+            xe = ev.rk4(stage, &x, &self.k1.d, false, hm).0;
+            let fm = orbit::semi_major_axis(xe[0], xe[2]) - a_f;
+            h0 = h1;
+            f0 = f1;
+            h1 = hm;
+            f1 = fm;
+            if (h1 - h0).abs() < 1e-6 || fm.abs() < 1e-6 {
+                break;
+            }
+        }
+        let e = ev.eval(stage, &xe, false);
+        let b0 = self.k1.beta_cmd;
+        advance(&mut self.o, true, h1, &xe, b0, e.beta_cmd, s.gimbal_limit);
+        self.k1 = e;
+        self.record_k1();
+    }
+
+    /// Staging (paper 2.1): the dropped mass leaves, the next stage burns under the law without
+    /// the alpha switch.
+    fn stage_off(&mut self, ev: &mut impl Evaluator) {
+        self.alpha_at_staging = self.k1.alpha;
+        self.q_at_staging = self.o.x[6];
+        self.o.x[4] -= self.dropped_mass;
+        self.stage = Stage::Two;
+        self.ev = Events {
+            t_switch: f64::INFINITY,
+            t_stage: f64::INFINITY,
+            last: 1.0,
+        };
+        self.k1 = ev.eval(Stage::Two, &self.o.x, false);
+        self.record_k1();
+    }
+
+    /// The run's result once `plan` or `complete` said it ended.
+    pub fn finish(self, s: &SimSettings) -> RunResult {
+        let o = &self.o;
+        let mut status = self.status;
+        if status == Status::Ok && o.sat > s.saturation_allowance {
+            status = Status::GimbalSaturated;
+        }
+        // A fixed step that broke the error bound anywhere is not "ok" either.
+        if status == Status::Ok && !self.adaptive && o.max_err > 1.0 {
+            status = Status::StepUnresolved;
+        }
+        let mut res = RunResult {
+            status,
+            max_qbar: o.max_qbar,
+            max_qbar_alpha: o.max_qbar_alpha,
+            t_max_qbar_alpha: o.t_max_qbar_alpha,
+            h_max_qbar_alpha: o.h_max_qbar_alpha,
+            alpha_at_max_qbar: o.alpha_at_max_qbar,
+            max_abs_alpha: o.max_abs_alpha,
+            max_abs_beta: o.max_abs_beta,
+            max_abs_beta_cmd: o.max_abs_beta_cmd,
+            max_abs_q: o.max_abs_q,
+            alpha_at_staging: self.alpha_at_staging,
+            q_at_staging: self.q_at_staging,
+            saturated_time: o.sat,
+            steps: o.steps as u32,
+            rejected_steps: o.rejected as u32,
+            max_error_norm: o.max_err,
+            ..RunResult::unfinished(self.t_stage)
+        };
+        res.finish(o.t, &o.x);
+        res
+    }
 }
 
-/// Time within a step spent with the commanded gimbal beyond the limit, from the command at
-/// the step's two ends (linear in between): the whole step, none of it, or the part on the
-/// far side of the crossing.
-#[inline]
-pub(crate) fn time_beyond(limit: f64, b0: f64, b1: f64, h: f64) -> f64 {
-    let (s0, s1) = (b0.abs() - limit, b1.abs() - limit);
-    match (s0 >= 0.0, s1 >= 0.0) {
-        (true, true) => h,
-        (false, false) => 0.0,
-        (true, false) => h * s0 / (s0 - s1),
-        (false, true) => h * s1 / (s1 - s0),
-    }
+/// The attempt `plan` set up, flown by the flight's own evaluator (the scalar path's loop).
+pub(crate) fn attempt(
+    f: &Flight,
+    ev: &mut impl Evaluator,
+    ctl: &step::StepControl,
+) -> Attempt<f64> {
+    let (xn, k4) = ev.rk4(f.stage, &f.o.x, &f.k1.d, f.sw, f.h);
+    let k5 = ev.eval(f.stage, &xn, f.sw);
+    Attempt::new(ctl, &f.o.x, xn, &k4, k5, f.h)
 }

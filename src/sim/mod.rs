@@ -8,17 +8,19 @@
 
 pub mod backend;
 pub mod check;
+pub(crate) mod closed_loop;
+pub(crate) mod engine;
 pub(crate) mod flight;
 pub mod history;
 pub mod lanes;
 pub mod step;
 
-use crate::dynamics::full_rhs_with_forces;
-use crate::guidance::law::{command, LawOptions};
-use crate::guidance::schedule::Schedule;
+use crate::guidance::law::LawOptions;
+use crate::guidance::schedule::{Cursor, Schedule};
 use crate::model::constants::ALPHA_SWITCH_FRACTION;
 use crate::model::{initial_state, orbit, OrbitElements, Stage, Vehicle};
-use flight::Evaluator as _;
+use crate::num::{Kernels, Lanes, Libm};
+use closed_loop::{ClosedLoop, Eval, RunIn};
 use serde::{Deserialize, Serialize};
 pub use step::{StepControl, StepMode};
 
@@ -334,126 +336,83 @@ pub struct HistoryRow {
     pub e: f64,
 }
 
-/// The law and the vehicle at one state: the derivative and what the bookkeeping and the step
-/// control read from the same evaluation.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct Eval {
-    pub d: [f64; 7],
-    /// Gimbal angle flown (the command clamped at the limit) \[rad\].
-    pub beta: f64,
-    /// The commanded gimbal angle before the clamp \[rad\].
-    pub beta_cmd: f64,
-    pub theta_cmd: f64,
-    pub qbar: f64,
-    /// The angle of attack the aerodynamics saw \[rad\]: theta - gamma in still air, against
-    /// the air-relative velocity in wind.
-    pub alpha: f64,
-    /// Pitch-mode speed bound rho \[1/s\] (step::pitch_mode_rate).
-    pub rho: f64,
+/// One run evaluated alone, in lane 0 of the number R1 with the kernels K: f64 with libm (the
+/// scalar path), or L<1> with the lane kernels (a lane engine's run at its events, which then
+/// sees exactly the evaluation its lane would). Its inputs are kept while its stage and law
+/// stay, its schedule cursor across evaluations.
+pub(crate) struct OneRun<'a, R1: Lanes, K> {
+    m: &'a ClosedLoop,
+    veh: &'a Vehicle,
+    input: Option<((Stage, bool), RunIn<R1>)>,
+    cursor: Cursor<R1>,
+    _kernels: std::marker::PhantomData<K>,
 }
 
-/// Evaluate the law and the equations of motion at `x`.
-#[inline]
-pub(crate) fn eval(
-    veh: &Vehicle,
-    sched: &Schedule,
-    stage: Stage,
-    x: &[f64; 7],
-    switch: bool,
-    s: &SimSettings,
-) -> Eval {
-    use crate::model::constants::{CBAR, S_REF};
-    let (c, beta) = law(sched, stage, x, switch, s);
-    let (d, f) = full_rhs_with_forces(veh, stage, x, beta, air(veh, x, s));
-    let m_alpha = f.qbar
-        * S_REF
-        * CBAR
-        * veh.cm_scale.abs()
-        * crate::model::aero::moment_slope_bound(f.mach)
-        * (180.0 / std::f64::consts::PI);
-    let rho = step::pitch_mode_rate(
-        f.thrust,
-        veh.moment_arm,
-        veh.iyy(x[4]),
-        m_alpha,
-        c.k_theta,
-        c.k_q,
-    );
-    Eval {
-        d,
-        beta,
-        beta_cmd: c.beta,
-        theta_cmd: c.theta_cmd,
-        qbar: f.qbar,
-        alpha: f.alpha,
-        rho,
+impl<'a, R1: Lanes, K: Kernels<R1>> OneRun<'a, R1, K> {
+    pub fn new(m: &'a ClosedLoop, veh: &'a Vehicle) -> Self {
+        OneRun {
+            m,
+            veh,
+            input: None,
+            cursor: Cursor::new(),
+            _kernels: std::marker::PhantomData,
+        }
+    }
+
+    /// The run's inputs in `stage` under the law `switch`.
+    #[inline]
+    fn input(&mut self, stage: Stage, switch: bool) -> RunIn<R1> {
+        match self.input {
+            Some((key, p)) if key == (stage, switch) => p,
+            _ => {
+                let p = RunIn::one(self.m, self.veh, stage, switch);
+                self.input = Some(((stage, switch), p));
+                p
+            }
+        }
     }
 }
 
-/// The airflow at `x`: the profile's wind at the altitude for this run (still air exactly when
-/// the profile is).
-#[inline]
-fn air(veh: &Vehicle, x: &[f64; 7], s: &SimSettings) -> crate::dynamics::Air<f64> {
-    if s.wind.is_still() && veh.wind.gust_amplitude_shift_mps == 0.0 {
-        return crate::dynamics::Air::still(x[2]);
+impl<R1: Lanes, K: Kernels<R1>> flight::Evaluator for OneRun<'_, R1, K> {
+    #[inline]
+    fn eval(&mut self, stage: Stage, x: &[f64; 7], switch: bool) -> Eval<f64> {
+        let p = self.input(stage, switch);
+        let xl = x.map(R1::splat);
+        closed_loop::eval::<R1, K, true>(self.m, &p, &mut self.cursor, &xl).lane(0)
     }
-    let w = s
-        .wind
-        .at((x[0] - crate::model::constants::RE) * 1e-3, &veh.wind);
-    crate::dynamics::Air::in_wind(x[2], x[3], w)
+    #[inline]
+    fn rk4(
+        &mut self,
+        stage: Stage,
+        x: &[f64; 7],
+        k1: &[f64; 7],
+        switch: bool,
+        h: f64,
+    ) -> ([f64; 7], [f64; 7]) {
+        let p = self.input(stage, switch);
+        let (xn, k4) = closed_loop::rk4::<R1, K>(
+            self.m,
+            &p,
+            &mut self.cursor,
+            &x.map(R1::splat),
+            &k1.map(R1::splat),
+            R1::splat(h),
+        );
+        (xn.map(|v| v.lane(0)), k4.map(|v| v.lane(0)))
+    }
 }
 
-/// The law's command at `x` and the gimbal angle flown (the command clamped at the limit).
-#[inline]
-fn law(
-    sched: &Schedule,
-    stage: Stage,
-    x: &[f64; 7],
-    switch: bool,
-    s: &SimSettings,
-) -> (crate::guidance::law::Command, f64) {
-    let c = command(sched, stage, x, switch, &s.law);
-    let beta = c.beta.clamp(-s.gimbal_limit, s.gimbal_limit);
-    (c, beta)
-}
-
-/// The vehicle's state derivative under the law (the RK4 stages and the DOPRI5 check).
-#[inline]
+/// The vehicle's state derivative under the law, one run (f64, libm): for checking the closed
+/// loop's integration (sim::check).
 pub(crate) fn closed_loop_rhs(
+    m: &ClosedLoop,
     veh: &Vehicle,
-    sched: &Schedule,
     stage: Stage,
     x: &[f64; 7],
     switch: bool,
-    s: &SimSettings,
 ) -> [f64; 7] {
-    full_rhs_with_forces(
-        veh,
-        stage,
-        x,
-        law(sched, stage, x, switch, s).1,
-        air(veh, x, s),
-    )
-    .0
-}
-
-/// The scalar model as the flight's evaluator: libm transcendentals, one run at a time (the
-/// reference the lane engine is held to).
-pub(crate) struct ScalarEval<'a> {
-    pub veh: &'a Vehicle,
-    pub sched: &'a Schedule,
-    pub s: &'a SimSettings,
-}
-
-impl flight::Evaluator for ScalarEval<'_> {
-    #[inline]
-    fn eval(&mut self, stage: Stage, x: &[f64; 7], switch: bool) -> Eval {
-        eval(self.veh, self.sched, stage, x, switch, self.s)
-    }
-    #[inline]
-    fn rhs(&mut self, stage: Stage, x: &[f64; 7], switch: bool) -> [f64; 7] {
-        closed_loop_rhs(self.veh, self.sched, stage, x, switch, self.s)
-    }
+    let p = RunIn::<f64>::one(m, veh, stage, switch);
+    closed_loop::eval::<f64, Libm, false>(m, &p, &mut Cursor::new(), x).d
 }
 
 /// The target semi-major axis the runs fly to.
@@ -461,8 +420,8 @@ pub(crate) fn target_a() -> f64 {
     orbit::target().a
 }
 
-/// Fly one run on the scalar path. `nominal` is the vehicle the schedule was built for;
-/// `history` collects every accepted step when given.
+/// Fly one run on the scalar path (f64, libm). `nominal` is the vehicle the schedule was built
+/// for; `history` collects every accepted step when given.
 pub fn fly(
     sched: &Schedule,
     nominal: &Vehicle,
@@ -470,12 +429,20 @@ pub fn fly(
     s: &SimSettings,
     history: Option<&mut Vec<HistoryRow>>,
 ) -> RunResult {
+    fly_in(&ClosedLoop::new(sched, s), sched, nominal, p, s, history)
+}
+
+/// `fly` with the closed loop's shared part built.
+fn fly_in(
+    m: &ClosedLoop,
+    sched: &Schedule,
+    nominal: &Vehicle,
+    p: &RunParams,
+    s: &SimSettings,
+    history: Option<&mut Vec<HistoryRow>>,
+) -> RunResult {
     let veh = p.vehicle(nominal);
-    let mut ev = ScalarEval {
-        veh: &veh,
-        sched,
-        s,
-    };
+    let mut ev = OneRun::<f64, Libm>::new(m, &veh);
     let mut f = flight::Flight::start(
         p,
         &veh,
@@ -486,14 +453,7 @@ pub fn fly(
         history,
     );
     while f.plan(s) {
-        let (xn, k4) = flight::rk4_with(&mut ev, f.stage, &f.x, &f.k1.d, f.sw, f.h);
-        // The derivative at the new state under the law of this step: k5 of the estimate,
-        // and the next step's k1 unless an event changes the law.
-        let k5 = xn
-            .iter()
-            .all(|v| v.is_finite())
-            .then(|| ev.eval(f.stage, &xn, f.sw));
-        let at = flight::Attempt::new(&s.step, &f.x, xn, &k4, k5, f.h);
+        let at = flight::attempt(&f, &mut ev, &s.step);
         if !f.complete(s, at, &mut ev) {
             break;
         }
@@ -558,9 +518,10 @@ pub fn fly_batch(
     s: &SimSettings,
 ) -> Vec<RunResult> {
     use rayon::prelude::*;
+    let m = ClosedLoop::new(sched, s);
     params
         .par_iter()
-        .map(|p| fly(sched, nominal, p, s, None))
+        .map(|p| fly_in(&m, sched, nominal, p, s, None))
         .collect()
 }
 

@@ -39,6 +39,7 @@
 //! above 1 the step is rejected and retried shorter (h x max(0.2, 0.9 err^-1/4), the estimate
 //! being O(h^4)); otherwise the next step may grow again, up to dt and the pitch-mode bound.
 
+use crate::num::{Mask, Real};
 use serde::{Deserialize, Serialize};
 
 /// How the closed loop chooses its steps.
@@ -126,18 +127,29 @@ pub(crate) fn check_request(dt: f64, max_steps: u32) -> Result<(), (&'static str
 /// estimates) while an unstable or under-resolved pitch loop does not.
 pub(crate) const DEFAULT_ATOL: [f64; 7] = [1e-2, 1e-9, 1e-4, 3e-7, 1e-3, 3e-6, 3e-5];
 
+/// A step that reaches within this of an event time \[s\] lands on the event (staging, the
+/// alpha switch): float round-off in the sum of steps never leaves a sliver of a step.
+pub(crate) const EVENT_TOL: f64 = 1e-12;
+
+/// The alpha switch is in force from this long before its time \[s\] (a run that landed on
+/// the switch time by the sum of its steps is past it).
+pub(crate) const SWITCH_TOL: f64 = 1e-9;
+
+/// A step counts as the smallest (`StepControl::min_step`) within this relative margin.
+pub(crate) const MIN_STEP_REL: f64 = 1e-9;
+
 /// The spectral-radius bound rho \[1/s\] of the linearised pitch loop (module docs).
 /// `thrust` \[N\], `arm` \[m\], `iyy` \[kg m^2\], `m_alpha_bound` \[N m/rad\] (|dMaero/dalpha|
 /// bound), `k_theta` \[rad/rad\] and `k_q` \[s\] the law's gains on theta and q.
-#[inline]
-pub(crate) fn pitch_mode_rate(
-    thrust: f64,
-    arm: f64,
-    iyy: f64,
-    m_alpha_bound: f64,
-    k_theta: f64,
-    k_q: f64,
-) -> f64 {
+#[inline(always)]
+pub(crate) fn pitch_mode_rate<R: Real>(
+    thrust: R,
+    arm: R,
+    iyy: R,
+    m_alpha_bound: R,
+    k_theta: R,
+    k_q: R,
+) -> R {
     let tl = thrust.abs() * arm;
     let b = tl * k_q / iyy;
     // a lies in [a_lo, a_hi] (M_alpha known only within its bound); rho grows with a where
@@ -150,57 +162,48 @@ pub(crate) fn pitch_mode_rate(
 
 /// Spectral radius of [[0, 1], [a, -b]]: |b|/2 + sqrt(b^2/4 + a) for real roots, sqrt(-a) for
 /// complex ones.
-#[inline]
-pub(crate) fn pair_spectral_radius(a: f64, b: f64) -> f64 {
-    let disc = 0.25 * b * b + a;
-    if disc >= 0.0 {
-        0.5 * b.abs() + disc.sqrt()
-    } else {
-        (-a).sqrt()
-    }
+#[inline(always)]
+pub(crate) fn pair_spectral_radius<R: Real>(a: R, b: R) -> R {
+    let disc = b * 0.25 * b + a;
+    disc.ge(R::splat(0.0))
+        .select(b.abs() * 0.5 + disc.sqrt(), (-a).sqrt())
 }
 
 /// The error norm of one step: max_i |h/6 (k4_i - k5_i)| / (atol_i + rtol max(|x_i|, |xn_i|)).
 /// NaN when the estimate is not finite (a NaN is never <= 1: the step is rejected).
-#[inline]
-pub(crate) fn error_norm(
+#[inline(always)]
+pub(crate) fn error_norm<R: Real>(
     c: &StepControl,
-    x: &[f64; 7],
-    xn: &[f64; 7],
-    k4: &[f64; 7],
-    k5: &[f64; 7],
-    h: f64,
-) -> f64 {
-    let mut err = 0.0f64;
-    let mut bad = false;
+    x: &[R; 7],
+    xn: &[R; 7],
+    k4: &[R; 7],
+    k5: &[R; 7],
+    h: R,
+) -> R {
+    let h6 = h / 6.0;
+    let mut err = R::splat(0.0);
+    let mut bad = <R::Mask as Mask>::splat(false);
     for i in 0..7 {
-        let e = (h / 6.0 * (k4[i] - k5[i])).abs();
-        bad |= e.is_nan();
+        let e = (h6 * (k4[i] - k5[i])).abs();
+        bad = bad.or(e.is_nan());
         let sc = if c.rtol == 0.0 {
-            c.atol[i]
+            R::splat(c.atol[i])
         } else {
-            c.atol[i] + c.rtol * x[i].abs().max(xn[i].abs())
+            x[i].abs().max(xn[i].abs()) * c.rtol + c.atol[i]
         };
         err = err.max(e / sc);
     }
-    if bad {
-        f64::NAN
-    } else {
-        err
-    }
+    bad.select(R::splat(f64::NAN), err)
 }
 
-/// The factor on h after a step with error norm `err` (the estimate is O(h^4)).
-#[inline]
-pub(crate) fn step_factor(err: f64) -> f64 {
-    if err.is_nan() {
-        return 0.2;
-    }
-    if err == 0.0 {
-        return 5.0;
-    }
+/// The factor on h after a step with error norm `err` (the estimate is O(h^4)):
+/// 0.9 err^(-1/4) within [0.2, 5]; 0.2 for NaN, 5 for 0.
+#[inline(always)]
+pub(crate) fn step_factor<R: Real>(err: R) -> R {
     // err^(-1/4) as two square roots (a pow per step costs 3% of a run).
-    (0.9 / err.sqrt().sqrt()).clamp(0.2, 5.0)
+    let f = (R::splat(0.9) / err.sqrt().sqrt()).clamp(0.2, 5.0);
+    let f = err.eq(R::splat(0.0)).select(R::splat(5.0), f);
+    err.is_nan().select(R::splat(0.2), f)
 }
 
 /// One line saying how a run was integrated, for outputs' metadata.

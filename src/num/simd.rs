@@ -1,13 +1,14 @@
-//! `L<W>`: W f64 lanes, one run per lane, with the arithmetic the lane engine needs. At W = 8
-//! every operation is one AVX-512 instruction and at W = 4 one AVX2 (and FMA) instruction (core::arch
-//! intrinsics, inlined into the engine's `#[target_feature]` entry points, so the compiler
-//! cannot choose another packing); other widths loop over the lanes. No fused multiply-add and
-//! no reassociation: lane i of any result is the same IEEE operation sequence as the scalar
-//! expression, so results do not depend on W (nor on the lane a run flies in).
+//! `L<W>`: W f64 lanes, one run per lane, the lane engine's number (crate::num::Real and
+//! Lanes). At W = 8 every operation is one AVX-512 instruction and at W = 4 one AVX2 (and FMA)
+//! instruction (core::arch intrinsics, inlined into the engine's `#[target_feature]` entry
+//! points, so the compiler cannot choose another packing); other widths loop over the lanes.
+//! No fused multiply-add (but in the kernels' polynomials) and no reassociation: lane i of any
+//! result is the same IEEE operation sequence as the scalar expression, so results do not
+//! depend on W (nor on the lane a run flies in).
 //!
 //! The W = 8 and W = 4 paths are taken only when W is 8 or 4 (W is a constant: the tests are
 //! resolved at compile time) and are executed only on CPUs that have the instructions (the
-//! engine's dispatch, lanes::LaneWidth::detect).
+//! engine's dispatch, sim::lanes::LaneWidth::detect).
 
 #[cfg(target_arch = "x86_64")]
 use std::arch::x86_64::*;
@@ -428,6 +429,134 @@ impl<const W: usize> U<W> {
     }
 }
 
+impl<const W: usize> super::Mask for M<W> {
+    #[inline(always)]
+    fn splat(v: bool) -> Self {
+        M::splat(v)
+    }
+    #[inline(always)]
+    fn and(self, o: Self) -> Self {
+        M::and(self, o)
+    }
+    #[inline(always)]
+    fn or(self, o: Self) -> Self {
+        M::or(self, o)
+    }
+    #[inline(always)]
+    fn not(self) -> Self {
+        M::not(self)
+    }
+    #[inline(always)]
+    fn any(self) -> bool {
+        M::any(&self)
+    }
+}
+
+impl<const W: usize> super::Real for L<W> {
+    type Mask = M<W>;
+    #[inline(always)]
+    fn splat(v: f64) -> Self {
+        L::splat(v)
+    }
+    #[inline(always)]
+    fn select(m: M<W>, a: Self, b: Self) -> Self {
+        m.select(a, b)
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        L::abs(self)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        L::sqrt(self)
+    }
+    #[inline(always)]
+    fn recip(self) -> Self {
+        L::recip(self)
+    }
+    #[inline(always)]
+    fn floor(self) -> Self {
+        L::floor(self)
+    }
+    #[inline(always)]
+    fn gt(self, o: Self) -> M<W> {
+        L::gt(self, o)
+    }
+    #[inline(always)]
+    fn ge(self, o: Self) -> M<W> {
+        L::ge(self, o)
+    }
+    #[inline(always)]
+    fn lt(self, o: Self) -> M<W> {
+        L::lt(self, o)
+    }
+    #[inline(always)]
+    fn le(self, o: Self) -> M<W> {
+        L::le(self, o)
+    }
+    #[inline(always)]
+    fn eq(self, o: Self) -> M<W> {
+        L::eq(self, o)
+    }
+    #[inline(always)]
+    fn is_nan(self) -> M<W> {
+        L::is_nan(self)
+    }
+    #[inline(always)]
+    fn is_finite(self) -> M<W> {
+        L::is_finite(self)
+    }
+    #[inline(always)]
+    fn max(self, o: Self) -> Self {
+        L::max(self, o)
+    }
+    #[inline(always)]
+    fn min(self, o: Self) -> Self {
+        L::min(self, o)
+    }
+    #[inline(always)]
+    fn clamp(self, lo: f64, hi: f64) -> Self {
+        L::clamp(self, lo, hi)
+    }
+}
+
+impl<const W: usize> super::Lanes for L<W> {
+    const N: usize = W;
+    #[inline(always)]
+    fn lane(self, j: usize) -> f64 {
+        self.0[j]
+    }
+    #[inline(always)]
+    fn set_lane(&mut self, j: usize, v: f64) {
+        self.0[j] = v;
+    }
+    #[inline(always)]
+    fn mask_lane(m: M<W>, j: usize) -> bool {
+        m.get(j)
+    }
+    #[inline(always)]
+    fn set_mask_lane(m: &mut M<W>, j: usize, v: bool) {
+        m.set(j, v)
+    }
+    type Array<T: Copy> = [T; W];
+    #[inline(always)]
+    fn array<T: Copy>(v: T) -> [T; W] {
+        [v; W]
+    }
+    #[inline(always)]
+    fn array_ref<T: Copy>(a: &[T; W]) -> &[T] {
+        a
+    }
+    #[inline(always)]
+    fn array_mut<T: Copy>(a: &mut [T; W]) -> &mut [T] {
+        a
+    }
+    #[inline(always)]
+    fn from_fn(mut f: impl FnMut(usize) -> f64) -> Self {
+        L(lanewise!(W, |i| f(i)))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -497,7 +626,7 @@ mod tests {
                 if std::is_x86_feature_detected!("avx2") {
                     check::<4>(wide(k), wide(k + 3));
                 }
-                if super::super::LaneWidth::detect() == super::super::LaneWidth::X8 {
+                if crate::sim::lanes::LaneWidth::detect() == crate::sim::lanes::LaneWidth::X8 {
                     check::<8>(wide(k), wide(k + 3));
                 }
             }

@@ -17,49 +17,72 @@
 #![allow(clippy::excessive_precision)]
 
 use super::simd::L;
+use num_dual::DualNum;
 
-/// The transcendental functions a lane evaluation uses: `Poly` (this module's kernels, the
-/// lane engine) or `Libm` (the platform's, lane by lane: the scalar path's own functions, for
-/// checking the lane engine's logic bit for bit against `sim::fly`).
-pub trait Kernels: Copy {
-    fn exp<const W: usize>(x: L<W>) -> L<W>;
-    fn sin_cos<const W: usize>(x: L<W>) -> (L<W>, L<W>);
+/// The transcendental functions of the model over the number R: `Libm` (the platform's: the
+/// scalar path and the optimal-control solver; for lanes, lane by lane, which makes a lane
+/// evaluation the scalar one bit for bit) or `Poly` (this module's kernels, the lane engine).
+pub trait Kernels<R>: Copy {
+    fn exp(x: R) -> R;
+    fn sin_cos(x: R) -> (R, R);
     #[inline(always)]
-    fn sin<const W: usize>(x: L<W>) -> L<W> {
+    fn sin(x: R) -> R {
         Self::sin_cos(x).0
     }
-    fn atan<const W: usize>(x: L<W>) -> L<W>;
-    fn atan2<const W: usize>(y: L<W>, x: L<W>) -> L<W>;
+    fn atan(x: R) -> R;
+    fn atan2(y: R, x: R) -> R;
 }
 
-/// This module's vectorizable kernels.
+/// This module's vectorizable kernels, for lanes.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Poly;
 
-/// The platform's libm, one lane at a time.
-#[cfg_attr(not(test), allow(dead_code))]
+/// The platform's libm (through num-dual for one run, f64 or dual; lane by lane for lanes).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Libm;
 
-impl Kernels for Libm {
+impl<D: DualNum<f64> + Copy> Kernels<D> for Libm {
     #[inline(always)]
-    fn exp<const W: usize>(x: L<W>) -> L<W> {
+    fn exp(x: D) -> D {
+        x.exp()
+    }
+    #[inline(always)]
+    fn sin_cos(x: D) -> (D, D) {
+        x.sin_cos()
+    }
+    #[inline(always)]
+    fn sin(x: D) -> D {
+        x.sin()
+    }
+    #[inline(always)]
+    fn atan(x: D) -> D {
+        x.atan()
+    }
+    #[inline(always)]
+    fn atan2(y: D, x: D) -> D {
+        y.atan2(x)
+    }
+}
+
+impl<const W: usize> Kernels<L<W>> for Libm {
+    #[inline(always)]
+    fn exp(x: L<W>) -> L<W> {
         x.map(f64::exp)
     }
     #[inline(always)]
-    fn sin_cos<const W: usize>(x: L<W>) -> (L<W>, L<W>) {
+    fn sin_cos(x: L<W>) -> (L<W>, L<W>) {
         (x.map(f64::sin), x.map(f64::cos))
     }
     #[inline(always)]
-    fn sin<const W: usize>(x: L<W>) -> L<W> {
+    fn sin(x: L<W>) -> L<W> {
         x.map(f64::sin)
     }
     #[inline(always)]
-    fn atan<const W: usize>(x: L<W>) -> L<W> {
+    fn atan(x: L<W>) -> L<W> {
         x.map(f64::atan)
     }
     #[inline(always)]
-    fn atan2<const W: usize>(y: L<W>, x: L<W>) -> L<W> {
+    fn atan2(y: L<W>, x: L<W>) -> L<W> {
         let mut o = y;
         for i in 0..W {
             o.0[i] = y.0[i].atan2(x.0[i]);
@@ -68,21 +91,21 @@ impl Kernels for Libm {
     }
 }
 
-impl Kernels for Poly {
+impl<const W: usize> Kernels<L<W>> for Poly {
     #[inline(always)]
-    fn exp<const W: usize>(x: L<W>) -> L<W> {
+    fn exp(x: L<W>) -> L<W> {
         exp(x)
     }
     #[inline(always)]
-    fn sin_cos<const W: usize>(x: L<W>) -> (L<W>, L<W>) {
+    fn sin_cos(x: L<W>) -> (L<W>, L<W>) {
         sin_cos(x)
     }
     #[inline(always)]
-    fn atan<const W: usize>(x: L<W>) -> L<W> {
+    fn atan(x: L<W>) -> L<W> {
         atan(x)
     }
     #[inline(always)]
-    fn atan2<const W: usize>(y: L<W>, x: L<W>) -> L<W> {
+    fn atan2(y: L<W>, x: L<W>) -> L<W> {
         atan2(y, x)
     }
 }
