@@ -592,7 +592,7 @@ pub fn run(spec_path: &Path, opts: &CampaignOptions) -> Result<CampaignOutcome, 
             t.meta("backend", be.kind());
             t.meta("adapter", adapter.clone());
             t.meta("backend_mode", be.mode());
-            t.meta("integrator", crate::sim::step::describe(&settings));
+            t.meta("integrator", crate::sim::run::describe(&settings));
             t.meta(
                 "gimbal_limit_deg",
                 crate::sim::gimbal_limit_text(settings.gimbal_limit),

@@ -32,7 +32,7 @@ pub fn paper(
         println!(
             "{}",
             serde_json::to_string_pretty(
-                &serde_json::json!({"rows": rep.rows, "dt_s": settings.dt, "variant": variant, "gimbal_limit_deg": crate::sim::gimbal_limit_json(gimbal_limit), "integrator": crate::sim::step::describe(&settings)})
+                &serde_json::json!({"rows": rep.rows, "dt_s": settings.dt, "variant": variant, "gimbal_limit_deg": crate::sim::gimbal_limit_json(gimbal_limit), "integrator": crate::sim::run::describe(&settings)})
             )?
         );
         return Ok(());

@@ -213,7 +213,7 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
     let mut v = run_json(&res);
     v["point_mass_m_f_kg"] = r.last().m.into();
     v["gimbal_limit_deg"] = crate::sim::gimbal_limit_json(s.gimbal_limit);
-    v["integrator"] = crate::sim::step::describe(&s).into();
+    v["integrator"] = crate::sim::run::describe(&s).into();
     if a.json {
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {

@@ -466,7 +466,7 @@ impl GpuEngine {
         let mut sv = vec![0.0; n * nsv];
         for (i, p) in params.iter().enumerate() {
             pv.extend(PARAMS.iter().map(|(_, get)| get(p)));
-            let (t_stage, t_switch) = crate::sim::event_times(
+            let (t_stage, t_switch) = crate::sim::run::event_times(
                 &p.vehicle(nominal),
                 p.m0,
                 schedule.stage_mass,

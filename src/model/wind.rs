@@ -95,7 +95,9 @@ impl WindProfile {
             return 0.0;
         }
         let (a, w) = (&self.table_alt_km[..n], &self.table_mps[..n]);
-        if h_km <= a[0] {
+        // (NaN, the altitude of a state gone non-finite, takes the first value: the step is
+        // rejected anyway.)
+        if !(h_km > a[0]) {
             return w[0];
         }
         if h_km >= a[n - 1] {
@@ -254,6 +256,7 @@ mod tests {
         assert_eq!(p.at(5.0, &run), 20.0);
         assert_eq!(p.at(15.0, &run), 25.0);
         assert_eq!(p.at(30.0, &run), 10.0);
+        assert_eq!(p.at(f64::NAN, &run), 0.0);
         assert_eq!(p.at(5.0, &WindRun { scale: -1.0, ..run }), -20.0);
         // Jet: the peak at its altitude, half of it FWHM/2 away.
         let j = WindProfile {

@@ -7,7 +7,7 @@ pub mod newton;
 pub mod problem;
 pub mod reference;
 pub mod reintegration;
-pub mod sampling;
+pub mod samples;
 pub mod shooting;
 pub mod start;
 pub mod summary;

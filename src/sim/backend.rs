@@ -2,7 +2,8 @@
 //! The CPU implementation is here; the GPU one lives in crate::gpu; choosing between them is
 //! crate::backend's job (above both).
 
-use super::{fly_batch, RunParams, RunResult, SimSettings};
+use super::run::{RunParams, RunResult, SimSettings};
+use super::scalar::fly_batch;
 use crate::guidance::schedule::Schedule;
 use crate::model::Vehicle;
 

@@ -3,7 +3,8 @@
 //! on a(t) = a_f with short adaptive integrations.
 
 use super::closed_loop::ClosedLoop;
-use super::{closed_loop_rhs, RunParams, SimSettings};
+use super::run::{event_times, RunParams, SimSettings};
+use super::scalar::closed_loop_rhs;
 use crate::guidance::schedule::Schedule;
 use crate::integrate::dopri5;
 use crate::model::{orbit, OrbitElements, Stage, Vehicle};
@@ -18,8 +19,7 @@ pub fn fly_adaptive(
     let veh = p.vehicle(nominal);
     let m = ClosedLoop::new(sched, s);
     let rhs = |stage: Stage, x: &[f64; 7], sw: bool| closed_loop_rhs(&m, &veh, stage, x, sw);
-    let (t_stage, t_switch) =
-        super::event_times(&veh, p.m0, sched.stage_mass, s.alpha_switch_fraction);
+    let (t_stage, t_switch) = event_times(&veh, p.m0, sched.stage_mass, s.alpha_switch_fraction);
     let atol = [1e-4, 1e-12, 1e-7, 1e-11, 1e-4, 1e-11, 1e-12];
     let mut x = [p.r0, 0.0, p.v0, p.gamma0, p.m0, p.theta0, p.q0];
     let seg = |t0: f64, t1: f64, x: [f64; 7], stage: Stage, sw: bool| {

@@ -6,8 +6,8 @@
 //! kernels (the lane engine); with libm in the lanes, lane j is the one-run evaluation bit for
 //! bit.
 
+use super::run::SimSettings;
 use super::step;
-use super::SimSettings;
 use crate::dynamics::full_rates;
 use crate::guidance::law::{command, LawOptions};
 use crate::guidance::schedule::{Cursor, Schedule, ScheduleRows, StageIndex};
@@ -245,7 +245,11 @@ mod tests {
             let m = ClosedLoop::new(&sched, &s);
             let case = |k: usize| {
                 let f = |a: f64| ((k as f64 + 0.5) * a).fract();
-                let stage = if k.is_multiple_of(2) { Stage::One } else { Stage::Two };
+                let stage = if k.is_multiple_of(2) {
+                    Stage::One
+                } else {
+                    Stage::Two
+                };
                 let veh = Vehicle {
                     iyy_scale: 0.5 + f(0.618),
                     cd_scale: 0.9 + 0.2 * f(0.414),

@@ -10,7 +10,8 @@
 
 use super::closed_loop::{self, ClosedLoop, Eval, RunIn};
 use super::flight::{self, Attempt, Events, Flight, Ordinary};
-use super::{OneRun, RunParams, RunResult, SimSettings};
+use super::run::{target_a, RunParams, RunResult, SimSettings};
+use super::scalar::OneRun;
 use crate::guidance::schedule::{Cursor, Schedule};
 use crate::model::{Stage, Vehicle};
 use crate::num::{Kernels, Lanes, Mask};
@@ -105,7 +106,7 @@ pub(crate) fn fly_runs<R: Lanes, R1: Lanes, K: Kernels<R> + Kernels<R1>>(
     out: &mut [RunResult],
 ) {
     let Task { m, s, .. } = *task;
-    let a_f = super::target_a();
+    let a_f = target_a();
     let mut lanes: Vec<Option<Occupant>> = (0..R::N).map(|_| None).collect();
     let mut input = RunIn::<R>::new(m);
     let mut hot = Hot::<R> {

@@ -11,10 +11,10 @@
 //! they differ only in how many runs share an evaluation and in its transcendental kernels.
 
 use super::closed_loop::Eval;
+use super::run::{event_times, target_a, HistoryRow, RunParams, RunResult, SimSettings, Status};
 use super::step::{
     self, error_norm, step_factor, StepControl, StepMode, EVENT_TOL, MIN_STEP_REL, SWITCH_TOL,
 };
-use super::{HistoryRow, RunParams, RunResult, SimSettings, Status};
 use crate::model::constants::RE;
 use crate::model::{orbit, OrbitElements, Stage, Vehicle};
 use crate::num::{lane_struct, Lanes, Mask, Real};
@@ -329,12 +329,11 @@ impl<'h> Flight<'h> {
         ev: &mut impl Evaluator,
         history: Option<&'h mut Vec<HistoryRow>>,
     ) -> Self {
-        let (t_stage, t_switch) =
-            super::event_times(veh, p.m0, stage_mass, s.alpha_switch_fraction);
+        let (t_stage, t_switch) = event_times(veh, p.m0, stage_mass, s.alpha_switch_fraction);
         let x = [p.r0, 0.0, p.v0, p.gamma0, p.m0, p.theta0, p.q0];
         let k1 = ev.eval(Stage::One, &x, false);
         let mut f = Flight {
-            a_f: super::target_a(),
+            a_f: target_a(),
             t_stage,
             dropped_mass,
             adaptive: s.step.mode == StepMode::Adaptive,

@@ -1,6 +1,6 @@
 //! A run's time history as a table (`simulate --history`).
 
-use super::{HistoryRow, RunParams, SimSettings};
+use super::run::{gimbal_limit_text, HistoryRow, RunParams, SimSettings};
 use crate::output::{Column, Table};
 
 /// The time history of one closed-loop run as a table (`ascentmc simulate --history`).
@@ -30,11 +30,8 @@ pub(crate) fn history_table(h: &[HistoryRow], p: &RunParams, s: &SimSettings) ->
     t.push_f64("e", col(&|r| r.e));
     t.meta("run_params", serde_json::to_string(p).unwrap_or_default());
     t.meta("sim_settings", serde_json::to_string(s).unwrap_or_default());
-    t.meta("integrator", crate::sim::step::describe(s));
-    t.meta(
-        "gimbal_limit_deg",
-        crate::sim::gimbal_limit_text(s.gimbal_limit),
-    );
+    t.meta("integrator", super::run::describe(s));
+    t.meta("gimbal_limit_deg", gimbal_limit_text(s.gimbal_limit));
     t.meta("ascentmc_version", env!("CARGO_PKG_VERSION"));
     t
 }

@@ -10,7 +10,7 @@
 
 use super::closed_loop::ClosedLoop;
 use super::engine::{fly_runs, Task};
-use super::{RunParams, RunResult, SimSettings};
+use super::run::{RunParams, RunResult, SimSettings};
 use crate::guidance::schedule::Schedule;
 use crate::model::Vehicle;
 use crate::num::simd::L;

@@ -206,24 +206,6 @@ pub(crate) fn step_factor<R: Real>(err: R) -> R {
     err.is_nan().select(R::splat(0.2), f)
 }
 
-/// One line saying how a run was integrated, for outputs' metadata.
-pub(crate) fn describe(s: &super::SimSettings) -> String {
-    let c = &s.step;
-    match c.mode {
-        StepMode::Adaptive => format!(
-            "RK4, step <= {} s and <= {} / rho (pitch-mode bound), embedded error estimate h/6 (k4 \
-                - k5) <= atol {:?} + rtol {} |x| (rejected steps retried), min step {} s, budget \
-                {} steps; staging and alpha switch on exact steps; end at a = a_f by secant",
-            s.dt, c.stiffness_factor, c.atol, c.rtol, c.min_step, c.max_steps
-        ),
-        StepMode::Fixed => format!(
-            "RK4 fixed step {} s (no step control), budget {} steps; \
-            staging and alpha switch on exact steps; end at a = a_f by secant",
-            s.dt, c.max_steps
-        ),
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

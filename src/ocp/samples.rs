@@ -1,12 +1,42 @@
-//! Sampling a converged shooting solution for output: every integration step of every arc,
-//! both sides of staging, with phi integrated alongside.
+//! The reference's samples: a converged shooting solution at every integration step of every
+//! arc, both sides of staging, with phi integrated alongside.
 
 use super::hamiltonian::{controls, hamiltonian_at, rates};
-use super::reference::Sample;
 use super::shooting::Shooting;
 use crate::model::orbit::OrbitElements;
-use crate::model::scales;
+use crate::model::{scales, Stage};
 use nalgebra::DVector;
+use serde::Serialize;
+
+/// One output point of the reference (SI units and radians; costates normalised).
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Sample {
+    pub t: f64,
+    pub stage: Stage,
+    pub r: f64,
+    pub phi: f64,
+    pub v: f64,
+    pub gamma: f64,
+    pub m: f64,
+    /// Costates (lambda_r, lambda_V, lambda_gamma, lambda_m), normalised units.
+    pub lambda: [f64; 4],
+    pub theta: f64,
+    pub alpha: f64,
+    pub beta: f64,
+    pub lambda_q: f64,
+    pub hamiltonian: f64,
+    /// d^2 H / d theta^2 along the moment balance (Legendre-Clebsch: >= 0).
+    pub h_theta_theta: f64,
+    pub qbar: f64,
+    pub mach: f64,
+    pub thrust: f64,
+    pub a: f64,
+    pub e: f64,
+    /// Time derivatives \[per s\] of (r, V, gamma, theta, beta) along the solution, for
+    /// cubic Hermite interpolation (states from the equations of motion, controls by the
+    /// chain rule through the optimality condition).
+    pub rates: [f64; 5],
+}
 
 /// Sample a converged shooting solution at every integration step of every arc (both sides
 /// of staging), integrating phi alongside.
