@@ -11,6 +11,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod backend;
+pub mod build_info;
 pub mod campaign;
 pub mod commands;
 pub mod dynamics;

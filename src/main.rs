@@ -124,7 +124,7 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
         #[command(flatten)]
-        opts: ascentmc::campaign::slurm::SubmitOptions,
+        opts: ascentmc::campaign::execution::slurm::SubmitOptions,
         /// Print the scripts and the sbatch commands; submit and write nothing.
         #[arg(long)]
         dry_run: bool,
@@ -199,7 +199,7 @@ fn parse_shard(s: &str) -> std::result::Result<(usize, usize), String> {
 }
 
 fn main() {
-    ascentmc::campaign::slurm::size_rayon_from_env();
+    ascentmc::campaign::execution::slurm::size_rayon_from_env();
     if let Err(e) = run() {
         eprintln!("error: {}", error_chain(&e));
         std::process::exit(1);
@@ -271,8 +271,10 @@ fn run() -> Result<()> {
                 // An array task never writes the report: the dependent job does.
                 Some(ShardArg::Slurm) => (
                     Some(
-                        ascentmc::campaign::slurm::shard_from_env(&|k| std::env::var(k).ok())
-                            .map_err(anyhow::Error::msg)?,
+                        ascentmc::campaign::execution::slurm::shard_from_env(&|k| {
+                            std::env::var(k).ok()
+                        })
+                        .map_err(anyhow::Error::msg)?,
                     ),
                     true,
                 ),
@@ -299,7 +301,8 @@ fn run() -> Result<()> {
             dry_run,
         } => commands::submit::submit(&spec, out, &opts, dry_run),
         Command::Report { dir, partial } => {
-            ascentmc::campaign::report::write_report(&dir, partial).map_err(anyhow::Error::msg)?;
+            ascentmc::campaign::analysis::report::write_report(&dir, partial)
+                .map_err(anyhow::Error::msg)?;
             println!(
                 "wrote {0}/report.md, {0}/report.html and {0}/summary.json",
                 dir.display()
@@ -315,7 +318,8 @@ fn run() -> Result<()> {
             let out = out.unwrap_or_else(|| {
                 PathBuf::from("results").join(format!("compare-{}-vs-{}", name(&a), name(&b)))
             });
-            ascentmc::campaign::compare::compare(&a, &b, &out).map_err(anyhow::Error::msg)?;
+            ascentmc::campaign::analysis::compare::compare(&a, &b, &out)
+                .map_err(anyhow::Error::msg)?;
             println!("wrote {0}/compare.md and {0}/compare.html", out.display());
             Ok(())
         }

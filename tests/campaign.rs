@@ -5,8 +5,8 @@
 mod common;
 
 use ascentmc::backend::BackendChoice;
-use ascentmc::campaign::report::read_runs;
-use ascentmc::campaign::sampling::deviations;
+use ascentmc::campaign::analysis::report::read_runs;
+use ascentmc::campaign::definition::sampling::deviations;
 use ascentmc::campaign::{run, CampaignOptions, Spec};
 use ascentmc::output::Table;
 use std::path::{Path, PathBuf};

@@ -4,12 +4,12 @@
 mod common;
 
 use ascentmc::backend::{BackendChoice, CpuBackend};
-use ascentmc::campaign::manifest::Manifest;
-use ascentmc::campaign::report::{read_runs, write_report};
-use ascentmc::campaign::runner::{
+use ascentmc::campaign::analysis::report::{read_runs, write_report};
+use ascentmc::campaign::definition::sampling::{deviations, domain_violation, run_params};
+use ascentmc::campaign::execution::manifest::Manifest;
+use ascentmc::campaign::execution::runner::{
     default_cache_dir, fly_chunk, reference_and_schedule, schedule_cache_key,
 };
-use ascentmc::campaign::sampling::{deviations, domain_violation, run_params};
 use ascentmc::campaign::{run, CampaignOptions, Spec};
 use ascentmc::guidance::inner::Variant;
 use ascentmc::output::Table;
@@ -216,7 +216,10 @@ fn item2_one_folder_one_campaign_process_per_shard() {
 #[test]
 fn item3_the_schedule_cache_is_keyed_by_the_build_and_kept_apart() {
     let (key, src) = schedule_cache_key(Variant::Paper, 1.0);
-    assert!(src.contains(ascentmc::campaign::BUILD_FINGERPRINT), "{src}");
+    assert!(
+        src.contains(ascentmc::build_info::BUILD_FINGERPRINT),
+        "{src}"
+    );
     assert_eq!(key.len(), 16);
     assert_ne!(key, schedule_cache_key(Variant::Paper, 0.5).0);
     let out = PathBuf::from("/somewhere/results/baseline");
@@ -527,7 +530,7 @@ fn item7_failed_writes_leave_no_temporaries_and_errors_print_once() {
 
 #[test]
 fn status_says_which_chunks_are_done_missing_or_damaged_per_shard() {
-    use ascentmc::campaign::manifest::{chunk_states, ChunkState};
+    use ascentmc::campaign::execution::manifest::{chunk_states, ChunkState};
     let d = tmp("status");
     let spec = spec_file(&d, SMALL);
     let out = d.join("out");

@@ -5,7 +5,7 @@
 
 mod common;
 
-use ascentmc::campaign::{sampling, spec::Spec};
+use ascentmc::campaign::definition::{sampling, spec::Spec};
 use ascentmc::sim::lanes::{fly_batch_lanes, LaneWidth};
 use ascentmc::sim::{fly_batch, RunParams, RunResult, SimSettings, Status};
 use std::path::Path;

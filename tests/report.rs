@@ -214,7 +214,7 @@ fn markdown_tables_are_well_formed_and_every_figure_is_there() {
 fn compare_sets_two_campaigns_side_by_side() {
     let a = campaign();
     let out = common::tmp_dir("report", "compare");
-    let d = ascentmc::campaign::compare::compare(a, a, &out).unwrap();
+    let d = ascentmc::campaign::analysis::compare::compare(a, a, &out).unwrap();
     let md = std::fs::read_to_string(out.join("compare.md")).unwrap();
     check_markdown_tables(&md).unwrap();
     assert!(out.join("compare.html").exists() && out.join("compare_cdf_m_f_kg.svg").exists());
@@ -222,7 +222,7 @@ fn compare_sets_two_campaigns_side_by_side() {
     assert!(md.contains("B - A = +0.00 points"), "{md}");
     assert!(md.contains("| +0.000000 [") && !d.blocks.is_empty());
     // A folder that is not a campaign is refused with a reason.
-    let e = ascentmc::campaign::compare::compare(&out, a, &out).unwrap_err();
+    let e = ascentmc::campaign::analysis::compare::compare(&out, a, &out).unwrap_err();
     assert!(e.contains("not a campaign"), "{e}");
 }
 

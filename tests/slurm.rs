@@ -6,7 +6,7 @@
 
 mod common;
 
-use ascentmc::campaign::report::read_runs;
+use ascentmc::campaign::analysis::report::read_runs;
 use ascentmc::campaign::run;
 use std::path::{Path, PathBuf};
 use std::process::Command;

@@ -182,7 +182,7 @@ fn the_gpu_flies_the_epsilon_grid_like_the_cpu() {
 /// tolerances; the two backends give the same statuses.
 #[test]
 fn a_campaign_over_a_wide_inertia_spread_has_no_silent_outliers() {
-    use ascentmc::campaign::report::read_runs;
+    use ascentmc::campaign::analysis::report::read_runs;
     use ascentmc::campaign::{run, CampaignOptions};
     let dir = std::env::temp_dir().join(format!("ascentmc-step-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
@@ -212,9 +212,9 @@ fn a_campaign_over_a_wide_inertia_spread_has_no_silent_outliers() {
     let spec_v = ascentmc::campaign::Spec::load(&spec).unwrap();
     let params: Vec<RunParams> = (0..48)
         .map(|i| {
-            ascentmc::campaign::sampling::run_params(
+            ascentmc::campaign::definition::sampling::run_params(
                 &spec_v,
-                &ascentmc::campaign::sampling::deviations(&spec_v, i),
+                &ascentmc::campaign::definition::sampling::deviations(&spec_v, i),
             )
         })
         .collect();

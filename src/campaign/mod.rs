@@ -1,25 +1,17 @@
-//! Dispersion campaigns: specs (dispersions/*.toml), sampling, chunked runs on a Backend,
-//! Parquet parts written atomically, resume and shards, and the report at the end.
+//! Dispersion campaigns, in three parts that the folders name:
+//!
+//! - `definition`: what a campaign is: its spec (dispersions/*.toml) and its inputs (one
+//!   registry of every dispersed parameter), and how each run's inputs are drawn from (seed,
+//!   run) alone;
+//! - `execution`: flying it: the reference and schedule cache, chunked runs on a Backend,
+//!   Parquet parts written atomically, the manifest and part records, locks, resume, shards
+//!   and Slurm arrays, and what is recorded beside the parts for the report;
+//! - `analysis`: reading it back: the statistics and verdicts of a folder, its report page,
+//!   and the comparison of two campaigns.
 
 pub mod analysis;
-pub mod compare;
-pub mod histories;
-pub mod lock;
-pub mod manifest;
-pub mod normal;
-pub mod report;
-pub mod report_page;
-pub mod runner;
-pub mod sampling;
-pub mod slurm;
-pub mod spec;
+pub mod definition;
+pub mod execution;
 
-pub use runner::{run, CampaignError, CampaignOptions, CampaignOutcome};
-pub use spec::{Spec, SpecError};
-
-/// The crate's git revision at build time.
-pub(crate) const GIT_REV: &str = env!("ASCENTMC_GIT_REV");
-
-/// A hash of every source that decides the numbers (src/, shaders/, Cargo.toml, Cargo.lock),
-/// computed at build time (build.rs): caches and manifests are keyed by it.
-pub const BUILD_FINGERPRINT: &str = env!("ASCENTMC_BUILD_FINGERPRINT");
+pub use definition::spec::{Spec, SpecError};
+pub use execution::runner::{run, CampaignError, CampaignOptions, CampaignOutcome};

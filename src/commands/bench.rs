@@ -22,13 +22,13 @@ pub fn bench(
     let mut settings = SimSettings::default();
     let params = match &spec {
         Some(path) => {
-            let sp = crate::campaign::spec::Spec::load(path)?;
+            let sp = crate::campaign::definition::spec::Spec::load(path)?;
             settings = sp.sim_settings();
             (0..runs)
                 .map(|i| {
-                    crate::campaign::sampling::run_params(
+                    crate::campaign::definition::sampling::run_params(
                         &sp,
-                        &crate::campaign::sampling::deviations(&sp, i),
+                        &crate::campaign::definition::sampling::deviations(&sp, i),
                     )
                 })
                 .collect::<Vec<_>>()

@@ -4,7 +4,7 @@
 use anyhow::Result;
 
 pub fn status(dir: &std::path::Path, shards: usize, json: bool) -> Result<()> {
-    use crate::campaign::manifest::{chunk_states, ChunkState};
+    use crate::campaign::execution::manifest::{chunk_states, ChunkState};
     anyhow::ensure!(shards >= 1, "--shards must be at least 1");
     let (m, points) = chunk_states(dir).map_err(anyhow::Error::msg)?;
     if json {
@@ -33,7 +33,7 @@ pub fn status(dir: &std::path::Path, shards: usize, json: bool) -> Result<()> {
     for (label, st) in &points {
         for shard in 0..shards {
             let mine: Vec<(usize, &ChunkState)> =
-                crate::campaign::manifest::shard_chunks(Some((shard, shards)), st.len())
+                crate::campaign::execution::manifest::shard_chunks(Some((shard, shards)), st.len())
                     .map(|c| (c, &st[c]))
                     .collect();
             let count = |f: &dyn Fn(&ChunkState) -> bool| mine.iter().filter(|(_, s)| f(s)).count();

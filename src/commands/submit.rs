@@ -8,10 +8,10 @@ use std::path::PathBuf;
 pub fn submit(
     spec_path: &std::path::Path,
     out: Option<PathBuf>,
-    o: &crate::campaign::slurm::SubmitOptions,
+    o: &crate::campaign::execution::slurm::SubmitOptions,
     dry_run: bool,
 ) -> Result<()> {
-    use crate::campaign::slurm;
+    use crate::campaign::execution::slurm;
     let spec = crate::campaign::Spec::load(spec_path)?;
     if o.tasks == 0 {
         anyhow::bail!("--tasks must be at least 1");
@@ -47,7 +47,7 @@ pub fn submit(
         );
         return Ok(());
     }
-    if crate::campaign::manifest::Manifest::load(&out)
+    if crate::campaign::execution::manifest::Manifest::load(&out)
         .map_err(anyhow::Error::msg)?
         .is_some()
     {

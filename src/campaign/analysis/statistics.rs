@@ -4,8 +4,8 @@
 //! state, propellant, control and loads, the drivers of each output, and the inputs as
 //! realized. The page (report_page.rs), summary.json and `compare` all read this one struct.
 
-use super::sampling::RECORDED;
-use super::spec::{Dist, Spec, PARAMETERS};
+use crate::campaign::definition::sampling::RECORDED;
+use crate::campaign::definition::spec::{Dist, Spec, PARAMETERS};
 use crate::model::constants::{APOGEE_TARGET, PERIGEE_TARGET};
 use crate::output::{Column, Table};
 use crate::report::drivers::{drivers, Drivers};

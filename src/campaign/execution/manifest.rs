@@ -6,7 +6,7 @@
 //! own record (campaign id, chunk, run range, rows, content hash) in its Parquet metadata and
 //! is verified against it before it counts.
 
-use super::spec::{Sampling, Spec};
+use crate::campaign::definition::spec::{Sampling, Spec};
 use crate::output::{fnv64, write_atomic, Table};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -79,7 +79,10 @@ impl Manifest {
         );
         put("backend", backend.0.into());
         put("backend_mode", backend.1.into());
-        put("build_fingerprint", super::BUILD_FINGERPRINT.into());
+        put(
+            "build_fingerprint",
+            crate::build_info::BUILD_FINGERPRINT.into(),
+        );
         put(
             "schedule_cache_keys",
             serde_json::to_value(schedule_keys).unwrap_or_default(),
@@ -98,7 +101,7 @@ impl Manifest {
             campaign_id,
             fields: f,
             provenance: serde_json::json!({
-                "git_revision": super::GIT_REV,
+                "git_revision": crate::build_info::GIT_REV,
                 "ascentmc_version": env!("CARGO_PKG_VERSION"),
                 "written": format!("{:?}", std::time::SystemTime::now()),
             }),

@@ -8,9 +8,9 @@ use super::lock;
 use super::manifest::{
     part_path, point_dir, point_label, shard_chunks, verify_part, Manifest, PartRecord, MANIFEST,
 };
-use super::sampling::{deviations, run_params};
-use super::spec::{Spec, SpecError, PARAMETERS};
 use crate::backend::{self, Backend, BackendChoice};
+use crate::campaign::definition::sampling::{deviations, run_params};
+use crate::campaign::definition::spec::{Spec, SpecError, PARAMETERS};
 use crate::guidance::inner::Variant;
 use crate::guidance::schedule::Schedule;
 use crate::guidance::{build, ScheduleOptions};
@@ -110,7 +110,7 @@ pub fn schedule_cache_key(variant: Variant, iyy_scale: f64) -> (String, String) 
         ..ScheduleOptions::default()
     };
     let key_src = serde_json::json!({
-        "build_fingerprint": super::BUILD_FINGERPRINT, "problem": Problem::default(), "settings": SolveSettings::default(), "schedule": opts,
+        "build_fingerprint": crate::build_info::BUILD_FINGERPRINT, "problem": Problem::default(), "settings": SolveSettings::default(), "schedule": opts,
     })
     .to_string();
     (format!("{:016x}", fnv64(key_src.as_bytes())), key_src)
@@ -215,9 +215,17 @@ pub(crate) fn part_table(
     t.push("success", Column::Bool(res.iter().map(ok).collect()));
     let inputs: Vec<[f64; PARAMETERS.len()]> = devs
         .iter()
-        .map(|d| super::sampling::recorded(d, &super::sampling::run_params(spec, d)))
+        .map(|d| {
+            crate::campaign::definition::sampling::recorded(
+                d,
+                &crate::campaign::definition::sampling::run_params(spec, d),
+            )
+        })
         .collect();
-    for (j, (name, _, _)) in super::sampling::RECORDED.iter().enumerate() {
+    for (j, (name, _, _)) in crate::campaign::definition::sampling::RECORDED
+        .iter()
+        .enumerate()
+    {
         t.push_f64(name, inputs.iter().map(|d| d[j]).collect());
     }
     let col = |f: &dyn Fn(&RunResult) -> f64| res.iter().map(f).collect::<Vec<f64>>();
@@ -282,7 +290,7 @@ pub fn fly_chunk(
 ) -> Result<Vec<RunResult>, CampaignError> {
     let valid: Vec<bool> = devs
         .iter()
-        .map(|d| super::sampling::domain_violation(d).is_none())
+        .map(|d| crate::campaign::definition::sampling::domain_violation(d).is_none())
         .collect();
     let fly: Vec<_> = params
         .iter()
@@ -587,8 +595,8 @@ pub fn run(spec_path: &Path, opts: &CampaignOptions) -> Result<CampaignOutcome, 
             t.meta("spec", spec.text.clone());
             t.meta("spec_file", spec_path.display().to_string());
             t.meta("ascentmc_version", env!("CARGO_PKG_VERSION"));
-            t.meta("git_revision", super::GIT_REV);
-            t.meta("build_fingerprint", super::BUILD_FINGERPRINT);
+            t.meta("git_revision", crate::build_info::GIT_REV);
+            t.meta("build_fingerprint", crate::build_info::BUILD_FINGERPRINT);
             t.meta("backend", be.kind());
             t.meta("adapter", adapter.clone());
             t.meta("backend_mode", be.mode());
@@ -637,7 +645,8 @@ pub fn run(spec_path: &Path, opts: &CampaignOptions) -> Result<CampaignOutcome, 
             .iter()
             .all(|(_, d)| (0..n_chunks).all(|c| part_path(&d.join("runs"), c).exists()));
     if complete && !opts.skip_report {
-        crate::campaign::report::write_report(&out, false).map_err(CampaignError::Report)?;
+        crate::campaign::analysis::report::write_report(&out, false)
+            .map_err(CampaignError::Report)?;
     }
     Ok(CampaignOutcome {
         out,

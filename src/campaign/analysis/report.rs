@@ -1,9 +1,9 @@
 //! `ascentmc report DIR`: statistics and figures from a campaign's Parquet parts (shards'
 //! parts read as one table), and for an epsilon sweep a table across the sweep.
 
-use super::analysis::{analyze_folder, ok_values, Analysis};
-use super::manifest::{part_path, verify_part, Manifest};
-use super::report_page::page;
+use super::page::page;
+use super::statistics::{analyze_folder, ok_values, Analysis};
+use crate::campaign::execution::manifest::{part_path, verify_part, Manifest};
 use crate::output::write_atomic;
 use crate::output::{Column, Table};
 use crate::report::document::Document;
@@ -167,7 +167,7 @@ pub(crate) fn report_folder(
     note: &str,
 ) -> Result<(Analysis, Table), String> {
     let a = analyze_folder(dir, &t, title)?;
-    let h = super::histories::read(dir, &m.campaign_id);
+    let h = crate::campaign::execution::histories::read(dir, &m.campaign_id);
     let doc = page(&a, &t, h.as_ref(), note);
     write_document(dir, &doc, &format!("Campaign report: {title}"))?;
     write_atomic(
@@ -190,8 +190,8 @@ pub fn write_report(dir: &Path, partial: bool) -> Result<(), String> {
     let points = m.points();
     let mut rows = Vec::new();
     for p in &points {
-        let label = super::manifest::point_label(*p);
-        let pdir = super::manifest::point_dir(dir, *p);
+        let label = crate::campaign::execution::manifest::point_label(*p);
+        let pdir = crate::campaign::execution::manifest::point_dir(dir, *p);
         let (t, have) = verified_runs(&pdir, &m, &label, partial)?;
         let note = if have < m.runs() {
             format!(

@@ -2,8 +2,8 @@
 //! verdict first, with its figures (report.md + SVG files, and report.html with the same
 //! content inline).
 
-use super::analysis::{ok_values, Analysis, QuantityStats};
-use super::histories::{GRID_S, HISTORY_COLUMNS};
+use super::statistics::{ok_values, Analysis, QuantityStats};
+use crate::campaign::execution::histories::{GRID_S, HISTORY_COLUMNS};
 use crate::model::constants::{APOGEE_TARGET, PERIGEE_TARGET};
 use crate::output::Table;
 use crate::report::document::Document;
@@ -507,7 +507,7 @@ pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> D
         let y = ok_values(t, &dr.output);
         for x in dr.drivers.iter().take(2) {
             let xs = ok_values(t, &x.input);
-            let unit = super::sampling::RECORDED
+            let unit = crate::campaign::definition::sampling::RECORDED
                 .iter()
                 .find(|r| r.0 == x.input)
                 .map(|r| r.1)

@@ -3,8 +3,8 @@
 //! the report draws dispersed envelopes. Both are flown on the CPU and depend on the spec
 //! alone, so every shard may write them (atomically, with identical content).
 
-use super::sampling::{deviations, run_params};
-use super::spec::{Spec, PARAMETERS};
+use crate::campaign::definition::sampling::{deviations, run_params};
+use crate::campaign::definition::spec::{Spec, PARAMETERS};
 use crate::guidance::schedule::Schedule;
 use crate::model::constants::RE;
 use crate::model::Vehicle;
@@ -107,7 +107,7 @@ pub(crate) fn histories_table(
         .into_par_iter()
         .map(|i| {
             let d = deviations(spec, i);
-            if super::sampling::domain_violation(&d).is_some() {
+            if crate::campaign::definition::sampling::domain_violation(&d).is_some() {
                 return vec![];
             }
             let mut p = run_params(spec, &d);

@@ -3,9 +3,9 @@
 //! from the two Wilson intervals; means: Welch's normal interval), in compare.md and
 //! compare.html.
 
-use super::analysis::{analyze_folder, ok_values, Analysis};
-use super::manifest::Manifest;
 use super::report::{verified_runs, write_document};
+use super::statistics::{analyze_folder, ok_values, Analysis};
+use crate::campaign::execution::manifest::Manifest;
 use crate::output::Table;
 use crate::report::document::Document;
 use crate::report::figure::Figure;
@@ -59,7 +59,7 @@ fn load(dir: &Path) -> Result<(Analysis, Table), String> {
             let p = m
                 .points()
                 .into_iter()
-                .find(|p| super::manifest::point_dir(parent, *p) == dir)
+                .find(|p| crate::campaign::execution::manifest::point_dir(parent, *p) == dir)
                 .ok_or_else(|| {
                     format!(
                         "{}: not one of {}'s folders",
@@ -70,7 +70,7 @@ fn load(dir: &Path) -> Result<(Analysis, Table), String> {
             (m, p)
         }
     };
-    let label = super::manifest::point_label(point);
+    let label = crate::campaign::execution::manifest::point_label(point);
     let (t, _) = verified_runs(dir, &m, &label, false)?;
     let title = dir
         .file_name()

@@ -1,0 +1,8 @@
+//! Reading a campaign back: the numbers of its report (statistics.rs: verdicts by order
+//! statistics, quantiles and margins, drivers), the report page (page.rs), writing the report
+//! of a folder or a sweep (report.rs), and two campaigns side by side (compare.rs).
+
+pub mod compare;
+pub mod page;
+pub mod report;
+pub mod statistics;

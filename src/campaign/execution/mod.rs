@@ -1,0 +1,9 @@
+//! Flying a campaign: the runner (chunks on a Backend, parts written atomically, resume,
+//! shards), the manifest and the part records it verifies, the locks that keep two writers
+//! apart, Slurm arrays, and what is recorded beside the parts for the report (histories).
+
+pub mod histories;
+pub mod lock;
+pub mod manifest;
+pub mod runner;
+pub mod slurm;
