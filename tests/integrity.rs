@@ -5,7 +5,8 @@ mod common;
 
 use ascentmc::backend::{BackendChoice, CpuBackend};
 use ascentmc::campaign::analysis::report::{read_runs, write_report};
-use ascentmc::campaign::definition::sampling::{deviations, domain_violation, run_params};
+use ascentmc::campaign::definition::inputs::{domain_violation, run_params};
+use ascentmc::campaign::definition::sampling::deviations;
 use ascentmc::campaign::execution::manifest::Manifest;
 use ascentmc::campaign::execution::runner::{
     default_cache_dir, fly_chunk, reference_and_schedule, schedule_cache_key,
@@ -373,7 +374,10 @@ fn item4_specs_that_cannot_be_flown_are_refused_and_stray_draws_are_invalid_inpu
     let mut devs = vec![deviations(&spec, 0), deviations(&spec, 1)];
     devs[1][11] = -3.0; // density x -2
     assert_eq!(domain_violation(&devs[1]), Some("density_scale"));
-    let params: Vec<_> = devs.iter().map(|d| run_params(&spec, d)).collect();
+    let params: Vec<_> = devs
+        .iter()
+        .map(|d| run_params(d, spec.alpha_constraint))
+        .collect();
     let (sched, _, _) = reference_and_schedule(&cache(), Variant::Paper, 1.0).unwrap();
     let res = fly_chunk(
         &CpuBackend::default(),

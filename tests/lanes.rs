@@ -13,9 +13,7 @@ use std::path::Path;
 /// The first `n` runs of a spec in the repository, and its settings.
 fn spec_runs(name: &str, n: usize) -> (Vec<RunParams>, SimSettings) {
     let sp = Spec::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join(name)).expect("spec");
-    let runs = (0..n)
-        .map(|i| sampling::run_params(&sp, &sampling::deviations(&sp, i)))
-        .collect();
+    let runs = (0..n).map(|i| sampling::run(&sp, i).1).collect();
     (runs, sp.sim_settings())
 }
 

@@ -211,12 +211,7 @@ fn a_campaign_over_a_wide_inertia_spread_has_no_silent_outliers() {
     let (r, g, _) = setup();
     let spec_v = ascentmc::campaign::Spec::load(&spec).unwrap();
     let params: Vec<RunParams> = (0..48)
-        .map(|i| {
-            ascentmc::campaign::definition::sampling::run_params(
-                &spec_v,
-                &ascentmc::campaign::definition::sampling::deviations(&spec_v, i),
-            )
-        })
+        .map(|i| ascentmc::campaign::definition::sampling::run(&spec_v, i).1)
         .collect();
     let mut tight = spec_v.sim_settings();
     tight.dt /= 2.0;

@@ -25,12 +25,7 @@ pub fn bench(
             let sp = crate::campaign::definition::spec::Spec::load(path)?;
             settings = sp.sim_settings();
             (0..runs)
-                .map(|i| {
-                    crate::campaign::definition::sampling::run_params(
-                        &sp,
-                        &crate::campaign::definition::sampling::deviations(&sp, i),
-                    )
-                })
+                .map(|i| crate::campaign::definition::sampling::run(&sp, i).1)
                 .collect::<Vec<_>>()
         }
         None => crate::sim::bench_params(runs),

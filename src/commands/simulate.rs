@@ -1,5 +1,6 @@
 //! `ascentmc simulate`: one closed-loop 7-state run from the command line's inputs.
 
+use crate::campaign::definition::inputs::{self, INPUTS};
 use crate::guidance::inner::Variant;
 use crate::guidance::{build, ScheduleOptions};
 use crate::ocp::{Problem, Reference, SolveSettings};
@@ -11,53 +12,69 @@ pub fn parse_gimbal_limit(s: &str) -> std::result::Result<f64, String> {
     crate::sim::parse_gimbal_limit_deg(s)
 }
 
+/// The run's inputs, one flag per entry of the registry (campaign::definition::inputs), named
+/// after its Parquet column and taking the value flown in the column's unit: the initial state
+/// as absolute values, the scales as factors (1 = nominal). Absent inputs fly the paper's
+/// nominal run (the initial pitch rate follows V0, gamma0 and r0 unless given).
+#[derive(Clone, Debug, Default)]
+pub struct InputFlags {
+    /// (registry index, value flown) of each flag given.
+    pub values: Vec<(usize, f64)>,
+}
+
+impl clap::FromArgMatches for InputFlags {
+    fn from_arg_matches(m: &clap::ArgMatches) -> Result<Self, clap::Error> {
+        let mut f = InputFlags::default();
+        f.update_from_arg_matches(m)?;
+        Ok(f)
+    }
+    fn update_from_arg_matches(&mut self, m: &clap::ArgMatches) -> Result<(), clap::Error> {
+        for (j, input) in INPUTS.iter().enumerate() {
+            if let Some(v) = m.get_one::<f64>(input.column) {
+                self.values.retain(|(k, _)| *k != j);
+                self.values.push((j, *v));
+            }
+        }
+        Ok(())
+    }
+}
+
+impl clap::Args for InputFlags {
+    fn augment_args(cmd: clap::Command) -> clap::Command {
+        INPUTS.iter().fold(cmd, |c, input| {
+            c.arg(
+                clap::Arg::new(input.column)
+                    .long(input.flag())
+                    .value_name(input.column_unit.to_uppercase())
+                    .value_parser(clap::value_parser!(f64))
+                    .allow_negative_numbers(true)
+                    .help(if input.unit == "-" {
+                        format!(
+                            "{} [{}] (a campaign's {}: the factor less 1)",
+                            input.column_meaning, input.column_unit, input.key
+                        )
+                    } else {
+                        format!(
+                            "{} [{}] (a campaign's {}: the deviation from nominal in {})",
+                            input.column_meaning, input.column_unit, input.key, input.unit
+                        )
+                    })
+                    .help_heading("Inputs (the value flown, as in a campaign's columns)"),
+            )
+        })
+    }
+    fn augment_args_for_update(cmd: clap::Command) -> clap::Command {
+        Self::augment_args(cmd)
+    }
+}
+
 #[derive(clap::Args)]
 pub struct SimulateArgs {
-    /// Initial altitude above Re [km] (default: the paper's 0.893 km).
-    #[arg(long)]
-    pub h0_km: Option<f64>,
-    /// Initial speed [m/s].
-    #[arg(long)]
-    pub v0: Option<f64>,
-    /// Initial flight-path angle [deg].
-    #[arg(long)]
-    pub gamma0_deg: Option<f64>,
-    /// Initial pitch angle [deg] (default: gamma0, alpha0 = 0).
-    #[arg(long)]
-    pub theta0_deg: Option<f64>,
-    /// Initial pitch rate [deg/s] (default: -V0 cos(gamma0)/r0, docs/model.md R8).
-    #[arg(long)]
-    pub q0_degps: Option<f64>,
-    /// Initial mass [kg].
-    #[arg(long)]
-    pub m0: Option<f64>,
-    /// True vehicle's Iyy against the nominal the gains were built for.
-    #[arg(long, default_value_t = 1.0)]
-    pub iyy_scale: f64,
+    #[command(flatten)]
+    pub inputs: InputFlags,
     /// Rebuild the inner gains for this Iyy scale (epsilon studies; default: the nominal's).
     #[arg(long, default_value_t = 1.0)]
     pub gains_iyy_scale: f64,
-    /// Factor on C_L of the true vehicle (1 = nominal; unlike the spec's cl_scale, a factor, not a deviation).
-    #[arg(long, default_value_t = 1.0)]
-    pub cl_scale: f64,
-    /// Factor on C_D of the true vehicle (1 = nominal).
-    #[arg(long, default_value_t = 1.0)]
-    pub cd_scale: f64,
-    /// Factor on C_M of the true vehicle (1 = nominal).
-    #[arg(long, default_value_t = 1.0)]
-    pub cm_scale: f64,
-    /// One scale on C_L, C_D and C_M together (multiplies the three above).
-    #[arg(long, default_value_t = 1.0)]
-    pub aero_scale: f64,
-    /// Factor on atmospheric density (1 = nominal, 0 = vacuum).
-    #[arg(long, default_value_t = 1.0)]
-    pub density_scale: f64,
-    /// Factor on vacuum thrust (mass flow follows at fixed exhaust velocity).
-    #[arg(long, default_value_t = 1.0)]
-    pub thrust_scale: f64,
-    /// Factor on the exhaust velocity (mass flow = N Tvac / c).
-    #[arg(long, default_value_t = 1.0)]
-    pub exhaust_velocity_scale: f64,
     /// Switch the commanded pitch to gamma at 95% of the stage-1 burn (alpha = 0 at staging).
     #[arg(long)]
     pub alpha_constraint: bool,
@@ -111,7 +128,7 @@ pub(crate) fn run_json(r: &crate::sim::RunResult) -> serde_json::Value {
 
 pub fn simulate(a: SimulateArgs) -> Result<()> {
     use crate::model::constants::RE;
-    use crate::sim::{fly, RunParams, SimSettings};
+    use crate::sim::{fly, SimSettings};
     if let Err((what, why)) = crate::sim::step::check_request(a.dt, a.max_steps) {
         let hint = if what == "dt" {
             " (the step control shortens steps where the dynamics ask; a smaller --dt only \
@@ -121,57 +138,13 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
         };
         anyhow::bail!("--{} {why}{hint}", what.replace('_', "-"));
     }
-    for (name, v) in [
-        ("iyy-scale", a.iyy_scale),
-        ("gains-iyy-scale", a.gains_iyy_scale),
-        ("cl-scale", a.cl_scale),
-        ("cd-scale", a.cd_scale),
-        ("cm-scale", a.cm_scale),
-        ("aero-scale", a.aero_scale),
-        ("density-scale", a.density_scale),
-        ("thrust-scale", a.thrust_scale),
-        ("exhaust-velocity-scale", a.exhaust_velocity_scale),
-    ] {
-        anyhow::ensure!(
-            v.is_finite() && v >= 0.0,
-            "--{name} must be a finite, non-negative scale, got {v}"
-        );
-    }
     anyhow::ensure!(
-        a.iyy_scale > 0.0
-            && a.gains_iyy_scale > 0.0
-            && a.thrust_scale > 0.0
-            && a.exhaust_velocity_scale > 0.0,
-        "Iyy, thrust and exhaust-velocity scales must be positive"
+        a.gains_iyy_scale.is_finite() && a.gains_iyy_scale > 0.0,
+        "--gains-iyy-scale must be a positive factor, got {}",
+        a.gains_iyy_scale
     );
-    let mut p = RunParams::default();
-    if let Some(h) = a.h0_km {
-        p.r0 = RE + h * 1e3;
-    }
-    if let Some(v) = a.v0 {
-        p.v0 = v;
-    }
-    if let Some(g) = a.gamma0_deg {
-        p.gamma0 = g.to_radians();
-    }
-    p.theta0 = a.theta0_deg.map(f64::to_radians).unwrap_or(p.gamma0);
-    p.q0 = a
-        .q0_degps
-        .map(f64::to_radians)
-        .unwrap_or(-p.v0 * p.gamma0.cos() / p.r0);
-    if let Some(m) = a.m0 {
-        anyhow::ensure!(
-            m > crate::model::constants::M_STAGE_MINUS,
-            "--m0 must exceed the staging mass 936 518 kg"
-        );
-        p.m0 = m;
-    }
-    p.iyy_scale = a.iyy_scale;
-    p.set_aero(a.cl_scale, a.cd_scale, a.cm_scale, a.aero_scale);
-    p.density_scale = a.density_scale;
-    p.thrust_scale = a.thrust_scale;
-    p.exhaust_velocity_scale = a.exhaust_velocity_scale;
-    p.alpha_constraint = a.alpha_constraint;
+    let (_, p) =
+        inputs::from_flown(&a.inputs.values, a.alpha_constraint).map_err(anyhow::Error::msg)?;
     let mut s = SimSettings {
         dt: a.dt,
         gimbal_limit: a.gimbal_limit_deg,

@@ -507,10 +507,10 @@ pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> D
         let y = ok_values(t, &dr.output);
         for x in dr.drivers.iter().take(2) {
             let xs = ok_values(t, &x.input);
-            let unit = crate::campaign::definition::sampling::RECORDED
+            let unit = crate::campaign::definition::inputs::INPUTS
                 .iter()
-                .find(|r| r.0 == x.input)
-                .map(|r| r.1)
+                .find(|i| i.column == x.input)
+                .map(|i| i.column_unit)
                 .unwrap_or("-");
             let (shown, thin_note) = thinned(xs.into_iter().zip(y.iter().copied()).collect());
             let fig = Figure::new(

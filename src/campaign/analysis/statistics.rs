@@ -4,8 +4,8 @@
 //! state, propellant, control and loads, the drivers of each output, and the inputs as
 //! realized. The page (report_page.rs), summary.json and `compare` all read this one struct.
 
-use crate::campaign::definition::sampling::RECORDED;
-use crate::campaign::definition::spec::{Dist, Spec, PARAMETERS};
+use crate::campaign::definition::inputs::INPUTS;
+use crate::campaign::definition::spec::{Dist, Spec};
 use crate::model::constants::{APOGEE_TARGET, PERIGEE_TARGET};
 use crate::output::{Column, Table};
 use crate::report::drivers::{drivers, Drivers};
@@ -438,13 +438,12 @@ pub(crate) fn analyze(
     // reached orbit).
     // Only the inputs the spec disperses: an undispersed one may still vary as flown (q0
     // follows V0 and gamma0) and would share their influence.
-    let inputs_cols: Vec<(String, Vec<f64>)> = RECORDED
+    let inputs_cols: Vec<(String, Vec<f64>)> = INPUTS
         .iter()
-        .enumerate()
-        .filter(|(j, _)| spec.dispersions.contains_key(PARAMETERS[*j].0))
-        .filter_map(|(_, (c, _, _))| {
-            let v = column(t, c).ok()?;
-            Some((c.to_string(), ok.iter().map(|&i| v[i]).collect()))
+        .filter(|input| spec.dispersions.contains_key(input.key))
+        .filter_map(|input| {
+            let v = column(t, input.column).ok()?;
+            Some((input.column.to_string(), ok.iter().map(|&i| v[i]).collect()))
         })
         .collect();
     let mut driver_list = Vec::new();
@@ -453,19 +452,18 @@ pub(crate) fn analyze(
         driver_list.push(drivers(out, &y, &inputs_cols));
     }
     let mut inputs = Vec::new();
-    for (j, (key, unit, _)) in PARAMETERS.iter().enumerate() {
-        let Some(d) = spec.dispersions.get(*key) else {
+    for input in &INPUTS {
+        let Some(d) = spec.dispersions.get(input.key) else {
             continue;
         };
-        let (c, cu, meaning) = RECORDED[j];
-        let v = column(t, c)?;
+        let v = column(t, input.column)?;
         let (mean, sigma) = mean_sigma(&v);
         inputs.push(InputStats {
-            spec_key: key.to_string(),
-            distribution: describe_dist(d, unit),
-            column: c.into(),
-            unit: cu.into(),
-            meaning: meaning.into(),
+            spec_key: input.key.to_string(),
+            distribution: describe_dist(d, input.unit),
+            column: input.column.into(),
+            unit: input.column_unit.into(),
+            meaning: input.column_meaning.into(),
             mean,
             sigma,
             min: v.iter().copied().fold(f64::INFINITY, f64::min),

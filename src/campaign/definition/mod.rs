@@ -2,6 +2,7 @@
 //! inputs it can disperse (inputs.rs), and how run i's inputs are drawn from (seed, i) alone
 //! (sampling.rs, through the normal distribution of normal.rs).
 
+pub mod inputs;
 pub mod normal;
 pub mod sampling;
 pub mod spec;

@@ -2,10 +2,17 @@
 //! hypercube, the number of runs), on any backend and any shard: every draw is a counter-based
 //! hash of (seed, run, parameter, draw), never a shared generator's state.
 
+use super::inputs::{Deviations, INPUTS};
 pub(crate) use super::normal::{norm_cdf, norm_inv};
-use super::spec::{Dist, Sampling, Spec, PARAMETERS};
-use crate::model::constants::RE;
+use super::spec::{Dist, Sampling, Spec};
 use crate::sim::RunParams;
+
+/// Run i of the spec: its deviations and the run they give.
+pub fn run(spec: &Spec, i: usize) -> (Deviations, RunParams) {
+    let dev = deviations(spec, i);
+    let p = super::inputs::run_params(&dev, spec.alpha_constraint);
+    (dev, p)
+}
 
 /// SplitMix64 finaliser: a bijective 64-bit mix.
 fn mix(mut z: u64) -> u64 {
@@ -88,112 +95,16 @@ pub fn truncated_normal(sigma: f64, lo: f64, hi: f64, u: f64) -> f64 {
     (sigma * x).clamp(lo, hi)
 }
 
-/// The first parameter whose deviation lies outside its physical domain (spec::domain), or
-/// None: such a run is not flown (status invalid_input).
-pub fn domain_violation(dev: &[f64; PARAMETERS.len()]) -> Option<&'static str> {
-    (0..PARAMETERS.len())
-        .find(|&j| {
-            let (lo, hi) = super::spec::domain(j);
-            !(lo..=hi).contains(&dev[j])
-        })
-        .map(|j| PARAMETERS[j].0)
-}
-
-/// The deviations of run i, in PARAMETERS order (0 where not dispersed).
-pub fn deviations(spec: &Spec, i: usize) -> [f64; PARAMETERS.len()] {
+/// The deviations of run i, in registry order (0 where not dispersed).
+pub fn deviations(spec: &Spec, i: usize) -> Deviations {
     if !spec.cases.is_empty() {
         let c = &spec.cases[i];
-        return std::array::from_fn(|j| c.values.get(PARAMETERS[j].0).copied().unwrap_or(0.0));
+        return std::array::from_fn(|j| c.values.get(INPUTS[j].key).copied().unwrap_or(0.0));
     }
-    std::array::from_fn(|j| match spec.dispersions.get(PARAMETERS[j].0) {
+    std::array::from_fn(|j| match spec.dispersions.get(INPUTS[j].key) {
         Some(d) => deviation(spec, i as u64, j as u64, d),
         None => 0.0,
     })
-}
-
-/// How each input is recorded in a part, PARAMETERS order: (column, unit, meaning). The spec
-/// states dispersions as deviations from nominal; a part records what was flown: the initial
-/// state as absolute values and every scale as a factor (1 = nominal), the words `simulate`
-/// uses (`--h0-km`, `--cd-scale 1.05`).
-pub(crate) const RECORDED: [(&str, &str, &str); PARAMETERS.len()] = [
-    ("h0_m", "m", "initial altitude above Re"),
-    ("v0_mps", "m/s", "initial speed"),
-    ("gamma0_deg", "deg", "initial flight-path angle"),
-    (
-        "alpha0_deg",
-        "deg",
-        "initial angle of attack, theta0 - gamma0",
-    ),
-    ("q0_degps", "deg/s", "initial pitch rate"),
-    ("m0_kg", "kg", "initial mass"),
-    ("iyy_scale", "factor", "pitch inertia of the true vehicle"),
-    ("cl_scale", "factor", "C_L (before the tied aero_scale)"),
-    ("cd_scale", "factor", "C_D (before the tied aero_scale)"),
-    ("cm_scale", "factor", "C_M (before the tied aero_scale)"),
-    ("aero_scale", "factor", "C_L, C_D and C_M together"),
-    ("density_scale", "factor", "atmospheric density"),
-    (
-        "thrust_scale",
-        "factor",
-        "vacuum thrust (mass flow follows)",
-    ),
-    ("exhaust_velocity_scale", "factor", "exhaust velocity (Isp)"),
-    ("wind_scale", "factor", "the wind table and jet"),
-    (
-        "wind_peak_alt_shift_km",
-        "km",
-        "shift of the jet's peak altitude",
-    ),
-    (
-        "gust_amplitude_shift_mps",
-        "m/s",
-        "added to the gust's amplitude",
-    ),
-    (
-        "gust_alt_shift_km",
-        "km",
-        "shift of the gust's onset altitude",
-    ),
-];
-
-/// The recorded value of each input of a run (RECORDED's order), from its deviations and the
-/// parameters they give.
-pub fn recorded(dev: &[f64; PARAMETERS.len()], p: &RunParams) -> [f64; PARAMETERS.len()] {
-    std::array::from_fn(|j| match j {
-        0 => p.r0 - RE,
-        1 => p.v0,
-        2 => p.gamma0.to_degrees(),
-        3 => dev[3],
-        4 => p.q0.to_degrees(),
-        5 => p.m0,
-        15..=17 => dev[j],
-        _ => 1.0 + dev[j],
-    })
-}
-
-/// RunParams from deviations (see PARAMETERS for each one's meaning).
-pub fn run_params(spec: &Spec, dev: &[f64; PARAMETERS.len()]) -> RunParams {
-    let b = RunParams::default();
-    let mut p = b;
-    p.r0 = RE + (b.r0 - RE) + dev[0];
-    p.v0 = b.v0 + dev[1];
-    p.gamma0 = b.gamma0 + dev[2].to_radians();
-    p.theta0 = p.gamma0 + dev[3].to_radians();
-    p.q0 = -p.v0 * p.gamma0.cos() / p.r0 + dev[4].to_radians();
-    p.m0 = b.m0 + dev[5];
-    p.iyy_scale = 1.0 + dev[6];
-    p.set_aero(1.0 + dev[7], 1.0 + dev[8], 1.0 + dev[9], 1.0 + dev[10]);
-    p.density_scale = 1.0 + dev[11];
-    p.thrust_scale = 1.0 + dev[12];
-    p.exhaust_velocity_scale = 1.0 + dev[13];
-    p.wind = crate::model::wind::WindRun {
-        scale: 1.0 + dev[14],
-        jet_alt_shift_km: dev[15],
-        gust_amplitude_shift_mps: dev[16],
-        gust_alt_shift_km: dev[17],
-    };
-    p.alpha_constraint = spec.alpha_constraint;
-    p
 }
 
 #[cfg(test)]

@@ -1,76 +1,13 @@
 //! Campaign specs (dispersions/*.toml): parsing and validation. Every error names the file,
 //! the line and column, and the field.
 
+use super::inputs::{self, INPUTS};
 use crate::backend::BackendChoice;
 use crate::guidance::inner::Variant;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
 use toml::Spanned;
-
-/// Every parameter a campaign can disperse, in a fixed order (the order fixes the random
-/// stream / Sobol dimension of each, so adding a parameter never reshuffles the others).
-/// (name, unit, meaning).
-pub(crate) const PARAMETERS: [(&str, &str, &str); 18] = [
-    (
-        "h0_m",
-        "m",
-        "initial altitude above Re, added to the paper's 893 m",
-    ),
-    ("v0_mps", "m/s", "initial speed, added to 118.63 m/s"),
-    (
-        "gamma0_deg",
-        "deg",
-        "initial flight-path angle, added to 78 deg",
-    ),
-    (
-        "theta0_deg",
-        "deg",
-        "initial angle of attack: theta0 = gamma0 + value (0 = the paper's alpha0)",
-    ),
-    (
-        "q0_degps",
-        "deg/s",
-        "initial pitch rate, added to -V0 cos(gamma0)/r0 (docs/model.md R8)",
-    ),
-    ("m0_kg", "kg", "initial mass, added to 1 569 340.69 kg"),
-    (
-        "iyy_scale",
-        "-",
-        "pitch inertia of the true vehicle: Iyy x (1 + value)",
-    ),
-    ("cl_scale", "-", "C_L x (1 + value)"),
-    ("cd_scale", "-", "C_D x (1 + value)"),
-    ("cm_scale", "-", "C_M x (1 + value)"),
-    (
-        "aero_scale",
-        "-",
-        "C_L, C_D and C_M together x (1 + value) (tied, on top of the three above)",
-    ),
-    ("density_scale", "-", "atmospheric density x (1 + value)"),
-    (
-        "thrust_scale",
-        "-",
-        "vacuum thrust x (1 + value), mass flow follows",
-    ),
-    (
-        "exhaust_velocity_scale",
-        "-",
-        "exhaust velocity x (1 + value)",
-    ),
-    (
-        "wind_scale",
-        "-",
-        "the [wind] table and jet x (1 + value); below -1 the wind reverses (head for tail)",
-    ),
-    ("wind_peak_alt_km", "km", "added to the jet's peak altitude"),
-    (
-        "gust_amplitude_mps",
-        "m/s",
-        "added to the 1-cosine gust's amplitude (signed: + tail, - head)",
-    ),
-    ("gust_alt_km", "km", "added to the gust's onset altitude"),
-];
 
 /// A parameter's distribution (of its deviation from nominal).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -345,30 +282,6 @@ pub(crate) const MAX_CHUNK: usize = 1_000_000;
 /// a draw that still leaves it is not flown (status invalid_input).
 pub(crate) const DOMAIN_TOLERANCE: f64 = 1e-6;
 
-/// The physical domain of each parameter's deviation (PARAMETERS order), closed: initial
-/// altitude at or above the surface; speed 1..8000 m/s; flight-path angle 1..90 deg; angle of
-/// attack within +-90 deg; pitch rate within +-10 deg/s; mass above the staging mass, below
-/// 10^7 kg; Iyy, thrust and exhaust velocity x 1e-6..1000; C_L, C_D, C_M, the tied aero
-/// scale and density x 0..1000.
-pub fn domain(j: usize) -> (f64, f64) {
-    use crate::model::constants::{GAMMA0_DEG, M0, M_STAGE_MINUS, R0, RE, V0};
-    match PARAMETERS[j].0 {
-        "h0_m" => (-(R0 - RE), 1e5),
-        "v0_mps" => (1.0 - V0, 8000.0 - V0),
-        "gamma0_deg" => (1.0 - GAMMA0_DEG, 90.0 - GAMMA0_DEG),
-        "theta0_deg" => (-90.0, 90.0),
-        "q0_degps" => (-10.0, 10.0),
-        "m0_kg" => (M_STAGE_MINUS + 1.0 - M0, 1e7 - M0),
-        "iyy_scale" | "thrust_scale" | "exhaust_velocity_scale" => (1e-6 - 1.0, 999.0),
-        // Wind: a factor within +-1000; jet and gust altitudes within 100 km of their own; gust
-        // amplitudes within +-200 m/s.
-        "wind_scale" => (-1001.0, 999.0),
-        "wind_peak_alt_km" | "gust_alt_km" => (-100.0, 100.0),
-        "gust_amplitude_mps" => (-200.0, 200.0),
-        _ => (-1.0, 999.0),
-    }
-}
-
 /// Probability that a draw of `d` leaves [lo, hi].
 pub(crate) fn leave_probability(d: &Dist, lo: f64, hi: f64) -> f64 {
     use super::normal::norm_cdf as phi;
@@ -468,11 +381,11 @@ impl Spec {
                     );
                     continue;
                 }
-                if !PARAMETERS.iter().any(|p| p.0 == k.get_ref()) {
+                if inputs::index(k.get_ref()).is_none() {
                     return Err(err(
                         k.span(),
                         &format!("case.{}", k.get_ref()),
-                        format!("unknown parameter; known: {}", names()),
+                        format!("unknown parameter; known: {}", inputs::keys()),
                     ));
                 }
                 let x = match v.get_ref() {
@@ -498,8 +411,8 @@ impl Spec {
             let name =
                 name.ok_or_else(|| err(c.span(), "case", "every [[case]] needs a name".into()))?;
             for (k, v) in c.get_ref() {
-                if let Some(j) = PARAMETERS.iter().position(|p| p.0 == k.get_ref()) {
-                    let (dlo, dhi) = domain(j);
+                if let Some(j) = inputs::index(k.get_ref()) {
+                    let (dlo, dhi) = (INPUTS[j].domain)();
                     let x = values[k.get_ref()];
                     if !(dlo..=dhi).contains(&x) {
                         return Err(err(
@@ -507,7 +420,7 @@ impl Spec {
                             &format!("case.{}", k.get_ref()),
                             format!(
                                 "{x} is outside the physical domain [{dlo}, {dhi}] ({})",
-                                PARAMETERS[j].2
+                                INPUTS[j].meaning
                             ),
                         ));
                     }
@@ -667,13 +580,13 @@ impl Spec {
         let mut dispersions = BTreeMap::new();
         for (k, v) in &raw.dispersions {
             let key = k.get_ref();
-            if !PARAMETERS.iter().any(|p| p.0 == key) {
+            let Some(j) = inputs::index(key) else {
                 return Err(err(
                     k.span(),
                     &format!("dispersions.{key}"),
-                    format!("unknown parameter; known: {}", names()),
+                    format!("unknown parameter; known: {}", inputs::keys()),
                 ));
-            }
+            };
             let d = *v.get_ref();
             let field = format!("dispersions.{key}");
             let bad = |m: String| Err(err(v.span(), &field, m));
@@ -706,14 +619,13 @@ impl Spec {
                 }
                 _ => {}
             }
-            let j = PARAMETERS.iter().position(|p| p.0 == key).unwrap_or(0);
-            let (dlo, dhi) = domain(j);
+            let (dlo, dhi) = (INPUTS[j].domain)();
             let p_out = leave_probability(&d, dlo, dhi);
             if !(p_out <= DOMAIN_TOLERANCE) {
                 return bad(format!(
                     "draws leave the physical domain [{dlo}, {dhi}] of {key} with probability \
                         {p_out:.3e} (at most {DOMAIN_TOLERANCE:e} allowed; {})",
-                    PARAMETERS[j].2
+                    INPUTS[j].meaning
                 ));
             }
             dispersions.insert(key.clone(), d);
@@ -899,12 +811,4 @@ fn wind_profile(
         }
     }
     Ok(p)
-}
-
-fn names() -> String {
-    PARAMETERS
-        .iter()
-        .map(|p| p.0)
-        .collect::<Vec<_>>()
-        .join(", ")
 }

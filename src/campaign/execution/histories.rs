@@ -3,8 +3,9 @@
 //! the report draws dispersed envelopes. Both are flown on the CPU and depend on the spec
 //! alone, so every shard may write them (atomically, with identical content).
 
-use crate::campaign::definition::sampling::{deviations, run_params};
-use crate::campaign::definition::spec::{Spec, PARAMETERS};
+use crate::campaign::definition::inputs::{self, run_params};
+use crate::campaign::definition::sampling;
+use crate::campaign::definition::spec::Spec;
 use crate::guidance::schedule::Schedule;
 use crate::model::constants::RE;
 use crate::model::Vehicle;
@@ -32,7 +33,7 @@ pub(crate) fn nominal_run(
     settings: &SimSettings,
     iyy_point: Option<f64>,
 ) -> RunResult {
-    let mut p = run_params(spec, &[0.0; PARAMETERS.len()]);
+    let mut p = run_params(&[0.0; inputs::N], spec.alpha_constraint);
     p.iyy_scale *= iyy_point.unwrap_or(1.0);
     fly(schedule, nominal, &p, settings, None)
 }
@@ -106,11 +107,10 @@ pub(crate) fn histories_table(
     let per_run: Vec<Vec<(f64, [f64; 7])>> = (0..n)
         .into_par_iter()
         .map(|i| {
-            let d = deviations(spec, i);
-            if crate::campaign::definition::sampling::domain_violation(&d).is_some() {
+            let (d, mut p) = sampling::run(spec, i);
+            if inputs::domain_violation(&d).is_some() {
                 return vec![];
             }
-            let mut p = run_params(spec, &d);
             p.iyy_scale *= iyy_point.unwrap_or(1.0);
             let mut h = Vec::new();
             fly(schedule, nominal, &p, settings, Some(&mut h));

@@ -9,8 +9,9 @@ use super::manifest::{
     part_path, point_dir, point_label, shard_chunks, verify_part, Manifest, PartRecord, MANIFEST,
 };
 use crate::backend::{self, Backend, BackendChoice};
-use crate::campaign::definition::sampling::{deviations, run_params};
-use crate::campaign::definition::spec::{Spec, SpecError, PARAMETERS};
+use crate::campaign::definition::inputs::{self, Deviations, INPUTS};
+use crate::campaign::definition::sampling;
+use crate::campaign::definition::spec::{Spec, SpecError};
 use crate::guidance::inner::Variant;
 use crate::guidance::schedule::Schedule;
 use crate::guidance::{build, ScheduleOptions};
@@ -186,12 +187,12 @@ pub struct Provenance<'a> {
     pub adapter: &'a str,
 }
 
-/// The columns of a chunk's part: identity and outcome, the inputs as flown (sampling::RECORDED),
+/// The columns of a chunk's part: identity and outcome, the inputs as flown (inputs::INPUTS),
 /// the orbit, the insertion state at cutoff, control and loads, the integrator's counts.
 pub(crate) fn part_table(
     spec: &Spec,
     first: usize,
-    devs: &[[f64; PARAMETERS.len()]],
+    devs: &[Deviations],
     res: &[RunResult],
     iyy_point: f64,
     prov: &Provenance,
@@ -213,20 +214,12 @@ pub(crate) fn part_table(
             && ((r.apogee_alt - APOGEE_TARGET) / 1e3).abs() <= spec.success.apogee_tol_km
     };
     t.push("success", Column::Bool(res.iter().map(ok).collect()));
-    let inputs: Vec<[f64; PARAMETERS.len()]> = devs
+    let flown: Vec<[f64; inputs::N]> = devs
         .iter()
-        .map(|d| {
-            crate::campaign::definition::sampling::recorded(
-                d,
-                &crate::campaign::definition::sampling::run_params(spec, d),
-            )
-        })
+        .map(|d| inputs::flown(d, &inputs::run_params(d, spec.alpha_constraint)))
         .collect();
-    for (j, (name, _, _)) in crate::campaign::definition::sampling::RECORDED
-        .iter()
-        .enumerate()
-    {
-        t.push_f64(name, inputs.iter().map(|d| d[j]).collect());
+    for (j, input) in INPUTS.iter().enumerate() {
+        t.push_f64(input.column, flown.iter().map(|d| d[j]).collect());
     }
     let col = |f: &dyn Fn(&RunResult) -> f64| res.iter().map(f).collect::<Vec<f64>>();
     t.push_f64("sweep_iyy_scale", vec![iyy_point; n]);
@@ -286,11 +279,11 @@ pub fn fly_chunk(
     nominal: &Vehicle,
     settings: &SimSettings,
     params: &[crate::sim::RunParams],
-    devs: &[[f64; PARAMETERS.len()]],
+    devs: &[Deviations],
 ) -> Result<Vec<RunResult>, CampaignError> {
     let valid: Vec<bool> = devs
         .iter()
-        .map(|d| crate::campaign::definition::sampling::domain_violation(d).is_none())
+        .map(|d| inputs::domain_violation(d).is_none())
         .collect();
     let fly: Vec<_> = params
         .iter()
@@ -572,9 +565,8 @@ pub fn run(spec_path: &Path, opts: &CampaignOptions) -> Result<CampaignOutcome, 
                 stopped = true;
                 break;
             }
-            let devs: Vec<[f64; PARAMETERS.len()]> =
-                (first..last).map(|i| deviations(&spec, i)).collect();
-            let mut params: Vec<_> = devs.iter().map(|d| run_params(&spec, d)).collect();
+            let (devs, mut params): (Vec<Deviations>, Vec<_>) =
+                (first..last).map(|i| sampling::run(&spec, i)).unzip();
             if let Some(k) = point {
                 for p in &mut params {
                     p.iyy_scale *= k;
