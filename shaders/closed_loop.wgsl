@@ -267,8 +267,8 @@ fn error_norm(x: array<R, 7>, xn: array<R, 7>, k4: array<R, 7>, k5: array<R, 7>,
 
 // sim::step::step_factor.
 fn step_factor(err: R) -> R {
-    if (err <= R(0.0)) { return R(5.0); }
-    return clamp(R(0.9) / sqrt_r(sqrt_r(err)), R(0.2), R(5.0));
+    if (err <= R(0.0)) { return R(STEP_FACTOR_MAX); }
+    return clamp(R(STEP_SAFETY) / sqrt_r(sqrt_r(err)), R(STEP_FACTOR_MIN), R(STEP_FACTOR_MAX));
 }
 
 // Time with the command beyond the limit within a step (sim::time_beyond).
@@ -336,15 +336,8 @@ fn advance_t(t0: R, td: R, h: R) -> vec2<R> {
     return vec2<R>(t0 + (td + h), R(0.0));
 }
 
-@compute @workgroup_size(WORKGROUP_SIZE)
-fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let run = gid.x + disp.first;
-    if (gid.x >= disp.count) { return; }
-    // State and parameters are laid out field by field (structure of arrays): field f of run
-    // `run` at f * total + run, so that neighbouring invocations read neighbouring words.
-    let base = run;
-    if (state[si(base, S_STATUS)] >= R(0.0)) { return; } // finished in an earlier dispatch
-    let pb = run;
+// The run's vehicle: the nominal's scales times the run's (the parameters of run `pb`).
+fn vehicle_of(pb: u32) -> Veh {
     var v: Veh;
     v.cl = globals[G_CL] * params[P_CL_SCALE * disp.total + pb];
     v.cd = globals[G_CD] * params[P_CD_SCALE * disp.total + pb];
@@ -358,174 +351,259 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     v.jet_alt = globals[G_JET_ALT] + params[P_WIND_JET_ALT_SHIFT * disp.total + pb];
     v.gust_amp = globals[G_GUST_AMP] + params[P_GUST_AMP_SHIFT * disp.total + pb];
     v.gust_alt = globals[G_GUST_ALT] + params[P_GUST_ALT_SHIFT * disp.total + pb];
-    let ac = params[P_ALPHA_CONSTRAINT * disp.total + pb] > R(0.5);
-    let adaptive = globals[G_STEP_ADAPTIVE] > R(0.5);
-    let dt = globals[G_DT];
-    let min_step = globals[G_MIN_STEP];
-    let max_steps = globals[G_MAX_STEPS];
-    let a_f = globals[G_A_F];
-    let t_stage = state[si(base, S_T_STAGE)];
-    let t_switch = state[si(base, S_T_SWITCH)];
-    var p: Pair;
+    return v;
+}
+
+// A run's events (sim::flight::Events): whether it flies the alpha constraint, its staging
+// and switch times.
+struct Events {
+    ac: bool,
+    t_stage: R,
+    t_switch: R,
+}
+
+// The commanded pitch is gamma at time t in `stage` (the alpha constraint, paper 7.4).
+fn switched(e: Events, stage: u32, t: R) -> bool {
+    return e.ac && stage == 1u && t >= e.t_switch - R(SWITCH_TOL);
+}
+
+// One run between steps: what `main` loads from `state` and stores back (sim::flight's
+// Ordinary part and its k1, the time and state in deviation form).
+struct Run {
+    p: Pair,
+    x: array<R, 7>,
+    t0: R,
+    td: R,
+    stage: u32,
+    h_ctrl: R,
+    steps: R,
+    rejected: R,
+    // Below 0 while flying, else the Status code.
+    status: R,
+    k1: Deriv,
+}
+
+fn load(base: u32, v: Veh, e: Events) -> Run {
+    var r: Run;
     for (var i = 0u; i < 7u; i++) {
-        p.x0[i] = state[si(base, S_X + i)];
-        p.dx[i] = state[si(base, S_C + i)];
+        r.p.x0[i] = state[si(base, S_X + i)];
+        r.p.dx[i] = state[si(base, S_C + i)];
     }
-    var t0 = state[si(base, S_T)];
-    var td = state[si(base, S_TC)];
-    var stage = u32(state[si(base, S_STAGE)]);
-    var h_ctrl = state[si(base, S_HCTRL)];
-    var steps = state[si(base, S_STEPS)];
-    var rejected = state[si(base, S_REJECTED)];
-    var status = R(-1.0);
-    var x = value(p);
-    var k1: Deriv;
+    r.t0 = state[si(base, S_T)];
+    r.td = state[si(base, S_TC)];
+    r.stage = u32(state[si(base, S_STAGE)]);
+    r.h_ctrl = state[si(base, S_HCTRL)];
+    r.steps = state[si(base, S_STEPS)];
+    r.rejected = state[si(base, S_REJECTED)];
+    r.status = R(-1.0);
+    r.x = value(r.p);
     if (state[si(base, S_STARTED)] < R(0.5)) {
-        k1 = rhs_full(v, 1u, x, false);
-        record(base, x, k1, t0 + td);
+        r.k1 = rhs_full(v, 1u, r.x, false);
+        record(base, r.x, r.k1, r.t0 + r.td);
         state[si(base, S_STARTED)] = R(1.0);
-        h_ctrl = dt;
+        r.h_ctrl = globals[G_DT];
     } else {
         // Resuming in a later dispatch: k1 at the stored state.
-        k1 = rhs_full(v, stage, x, ac && stage == 1u && t0 + td >= t_switch - R(1e-9));
+        r.k1 = rhs_full(v, r.stage, r.x, switched(e, r.stage, r.t0 + r.td));
     }
-    for (var it = 0u; it < disp.steps; it++) {
-        if (steps + rejected >= max_steps) {
-            status = R(5.0);
-            break;
-        }
-        let t = t0 + td;
-        var h = dt;
-        if (adaptive) {
-            h = max(min(min(h, h_ctrl), globals[G_STIFF] / k1.rho), min_step);
-        }
-        var ev = 0u;
-        if (stage == 1u) {
-            if (ac && t < t_switch - R(1e-12) && t + h >= t_switch - R(1e-12)) {
-                h = t_switch - t;
-                ev = 1u;
-            }
-            if (t + h >= t_stage - R(1e-12)) {
-                h = t_stage - t;
-                ev = 2u;
-            }
-        }
-        let sw = ac && stage == 1u && t >= t_switch - R(1e-9);
-        let inc = rk4_inc(v, stage, x, k1.d, sw, h);
-        let pn = advance(p.x0, p.dx, inc.d);
-        let xn = value(pn);
-        let finite = finite7(xn);
-        var k5: Deriv;
-        if (finite) { k5 = rhs_full(v, stage, xn, sw); }
-        var err = R(1e30);
-        if (finite && finite7(k5.d)) { err = error_norm(x, xn, inc.k4, k5.d, h); }
-        if (adaptive) {
-            if (!(err <= R(1.0))) {
-                if (h <= min_step * R(1.000001)) {
-                    if (finite) { status = R(5.0); } else { status = R(4.0); }
-                    break;
-                }
-                rejected = rejected + R(1.0);
-                h_ctrl = h * step_factor(err);
-                continue;
-            }
-            let proposal = h * step_factor(err);
-            if (ev == 0u) { h_ctrl = proposal; } else { h_ctrl = max(h_ctrl, proposal); }
-        }
-        if (err < R(1e30)) { state[si(base, S_MAX_ERR)] = max(state[si(base, S_MAX_ERR)], err); }
-        if (!finite) {
-            status = R(4.0);
-            break;
-        }
-        steps = steps + R(1.0);
-        let a_now = semi_major(x[0], x[2]);
-        let a_next = semi_major(xn[0], xn[2]);
-        if (stage == 2u && a_next > R(0.0) && a_next < R(1e30) && a_next >= a_f) {
-            // Secant on the step length for a(h*) = a_f (mirrors sim::fly).
-            var h0 = R(0.0);
-            var f0 = a_now - a_f;
-            var h1 = h;
-            var f1 = a_next - a_f;
-            var pe = pn;
-            for (var j = 0u; j < 30u; j++) {
-                var hm = R(0.5) * (h0 + h1);
-                if (abs(f1 - f0) > R(0.0)) { hm = h1 - f1 * (h1 - h0) / (f1 - f0); }
-                hm = clamp(hm, R(0.0), h);
-                pe = advance(p.x0, p.dx, rk4_inc(v, stage, x, k1.d, false, hm).d);
-                let xe = value(pe);
-                let fm = semi_major(xe[0], xe[2]) - a_f;
-                h0 = h1;
-                f0 = f1;
-                h1 = hm;
-                f1 = fm;
-                if (abs(h1 - h0) < R(1e-6) || abs(fm) < R(1e-6)) { break; }
-            }
-            let tt = advance_t(t0, td, h1);
-            t0 = tt.x;
-            td = tt.y;
-            p = pe;
-            x = value(p);
-            let ke = rhs_full(v, stage, x, false);
-            state[si(base, S_SAT)] = state[si(base, S_SAT)] + time_beyond(k1.beta_cmd, ke.beta_cmd, h1);
-            record(base, x, ke, t0 + td);
-            status = R(0.0);
-            break;
-        }
-        state[si(base, S_SAT)] = state[si(base, S_SAT)] + time_beyond(k1.beta_cmd, k5.beta_cmd, h);
-        let tt = advance_t(t0, td, h);
-        t0 = tt.x;
-        td = tt.y;
-        p = pn;
-        x = xn;
-        if (x[0] < R(RE)) {
-            status = R(2.0);
-            break;
-        }
-        let tn = t0 + td;
-        if (ev == 0u) {
-            k1 = k5;
-        } else {
-            k1 = rhs_full(v, stage, x, ac && stage == 1u && tn >= t_switch - R(1e-9));
-        }
-        record(base, x, k1, t0 + td);
-        if (ev == 2u) {
-            state[si(base, S_ALPHA_STAGE)] = k1.alpha;
-            state[si(base, S_Q_STAGE)] = x[6];
-            // The dropped mass (from the schedule) in whole quanta off the anchor, the rest off
-            // the deviation: the anchor stays exact.
-            let drop = globals[G_DROPPED];
-            if (ANCHORED) {
-                let whole = floor(drop / QX[4]) * QX[4];
-                p.x0[4] = p.x0[4] - whole;
-                p.dx[4] = p.dx[4] - (drop - whole);
-            } else {
-                p.x0[4] = p.x0[4] - drop;
-            }
-            x = value(p);
-            stage = 2u;
-            k1 = rhs_full(v, stage, x, false);
-            record(base, x, k1, t0 + td);
-        }
-        if (tn >= globals[G_T_MAX]) {
-            status = R(1.0);
-            break;
-        }
-    }
+    return r;
+}
+
+fn store(base: u32, r: Run) {
     for (var i = 0u; i < 7u; i++) {
-        state[si(base, S_X + i)] = p.x0[i];
-        state[si(base, S_C + i)] = p.dx[i];
+        state[si(base, S_X + i)] = r.p.x0[i];
+        state[si(base, S_C + i)] = r.p.dx[i];
     }
-    state[si(base, S_T)] = t0;
-    state[si(base, S_TC)] = td;
-    state[si(base, S_STAGE)] = R(f32(stage));
-    state[si(base, S_HCTRL)] = h_ctrl;
-    state[si(base, S_STEPS)] = steps;
-    state[si(base, S_REJECTED)] = rejected;
-    if (status >= R(0.0)) {
-        if (status == R(0.0) && state[si(base, S_SAT)] > globals[G_SAT_ALLOWANCE]) { status = R(3.0); }
-        if (status == R(0.0) && !adaptive && state[si(base, S_MAX_ERR)] > R(1.0)) { status = R(5.0); }
-        state[si(base, S_STATUS)] = status;
-    } else {
+    state[si(base, S_T)] = r.t0;
+    state[si(base, S_TC)] = r.td;
+    state[si(base, S_STAGE)] = R(f32(r.stage));
+    state[si(base, S_HCTRL)] = r.h_ctrl;
+    state[si(base, S_STEPS)] = r.steps;
+    state[si(base, S_REJECTED)] = r.rejected;
+    if (r.status < R(0.0)) {
         atomicAdd(&flying, 1u);
+        return;
     }
+    var status = r.status;
+    let adaptive = globals[G_STEP_ADAPTIVE] > R(0.5);
+    if (status == R(STATUS_OK) && state[si(base, S_SAT)] > globals[G_SAT_ALLOWANCE]) {
+        status = R(STATUS_GIMBAL_SATURATED);
+    }
+    if (status == R(STATUS_OK) && !adaptive && state[si(base, S_MAX_ERR)] > R(1.0)) {
+        status = R(STATUS_STEP_UNRESOLVED);
+    }
+    state[si(base, S_STATUS)] = status;
+}
+
+// The next step (sim::flight::plan): at most dt, under step control at most the proposal and
+// STIFF / rho and at least the smallest step, landing on the alpha switch or staging when it
+// reaches them. `ev`: 0 none, 1 the switch, 2 staging.
+struct Planned {
+    h: R,
+    ev: u32,
+}
+
+fn plan(r: Run, e: Events) -> Planned {
+    let t = r.t0 + r.td;
+    var h = globals[G_DT];
+    if (globals[G_STEP_ADAPTIVE] > R(0.5)) {
+        h = max(min(min(h, r.h_ctrl), globals[G_STIFF] / r.k1.rho), globals[G_MIN_STEP]);
+    }
+    var ev = 0u;
+    if (r.stage == 1u) {
+        if (e.ac && t < e.t_switch - R(EVENT_TOL) && t + h >= e.t_switch - R(EVENT_TOL)) {
+            h = e.t_switch - t;
+            ev = 1u;
+        }
+        if (t + h >= e.t_stage - R(EVENT_TOL)) {
+            h = e.t_stage - t;
+            ev = 2u;
+        }
+    }
+    return Planned(h, ev);
+}
+
+// The end (sim::flight::Flight::end_at_orbit): a crosses a_f within the step of length h from
+// the run's state; secant on the step length for a(h*) = a_f, then the state there.
+fn end_at_orbit(v: Veh, base: u32, r: ptr<function, Run>, h: R, a_now: R, a_next: R, pn: Pair) {
+    let a_f = globals[G_A_F];
+    var h0 = R(0.0);
+    var f0 = a_now - a_f;
+    var h1 = h;
+    var f1 = a_next - a_f;
+    var pe = pn;
+    for (var j = 0u; j < SECANT_ITERATIONS; j++) {
+        var hm = R(0.5) * (h0 + h1);
+        if (abs(f1 - f0) > R(0.0)) { hm = h1 - f1 * (h1 - h0) / (f1 - f0); }
+        hm = clamp(hm, R(0.0), h);
+        pe = advance((*r).p.x0, (*r).p.dx, rk4_inc(v, (*r).stage, (*r).x, (*r).k1.d, false, hm).d);
+        let xe = value(pe);
+        let fm = semi_major(xe[0], xe[2]) - a_f;
+        h0 = h1;
+        f0 = f1;
+        h1 = hm;
+        f1 = fm;
+        if (abs(h1 - h0) < R(SECANT_STEP_TOL) || abs(fm) < R(SECANT_AXIS_TOL)) { break; }
+    }
+    let tt = advance_t((*r).t0, (*r).td, h1);
+    (*r).t0 = tt.x;
+    (*r).td = tt.y;
+    (*r).p = pe;
+    (*r).x = value(pe);
+    let ke = rhs_full(v, (*r).stage, (*r).x, false);
+    state[si(base, S_SAT)] = state[si(base, S_SAT)] + time_beyond((*r).k1.beta_cmd, ke.beta_cmd, h1);
+    record(base, (*r).x, ke, (*r).t0 + (*r).td);
+    (*r).status = R(STATUS_OK);
+}
+
+// Staging (sim::flight::Flight::stage_off): alpha and q recorded, the dropped mass (from the
+// schedule) off in whole quanta from the anchor and the rest from the deviation (the anchor
+// stays exact), stage 2 under the law without the switch.
+fn stage_off(v: Veh, base: u32, r: ptr<function, Run>) {
+    state[si(base, S_ALPHA_STAGE)] = (*r).k1.alpha;
+    state[si(base, S_Q_STAGE)] = (*r).x[6];
+    let drop = globals[G_DROPPED];
+    if (ANCHORED) {
+        let whole = floor(drop / QX[4]) * QX[4];
+        (*r).p.x0[4] = (*r).p.x0[4] - whole;
+        (*r).p.dx[4] = (*r).p.dx[4] - (drop - whole);
+    } else {
+        (*r).p.x0[4] = (*r).p.x0[4] - drop;
+    }
+    (*r).x = value((*r).p);
+    (*r).stage = 2u;
+    (*r).k1 = rhs_full(v, 2u, (*r).x, false);
+    record(base, (*r).x, (*r).k1, (*r).t0 + (*r).td);
+}
+
+// One step attempt of the run (sim::flight: plan, the RK4 step, complete): rejected and
+// retried shorter, or taken with its events; the run's status set where it ends.
+fn attempt(v: Veh, base: u32, e: Events, r: ptr<function, Run>) {
+    let adaptive = globals[G_STEP_ADAPTIVE] > R(0.5);
+    let min_step = globals[G_MIN_STEP];
+    if ((*r).steps + (*r).rejected >= globals[G_MAX_STEPS]) {
+        (*r).status = R(STATUS_STEP_UNRESOLVED);
+        return;
+    }
+    let pl = plan(*r, e);
+    let h = pl.h;
+    let t = (*r).t0 + (*r).td;
+    let sw = switched(e, (*r).stage, t);
+    let x = (*r).x;
+    let inc = rk4_inc(v, (*r).stage, x, (*r).k1.d, sw, h);
+    let pn = advance((*r).p.x0, (*r).p.dx, inc.d);
+    let xn = value(pn);
+    let finite = finite7(xn);
+    var k5: Deriv;
+    if (finite) { k5 = rhs_full(v, (*r).stage, xn, sw); }
+    var err = R(1e30);
+    if (finite && finite7(k5.d)) { err = error_norm(x, xn, inc.k4, k5.d, h); }
+    if (adaptive) {
+        if (!(err <= R(1.0))) {
+            if (h <= min_step * R(1.0 + MIN_STEP_REL)) {
+                if (finite) { (*r).status = R(STATUS_STEP_UNRESOLVED); } else { (*r).status = R(STATUS_NON_FINITE); }
+                return;
+            }
+            (*r).rejected = (*r).rejected + R(1.0);
+            (*r).h_ctrl = h * step_factor(err);
+            return;
+        }
+        let proposal = h * step_factor(err);
+        if (pl.ev == 0u) { (*r).h_ctrl = proposal; } else { (*r).h_ctrl = max((*r).h_ctrl, proposal); }
+    }
+    if (err < R(1e30)) { state[si(base, S_MAX_ERR)] = max(state[si(base, S_MAX_ERR)], err); }
+    if (!finite) {
+        (*r).status = R(STATUS_NON_FINITE);
+        return;
+    }
+    (*r).steps = (*r).steps + R(1.0);
+    let a_next = semi_major(xn[0], xn[2]);
+    if ((*r).stage == 2u && a_next > R(0.0) && a_next < R(1e30) && a_next >= globals[G_A_F]) {
+        end_at_orbit(v, base, r, h, semi_major(x[0], x[2]), a_next, pn);
+        return;
+    }
+    state[si(base, S_SAT)] = state[si(base, S_SAT)] + time_beyond((*r).k1.beta_cmd, k5.beta_cmd, h);
+    let tt = advance_t((*r).t0, (*r).td, h);
+    (*r).t0 = tt.x;
+    (*r).td = tt.y;
+    (*r).p = pn;
+    (*r).x = xn;
+    if (xn[0] < R(RE)) {
+        (*r).status = R(STATUS_CRASHED);
+        return;
+    }
+    let tn = (*r).t0 + (*r).td;
+    if (pl.ev == 0u) {
+        (*r).k1 = k5;
+    } else {
+        (*r).k1 = rhs_full(v, (*r).stage, xn, switched(e, (*r).stage, tn));
+    }
+    record(base, xn, (*r).k1, tn);
+    if (pl.ev == 2u) {
+        stage_off(v, base, r);
+    }
+    if (tn >= globals[G_T_MAX]) {
+        (*r).status = R(STATUS_TIME_LIMIT);
+    }
+}
+
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    if (gid.x >= disp.count) { return; }
+    // State and parameters are laid out field by field (structure of arrays): field f of run
+    // `run` at f * total + run, so that neighbouring invocations read neighbouring words.
+    let run = gid.x + disp.first;
+    if (state[si(run, S_STATUS)] >= R(0.0)) { return; } // finished in an earlier dispatch
+    let v = vehicle_of(run);
+    let e = Events(
+        params[P_ALPHA_CONSTRAINT * disp.total + run] > R(0.5),
+        state[si(run, S_T_STAGE)],
+        state[si(run, S_T_SWITCH)],
+    );
+    var r = load(run, v, e);
+    for (var it = 0u; it < disp.steps; it++) {
+        attempt(v, run, e, &r);
+        if (r.status >= R(0.0)) { break; }
+    }
+    store(run, r);
 }

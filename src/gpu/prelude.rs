@@ -45,6 +45,37 @@ pub fn constants() -> Vec<(String, f64)> {
             crate::model::aero::moment_slope_bound_coefficients().1,
         ),
     ];
+    // The step rules' constants (sim::step, sim::flight) and the status codes (sim::Status).
+    {
+        use crate::sim::flight::{SECANT_AXIS_TOL, SECANT_STEP_TOL};
+        use crate::sim::step::*;
+        for (name, x) in [
+            ("EVENT_TOL", EVENT_TOL),
+            ("SWITCH_TOL", SWITCH_TOL),
+            ("MIN_STEP_REL", MIN_STEP_REL),
+            ("STEP_SAFETY", STEP_SAFETY),
+            ("STEP_FACTOR_MIN", STEP_FACTOR_MIN),
+            ("STEP_FACTOR_MAX", STEP_FACTOR_MAX),
+            ("SECANT_STEP_TOL", SECANT_STEP_TOL),
+            ("SECANT_AXIS_TOL", SECANT_AXIS_TOL),
+        ] {
+            v.push((name.into(), x));
+        }
+        use crate::sim::Status;
+        for st in [
+            Status::Ok,
+            Status::TimeLimit,
+            Status::Crashed,
+            Status::GimbalSaturated,
+            Status::NonFinite,
+            Status::StepUnresolved,
+        ] {
+            v.push((
+                format!("STATUS_{}", st.name().to_uppercase()),
+                f64::from(st.code()),
+            ));
+        }
+    }
     let arrays: [(&str, &[f64]); 6] = [
         ("SOUND_C", &SOUND_C),
         ("RHO_A", &RHO_A),
@@ -96,6 +127,11 @@ pub fn wgsl() -> String {
         // `{:e}` prints the shortest representation that round-trips the f64.
         let _ = writeln!(s, "const {name} = {x:e};");
     }
+    let _ = writeln!(
+        s,
+        "const SECANT_ITERATIONS = {}u;",
+        crate::sim::flight::SECANT_ITERATIONS
+    );
     s
 }
 

@@ -168,7 +168,7 @@ pub fn airflow<R: Real, K: Kernels<R>>(v: R, sg: R, cg: R, w: R) -> Air<R> {
     let wa = w * sg;
     let va = (ua * ua + wa * wa).sqrt();
     let calm = w.eq(R::splat(0.0));
-    let none = calm.or(va.gt(R::splat(1e-9)).not());
+    let none = calm.or(va.gt(R::splat(AIRSPEED_MIN)).not());
     Air {
         speed: calm.select(v, va),
         delta: none.select(R::splat(0.0), K::atan2(wa, ua)),
@@ -176,6 +176,9 @@ pub fn airflow<R: Real, K: Kernels<R>>(v: R, sg: R, cg: R, w: R) -> Air<R> {
         sin_d: none.select(R::splat(0.0), wa / va),
     }
 }
+
+/// Below this airspeed \[m/s\] the air-relative direction is taken as the inertial one.
+pub(crate) const AIRSPEED_MIN: f64 = 1e-9;
 
 /// The aerodynamic force of lift L (perpendicular to the air-relative velocity, towards
 /// increasing gamma) and drag D (against it) in the inertial flight-path frame of eq. 2.1:

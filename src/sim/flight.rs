@@ -288,6 +288,13 @@ pub(crate) fn time_beyond<R: Real>(limit: f64, b0: R, b1: R, h: R) -> R {
     p0.select(p1.select(h, out), p1.select(into, zero))
 }
 
+/// Most secant iterations locating the end at a = a_f within the last step.
+pub(crate) const SECANT_ITERATIONS: u32 = 30;
+/// The secant stops when the step length moves less than this \[s\]...
+pub(crate) const SECANT_STEP_TOL: f64 = 1e-6;
+/// ... or a is within this of a_f \[m\].
+pub(crate) const SECANT_AXIS_TOL: f64 = 1e-6;
+
 /// Which event a step lands on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Event {
@@ -530,7 +537,7 @@ impl<'h> Flight<'h> {
         let (mut h0, mut f0) = (0.0, at.a_now - a_f);
         let (mut h1, mut f1) = (h, at.a_next - a_f);
         let mut xe = at.xn;
-        for _ in 0..30 {
+        for _ in 0..SECANT_ITERATIONS {
             let hm = if (f1 - f0).abs() > 0.0 {
                 h1 - f1 * (h1 - h0) / (f1 - f0)
             } else {
@@ -543,7 +550,7 @@ impl<'h> Flight<'h> {
             f0 = f1;
             h1 = hm;
             f1 = fm;
-            if (h1 - h0).abs() < 1e-6 || fm.abs() < 1e-6 {
+            if (h1 - h0).abs() < SECANT_STEP_TOL || fm.abs() < SECANT_AXIS_TOL {
                 break;
             }
         }

@@ -196,14 +196,22 @@ pub(crate) fn error_norm<R: Real>(
     bad.select(R::splat(f64::NAN), err)
 }
 
+/// The safety factor on the step the error estimate asks for.
+pub(crate) const STEP_SAFETY: f64 = 0.9;
+/// The most a step may shrink after one attempt (also the factor after a NaN estimate).
+pub(crate) const STEP_FACTOR_MIN: f64 = 0.2;
+/// The most a step may grow after one attempt.
+pub(crate) const STEP_FACTOR_MAX: f64 = 5.0;
+
 /// The factor on h after a step with error norm `err` (the estimate is O(h^4)):
-/// 0.9 err^(-1/4) within [0.2, 5]; 0.2 for NaN, 5 for 0.
+/// STEP_SAFETY err^(-1/4) within [STEP_FACTOR_MIN, STEP_FACTOR_MAX]; the least for NaN, the
+/// most for 0.
 #[inline(always)]
 pub(crate) fn step_factor<R: Real>(err: R) -> R {
     // err^(-1/4) as two square roots (a pow per step costs 3% of a run).
-    let f = (R::splat(0.9) / err.sqrt().sqrt()).clamp(0.2, 5.0);
-    let f = err.eq(R::splat(0.0)).select(R::splat(5.0), f);
-    err.is_nan().select(R::splat(0.2), f)
+    let f = (R::splat(STEP_SAFETY) / err.sqrt().sqrt()).clamp(STEP_FACTOR_MIN, STEP_FACTOR_MAX);
+    let f = err.eq(R::splat(0.0)).select(R::splat(STEP_FACTOR_MAX), f);
+    err.is_nan().select(R::splat(STEP_FACTOR_MIN), f)
 }
 
 #[cfg(test)]
