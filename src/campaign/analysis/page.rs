@@ -125,9 +125,25 @@ const ENVELOPE_LABELS: [(&str, &str); 7] = [
     ("qbar_alpha_pa_deg", "qbar |alpha| [Pa deg]"),
 ];
 
-/// The report of one folder as a Document (figures inside).
+/// The report of one folder as a Document (figures inside): its sections in order, verdict
+/// first.
 pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> Document {
     let mut d = Document::default();
+    heading(&mut d, a, note);
+    verdict(&mut d, a);
+    let st = Stats { a };
+    orbit(&mut d, a, t, &st);
+    insertion(&mut d, a, t, &st);
+    propellant(&mut d, a, t, &st);
+    control_and_loads(&mut d, a, t, &st);
+    drivers_section(&mut d, a, t);
+    envelopes_section(&mut d, a, histories);
+    inputs_section(&mut d, a);
+    d
+}
+
+/// The title, the folder's note and the provenance line.
+fn heading(d: &mut Document, a: &Analysis, note: &str) {
     let p = |k: &str| a.provenance.get(k).cloned().unwrap_or_else(|| "?".into());
     d.h(1, format!("Campaign report: {}", a.title));
     if !note.is_empty() {
@@ -146,7 +162,10 @@ pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> D
         p("version"),
         p("revision")
     ));
+}
 
+/// The verdict on every requirement by order statistics, and the run counts.
+fn verdict(d: &mut Document, a: &Analysis) {
     // Verdict.
     let (prob, conf) = (pct(a.probability), pct(a.confidence));
     d.h(2, "Verdict");
@@ -235,9 +254,38 @@ pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> D
             .collect::<Vec<_>>()
             .join(", ")
     ));
+}
 
-    // Headline statistics.
-    let stat_rows = |cols: &[&str]| -> Vec<Vec<String>> {
+/// The headline statistics tables of a folder: one row per quantity.
+struct Stats<'a> {
+    a: &'a Analysis,
+}
+
+impl Stats<'_> {
+    /// The table of the quantities `cols` (the confidence of its quantile intervals in its
+    /// header).
+    fn table(&self, d: &mut Document, cols: &[&str]) {
+        let conf = pct(self.a.confidence);
+        let header: Vec<String> = [
+            "quantity (runs that reached orbit)",
+            "target",
+            "mean",
+            "sigma",
+            "p0.135 [90% CI]",
+            "p99.865 [90% CI]",
+            "worst run",
+            "margin",
+        ]
+        .iter()
+        .map(|h| h.replace("90%", &conf))
+        .collect();
+        let header: Vec<&str> = header.iter().map(String::as_str).collect();
+        d.table(&header, self.rows(cols));
+    }
+
+    /// The rows of the quantities `cols`.
+    fn rows(&self, cols: &[&str]) -> Vec<Vec<String>> {
+        let a = self.a;
         cols.iter()
             .filter_map(|c| a.quantity(c))
             .map(|q| {
@@ -272,26 +320,18 @@ pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> D
                 ]
             })
             .collect()
-    };
-    let header = [
-        "quantity (runs that reached orbit)",
-        "target",
-        "mean",
-        "sigma",
-        "p0.135 [90% CI]",
-        "p99.865 [90% CI]",
-        "worst run",
-        "margin",
-    ];
-    let header: Vec<String> = header.iter().map(|h| h.replace("90%", &conf)).collect();
-    let header: Vec<&str> = header.iter().map(|s| s.as_str()).collect();
+    }
+}
+
+/// The orbit: perigee, apogee and eccentricity, the perigee miss and eccentricity figures.
+fn orbit(d: &mut Document, a: &Analysis, t: &Table, st: &Stats) {
     d.h(2, "Orbit");
     d.p(
         "Every run ends on the target semi-major axis (the cutoff condition), so perigee and \
         apogee move together: the orbit miss is one-dimensional, in eccentricity, and perigee + \
         apogee is the same in every run. The miss comes from the insertion state (next section).",
     );
-    d.table(&header, stat_rows(&["perigee_km", "apogee_km", "e"]));
+    st.table(d, &["perigee_km", "apogee_km", "e"]);
     if let Some(q) = a.quantity("perigee_km") {
         let tol = q.tolerance.unwrap_or(f64::NAN);
         let miss: Vec<f64> = ok_values(t, "perigee_km")
@@ -331,17 +371,17 @@ pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> D
         "Eccentricity at cutoff with the target orbit's",
         fe.svg(),
     );
+}
 
+/// The insertion state at cutoff and its (V, gamma) ellipses.
+fn insertion(d: &mut Document, a: &Analysis, t: &Table, st: &Stats) {
     // Insertion state.
     d.h(2, "Insertion state at cutoff");
     d.p(
         "Altitude, speed and flight-path angle when the target semi-major axis is reached; (V, \
         gamma) sets the eccentricity, so its ellipse is the one that matters.",
     );
-    d.table(
-        &header,
-        stat_rows(&["h_f_km", "v_f_mps", "gamma_f_deg", "t_f_s"]),
-    );
+    st.table(d, &["h_f_km", "v_f_mps", "gamma_f_deg", "t_f_s"]);
     let (v, g) = (ok_values(t, "v_f_mps"), ok_values(t, "gamma_f_deg"));
     let pts: Vec<(f64, f64)> = v.iter().copied().zip(g.iter().copied()).collect();
     let (shown, thin_note) = thinned(pts.clone());
@@ -362,10 +402,13 @@ pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> D
         ),
         fig.svg(),
     );
+}
 
+/// Propellant at cutoff against the nominal closed loop and the point-mass optimum.
+fn propellant(d: &mut Document, a: &Analysis, t: &Table, st: &Stats) {
     // Propellant.
     d.h(2, "Propellant");
-    d.table(&header, stat_rows(&["m_f_kg"]));
+    st.table(d, &["m_f_kg"]);
     let mf = ok_values(t, "m_f_kg");
     let mut fm = histogram("Mass at cutoff", "m_f [kg]", &mf, 50);
     let mut lines = Vec::new();
@@ -400,7 +443,10 @@ pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> D
         "Mass at cutoff against the nominal closed loop and the point-mass optimum",
         fm.svg(),
     );
+}
 
+/// Control and loads: the gimbal, pitch rate, angle of attack and qbar |alpha|.
+fn control_and_loads(d: &mut Document, a: &Analysis, t: &Table, st: &Stats) {
     // Control and loads.
     d.h(2, "Control and loads");
     d.p(format!(
@@ -411,9 +457,9 @@ pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> D
          paper's alpha = 0 constraint.",
         100.0 * a.saturated_share
     ));
-    d.table(
-        &header,
-        stat_rows(&[
+    st.table(
+        d,
+        &[
             "max_abs_beta_deg",
             "gimbal_saturated_s",
             "max_abs_q_degps",
@@ -424,7 +470,7 @@ pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> D
             "max_qbar_alpha_pa_deg",
             "max_qbar_alpha_h_km",
             "max_qbar_alpha_t_s",
-        ]),
+        ],
     );
     let qa = ok_values(t, "max_qbar_alpha_pa_deg");
     let mut fq = histogram(
@@ -462,7 +508,10 @@ pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> D
         "Angle of attack at staging",
         fa.svg(),
     );
+}
 
+/// The drivers of each headline output, with their bars and the two strongest scatters.
+fn drivers_section(d: &mut Document, a: &Analysis, t: &Table) {
     // Drivers.
     d.h(2, "Drivers");
     d.p(
@@ -529,7 +578,10 @@ pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> D
             );
         }
     }
+}
 
+/// The dispersed time-history envelopes of the recorded runs.
+fn envelopes_section(d: &mut Document, a: &Analysis, histories: Option<&Table>) {
     // Envelopes.
     d.h(2, "Dispersed time histories");
     match histories {
@@ -573,7 +625,10 @@ pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> D
         }
         None => d.p("No histories were recorded (spec `[report] histories = 0`)."),
     }
+}
 
+/// The inputs as realized: each dispersion and the values flown.
+fn inputs_section(d: &mut Document, a: &Analysis) {
     // Inputs.
     d.h(2, "Inputs");
     d.p(
@@ -617,5 +672,4 @@ pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> D
             })
             .collect(),
     );
-    d
 }

@@ -4,5 +4,7 @@
 
 pub mod inputs;
 pub mod normal;
+mod parse;
 pub mod sampling;
 pub mod spec;
+mod wind;

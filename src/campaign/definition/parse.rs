@@ -1,0 +1,506 @@
+//! Parsing and validating a campaign spec: the TOML as written (spans kept), then each part
+//! checked on its own, every error located (file:line:column, the field) by `Src`.
+
+use super::inputs::{self, INPUTS};
+use super::spec::{
+    leave_probability, sobol_runs, Case, Dist, Integration, ReportSettings, Sampling, Spec,
+    SpecError, Success, Sweep, WindSpec, DOMAIN_TOLERANCE, MAX_CHUNK, MAX_RUNS,
+};
+use crate::backend::BackendChoice;
+use crate::guidance::inner::Variant;
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use toml::Spanned;
+
+/// The file as written (spans kept for validation messages).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawSpec {
+    name: Spanned<String>,
+    #[serde(default)]
+    description: String,
+    runs: Spanned<i64>,
+    #[serde(default)]
+    seed: u64,
+    #[serde(default)]
+    sampling: Sampling,
+    #[serde(default)]
+    backend: BackendChoice,
+    #[serde(default)]
+    alpha_constraint: bool,
+    #[serde(default)]
+    pitch_rate_reference: bool,
+    #[serde(default)]
+    variant: Variant,
+    #[serde(default)]
+    gimbal_limit_deg: Option<Spanned<toml::Value>>,
+    #[serde(default)]
+    integration: Option<Spanned<Integration>>,
+    #[serde(default)]
+    chunk: Option<Spanned<i64>>,
+    #[serde(default)]
+    success: Option<Spanned<Success>>,
+    #[serde(default)]
+    report: Option<Spanned<ReportSettings>>,
+    #[serde(default)]
+    wind: Option<Spanned<WindSpec>>,
+    #[serde(default)]
+    dispersions: BTreeMap<Spanned<String>, Spanned<Dist>>,
+    #[serde(default)]
+    sweep: Option<Spanned<Sweep>>,
+    #[serde(default)]
+    case: Vec<Spanned<BTreeMap<Spanned<String>, Spanned<toml::Value>>>>,
+}
+
+/// A table or case of the spec as written: its keys with their spans.
+type RawTable = BTreeMap<Spanned<String>, Spanned<toml::Value>>;
+
+/// The spec's text and file name, to locate errors.
+pub(super) struct Src<'a> {
+    pub text: &'a str,
+    pub file: &'a str,
+}
+
+impl Src<'_> {
+    /// An error at byte span `span` in field `field`.
+    pub fn err(&self, span: std::ops::Range<usize>, field: &str, message: String) -> SpecError {
+        let (line, column) = line_col(self.text, span.start);
+        SpecError {
+            file: self.file.to_string(),
+            line,
+            column,
+            field: field.to_string(),
+            message,
+        }
+    }
+
+    /// The span of `key = ...` in the table spanning `table`.
+    pub fn key(&self, table: std::ops::Range<usize>, key: &str) -> std::ops::Range<usize> {
+        key_span(self.text, table, key)
+    }
+}
+
+/// Parse and validate spec text; `file` names it in errors.
+pub(super) fn parse(text: &str, file: &str) -> Result<Spec, SpecError> {
+    let src = Src { text, file };
+    let raw = parse_raw(&src)?;
+    check_name(&src, &raw.name)?;
+    let cases = parse_cases(&src, &raw.case)?;
+    let runs = check_runs(&src, &raw, &cases)?;
+    Ok(Spec {
+        chunk: parse_chunk(&src, &raw.chunk)?,
+        success: parse_success(&src, &raw.success)?,
+        report: parse_report(&src, &raw.report)?,
+        wind: parse_wind(&src, &raw.wind)?,
+        gimbal_limit: parse_gimbal_limit(&src, &raw.gimbal_limit_deg)?,
+        integration: parse_integration(&src, &raw.integration)?,
+        dispersions: parse_dispersions(&src, &raw.dispersions)?,
+        sweep: parse_sweep(&src, &raw.sweep)?,
+        name: raw.name.get_ref().clone(),
+        description: raw.description,
+        runs,
+        seed: raw.seed,
+        sampling: raw.sampling,
+        backend: raw.backend,
+        alpha_constraint: raw.alpha_constraint,
+        pitch_rate_reference: raw.pitch_rate_reference,
+        variant: raw.variant,
+        cases,
+        text: text.to_string(),
+    })
+}
+
+/// The TOML as written; a syntax or type error names the key on its line.
+fn parse_raw(src: &Src) -> Result<RawSpec, SpecError> {
+    toml::from_str(src.text).map_err(|e| {
+        let span = e.span().unwrap_or(0..0);
+        let msg = e.message().to_string();
+        // Name the field: the key on the error's line, if any.
+        let (line, _) = line_col(src.text, span.start);
+        let field = src
+            .text
+            .lines()
+            .nth(line.saturating_sub(1))
+            .and_then(|l| l.split('=').next())
+            .map(|k| k.trim().trim_matches(|c| c == '[' || c == ']').to_string())
+            .unwrap_or_default();
+        src.err(span, if field.is_empty() { "(spec)" } else { &field }, msg)
+    })
+}
+
+/// The campaign's name: it names the output folder.
+fn check_name(src: &Src, name: &Spanned<String>) -> Result<(), SpecError> {
+    if name.get_ref().trim().is_empty() {
+        return Err(src.err(name.span(), "name", "must not be empty".into()));
+    }
+    if !name
+        .get_ref()
+        .chars()
+        .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+    {
+        return Err(src.err(
+            name.span(),
+            "name",
+            "use letters, digits, '_' and '-' only (it names the output folder)".into(),
+        ));
+    }
+    Ok(())
+}
+
+/// The `[[case]]` tables: a name and in-domain deviations each.
+fn parse_cases(src: &Src, raw_cases: &[Spanned<RawTable>]) -> Result<Vec<Case>, SpecError> {
+    let mut cases = Vec::new();
+    for c in raw_cases {
+        let mut name = None;
+        let mut values = BTreeMap::new();
+        for (k, v) in c.get_ref() {
+            if k.get_ref() == "name" {
+                name = Some(
+                    v.get_ref()
+                        .as_str()
+                        .ok_or_else(|| src.err(v.span(), "case.name", "must be a string".into()))?
+                        .to_string(),
+                );
+                continue;
+            }
+            if inputs::index(k.get_ref()).is_none() {
+                return Err(src.err(
+                    k.span(),
+                    &format!("case.{}", k.get_ref()),
+                    format!("unknown parameter; known: {}", inputs::keys()),
+                ));
+            }
+            let x = match v.get_ref() {
+                toml::Value::Float(f) => *f,
+                toml::Value::Integer(i) => *i as f64,
+                _ => {
+                    return Err(src.err(
+                        v.span(),
+                        &format!("case.{}", k.get_ref()),
+                        "must be a number".into(),
+                    ))
+                }
+            };
+            if !x.is_finite() {
+                return Err(src.err(
+                    v.span(),
+                    &format!("case.{}", k.get_ref()),
+                    "must be finite".into(),
+                ));
+            }
+            values.insert(k.get_ref().clone(), x);
+        }
+        let name =
+            name.ok_or_else(|| src.err(c.span(), "case", "every [[case]] needs a name".into()))?;
+        for (k, v) in c.get_ref() {
+            if let Some(j) = inputs::index(k.get_ref()) {
+                let (dlo, dhi) = (INPUTS[j].domain)();
+                let x = values[k.get_ref()];
+                if !(dlo..=dhi).contains(&x) {
+                    return Err(src.err(
+                        v.span(),
+                        &format!("case.{}", k.get_ref()),
+                        format!(
+                            "{x} is outside the physical domain [{dlo}, {dhi}] ({})",
+                            INPUTS[j].meaning
+                        ),
+                    ));
+                }
+            }
+        }
+        cases.push(Case { name, values });
+    }
+    Ok(cases)
+}
+
+/// The number of runs against its bounds, the cases and the sampling design.
+fn check_runs(src: &Src, raw: &RawSpec, cases: &[Case]) -> Result<usize, SpecError> {
+    let runs = *raw.runs.get_ref();
+    if runs <= 0 {
+        return Err(src.err(
+            raw.runs.span(),
+            "runs",
+            format!("must be positive, got {runs}"),
+        ));
+    }
+    if runs as u64 > MAX_RUNS as u64 {
+        return Err(src.err(
+            raw.runs.span(),
+            "runs",
+            format!("at most {MAX_RUNS}, got {runs}"),
+        ));
+    }
+    if !cases.is_empty() && !raw.dispersions.is_empty() {
+        let first = raw
+            .dispersions
+            .keys()
+            .next()
+            .map(|k| k.span())
+            .unwrap_or(0..0);
+        return Err(src.err(
+            first,
+            "dispersions",
+            "a spec of [[case]] tables flies exactly those cases: remove [dispersions], or put \
+                them in a campaign of their own"
+                .into(),
+        ));
+    }
+    if !cases.is_empty() && runs as usize != cases.len() {
+        return Err(src.err(
+            raw.runs.span(),
+            "runs",
+            format!(
+                "the spec lists {} [[case]] tables; runs must equal that",
+                cases.len()
+            ),
+        ));
+    }
+    if raw.sampling == Sampling::Sobol {
+        if let Err(m) = sobol_runs(runs as usize) {
+            return Err(src.err(raw.runs.span(), "runs", m));
+        }
+    }
+    Ok(runs as usize)
+}
+
+/// Runs per chunk (one Parquet part each).
+fn parse_chunk(src: &Src, chunk: &Option<Spanned<i64>>) -> Result<usize, SpecError> {
+    Ok(match chunk {
+        Some(c) if *c.get_ref() <= 0 || *c.get_ref() as u64 > MAX_CHUNK as u64 => {
+            return Err(src.err(
+                c.span(),
+                "chunk",
+                format!("must be in 1..={MAX_CHUNK}, got {}", c.get_ref()),
+            ))
+        }
+        Some(c) => *c.get_ref() as usize,
+        None => 1000,
+    })
+}
+
+/// The orbit tolerances a successful run meets.
+fn parse_success(src: &Src, success: &Option<Spanned<Success>>) -> Result<Success, SpecError> {
+    Ok(match success {
+        Some(s) => {
+            let v = *s.get_ref();
+            if !(v.perigee_tol_km > 0.0 && v.apogee_tol_km > 0.0) {
+                return Err(src.err(s.span(), "success", "tolerances must be positive".into()));
+            }
+            v
+        }
+        None => Success::default(),
+    })
+}
+
+/// What the report verifies and records.
+fn parse_report(
+    src: &Src,
+    report: &Option<Spanned<ReportSettings>>,
+) -> Result<ReportSettings, SpecError> {
+    Ok(match report {
+        None => ReportSettings::default(),
+        Some(r) => {
+            let v = *r.get_ref();
+            let at = |key: &str| src.key(r.span(), key);
+            let open01 = |x: f64| x > 0.0 && x < 1.0;
+            if !open01(v.probability) {
+                return Err(src.err(
+                    at("probability"),
+                    "report.probability",
+                    format!("{} is not a share in (0, 1), e.g. 0.99865", v.probability),
+                ));
+            }
+            if !open01(v.confidence) {
+                return Err(src.err(
+                    at("confidence"),
+                    "report.confidence",
+                    format!("{} is not a confidence in (0, 1), e.g. 0.9", v.confidence),
+                ));
+            }
+            if v.histories > 10_000 {
+                return Err(src.err(
+                    at("histories"),
+                    "report.histories",
+                    format!("{} runs with histories; at most 10000", v.histories),
+                ));
+            }
+            for (key, x) in [
+                ("m_f_min_kg", v.m_f_min_kg),
+                ("max_qbar_alpha_pa_deg", v.max_qbar_alpha_pa_deg),
+            ] {
+                if matches!(x, Some(x) if !(x.is_finite() && x > 0.0)) {
+                    return Err(src.err(
+                        at(key),
+                        &format!("report.{key}"),
+                        "must be a positive number".into(),
+                    ));
+                }
+            }
+            v
+        }
+    })
+}
+
+/// The `[wind]` profile (still air without it).
+fn parse_wind(
+    src: &Src,
+    wind: &Option<Spanned<WindSpec>>,
+) -> Result<crate::model::wind::WindProfile, SpecError> {
+    Ok(match wind {
+        None => crate::model::wind::WindProfile::default(),
+        Some(w) => {
+            let at = |key: &str| src.key(w.span(), key);
+            super::wind::wind_profile(w.get_ref(), src.file)
+                .map_err(|(key, why)| src.err(at(key), &format!("wind.{key}"), why))?
+        }
+    })
+}
+
+/// The gimbal limit: degrees, or "none".
+fn parse_gimbal_limit(src: &Src, limit: &Option<Spanned<toml::Value>>) -> Result<f64, SpecError> {
+    Ok(match limit {
+        None => crate::sim::SimSettings::default().gimbal_limit,
+        Some(v) => {
+            let text = match v.get_ref() {
+                toml::Value::Float(f) => f.to_string(),
+                toml::Value::Integer(i) => i.to_string(),
+                toml::Value::String(s) => s.clone(),
+                _ => {
+                    return Err(src.err(
+                        v.span(),
+                        "gimbal_limit_deg",
+                        "a number of degrees or \"none\"".into(),
+                    ))
+                }
+            };
+            crate::sim::parse_gimbal_limit_deg(&text)
+                .map_err(|m| src.err(v.span(), "gimbal_limit_deg", m))?
+        }
+    })
+}
+
+/// `[integration]`: the largest step, the step mode and the budget.
+fn parse_integration(
+    src: &Src,
+    integration: &Option<Spanned<Integration>>,
+) -> Result<Integration, SpecError> {
+    Ok(match integration {
+        None => Integration::default(),
+        Some(i) => {
+            let v = *i.get_ref();
+            let at = |key: &str| src.key(i.span(), key);
+            if let Err((what, why)) = crate::sim::step::check_request(v.dt, v.max_steps) {
+                return Err(src.err(at(what), &format!("integration.{what}"), why));
+            }
+            v
+        }
+    })
+}
+
+/// `[dispersions]`: known inputs, well-formed distributions that stay in their domains.
+fn parse_dispersions(
+    src: &Src,
+    raw: &BTreeMap<Spanned<String>, Spanned<Dist>>,
+) -> Result<BTreeMap<String, Dist>, SpecError> {
+    let mut dispersions = BTreeMap::new();
+    for (k, v) in raw {
+        let key = k.get_ref();
+        let Some(j) = inputs::index(key) else {
+            return Err(src.err(
+                k.span(),
+                &format!("dispersions.{key}"),
+                format!("unknown parameter; known: {}", inputs::keys()),
+            ));
+        };
+        let d = *v.get_ref();
+        let field = format!("dispersions.{key}");
+        let bad = |m: String| Err(src.err(v.span(), &field, m));
+        match d {
+            Dist::Normal { sigma } if !(sigma >= 0.0 && sigma.is_finite()) => {
+                return bad(format!("sigma must be >= 0, got {sigma}"))
+            }
+            Dist::TruncatedNormal { sigma, .. } if !(sigma > 0.0 && sigma.is_finite()) => {
+                return bad(format!("sigma must be > 0, got {sigma}"))
+            }
+            Dist::TruncatedNormal { lo, hi, .. } | Dist::Uniform { lo, hi } if !(lo < hi) => {
+                return bad(format!("lo must be < hi, got lo = {lo}, hi = {hi}"))
+            }
+            Dist::TruncatedNormal { sigma, lo, hi }
+                if libm::erfc(-hi / (sigma * 2f64.sqrt()))
+                    - libm::erfc(-lo / (sigma * 2f64.sqrt()))
+                    < 1e-9 =>
+            {
+                return bad(format!(
+                    "[lo, hi] = [{lo}, {hi}] holds almost none of a normal of sigma {sigma}"
+                ))
+            }
+            Dist::Fixed { value } if !value.is_finite() => {
+                return bad("value must be finite".into())
+            }
+            Dist::TruncatedNormal { lo, hi, .. } | Dist::Uniform { lo, hi }
+                if !(lo.is_finite() && hi.is_finite()) =>
+            {
+                return bad(format!("bounds must be finite, got lo = {lo}, hi = {hi}"))
+            }
+            _ => {}
+        }
+        let (dlo, dhi) = (INPUTS[j].domain)();
+        let p_out = leave_probability(&d, dlo, dhi);
+        if !(p_out <= DOMAIN_TOLERANCE) {
+            return bad(format!(
+                "draws leave the physical domain [{dlo}, {dhi}] of {key} with probability \
+                    {p_out:.3e} (at most {DOMAIN_TOLERANCE:e} allowed; {})",
+                INPUTS[j].meaning
+            ));
+        }
+        dispersions.insert(key.clone(), d);
+    }
+    Ok(dispersions)
+}
+
+/// `[sweep]`: the Iyy scales of an epsilon study.
+fn parse_sweep(src: &Src, sweep: &Option<Spanned<Sweep>>) -> Result<Option<Sweep>, SpecError> {
+    Ok(match sweep {
+        Some(s) => {
+            let v = s.get_ref();
+            if v.iyy_scale.is_empty() || v.iyy_scale.iter().any(|x| !(*x > 0.0 && *x <= 1000.0)) {
+                return Err(src.err(
+                    s.span(),
+                    "sweep.iyy_scale",
+                    "needs one or more scales in (0, 1000]".into(),
+                ));
+            }
+            Some(v.clone())
+        }
+        None => None,
+    })
+}
+
+/// The span of `key = ...` in the table that starts at `table` (up to the next table header;
+/// the table's own span when not found).
+fn key_span(text: &str, table: std::ops::Range<usize>, key: &str) -> std::ops::Range<usize> {
+    let body = &text[table.start.min(text.len())..];
+    let mut off = 0;
+    for (n, line) in body.split_inclusive('\n').enumerate() {
+        let t = line.trim_start();
+        if n > 0 && t.starts_with('[') {
+            break;
+        }
+        if t.strip_prefix(key)
+            .map(|r| r.trim_start().starts_with('='))
+            .unwrap_or(false)
+        {
+            let s = table.start + off + (line.len() - t.len());
+            return s..s + key.len();
+        }
+        off += line.len();
+    }
+    table
+}
+
+fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let col = before.len() - before.rfind('\n').map(|i| i + 1).unwrap_or(0) + 1;
+    (line, col)
+}
