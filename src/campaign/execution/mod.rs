@@ -2,8 +2,10 @@
 //! shards), the manifest and the part records it verifies, the locks that keep two writers
 //! apart, Slurm arrays, and what is recorded beside the parts for the report (histories).
 
+pub mod cache;
 pub mod histories;
 pub mod lock;
 pub mod manifest;
+pub mod parts;
 pub mod runner;
 pub mod slurm;

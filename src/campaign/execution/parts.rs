@@ -1,0 +1,150 @@
+//! A chunk's part: its runs flown (those whose inputs leave their physical domain are not) and
+//! the table written for them, every column and the metadata that says where it came from.
+
+use super::runner::CampaignError;
+use crate::backend::Backend;
+use crate::campaign::definition::inputs::{self, Deviations, INPUTS};
+use crate::campaign::definition::spec::Spec;
+use crate::guidance::schedule::Schedule;
+use crate::model::constants::{APOGEE_TARGET, PERIGEE_TARGET, RE};
+use crate::model::Vehicle;
+use crate::output::{Column, Table};
+use crate::sim::{RunResult, SimSettings};
+
+/// Where a part's rows come from: the campaign (spec name) and the engine that flew them.
+pub struct Provenance<'a> {
+    pub campaign: &'a str,
+    /// "cpu" or "gpu".
+    pub backend: &'a str,
+    /// The GPU adapter's name, or "rayon" on the CPU.
+    pub adapter: &'a str,
+}
+
+/// The columns of a chunk's part: identity and outcome, the inputs as flown (inputs::INPUTS),
+/// the orbit, the insertion state at cutoff, control and loads, the integrator's counts.
+pub(crate) fn part_table(
+    spec: &Spec,
+    first: usize,
+    devs: &[Deviations],
+    res: &[RunResult],
+    iyy_point: f64,
+    prov: &Provenance,
+) -> Table {
+    let n = res.len();
+    let mut t = Table::default();
+    t.push(
+        "run_id",
+        Column::I64((first..first + n).map(|i| i as i64).collect()),
+    );
+    t.push("campaign", Column::Str(vec![prov.campaign.to_string(); n]));
+    t.push(
+        "status",
+        Column::Str(res.iter().map(|r| r.status.name().to_string()).collect()),
+    );
+    let ok = |r: &RunResult| {
+        r.status == crate::sim::Status::Ok
+            && ((r.perigee_alt - PERIGEE_TARGET) / 1e3).abs() <= spec.success.perigee_tol_km
+            && ((r.apogee_alt - APOGEE_TARGET) / 1e3).abs() <= spec.success.apogee_tol_km
+    };
+    t.push("success", Column::Bool(res.iter().map(ok).collect()));
+    let flown: Vec<[f64; inputs::N]> = devs
+        .iter()
+        .map(|d| inputs::flown(d, &inputs::run_params(d, spec.alpha_constraint)))
+        .collect();
+    for (j, input) in INPUTS.iter().enumerate() {
+        t.push_f64(input.column, flown.iter().map(|d| d[j]).collect());
+    }
+    let col = |f: &dyn Fn(&RunResult) -> f64| res.iter().map(f).collect::<Vec<f64>>();
+    t.push_f64("sweep_iyy_scale", vec![iyy_point; n]);
+    t.push_f64("t_f_s", col(&|r| r.t_f));
+    t.push_f64("m_f_kg", col(&|r| r.m_f));
+    t.push_f64("perigee_km", col(&|r| r.perigee_alt / 1e3));
+    t.push_f64("apogee_km", col(&|r| r.apogee_alt / 1e3));
+    t.push_f64("a_re", col(&|r| r.a / RE));
+    t.push_f64("e", col(&|r| r.e));
+    t.push_f64("h_f_km", col(&|r| (r.x_f[0] - RE) / 1e3));
+    t.push_f64("v_f_mps", col(&|r| r.x_f[2]));
+    t.push_f64("gamma_f_deg", col(&|r| r.x_f[3].to_degrees()));
+    t.push_f64("max_qbar_pa", col(&|r| r.max_qbar));
+    t.push_f64(
+        "max_qbar_alpha_pa_deg",
+        col(&|r| r.max_qbar_alpha.to_degrees()),
+    );
+    t.push_f64("max_qbar_alpha_t_s", col(&|r| r.t_max_qbar_alpha));
+    t.push_f64("max_qbar_alpha_h_km", col(&|r| r.h_max_qbar_alpha / 1e3));
+    t.push_f64(
+        "alpha_at_max_qbar_deg",
+        col(&|r| r.alpha_at_max_qbar.to_degrees()),
+    );
+    t.push_f64("max_abs_alpha_deg", col(&|r| r.max_abs_alpha.to_degrees()));
+    t.push_f64("max_abs_beta_deg", col(&|r| r.max_abs_beta.to_degrees()));
+    t.push_f64("max_abs_q_degps", col(&|r| r.max_abs_q.to_degrees()));
+    t.push_f64(
+        "alpha_at_staging_deg",
+        col(&|r| r.alpha_at_staging.to_degrees()),
+    );
+    t.push_f64("q_at_staging_degps", col(&|r| r.q_at_staging.to_degrees()));
+    t.push_f64("t_stage_s", col(&|r| r.t_stage));
+    t.push_f64("gimbal_saturated_s", col(&|r| r.saturated_time));
+    t.push_f64(
+        "max_abs_beta_cmd_deg",
+        col(&|r| r.max_abs_beta_cmd.to_degrees()),
+    );
+    t.push(
+        "steps",
+        Column::I64(res.iter().map(|r| r.steps as i64).collect()),
+    );
+    t.push(
+        "rejected_steps",
+        Column::I64(res.iter().map(|r| r.rejected_steps as i64).collect()),
+    );
+    t.push_f64("max_error_norm", col(&|r| r.max_error_norm));
+    t.push("backend", Column::Str(vec![prov.backend.to_string(); n]));
+    t.push("adapter", Column::Str(vec![prov.adapter.to_string(); n]));
+    t
+}
+
+/// Fly one chunk: runs whose deviations leave their physical domain are not flown (status
+/// invalid_input), the rest go to the backend in one batch; results in input order.
+pub fn fly_chunk(
+    be: &dyn Backend,
+    schedule: &Schedule,
+    nominal: &Vehicle,
+    settings: &SimSettings,
+    params: &[crate::sim::RunParams],
+    devs: &[Deviations],
+) -> Result<Vec<RunResult>, CampaignError> {
+    let valid: Vec<bool> = devs
+        .iter()
+        .map(|d| inputs::domain_violation(d).is_none())
+        .collect();
+    let fly: Vec<_> = params
+        .iter()
+        .zip(&valid)
+        .filter(|(_, v)| **v)
+        .map(|(p, _)| *p)
+        .collect();
+    let flown = be.run_batch(schedule, nominal, &fly, settings)?;
+    if flown.len() != fly.len() {
+        return Err(CampaignError::Usage(format!(
+            "{}: {} results for {} runs",
+            be.name(),
+            flown.len(),
+            fly.len()
+        )));
+    }
+    let mut flown = flown.into_iter();
+    Ok(params
+        .iter()
+        .zip(&valid)
+        .map(|(p, v)| match v {
+            true => flown.next().expect("one result per flown run (checked)"),
+            false => RunResult::invalid_input(
+                p.vehicle(nominal),
+                p.m0,
+                schedule.stage_mass,
+                settings.alpha_switch_fraction,
+            ),
+        })
+        .collect())
+}
