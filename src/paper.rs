@@ -132,4 +132,7 @@ pub(crate) const TABLES_7: [PaperRow; 9] = [
 
 /// Other printed figures: staging time (s), max gimbal in the optimum (deg).
 pub const STAGING_TIME_S: f64 = 103.199;
+/// The printed inner-loop gains (non-dimensional, q scaled by tau_p): forward-stable at t0
+/// K_btheta and K_bq, backward-stable at staging K_btheta and K_bq (paper ch. 5).
+pub const INNER_GAINS: [f64; 4] = [1.1335, 0.2684, 1.0506, -0.1980];
 pub const MAX_GIMBAL_DEG: f64 = 2.2;

@@ -7,10 +7,10 @@ use ascentmc::backend::{BackendChoice, CpuBackend};
 use ascentmc::campaign::analysis::report::{read_runs, write_report};
 use ascentmc::campaign::definition::inputs::{domain_violation, run_params};
 use ascentmc::campaign::definition::sampling::deviations;
-use ascentmc::campaign::execution::manifest::Manifest;
 use ascentmc::campaign::execution::cache::{
     default_cache_dir, reference_and_schedule, schedule_cache_key,
 };
+use ascentmc::campaign::execution::manifest::Manifest;
 use ascentmc::campaign::execution::parts::fly_chunk;
 use ascentmc::campaign::{run, CampaignOptions, Spec};
 use ascentmc::guidance::inner::Variant;

@@ -13,7 +13,7 @@ pub fn bench(
     compare: bool,
     json: bool,
 ) -> Result<()> {
-    use crate::sim::{SimSettings, StepMode};
+    use crate::sim::SimSettings;
     anyhow::ensure!(runs > 0, "--runs must be positive");
     let be = crate::backend::open(choice, &mut |l| eprintln!("{l}"))?;
     let r = Reference::solve(&Problem::default(), &SolveSettings::default())
@@ -37,73 +37,22 @@ pub fn bench(
         &params[..runs.min(64)],
         &settings,
     )?;
-    // Trajectories per second and wall nanoseconds per right-hand-side evaluation (every step
-    // attempt, accepted or rejected, evaluates the law and the vehicle four times: k2, k3, k4
-    // and the derivative at the new point that is the error estimate's k5 and the next k1).
-    let time_on = |b: &dyn crate::sim::backend::Backend,
-                   threads: Option<usize>,
-                   s: &SimSettings|
-     -> Result<(f64, f64)> {
-        let t = std::time::Instant::now();
-        let res = match threads {
-            Some(n) => rayon::ThreadPoolBuilder::new()
-                .num_threads(n)
-                .build()?
-                .install(|| b.run_batch(&g.schedule, &r.problem.vehicle, &params, s))?,
-            None => b.run_batch(&g.schedule, &r.problem.vehicle, &params, s)?,
-        };
-        let dt = t.elapsed().as_secs_f64();
-        anyhow::ensure!(res.len() == runs, "batch returned {} results", res.len());
-        let evals: f64 = res
-            .iter()
-            .map(|r| 4.0 * f64::from(r.steps + r.rejected_steps))
-            .sum();
-        Ok((runs as f64 / dt, dt * 1e9 / evals.max(1.0)))
+    let timer = Timer {
+        schedule: &g.schedule,
+        vehicle: &r.problem.vehicle,
+        params: &params,
     };
-    let time2 = |threads: Option<usize>, s: &SimSettings| time_on(be.as_ref(), threads, s);
-    let time = |threads: Option<usize>, s: &SimSettings| time2(threads, s).map(|x| x.0);
     let is_cpu = be.kind() == "cpu";
     let what = spec
         .as_ref()
         .map(|p| format!("the first {runs} runs of {}", p.display()))
         .unwrap_or_else(|| format!("{runs} dispersed closed-loop runs"));
     if compare {
-        let mut fixed = settings;
-        fixed.step.mode = StepMode::Fixed;
-        let median = |v: &mut Vec<f64>| {
-            v.sort_by(f64::total_cmp);
-            v[v.len() / 2]
-        };
-        let (mut a, mut b) = (Vec::new(), Vec::new());
-        for _ in 0..3 {
-            a.push(time(None, &settings)?);
-            b.push(time(None, &fixed)?);
-        }
-        let (ma, mb) = (median(&mut a), median(&mut b));
-        let v = serde_json::json!({
-            "backend": be.kind(), "adapter": be.name(), "precision": be.mode(), "runs": runs, "spec": spec, "dt_s": settings.dt,
-            "adaptive_trajectories_per_second": a, "fixed_trajectories_per_second": b,
-            "adaptive_median": ma, "fixed_median": mb, "ratio_adaptive_over_fixed": ma / mb,
-        });
-        if json {
-            println!("{}", serde_json::to_string_pretty(&v)?);
-        } else {
-            println!(
-                "{} ({}), {what}: step control {:.0} trajectories/s, fixed {} s steps {:.0} \
-                trajectories/s (medians of 3, alternating): ratio {:.3}",
-                be.name(),
-                be.mode(),
-                ma,
-                settings.dt,
-                mb,
-                ma / mb
-            );
-        }
-        return Ok(());
+        return compare_step_modes(&timer, be.as_ref(), &settings, &what, spec.as_ref(), json);
     }
-    let (all, ns_all) = time2(None, &settings)?;
+    let (all, ns_all) = timer.time(be.as_ref(), None, &settings)?;
     let one = if is_cpu {
-        Some(time2(Some(1), &settings)?)
+        Some(timer.time(be.as_ref(), Some(1), &settings)?)
     } else {
         None
     };
@@ -111,8 +60,8 @@ pub fn bench(
     let scalar = if is_cpu && choice != BackendChoice::CpuScalar {
         let sc = crate::backend::CpuBackend::scalar();
         Some((
-            time_on(&sc, None, &settings)?,
-            time_on(&sc, Some(1), &settings)?,
+            timer.time(&sc, None, &settings)?,
+            timer.time(&sc, Some(1), &settings)?,
         ))
     } else {
         None
@@ -152,6 +101,89 @@ pub fn bench(
                 all / sa
             );
         }
+    }
+    Ok(())
+}
+
+/// The runs a benchmark flies, and how it times a backend on them.
+struct Timer<'a> {
+    schedule: &'a crate::guidance::schedule::Schedule,
+    vehicle: &'a crate::model::Vehicle,
+    params: &'a [crate::sim::RunParams],
+}
+
+impl Timer<'_> {
+    /// Trajectories per second and wall nanoseconds per right-hand-side evaluation on `b`
+    /// (`threads` rayon threads, all by default). Every step attempt, accepted or rejected,
+    /// evaluates the law and the vehicle four times: k2, k3, k4 and the derivative at the new
+    /// point that is the error estimate's k5 and the next k1.
+    fn time(
+        &self,
+        b: &dyn crate::sim::backend::Backend,
+        threads: Option<usize>,
+        s: &crate::sim::SimSettings,
+    ) -> Result<(f64, f64)> {
+        let runs = self.params.len();
+        let t = std::time::Instant::now();
+        let res = match threads {
+            Some(n) => rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()?
+                .install(|| b.run_batch(self.schedule, self.vehicle, self.params, s))?,
+            None => b.run_batch(self.schedule, self.vehicle, self.params, s)?,
+        };
+        let dt = t.elapsed().as_secs_f64();
+        anyhow::ensure!(res.len() == runs, "batch returned {} results", res.len());
+        let evals: f64 = res
+            .iter()
+            .map(|r| 4.0 * f64::from(r.steps + r.rejected_steps))
+            .sum();
+        Ok((runs as f64 / dt, dt * 1e9 / evals.max(1.0)))
+    }
+}
+
+/// The step control against fixed steps of the same largest length, alternating A/B three
+/// times: both medians and their ratio.
+fn compare_step_modes(
+    timer: &Timer,
+    be: &dyn crate::sim::backend::Backend,
+    settings: &crate::sim::SimSettings,
+    what: &str,
+    spec: Option<&PathBuf>,
+    json: bool,
+) -> Result<()> {
+    use crate::sim::StepMode;
+    let runs = timer.params.len();
+    let mut fixed = *settings;
+    fixed.step.mode = StepMode::Fixed;
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    for _ in 0..3 {
+        a.push(timer.time(be, None, settings)?.0);
+        b.push(timer.time(be, None, &fixed)?.0);
+    }
+    let (ma, mb) = (median(&mut a), median(&mut b));
+    let v = serde_json::json!({
+        "backend": be.kind(), "adapter": be.name(), "precision": be.mode(), "runs": runs, "spec": spec, "dt_s": settings.dt,
+        "adaptive_trajectories_per_second": a, "fixed_trajectories_per_second": b,
+        "adaptive_median": ma, "fixed_median": mb, "ratio_adaptive_over_fixed": ma / mb,
+    });
+    if json {
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        println!(
+            "{} ({}), {what}: step control {:.0} trajectories/s, fixed {} s steps {:.0} \
+            trajectories/s (medians of 3, alternating): ratio {:.3}",
+            be.name(),
+            be.mode(),
+            ma,
+            settings.dt,
+            mb,
+            ma / mb
+        );
     }
     Ok(())
 }

@@ -43,6 +43,44 @@ pub fn reference(
     };
     let g = build(&r, &opts).context("building the gain schedule")?;
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    let v = summary_json(&r, &g, &settings, variant, iyy_scale)?;
+    std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&v)?)?;
+    r.table().write_parquet(&out.join("reference.parquet"))?;
+    g.schedule.write_parquet(&out.join("schedule.parquet"))?;
+    let figures = if plots {
+        let dir = out.join("plots");
+        std::fs::create_dir_all(&dir)?;
+        crate::report::reference::write_figures(&dir, &r, &g).map_err(anyhow::Error::msg)?
+    } else {
+        vec![]
+    };
+    if json {
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    print_tables(&r, &g, variant);
+    println!();
+    println!(
+        "  wrote {0}/summary.json, {0}/reference.parquet, {0}/schedule.parquet{1}",
+        out.display(),
+        if figures.is_empty() {
+            String::new()
+        } else {
+            format!(" and {} figures in {}/plots", figures.len(), out.display())
+        }
+    );
+    Ok(())
+}
+
+/// summary.json: the reference's summary, its independent re-integration, the solver's start,
+/// the headline inner gains of both variants and the schedule's build.
+fn summary_json(
+    r: &Reference,
+    g: &crate::guidance::GainBuild,
+    settings: &SolveSettings,
+    variant: Variant,
+    iyy_scale: f64,
+) -> Result<serde_json::Value> {
     let s = r.summary();
     let check = r.reintegration_check();
     let mut v = serde_json::to_value(&s)?;
@@ -51,7 +89,7 @@ pub fn reference(
         "method": "dimensional reduced equations, controls interpolated (cubic Hermite), \
             Dormand-Prince 5(4) rtol 1e-11"
     });
-    v["settings"] = serde_json::to_value(settings)?;
+    v["settings"] = serde_json::to_value(*settings)?;
     v["start"] = serde_json::to_value(&r.start_log)?;
     let [pf, pb, cf, cb] = g.inner.headline();
     v["k_btheta_t0"] = pf.k_btheta.into();
@@ -72,20 +110,15 @@ pub fn reference(
             .map(|o| o.limited_from.map(|i| o.mass[i]))
             .collect::<Vec<_>>(),
     )?;
-    std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&v)?)?;
-    r.table().write_parquet(&out.join("reference.parquet"))?;
-    g.schedule.write_parquet(&out.join("schedule.parquet"))?;
-    let figures = if plots {
-        let dir = out.join("plots");
-        std::fs::create_dir_all(&dir)?;
-        crate::report::reference::write_figures(&dir, &r, &g).map_err(anyhow::Error::msg)?
-    } else {
-        vec![]
-    };
-    if json {
-        println!("{}", serde_json::to_string_pretty(&v)?);
-        return Ok(());
-    }
+    Ok(v)
+}
+
+/// Table 4.1 and the inner gains beside the paper's.
+fn print_tables(r: &Reference, g: &crate::guidance::GainBuild, variant: Variant) {
+    let s = r.summary();
+    let check = r.reintegration_check();
+    let [pf, pb, cf, cb] = g.inner.headline();
+    let k = crate::paper::INNER_GAINS;
     let p = crate::paper::TABLE_4_1.values;
     println!("reference trajectory (reduced optimal ascent, indirect multiple shooting)");
     println!(
@@ -136,33 +169,22 @@ pub fn reference(
     );
     println!(
         "  K_btheta(t0)                        {:>10.4} {:>8.4} {:>16.4}",
-        pf.k_btheta, 1.1335, cf.k_btheta
+        pf.k_btheta, k[0], cf.k_btheta
     );
     println!(
         "  K_bq(t0)                            {:>10.4} {:>8.4} {:>16.4}",
-        pf.k_bq, 0.2684, cf.k_bq
+        pf.k_bq, k[1], cf.k_bq
     );
     println!(
         "  K_btheta(ts-), backward-stable      {:>10.4} {:>8.4} {:>16.4}",
-        pb.k_btheta, 1.0506, cb.k_btheta
+        pb.k_btheta, k[2], cb.k_btheta
     );
     println!(
         "  K_bq(ts-), backward-stable          {:>10.4} {:>8.4} {:>16.4}",
-        pb.k_bq, -0.1980, cb.k_bq
+        pb.k_bq, k[3], cb.k_bq
     );
     println!(
         "  schedule ({:?} variant) built in {:.2} s from 8 re-solved Table 6.1 perturbations",
         variant, g.seconds
     );
-    println!();
-    println!(
-        "  wrote {0}/summary.json, {0}/reference.parquet, {0}/schedule.parquet{1}",
-        out.display(),
-        if figures.is_empty() {
-            String::new()
-        } else {
-            format!(" and {} figures in {}/plots", figures.len(), out.display())
-        }
-    );
-    Ok(())
 }

@@ -368,11 +368,7 @@ pub(crate) fn analyze(
     }
     let r = &spec.report;
     let (prob, conf) = (r.probability, r.confidence);
-    let tol = |c: &str| match c {
-        "perigee_km" => Some(spec.success.perigee_tol_km),
-        "apogee_km" => Some(spec.success.apogee_tol_km),
-        _ => None,
-    };
+    let tol = |c: &str| tolerance(spec, c);
     let mut cols: BTreeMap<&str, Vec<f64>> = BTreeMap::new();
     for q in QUANTITIES {
         cols.insert(q.column, column(t, q.column)?);
@@ -381,7 +377,59 @@ pub(crate) fn analyze(
         .iter()
         .map(|q| quantity_stats(q, &cols[q.column], &ids, &ok, conf, tol(q.column)))
         .collect();
-    // Requirements over every run: a run that did not reach orbit fails each of them.
+    let requirements = requirements(spec, &status, &cols);
+    let sat = column(t, "gimbal_saturated_s")?;
+    let saturated_share = sat.iter().filter(|s| **s > 0.0).count() as f64 / n.max(1) as f64;
+    let driver_list = input_drivers(t, spec, &ok, &cols);
+    let inputs = input_stats(t, spec)?;
+    let provenance = provenance(t, spec);
+    let sweep = t
+        .f64("sweep_iyy_scale")
+        .and_then(|v| v.first().copied())
+        .unwrap_or(1.0);
+    Ok(Analysis {
+        title: title.into(),
+        provenance,
+        runs: n,
+        ok: ok.len(),
+        successes,
+        success_rate: successes as f64 / n.max(1) as f64,
+        success_ci95: wilson(successes, n),
+        status_counts: counts.into_iter().collect(),
+        probability: prob,
+        confidence: conf,
+        requirements,
+        quantities,
+        saturated_share,
+        nominal: meta.and_then(|m| m.get("nominal_closed_loop").cloned()),
+        m_f_point_mass_kg: meta.and_then(|m| m.get("m_f_point_mass_kg")?.as_f64()),
+        drivers: driver_list,
+        inputs,
+        sweep_iyy_scale: sweep,
+    })
+}
+
+/// The spec's tolerance on a column (perigee and apogee) \[km\].
+fn tolerance(spec: &Spec, column: &str) -> Option<f64> {
+    match column {
+        "perigee_km" => Some(spec.success.perigee_tol_km),
+        "apogee_km" => Some(spec.success.apogee_tol_km),
+        _ => None,
+    }
+}
+
+/// Every requirement's verdict over all runs (a run that did not reach orbit fails each):
+/// reached orbit, the perigee and apogee tolerances, and the spec's optional propellant and
+/// load requirements.
+fn requirements(
+    spec: &Spec,
+    status: &[String],
+    cols: &BTreeMap<&str, Vec<f64>>,
+) -> Vec<Requirement> {
+    let n = status.len();
+    let r = &spec.report;
+    let (prob, conf) = (r.probability, r.confidence);
+    let tol = |c: &str| tolerance(spec, c);
     let reached = |i: usize| status[i] == "ok";
     let over_all = |c: &str, f: &dyn Fn(f64) -> f64| -> Vec<f64> {
         (0..n)
@@ -432,12 +480,18 @@ pub(crate) fn analyze(
             verification: verify_upper(&over_all("max_qbar_alpha_pa_deg", &|x| x), lim, prob, conf),
         });
     }
-    let sat = column(t, "gimbal_saturated_s")?;
-    let saturated_share = sat.iter().filter(|s| **s > 0.0).count() as f64 / n.max(1) as f64;
-    // Drivers: every recorded input that varies, against each headline output (runs that
-    // reached orbit).
-    // Only the inputs the spec disperses: an undispersed one may still vary as flown (q0
-    // follows V0 and gamma0) and would share their influence.
+    requirements
+}
+
+/// The drivers of each headline output over the runs that reached orbit: the inputs the spec
+/// disperses, against each output (an undispersed input may still vary as flown, q0 follows
+/// V0 and gamma0, and would share their influence).
+fn input_drivers(
+    t: &Table,
+    spec: &Spec,
+    ok: &[usize],
+    cols: &BTreeMap<&str, Vec<f64>>,
+) -> Vec<Drivers> {
     let inputs_cols: Vec<(String, Vec<f64>)> = INPUTS
         .iter()
         .filter(|input| spec.dispersions.contains_key(input.key))
@@ -451,6 +505,11 @@ pub(crate) fn analyze(
         let y: Vec<f64> = ok.iter().map(|&i| cols[out][i]).collect();
         driver_list.push(drivers(out, &y, &inputs_cols));
     }
+    driver_list
+}
+
+/// Each dispersed input as realized: its distribution and the statistics of the values flown.
+fn input_stats(t: &Table, spec: &Spec) -> Result<Vec<InputStats>, String> {
     let mut inputs = Vec::new();
     for input in &INPUTS {
         let Some(d) = spec.dispersions.get(input.key) else {
@@ -470,6 +529,11 @@ pub(crate) fn analyze(
             max: v.iter().copied().fold(f64::NEG_INFINITY, f64::max),
         });
     }
+    Ok(inputs)
+}
+
+/// Where the folder's numbers came from, from its parts' metadata.
+fn provenance(t: &Table, spec: &Spec) -> BTreeMap<String, String> {
     let m = |k: &str| t.meta_value(k).unwrap_or("?").to_string();
     let mut provenance = BTreeMap::new();
     provenance.insert("campaign".into(), spec.name.clone());
@@ -486,30 +550,7 @@ pub(crate) fn analyze(
     ] {
         provenance.insert(k.into(), m(key));
     }
-    let sweep = t
-        .f64("sweep_iyy_scale")
-        .and_then(|v| v.first().copied())
-        .unwrap_or(1.0);
-    Ok(Analysis {
-        title: title.into(),
-        provenance,
-        runs: n,
-        ok: ok.len(),
-        successes,
-        success_rate: successes as f64 / n.max(1) as f64,
-        success_ci95: wilson(successes, n),
-        status_counts: counts.into_iter().collect(),
-        probability: prob,
-        confidence: conf,
-        requirements,
-        quantities,
-        saturated_share,
-        nominal: meta.and_then(|m| m.get("nominal_closed_loop").cloned()),
-        m_f_point_mass_kg: meta.and_then(|m| m.get("m_f_point_mass_kg")?.as_f64()),
-        drivers: driver_list,
-        inputs,
-        sweep_iyy_scale: sweep,
-    })
+    provenance
 }
 
 impl Analysis {
