@@ -253,7 +253,8 @@ impl Figure {
         self
     }
 
-    /// The SVG document.
+    /// The SVG document: the frame (title, grid, ticks, axis labels), the layers and reference
+    /// lines clipped to the plot, the legend outside it on the right.
     pub fn svg(&self) -> String {
         let (mut xs, mut ys) = (vec![], vec![]);
         for l in &self.layers {
@@ -275,10 +276,36 @@ impl Figure {
             (40.0 + 7.0 * chars as f64).min(260.0)
         };
         let (ml, mr, mt, mb) = (80.0, 20.0 + legend_w, 40.0, 55.0);
-        let (pw, ph) = (self.width - ml - mr, self.height - mt - mb);
-        let sx = |x: f64| ml + (x - x0) / (x1 - x0) * pw;
-        let sy = |y: f64| mt + ph - (y - y0) / (y1 - y0) * ph;
+        let fr = Frame {
+            ml,
+            mt,
+            pw: self.width - ml - mr,
+            ph: self.height - mt - mb,
+            x: (x0, x1),
+            y: (y0, y1),
+        };
         let mut s = String::new();
+        self.draw_frame(&mut s, &fr);
+        let _ = write!(
+            s,
+            r#"<clipPath id="plot"><rect x="{ml}" y="{mt}" width="{pw}" height="{ph}"/></clipPath><g clip-path="url(#plot)">"#,
+            pw = fr.pw,
+            ph = fr.ph
+        );
+        let (sx, sy) = (|x: f64| fr.sx(x), |y: f64| fr.sy(y));
+        for l in &self.layers {
+            draw_layer(&mut s, l, &sx, &sy);
+        }
+        self.draw_reference_lines(&mut s, &fr);
+        s += "</g>";
+        draw_legend(&mut s, &fr, &legend);
+        s += "</svg>\n";
+        s
+    }
+
+    /// The SVG header, title, grid with tick labels, plot box and axis labels.
+    fn draw_frame(&self, s: &mut String, fr: &Frame) {
+        let (ml, mt, pw, ph) = (fr.ml, fr.mt, fr.pw, fr.ph);
         let _ = write!(
             s,
             r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="sans-serif" font-size="12">"#,
@@ -291,11 +318,10 @@ impl Figure {
             ml + pw / 2.0,
             esc(&self.title)
         );
-        // Grid, ticks, labels.
-        let xt = ticks(x0, x1, 8, false);
-        let yt = ticks(y0, y1, 6, self.y_integer);
+        let xt = ticks(fr.x.0, fr.x.1, 8, false);
+        let yt = ticks(fr.y.0, fr.y.1, 6, self.y_integer);
         for t in &xt {
-            let x = sx(*t);
+            let x = fr.sx(*t);
             let _ = write!(
                 s,
                 r##"<line x1="{x:.1}" y1="{mt}" x2="{x:.1}" y2="{b}" stroke="#e5e5e5"/><text x="{x:.1}" y="{ty}" text-anchor="middle">{}</text>"##,
@@ -305,7 +331,7 @@ impl Figure {
             );
         }
         for t in &yt {
-            let y = sy(*t);
+            let y = fr.sy(*t);
             let _ = write!(
                 s,
                 r##"<line x1="{ml}" y1="{y:.1}" x2="{r}" y2="{y:.1}" stroke="#e5e5e5"/><text x="{tx}" y="{ty:.1}" text-anchor="end">{}</text>"##,
@@ -324,15 +350,13 @@ impl Figure {
             xl = esc(&self.x_label),
             yl = esc(&self.y_label)
         );
-        let _ = write!(
-            s,
-            r#"<clipPath id="plot"><rect x="{ml}" y="{mt}" width="{pw}" height="{ph}"/></clipPath><g clip-path="url(#plot)">"#
-        );
-        for l in &self.layers {
-            draw_layer(&mut s, l, &sx, &sy);
-        }
+    }
+
+    /// The vertical and horizontal reference lines with their labels.
+    fn draw_reference_lines(&self, s: &mut String, fr: &Frame) {
+        let (ml, mt, pw, ph) = (fr.ml, fr.mt, fr.pw, fr.ph);
         for (i, l) in self.x_lines.iter().enumerate() {
-            let x = sx(l.at);
+            let x = fr.sx(l.at);
             let _ = write!(
                 s,
                 r#"<line x1="{x:.1}" y1="{mt}" x2="{x:.1}" y2="{b}" stroke="{c}" stroke-width="1.2"{d}/><text x="{tx:.1}" y="{ty}" fill="{c}" font-size="11">{}</text>"#,
@@ -346,7 +370,7 @@ impl Figure {
             );
         }
         for l in &self.y_lines {
-            let y = sy(l.at);
+            let y = fr.sy(l.at);
             let _ = write!(
                 s,
                 r#"<line x1="{ml}" y1="{y:.1}" x2="{r}" y2="{y:.1}" stroke="{c}" stroke-width="1.2"{d}/><text x="{tx}" y="{ty:.1}" fill="{c}" font-size="11" text-anchor="end">{}</text>"#,
@@ -358,54 +382,6 @@ impl Figure {
                 ty = y - 3.0
             );
         }
-        s += "</g>";
-        // Legend, outside the plot on the right.
-        for (i, l) in legend.iter().enumerate() {
-            let (lx, ly) = (ml + pw + 14.0, mt + 10.0 + 20.0 * i as f64);
-            let c = l.color();
-            match l {
-                Layer::Points { .. } => {
-                    let _ = write!(
-                        s,
-                        r#"<circle cx="{}" cy="{ly}" r="4" fill="{c}"/>"#,
-                        lx + 10.0
-                    );
-                }
-                Layer::Band { .. } | Layer::Bars { .. } => {
-                    let _ = write!(
-                        s,
-                        r#"<rect x="{lx}" y="{}" width="20" height="10" fill="{c}" fill-opacity="0.35"/>"#,
-                        ly - 5.0
-                    );
-                }
-                Layer::Line { dashed, .. } => {
-                    let _ = write!(
-                        s,
-                        r#"<line x1="{lx}" y1="{ly}" x2="{}" y2="{ly}" stroke="{c}" stroke-width="2"{}/>"#,
-                        lx + 20.0,
-                        dash(*dashed)
-                    );
-                }
-                Layer::ErrorBars { .. } => {
-                    let _ = write!(
-                        s,
-                        r#"<line x1="{x}" y1="{}" x2="{x}" y2="{}" stroke="{c}" stroke-width="1.5"/>"#,
-                        ly - 6.0,
-                        ly + 6.0,
-                        x = lx + 10.0
-                    );
-                }
-            }
-            let _ = write!(
-                s,
-                r#"<text x="{}" y="{}">{}</text>"#,
-                lx + 26.0,
-                ly + 4.0,
-                esc(l.name())
-            );
-        }
-        s += "</svg>\n";
-        s
     }
 
     /// Write the SVG to `path` under a temporary name, then rename: a figure appears whole or
@@ -413,6 +389,74 @@ impl Figure {
     pub fn write(&self, path: &std::path::Path) -> Result<(), String> {
         crate::output::write_atomic(path, self.svg().as_bytes())
             .map_err(|e| format!("{}: {e}", path.display()))
+    }
+}
+
+/// Where a figure's plot lies in its SVG: margins left and top, plot width and height, the
+/// data ranges it maps.
+struct Frame {
+    ml: f64,
+    mt: f64,
+    pw: f64,
+    ph: f64,
+    x: (f64, f64),
+    y: (f64, f64),
+}
+
+impl Frame {
+    fn sx(&self, x: f64) -> f64 {
+        self.ml + (x - self.x.0) / (self.x.1 - self.x.0) * self.pw
+    }
+    fn sy(&self, y: f64) -> f64 {
+        self.mt + self.ph - (y - self.y.0) / (self.y.1 - self.y.0) * self.ph
+    }
+}
+
+/// The legend, outside the plot on the right: each named layer's mark and name.
+fn draw_legend(s: &mut String, fr: &Frame, legend: &[&Layer]) {
+    for (i, l) in legend.iter().enumerate() {
+        let (lx, ly) = (fr.ml + fr.pw + 14.0, fr.mt + 10.0 + 20.0 * i as f64);
+        let c = l.color();
+        match l {
+            Layer::Points { .. } => {
+                let _ = write!(
+                    s,
+                    r#"<circle cx="{}" cy="{ly}" r="4" fill="{c}"/>"#,
+                    lx + 10.0
+                );
+            }
+            Layer::Band { .. } | Layer::Bars { .. } => {
+                let _ = write!(
+                    s,
+                    r#"<rect x="{lx}" y="{}" width="20" height="10" fill="{c}" fill-opacity="0.35"/>"#,
+                    ly - 5.0
+                );
+            }
+            Layer::Line { dashed, .. } => {
+                let _ = write!(
+                    s,
+                    r#"<line x1="{lx}" y1="{ly}" x2="{}" y2="{ly}" stroke="{c}" stroke-width="2"{}/>"#,
+                    lx + 20.0,
+                    dash(*dashed)
+                );
+            }
+            Layer::ErrorBars { .. } => {
+                let _ = write!(
+                    s,
+                    r#"<line x1="{x}" y1="{}" x2="{x}" y2="{}" stroke="{c}" stroke-width="1.5"/>"#,
+                    ly - 6.0,
+                    ly + 6.0,
+                    x = lx + 10.0
+                );
+            }
+        }
+        let _ = write!(
+            s,
+            r#"<text x="{}" y="{}">{}</text>"#,
+            lx + 26.0,
+            ly + 4.0,
+            esc(l.name())
+        );
     }
 }
 

@@ -130,6 +130,30 @@ pub fn compare(a_dir: &Path, b_dir: &Path, out: &Path) -> Result<Document, Strin
             ]))
             .collect(),
     );
+    verdicts(&mut d, &a, &b);
+    statistics(&mut d, &a, &b);
+    cdfs(&mut d, &ta, &tb);
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    // The report's writer names its page report.*; a comparison is compare.*.
+    let tmp = out.join(".compare-page");
+    std::fs::create_dir_all(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
+    write_document(&tmp, &d, &format!("Comparison: {} vs {}", a.title, b.title))?;
+    for entry in std::fs::read_dir(&tmp)
+        .map_err(|e| e.to_string())?
+        .flatten()
+    {
+        let name = entry
+            .file_name()
+            .to_string_lossy()
+            .replace("report.", "compare.");
+        std::fs::rename(entry.path(), out.join(name)).map_err(|e| e.to_string())?;
+    }
+    let _ = std::fs::remove_dir(&tmp);
+    Ok(d)
+}
+
+/// Success rates with the difference's interval, and each requirement's verdict in both.
+fn verdicts(d: &mut Document, a: &Analysis, b: &Analysis) {
     d.h(2, "Success and verdicts");
     let (dd, lo, hi) = proportion_difference((a.successes, a.runs), (b.successes, b.runs));
     d.p(format!(
@@ -169,9 +193,13 @@ pub fn compare(a_dir: &Path, b_dir: &Path, out: &Path) -> Result<Document, Strin
         &["requirement", "A", "B"],
         names
             .iter()
-            .map(|n| vec![n.clone(), verdict(&a, n), verdict(&b, n)])
+            .map(|n| vec![n.clone(), verdict(a, n), verdict(b, n)])
             .collect(),
     );
+}
+
+/// Every headline quantity in both: means with the difference's interval, sigmas, quantiles.
+fn statistics(d: &mut Document, a: &Analysis, b: &Analysis) {
     d.h(2, "Statistics");
     let mut rows = Vec::new();
     for qa in &a.quantities {
@@ -211,6 +239,10 @@ pub fn compare(a_dir: &Path, b_dir: &Path, out: &Path) -> Result<Document, Strin
         ],
         rows,
     );
+}
+
+/// Empirical CDFs of perigee, m_f and qbar |alpha| overlaid.
+fn cdfs(d: &mut Document, ta: &Table, tb: &Table) {
     for (c, label) in [
         ("perigee_km", "perigee [km]"),
         ("m_f_kg", "m_f [kg]"),
@@ -221,31 +253,14 @@ pub fn compare(a_dir: &Path, b_dir: &Path, out: &Path) -> Result<Document, Strin
             label,
             "fraction of runs [-]",
         )
-        .line("A", ecdf(&ta, c))
-        .dashed("B", ecdf(&tb, c));
+        .line("A", ecdf(ta, c))
+        .dashed("B", ecdf(tb, c));
         d.figure(
             &format!("compare_cdf_{c}.svg"),
             &format!("{label}: A solid, B dashed"),
             fig.svg(),
         );
     }
-    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
-    // The report's writer names its page report.*; a comparison is compare.*.
-    let tmp = out.join(".compare-page");
-    std::fs::create_dir_all(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
-    write_document(&tmp, &d, &format!("Comparison: {} vs {}", a.title, b.title))?;
-    for entry in std::fs::read_dir(&tmp)
-        .map_err(|e| e.to_string())?
-        .flatten()
-    {
-        let name = entry
-            .file_name()
-            .to_string_lossy()
-            .replace("report.", "compare.");
-        std::fs::rename(entry.path(), out.join(name)).map_err(|e| e.to_string())?;
-    }
-    let _ = std::fs::remove_dir(&tmp);
-    Ok(d)
 }
 
 #[cfg(test)]
