@@ -13,31 +13,52 @@ pub(crate) fn write_figures(
     r: &Reference,
     g: &GainBuild,
 ) -> Result<Vec<String>, String> {
-    let mut out = Vec::new();
-    let t: Vec<f64> = r.samples.iter().map(|s| s.t).collect();
-    let t_stage = r.summary().t_stage_s;
-    let mut fig = |name: &str,
-                   title: &str,
-                   xl: &str,
-                   yl: &str,
-                   series: Vec<Series>,
-                   gap: Option<f64>|
-     -> Result<(), String> {
+    let mut figs = Figures {
+        dir,
+        t_stage: r.summary().t_stage_s,
+        out: Vec::new(),
+    };
+    trajectory(&mut figs, r)?;
+    inner_gains(&mut figs, g)?;
+    outer_gains(&mut figs, g)?;
+    Ok(figs.out)
+}
+
+/// Where the figures go, and the names written.
+struct Figures<'a> {
+    dir: &'a Path,
+    /// Staging time \[s\], marked on every figure against time.
+    t_stage: f64,
+    out: Vec<String>,
+}
+
+impl Figures<'_> {
+    /// A line figure of `series` written as `name`; `gap` breaks lines across a jump in x.
+    fn add(
+        &mut self,
+        name: &str,
+        title: &str,
+        xl: &str,
+        yl: &str,
+        series: Vec<Series>,
+        gap: Option<f64>,
+    ) -> Result<(), String> {
         let mut f = line_figure(title, xl, yl, &series, gap);
         if xl == "t [s]" {
-            f = f.vline(t_stage, "staging", true);
+            f = f.vline(self.t_stage, "staging", true);
         }
-        f.write(&dir.join(name))?;
-        out.push(name.to_string());
+        f.write(&self.dir.join(name))?;
+        self.out.push(name.to_string());
         Ok(())
-    };
+    }
+}
+
+/// The reference trajectory against time: altitude, angles, alpha and beta, qbar.
+fn trajectory(figs: &mut Figures, r: &Reference) -> Result<(), String> {
     let ts = |f: &dyn Fn(&crate::ocp::reference::Sample) -> f64| {
-        t.iter()
-            .zip(&r.samples)
-            .map(|(t, s)| (*t, f(s)))
-            .collect::<Vec<_>>()
+        r.samples.iter().map(|s| (s.t, f(s))).collect::<Vec<_>>()
     };
-    fig(
+    figs.add(
         "reference_altitude.svg",
         "Reference: altitude",
         "t [s]",
@@ -45,7 +66,7 @@ pub(crate) fn write_figures(
         vec![Series::new("h", ts(&|s| (s.r - RE) / 1e3))],
         None,
     )?;
-    fig(
+    figs.add(
         "reference_gamma_theta.svg",
         "Reference: flight-path and pitch angle",
         "t [s]",
@@ -56,7 +77,7 @@ pub(crate) fn write_figures(
         ],
         None,
     )?;
-    fig(
+    figs.add(
         "reference_alpha_beta.svg",
         "Reference: angle of attack and gimbal",
         "t [s]",
@@ -67,7 +88,7 @@ pub(crate) fn write_figures(
         ],
         None,
     )?;
-    fig(
+    figs.add(
         "reference_qbar.svg",
         "Reference: dynamic pressure",
         "t [s]",
@@ -75,6 +96,11 @@ pub(crate) fn write_figures(
         vec![Series::new("qbar", ts(&|s| s.qbar / 1e3))],
         None,
     )?;
+    Ok(())
+}
+
+/// The inner gains against time, both variants (Fig. 5.1).
+fn inner_gains(figs: &mut Figures, g: &GainBuild) -> Result<(), String> {
     let h = &g.inner;
     let tg = |v: &[crate::guidance::inner::InnerGains], k: usize| {
         h.t.iter()
@@ -82,7 +108,7 @@ pub(crate) fn write_figures(
             .map(|(t, g)| (*t, if k == 0 { g.k_btheta } else { g.k_bq }))
             .collect::<Vec<_>>()
     };
-    fig(
+    figs.add(
         "inner_gain_k_btheta.svg",
         "Inner gain K_btheta vs time (Fig. 5.1a)",
         "t [s]",
@@ -93,7 +119,7 @@ pub(crate) fn write_figures(
         ],
         None,
     )?;
-    fig(
+    figs.add(
         "inner_gain_k_bq.svg",
         "Inner gain K_bq vs time (Fig. 5.1b), q scaled by tau_p",
         "t [s]",
@@ -104,6 +130,11 @@ pub(crate) fn write_figures(
         ],
         None,
     )?;
+    Ok(())
+}
+
+/// The neighboring-optimal and inner gains against mass (Figs. 6.3-6.10).
+fn outer_gains(figs: &mut Figures, g: &GainBuild) -> Result<(), String> {
     let names = [
         ("k_br", "K_br [rad/m]"),
         ("k_bv", "K_bV [rad/(m/s)]"),
@@ -112,7 +143,7 @@ pub(crate) fn write_figures(
         ("k_thetav", "K_thetaV [rad/(m/s)]"),
         ("k_thetagamma", "K_thetagamma [-]"),
     ];
-    let figs = ["6.3", "6.4", "6.5", "6.8", "6.7", "6.6"];
+    let numbers = ["6.3", "6.4", "6.5", "6.8", "6.7", "6.6"];
     for (j, (key, label)) in names.iter().enumerate() {
         let pts: Vec<(f64, f64)> = g
             .outer
@@ -124,9 +155,12 @@ pub(crate) fn write_figures(
                     .map(move |(m, k)| (*m / 1e3, k[j]))
             })
             .collect();
-        fig(
+        figs.add(
             &format!("noc_gain_{key}.svg"),
-            &format!("Neighboring-optimal gain {key} vs mass (Fig. {})", figs[j]),
+            &format!(
+                "Neighboring-optimal gain {key} vs mass (Fig. {})",
+                numbers[j]
+            ),
             "mass [t]",
             label,
             vec![Series::new(key, pts)],
@@ -148,7 +182,7 @@ pub(crate) fn write_figures(
                     .map(|(m, k)| (*m / 1e3, *k))
             })
             .collect();
-        fig(
+        figs.add(
             &format!("schedule_{key}.svg"),
             &format!("Inner gain {key} vs mass (Fig. {fign})"),
             "mass [t]",
@@ -157,5 +191,5 @@ pub(crate) fn write_figures(
             Some(20.0),
         )?;
     }
-    Ok(out)
+    Ok(())
 }
