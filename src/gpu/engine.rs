@@ -461,31 +461,8 @@ impl GpuEngine {
         let dev = &self.ctx.device;
         let n = params.len();
         let (g, sched) = self.globals(schedule, nominal, s);
-        let mut pv = Vec::with_capacity(n * PARAMS.len());
+        let (pv, sv) = initial_state(schedule, nominal, params, s);
         let nsv = ns();
-        let mut sv = vec![0.0; n * nsv];
-        for (i, p) in params.iter().enumerate() {
-            pv.extend(PARAMS.iter().map(|(_, get)| get(p)));
-            let (t_stage, t_switch) = crate::sim::run::event_times(
-                &p.vehicle(nominal),
-                p.m0,
-                schedule.stage_mass,
-                s.alpha_switch_fraction,
-            );
-            let b = i * nsv;
-            let x = [p.r0, 0.0, p.v0, p.gamma0, p.m0, p.theta0, p.q0];
-            sv[b + offset("S_X")..b + offset("S_X") + 7].copy_from_slice(&x);
-            sv[b + offset("S_STAGE")] = 1.0;
-            sv[b + offset("S_STATUS")] = -1.0;
-            sv[b + offset("S_T_STAGE")] = t_stage;
-            sv[b + offset("S_T_SWITCH")] = t_switch;
-            // A run that ends before staging reports NaN there, as on the CPU.
-            sv[b + offset("S_ALPHA_STAGE")] = f64::NAN;
-            sv[b + offset("S_T_QA")] = f64::NAN;
-            sv[b + offset("S_H_QA")] = f64::NAN;
-            sv[b + offset("S_ALPHA_MAXQ")] = f64::NAN;
-            sv[b + offset("S_Q_STAGE")] = f64::NAN;
-        }
         let storage = |label: &str, data: &[f64], rw: bool| {
             let usage = if rw {
                 wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC
@@ -498,11 +475,44 @@ impl GpuEngine {
                 usage,
             })
         };
-        let gbuf = storage("globals", &g, false);
-        let sbuf = storage("schedule", &sched, false);
-        // Uploaded field by field (structure of arrays: field f of run i at f * n + i).
-        let pbuf = storage("params", &transpose(&pv, n, PARAMS.len()), false);
-        let stbuf = storage("state", &transpose(&sv, n, nsv), true);
+        // Parameters and state uploaded field by field (structure of arrays: field f of run i
+        // at f * n + i).
+        let buffers = Buffers {
+            globals: storage("globals", &g, false),
+            schedule: storage("schedule", &sched, false),
+            params: storage("params", &transpose(&pv, n, PARAMS.len()), false),
+            state: storage("state", &transpose(&sv, n, nsv), true),
+            counter: dev.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("active"),
+                size: 4,
+                usage: wgpu::BufferUsages::STORAGE
+                    | wgpu::BufferUsages::COPY_SRC
+                    | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            }),
+        };
+        self.dispatch_until_done(&buffers, n, s)?;
+        let raw = match self.precision {
+            Precision::F64 => self.ctx.read_buffer::<f64>(&buffers.state, n * nsv)?,
+            Precision::F32Compensated => self
+                .ctx
+                .read_buffer::<f32>(&buffers.state, n * nsv)?
+                .into_iter()
+                .map(f64::from)
+                .collect(),
+        };
+        let raw = transpose(&raw, nsv, n);
+        Ok((0..n)
+            .map(|i| result_from_state(&raw[i * nsv..(i + 1) * nsv]))
+            .collect())
+    }
+
+    /// Dispatch the closed loop over `n` runs in rounds until none is flying: the first round
+    /// covers t_max at dt (the nominal's step count), each later one 4 more dispatches; the
+    /// counter, cleared before a round's last dispatch, then holds the runs still flying. Every
+    /// run ends within its step budget, so the rounds end; the cap is a second guard.
+    fn dispatch_until_done(&self, b: &Buffers, n: usize, s: &SimSettings) -> Result<(), GpuError> {
+        let dev = &self.ctx.device;
         let disp = DispatchGpu {
             count: n as u32,
             steps: self.steps_per_dispatch,
@@ -514,49 +524,27 @@ impl GpuEngine {
             contents: bytemuck::bytes_of(&disp),
             usage: wgpu::BufferUsages::UNIFORM,
         });
-        let counter = dev.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("active"),
-            size: 4,
-            usage: wgpu::BufferUsages::STORAGE
-                | wgpu::BufferUsages::COPY_SRC
-                | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
+        let entries: Vec<wgpu::BindGroupEntry> = [
+            &ubuf,
+            &b.globals,
+            &b.schedule,
+            &b.params,
+            &b.state,
+            &b.counter,
+        ]
+        .iter()
+        .enumerate()
+        .map(|(i, buf)| wgpu::BindGroupEntry {
+            binding: i as u32,
+            resource: buf.as_entire_binding(),
+        })
+        .collect();
         let bind = dev.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("closed_loop"),
             layout: &self.pipeline.get_bind_group_layout(0),
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: ubuf.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: gbuf.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: sbuf.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 3,
-                    resource: pbuf.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 4,
-                    resource: stbuf.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 5,
-                    resource: counter.as_entire_binding(),
-                },
-            ],
+            entries: &entries,
         });
         let groups = (n as u32).div_ceil(self.workgroup);
-        // Rounds of dispatches: the first covers t_max at dt (the nominal's step count), each
-        // later one 4 more dispatches; the counter, cleared before a round's last dispatch,
-        // then holds the runs still flying. Every run ends within its step budget, so the
-        // rounds end; the cap is a second guard.
         let spd = self.steps_per_dispatch;
         let first_round = ((s.t_max / s.dt).ceil() as u32 + 8).div_ceil(spd);
         let cap = first_round + s.step.max_steps.div_ceil(spd) + 2;
@@ -568,7 +556,7 @@ impl GpuEngine {
             });
             for k in 0..round {
                 if k + 1 == round {
-                    enc.clear_buffer(&counter, 0, None);
+                    enc.clear_buffer(&b.counter, 0, None);
                 }
                 let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
                     label: Some("closed_loop"),
@@ -580,26 +568,59 @@ impl GpuEngine {
             }
             self.ctx.queue.submit([enc.finish()]);
             done += round;
-            let flying = self.ctx.read_buffer::<u32>(&counter, 1)?[0];
+            let flying = self.ctx.read_buffer::<u32>(&b.counter, 1)?[0];
             if flying == 0 || done >= cap {
-                break;
+                return Ok(());
             }
             round = 4;
         }
-        let raw = match self.precision {
-            Precision::F64 => self.ctx.read_buffer::<f64>(&stbuf, n * nsv)?,
-            Precision::F32Compensated => self
-                .ctx
-                .read_buffer::<f32>(&stbuf, n * nsv)?
-                .into_iter()
-                .map(f64::from)
-                .collect(),
-        };
-        let raw = transpose(&raw, nsv, n);
-        Ok((0..n)
-            .map(|i| result_from_state(&raw[i * nsv..(i + 1) * nsv]))
-            .collect())
     }
+}
+
+/// The buffers of one chunk (bindings 1 to 5 of the shader; 0 is the dispatch uniform).
+struct Buffers {
+    globals: wgpu::Buffer,
+    schedule: wgpu::Buffer,
+    params: wgpu::Buffer,
+    state: wgpu::Buffer,
+    counter: wgpu::Buffer,
+}
+
+/// Every run's packed parameters (PARAMS order) and its state at lift-off (STATE layout), run
+/// by run.
+fn initial_state(
+    schedule: &Schedule,
+    nominal: &Vehicle,
+    params: &[RunParams],
+    s: &SimSettings,
+) -> (Vec<f64>, Vec<f64>) {
+    let n = params.len();
+    let mut pv = Vec::with_capacity(n * PARAMS.len());
+    let nsv = ns();
+    let mut sv = vec![0.0; n * nsv];
+    for (i, p) in params.iter().enumerate() {
+        pv.extend(PARAMS.iter().map(|(_, get)| get(p)));
+        let (t_stage, t_switch) = crate::sim::run::event_times(
+            &p.vehicle(nominal),
+            p.m0,
+            schedule.stage_mass,
+            s.alpha_switch_fraction,
+        );
+        let b = i * nsv;
+        let x = [p.r0, 0.0, p.v0, p.gamma0, p.m0, p.theta0, p.q0];
+        sv[b + offset("S_X")..b + offset("S_X") + 7].copy_from_slice(&x);
+        sv[b + offset("S_STAGE")] = 1.0;
+        sv[b + offset("S_STATUS")] = -1.0;
+        sv[b + offset("S_T_STAGE")] = t_stage;
+        sv[b + offset("S_T_SWITCH")] = t_switch;
+        // A run that ends before staging reports NaN there, as on the CPU.
+        sv[b + offset("S_ALPHA_STAGE")] = f64::NAN;
+        sv[b + offset("S_T_QA")] = f64::NAN;
+        sv[b + offset("S_H_QA")] = f64::NAN;
+        sv[b + offset("S_ALPHA_MAXQ")] = f64::NAN;
+        sv[b + offset("S_Q_STAGE")] = f64::NAN;
+    }
+    (pv, sv)
 }
 
 /// `rows` x `cols` row-major to `cols` x `rows` row-major (run-major to field-major and back).
