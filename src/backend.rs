@@ -19,7 +19,7 @@ pub use crate::sim::backend::{Backend, BackendError, CpuBackend, CpuEngine};
 pub enum BackendChoice {
     /// A hardware GPU when one is found, else the CPU lane engine (a software adapter such as
     /// lavapipe is not chosen: the lane engine measured 8x its throughput on the 2-core
-    /// machine, see README).
+    /// machine, docs/performance.md).
     #[default]
     Auto,
     /// The wgpu engine on whatever adapter exists (lavapipe included); an error without one.

@@ -7,7 +7,7 @@ use crate::model::vehicle::{forces, iyy};
 use crate::model::wind::rotate_aero;
 pub use crate::model::wind::Air;
 use crate::model::{gravity, Forces, Stage, StageVehicle, Vehicle};
-use crate::num::{Kernels, Libm, Real};
+use crate::num::{Kernels, Libm, ParamOps, Real};
 
 /// Index of each state in the full 7-state vector x = (r, phi, V, gamma, m, theta, q).
 pub mod idx {
@@ -30,8 +30,8 @@ pub mod idx {
 /// L - 0. `sg`, `cg`: sin and cos of gamma.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-pub(crate) fn slow_rates_in<R: Real, K: Kernels<R>>(
-    veh: &StageVehicle<R>,
+pub(crate) fn slow_rates_in<R: ParamOps<P>, P: Copy, K: Kernels<R>>(
+    veh: &StageVehicle<P>,
     r: R,
     v: R,
     (sg, cg): (R, R),
@@ -40,7 +40,29 @@ pub(crate) fn slow_rates_in<R: Real, K: Kernels<R>>(
     beta: R,
     air: &Air<R>,
 ) -> ([R; 5], Forces<R>) {
-    let f = forces::<R, K>(veh, r, air.speed, alpha - air.delta);
+    let f = forces::<R, P, K>(veh, r, air.speed, alpha - air.delta);
+    (
+        slow_rates_given::<R, P, K>(veh, &f, r, v, (sg, cg), m, alpha, beta, air),
+        f,
+    )
+}
+
+/// The slow-state derivatives of `slow_rates_in` from the forces `f` already computed at
+/// (r, air-relative speed, alpha - delta): for callers that need the forces first (the
+/// reduced problem's moment balance gives beta from them).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(crate) fn slow_rates_given<R: ParamOps<P>, P: Copy, K: Kernels<R>>(
+    veh: &StageVehicle<P>,
+    f: &Forces<R>,
+    r: R,
+    v: R,
+    (sg, cg): (R, R),
+    m: R,
+    alpha: R,
+    beta: R,
+    air: &Air<R>,
+) -> [R; 5] {
     let g = gravity(r);
     let ab = alpha + beta;
     let (sab, cab) = K::sin_cos(ab);
@@ -49,16 +71,16 @@ pub(crate) fn slow_rates_in<R: Real, K: Kernels<R>>(
     let phi_dot = v * cg / r;
     let v_dot = (f.thrust * cab + along) / m - g * sg;
     let gamma_dot = (f.thrust * sab + perp) / (m * v) + (v / r - g / v) * cg;
-    let m_dot = -veh.mass_flow;
-    ([r_dot, phi_dot, v_dot, gamma_dot, m_dot], f)
+    let m_dot = -(R::splat(1.0) * veh.mass_flow);
+    [r_dot, phi_dot, v_dot, gamma_dot, m_dot]
 }
 
 /// Full 7-state equations of motion (paper eq. 2.1) for gimbal angle `beta` (+ gives
 /// nose-down q-dot) in the airflow `air`; `sc_gamma` = (sin, cos) of gamma. Returns the
 /// derivative and the forces it used (for outputs such as qbar).
 #[inline(always)]
-pub(crate) fn full_rates<R: Real, K: Kernels<R>>(
-    veh: &StageVehicle<R>,
+pub(crate) fn full_rates<R: ParamOps<P>, P: Copy, K: Kernels<R>>(
+    veh: &StageVehicle<P>,
     x: &[R; 7],
     sc_gamma: (R, R),
     beta: R,
@@ -66,7 +88,7 @@ pub(crate) fn full_rates<R: Real, K: Kernels<R>>(
 ) -> ([R; 7], Forces<R>) {
     let (r, v, gamma, m, theta, q) = (x[0], x[2], x[3], x[4], x[5], x[6]);
     let alpha = theta - gamma;
-    let (s, f) = slow_rates_in::<R, K>(veh, r, v, sc_gamma, m, alpha, beta, air);
+    let (s, f) = slow_rates_in::<R, P, K>(veh, r, v, sc_gamma, m, alpha, beta, air);
     // theta' = q + V cos(gamma) / r: the second term is phi' (eq. 2.1b).
     let theta_dot = q + s[1];
     let q_dot = (f.moment - f.thrust * veh.arm * K::sin(beta)) / iyy(veh.iyy_scale, m);
@@ -89,9 +111,40 @@ pub(crate) fn slow_rates<R: Real>(
 where
     Libm: Kernels<R>,
 {
-    let sv = veh.in_stage(stage).map(R::splat);
     let sc = Libm::sin_cos(gamma);
-    slow_rates_in::<R, Libm>(&sv, r, v, sc, m, alpha, beta, &Air::still(v))
+    slow_rates_in::<R, f64, Libm>(
+        &veh.in_stage(stage),
+        r,
+        v,
+        sc,
+        m,
+        alpha,
+        beta,
+        &Air::still(v),
+    )
+}
+
+/// Slow-state derivatives in still air from the forces `f` that `Vehicle::forces` gave at
+/// (r, v, alpha) in `stage` (libm; f64 or dual numbers): `slow_rates` without computing the
+/// forces a second time.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn slow_rates_from_forces<R: Real>(
+    veh: &Vehicle,
+    stage: Stage,
+    f: &Forces<R>,
+    r: R,
+    v: R,
+    gamma: R,
+    m: R,
+    alpha: R,
+    beta: R,
+) -> [R; 5]
+where
+    Libm: Kernels<R>,
+{
+    let sc = Libm::sin_cos(gamma);
+    let air = Air::still(v);
+    slow_rates_given::<R, f64, Libm>(&veh.in_stage(stage), f, r, v, sc, m, alpha, beta, &air)
 }
 
 /// Full 7-state equations of motion (paper eq. 2.1) in still air for gimbal angle `beta`, one
@@ -100,8 +153,8 @@ pub fn full_rhs<R: Real>(veh: &Vehicle, stage: Stage, x: &[R; 7], beta: R) -> [R
 where
     Libm: Kernels<R>,
 {
-    let sv = veh.in_stage(stage).map(R::splat);
-    full_rates::<R, Libm>(&sv, x, Libm::sin_cos(x[3]), beta, &Air::still(x[2])).0
+    let sv = veh.in_stage(stage);
+    full_rates::<R, f64, Libm>(&sv, x, Libm::sin_cos(x[3]), beta, &Air::still(x[2])).0
 }
 
 /// Reduced (eps = 0) slow-state equations (paper eqs. 3.1a-e, dimensional) for the

@@ -1,12 +1,12 @@
 //! Thrust and mass flow (paper 2.1): T = N (Tvac - p Ae), m' = -N Tvac / c.
 
 use super::constants::*;
-use crate::num::Real;
+use crate::num::ParamOps;
 
 /// Total thrust \[N\] of `engines` engines of vacuum thrust `tvac` each at ambient pressure
 /// `p` \[Pa\]: per-engine thrust minus back-pressure on the exit area (paper 2.1).
 #[inline(always)]
-pub fn thrust<R: Real>(engines: R, tvac: R, p: R) -> R {
+pub fn thrust<R: ParamOps<P>, P>(engines: P, tvac: P, p: R) -> R {
     (-p * EXIT_AREA_PER_ENGINE + tvac) * engines
 }
 

@@ -7,7 +7,7 @@ use super::aero;
 use super::atmosphere::Atmosphere;
 use super::constants::*;
 use super::propulsion;
-use crate::num::{lane_struct, Kernels, Libm, Real};
+use crate::num::{lane_struct, Kernels, Libm, ParamOps, Real};
 use serde::{Deserialize, Serialize};
 
 /// Which stage is burning.
@@ -168,7 +168,7 @@ impl Vehicle {
 
     /// Pitch moment of inertia Iyy = A m / m_t + B \[kg m^2\] (paper 2.1), times `iyy_scale`.
     pub fn iyy<R: Real>(&self, m: R) -> R {
-        iyy(R::splat(self.iyy_scale), m)
+        iyy(self.iyy_scale, m)
     }
 
     /// Forces and moment at radius `r` \[m\], speed `v` \[m/s\] and angle of attack `alpha`
@@ -178,20 +178,25 @@ impl Vehicle {
     where
         Libm: Kernels<R>,
     {
-        forces::<R, Libm>(&self.in_stage(stage).map(R::splat), r, v, alpha)
+        forces::<R, f64, Libm>(&self.in_stage(stage), r, v, alpha)
     }
 }
 
 /// Pitch moment of inertia Iyy = (A m / m_t + B) x scale \[kg m^2\] (paper 2.1).
 #[inline(always)]
-pub(crate) fn iyy<R: Real>(scale: R, m: R) -> R {
+pub(crate) fn iyy<R: ParamOps<P>, P>(scale: P, m: R) -> R {
     (m * (IYY_A / M_T) + IYY_B) * scale
 }
 
 /// Forces and moment on the vehicle `v` at radius `r` \[m\], air-relative speed `speed`
 /// \[m/s\] and angle of attack `alpha` \[rad\] (Appendix A; paper 2.1 for the thrust).
 #[inline(always)]
-pub fn forces<R: Real, K: Kernels<R>>(v: &StageVehicle<R>, r: R, speed: R, alpha: R) -> Forces<R> {
+pub fn forces<R: ParamOps<P>, P: Copy, K: Kernels<R>>(
+    v: &StageVehicle<P>,
+    r: R,
+    speed: R,
+    alpha: R,
+) -> Forces<R> {
     let h_km = (r - RE) * 1e-3;
     let atm = Atmosphere::at::<K>(h_km);
     let rho = atm.density * v.density_scale;

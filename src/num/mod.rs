@@ -109,6 +109,19 @@ pub trait Real:
     }
 }
 
+/// A number that a vehicle's parameters of type `P` act on: `P = Self` for f64 and the lanes
+/// (each lane its own run's parameters), `P = f64` for the dual numbers (a parameter is a
+/// constant of the derivative: multiplied in as a scalar, without dual arithmetic).
+pub trait ParamOps<P>:
+    Real + Add<P, Output = Self> + Sub<P, Output = Self> + Mul<P, Output = Self> + Div<P, Output = Self>
+{
+}
+
+impl<R, P> ParamOps<P> for R where
+    R: Real + Add<P, Output = R> + Sub<P, Output = R> + Mul<P, Output = R> + Div<P, Output = R>
+{
+}
+
 /// One run's numbers: f64, and every dual number of num-dual (comparisons read the real part;
 /// the functions carry their derivatives).
 impl<D: DualNum<f64> + Copy> Real for D {

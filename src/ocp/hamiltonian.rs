@@ -12,7 +12,7 @@
 //! are lambda' = -dH~/dz. Every derivative here is taken by automatic differentiation
 //! (docs/model.md R6): nothing is transcribed from the paper.
 
-use crate::dynamics::slow_rates;
+use crate::dynamics::{slow_rates, slow_rates_from_forces};
 use crate::model::{scales, Stage, Vehicle};
 use nalgebra::{Const, U1};
 use num_dual::{Dual, Dual2_64, DualNum, DualVec};
@@ -62,7 +62,7 @@ pub(crate) fn normalised_rates<S: DualNum<f64> + Copy>(
         s = S::from(-0.99);
     }
     let beta = s.asin();
-    let (d, _) = slow_rates(&ph.vehicle, ph.stage, r, v, z[2], m, alpha, beta);
+    let d = slow_rates_from_forces(&ph.vehicle, ph.stage, &f, r, v, z[2], m, alpha, beta);
     (to_normalised(&d), beta)
 }
 

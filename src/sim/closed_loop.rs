@@ -156,7 +156,7 @@ pub(crate) fn eval<R: Lanes, K: Kernels<R>, const FULL: bool>(
     let beta = c.beta.clamp(-m.gimbal_limit, m.gimbal_limit);
     let sc = K::sin_cos(x[3]);
     let air = air_at::<R, K>(m, p, x, sc);
-    let (d, f) = full_rates::<R, K>(&p.veh, x, sc, beta, &air);
+    let (d, f) = full_rates::<R, R, K>(&p.veh, x, sc, beta, &air);
     let rho = if FULL {
         let m_alpha = f.qbar
             * S_REF

@@ -123,7 +123,7 @@ pub(crate) fn check_request(dt: f64, max_steps: u32) -> Result<(), (&'static str
 }
 
 /// Default absolute tolerances (see `StepControl::atol`): chosen so that the nominal
-/// campaign's 0.2 s steps pass with a wide margin (README "Step control" gives the measured
+/// campaign's 0.2 s steps pass with a wide margin (docs/validation.md, "Step control", gives the measured
 /// estimates) while an unstable or under-resolved pitch loop does not.
 pub(crate) const DEFAULT_ATOL: [f64; 7] = [1e-2, 1e-9, 1e-4, 3e-7, 1e-3, 3e-6, 3e-5];
 
