@@ -40,76 +40,79 @@ fn opts(out: &Path) -> CampaignOptions {
     common::campaign_options(out)
 }
 
+/// Specs that must be refused: what is wrong, the spec text, the line:column the error names
+/// and the field it names.
+const BAD_SPECS: [(&str, &str, &str, &str); 11] = [
+    (
+        "gimbal limit not a number",
+        "name = \"x\"\nruns = 10\ngimbal_limit_deg = \"wide\"\n",
+        "3:20",
+        "gimbal_limit_deg",
+    ),
+    (
+        "gimbal limit zero",
+        "name = \"x\"\nruns = 10\ngimbal_limit_deg = 0\n",
+        "3:20",
+        "gimbal_limit_deg",
+    ),
+    (
+        "step below 1 ms",
+        "name = \"x\"\nruns = 10\n[integration]\ndt = 1e-9\n",
+        "4:1",
+        "integration.dt",
+    ),
+    (
+        "step budget zero",
+        "name = \"x\"\nruns = 10\n[integration]\nmax_steps = 0\n",
+        "4:1",
+        "integration.max_steps",
+    ),
+    (
+        "unknown key",
+        "name = \"x\"\nruns = 10\nbogus = 3\n",
+        "3:1",
+        "bogus",
+    ),
+    (
+        "wrong type",
+        "name = \"x\"\nruns = \"ten\"\n",
+        "2:8",
+        "runs",
+    ),
+    ("runs <= 0", "name = \"x\"\nruns = 0\n", "2:8", "runs"),
+    (
+        "sigma < 0",
+        "name = \"x\"\nruns = 10\n[dispersions]\nv0_mps = { dist = \"normal\", sigma \
+        = -1.0 }\n",
+        "4:10",
+        "dispersions.v0_mps",
+    ),
+    (
+        "lo >= hi",
+        "name = \"x\"\nruns = 10\n[dispersions]\nh0_m = { dist = \"uniform\", lo = \
+        5.0, hi = 1.0 }\n",
+        "4:8",
+        "dispersions.h0_m",
+    ),
+    (
+        "unknown parameter",
+        "name = \"x\"\nruns = 10\n[dispersions]\nwind_mps = { dist = \
+        \"normal\", sigma = 1.0 }\n",
+        "4:1",
+        "dispersions.wind_mps",
+    ),
+    (
+        "unknown distribution",
+        "name = \"x\"\nruns = 10\n[dispersions]\nv0_mps = { dist = \
+        \"cauchy\", sigma = 1.0 }\n",
+        "4:",
+        "v0_mps",
+    ),
+];
+
 #[test]
 fn bad_specs_are_rejected_with_file_line_column_and_field_and_nothing_is_written() {
-    let cases: [(&str, &str, &str, &str); 11] = [
-        (
-            "gimbal limit not a number",
-            "name = \"x\"\nruns = 10\ngimbal_limit_deg = \"wide\"\n",
-            "3:20",
-            "gimbal_limit_deg",
-        ),
-        (
-            "gimbal limit zero",
-            "name = \"x\"\nruns = 10\ngimbal_limit_deg = 0\n",
-            "3:20",
-            "gimbal_limit_deg",
-        ),
-        (
-            "step below 1 ms",
-            "name = \"x\"\nruns = 10\n[integration]\ndt = 1e-9\n",
-            "4:1",
-            "integration.dt",
-        ),
-        (
-            "step budget zero",
-            "name = \"x\"\nruns = 10\n[integration]\nmax_steps = 0\n",
-            "4:1",
-            "integration.max_steps",
-        ),
-        (
-            "unknown key",
-            "name = \"x\"\nruns = 10\nbogus = 3\n",
-            "3:1",
-            "bogus",
-        ),
-        (
-            "wrong type",
-            "name = \"x\"\nruns = \"ten\"\n",
-            "2:8",
-            "runs",
-        ),
-        ("runs <= 0", "name = \"x\"\nruns = 0\n", "2:8", "runs"),
-        (
-            "sigma < 0",
-            "name = \"x\"\nruns = 10\n[dispersions]\nv0_mps = { dist = \"normal\", sigma \
-            = -1.0 }\n",
-            "4:10",
-            "dispersions.v0_mps",
-        ),
-        (
-            "lo >= hi",
-            "name = \"x\"\nruns = 10\n[dispersions]\nh0_m = { dist = \"uniform\", lo = \
-            5.0, hi = 1.0 }\n",
-            "4:8",
-            "dispersions.h0_m",
-        ),
-        (
-            "unknown parameter",
-            "name = \"x\"\nruns = 10\n[dispersions]\nwind_mps = { dist = \
-            \"normal\", sigma = 1.0 }\n",
-            "4:1",
-            "dispersions.wind_mps",
-        ),
-        (
-            "unknown distribution",
-            "name = \"x\"\nruns = 10\n[dispersions]\nv0_mps = { dist = \
-            \"cauchy\", sigma = 1.0 }\n",
-            "4:",
-            "v0_mps",
-        ),
-    ];
-    for (what, text, at, field) in cases {
+    for (what, text, at, field) in BAD_SPECS {
         let dir = tmp(&format!(
             "bad-{}",
             what.replace(' ', "_").replace(['<', '=', '>'], "")
@@ -363,19 +366,30 @@ fn the_gpu_backend_drops_into_a_campaign() {
     .unwrap();
     let (a, b) = (read_runs(&c).unwrap(), read_runs(&g).unwrap());
     assert_eq!(a.get("status"), b.get("status"));
-    for (x, y) in a
+    let worst = a
         .f64("perigee_km")
         .unwrap()
         .iter()
         .zip(b.f64("perigee_km").unwrap())
-    {
-        assert!((x - y).abs() < 0.02, "{x} vs {y}");
-    }
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0f64, f64::max);
+    let gm = Table::read_parquet(&g.join("runs/part-00000.parquet")).unwrap();
+    assert_eq!(
+        gm.meta_value("backend"),
+        Some("gpu"),
+        "the part names its backend"
+    );
+    let mode = gm
+        .meta_value("backend_mode")
+        .expect("the part names the shader precision");
+    // Measured on lavapipe: 3.9e-8 km with the f64 shader; the f32 shader's worst perigee in
+    // tests/gpu_parity.rs is 4.8 m. Held at about 10x and 4x.
+    let tol = if mode.starts_with("f64") { 4e-7 } else { 0.02 };
+    println!("GPU ({mode}) vs CPU campaign: worst |d perigee| {worst:.3e} km");
+    assert!(worst < tol, "perigee differs by {worst} km ({mode})");
     assert_eq!(
         a.f64("v0_mps"),
         b.f64("v0_mps"),
         "same sampled inputs on both backends"
     );
-    let gm = Table::read_parquet(&g.join("runs/part-00000.parquet")).unwrap();
-    println!("gpu campaign part backend: {:?}", gm.meta_value("backend"));
 }

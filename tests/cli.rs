@@ -17,14 +17,10 @@ fn ascentmc(args: &[&str]) -> (i32, String, String) {
 
 #[test]
 fn simulate_refuses_a_step_no_run_could_finish_with() {
-    let t = std::time::Instant::now();
-    let (code, _, err) = ascentmc(&["simulate", "--dt", "1e-9"]);
+    let (code, out, err) = ascentmc(&["simulate", "--dt", "1e-9"]);
     assert_eq!(code, 1, "{err}");
     assert!(err.contains("--dt must be in [0.001, 2] s"), "{err}");
-    assert!(
-        t.elapsed().as_secs_f64() < 5.0,
-        "refused at once, not after a flight"
-    );
+    assert!(out.is_empty(), "refused before any flight printed: {out}");
     let (code, _, err) = ascentmc(&["simulate", "--max-steps", "0"]);
     assert_eq!(code, 1, "{err}");
     assert!(err.contains("--max-steps"), "{err}");
@@ -91,12 +87,18 @@ fn every_command_exits_as_documented() {
     let (code, _, err) = ascentmc(&["campaign", "/no/such/spec.toml"]);
     assert_eq!(code, 1);
     assert!(err.contains("/no/such/spec.toml"), "{err}");
-    // adapter: 0 with an adapter line, 2 without one.
+    // adapter: 0 with an adapter line naming the backend and the f64 feature, 2 without one
+    // (a failure where CI demands a GPU).
     let (code, out, err) = ascentmc(&["adapter"]);
-    assert!(
-        code == 0 && out.contains("backend") || code == 2 && !err.is_empty(),
-        "{code} {out} {err}"
-    );
+    let required = std::env::var("ASCENTMC_REQUIRE_GPU").is_ok_and(|v| v == "1");
+    match code {
+        0 => assert!(
+            out.contains(", backend ") && out.contains("shader_f64 "),
+            "adapter line: {out}"
+        ),
+        2 => assert!(!required && !err.is_empty(), "{err}"),
+        _ => panic!("adapter: exit {code}: {out} {err}"),
+    }
 }
 
 #[test]
@@ -135,6 +137,22 @@ fn the_json_contracts_hold() {
     let v: serde_json::Value = serde_json::from_str(&text).expect("bench --json");
     assert!(v["trajectories_per_second"].as_f64().unwrap() > 0.0);
     assert_eq!(v["backend"], "cpu");
+    assert_eq!(v["adapter"], "cpu");
+    // The engine it names: the lane engine with its width and instruction set, or the scalar
+    // path, with the thread count it also reports.
+    let threads = v["threads"].as_u64().expect("threads");
+    let precision = v["precision"].as_str().expect("precision");
+    let engines = [
+        format!("f64 lane engine, 8 lanes (avx512), rayon on {threads} threads"),
+        format!("f64 lane engine, 4 lanes (avx2), rayon on {threads} threads"),
+        format!("f64 scalar path, rayon on {threads} threads"),
+    ];
+    assert!(engines.iter().any(|e| e == precision), "{precision}");
+    assert!(
+        err.lines()
+            .any(|l| l == format!("backend: cpu ({precision})")),
+        "the backend line on stderr names the same engine: {err}"
+    );
 }
 
 #[test]

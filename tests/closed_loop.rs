@@ -205,7 +205,7 @@ fn paper_tables_7_1_to_7_4() {
             "{} {}: mass change {} vs the paper's {}",
             row.table, row.case, row.mass_change_vs_optimum_kg, row.paper_mass_change_vs_optimum_kg
         );
-        // The tolerances each row is held to (README "Results" gives the causes of the gaps):
+        // The tolerances each row is held to (docs/validation.md gives the causes of the gaps):
         // 7.1 and 7.2 meet the 60 kg; the alpha-constraint rows (7.3, 7.4) sit ~75 kg
         // above the paper. Perigee/apogee: 7.1 and +2% m0 meet 0.3 km; the three +5% rows of
         // 7.2 and the constraint rows miss (our outer loop holds the orbit within 75 m).

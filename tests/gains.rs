@@ -14,7 +14,7 @@ fn nominal() -> &'static (ascentmc::ocp::Reference, ascentmc::guidance::GainBuil
 }
 
 #[test]
-fn paper_inner_gains_match_the_printed_values_within_3_percent() {
+fn paper_inner_gains_match_the_printed_values_gain_by_gain() {
     let (_, b) = nominal();
     let [pf, pb, cf, cb] = b.inner.headline();
     println!(
@@ -25,11 +25,29 @@ fn paper_inner_gains_match_the_printed_values_within_3_percent() {
         "consistent: t0 K_btheta {:.4} K_bq {:.4}; staging (backward) K_btheta {:.4} K_bq {:.4}",
         cf.k_btheta, cf.k_bq, cb.k_btheta, cb.k_bq
     );
-    let near = |x: f64, p: f64| ((x - p) / p).abs() <= 0.03;
-    assert!(near(pf.k_btheta, 1.1335), "K_btheta(t0) = {}", pf.k_btheta);
-    assert!(near(pf.k_bq, 0.2684), "K_bq(t0) = {}", pf.k_bq);
-    assert!(near(pb.k_btheta, 1.0506), "K_btheta(ts-) = {}", pb.k_btheta);
-    assert!(near(pb.k_bq, -0.1980), "K_bq(ts-) = {}", pb.k_bq);
+    // Against the printed values (paper::INNER_GAINS), measured: K_btheta 0.009% high at t0 and
+    // 0.03% low at staging (the printed 4 digits); K_bq 1.5% high at both, a gap the paper's
+    // text does not explain (docs/model.md R6: an Iyy 3% lower would close it). Held at about
+    // 3x those. And against the independent implementation of docs/model.md (R6: 1.1336,
+    // 0.2725, 1.0503, -0.2009) to its 4 printed digits.
+    let [p_bt0, p_bq0, p_bts, p_bqs] = ascentmc::paper::INNER_GAINS;
+    let rel = |x: f64, p: f64| ((x - p) / p).abs();
+    for (what, x, p, tol, independent) in [
+        ("K_btheta(t0)", pf.k_btheta, p_bt0, 1e-3, 1.1336),
+        ("K_bq(t0)", pf.k_bq, p_bq0, 0.05, 0.2725),
+        ("K_btheta(ts-)", pb.k_btheta, p_bts, 1e-3, 1.0503),
+        ("K_bq(ts-)", pb.k_bq, p_bqs, 0.05, -0.2009),
+    ] {
+        println!(
+            "{what}: {x:.5} vs printed {p:.4}, relative {:.2e}",
+            rel(x, p)
+        );
+        assert!(rel(x, p) <= tol, "{what} = {x}, printed {p}");
+        assert!(
+            (x - independent).abs() <= 0.5e-4,
+            "{what} = {x}, independent {independent}"
+        );
+    }
 }
 
 /// The inner gains checked independently of how they were built: at every reference node,

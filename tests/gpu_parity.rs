@@ -218,7 +218,14 @@ fn parity(precision: Precision) {
     let (r, g) = setup();
     let eng = GpuEngine::with_precision(ctx, Some(precision)).expect("engine");
     if precision == Precision::F64 && eng.precision != Precision::F64 {
-        println!("SKIPPED f64 parity: adapter has no SHADER_F64");
+        // A GPU without 64-bit floats cannot hold the f64 parity; where CI demands a GPU,
+        // that is a failure naming the missing feature, never a silent pass.
+        assert!(
+            !common::gpu_required(),
+            "ASCENTMC_REQUIRE_GPU=1 and the adapter lacks wgpu::Features::SHADER_F64: the f64 \
+             parity cannot run"
+        );
+        println!("SKIPPED f64 parity: the adapter lacks wgpu::Features::SHADER_F64");
         return;
     }
     let mut params = dispersed(1024);

@@ -55,8 +55,8 @@ fn tables_equal(a: &Table, b: &Table) {
 }
 
 #[test]
-fn item1_resume_checks_what_it_resumes_and_names_the_field() {
-    let d = tmp("item1");
+fn resume_checks_what_it_resumes_and_names_the_field() {
+    let d = tmp("resume");
     let spec = spec_file(&d, SMALL);
     let out = d.join("out");
     // Killed after two of four chunks.
@@ -141,8 +141,8 @@ fn item1_resume_checks_what_it_resumes_and_names_the_field() {
 }
 
 #[test]
-fn item2_one_folder_one_campaign_process_per_shard() {
-    let d = tmp("item2");
+fn one_folder_one_campaign_process_per_shard() {
+    let d = tmp("shards");
     let spec = spec_file(&d, SMALL);
     let out = d.join("out");
     std::fs::create_dir_all(&out).unwrap();
@@ -216,7 +216,7 @@ fn item2_one_folder_one_campaign_process_per_shard() {
 }
 
 #[test]
-fn item3_the_schedule_cache_is_keyed_by_the_build_and_kept_apart() {
+fn the_schedule_cache_is_keyed_by_the_build_and_kept_apart() {
     let (key, src) = schedule_cache_key(Variant::Paper, 1.0);
     assert!(
         src.contains(ascentmc::build_info::BUILD_FINGERPRINT),
@@ -231,7 +231,7 @@ fn item3_the_schedule_cache_is_keyed_by_the_build_and_kept_apart() {
         "never beside --out"
     );
     // Two shards building the same entry at once: both succeed, one entry, no temporaries.
-    let c = tmp("item3");
+    let c = tmp("cache");
     let a = std::thread::spawn({
         let c = c.clone();
         move || {
@@ -256,55 +256,58 @@ fn item3_the_schedule_cache_is_keyed_by_the_build_and_kept_apart() {
     );
 }
 
+/// Specs that cannot be flown: what is wrong, the `[dispersions]` line (none where the case
+/// builds its own spec) and the field the refusal names.
+const UNFLYABLE: [(&str, &str, &str); 11] = [
+    (
+        "negative air",
+        "density_scale = { dist = \"fixed\", value = -4.0 }",
+        "dispersions.density_scale",
+    ),
+    (
+        "thrust through zero",
+        "thrust_scale = { dist = \"uniform\", lo = -2.0, hi = 0.5 }",
+        "dispersions.thrust_scale",
+    ),
+    (
+        "exhaust velocity through zero",
+        "exhaust_velocity_scale = { dist = \"normal\", sigma = 0.5 }",
+        "dispersions.exhaust_velocity_scale",
+    ),
+    (
+        "Iyy through zero",
+        "iyy_scale = { dist = \"fixed\", value = -1.0 }",
+        "dispersions.iyy_scale",
+    ),
+    (
+        "m0 below staging",
+        "m0_kg = { dist = \"normal\", sigma = 300000.0 }",
+        "dispersions.m0_kg",
+    ),
+    (
+        "infinite bounds",
+        "cd_scale = { dist = \"uniform\", lo = -inf, hi = inf }",
+        "dispersions.cd_scale",
+    ),
+    (
+        "absurd bounds",
+        "h0_m = { dist = \"uniform\", lo = -1e308, hi = 1e308 }",
+        "dispersions.h0_m",
+    ),
+    (
+        "absurd sigma",
+        "v0_mps = { dist = \"normal\", sigma = 1e300 }",
+        "dispersions.v0_mps",
+    ),
+    ("runs beyond streaming", "", "runs"),
+    ("sobol not a power of two", "", "runs"),
+    ("cases with dispersions", "", "dispersions"),
+];
+
 #[test]
-fn item4_specs_that_cannot_be_flown_are_refused_and_stray_draws_are_invalid_input() {
-    let d = tmp("item4");
-    let bad: [(&str, &str, &str); 11] = [
-        (
-            "negative air",
-            "density_scale = { dist = \"fixed\", value = -4.0 }",
-            "dispersions.density_scale",
-        ),
-        (
-            "thrust through zero",
-            "thrust_scale = { dist = \"uniform\", lo = -2.0, hi = 0.5 }",
-            "dispersions.thrust_scale",
-        ),
-        (
-            "exhaust velocity through zero",
-            "exhaust_velocity_scale = { dist = \"normal\", sigma = 0.5 }",
-            "dispersions.exhaust_velocity_scale",
-        ),
-        (
-            "Iyy through zero",
-            "iyy_scale = { dist = \"fixed\", value = -1.0 }",
-            "dispersions.iyy_scale",
-        ),
-        (
-            "m0 below staging",
-            "m0_kg = { dist = \"normal\", sigma = 300000.0 }",
-            "dispersions.m0_kg",
-        ),
-        (
-            "infinite bounds",
-            "cd_scale = { dist = \"uniform\", lo = -inf, hi = inf }",
-            "dispersions.cd_scale",
-        ),
-        (
-            "absurd bounds",
-            "h0_m = { dist = \"uniform\", lo = -1e308, hi = 1e308 }",
-            "dispersions.h0_m",
-        ),
-        (
-            "absurd sigma",
-            "v0_mps = { dist = \"normal\", sigma = 1e300 }",
-            "dispersions.v0_mps",
-        ),
-        ("runs beyond streaming", "", "runs"),
-        ("sobol not a power of two", "", "runs"),
-        ("cases with dispersions", "", "dispersions"),
-    ];
-    for (what, line, field) in bad {
+fn specs_that_cannot_be_flown_are_refused_naming_the_field_and_write_nothing() {
+    let d = tmp("refused");
+    for (what, line, field) in UNFLYABLE {
         let text = match what {
             "runs beyond streaming" => "name = \"x\"\nruns = 9000000000000000\n".to_string(),
             "sobol not a power of two" => {
@@ -323,9 +326,14 @@ fn item4_specs_that_cannot_be_flown_are_refused_and_stray_draws_are_invalid_inpu
         assert!(e.contains(field) && e.contains("spec.toml:"), "{what}: {e}");
         assert!(!out.exists(), "{what}: nothing written");
     }
-    // A campaign of 10^12 runs streams: one chunk runs without O(runs) memory or time.
+}
+
+#[test]
+fn a_campaign_of_a_trillion_runs_streams() {
+    let d = tmp("huge");
+    // A campaign of 10^12 runs streams: one chunk runs without O(runs) memory or time (an
+    // O(runs) step would not finish), and writes one part of 8 rows.
     let huge = "name = \"huge\"\nruns = 1000000000000\nbackend = \"cpu\"\nchunk = 8\n";
-    let t = std::time::Instant::now();
     let o = run(
         &spec_file(&d, huge),
         &CampaignOptions {
@@ -335,20 +343,29 @@ fn item4_specs_that_cannot_be_flown_are_refused_and_stray_draws_are_invalid_inpu
     )
     .unwrap();
     assert_eq!(o.chunks_run, 1);
-    assert!(t.elapsed().as_secs_f64() < 60.0);
-    // A truncated normal far in its tail is drawn in constant time, inside its bounds.
+    let part = ascentmc::output::Table::read_parquet(&d.join("huge/runs/part-00000.parquet"))
+        .expect("the one part");
+    assert_eq!(part.rows(), 8);
+}
+
+#[test]
+fn a_truncated_normal_far_in_its_tail_is_drawn_inside_its_bounds() {
+    // A truncated normal far in its tail (5 sigma out) is drawn directly, inside its bounds: a
+    // rejection sampler would need ~3.5 million tries per draw.
     let tail = Spec::parse(
         "name = \"t\"\nruns = 2000\n[dispersions]\ncd_scale = { dist = \
         \"truncated_normal\", sigma = 0.01, lo = 0.05, hi = 0.06 }\n",
         "t",
     )
     .unwrap();
-    let t = std::time::Instant::now();
     for i in 0..2000 {
         let x = deviations(&tail, i)[8];
         assert!((0.05..=0.06).contains(&x), "{x}");
     }
-    assert!(t.elapsed().as_secs_f64() < 1.0, "{:?}", t.elapsed());
+}
+
+#[test]
+fn all_64_seed_bits_make_different_sobol_campaigns() {
     // 64-bit seeds: seed 1 and 2^32 + 1 are different Sobol campaigns.
     let s = |seed: u64| {
         Spec::parse(
@@ -361,6 +378,11 @@ fn item4_specs_that_cannot_be_flown_are_refused_and_stray_draws_are_invalid_inpu
         .unwrap()
     };
     assert_ne!(deviations(&s(1), 3), deviations(&s((1 << 32) + 1), 3));
+}
+
+#[test]
+fn a_sweep_point_without_gains_stops_the_campaign_before_anything_is_written() {
+    let d = tmp("sweep");
     // A sweep point whose gains cannot be built stops the campaign before anything is written.
     let sweep = "name = \"sw\"\nruns = 4\nbackend = \"cpu\"\n[sweep]\niyy_scale = [1.0, 1e-6]\n";
     let out = d.join("sweep");
@@ -370,6 +392,10 @@ fn item4_specs_that_cannot_be_flown_are_refused_and_stray_draws_are_invalid_inpu
         !out.exists(),
         "nothing written for a sweep that cannot be built"
     );
+}
+
+#[test]
+fn a_draw_outside_its_domain_is_not_flown_but_marked_invalid_input() {
     // A draw that still leaves its domain is not flown: status invalid_input.
     let spec = Spec::parse(SMALL, "s").unwrap();
     let mut devs = vec![deviations(&spec, 0), deviations(&spec, 1)];
@@ -395,8 +421,8 @@ fn item4_specs_that_cannot_be_flown_are_refused_and_stray_draws_are_invalid_inpu
 }
 
 #[test]
-fn item5_a_damaged_part_is_found_named_and_run_again() {
-    let d = tmp("item5");
+fn a_damaged_part_is_found_named_and_run_again() {
+    let d = tmp("damaged");
     let spec = spec_file(&d, SMALL);
     let out = d.join("out");
     run(&spec, &opts(&out)).unwrap();
@@ -434,8 +460,8 @@ fn item5_a_damaged_part_is_found_named_and_run_again() {
 }
 
 #[test]
-fn item6_report_refuses_what_is_not_one_complete_campaign() {
-    let d = tmp("item6");
+fn report_refuses_what_is_not_one_complete_campaign() {
+    let d = tmp("report");
     let spec = spec_file(&d, SMALL);
     let out = d.join("results").join("small");
     run(&spec, &opts(&out)).unwrap();
@@ -492,8 +518,8 @@ fn item6_report_refuses_what_is_not_one_complete_campaign() {
 }
 
 #[test]
-fn item7_failed_writes_leave_no_temporaries_and_errors_print_once() {
-    let d = tmp("item7");
+fn failed_writes_leave_no_temporaries_and_errors_print_once() {
+    let d = tmp("writes");
     // A write that fails at the rename (the target is a non-empty folder) leaves nothing.
     let target = d.join("taken");
     std::fs::create_dir_all(target.join("inside")).unwrap();

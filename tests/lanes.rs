@@ -115,8 +115,10 @@ fn the_lane_engine_agrees_with_the_scalar_path_run_by_run() {
         let scalar = fly_batch(&g.schedule, &nominal, runs, s);
         let (dp, dm, ok) = compare(what, &lanes, &scalar);
         assert!(ok > 0, "{what}: no run reached orbit");
-        assert!(dp <= 1e-3, "{what}: perigee/apogee differ by {dp} m");
-        assert!(dm <= 1e-3, "{what}: m_f differs by {dm} kg");
+        // Measured (AVX-512, 8 lanes): 4.1e-8 m and 6.4e-10 kg, the lane kernels' polynomial
+        // exp/sin/cos/atan against libm; held at 10x that.
+        assert!(dp <= 4e-7, "{what}: perigee/apogee differ by {dp} m");
+        assert!(dm <= 6e-9, "{what}: m_f differs by {dm} kg");
     }
 }
 

@@ -1,5 +1,6 @@
 //! The Rust model against tests/data/model_points.csv, values from an independent
-//! implementation of docs/model.md: every column, relative error <= 1e-10.
+//! implementation of docs/model.md: every column, relative error <= 1e-14 (measured 1.1e-15:
+//! the two implementations differ by the rounding of a few operations, nothing more).
 
 mod common;
 
@@ -50,7 +51,7 @@ fn every_column_matches_the_independent_vectors() {
             let want = row[name];
             let e = rel_err(got, want);
             assert!(
-                e <= 1e-10,
+                e <= 1e-14,
                 "row {i} (h={} km, V={}, alpha={} deg, stage {}): {name} = {got:.17e}, vectors say \
                     {want:.17e} (rel {e:.2e})",
                 row["h_km"], row["V_mps"], row["alpha_deg"], row["stage"]

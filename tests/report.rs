@@ -238,6 +238,46 @@ fn chromium() -> Option<PathBuf> {
         })
 }
 
+/// Run chromium with its output in files (its helper processes may keep pipes open after it
+/// exits) and a watchdog: a first launch on a loaded machine has been seen to hang in its
+/// profile set-up, so a run past 120 s is killed and tried once more with a fresh profile.
+fn run_with_watchdog(
+    mut c: std::process::Command,
+    profile: &std::path::Path,
+) -> std::process::Output {
+    for attempt in 0..2 {
+        let (out_f, err_f) = (profile.with_extension("out"), profile.with_extension("err"));
+        c.stdout(std::fs::File::create(&out_f).unwrap());
+        c.stderr(std::fs::File::create(&err_f).unwrap());
+        let mut child = c.spawn().expect("run chromium");
+        let t = std::time::Instant::now();
+        let status = loop {
+            if let Some(st) = child.try_wait().expect("wait for chromium") {
+                break Some(st);
+            }
+            if t.elapsed() > std::time::Duration::from_secs(120) {
+                let _ = child.kill();
+                let _ = child.wait();
+                break None;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(100));
+        };
+        if let Some(status) = status {
+            return std::process::Output {
+                status,
+                stdout: std::fs::read(&out_f).unwrap_or_default(),
+                stderr: std::fs::read(&err_f).unwrap_or_default(),
+            };
+        }
+        println!(
+            "chromium hung (attempt {}), killed; trying again",
+            attempt + 1
+        );
+        let _ = std::fs::remove_dir_all(profile);
+    }
+    panic!("chromium hung twice (120 s each)");
+}
+
 #[test]
 fn report_html_renders_in_headless_chromium() {
     let Some(chrome) = chromium() else {
@@ -267,7 +307,7 @@ fn report_html_renders_in_headless_chromium() {
         ]);
         c.args(extra);
         c.arg(&page);
-        c.output().expect("run chromium")
+        run_with_watchdog(c, &profile)
     };
     let shot = base(&[
         "--window-size=1200,2400",

@@ -177,7 +177,7 @@ fn the_gpu_flies_the_epsilon_grid_like_the_cpu() {
 }
 
 /// A campaign with iyy_scale uniform over -0.95..+9 (Iyy x 0.05..x10, the nominal's gains),
-/// on the CPU and on the GPU: every run either is flagged or agrees within 1 kg and 20 m with
+/// on the CPU and on the GPU: every run either is flagged or agrees within 90 g and 6 mm with
 /// the same run flown at half the step, half the pitch-mode bound and a tenth of the
 /// tolerances; the two backends give the same statuses.
 #[test]
@@ -235,52 +235,19 @@ fn a_campaign_over_a_wide_inertia_spread_has_no_silent_outliers() {
         .expect("campaign");
         assert!(o.complete);
         let t = read_runs(&out).expect("parts");
-        let st: Vec<String> = match t.get("status") {
-            Some(ascentmc::output::Column::Str(v)) => v.clone(),
-            _ => panic!("no status column"),
-        };
-        let mf = t.f64("m_f_kg").unwrap();
-        let hp = t.f64("perigee_km").unwrap();
-        let ha = t.f64("apogee_km").unwrap();
-        let iyy = t.f64("iyy_scale").unwrap();
-        let id = t.f64("run_id").unwrap();
-        let mut flagged = 0;
-        for k in 0..st.len() {
-            let i = id[k] as usize;
-            let tr = &truth[i];
-            if st[k] != "ok" {
-                flagged += 1;
-                continue;
-            }
-            assert_eq!(
-                tr.status,
-                Status::Ok,
-                "{be:?} run {i} (Iyy x {:.3}): ok, but {:?} at the tight settings",
-                1.0 + iyy[k],
-                tr.status
-            );
-            let (dm, dp, da) = (
-                (mf[k] - tr.m_f).abs(),
-                (hp[k] * 1e3 - tr.perigee_alt).abs(),
-                (ha[k] * 1e3 - tr.apogee_alt).abs(),
-            );
-            assert!(
-                dm <= 1.0 && dp <= 20.0 && da <= 20.0,
-                "{be:?} run {i} (Iyy x {:.3}): {dm} kg, {dp} m, {da} m from the tight run",
-                1.0 + iyy[k]
-            );
-        }
+        let (flagged, dm, dp) = against_the_tight_runs(&format!("{be:?}"), &t, &truth);
         println!(
-            "{be:?}: {} runs, {flagged} flagged, the rest within 1 kg / 20 m of the tight run",
-            st.len()
+            "{be:?}: {} runs, {flagged} flagged, the rest within {dm:.3e} kg and {dp:.3e} m of the \
+             tight run",
+            t.rows()
         );
-        let mut by_id: Vec<(i64, String)> = id
-            .iter()
-            .map(|x| *x as i64)
-            .zip(st.iter().cloned())
-            .collect();
-        by_id.sort();
-        statuses.push(by_id);
+        // Measured: 5.2e-3 kg and 5.3e-4 m on the CPU, 8.8e-3 kg and 5.0e-4 m on the GPU (f32
+        // transcendentals); held at about 10x.
+        assert!(
+            dm <= 0.09 && dp <= 6e-3,
+            "{be:?}: {dm} kg, {dp} m from the tight runs"
+        );
+        statuses.push(statuses_by_run(&t));
     }
     if statuses.len() == 2 {
         assert_eq!(
@@ -289,6 +256,58 @@ fn a_campaign_over_a_wide_inertia_spread_has_no_silent_outliers() {
         );
     }
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Every "ok" run of a campaign table against the same run flown at tight settings: it must be
+/// "ok" there too. Returns the number flagged (not "ok") and the worst |d m_f| (kg) and
+/// |d perigee|, |d apogee| (m) of the rest.
+fn against_the_tight_runs(
+    be: &str,
+    t: &ascentmc::output::Table,
+    truth: &[ascentmc::sim::RunResult],
+) -> (usize, f64, f64) {
+    let st = statuses(t);
+    let mf = t.f64("m_f_kg").unwrap();
+    let hp = t.f64("perigee_km").unwrap();
+    let ha = t.f64("apogee_km").unwrap();
+    let iyy = t.f64("iyy_scale").unwrap();
+    let id = t.f64("run_id").unwrap();
+    let (mut flagged, mut dm, mut dp) = (0, 0.0f64, 0.0f64);
+    for k in 0..st.len() {
+        let i = id[k] as usize;
+        let tr = &truth[i];
+        if st[k] != "ok" {
+            flagged += 1;
+            continue;
+        }
+        assert_eq!(
+            tr.status,
+            Status::Ok,
+            "{be} run {i} (Iyy x {:.3}): ok, but {:?} at the tight settings",
+            1.0 + iyy[k],
+            tr.status
+        );
+        dm = dm.max((mf[k] - tr.m_f).abs());
+        dp = dp
+            .max((hp[k] * 1e3 - tr.perigee_alt).abs())
+            .max((ha[k] * 1e3 - tr.apogee_alt).abs());
+    }
+    (flagged, dm, dp)
+}
+
+fn statuses(t: &ascentmc::output::Table) -> Vec<String> {
+    match t.get("status") {
+        Some(ascentmc::output::Column::Str(v)) => v.clone(),
+        _ => panic!("no status column"),
+    }
+}
+
+/// (run id, status), sorted by run id.
+fn statuses_by_run(t: &ascentmc::output::Table) -> Vec<(i64, String)> {
+    let id = t.f64("run_id").unwrap();
+    let mut by_id: Vec<(i64, String)> = id.iter().map(|x| *x as i64).zip(statuses(t)).collect();
+    by_id.sort();
+    by_id
 }
 
 #[test]
