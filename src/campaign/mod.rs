@@ -14,4 +14,5 @@ pub mod definition;
 pub mod execution;
 
 pub use definition::spec::{Spec, SpecError};
-pub use execution::runner::{run, CampaignError, CampaignOptions, CampaignOutcome};
+pub use execution::error::CampaignError;
+pub use execution::runner::{run, CampaignOptions, CampaignOutcome};

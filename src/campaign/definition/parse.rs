@@ -80,8 +80,15 @@ impl Src<'_> {
     }
 }
 
-/// Parse and validate spec text; `file` names it in errors.
-pub(super) fn parse(text: &str, file: &str) -> Result<Spec, SpecError> {
+impl Spec {
+    /// Parse and validate spec text; `file` names it in errors.
+    pub fn parse(text: &str, file: &str) -> Result<Spec, SpecError> {
+        parse(text, file)
+    }
+}
+
+/// `Spec::parse`: the raw TOML, then each part checked and located.
+fn parse(text: &str, file: &str) -> Result<Spec, SpecError> {
     let src = Src { text, file };
     let raw = parse_raw(&src)?;
     check_name(&src, &raw.name)?;

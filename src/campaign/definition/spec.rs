@@ -255,11 +255,6 @@ impl Spec {
         })?;
         Spec::parse(&text, &file)
     }
-
-    /// Parse and validate spec text; `file` names it in errors.
-    pub fn parse(text: &str, file: &str) -> Result<Spec, SpecError> {
-        super::parse::parse(text, file)
-    }
 }
 
 /// Sobol designs: a power of two runs, at most 65 536 (the balance of the design holds for

@@ -2,7 +2,7 @@
 //! key of everything they depend on (the build, the problem, the solver, the schedule's
 //! options), shared by every shard and later campaign on the machine.
 
-use super::runner::{io, CampaignError};
+use super::error::{io, CampaignError};
 use crate::guidance::inner::Variant;
 use crate::guidance::schedule::Schedule;
 use crate::guidance::{build, ScheduleOptions};

@@ -3,6 +3,7 @@
 //! apart, Slurm arrays, and what is recorded beside the parts for the report (histories).
 
 pub mod cache;
+pub mod error;
 pub mod histories;
 pub mod lock;
 pub mod manifest;

@@ -1,7 +1,7 @@
 //! A chunk's part: its runs flown (those whose inputs leave their physical domain are not) and
 //! the table written for them, every column and the metadata that says where it came from.
 
-use super::runner::CampaignError;
+use super::error::CampaignError;
 use crate::backend::Backend;
 use crate::campaign::definition::inputs::{self, Deviations, INPUTS};
 use crate::campaign::definition::spec::Spec;

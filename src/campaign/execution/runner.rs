@@ -5,6 +5,7 @@
 //! c mod N, so the shards' parts together are exactly the unsharded campaign's).
 
 use super::cache::{default_cache_dir, reference_and_schedule};
+use super::error::{io, CampaignError};
 use super::lock;
 use super::manifest::{
     part_path, point_dir, point_label, shard_chunks, verify_part, Manifest, PartRecord, MANIFEST,
@@ -13,7 +14,7 @@ use super::parts::{fly_chunk, part_table, Provenance};
 use crate::backend::{self, Backend, BackendChoice};
 use crate::campaign::definition::inputs::Deviations;
 use crate::campaign::definition::sampling;
-use crate::campaign::definition::spec::{Spec, SpecError};
+use crate::campaign::definition::spec::Spec;
 use crate::guidance::schedule::Schedule;
 use crate::model::constants::RE;
 use crate::model::Vehicle;
@@ -51,34 +52,6 @@ pub struct CampaignOutcome {
     pub complete: bool,
     pub backend: String,
     pub seconds: f64,
-}
-
-#[derive(Debug, thiserror::Error)]
-pub enum CampaignError {
-    #[error("{0}")]
-    Spec(#[from] SpecError),
-    #[error("{0}")]
-    Usage(String),
-    #[error("{0}")]
-    Backend(#[from] backend::BackendError),
-    #[error("reference/schedule: {0}")]
-    Guidance(#[from] crate::guidance::GuidanceError),
-    #[error("output: {0}")]
-    Output(#[from] crate::output::OutputError),
-    #[error("{path}: {source}")]
-    Io {
-        path: String,
-        source: std::io::Error,
-    },
-    #[error("report: {0}")]
-    Report(String),
-}
-
-pub(super) fn io(path: &Path) -> impl FnOnce(std::io::Error) -> CampaignError + '_ {
-    move |source| CampaignError::Io {
-        path: path.display().to_string(),
-        source,
-    }
 }
 
 /// Remove temporary files left in `dir` by processes that no longer run.

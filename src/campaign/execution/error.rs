@@ -1,0 +1,34 @@
+//! What can stop a campaign: a bad spec or option, the backend, the reference and gains, an
+//! output or a file, the report.
+
+use crate::backend;
+use crate::campaign::definition::spec::SpecError;
+use std::path::Path;
+
+#[derive(Debug, thiserror::Error)]
+pub enum CampaignError {
+    #[error("{0}")]
+    Spec(#[from] SpecError),
+    #[error("{0}")]
+    Usage(String),
+    #[error("{0}")]
+    Backend(#[from] backend::BackendError),
+    #[error("reference/schedule: {0}")]
+    Guidance(#[from] crate::guidance::GuidanceError),
+    #[error("output: {0}")]
+    Output(#[from] crate::output::OutputError),
+    #[error("{path}: {source}")]
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("report: {0}")]
+    Report(String),
+}
+
+pub(super) fn io(path: &Path) -> impl FnOnce(std::io::Error) -> CampaignError + '_ {
+    move |source| CampaignError::Io {
+        path: path.display().to_string(),
+        source,
+    }
+}
