@@ -175,3 +175,60 @@ fn compare_refuses_folders_that_are_not_campaigns() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// Too few runs to demonstrate a requirement (fewer than 1 705 for 99.865% at 90%) is "not
+/// demonstrated" with the runs it would take, never "not met" with an infinite bound.
+#[test]
+fn a_campaign_too_small_to_demonstrate_says_so() {
+    let dir = tmpdir("small");
+    std::fs::create_dir_all(&dir).unwrap();
+    let spec = dir.join("small.toml");
+    std::fs::write(
+        &spec,
+        "name = \"small\"\nruns = 32\nbackend = \"cpu\"\n[report]\nhistories = 0\n\
+         [dispersions]\nv0_mps = { dist = \"normal\", sigma = 1.0 }\n",
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let (code, text, err) = ascentmc(&[
+        "campaign",
+        spec.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    let verdict: Vec<&str> = md
+        .lines()
+        .filter(|l| l.starts_with("| perigee miss") || l.starts_with("| reached orbit"))
+        .collect();
+    assert_eq!(verdict.len(), 2, "{md}");
+    for row in verdict.iter().chain(
+        text.lines()
+            .filter(|l| l.contains("| perigee miss"))
+            .collect::<Vec<_>>()
+            .iter(),
+    ) {
+        assert!(row.contains("**not demonstrated**"), "{row}");
+        assert!(row.contains("1705 without failure"), "{row}");
+        assert!(!row.contains("not met") && !row.contains("inf"), "{row}");
+    }
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(v["verdict.perigee_miss.verdict"], "not demonstrated");
+    assert_eq!(v["verdict.perigee_miss.met"], false);
+    // The manifest says when it was written as an RFC 3339 UTC timestamp.
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+    let written = m["provenance"]["written"].as_str().expect("written");
+    let b = written.as_bytes();
+    assert!(
+        b.len() == 20
+            && [4, 7].iter().all(|&i| b[i] == b'-')
+            && b[10] == b'T'
+            && [13, 16].iter().all(|&i| b[i] == b':')
+            && b[19] == b'Z'
+            && written[..4].parse::<u32>().is_ok_and(|y| y >= 2024),
+        "{written}"
+    );
+}

@@ -37,6 +37,32 @@ impl Default for Fnv64 {
     }
 }
 
+/// `t` as an RFC 3339 UTC timestamp to the second (`2026-12-17T09:04:17Z`), for the records a
+/// person reads (manifest, lock); days to a civil date by the proleptic Gregorian calendar.
+pub(crate) fn rfc3339_utc(t: std::time::SystemTime) -> String {
+    let secs = t
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs() as i64)
+        .unwrap_or(0);
+    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    // Civil from days (H. Hinnant's algorithm): eras of 400 years from 0000-03-01.
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!(
+        "{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}Z",
+        rem / 3600,
+        rem / 60 % 60,
+        rem % 60
+    )
+}
+
 /// FNV-1a 64 of a byte string.
 pub(crate) fn fnv64(data: &[u8]) -> u64 {
     let mut h = Fnv64::new();
@@ -388,6 +414,16 @@ impl Table {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn timestamps_are_rfc_3339_utc() {
+        let at =
+            |s: u64| super::rfc3339_utc(std::time::UNIX_EPOCH + std::time::Duration::from_secs(s));
+        assert_eq!(at(0), "1970-01-01T00:00:00Z");
+        assert_eq!(at(951_782_400), "2000-02-29T00:00:00Z");
+        assert_eq!(at(1_798_761_599), "2026-12-31T23:59:59Z");
+        assert_eq!(at(4_107_542_400), "2100-03-01T00:00:00Z");
+    }
+
     use super::*;
 
     #[test]

@@ -111,6 +111,19 @@ pub struct Verification {
     pub runs_needed_at_rate: Option<u64>,
 }
 
+impl Verification {
+    /// The verdict in words: "met"; "not demonstrated" where there are too few runs to show
+    /// the requirement even without a failure (`runs_needed_without_failure` says how many
+    /// would); "not met" where there are enough runs and too many of them fail.
+    pub fn word(&self) -> &'static str {
+        match (self.met, self.allowed_failures) {
+            (true, _) => "met",
+            (false, None) => "not demonstrated",
+            (false, Some(_)) => "not met",
+        }
+    }
+}
+
 /// Verify "x <= limit" over every run (a NaN, e.g. a run that never reached orbit, is a
 /// failure and sorts as +infinity).
 pub(crate) fn verify_upper(x: &[f64], limit: f64, prob: f64, conf: f64) -> Verification {

@@ -172,7 +172,7 @@ fn verdicts(d: &mut Document, a: &Analysis, b: &Analysis) {
                 let v = &r.verification;
                 format!(
                     "{} ({} failures, {} allowed; margin {:.4} {})",
-                    if v.met { "met" } else { "not met" },
+                    v.word(),
                     v.failures,
                     v.allowed_failures
                         .map(|f| f.to_string())

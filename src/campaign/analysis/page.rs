@@ -184,7 +184,7 @@ fn verdict(d: &mut Document, a: &Analysis) {
             .allowed_failures
             .map(|x| x.to_string())
             .unwrap_or_else(|| "none: too few runs".into());
-        let (bound, margin) = if r.unit.is_empty() {
+        let (bound, margin) = if r.unit.is_empty() || v.bounding_rank.is_none() {
             ("-".to_string(), "-".to_string())
         } else {
             (
@@ -199,6 +199,8 @@ fn verdict(d: &mut Document, a: &Analysis) {
         };
         let needed = if v.met {
             "-".to_string()
+        } else if v.allowed_failures.is_none() && v.failures == 0 {
+            format!("{} without failure", v.runs_needed_without_failure)
         } else {
             match v.runs_needed_at_rate {
                 Some(n) => format!(
@@ -214,11 +216,7 @@ fn verdict(d: &mut Document, a: &Analysis) {
         rows.push(vec![
             r.name.clone(),
             r.statement.clone(),
-            if v.met {
-                "**met**".into()
-            } else {
-                "**not met**".into()
-            },
+            format!("**{}**", v.word()),
             v.failures.to_string(),
             allowed,
             bound,

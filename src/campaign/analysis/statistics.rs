@@ -588,6 +588,7 @@ impl Analysis {
             let k = format!("verdict.{}", r.name.replace(' ', "_"));
             let v = &r.verification;
             f.insert(format!("{k}.met"), json!(v.met));
+            f.insert(format!("{k}.verdict"), json!(v.word()));
             f.insert(format!("{k}.failures"), json!(v.failures));
             f.insert(format!("{k}.allowed_failures"), json!(v.allowed_failures));
             f.insert(format!("{k}.bound"), num(v.bound));

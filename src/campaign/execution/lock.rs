@@ -103,7 +103,7 @@ pub(crate) fn acquire(
     let body = serde_json::json!({
         "pid": std::process::id(),
         "host": host(),
-        "since": format!("{:?}", std::time::SystemTime::now()),
+        "since": crate::output::rfc3339_utc(std::time::SystemTime::now()),
         "command": std::env::args().collect::<Vec<_>>().join(" "),
     })
     .to_string();

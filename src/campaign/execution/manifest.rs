@@ -103,7 +103,7 @@ impl Manifest {
             provenance: serde_json::json!({
                 "git_revision": crate::build_info::GIT_REV,
                 "ascentmc_version": env!("CARGO_PKG_VERSION"),
-                "written": format!("{:?}", std::time::SystemTime::now()),
+                "written": crate::output::rfc3339_utc(std::time::SystemTime::now()),
             }),
         }
     }
