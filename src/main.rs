@@ -96,7 +96,7 @@ enum Command {
         #[arg(long, value_enum)]
         backend: Option<BackendChoice>,
         /// Override the spec's number of runs.
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true, value_parser = parse_runs)]
         runs: Option<usize>,
         /// Output folder (default results/<name>).
         #[arg(long)]
@@ -171,6 +171,18 @@ enum Command {
 enum ShardArg {
     Fixed(usize, usize),
     Slurm,
+}
+
+/// `--runs N`: a whole number of runs, at least one, said in words (a negative number reaches
+/// here instead of being taken for a flag).
+fn parse_runs(s: &str) -> std::result::Result<usize, String> {
+    match s.trim().parse::<i128>() {
+        Ok(n) if n >= 1 => {
+            usize::try_from(n).map_err(|_| format!("{n} runs is more than this machine can count"))
+        }
+        Ok(n) => Err(format!("a campaign needs at least one run, got {n}")),
+        Err(_) => Err(format!("a whole number of runs, got '{s}'")),
+    }
 }
 
 fn parse_shard_arg(s: &str) -> std::result::Result<ShardArg, String> {

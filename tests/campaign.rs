@@ -42,7 +42,7 @@ fn opts(out: &Path) -> CampaignOptions {
 
 /// Specs that must be refused: what is wrong, the spec text, the line:column the error names
 /// and the field it names.
-const BAD_SPECS: [(&str, &str, &str, &str); 11] = [
+const BAD_SPECS: [(&str, &str, &str, &str); 12] = [
     (
         "gimbal limit not a number",
         "name = \"x\"\nruns = 10\ngimbal_limit_deg = \"wide\"\n",
@@ -107,6 +107,12 @@ const BAD_SPECS: [(&str, &str, &str, &str); 11] = [
         \"cauchy\", sigma = 1.0 }\n",
         "4:",
         "v0_mps",
+    ),
+    (
+        "name over 255 bytes",
+        "name = \"aaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaa\"\nruns = 10\n",
+        "1:8",
+        "name",
     ),
 ];
 

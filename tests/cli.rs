@@ -84,6 +84,13 @@ fn every_command_exits_as_documented() {
     let (code, _, err) = ascentmc(&["report", nothing.to_str().unwrap()]);
     assert_eq!(code, 1);
     assert!(err.contains("not a campaign folder"), "{err}");
+    // A negative run count is said in words, not taken for a flag (clap's tip).
+    let (code, _, err) = ascentmc(&["campaign", "dispersions/baseline.toml", "--runs", "-1"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("a campaign needs at least one run, got -1") && !err.contains("tip:"),
+        "{err}"
+    );
     let (code, _, err) = ascentmc(&["campaign", "/no/such/spec.toml"]);
     assert_eq!(code, 1);
     assert!(err.contains("/no/such/spec.toml"), "{err}");

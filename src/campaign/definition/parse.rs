@@ -140,6 +140,18 @@ fn check_name(src: &Src, name: &Spanned<String>) -> Result<(), SpecError> {
     if name.get_ref().trim().is_empty() {
         return Err(src.err(name.span(), "name", "must not be empty".into()));
     }
+    // It names a folder, and a comparison's folder holds two of them: a filesystem takes
+    // 255 bytes a name.
+    if name.get_ref().len() > MAX_NAME_BYTES {
+        return Err(src.err(
+            name.span(),
+            "name",
+            format!(
+                "at most {MAX_NAME_BYTES} characters (it names the output folder), got {}",
+                name.get_ref().len()
+            ),
+        ));
+    }
     if !name
         .get_ref()
         .chars()
@@ -153,6 +165,9 @@ fn check_name(src: &Src, name: &Spanned<String>) -> Result<(), SpecError> {
     }
     Ok(())
 }
+
+/// The longest campaign name: `compare-A-vs-B` must stay within a filesystem's 255 bytes.
+const MAX_NAME_BYTES: usize = 120;
 
 /// The `[[case]]` tables: a name and in-domain deviations each.
 fn parse_cases(src: &Src, raw_cases: &[Spanned<RawTable>]) -> Result<Vec<Case>, SpecError> {
