@@ -124,13 +124,12 @@ where
     )
 }
 
-/// Slow-state derivatives in still air from the forces `f` that `Vehicle::forces` gave at
-/// (r, v, alpha) in `stage` (libm; f64 or dual numbers): `slow_rates` without computing the
-/// forces a second time.
+/// Slow-state derivatives in still air from the forces `f` that `model::vehicle::forces` gave
+/// for the stage's vehicle `sv` at (r, v, alpha) (libm; f64 or dual numbers): `slow_rates`
+/// without computing the forces a second time.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn slow_rates_from_forces<R: Real>(
-    veh: &Vehicle,
-    stage: Stage,
+    sv: &StageVehicle<f64>,
     f: &Forces<R>,
     r: R,
     v: R,
@@ -144,7 +143,7 @@ where
 {
     let sc = Libm::sin_cos(gamma);
     let air = Air::still(v);
-    slow_rates_given::<R, f64, Libm>(&veh.in_stage(stage), f, r, v, sc, m, alpha, beta, &air)
+    slow_rates_given::<R, f64, Libm>(sv, f, r, v, sc, m, alpha, beta, &air)
 }
 
 /// Full 7-state equations of motion (paper eq. 2.1) in still air for gimbal angle `beta`, one

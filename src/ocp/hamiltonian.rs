@@ -13,7 +13,9 @@
 //! (docs/model.md R6): nothing is transcribed from the paper.
 
 use crate::dynamics::{slow_rates, slow_rates_from_forces};
+use crate::model::vehicle::forces;
 use crate::model::{scales, Stage, Vehicle};
+use crate::num::Libm;
 use nalgebra::{Const, U1};
 use num_dual::{Dual, Dual2_64, DualNum, DualVec};
 
@@ -52,7 +54,9 @@ pub(crate) fn normalised_rates<S: DualNum<f64> + Copy>(
     let r = z[0] * ls;
     let v = z[1] * vs;
     let m = z[3] * ms;
-    let f = ph.vehicle.forces(ph.stage, r, v, alpha);
+    // The stage's vehicle once, for the forces and the rates.
+    let sv = ph.vehicle.in_stage(ph.stage);
+    let f = forces::<S, f64, Libm>(&sv, r, v, alpha);
     // Moment balance (eq. 3.1g, eps = 0): sin(beta) = M_aero / (T l), clamped to stay finite
     // where no gimbal could trim (the solver never converges there).
     let mut s = f.moment / (f.thrust * ph.vehicle.moment_arm);
@@ -62,7 +66,7 @@ pub(crate) fn normalised_rates<S: DualNum<f64> + Copy>(
         s = S::from(-0.99);
     }
     let beta = s.asin();
-    let d = slow_rates_from_forces(&ph.vehicle, ph.stage, &f, r, v, z[2], m, alpha, beta);
+    let d = slow_rates_from_forces(&sv, &f, r, v, z[2], m, alpha, beta);
     (to_normalised(&d), beta)
 }
 
