@@ -33,10 +33,13 @@ fn si(r: u32, f: u32) -> u32 { return f * disp.total + r; }
 @group(0) @binding(4) var<storage, read_write> state: array<R>;
 @group(0) @binding(5) var<storage, read_write> flying: atomic<u32>;
 
+// The vehicle's data of `stage` (1 or 2), field `k` (SD_...), from the globals.
+fn stage_data(stage: u32, k: u32) -> R {
+    return globals[G_S1_ENGINES + (stage - 1u) * SD_N + k];
+}
+
 fn mass_flow(v: Veh, stage: u32) -> R {
-    var engines = R(ENGINES_STAGE1);
-    if (stage == 2u) { engines = R(ENGINES_STAGE2); }
-    return engines * v.tvac / v.ev;
+    return stage_data(stage, SD_ENGINES) * (stage_data(stage, SD_TVAC) * v.ts) / (stage_data(stage, SD_EXHAUST_VELOCITY) * v.es);
 }
 
 // Schedule value `field` at mass m in `stage` (uniform mass grid, linear, extrapolated).
@@ -172,7 +175,7 @@ fn rhs(v: Veh, stage: u32, x: array<R, 7>, sw: bool) -> array<R, 7> {
 // sim::step::pitch_mode_rate (mirrors sim::eval): at step ends only.
 fn rhs_full(v: Veh, stage: u32, x: array<R, 7>, sw: bool) -> Deriv {
     let c = rhs_core(v, stage, x, sw);
-    let m_alpha = c.qbar * R(S_REF * CBAR) * abs(v.cm) * (R(CM_SLOPE_BOUND_PER_MACH) * abs(c.mach) + R(CM_SLOPE_BOUND_0)) * R(180.0 / PI);
+    let m_alpha = c.qbar * stage_data(stage, SD_S_REF) * stage_data(stage, SD_CBAR) * abs(v.cm) * (R(CM_SLOPE_BOUND_PER_MACH) * abs(c.mach) + R(CM_SLOPE_BOUND_0)) * R(180.0 / PI);
     let tl = abs(c.thrust) * v.arm;
     let b = tl * c.kq / c.iyy;
     let rho = max(pair_radius((-m_alpha - tl * c.kt) / c.iyy, b), pair_radius((m_alpha - tl * c.kt) / c.iyy, b));
@@ -188,11 +191,11 @@ fn rhs_core(v: Veh, stage: u32, x: array<R, 7>, sw: bool) -> Core {
     let gamma = x[3];
     let m = x[4];
     let alpha = x[5] - gamma;
-    let h_km = (r - R(RE)) * R(1e-3);
+    let h_km = (r - globals[G_RE]) * R(1e-3);
     let air = airflow(vel, gamma, wind_at(v, h_km));
     let f = forces_r(v, stage, h_km, air.speed, alpha - air.delta);
-    let rr = R(RE) / r;
-    let g = rr * rr * R(G0);
+    let rr = globals[G_RE] / r;
+    let g = rr * rr * globals[G_G0];
     let sg = sin_r(gamma);
     let cg = cos_r(gamma);
     let ab = alpha + beta;
@@ -206,7 +209,7 @@ fn rhs_core(v: Veh, stage: u32, x: array<R, 7>, sw: bool) -> Core {
     d[3] = (f.thrust * sin_r(ab) + perp) / (m * vel) + (vel / r - g / vel) * cg;
     d[4] = -mass_flow(v, stage);
     d[5] = x[6] + d[1];
-    let iyy = (m * R(IYY_A / M_T) + R(IYY_B)) * v.iyy;
+    let iyy = (m * stage_data(stage, SD_IYY_PER_MASS) + stage_data(stage, SD_IYY_B)) * v.iyy;
     d[6] = (f.moment - f.thrust * v.arm * sin_r(beta)) / iyy;
     return Core(d, beta, lw.beta_cmd, f.qbar, f.mach, f.thrust, iyy, lw.kt, lw.kq, alpha - air.delta);
 }
@@ -241,7 +244,7 @@ fn rk4_inc(v: Veh, stage: u32, x: array<R, 7>, k1: array<R, 7>, sw: bool, h: R) 
 }
 
 fn semi_major(r: R, v: R) -> R {
-    return R(1.0) / (R(2.0) / r - v * v / R(MU));
+    return R(1.0) / (R(2.0) / r - v * v / globals[G_MU]);
 }
 
 fn finite7(x: array<R, 7>) -> bool {
@@ -289,7 +292,7 @@ fn record(base: u32, x: array<R, 7>, k: Deriv, t: R) {
     state[si(base, S_MAX_QBAR)] = max(state[si(base, S_MAX_QBAR)], k.qbar);
     if (k.qbar * abs(alpha) > state[si(base, S_MAX_QBAR_ALPHA)]) {
         state[si(base, S_T_QA)] = t;
-        state[si(base, S_H_QA)] = x[0] - R(RE);
+        state[si(base, S_H_QA)] = x[0] - globals[G_RE];
     }
     state[si(base, S_MAX_QBAR_ALPHA)] = max(state[si(base, S_MAX_QBAR_ALPHA)], k.qbar * abs(alpha));
     state[si(base, S_MAX_ALPHA)] = max(state[si(base, S_MAX_ALPHA)], abs(alpha));
@@ -344,8 +347,8 @@ fn vehicle_of(pb: u32) -> Veh {
     v.cm = globals[G_CM] * params[P_CM_SCALE * disp.total + pb];
     v.dens = globals[G_DENSITY] * params[P_DENSITY_SCALE * disp.total + pb];
     v.arm = globals[G_MOMENT_ARM];
-    v.tvac = globals[G_TVAC] * params[P_THRUST_SCALE * disp.total + pb];
-    v.ev = globals[G_EV] * params[P_EXHAUST_VELOCITY_SCALE * disp.total + pb];
+    v.ts = globals[G_TVAC] * params[P_THRUST_SCALE * disp.total + pb];
+    v.es = globals[G_EV] * params[P_EXHAUST_VELOCITY_SCALE * disp.total + pb];
     v.iyy = globals[G_IYY] * params[P_IYY_SCALE * disp.total + pb];
     v.wscale = params[P_WIND_SCALE * disp.total + pb];
     v.jet_alt = globals[G_JET_ALT] + params[P_WIND_JET_ALT_SHIFT * disp.total + pb];
@@ -568,7 +571,7 @@ fn attempt(v: Veh, base: u32, e: Events, r: ptr<function, Run>) {
     (*r).td = tt.y;
     (*r).p = pn;
     (*r).x = xn;
-    if (xn[0] < R(RE)) {
+    if (xn[0] < globals[G_RE]) {
         (*r).status = R(STATUS_CRASHED);
         return;
     }

@@ -10,15 +10,18 @@ fn exp_r(x: R) -> R { return R(exp(f32(x))); }
 fn atan_r(x: R) -> R { return R(atan(f32(x))); }
 fn sqrt_r(x: R) -> R { return R(sqrt(f32(x))); }
 
-// The vehicle's scales (mirrors model::Vehicle; thrust and exhaust velocity already scaled).
+// The run's vehicle: its scales (mirrors model::Vehicle). The stage's own numbers (engines,
+// areas, thrust, Iyy fit) come from `stage_data(stage, SD_...)`, which each kernel defines
+// over its buffers (src/gpu/prelude.rs, stage_values).
 struct Veh {
     cl: R,
     cd: R,
     cm: R,
     dens: R,
     arm: R,
-    tvac: R,
-    ev: R,
+    // Scales on the stage's vacuum thrust and exhaust velocity.
+    ts: R,
+    es: R,
     iyy: R,
     // The run's wind (mirrors model::wind::WindProfile::at with the run's WindRun applied).
     wscale: R,
@@ -75,12 +78,8 @@ fn forces_r(veh: Veh, stage: u32, h_km: R, vel: R, alpha: R) -> Forces {
     f.qbar = f.density * vel * vel * R(0.5);
     let mach = f.mach;
     let a_d = alpha * R(180.0 / PI);
-    var engines = R(ENGINES_STAGE1);
-    var dfac = R(1.0);
-    if (stage == 2u) {
-        engines = R(ENGINES_STAGE2);
-        dfac = R(DRAG_FACTOR_STAGE2);
-    }
+    let engines = stage_data(stage, SD_ENGINES);
+    let dfac = stage_data(stage, SD_DRAG_FACTOR);
     f.cl = (mach * R(CL_M) + R(CL_0)) * a_d * veh.cl;
     let s = atan_r((mach - R(CD0_D_4)) * R(CD0_D_3)) * R(CD0_D_2) + R(CD0_D_1);
     let dm7 = mach - R(CD0_D_7);
@@ -91,11 +90,11 @@ fn forces_r(veh: Veh, stage: u32, h_km: R, vel: R, alpha: R) -> Forces {
     let width = -atan_r(dm * R(CM2_M2)) * R(2.0 / PI) + R(CM2_M1);
     let cm2 = (a_d * R(CM2_E_0) + R(CM2_E_1)) * exp_r(-(dm * dm) * width / R(CM2_WN));
     f.cm = (cm1 + cm2) * veh.cm;
-    let qs = f.qbar * R(S_REF);
-    f.thrust = (veh.tvac - f.pressure * R(EXIT_AREA_PER_ENGINE)) * engines;
+    let qs = f.qbar * stage_data(stage, SD_S_REF);
+    f.thrust = (stage_data(stage, SD_TVAC) * veh.ts - f.pressure * stage_data(stage, SD_EXIT_AREA)) * engines;
     f.lift = qs * f.cl;
     f.drag = qs * f.cd;
-    f.moment = qs * f.cm * R(CBAR);
+    f.moment = qs * f.cm * stage_data(stage, SD_CBAR);
     return f;
 }
 

@@ -8,9 +8,16 @@ struct VehicleParams {
     cm_scale: f32,
     density_scale: f32,
     moment_arm: f32,
-    tvac_per_engine: f32,
-    exhaust_velocity: f32,
+    thrust_scale: f32,
+    exhaust_velocity_scale: f32,
     iyy_scale: f32,
+    // The two stages' data (src/gpu/prelude.rs, stage_values), four to a row.
+    sd: array<vec4<f32>, 5>,
+}
+
+fn stage_data(stage: u32, k: u32) -> R {
+    let i = (stage - 1u) * SD_N + k;
+    return vp.sd[i / 4u][i % 4u];
 }
 
 @group(0) @binding(0) var<uniform> vp: VehicleParams;
@@ -24,7 +31,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let p = points[i];
-    let veh = Veh(vp.cl_scale, vp.cd_scale, vp.cm_scale, vp.density_scale, vp.moment_arm, vp.tvac_per_engine, vp.exhaust_velocity, vp.iyy_scale, 1.0, 0.0, 0.0, 0.0);
+    let veh = Veh(vp.cl_scale, vp.cd_scale, vp.cm_scale, vp.density_scale, vp.moment_arm, vp.thrust_scale, vp.exhaust_velocity_scale, vp.iyy_scale, 1.0, 0.0, 0.0, 0.0);
     let f = forces_r(veh, u32(p.w), p.x, p.y, p.z);
     let o = i * 12u;
     out[o + 0u] = f.mach;

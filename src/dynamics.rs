@@ -63,7 +63,7 @@ pub(crate) fn slow_rates_given<R: ParamOps<P>, P: Copy, K: Kernels<R>>(
     beta: R,
     air: &Air<R>,
 ) -> [R; 5] {
-    let g = gravity(r);
+    let g = gravity(veh.planet, r);
     let ab = alpha + beta;
     let (sab, cab) = K::sin_cos(ab);
     let (along, perp) = rotate_aero(f.lift, f.drag, air);
@@ -91,7 +91,7 @@ pub(crate) fn full_rates<R: ParamOps<P>, P: Copy, K: Kernels<R>>(
     let (s, f) = slow_rates_in::<R, P, K>(veh, r, v, sc_gamma, m, alpha, beta, air);
     // theta' = q + V cos(gamma) / r: the second term is phi' (eq. 2.1b).
     let theta_dot = q + s[1];
-    let q_dot = (f.moment - f.thrust * veh.arm * K::sin(beta)) / iyy(veh.iyy_scale, m);
+    let q_dot = (f.moment - f.thrust * veh.arm * K::sin(beta)) / iyy(veh, m);
     ([s[0], s[1], s[2], s[3], s[4], theta_dot, q_dot], f)
 }
 

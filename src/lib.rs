@@ -18,6 +18,7 @@ pub mod dynamics;
 pub mod gpu;
 pub mod guidance;
 pub mod integrate;
+mod located;
 pub mod model;
 pub mod num;
 pub mod ocp;

@@ -23,6 +23,10 @@ struct Cli {
 enum Command {
     /// Solve the reduced optimal ascent (the reference trajectory) from scratch.
     Reference {
+        /// The vehicle and mission file (docs/vehicle.md; default: the paper's,
+        /// vehicles/als.toml).
+        #[arg(long)]
+        vehicle: Option<PathBuf>,
         /// Output folder for summary.json and reference.parquet.
         #[arg(long, default_value = "results/reference")]
         out: PathBuf,
@@ -63,7 +67,7 @@ enum Command {
         #[arg(long, value_enum, default_value_t = Variant::Paper)]
         variant: Variant,
         /// Fraction of the stage-1 propellant burnt at the alpha switch (docs/model.md: 0.95).
-        #[arg(long, default_value_t = ascentmc::model::constants::ALPHA_SWITCH_FRACTION)]
+        #[arg(long, default_value_t = ascentmc::model::VehicleDef::als().alpha_switch_fraction)]
         alpha_switch_fraction: f64,
         /// Gimbal limit |beta| [deg], or "none" (docs/model.md R9).
         #[arg(long, default_value = "10", value_parser = commands::simulate::parse_gimbal_limit)]
@@ -71,6 +75,10 @@ enum Command {
     },
     /// Closed-loop throughput: trajectories per second.
     Bench {
+        /// The vehicle and mission file (docs/vehicle.md; default: the paper's,
+        /// vehicles/als.toml; with --spec, the spec's).
+        #[arg(long)]
+        vehicle: Option<PathBuf>,
         /// Backend: auto, gpu, cpu (the lane engine) or cpu-scalar (the reference path).
         #[arg(long, value_enum, default_value_t = BackendChoice::Auto)]
         backend: BackendChoice,
@@ -236,6 +244,7 @@ fn run() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
         Command::Reference {
+            vehicle,
             out,
             dt,
             arcs1,
@@ -245,7 +254,7 @@ fn run() -> Result<()> {
             no_plots,
             json,
         } => commands::reference::reference(
-            out, dt, arcs1, arcs2, variant, iyy_scale, !no_plots, json,
+            vehicle, out, dt, arcs1, arcs2, variant, iyy_scale, !no_plots, json,
         ),
         Command::Simulate(a) => commands::simulate::simulate(a),
         Command::Paper {
@@ -262,12 +271,13 @@ fn run() -> Result<()> {
             gimbal_limit_deg,
         ),
         Command::Bench {
+            vehicle,
             backend,
             runs,
             spec,
             compare_step_modes,
             json,
-        } => commands::bench::bench(backend, runs, spec, compare_step_modes, json),
+        } => commands::bench::bench(vehicle, backend, runs, spec, compare_step_modes, json),
         Command::Campaign {
             spec,
             backend,

@@ -1,11 +1,13 @@
 //! Closed-loop flight on the CPU: step convergence, the adaptive check, events, statuses,
 //! the paper's Tables 7.1-7.4 and the pitch-rate reference.
 
+mod common;
+
 use ascentmc::guidance::{build, GainBuild, ScheduleOptions};
-use ascentmc::model::constants::RE;
 use ascentmc::ocp::{Problem, Reference, SolveSettings};
 use ascentmc::sim::check::fly_adaptive;
 use ascentmc::sim::{fly, RunParams, SimSettings, Status};
+use common::paper::RE;
 use std::sync::OnceLock;
 
 fn setup() -> &'static (Reference, GainBuild, GainBuild) {
@@ -135,7 +137,7 @@ fn the_run_ends_where_a_reaches_a_f_and_stages_at_the_staging_mass() {
         &SimSettings::default(),
         Some(&mut hist),
     );
-    let a_f = ascentmc::model::orbit::target().a;
+    let a_f = common::paper::target_a_e().0;
     // da/dt near insertion is ~5e4 m/s: 1 ms of time is ~50 m of a.
     assert!((res.a - a_f).abs() < 1.0, "a - a_f = {} m", res.a - a_f);
     let i = hist.iter().position(|h| h.stage == 2).expect("staging");
@@ -280,7 +282,7 @@ fn pitch_rate_reference_recovers_the_feedback_mass_loss() {
         100.0 * recovered
     );
     assert!(recovered > 0.5, "recovered {recovered}");
-    let h = with_q.perigee_alt - (RE * 0.0 + ascentmc::model::constants::PERIGEE_TARGET);
+    let h = with_q.perigee_alt - (RE * 0.0 + common::paper::PERIGEE_TARGET);
     assert!(h.abs() < 100.0);
 }
 
@@ -289,7 +291,7 @@ fn the_alpha_rows_mass_gap_is_the_switch_point() {
     // The cause of the alpha-constraint rows' m_f gap, shown: switching when the mass is
     // within 5% of the staging mass (m = 1.05 m_s, 92.6% of the stage-1 propellant) instead of
     // at 95% of the propellant (docs/model.md, our default) brings all four rows within 60 kg.
-    use ascentmc::model::constants::{M0, M_STAGE_MINUS};
+    use common::paper::{M0, M_STAGE_MINUS};
     let f = (M0 - 1.05 * M_STAGE_MINUS) / (M0 - M_STAGE_MINUS);
     let s = SimSettings {
         alpha_switch_fraction: f,

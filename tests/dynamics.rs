@@ -1,10 +1,12 @@
 //! Equations of motion: a ballistic orbit conserves its elements, automatic derivatives of
 //! the reduced equations match central differences, the mass rate stages at 103.1994 s.
 
+mod common;
+
 use ascentmc::dynamics::{full_rhs, reduced_rhs};
 use ascentmc::integrate::rk4_step;
-use ascentmc::model::constants::*;
 use ascentmc::model::{OrbitElements, Stage, Vehicle};
+use common::paper::*;
 use num_dual::DualSVec64;
 
 #[test]
@@ -15,7 +17,7 @@ fn ballistic_orbit_keeps_a_and_e_over_one_revolution() {
         ..Vehicle::default()
     };
     let (r0, v0, g0) = (RE + 200e3, 7900.0, 1.5f64.to_radians());
-    let el0 = OrbitElements::from_state(r0, v0, g0);
+    let el0 = OrbitElements::from_state(&veh.def.planet, r0, v0, g0);
     let period = 2.0 * std::f64::consts::PI * (el0.a.powi(3) / MU).sqrt();
     let n = (period / 0.5).ceil() as usize;
     let h = period / n as f64;
@@ -24,7 +26,7 @@ fn ballistic_orbit_keeps_a_and_e_over_one_revolution() {
     for k in 0..n {
         x = rk4_step(&mut f, k as f64 * h, &x, h);
     }
-    let el = OrbitElements::from_state(x[0], x[2], x[3]);
+    let el = OrbitElements::from_state(&veh.def.planet, x[0], x[2], x[3]);
     let da = ((el.a - el0.a) / el0.a).abs();
     let de = ((el.e - el0.e) / el0.e).abs();
     println!(

@@ -5,9 +5,9 @@ mod common;
 
 use ascentmc::guidance::noc::{at_mass, stage_samples};
 use ascentmc::guidance::schedule::Schedule;
-use ascentmc::model::constants::RE;
 use ascentmc::model::Stage;
 use ascentmc::ocp::{Problem, Reference, SolveSettings, Start};
+use common::paper::RE;
 
 fn nominal() -> &'static (ascentmc::ocp::Reference, ascentmc::guidance::GainBuild) {
     common::nominal()

@@ -5,13 +5,14 @@
 mod common;
 
 use ascentmc::gpu::model_points::{evaluate, ModelPoint, VehicleParamsGpu, OUTPUTS};
-use ascentmc::model::constants::RE;
 use ascentmc::model::{Stage, Vehicle};
+use common::paper::RE;
 
 #[test]
-fn vehicle_params_layout_is_eight_f32() {
-    // WGSL struct VehicleParams: eight f32 members, size 32, align 4 (uniform: padded to 16).
-    assert_eq!(std::mem::size_of::<VehicleParamsGpu>(), 32);
+fn vehicle_params_layout_is_eight_f32_and_the_stage_rows() {
+    // WGSL struct VehicleParams: eight f32 scales, then the two stages' data as five vec4
+    // rows: size 32 + 80, align 4 (a multiple of 16, as a uniform wants).
+    assert_eq!(std::mem::size_of::<VehicleParamsGpu>(), 112);
     assert_eq!(std::mem::align_of::<VehicleParamsGpu>(), 4);
 }
 
@@ -47,15 +48,26 @@ fn wgsl_model_matches_rust_model_to_f32_precision() {
             }
         }
     }
+    // The paper's vehicle and one whose stage data differ in every number the buffers carry.
+    for def in [ascentmc::model::VehicleDef::als(), common::other_vehicle()] {
+        compare_on(&ctx, def, &points);
+    }
+}
+
+fn compare_on(
+    ctx: &ascentmc::gpu::GpuContext,
+    def: &'static ascentmc::model::VehicleDef,
+    points: &[ModelPoint],
+) {
     let veh = Vehicle {
         cl_scale: 1.1,
         cd_scale: 0.9,
         cm_scale: 1.05,
         density_scale: 0.97,
         thrust_scale: 1.01,
-        ..Vehicle::default()
+        ..Vehicle::of(def)
     };
-    let gpu = evaluate(&ctx, &veh, &points).expect("GPU evaluation");
+    let gpu = evaluate(ctx, &veh, points).expect("GPU evaluation");
     let mut worst = [0.0f64; 12];
     for (p, g) in points.iter().zip(&gpu) {
         let f = veh.forces(
@@ -67,8 +79,8 @@ fn wgsl_model_matches_rust_model_to_f32_precision() {
         // "Not tiny": a floor below which an absolute error of 1e-5 of the floor is accepted.
         // Coefficients that cross zero get a floor of 0.01; the aerodynamic forces and moment
         // the same floor on their coefficient (0.01 qbar S, 0.01 qbar S cbar).
-        let qs = f.qbar * ascentmc::model::constants::S_REF;
-        let cbar = ascentmc::model::constants::CBAR;
+        let st = def.stage(p.stage.index());
+        let (qs, cbar) = (f.qbar * st.s_ref, st.cbar);
         let floors = [
             1e-3,
             1.0,
@@ -115,8 +127,9 @@ fn wgsl_model_matches_rust_model_to_f32_precision() {
         }
     }
     println!(
-        "{} points on the GPU; worst relative error per output:",
-        points.len()
+        "{} points on the GPU, vehicle {}; worst relative error per output:",
+        points.len(),
+        def.name
     );
     for k in 0..12 {
         println!("  {:>15}: {:.2e}", OUTPUTS[k], worst[k]);

@@ -7,7 +7,6 @@
 mod common;
 
 use ascentmc::gpu::engine::{DispatchGpu, GpuEngine, Precision};
-use ascentmc::model::constants::RE;
 use ascentmc::sim::{fly_batch, RunParams, RunResult, SimSettings, Status};
 
 fn setup() -> &'static (ascentmc::ocp::Reference, ascentmc::guidance::GainBuild) {
@@ -17,8 +16,14 @@ fn setup() -> &'static (ascentmc::ocp::Reference, ascentmc::guidance::GainBuild)
 /// 1 024 runs dispersed in initial state, Iyy, aerodynamics, thrust and Isp, half with the
 /// alpha constraint (a fixed low-discrepancy design, so the test is deterministic).
 fn dispersed(n: usize) -> Vec<RunParams> {
-    let b = RunParams::default();
-    let h0 = b.r0 - RE;
+    dispersed_of(ascentmc::model::VehicleDef::als(), n)
+}
+
+/// `dispersed` about the nominal run of the vehicle `def`.
+fn dispersed_of(def: &ascentmc::model::VehicleDef, n: usize) -> Vec<RunParams> {
+    let b = RunParams::nominal(def);
+    let re = def.planet.radius;
+    let h0 = b.r0 - re;
     (0..n)
         .map(|i| {
             let u = |k: usize| {
@@ -26,7 +31,7 @@ fn dispersed(n: usize) -> Vec<RunParams> {
                     - 1.0
             };
             let mut p = b;
-            p.r0 = RE + h0 + 50.0 * u(0);
+            p.r0 = re + h0 + 50.0 * u(0);
             p.v0 *= 1.0 + 0.03 * u(1);
             p.gamma0 *= 1.0 + 0.02 * u(2);
             p.theta0 = p.gamma0 + 1f64.to_radians() * u(3);
@@ -373,10 +378,12 @@ fn pod_structs_match_their_wgsl_twins() {
         std::mem::offset_of!(VehicleParamsGpu, cm_scale),
         std::mem::offset_of!(VehicleParamsGpu, density_scale),
         std::mem::offset_of!(VehicleParamsGpu, moment_arm),
-        std::mem::offset_of!(VehicleParamsGpu, tvac_per_engine),
-        std::mem::offset_of!(VehicleParamsGpu, exhaust_velocity),
+        std::mem::offset_of!(VehicleParamsGpu, thrust_scale),
+        std::mem::offset_of!(VehicleParamsGpu, exhaust_velocity_scale),
         std::mem::offset_of!(VehicleParamsGpu, iyy_scale),
+        std::mem::offset_of!(VehicleParamsGpu, sd),
     ];
+    assert_eq!(members.len(), offs.len());
     for (m, off) in members.iter().zip(offs) {
         assert_eq!(m.offset as usize, off, "VehicleParams.{:?}", m.name);
     }
@@ -490,4 +497,75 @@ fn the_workgroup_size_changes_no_result() {
     }
     drop(ctx);
     println!("300 runs: identical results at workgroups 64, 128 and 256");
+}
+
+/// Every shipped vehicle (and one whose stages differ in every number the buffers carry) flies
+/// the same on the GPU as on the CPU, within the paper's vehicle's tolerances: the vehicle
+/// reaches the kernel through its buffers, never through constants.
+#[test]
+fn every_shipped_vehicle_flies_the_same_on_gpu_and_cpu() {
+    let Some(ctx) = common::gpu_context() else {
+        return;
+    };
+    let eng = GpuEngine::with_precision(ctx, None).expect("engine");
+    let mut defs = vec![common::other_vehicle()];
+    for f in common::shipped_vehicles() {
+        defs.push(ascentmc::model::VehicleDef::load(&f).expect("shipped vehicle"));
+    }
+    for def in defs {
+        let r = ascentmc::ocp::Reference::solve(
+            &ascentmc::ocp::Problem::of(def),
+            &ascentmc::ocp::SolveSettings::default(),
+        )
+        .expect("reference");
+        let g = ascentmc::guidance::build(&r, &ascentmc::guidance::ScheduleOptions::default())
+            .expect("gains");
+        let s = SimSettings {
+            gimbal_limit: def.gimbal_limit_deg.to_radians(),
+            ..SimSettings::default()
+        };
+        let set = dispersed_of(def, 96);
+        let cpu = fly_batch(&g.schedule, &r.problem.vehicle, &set, &s);
+        let gpu = eng
+            .run_batch(&g.schedule, &r.problem.vehicle, &set, &s)
+            .expect("GPU batch");
+        let mut worst: std::collections::BTreeMap<&str, f64> = Default::default();
+        let mut ok = 0;
+        for (i, (a, b)) in cpu.iter().zip(&gpu).enumerate() {
+            assert_eq!(a.status, b.status, "{}: run {i}", def.name);
+            if a.status != Status::Ok {
+                continue;
+            }
+            ok += 1;
+            for ((name, x), (_, y)) in outputs(a).into_iter().zip(outputs(b)) {
+                let w = worst.entry(name).or_default();
+                *w = w.max((x - y).abs());
+            }
+        }
+        println!(
+            "{} on {:?}: {ok} of {} runs reach orbit",
+            def.name,
+            eng.precision,
+            set.len()
+        );
+        assert!(ok * 2 > set.len(), "{}: most runs reach orbit", def.name);
+        for name in [
+            "perigee_m",
+            "apogee_m",
+            "m_f_kg",
+            "t_f_s",
+            "t_stage_s",
+            "max_abs_beta_rad",
+        ] {
+            let (t64, t32) = tolerance(name);
+            let tol = if eng.precision == Precision::F64 {
+                t64
+            } else {
+                t32
+            };
+            let w = worst[name];
+            println!("  worst |d {name}| = {w:.3e} (tolerance {tol:.1e})");
+            assert!(w <= tol, "{}: {name}: worst {w} > {tol}", def.name);
+        }
+    }
 }

@@ -217,13 +217,16 @@ fn one_folder_one_campaign_process_per_shard() {
 
 #[test]
 fn the_schedule_cache_is_keyed_by_the_build_and_kept_apart() {
-    let (key, src) = schedule_cache_key(Variant::Paper, 1.0);
+    let (key, src) = schedule_cache_key(ascentmc::model::VehicleDef::als(), Variant::Paper, 1.0);
     assert!(
         src.contains(ascentmc::build_info::BUILD_FINGERPRINT),
         "{src}"
     );
     assert_eq!(key.len(), 16);
-    assert_ne!(key, schedule_cache_key(Variant::Paper, 0.5).0);
+    assert_ne!(
+        key,
+        schedule_cache_key(ascentmc::model::VehicleDef::als(), Variant::Paper, 0.5).0
+    );
     let out = PathBuf::from("/somewhere/results/baseline");
     assert_ne!(
         default_cache_dir(&out),
@@ -235,12 +238,12 @@ fn the_schedule_cache_is_keyed_by_the_build_and_kept_apart() {
     let a = std::thread::spawn({
         let c = c.clone();
         move || {
-            reference_and_schedule(&c, Variant::Paper, 1.0)
+            reference_and_schedule(&c, ascentmc::model::VehicleDef::als(), Variant::Paper, 1.0)
                 .map(|r| r.2)
                 .map_err(|e| e.to_string())
         }
     });
-    let b = reference_and_schedule(&c, Variant::Paper, 1.0)
+    let b = reference_and_schedule(&c, ascentmc::model::VehicleDef::als(), Variant::Paper, 1.0)
         .map(|r| r.2)
         .map_err(|e| e.to_string());
     assert_eq!(a.join().unwrap().unwrap(), b.unwrap());
@@ -400,12 +403,21 @@ fn a_draw_outside_its_domain_is_not_flown_but_marked_invalid_input() {
     let spec = Spec::parse(SMALL, "s").unwrap();
     let mut devs = vec![deviations(&spec, 0), deviations(&spec, 1)];
     devs[1][11] = -3.0; // density x -2
-    assert_eq!(domain_violation(&devs[1]), Some("density_scale"));
+    assert_eq!(
+        domain_violation(spec.vehicle, &devs[1]),
+        Some("density_scale")
+    );
     let params: Vec<_> = devs
         .iter()
-        .map(|d| run_params(d, spec.alpha_constraint))
+        .map(|d| run_params(spec.vehicle, d, spec.alpha_constraint))
         .collect();
-    let (sched, _, _) = reference_and_schedule(&cache(), Variant::Paper, 1.0).unwrap();
+    let (sched, _, _) = reference_and_schedule(
+        &cache(),
+        ascentmc::model::VehicleDef::als(),
+        Variant::Paper,
+        1.0,
+    )
+    .unwrap();
     let res = fly_chunk(
         &CpuBackend::default(),
         &sched,

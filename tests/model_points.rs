@@ -4,8 +4,8 @@
 
 mod common;
 
-use ascentmc::model::constants::RE;
 use ascentmc::model::{Stage, Vehicle};
+use common::paper::RE;
 
 fn rel_err(got: f64, want: f64) -> f64 {
     if want == 0.0 {
@@ -89,23 +89,25 @@ fn printed_atmosphere_checks_of_model_md() {
 
 #[test]
 fn scales_match_model_md() {
-    use ascentmc::model::scales;
-    assert!((scales::velocity() - 7908.76).abs() < 0.01);
-    assert!((scales::time() - 806.440).abs() < 0.001);
-    let tau = scales::tau_p(scales::iyy_ref(), 34.2);
+    let sc = ascentmc::model::Vehicle::default().scales();
+    assert!((sc.velocity() - 7908.76).abs() < 0.01);
+    assert!((sc.time() - 806.440).abs() < 0.001);
+    let tau = sc.tau_p(sc.iyy_ref, 34.2);
     assert!((tau - 5.972).abs() < 0.001, "tau_p = {tau}");
-    let eps = scales::epsilon(scales::iyy_ref(), 34.2);
+    let eps = sc.epsilon(sc.iyy_ref, 34.2);
     assert!((eps - 0.00741).abs() < 0.00001, "eps = {eps}");
 }
 
 #[test]
 fn target_orbit_matches_model_md() {
-    let t = ascentmc::model::orbit::target();
+    let als = ascentmc::model::VehicleDef::als();
+    let t = als.target_orbit();
     assert!((t.a / RE - 1.03339456).abs() < 1e-8, "a_f = {}", t.a / RE);
     assert!((t.e - 9.835412e-3).abs() < 1e-9, "e_f = {}", t.e);
     let back = ascentmc::model::OrbitElements::from_state(
+        &als.planet,
         t.a * (1.0 - t.e),
-        (ascentmc::model::constants::MU * (1.0 + t.e) / (t.a * (1.0 - t.e))).sqrt(),
+        (common::paper::MU * (1.0 + t.e) / (t.a * (1.0 - t.e))).sqrt(),
         0.0,
     );
     assert!(

@@ -1,9 +1,11 @@
 //! The reference trajectory: converged, consistent, Table 4.1, and robust (aerodynamic
 //! scale 0.8 and 1.2, the eight starts of Table 6.1, the starts of Table 7.2).
 
-use ascentmc::model::constants::RE;
+mod common;
+
 use ascentmc::model::Stage;
 use ascentmc::ocp::{Problem, Reference, SolveSettings};
+use common::paper::RE;
 use std::sync::OnceLock;
 
 fn nominal() -> &'static Reference {
@@ -60,7 +62,8 @@ fn nominal_reference_reproduces_table_4_1() {
     // The orbit and mass the solved controls really fly to, by the independent re-integration
     // (not the solver's own residuals).
     let x = r.reintegrated_final_state();
-    let el = ascentmc::model::OrbitElements::from_state(x[0], x[2], x[3]);
+    let el =
+        ascentmc::model::OrbitElements::from_state(&r.problem.vehicle.def.planet, x[0], x[2], x[3]);
     let (dhp, dha, dmf) = (
         el.perigee_alt / 1e3 - p.perigee_km,
         el.apogee_alt / 1e3 - p.apogee_km,

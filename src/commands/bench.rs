@@ -7,6 +7,7 @@ use anyhow::{Context, Result};
 use std::path::PathBuf;
 
 pub fn bench(
+    vehicle: Option<PathBuf>,
     choice: BackendChoice,
     runs: usize,
     spec: Option<PathBuf>,
@@ -15,20 +16,35 @@ pub fn bench(
 ) -> Result<()> {
     use crate::sim::SimSettings;
     anyhow::ensure!(runs > 0, "--runs must be positive");
+    let sp = spec
+        .as_deref()
+        .map(crate::campaign::definition::spec::Spec::load)
+        .transpose()?;
+    anyhow::ensure!(
+        sp.is_none() || vehicle.is_none(),
+        "--vehicle and --spec: the spec names its vehicle (`vehicle = \"...\"`)"
+    );
+    let def = match &sp {
+        Some(s) => s.vehicle,
+        None => crate::model::VehicleDef::from_option(vehicle.as_deref())?,
+    };
     let be = crate::backend::open(choice, &mut |l| eprintln!("{l}"))?;
-    let r = Reference::solve(&Problem::default(), &SolveSettings::default())
-        .context("solving the reference trajectory")?;
+    let r = Reference::solve(&Problem::of(def), &SolveSettings::default())
+        .with_context(|| format!("solving the reference trajectory of {}", def.name))?;
     let g = build(&r, &ScheduleOptions::default())?;
-    let mut settings = SimSettings::default();
-    let params = match &spec {
-        Some(path) => {
-            let sp = crate::campaign::definition::spec::Spec::load(path)?;
+    let mut settings = SimSettings {
+        alpha_switch_fraction: def.alpha_switch_fraction,
+        gimbal_limit: def.gimbal_limit_deg.to_radians(),
+        ..SimSettings::default()
+    };
+    let params = match &sp {
+        Some(sp) => {
             settings = sp.sim_settings();
             (0..runs)
-                .map(|i| crate::campaign::definition::sampling::run(&sp, i).1)
+                .map(|i| crate::campaign::definition::sampling::run(sp, i).1)
                 .collect::<Vec<_>>()
         }
-        None => crate::sim::bench_params(runs),
+        None => crate::sim::bench_params(def, runs),
     };
     // Warm-up: a small batch (shader compilation on first dispatch, thread pools).
     be.run_batch(

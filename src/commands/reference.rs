@@ -10,6 +10,7 @@ use std::path::PathBuf;
 
 #[allow(clippy::too_many_arguments)]
 pub fn reference(
+    vehicle: Option<PathBuf>,
     out: PathBuf,
     dt: f64,
     arcs1: usize,
@@ -34,8 +35,13 @@ pub fn reference(
         n2: arcs2,
         ..SolveSettings::default()
     };
-    let r = Reference::solve(&Problem::default(), &settings)
-        .context("solving the reference trajectory")?;
+    let vehicle = crate::model::VehicleDef::from_option(vehicle.as_deref())?;
+    let r = Reference::solve(&Problem::of(vehicle), &settings).with_context(|| {
+        format!(
+            "solving the reference trajectory of {} ({})",
+            vehicle.name, vehicle.file
+        )
+    })?;
     let opts = ScheduleOptions {
         variant,
         iyy_scale,
@@ -84,6 +90,10 @@ fn summary_json(
     let s = r.summary();
     let check = r.reintegration_check();
     let mut v = serde_json::to_value(&s)?;
+    let def = r.problem.vehicle.def;
+    v["vehicle"] = def.name.clone().into();
+    v["vehicle_file"] = def.file.clone().into();
+    v["vehicle_hash"] = def.hash().into();
     v["reintegration_check"] = serde_json::json!({
         "final_dr_m": check[0], "final_dv_mps": check[1], "final_dgamma_rad": check[2], "final_dm_kg": check[3],
         "method": "dimensional reduced equations, controls interpolated (cubic Hermite), \
@@ -142,6 +152,24 @@ fn print_tables(r: &Reference, g: &crate::guidance::GainBuild, variant: Variant)
         check[0], check[1], check[3]
     );
     println!();
+    let def = r.problem.vehicle.def;
+    if def.hash() != crate::model::VehicleDef::als().hash() {
+        // Another vehicle: its own numbers, nothing of the paper's beside them.
+        println!(
+            "  vehicle {} ({}): m_f = {:.1} kg, t_f = {:.3} s, perigee {:.3} km, apogee {:.3} km",
+            def.name, def.file, s.m_f_kg, s.t_f_s, s.perigee_km, s.apogee_km
+        );
+        println!(
+            "  inner gains (q scaled by tau_p = {:.3} s): K_btheta(t0) {:.4}, K_bq(t0) {:.4}, \
+            K_btheta(ts-) {:.4}, K_bq(ts-) {:.4} ({variant:?} variant; consistent: {:.4}, {:.4})",
+            g.schedule.tau_p, pf.k_btheta, pf.k_bq, pb.k_btheta, pb.k_bq, cf.k_btheta, cf.k_bq
+        );
+        println!(
+            "  schedule built in {:.2} s from 8 re-solved Table 6.1 perturbations",
+            g.seconds
+        );
+        return;
+    }
     println!("  Table 4.1          paper        ours     difference");
     let row = |name: &str, paper: f64, ours: f64, fmt: &dyn Fn(f64) -> String| {
         println!(

@@ -70,6 +70,9 @@ impl clap::Args for InputFlags {
 
 #[derive(clap::Args)]
 pub struct SimulateArgs {
+    /// The vehicle and mission file (docs/vehicle.md; default: the paper's, vehicles/als.toml).
+    #[arg(long)]
+    pub vehicle: Option<PathBuf>,
     #[command(flatten)]
     pub inputs: InputFlags,
     /// Rebuild the inner gains for this Iyy scale (epsilon studies; default: the nominal's).
@@ -84,9 +87,10 @@ pub struct SimulateArgs {
     /// Diagnostic: fly without the neighboring-optimal (outer-loop) corrections.
     #[arg(long)]
     pub no_outer_loop: bool,
-    /// Fraction of the stage-1 propellant burnt at the alpha switch (docs/model.md: 0.95).
-    #[arg(long, default_value_t = crate::model::constants::ALPHA_SWITCH_FRACTION)]
-    pub alpha_switch_fraction: f64,
+    /// Fraction of the stage-1 propellant burnt at the alpha switch (default: the vehicle
+    /// file's; the paper's 0.95).
+    #[arg(long)]
+    pub alpha_switch_fraction: Option<f64>,
     /// Largest RK4 step [s] (the step control takes shorter ones where needed), 1e-3..2.
     #[arg(long, default_value_t = crate::sim::SimSettings::default().dt)]
     pub dt: f64,
@@ -96,9 +100,10 @@ pub struct SimulateArgs {
     /// Step budget of the run: past it the run ends with status step_unresolved.
     #[arg(long, default_value_t = crate::sim::StepControl::default().max_steps)]
     pub max_steps: u32,
-    /// Gimbal limit |beta| [deg], or "none" (docs/model.md R9: the paper states none).
-    #[arg(long, default_value = "10", value_parser = parse_gimbal_limit)]
-    pub gimbal_limit_deg: f64,
+    /// Gimbal limit |beta| [deg], or "none" (default: the vehicle file's; the paper's vehicle
+    /// 10, docs/model.md R9: the paper states none).
+    #[arg(long, value_parser = parse_gimbal_limit)]
+    pub gimbal_limit_deg: Option<f64>,
     /// Inner-gain variant (docs/model.md R6): paper (printed B_beta) or consistent.
     #[arg(long, value_enum, default_value_t = Variant::Paper)]
     pub variant: Variant,
@@ -110,11 +115,10 @@ pub struct SimulateArgs {
     pub json: bool,
 }
 
-pub(crate) fn run_json(r: &crate::sim::RunResult) -> serde_json::Value {
-    use crate::model::constants::RE;
+pub(crate) fn run_json(r: &crate::sim::RunResult, re: f64) -> serde_json::Value {
     serde_json::json!({
         "status": r.status.name(),
-        "t_f_s": r.t_f, "m_f_kg": r.m_f, "a_re": r.a / RE, "e": r.e,
+        "t_f_s": r.t_f, "m_f_kg": r.m_f, "a_re": r.a / re, "e": r.e,
         "perigee_km": r.perigee_alt / 1e3, "apogee_km": r.apogee_alt / 1e3,
         "t_stage_s": r.t_stage,
         "alpha_at_staging_deg": r.alpha_at_staging.to_degrees(), "q_at_staging_degps": r.q_at_staging.to_degrees(),
@@ -127,8 +131,9 @@ pub(crate) fn run_json(r: &crate::sim::RunResult) -> serde_json::Value {
 }
 
 pub fn simulate(a: SimulateArgs) -> Result<()> {
-    use crate::model::constants::RE;
     use crate::sim::{fly, SimSettings};
+    let vehicle = crate::model::VehicleDef::from_option(a.vehicle.as_deref())?;
+    let re = vehicle.planet.radius;
     if let Err((what, why)) = crate::sim::step::check_request(a.dt, a.max_steps) {
         let hint = if what == "dt" {
             " (the step control shortens steps where the dynamics ask; a smaller --dt only \
@@ -143,23 +148,28 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
         "--gains-iyy-scale must be a positive factor, got {}",
         a.gains_iyy_scale
     );
-    let (_, p) =
-        inputs::from_flown(&a.inputs.values, a.alpha_constraint).map_err(anyhow::Error::msg)?;
+    let (_, p) = inputs::from_flown(vehicle, &a.inputs.values, a.alpha_constraint)
+        .map_err(anyhow::Error::msg)?;
     let mut s = SimSettings {
         dt: a.dt,
-        gimbal_limit: a.gimbal_limit_deg,
+        gimbal_limit: a
+            .gimbal_limit_deg
+            .unwrap_or(vehicle.gimbal_limit_deg.to_radians()),
         ..SimSettings::default()
     };
     s.step.mode = a.step_mode;
     s.step.max_steps = a.max_steps;
     s.law.pitch_rate_reference = a.pitch_rate_reference;
     s.law.no_outer_loop = a.no_outer_loop;
+    let switch = a
+        .alpha_switch_fraction
+        .unwrap_or(vehicle.alpha_switch_fraction);
     anyhow::ensure!(
-        a.alpha_switch_fraction > 0.0 && a.alpha_switch_fraction < 1.0,
+        switch > 0.0 && switch < 1.0,
         "--alpha-switch-fraction must be in (0, 1)"
     );
-    s.alpha_switch_fraction = a.alpha_switch_fraction;
-    let r = Reference::solve(&Problem::default(), &SolveSettings::default())
+    s.alpha_switch_fraction = switch;
+    let r = Reference::solve(&Problem::of(vehicle), &SolveSettings::default())
         .context("solving the reference trajectory")?;
     let g = build(
         &r,
@@ -179,11 +189,13 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
         a.history.as_ref().map(|_| &mut hist),
     );
     if let Some(path) = &a.history {
-        crate::sim::history::history_table(&hist, &p, &s)
+        crate::sim::history::history_table(&hist, &p, &s, re)
             .write_parquet(path)
             .with_context(|| format!("writing {}", path.display()))?;
     }
-    let mut v = run_json(&res);
+    let mut v = run_json(&res, re);
+    v["vehicle"] = vehicle.name.clone().into();
+    v["vehicle_hash"] = vehicle.hash().into();
     v["point_mass_m_f_kg"] = r.last().m.into();
     v["gimbal_limit_deg"] = crate::sim::gimbal_limit_json(s.gimbal_limit);
     v["integrator"] = crate::sim::run::describe(&s).into();
@@ -217,7 +229,7 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
         );
         println!(
             "  orbit: a = {:.6} Re, e = {:.5e}, perigee {:.3} km, apogee {:.3} km",
-            res.a / RE,
+            res.a / re,
             res.e,
             res.perigee_alt / 1e3,
             res.apogee_alt / 1e3

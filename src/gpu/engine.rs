@@ -7,7 +7,7 @@
 use super::context::{GpuContext, GpuError};
 use super::prelude;
 use crate::guidance::schedule::{Schedule, FIELDS};
-use crate::model::{orbit, OrbitElements, Stage, Vehicle};
+use crate::model::{OrbitElements, Stage, Vehicle};
 use crate::sim::{RunParams, RunResult, SimSettings, Status};
 use bytemuck::{Pod, Zeroable};
 use std::fmt::Write;
@@ -43,7 +43,7 @@ pub struct DispatchGpu {
 }
 
 /// Globals: one batch's settings and nominal vehicle.
-pub(crate) const GLOBALS: [&str; 40] = [
+pub(crate) const GLOBALS: [&str; 61] = [
     "G_DT",
     "G_T_MAX",
     "G_GIMBAL_LIMIT",
@@ -84,6 +84,29 @@ pub(crate) const GLOBALS: [&str; 40] = [
     "G_GUST_AMP",
     "G_GUST_ALT",
     "G_GUST_THICK",
+    // The planet, then each stage's data in prelude::STAGE_FIELDS order (contiguous: the
+    // shader's stage_data reads G_S1_ENGINES + (stage - 1) SD_N + field).
+    "G_RE",
+    "G_G0",
+    "G_MU",
+    "G_S1_ENGINES",
+    "G_S1_DRAG_FACTOR",
+    "G_S1_S_REF",
+    "G_S1_CBAR",
+    "G_S1_EXIT_AREA",
+    "G_S1_IYY_PER_MASS",
+    "G_S1_IYY_B",
+    "G_S1_TVAC",
+    "G_S1_EXHAUST_VELOCITY",
+    "G_S2_ENGINES",
+    "G_S2_DRAG_FACTOR",
+    "G_S2_S_REF",
+    "G_S2_CBAR",
+    "G_S2_EXIT_AREA",
+    "G_S2_IYY_PER_MASS",
+    "G_S2_IYY_B",
+    "G_S2_TVAC",
+    "G_S2_EXHAUST_VELOCITY",
 ];
 
 /// Reads one packed parameter off a run.
@@ -412,15 +435,25 @@ impl GpuEngine {
         };
         g[gi("G_SAT_ALLOWANCE")] = s.saturation_allowance;
         g[gi("G_TAU_P")] = schedule.tau_p;
-        g[gi("G_A_F")] = orbit::target().a;
+        g[gi("G_A_F")] = nominal.def.target_orbit().a;
+        let planet = &nominal.def.planet;
+        g[gi("G_RE")] = planet.radius;
+        g[gi("G_G0")] = planet.g0;
+        g[gi("G_MU")] = planet.mu;
+        let first = gi("G_S1_ENGINES");
+        for k in 0..2 {
+            let vals = super::prelude::stage_values(nominal.def, k);
+            let at = first + k * vals.len();
+            g[at..at + vals.len()].copy_from_slice(&vals);
+        }
         g[gi("G_PITCH_RATE_REF")] = if s.law.pitch_rate_reference { 1.0 } else { 0.0 };
         g[gi("G_CL")] = nominal.cl_scale;
         g[gi("G_CD")] = nominal.cd_scale;
         g[gi("G_CM")] = nominal.cm_scale;
         g[gi("G_DENSITY")] = nominal.density_scale;
         g[gi("G_MOMENT_ARM")] = nominal.moment_arm;
-        g[gi("G_TVAC")] = nominal.tvac();
-        g[gi("G_EV")] = nominal.exhaust_velocity();
+        g[gi("G_TVAC")] = nominal.thrust_scale;
+        g[gi("G_EV")] = nominal.exhaust_velocity_scale;
         g[gi("G_IYY")] = nominal.iyy_scale;
         let c = &s.step;
         g[gi("G_STEP_ADAPTIVE")] = if c.mode == crate::sim::StepMode::Adaptive {
@@ -503,7 +536,7 @@ impl GpuEngine {
         };
         let raw = transpose(&raw, nsv, n);
         Ok((0..n)
-            .map(|i| result_from_state(&raw[i * nsv..(i + 1) * nsv]))
+            .map(|i| result_from_state(&nominal.def.planet, &raw[i * nsv..(i + 1) * nsv]))
             .collect())
     }
 
@@ -634,7 +667,7 @@ fn transpose(v: &[f64], rows: usize, cols: usize) -> Vec<f64> {
     out
 }
 
-fn result_from_state(st: &[f64]) -> RunResult {
+fn result_from_state(planet: &crate::model::definition::Planet, st: &[f64]) -> RunResult {
     let o = |n: &str| st[offset(n)];
     let xo = offset("S_X");
     let co = offset("S_C");
@@ -645,7 +678,7 @@ fn result_from_state(st: &[f64]) -> RunResult {
     } else {
         Status::from_code(o("S_STATUS") as u32)
     };
-    let el = OrbitElements::from_state(x[0], x[2], x[3]);
+    let el = OrbitElements::from_state(planet, x[0], x[2], x[3]);
     RunResult {
         status,
         t_f: o("S_T") + o("S_TC"),

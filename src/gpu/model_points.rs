@@ -17,9 +17,11 @@ pub struct VehicleParamsGpu {
     pub cm_scale: f32,
     pub density_scale: f32,
     pub moment_arm: f32,
-    pub tvac_per_engine: f32,
-    pub exhaust_velocity: f32,
+    pub thrust_scale: f32,
+    pub exhaust_velocity_scale: f32,
     pub iyy_scale: f32,
+    /// Both stages' data (prelude::stage_values), four to a row.
+    pub sd: [[f32; 4]; 5],
 }
 
 impl From<&Vehicle> for VehicleParamsGpu {
@@ -30,9 +32,19 @@ impl From<&Vehicle> for VehicleParamsGpu {
             cm_scale: v.cm_scale as f32,
             density_scale: v.density_scale as f32,
             moment_arm: v.moment_arm as f32,
-            tvac_per_engine: v.tvac() as f32,
-            exhaust_velocity: v.exhaust_velocity() as f32,
+            thrust_scale: v.thrust_scale as f32,
+            exhaust_velocity_scale: v.exhaust_velocity_scale as f32,
             iyy_scale: v.iyy_scale as f32,
+            sd: {
+                let mut sd = [[0.0f32; 4]; 5];
+                for k in 0..2 {
+                    for (i, x) in super::prelude::stage_values(v.def, k).iter().enumerate() {
+                        let j = k * super::prelude::STAGE_FIELDS.len() + i;
+                        sd[j / 4][j % 4] = *x as f32;
+                    }
+                }
+                sd
+            },
         }
     }
 }

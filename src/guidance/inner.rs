@@ -13,7 +13,7 @@
 //!   and lift, -lambda_V D_thetatheta / m - lambda_gamma L_thetatheta / (m V) (docs/model.md R6).
 
 use crate::dynamics::slow_rates;
-use crate::model::{scales, Stage, Vehicle};
+use crate::model::{Stage, Vehicle};
 use nalgebra::{Complex, SVector};
 use num_dual::{hessian, DualNum};
 use serde::{Deserialize, Serialize};
@@ -113,7 +113,8 @@ fn h_and_g2<D: DualNum<f64> + Copy>(
     theta: D,
     beta: D,
 ) -> (D, D, D, D) {
-    let (vs, ts) = (scales::velocity(), scales::time());
+    let sc = veh.scales();
+    let (vs, ts) = (sc.velocity(), sc.time());
     let alpha = theta - p.gamma;
     let (d, f) = slow_rates(
         veh,
@@ -125,11 +126,11 @@ fn h_and_g2<D: DualNum<f64> + Copy>(
         alpha,
         beta,
     );
-    let n = crate::ocp::hamiltonian::to_normalised(&d);
+    let n = crate::ocp::hamiltonian::to_normalised(&sc, &d);
     let lf = n[0] * p.lambda[0] + n[1] * p.lambda[1] + n[2] * p.lambda[2] + n[3] * p.lambda[3];
-    let iyy_n = veh.iyy(p.m) / scales::iyy_ref();
+    let iyy_n = veh.iyy(p.stage, p.m) / sc.iyy_ref;
     let g2 = (f.moment - f.thrust * veh.moment_arm * beta.sin())
-        / (iyy_n * scales::moment_ref(veh.moment_arm));
+        / (iyy_n * sc.moment_ref(veh.moment_arm));
     // Drag and lift parts of lambda . f, for the paper's B_beta.
     let drag_part = -f.drag / p.m * (p.lambda[1] * ts / vs);
     let lift_part = f.lift / (p.m * p.v) * (p.lambda[2] * ts);

@@ -6,7 +6,7 @@ pub mod law;
 pub mod noc;
 pub mod schedule;
 
-use crate::model::{scales, Stage};
+use crate::model::Stage;
 use crate::ocp::reference::{Reference, Sample};
 use inner::{gains_at, InnerError, InnerGains, OuterPoint, Variant};
 use rayon::prelude::*;
@@ -250,7 +250,8 @@ fn build_from(
         outer.push(og);
     }
     let veh = reference.problem.vehicle;
-    let tau_p = scales::tau_p(scales::iyy_ref(), veh.moment_arm);
+    let sc = veh.scales();
+    let tau_p = sc.tau_p(sc.iyy_ref, veh.moment_arm);
     let info = serde_json::json!({
         "options": opts,
         "inner_gains": "forward-stable, eq. 5.8, stable eigen-pair of eq. 5.6 at every reference \

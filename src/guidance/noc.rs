@@ -11,7 +11,7 @@
 //! which kappa falls below `KAPPA_FRACTION` times its median over the stage, every gain is
 //! replaced by the linear extrapolation of the two nodes before it.
 
-use crate::model::{constants::RE, Stage};
+use crate::model::Stage;
 use crate::ocp::reference::{Reference, Sample};
 use nalgebra::{DMatrix, DVector};
 
@@ -183,8 +183,9 @@ pub(crate) fn perturbed_problems(reference: &Reference, fraction: f64) -> Vec<cr
         .iter()
         .map(|&(a, b, c)| {
             let mut p = reference.problem;
-            let h0 = p.start.r - RE;
-            p.start.r = RE + h0 * (1.0 + fraction * a as f64);
+            let re = p.vehicle.def.planet.radius;
+            let h0 = p.start.r - re;
+            p.start.r = re + h0 * (1.0 + fraction * a as f64);
             p.start.v *= 1.0 + fraction * b as f64;
             p.start.gamma *= 1.0 + fraction * c as f64;
             p

@@ -1,61 +1,14 @@
-//! Every physical constant of the model, in one place, SI units, with its source.
+//! The constants of the paper's model kinds, SI units, with their source: Appendix A's
+//! atmosphere fit and its analytic aerodynamics (a vehicle file chooses them with
+//! `[atmosphere] model = "paper"` and `[aerodynamics] model = "appendix_a"`). The vehicle's own
+//! numbers (planet, masses, engines, areas, inertia, hand-over state, target) are not here:
+//! they are read from its file (vehicles/als.toml for the paper's, docs/vehicle.md).
 //!
 //! "paper" is the dissertation the project reproduces; docs/model.md describes the model and
 //! records the reconstructions R1-R10 where the paper's text is wrong or silent.
 
-/// Earth radius Re \[m\] (paper 2.1).
-pub const RE: f64 = 6_377_940.0;
-/// Surface gravity g0 \[m/s^2\] (paper 2.1).
-pub(crate) const G0: f64 = 9.807;
-/// Gravitational parameter mu = g0 Re^2 \[m^3/s^2\] (paper 2.1).
-pub const MU: f64 = G0 * RE * RE;
-
-/// Vacuum thrust per engine \[N\] (paper 2.1; Appendix A prints 2 585 879, docs/model.md keeps 2 585 880).
-pub(crate) const TVAC_PER_ENGINE: f64 = 2_585_880.0;
-/// Exhaust velocity c \[m/s\] (paper 2.1).
-pub(crate) const EXHAUST_VELOCITY: f64 = 4217.0;
-/// Nozzle exit area per engine Ae \[m^2\] (Appendix A).
-pub(crate) const EXIT_AREA_PER_ENGINE: f64 = 3.751467368;
-/// Engines burning in stage 1 (paper 2.1).
-pub(crate) const ENGINES_STAGE1: f64 = 10.0;
-/// Engines burning in stage 2 (paper 2.1).
-pub(crate) const ENGINES_STAGE2: f64 = 3.0;
-
-/// Iyy fit Iyy = A m / m_t + B: coefficient A \[kg m^2\] (paper 2.1).
-pub(crate) const IYY_A: f64 = 5.47844e8;
-/// Iyy fit: coefficient B \[kg m^2\] (paper 2.1).
-pub(crate) const IYY_B: f64 = 2.62200e6;
-
-/// Initial (full-fuel) mass m0 \[kg\] (paper 2.1); also m_t (docs/model.md R5).
-pub const M0: f64 = 1_569_340.69;
-/// m_t, "total mass with full fuel load", the Iyy-fit and normalisation mass (docs/model.md R5: = m0).
-pub(crate) const M_T: f64 = M0;
-/// Mass just before staging m_s- \[kg\] (paper 2.1).
-pub const M_STAGE_MINUS: f64 = 936_518.0;
-/// Mass dropped at staging \[kg\] (paper 2.1).
-pub(crate) const M_DROPPED_AT_STAGING: f64 = 98_582.0;
-
-/// Reference area S \[m^2\] (Appendix A).
-pub const S_REF: f64 = 131.306369;
-/// Reference length cbar \[m\] (Appendix A).
-pub const CBAR: f64 = 84.205877;
 /// Ratio of specific heats (Appendix A).
 pub(crate) const GAMMA_AIR: f64 = 1.4;
-
-/// Thrust moment arm l \[m\] (docs/model.md R3: fitted to the paper's printed K_btheta values).
-pub(crate) const MOMENT_ARM: f64 = 34.2;
-
-/// Initial radius r0 \[m\] (paper 2.1).
-pub(crate) const R0: f64 = 6_378_833.0;
-/// Initial velocity V0 \[m/s\] (paper 2.1).
-pub const V0: f64 = 118.63;
-/// Initial flight-path and pitch angle \[deg\] (paper 2.1).
-pub(crate) const GAMMA0_DEG: f64 = 78.0;
-
-/// Target perigee altitude, 80 nmi \[m\] (paper 2.1; docs/model.md target orbit).
-pub const PERIGEE_TARGET: f64 = 148_164.0;
-/// Target apogee altitude, 150 nmi \[m\] (paper 2.1; docs/model.md target orbit).
-pub(crate) const APOGEE_TARGET: f64 = 277_813.0;
 
 /// Speed of sound polynomial: a = A0 * sum c_i h^i, h in km (Appendix A).
 pub(crate) const SOUND_A0: f64 = 332.9494352;
@@ -104,7 +57,3 @@ pub(crate) const CM2_M1: f64 = 1.5;
 pub(crate) const CM2_M2: f64 = 1.0e6;
 /// C_M2 width wn (Appendix A).
 pub(crate) const CM2_WN: f64 = 0.84593773937827;
-
-/// Fraction of the stage-1 propellant burnt at which the alpha constraint switches the
-/// commanded pitch to gamma (paper 7.4).
-pub const ALPHA_SWITCH_FRACTION: f64 = 0.95;

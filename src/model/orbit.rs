@@ -1,19 +1,19 @@
 //! Orbit elements from (r, V, gamma) (docs/model.md): a = (2/r - V^2/mu)^-1,
-//! e^2 = 1 + (r V^2 cos^2 gamma / mu)(r V^2 / mu - 2).
+//! e^2 = 1 + (r V^2 cos^2 gamma / mu)(r V^2 / mu - 2), about the vehicle's planet.
 
-use super::constants::{APOGEE_TARGET, MU, PERIGEE_TARGET, RE};
+use super::planet::Planet;
 use crate::num::{Kernels, Libm, Mask, Real};
 
-/// Semi-major axis \[m\].
+/// Semi-major axis \[m\] about a planet of gravitational parameter `mu`.
 #[inline(always)]
-pub(crate) fn semi_major_axis<R: Real>(r: R, v: R) -> R {
-    (r.recip() * 2.0 - v * v / MU).recip()
+pub(crate) fn semi_major_axis<R: Real>(mu: f64, r: R, v: R) -> R {
+    (r.recip() * 2.0 - v * v / mu).recip()
 }
 
 /// Eccentricity (non-negative).
 #[inline(always)]
-pub(crate) fn eccentricity<R: Real, K: Kernels<R>>(r: R, v: R, gamma: R) -> R {
-    let nu = r * v * v / MU;
+pub(crate) fn eccentricity<R: Real, K: Kernels<R>>(mu: f64, r: R, v: R, gamma: R) -> R {
+    let nu = r * v * v / mu;
     let c = K::sin_cos(gamma).1;
     let e2 = nu * c * c * (nu - 2.0) + 1.0;
     let zero = R::splat(0.0);
@@ -21,7 +21,7 @@ pub(crate) fn eccentricity<R: Real, K: Kernels<R>>(r: R, v: R, gamma: R) -> R {
 }
 
 /// Osculating orbit of a state, SI units.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct OrbitElements {
     /// Semi-major axis \[m\].
     pub a: f64,
@@ -34,27 +34,15 @@ pub struct OrbitElements {
 }
 
 impl OrbitElements {
-    /// Elements of the orbit through (r, V, gamma).
-    pub fn from_state(r: f64, v: f64, gamma: f64) -> Self {
-        let a = semi_major_axis(r, v);
-        let e = eccentricity::<f64, Libm>(r, v, gamma);
+    /// Elements of the orbit through (r, V, gamma) about `planet`.
+    pub fn from_state(planet: &Planet, r: f64, v: f64, gamma: f64) -> Self {
+        let a = semi_major_axis(planet.mu, r, v);
+        let e = eccentricity::<f64, Libm>(planet.mu, r, v, gamma);
         OrbitElements {
             a,
             e,
-            perigee_alt: a * (1.0 - e) - RE,
-            apogee_alt: a * (1.0 + e) - RE,
+            perigee_alt: a * (1.0 - e) - planet.radius,
+            apogee_alt: a * (1.0 + e) - planet.radius,
         }
-    }
-}
-
-/// The target orbit, 80 x 150 nmi: a_f = Re + (hp + ha)/2, e_f = (ha - hp)/(2 a_f) (docs/model.md).
-pub fn target() -> OrbitElements {
-    let a = RE + 0.5 * (PERIGEE_TARGET + APOGEE_TARGET);
-    let e = (APOGEE_TARGET - PERIGEE_TARGET) / (2.0 * a);
-    OrbitElements {
-        a,
-        e,
-        perigee_alt: PERIGEE_TARGET,
-        apogee_alt: APOGEE_TARGET,
     }
 }

@@ -1,40 +1,63 @@
-//! The normalising scales of the paper's chapter 3 and the singular perturbation parameter.
+//! The normalising scales of the paper's chapter 3 and the singular perturbation parameter,
+//! from the vehicle's definition: length Re, acceleration g0, mass m_t (docs/model.md R5).
 
-use super::constants::*;
+use super::definition::{PitchInertia, VehicleDef};
 
-/// Length scale: Re \[m\].
-pub(crate) const LENGTH: f64 = RE;
-/// Acceleration scale: g0 \[m/s^2\].
-pub(crate) const ACCEL: f64 = G0;
-/// Mass scale: m_t \[kg\] (docs/model.md R5).
-pub(crate) const MASS: f64 = M_T;
-
-/// Velocity scale sqrt(Re g0) \[m/s\] (about 7908.76).
-pub fn velocity() -> f64 {
-    (LENGTH * ACCEL).sqrt()
+/// The scales of one vehicle's problem.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Scales {
+    /// Length scale: Re \[m\].
+    pub length: f64,
+    /// Acceleration scale: g0 \[m/s^2\].
+    pub accel: f64,
+    /// Mass scale: m_t \[kg\] (docs/model.md R5).
+    pub mass: f64,
+    /// Reference pitch inertia Iyy_ref = Iyy of stage 1 at m_t, A + B for the paper's fit
+    /// \[kg m^2\] (full fuel, paper ch. 3).
+    pub iyy_ref: f64,
+    /// Stage-1 engines and per-engine vacuum thrust, for the reference moment.
+    engines1: f64,
+    tvac1: f64,
 }
 
-/// Time scale sqrt(Re / g0) \[s\] (about 806.440).
-pub fn time() -> f64 {
-    (LENGTH / ACCEL).sqrt()
-}
+impl Scales {
+    /// The scales of `def`.
+    pub fn of(def: &VehicleDef) -> Scales {
+        let s1 = &def.stages[0];
+        let PitchInertia::Linear { a, b } = s1.pitch_inertia;
+        Scales {
+            length: def.planet.radius,
+            accel: def.planet.g0,
+            mass: def.normalising_mass,
+            iyy_ref: a + b,
+            engines1: s1.engines,
+            tvac1: s1.tvac,
+        }
+    }
 
-/// Reference pitch inertia Iyy_ref = A + B \[kg m^2\] (full fuel, paper ch. 3).
-pub fn iyy_ref() -> f64 {
-    IYY_A + IYY_B
-}
+    /// Velocity scale sqrt(Re g0) \[m/s\] (about 7908.76 for the paper's Earth).
+    pub fn velocity(&self) -> f64 {
+        (self.length * self.accel).sqrt()
+    }
 
-/// Reference moment: ten engines deflected one degree in vacuum, M_ref = 10 Tvac l sin(1 deg).
-pub(crate) fn moment_ref(moment_arm: f64) -> f64 {
-    ENGINES_STAGE1 * TVAC_PER_ENGINE * moment_arm * 1f64.to_radians().sin()
-}
+    /// Time scale sqrt(Re / g0) \[s\] (about 806.440).
+    pub fn time(&self) -> f64 {
+        (self.length / self.accel).sqrt()
+    }
 
-/// Pitch time scale tau_p = sqrt(Iyy_ref / M_ref) \[s\] (paper ch. 3; about 5.97 s).
-pub fn tau_p(iyy_ref: f64, moment_arm: f64) -> f64 {
-    (iyy_ref / moment_ref(moment_arm)).sqrt()
-}
+    /// Reference moment: the stage-1 engines deflected one degree in vacuum,
+    /// M_ref = N Tvac l sin(1 deg) (the paper's ten engines).
+    pub(crate) fn moment_ref(&self, moment_arm: f64) -> f64 {
+        self.engines1 * self.tvac1 * moment_arm * 1f64.to_radians().sin()
+    }
 
-/// Singular perturbation parameter eps = tau_p / sqrt(Re/g0) (paper eq. 3.2; about 0.0074).
-pub fn epsilon(iyy_ref: f64, moment_arm: f64) -> f64 {
-    tau_p(iyy_ref, moment_arm) / time()
+    /// Pitch time scale tau_p = sqrt(Iyy_ref / M_ref) \[s\] (paper ch. 3; about 5.97 s).
+    pub fn tau_p(&self, iyy_ref: f64, moment_arm: f64) -> f64 {
+        (iyy_ref / self.moment_ref(moment_arm)).sqrt()
+    }
+
+    /// Singular perturbation parameter eps = tau_p / sqrt(Re/g0) (paper eq. 3.2; about 0.0074).
+    pub fn epsilon(&self, iyy_ref: f64, moment_arm: f64) -> f64 {
+        self.tau_p(iyy_ref, moment_arm) / self.time()
+    }
 }

@@ -5,33 +5,26 @@
 
 use super::aero;
 use super::atmosphere::Atmosphere;
-use super::constants::*;
+use super::definition::{Planet, VehicleDef};
 use super::propulsion;
 use crate::num::{lane_struct, Kernels, Libm, ParamOps, Real};
 use serde::{Deserialize, Serialize};
 
-/// Which stage is burning.
+/// Which stage is burning (the vehicle file's first or second `[[stage]]`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum Stage {
-    /// Ten engines, full C_D.
+    /// The first stage (the paper's: ten engines, full C_D).
     One,
-    /// Three engines, C_D halved (paper 2.1).
+    /// The second stage (the paper's: three engines, C_D halved, paper 2.1).
     Two,
 }
 
 impl Stage {
-    /// Number of engines burning (paper 2.1).
-    pub(crate) fn engines(self) -> f64 {
+    /// The stage's place in the vehicle file's list (0-based).
+    pub fn index(self) -> usize {
         match self {
-            Stage::One => ENGINES_STAGE1,
-            Stage::Two => ENGINES_STAGE2,
-        }
-    }
-    /// Factor on C_D: halved after staging (paper 2.1).
-    pub(crate) fn drag_factor(self) -> f64 {
-        match self {
-            Stage::One => 1.0,
-            Stage::Two => 0.5,
+            Stage::One => 0,
+            Stage::Two => 1,
         }
     }
     /// Stage number as an integer (1 or 2), for outputs.
@@ -48,6 +41,10 @@ impl Stage {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Vehicle {
+    /// The vehicle as its file describes it (vehicles/als.toml by default); outputs record its
+    /// name and content hash, not its numbers.
+    #[serde(skip)]
+    pub def: &'static VehicleDef,
     /// Scale on the pitch inertia Iyy(m) (epsilon studies vary this: eps ~ sqrt(Iyy)).
     pub iyy_scale: f64,
     /// Scale on C_L.
@@ -72,13 +69,21 @@ pub struct Vehicle {
 
 impl Default for Vehicle {
     fn default() -> Self {
+        Vehicle::of(VehicleDef::als())
+    }
+}
+
+impl Vehicle {
+    /// The nominal vehicle of the definition `def` (every scale 1, its own moment arm).
+    pub fn of(def: &'static VehicleDef) -> Self {
         Vehicle {
+            def,
             iyy_scale: 1.0,
             cl_scale: 1.0,
             cd_scale: 1.0,
             cm_scale: 1.0,
             density_scale: 1.0,
-            moment_arm: MOMENT_ARM,
+            moment_arm: def.stages[0].moment_arm,
             thrust_scale: 1.0,
             exhaust_velocity_scale: 1.0,
             wind: super::wind::WindRun::default(),
@@ -108,6 +113,16 @@ lane_struct! {
         pub mass_flow: R,
         /// Thrust moment arm l \[m\] (docs/model.md R3).
         pub arm: R,
+        /// Nozzle exit area per engine \[m^2\].
+        pub exit_area: R,
+        /// Reference area S \[m^2\] and length cbar \[m\].
+        pub s_ref: R,
+        pub cbar: R,
+        /// Iyy fit: A / m_t \[m^2\] and B \[kg m^2\] (Iyy = A m / m_t + B, paper 2.1).
+        pub iyy_per_mass: R,
+        pub iyy_b: R,
+        /// The planet (the same for every run and stage).
+        pub planet: &'static Planet,
     }
 }
 
@@ -135,40 +150,55 @@ pub struct Forces<R> {
 }
 
 impl Vehicle {
-    /// Per-engine vacuum thrust \[N\].
-    pub(crate) fn tvac(&self) -> f64 {
-        TVAC_PER_ENGINE * self.thrust_scale
+    /// Per-engine vacuum thrust in `stage` \[N\].
+    pub(crate) fn tvac(&self, stage: Stage) -> f64 {
+        self.def.stage(stage.index()).tvac * self.thrust_scale
     }
 
-    /// Exhaust velocity \[m/s\].
-    pub fn exhaust_velocity(&self) -> f64 {
-        EXHAUST_VELOCITY * self.exhaust_velocity_scale
+    /// Exhaust velocity in `stage` \[m/s\].
+    pub fn exhaust_velocity(&self, stage: Stage) -> f64 {
+        self.def.stage(stage.index()).exhaust_velocity * self.exhaust_velocity_scale
     }
 
     /// Propellant mass flow of a stage \[kg/s\], positive (paper eq. 2.1e).
     pub fn mass_flow(&self, stage: Stage) -> f64 {
-        propulsion::mass_flow(stage.engines(), self.tvac(), self.exhaust_velocity())
+        let s = self.def.stage(stage.index());
+        propulsion::mass_flow(s.engines, self.tvac(stage), self.exhaust_velocity(stage))
+    }
+
+    /// The normalising scales of the vehicle's optimal-control problem (paper ch. 3).
+    pub fn scales(&self) -> super::scales::Scales {
+        super::scales::Scales::of(self.def)
     }
 
     /// The vehicle in `stage`, for one run.
     #[inline]
     pub fn in_stage(&self, stage: Stage) -> StageVehicle<f64> {
+        let s = self.def.stage(stage.index());
         StageVehicle {
             iyy_scale: self.iyy_scale,
             cl_scale: self.cl_scale,
-            cd_factor: stage.drag_factor() * self.cd_scale,
+            cd_factor: s.drag_factor * self.cd_scale,
             cm_scale: self.cm_scale,
             density_scale: self.density_scale,
-            tvac: self.tvac(),
-            engines: stage.engines(),
+            tvac: self.tvac(stage),
+            engines: s.engines,
             mass_flow: self.mass_flow(stage),
             arm: self.moment_arm,
+            exit_area: s.exit_area,
+            s_ref: s.s_ref,
+            cbar: s.cbar,
+            iyy_per_mass: self.def.iyy_fit(stage.index()).0,
+            iyy_b: self.def.iyy_fit(stage.index()).1,
+            planet: &self.def.planet,
         }
     }
 
-    /// Pitch moment of inertia Iyy = A m / m_t + B \[kg m^2\] (paper 2.1), times `iyy_scale`.
-    pub fn iyy<R: Real>(&self, m: R) -> R {
-        iyy(self.iyy_scale, m)
+    /// Pitch moment of inertia in `stage`, Iyy = A m / m_t + B \[kg m^2\] (paper 2.1), times
+    /// `iyy_scale`.
+    pub fn iyy<R: Real>(&self, stage: Stage, m: R) -> R {
+        let (a, b) = self.def.iyy_fit(stage.index());
+        (m * a + b) * self.iyy_scale
     }
 
     /// Forces and moment at radius `r` \[m\], speed `v` \[m/s\] and angle of attack `alpha`
@@ -182,10 +212,11 @@ impl Vehicle {
     }
 }
 
-/// Pitch moment of inertia Iyy = (A m / m_t + B) x scale \[kg m^2\] (paper 2.1).
+/// Pitch moment of inertia Iyy = (A m / m_t + B) x scale \[kg m^2\] (paper 2.1) of the
+/// vehicle `v` in its stage.
 #[inline(always)]
-pub(crate) fn iyy<R: ParamOps<P>, P>(scale: P, m: R) -> R {
-    (m * (IYY_A / M_T) + IYY_B) * scale
+pub(crate) fn iyy<R: ParamOps<P>, P: Copy>(v: &StageVehicle<P>, m: R) -> R {
+    (m * v.iyy_per_mass + v.iyy_b) * v.iyy_scale
 }
 
 /// Forces and moment on the vehicle `v` at radius `r` \[m\], air-relative speed `speed`
@@ -197,7 +228,7 @@ pub fn forces<R: ParamOps<P>, P: Copy, K: Kernels<R>>(
     speed: R,
     alpha: R,
 ) -> Forces<R> {
-    let h_km = (r - RE) * 1e-3;
+    let h_km = (r - v.planet.radius) * 1e-3;
     let atm = Atmosphere::at::<K>(h_km);
     let rho = atm.density * v.density_scale;
     let p = atm.pressure * v.density_scale;
@@ -207,7 +238,7 @@ pub fn forces<R: ParamOps<P>, P: Copy, K: Kernels<R>>(
     let cl = aero::lift_coefficient(mach, a_d) * v.cl_scale;
     let cd = aero::drag_coefficient::<R, K>(mach, a_d) * v.cd_factor;
     let cm = aero::moment_coefficient::<R, K>(mach, a_d) * v.cm_scale;
-    let qs = qbar * S_REF;
+    let qs = qbar * v.s_ref;
     Forces {
         sound_speed: atm.sound_speed,
         density: rho,
@@ -217,10 +248,10 @@ pub fn forces<R: ParamOps<P>, P: Copy, K: Kernels<R>>(
         cl,
         cd,
         cm,
-        thrust: propulsion::thrust(v.engines, v.tvac, p),
+        thrust: propulsion::thrust(v.engines, v.tvac, v.exit_area, p),
         lift: qs * cl,
         drag: qs * cd,
-        moment: qs * cm * CBAR,
+        moment: qs * cm * v.cbar,
         alpha,
     }
 }

@@ -17,7 +17,7 @@
 use super::hamiltonian::{normalised_rates, rates_at_control, Phase};
 use super::problem::Problem;
 use super::shooting::psi;
-use crate::model::{scales, Stage};
+use crate::model::Stage;
 use nalgebra::{DMatrix, U1};
 use num_dual::Dual64;
 
@@ -63,7 +63,7 @@ fn rk4(ph: &Phase, z: [f64; 4], t: f64, h: f64, law: &GuessLaw, t1: f64) -> [f64
 /// Fly the guess law until a = a_f (or failure). Returns the flight with its last sample
 /// moved onto the event by linear interpolation.
 pub fn fly(p: &Problem, law: &GuessLaw, dt: f64) -> Option<Flight> {
-    let ts = scales::time();
+    let ts = p.scales().time();
     let h = dt / ts;
     let t1 = p.stage1_duration();
     let (ia, _) = p.target_normalised();
@@ -84,7 +84,7 @@ pub fn fly(p: &Problem, law: &GuessLaw, dt: f64) -> Option<Flight> {
         fl.zdot.push(zd);
         fl.stage.push(st);
     };
-    let mut z = p.start.normalised();
+    let mut z = p.start.normalised(&p.scales());
     let mut t = 0.0;
     if p.has_staging() {
         let n = (t1 / h).ceil().max(4.0) as usize;
@@ -106,7 +106,7 @@ pub fn fly(p: &Problem, law: &GuessLaw, dt: f64) -> Option<Flight> {
     let ph = p.phase(Stage::Two);
     push(&mut fl, t, z, Stage::Two);
     let psi12 = |z: &[f64; 4]| psi(&[z[0], z[1], z[2]], ia, 0.0).0;
-    let m_min = 0.03 * p.start.m / scales::MASS;
+    let m_min = 0.03 * p.start.m / p.scales().mass;
     loop {
         let zn = rk4(&ph, z, t, h, law, t1);
         if !(zn.iter().all(|v| v.is_finite()) && zn[0] > 1.0 && zn[3] > m_min) {
@@ -214,11 +214,11 @@ fn fly_stage1_end(p: &Problem, law: &GuessLaw, dt: f64) -> Option<f64> {
         return Some(p.start.gamma);
     }
     let t1 = p.stage1_duration();
-    let h = dt / scales::time();
+    let h = dt / p.scales().time();
     let n = (t1 / h).ceil().max(4.0) as usize;
     let hs = t1 / n as f64;
     let ph = p.phase(Stage::One);
-    let mut z = p.start.normalised();
+    let mut z = p.start.normalised(&p.scales());
     for i in 0..n {
         z = rk4(&ph, z, i as f64 * hs, hs, law, t1);
         if !z.iter().all(|v| v.is_finite()) {
@@ -343,7 +343,7 @@ pub fn costates(p: &Problem, fl: &Flight) -> FlightCostates {
         d = [-d[0], -d[1]];
     }
     // Scale from H(t_f) = 0 with lambda_m(t_f) = -1.
-    let md = |st: Stage| -p.vehicle.mass_flow(st) * scales::time() / scales::MASS;
+    let md = |st: Stage| -p.vehicle.mass_flow(st) * p.scales().time() / p.scales().mass;
     let hs = |i: usize, lam: [f64; 3]| {
         let z = fl.z[i];
         let al = fl.law.alpha(fl.t[i], fl.t1, z[2]);
@@ -392,15 +392,16 @@ pub fn costates(p: &Problem, fl: &Flight) -> FlightCostates {
 /// A rocket-equation estimate of the normalised t_f for a generic 9 km/s ascent budget.
 pub(crate) fn tf_estimate(p: &Problem) -> f64 {
     let veh = &p.vehicle;
-    let c = veh.exhaust_velocity();
+    let c1 = veh.exhaust_velocity(Stage::One);
+    let c = veh.exhaust_velocity(Stage::Two);
     let mut dv = 9000.0 - p.start.v;
     let mut t = 0.0;
     let mut m = p.start.m;
     if p.has_staging() {
-        dv -= c * (p.start.m / p.stage_mass).ln();
+        dv -= c1 * (p.start.m / p.stage_mass).ln();
         t += (p.start.m - p.stage_mass) / veh.mass_flow(Stage::One);
         m = p.stage_mass - p.dropped_mass;
     }
     let m_f = m * (-dv.max(500.0) / c).exp();
-    (t + (m - m_f) / veh.mass_flow(Stage::Two)) / scales::time()
+    (t + (m - m_f) / veh.mass_flow(Stage::Two)) / p.scales().time()
 }

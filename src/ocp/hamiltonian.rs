@@ -13,8 +13,9 @@
 //! (docs/model.md R6): nothing is transcribed from the paper.
 
 use crate::dynamics::{slow_rates, slow_rates_from_forces};
+use crate::model::scales::Scales;
 use crate::model::vehicle::forces;
-use crate::model::{scales, Stage, Vehicle};
+use crate::model::{Stage, Vehicle};
 use crate::num::Libm;
 use nalgebra::{Const, U1};
 use num_dual::{Dual, Dual2_64, DualNum, DualVec};
@@ -28,13 +29,8 @@ pub struct Phase {
 
 /// Dimensional slow-state rates (r', phi', V', gamma', m') in the paper's normalised units,
 /// d(r, V, gamma, m)/dt (phi dropped).
-pub(crate) fn to_normalised<S: DualNum<f64> + Copy>(d: &[S; 5]) -> [S; 4] {
-    let (ls, vs, ts, ms) = (
-        scales::LENGTH,
-        scales::velocity(),
-        scales::time(),
-        scales::MASS,
-    );
+pub(crate) fn to_normalised<S: DualNum<f64> + Copy>(sc: &Scales, d: &[S; 5]) -> [S; 4] {
+    let (ls, vs, ts, ms) = (sc.length, sc.velocity(), sc.time(), sc.mass);
     [
         d[0] * (ts / ls),
         d[2] * (ts / vs),
@@ -50,7 +46,8 @@ pub(crate) fn normalised_rates<S: DualNum<f64> + Copy>(
     z: &[S; 4],
     alpha: S,
 ) -> ([S; 4], S) {
-    let (ls, vs, ms) = (scales::LENGTH, scales::velocity(), scales::MASS);
+    let sc = ph.vehicle.scales();
+    let (ls, vs, ms) = (sc.length, sc.velocity(), sc.mass);
     let r = z[0] * ls;
     let v = z[1] * vs;
     let m = z[3] * ms;
@@ -67,7 +64,7 @@ pub(crate) fn normalised_rates<S: DualNum<f64> + Copy>(
     }
     let beta = s.asin();
     let d = slow_rates_from_forces(&sv, &f, r, v, z[2], m, alpha, beta);
-    (to_normalised(&d), beta)
+    (to_normalised(&sc, &d), beta)
 }
 
 /// The reduced Hamiltonian H~ = lambda . f(z, alpha, beta(z, alpha)).
@@ -171,11 +168,12 @@ pub fn controls(ph: &Phase, y: &[f64; 8]) -> Controls {
     let beta_d = Dual::new(beta, 1.0);
     let f_beta = slow_beta_derivative(ph, &zb, alpha, beta_d);
     let lf_beta = y[4] * f_beta[0] + y[5] * f_beta[1] + y[6] * f_beta[2] + y[7] * f_beta[3];
-    let (ls, vs, ms) = (scales::LENGTH, scales::velocity(), scales::MASS);
     let veh = &ph.vehicle;
+    let sc = veh.scales();
+    let (ls, vs, ms) = (sc.length, sc.velocity(), sc.mass);
     let force = veh.forces(ph.stage, y[0] * ls, y[1] * vs, alpha);
-    let iyy_n = veh.iyy(y[3] * ms) / scales::iyy_ref();
-    let m_ref = scales::moment_ref(veh.moment_arm);
+    let iyy_n = veh.iyy(ph.stage, y[3] * ms) / sc.iyy_ref;
+    let m_ref = sc.moment_ref(veh.moment_arm);
     // d g2 / d beta = -T l cos(beta) / (Iyy_n M_ref)
     let g2_beta = -force.thrust * veh.moment_arm * beta.cos() / (iyy_n * m_ref);
     Controls {
@@ -192,7 +190,8 @@ fn slow_beta_derivative(
     alpha: f64,
     beta: Dual<f64, f64>,
 ) -> [f64; 4] {
-    let (ls, vs, ms) = (scales::LENGTH, scales::velocity(), scales::MASS);
+    let sc = ph.vehicle.scales();
+    let (ls, vs, ms) = (sc.length, sc.velocity(), sc.mass);
     let (d, _) = slow_rates(
         &ph.vehicle,
         ph.stage,
@@ -203,7 +202,7 @@ fn slow_beta_derivative(
         Dual::from_re(alpha),
         beta,
     );
-    to_normalised(&d).map(|x| x.eps)
+    to_normalised(&sc, &d).map(|x| x.eps)
 }
 
 /// Controls and multipliers at one point.

@@ -2,8 +2,9 @@
 //! where it starts, what it must reach, and the normalised quantities the solver uses.
 
 use super::hamiltonian::Phase;
-use crate::model::constants::{M_DROPPED_AT_STAGING, M_STAGE_MINUS};
-use crate::model::{initial_state, orbit, scales, OrbitElements, Stage, Vehicle};
+use crate::model::definition::VehicleDef;
+use crate::model::scales::Scales;
+use crate::model::{OrbitElements, Stage, Vehicle};
 use serde::{Deserialize, Serialize};
 
 /// Where a solve starts: a slow state (SI units) and the stage burning. Time is counted from
@@ -26,7 +27,12 @@ pub struct Start {
 impl Start {
     /// The paper's initial state at t0 (paper 2.1).
     pub fn paper() -> Self {
-        let x = initial_state();
+        Start::of(VehicleDef::als())
+    }
+
+    /// The hand-over state of the vehicle `def` at t0.
+    pub fn of(def: &VehicleDef) -> Self {
+        let x = def.initial_state();
         Start {
             r: x[0],
             v: x[2],
@@ -37,12 +43,12 @@ impl Start {
     }
 
     /// Normalised slow state (r / Re, V / sqrt(Re g0), gamma, m / m_t).
-    pub fn normalised(&self) -> [f64; 4] {
+    pub fn normalised(&self, sc: &Scales) -> [f64; 4] {
         [
-            self.r / scales::LENGTH,
-            self.v / scales::velocity(),
+            self.r / sc.length,
+            self.v / sc.velocity(),
             self.gamma,
-            self.m / scales::MASS,
+            self.m / sc.mass,
         ]
     }
 }
@@ -62,20 +68,31 @@ pub struct Problem {
 }
 
 impl Default for Problem {
+    /// The paper's problem (vehicles/als.toml).
     fn default() -> Self {
-        let t = orbit::target();
-        Problem {
-            vehicle: Vehicle::default(),
-            start: Start::paper(),
-            target_a: t.a,
-            target_e: t.e,
-            stage_mass: M_STAGE_MINUS,
-            dropped_mass: M_DROPPED_AT_STAGING,
-        }
+        Problem::of(VehicleDef::als())
     }
 }
 
 impl Problem {
+    /// The problem of the vehicle `def`: its hand-over state, target orbit and staging.
+    pub fn of(def: &'static VehicleDef) -> Self {
+        let t = def.target_orbit();
+        Problem {
+            vehicle: Vehicle::of(def),
+            start: Start::of(def),
+            target_a: t.a,
+            target_e: t.e,
+            stage_mass: def.staging_mass(),
+            dropped_mass: def.dropped_mass(),
+        }
+    }
+
+    /// The normalising scales (paper ch. 3) of the problem's vehicle.
+    pub fn scales(&self) -> Scales {
+        self.vehicle.scales()
+    }
+
     /// The problem with C_L, C_D and C_M all multiplied by `k` (the continuation parameter:
     /// k = 0 is a vacuum problem, with the thrust's back-pressure loss kept).
     pub fn with_aero_scale(&self, k: f64) -> Self {
@@ -96,18 +113,18 @@ impl Problem {
         if !self.has_staging() {
             return 0.0;
         }
-        (self.start.m - self.stage_mass) / self.vehicle.mass_flow(Stage::One) / scales::time()
+        (self.start.m - self.stage_mass) / self.vehicle.mass_flow(Stage::One) / self.scales().time()
     }
 
     /// Normalised mass dropped at staging.
     pub(crate) fn dropped_normalised(&self) -> f64 {
-        self.dropped_mass / scales::MASS
+        self.dropped_mass / self.scales().mass
     }
 
     /// Normalised target (1/a_f, e_f^2) as they enter psi_12 and psi_13.
     pub(crate) fn target_normalised(&self) -> (f64, f64) {
         (
-            scales::LENGTH / self.target_a,
+            self.scales().length / self.target_a,
             self.target_e * self.target_e,
         )
     }
@@ -124,8 +141,8 @@ impl Problem {
         OrbitElements {
             a: self.target_a,
             e: self.target_e,
-            perigee_alt: self.target_a * (1.0 - self.target_e) - crate::model::constants::RE,
-            apogee_alt: self.target_a * (1.0 + self.target_e) - crate::model::constants::RE,
+            perigee_alt: self.target_a * (1.0 - self.target_e) - self.vehicle.def.planet.radius,
+            apogee_alt: self.target_a * (1.0 + self.target_e) - self.vehicle.def.planet.radius,
         }
     }
 }

@@ -4,7 +4,7 @@
 use super::hamiltonian::{controls, hamiltonian_at, rates};
 use super::shooting::Shooting;
 use crate::model::orbit::OrbitElements;
-use crate::model::{scales, Stage};
+use crate::model::Stage;
 use nalgebra::DVector;
 use serde::Serialize;
 
@@ -41,12 +41,8 @@ pub struct Sample {
 /// Sample a converged shooting solution at every integration step of every arc (both sides
 /// of staging), integrating phi alongside.
 pub fn sample(sys: &Shooting, x: &DVector<f64>) -> Vec<Sample> {
-    let (ls, vs, ts, ms) = (
-        scales::LENGTH,
-        scales::velocity(),
-        scales::time(),
-        scales::MASS,
-    );
+    let sc = sys.problem.scales();
+    let (ls, vs, ts, ms) = (sc.length, sc.velocity(), sc.time(), sc.mass);
     let mut out = Vec::new();
     let mut t = 0.0;
     let mut phi = 0.0;
@@ -60,7 +56,7 @@ pub fn sample(sys: &Shooting, x: &DVector<f64>) -> Vec<Sample> {
             let c = controls(&ph, y);
             let (r, v, m) = (y[0] * ls, y[1] * vs, y[3] * ms);
             let fo = ph.vehicle.forces(ph.stage, r, v, c.alpha);
-            let el = OrbitElements::from_state(r, v, y[2]);
+            let el = OrbitElements::from_state(&sys.problem.vehicle.def.planet, r, v, y[2]);
             // Directional derivative along the flow: y + eps y'.
             let yd0 = rates(&ph, y);
             let yd: [num_dual::Dual64; 8] =

@@ -148,7 +148,7 @@ impl Shooting {
 
     fn arc_specs(&self, x: &DVector<f64>) -> Vec<ArcSpec> {
         let p = &self.problem;
-        let z0 = p.start.normalised();
+        let z0 = p.start.normalised(&p.scales());
         let t1 = p.stage1_duration();
         let tf = x[self.cols.t_f()];
         let (n1, n2) = (self.layout.n1, self.layout.n2);

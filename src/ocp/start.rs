@@ -11,7 +11,6 @@
 use super::newton::{self, NewtonSettings};
 use super::problem::Problem;
 use super::shooting::{Layout, Shooting};
-use crate::model::scales;
 use nalgebra::DVector;
 
 /// Record of the automatic start, for the summary and for errors.
@@ -29,8 +28,8 @@ pub struct StartLog {
 /// Build a shooting system with `n1` and `n2` arcs at step `dt` for problem `p` and a
 /// normalised final time guess.
 pub fn system(p: &Problem, tf: f64, n1: usize, n2: usize, dt: f64) -> Shooting {
-    let t1 = p.stage1_duration() * scales::time();
-    let t2 = tf * scales::time() - t1;
+    let t1 = p.stage1_duration() * p.scales().time();
+    let t2 = tf * p.scales().time() - t1;
     let n1 = if p.has_staging() { n1 } else { 0 };
     Shooting::new(*p, Layout::new(n1, n2, t1, t2, dt))
 }
@@ -48,6 +47,11 @@ pub enum StartError {
         why: String,
         history: Vec<f64>,
     },
+    #[error(
+        "the optimum reaches the target orbit at m_f = {m_f:.1} kg, below the last stage's \
+        burnout mass {burnout:.1} kg: the vehicle has not the propellant for this orbit"
+    )]
+    Propellant { m_f: f64, burnout: f64 },
 }
 
 /// Settings of a solve.
@@ -93,7 +97,10 @@ pub(crate) fn solve_from_scratch_with_jacobian(
     let mut log = StartLog::default();
     let (sys, x0, fl) = from_flight(p, s.n1, s.n2, s.dt).ok_or(StartError::Guess)?;
     log.guess_law = Some(fl.law);
-    log.guess_m_f_kg = fl.z.last().map(|z| z[3] * scales::MASS).unwrap_or(f64::NAN);
+    log.guess_m_f_kg =
+        fl.z.last()
+            .map(|z| z[3] * p.scales().mass)
+            .unwrap_or(f64::NAN);
     let out = newton::solve(&sys, x0, &s.newton);
     log.residual_history = out.history.clone();
     // An extremal with less final mass than the flown guess (a feasible flight of the same
@@ -147,7 +154,7 @@ pub(crate) fn solve_from_scratch_with_jacobian(
 pub(crate) fn final_mass(sys: &Shooting, x: &DVector<f64>) -> f64 {
     sys.arc_ends(x)
         .last()
-        .map(|y| y[3] * scales::MASS)
+        .map(|y| y[3] * sys.problem.scales().mass)
         .unwrap_or(f64::NAN)
 }
 

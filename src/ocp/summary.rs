@@ -2,7 +2,6 @@
 //! one (residual, H conditions, Legendre-Clebsch), and its Parquet table.
 
 use super::reference::{Reference, Sample};
-use crate::model::constants::RE;
 use crate::model::orbit::OrbitElements;
 use crate::output::{Column, Table};
 use serde::Serialize;
@@ -50,8 +49,10 @@ pub struct ReferenceSummary {
 
 impl Reference {
     pub fn summary(&self) -> ReferenceSummary {
+        let re = self.problem.vehicle.def.planet.radius;
         let last = self.last();
-        let el = OrbitElements::from_state(last.r, last.v, last.gamma);
+        let el =
+            OrbitElements::from_state(&self.problem.vehicle.def.planet, last.r, last.v, last.gamma);
         let (imax, _) = self
             .samples
             .iter()
@@ -84,7 +85,7 @@ impl Reference {
             t_stage_s: t_stage,
             perigee_km: el.perigee_alt / 1e3,
             apogee_km: el.apogee_alt / 1e3,
-            a_re: el.a / RE,
+            a_re: el.a / re,
             e: el.e,
             max_gimbal_deg: self.samples[imax].beta.abs().to_degrees(),
             max_gimbal_t_s: self.samples[imax].t,
@@ -109,7 +110,7 @@ impl Reference {
             nu12: self.x[c.nu12()],
             nu13: self.x[c.nu13()],
             t_f_normalised: self.x[c.t_f()],
-            stage_altitude_km: st.map(|s| (s.r - RE) / 1e3).unwrap_or(f64::NAN),
+            stage_altitude_km: st.map(|s| (s.r - re) / 1e3).unwrap_or(f64::NAN),
             stage_v_mps: st.map(|s| s.v).unwrap_or(f64::NAN),
             stage_gamma_deg: st.map(|s| s.gamma.to_degrees()).unwrap_or(f64::NAN),
             stage_alpha_deg: st.map(|s| s.alpha.to_degrees()).unwrap_or(f64::NAN),
@@ -118,6 +119,7 @@ impl Reference {
 
     /// The sampled reference as a table (reference.parquet).
     pub fn table(&self) -> Table {
+        let re = self.problem.vehicle.def.planet.radius;
         let s = &self.samples;
         let col = |f: &dyn Fn(&Sample) -> f64| s.iter().map(f).collect::<Vec<f64>>();
         let mut t = Table::default();
@@ -127,7 +129,7 @@ impl Reference {
             Column::I64(s.iter().map(|x| x.stage.number() as i64).collect()),
         );
         t.push_f64("r_m", col(&|x| x.r));
-        t.push_f64("h_km", col(&|x| (x.r - RE) / 1e3));
+        t.push_f64("h_km", col(&|x| (x.r - re) / 1e3));
         t.push_f64("phi_rad", col(&|x| x.phi));
         t.push_f64("v_mps", col(&|x| x.v));
         t.push_f64("gamma_deg", col(&|x| x.gamma.to_degrees()));
@@ -145,7 +147,7 @@ impl Reference {
         t.push_f64("qbar_pa", col(&|x| x.qbar));
         t.push_f64("mach", col(&|x| x.mach));
         t.push_f64("thrust_n", col(&|x| x.thrust));
-        t.push_f64("a_re", col(&|x| x.a / RE));
+        t.push_f64("a_re", col(&|x| x.a / re));
         t.push_f64("e", col(&|x| x.e));
         t.meta("ascentmc_version", env!("CARGO_PKG_VERSION"));
         t.meta(

@@ -2,13 +2,18 @@
 //! and the comparison figures (feedback vs point mass, the epsilon family).
 
 use super::plot::{line_figure, Series};
-use crate::model::constants::RE;
 use crate::model::orbit::OrbitElements;
+use crate::model::VehicleDef;
 use crate::ocp::Reference;
 use crate::paper::{PaperRow, Terminal, TABLES_7, TABLE_4_1};
 use crate::sim::{HistoryRow, RunParams, RunResult, SimSettings};
 use serde::Serialize;
 use std::path::Path;
+
+/// The paper's planet radius (the paper's tables are of the paper's vehicle).
+fn re() -> f64 {
+    VehicleDef::als().planet.radius
+}
 
 trait TerminalExt {
     fn of_run(r: &RunResult) -> Terminal;
@@ -18,7 +23,7 @@ trait TerminalExt {
 impl TerminalExt for Terminal {
     fn of_run(r: &RunResult) -> Terminal {
         Terminal {
-            a_re: r.a / RE,
+            a_re: r.a / re(),
             e: r.e,
             perigee_km: r.perigee_alt / 1e3,
             apogee_km: r.apogee_alt / 1e3,
@@ -76,7 +81,7 @@ pub struct Case {
 /// "+5% gamma0" keeps alpha0 = 0 (theta0 = gamma0, as at the nominal t0); q0 follows R8.
 pub fn cases() -> Vec<Case> {
     let base = RunParams::default();
-    let h0 = base.r0 - RE;
+    let h0 = base.r0 - re();
     let with = |f: &dyn Fn(&mut RunParams)| {
         let mut p = base;
         f(&mut p);
@@ -93,7 +98,7 @@ pub fn cases() -> Vec<Case> {
         },
         Case {
             paper: t[1],
-            params: with(&|p| p.r0 = RE + 1.05 * h0),
+            params: with(&|p| p.r0 = re() + 1.05 * h0),
             gains_iyy_scale: 1.0,
             note: "5% of the initial altitude above Re",
         },
@@ -178,12 +183,13 @@ pub(crate) fn tabulate(
     // Table 4.1: the reference itself.
     let s = reference.summary();
     let el = OrbitElements::from_state(
+        &reference.problem.vehicle.def.planet,
         reference.last().r,
         reference.last().v,
         reference.last().gamma,
     );
     let ours41 = Terminal {
-        a_re: el.a / RE,
+        a_re: el.a / re(),
         e: el.e,
         perigee_km: el.perigee_alt / 1e3,
         apogee_km: el.apogee_alt / 1e3,
@@ -260,8 +266,8 @@ pub(crate) fn write_figures(dir: &Path, rep: &PaperReport) -> Result<Vec<String>
         (
             "altitude",
             "h [km]",
-            Box::new(|s| (s.r - RE) / 1e3),
-            Box::new(|r| (r.x[0] - RE) / 1e3),
+            Box::new(|s| (s.r - re()) / 1e3),
+            Box::new(|r| (r.x[0] - re()) / 1e3),
         ),
         (
             "gamma",
@@ -302,8 +308,8 @@ pub(crate) fn write_figures(dir: &Path, rep: &PaperReport) -> Result<Vec<String>
         (
             "a",
             "a [Re]",
-            Box::new(|s| s.a / RE),
-            Box::new(|r| r.a / RE),
+            Box::new(|s| s.a / re()),
+            Box::new(|r| r.a / re()),
         ),
         ("e", "e [-]", Box::new(|s| s.e), Box::new(|r| r.e)),
     ];

@@ -3,7 +3,6 @@
 
 use super::plot::{line_figure, Series};
 use crate::guidance::GainBuild;
-use crate::model::constants::RE;
 use crate::ocp::Reference;
 use std::path::Path;
 
@@ -55,6 +54,7 @@ impl Figures<'_> {
 
 /// The reference trajectory against time: altitude, angles, alpha and beta, qbar.
 fn trajectory(figs: &mut Figures, r: &Reference) -> Result<(), String> {
+    let re = r.problem.vehicle.def.planet.radius;
     let ts = |f: &dyn Fn(&crate::ocp::reference::Sample) -> f64| {
         r.samples.iter().map(|s| (s.t, f(s))).collect::<Vec<_>>()
     };
@@ -63,7 +63,7 @@ fn trajectory(figs: &mut Figures, r: &Reference) -> Result<(), String> {
         "Reference: altitude",
         "t [s]",
         "h [km]",
-        vec![Series::new("h", ts(&|s| (s.r - RE) / 1e3))],
+        vec![Series::new("h", ts(&|s| (s.r - re) / 1e3))],
         None,
     )?;
     figs.add(

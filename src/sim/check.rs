@@ -17,7 +17,8 @@ pub fn fly_adaptive(
     s: &SimSettings,
 ) -> (f64, f64, f64, f64) {
     let veh = p.vehicle(nominal);
-    let m = ClosedLoop::new(sched, s);
+    let m = ClosedLoop::new(sched, s, nominal.def);
+    let planet = nominal.def.planet;
     let rhs = |stage: Stage, x: &[f64; 7], sw: bool| closed_loop_rhs(&m, &veh, stage, x, sw);
     let (t_stage, t_switch) = event_times(&veh, p.m0, sched.stage_mass, s.alpha_switch_fraction);
     let atol = [1e-4, 1e-12, 1e-7, 1e-11, 1e-4, 1e-11, 1e-12];
@@ -33,12 +34,12 @@ pub fn fly_adaptive(
         x = seg(0.0, t_stage, x, Stage::One, false);
     }
     x[4] -= sched.dropped_mass;
-    let a_f = orbit::target().a;
+    let a_f = nominal.def.target_orbit().a;
     // March in 5 s pieces until a passes a_f, then Newton on the time of the crossing.
     let mut t = t_stage;
     loop {
         let xn = seg(t, t + 5.0, x, Stage::Two, false);
-        if orbit::semi_major_axis(xn[0], xn[2]) >= a_f || t > s.t_max {
+        if orbit::semi_major_axis(planet.mu, xn[0], xn[2]) >= a_f || t > s.t_max {
             break;
         }
         x = xn;
@@ -48,17 +49,16 @@ pub fn fly_adaptive(
     let mut xe = x;
     for _ in 0..20 {
         xe = seg(t, t + h, x, Stage::Two, false);
-        let a = orbit::semi_major_axis(xe[0], xe[2]);
+        let a = orbit::semi_major_axis(planet.mu, xe[0], xe[2]);
         let d = rhs(Stage::Two, &xe, false);
         // da/dt = 2 a^2 (V V' / mu + r' / r^2)
-        let adot =
-            2.0 * a * a * (xe[2] * d[2] / crate::model::constants::MU + d[0] / (xe[0] * xe[0]));
+        let adot = 2.0 * a * a * (xe[2] * d[2] / planet.mu + d[0] / (xe[0] * xe[0]));
         let step = (a_f - a) / adot;
         h += step;
         if step.abs() < 1e-9 {
             break;
         }
     }
-    let el = OrbitElements::from_state(xe[0], xe[2], xe[3]);
+    let el = OrbitElements::from_state(&planet, xe[0], xe[2], xe[3]);
     (t + h, xe[4], el.perigee_alt, el.apogee_alt)
 }

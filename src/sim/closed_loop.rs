@@ -11,16 +11,17 @@ use super::step;
 use crate::dynamics::full_rates;
 use crate::guidance::law::{command, LawOptions};
 use crate::guidance::schedule::{Cursor, Schedule, ScheduleRows, StageIndex};
-use crate::model::constants::{CBAR, RE, S_REF};
 use crate::model::vehicle::iyy;
 use crate::model::wind::{airflow, Air, WindProfile, WindRun};
-use crate::model::{aero, Stage, StageVehicle, Vehicle};
+use crate::model::{aero, Stage, StageVehicle, Vehicle, VehicleDef};
 use crate::num::{lane_struct, Kernels, Lanes, Mask};
 
 /// What every run of a batch shares: the schedule as rows, the law's settings, the gimbal
-/// limit, the wind profile.
+/// limit, the wind profile, the vehicle's definition.
 pub(crate) struct ClosedLoop {
     pub rows: ScheduleRows,
+    /// The vehicle every run flies (its file; dispersions scale it per run).
+    pub def: &'static VehicleDef,
     gimbal_limit: f64,
     law: LawOptions,
     wind: WindProfile,
@@ -29,9 +30,10 @@ pub(crate) struct ClosedLoop {
 }
 
 impl ClosedLoop {
-    pub fn new(sched: &Schedule, s: &SimSettings) -> Self {
+    pub fn new(sched: &Schedule, s: &SimSettings, def: &'static VehicleDef) -> Self {
         ClosedLoop {
             rows: ScheduleRows::new(sched),
+            def,
             gimbal_limit: s.gimbal_limit,
             law: s.law,
             wind: s.wind,
@@ -56,7 +58,7 @@ pub(crate) struct RunIn<R: Lanes> {
 impl<R: Lanes> RunIn<R> {
     /// Every lane empty (any values: lanes without a run are evaluated and ignored).
     pub fn new(m: &ClosedLoop) -> Self {
-        let v = Vehicle::default().in_stage(Stage::Two);
+        let v = Vehicle::of(m.def).in_stage(Stage::Two);
         RunIn {
             veh: StageVehicle::splat(&v),
             ix: StageIndex::splat(&m.rows.stage_index(Stage::Two)),
@@ -131,7 +133,7 @@ fn air_at<R: Lanes, K: Kernels<R>>(m: &ClosedLoop, p: &RunIn<R>, x: &[R; 7], sc:
     if !(m.windy || p.still.not().any()) {
         return Air::still(x[2]);
     }
-    let h_km = (x[0] - RE) * 1e-3;
+    let h_km = (x[0] - m.def.planet.radius) * 1e-3;
     let runs = R::array_ref(&p.wind);
     let w = R::from_fn(|j| {
         if R::mask_lane(p.still, j) {
@@ -159,15 +161,15 @@ pub(crate) fn eval<R: Lanes, K: Kernels<R>, const FULL: bool>(
     let (d, f) = full_rates::<R, R, K>(&p.veh, x, sc, beta, &air);
     let rho = if FULL {
         let m_alpha = f.qbar
-            * S_REF
-            * CBAR
+            * p.veh.s_ref
+            * p.veh.cbar
             * p.veh.cm_scale.abs()
             * aero::moment_slope_bound(f.mach)
             * (180.0 / std::f64::consts::PI);
         step::pitch_mode_rate(
             f.thrust,
             p.veh.arm,
-            iyy(p.veh.iyy_scale, x[4]),
+            iyy(&p.veh, x[4]),
             m_alpha,
             c.k_theta,
             c.k_q,
@@ -242,7 +244,7 @@ mod tests {
                 s.wind.jet_peak_mps = 40.0;
                 s.wind.gust_amplitude_mps = 8.0;
             }
-            let m = ClosedLoop::new(&sched, &s);
+            let m = ClosedLoop::new(&sched, &s, VehicleDef::als());
             let case = |k: usize| {
                 let f = |a: f64| ((k as f64 + 0.5) * a).fract();
                 let stage = if k.is_multiple_of(2) {
@@ -264,7 +266,7 @@ mod tests {
                 let h = 1e3 + 2e5 * f(0.3181);
                 let gamma = 1.4 * f(0.7077) - 0.05;
                 let x = [
-                    RE + h,
+                    VehicleDef::als().planet.radius + h,
                     0.01,
                     150.0 + 7000.0 * f(0.5772),
                     gamma,

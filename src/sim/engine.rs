@@ -10,7 +10,7 @@
 
 use super::closed_loop::{self, ClosedLoop, Eval, RunIn};
 use super::flight::{self, Attempt, Events, Flight, Ordinary};
-use super::run::{target_a, RunParams, RunResult, SimSettings};
+use super::run::{RunParams, RunResult, SimSettings};
 use super::scalar::OneRun;
 use crate::guidance::schedule::{Cursor, Schedule};
 use crate::model::{Stage, Vehicle};
@@ -106,7 +106,7 @@ pub(crate) fn fly_runs<R: Lanes, R1: Lanes, K: Kernels<R> + Kernels<R1>>(
     out: &mut [RunResult],
 ) {
     let Task { m, s, .. } = *task;
-    let a_f = target_a();
+    let goal = flight::Goal::of(m.def);
     let mut lanes: Vec<Option<Occupant>> = (0..R::N).map(|_| None).collect();
     let mut input = RunIn::<R>::new(m);
     let mut hot = Hot::<R> {
@@ -192,7 +192,7 @@ pub(crate) fn fly_runs<R: Lanes, R1: Lanes, K: Kernels<R> + Kernels<R1>>(
         // The step in every lane, the evaluation at the new state, its error norm and axes.
         let (xn, k4) = closed_loop::rk4::<R, K>(m, &input, &mut cursor, &hot.o.x, &hot.k1.d, h);
         let k5 = closed_loop::eval::<R, K, true>(m, &input, &mut cursor, &xn);
-        let at = Attempt::new(&s.step, &hot.o.x, xn, &k4, k5, h);
+        let at = Attempt::new(&s.step, goal.planet.mu, &hot.o.x, xn, &k4, k5, h);
         let (take, retry) = flight::complete(
             &mut hot.o,
             &mut hot.k1,
@@ -201,7 +201,7 @@ pub(crate) fn fly_runs<R: Lanes, R1: Lanes, K: Kernels<R> + Kernels<R1>>(
             h,
             &hot.ev,
             s,
-            a_f,
+            &goal,
         );
         // Everything else completes on the lane's flight.
         let done = take.or(retry);
@@ -263,7 +263,7 @@ mod tests {
             let mut s = SimSettings::default();
             s.step.mode = mode;
             s.wind.jet_peak_mps = 25.0;
-            let m = ClosedLoop::new(&sched, &s);
+            let m = ClosedLoop::new(&sched, &s, nominal.def);
             let task = Task {
                 m: &m,
                 sched: &sched,

@@ -11,13 +11,31 @@
 //! they differ only in how many runs share an evaluation and in its transcendental kernels.
 
 use super::closed_loop::Eval;
-use super::run::{event_times, target_a, HistoryRow, RunParams, RunResult, SimSettings, Status};
+use super::run::{event_times, HistoryRow, RunParams, RunResult, SimSettings, Status};
 use super::step::{
     self, error_norm, step_factor, StepControl, StepMode, EVENT_TOL, MIN_STEP_REL, SWITCH_TOL,
 };
-use crate::model::constants::RE;
-use crate::model::{orbit, OrbitElements, Stage, Vehicle};
+use crate::model::definition::Planet;
+use crate::model::{orbit, OrbitElements, Stage, Vehicle, VehicleDef};
 use crate::num::{lane_struct, Lanes, Mask, Real};
+
+/// Where a run ends: the target semi-major axis a_f \[m\], about the planet it flies over
+/// (below whose radius it has crashed).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Goal {
+    pub a_f: f64,
+    pub planet: Planet,
+}
+
+impl Goal {
+    /// The target orbit of the vehicle `def`.
+    pub fn of(def: &VehicleDef) -> Goal {
+        Goal {
+            a_f: def.target_orbit().a,
+            planet: def.planet,
+        }
+    }
+}
 
 /// How a flight evaluates the law and the vehicle for its events (its run alone).
 pub(crate) trait Evaluator {
@@ -94,7 +112,16 @@ impl<R: Lanes> Attempt<R> {
     /// The attempt's figures from its new state `xn`, its last stage `k4` and the evaluation
     /// `k5` at `xn`.
     #[inline(always)]
-    pub fn new(ctl: &StepControl, x: &[R; 7], xn: [R; 7], k4: &[R; 7], k5: Eval<R>, h: R) -> Self {
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        ctl: &StepControl,
+        mu: f64,
+        x: &[R; 7],
+        xn: [R; 7],
+        k4: &[R; 7],
+        k5: Eval<R>,
+        h: R,
+    ) -> Self {
         let mut finite = <R::Mask as Mask>::splat(true);
         for v in &xn {
             finite = finite.and(v.is_finite());
@@ -106,8 +133,8 @@ impl<R: Lanes> Attempt<R> {
             finite,
             err,
             factor: step_factor(err),
-            a_now: orbit::semi_major_axis(x[0], x[2]),
-            a_next: orbit::semi_major_axis(xn[0], xn[2]),
+            a_now: orbit::semi_major_axis(mu, x[0], x[2]),
+            a_next: orbit::semi_major_axis(mu, xn[0], xn[2]),
         }
     }
 
@@ -200,7 +227,7 @@ pub(crate) fn complete<R: Lanes>(
     h: R,
     ev: &Events<R>,
     s: &SimSettings,
-    a_f: f64,
+    goal: &Goal,
 ) -> (R::Mask, R::Mask) {
     let ctl = &s.step;
     let adaptive = ctl.mode == StepMode::Adaptive;
@@ -209,8 +236,8 @@ pub(crate) fn complete<R: Lanes>(
     } else {
         <R::Mask as Mask>::splat(true)
     };
-    let ends = reaches_orbit(ev, at.a_next, a_f)
-        .or(at.xn[0].lt(R::splat(RE)))
+    let ends = reaches_orbit(ev, at.a_next, goal.a_f)
+        .or(at.xn[0].lt(R::splat(goal.planet.radius)))
         .or((o.t + h).ge(R::splat(s.t_max)));
     let take = ordinary.and(accepted).and(at.finite).and(ends.not());
     let retry = if adaptive {
@@ -235,7 +262,7 @@ pub(crate) fn complete<R: Lanes>(
         s.gimbal_limit,
     );
     *k1 = Eval::select(take, &at.k5, k1);
-    record(o, take, k1);
+    record(o, take, k1, goal.planet.radius);
     (take, retry)
 }
 
@@ -258,7 +285,7 @@ fn advance<R: Real>(o: &mut Ordinary<R>, m: R::Mask, h: R, xn: &[R; 7], b0: R, b
 
 /// The maxima at the run's state and its evaluation `e` there, in the lanes `m`.
 #[inline(always)]
-fn record<R: Lanes>(o: &mut Ordinary<R>, m: R::Mask, e: &Eval<R>) {
+fn record<R: Lanes>(o: &mut Ordinary<R>, m: R::Mask, e: &Eval<R>, radius: f64) {
     let alpha = e.alpha;
     let qa = e.qbar * alpha.abs();
     o.alpha_at_max_qbar = m
@@ -267,7 +294,7 @@ fn record<R: Lanes>(o: &mut Ordinary<R>, m: R::Mask, e: &Eval<R>) {
     o.max_qbar = m.select(o.max_qbar.max(e.qbar), o.max_qbar);
     let up = m.and(qa.gt(o.max_qbar_alpha));
     o.t_max_qbar_alpha = up.select(o.t, o.t_max_qbar_alpha);
-    o.h_max_qbar_alpha = up.select(o.x[0] - RE, o.h_max_qbar_alpha);
+    o.h_max_qbar_alpha = up.select(o.x[0] - radius, o.h_max_qbar_alpha);
     o.max_qbar_alpha = m.select(o.max_qbar_alpha.max(qa), o.max_qbar_alpha);
     o.max_abs_alpha = m.select(o.max_abs_alpha.max(alpha.abs()), o.max_abs_alpha);
     o.max_abs_beta = m.select(o.max_abs_beta.max(e.beta.abs()), o.max_abs_beta);
@@ -305,7 +332,7 @@ enum Event {
 
 /// A run in flight.
 pub(crate) struct Flight<'h> {
-    a_f: f64,
+    goal: Goal,
     t_stage: f64,
     dropped_mass: f64,
     adaptive: bool,
@@ -340,7 +367,7 @@ impl<'h> Flight<'h> {
         let x = [p.r0, 0.0, p.v0, p.gamma0, p.m0, p.theta0, p.q0];
         let k1 = ev.eval(Stage::One, &x, false);
         let mut f = Flight {
-            a_f: target_a(),
+            goal: Goal::of(veh.def),
             t_stage,
             dropped_mass,
             adaptive: s.step.mode == StepMode::Adaptive,
@@ -397,7 +424,7 @@ impl<'h> Flight<'h> {
 
     /// Bookkeeping at the current state from `self.k1`: maxima and history.
     fn record_k1(&mut self) {
-        record(&mut self.o, true, &self.k1);
+        record(&mut self.o, true, &self.k1, self.goal.planet.radius);
         self.push_history();
     }
 
@@ -407,7 +434,7 @@ impl<'h> Flight<'h> {
             return;
         };
         let (x, e) = (&self.o.x, &self.k1);
-        let el = OrbitElements::from_state(x[0], x[2], x[3]);
+        let el = OrbitElements::from_state(&self.goal.planet, x[0], x[2], x[3]);
         h.push(HistoryRow {
             t: self.o.t,
             stage: self.stage.number(),
@@ -460,7 +487,7 @@ impl<'h> Flight<'h> {
             h,
             &self.ev,
             s,
-            self.a_f,
+            &self.goal,
         );
         if take {
             self.push_history();
@@ -493,7 +520,7 @@ impl<'h> Flight<'h> {
             return false;
         }
         count(&mut self.o, true, at.err);
-        if reaches_orbit(&self.ev, at.a_next, self.a_f) {
+        if reaches_orbit(&self.ev, at.a_next, self.goal.a_f) {
             self.end_at_orbit(s, &at, ev);
             return false;
         }
@@ -507,7 +534,7 @@ impl<'h> Flight<'h> {
             at.k5.beta_cmd,
             s.gimbal_limit,
         );
-        if self.o.x[0] < RE {
+        if self.o.x[0] < self.goal.planet.radius {
             self.status = Status::Crashed;
             return false;
         }
@@ -533,7 +560,7 @@ impl<'h> Flight<'h> {
     /// The end: a reaches a_f within the step just taken. Secant on the step length for
     /// a(h*) = a_f, then the state there.
     fn end_at_orbit(&mut self, s: &SimSettings, at: &Attempt<f64>, ev: &mut impl Evaluator) {
-        let (a_f, h, x, stage) = (self.a_f, self.h, self.o.x, self.stage);
+        let (a_f, h, x, stage) = (self.goal.a_f, self.h, self.o.x, self.stage);
         let (mut h0, mut f0) = (0.0, at.a_now - a_f);
         let (mut h1, mut f1) = (h, at.a_next - a_f);
         let mut xe = at.xn;
@@ -545,7 +572,7 @@ impl<'h> Flight<'h> {
             };
             let hm = hm.clamp(0.0, h);
             xe = ev.rk4(stage, &x, &self.k1.d, false, hm).0;
-            let fm = orbit::semi_major_axis(xe[0], xe[2]) - a_f;
+            let fm = orbit::semi_major_axis(self.goal.planet.mu, xe[0], xe[2]) - a_f;
             h0 = h1;
             f0 = f1;
             h1 = hm;
@@ -607,7 +634,7 @@ impl<'h> Flight<'h> {
             max_error_norm: o.max_err,
             ..RunResult::unfinished(self.t_stage)
         };
-        res.finish(o.t, &o.x);
+        res.finish(&self.goal.planet, o.t, &o.x);
         res
     }
 }
@@ -620,5 +647,5 @@ pub(crate) fn attempt(
 ) -> Attempt<f64> {
     let (xn, k4) = ev.rk4(f.stage, &f.o.x, &f.k1.d, f.sw, f.h);
     let k5 = ev.eval(f.stage, &xn, f.sw);
-    Attempt::new(ctl, &f.o.x, xn, &k4, k5, f.h)
+    Attempt::new(ctl, f.goal.planet.mu, &f.o.x, xn, &k4, k5, f.h)
 }

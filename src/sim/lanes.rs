@@ -103,7 +103,7 @@ pub fn fly_batch_lanes(
     width: LaneWidth,
 ) -> Vec<RunResult> {
     use rayon::prelude::*;
-    let m = ClosedLoop::new(sched, s);
+    let m = ClosedLoop::new(sched, s, nominal.def);
     let task = Task {
         m: &m,
         sched,
@@ -215,7 +215,7 @@ mod timing {
         }
         let sched = tests_support::schedule();
         let s = SimSettings::default();
-        let m = ClosedLoop::new(&sched, &s);
+        let m = ClosedLoop::new(&sched, &s, crate::model::VehicleDef::als());
         let mut lin = RunIn::<L<8>>::new(&m);
         for j in 0..8 {
             lin.set(j, &m, &Vehicle::default(), Stage::One, false);

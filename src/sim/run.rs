@@ -4,8 +4,7 @@
 
 use super::step::{StepControl, StepMode};
 use crate::guidance::law::LawOptions;
-use crate::model::constants::ALPHA_SWITCH_FRACTION;
-use crate::model::{initial_state, orbit, OrbitElements, Stage, Vehicle};
+use crate::model::{OrbitElements, Stage, Vehicle, VehicleDef};
 use serde::{Deserialize, Serialize};
 
 /// Everything one run can vary (the same set the GPU and campaigns use).
@@ -36,7 +35,14 @@ pub struct RunParams {
 impl Default for RunParams {
     /// The paper's nominal run (initial state of paper 2.1, nominal vehicle, no constraint).
     fn default() -> Self {
-        let x = initial_state();
+        RunParams::nominal(VehicleDef::als())
+    }
+}
+
+impl RunParams {
+    /// The nominal run of the vehicle `def`: its hand-over state, every scale 1.
+    pub fn nominal(def: &VehicleDef) -> Self {
+        let x = def.initial_state();
         RunParams {
             r0: x[0],
             v0: x[2],
@@ -69,6 +75,7 @@ impl RunParams {
     /// The vehicle this run flies.
     pub fn vehicle(&self, nominal: &Vehicle) -> Vehicle {
         Vehicle {
+            def: nominal.def,
             iyy_scale: nominal.iyy_scale * self.iyy_scale,
             cl_scale: nominal.cl_scale * self.cl_scale,
             cd_scale: nominal.cd_scale * self.cd_scale,
@@ -170,7 +177,7 @@ pub struct SimSettings {
 }
 
 fn default_switch_fraction() -> f64 {
-    ALPHA_SWITCH_FRACTION
+    VehicleDef::als().alpha_switch_fraction
 }
 
 impl Default for SimSettings {
@@ -180,7 +187,7 @@ impl Default for SimSettings {
             t_max: 700.0,
             gimbal_limit: 10f64.to_radians(),
             saturation_allowance: 1.0,
-            alpha_switch_fraction: ALPHA_SWITCH_FRACTION,
+            alpha_switch_fraction: VehicleDef::als().alpha_switch_fraction,
             law: LawOptions::default(),
             step: StepControl::default(),
             wind: crate::model::wind::WindProfile::default(),
@@ -292,8 +299,8 @@ impl RunResult {
     }
 
     /// Fill in the terminal values from the final time and state.
-    pub fn finish(&mut self, t: f64, x: &[f64; 7]) {
-        let el = OrbitElements::from_state(x[0], x[2], x[3]);
+    pub fn finish(&mut self, planet: &crate::model::definition::Planet, t: f64, x: &[f64; 7]) {
+        let el = OrbitElements::from_state(planet, x[0], x[2], x[3]);
         self.t_f = t;
         self.m_f = x[4];
         self.x_f = *x;
@@ -318,11 +325,6 @@ pub struct HistoryRow {
     pub qbar: f64,
     pub a: f64,
     pub e: f64,
-}
-
-/// The target semi-major axis the runs fly to.
-pub(crate) fn target_a() -> f64 {
-    orbit::target().a
 }
 
 /// Staging and alpha-switch times \[s\] of a run: the stage-1 mass flow is constant, so the
@@ -376,8 +378,8 @@ pub(crate) fn parse_gimbal_limit_deg(s: &str) -> Result<f64, String> {
 
 /// A deterministic set of mildly dispersed runs for throughput benchmarks (not a campaign:
 /// campaigns sample from their spec).
-pub(crate) fn bench_params(n: usize) -> Vec<RunParams> {
-    let base = RunParams::default();
+pub(crate) fn bench_params(def: &VehicleDef, n: usize) -> Vec<RunParams> {
+    let base = RunParams::nominal(def);
     (0..n)
         .map(|i| {
             // A low-discrepancy walk over +-1% in V0, gamma0 and the aerodynamic scales.

@@ -97,7 +97,14 @@ pub fn fly(
     s: &SimSettings,
     history: Option<&mut Vec<HistoryRow>>,
 ) -> RunResult {
-    fly_in(&ClosedLoop::new(sched, s), sched, nominal, p, s, history)
+    fly_in(
+        &ClosedLoop::new(sched, s, nominal.def),
+        sched,
+        nominal,
+        p,
+        s,
+        history,
+    )
 }
 
 /// `fly` with the closed loop's shared part built.
@@ -137,7 +144,7 @@ pub fn fly_batch(
     s: &SimSettings,
 ) -> Vec<RunResult> {
     use rayon::prelude::*;
-    let m = ClosedLoop::new(sched, s);
+    let m = ClosedLoop::new(sched, s, nominal.def);
     params
         .par_iter()
         .map(|p| fly_in(&m, sched, nominal, p, s, None))

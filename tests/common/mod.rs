@@ -114,3 +114,94 @@ pub fn write_spec(dir: &std::path::Path, text: &str) -> PathBuf {
     std::fs::write(&p, text).unwrap();
     p
 }
+
+/// The paper's vehicle as ../MODEL.md tabulates it (paper 2.1, Appendix A, R3, R5), typed here
+/// from the spec so that the tests check `vehicles/als.toml` rather than read it back
+/// (tests/vehicle_file.rs holds the file to these values bit for bit).
+pub mod paper {
+    /// Earth radius Re [m].
+    pub const RE: f64 = 6_377_940.0;
+    /// Surface gravity g0 [m/s^2].
+    pub const G0: f64 = 9.807;
+    /// mu = g0 Re^2 [m^3/s^2].
+    pub const MU: f64 = G0 * RE * RE;
+    /// Initial (full-fuel) mass m0 = m_t [kg].
+    pub const M0: f64 = 1_569_340.69;
+    /// Mass just before staging m_s- [kg].
+    pub const M_STAGE_MINUS: f64 = 936_518.0;
+    /// Mass dropped at staging [kg].
+    pub const M_DROPPED_AT_STAGING: f64 = 98_582.0;
+    /// Reference area S [m^2] and length cbar [m].
+    pub const S_REF: f64 = 131.306369;
+    pub const CBAR: f64 = 84.205877;
+    /// Initial radius [m], speed [m/s], flight-path angle [deg].
+    pub const R0: f64 = 6_378_833.0;
+    pub const V0: f64 = 118.63;
+    pub const GAMMA0_DEG: f64 = 78.0;
+    /// Target perigee and apogee altitudes [m].
+    pub const PERIGEE_TARGET: f64 = 148_164.0;
+    pub const APOGEE_TARGET: f64 = 277_813.0;
+    /// Per-engine vacuum thrust [N], exhaust velocity [m/s], exit area [m^2], engines.
+    pub const TVAC_PER_ENGINE: f64 = 2_585_880.0;
+    pub const EXHAUST_VELOCITY: f64 = 4217.0;
+    pub const EXIT_AREA_PER_ENGINE: f64 = 3.751467368;
+    pub const ENGINES_STAGE1: f64 = 10.0;
+    pub const ENGINES_STAGE2: f64 = 3.0;
+    /// Iyy = A m / m_t + B [kg m^2].
+    pub const IYY_A: f64 = 5.47844e8;
+    pub const IYY_B: f64 = 2.62200e6;
+    pub const M_T: f64 = M0;
+    /// Thrust moment arm l [m] (R3).
+    pub const MOMENT_ARM: f64 = 34.2;
+    /// Alpha-switch share of the stage-1 propellant (paper 7.4).
+    pub const ALPHA_SWITCH_FRACTION: f64 = 0.95;
+    /// Ratio of specific heats (Appendix A).
+    pub const GAMMA_AIR: f64 = 1.4;
+
+    /// The target orbit's semi-major axis [m] and eccentricity.
+    pub fn target_a_e() -> (f64, f64) {
+        let a = RE + 0.5 * (PERIGEE_TARGET + APOGEE_TARGET);
+        (a, (APOGEE_TARGET - PERIGEE_TARGET) / (2.0 * a))
+    }
+}
+
+/// The paper's vehicle file with other stage data (engines, areas, lengths, exit area, drag
+/// factor, thrust): a vehicle no constant of the code knows, to check that the file's numbers
+/// reach every engine. Kept for the process (VehicleDef::intern).
+pub fn other_vehicle() -> &'static ascentmc::model::VehicleDef {
+    let mut t = ascentmc::model::definition::ALS_TOML.to_string();
+    for (from, to) in [
+        ("name = \"als\"", "name = \"als_variant\""),
+        ("engines = 10", "engines = 9"),
+        ("engines = 3", "engines = 4"),
+        ("reference_area_m2 = 131.306369", "reference_area_m2 = 97.5"),
+        (
+            "reference_length_m = 84.205877",
+            "reference_length_m = 61.25",
+        ),
+        (
+            "nozzle_exit_area_per_engine_m2 = 3.751467368",
+            "nozzle_exit_area_per_engine_m2 = 2.9",
+        ),
+        ("drag_factor = 0.5", "drag_factor = 0.7"),
+        ("b_kgm2 = 2.62200e6", "b_kgm2 = 4.1e6"),
+    ] {
+        assert!(t.contains(from), "{from}");
+        t = t.replace(from, to);
+    }
+    let d = ascentmc::model::VehicleDef::parse(&t, "other_vehicle.toml").expect("valid");
+    ascentmc::model::VehicleDef::intern(d)
+}
+
+/// The vehicle files shipped in vehicles/ other than the paper's (which every test flies).
+pub fn shipped_vehicles() -> Vec<PathBuf> {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("vehicles");
+    let mut v: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml") && !p.ends_with("als.toml"))
+        .collect();
+    v.sort();
+    v
+}

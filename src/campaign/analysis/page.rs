@@ -4,7 +4,6 @@
 
 use super::statistics::{ok_values, Analysis, QuantityStats};
 use crate::campaign::execution::histories::{GRID_S, HISTORY_COLUMNS};
-use crate::model::constants::{APOGEE_TARGET, PERIGEE_TARGET};
 use crate::output::Table;
 use crate::report::document::Document;
 use crate::report::figure::{hbars, Figure};
@@ -149,6 +148,12 @@ fn heading(d: &mut Document, a: &Analysis, note: &str) {
     if !note.is_empty() {
         d.p(note.trim());
     }
+    d.p(format!(
+        "Vehicle: {}; target orbit {:.3} x {:.3} km.",
+        p("vehicle"),
+        a.target.perigee_alt / 1e3,
+        a.target.apogee_alt / 1e3
+    ));
     d.p(format!(
         "Backend: {} on {} ({}); integrator: {}; gimbal limit {} deg; seed {}; sampling {}; \
             ascentmc {} (git {}).",
@@ -334,7 +339,7 @@ fn orbit(d: &mut Document, a: &Analysis, t: &Table, st: &Stats) {
         let tol = q.tolerance.unwrap_or(f64::NAN);
         let miss: Vec<f64> = ok_values(t, "perigee_km")
             .iter()
-            .map(|x| (x - PERIGEE_TARGET / 1e3) * 1e3)
+            .map(|x| (x - a.target.perigee_alt / 1e3) * 1e3)
             .collect();
         let mut fig = histogram("Perigee miss", "perigee - target [m]", &miss, 50)
             .vline(0.0, "target", false);
@@ -345,7 +350,7 @@ fn orbit(d: &mut Document, a: &Analysis, t: &Table, st: &Stats) {
         }
         d.p(format!(
             "Perigee bias {:+.1} m, sigma {:.1} m; the tolerance is +-{tol} km{}.",
-            (q.mean - PERIGEE_TARGET / 1e3) * 1e3,
+            (q.mean - a.target.perigee_alt / 1e3) * 1e3,
             q.sigma * 1e3,
             if (q.max - q.min) * 1e3 > 0.2 * tol * 1e3 {
                 " (dashed lines)"
@@ -361,8 +366,7 @@ fn orbit(d: &mut Document, a: &Analysis, t: &Table, st: &Stats) {
     }
     let e = ok_values(t, "e");
     let mut fe = histogram("Eccentricity at cutoff", "e [-]", &e, 50);
-    let target_e = (APOGEE_TARGET - PERIGEE_TARGET)
-        / (APOGEE_TARGET + PERIGEE_TARGET + 2.0 * crate::model::constants::RE);
+    let target_e = a.target.e;
     fe = fe.vline(target_e, "target", false);
     d.figure(
         "eccentricity.svg",

@@ -6,7 +6,6 @@
 
 use crate::campaign::definition::inputs::INPUTS;
 use crate::campaign::definition::spec::{Dist, Spec};
-use crate::model::constants::{APOGEE_TARGET, PERIGEE_TARGET};
 use crate::output::{Column, Table};
 use crate::report::drivers::{drivers, Drivers};
 use crate::report::order_stats::{quantile_interval, verify_upper, Verification};
@@ -27,6 +26,9 @@ pub struct Quantity {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Worst {
     FarFrom(f64),
+    /// Far from the vehicle's target perigee or apogee (its file's `[target]`).
+    FarFromPerigee,
+    FarFromApogee,
     Low,
     High,
 }
@@ -36,12 +38,12 @@ pub(crate) const QUANTITIES: [Quantity; 18] = [
     Quantity {
         column: "perigee_km",
         label: "perigee [km]",
-        worst: Worst::FarFrom(PERIGEE_TARGET / 1e3),
+        worst: Worst::FarFromPerigee,
     },
     Quantity {
         column: "apogee_km",
         label: "apogee [km]",
-        worst: Worst::FarFrom(APOGEE_TARGET / 1e3),
+        worst: Worst::FarFromApogee,
     },
     Quantity {
         column: "e",
@@ -208,6 +210,9 @@ pub struct Analysis {
     pub drivers: Vec<Drivers>,
     pub inputs: Vec<InputStats>,
     pub sweep_iyy_scale: f64,
+    /// The vehicle flown (its file's name) and its target orbit.
+    pub vehicle: String,
+    pub target: crate::model::OrbitElements,
 }
 
 /// A distribution in words (of the deviation, in the spec's unit).
@@ -252,7 +257,17 @@ pub(crate) fn analyze_folder(
     title: &str,
 ) -> Result<Analysis, String> {
     let spec_text = t.meta_value("spec").ok_or("the parts carry no spec")?;
-    let spec = Spec::parse(spec_text, "the parts' spec").map_err(|e| e.to_string())?;
+    let spec = match t.meta_value("vehicle") {
+        Some(v) => {
+            let vehicle = crate::model::VehicleDef::parse(v, "the parts' vehicle")
+                .map_err(|e| e.to_string())?;
+            let vehicle = crate::model::VehicleDef::intern(vehicle);
+            Spec::parse_with_vehicle(spec_text, "the parts' spec", vehicle)
+        }
+        // Parts written before vehicle files: the paper's vehicle.
+        None => Spec::parse(spec_text, "the parts' spec"),
+    }
+    .map_err(|e| e.to_string())?;
     let meta: Option<Value> = std::fs::read_to_string(dir.join("campaign.json"))
         .ok()
         .and_then(|s| serde_json::from_str(&s).ok());
@@ -287,6 +302,7 @@ fn quantity_stats(
     rows: &[usize],
     conf: f64,
     tol: Option<f64>,
+    target_km: (f64, f64),
 ) -> QuantityStats {
     let picked: Vec<(f64, i64)> = rows
         .iter()
@@ -297,13 +313,18 @@ fn quantity_stats(
     v.sort_by(|a, b| a.total_cmp(b));
     let (mean, sigma) = mean_sigma(&v);
     let (lo_p, hi_p) = (0.00135, 0.99865);
-    let target = match q.worst {
+    let worst_is = match q.worst {
+        Worst::FarFromPerigee => Worst::FarFrom(target_km.0),
+        Worst::FarFromApogee => Worst::FarFrom(target_km.1),
+        w => w,
+    };
+    let target = match worst_is {
         Worst::FarFrom(t) if t.is_finite() => Some(t),
         _ => None,
     };
-    let badness = |x: f64| match q.worst {
+    let badness = |x: f64| match worst_is {
         Worst::FarFrom(t) if t.is_finite() => (x - t).abs(),
-        Worst::FarFrom(_) => (x - mean).abs(),
+        Worst::FarFrom(_) | Worst::FarFromPerigee | Worst::FarFromApogee => (x - mean).abs(),
         Worst::Low => -x,
         Worst::High => x,
     };
@@ -375,7 +396,11 @@ pub(crate) fn analyze(
     }
     let quantities: Vec<QuantityStats> = QUANTITIES
         .iter()
-        .map(|q| quantity_stats(q, &cols[q.column], &ids, &ok, conf, tol(q.column)))
+        .map(|q| {
+            let tg = &spec.vehicle.target;
+            let km = (tg.perigee_alt / 1e3, tg.apogee_alt / 1e3);
+            quantity_stats(q, &cols[q.column], &ids, &ok, conf, tol(q.column), km)
+        })
         .collect();
     let requirements = requirements(spec, &status, &cols);
     let sat = column(t, "gimbal_saturated_s")?;
@@ -406,6 +431,8 @@ pub(crate) fn analyze(
         drivers: driver_list,
         inputs,
         sweep_iyy_scale: sweep,
+        vehicle: spec.vehicle.name.clone(),
+        target: spec.vehicle.target_orbit(),
     })
 }
 
@@ -449,9 +476,10 @@ fn requirements(
             conf,
         ),
     }];
+    let tg = &spec.vehicle.target;
     for (c, name, target) in [
-        ("perigee_km", "perigee", PERIGEE_TARGET / 1e3),
-        ("apogee_km", "apogee", APOGEE_TARGET / 1e3),
+        ("perigee_km", "perigee", tg.perigee_alt / 1e3),
+        ("apogee_km", "apogee", tg.apogee_alt / 1e3),
     ] {
         let tol = tol(c).unwrap_or(f64::NAN);
         requirements.push(Requirement {
@@ -537,6 +565,15 @@ fn provenance(t: &Table, spec: &Spec) -> BTreeMap<String, String> {
     let m = |k: &str| t.meta_value(k).unwrap_or("?").to_string();
     let mut provenance = BTreeMap::new();
     provenance.insert("campaign".into(), spec.name.clone());
+    provenance.insert(
+        "vehicle".into(),
+        format!(
+            "{} ({}, hash {})",
+            spec.vehicle.name,
+            t.meta_value("vehicle_file").unwrap_or("vehicles/als.toml"),
+            spec.vehicle.hash()
+        ),
+    );
     for (k, key) in [
         ("seed", "seed"),
         ("sampling", "sampling"),

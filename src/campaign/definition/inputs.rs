@@ -6,7 +6,7 @@
 //! random stream and Sobol dimension (a new input goes at the end) and the order in which the
 //! inputs apply: the initial pitch and pitch rate follow the initial state before them.
 
-use crate::model::constants::{GAMMA0_DEG, M0, M_STAGE_MINUS, R0, RE, V0};
+use crate::model::VehicleDef;
 use crate::sim::RunParams;
 
 /// One dispersible input.
@@ -21,15 +21,16 @@ pub struct Input {
     pub column: &'static str,
     pub column_unit: &'static str,
     pub column_meaning: &'static str,
-    /// The physical domain of the deviation, closed \[lo, hi\].
-    pub domain: fn() -> (f64, f64),
-    /// Apply a deviation to a run (the inputs before it in the registry applied already).
-    pub apply: fn(&mut RunParams, f64),
+    /// The physical domain of the deviation for the vehicle flown, closed \[lo, hi\].
+    pub domain: fn(&VehicleDef) -> (f64, f64),
+    /// Apply a deviation to a run of the vehicle (the inputs before it in the registry
+    /// applied already).
+    pub apply: fn(&VehicleDef, &mut RunParams, f64),
     /// The value flown, from the deviation and the run it gave.
-    pub flown: fn(f64, &RunParams) -> f64,
+    pub flown: fn(&VehicleDef, f64, &RunParams) -> f64,
     /// The deviation that flies the value `flown`, given the run as applied so far (the
     /// inverse of `flown`, for `simulate`'s flags, which take flown values).
-    pub deviation: fn(f64, &RunParams) -> f64,
+    pub deviation: fn(&VehicleDef, f64, &RunParams) -> f64,
 }
 
 impl Input {
@@ -40,26 +41,26 @@ impl Input {
 }
 
 /// The deviation of a scale is the factor less one; the factor is what flies.
-fn scale_flown(dev: f64, _: &RunParams) -> f64 {
+fn scale_flown(_: &VehicleDef, dev: f64, _: &RunParams) -> f64 {
     1.0 + dev
 }
-fn scale_deviation(factor: f64, _: &RunParams) -> f64 {
+fn scale_deviation(_: &VehicleDef, factor: f64, _: &RunParams) -> f64 {
     factor - 1.0
 }
 /// A shift flies as given (its nominal is zero).
-fn shift(dev: f64, _: &RunParams) -> f64 {
+fn shift(_: &VehicleDef, dev: f64, _: &RunParams) -> f64 {
     dev
 }
 /// Scales of mass properties and propulsion: positive, up to 1000 times nominal.
-fn positive_scale() -> (f64, f64) {
+fn positive_scale(_: &VehicleDef) -> (f64, f64) {
     (1e-6 - 1.0, 999.0)
 }
 /// Scales that may vanish (aerodynamics, density): 0 to 1000 times nominal.
-fn vanishing_scale() -> (f64, f64) {
+fn vanishing_scale(_: &VehicleDef) -> (f64, f64) {
     (-1.0, 999.0)
 }
 /// Jet and gust altitudes within 100 km of their own.
-fn altitude_shift() -> (f64, f64) {
+fn altitude_shift(_: &VehicleDef) -> (f64, f64) {
     (-100.0, 100.0)
 }
 
@@ -68,38 +69,43 @@ pub const INPUTS: [Input; 18] = [
     Input {
         key: "h0_m",
         unit: "m",
-        meaning: "initial altitude above Re, added to the paper's 893 m",
+        meaning: "initial altitude above Re, added to the vehicle's (the paper's: 893 m)",
         column: "h0_m",
         column_unit: "m",
         column_meaning: "initial altitude above Re",
-        domain: || (-(R0 - RE), 1e5),
-        apply: |p, d| p.r0 = RE + (p.r0 - RE) + d,
-        flown: |_, p| p.r0 - RE,
-        deviation: |h, p| h - (p.r0 - RE),
+        domain: |v| (-(v.initial.radius - v.planet.radius), 1e5),
+        apply: |v, p, d| p.r0 = v.planet.radius + (p.r0 - v.planet.radius) + d,
+        flown: |v, _, p| p.r0 - v.planet.radius,
+        deviation: |v, h, p| h - (p.r0 - v.planet.radius),
     },
     Input {
         key: "v0_mps",
         unit: "m/s",
-        meaning: "initial speed, added to 118.63 m/s",
+        meaning: "initial speed, added to the vehicle's (the paper's: 118.63 m/s)",
         column: "v0_mps",
         column_unit: "m/s",
         column_meaning: "initial speed",
-        domain: || (1.0 - V0, 8000.0 - V0),
-        apply: |p, d| p.v0 += d,
-        flown: |_, p| p.v0,
-        deviation: |v, p| v - p.v0,
+        domain: |v| (1.0 - v.initial.speed, 8000.0 - v.initial.speed),
+        apply: |_, p, d| p.v0 += d,
+        flown: |_, _, p| p.v0,
+        deviation: |_, v, p| v - p.v0,
     },
     Input {
         key: "gamma0_deg",
         unit: "deg",
-        meaning: "initial flight-path angle, added to 78 deg",
+        meaning: "initial flight-path angle, added to the vehicle's (the paper's: 78 deg)",
         column: "gamma0_deg",
         column_unit: "deg",
         column_meaning: "initial flight-path angle",
-        domain: || (1.0 - GAMMA0_DEG, 90.0 - GAMMA0_DEG),
-        apply: |p, d| p.gamma0 += d.to_radians(),
-        flown: |_, p| p.gamma0.to_degrees(),
-        deviation: |g, p| g - p.gamma0.to_degrees(),
+        domain: |v| {
+            (
+                1.0 - v.initial.flight_path_deg,
+                90.0 - v.initial.flight_path_deg,
+            )
+        },
+        apply: |_, p, d| p.gamma0 += d.to_radians(),
+        flown: |_, _, p| p.gamma0.to_degrees(),
+        deviation: |_, g, p| g - p.gamma0.to_degrees(),
     },
     Input {
         key: "theta0_deg",
@@ -108,8 +114,8 @@ pub const INPUTS: [Input; 18] = [
         column: "alpha0_deg",
         column_unit: "deg",
         column_meaning: "initial angle of attack, theta0 - gamma0",
-        domain: || (-90.0, 90.0),
-        apply: |p, d| p.theta0 = p.gamma0 + d.to_radians(),
+        domain: |_| (-90.0, 90.0),
+        apply: |_, p, d| p.theta0 = p.gamma0 + d.to_radians(),
         flown: shift,
         deviation: shift,
     },
@@ -120,22 +126,27 @@ pub const INPUTS: [Input; 18] = [
         column: "q0_degps",
         column_unit: "deg/s",
         column_meaning: "initial pitch rate",
-        domain: || (-10.0, 10.0),
-        apply: |p, d| p.q0 = -p.v0 * p.gamma0.cos() / p.r0 + d.to_radians(),
-        flown: |_, p| p.q0.to_degrees(),
-        deviation: |q, p| q - (-p.v0 * p.gamma0.cos() / p.r0).to_degrees(),
+        domain: |_| (-10.0, 10.0),
+        apply: |_, p, d| p.q0 = -p.v0 * p.gamma0.cos() / p.r0 + d.to_radians(),
+        flown: |_, _, p| p.q0.to_degrees(),
+        deviation: |_, q, p| q - (-p.v0 * p.gamma0.cos() / p.r0).to_degrees(),
     },
     Input {
         key: "m0_kg",
         unit: "kg",
-        meaning: "initial mass, added to 1 569 340.69 kg",
+        meaning: "initial mass, added to the vehicle's (the paper's: 1 569 340.69 kg)",
         column: "m0_kg",
         column_unit: "kg",
         column_meaning: "initial mass",
-        domain: || (M_STAGE_MINUS + 1.0 - M0, 1e7 - M0),
-        apply: |p, d| p.m0 += d,
-        flown: |_, p| p.m0,
-        deviation: |m, p| m - p.m0,
+        domain: |v| {
+            (
+                v.staging_mass() + 1.0 - v.initial.mass,
+                1e7 - v.initial.mass,
+            )
+        },
+        apply: |_, p, d| p.m0 += d,
+        flown: |_, _, p| p.m0,
+        deviation: |_, m, p| m - p.m0,
     },
     Input {
         key: "iyy_scale",
@@ -145,7 +156,7 @@ pub const INPUTS: [Input; 18] = [
         column_unit: "factor",
         column_meaning: "pitch inertia of the true vehicle",
         domain: positive_scale,
-        apply: |p, d| p.iyy_scale = 1.0 + d,
+        apply: |_, p, d| p.iyy_scale = 1.0 + d,
         flown: scale_flown,
         deviation: scale_deviation,
     },
@@ -157,7 +168,7 @@ pub const INPUTS: [Input; 18] = [
         column_unit: "factor",
         column_meaning: "C_L (before the tied aero_scale)",
         domain: vanishing_scale,
-        apply: |p, d| p.cl_scale = 1.0 + d,
+        apply: |_, p, d| p.cl_scale = 1.0 + d,
         flown: scale_flown,
         deviation: scale_deviation,
     },
@@ -169,7 +180,7 @@ pub const INPUTS: [Input; 18] = [
         column_unit: "factor",
         column_meaning: "C_D (before the tied aero_scale)",
         domain: vanishing_scale,
-        apply: |p, d| p.cd_scale = 1.0 + d,
+        apply: |_, p, d| p.cd_scale = 1.0 + d,
         flown: scale_flown,
         deviation: scale_deviation,
     },
@@ -181,7 +192,7 @@ pub const INPUTS: [Input; 18] = [
         column_unit: "factor",
         column_meaning: "C_M (before the tied aero_scale)",
         domain: vanishing_scale,
-        apply: |p, d| p.cm_scale = 1.0 + d,
+        apply: |_, p, d| p.cm_scale = 1.0 + d,
         flown: scale_flown,
         deviation: scale_deviation,
     },
@@ -193,7 +204,7 @@ pub const INPUTS: [Input; 18] = [
         column_unit: "factor",
         column_meaning: "C_L, C_D and C_M together",
         domain: vanishing_scale,
-        apply: |p, d| {
+        apply: |_, p, d| {
             let k = 1.0 + d;
             p.set_aero(p.cl_scale, p.cd_scale, p.cm_scale, k);
         },
@@ -208,7 +219,7 @@ pub const INPUTS: [Input; 18] = [
         column_unit: "factor",
         column_meaning: "atmospheric density",
         domain: vanishing_scale,
-        apply: |p, d| p.density_scale = 1.0 + d,
+        apply: |_, p, d| p.density_scale = 1.0 + d,
         flown: scale_flown,
         deviation: scale_deviation,
     },
@@ -220,7 +231,7 @@ pub const INPUTS: [Input; 18] = [
         column_unit: "factor",
         column_meaning: "vacuum thrust (mass flow follows)",
         domain: positive_scale,
-        apply: |p, d| p.thrust_scale = 1.0 + d,
+        apply: |_, p, d| p.thrust_scale = 1.0 + d,
         flown: scale_flown,
         deviation: scale_deviation,
     },
@@ -232,7 +243,7 @@ pub const INPUTS: [Input; 18] = [
         column_unit: "factor",
         column_meaning: "exhaust velocity (Isp)",
         domain: positive_scale,
-        apply: |p, d| p.exhaust_velocity_scale = 1.0 + d,
+        apply: |_, p, d| p.exhaust_velocity_scale = 1.0 + d,
         flown: scale_flown,
         deviation: scale_deviation,
     },
@@ -244,8 +255,8 @@ pub const INPUTS: [Input; 18] = [
         column: "wind_scale",
         column_unit: "factor",
         column_meaning: "the wind table and jet",
-        domain: || (-1001.0, 999.0),
-        apply: |p, d| p.wind.scale = 1.0 + d,
+        domain: |_| (-1001.0, 999.0),
+        apply: |_, p, d| p.wind.scale = 1.0 + d,
         flown: scale_flown,
         deviation: scale_deviation,
     },
@@ -257,7 +268,7 @@ pub const INPUTS: [Input; 18] = [
         column_unit: "km",
         column_meaning: "shift of the jet's peak altitude",
         domain: altitude_shift,
-        apply: |p, d| p.wind.jet_alt_shift_km = d,
+        apply: |_, p, d| p.wind.jet_alt_shift_km = d,
         flown: shift,
         deviation: shift,
     },
@@ -268,8 +279,8 @@ pub const INPUTS: [Input; 18] = [
         column: "gust_amplitude_shift_mps",
         column_unit: "m/s",
         column_meaning: "added to the gust's amplitude",
-        domain: || (-200.0, 200.0),
-        apply: |p, d| p.wind.gust_amplitude_shift_mps = d,
+        domain: |_| (-200.0, 200.0),
+        apply: |_, p, d| p.wind.gust_amplitude_shift_mps = d,
         flown: shift,
         deviation: shift,
     },
@@ -281,7 +292,7 @@ pub const INPUTS: [Input; 18] = [
         column_unit: "km",
         column_meaning: "shift of the gust's onset altitude",
         domain: altitude_shift,
-        apply: |p, d| p.wind.gust_alt_shift_km = d,
+        apply: |_, p, d| p.wind.gust_alt_shift_km = d,
         flown: shift,
         deviation: shift,
     },
@@ -304,28 +315,28 @@ pub fn keys() -> String {
 }
 
 /// The run the deviations give (the paper's nominal run where they are 0).
-pub fn run_params(dev: &Deviations, alpha_constraint: bool) -> RunParams {
-    let mut p = RunParams::default();
+pub fn run_params(v: &VehicleDef, dev: &Deviations, alpha_constraint: bool) -> RunParams {
+    let mut p = RunParams::nominal(v);
     for (input, d) in INPUTS.iter().zip(dev) {
-        (input.apply)(&mut p, *d);
+        (input.apply)(v, &mut p, *d);
     }
     p.alpha_constraint = alpha_constraint;
     p
 }
 
 /// The values flown (the parts' columns, registry order) of a run and its deviations.
-pub fn flown(dev: &Deviations, p: &RunParams) -> [f64; N] {
-    std::array::from_fn(|j| (INPUTS[j].flown)(dev[j], p))
+pub fn flown(v: &VehicleDef, dev: &Deviations, p: &RunParams) -> [f64; N] {
+    std::array::from_fn(|j| (INPUTS[j].flown)(v, dev[j], p))
 }
 
 /// The first input whose deviation lies outside its physical domain, or None: such a run is
 /// not flown (status invalid_input).
-pub fn domain_violation(dev: &Deviations) -> Option<&'static str> {
+pub fn domain_violation(v: &VehicleDef, dev: &Deviations) -> Option<&'static str> {
     INPUTS
         .iter()
         .zip(dev)
         .find(|(input, d)| {
-            let (lo, hi) = (input.domain)();
+            let (lo, hi) = (input.domain)(v);
             !(lo..=hi).contains(*d)
         })
         .map(|(input, _)| input.key)
@@ -335,30 +346,32 @@ pub fn domain_violation(dev: &Deviations) -> Option<&'static str> {
 /// nominal), with the run they give: `simulate`'s inputs. The first column whose deviation
 /// leaves the physical domain is an error naming the flag, the value and the domain.
 pub fn from_flown(
+    v: &VehicleDef,
     values: &[(usize, f64)],
     alpha_constraint: bool,
 ) -> Result<(Deviations, RunParams), String> {
     let mut dev = [0.0; N];
-    let mut p = RunParams::default();
+    let mut p = RunParams::nominal(v);
     for (j, input) in INPUTS.iter().enumerate() {
-        if let Some((_, v)) = values.iter().find(|(k, _)| *k == j) {
-            if !v.is_finite() {
+        if let Some((_, x)) = values.iter().find(|(k, _)| *k == j) {
+            let x = *x;
+            if !x.is_finite() {
                 return Err(format!(
-                    "--{} must be a finite number, got {v}",
+                    "--{} must be a finite number, got {x}",
                     input.flag()
                 ));
             }
-            dev[j] = (input.deviation)(*v, &p);
-            let (lo, hi) = (input.domain)();
+            dev[j] = (input.deviation)(v, x, &p);
+            let (lo, hi) = (input.domain)(v);
             if !(lo..=hi).contains(&dev[j]) {
                 // The domain's ends as flown values.
                 let end = |d: f64| {
                     let mut q = p;
-                    (input.apply)(&mut q, d);
-                    (input.flown)(d, &q)
+                    (input.apply)(v, &mut q, d);
+                    (input.flown)(v, d, &q)
                 };
                 return Err(format!(
-                    "--{} {v}: outside the physical domain [{}, {}] {} of the {}",
+                    "--{} {x}: outside the physical domain [{}, {}] {} of the {}",
                     input.flag(),
                     end(lo),
                     end(hi),
@@ -367,7 +380,7 @@ pub fn from_flown(
                 ));
             }
         }
-        (input.apply)(&mut p, dev[j]);
+        (input.apply)(v, &mut p, dev[j]);
     }
     p.alpha_constraint = alpha_constraint;
     Ok((dev, p))
@@ -386,9 +399,10 @@ mod tests {
         c.sort();
         c.dedup();
         assert_eq!((k.len(), c.len()), (N, N));
-        assert_eq!(run_params(&[0.0; N], false), RunParams::default());
+        let v = VehicleDef::als();
+        assert_eq!(run_params(v, &[0.0; N], false), RunParams::default());
         for input in &INPUTS {
-            let (lo, hi) = (input.domain)();
+            let (lo, hi) = (input.domain)(v);
             assert!(lo < 0.0 && 0.0 < hi, "{}: 0 in its domain", input.key);
         }
     }
@@ -399,15 +413,16 @@ mod tests {
         for (j, d) in dev.iter_mut().enumerate() {
             *d = 0.01 * (j as f64 + 1.0);
         }
-        let p = run_params(&dev, false);
-        let f = flown(&dev, &p);
+        let v = VehicleDef::als();
+        let p = run_params(v, &dev, false);
+        let f = flown(v, &dev, &p);
         let values: Vec<(usize, f64)> = f.iter().copied().enumerate().collect();
-        let (back, q) = from_flown(&values, false).expect("in domain");
+        let (back, q) = from_flown(v, &values, false).expect("in domain");
         for j in 0..N {
             assert!((back[j] - dev[j]).abs() < 1e-9, "{}", INPUTS[j].key);
         }
         assert!((q.r0 - p.r0).abs() < 1e-6 && (q.q0 - p.q0).abs() < 1e-15);
-        let e = from_flown(&[(index("m0_kg").unwrap(), 5e5)], false).unwrap_err();
+        let e = from_flown(v, &[(index("m0_kg").unwrap(), 5e5)], false).unwrap_err();
         assert!(
             e.contains("--m0-kg 500000: outside the physical domain ["),
             "{e}"

@@ -33,6 +33,8 @@ pub(super) struct RawSpec {
     #[serde(default)]
     variant: Variant,
     #[serde(default)]
+    vehicle: Option<Spanned<String>>,
+    #[serde(default)]
     gimbal_limit_deg: Option<Spanned<toml::Value>>,
     #[serde(default)]
     integration: Option<Spanned<Integration>>,
@@ -83,25 +85,44 @@ impl Src<'_> {
 impl Spec {
     /// Parse and validate spec text; `file` names it in errors.
     pub fn parse(text: &str, file: &str) -> Result<Spec, SpecError> {
-        parse(text, file)
+        parse(text, file, None)
+    }
+
+    /// Parse spec text whose vehicle is `vehicle`, already read (a campaign's parts carry the
+    /// vehicle file's text: the report reads the vehicle the runs flew).
+    pub fn parse_with_vehicle(
+        text: &str,
+        file: &str,
+        vehicle: &'static crate::model::VehicleDef,
+    ) -> Result<Spec, SpecError> {
+        parse(text, file, Some(vehicle))
     }
 }
 
 /// `Spec::parse`: the raw TOML, then each part checked and located.
-fn parse(text: &str, file: &str) -> Result<Spec, SpecError> {
+fn parse(
+    text: &str,
+    file: &str,
+    given: Option<&'static crate::model::VehicleDef>,
+) -> Result<Spec, SpecError> {
     let src = Src { text, file };
     let raw = parse_raw(&src)?;
     check_name(&src, &raw.name)?;
-    let cases = parse_cases(&src, &raw.case)?;
+    let vehicle = match given {
+        Some(v) => v,
+        None => parse_vehicle(&src, &raw.vehicle)?,
+    };
+    let cases = parse_cases(&src, &raw.case, vehicle)?;
     let runs = check_runs(&src, &raw, &cases)?;
     Ok(Spec {
         chunk: parse_chunk(&src, &raw.chunk)?,
         success: parse_success(&src, &raw.success)?,
         report: parse_report(&src, &raw.report)?,
         wind: parse_wind(&src, &raw.wind)?,
-        gimbal_limit: parse_gimbal_limit(&src, &raw.gimbal_limit_deg)?,
+        gimbal_limit: parse_gimbal_limit(&src, &raw.gimbal_limit_deg, vehicle)?,
+        vehicle,
         integration: parse_integration(&src, &raw.integration)?,
-        dispersions: parse_dispersions(&src, &raw.dispersions)?,
+        dispersions: parse_dispersions(&src, &raw.dispersions, vehicle)?,
         sweep: parse_sweep(&src, &raw.sweep)?,
         name: raw.name.get_ref().clone(),
         description: raw.description,
@@ -170,7 +191,11 @@ fn check_name(src: &Src, name: &Spanned<String>) -> Result<(), SpecError> {
 const MAX_NAME_BYTES: usize = 120;
 
 /// The `[[case]]` tables: a name and in-domain deviations each.
-fn parse_cases(src: &Src, raw_cases: &[Spanned<RawTable>]) -> Result<Vec<Case>, SpecError> {
+fn parse_cases(
+    src: &Src,
+    raw_cases: &[Spanned<RawTable>],
+    vehicle: &crate::model::VehicleDef,
+) -> Result<Vec<Case>, SpecError> {
     let mut cases = Vec::new();
     for c in raw_cases {
         let mut name = None;
@@ -216,7 +241,7 @@ fn parse_cases(src: &Src, raw_cases: &[Spanned<RawTable>]) -> Result<Vec<Case>, 
             name.ok_or_else(|| src.err(c.span(), "case", "every [[case]] needs a name".into()))?;
         for (k, v) in c.get_ref() {
             if let Some(j) = inputs::index(k.get_ref()) {
-                let (dlo, dhi) = (INPUTS[j].domain)();
+                let (dlo, dhi) = (INPUTS[j].domain)(vehicle);
                 let x = values[k.get_ref()];
                 if !(dlo..=dhi).contains(&x) {
                     return Err(src.err(
@@ -379,9 +404,29 @@ fn parse_wind(
 }
 
 /// The gimbal limit: degrees, or "none".
-fn parse_gimbal_limit(src: &Src, limit: &Option<Spanned<toml::Value>>) -> Result<f64, SpecError> {
+/// `vehicle = "FILE"`: the vehicle file, relative to the spec's folder, read and checked (its
+/// own errors keep their file:line:column, after the spec's line that named it).
+fn parse_vehicle(
+    src: &Src,
+    v: &Option<Spanned<String>>,
+) -> Result<&'static crate::model::VehicleDef, SpecError> {
+    let Some(v) = v else {
+        return Ok(crate::model::VehicleDef::als());
+    };
+    let base = std::path::Path::new(src.file)
+        .parent()
+        .unwrap_or(std::path::Path::new("."));
+    let path = base.join(v.get_ref());
+    crate::model::VehicleDef::load(&path).map_err(|e| src.err(v.span(), "vehicle", e.to_string()))
+}
+
+fn parse_gimbal_limit(
+    src: &Src,
+    limit: &Option<Spanned<toml::Value>>,
+    vehicle: &crate::model::VehicleDef,
+) -> Result<f64, SpecError> {
     Ok(match limit {
-        None => crate::sim::SimSettings::default().gimbal_limit,
+        None => vehicle.gimbal_limit_deg.to_radians(),
         Some(v) => {
             let text = match v.get_ref() {
                 toml::Value::Float(f) => f.to_string(),
@@ -423,6 +468,7 @@ fn parse_integration(
 fn parse_dispersions(
     src: &Src,
     raw: &BTreeMap<Spanned<String>, Spanned<Dist>>,
+    vehicle: &crate::model::VehicleDef,
 ) -> Result<BTreeMap<String, Dist>, SpecError> {
     let mut dispersions = BTreeMap::new();
     for (k, v) in raw {
@@ -466,7 +512,7 @@ fn parse_dispersions(
             }
             _ => {}
         }
-        let (dlo, dhi) = (INPUTS[j].domain)();
+        let (dlo, dhi) = (INPUTS[j].domain)(vehicle);
         let p_out = leave_probability(&d, dlo, dhi);
         if !(p_out <= DOMAIN_TOLERANCE) {
             return bad(format!(
@@ -520,9 +566,4 @@ fn key_span(text: &str, table: std::ops::Range<usize>, key: &str) -> std::ops::R
     table
 }
 
-fn line_col(text: &str, offset: usize) -> (usize, usize) {
-    let before = &text[..offset.min(text.len())];
-    let line = before.matches('\n').count() + 1;
-    let col = before.len() - before.rfind('\n').map(|i| i + 1).unwrap_or(0) + 1;
-    (line, col)
-}
+use crate::located::line_col;

@@ -10,7 +10,7 @@ use crate::sim::RunParams;
 /// Run i of the spec: its deviations and the run they give.
 pub fn run(spec: &Spec, i: usize) -> (Deviations, RunParams) {
     let dev = deviations(spec, i);
-    let p = super::inputs::run_params(&dev, spec.alpha_constraint);
+    let p = super::inputs::run_params(spec.vehicle, &dev, spec.alpha_constraint);
     (dev, p)
 }
 

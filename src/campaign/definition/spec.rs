@@ -172,6 +172,10 @@ pub struct Spec {
     pub dispersions: BTreeMap<String, Dist>,
     pub sweep: Option<Sweep>,
     pub cases: Vec<Case>,
+    /// The vehicle the campaign flies (`vehicle = "FILE"`, relative to the spec; the paper's
+    /// vehicles/als.toml without one).
+    #[serde(skip)]
+    pub vehicle: &'static crate::model::VehicleDef,
     /// The file's text, kept for provenance.
     #[serde(skip)]
     pub text: String,
@@ -192,14 +196,13 @@ impl SpecError {
     /// "file:line:column: field: message", or "file: message" where there is no location (the
     /// file could not be read).
     fn located(&self) -> String {
-        if self.line == 0 {
-            format!("{}: {}", self.file, self.message)
-        } else {
-            format!(
-                "{}:{}:{}: {}: {}",
-                self.file, self.line, self.column, self.field, self.message
-            )
-        }
+        crate::located::located(
+            &self.file,
+            self.line,
+            self.column,
+            &self.field,
+            &self.message,
+        )
     }
 }
 
@@ -297,6 +300,7 @@ impl Spec {
         s.step.mode = self.integration.mode;
         s.step.max_steps = self.integration.max_steps;
         s.law.pitch_rate_reference = self.pitch_rate_reference;
+        s.alpha_switch_fraction = self.vehicle.alpha_switch_fraction;
         s.wind = self.wind;
         s
     }

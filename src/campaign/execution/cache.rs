@@ -6,6 +6,7 @@ use super::error::{io, CampaignError};
 use crate::guidance::inner::Variant;
 use crate::guidance::schedule::Schedule;
 use crate::guidance::{build, ScheduleOptions};
+use crate::model::VehicleDef;
 use crate::ocp::{Problem, Reference, SolveSettings};
 use std::path::{Path, PathBuf};
 
@@ -30,15 +31,21 @@ pub fn default_cache_dir(out: &Path) -> PathBuf {
 }
 
 /// The cache key of a schedule: the build fingerprint (every source that decides the numbers),
-/// the problem, the solver settings and the schedule options.
-pub fn schedule_cache_key(variant: Variant, iyy_scale: f64) -> (String, String) {
+/// the vehicle's content hash, the problem, the solver settings and the schedule options.
+pub fn schedule_cache_key(
+    vehicle: &'static VehicleDef,
+    variant: Variant,
+    iyy_scale: f64,
+) -> (String, String) {
     let opts = ScheduleOptions {
         variant,
         iyy_scale,
         ..ScheduleOptions::default()
     };
     let key_src = serde_json::json!({
-        "build_fingerprint": crate::build_info::BUILD_FINGERPRINT, "problem": Problem::default(), "settings": SolveSettings::default(), "schedule": opts,
+        "build_fingerprint": crate::build_info::BUILD_FINGERPRINT,
+        "vehicle": vehicle.name, "vehicle_hash": vehicle.hash(),
+        "problem": Problem::of(vehicle), "settings": SolveSettings::default(), "schedule": opts,
     })
     .to_string();
     (format!("{:016x}", fnv64(key_src.as_bytes())), key_src)
@@ -49,17 +56,18 @@ pub fn schedule_cache_key(variant: Variant, iyy_scale: f64) -> (String, String) 
 /// concurrent shards never see half an entry; the first rename wins and the others use it.
 pub fn reference_and_schedule(
     cache: &Path,
+    vehicle: &'static VehicleDef,
     variant: Variant,
     iyy_scale: f64,
 ) -> Result<(Schedule, f64, String), CampaignError> {
-    let problem = Problem::default();
+    let problem = Problem::of(vehicle);
     let settings = SolveSettings::default();
     let opts = ScheduleOptions {
         variant,
         iyy_scale,
         ..ScheduleOptions::default()
     };
-    let (key, key_src) = schedule_cache_key(variant, iyy_scale);
+    let (key, key_src) = schedule_cache_key(vehicle, variant, iyy_scale);
     let dir = cache.join(&key);
     let read = |dir: &Path| -> Option<(Schedule, f64)> {
         let s = Schedule::read_parquet(&dir.join("schedule.parquet")).ok()?;

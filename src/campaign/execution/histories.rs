@@ -7,7 +7,6 @@ use crate::campaign::definition::inputs::{self, run_params};
 use crate::campaign::definition::sampling;
 use crate::campaign::definition::spec::Spec;
 use crate::guidance::schedule::Schedule;
-use crate::model::constants::RE;
 use crate::model::Vehicle;
 use crate::output::{Column, Table};
 use crate::sim::{fly, HistoryRow, RunResult, SimSettings};
@@ -33,16 +32,16 @@ pub(crate) fn nominal_run(
     settings: &SimSettings,
     iyy_point: Option<f64>,
 ) -> RunResult {
-    let mut p = run_params(&[0.0; inputs::N], spec.alpha_constraint);
+    let mut p = run_params(spec.vehicle, &[0.0; inputs::N], spec.alpha_constraint);
     p.iyy_scale *= iyy_point.unwrap_or(1.0);
     fly(schedule, nominal, &p, settings, None)
 }
 
 /// The history's quantities, linear between the recorded steps at each GRID_S and at the end.
-fn resample(h: &[HistoryRow]) -> Vec<(f64, [f64; 7])> {
+fn resample(h: &[HistoryRow], re: f64) -> Vec<(f64, [f64; 7])> {
     let q = |r: &HistoryRow| {
         [
-            (r.x[0] - RE) / 1e3,
+            (r.x[0] - re) / 1e3,
             r.x[2],
             r.x[3].to_degrees(),
             r.alpha.to_degrees(),
@@ -108,13 +107,13 @@ pub(crate) fn histories_table(
         .into_par_iter()
         .map(|i| {
             let (d, mut p) = sampling::run(spec, i);
-            if inputs::domain_violation(&d).is_some() {
+            if inputs::domain_violation(spec.vehicle, &d).is_some() {
                 return vec![];
             }
             p.iyy_scale *= iyy_point.unwrap_or(1.0);
             let mut h = Vec::new();
             fly(schedule, nominal, &p, settings, Some(&mut h));
-            resample(&h)
+            resample(&h, spec.vehicle.planet.radius)
         })
         .collect();
     let mut t = Table::default();
@@ -134,6 +133,7 @@ pub(crate) fn histories_table(
 #[cfg(test)]
 mod tests {
     use super::*;
+    const RE: f64 = 6_377_940.0;
 
     fn row(t: f64, h_m: f64) -> HistoryRow {
         let mut x = [0.0; 7];
@@ -155,12 +155,12 @@ mod tests {
     #[test]
     fn resampling_is_linear_between_steps_and_keeps_the_end() {
         let h = [row(0.0, 0.0), row(0.4, 400.0), row(2.5, 2500.0)];
-        let r = resample(&h);
+        let r = resample(&h, RE);
         let t: Vec<f64> = r.iter().map(|x| x.0).collect();
         assert_eq!(t, vec![0.0, 1.0, 2.0, 2.5]);
         for (t, q) in &r {
             assert!((q[0] - t).abs() < 1e-9, "h at {t}: {} km", q[0]);
         }
-        assert!(resample(&[]).is_empty());
+        assert!(resample(&[], RE).is_empty());
     }
 }

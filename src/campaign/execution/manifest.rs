@@ -41,6 +41,8 @@ impl Manifest {
             format!("{:016x}", fnv64(spec.text.as_bytes())).into(),
         );
         put("runs", spec.runs.into());
+        put("vehicle", spec.vehicle.name.clone().into());
+        put("vehicle_hash", spec.vehicle.hash().into());
         put("seed", spec.seed.to_string().into());
         put(
             "sampling",
@@ -104,6 +106,7 @@ impl Manifest {
                 "git_revision": crate::build_info::GIT_REV,
                 "ascentmc_version": env!("CARGO_PKG_VERSION"),
                 "written": crate::output::rfc3339_utc(std::time::SystemTime::now()),
+                "vehicle_file": spec.vehicle.file,
             }),
         }
     }

@@ -6,7 +6,6 @@ use crate::backend::Backend;
 use crate::campaign::definition::inputs::{self, Deviations, INPUTS};
 use crate::campaign::definition::spec::Spec;
 use crate::guidance::schedule::Schedule;
-use crate::model::constants::{APOGEE_TARGET, PERIGEE_TARGET, RE};
 use crate::model::Vehicle;
 use crate::output::{Column, Table};
 use crate::sim::{RunResult, SimSettings};
@@ -43,13 +42,21 @@ pub(crate) fn part_table(
     );
     let ok = |r: &RunResult| {
         r.status == crate::sim::Status::Ok
-            && ((r.perigee_alt - PERIGEE_TARGET) / 1e3).abs() <= spec.success.perigee_tol_km
-            && ((r.apogee_alt - APOGEE_TARGET) / 1e3).abs() <= spec.success.apogee_tol_km
+            && ((r.perigee_alt - spec.vehicle.target.perigee_alt) / 1e3).abs()
+                <= spec.success.perigee_tol_km
+            && ((r.apogee_alt - spec.vehicle.target.apogee_alt) / 1e3).abs()
+                <= spec.success.apogee_tol_km
     };
     t.push("success", Column::Bool(res.iter().map(ok).collect()));
     let flown: Vec<[f64; inputs::N]> = devs
         .iter()
-        .map(|d| inputs::flown(d, &inputs::run_params(d, spec.alpha_constraint)))
+        .map(|d| {
+            inputs::flown(
+                spec.vehicle,
+                d,
+                &inputs::run_params(spec.vehicle, d, spec.alpha_constraint),
+            )
+        })
         .collect();
     for (j, input) in INPUTS.iter().enumerate() {
         t.push_f64(input.column, flown.iter().map(|d| d[j]).collect());
@@ -60,9 +67,10 @@ pub(crate) fn part_table(
     t.push_f64("m_f_kg", col(&|r| r.m_f));
     t.push_f64("perigee_km", col(&|r| r.perigee_alt / 1e3));
     t.push_f64("apogee_km", col(&|r| r.apogee_alt / 1e3));
-    t.push_f64("a_re", col(&|r| r.a / RE));
+    let re = spec.vehicle.planet.radius;
+    t.push_f64("a_re", col(&|r| r.a / re));
     t.push_f64("e", col(&|r| r.e));
-    t.push_f64("h_f_km", col(&|r| (r.x_f[0] - RE) / 1e3));
+    t.push_f64("h_f_km", col(&|r| (r.x_f[0] - re) / 1e3));
     t.push_f64("v_f_mps", col(&|r| r.x_f[2]));
     t.push_f64("gamma_f_deg", col(&|r| r.x_f[3].to_degrees()));
     t.push_f64("max_qbar_pa", col(&|r| r.max_qbar));
@@ -116,7 +124,7 @@ pub fn fly_chunk(
 ) -> Result<Vec<RunResult>, CampaignError> {
     let valid: Vec<bool> = devs
         .iter()
-        .map(|d| inputs::domain_violation(d).is_none())
+        .map(|d| inputs::domain_violation(nominal.def, d).is_none())
         .collect();
     let fly: Vec<_> = params
         .iter()

@@ -16,7 +16,6 @@ use crate::campaign::definition::inputs::Deviations;
 use crate::campaign::definition::sampling;
 use crate::campaign::definition::spec::Spec;
 use crate::guidance::schedule::Schedule;
-use crate::model::constants::RE;
 use crate::model::Vehicle;
 use crate::output::Table;
 use crate::sim::SimSettings;
@@ -105,7 +104,7 @@ pub fn run(spec_path: &Path, opts: &CampaignOptions) -> Result<CampaignOutcome, 
     // stops the campaign with nothing on disk.
     let schedules = points
         .iter()
-        .map(|(p, _)| reference_and_schedule(&cache, spec.variant, p.unwrap_or(1.0)))
+        .map(|(p, _)| reference_and_schedule(&cache, spec.vehicle, spec.variant, p.unwrap_or(1.0)))
         .collect::<Result<Vec<_>, _>>()?;
     let keys: Vec<String> = schedules.iter().map(|s| s.2.clone()).collect();
     let manifest = Manifest::new(&spec, (&be.name(), &be.results_mode()), &keys);
@@ -119,7 +118,7 @@ pub fn run(spec_path: &Path, opts: &CampaignOptions) -> Result<CampaignOutcome, 
         manifest: &manifest,
         be: be.as_ref(),
         settings: spec.sim_settings(),
-        nominal: Vehicle::default(),
+        nominal: Vehicle::of(spec.vehicle),
         n_chunks,
         opts,
         bar: progress_bar(opts, &spec, my_runs(&spec, opts, n_chunks) * points.len()),
@@ -362,7 +361,7 @@ impl Job<'_> {
                 "apogee_km": nom.apogee_alt / 1e3,
                 "e": nom.e,
                 "t_f_s": nom.t_f,
-                "h_f_km": (nom.x_f[0] - RE) / 1e3,
+                "h_f_km": (nom.x_f[0] - nominal.def.planet.radius) / 1e3,
                 "v_f_mps": nom.x_f[2],
                 "gamma_f_deg": nom.x_f[3].to_degrees(),
                 "t_stage_s": nom.t_stage,
@@ -477,6 +476,8 @@ impl Job<'_> {
         let mut t = part_table(spec, first, &devs, &res, gains_iyy, &prov);
         t.meta("spec", spec.text.clone());
         t.meta("spec_file", self.spec_path.display().to_string());
+        t.meta("vehicle", spec.vehicle.text.clone());
+        t.meta("vehicle_file", spec.vehicle.file.clone());
         t.meta("ascentmc_version", env!("CARGO_PKG_VERSION"));
         t.meta("git_revision", crate::build_info::GIT_REV);
         t.meta("build_fingerprint", crate::build_info::BUILD_FINGERPRINT);

@@ -1,0 +1,255 @@
+//! The vehicle and its mission as a file describes them (`vehicles/*.toml`, docs/vehicle.md):
+//! planet, atmosphere, aerodynamics, stages, the hand-over state, the target orbit and the
+//! guidance settings. Read at run time; `vehicles/als.toml`, the paper's vehicle, is the
+//! default everywhere. A definition is immutable once read and shared by every run that flies
+//! it (`Vehicle::def`), so runs of different vehicles may fly side by side.
+
+mod parse;
+
+pub use parse::VehicleFileError;
+
+pub use super::planet::Planet;
+use serde::Serialize;
+use std::path::Path;
+use std::sync::OnceLock;
+
+/// The text of the default vehicle, the paper's (compiled in so that an installed binary has it).
+pub const ALS_TOML: &str = include_str!("../../../vehicles/als.toml");
+
+/// Which atmosphere the vehicle flies through.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AtmosphereModel {
+    /// Appendix A's fit of density and speed of sound (docs/model.md R1, R4).
+    Paper,
+}
+
+/// Which aerodynamic model gives C_L, C_D, C_M.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AeroModel {
+    /// Appendix A's analytic coefficients over Mach and alpha (docs/model.md R2, R7).
+    AppendixA,
+}
+
+/// Pitch moment of inertia over mass.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[serde(tag = "model", rename_all = "snake_case")]
+pub enum PitchInertia {
+    /// Iyy = a m / m_t + b (paper 2.1), m_t the normalising mass.
+    Linear {
+        /// \[kg m^2\]
+        a: f64,
+        /// \[kg m^2\]
+        b: f64,
+    },
+}
+
+/// One stage as it burns.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct StageDef {
+    /// Engines burning.
+    pub engines: f64,
+    /// Vacuum thrust per engine \[N\].
+    pub tvac: f64,
+    /// Exhaust velocity c \[m/s\] (mass flow N Tvac / c, paper eq. 2.1e).
+    pub exhaust_velocity: f64,
+    /// Nozzle exit area per engine Ae \[m^2\] (back-pressure loss p Ae).
+    pub exit_area: f64,
+    /// Stack mass at ignition \[kg\].
+    pub ignition_mass: f64,
+    /// Stack mass at burnout (separation) \[kg\]; `None` on the last stage when the file gives
+    /// none (the propellant is then not limiting).
+    pub burnout_mass: Option<f64>,
+    /// Mass dropped at separation \[kg\] (0 on the last stage).
+    pub dropped_mass: f64,
+    /// Thrust moment arm l \[m\] (docs/model.md R3).
+    pub moment_arm: f64,
+    /// Reference area S \[m^2\].
+    pub s_ref: f64,
+    /// Reference length cbar \[m\].
+    pub cbar: f64,
+    /// Factor on C_D (the paper's stage 2 halves it).
+    pub drag_factor: f64,
+    /// Iyy over mass.
+    pub pitch_inertia: PitchInertia,
+}
+
+/// The hand-over state at t0 (paper 2.1); pitch = flight-path angle, q0 per docs/model.md R8.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Initial {
+    /// Radius \[m\].
+    pub radius: f64,
+    /// Speed \[m/s\].
+    pub speed: f64,
+    /// Flight-path angle \[deg\].
+    pub flight_path_deg: f64,
+    /// Mass \[kg\].
+    pub mass: f64,
+}
+
+/// The target orbit's perigee and apogee altitudes above the planet's radius \[m\].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Target {
+    pub perigee_alt: f64,
+    pub apogee_alt: f64,
+}
+
+/// A vehicle and its mission, as read from its file.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct VehicleDef {
+    /// Short name (outputs and reports name the vehicle by it).
+    pub name: String,
+    /// One line saying what it is.
+    pub description: String,
+    /// Where its numbers come from.
+    pub source: String,
+    pub planet: Planet,
+    pub atmosphere: AtmosphereModel,
+    pub aerodynamics: AeroModel,
+    pub initial: Initial,
+    pub target: Target,
+    /// Gimbal limit \[deg\] (docs/model.md R9).
+    pub gimbal_limit_deg: f64,
+    /// Share of the stage-1 propellant burnt when the alpha constraint switches the commanded
+    /// pitch to gamma (paper 7.4).
+    pub alpha_switch_fraction: f64,
+    /// m_t, the mass that normalises Iyy and the optimal-control problem (docs/model.md R5).
+    pub normalising_mass: f64,
+    /// The stages, in burning order.
+    pub stages: Vec<StageDef>,
+    /// The file it was read from (`<built-in>` for the compiled-in default).
+    #[serde(skip)]
+    pub file: String,
+    /// The file's text as read (campaign parts carry it, so that a report reads the vehicle the
+    /// runs flew, wherever the file is now).
+    #[serde(skip)]
+    pub text: String,
+}
+
+impl VehicleDef {
+    /// Read and check a vehicle file; errors name file:line:column and the key.
+    pub fn read(path: &Path) -> Result<VehicleDef, VehicleFileError> {
+        let text = std::fs::read_to_string(path).map_err(|e| VehicleFileError {
+            file: path.display().to_string(),
+            line: 0,
+            column: 0,
+            key: String::new(),
+            message: format!("cannot read the vehicle file: {e}"),
+        })?;
+        VehicleDef::parse(&text, &path.display().to_string())
+    }
+
+    /// Parse and check vehicle-file text; `file` names it in errors.
+    pub fn parse(text: &str, file: &str) -> Result<VehicleDef, VehicleFileError> {
+        parse::parse(text, file)
+    }
+
+    /// The paper's vehicle (`vehicles/als.toml`, compiled in), read once.
+    pub fn als() -> &'static VehicleDef {
+        static ALS: OnceLock<&'static VehicleDef> = OnceLock::new();
+        ALS.get_or_init(|| {
+            let d = VehicleDef::parse(ALS_TOML, "<built-in>/vehicles/als.toml")
+                .expect("the compiled-in vehicles/als.toml is valid (tests/vehicle_file.rs)");
+            Box::leak(Box::new(d))
+        })
+    }
+
+    /// Read a vehicle file and keep it for the rest of the process (every `Vehicle` that flies
+    /// it refers to it). Each file is read once per process: a second call with the same path
+    /// and content returns the first definition.
+    pub fn load(path: &Path) -> Result<&'static VehicleDef, VehicleFileError> {
+        let d = VehicleDef::read(path)?;
+        Ok(VehicleDef::intern(d))
+    }
+
+    /// Keep `d` for the rest of the process; a definition with the same numbers (the same
+    /// content hash) kept before is returned instead, wherever its file was.
+    pub fn intern(d: VehicleDef) -> &'static VehicleDef {
+        static KEPT: std::sync::Mutex<Vec<&'static VehicleDef>> = std::sync::Mutex::new(Vec::new());
+        let h = d.hash();
+        if VehicleDef::als().hash() == h {
+            return VehicleDef::als();
+        }
+        let mut kept = KEPT.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(k) = kept.iter().find(|k| k.hash() == h) {
+            return k;
+        }
+        let k: &'static VehicleDef = Box::leak(Box::new(d));
+        kept.push(k);
+        k
+    }
+
+    /// `--vehicle FILE` as the commands take it: the file, or the paper's vehicle without one.
+    pub fn from_option(path: Option<&Path>) -> anyhow::Result<&'static VehicleDef> {
+        match path {
+            None => Ok(VehicleDef::als()),
+            Some(p) => Ok(VehicleDef::load(p)?),
+        }
+    }
+
+    /// Content hash (FNV-1a 64 of the canonical JSON of every number and choice: comments and
+    /// layout of the file do not change it), 16 hex digits.
+    pub fn hash(&self) -> String {
+        let json = serde_json::to_string(self).unwrap_or_default();
+        format!("{:016x}", crate::output::fnv64(json.as_bytes()))
+    }
+
+    /// Stage `k` (0-based).
+    pub fn stage(&self, k: usize) -> &StageDef {
+        &self.stages[k]
+    }
+
+    /// The Iyy fit of stage `k` (0-based) as the right-hand side reads it: (A / m_t, B),
+    /// Iyy = A m / m_t + B (paper 2.1).
+    pub fn iyy_fit(&self, k: usize) -> (f64, f64) {
+        let PitchInertia::Linear { a, b } = self.stages[k].pitch_inertia;
+        (a / self.normalising_mass, b)
+    }
+
+    /// The target orbit's semi-major axis and eccentricity: a_f = Re + (hp + ha)/2,
+    /// e_f = (ha - hp)/(2 a_f) (docs/model.md).
+    pub fn target_orbit(&self) -> super::orbit::OrbitElements {
+        let (hp, ha) = (self.target.perigee_alt, self.target.apogee_alt);
+        let a = self.planet.radius + 0.5 * (hp + ha);
+        let e = (ha - hp) / (2.0 * a);
+        super::orbit::OrbitElements {
+            a,
+            e,
+            perigee_alt: hp,
+            apogee_alt: ha,
+        }
+    }
+
+    /// Stack mass at the first separation \[kg\] (the paper's m_s-).
+    pub fn staging_mass(&self) -> f64 {
+        self.stages[0].burnout_mass.unwrap_or(0.0)
+    }
+
+    /// Mass dropped at the first separation \[kg\].
+    pub fn dropped_mass(&self) -> f64 {
+        self.stages[0].dropped_mass
+    }
+
+    /// The hand-over state x0 = (r, phi, V, gamma, m, theta, q), theta0 = gamma0 and
+    /// q0 = -V0 cos(gamma0) / r0 so that theta-dot = 0 (docs/model.md R8).
+    pub fn initial_state(&self) -> [f64; 7] {
+        let i = &self.initial;
+        let g0 = i.flight_path_deg.to_radians();
+        [
+            i.radius,
+            0.0,
+            i.speed,
+            g0,
+            i.mass,
+            g0,
+            -i.speed * g0.cos() / i.radius,
+        ]
+    }
+}
+
+impl Default for &'static VehicleDef {
+    fn default() -> Self {
+        VehicleDef::als()
+    }
+}

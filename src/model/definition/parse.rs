@@ -1,0 +1,623 @@
+//! Reading a vehicle file: the TOML as written (spans kept), then every value checked, each
+//! error located (file:line:column and the key) before anything is flown or written.
+
+use super::*;
+use serde::de::{self, Deserializer, Visitor};
+use serde::Deserialize;
+use toml::Spanned;
+
+/// A vehicle file that cannot be flown: where, which key, why.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{}", self.located())]
+pub struct VehicleFileError {
+    pub file: String,
+    /// 1-based; 0 where there is no location (the file could not be read).
+    pub line: usize,
+    pub column: usize,
+    /// The key, dotted (`stage.2.burnout_mass_kg`).
+    pub key: String,
+    pub message: String,
+}
+
+impl VehicleFileError {
+    fn located(&self) -> String {
+        crate::located::located(&self.file, self.line, self.column, &self.key, &self.message)
+    }
+}
+
+/// A number as TOML writes it: integer or float.
+#[derive(Clone, Copy, Debug)]
+struct Num(f64);
+
+impl<'de> Deserialize<'de> for Num {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Num, D::Error> {
+        struct V;
+        impl Visitor<'_> for V {
+            type Value = Num;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a number")
+            }
+            fn visit_f64<E: de::Error>(self, x: f64) -> Result<Num, E> {
+                Ok(Num(x))
+            }
+            fn visit_i64<E: de::Error>(self, x: i64) -> Result<Num, E> {
+                Ok(Num(x as f64))
+            }
+            fn visit_u64<E: de::Error>(self, x: u64) -> Result<Num, E> {
+                Ok(Num(x as f64))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+type N = Spanned<Num>;
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawVehicle {
+    name: Spanned<String>,
+    #[serde(default)]
+    description: String,
+    #[serde(default)]
+    source: String,
+    planet: Spanned<RawPlanet>,
+    atmosphere: Spanned<RawModel>,
+    aerodynamics: Spanned<RawModel>,
+    initial: Spanned<RawInitial>,
+    target: Spanned<RawTarget>,
+    guidance: Spanned<RawGuidance>,
+    stage: Spanned<Vec<Spanned<RawStage>>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawPlanet {
+    radius_m: N,
+    surface_gravity_mps2: Option<N>,
+    mu_m3ps2: Option<N>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawModel {
+    model: Spanned<String>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawInitial {
+    radius_m: Option<N>,
+    altitude_m: Option<N>,
+    speed_mps: N,
+    flight_path_deg: N,
+    mass_kg: Option<N>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawTarget {
+    perigee_altitude_m: N,
+    apogee_altitude_m: N,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawGuidance {
+    gimbal_limit_deg: N,
+    alpha_switch_fraction: N,
+    normalising_mass_kg: Option<N>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawStage {
+    engines: N,
+    vacuum_thrust_per_engine_n: N,
+    exhaust_velocity_mps: Option<N>,
+    vacuum_isp_s: Option<N>,
+    nozzle_exit_area_per_engine_m2: N,
+    ignition_mass_kg: N,
+    burnout_mass_kg: Option<N>,
+    propellant_mass_kg: Option<N>,
+    dropped_mass_kg: Option<N>,
+    thrust_moment_arm_m: N,
+    reference_area_m2: N,
+    reference_length_m: N,
+    #[serde(default)]
+    drag_factor: Option<N>,
+    pitch_inertia: Spanned<RawInertia>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawInertia {
+    model: Spanned<String>,
+    a_kgm2: N,
+    b_kgm2: N,
+}
+
+/// Standard gravity, for a vacuum Isp given in seconds \[m/s^2\].
+const STANDARD_GRAVITY: f64 = 9.80665;
+/// The top of the paper's atmosphere fit's validity, for the target check \[m\] (the density
+/// there is below 1e-9 of sea level).
+const ATMOSPHERE_TOP_M: f64 = 120_000.0;
+/// The number of stages ascentmc flies today.
+const STAGES_FLOWN: usize = 2;
+/// Mass bookkeeping between stages: ignition = previous burnout - dropped, to this many kg.
+const MASS_TOL_KG: f64 = 1e-3;
+
+struct Src<'a> {
+    text: &'a str,
+    file: &'a str,
+}
+
+impl Src<'_> {
+    fn err(&self, span: std::ops::Range<usize>, key: &str, message: String) -> VehicleFileError {
+        let (line, column) = line_col(self.text, span.start);
+        VehicleFileError {
+            file: self.file.to_string(),
+            line,
+            column,
+            key: key.to_string(),
+            message,
+        }
+    }
+
+    /// A value that must be finite and positive (or non-negative with `zero_ok`).
+    fn num(&self, n: &N, key: &str, zero_ok: bool) -> Result<f64, VehicleFileError> {
+        let x = n.get_ref().0;
+        if !x.is_finite() {
+            return Err(self.err(n.span(), key, format!("must be finite, got {x}")));
+        }
+        if x < 0.0 || (!zero_ok && x == 0.0) {
+            let want = if zero_ok { "non-negative" } else { "positive" };
+            return Err(self.err(n.span(), key, format!("must be {want}, got {x}")));
+        }
+        Ok(x)
+    }
+
+    fn opt(
+        &self,
+        n: &Option<N>,
+        key: &str,
+        zero_ok: bool,
+    ) -> Result<Option<f64>, VehicleFileError> {
+        n.as_ref().map(|n| self.num(n, key, zero_ok)).transpose()
+    }
+}
+
+use crate::located::line_col;
+
+/// `VehicleDef::parse`.
+pub(super) fn parse(text: &str, file: &str) -> Result<VehicleDef, VehicleFileError> {
+    let src = Src { text, file };
+    let raw: RawVehicle = toml::from_str(text).map_err(|e| {
+        let span = e.span().unwrap_or(0..0);
+        src.err(
+            span.clone(),
+            &key_on_line(text, span.start),
+            e.message().to_string(),
+        )
+    })?;
+    if raw.name.get_ref().trim().is_empty() {
+        return Err(src.err(raw.name.span(), "name", "must not be empty".into()));
+    }
+    let planet = parse_planet(&src, &raw.planet)?;
+    let atmosphere = match raw.atmosphere.get_ref().model.get_ref().as_str() {
+        "paper" => AtmosphereModel::Paper,
+        other => {
+            return Err(unknown_model(
+                &src,
+                &raw.atmosphere.get_ref().model,
+                "atmosphere.model",
+                other,
+                "\"paper\"",
+            ))
+        }
+    };
+    let aerodynamics = match raw.aerodynamics.get_ref().model.get_ref().as_str() {
+        "appendix_a" => AeroModel::AppendixA,
+        other => {
+            return Err(unknown_model(
+                &src,
+                &raw.aerodynamics.get_ref().model,
+                "aerodynamics.model",
+                other,
+                "\"appendix_a\"",
+            ))
+        }
+    };
+    let stages = parse_stages(&src, &raw.stage)?;
+    let initial = parse_initial(&src, &raw.initial, &planet, &stages)?;
+    let target = parse_target(&src, &raw.target)?;
+    let g = raw.guidance.get_ref();
+    let gimbal_limit_deg = src.num(&g.gimbal_limit_deg, "guidance.gimbal_limit_deg", false)?;
+    if gimbal_limit_deg > 90.0 {
+        return Err(src.err(
+            g.gimbal_limit_deg.span(),
+            "guidance.gimbal_limit_deg",
+            format!("must be at most 90, got {gimbal_limit_deg}"),
+        ));
+    }
+    let alpha_switch_fraction = src.num(
+        &g.alpha_switch_fraction,
+        "guidance.alpha_switch_fraction",
+        false,
+    )?;
+    if alpha_switch_fraction > 1.0 {
+        return Err(src.err(
+            g.alpha_switch_fraction.span(),
+            "guidance.alpha_switch_fraction",
+            format!("is a share of the stage-1 propellant, in (0, 1]; got {alpha_switch_fraction}"),
+        ));
+    }
+    let normalising_mass = src
+        .opt(
+            &g.normalising_mass_kg,
+            "guidance.normalising_mass_kg",
+            false,
+        )?
+        .unwrap_or(stages[0].ignition_mass);
+    let def = VehicleDef {
+        name: raw.name.get_ref().clone(),
+        description: raw.description.clone(),
+        source: raw.source.clone(),
+        planet,
+        atmosphere,
+        aerodynamics,
+        initial,
+        target,
+        gimbal_limit_deg,
+        alpha_switch_fraction,
+        normalising_mass,
+        stages,
+        file: file.to_string(),
+        text: text.to_string(),
+    };
+    check_lift_off(&src, &raw, &def)?;
+    Ok(def)
+}
+
+fn unknown_model(
+    src: &Src,
+    s: &Spanned<String>,
+    key: &str,
+    got: &str,
+    known: &str,
+) -> VehicleFileError {
+    src.err(
+        s.span(),
+        key,
+        format!("unknown model \"{got}\"; known: {known}"),
+    )
+}
+
+/// The key written on the line of `offset`, for serde's messages.
+fn key_on_line(text: &str, offset: usize) -> String {
+    let (line, _) = line_col(text, offset);
+    text.lines()
+        .nth(line.saturating_sub(1))
+        .and_then(|l| l.split('=').next())
+        .map(|k| k.trim().trim_matches(|c| c == '[' || c == ']').to_string())
+        .filter(|k| !k.is_empty())
+        .unwrap_or_else(|| "(vehicle)".into())
+}
+
+fn parse_planet(src: &Src, p: &Spanned<RawPlanet>) -> Result<Planet, VehicleFileError> {
+    let r = p.get_ref();
+    let radius = src.num(&r.radius_m, "planet.radius_m", false)?;
+    let g0 = match (&r.surface_gravity_mps2, &r.mu_m3ps2) {
+        (Some(g), None) => src.num(g, "planet.surface_gravity_mps2", false)?,
+        (None, Some(mu)) => src.num(mu, "planet.mu_m3ps2", false)? / (radius * radius),
+        _ => {
+            return Err(src.err(
+                p.span(),
+                "planet",
+                "give exactly one of surface_gravity_mps2 and mu_m3ps2".into(),
+            ));
+        }
+    };
+    Ok(Planet {
+        radius,
+        g0,
+        mu: g0 * radius * radius,
+    })
+}
+
+fn parse_stages(
+    src: &Src,
+    raw: &Spanned<Vec<Spanned<RawStage>>>,
+) -> Result<Vec<StageDef>, VehicleFileError> {
+    let n = raw.get_ref().len();
+    if n != STAGES_FLOWN {
+        return Err(src.err(
+            raw.span(),
+            "stage",
+            format!(
+                "ascentmc flies two-stage vehicles today; this file has {n} [[stage]] table(s)"
+            ),
+        ));
+    }
+    let mut stages: Vec<StageDef> = Vec::new();
+    for (k, s) in raw.get_ref().iter().enumerate() {
+        let st = parse_stage(src, s, k, n)?;
+        if let Some(prev) = stages.last() {
+            let expect = prev.burnout_mass.unwrap_or(0.0) - prev.dropped_mass;
+            if (st.ignition_mass - expect).abs() > MASS_TOL_KG {
+                return Err(src.err(
+                    s.get_ref().ignition_mass_kg.span(),
+                    &format!("stage.{}.ignition_mass_kg", k + 1),
+                    format!(
+                        "is {} kg, but stage {} burns out at {} kg and drops {} kg: {} kg expected",
+                        st.ignition_mass,
+                        k,
+                        prev.burnout_mass.unwrap_or(0.0),
+                        prev.dropped_mass,
+                        expect
+                    ),
+                ));
+            }
+        }
+        stages.push(st);
+    }
+    Ok(stages)
+}
+
+fn parse_stage(
+    src: &Src,
+    s: &Spanned<RawStage>,
+    k: usize,
+    n: usize,
+) -> Result<StageDef, VehicleFileError> {
+    let r = s.get_ref();
+    let key = |name: &str| format!("stage.{}.{name}", k + 1);
+    let last = k + 1 == n;
+    let engines = src.num(&r.engines, &key("engines"), false)?;
+    if engines.fract() != 0.0 {
+        return Err(src.err(
+            r.engines.span(),
+            &key("engines"),
+            format!("must be a whole number, got {engines}"),
+        ));
+    }
+    let tvac = src.num(
+        &r.vacuum_thrust_per_engine_n,
+        &key("vacuum_thrust_per_engine_n"),
+        false,
+    )?;
+    let exhaust_velocity = match (&r.exhaust_velocity_mps, &r.vacuum_isp_s) {
+        (Some(c), None) => src.num(c, &key("exhaust_velocity_mps"), false)?,
+        (None, Some(isp)) => src.num(isp, &key("vacuum_isp_s"), false)? * STANDARD_GRAVITY,
+        _ => {
+            return Err(src.err(
+                s.span(),
+                &format!("stage.{}", k + 1),
+                "give exactly one of exhaust_velocity_mps and vacuum_isp_s".into(),
+            ));
+        }
+    };
+    let exit_area = src.num(
+        &r.nozzle_exit_area_per_engine_m2,
+        &key("nozzle_exit_area_per_engine_m2"),
+        true,
+    )?;
+    let (ignition_mass, burnout_mass, dropped_mass) = parse_masses(src, s, k, last)?;
+    let pitch_inertia = parse_inertia(src, s, k)?;
+    Ok(StageDef {
+        engines,
+        tvac,
+        exhaust_velocity,
+        exit_area,
+        ignition_mass,
+        burnout_mass,
+        dropped_mass,
+        moment_arm: src.num(&r.thrust_moment_arm_m, &key("thrust_moment_arm_m"), false)?,
+        s_ref: src.num(&r.reference_area_m2, &key("reference_area_m2"), false)?,
+        cbar: src.num(&r.reference_length_m, &key("reference_length_m"), false)?,
+        drag_factor: src
+            .opt(&r.drag_factor, &key("drag_factor"), true)?
+            .unwrap_or(1.0),
+        pitch_inertia,
+    })
+}
+
+/// A stage's masses: (ignition, burnout if any, dropped at separation) \[kg\].
+fn parse_masses(
+    src: &Src,
+    s: &Spanned<RawStage>,
+    k: usize,
+    last: bool,
+) -> Result<(f64, Option<f64>, f64), VehicleFileError> {
+    let r = s.get_ref();
+    let key = |name: &str| format!("stage.{}.{name}", k + 1);
+    let ignition_mass = src.num(&r.ignition_mass_kg, &key("ignition_mass_kg"), false)?;
+    let burnout_mass = match (&r.burnout_mass_kg, &r.propellant_mass_kg) {
+        (Some(b), None) => Some(src.num(b, &key("burnout_mass_kg"), false)?),
+        (None, Some(p)) => Some(ignition_mass - src.num(p, &key("propellant_mass_kg"), false)?),
+        (None, None) if last => None,
+        (None, None) => {
+            return Err(src.err(
+                s.span(),
+                &key("burnout_mass_kg"),
+                "missing: a stage that separates needs burnout_mass_kg or propellant_mass_kg"
+                    .into(),
+            ));
+        }
+        (Some(b), Some(_)) => {
+            return Err(src.err(
+                b.span(),
+                &key("burnout_mass_kg"),
+                "give one of burnout_mass_kg and propellant_mass_kg, not both".into(),
+            ));
+        }
+    };
+    if let Some(b) = burnout_mass {
+        if b >= ignition_mass || b <= 0.0 {
+            let span = r
+                .burnout_mass_kg
+                .as_ref()
+                .or(r.propellant_mass_kg.as_ref())
+                .map(|x| x.span())
+                .unwrap_or(s.span());
+            return Err(src.err(span, &key("burnout_mass_kg"), format!("burnout mass {b} kg must be positive and below the ignition mass {ignition_mass} kg")));
+        }
+    }
+    let dropped_mass = src
+        .opt(&r.dropped_mass_kg, &key("dropped_mass_kg"), true)?
+        .unwrap_or(0.0);
+    if !last && r.dropped_mass_kg.is_none() {
+        return Err(src.err(
+            s.span(),
+            &key("dropped_mass_kg"),
+            "missing: the mass dropped at separation".into(),
+        ));
+    }
+    if let Some(b) = burnout_mass {
+        if dropped_mass >= b {
+            return Err(src.err(
+                r.dropped_mass_kg
+                    .as_ref()
+                    .map(|x| x.span())
+                    .unwrap_or(s.span()),
+                &key("dropped_mass_kg"),
+                format!("{dropped_mass} kg dropped is not below the burnout mass {b} kg"),
+            ));
+        }
+    }
+    Ok((ignition_mass, burnout_mass, dropped_mass))
+}
+
+/// A stage's pitch inertia over mass.
+fn parse_inertia(
+    src: &Src,
+    s: &Spanned<RawStage>,
+    k: usize,
+) -> Result<PitchInertia, VehicleFileError> {
+    let r = s.get_ref();
+    let key = |name: &str| format!("stage.{}.{name}", k + 1);
+    let pi = r.pitch_inertia.get_ref();
+    if pi.model.get_ref() != "linear" {
+        return Err(unknown_model(
+            src,
+            &pi.model,
+            &key("pitch_inertia.model"),
+            pi.model.get_ref(),
+            "\"linear\"",
+        ));
+    }
+    let pitch_inertia = PitchInertia::Linear {
+        a: src.num(&pi.a_kgm2, &key("pitch_inertia.a_kgm2"), true)?,
+        b: src.num(&pi.b_kgm2, &key("pitch_inertia.b_kgm2"), true)?,
+    };
+    let PitchInertia::Linear { a, b } = pitch_inertia;
+    if a + b == 0.0 {
+        return Err(src.err(
+            r.pitch_inertia.span(),
+            &key("pitch_inertia"),
+            "Iyy is zero at every mass".into(),
+        ));
+    }
+    Ok(pitch_inertia)
+}
+
+fn parse_initial(
+    src: &Src,
+    i: &Spanned<RawInitial>,
+    planet: &Planet,
+    stages: &[StageDef],
+) -> Result<Initial, VehicleFileError> {
+    let r = i.get_ref();
+    let radius = match (&r.radius_m, &r.altitude_m) {
+        (Some(x), None) => src.num(x, "initial.radius_m", false)?,
+        (None, Some(h)) => planet.radius + src.num(h, "initial.altitude_m", true)?,
+        _ => {
+            return Err(src.err(
+                i.span(),
+                "initial",
+                "give exactly one of radius_m and altitude_m".into(),
+            ))
+        }
+    };
+    if radius < planet.radius {
+        return Err(src.err(
+            r.radius_m.as_ref().map(|x| x.span()).unwrap_or(i.span()),
+            "initial.radius_m",
+            format!(
+                "{radius} m is below the planet's radius {} m",
+                planet.radius
+            ),
+        ));
+    }
+    let fpa = r.flight_path_deg.get_ref().0;
+    if !fpa.is_finite() || !(-90.0..=90.0).contains(&fpa) {
+        return Err(src.err(
+            r.flight_path_deg.span(),
+            "initial.flight_path_deg",
+            format!("must be within [-90, 90] deg, got {fpa}"),
+        ));
+    }
+    let mass = src
+        .opt(&r.mass_kg, "initial.mass_kg", false)?
+        .unwrap_or(stages[0].ignition_mass);
+    let s1 = &stages[0];
+    if mass > s1.ignition_mass + MASS_TOL_KG || s1.burnout_mass.is_some_and(|b| mass <= b) {
+        return Err(src.err(
+            r.mass_kg.as_ref().map(|x| x.span()).unwrap_or(i.span()),
+            "initial.mass_kg",
+            format!(
+                "{mass} kg is not within stage 1's burn ({} kg at burnout, {} kg at ignition)",
+                s1.burnout_mass.unwrap_or(0.0),
+                s1.ignition_mass
+            ),
+        ));
+    }
+    Ok(Initial {
+        radius,
+        speed: src.num(&r.speed_mps, "initial.speed_mps", false)?,
+        flight_path_deg: fpa,
+        mass,
+    })
+}
+
+fn parse_target(src: &Src, t: &Spanned<RawTarget>) -> Result<Target, VehicleFileError> {
+    let r = t.get_ref();
+    let perigee_alt = src.num(&r.perigee_altitude_m, "target.perigee_altitude_m", false)?;
+    let apogee_alt = src.num(&r.apogee_altitude_m, "target.apogee_altitude_m", false)?;
+    if perigee_alt < ATMOSPHERE_TOP_M {
+        return Err(src.err(
+            r.perigee_altitude_m.span(),
+            "target.perigee_altitude_m",
+            format!("{perigee_alt} m is inside the atmosphere (below {ATMOSPHERE_TOP_M} m)"),
+        ));
+    }
+    if perigee_alt > apogee_alt {
+        return Err(src.err(
+            r.perigee_altitude_m.span(),
+            "target.perigee_altitude_m",
+            format!("perigee {perigee_alt} m is above the apogee {apogee_alt} m"),
+        ));
+    }
+    Ok(Target {
+        perigee_alt,
+        apogee_alt,
+    })
+}
+
+/// Thrust-to-weight at the hand-over must exceed 1 (vacuum thrust less the sea-level
+/// back-pressure of the paper's atmosphere, against surface gravity).
+fn check_lift_off(src: &Src, raw: &RawVehicle, d: &VehicleDef) -> Result<(), VehicleFileError> {
+    let s = &d.stages[0];
+    let p0 = super::super::atmosphere::Atmosphere::at::<crate::num::Libm>(0.0f64).pressure;
+    let thrust = s.engines * (s.tvac - p0 * s.exit_area);
+    let tw = thrust / (d.initial.mass * d.planet.g0);
+    if tw <= 1.0 {
+        let st = &raw.stage.get_ref()[0];
+        return Err(src.err(
+            st.get_ref().vacuum_thrust_per_engine_n.span(),
+            "stage.1.vacuum_thrust_per_engine_n",
+            format!("thrust-to-weight at the hand-over is {tw:.3} (sea-level thrust {thrust:.0} N against {:.0} N of weight): it must exceed 1", d.initial.mass * d.planet.g0),
+        ));
+    }
+    Ok(())
+}

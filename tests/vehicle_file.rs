@@ -1,0 +1,433 @@
+//! Vehicle files (docs/vehicle.md): the paper's file holds the paper's numbers bit for bit; a
+//! bad file is refused with file:line:column and the key; the file's numbers reach the
+//! reduced problem, the closed loop on both CPU engines and the campaign's spec.
+
+mod common;
+
+use ascentmc::guidance::{build, ScheduleOptions};
+use ascentmc::model::definition::{PitchInertia, ALS_TOML};
+use ascentmc::model::{Stage, Vehicle, VehicleDef};
+use ascentmc::ocp::{Problem, Reference, SolveSettings};
+use ascentmc::sim::{fly, RunParams, SimSettings};
+use common::paper::*;
+
+#[test]
+fn the_paper_vehicle_file_holds_the_papers_numbers_bit_for_bit() {
+    let v = VehicleDef::als();
+    assert_eq!(v.name, "als");
+    assert_eq!(v.planet.radius.to_bits(), RE.to_bits());
+    assert_eq!(v.planet.g0.to_bits(), G0.to_bits());
+    assert_eq!(v.planet.mu.to_bits(), MU.to_bits());
+    assert_eq!(v.stages.len(), 2);
+    let (s1, s2) = (v.stage(0), v.stage(1));
+    for (s, engines) in [(s1, ENGINES_STAGE1), (s2, ENGINES_STAGE2)] {
+        assert_eq!(s.engines, engines);
+        assert_eq!(s.tvac, TVAC_PER_ENGINE);
+        assert_eq!(s.exhaust_velocity, EXHAUST_VELOCITY);
+        assert_eq!(s.exit_area, EXIT_AREA_PER_ENGINE);
+        assert_eq!(s.moment_arm, MOMENT_ARM);
+        assert_eq!(s.s_ref, S_REF);
+        assert_eq!(s.cbar, CBAR);
+        assert_eq!(s.pitch_inertia, PitchInertia::Linear { a: IYY_A, b: IYY_B });
+    }
+    assert_eq!((s1.drag_factor, s2.drag_factor), (1.0, 0.5));
+    assert_eq!(s1.ignition_mass, M0);
+    assert_eq!(s1.burnout_mass, Some(M_STAGE_MINUS));
+    assert_eq!(s1.dropped_mass, M_DROPPED_AT_STAGING);
+    assert_eq!(s2.ignition_mass, M_STAGE_MINUS - M_DROPPED_AT_STAGING);
+    assert_eq!(s2.burnout_mass, None);
+    assert_eq!(v.normalising_mass, M_T);
+    assert_eq!(v.alpha_switch_fraction, ALPHA_SWITCH_FRACTION);
+    assert_eq!(v.gimbal_limit_deg, 10.0);
+    let g0 = GAMMA0_DEG.to_radians();
+    let want = [R0, 0.0, V0, g0, M0, g0, -V0 * g0.cos() / R0];
+    assert_eq!(
+        v.initial_state().map(f64::to_bits),
+        want.map(f64::to_bits),
+        "hand-over state"
+    );
+    let t = v.target_orbit();
+    let (a, e) = target_a_e();
+    assert_eq!((t.a.to_bits(), t.e.to_bits()), (a.to_bits(), e.to_bits()));
+    // The content hash ignores comments and layout, and changes with any number.
+    let relaid = ALS_TOML.replace("# ", "#  ").replace(" = ", "   =   ");
+    let same = VehicleDef::parse(&relaid, "relaid.toml").unwrap();
+    assert_eq!(same.hash(), v.hash());
+    assert_ne!(common::other_vehicle().hash(), v.hash());
+}
+
+/// The ALS file with `from` replaced by `to` (which must occur), parsed.
+fn edited(from: &str, to: &str) -> Result<VehicleDef, String> {
+    assert!(ALS_TOML.contains(from), "{from}");
+    VehicleDef::parse(&ALS_TOML.replacen(from, to, 1), "v.toml").map_err(|e| e.to_string())
+}
+
+#[test]
+fn bad_vehicle_files_are_refused_with_their_location_and_key() {
+    // (edit, the message's start: file:line:column: key, then words of the reason)
+    let cases: [(&str, &str, &str, &[&str]); 15] = [
+        (
+            "radius_m = 6377940.0",
+            "",
+            "v.toml:10:1",
+            &["missing field `radius_m`"],
+        ),
+        (
+            "drag_factor = 1.0",
+            "drag_factor = 1.0\nthrust_vector = 3",
+            "v.toml:",
+            &["unknown field `thrust_vector`"],
+        ),
+        (
+            "speed_mps = 118.63",
+            "speed_mps = nan",
+            "v.toml:22:13: initial.speed_mps",
+            &["finite"],
+        ),
+        (
+            "radius_m = 6377940.0",
+            "radius_m = inf",
+            "v.toml:11:12: planet.radius_m",
+            &["finite"],
+        ),
+        (
+            "thrust_moment_arm_m = 34.2 ",
+            "thrust_moment_arm_m = -34.2 ",
+            "v.toml:43:23: stage.1.thrust_moment_arm_m",
+            &["positive", "-34.2"],
+        ),
+        (
+            "vacuum_thrust_per_engine_n = 2585880.0   #",
+            "vacuum_thrust_per_engine_n = 1e5   #",
+            "v.toml:37:30: stage.1.vacuum_thrust_per_engine_n",
+            &["thrust-to-weight", "must exceed 1"],
+        ),
+        (
+            "burnout_mass_kg = 936518.0",
+            "burnout_mass_kg = 1600000.0",
+            "v.toml:41:19: stage.1.burnout_mass_kg",
+            &["below the ignition mass"],
+        ),
+        (
+            "apogee_altitude_m = 277813.0",
+            "apogee_altitude_m = 140000.0",
+            "v.toml:27:22: target.perigee_altitude_m",
+            &["above the apogee"],
+        ),
+        (
+            "perigee_altitude_m = 148164.0",
+            "perigee_altitude_m = 90000.0",
+            "v.toml:27:22: target.perigee_altitude_m",
+            &["inside the atmosphere"],
+        ),
+        (
+            "ignition_mass_kg = 837936.0",
+            "ignition_mass_kg = 837000.0",
+            "v.toml:54:20: stage.2.ignition_mass_kg",
+            &["837936 kg expected"],
+        ),
+        (
+            "model = \"paper\"",
+            "model = \"us1962\"",
+            "v.toml:15:9: atmosphere.model",
+            &["unknown model \"us1962\""],
+        ),
+        (
+            "engines = 10",
+            "engines = 10.5",
+            "v.toml:36:11: stage.1.engines",
+            &["whole number"],
+        ),
+        (
+            "exhaust_velocity_mps = 4217.0\nnozzle",
+            "exhaust_velocity_mps = 4217.0\nvacuum_isp_s = 430.0\nnozzle",
+            "v.toml:",
+            &[
+                "stage.1",
+                "exactly one of exhaust_velocity_mps and vacuum_isp_s",
+            ],
+        ),
+        (
+            "alpha_switch_fraction = 0.95",
+            "alpha_switch_fraction = 1.5",
+            "v.toml:32:25: guidance.alpha_switch_fraction",
+            &["(0, 1]"],
+        ),
+        (
+            "gimbal_limit_deg = 10.0",
+            "gimbal_limit_deg = \"ten\"",
+            "v.toml:31:20",
+            &["a number"],
+        ),
+    ];
+    for (from, to, at, words) in cases {
+        let e = edited(from, to).expect_err(to);
+        assert!(e.starts_with(at), "{to}: {e}");
+        for w in words {
+            assert!(e.contains(w), "{to}: {e}");
+        }
+    }
+    // Three stages: said in words, located at the first [[stage]].
+    let last = &ALS_TOML[ALS_TOML.rfind("[[stage]]").unwrap()..];
+    let three = format!("{ALS_TOML}\n{last}");
+    let e = VehicleDef::parse(&three, "v.toml").unwrap_err().to_string();
+    assert!(e.contains("two-stage vehicles today"), "{e}");
+    // A file that is not there.
+    let e = VehicleDef::read(std::path::Path::new("/nonexistent/v.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.starts_with("/nonexistent/v.toml: cannot read"), "{e}");
+    // Derived forms: vacuum Isp for the exhaust velocity, propellant for the burnout mass.
+    let d = edited(
+        "exhaust_velocity_mps = 4217.0\nnozzle",
+        "vacuum_isp_s = 430.0\nnozzle",
+    )
+    .unwrap();
+    assert_eq!(d.stage(0).exhaust_velocity, 430.0 * 9.80665);
+    let d = edited(
+        "burnout_mass_kg = 936518.0",
+        "propellant_mass_kg = 632822.69",
+    )
+    .unwrap();
+    assert!((d.stage(0).burnout_mass.unwrap() - M_STAGE_MINUS).abs() < 1e-6);
+}
+
+/// The paper's file with every engine's vacuum thrust written as 2 585 880 x 1.02.
+fn more_thrust() -> &'static VehicleDef {
+    let t = format!("{:?}", TVAC_PER_ENGINE * 1.02);
+    let text = ALS_TOML.replace(
+        "vacuum_thrust_per_engine_n = 2585880.0",
+        &format!("vacuum_thrust_per_engine_n = {t}"),
+    );
+    VehicleDef::intern(VehicleDef::parse(&text, "more_thrust.toml").unwrap())
+}
+
+#[test]
+fn a_vehicle_file_flies_as_its_numbers_say_through_the_whole_chain() {
+    // The file's thrust against the same thrust as a dispersion of the paper's vehicle: every
+    // derived number is the same arithmetic, so the optimum, the gains and the closed loop on
+    // both CPU engines agree bit for bit. The file's numbers reach every stage of the chain.
+    let def = more_thrust();
+    let scaled = Vehicle {
+        thrust_scale: 1.02,
+        ..Vehicle::default()
+    };
+    let x = [RE + 20e3, 0.0, 900.0, 0.6, 1.2e6, 0.62, 1e-3];
+    for st in [Stage::One, Stage::Two] {
+        let a = ascentmc::dynamics::full_rhs(&Vehicle::of(def), st, &x, 0.01);
+        let b = ascentmc::dynamics::full_rhs(&scaled, st, &x, 0.01);
+        assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "{st:?}");
+    }
+    let settings = SolveSettings::default();
+    let from_file = Reference::solve(&Problem::of(def), &settings).expect("file's optimum");
+    let p = Problem {
+        vehicle: scaled,
+        ..Problem::default()
+    };
+    let from_scale = Reference::solve(&p, &settings).expect("scaled optimum");
+    assert_eq!(
+        from_file.last().m.to_bits(),
+        from_scale.last().m.to_bits(),
+        "optimum m_f {} vs {}",
+        from_file.last().m,
+        from_scale.last().m
+    );
+    assert!(
+        from_file.last().m
+            > Reference::solve(&Problem::default(), &settings)
+                .unwrap()
+                .last()
+                .m,
+        "more thrust, less gravity loss, more mass in orbit"
+    );
+    let g = build(&from_file, &ScheduleOptions::default()).expect("gains");
+    let s = SimSettings::default();
+    let runs: Vec<RunParams> = (0..6)
+        .map(|i| {
+            let mut r = RunParams::nominal(def);
+            r.cd_scale = 1.0 + 0.02 * i as f64;
+            r.alpha_constraint = i % 2 == 1;
+            r
+        })
+        .collect();
+    let file_nominal = Vehicle::of(def);
+    let lanes = ascentmc::sim::lanes::fly_batch_lanes(
+        &g.schedule,
+        &file_nominal,
+        &runs,
+        &s,
+        ascentmc::sim::lanes::LaneWidth::detect(),
+    );
+    for (k, r) in runs.iter().enumerate() {
+        let a = fly(&g.schedule, &file_nominal, r, &s, None);
+        let b = fly(&g.schedule, &scaled, r, &s, None);
+        assert_eq!(a.status, ascentmc::sim::Status::Ok, "run {k}");
+        assert_eq!(
+            (a.m_f.to_bits(), a.perigee_alt.to_bits(), a.t_f.to_bits()),
+            (b.m_f.to_bits(), b.perigee_alt.to_bits(), b.t_f.to_bits()),
+            "run {k}: file vs scale"
+        );
+        // The lane engine flies the file's vehicle too (its kernels agree to within rounding).
+        assert_eq!(lanes[k].status, a.status, "run {k}");
+        assert!((lanes[k].m_f - a.m_f).abs() < 1e-3, "run {k} lanes m_f");
+    }
+}
+
+#[test]
+fn a_spec_names_its_vehicle_relative_to_itself() {
+    let dir = std::env::temp_dir().join(format!("ascentmc-vehicle-spec-{}", std::process::id()));
+    std::fs::create_dir_all(dir.join("vehicles")).unwrap();
+    let text = ALS_TOML.replace("name = \"als\"", "name = \"als_copy\"");
+    std::fs::write(dir.join("vehicles/copy.toml"), &text).unwrap();
+    let spec = "name = \"v\"\nruns = 8\nvehicle = \"vehicles/copy.toml\"\n";
+    std::fs::write(dir.join("s.toml"), spec).unwrap();
+    let s = ascentmc::campaign::Spec::load(&dir.join("s.toml")).expect("spec with its vehicle");
+    assert_eq!(s.vehicle.name, "als_copy");
+    assert_eq!(
+        s.gimbal_limit,
+        10f64.to_radians(),
+        "the vehicle's gimbal limit"
+    );
+    // A bad vehicle: the spec's line that names it, then the vehicle file's own location.
+    std::fs::write(
+        dir.join("vehicles/bad.toml"),
+        text.replace("speed_mps = 118.63", "speed_mps = -1.0"),
+    )
+    .unwrap();
+    std::fs::write(dir.join("s.toml"), spec.replace("copy.toml", "bad.toml")).unwrap();
+    let e = ascentmc::campaign::Spec::load(&dir.join("s.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("s.toml:3:11: vehicle: "), "{e}");
+    assert!(
+        e.contains("bad.toml:22:13: initial.speed_mps: must be positive"),
+        "{e}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_campaign_records_its_vehicle_and_refuses_to_resume_with_another() {
+    let dir = common::tmp_dir("vehicle", "resume");
+    let veh = dir.join("mine.toml");
+    let text = ALS_TOML.replace("name = \"als\"", "name = \"mine\"");
+    std::fs::write(&veh, &text).unwrap();
+    let spec = common::write_spec(
+        &dir,
+        "name = \"mine\"\nruns = 8\nbackend = \"cpu\"\nvehicle = \"mine.toml\"\n\
+         [dispersions]\ncd_scale = { dist = \"normal\", sigma = 0.02 }\n",
+    );
+    let out = dir.join("out");
+    let opts = common::campaign_options(&out);
+    ascentmc::campaign::run(&spec, &opts).expect("campaign of the file's vehicle");
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+    let hash = VehicleDef::load(&veh).unwrap().hash();
+    assert_eq!(m["fields"]["vehicle"], "mine");
+    assert_eq!(m["fields"]["vehicle_hash"], hash.as_str());
+    // The same vehicle resumes; an edited one is refused, naming the vehicle's hash.
+    let resume = ascentmc::campaign::CampaignOptions {
+        resume: true,
+        ..common::campaign_options(&out)
+    };
+    ascentmc::campaign::run(&spec, &resume).expect("the same vehicle resumes");
+    std::fs::write(
+        &veh,
+        text.replace("drag_factor = 0.5", "drag_factor = 0.55"),
+    )
+    .unwrap();
+    let e = ascentmc::campaign::run(&spec, &resume)
+        .map(|_| ())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("vehicle_hash"), "{e}");
+}
+
+#[test]
+fn the_lane_engine_flies_a_vehicle_whose_stages_differ_as_the_scalar_path_does() {
+    // Lanes in stage 1 and stage 2 side by side: each lane must read its own stage's areas,
+    // exit area and Iyy fit (the paper's two stages share them, so only another vehicle shows
+    // a lane reading its neighbour's stage).
+    let def = common::other_vehicle();
+    let r = Reference::solve(&Problem::of(def), &SolveSettings::default()).expect("optimum");
+    let g = build(&r, &ScheduleOptions::default()).expect("gains");
+    let s = SimSettings::default();
+    let runs: Vec<RunParams> = (0..24)
+        .map(|i| {
+            let mut p = RunParams::nominal(def);
+            // Staging from 0.8 to 1.2 of the nominal time: stage 1 and 2 lanes overlap.
+            p.thrust_scale = 0.8 + 0.4 * ((i as f64 * 0.618).fract());
+            p.cd_scale = 1.0 + 0.1 * ((i as f64 * 0.414).fract() - 0.5);
+            p.alpha_constraint = i % 3 == 0;
+            p
+        })
+        .collect();
+    let nominal = Vehicle::of(def);
+    let lanes = ascentmc::sim::lanes::fly_batch_lanes(
+        &g.schedule,
+        &nominal,
+        &runs,
+        &s,
+        ascentmc::sim::lanes::LaneWidth::detect(),
+    );
+    let scalar = ascentmc::sim::fly_batch(&g.schedule, &nominal, &runs, &s);
+    let mut ok = 0;
+    for (k, (a, b)) in lanes.iter().zip(&scalar).enumerate() {
+        assert_eq!(a.status, b.status, "run {k}");
+        ok += usize::from(b.status == ascentmc::sim::Status::Ok);
+        if b.status == ascentmc::sim::Status::Ok {
+            assert!(
+                (a.m_f - b.m_f).abs() < 1e-3,
+                "run {k}: m_f {} vs {}",
+                a.m_f,
+                b.m_f
+            );
+            assert!(
+                (a.perigee_alt - b.perigee_alt).abs() < 1e-2,
+                "run {k}: perigee"
+            );
+        }
+    }
+    assert!(ok >= 12, "most of these runs reach orbit ({ok} of 24)");
+}
+
+#[test]
+fn every_shipped_vehicle_reaches_orbit_in_its_2000_run_campaign() {
+    // dispersions/<vehicle>.toml: relative dispersions of Iyy, aerodynamics, density, thrust and
+    // Isp, and small initial-state scatter, on the file's vehicle; the verdict in its report.
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    for f in common::shipped_vehicles() {
+        let name = f.file_stem().unwrap().to_string_lossy().to_string();
+        let spec = root.join("dispersions").join(format!("{name}.toml"));
+        assert!(
+            spec.exists(),
+            "a campaign for every shipped vehicle: {}",
+            spec.display()
+        );
+        let out = common::tmp_dir("vehicle", &name);
+        let opts = ascentmc::campaign::CampaignOptions {
+            backend: Some(ascentmc::backend::BackendChoice::Cpu),
+            ..common::campaign_options(&out)
+        };
+        ascentmc::campaign::run(&spec, &opts).expect("campaign");
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
+        let runs = s["runs"].as_f64().unwrap();
+        let ok = s["status.ok"].as_f64().unwrap_or(0.0);
+        println!("{name}: {ok} of {runs} runs reach orbit");
+        assert_eq!(runs, 2000.0, "{name}");
+        assert!(ok >= 0.99 * runs, "{name}: {ok} of {runs} reach orbit");
+        assert_eq!(s["verdict.reached_orbit.verdict"], "met", "{name}");
+        let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+        assert!(
+            md.contains(&format!("Vehicle: {name} (")),
+            "{name}: the report names it"
+        );
+        assert!(
+            md.contains("| reached orbit |"),
+            "{name}: the verdict in the report"
+        );
+        std::fs::remove_dir_all(&out).ok();
+    }
+}
