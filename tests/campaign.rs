@@ -330,6 +330,8 @@ fn the_shipped_specs_validate() {
         "paper_table_7_2.toml",
         "eps_sweep.toml",
         "winds.toml",
+        "medium_two_stage.toml",
+        "small_two_stage.toml",
     ] {
         let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
             .join("dispersions")
