@@ -429,6 +429,9 @@ fn store(base: u32, r: Run) {
     }
     var status = r.status;
     let adaptive = globals[G_STEP_ADAPTIVE] > R(0.5);
+    if (status == R(STATUS_OK) && r.x[4] < globals[G_M_EMPTY]) {
+        status = R(STATUS_PROPELLANT_EXHAUSTED);
+    }
     if (status == R(STATUS_OK) && state[si(base, S_SAT)] > globals[G_SAT_ALLOWANCE]) {
         status = R(STATUS_GIMBAL_SATURATED);
     }
@@ -573,6 +576,10 @@ fn attempt(v: Veh, base: u32, e: Events, r: ptr<function, Run>) {
     (*r).x = xn;
     if (xn[0] < globals[G_RE]) {
         (*r).status = R(STATUS_CRASHED);
+        return;
+    }
+    if (xn[4] < globals[G_M_EMPTY]) {
+        (*r).status = R(STATUS_PROPELLANT_EXHAUSTED);
         return;
     }
     let tn = (*r).t0 + (*r).td;

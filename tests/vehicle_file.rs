@@ -431,3 +431,66 @@ fn every_shipped_vehicle_reaches_orbit_in_its_2000_run_campaign() {
         std::fs::remove_dir_all(&out).ok();
     }
 }
+
+#[test]
+fn a_last_stage_that_runs_dry_before_the_orbit_is_flagged_on_every_engine() {
+    // The small vehicle with its last stage's burnout mass 2 kg under the optimum's m_f: runs
+    // with a little less Isp burn it all before the orbit. Never "ok" below the burnout mass.
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(root.join("vehicles/small_two_stage.toml")).unwrap();
+    let from = "burnout_mass_kg = 500.0";
+    assert!(text.contains(from));
+    let tight = VehicleDef::parse(&text.replace(from, "burnout_mass_kg = 531.0"), "tight.toml")
+        .expect("valid");
+    let def = VehicleDef::intern(tight);
+    let r = Reference::solve(&Problem::of(def), &SolveSettings::default()).expect("optimum");
+    assert!(
+        r.last().m > 531.0 && r.last().m < 540.0,
+        "m_f {}",
+        r.last().m
+    );
+    let g = build(&r, &ScheduleOptions::default()).expect("gains");
+    let s = SimSettings {
+        gimbal_limit: def.gimbal_limit_deg.to_radians(),
+        ..SimSettings::default()
+    };
+    let runs: Vec<RunParams> = (0..16)
+        .map(|i| {
+            let mut p = RunParams::nominal(def);
+            p.exhaust_velocity_scale = 0.996 + 0.0005 * i as f64;
+            p
+        })
+        .collect();
+    let nominal = Vehicle::of(def);
+    let scalar = ascentmc::sim::fly_batch(&g.schedule, &nominal, &runs, &s);
+    let lanes = ascentmc::sim::lanes::fly_batch_lanes(
+        &g.schedule,
+        &nominal,
+        &runs,
+        &s,
+        ascentmc::sim::lanes::LaneWidth::detect(),
+    );
+    let dry = ascentmc::sim::Status::PropellantExhausted;
+    let n_dry = scalar.iter().filter(|r| r.status == dry).count();
+    let n_ok = scalar
+        .iter()
+        .filter(|r| r.status == ascentmc::sim::Status::Ok)
+        .count();
+    println!("{n_dry} of 16 runs ran dry, {n_ok} reached orbit");
+    assert!(n_dry >= 2 && n_ok >= 2, "{n_dry} dry, {n_ok} ok");
+    for (k, (a, b)) in scalar.iter().zip(&lanes).enumerate() {
+        assert_eq!(a.status, b.status, "run {k}: scalar vs lanes");
+        if a.status == ascentmc::sim::Status::Ok {
+            assert!(a.m_f >= 531.0, "run {k}: ok at m_f {}", a.m_f);
+        }
+    }
+    if let Some(ctx) = common::gpu_context() {
+        let eng = ascentmc::gpu::engine::GpuEngine::with_precision(ctx, None).expect("engine");
+        let gpu = eng
+            .run_batch(&g.schedule, &nominal, &runs, &s)
+            .expect("GPU");
+        for (k, (a, b)) in scalar.iter().zip(&gpu).enumerate() {
+            assert_eq!(a.status, b.status, "run {k}: cpu vs gpu");
+        }
+    }
+}

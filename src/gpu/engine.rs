@@ -43,7 +43,7 @@ pub struct DispatchGpu {
 }
 
 /// Globals: one batch's settings and nominal vehicle.
-pub(crate) const GLOBALS: [&str; 61] = [
+pub(crate) const GLOBALS: [&str; 62] = [
     "G_DT",
     "G_T_MAX",
     "G_GIMBAL_LIMIT",
@@ -89,6 +89,7 @@ pub(crate) const GLOBALS: [&str; 61] = [
     "G_RE",
     "G_G0",
     "G_MU",
+    "G_M_EMPTY",
     "G_S1_ENGINES",
     "G_S1_DRAG_FACTOR",
     "G_S1_S_REF",
@@ -440,6 +441,8 @@ impl GpuEngine {
         g[gi("G_RE")] = planet.radius;
         g[gi("G_G0")] = planet.g0;
         g[gi("G_MU")] = planet.mu;
+        // No burnout mass: a mass no run reaches (the buffer holds finite numbers).
+        g[gi("G_M_EMPTY")] = nominal.def.empty_mass().max(-1e30);
         let first = gi("G_S1_ENGINES");
         for k in 0..2 {
             let vals = super::prelude::stage_values(nominal.def, k);

@@ -87,6 +87,7 @@ pub fn constants() -> Vec<(String, f64)> {
             Status::GimbalSaturated,
             Status::NonFinite,
             Status::StepUnresolved,
+            Status::PropellantExhausted,
         ] {
             v.push((
                 format!("STATUS_{}", st.name().to_uppercase()),

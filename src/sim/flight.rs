@@ -20,11 +20,14 @@ use crate::model::{orbit, OrbitElements, Stage, Vehicle, VehicleDef};
 use crate::num::{lane_struct, Lanes, Mask, Real};
 
 /// Where a run ends: the target semi-major axis a_f \[m\], about the planet it flies over
-/// (below whose radius it has crashed).
+/// (below whose radius it has crashed), with the mass below which the last stage has burnt
+/// all its propellant.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Goal {
     pub a_f: f64,
     pub planet: Planet,
+    /// The last stage's burnout mass \[kg\]; -inf where the file gives none.
+    pub m_empty: f64,
 }
 
 impl Goal {
@@ -33,6 +36,7 @@ impl Goal {
         Goal {
             a_f: def.target_orbit().a,
             planet: def.planet,
+            m_empty: def.empty_mass(),
         }
     }
 }
@@ -238,6 +242,7 @@ pub(crate) fn complete<R: Lanes>(
     };
     let ends = reaches_orbit(ev, at.a_next, goal.a_f)
         .or(at.xn[0].lt(R::splat(goal.planet.radius)))
+        .or(at.xn[4].lt(R::splat(goal.m_empty)))
         .or((o.t + h).ge(R::splat(s.t_max)));
     let take = ordinary.and(accepted).and(at.finite).and(ends.not());
     let retry = if adaptive {
@@ -538,6 +543,10 @@ impl<'h> Flight<'h> {
             self.status = Status::Crashed;
             return false;
         }
+        if self.o.x[4] < self.goal.m_empty {
+            self.status = Status::PropellantExhausted;
+            return false;
+        }
         self.k1 = match self.event {
             Event::None => at.k5,
             _ => ev.eval(
@@ -608,6 +617,9 @@ impl<'h> Flight<'h> {
     pub fn finish(self, s: &SimSettings) -> RunResult {
         let o = &self.o;
         let mut status = self.status;
+        if status == Status::Ok && o.x[4] < self.goal.m_empty {
+            status = Status::PropellantExhausted;
+        }
         if status == Status::Ok && o.sat > s.saturation_allowance {
             status = Status::GimbalSaturated;
         }

@@ -110,6 +110,8 @@ pub enum Status {
     /// Not flown: a dispersed input fell outside its physical domain (negative density, a
     /// mass below the staging mass...; campaign::spec::domain).
     InvalidInput,
+    /// The last stage burnt down to its burnout mass (the vehicle file's) before the orbit.
+    PropellantExhausted,
 }
 
 impl Status {
@@ -122,6 +124,7 @@ impl Status {
             Status::NonFinite => 4,
             Status::StepUnresolved => 5,
             Status::InvalidInput => 6,
+            Status::PropellantExhausted => 7,
         }
     }
     pub(crate) fn from_code(c: u32) -> Status {
@@ -132,6 +135,7 @@ impl Status {
             3 => Status::GimbalSaturated,
             5 => Status::StepUnresolved,
             6 => Status::InvalidInput,
+            7 => Status::PropellantExhausted,
             _ => Status::NonFinite,
         }
     }
@@ -144,6 +148,7 @@ impl Status {
             Status::NonFinite => "non_finite",
             Status::StepUnresolved => "step_unresolved",
             Status::InvalidInput => "invalid_input",
+            Status::PropellantExhausted => "propellant_exhausted",
         }
     }
 }

@@ -226,6 +226,15 @@ impl VehicleDef {
         self.stages[0].burnout_mass.unwrap_or(0.0)
     }
 
+    /// The last stage's burnout mass \[kg\]: below it the propellant is gone (-inf where the
+    /// file gives none).
+    pub fn empty_mass(&self) -> f64 {
+        self.stages
+            .last()
+            .and_then(|s| s.burnout_mass)
+            .unwrap_or(f64::NEG_INFINITY)
+    }
+
     /// Mass dropped at the first separation \[kg\].
     pub fn dropped_mass(&self) -> f64 {
         self.stages[0].dropped_mass
