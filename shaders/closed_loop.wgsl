@@ -33,6 +33,52 @@ fn si(r: u32, f: u32) -> u32 { return f * disp.total + r; }
 @group(0) @binding(4) var<storage, read_write> state: array<R>;
 @group(0) @binding(5) var<storage, read_write> flying: atomic<u32>;
 
+// The vehicle's atmosphere at h_km: (density, speed of sound). Appendix A's fit where the
+// globals hold no table (G_ATM_N = 0); else the table at G_ATM_OFF (knots, ln rho, its slopes,
+// a, its slopes, rho; G_ATM_N each), C1 cubic Hermite, with model::atmosphere_table's rule
+// outside. The density is the knot's times exp of the step from it (f32 exp of a small number).
+fn atm_at(h_km: R) -> vec2<R> {
+    let n = u32(globals[G_ATM_N]);
+    if (n == 0u) {
+        return vec2<R>(density_r(h_km), sound_speed_r(h_km));
+    }
+    let off = u32(globals[G_ATM_OFF]);
+    // The cell: the last knot <= h_km, within [0, n - 2].
+    var lo = 0u;
+    var hi = n - 1u;
+    for (var k = 0u; k < 32u && hi - lo > 1u; k = k + 1u) {
+        let mid = (lo + hi) / 2u;
+        if (globals[off + mid] <= h_km) { lo = mid; } else { hi = mid; }
+    }
+    let i = lo;
+    let h0 = globals[off + i];
+    let w = globals[off + i + 1u] - h0;
+    let xc = min(max(h_km, h0), h0 + w);
+    let t = (xc - h0) / w;
+    let t2 = t * t;
+    let t3 = t2 * t;
+    let b00 = t3 * R(2.0) - t2 * R(3.0) + R(1.0);
+    let b10 = t3 - t2 * R(2.0) + t;
+    let b01 = t2 * R(3.0) - t3 * R(2.0);
+    let b11 = t3 - t2;
+    let beyond = h_km - xc;
+    let below = h_km < h0;
+    let lr = off + n;
+    let ls = off + 2u * n;
+    let sa = off + 3u * n;
+    let ss = off + 4u * n;
+    let rk = off + 5u * n;
+    var ln_rho = b00 * globals[lr + i] + b10 * w * globals[ls + i] + b01 * globals[lr + i + 1u] + b11 * w * globals[ls + i + 1u];
+    var snd = b00 * globals[sa + i] + b10 * w * globals[ss + i] + b01 * globals[sa + i + 1u] + b11 * w * globals[ss + i + 1u];
+    if (below) {
+        ln_rho = ln_rho + beyond * globals[ls + i];
+        snd = snd + beyond * globals[ss + i];
+    } else {
+        ln_rho = ln_rho + beyond * globals[ls + i + 1u];
+    }
+    return vec2<R>(globals[rk + i] * exp_r(ln_rho - globals[lr + i]), snd);
+}
+
 // The vehicle's data of `stage` (1 or 2), field `k` (SD_...), from the globals.
 fn stage_data(stage: u32, k: u32) -> R {
     return globals[G_S1_ENGINES + (stage - 1u) * SD_N + k];

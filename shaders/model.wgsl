@@ -70,8 +70,11 @@ struct Forces {
 // Vehicle::forces: C_L per degree (R7), C_D halved after staging, C_M2 per R2).
 fn forces_r(veh: Veh, stage: u32, h_km: R, vel: R, alpha: R) -> Forces {
     var f: Forces;
-    f.sound_speed = sound_speed_r(h_km);
-    let rho0 = density_r(h_km);
+    // The vehicle's atmosphere (density, speed of sound): each kernel defines atm_at over its
+    // buffers (Appendix A's fit, or a table: model::atmosphere_table).
+    let atm = atm_at(h_km);
+    f.sound_speed = atm.y;
+    let rho0 = atm.x;
     f.density = rho0 * veh.dens;
     f.pressure = rho0 * f.sound_speed * f.sound_speed / R(GAMMA_AIR) * veh.dens;
     f.mach = vel / f.sound_speed;

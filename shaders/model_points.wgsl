@@ -15,6 +15,12 @@ struct VehicleParams {
     sd: array<vec4<f32>, 5>,
 }
 
+// The smoke kernel evaluates Appendix A's atmosphere only (src/gpu/model_points.rs refuses a
+// tabulated one; the closed loop's kernel flies tables).
+fn atm_at(h_km: R) -> vec2<R> {
+    return vec2<R>(density_r(h_km), sound_speed_r(h_km));
+}
+
 fn stage_data(stage: u32, k: u32) -> R {
     let i = (stage - 1u) * SD_N + k;
     return vp.sd[i / 4u][i % 4u];

@@ -167,6 +167,37 @@ fn bad_vehicle_files_are_refused_with_their_location_and_key() {
             assert!(e.contains(w), "{to}: {e}");
         }
     }
+    // Tabulated atmospheres: the columns belong together, the altitudes increase.
+    let table = |h: &str, rho: &str, a: &str| {
+        edited(
+            "model = \"paper\"",
+            &format!(
+                "model = \"table\"\naltitude_km = [{h}]\ndensity_kgpm3 = [{rho}]\nsound_speed_mps = [{a}]"
+            ),
+        )
+    };
+    assert!(table("0, 50, 150", "1.2, 1e-3, 2e-9", "340, 330, 300").is_ok());
+    let e = table("0, 50, 50", "1.2, 1e-3, 2e-9", "340, 330, 300").unwrap_err();
+    assert!(
+        e.starts_with("v.toml:16:23: atmosphere.altitude_km[2]")
+            && e.contains("strictly increasing"),
+        "{e}"
+    );
+    let e = table("0, 50, 150", "1.2, -1e-3, 2e-9", "340, 330, 300").unwrap_err();
+    assert!(
+        e.contains("atmosphere.density_kgpm3[1]: must be positive"),
+        "{e}"
+    );
+    let e = table("0, 50, 150", "1.2, 1e-3", "340, 330, 300").unwrap_err();
+    assert!(e.contains("as many densities"), "{e}");
+    let e = edited("model = \"paper\"", "model = \"table\"").unwrap_err();
+    assert!(e.contains("atmosphere.altitude_km: missing"), "{e}");
+    let e = edited(
+        "model = \"paper\"",
+        "model = \"us1976\"\naltitude_km = [0, 1]",
+    )
+    .unwrap_err();
+    assert!(e.contains("belong to model = \"table\""), "{e}");
     // Three stages: said in words, located at the first [[stage]].
     let last = &ALS_TOML[ALS_TOML.rfind("[[stage]]").unwrap()..];
     let three = format!("{ALS_TOML}\n{last}");
@@ -437,17 +468,23 @@ fn a_last_stage_that_runs_dry_before_the_orbit_is_flagged_on_every_engine() {
     // The small vehicle with its last stage's burnout mass 2 kg under the optimum's m_f: runs
     // with a little less Isp burn it all before the orbit. Never "ok" below the burnout mass.
     let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let text = std::fs::read_to_string(root.join("vehicles/small_two_stage.toml")).unwrap();
+    let small = VehicleDef::load(&root.join("vehicles/small_two_stage.toml")).unwrap();
+    let m_f = Reference::solve(&Problem::of(small), &SolveSettings::default())
+        .expect("optimum")
+        .last()
+        .m;
+    let burnout = (m_f - 2.0).round();
     let from = "burnout_mass_kg = 500.0";
-    assert!(text.contains(from));
-    let tight = VehicleDef::parse(&text.replace(from, "burnout_mass_kg = 531.0"), "tight.toml")
-        .expect("valid");
-    let def = VehicleDef::intern(tight);
+    assert!(small.text.contains(from));
+    let tight = small
+        .text
+        .replace(from, &format!("burnout_mass_kg = {burnout:?}"));
+    let def = VehicleDef::intern(VehicleDef::parse(&tight, "tight.toml").expect("valid"));
     let r = Reference::solve(&Problem::of(def), &SolveSettings::default()).expect("optimum");
-    assert!(
-        r.last().m > 531.0 && r.last().m < 540.0,
-        "m_f {}",
-        r.last().m
+    assert_eq!(
+        r.last().m.to_bits(),
+        m_f.to_bits(),
+        "the burnout mass changes no optimum"
     );
     let g = build(&r, &ScheduleOptions::default()).expect("gains");
     let s = SimSettings {
@@ -481,7 +518,7 @@ fn a_last_stage_that_runs_dry_before_the_orbit_is_flagged_on_every_engine() {
     for (k, (a, b)) in scalar.iter().zip(&lanes).enumerate() {
         assert_eq!(a.status, b.status, "run {k}: scalar vs lanes");
         if a.status == ascentmc::sim::Status::Ok {
-            assert!(a.m_f >= 531.0, "run {k}: ok at m_f {}", a.m_f);
+            assert!(a.m_f >= burnout, "run {k}: ok at m_f {}", a.m_f);
         }
     }
     if let Some(ctx) = common::gpu_context() {
@@ -493,4 +530,44 @@ fn a_last_stage_that_runs_dry_before_the_orbit_is_flagged_on_every_engine() {
             assert_eq!(a.status, b.status, "run {k}: cpu vs gpu");
         }
     }
+}
+
+#[test]
+fn a_tabulated_atmosphere_flies_as_the_standard_it_samples() {
+    // The medium vehicle in the US 1976 standard (a C1 table of the standard's equations);
+    // the same vehicle with a table of the standard's values every 2 km (interpolated
+    // monotone-C1 between them) reaches nearly the same optimum, and the paper's fit another.
+    use ascentmc::model::atmosphere_table::us1976;
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(root.join("vehicles/medium_two_stage.toml")).unwrap();
+    let paper_fit = "model = \"paper\"";
+    assert!(text.contains(paper_fit));
+    let text = text.replacen(paper_fit, "model = \"us1976\"", 1);
+    let from = "model = \"us1976\"";
+    let h: Vec<f64> = (0..=100).map(|i| i as f64 * 2.0).collect();
+    let col = |f: &dyn Fn(f64) -> f64| {
+        h.iter()
+            .map(|z| format!("{:?}", f(*z)))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let tab = format!(
+        "model = \"table\"\naltitude_km = [{}]\ndensity_kgpm3 = [{}]\nsound_speed_mps = [{}]",
+        col(&|z| z),
+        col(&|z| us1976::at(z).0),
+        col(&|z| us1976::at(z).1)
+    );
+    let solve = |t: String, name: &str| {
+        let d = VehicleDef::intern(VehicleDef::parse(&t, name).expect("valid"));
+        Reference::solve(&Problem::of(d), &SolveSettings::default())
+            .expect("optimum")
+            .last()
+            .m
+    };
+    let standard = solve(text.clone(), "us1976.toml");
+    let sampled = solve(text.replace(from, &tab), "table.toml");
+    let paper = solve(text.replace(from, "model = \"paper\""), "paper.toml");
+    println!("m_f: US 1976 {standard:.2} kg, its 2 km table {sampled:.2} kg, the paper's fit {paper:.2} kg");
+    assert!((standard - sampled).abs() < 5.0, "{standard} vs {sampled}");
+    assert!((standard - paper).abs() > (standard - sampled).abs());
 }

@@ -43,7 +43,7 @@ pub struct DispatchGpu {
 }
 
 /// Globals: one batch's settings and nominal vehicle.
-pub(crate) const GLOBALS: [&str; 62] = [
+pub(crate) const GLOBALS: [&str; 64] = [
     "G_DT",
     "G_T_MAX",
     "G_GIMBAL_LIMIT",
@@ -90,6 +90,8 @@ pub(crate) const GLOBALS: [&str; 62] = [
     "G_G0",
     "G_MU",
     "G_M_EMPTY",
+    "G_ATM_N",
+    "G_ATM_OFF",
     "G_S1_ENGINES",
     "G_S1_DRAG_FACTOR",
     "G_S1_S_REF",
@@ -480,6 +482,23 @@ impl GpuEngine {
         g[gi("G_GUST_AMP")] = w.gust_amplitude_mps;
         g[gi("G_GUST_ALT")] = w.gust_alt_km;
         g[gi("G_GUST_THICK")] = w.gust_thickness_km;
+        // The atmosphere's table (model::atmosphere_table), if the vehicle has one.
+        if let Some(t) = nominal.def.atmosphere.table() {
+            g[gi("G_ATM_N")] = t.h_km.len() as f64;
+            g[gi("G_ATM_OFF")] = g.len() as f64;
+            for col in [
+                &t.h_km,
+                &t.ln_rho,
+                &t.ln_rho_slope,
+                &t.sound,
+                &t.sound_slope,
+            ] {
+                g.extend_from_slice(col);
+            }
+            // The knots' densities themselves: the shader's f32 exp then only sees the small
+            // step from the cell's knot, not the whole ln(rho).
+            g.extend(t.ln_rho.iter().map(|l| l.exp()));
+        }
         g[gi("G_WIND_N")] = w.table_len as f64;
         g[gi("G_WIND_OFF")] = g.len() as f64;
         g.extend_from_slice(&w.table_alt_km[..w.table_len]);

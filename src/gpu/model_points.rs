@@ -80,6 +80,13 @@ pub fn evaluate(
     veh: &Vehicle,
     points: &[ModelPoint],
 ) -> Result<Vec<[f32; 12]>, GpuError> {
+    if veh.def.atmosphere.table().is_some() {
+        return Err(GpuError::Input(format!(
+            "the model-points kernel evaluates Appendix A's atmosphere only; {} has a table \
+            (the closed loop flies it)",
+            veh.def.name
+        )));
+    }
     let dev = &ctx.device;
     let src = prelude::with_model(include_str!("../../shaders/model_points.wgsl"));
     let pipeline = ctx.compute_pipeline("model_points", &src, "main")?;

@@ -55,7 +55,25 @@ pub struct Atmosphere<R> {
 }
 
 impl<R: Real> Atmosphere<R> {
-    /// Evaluate the atmosphere at altitude `h_km` above Re.
+    /// The vehicle's atmosphere `model` at altitude `h_km` above Re: Appendix A's fit, or a
+    /// table (ln density and speed of sound C1 in the altitude, pressure rho a^2 / gamma_air).
+    #[inline(always)]
+    pub fn of<K: Kernels<R>>(model: &super::definition::AtmosphereModel, h_km: R) -> Self {
+        match model.table() {
+            None => Self::at::<K>(h_km),
+            Some(t) => {
+                let (ln_rho, a) = t.at(h_km);
+                let rho = K::exp(ln_rho);
+                Atmosphere {
+                    sound_speed: a,
+                    density: rho,
+                    pressure: pressure(rho, a),
+                }
+            }
+        }
+    }
+
+    /// Evaluate Appendix A's atmosphere at altitude `h_km` above Re.
     #[inline(always)]
     pub fn at<K: Kernels<R>>(h_km: R) -> Self {
         let a = sound_speed(h_km);

@@ -3,6 +3,7 @@
 
 pub mod aero;
 pub mod atmosphere;
+pub mod atmosphere_table;
 pub mod constants;
 pub mod definition;
 pub mod orbit;

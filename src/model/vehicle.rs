@@ -5,7 +5,7 @@
 
 use super::aero;
 use super::atmosphere::Atmosphere;
-use super::definition::{Planet, VehicleDef};
+use super::definition::{AtmosphereModel, Planet, VehicleDef};
 use super::propulsion;
 use crate::num::{lane_struct, Kernels, Libm, ParamOps, Real};
 use serde::{Deserialize, Serialize};
@@ -123,6 +123,8 @@ lane_struct! {
         pub iyy_b: R,
         /// The planet (the same for every run and stage).
         pub planet: &'static Planet,
+        /// The atmosphere (the same for every run and stage).
+        pub atmosphere: &'static AtmosphereModel,
     }
 }
 
@@ -191,6 +193,7 @@ impl Vehicle {
             iyy_per_mass: self.def.iyy_fit(stage.index()).0,
             iyy_b: self.def.iyy_fit(stage.index()).1,
             planet: &self.def.planet,
+            atmosphere: &self.def.atmosphere,
         }
     }
 
@@ -229,7 +232,7 @@ pub fn forces<R: ParamOps<P>, P: Copy, K: Kernels<R>>(
     alpha: R,
 ) -> Forces<R> {
     let h_km = (r - v.planet.radius) * 1e-3;
-    let atm = Atmosphere::at::<K>(h_km);
+    let atm = Atmosphere::of::<K>(v.atmosphere, h_km);
     let rho = atm.density * v.density_scale;
     let p = atm.pressure * v.density_scale;
     let mach = speed / atm.sound_speed;

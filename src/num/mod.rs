@@ -88,6 +88,10 @@ pub trait Real:
     fn eq(self, o: Self) -> Self::Mask;
     fn is_nan(self) -> Self::Mask;
     fn is_finite(self) -> Self::Mask;
+    /// Table data chosen by value: `f` of each run's (lane's) own value, as numbers of the
+    /// model (constants: no derivative flows through the choice, only through what is
+    /// computed from them). A table lookup written once for one run, its duals and lanes.
+    fn gather<const N: usize>(self, f: impl Fn(f64) -> [f64; N]) -> [Self; N];
     /// `f64::max`: the larger, and the other operand where one is NaN.
     #[inline(always)]
     fn max(self, o: Self) -> Self {
@@ -181,6 +185,10 @@ impl<D: DualNum<f64> + Copy> Real for D {
     #[inline(always)]
     fn is_finite(self) -> bool {
         self.re().is_finite()
+    }
+    #[inline(always)]
+    fn gather<const N: usize>(self, f: impl Fn(f64) -> [f64; N]) -> [Self; N] {
+        f(self.re()).map(D::from)
     }
 }
 

@@ -507,6 +507,11 @@ impl<const W: usize> super::Real for L<W> {
         L::is_finite(self)
     }
     #[inline(always)]
+    fn gather<const N: usize>(self, f: impl Fn(f64) -> [f64; N]) -> [Self; N] {
+        let per_lane: [[f64; N]; W] = std::array::from_fn(|j| f(self.0[j]));
+        std::array::from_fn(|k| L(std::array::from_fn(|j| per_lane[j][k])))
+    }
+    #[inline(always)]
     fn max(self, o: Self) -> Self {
         L::max(self, o)
     }

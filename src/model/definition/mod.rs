@@ -8,6 +8,7 @@ mod parse;
 
 pub use parse::VehicleFileError;
 
+pub use super::atmosphere_table::AtmosphereTable;
 pub use super::planet::Planet;
 use serde::Serialize;
 use std::path::Path;
@@ -17,11 +18,56 @@ use std::sync::OnceLock;
 pub const ALS_TOML: &str = include_str!("../../../vehicles/als.toml");
 
 /// Which atmosphere the vehicle flies through.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "model", rename_all = "snake_case")]
 pub enum AtmosphereModel {
     /// Appendix A's fit of density and speed of sound (docs/model.md R1, R4).
     Paper,
+    /// The US Standard Atmosphere 1976 (isothermal above 86 km), as a C1 table.
+    Us1976 { table: AtmosphereTable },
+    /// The file's own table of density and speed of sound over altitude, C1.
+    Table { table: AtmosphereTable },
+}
+
+impl AtmosphereModel {
+    /// The table, for the tabulated models.
+    pub fn table(&self) -> Option<&AtmosphereTable> {
+        match self {
+            AtmosphereModel::Paper => None,
+            AtmosphereModel::Us1976 { table } | AtmosphereModel::Table { table } => Some(table),
+        }
+    }
+
+    /// Density \[kg/m^3\], speed of sound \[m/s\] and pressure \[Pa\] at `h_km` (libm).
+    pub fn at(&self, h_km: f64) -> crate::model::atmosphere::Atmosphere<f64> {
+        crate::model::atmosphere::Atmosphere::<f64>::of::<crate::num::Libm>(self, h_km)
+    }
+}
+
+impl crate::num::LaneField for &'static AtmosphereModel {
+    type One = &'static AtmosphereModel;
+    #[inline(always)]
+    fn splat_of(v: &Self::One) -> Self {
+        v
+    }
+    #[inline(always)]
+    fn lane_of(&self, _j: usize) -> Self::One {
+        self
+    }
+    #[inline(always)]
+    fn set_lane_of(&mut self, _j: usize, v: &Self::One) {
+        // Lanes fly one vehicle: every lane's atmosphere is the same.
+        debug_assert!(std::ptr::eq(*self, *v) || **self == **v);
+        *self = v;
+    }
+}
+
+impl<S> crate::num::MapField<S> for &'static AtmosphereModel {
+    type Out = &'static AtmosphereModel;
+    #[inline(always)]
+    fn map_field(&self, _f: &impl Fn(f64) -> S) -> Self::Out {
+        self
+    }
 }
 
 /// Which aerodynamic model gives C_L, C_D, C_M.

@@ -62,7 +62,7 @@ struct RawVehicle {
     #[serde(default)]
     source: String,
     planet: Spanned<RawPlanet>,
-    atmosphere: Spanned<RawModel>,
+    atmosphere: Spanned<RawAtmosphere>,
     aerodynamics: Spanned<RawModel>,
     initial: Spanned<RawInitial>,
     target: Spanned<RawTarget>,
@@ -82,6 +82,15 @@ struct RawPlanet {
 #[serde(deny_unknown_fields)]
 struct RawModel {
     model: Spanned<String>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawAtmosphere {
+    model: Spanned<String>,
+    altitude_km: Option<Spanned<Vec<N>>>,
+    density_kgpm3: Option<Spanned<Vec<N>>>,
+    sound_speed_mps: Option<Spanned<Vec<N>>>,
 }
 
 #[derive(Deserialize)]
@@ -204,18 +213,7 @@ pub(super) fn parse(text: &str, file: &str) -> Result<VehicleDef, VehicleFileErr
         return Err(src.err(raw.name.span(), "name", "must not be empty".into()));
     }
     let planet = parse_planet(&src, &raw.planet)?;
-    let atmosphere = match raw.atmosphere.get_ref().model.get_ref().as_str() {
-        "paper" => AtmosphereModel::Paper,
-        other => {
-            return Err(unknown_model(
-                &src,
-                &raw.atmosphere.get_ref().model,
-                "atmosphere.model",
-                other,
-                "\"paper\"",
-            ))
-        }
-    };
+    let atmosphere = parse_atmosphere(&src, &raw.atmosphere)?;
     let aerodynamics = match raw.aerodynamics.get_ref().model.get_ref().as_str() {
         "appendix_a" => AeroModel::AppendixA,
         other => {
@@ -302,6 +300,80 @@ fn key_on_line(text: &str, offset: usize) -> String {
         .map(|k| k.trim().trim_matches(|c| c == '[' || c == ']').to_string())
         .filter(|k| !k.is_empty())
         .unwrap_or_else(|| "(vehicle)".into())
+}
+
+/// `[atmosphere]`: the paper's fit, the US 1976 standard, or the file's own table (altitudes
+/// strictly increasing, densities and speeds of sound finite and positive, as many of each).
+fn parse_atmosphere(
+    src: &Src,
+    a: &Spanned<RawAtmosphere>,
+) -> Result<AtmosphereModel, VehicleFileError> {
+    let r = a.get_ref();
+    let model = r.model.get_ref().as_str();
+    let has_table =
+        r.altitude_km.is_some() || r.density_kgpm3.is_some() || r.sound_speed_mps.is_some();
+    if model != "table" && has_table {
+        return Err(src.err(
+            a.span(),
+            "atmosphere",
+            format!("altitude_km, density_kgpm3 and sound_speed_mps belong to model = \"table\", not \"{model}\""),
+        ));
+    }
+    match model {
+        "paper" => Ok(AtmosphereModel::Paper),
+        "us1976" => Ok(AtmosphereModel::Us1976 {
+            table: AtmosphereTable::us1976(),
+        }),
+        "table" => {
+            let column = |c: &Option<Spanned<Vec<N>>>,
+                          key: &str|
+             -> Result<Vec<f64>, VehicleFileError> {
+                let Some(c) = c else {
+                    return Err(src.err(a.span(), &format!("atmosphere.{key}"), "missing: model = \"table\" needs altitude_km, density_kgpm3 and sound_speed_mps".into()));
+                };
+                c.get_ref()
+                    .iter()
+                    .enumerate()
+                    .map(|(i, x)| {
+                        src.num(x, &format!("atmosphere.{key}[{i}]"), key == "altitude_km")
+                    })
+                    .collect()
+            };
+            let h = column(&r.altitude_km, "altitude_km")?;
+            let rho = column(&r.density_kgpm3, "density_kgpm3")?;
+            let snd = column(&r.sound_speed_mps, "sound_speed_mps")?;
+            let span = r.altitude_km.as_ref().map(|c| c.span()).unwrap_or(a.span());
+            if h.len() < 2 || rho.len() != h.len() || snd.len() != h.len() {
+                return Err(src.err(span, "atmosphere.altitude_km", format!("the table needs at least two rows and as many densities and speeds of sound as altitudes (got {}, {}, {})", h.len(), rho.len(), snd.len())));
+            }
+            if let Some(i) = (1..h.len()).find(|&i| h[i] <= h[i - 1]) {
+                let at = r
+                    .altitude_km
+                    .as_ref()
+                    .map(|c| c.get_ref()[i].span())
+                    .unwrap_or(span);
+                return Err(src.err(
+                    at,
+                    &format!("atmosphere.altitude_km[{i}]"),
+                    format!(
+                        "altitudes must be strictly increasing: {} after {}",
+                        h[i],
+                        h[i - 1]
+                    ),
+                ));
+            }
+            Ok(AtmosphereModel::Table {
+                table: AtmosphereTable::from_samples(&h, &rho, &snd),
+            })
+        }
+        other => Err(unknown_model(
+            src,
+            &r.model,
+            "atmosphere.model",
+            other,
+            "\"paper\", \"us1976\", \"table\"",
+        )),
+    }
 }
 
 fn parse_planet(src: &Src, p: &Spanned<RawPlanet>) -> Result<Planet, VehicleFileError> {
@@ -605,10 +677,10 @@ fn parse_target(src: &Src, t: &Spanned<RawTarget>) -> Result<Target, VehicleFile
 }
 
 /// Thrust-to-weight at the hand-over must exceed 1 (vacuum thrust less the sea-level
-/// back-pressure of the paper's atmosphere, against surface gravity).
+/// back-pressure of the vehicle's atmosphere, against surface gravity).
 fn check_lift_off(src: &Src, raw: &RawVehicle, d: &VehicleDef) -> Result<(), VehicleFileError> {
     let s = &d.stages[0];
-    let p0 = super::super::atmosphere::Atmosphere::at::<crate::num::Libm>(0.0f64).pressure;
+    let p0 = d.atmosphere.at(0.0).pressure;
     let thrust = s.engines * (s.tvac - p0 * s.exit_area);
     let tw = thrust / (d.initial.mass * d.planet.g0);
     if tw <= 1.0 {
