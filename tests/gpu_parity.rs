@@ -511,20 +511,11 @@ fn every_shipped_vehicle_flies_the_same_on_gpu_and_cpu() {
     // The paper's vehicle with its atmosphere as a table sampled from the paper's fit every
     // 2 km: the shader's table path (C1 Hermite from the globals) under the paper's vehicle's
     // own sensitivity, so under its tolerances.
-    let h: Vec<f64> = (0..=100).map(|i| i as f64 * 2.0).collect();
     let fit = ascentmc::model::definition::AtmosphereModel::Paper;
-    let col = |f: &dyn Fn(f64) -> f64| {
-        h.iter()
-            .map(|z| format!("{:?}", f(*z)))
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
-    let tab = format!(
-        "model = \"table\"\naltitude_km = [{}]\ndensity_kgpm3 = [{}]\nsound_speed_mps = [{}]",
-        col(&|z| z),
-        col(&|z| fit.at(z).density),
-        col(&|z| fit.at(z).sound_speed)
-    );
+    let tab = common::atmosphere_table_toml(&|z| {
+        let a = fit.at(z);
+        (a.density, a.sound_speed)
+    });
     let text = ascentmc::model::definition::ALS_TOML
         .replacen("model = \"paper\"", &tab, 1)
         .replacen("name = \"als\"", "name = \"als_atmosphere_table\"", 1);

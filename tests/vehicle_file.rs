@@ -56,6 +56,17 @@ fn the_paper_vehicle_file_holds_the_papers_numbers_bit_for_bit() {
     assert_ne!(common::other_vehicle().hash(), v.hash());
 }
 
+/// A batch on the lane engine at this machine's width.
+fn lanes(
+    sched: &ascentmc::Schedule,
+    nominal: &Vehicle,
+    runs: &[RunParams],
+    s: &SimSettings,
+) -> Vec<ascentmc::RunResult> {
+    let width = ascentmc::sim::lanes::LaneWidth::detect();
+    ascentmc::sim::lanes::fly_batch_lanes(sched, nominal, runs, s, width)
+}
+
 /// The ALS file with `from` replaced by `to` (which must occur), parsed.
 fn edited(from: &str, to: &str) -> Result<VehicleDef, String> {
     assert!(ALS_TOML.contains(from), "{from}");
@@ -282,13 +293,7 @@ fn a_vehicle_file_flies_as_its_numbers_say_through_the_whole_chain() {
         })
         .collect();
     let file_nominal = Vehicle::of(def);
-    let lanes = ascentmc::sim::lanes::fly_batch_lanes(
-        &g.schedule,
-        &file_nominal,
-        &runs,
-        &s,
-        ascentmc::sim::lanes::LaneWidth::detect(),
-    );
+    let lanes = lanes(&g.schedule, &file_nominal, &runs, &s);
     for (k, r) in runs.iter().enumerate() {
         let a = fly(&g.schedule, &file_nominal, r, &s, None);
         let b = fly(&g.schedule, &scaled, r, &s, None);
@@ -394,13 +399,7 @@ fn the_lane_engine_flies_a_vehicle_whose_stages_differ_as_the_scalar_path_does()
         })
         .collect();
     let nominal = Vehicle::of(def);
-    let lanes = ascentmc::sim::lanes::fly_batch_lanes(
-        &g.schedule,
-        &nominal,
-        &runs,
-        &s,
-        ascentmc::sim::lanes::LaneWidth::detect(),
-    );
+    let lanes = lanes(&g.schedule, &nominal, &runs, &s);
     let scalar = ascentmc::sim::fly_batch(&g.schedule, &nominal, &runs, &s);
     let mut ok = 0;
     for (k, (a, b)) in lanes.iter().zip(&scalar).enumerate() {
@@ -500,13 +499,7 @@ fn a_last_stage_that_runs_dry_before_the_orbit_is_flagged_on_every_engine() {
         .collect();
     let nominal = Vehicle::of(def);
     let scalar = ascentmc::sim::fly_batch(&g.schedule, &nominal, &runs, &s);
-    let lanes = ascentmc::sim::lanes::fly_batch_lanes(
-        &g.schedule,
-        &nominal,
-        &runs,
-        &s,
-        ascentmc::sim::lanes::LaneWidth::detect(),
-    );
+    let lanes = lanes(&g.schedule, &nominal, &runs, &s);
     let dry = ascentmc::sim::Status::PropellantExhausted;
     let n_dry = scalar.iter().filter(|r| r.status == dry).count();
     let n_ok = scalar
@@ -544,19 +537,7 @@ fn a_tabulated_atmosphere_flies_as_the_standard_it_samples() {
     assert!(text.contains(paper_fit));
     let text = text.replacen(paper_fit, "model = \"us1976\"", 1);
     let from = "model = \"us1976\"";
-    let h: Vec<f64> = (0..=100).map(|i| i as f64 * 2.0).collect();
-    let col = |f: &dyn Fn(f64) -> f64| {
-        h.iter()
-            .map(|z| format!("{:?}", f(*z)))
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
-    let tab = format!(
-        "model = \"table\"\naltitude_km = [{}]\ndensity_kgpm3 = [{}]\nsound_speed_mps = [{}]",
-        col(&|z| z),
-        col(&|z| us1976::at(z).0),
-        col(&|z| us1976::at(z).1)
-    );
+    let tab = common::atmosphere_table_toml(&us1976::at);
     let solve = |t: String, name: &str| {
         let d = VehicleDef::intern(VehicleDef::parse(&t, name).expect("valid"));
         Reference::solve(&Problem::of(d), &SolveSettings::default())

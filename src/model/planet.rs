@@ -14,28 +14,4 @@ pub struct Planet {
     pub mu: f64,
 }
 
-impl crate::num::LaneField for &'static Planet {
-    type One = &'static Planet;
-    #[inline(always)]
-    fn splat_of(v: &Self::One) -> Self {
-        v
-    }
-    #[inline(always)]
-    fn lane_of(&self, _j: usize) -> Self::One {
-        self
-    }
-    #[inline(always)]
-    fn set_lane_of(&mut self, _j: usize, v: &Self::One) {
-        // Lanes fly one vehicle: every lane's planet is the same.
-        debug_assert!(std::ptr::eq(*self, *v) || **self == **v);
-        *self = v;
-    }
-}
-
-impl<S> crate::num::MapField<S> for &'static Planet {
-    type Out = &'static Planet;
-    #[inline(always)]
-    fn map_field(&self, _f: &impl Fn(f64) -> S) -> Self::Out {
-        self
-    }
-}
+crate::num::shared_lane_field!(Planet);

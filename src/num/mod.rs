@@ -361,6 +361,37 @@ macro_rules! lane_struct {
 }
 pub(crate) use lane_struct;
 
+/// A field every lane shares, behind a `&'static` reference (the planet, the atmosphere): the
+/// lane conversions pass it through; setting a lane keeps it, since lanes fly one vehicle.
+macro_rules! shared_lane_field {
+    ($t:ty) => {
+        impl $crate::num::LaneField for &'static $t {
+            type One = &'static $t;
+            #[inline(always)]
+            fn splat_of(v: &Self::One) -> Self {
+                v
+            }
+            #[inline(always)]
+            fn lane_of(&self, _j: usize) -> Self::One {
+                self
+            }
+            #[inline(always)]
+            fn set_lane_of(&mut self, _j: usize, v: &Self::One) {
+                debug_assert!(std::ptr::eq(*self, *v) || **self == **v);
+                *self = v;
+            }
+        }
+        impl<S> $crate::num::MapField<S> for &'static $t {
+            type Out = &'static $t;
+            #[inline(always)]
+            fn map_field(&self, _f: &impl Fn(f64) -> S) -> Self::Out {
+                self
+            }
+        }
+    };
+}
+pub(crate) use shared_lane_field;
+
 #[cfg(test)]
 mod tests {
     use super::simd::L;

@@ -205,3 +205,21 @@ pub fn shipped_vehicles() -> Vec<PathBuf> {
     v.sort();
     v
 }
+
+/// An `[atmosphere]` table body sampled from `f(h_km) = (density, speed of sound)` every 2 km
+/// from 0 to 200 km, as a vehicle file writes it.
+pub fn atmosphere_table_toml(f: &dyn Fn(f64) -> (f64, f64)) -> String {
+    let h: Vec<f64> = (0..=100).map(|i| i as f64 * 2.0).collect();
+    let col = |g: &dyn Fn(f64) -> f64| {
+        h.iter()
+            .map(|z| format!("{:?}", g(*z)))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    format!(
+        "model = \"table\"\naltitude_km = [{}]\ndensity_kgpm3 = [{}]\nsound_speed_mps = [{}]",
+        col(&|z| z),
+        col(&|z| f(z).0),
+        col(&|z| f(z).1)
+    )
+}

@@ -44,31 +44,7 @@ impl AtmosphereModel {
     }
 }
 
-impl crate::num::LaneField for &'static AtmosphereModel {
-    type One = &'static AtmosphereModel;
-    #[inline(always)]
-    fn splat_of(v: &Self::One) -> Self {
-        v
-    }
-    #[inline(always)]
-    fn lane_of(&self, _j: usize) -> Self::One {
-        self
-    }
-    #[inline(always)]
-    fn set_lane_of(&mut self, _j: usize, v: &Self::One) {
-        // Lanes fly one vehicle: every lane's atmosphere is the same.
-        debug_assert!(std::ptr::eq(*self, *v) || **self == **v);
-        *self = v;
-    }
-}
-
-impl<S> crate::num::MapField<S> for &'static AtmosphereModel {
-    type Out = &'static AtmosphereModel;
-    #[inline(always)]
-    fn map_field(&self, _f: &impl Fn(f64) -> S) -> Self::Out {
-        self
-    }
-}
+crate::num::shared_lane_field!(AtmosphereModel);
 
 /// Which aerodynamic model gives C_L, C_D, C_M.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
