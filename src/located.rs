@@ -11,6 +11,18 @@ pub(crate) fn located(file: &str, line: usize, column: usize, key: &str, message
     }
 }
 
+/// The key written on the line of byte `offset` in `text` (`key = ...` or a `[table]`
+/// header), to name the field of a TOML parser's message; `fallback` where the line has none.
+pub(crate) fn key_on_line(text: &str, offset: usize, fallback: &str) -> String {
+    let (line, _) = line_col(text, offset);
+    text.lines()
+        .nth(line.saturating_sub(1))
+        .and_then(|l| l.split('=').next())
+        .map(|k| k.trim().trim_matches(|c| c == '[' || c == ']').to_string())
+        .filter(|k| !k.is_empty())
+        .unwrap_or_else(|| fallback.to_string())
+}
+
 /// 1-based line and column of byte `offset` in `text`.
 pub(crate) fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let before = &text[..offset.min(text.len())];

@@ -445,12 +445,9 @@ impl GpuEngine {
         g[gi("G_MU")] = planet.mu;
         // No burnout mass: a mass no run reaches (the buffer holds finite numbers).
         g[gi("G_M_EMPTY")] = nominal.def.empty_mass().max(-1e30);
+        let block = super::prelude::stages_values(nominal.def);
         let first = gi("G_S1_ENGINES");
-        for k in 0..2 {
-            let vals = super::prelude::stage_values(nominal.def, k);
-            let at = first + k * vals.len();
-            g[at..at + vals.len()].copy_from_slice(&vals);
-        }
+        g[first..first + block.len()].copy_from_slice(&block);
         g[gi("G_PITCH_RATE_REF")] = if s.law.pitch_rate_reference { 1.0 } else { 0.0 };
         g[gi("G_CL")] = nominal.cl_scale;
         g[gi("G_CD")] = nominal.cd_scale;

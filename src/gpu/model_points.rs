@@ -37,11 +37,8 @@ impl From<&Vehicle> for VehicleParamsGpu {
             iyy_scale: v.iyy_scale as f32,
             sd: {
                 let mut sd = [[0.0f32; 4]; 5];
-                for k in 0..2 {
-                    for (i, x) in super::prelude::stage_values(v.def, k).iter().enumerate() {
-                        let j = k * super::prelude::STAGE_FIELDS.len() + i;
-                        sd[j / 4][j % 4] = *x as f32;
-                    }
+                for (j, x) in super::prelude::stages_values(v.def).iter().enumerate() {
+                    sd[j / 4][j % 4] = *x as f32;
                 }
                 sd
             },

@@ -21,8 +21,14 @@ pub(crate) const STAGE_FIELDS: [&str; 9] = [
     "EXHAUST_VELOCITY",
 ];
 
+/// Both stages' data of `def`, stage 1 then stage 2, each in `STAGE_FIELDS` order: the block
+/// the shaders' `stage_data(stage, k)` reads at (stage - 1) SD_N + k.
+pub(crate) fn stages_values(def: &VehicleDef) -> Vec<f64> {
+    (0..2).flat_map(|k| stage_values(def, k)).collect()
+}
+
 /// Stage `k`'s (0-based) data of `def` in `STAGE_FIELDS` order.
-pub(crate) fn stage_values(def: &VehicleDef, k: usize) -> [f64; 9] {
+fn stage_values(def: &VehicleDef, k: usize) -> [f64; 9] {
     let s = def.stage(k);
     let (iyy_per_mass, iyy_b) = def.iyy_fit(k);
     [
@@ -190,6 +196,24 @@ mod tests {
                 "h={h}: {direct} vs {shifted}"
             );
         }
+    }
+
+    /// The globals hold both stages' block where the shader reads it: G_S1_ENGINES, then
+    /// every field of stage 1 and of stage 2 in STAGE_FIELDS order, contiguous.
+    #[test]
+    fn the_stage_block_of_the_globals_is_in_stage_fields_order() {
+        use crate::gpu::engine::GLOBALS;
+        let first = GLOBALS.iter().position(|n| *n == "G_S1_ENGINES").unwrap();
+        for k in 0..2 {
+            for (i, f) in STAGE_FIELDS.iter().enumerate() {
+                let at = first + k * STAGE_FIELDS.len() + i;
+                assert_eq!(GLOBALS[at], format!("G_S{}_{f}", k + 1));
+            }
+        }
+        assert_eq!(
+            stages_values(crate::model::VehicleDef::als()).len(),
+            2 * STAGE_FIELDS.len()
+        );
     }
 
     #[test]

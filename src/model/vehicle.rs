@@ -177,6 +177,7 @@ impl Vehicle {
     #[inline]
     pub fn in_stage(&self, stage: Stage) -> StageVehicle<f64> {
         let s = self.def.stage(stage.index());
+        let (iyy_per_mass, iyy_b) = self.def.iyy_fit(stage.index());
         StageVehicle {
             iyy_scale: self.iyy_scale,
             cl_scale: self.cl_scale,
@@ -190,8 +191,8 @@ impl Vehicle {
             exit_area: s.exit_area,
             s_ref: s.s_ref,
             cbar: s.cbar,
-            iyy_per_mass: self.def.iyy_fit(stage.index()).0,
-            iyy_b: self.def.iyy_fit(stage.index()).1,
+            iyy_per_mass,
+            iyy_b,
             planet: &self.def.planet,
             atmosphere: &self.def.atmosphere,
         }
@@ -200,8 +201,7 @@ impl Vehicle {
     /// Pitch moment of inertia in `stage`, Iyy = A m / m_t + B \[kg m^2\] (paper 2.1), times
     /// `iyy_scale`.
     pub fn iyy<R: Real>(&self, stage: Stage, m: R) -> R {
-        let (a, b) = self.def.iyy_fit(stage.index());
-        (m * a + b) * self.iyy_scale
+        iyy(&self.in_stage(stage), m)
     }
 
     /// Forces and moment at radius `r` \[m\], speed `v` \[m/s\] and angle of attack `alpha`

@@ -32,14 +32,12 @@ impl Reference {
         let (sys, x, log, jac) = start::solve_from_scratch_with_jacobian(problem, settings)?;
         let mut r = Self::finish(sys, x, *settings, log.residual_history.clone(), log, t0);
         r.jacobian_lu = jac.map(|j| j.lu());
-        let last = problem.vehicle.def.stages.last();
-        if let Some(burnout) = last.and_then(|s| s.burnout_mass) {
-            if r.last().m < burnout {
-                return Err(StartError::Propellant {
-                    m_f: r.last().m,
-                    burnout,
-                });
-            }
+        let burnout = problem.vehicle.def.empty_mass();
+        if r.last().m < burnout {
+            return Err(StartError::Propellant {
+                m_f: r.last().m,
+                burnout,
+            });
         }
         Ok(r)
     }

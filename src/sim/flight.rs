@@ -116,7 +116,6 @@ impl<R: Lanes> Attempt<R> {
     /// The attempt's figures from its new state `xn`, its last stage `k4` and the evaluation
     /// `k5` at `xn`.
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
     pub fn new(
         ctl: &StepControl,
         mu: f64,

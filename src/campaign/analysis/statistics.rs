@@ -394,12 +394,20 @@ pub(crate) fn analyze(
     for q in QUANTITIES {
         cols.insert(q.column, column(t, q.column)?);
     }
+    let tg = &spec.vehicle.target;
+    let target_km = (tg.perigee_alt / 1e3, tg.apogee_alt / 1e3);
     let quantities: Vec<QuantityStats> = QUANTITIES
         .iter()
         .map(|q| {
-            let tg = &spec.vehicle.target;
-            let km = (tg.perigee_alt / 1e3, tg.apogee_alt / 1e3);
-            quantity_stats(q, &cols[q.column], &ids, &ok, conf, tol(q.column), km)
+            quantity_stats(
+                q,
+                &cols[q.column],
+                &ids,
+                &ok,
+                conf,
+                tol(q.column),
+                target_km,
+            )
         })
         .collect();
     let requirements = requirements(spec, &status, &cols);

@@ -144,15 +144,8 @@ fn parse_raw(src: &Src) -> Result<RawSpec, SpecError> {
         let span = e.span().unwrap_or(0..0);
         let msg = e.message().to_string();
         // Name the field: the key on the error's line, if any.
-        let (line, _) = line_col(src.text, span.start);
-        let field = src
-            .text
-            .lines()
-            .nth(line.saturating_sub(1))
-            .and_then(|l| l.split('=').next())
-            .map(|k| k.trim().trim_matches(|c| c == '[' || c == ']').to_string())
-            .unwrap_or_default();
-        src.err(span, if field.is_empty() { "(spec)" } else { &field }, msg)
+        let field = crate::located::key_on_line(src.text, span.start, "(spec)");
+        src.err(span, &field, msg)
     })
 }
 

@@ -178,8 +178,8 @@ impl VehicleDef {
     }
 
     /// Read a vehicle file and keep it for the rest of the process (every `Vehicle` that flies
-    /// it refers to it). Each file is read once per process: a second call with the same path
-    /// and content returns the first definition.
+    /// it refers to it); a file with the same numbers as one kept before returns that one
+    /// (`intern`).
     pub fn load(path: &Path) -> Result<&'static VehicleDef, VehicleFileError> {
         let d = VehicleDef::read(path)?;
         Ok(VehicleDef::intern(d))

@@ -205,7 +205,7 @@ pub(super) fn parse(text: &str, file: &str) -> Result<VehicleDef, VehicleFileErr
         let span = e.span().unwrap_or(0..0);
         src.err(
             span.clone(),
-            &key_on_line(text, span.start),
+            &crate::located::key_on_line(text, span.start, "(vehicle)"),
             e.message().to_string(),
         )
     })?;
@@ -289,17 +289,6 @@ fn unknown_model(
         key,
         format!("unknown model \"{got}\"; known: {known}"),
     )
-}
-
-/// The key written on the line of `offset`, for serde's messages.
-fn key_on_line(text: &str, offset: usize) -> String {
-    let (line, _) = line_col(text, offset);
-    text.lines()
-        .nth(line.saturating_sub(1))
-        .and_then(|l| l.split('=').next())
-        .map(|k| k.trim().trim_matches(|c| c == '[' || c == ']').to_string())
-        .filter(|k| !k.is_empty())
-        .unwrap_or_else(|| "(vehicle)".into())
 }
 
 /// `[atmosphere]`: the paper's fit, the US 1976 standard, or the file's own table (altitudes
