@@ -43,14 +43,7 @@ fn atm_at(h_km: R) -> vec2<R> {
         return vec2<R>(density_r(h_km), sound_speed_r(h_km));
     }
     let off = u32(globals[G_ATM_OFF]);
-    // The cell: the last knot <= h_km, within [0, n - 2].
-    var lo = 0u;
-    var hi = n - 1u;
-    for (var k = 0u; k < 32u && hi - lo > 1u; k = k + 1u) {
-        let mid = (lo + hi) / 2u;
-        if (globals[off + mid] <= h_km) { lo = mid; } else { hi = mid; }
-    }
-    let i = lo;
+    let i = knot_interval(off, n, h_km);
     let h0 = globals[off + i];
     let w = globals[off + i + 1u] - h0;
     let xc = min(max(h_km, h0), h0 + w);
@@ -77,6 +70,58 @@ fn atm_at(h_km: R) -> vec2<R> {
         ln_rho = ln_rho + beyond * globals[ls + i + 1u];
     }
     return vec2<R>(globals[rk + i] * exp_r(ln_rho - globals[lr + i]), snd);
+}
+
+// The interval of x among the n knots at globals[off..]: the last knot <= x, within [0, n - 2]
+// (the first or last interval outside the knots).
+fn knot_interval(off: u32, n: u32, x: R) -> u32 {
+    var lo = 0u;
+    var hi = n - 1u;
+    for (var k = 0u; k < 32u && hi - lo > 1u; k = k + 1u) {
+        let mid = (lo + hi) / 2u;
+        if (globals[off + mid] <= x) { lo = mid; } else { hi = mid; }
+    }
+    return lo;
+}
+
+// sum_k t^k (sum_l c_kl u^l) of the 16 coefficients at globals[c..] (mirrors AeroTables::at).
+fn bicubic(c: u32, t: R, u: R) -> R {
+    let t2 = t * t;
+    let u2 = u * u;
+    let tk = array<R, 4>(R(1.0), t, t2, t2 * t);
+    let u3 = u2 * u;
+    var p = R(0.0);
+    for (var k = 0u; k < 4u; k++) {
+        let b = c + 4u * k;
+        let row = u * globals[b + 1u] + globals[b] + u2 * globals[b + 2u] + u3 * globals[b + 3u];
+        if (k == 0u) { p = row; } else { p = p + tk[k] * row; }
+    }
+    return p;
+}
+
+// The stage's aerodynamics: Appendix A's model where its SD_AERO_OFF is negative, else its
+// table at that offset in the globals (knot counts, clamp floor, Mach and alpha knots, then
+// AERO_CELL coefficients per cell), bicubic in the cell, the nearest edge's outside the box
+// (mirrors model::aero_table::AeroTables::at).
+fn aero_at(stage: u32, mach: R, a_d: R) -> Aero {
+    let off_f = stage_data(stage, SD_AERO_OFF);
+    if (off_f < R(0.0)) {
+        return aero_appendix_a(mach, a_d);
+    }
+    let off = u32(off_f);
+    let nm = u32(globals[off]);
+    let na = u32(globals[off + 1u]);
+    let mk = off + 3u;
+    let ak = mk + nm;
+    let i = knot_interval(mk, nm, mach);
+    let j = knot_interval(ak, na, a_d);
+    let t = (mach - globals[mk + i]) * (R(1.0) / (globals[mk + i + 1u] - globals[mk + i]));
+    let u = (a_d - globals[ak + j]) * (R(1.0) / (globals[ak + j + 1u] - globals[ak + j]));
+    let out = t < R(0.0) || t > R(1.0) || u < R(0.0) || u > R(1.0);
+    let tc = clamp(t, R(0.0), R(1.0));
+    let uc = clamp(u, R(0.0), R(1.0));
+    let c = ak + na + (i * (na - 1u) + j) * AERO_CELL;
+    return Aero(bicubic(c, tc, uc), bicubic(c + 16u, tc, uc), bicubic(c + 32u, tc, uc), select(R(0.0), R(1.0), out), globals[off + 2u]);
 }
 
 // The vehicle's data of `stage` (1 or 2), field `k` (SD_...), from the globals.
@@ -158,6 +203,8 @@ struct Deriv {
     qbar: R,
     rho: R,
     alpha: R,
+    // 1 outside the stage's aerodynamic table (Forces::outside), else 0.
+    outside: R,
 }
 
 // The along-track wind at h_km [m/s] (mirrors model::wind::WindProfile::at): table (from the
@@ -210,6 +257,7 @@ struct Core {
     kt: R,
     kq: R,
     alpha: R,
+    outside: R,
 }
 
 // The derivative alone: the RK4 stages (no pitch-mode bound computed there).
@@ -221,11 +269,11 @@ fn rhs(v: Veh, stage: u32, x: array<R, 7>, sw: bool) -> array<R, 7> {
 // sim::step::pitch_mode_rate (mirrors sim::eval): at step ends only.
 fn rhs_full(v: Veh, stage: u32, x: array<R, 7>, sw: bool) -> Deriv {
     let c = rhs_core(v, stage, x, sw);
-    let m_alpha = c.qbar * stage_data(stage, SD_S_REF) * stage_data(stage, SD_CBAR) * abs(v.cm) * (R(CM_SLOPE_BOUND_PER_MACH) * abs(c.mach) + R(CM_SLOPE_BOUND_0)) * R(180.0 / PI);
+    let m_alpha = c.qbar * stage_data(stage, SD_S_REF) * stage_data(stage, SD_CBAR) * abs(v.cm) * (abs(c.mach) * stage_data(stage, SD_CM_SLOPE_PER_MACH) + stage_data(stage, SD_CM_SLOPE_0)) * R(180.0 / PI);
     let tl = abs(c.thrust) * v.arm;
     let b = tl * c.kq / c.iyy;
     let rho = max(pair_radius((-m_alpha - tl * c.kt) / c.iyy, b), pair_radius((m_alpha - tl * c.kt) / c.iyy, b));
-    return Deriv(c.d, c.beta, c.beta_cmd, c.qbar, rho, c.alpha);
+    return Deriv(c.d, c.beta, c.beta_cmd, c.qbar, rho, c.alpha, c.outside);
 }
 
 // Full 7-state equations (mirrors dynamics::full_rhs_with_forces) under the law.
@@ -257,7 +305,7 @@ fn rhs_core(v: Veh, stage: u32, x: array<R, 7>, sw: bool) -> Core {
     d[5] = x[6] + d[1];
     let iyy = (m * stage_data(stage, SD_IYY_PER_MASS) + stage_data(stage, SD_IYY_B)) * v.iyy;
     d[6] = (f.moment - f.thrust * v.arm * sin_r(beta)) / iyy;
-    return Core(d, beta, lw.beta_cmd, f.qbar, f.mach, f.thrust, iyy, lw.kt, lw.kq, alpha - air.delta);
+    return Core(d, beta, lw.beta_cmd, f.qbar, f.mach, f.thrust, iyy, lw.kt, lw.kq, alpha - air.delta, f.outside);
 }
 
 // sim::step::pair_spectral_radius: the spectral radius of [[0, 1], [a, -b]].
@@ -637,6 +685,10 @@ fn attempt(v: Veh, base: u32, e: Events, r: ptr<function, Run>) {
     record(base, xn, (*r).k1, tn);
     if (pl.ev == 2u) {
         stage_off(v, base, r);
+    }
+    if ((*r).k1.outside > R(0.5)) {
+        (*r).status = R(STATUS_OUT_OF_TABLE);
+        return;
     }
     if (tn >= globals[G_T_MAX]) {
         (*r).status = R(STATUS_TIME_LIMIT);

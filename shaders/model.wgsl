@@ -64,10 +64,38 @@ struct Forces {
     lift: R,
     drag: R,
     moment: R,
+    // 1 outside the stage's aerodynamic table at a dynamic pressure it may not clamp, else 0
+    // (mirrors model::Forces::outside).
+    outside: R,
+}
+
+// C_L, C_D, C_M before the run's scales and the stage's drag factor, whether the point lay
+// outside the table, and the table's clamp floor (mirrors model::aero_table::Coefficients).
+struct Aero {
+    cl: R,
+    cd: R,
+    cm: R,
+    outside: R,
+    floor: R,
+}
+
+// Appendix A's coefficients (mirrors model::aero: C_L per degree (R7), C_M2 per R2).
+fn aero_appendix_a(mach: R, a_d: R) -> Aero {
+    let cl = (mach * R(CL_M) + R(CL_0)) * a_d;
+    let s = atan_r((mach - R(CD0_D_4)) * R(CD0_D_3)) * R(CD0_D_2) + R(CD0_D_1);
+    let dm7 = mach - R(CD0_D_7);
+    let cd0 = s * (exp_r(dm7 * dm7 * R(CD0_D_6)) * R(CD0_D_5) + R(1.0)) + R(CD0_D_0);
+    let cd = cd0 + (mach * R(CDK_M) + R(CDK_0)) * a_d * a_d;
+    let cm1 = mach * a_d * R(CM1_P_0) + a_d * R(CM1_P_1) + mach * R(CM1_P_2) + R(CM1_P_3);
+    let dm = mach - R(CM2_MACH0);
+    let width = -atan_r(dm * R(CM2_M2)) * R(2.0 / PI) + R(CM2_M1);
+    let cm2 = (a_d * R(CM2_E_0) + R(CM2_E_1)) * exp_r(-(dm * dm) * width / R(CM2_WN));
+    return Aero(cl, cd, cm1 + cm2, R(0.0), R(0.0));
 }
 
 // Forces and moment at altitude h_km, speed v [m/s], alpha [rad] in stage 1 or 2 (mirrors
-// Vehicle::forces: C_L per degree (R7), C_D halved after staging, C_M2 per R2).
+// model::vehicle::forces; the coefficients from aero_at, which each kernel defines: Appendix A
+// or the stage's table).
 fn forces_r(veh: Veh, stage: u32, h_km: R, vel: R, alpha: R) -> Forces {
     var f: Forces;
     // The vehicle's atmosphere (density, speed of sound): each kernel defines atm_at over its
@@ -79,25 +107,19 @@ fn forces_r(veh: Veh, stage: u32, h_km: R, vel: R, alpha: R) -> Forces {
     f.pressure = rho0 * f.sound_speed * f.sound_speed / R(GAMMA_AIR) * veh.dens;
     f.mach = vel / f.sound_speed;
     f.qbar = f.density * vel * vel * R(0.5);
-    let mach = f.mach;
     let a_d = alpha * R(180.0 / PI);
     let engines = stage_data(stage, SD_ENGINES);
     let dfac = stage_data(stage, SD_DRAG_FACTOR);
-    f.cl = (mach * R(CL_M) + R(CL_0)) * a_d * veh.cl;
-    let s = atan_r((mach - R(CD0_D_4)) * R(CD0_D_3)) * R(CD0_D_2) + R(CD0_D_1);
-    let dm7 = mach - R(CD0_D_7);
-    let cd0 = s * (exp_r(dm7 * dm7 * R(CD0_D_6)) * R(CD0_D_5) + R(1.0)) + R(CD0_D_0);
-    f.cd = (cd0 + (mach * R(CDK_M) + R(CDK_0)) * a_d * a_d) * (dfac * veh.cd);
-    let cm1 = mach * a_d * R(CM1_P_0) + a_d * R(CM1_P_1) + mach * R(CM1_P_2) + R(CM1_P_3);
-    let dm = mach - R(CM2_MACH0);
-    let width = -atan_r(dm * R(CM2_M2)) * R(2.0 / PI) + R(CM2_M1);
-    let cm2 = (a_d * R(CM2_E_0) + R(CM2_E_1)) * exp_r(-(dm * dm) * width / R(CM2_WN));
-    f.cm = (cm1 + cm2) * veh.cm;
+    let c = aero_at(stage, f.mach, a_d);
+    f.cl = c.cl * veh.cl;
+    f.cd = c.cd * (dfac * veh.cd);
+    f.cm = c.cm * veh.cm;
     let qs = f.qbar * stage_data(stage, SD_S_REF);
     f.thrust = (stage_data(stage, SD_TVAC) * veh.ts - f.pressure * stage_data(stage, SD_EXIT_AREA)) * engines;
     f.lift = qs * f.cl;
     f.drag = qs * f.cd;
     f.moment = qs * f.cm * stage_data(stage, SD_CBAR);
+    f.outside = select(R(0.0), c.outside, f.qbar >= c.floor);
     return f;
 }
 

@@ -12,13 +12,18 @@ struct VehicleParams {
     exhaust_velocity_scale: f32,
     iyy_scale: f32,
     // The two stages' data (src/gpu/prelude.rs, stage_values), four to a row.
-    sd: array<vec4<f32>, 5>,
+    sd: array<vec4<f32>, 6>,
 }
 
 // The smoke kernel evaluates Appendix A's atmosphere only (src/gpu/model_points.rs refuses a
-// tabulated one; the closed loop's kernel flies tables).
+// tabulated one; the closed loop's kernel flies tables). The same for the aerodynamics.
 fn atm_at(h_km: R) -> vec2<R> {
     return vec2<R>(density_r(h_km), sound_speed_r(h_km));
+}
+
+// Appendix A's aerodynamics only (src/gpu/model_points.rs refuses tables).
+fn aero_at(stage: u32, mach: R, a_d: R) -> Aero {
+    return aero_appendix_a(mach, a_d);
 }
 
 fn stage_data(stage: u32, k: u32) -> R {

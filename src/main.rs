@@ -57,6 +57,10 @@ enum Command {
     Simulate(commands::simulate::SimulateArgs),
     /// Tables 4.1 and 7.1-7.4 flown again, next to the paper's printed values.
     Paper {
+        /// Fly the paper's cases with this vehicle file (docs/vehicle.md; default: the
+        /// paper's, vehicles/als.toml); the printed values stay the paper's.
+        #[arg(long)]
+        vehicle: Option<PathBuf>,
         /// Print {"rows": [...]} as JSON.
         #[arg(long)]
         json: bool,
@@ -166,6 +170,23 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Sample a vehicle's aerodynamics over a Mach x alpha grid: the `[aerodynamics]` table
+    /// block of a vehicle file (docs/vehicle.md), printed.
+    #[command(allow_negative_numbers = true)]
+    AeroTable {
+        /// The vehicle file whose aerodynamics are sampled (default: the paper's).
+        #[arg(long)]
+        vehicle: Option<PathBuf>,
+        /// Its stage (1 or 2).
+        #[arg(long, default_value_t = 1)]
+        stage: usize,
+        /// Mach knots: comma-separated values and start:step:stop ranges.
+        #[arg(long, value_parser = commands::aero_table::parse_knots)]
+        mach: commands::aero_table::Knots,
+        /// Angle-of-attack knots [deg], as --mach.
+        #[arg(long, value_parser = commands::aero_table::parse_knots)]
+        alpha_deg: commands::aero_table::Knots,
+    },
     /// Print the GPU adapter wgpu finds (or why none).
     Adapter {
         /// Print the adapter and its limits as JSON.
@@ -258,12 +279,14 @@ fn run() -> Result<()> {
         ),
         Command::Simulate(a) => commands::simulate::simulate(a),
         Command::Paper {
+            vehicle,
             json,
             plots,
             variant,
             alpha_switch_fraction,
             gimbal_limit_deg,
         } => commands::paper::paper(
+            vehicle.as_deref(),
             json,
             plots,
             variant,
@@ -346,6 +369,26 @@ fn run() -> Result<()> {
             Ok(())
         }
         Command::Status { dir, shards, json } => commands::status::status(&dir, shards, json),
+        Command::AeroTable {
+            vehicle,
+            stage,
+            mach,
+            alpha_deg,
+        } => {
+            let cmd: Vec<String> = std::env::args().collect();
+            let cmd = format!("ascentmc {}", cmd[1..].join(" "));
+            print!(
+                "{}",
+                commands::aero_table::aero_table(
+                    vehicle.as_deref(),
+                    stage,
+                    &mach.0,
+                    &alpha_deg.0,
+                    &cmd
+                )?
+            );
+            Ok(())
+        }
         Command::Adapter { json } => match ascentmc::gpu::GpuContext::new() {
             Ok(ctx) => {
                 if json {

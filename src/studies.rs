@@ -4,17 +4,20 @@
 
 use crate::guidance::inner::Variant;
 use crate::guidance::{build, rebuild_for_iyy, GuidanceError, ScheduleOptions};
+use crate::model::VehicleDef;
 use crate::ocp::{Problem, Reference, SolveSettings};
-use crate::report::paper_tables::{cases, tabulate, Flown, PaperReport};
+use crate::report::paper_tables::{cases_for, tabulate, Flown, PaperReport};
 use crate::sim::{fly, SimSettings};
 
-/// Tables 4.1 and 7.1-7.4 flown again (`ascentmc paper`). The `paper` variant of the inner
-/// gains is the one the paper's tables were flown with.
+/// Tables 4.1 and 7.1-7.4 flown again (`ascentmc paper`) with the vehicle `def` (the paper's
+/// by default; another vehicle flies the same cases beside the paper's printed values). The
+/// `paper` variant of the inner gains is the one the paper's tables were flown with.
 pub fn paper_tables(
     settings: &SimSettings,
     variant: Variant,
+    def: &'static VehicleDef,
 ) -> Result<PaperReport, GuidanceError> {
-    let reference = Reference::solve(&Problem::default(), &SolveSettings::default())?;
+    let reference = Reference::solve(&Problem::of(def), &SolveSettings::default())?;
     let nominal = build(
         &reference,
         &ScheduleOptions {
@@ -28,7 +31,7 @@ pub fn paper_tables(
         (10.0, rebuild_for_iyy(&reference, &nominal, 10.0)?),
     ];
     let vehicle = reference.problem.vehicle;
-    let flown = cases()
+    let flown = cases_for(def)
         .into_iter()
         .map(|case| {
             let g = &builds

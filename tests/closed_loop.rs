@@ -189,6 +189,7 @@ fn paper_tables_7_1_to_7_4() {
     let rep = ascentmc::studies::paper_tables(
         &SimSettings::default(),
         ascentmc::guidance::inner::Variant::Paper,
+        ascentmc::model::VehicleDef::als(),
     )
     .expect("paper cases");
     for row in &rep.rows {
@@ -297,8 +298,12 @@ fn the_alpha_rows_mass_gap_is_the_switch_point() {
         alpha_switch_fraction: f,
         ..SimSettings::default()
     };
-    let rep = ascentmc::studies::paper_tables(&s, ascentmc::guidance::inner::Variant::Paper)
-        .expect("paper cases");
+    let rep = ascentmc::studies::paper_tables(
+        &s,
+        ascentmc::guidance::inner::Variant::Paper,
+        ascentmc::model::VehicleDef::als(),
+    )
+    .expect("paper cases");
     for row in rep
         .rows
         .iter()

@@ -5,6 +5,7 @@ use anyhow::{Context, Result};
 use std::path::PathBuf;
 
 pub fn paper(
+    vehicle: Option<&std::path::Path>,
     json: bool,
     plots: Option<PathBuf>,
     variant: Variant,
@@ -15,13 +16,15 @@ pub fn paper(
         alpha_switch_fraction > 0.0 && alpha_switch_fraction < 1.0,
         "--alpha-switch-fraction must be in (0, 1)"
     );
+    let def = crate::model::VehicleDef::from_option(vehicle)?;
     let settings = crate::sim::SimSettings {
         alpha_switch_fraction,
         gimbal_limit,
         ..crate::sim::SimSettings::default()
     };
-    let rep =
-        crate::studies::paper_tables(&settings, variant).context("flying the paper's cases")?;
+    let rep = crate::studies::paper_tables(&settings, variant, def)
+        .context("flying the paper's cases")?;
+    let other = !std::ptr::eq(def, crate::model::VehicleDef::als());
     if let Some(dir) = &plots {
         std::fs::create_dir_all(dir)?;
         let files =
@@ -32,10 +35,17 @@ pub fn paper(
         println!(
             "{}",
             serde_json::to_string_pretty(
-                &serde_json::json!({"rows": rep.rows, "dt_s": settings.dt, "variant": variant, "gimbal_limit_deg": crate::sim::gimbal_limit_json(gimbal_limit), "integrator": crate::sim::run::describe(&settings)})
+                &serde_json::json!({"vehicle": def.name, "vehicle_hash": def.hash(), "rows": rep.rows, "dt_s": settings.dt, "variant": variant, "gimbal_limit_deg": crate::sim::gimbal_limit_json(gimbal_limit), "integrator": crate::sim::run::describe(&settings)})
             )?
         );
         return Ok(());
+    }
+    if other {
+        println!(
+            "vehicle {} ({}): the paper's cases flown with it, beside the paper's printed \
+            values for the paper's vehicle",
+            def.name, def.file
+        );
     }
     println!(
         "paper tables, ours (RK4 steps <= {} s under step control, {:?} inner gains, alpha \

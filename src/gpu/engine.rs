@@ -43,7 +43,7 @@ pub struct DispatchGpu {
 }
 
 /// Globals: one batch's settings and nominal vehicle.
-pub(crate) const GLOBALS: [&str; 64] = [
+pub(crate) const GLOBALS: [&str; 70] = [
     "G_DT",
     "G_T_MAX",
     "G_GIMBAL_LIMIT",
@@ -101,6 +101,9 @@ pub(crate) const GLOBALS: [&str; 64] = [
     "G_S1_IYY_B",
     "G_S1_TVAC",
     "G_S1_EXHAUST_VELOCITY",
+    "G_S1_CM_SLOPE_PER_MACH",
+    "G_S1_CM_SLOPE_0",
+    "G_S1_AERO_OFF",
     "G_S2_ENGINES",
     "G_S2_DRAG_FACTOR",
     "G_S2_S_REF",
@@ -110,6 +113,9 @@ pub(crate) const GLOBALS: [&str; 64] = [
     "G_S2_IYY_B",
     "G_S2_TVAC",
     "G_S2_EXHAUST_VELOCITY",
+    "G_S2_CM_SLOPE_PER_MACH",
+    "G_S2_CM_SLOPE_0",
+    "G_S2_AERO_OFF",
 ];
 
 /// Reads one packed parameter off a run.
@@ -445,9 +451,6 @@ impl GpuEngine {
         g[gi("G_MU")] = planet.mu;
         // No burnout mass: a mass no run reaches (the buffer holds finite numbers).
         g[gi("G_M_EMPTY")] = nominal.def.empty_mass().max(-1e30);
-        let block = super::prelude::stages_values(nominal.def);
-        let first = gi("G_S1_ENGINES");
-        g[first..first + block.len()].copy_from_slice(&block);
         g[gi("G_PITCH_RATE_REF")] = if s.law.pitch_rate_reference { 1.0 } else { 0.0 };
         g[gi("G_CL")] = nominal.cl_scale;
         g[gi("G_CD")] = nominal.cd_scale;
@@ -496,6 +499,24 @@ impl GpuEngine {
             // step from the cell's knot, not the whole ln(rho).
             g.extend(t.ln_rho.iter().map(|l| l.exp()));
         }
+        // The aerodynamic tables (model::aero_table), each at its offset: Mach and alpha knot
+        // counts, the clamp floor, the knots, then per cell its bicubic coefficients (C_L,
+        // C_D, C_M, 16 each); then both stages' data, which say where their table is.
+        let mut table_offsets = Vec::new();
+        for t in &nominal.def.aero.tables {
+            table_offsets.push(g.len() as f64);
+            g.extend([
+                t.mach.len() as f64,
+                t.alpha_deg.len() as f64,
+                t.clamp_below_qbar_pa,
+            ]);
+            g.extend_from_slice(&t.mach);
+            g.extend_from_slice(&t.alpha_deg);
+            g.extend(t.cell_coefficients());
+        }
+        let block = super::prelude::stages_values(nominal.def, &table_offsets);
+        let first = gi("G_S1_ENGINES");
+        g[first..first + block.len()].copy_from_slice(&block);
         g[gi("G_WIND_N")] = w.table_len as f64;
         g[gi("G_WIND_OFF")] = g.len() as f64;
         g.extend_from_slice(&w.table_alt_km[..w.table_len]);

@@ -9,7 +9,7 @@ use crate::model::definition::VehicleDef;
 use std::fmt::Write;
 
 /// The per-stage vehicle data the shaders read (`stage_data(stage, SD_...)`), in buffer order.
-pub(crate) const STAGE_FIELDS: [&str; 9] = [
+pub(crate) const STAGE_FIELDS: [&str; 12] = [
     "ENGINES",
     "DRAG_FACTOR",
     "S_REF",
@@ -19,18 +19,25 @@ pub(crate) const STAGE_FIELDS: [&str; 9] = [
     "IYY_B",
     "TVAC",
     "EXHAUST_VELOCITY",
+    "CM_SLOPE_PER_MACH",
+    "CM_SLOPE_0",
+    "AERO_OFF",
 ];
 
 /// Both stages' data of `def`, stage 1 then stage 2, each in `STAGE_FIELDS` order: the block
-/// the shaders' `stage_data(stage, k)` reads at (stage - 1) SD_N + k.
-pub(crate) fn stages_values(def: &VehicleDef) -> Vec<f64> {
-    (0..2).flat_map(|k| stage_values(def, k)).collect()
+/// the shaders' `stage_data(stage, k)` reads at (stage - 1) SD_N + k. `table_offsets[i]`: where
+/// the buffer holds the vehicle's aerodynamic table i (a stage on Appendix A's model reads -1).
+pub(crate) fn stages_values(def: &VehicleDef, table_offsets: &[f64]) -> Vec<f64> {
+    (0..2)
+        .flat_map(|k| stage_values(def, k, table_offsets))
+        .collect()
 }
 
 /// Stage `k`'s (0-based) data of `def` in `STAGE_FIELDS` order.
-fn stage_values(def: &VehicleDef, k: usize) -> [f64; 9] {
+fn stage_values(def: &VehicleDef, k: usize, table_offsets: &[f64]) -> [f64; 12] {
     let s = def.stage(k);
     let (iyy_per_mass, iyy_b) = def.iyy_fit(k);
+    let (cm_slope_per_mach, cm_slope_0) = crate::model::aero::stage_moment_slope_bound(def, k);
     [
         s.engines,
         s.drag_factor,
@@ -41,6 +48,9 @@ fn stage_values(def: &VehicleDef, k: usize) -> [f64; 9] {
         iyy_b,
         s.tvac,
         s.exhaust_velocity,
+        cm_slope_per_mach,
+        cm_slope_0,
+        s.aero_table.map_or(-1.0, |i| table_offsets[i]),
     ]
 }
 
@@ -60,14 +70,6 @@ pub fn constants() -> Vec<(String, f64)> {
         ("CM2_WN".into(), CM2_WN),
         ("PI".into(), std::f64::consts::PI),
         ("JET_SHAPE".into(), crate::model::wind::JET_SHAPE),
-        (
-            "CM_SLOPE_BOUND_PER_MACH".into(),
-            crate::model::aero::moment_slope_bound_coefficients().0,
-        ),
-        (
-            "CM_SLOPE_BOUND_0".into(),
-            crate::model::aero::moment_slope_bound_coefficients().1,
-        ),
     ];
     // The step rules' constants (sim::step, sim::flight) and the status codes (sim::Status).
     {
@@ -94,6 +96,7 @@ pub fn constants() -> Vec<(String, f64)> {
             Status::NonFinite,
             Status::StepUnresolved,
             Status::PropellantExhausted,
+            Status::OutOfTable,
         ] {
             v.push((
                 format!("STATUS_{}", st.name().to_uppercase()),
@@ -161,6 +164,11 @@ pub fn wgsl() -> String {
         let _ = writeln!(s, "const SD_{name} = {i}u;");
     }
     let _ = writeln!(s, "const SD_N = {}u;", STAGE_FIELDS.len());
+    let _ = writeln!(
+        s,
+        "const AERO_CELL = {}u;",
+        crate::model::aero_table::CELL_VALUES - 5
+    );
     s
 }
 
@@ -211,7 +219,7 @@ mod tests {
             }
         }
         assert_eq!(
-            stages_values(crate::model::VehicleDef::als()).len(),
+            stages_values(crate::model::VehicleDef::als(), &[]).len(),
             2 * STAGE_FIELDS.len()
         );
     }

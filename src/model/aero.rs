@@ -2,8 +2,11 @@
 //! `a_d` (docs/model.md R7: C_L takes alpha in degrees, as do C_D and C_M); any number of the
 //! model (crate::num), transcendentals through the kernels K.
 
+use super::aero_table::Coefficients;
 use super::constants::*;
-use crate::num::{Kernels, Real};
+use super::definition::VehicleDef;
+use super::vehicle::StageVehicle;
+use crate::num::{Kernels, ParamOps, Real};
 use std::f64::consts::PI;
 
 /// Lift coefficient C_L = (0.043 + 1.625e-3 M) a_d (Appendix A, docs/model.md R7).
@@ -42,17 +45,64 @@ pub(crate) fn moment_coefficient<R: Real, K: Kernels<R>>(mach: R, a_d: R) -> R {
     cm1 + cm2
 }
 
-/// An upper bound on |dC_M/d(a_d)| (per degree) at Mach `mach`: |P1| M + |P2| + |E1|, since the
-/// C_M2 envelope exp(-(M - M0)^2 w / wn) is at most 1 (w = M1 - (2/pi) atan(M2 (M - M0)) lies
-/// in [M1 - 1, M1 + 1] = [0.5, 2.5] > 0). The closed loop's step control uses it to bound the
-/// aerodynamic part of the pitch-mode speed without another transcendental.
+/// C_L, C_D, C_M of the vehicle `v` in its stage at Mach `mach` and alpha `a_d` \[deg\]
+/// (before the run's scales and the stage's drag factor): Appendix A's model, or the stage's
+/// table (model::aero_table), each run (lane) its own stage's; with whether the point lay
+/// outside the table.
 #[inline(always)]
-pub(crate) fn moment_slope_bound<R: Real>(mach: R) -> R {
-    let (per_mach, constant) = moment_slope_bound_coefficients();
-    mach.abs() * per_mach + constant
+pub(crate) fn coefficients<R: ParamOps<P>, P: Copy, K: Kernels<R>>(
+    v: &StageVehicle<P>,
+    mach: R,
+    a_d: R,
+) -> Coefficients<R> {
+    let tables = v.aero_tables;
+    if tables.tables.is_empty() {
+        return appendix_a::<R, K>(mach, a_d);
+    }
+    let index = R::splat(0.0) + v.aero;
+    let t = tables.at(index, mach, a_d);
+    if !tables.appendix_a {
+        return t;
+    }
+    let a = appendix_a::<R, K>(mach, a_d);
+    let m = index.lt(R::splat(0.0));
+    Coefficients {
+        cl: R::select(m, a.cl, t.cl),
+        cd: R::select(m, a.cd, t.cd),
+        cm: R::select(m, a.cm, t.cm),
+        outside: R::select(m, a.outside, t.outside),
+        clamp_below_qbar: R::select(m, a.clamp_below_qbar, t.clamp_below_qbar),
+    }
 }
 
-/// The two coefficients of `moment_slope_bound` (per Mach, constant), for the shader prelude.
-pub(crate) fn moment_slope_bound_coefficients() -> (f64, f64) {
-    (CM1_P[0].abs(), CM1_P[1].abs() + CM2_E[0].abs())
+/// Appendix A's three coefficients, never outside. (A function, not a closure: the lane
+/// engine's target-feature code inlines only what is marked so.)
+#[inline(always)]
+fn appendix_a<R: Real, K: Kernels<R>>(mach: R, a_d: R) -> Coefficients<R> {
+    Coefficients {
+        cl: lift_coefficient(mach, a_d),
+        cd: drag_coefficient::<R, K>(mach, a_d),
+        cm: moment_coefficient::<R, K>(mach, a_d),
+        outside: R::splat(0.0),
+        clamp_below_qbar: R::splat(0.0),
+    }
+}
+
+/// An upper bound on |dC_M/d(a_d)| (per degree) at Mach `mach` in the vehicle `v`'s stage:
+/// per_mach |M| + constant (`stage_moment_slope_bound`). The closed loop's step control uses
+/// it to bound the aerodynamic part of the pitch-mode speed without another transcendental.
+#[inline(always)]
+pub(crate) fn moment_slope_bound<R: ParamOps<P>, P: Copy>(v: &StageVehicle<P>, mach: R) -> R {
+    mach.abs() * v.cm_slope_per_mach + v.cm_slope_0
+}
+
+/// The coefficients (per Mach, constant) of stage `k`'s |dC_M/d(a_d)| bound. Appendix A:
+/// |P1| M + |P2| + |E1|, since the C_M2 envelope exp(-(M - M0)^2 w / wn) is at most 1
+/// (w = M1 - (2/pi) atan(M2 (M - M0)) lies in [M1 - 1, M1 + 1] = [0.5, 2.5] > 0). A table:
+/// its bound over the whole table (AeroTable::cm_slope_bound), independent of Mach.
+pub(crate) fn stage_moment_slope_bound(def: &VehicleDef, k: usize) -> (f64, f64) {
+    match def.aero_table(k) {
+        None => (CM1_P[0].abs(), CM1_P[1].abs() + CM2_E[0].abs()),
+        Some(t) => (0.0, t.cm_slope_bound()),
+    }
 }

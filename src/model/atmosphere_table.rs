@@ -113,15 +113,21 @@ impl AtmosphereTable {
         let b10 = t3 - t2 * 2.0 + t;
         let b01 = t2 * 3.0 - t3 * 2.0;
         let b11 = t3 - t2;
-        let hermite =
-            |y0: R, m0: R, y1: R, m1: R| b00 * y0 + b10 * w * m0 + b01 * y1 + b11 * w * m1;
+        let b = [b00, b10 * w, b01, b11 * w];
         let beyond = h_km - xc;
         let below = h_km.lt(h0);
         let zero = R::splat(0.0);
-        let ln_rho = hermite(l0, ml0, l1, ml1) + beyond * R::select(below, ml0, ml1);
-        let sound = hermite(a0, ma0, a1, ma1) + beyond * R::select(below, ma0, zero);
+        let ln_rho = hermite(&b, l0, ml0, l1, ml1) + beyond * R::select(below, ml0, ml1);
+        let sound = hermite(&b, a0, ma0, a1, ma1) + beyond * R::select(below, ma0, zero);
         (ln_rho, sound)
     }
+}
+
+/// The Hermite cubic b00 y0 + b10 w m0 + b01 y1 + b11 w m1 from its weights `b` (a function,
+/// not a closure: the lane engine's target-feature code inlines only what is marked so).
+#[inline(always)]
+fn hermite<R: Real>(b: &[R; 4], y0: R, m0: R, y1: R, m1: R) -> R {
+    b[0] * y0 + b[1] * m0 + b[2] * y1 + b[3] * m1
 }
 
 /// Fritsch-Carlson slopes of y over x: C1, no overshoot where the data are monotone.

@@ -2,6 +2,7 @@
 //! the model (crate::num: one run as f64, its dual numbers, or lanes).
 
 pub mod aero;
+pub mod aero_table;
 pub mod atmosphere;
 pub mod atmosphere_table;
 pub mod constants;

@@ -5,7 +5,7 @@
 
 use super::aero;
 use super::atmosphere::Atmosphere;
-use super::definition::{AtmosphereModel, Planet, VehicleDef};
+use super::definition::{AeroTables, AtmosphereModel, Planet, VehicleDef};
 use super::propulsion;
 use crate::num::{lane_struct, Kernels, Libm, ParamOps, Real};
 use serde::{Deserialize, Serialize};
@@ -121,10 +121,18 @@ lane_struct! {
         /// Iyy fit: A / m_t \[m^2\] and B \[kg m^2\] (Iyy = A m / m_t + B, paper 2.1).
         pub iyy_per_mass: R,
         pub iyy_b: R,
+        /// The stage's aerodynamic table in `aero_tables` (-1: Appendix A's model).
+        pub aero: R,
+        /// The stage's bound on |dC_M/d alpha| \[1/deg\]: per_mach |M| + constant
+        /// (aero::moment_slope_bound).
+        pub cm_slope_per_mach: R,
+        pub cm_slope_0: R,
         /// The planet (the same for every run and stage).
         pub planet: &'static Planet,
         /// The atmosphere (the same for every run and stage).
         pub atmosphere: &'static AtmosphereModel,
+        /// The vehicle's aerodynamic tables (the same for every run and stage).
+        pub aero_tables: &'static AeroTables,
     }
 }
 
@@ -149,6 +157,9 @@ pub struct Forces<R> {
     pub moment: R,
     /// The angle of attack the aerodynamics saw \[rad\] (air-relative in wind).
     pub alpha: R,
+    /// 1 where the flight condition lies outside the stage's aerodynamic table at a dynamic
+    /// pressure the table does not let it clamp (aero_table), else 0.
+    pub outside: R,
 }
 
 impl Vehicle {
@@ -178,6 +189,8 @@ impl Vehicle {
     pub fn in_stage(&self, stage: Stage) -> StageVehicle<f64> {
         let s = self.def.stage(stage.index());
         let (iyy_per_mass, iyy_b) = self.def.iyy_fit(stage.index());
+        let (cm_slope_per_mach, cm_slope_0) =
+            aero::stage_moment_slope_bound(self.def, stage.index());
         StageVehicle {
             iyy_scale: self.iyy_scale,
             cl_scale: self.cl_scale,
@@ -193,8 +206,12 @@ impl Vehicle {
             cbar: s.cbar,
             iyy_per_mass,
             iyy_b,
+            aero: s.aero_table.map_or(-1.0, |i| i as f64),
+            cm_slope_per_mach,
+            cm_slope_0,
             planet: &self.def.planet,
             atmosphere: &self.def.atmosphere,
+            aero_tables: &self.def.aero,
         }
     }
 
@@ -202,6 +219,14 @@ impl Vehicle {
     /// `iyy_scale`.
     pub fn iyy<R: Real>(&self, stage: Stage, m: R) -> R {
         iyy(&self.in_stage(stage), m)
+    }
+
+    /// C_L, C_D, C_M of `stage`'s aerodynamics at Mach `mach` and alpha `a_d` \[deg\], before
+    /// the run's scales and the stage's drag factor (libm), with whether the point lies outside
+    /// the stage's table.
+    pub fn coefficients(&self, stage: Stage, mach: f64, a_d: f64) -> ([f64; 3], bool) {
+        let c = super::aero::coefficients::<f64, f64, Libm>(&self.in_stage(stage), mach, a_d);
+        ([c.cl, c.cd, c.cm], c.outside > 0.0)
     }
 
     /// Forces and moment at radius `r` \[m\], speed `v` \[m/s\] and angle of attack `alpha`
@@ -238,9 +263,10 @@ pub fn forces<R: ParamOps<P>, P: Copy, K: Kernels<R>>(
     let mach = speed / atm.sound_speed;
     let qbar = rho * speed * speed * 0.5;
     let a_d = alpha * (180.0 / std::f64::consts::PI);
-    let cl = aero::lift_coefficient(mach, a_d) * v.cl_scale;
-    let cd = aero::drag_coefficient::<R, K>(mach, a_d) * v.cd_factor;
-    let cm = aero::moment_coefficient::<R, K>(mach, a_d) * v.cm_scale;
+    let c = aero::coefficients::<R, P, K>(v, mach, a_d);
+    let cl = c.cl * v.cl_scale;
+    let cd = c.cd * v.cd_factor;
+    let cm = c.cm * v.cm_scale;
     let qs = qbar * v.s_ref;
     Forces {
         sound_speed: atm.sound_speed,
@@ -256,5 +282,6 @@ pub fn forces<R: ParamOps<P>, P: Copy, K: Kernels<R>>(
         drag: qs * cd,
         moment: qs * cm * v.cbar,
         alpha,
+        outside: R::select(qbar.ge(c.clamp_below_qbar), c.outside, R::splat(0.0)),
     }
 }

@@ -92,6 +92,19 @@ pub trait Real:
     /// model (constants: no derivative flows through the choice, only through what is
     /// computed from them). A table lookup written once for one run, its duals and lanes.
     fn gather<const N: usize>(self, f: impl Fn(f64) -> [f64; N]) -> [Self; N];
+    /// The number's value without its derivatives: f64 for one run and its duals, the lanes
+    /// themselves for `L<W>`. Table data are of this type (`gather_values`), and enter the
+    /// arithmetic as constants (`mul_value`, `add_value`: no dual product for a constant).
+    type Value: Real;
+    fn value(self) -> Self::Value;
+    fn mul_value(self, v: Self::Value) -> Self;
+    fn add_value(self, v: Self::Value) -> Self;
+    /// `gather` chosen by several values at once (a table over two axes, or one of several
+    /// tables), as values: `f` of each run's (lane's) own values.
+    fn gather_values<const M: usize, const N: usize>(
+        xs: [Self; M],
+        f: impl Fn([f64; M]) -> [f64; N],
+    ) -> [Self::Value; N];
     /// `f64::max`: the larger, and the other operand where one is NaN.
     #[inline(always)]
     fn max(self, o: Self) -> Self {
@@ -189,6 +202,26 @@ impl<D: DualNum<f64> + Copy> Real for D {
     #[inline(always)]
     fn gather<const N: usize>(self, f: impl Fn(f64) -> [f64; N]) -> [Self; N] {
         f(self.re()).map(D::from)
+    }
+    type Value = f64;
+    #[inline(always)]
+    fn value(self) -> f64 {
+        self.re()
+    }
+    #[inline(always)]
+    fn mul_value(self, v: f64) -> Self {
+        self * v
+    }
+    #[inline(always)]
+    fn add_value(self, v: f64) -> Self {
+        self + v
+    }
+    #[inline(always)]
+    fn gather_values<const M: usize, const N: usize>(
+        xs: [Self; M],
+        f: impl Fn([f64; M]) -> [f64; N],
+    ) -> [f64; N] {
+        f(xs.map(|x| x.re()))
     }
 }
 

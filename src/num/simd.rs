@@ -511,6 +511,27 @@ impl<const W: usize> super::Real for L<W> {
         let per_lane: [[f64; N]; W] = std::array::from_fn(|j| f(self.0[j]));
         std::array::from_fn(|k| L(std::array::from_fn(|j| per_lane[j][k])))
     }
+    type Value = Self;
+    #[inline(always)]
+    fn value(self) -> Self {
+        self
+    }
+    #[inline(always)]
+    fn mul_value(self, v: Self) -> Self {
+        self * v
+    }
+    #[inline(always)]
+    fn add_value(self, v: Self) -> Self {
+        self + v
+    }
+    #[inline(always)]
+    fn gather_values<const M: usize, const N: usize>(
+        xs: [Self; M],
+        f: impl Fn([f64; M]) -> [f64; N],
+    ) -> [Self; N] {
+        let per_lane: [[f64; N]; W] = std::array::from_fn(|j| f(xs.map(|x| x.0[j])));
+        std::array::from_fn(|k| L(std::array::from_fn(|j| per_lane[j][k])))
+    }
     #[inline(always)]
     fn max(self, o: Self) -> Self {
         L::max(self, o)

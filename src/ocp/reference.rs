@@ -39,7 +39,33 @@ impl Reference {
                 burnout,
             });
         }
+        r.check_in_tables()?;
         Ok(r)
+    }
+
+    /// Every sample within its stage's aerodynamic table (or below the table's clamp floor of
+    /// dynamic pressure): an optimum flown on clamped coefficients is not the vehicle's.
+    fn check_in_tables(&self) -> Result<(), StartError> {
+        let def = self.problem.vehicle.def;
+        for s in &self.samples {
+            let Some(tab) = def.aero_table(s.stage.index()) else {
+                continue;
+            };
+            let alpha_deg = s.alpha.to_degrees();
+            if !tab.contains(s.mach, alpha_deg) && s.qbar >= tab.clamp_below_qbar_pa {
+                let ends = |k: &[f64]| (k[0], k[k.len() - 1]);
+                return Err(StartError::OutOfTable {
+                    stage: s.stage.number(),
+                    t: s.t,
+                    mach: s.mach,
+                    alpha_deg,
+                    qbar: s.qbar,
+                    mach_range: ends(&tab.mach),
+                    alpha_range: ends(&tab.alpha_deg),
+                });
+            }
+        }
+        Ok(())
     }
 
     /// Re-solve a nearby problem warm-started from this solution.

@@ -52,6 +52,21 @@ pub enum StartError {
         burnout mass {burnout:.1} kg: the vehicle has not the propellant for this orbit"
     )]
     Propellant { m_f: f64, burnout: f64 },
+    #[error(
+        "the optimum leaves stage {stage}'s aerodynamic table at t = {t:.2} s (Mach {mach:.3}, \
+        alpha {alpha_deg:.3} deg, qbar {qbar:.1} Pa; the table spans Mach {mach_range:?}, alpha \
+        {alpha_range:?} deg): extend the table, or raise its clamp_below_qbar_pa above this \
+        dynamic pressure"
+    )]
+    OutOfTable {
+        stage: u8,
+        t: f64,
+        mach: f64,
+        alpha_deg: f64,
+        qbar: f64,
+        mach_range: (f64, f64),
+        alpha_range: (f64, f64),
+    },
 }
 
 /// Settings of a solve.

@@ -11,19 +11,16 @@ use serde::Serialize;
 use std::path::Path;
 
 /// The paper's planet radius (the paper's tables are of the paper's vehicle).
-fn re() -> f64 {
-    VehicleDef::als().planet.radius
-}
-
 trait TerminalExt {
-    fn of_run(r: &RunResult) -> Terminal;
+    /// The run's terminal orbit, a in planet radii `re`.
+    fn of_run(r: &RunResult, re: f64) -> Terminal;
     fn minus(&self, o: &Terminal) -> Terminal;
 }
 
 impl TerminalExt for Terminal {
-    fn of_run(r: &RunResult) -> Terminal {
+    fn of_run(r: &RunResult, re: f64) -> Terminal {
         Terminal {
-            a_re: r.a / re(),
+            a_re: r.a / re,
             e: r.e,
             perigee_km: r.perigee_alt / 1e3,
             apogee_km: r.apogee_alt / 1e3,
@@ -80,8 +77,15 @@ pub struct Case {
 /// The cases, in the paper's order. "+5% altitude" is 5% of the initial altitude above Re;
 /// "+5% gamma0" keeps alpha0 = 0 (theta0 = gamma0, as at the nominal t0); q0 follows R8.
 pub fn cases() -> Vec<Case> {
-    let base = RunParams::default();
-    let h0 = base.r0 - re();
+    cases_for(VehicleDef::als())
+}
+
+/// The same cases (the same relative perturbations of the hand-over state and Iyy) for the
+/// vehicle `def` (`ascentmc paper --vehicle`).
+pub fn cases_for(def: &'static VehicleDef) -> Vec<Case> {
+    let base = RunParams::nominal(def);
+    let re = def.planet.radius;
+    let h0 = base.r0 - re;
     let with = |f: &dyn Fn(&mut RunParams)| {
         let mut p = base;
         f(&mut p);
@@ -98,7 +102,7 @@ pub fn cases() -> Vec<Case> {
         },
         Case {
             paper: t[1],
-            params: with(&|p| p.r0 = re() + 1.05 * h0),
+            params: with(&|p| p.r0 = re + 1.05 * h0),
             gains_iyy_scale: 1.0,
             note: "5% of the initial altitude above Re",
         },
@@ -179,6 +183,7 @@ pub(crate) fn tabulate(
     settings: &SimSettings,
 ) -> PaperReport {
     let opt_m = reference.last().m;
+    let re = reference.problem.vehicle.def.planet.radius;
     let mut rows = Vec::new();
     // Table 4.1: the reference itself.
     let s = reference.summary();
@@ -189,7 +194,7 @@ pub(crate) fn tabulate(
         reference.last().gamma,
     );
     let ours41 = Terminal {
-        a_re: el.a / re(),
+        a_re: el.a / re,
         e: el.e,
         perigee_km: el.perigee_alt / 1e3,
         apogee_km: el.apogee_alt / 1e3,
@@ -218,7 +223,7 @@ pub(crate) fn tabulate(
     } in flown
     {
         histories.push((format!("{} {}", c.paper.table, c.paper.case), hist));
-        let ours = Terminal::of_run(&r);
+        let ours = Terminal::of_run(&r, re);
         let paper = c.paper.values;
         let dm = ours.m_f_kg - opt_m;
         let dp = paper.m_f_kg - TABLE_4_1.values.m_f_kg;
@@ -249,6 +254,7 @@ pub(crate) fn tabulate(
 pub(crate) fn write_figures(dir: &Path, rep: &PaperReport) -> Result<Vec<String>, String> {
     let mut out = Vec::new();
     let refs = &rep.reference.samples;
+    let re = rep.reference.problem.vehicle.def.planet.radius;
     let t_stage = rep.reference.summary().t_stage_s;
     let pm = |f: &dyn Fn(&crate::ocp::reference::Sample) -> f64| {
         refs.iter().map(|s| (s.t, f(s))).collect::<Vec<_>>()
@@ -266,8 +272,8 @@ pub(crate) fn write_figures(dir: &Path, rep: &PaperReport) -> Result<Vec<String>
         (
             "altitude",
             "h [km]",
-            Box::new(|s| (s.r - re()) / 1e3),
-            Box::new(|r| (r.x[0] - re()) / 1e3),
+            Box::new(move |s| (s.r - re) / 1e3),
+            Box::new(move |r| (r.x[0] - re) / 1e3),
         ),
         (
             "gamma",
@@ -308,8 +314,8 @@ pub(crate) fn write_figures(dir: &Path, rep: &PaperReport) -> Result<Vec<String>
         (
             "a",
             "a [Re]",
-            Box::new(|s| s.a / re()),
-            Box::new(|r| r.a / re()),
+            Box::new(move |s| s.a / re),
+            Box::new(move |r| r.a / re),
         ),
         ("e", "e [-]", Box::new(|s| s.e), Box::new(|r| r.e)),
     ];

@@ -103,6 +103,8 @@ lane_struct! {
         pub alpha: R,
         /// Pitch-mode speed bound rho \[1/s\] (step::pitch_mode_rate); 0 where not asked for.
         pub rho: R,
+        /// 1 where the aerodynamics were outside the stage's table (Forces::outside), else 0.
+        pub outside: R,
     }
 }
 
@@ -122,6 +124,7 @@ impl<R: Lanes> Eval<R> {
             qbar: m.select(a.qbar, b.qbar),
             alpha: m.select(a.alpha, b.alpha),
             rho: m.select(a.rho, b.rho),
+            outside: m.select(a.outside, b.outside),
         }
     }
 }
@@ -164,7 +167,7 @@ pub(crate) fn eval<R: Lanes, K: Kernels<R>, const FULL: bool>(
             * p.veh.s_ref
             * p.veh.cbar
             * p.veh.cm_scale.abs()
-            * aero::moment_slope_bound(f.mach)
+            * aero::moment_slope_bound(&p.veh, f.mach)
             * (180.0 / std::f64::consts::PI);
         step::pitch_mode_rate(
             f.thrust,
@@ -185,6 +188,7 @@ pub(crate) fn eval<R: Lanes, K: Kernels<R>, const FULL: bool>(
         qbar: f.qbar,
         alpha: f.alpha,
         rho,
+        outside: f.outside,
     }
 }
 

@@ -136,6 +136,7 @@ pub(crate) fn fly_runs<R: Lanes, R1: Lanes, K: Kernels<R> + Kernels<R1>>(
             qbar: 0.0,
             alpha: 0.0,
             rho: 1.0,
+            outside: 0.0,
         }),
         ev: Events::splat(&Events {
             t_switch: f64::INFINITY,

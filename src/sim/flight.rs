@@ -242,6 +242,7 @@ pub(crate) fn complete<R: Lanes>(
     let ends = reaches_orbit(ev, at.a_next, goal.a_f)
         .or(at.xn[0].lt(R::splat(goal.planet.radius)))
         .or(at.xn[4].lt(R::splat(goal.m_empty)))
+        .or(at.k5.outside.gt(R::splat(0.0)))
         .or((o.t + h).ge(R::splat(s.t_max)));
     let take = ordinary.and(accepted).and(at.finite).and(ends.not());
     let retry = if adaptive {
@@ -557,6 +558,10 @@ impl<'h> Flight<'h> {
         self.record_k1();
         if self.event == Event::Staging {
             self.stage_off(ev);
+        }
+        if self.k1.outside > 0.0 {
+            self.status = Status::OutOfTable;
+            return false;
         }
         if self.o.t >= s.t_max {
             self.status = Status::TimeLimit;

@@ -112,6 +112,9 @@ pub enum Status {
     InvalidInput,
     /// The last stage burnt down to its burnout mass (the vehicle file's) before the orbit.
     PropellantExhausted,
+    /// The flight left the stage's aerodynamic table (Mach or alpha beyond its knots) at a
+    /// dynamic pressure at or above the table's `clamp_below_qbar_pa` (model::aero_table).
+    OutOfTable,
 }
 
 impl Status {
@@ -125,6 +128,7 @@ impl Status {
             Status::StepUnresolved => 5,
             Status::InvalidInput => 6,
             Status::PropellantExhausted => 7,
+            Status::OutOfTable => 8,
         }
     }
     pub(crate) fn from_code(c: u32) -> Status {
@@ -136,6 +140,7 @@ impl Status {
             5 => Status::StepUnresolved,
             6 => Status::InvalidInput,
             7 => Status::PropellantExhausted,
+            8 => Status::OutOfTable,
             _ => Status::NonFinite,
         }
     }
@@ -149,6 +154,7 @@ impl Status {
             Status::StepUnresolved => "step_unresolved",
             Status::InvalidInput => "invalid_input",
             Status::PropellantExhausted => "propellant_exhausted",
+            Status::OutOfTable => "out_of_table",
         }
     }
 }

@@ -154,6 +154,7 @@ fn heading(d: &mut Document, a: &Analysis, note: &str) {
         a.target.perigee_alt / 1e3,
         a.target.apogee_alt / 1e3
     ));
+    d.p(format!("Aerodynamics: {}.", p("aerodynamics")));
     d.p(format!(
         "Backend: {} on {} ({}); integrator: {}; gimbal limit {} deg; seed {}; sampling {}; \
             ascentmc {} (git {}).",

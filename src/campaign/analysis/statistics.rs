@@ -582,6 +582,7 @@ fn provenance(t: &Table, spec: &Spec) -> BTreeMap<String, String> {
             spec.vehicle.hash()
         ),
     );
+    provenance.insert("aerodynamics".into(), spec.vehicle.aero_description());
     for (k, key) in [
         ("seed", "seed"),
         ("sampling", "sampling"),

@@ -46,13 +46,7 @@ impl AtmosphereModel {
 
 crate::num::shared_lane_field!(AtmosphereModel);
 
-/// Which aerodynamic model gives C_L, C_D, C_M.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum AeroModel {
-    /// Appendix A's analytic coefficients over Mach and alpha (docs/model.md R2, R7).
-    AppendixA,
-}
+pub use super::aero_table::{AeroTable, AeroTables};
 
 /// Pitch moment of inertia over mass.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -95,6 +89,9 @@ pub struct StageDef {
     pub drag_factor: f64,
     /// Iyy over mass.
     pub pitch_inertia: PitchInertia,
+    /// The stage's aerodynamics: Appendix A's analytic model (`None`, docs/model.md R2, R7) or
+    /// the vehicle's table of this index (`VehicleDef::aero`).
+    pub aero_table: Option<usize>,
 }
 
 /// The hand-over state at t0 (paper 2.1); pitch = flight-path angle, q0 per docs/model.md R8.
@@ -128,7 +125,9 @@ pub struct VehicleDef {
     pub source: String,
     pub planet: Planet,
     pub atmosphere: AtmosphereModel,
-    pub aerodynamics: AeroModel,
+    /// The aerodynamic tables the stages fly (`StageDef::aero_table`), and whether some stage
+    /// flies Appendix A's model.
+    pub aero: AeroTables,
     pub initial: Initial,
     pub target: Target,
     /// Gimbal limit \[deg\] (docs/model.md R9).
@@ -220,6 +219,60 @@ impl VehicleDef {
     /// Stage `k` (0-based).
     pub fn stage(&self, k: usize) -> &StageDef {
         &self.stages[k]
+    }
+
+    /// The aerodynamic table of stage `k` (0-based), if it flies one.
+    pub fn aero_table(&self, k: usize) -> Option<&AeroTable> {
+        self.stages[k].aero_table.map(|i| &self.aero.tables[i])
+    }
+
+    /// The aerodynamic model in words (reports): `appendix_a`, `table`, or per stage.
+    pub fn aero_model_name(&self) -> String {
+        let names: Vec<&str> = self
+            .stages
+            .iter()
+            .map(|s| {
+                if s.aero_table.is_some() {
+                    "table"
+                } else {
+                    "appendix_a"
+                }
+            })
+            .collect();
+        if names.iter().all(|n| *n == names[0]) {
+            names[0].to_string()
+        } else {
+            names.join(" / ")
+        }
+    }
+
+    /// The aerodynamics in a sentence, with the rule outside a table (reports).
+    pub fn aero_description(&self) -> String {
+        let stage = |k: usize| match self.aero_table(k) {
+            None => format!("stage {}: Appendix A's model", k + 1),
+            Some(t) => format!(
+                "stage {}: table over Mach {} to {} x alpha {} to {} deg, bicubic (C1); \
+                outside it {}",
+                k + 1,
+                t.mach[0],
+                t.mach[t.mach.len() - 1],
+                t.alpha_deg[0],
+                t.alpha_deg[t.alpha_deg.len() - 1],
+                if t.clamp_below_qbar_pa > 0.0 {
+                    format!(
+                        "the nearest edge's coefficients below {} Pa of dynamic pressure, \
+                        status out_of_table at or above it",
+                        t.clamp_below_qbar_pa
+                    )
+                } else {
+                    "a run ends with status out_of_table".to_string()
+                }
+            ),
+        };
+        (0..self.stages.len())
+            .map(stage)
+            .collect::<Vec<_>>()
+            .join("; ")
     }
 
     /// The Iyy fit of stage `k` (0-based) as the right-hand side reads it: (A / m_t, B),

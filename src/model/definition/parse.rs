@@ -63,7 +63,7 @@ struct RawVehicle {
     source: String,
     planet: Spanned<RawPlanet>,
     atmosphere: Spanned<RawAtmosphere>,
-    aerodynamics: Spanned<RawModel>,
+    aerodynamics: Spanned<RawAero>,
     initial: Spanned<RawInitial>,
     target: Spanned<RawTarget>,
     guidance: Spanned<RawGuidance>,
@@ -78,10 +78,18 @@ struct RawPlanet {
     mu_m3ps2: Option<N>,
 }
 
+/// `[aerodynamics]` (of the vehicle, or of one stage): Appendix A's model, or a table over
+/// Mach x alpha (one row of each coefficient per Mach knot).
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-struct RawModel {
+struct RawAero {
     model: Spanned<String>,
+    mach: Option<Spanned<Vec<N>>>,
+    alpha_deg: Option<Spanned<Vec<N>>>,
+    cl: Option<Spanned<Vec<Spanned<Vec<N>>>>>,
+    cd: Option<Spanned<Vec<Spanned<Vec<N>>>>>,
+    cm: Option<Spanned<Vec<Spanned<Vec<N>>>>>,
+    clamp_below_qbar_pa: Option<N>,
 }
 
 #[derive(Deserialize)]
@@ -136,6 +144,7 @@ struct RawStage {
     #[serde(default)]
     drag_factor: Option<N>,
     pitch_inertia: Spanned<RawInertia>,
+    aerodynamics: Option<Spanned<RawAero>>,
 }
 
 #[derive(Deserialize)]
@@ -186,6 +195,15 @@ impl Src<'_> {
         Ok(x)
     }
 
+    /// A value that must be finite (either sign).
+    fn finite(&self, n: &N, key: &str) -> Result<f64, VehicleFileError> {
+        let x = n.get_ref().0;
+        if !x.is_finite() {
+            return Err(self.err(n.span(), key, format!("must be finite, got {x}")));
+        }
+        Ok(x)
+    }
+
     fn opt(
         &self,
         n: &Option<N>,
@@ -214,19 +232,9 @@ pub(super) fn parse(text: &str, file: &str) -> Result<VehicleDef, VehicleFileErr
     }
     let planet = parse_planet(&src, &raw.planet)?;
     let atmosphere = parse_atmosphere(&src, &raw.atmosphere)?;
-    let aerodynamics = match raw.aerodynamics.get_ref().model.get_ref().as_str() {
-        "appendix_a" => AeroModel::AppendixA,
-        other => {
-            return Err(unknown_model(
-                &src,
-                &raw.aerodynamics.get_ref().model,
-                "aerodynamics.model",
-                other,
-                "\"appendix_a\"",
-            ))
-        }
-    };
-    let stages = parse_stages(&src, &raw.stage)?;
+    let vehicle_aero = parse_aero(&src, &raw.aerodynamics, "aerodynamics")?;
+    let mut stages = parse_stages(&src, &raw.stage)?;
+    let aero = assign_aero(&src, &raw.stage, vehicle_aero, &mut stages)?;
     let initial = parse_initial(&src, &raw.initial, &planet, &stages)?;
     let target = parse_target(&src, &raw.target)?;
     let g = raw.guidance.get_ref();
@@ -263,7 +271,7 @@ pub(super) fn parse(text: &str, file: &str) -> Result<VehicleDef, VehicleFileErr
         source: raw.source.clone(),
         planet,
         atmosphere,
-        aerodynamics,
+        aero,
         initial,
         target,
         gimbal_limit_deg,
@@ -361,6 +369,163 @@ fn parse_atmosphere(
             "atmosphere.model",
             other,
             "\"paper\", \"us1976\", \"table\"",
+        )),
+    }
+}
+
+/// Each stage's aerodynamics: its own `[stage.aerodynamics]`, else the vehicle's; equal tables
+/// are kept once.
+fn assign_aero(
+    src: &Src,
+    raw: &Spanned<Vec<Spanned<RawStage>>>,
+    vehicle: Option<AeroTable>,
+    stages: &mut [StageDef],
+) -> Result<AeroTables, VehicleFileError> {
+    let mut aero = AeroTables::default();
+    for (k, (st, r)) in stages.iter_mut().zip(raw.get_ref()).enumerate() {
+        let own = match &r.get_ref().aerodynamics {
+            Some(a) => parse_aero(src, a, &format!("stage.{}.aerodynamics", k + 1))?,
+            None => vehicle.clone(),
+        };
+        st.aero_table = own.map(|t| match aero.tables.iter().position(|x| *x == t) {
+            Some(i) => i,
+            None => {
+                aero.tables.push(t);
+                aero.tables.len() - 1
+            }
+        });
+        aero.appendix_a |= st.aero_table.is_none();
+    }
+    Ok(aero)
+}
+
+/// One `[aerodynamics]` table: `None` for Appendix A's model, else the checked table (knots
+/// strictly increasing, Mach non-negative, one row per Mach knot with a value per alpha knot,
+/// every value finite, C_D non-negative).
+fn parse_aero(
+    src: &Src,
+    a: &Spanned<RawAero>,
+    at: &str,
+) -> Result<Option<AeroTable>, VehicleFileError> {
+    let r = a.get_ref();
+    let model = r.model.get_ref().as_str();
+    let has_table = r.mach.is_some()
+        || r.alpha_deg.is_some()
+        || r.cl.is_some()
+        || r.cd.is_some()
+        || r.cm.is_some()
+        || r.clamp_below_qbar_pa.is_some();
+    match model {
+        "appendix_a" if has_table => Err(src.err(
+            a.span(),
+            at,
+            "mach, alpha_deg, cl, cd, cm and clamp_below_qbar_pa belong to model = \"table\", not \"appendix_a\"".into(),
+        )),
+        "appendix_a" => Ok(None),
+        "table" => {
+            let missing = |key: &str| {
+                src.err(
+                    a.span(),
+                    &format!("{at}.{key}"),
+                    "missing: model = \"table\" needs mach, alpha_deg, cl, cd and cm".into(),
+                )
+            };
+            let knots = |c: &Option<Spanned<Vec<N>>>, key: &str, signed: bool| {
+                let c = c.as_ref().ok_or_else(|| missing(key))?;
+                let v = c
+                    .get_ref()
+                    .iter()
+                    .enumerate()
+                    .map(|(i, x)| {
+                        let key = format!("{at}.{key}[{i}]");
+                        if signed {
+                            src.finite(x, &key)
+                        } else {
+                            src.num(x, &key, true)
+                        }
+                    })
+                    .collect::<Result<Vec<f64>, _>>()?;
+                if v.len() < 2 {
+                    return Err(src.err(
+                        c.span(),
+                        &format!("{at}.{key}"),
+                        format!("the table needs at least two knots, got {}", v.len()),
+                    ));
+                }
+                if let Some(i) = (1..v.len()).find(|&i| v[i] <= v[i - 1]) {
+                    return Err(src.err(
+                        c.get_ref()[i].span(),
+                        &format!("{at}.{key}[{i}]"),
+                        format!(
+                            "knots must be strictly increasing: {} after {}",
+                            v[i],
+                            v[i - 1]
+                        ),
+                    ));
+                }
+                Ok(v)
+            };
+            let mach = knots(&r.mach, "mach", false)?;
+            let alpha = knots(&r.alpha_deg, "alpha_deg", true)?;
+            let grid = |c: &Option<Spanned<Vec<Spanned<Vec<N>>>>>, key: &str| {
+                let c = c.as_ref().ok_or_else(|| missing(key))?;
+                if c.get_ref().len() != mach.len() {
+                    return Err(src.err(
+                        c.span(),
+                        &format!("{at}.{key}"),
+                        format!(
+                            "needs one row per Mach knot: {} rows for {} Mach knots",
+                            c.get_ref().len(),
+                            mach.len()
+                        ),
+                    ));
+                }
+                c.get_ref()
+                    .iter()
+                    .enumerate()
+                    .map(|(i, row)| {
+                        if row.get_ref().len() != alpha.len() {
+                            return Err(src.err(
+                                row.span(),
+                                &format!("{at}.{key}[{i}]"),
+                                format!(
+                                    "needs one value per alpha knot: {} values for {} alpha knots",
+                                    row.get_ref().len(),
+                                    alpha.len()
+                                ),
+                            ));
+                        }
+                        row.get_ref()
+                            .iter()
+                            .enumerate()
+                            .map(|(j, x)| {
+                                let k = format!("{at}.{key}[{i}][{j}]");
+                                if key == "cd" {
+                                    src.num(x, &k, true)
+                                } else {
+                                    src.finite(x, &k)
+                                }
+                            })
+                            .collect()
+                    })
+                    .collect::<Result<Vec<Vec<f64>>, _>>()
+            };
+            let (cl, cd, cm) = (grid(&r.cl, "cl")?, grid(&r.cd, "cd")?, grid(&r.cm, "cm")?);
+            let floor = src
+                .opt(
+                    &r.clamp_below_qbar_pa,
+                    &format!("{at}.clamp_below_qbar_pa"),
+                    true,
+                )?
+                .unwrap_or(0.0);
+            Ok(Some(AeroTable::new(mach, alpha, cl, cd, cm, floor)))
+        }
+        other => Err(unknown_model(
+            src,
+            &r.model,
+            &format!("{at}.model"),
+            other,
+            "\"appendix_a\", \"table\"",
         )),
     }
 }
@@ -480,6 +645,7 @@ fn parse_stage(
             .opt(&r.drag_factor, &key("drag_factor"), true)?
             .unwrap_or(1.0),
         pitch_inertia,
+        aero_table: None,
     })
 }
 
