@@ -2,10 +2,9 @@
 //! `a_d` (docs/model.md R7: C_L takes alpha in degrees, as do C_D and C_M); any number of the
 //! model (crate::num), transcendentals through the kernels K.
 
-use super::aero_table::Coefficients;
+use super::aero_table::{AeroTables, Coefficients};
 use super::constants::*;
 use super::definition::VehicleDef;
-use super::vehicle::StageVehicle;
 use crate::num::{Kernels, ParamOps, Real};
 use std::f64::consts::PI;
 
@@ -45,21 +44,21 @@ pub(crate) fn moment_coefficient<R: Real, K: Kernels<R>>(mach: R, a_d: R) -> R {
     cm1 + cm2
 }
 
-/// C_L, C_D, C_M of the vehicle `v` in its stage at Mach `mach` and alpha `a_d` \[deg\]
-/// (before the run's scales and the stage's drag factor): Appendix A's model, or the stage's
-/// table (model::aero_table), each run (lane) its own stage's; with whether the point lay
-/// outside the table.
+/// C_L, C_D, C_M at Mach `mach` and alpha `a_d` \[deg\] (before the run's scales and the
+/// stage's drag factor) of the vehicle whose aerodynamic tables are `tables`, in the stage
+/// whose table is `table` (each run, or lane, its own; negative: Appendix A's model); with
+/// whether the point lay outside the table.
 #[inline(always)]
 pub(crate) fn coefficients<R: ParamOps<P>, P: Copy, K: Kernels<R>>(
-    v: &StageVehicle<P>,
+    tables: &AeroTables,
+    table: P,
     mach: R,
     a_d: R,
 ) -> Coefficients<R> {
-    let tables = v.aero_tables;
     if tables.tables.is_empty() {
         return appendix_a::<R, K>(mach, a_d);
     }
-    let index = R::splat(0.0) + v.aero;
+    let index = R::splat(0.0) + table;
     let t = tables.at(index, mach, a_d);
     if !tables.appendix_a {
         return t;
@@ -88,12 +87,13 @@ fn appendix_a<R: Real, K: Kernels<R>>(mach: R, a_d: R) -> Coefficients<R> {
     }
 }
 
-/// An upper bound on |dC_M/d(a_d)| (per degree) at Mach `mach` in the vehicle `v`'s stage:
-/// per_mach |M| + constant (`stage_moment_slope_bound`). The closed loop's step control uses
-/// it to bound the aerodynamic part of the pitch-mode speed without another transcendental.
+/// An upper bound on |dC_M/d(a_d)| (per degree) at Mach `mach` in a stage whose bound's
+/// coefficients are `per_mach` and `constant` (`stage_moment_slope_bound`): per_mach |M| +
+/// constant. The closed loop's step control uses it to bound the aerodynamic part of the
+/// pitch-mode speed without another transcendental.
 #[inline(always)]
-pub(crate) fn moment_slope_bound<R: ParamOps<P>, P: Copy>(v: &StageVehicle<P>, mach: R) -> R {
-    mach.abs() * v.cm_slope_per_mach + v.cm_slope_0
+pub(crate) fn moment_slope_bound<R: ParamOps<P>, P: Copy>(per_mach: P, constant: P, mach: R) -> R {
+    mach.abs() * per_mach + constant
 }
 
 /// The coefficients (per Mach, constant) of stage `k`'s |dC_M/d(a_d)| bound. Appendix A:

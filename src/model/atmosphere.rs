@@ -2,8 +2,10 @@
 //! altitude above Re in km, over any number of the model (crate::num): one run, its dual
 //! numbers (the optimal-control solver differentiates through it) or lanes.
 
+use super::atmosphere_table::AtmosphereTable;
 use super::constants::*;
 use crate::num::{Kernels, Mask, Real};
+use serde::Serialize;
 
 /// Speed of sound \[m/s\]: a = a0 sum c_i h^i (Appendix A), held at its 160 km value above
 /// 160 km (docs/model.md R4). Horner form.
@@ -58,7 +60,7 @@ impl<R: Real> Atmosphere<R> {
     /// The vehicle's atmosphere `model` at altitude `h_km` above Re: Appendix A's fit, or a
     /// table (ln density and speed of sound C1 in the altitude, pressure rho a^2 / gamma_air).
     #[inline(always)]
-    pub fn of<K: Kernels<R>>(model: &super::definition::AtmosphereModel, h_km: R) -> Self {
+    pub fn of<K: Kernels<R>>(model: &AtmosphereModel, h_km: R) -> Self {
         match model.table() {
             None => Self::at::<K>(h_km),
             Some(t) => {
@@ -85,3 +87,32 @@ impl<R: Real> Atmosphere<R> {
         }
     }
 }
+
+/// Which atmosphere the vehicle flies through.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "model", rename_all = "snake_case")]
+pub enum AtmosphereModel {
+    /// Appendix A's fit of density and speed of sound (docs/model.md R1, R4).
+    Paper,
+    /// The US Standard Atmosphere 1976 (isothermal above 86 km), as a C1 table.
+    Us1976 { table: AtmosphereTable },
+    /// The file's own table of density and speed of sound over altitude, C1.
+    Table { table: AtmosphereTable },
+}
+
+impl AtmosphereModel {
+    /// The table, for the tabulated models.
+    pub fn table(&self) -> Option<&AtmosphereTable> {
+        match self {
+            AtmosphereModel::Paper => None,
+            AtmosphereModel::Us1976 { table } | AtmosphereModel::Table { table } => Some(table),
+        }
+    }
+
+    /// Density \[kg/m^3\], speed of sound \[m/s\] and pressure \[Pa\] at `h_km` (libm).
+    pub fn at(&self, h_km: f64) -> Atmosphere<f64> {
+        Atmosphere::<f64>::of::<crate::num::Libm>(self, h_km)
+    }
+}
+
+crate::num::shared_lane_field!(AtmosphereModel);

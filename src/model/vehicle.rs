@@ -225,7 +225,8 @@ impl Vehicle {
     /// the run's scales and the stage's drag factor (libm), with whether the point lies outside
     /// the stage's table.
     pub fn coefficients(&self, stage: Stage, mach: f64, a_d: f64) -> ([f64; 3], bool) {
-        let c = super::aero::coefficients::<f64, f64, Libm>(&self.in_stage(stage), mach, a_d);
+        let v = self.in_stage(stage);
+        let c = super::aero::coefficients::<f64, f64, Libm>(v.aero_tables, v.aero, mach, a_d);
         ([c.cl, c.cd, c.cm], c.outside > 0.0)
     }
 
@@ -263,7 +264,7 @@ pub fn forces<R: ParamOps<P>, P: Copy, K: Kernels<R>>(
     let mach = speed / atm.sound_speed;
     let qbar = rho * speed * speed * 0.5;
     let a_d = alpha * (180.0 / std::f64::consts::PI);
-    let c = aero::coefficients::<R, P, K>(v, mach, a_d);
+    let c = aero::coefficients::<R, P, K>(v.aero_tables, v.aero, mach, a_d);
     let cl = c.cl * v.cl_scale;
     let cd = c.cd * v.cd_factor;
     let cm = c.cm * v.cm_scale;

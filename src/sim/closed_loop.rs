@@ -167,7 +167,7 @@ pub(crate) fn eval<R: Lanes, K: Kernels<R>, const FULL: bool>(
             * p.veh.s_ref
             * p.veh.cbar
             * p.veh.cm_scale.abs()
-            * aero::moment_slope_bound(&p.veh, f.mach)
+            * aero::moment_slope_bound(p.veh.cm_slope_per_mach, p.veh.cm_slope_0, f.mach)
             * (180.0 / std::f64::consts::PI);
         step::pitch_mode_rate(
             f.thrust,

@@ -8,6 +8,8 @@ mod parse;
 
 pub use parse::VehicleFileError;
 
+pub use super::aero_table::{AeroTable, AeroTables};
+pub use super::atmosphere::AtmosphereModel;
 pub use super::atmosphere_table::AtmosphereTable;
 pub use super::planet::Planet;
 use serde::Serialize;
@@ -16,37 +18,6 @@ use std::sync::OnceLock;
 
 /// The text of the default vehicle, the paper's (compiled in so that an installed binary has it).
 pub const ALS_TOML: &str = include_str!("../../../vehicles/als.toml");
-
-/// Which atmosphere the vehicle flies through.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-#[serde(tag = "model", rename_all = "snake_case")]
-pub enum AtmosphereModel {
-    /// Appendix A's fit of density and speed of sound (docs/model.md R1, R4).
-    Paper,
-    /// The US Standard Atmosphere 1976 (isothermal above 86 km), as a C1 table.
-    Us1976 { table: AtmosphereTable },
-    /// The file's own table of density and speed of sound over altitude, C1.
-    Table { table: AtmosphereTable },
-}
-
-impl AtmosphereModel {
-    /// The table, for the tabulated models.
-    pub fn table(&self) -> Option<&AtmosphereTable> {
-        match self {
-            AtmosphereModel::Paper => None,
-            AtmosphereModel::Us1976 { table } | AtmosphereModel::Table { table } => Some(table),
-        }
-    }
-
-    /// Density \[kg/m^3\], speed of sound \[m/s\] and pressure \[Pa\] at `h_km` (libm).
-    pub fn at(&self, h_km: f64) -> crate::model::atmosphere::Atmosphere<f64> {
-        crate::model::atmosphere::Atmosphere::<f64>::of::<crate::num::Libm>(self, h_km)
-    }
-}
-
-crate::num::shared_lane_field!(AtmosphereModel);
-
-pub use super::aero_table::{AeroTable, AeroTables};
 
 /// Pitch moment of inertia over mass.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
