@@ -160,6 +160,7 @@ enum Command {
         out: Option<PathBuf>,
     },
     /// Which chunks of a campaign folder are done, missing, damaged or in flight, per shard.
+    /// Exit code 0: every chunk done; 2: some missing or in flight; 3: some damaged.
     Status {
         /// The campaign output folder.
         dir: PathBuf,
@@ -368,7 +369,14 @@ fn run() -> Result<()> {
             println!("wrote {0}/compare.md and {0}/compare.html", out.display());
             Ok(())
         }
-        Command::Status { dir, shards, json } => commands::status::status(&dir, shards, json),
+        Command::Status { dir, shards, json } => {
+            let found = commands::status::status(&dir, shards, json)?;
+            if found != commands::status::Found::Complete {
+                // Said on stdout above; the exit code lets a script or a job chain act on it.
+                std::process::exit(found.exit_code());
+            }
+            Ok(())
+        }
         Command::AeroTable {
             vehicle,
             stage,

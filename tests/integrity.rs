@@ -602,11 +602,45 @@ fn status_says_which_chunks_are_done_missing_or_damaged_per_shard() {
         .output()
         .unwrap();
     let text = String::from_utf8_lossy(&o.stdout);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        o.status.code(),
+        Some(3),
+        "a damaged folder: exit 3; {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     assert!(
         text.contains("shard 0/2: 0 done, 1 missing, 0 in flight, 1 damaged")
             && text.contains("shard 1/2: 1 done, 1 missing"),
         "{text}"
     );
     assert!(text.contains("--resume"), "{text}");
+    // The line to finish with names the folder's own spec (this spec names no vehicle file).
+    assert!(
+        text.contains(&format!(
+            "finish with: ascentmc campaign {} --runs {} --out",
+            out.join("spec.toml").display(),
+            m.runs()
+        )),
+        "{text}"
+    );
+    // Without the damaged part (moved away), the folder is incomplete: exit 2; finished, 0.
+    std::fs::remove_file(&p0).unwrap();
+    let status = || {
+        std::process::Command::new(env!("CARGO_BIN_EXE_ascentmc"))
+            .args(["status", out.to_str().unwrap()])
+            .output()
+            .unwrap()
+            .status
+            .code()
+    };
+    assert_eq!(status(), Some(2), "missing chunks: exit 2");
+    run(
+        &spec,
+        &CampaignOptions {
+            resume: true,
+            ..opts(&out)
+        },
+    )
+    .unwrap();
+    assert_eq!(status(), Some(0), "every chunk done: exit 0");
 }

@@ -3,10 +3,37 @@
 
 use anyhow::Result;
 
-pub fn status(dir: &std::path::Path, shards: usize, json: bool) -> Result<()> {
+/// What `status` found, as its exit code says it: 0 every chunk done, 2 some chunk missing or
+/// in flight (none damaged), 3 some chunk damaged (1 is an error: no campaign folder).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Found {
+    Complete,
+    Incomplete,
+    Damaged,
+}
+
+impl Found {
+    pub fn exit_code(self) -> i32 {
+        match self {
+            Found::Complete => 0,
+            Found::Incomplete => 2,
+            Found::Damaged => 3,
+        }
+    }
+}
+
+pub fn status(dir: &std::path::Path, shards: usize, json: bool) -> Result<Found> {
     use crate::campaign::execution::manifest::{chunk_states, ChunkState};
     anyhow::ensure!(shards >= 1, "--shards must be at least 1");
     let (m, points) = chunk_states(dir).map_err(anyhow::Error::msg)?;
+    let states = || points.iter().flat_map(|(_, st)| st.iter());
+    let found = if states().any(|s| matches!(s, ChunkState::Damaged { .. })) {
+        Found::Damaged
+    } else if states().all(|s| *s == ChunkState::Done) {
+        Found::Complete
+    } else {
+        Found::Incomplete
+    };
     if json {
         let v: Vec<serde_json::Value> = points
             .iter()
@@ -15,10 +42,10 @@ pub fn status(dir: &std::path::Path, shards: usize, json: bool) -> Result<()> {
         println!(
             "{}",
             serde_json::to_string_pretty(
-                &serde_json::json!({"campaign_id": m.campaign_id, "runs": m.runs(), "chunks": m.chunks(), "shards": shards, "points": v})
+                &serde_json::json!({"campaign_id": m.campaign_id, "runs": m.runs(), "chunks": m.chunks(), "shards": shards, "complete": found == Found::Complete, "points": v})
             )?
         );
-        return Ok(());
+        return Ok(found);
     }
     println!(
         "{}: campaign {} ({} runs in {} chunks of {})",
@@ -80,10 +107,30 @@ pub fn status(dir: &std::path::Path, shards: usize, json: bool) -> Result<()> {
             );
         } else {
             println!(
-                "  finish with: ascentmc campaign SPEC --out {} --resume [--shard I/N]",
+                "  finish with: ascentmc campaign {} --out {} --resume [--shard I/N]",
+                resume_spec(dir, m.runs()),
                 dir.display()
             );
         }
     }
-    Ok(())
+    Ok(found)
+}
+
+/// The spec to resume with: the folder's own copy (spec.toml) with the folder's run count (a
+/// `--runs` given at the start is not in the copy), unless that names its vehicle by a path
+/// relative to where the spec was (then the spec the campaign started from, which the folder
+/// does not record).
+fn resume_spec(dir: &std::path::Path, runs: usize) -> String {
+    let copy = dir.join("spec.toml");
+    let names_vehicle = std::fs::read_to_string(&copy)
+        .ok()
+        .and_then(|t| t.parse::<toml::Table>().ok())
+        .map(|t| t.contains_key("vehicle"));
+    match names_vehicle {
+        Some(false) => format!(
+            "{} --runs {runs}",
+            crate::campaign::execution::slurm::shell_quote(&copy.display().to_string())
+        ),
+        _ => "SPEC".to_string(),
+    }
 }
