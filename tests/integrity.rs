@@ -559,6 +559,27 @@ fn failed_writes_leave_no_temporaries_and_errors_print_once() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1));
     assert_eq!(err.matches("sigma must be >= 0").count(), 1, "{err}");
+    assert!(
+        err.contains("dispersions.v0_mps.sigma: "),
+        "the key in full: {err}"
+    );
+    // A uniform too wide for f64 names the domain, not "probability NaN".
+    let huge = spec_file(
+        &d,
+        "name = \"x\"\nruns = 10\n[dispersions]\nv0_mps = { dist = \"uniform\", lo = -1e308, hi = 1e308 }\n",
+    );
+    let o = std::process::Command::new(bin)
+        .args(["campaign", huge.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        err.contains("dispersions.v0_mps: ")
+            && err.contains("physical domain")
+            && !err.contains("NaN"),
+        "{err}"
+    );
     let o = std::process::Command::new(bin)
         .args(["campaign", "/nonexistent/spec.toml"])
         .output()

@@ -475,44 +475,73 @@ fn parse_dispersions(
         };
         let d = *v.get_ref();
         let field = format!("dispersions.{key}");
-        let bad = |m: String| Err(src.err(v.span(), &field, m));
+        // The error names the distribution's own key in full (dispersions.h0_m.sigma).
+        let bad = |sub: &str, m: String| {
+            let at = if sub.is_empty() {
+                field.clone()
+            } else {
+                format!("{field}.{sub}")
+            };
+            Err(src.err(v.span(), &at, m))
+        };
         match d {
             Dist::Normal { sigma } if !(sigma >= 0.0 && sigma.is_finite()) => {
-                return bad(format!("sigma must be >= 0, got {sigma}"))
+                return bad("sigma", format!("sigma must be >= 0, got {sigma}"))
             }
             Dist::TruncatedNormal { sigma, .. } if !(sigma > 0.0 && sigma.is_finite()) => {
-                return bad(format!("sigma must be > 0, got {sigma}"))
+                return bad("sigma", format!("sigma must be > 0, got {sigma}"))
             }
             Dist::TruncatedNormal { lo, hi, .. } | Dist::Uniform { lo, hi } if !(lo < hi) => {
-                return bad(format!("lo must be < hi, got lo = {lo}, hi = {hi}"))
+                return bad("lo", format!("lo must be < hi, got lo = {lo}, hi = {hi}"))
             }
             Dist::TruncatedNormal { sigma, lo, hi }
                 if libm::erfc(-hi / (sigma * 2f64.sqrt()))
                     - libm::erfc(-lo / (sigma * 2f64.sqrt()))
                     < 1e-9 =>
             {
-                return bad(format!(
-                    "[lo, hi] = [{lo}, {hi}] holds almost none of a normal of sigma {sigma}"
-                ))
+                return bad(
+                    "lo",
+                    format!(
+                        "[lo, hi] = [{lo}, {hi}] holds almost none of a normal of sigma {sigma}"
+                    ),
+                )
             }
             Dist::Fixed { value } if !value.is_finite() => {
-                return bad("value must be finite".into())
+                return bad("value", "value must be finite".into())
             }
             Dist::TruncatedNormal { lo, hi, .. } | Dist::Uniform { lo, hi }
                 if !(lo.is_finite() && hi.is_finite()) =>
             {
-                return bad(format!("bounds must be finite, got lo = {lo}, hi = {hi}"))
+                return bad(
+                    "lo",
+                    format!("bounds must be finite, got lo = {lo}, hi = {hi}"),
+                )
             }
             _ => {}
         }
         let (dlo, dhi) = (INPUTS[j].domain)(vehicle);
         let p_out = leave_probability(&d, dlo, dhi);
+        if p_out.is_nan() {
+            // hi - lo beyond what f64 holds (a "huge" uniform): say which bound, not "NaN".
+            return bad(
+                "",
+                format!(
+                    "draws leave the physical domain [{dlo}, {dhi}] of {key}: the interval \
+                    given is too wide to measure in f64 (hi - lo overflows); bound it within \
+                    the domain ({})",
+                    INPUTS[j].meaning
+                ),
+            );
+        }
         if !(p_out <= DOMAIN_TOLERANCE) {
-            return bad(format!(
-                "draws leave the physical domain [{dlo}, {dhi}] of {key} with probability \
+            return bad(
+                "",
+                format!(
+                    "draws leave the physical domain [{dlo}, {dhi}] of {key} with probability \
                     {p_out:.3e} (at most {DOMAIN_TOLERANCE:e} allowed; {})",
-                INPUTS[j].meaning
-            ));
+                    INPUTS[j].meaning
+                ),
+            );
         }
         dispersions.insert(key.clone(), d);
     }
