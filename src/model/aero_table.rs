@@ -13,6 +13,7 @@
 //! table's `clamp_below_qbar_pa` (sim::Status::OutOfTable), and a reference that leaves the
 //! box is refused.
 
+use super::knots::KnotIndex;
 use crate::num::{Mask, Real};
 use serde::Serialize;
 
@@ -48,11 +49,11 @@ pub struct AeroTable {
     /// c_kl of t^k u^l, C_L then C_D then C_M.
     #[serde(skip)]
     cells: Vec<[f64; CELL_VALUES]>,
-    /// The knots' buckets, for a lookup without search.
+    /// The knots' index, for a lookup without search.
     #[serde(skip)]
-    mach_axis: Buckets,
+    mach_index: KnotIndex,
     #[serde(skip)]
-    alpha_axis: Buckets,
+    alpha_index: KnotIndex,
     /// An upper bound on |dC_M/d alpha| \[1/deg\] over the whole table.
     #[serde(skip)]
     cm_slope_bound: f64,
@@ -99,8 +100,8 @@ impl AeroTable {
             }
         }
         AeroTable {
-            mach_axis: Buckets::of(&mach),
-            alpha_axis: Buckets::of(&alpha_deg),
+            mach_index: KnotIndex::of(&mach),
+            alpha_index: KnotIndex::of(&alpha_deg),
             mach,
             alpha_deg,
             cl,
@@ -123,7 +124,8 @@ impl AeroTable {
         self.cells.iter().flat_map(|c| c[5..].iter().copied())
     }
 
-    /// Whether (Mach, alpha \[deg\]) lies in the table's box.
+    /// Whether (Mach, alpha \[deg\]) lies in the table's box (the knots' range, ends included;
+    /// NaN lies outside).
     pub fn contains(&self, mach: f64, alpha_deg: f64) -> bool {
         let inside = |k: &[f64], x: f64| x >= k[0] && x <= k[k.len() - 1];
         inside(&self.mach, mach) && inside(&self.alpha_deg, alpha_deg)
@@ -132,57 +134,9 @@ impl AeroTable {
     /// The cell of (Mach, alpha) (the nearest cell outside the box), as `CELL_VALUES` numbers.
     #[inline]
     pub(crate) fn cell(&self, mach: f64, alpha_deg: f64) -> &[f64; CELL_VALUES] {
-        let i = self.mach_axis.interval(&self.mach, mach);
-        let j = self.alpha_axis.interval(&self.alpha_deg, alpha_deg);
+        let i = self.mach_index.interval(&self.mach, mach);
+        let j = self.alpha_index.interval(&self.alpha_deg, alpha_deg);
         &self.cells[i * (self.alpha_deg.len() - 1) + j]
-    }
-}
-
-/// Uniform buckets over an axis's knots, each no wider than half the narrowest interval: the
-/// interval of a value is its bucket's first interval or the next (no search).
-#[derive(Clone, Debug, Default, PartialEq)]
-struct Buckets {
-    x0: f64,
-    inv_width: f64,
-    /// The interval holding each bucket's start.
-    first: Vec<u32>,
-}
-
-impl Buckets {
-    fn of(k: &[f64]) -> Buckets {
-        let narrowest = k
-            .windows(2)
-            .map(|w| w[1] - w[0])
-            .fold(f64::INFINITY, f64::min);
-        let width = 0.5 * narrowest;
-        let n = (((k[k.len() - 1] - k[0]) / width).ceil() as usize).clamp(1, 1 << 20);
-        let width = (k[k.len() - 1] - k[0]) / n as f64;
-        let mut first = Vec::with_capacity(n);
-        let mut i = 0;
-        for b in 0..n {
-            let x = k[0] + b as f64 * width;
-            while i + 2 < k.len() && k[i + 1] <= x {
-                i += 1;
-            }
-            first.push(i as u32);
-        }
-        Buckets {
-            x0: k[0],
-            inv_width: 1.0 / width,
-            first,
-        }
-    }
-
-    /// The interval of `x` among the knots `k` (the last knot <= x, within [0, n - 2]: the
-    /// first or last interval outside the knots; the first for NaN).
-    #[inline]
-    fn interval(&self, k: &[f64], x: f64) -> usize {
-        let b = (((x - self.x0) * self.inv_width).max(0.0) as usize).min(self.first.len() - 1);
-        let mut i = self.first[b] as usize;
-        while i + 2 < k.len() && k[i + 1] <= x {
-            i += 1;
-        }
-        i
     }
 }
 
@@ -281,8 +235,8 @@ fn bicubic(
     c
 }
 
-/// C_L, C_D, C_M from a table (before the run's scales and the stage's drag factor), with
-/// whether the point lay outside the table's box.
+/// C_L, C_D, C_M of Appendix A's model or a table (before the run's scales and the stage's
+/// drag factor), with whether the point lay outside the table's box.
 #[derive(Clone, Copy, Debug)]
 pub struct Coefficients<R> {
     pub cl: R,
@@ -317,7 +271,10 @@ impl AeroTables {
         let one = R::splat(1.0);
         let t = local(mach, v[0], v[1]);
         let u = local(a_d, v[2], v[3]);
+        // Outside the box: t or u beyond [0, 1] (as `contains`, except at a last knot itself,
+        // where the product by 1/w may leave t or u a few ulp above 1).
         let out = t.lt(zero).or(t.gt(one)).or(u.lt(zero)).or(u.gt(one));
+        // There the nearest edge's: the local coordinates held to the cell.
         let (t, u) = (t.clamp(0.0, 1.0), u.clamp(0.0, 1.0));
         let (t2, u2) = (t * t, u * u);
         let powers = ([t, t2, t2 * t], [u, u2, u2 * u]);
@@ -400,23 +357,6 @@ mod tests {
                 assert!((c.cm + f(m, a)).abs() < 1e-12, "C_M at ({m}, {a})");
                 assert_eq!(c.outside, 0.0);
             }
-        }
-    }
-
-    /// The buckets find the interval a search finds, on and between uneven knots and outside.
-    #[test]
-    fn buckets_find_the_searched_interval() {
-        let k = [0.0, 0.05, 0.1, 1.3713, 1.4, 3.0, 3.1, 32.0];
-        let b = Buckets::of(&k);
-        let search = |x: f64| match k.partition_point(|v| *v <= x) {
-            0 => 0,
-            p => (p - 1).min(k.len() - 2),
-        };
-        let mut xs: Vec<f64> = (0..4000).map(|i| -1.0 + i as f64 * 0.0091).collect();
-        xs.extend(k);
-        xs.extend([1e9, -1e9, f64::NAN]);
-        for x in xs {
-            assert_eq!(b.interval(&k, x), search(x), "x = {x}");
         }
     }
 

@@ -8,6 +8,7 @@
 //! along their end slopes; above the last, ln(rho) along its end slope (an exponential decay
 //! with the top's scale height) and a is held.
 
+use super::knots::KnotIndex;
 use crate::num::Real;
 use serde::Serialize;
 
@@ -22,6 +23,9 @@ pub struct AtmosphereTable {
     /// Speed of sound \[m/s\] and its slope \[m/s per km\].
     pub sound: Vec<f64>,
     pub sound_slope: Vec<f64>,
+    /// The knots' index, for a lookup without search.
+    #[serde(skip)]
+    index: KnotIndex,
 }
 
 impl AtmosphereTable {
@@ -37,6 +41,7 @@ impl AtmosphereTable {
             ln_rho,
             sound_slope: monotone_slopes(h_km, sound),
             sound: sound.to_vec(),
+            index: KnotIndex::of(h_km),
         }
     }
 
@@ -67,6 +72,7 @@ impl AtmosphereTable {
             az.push((ap - am) / dz);
         }
         AtmosphereTable {
+            index: KnotIndex::of(&h),
             h_km: h,
             ln_rho: lr,
             ln_rho_slope: ls,
@@ -78,11 +84,7 @@ impl AtmosphereTable {
     /// The cell of altitude `x` \[km\]: (h0, width, ln rho and slope at both ends, a and slope at
     /// both ends). The first or last cell outside the knots.
     fn cell(&self, x: f64) -> [f64; 10] {
-        let n = self.h_km.len();
-        let i = match self.h_km.partition_point(|k| *k <= x) {
-            0 => 0,
-            p => (p - 1).min(n - 2),
-        };
+        let i = self.index.interval(&self.h_km, x);
         let w = self.h_km[i + 1] - self.h_km[i];
         [
             self.h_km[i],

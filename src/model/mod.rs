@@ -7,6 +7,7 @@ pub mod atmosphere;
 pub mod atmosphere_table;
 pub mod constants;
 pub mod definition;
+pub(crate) mod knots;
 pub mod orbit;
 pub mod planet;
 pub mod propulsion;

@@ -1,0 +1,73 @@
+//! The interval of a value among a table's knots (the aerodynamic and atmosphere tables):
+//! the last knot at or below it, within the first and last intervals outside the knots, found
+//! through uniform buckets rather than a search.
+
+/// Uniform buckets over a table's knots, each no wider than half the narrowest interval: the
+/// interval of a value is its bucket's first interval or the next (no search).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub(crate) struct KnotIndex {
+    x0: f64,
+    inv_width: f64,
+    /// The interval holding each bucket's start.
+    first: Vec<u32>,
+}
+
+impl KnotIndex {
+    pub(crate) fn of(k: &[f64]) -> KnotIndex {
+        let narrowest = k
+            .windows(2)
+            .map(|w| w[1] - w[0])
+            .fold(f64::INFINITY, f64::min);
+        let width = 0.5 * narrowest;
+        let n = (((k[k.len() - 1] - k[0]) / width).ceil() as usize).clamp(1, 1 << 20);
+        let width = (k[k.len() - 1] - k[0]) / n as f64;
+        let mut first = Vec::with_capacity(n);
+        let mut i = 0;
+        for b in 0..n {
+            let x = k[0] + b as f64 * width;
+            while i + 2 < k.len() && k[i + 1] <= x {
+                i += 1;
+            }
+            first.push(i as u32);
+        }
+        KnotIndex {
+            x0: k[0],
+            inv_width: 1.0 / width,
+            first,
+        }
+    }
+
+    /// The interval of `x` among the knots `k` (the last knot <= x, within [0, n - 2]: the
+    /// first or last interval outside the knots; the first for NaN).
+    #[inline]
+    pub(crate) fn interval(&self, k: &[f64], x: f64) -> usize {
+        let b = (((x - self.x0) * self.inv_width).max(0.0) as usize).min(self.first.len() - 1);
+        let mut i = self.first[b] as usize;
+        while i + 2 < k.len() && k[i + 1] <= x {
+            i += 1;
+        }
+        i
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The index finds the interval a search finds, on and between uneven knots and outside.
+    #[test]
+    fn buckets_find_the_searched_interval() {
+        let k = [0.0, 0.05, 0.1, 1.3713, 1.4, 3.0, 3.1, 32.0];
+        let b = KnotIndex::of(&k);
+        let search = |x: f64| match k.partition_point(|v| *v <= x) {
+            0 => 0,
+            p => (p - 1).min(k.len() - 2),
+        };
+        let mut xs: Vec<f64> = (0..4000).map(|i| -1.0 + i as f64 * 0.0091).collect();
+        xs.extend(k);
+        xs.extend([1e9, -1e9, f64::NAN]);
+        for x in xs {
+            assert_eq!(b.interval(&k, x), search(x), "x = {x}");
+        }
+    }
+}
