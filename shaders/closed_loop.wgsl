@@ -47,13 +47,11 @@ fn atm_at(h_km: R) -> vec2<R> {
     let h0 = globals[off + i];
     let w = globals[off + i + 1u] - h0;
     let xc = min(max(h_km, h0), h0 + w);
-    let t = (xc - h0) / w;
-    let t2 = t * t;
-    let t3 = t2 * t;
-    let b00 = t3 * R(2.0) - t2 * R(3.0) + R(1.0);
-    let b10 = t3 - t2 * R(2.0) + t;
-    let b01 = t2 * R(3.0) - t3 * R(2.0);
-    let b11 = t3 - t2;
+    let b = hermite_weights((xc - h0) / w);
+    let b00 = b.x;
+    let b10 = b.y;
+    let b01 = b.z;
+    let b11 = b.w;
     let beyond = h_km - xc;
     let below = h_km < h0;
     let lr = off + n;
@@ -70,6 +68,14 @@ fn atm_at(h_km: R) -> vec2<R> {
         ln_rho = ln_rho + beyond * globals[ls + i + 1u];
     }
     return vec2<R>(globals[rk + i] * exp_r(ln_rho - globals[lr + i]), snd);
+}
+
+// The cubic Hermite basis at t in [0, 1]: the weights of the start value, start slope x width,
+// end value and end slope x width (mirrors model::knots::hermite_weights).
+fn hermite_weights(t: R) -> vec4<R> {
+    let t2 = t * t;
+    let t3 = t2 * t;
+    return vec4<R>(t3 * R(2.0) - t2 * R(3.0) + R(1.0), t3 - t2 * R(2.0) + t, t2 * R(3.0) - t3 * R(2.0), t3 - t2);
 }
 
 // The interval of x among the n knots at globals[off..]: the last knot <= x, within [0, n - 2]
@@ -122,6 +128,29 @@ fn aero_at(stage: u32, mach: R, a_d: R) -> Aero {
     let uc = clamp(u, R(0.0), R(1.0));
     let c = ak + na + (i * (na - 1u) + j) * AERO_CELL;
     return Aero(bicubic(c, tc, uc), bicubic(c + 16u, tc, uc), bicubic(c + 32u, tc, uc), select(R(0.0), R(1.0), out), globals[off + 2u]);
+}
+
+// The stage's pitch inertia at mass m (before the run's scale): the linear fit where its
+// SD_IYY_OFF is negative, else its table at that offset in the globals (knot count, masses,
+// Iyy, slopes), C1 cubic Hermite, along the end slopes outside the knots (mirrors
+// model::pitch_inertia::InertiaTables::at).
+fn iyy_at(stage: u32, m: R) -> R {
+    let off_f = stage_data(stage, SD_IYY_OFF);
+    if (off_f < R(0.0)) {
+        return m * stage_data(stage, SD_IYY_PER_MASS) + stage_data(stage, SD_IYY_B);
+    }
+    let off = u32(off_f);
+    let n = u32(globals[off]);
+    let mk = off + 1u;
+    let i = knot_interval(mk, n, m);
+    let m0 = globals[mk + i];
+    let w = globals[mk + i + 1u] - m0;
+    let xc = min(max(m, m0), m0 + w);
+    let b = hermite_weights((xc - m0) / w);
+    let y = mk + n;
+    let d = mk + 2u * n;
+    let end_slope = select(globals[d + i + 1u], globals[d + i], m < m0);
+    return b.x * globals[y + i] + b.y * w * globals[d + i] + b.z * globals[y + i + 1u] + b.w * w * globals[d + i + 1u] + (m - xc) * end_slope;
 }
 
 // The vehicle's data of `stage` (1 or 2), field `k` (SD_...), from the globals.
@@ -303,7 +332,7 @@ fn rhs_core(v: Veh, stage: u32, x: array<R, 7>, sw: bool) -> Core {
     d[3] = (f.thrust * sin_r(ab) + perp) / (m * vel) + (vel / r - g / vel) * cg;
     d[4] = -mass_flow(v, stage);
     d[5] = x[6] + d[1];
-    let iyy = (m * stage_data(stage, SD_IYY_PER_MASS) + stage_data(stage, SD_IYY_B)) * v.iyy;
+    let iyy = iyy_at(stage, m) * v.iyy;
     d[6] = (f.moment - f.thrust * v.arm * sin_r(beta)) / iyy;
     return Core(d, beta, lw.beta_cmd, f.qbar, f.mach, f.thrust, iyy, lw.kt, lw.kq, alpha - air.delta, f.outside);
 }

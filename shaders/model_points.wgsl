@@ -12,7 +12,7 @@ struct VehicleParams {
     exhaust_velocity_scale: f32,
     iyy_scale: f32,
     // The two stages' data (src/gpu/prelude.rs, stage_values), four to a row.
-    sd: array<vec4<f32>, 6>,
+    sd: array<vec4<f32>, SD_ROWS>,
 }
 
 // The smoke kernel evaluates Appendix A's atmosphere only (src/gpu/model_points.rs refuses a

@@ -522,7 +522,16 @@ fn every_shipped_vehicle_flies_the_same_on_gpu_and_cpu() {
     let tabulated = ascentmc::model::VehicleDef::intern(
         ascentmc::model::VehicleDef::parse(&text, "als_atmosphere_table.toml").expect("valid"),
     );
-    let mut defs = vec![common::other_vehicle(), tabulated];
+    // The paper's vehicle with a pitch inertia that bulges up to 30% mid-burn, as tables over
+    // mass: the shader's Iyy table path (C1 Hermite from the globals).
+    let inertia = ascentmc::model::VehicleDef::intern(
+        ascentmc::model::VehicleDef::parse(
+            &common::als_with_iyy_table("als_iyy_table", &common::curved_iyy),
+            "als_iyy_table.toml",
+        )
+        .expect("valid"),
+    );
+    let mut defs = vec![common::other_vehicle(), tabulated, inertia];
     for f in common::shipped_vehicles() {
         defs.push(ascentmc::model::VehicleDef::load(&f).expect("shipped vehicle"));
     }

@@ -43,7 +43,7 @@ pub struct DispatchGpu {
 }
 
 /// Globals: one batch's settings and nominal vehicle.
-pub(crate) const GLOBALS: [&str; 70] = [
+pub(crate) const GLOBALS: [&str; 72] = [
     "G_DT",
     "G_T_MAX",
     "G_GIMBAL_LIMIT",
@@ -104,6 +104,7 @@ pub(crate) const GLOBALS: [&str; 70] = [
     "G_S1_CM_SLOPE_PER_MACH",
     "G_S1_CM_SLOPE_0",
     "G_S1_AERO_OFF",
+    "G_S1_IYY_OFF",
     "G_S2_ENGINES",
     "G_S2_DRAG_FACTOR",
     "G_S2_S_REF",
@@ -116,6 +117,7 @@ pub(crate) const GLOBALS: [&str; 70] = [
     "G_S2_CM_SLOPE_PER_MACH",
     "G_S2_CM_SLOPE_0",
     "G_S2_AERO_OFF",
+    "G_S2_IYY_OFF",
 ];
 
 /// Reads one packed parameter off a run.
@@ -501,10 +503,11 @@ impl GpuEngine {
         }
         // The aerodynamic tables (model::aero_table), each at its offset: Mach and alpha knot
         // counts, the clamp floor, the knots, then per cell its bicubic coefficients (C_L,
-        // C_D, C_M, 16 each); then both stages' data, which say where their table is.
-        let mut table_offsets = Vec::new();
+        // C_D, C_M, 16 each); the pitch-inertia tables (model::pitch_inertia): the knot count,
+        // then masses, Iyy and slopes; then both stages' data, which say where their tables are.
+        let mut table_offsets = super::prelude::TableOffsets::default();
         for t in &nominal.def.aero.tables {
-            table_offsets.push(g.len() as f64);
+            table_offsets.aero.push(g.len() as f64);
             g.extend([
                 t.mach.len() as f64,
                 t.alpha_deg.len() as f64,
@@ -513,6 +516,13 @@ impl GpuEngine {
             g.extend_from_slice(&t.mach);
             g.extend_from_slice(&t.alpha_deg);
             g.extend(t.cell_coefficients());
+        }
+        for t in &nominal.def.inertia.tables {
+            table_offsets.inertia.push(g.len() as f64);
+            g.push(t.mass_kg.len() as f64);
+            for col in [&t.mass_kg, &t.iyy_kgm2, &t.slope] {
+                g.extend_from_slice(col);
+            }
         }
         let block = super::prelude::stages_values(nominal.def, &table_offsets);
         let first = gi("G_S1_ENGINES");

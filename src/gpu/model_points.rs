@@ -21,7 +21,7 @@ pub struct VehicleParamsGpu {
     pub exhaust_velocity_scale: f32,
     pub iyy_scale: f32,
     /// Both stages' data (prelude::stage_values), four to a row.
-    pub sd: [[f32; 4]; 6],
+    pub sd: [[f32; 4]; prelude::SD_ROWS],
 }
 
 impl From<&Vehicle> for VehicleParamsGpu {
@@ -36,8 +36,11 @@ impl From<&Vehicle> for VehicleParamsGpu {
             exhaust_velocity_scale: v.exhaust_velocity_scale as f32,
             iyy_scale: v.iyy_scale as f32,
             sd: {
-                let mut sd = [[0.0f32; 4]; 6];
-                for (j, x) in super::prelude::stages_values(v.def, &[]).iter().enumerate() {
+                let mut sd = [[0.0f32; 4]; prelude::SD_ROWS];
+                for (j, x) in prelude::stages_values(v.def, &prelude::TableOffsets::default())
+                    .iter()
+                    .enumerate()
+                {
                     sd[j / 4][j % 4] = *x as f32;
                 }
                 sd
@@ -77,7 +80,10 @@ pub fn evaluate(
     veh: &Vehicle,
     points: &[ModelPoint],
 ) -> Result<Vec<[f32; 12]>, GpuError> {
-    if veh.def.atmosphere.table().is_some() || !veh.def.aero.tables.is_empty() {
+    if veh.def.atmosphere.table().is_some()
+        || !veh.def.aero.tables.is_empty()
+        || !veh.def.inertia.tables.is_empty()
+    {
         return Err(GpuError::Input(format!(
             "the model-points kernel evaluates Appendix A's atmosphere and aerodynamics only; \
             {} has a table (the closed loop flies it)",

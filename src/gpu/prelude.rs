@@ -9,7 +9,7 @@ use crate::model::definition::VehicleDef;
 use std::fmt::Write;
 
 /// The per-stage vehicle data the shaders read (`stage_data(stage, SD_...)`), in buffer order.
-pub(crate) const STAGE_FIELDS: [&str; 12] = [
+pub(crate) const STAGE_FIELDS: [&str; 13] = [
     "ENGINES",
     "DRAG_FACTOR",
     "S_REF",
@@ -22,19 +22,31 @@ pub(crate) const STAGE_FIELDS: [&str; 12] = [
     "CM_SLOPE_PER_MACH",
     "CM_SLOPE_0",
     "AERO_OFF",
+    "IYY_OFF",
 ];
 
+/// The rows of four that both stages' data fill (the model smoke kernel's uniform).
+pub(crate) const SD_ROWS: usize = (2 * STAGE_FIELDS.len()).div_ceil(4);
+
+/// Where the globals hold the vehicle's tables: `aero[i]` its aerodynamic table i, `inertia[i]`
+/// its pitch-inertia table i (a stage on Appendix A's model or the linear Iyy fit reads -1).
+#[derive(Default)]
+pub(crate) struct TableOffsets {
+    pub aero: Vec<f64>,
+    pub inertia: Vec<f64>,
+}
+
 /// Both stages' data of `def`, stage 1 then stage 2, each in `STAGE_FIELDS` order: the block
-/// the shaders' `stage_data(stage, k)` reads at (stage - 1) SD_N + k. `table_offsets[i]`: where
-/// the buffer holds the vehicle's aerodynamic table i (a stage on Appendix A's model reads -1).
-pub(crate) fn stages_values(def: &VehicleDef, table_offsets: &[f64]) -> Vec<f64> {
+/// the shaders' `stage_data(stage, k)` reads at (stage - 1) SD_N + k, with the tables at
+/// `table_offsets`.
+pub(crate) fn stages_values(def: &VehicleDef, table_offsets: &TableOffsets) -> Vec<f64> {
     (0..2)
         .flat_map(|k| stage_values(def, k, table_offsets))
         .collect()
 }
 
 /// Stage `k`'s (0-based) data of `def` in `STAGE_FIELDS` order.
-fn stage_values(def: &VehicleDef, k: usize, table_offsets: &[f64]) -> [f64; 12] {
+fn stage_values(def: &VehicleDef, k: usize, table_offsets: &TableOffsets) -> [f64; 13] {
     let s = def.stage(k);
     let (iyy_per_mass, iyy_b) = def.iyy_fit(k);
     let (cm_slope_per_mach, cm_slope_0) = crate::model::aero::stage_moment_slope_bound(def, k);
@@ -50,7 +62,8 @@ fn stage_values(def: &VehicleDef, k: usize, table_offsets: &[f64]) -> [f64; 12] 
         s.exhaust_velocity,
         cm_slope_per_mach,
         cm_slope_0,
-        s.aero_table.map_or(-1.0, |i| table_offsets[i]),
+        s.aero_table.map_or(-1.0, |i| table_offsets.aero[i]),
+        def.iyy_table(k).map_or(-1.0, |i| table_offsets.inertia[i]),
     ]
 }
 
@@ -164,6 +177,7 @@ pub fn wgsl() -> String {
         let _ = writeln!(s, "const SD_{name} = {i}u;");
     }
     let _ = writeln!(s, "const SD_N = {}u;", STAGE_FIELDS.len());
+    let _ = writeln!(s, "const SD_ROWS = {SD_ROWS}u;");
     let _ = writeln!(
         s,
         "const AERO_CELL = {}u;",
@@ -219,7 +233,7 @@ mod tests {
             }
         }
         assert_eq!(
-            stages_values(crate::model::VehicleDef::als(), &[]).len(),
+            stages_values(crate::model::VehicleDef::als(), &TableOffsets::default()).len(),
             2 * STAGE_FIELDS.len()
         );
     }

@@ -8,7 +8,7 @@
 //! along their end slopes; above the last, ln(rho) along its end slope (an exponential decay
 //! with the top's scale height) and a is held.
 
-use super::knots::KnotIndex;
+use super::knots::{held_to, hermite_weights, monotone_slopes, KnotIndex};
 use crate::num::Real;
 use serde::Serialize;
 
@@ -107,14 +107,8 @@ impl AtmosphereTable {
         let top = h0 + w;
         // Inside the cell the Hermite cubic; outside the knots the end value plus the rule's
         // straight line (x - xc is zero inside).
-        let xc = h_km.max(h0).min(top);
-        let t = (xc - h0) / w;
-        let t2 = t * t;
-        let t3 = t2 * t;
-        let b00 = t3 * 2.0 - t2 * 3.0 + 1.0;
-        let b10 = t3 - t2 * 2.0 + t;
-        let b01 = t2 * 3.0 - t3 * 2.0;
-        let b11 = t3 - t2;
+        let xc = held_to(h_km, h0, top);
+        let [b00, b10, b01, b11] = hermite_weights((xc - h0) / w);
         let b = [b00, b10 * w, b01, b11 * w];
         let beyond = h_km - xc;
         let below = h_km.lt(h0);
@@ -130,29 +124,6 @@ impl AtmosphereTable {
 #[inline(always)]
 fn hermite<R: Real>(b: &[R; 4], y0: R, m0: R, y1: R, m1: R) -> R {
     b[0] * y0 + b[1] * m0 + b[2] * y1 + b[3] * m1
-}
-
-/// Fritsch-Carlson slopes of y over x: C1, no overshoot where the data are monotone.
-fn monotone_slopes(x: &[f64], y: &[f64]) -> Vec<f64> {
-    let n = x.len();
-    let d: Vec<f64> = (0..n - 1)
-        .map(|i| (y[i + 1] - y[i]) / (x[i + 1] - x[i]))
-        .collect();
-    let mut m = vec![0.0; n];
-    m[0] = d[0];
-    m[n - 1] = d[n - 2];
-    for i in 1..n - 1 {
-        m[i] = if d[i - 1] * d[i] <= 0.0 {
-            0.0
-        } else {
-            let (w1, w2) = (
-                2.0 * (x[i + 1] - x[i]) + (x[i] - x[i - 1]),
-                (x[i + 1] - x[i]) + 2.0 * (x[i] - x[i - 1]),
-            );
-            (w1 + w2) / (w1 / d[i - 1] + w2 / d[i])
-        };
-    }
-    m
 }
 
 /// The US Standard Atmosphere 1976 (NOAA/NASA/USAF, 1976), lower atmosphere to 86 km

@@ -1,6 +1,9 @@
-//! The interval of a value among a table's knots (the aerodynamic and atmosphere tables):
-//! the last knot at or below it, within the first and last intervals outside the knots, found
-//! through uniform buckets rather than a search.
+//! A table's knots (the aerodynamic, atmosphere and pitch-inertia tables): the interval of a
+//! value among them (the last knot at or below it, within the first and last intervals outside
+//! the knots, found through uniform buckets rather than a search), and the Fritsch-Carlson
+//! slopes at them for a C1 cubic Hermite interpolant.
+
+use crate::num::Real;
 
 /// Uniform buckets over a table's knots, each no wider than half the narrowest interval: the
 /// interval of a value is its bucket's first interval or the next (no search).
@@ -48,6 +51,50 @@ impl KnotIndex {
         }
         i
     }
+}
+
+/// `x` held to the cell [lo, hi]: `x` itself inside, ends included (so a dual number keeps its
+/// derivatives there, at the knots too), the nearer end outside.
+#[inline(always)]
+pub(crate) fn held_to<R: Real>(x: R, lo: R, hi: R) -> R {
+    R::select(x.lt(lo), lo, R::select(x.gt(hi), hi, x))
+}
+
+/// The cubic Hermite basis at `t` in [0, 1]: the weights (b00, b10, b01, b11) of the start
+/// value, start slope x width, end value and end slope x width.
+#[inline(always)]
+pub(crate) fn hermite_weights<R: Real>(t: R) -> [R; 4] {
+    let t2 = t * t;
+    let t3 = t2 * t;
+    [
+        t3 * 2.0 - t2 * 3.0 + 1.0,
+        t3 - t2 * 2.0 + t,
+        t2 * 3.0 - t3 * 2.0,
+        t3 - t2,
+    ]
+}
+
+/// Fritsch-Carlson slopes of y over x: C1, no overshoot where the data are monotone.
+pub(crate) fn monotone_slopes(x: &[f64], y: &[f64]) -> Vec<f64> {
+    let n = x.len();
+    let d: Vec<f64> = (0..n - 1)
+        .map(|i| (y[i + 1] - y[i]) / (x[i + 1] - x[i]))
+        .collect();
+    let mut m = vec![0.0; n];
+    m[0] = d[0];
+    m[n - 1] = d[n - 2];
+    for i in 1..n - 1 {
+        m[i] = if d[i - 1] * d[i] <= 0.0 {
+            0.0
+        } else {
+            let (w1, w2) = (
+                2.0 * (x[i + 1] - x[i]) + (x[i] - x[i - 1]),
+                (x[i + 1] - x[i]) + 2.0 * (x[i] - x[i - 1]),
+            );
+            (w1 + w2) / (w1 / d[i - 1] + w2 / d[i])
+        };
+    }
+    m
 }
 
 #[cfg(test)]

@@ -9,6 +9,7 @@ pub mod constants;
 pub mod definition;
 pub(crate) mod knots;
 pub mod orbit;
+pub mod pitch_inertia;
 pub mod planet;
 pub mod propulsion;
 pub mod scales;

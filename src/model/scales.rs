@@ -13,7 +13,7 @@ pub struct Scales {
     /// Mass scale: m_t \[kg\] (docs/model.md R5).
     pub mass: f64,
     /// Reference pitch inertia Iyy_ref = Iyy of stage 1 at m_t, A + B for the paper's fit
-    /// \[kg m^2\] (full fuel, paper ch. 3).
+    /// \[kg m^2\] (full fuel, paper ch. 3), or the stage's table at m_t.
     pub iyy_ref: f64,
     /// Stage-1 engines and per-engine vacuum thrust, for the reference moment.
     engines1: f64,
@@ -24,12 +24,16 @@ impl Scales {
     /// The scales of `def`.
     pub fn of(def: &VehicleDef) -> Scales {
         let s1 = &def.stages[0];
-        let PitchInertia::Linear { a, b } = s1.pitch_inertia;
+        // A + B for the paper's fit (as written, not A m_t / m_t + B).
+        let iyy_ref = match s1.pitch_inertia {
+            PitchInertia::Linear { a, b } => a + b,
+            PitchInertia::Table { .. } => def.iyy(0, def.normalising_mass),
+        };
         Scales {
             length: def.planet.radius,
             accel: def.planet.g0,
             mass: def.normalising_mass,
-            iyy_ref: a + b,
+            iyy_ref,
             engines1: s1.engines,
             tvac1: s1.tvac,
         }

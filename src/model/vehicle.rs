@@ -5,7 +5,7 @@
 
 use super::aero;
 use super::atmosphere::Atmosphere;
-use super::definition::{AeroTables, AtmosphereModel, Planet, VehicleDef};
+use super::definition::{AeroTables, AtmosphereModel, InertiaTables, Planet, VehicleDef};
 use super::propulsion;
 use crate::num::{lane_struct, Kernels, Libm, ParamOps, Real};
 use serde::{Deserialize, Serialize};
@@ -118,9 +118,12 @@ lane_struct! {
         /// Reference area S \[m^2\] and length cbar \[m\].
         pub s_ref: R,
         pub cbar: R,
-        /// Iyy fit: A / m_t \[m^2\] and B \[kg m^2\] (Iyy = A m / m_t + B, paper 2.1).
+        /// Iyy fit: A / m_t \[m^2\] and B \[kg m^2\] (Iyy = A m / m_t + B, paper 2.1); 0 for
+        /// a stage with a table.
         pub iyy_per_mass: R,
         pub iyy_b: R,
+        /// The stage's pitch-inertia table in `inertia_tables` (-1: the linear fit).
+        pub iyy_table: R,
         /// The stage's aerodynamic table in `aero_tables` (-1: Appendix A's model).
         pub aero: R,
         /// The stage's bound on |dC_M/d alpha| \[1/deg\]: per_mach |M| + constant
@@ -133,6 +136,8 @@ lane_struct! {
         pub atmosphere: &'static AtmosphereModel,
         /// The vehicle's aerodynamic tables (the same for every run and stage).
         pub aero_tables: &'static AeroTables,
+        /// The vehicle's pitch-inertia tables (the same for every run and stage).
+        pub inertia_tables: &'static InertiaTables,
     }
 }
 
@@ -206,17 +211,19 @@ impl Vehicle {
             cbar: s.cbar,
             iyy_per_mass,
             iyy_b,
+            iyy_table: self.def.iyy_table(stage.index()).map_or(-1.0, |i| i as f64),
             aero: s.aero_table.map_or(-1.0, |i| i as f64),
             cm_slope_per_mach,
             cm_slope_0,
             planet: &self.def.planet,
             atmosphere: &self.def.atmosphere,
             aero_tables: &self.def.aero,
+            inertia_tables: &self.def.inertia,
         }
     }
 
-    /// Pitch moment of inertia in `stage`, Iyy = A m / m_t + B \[kg m^2\] (paper 2.1), times
-    /// `iyy_scale`.
+    /// Pitch moment of inertia in `stage` \[kg m^2\]: Iyy = A m / m_t + B (paper 2.1) or the
+    /// stage's table, times `iyy_scale`.
     pub fn iyy<R: Real>(&self, stage: Stage, m: R) -> R {
         iyy(&self.in_stage(stage), m)
     }
@@ -241,11 +248,16 @@ impl Vehicle {
     }
 }
 
-/// Pitch moment of inertia Iyy = (A m / m_t + B) x scale \[kg m^2\] (paper 2.1) of the
-/// vehicle `v` in its stage.
+/// Pitch moment of inertia Iyy = (A m / m_t + B) x scale \[kg m^2\] (paper 2.1), or the
+/// stage's table (model::pitch_inertia) x scale, of the vehicle `v` in its stage.
 #[inline(always)]
 pub(crate) fn iyy<R: ParamOps<P>, P: Copy>(v: &StageVehicle<P>, m: R) -> R {
-    (m * v.iyy_per_mass + v.iyy_b) * v.iyy_scale
+    let linear = m * v.iyy_per_mass + v.iyy_b;
+    if v.inertia_tables.tables.is_empty() {
+        return linear * v.iyy_scale;
+    }
+    let index = R::splat(0.0) + v.iyy_table;
+    v.inertia_tables.at(index, m, linear) * v.iyy_scale
 }
 
 /// Forces and moment on the vehicle `v` at radius `r` \[m\], air-relative speed `speed`

@@ -223,3 +223,45 @@ pub fn atmosphere_table_toml(f: &dyn Fn(f64) -> (f64, f64)) -> String {
         col(&|z| f(z).1)
     )
 }
+
+/// The paper's vehicle named `name`, with each stage's linear Iyy fit replaced by a table of
+/// `f(k, m, fit)` at nine masses over the stage's burn (stage 1: burnout to ignition; stage 2:
+/// 10 t to ignition), `fit` being the paper's Iyy there, as a vehicle file writes it.
+pub fn als_with_iyy_table(name: &str, f: &dyn Fn(usize, f64, f64) -> f64) -> String {
+    let als = ascentmc::model::VehicleDef::als();
+    let linear = "pitch_inertia = { model = \"linear\", a_kgm2 = 5.47844e8, b_kgm2 = 2.62200e6 }";
+    let mut text = ascentmc::model::definition::ALS_TOML.replacen(
+        "name = \"als\"",
+        &format!("name = \"{name}\""),
+        1,
+    );
+    for k in 0..2 {
+        let s = &als.stages[k];
+        let lo = s.burnout_mass.unwrap_or(1.0e4);
+        let mass: Vec<f64> = (0..9)
+            .map(|i| lo + (s.ignition_mass - lo) * i as f64 / 8.0)
+            .collect();
+        let col = |g: &dyn Fn(f64) -> f64| {
+            mass.iter()
+                .map(|m| format!("{:?}", g(*m)))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let table = format!(
+            "pitch_inertia = {{ model = \"table\", mass_kg = [{}], iyy_kgm2 = [{}] }}",
+            col(&|m| m),
+            col(&|m| f(k, m, als.iyy(k, m)))
+        );
+        let at = text.find(linear).expect("als.toml's linear Iyy fit");
+        text.replace_range(at..at + linear.len(), &table);
+    }
+    text
+}
+
+/// The paper's Iyy `fit` at mass `m` in stage `k` (0-based) times a bulge of up to 30%
+/// mid-burn, flat at the table's ends: a pitch inertia no line fits.
+pub fn curved_iyy(k: usize, m: f64, fit: f64) -> f64 {
+    let s = &ascentmc::model::VehicleDef::als().stages[k];
+    let (lo, hi) = (s.burnout_mass.unwrap_or(1.0e4), s.ignition_mass);
+    fit * (1.0 + 0.3 * (std::f64::consts::PI * (m - lo) / (hi - lo)).sin().powi(2))
+}

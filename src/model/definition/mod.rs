@@ -11,6 +11,7 @@ pub use parse::VehicleFileError;
 pub use super::aero_table::{AeroTable, AeroTables};
 pub use super::atmosphere::AtmosphereModel;
 pub use super::atmosphere_table::AtmosphereTable;
+pub use super::pitch_inertia::{InertiaTable, InertiaTables, PitchInertia};
 pub use super::planet::Planet;
 use serde::Serialize;
 use std::path::Path;
@@ -18,19 +19,6 @@ use std::sync::OnceLock;
 
 /// The text of the default vehicle, the paper's (compiled in so that an installed binary has it).
 pub const ALS_TOML: &str = include_str!("../../../vehicles/als.toml");
-
-/// Pitch moment of inertia over mass.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
-#[serde(tag = "model", rename_all = "snake_case")]
-pub enum PitchInertia {
-    /// Iyy = a m / m_t + b (paper 2.1), m_t the normalising mass.
-    Linear {
-        /// \[kg m^2\]
-        a: f64,
-        /// \[kg m^2\]
-        b: f64,
-    },
-}
 
 /// One stage as it burns.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -99,6 +87,9 @@ pub struct VehicleDef {
     /// The aerodynamic tables the stages fly (`StageDef::aero_table`), and whether some stage
     /// flies Appendix A's model.
     pub aero: AeroTables,
+    /// The pitch-inertia tables the stages use (`PitchInertia::Table`), and whether some stage
+    /// uses the linear fit.
+    pub inertia: InertiaTables,
     pub initial: Initial,
     pub target: Target,
     /// Gimbal limit \[deg\] (docs/model.md R9).
@@ -247,10 +238,31 @@ impl VehicleDef {
     }
 
     /// The Iyy fit of stage `k` (0-based) as the right-hand side reads it: (A / m_t, B),
-    /// Iyy = A m / m_t + B (paper 2.1).
+    /// Iyy = A m / m_t + B (paper 2.1); (0, 0) for a stage with a table.
     pub fn iyy_fit(&self, k: usize) -> (f64, f64) {
-        let PitchInertia::Linear { a, b } = self.stages[k].pitch_inertia;
-        (a / self.normalising_mass, b)
+        match self.stages[k].pitch_inertia {
+            PitchInertia::Linear { a, b } => (a / self.normalising_mass, b),
+            PitchInertia::Table { .. } => (0.0, 0.0),
+        }
+    }
+
+    /// The inertia table of stage `k` (0-based), if it has one.
+    pub fn iyy_table(&self, k: usize) -> Option<usize> {
+        match self.stages[k].pitch_inertia {
+            PitchInertia::Linear { .. } => None,
+            PitchInertia::Table { table } => Some(table),
+        }
+    }
+
+    /// The nominal Iyy of stage `k` (0-based) at mass `m` \[kg\] \[kg m^2\].
+    pub fn iyy(&self, k: usize, m: f64) -> f64 {
+        match self.stages[k].pitch_inertia {
+            PitchInertia::Linear { .. } => {
+                let (per_mass, b) = self.iyy_fit(k);
+                m * per_mass + b
+            }
+            PitchInertia::Table { table } => self.inertia.tables[table].value(m),
+        }
     }
 
     /// The target orbit's semi-major axis and eccentricity: a_f = Re + (hp + ha)/2,

@@ -151,8 +151,10 @@ struct RawStage {
 #[serde(deny_unknown_fields)]
 struct RawInertia {
     model: Spanned<String>,
-    a_kgm2: N,
-    b_kgm2: N,
+    a_kgm2: Option<N>,
+    b_kgm2: Option<N>,
+    mass_kg: Option<Spanned<Vec<N>>>,
+    iyy_kgm2: Option<Spanned<Vec<N>>>,
 }
 
 /// Standard gravity, for a vacuum Isp given in seconds \[m/s^2\].
@@ -233,7 +235,8 @@ pub(super) fn parse(text: &str, file: &str) -> Result<VehicleDef, VehicleFileErr
     let planet = parse_planet(&src, &raw.planet)?;
     let atmosphere = parse_atmosphere(&src, &raw.atmosphere)?;
     let vehicle_aero = parse_aero(&src, &raw.aerodynamics, "aerodynamics")?;
-    let mut stages = parse_stages(&src, &raw.stage)?;
+    let mut inertia = InertiaTables::default();
+    let mut stages = parse_stages(&src, &raw.stage, &mut inertia)?;
     let aero = assign_aero(&src, &raw.stage, vehicle_aero, &mut stages)?;
     let initial = parse_initial(&src, &raw.initial, &planet, &stages)?;
     let target = parse_target(&src, &raw.target)?;
@@ -265,6 +268,16 @@ pub(super) fn parse(text: &str, file: &str) -> Result<VehicleDef, VehicleFileErr
             false,
         )?
         .unwrap_or(stages[0].ignition_mass);
+    if let PitchInertia::Table { table } = stages[0].pitch_inertia {
+        let iyy = inertia.tables[table].value(normalising_mass);
+        if iyy <= 0.0 {
+            return Err(src.err(
+                raw.stage.get_ref()[0].get_ref().pitch_inertia.span(),
+                "stage.1.pitch_inertia",
+                format!("Iyy at the normalising mass {normalising_mass} kg (the reference inertia, docs/model.md R5) is {iyy} kg m^2 by the table's end slope; it must be positive"),
+            ));
+        }
+    }
     let def = VehicleDef {
         name: raw.name.get_ref().clone(),
         description: raw.description.clone(),
@@ -278,6 +291,7 @@ pub(super) fn parse(text: &str, file: &str) -> Result<VehicleDef, VehicleFileErr
         alpha_switch_fraction,
         normalising_mass,
         stages,
+        inertia,
         file: file.to_string(),
         text: text.to_string(),
     };
@@ -554,6 +568,7 @@ fn parse_planet(src: &Src, p: &Spanned<RawPlanet>) -> Result<Planet, VehicleFile
 fn parse_stages(
     src: &Src,
     raw: &Spanned<Vec<Spanned<RawStage>>>,
+    inertia: &mut InertiaTables,
 ) -> Result<Vec<StageDef>, VehicleFileError> {
     let n = raw.get_ref().len();
     if n != STAGES_FLOWN {
@@ -567,7 +582,7 @@ fn parse_stages(
     }
     let mut stages: Vec<StageDef> = Vec::new();
     for (k, s) in raw.get_ref().iter().enumerate() {
-        let st = parse_stage(src, s, k, n)?;
+        let st = parse_stage(src, s, k, n, inertia)?;
         if let Some(prev) = stages.last() {
             let expect = prev.burnout_mass.unwrap_or(0.0) - prev.dropped_mass;
             if (st.ignition_mass - expect).abs() > MASS_TOL_KG {
@@ -595,6 +610,7 @@ fn parse_stage(
     s: &Spanned<RawStage>,
     k: usize,
     n: usize,
+    inertia: &mut InertiaTables,
 ) -> Result<StageDef, VehicleFileError> {
     let r = s.get_ref();
     let key = |name: &str| format!("stage.{}.{name}", k + 1);
@@ -629,7 +645,8 @@ fn parse_stage(
         true,
     )?;
     let (ignition_mass, burnout_mass, dropped_mass) = parse_masses(src, s, k, last)?;
-    let pitch_inertia = parse_inertia(src, s, k)?;
+    let masses = (ignition_mass, burnout_mass.unwrap_or(0.0));
+    let pitch_inertia = parse_inertia(src, s, k, masses, inertia)?;
     Ok(StageDef {
         engines,
         tvac,
@@ -715,37 +732,137 @@ fn parse_masses(
     Ok((ignition_mass, burnout_mass, dropped_mass))
 }
 
-/// A stage's pitch inertia over mass.
+/// A stage's pitch inertia over mass: the paper's linear fit (`a_kgm2`, `b_kgm2`) or a table
+/// (`mass_kg`, `iyy_kgm2`: at least two knots, masses strictly increasing, values positive, and
+/// positive along the end slopes at the stage's lowest mass `masses.1` and ignition mass
+/// `masses.0`, model::pitch_inertia). Equal tables are kept once in `inertia`.
 fn parse_inertia(
     src: &Src,
     s: &Spanned<RawStage>,
     k: usize,
+    masses: (f64, f64),
+    inertia: &mut InertiaTables,
 ) -> Result<PitchInertia, VehicleFileError> {
     let r = s.get_ref();
-    let key = |name: &str| format!("stage.{}.{name}", k + 1);
+    let key = |name: &str| format!("stage.{}.pitch_inertia.{name}", k + 1);
     let pi = r.pitch_inertia.get_ref();
-    if pi.model.get_ref() != "linear" {
-        return Err(unknown_model(
+    let span = r.pitch_inertia.span();
+    let model = pi.model.get_ref().as_str();
+    let (linear_keys, table_keys) = (
+        pi.a_kgm2.is_some() || pi.b_kgm2.is_some(),
+        pi.mass_kg.is_some() || pi.iyy_kgm2.is_some(),
+    );
+    let misplaced = match model {
+        "linear" if table_keys => Some("mass_kg and iyy_kgm2 belong to model = \"table\""),
+        "table" if linear_keys => Some("a_kgm2 and b_kgm2 belong to model = \"linear\""),
+        _ => None,
+    };
+    if let Some(m) = misplaced {
+        return Err(src.err(
+            span,
+            &format!("stage.{}.pitch_inertia", k + 1),
+            format!("{m}, not \"{model}\""),
+        ));
+    }
+    match model {
+        "linear" => {
+            let need = |n: &Option<N>, name: &str| match n {
+                Some(n) => src.num(n, &key(name), true),
+                None => Err(src.err(
+                    span.clone(),
+                    &key(name),
+                    "missing: model = \"linear\" needs a_kgm2 and b_kgm2 (Iyy = a m / m_t + b)"
+                        .into(),
+                )),
+            };
+            let (a, b) = (need(&pi.a_kgm2, "a_kgm2")?, need(&pi.b_kgm2, "b_kgm2")?);
+            inertia.linear = true;
+            if a + b == 0.0 {
+                return Err(src.err(
+                    span,
+                    &format!("stage.{}.pitch_inertia", k + 1),
+                    "Iyy is zero at every mass".into(),
+                ));
+            }
+            Ok(PitchInertia::Linear { a, b })
+        }
+        "table" => {
+            let column = |c: &Option<Spanned<Vec<N>>>, name: &str| match c {
+                Some(c) => c
+                    .get_ref()
+                    .iter()
+                    .enumerate()
+                    .map(|(i, x)| src.num(x, &key(&format!("{name}[{i}]")), false))
+                    .collect::<Result<Vec<f64>, _>>(),
+                None => Err(src.err(
+                    span.clone(),
+                    &key(name),
+                    "missing: model = \"table\" needs mass_kg and iyy_kgm2".into(),
+                )),
+            };
+            let mass = column(&pi.mass_kg, "mass_kg")?;
+            let iyy = column(&pi.iyy_kgm2, "iyy_kgm2")?;
+            let knots = pi.mass_kg.as_ref().expect("read above");
+            if mass.len() < 2 || iyy.len() != mass.len() {
+                return Err(src.err(
+                    knots.span(),
+                    &key("mass_kg"),
+                    format!(
+                        "the table needs at least two masses and an Iyy for each (got {} and {})",
+                        mass.len(),
+                        iyy.len()
+                    ),
+                ));
+            }
+            if let Some(i) = (1..mass.len()).find(|&i| mass[i] <= mass[i - 1]) {
+                return Err(src.err(
+                    knots.get_ref()[i].span(),
+                    &key(&format!("mass_kg[{i}]")),
+                    format!(
+                        "masses must be strictly increasing: {} after {}",
+                        mass[i],
+                        mass[i - 1]
+                    ),
+                ));
+            }
+            let table = InertiaTable::from_samples(&mass, &iyy);
+            let (ignition, lowest) = masses;
+            let lowest_name = if lowest > 0.0 {
+                "lowest mass (its burnout mass)"
+            } else {
+                "lowest mass (a last stage without burnout_mass_kg: 0 kg)"
+            };
+            for (m, what) in [(lowest, lowest_name), (ignition, "ignition mass")] {
+                let y = table.value(m);
+                if y <= 0.0 {
+                    return Err(src.err(
+                        knots.span(),
+                        &key("mass_kg"),
+                        format!(
+                            "Iyy at the stage's {what}, {m} kg, is {y} kg m^2 along the table's end slope (outside the knots {} to {} kg); give knots that reach it",
+                            mass[0],
+                            mass[mass.len() - 1]
+                        ),
+                    ));
+                }
+            }
+            let index = match inertia.tables.iter().position(|t| *t == table) {
+                Some(i) => i,
+                None => {
+                    inertia.tables.push(table);
+                    inertia.tables.len() - 1
+                }
+            };
+            Ok(PitchInertia::Table { table: index })
+        }
+        other => Err(unknown_model(
             src,
             &pi.model,
-            &key("pitch_inertia.model"),
-            pi.model.get_ref(),
-            "\"linear\"",
-        ));
+            &key("model"),
+            other,
+            "\"linear\", \"table\"",
+        )),
     }
-    let pitch_inertia = PitchInertia::Linear {
-        a: src.num(&pi.a_kgm2, &key("pitch_inertia.a_kgm2"), true)?,
-        b: src.num(&pi.b_kgm2, &key("pitch_inertia.b_kgm2"), true)?,
-    };
-    let PitchInertia::Linear { a, b } = pitch_inertia;
-    if a + b == 0.0 {
-        return Err(src.err(
-            r.pitch_inertia.span(),
-            &key("pitch_inertia"),
-            "Iyy is zero at every mass".into(),
-        ));
-    }
-    Ok(pitch_inertia)
 }
 
 fn parse_initial(
