@@ -239,3 +239,74 @@ fn a_campaign_too_small_to_demonstrate_says_so() {
         "{written}"
     );
 }
+
+/// Progress on a stderr that is not a terminal (a Slurm log, a pipe): lines with the runs done,
+/// the rate and the time left, stamped RFC 3339, and a last line; `bench` says what it is doing.
+#[test]
+fn progress_goes_to_a_non_terminal_stderr_as_lines() {
+    let dir = tmpdir("progress");
+    std::fs::create_dir_all(&dir).unwrap();
+    let spec = dir.join("lines.toml");
+    std::fs::write(
+        &spec,
+        "name = \"lines\"\nruns = 48\nchunk = 16\nbackend = \"cpu\"\n[report]\nhistories = 0\n\
+         [dispersions]\nv0_mps = { dist = \"normal\", sigma = 1.0 }\n",
+    )
+    .unwrap();
+    let campaign = |every: &str, out: &str| {
+        let o = Command::new(env!("CARGO_BIN_EXE_ascentmc"))
+            .args(["campaign", spec.to_str().unwrap(), "--out"])
+            .arg(dir.join(out))
+            .env("ASCENTMC_PROGRESS_EVERY_S", every)
+            .output()
+            .expect("run ascentmc");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    let err = campaign("0", "every_chunk");
+    let lines: Vec<&str> = err.lines().filter(|l| l.contains(" lines: ")).collect();
+    assert_eq!(
+        lines.len(),
+        3,
+        "two lines on the way, one at the end: {err}"
+    );
+    for (l, done) in lines[..2]
+        .iter()
+        .zip(["16/48 runs (33.3%)", "32/48 runs (66.7%)"])
+    {
+        let b = l.as_bytes();
+        assert!(
+            b[4] == b'-' && b[10] == b'T' && b[19] == b'Z',
+            "RFC 3339: {l}"
+        );
+        assert!(l.contains(done) && l.contains(" runs/s, ETA "), "{l}");
+    }
+    assert!(
+        lines[2].contains("lines: 48/48 runs, 48 flown in"),
+        "{}",
+        lines[2]
+    );
+    // The default interval (10 s) leaves only the last line on a campaign this short; an
+    // unreadable interval is said, and the default used.
+    let err = campaign("soon", "default");
+    assert!(
+        err.contains("ASCENTMC_PROGRESS_EVERY_S=\"soon\" is not a number of seconds"),
+        "{err}"
+    );
+    assert_eq!(
+        err.lines().filter(|l| l.contains(" lines: ")).count(),
+        1,
+        "{err}"
+    );
+    let (code, out, err) = ascentmc(&["bench", "--runs", "16", "--backend", "cpu", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        out.trim_start().starts_with('{'),
+        "stdout stays JSON: {out}"
+    );
+    assert!(
+        err.contains("bench: solving the reference and gains of als")
+            && err.contains("bench: flying 16 runs on cpu"),
+        "{err}"
+    );
+}

@@ -29,6 +29,7 @@ pub fn bench(
         None => crate::model::VehicleDef::from_option(vehicle.as_deref())?,
     };
     let be = crate::backend::open(choice, &mut |l| eprintln!("{l}"))?;
+    eprintln!("bench: solving the reference and gains of {}", def.name);
     let r = Reference::solve(&Problem::of(def), &SolveSettings::default())
         .with_context(|| format!("solving the reference trajectory of {}", def.name))?;
     let g = build(&r, &ScheduleOptions::default())?;
@@ -140,6 +141,12 @@ impl Timer<'_> {
         s: &crate::sim::SimSettings,
     ) -> Result<(f64, f64)> {
         let runs = self.params.len();
+        eprintln!(
+            "bench: flying {runs} runs on {} ({}){}",
+            b.kind(),
+            b.mode(),
+            threads.map_or(String::new(), |n| format!(", timed on {n} thread(s)"))
+        );
         let t = std::time::Instant::now();
         let res = match threads {
             Some(n) => rayon::ThreadPoolBuilder::new()

@@ -8,5 +8,6 @@ pub mod histories;
 pub mod lock;
 pub mod manifest;
 pub mod parts;
+pub mod progress;
 pub mod runner;
 pub mod slurm;

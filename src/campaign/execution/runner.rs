@@ -11,6 +11,7 @@ use super::manifest::{
     part_path, point_dir, point_label, shard_chunks, verify_part, Manifest, PartRecord, MANIFEST,
 };
 use super::parts::{fly_chunk, part_table, Provenance};
+use super::progress::Progress;
 use crate::backend::{self, Backend, BackendChoice};
 use crate::campaign::definition::inputs::Deviations;
 use crate::campaign::definition::sampling;
@@ -121,7 +122,11 @@ pub fn run(spec_path: &Path, opts: &CampaignOptions) -> Result<CampaignOutcome, 
         nominal: Vehicle::of(spec.vehicle),
         n_chunks,
         opts,
-        bar: progress_bar(opts, &spec, my_runs(&spec, opts, n_chunks) * points.len()),
+        progress: Progress::new(
+            opts.progress,
+            &spec.name,
+            my_runs(&spec, opts, n_chunks) * points.len(),
+        ),
     };
     let mut tally = Tally::default();
     for ((point, dir), (schedule, m_f_ref, key)) in points.iter().zip(&schedules) {
@@ -131,9 +136,7 @@ pub fn run(spec_path: &Path, opts: &CampaignOptions) -> Result<CampaignOutcome, 
             break;
         }
     }
-    if let Some(b) = &job.bar {
-        b.finish_and_clear();
-    }
+    job.progress.finish();
     let complete = !tally.stopped
         && points
             .iter()
@@ -284,26 +287,6 @@ fn my_runs(spec: &Spec, opts: &CampaignOptions, n_chunks: usize) -> usize {
     (mine.len() * spec.chunk).saturating_sub(short)
 }
 
-/// A progress bar over `runs` runs where stderr is a terminal and it was asked for.
-fn progress_bar(
-    opts: &CampaignOptions,
-    spec: &Spec,
-    runs: usize,
-) -> Option<indicatif::ProgressBar> {
-    if !(opts.progress && std::io::IsTerminal::is_terminal(&std::io::stderr())) {
-        return None;
-    }
-    let b = indicatif::ProgressBar::new(runs as u64);
-    b.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{msg} [{bar:40}] {pos}/{len} runs, {per_sec}, eta {eta}",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
-    b.set_message(spec.name.clone());
-    Some(b)
-}
-
 /// Chunks run, found complete, found damaged and run again; whether a --max-chunks stop came.
 #[derive(Default)]
 struct Tally {
@@ -323,7 +306,7 @@ struct Job<'a> {
     nominal: Vehicle,
     n_chunks: usize,
     opts: &'a CampaignOptions,
-    bar: Option<indicatif::ProgressBar>,
+    progress: Progress,
 }
 
 impl Job<'_> {
@@ -409,9 +392,7 @@ impl Job<'_> {
                 match verify_part(&path, self.manifest, &label, c) {
                     Ok(_) => {
                         tally.skipped += 1;
-                        if let Some(b) = &self.bar {
-                            b.inc((last - first) as u64);
-                        }
+                        self.progress.found(last - first);
                         continue;
                     }
                     Err(why) => {
@@ -436,9 +417,7 @@ impl Job<'_> {
             let t = self.fly_part(point, schedule, key, &label, c)?;
             super::manifest::write_part(&path, &t)?;
             tally.ran += 1;
-            if let Some(b) = &self.bar {
-                b.inc((last - first) as u64);
-            }
+            self.progress.flown(last - first);
         }
         Ok(true)
     }
