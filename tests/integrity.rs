@@ -85,7 +85,15 @@ fn resume_checks_what_it_resumes_and_names_the_field() {
         .unwrap_err()
         .to_string();
     assert!(
-        e.contains("dispersions:") && e.contains("nothing was run"),
+        e.contains("differs from this one in dispersions.v0_mps.sigma: 1.0 there, 2.0 now: nothing was run"),
+        "the changed key with both values: {e}"
+    );
+    // A key the manifest reads no field from is named by the spec's own key.
+    let e = resume(&format!("{SMALL}\n[wind]\njet_peak_mps = 3.0\n"), None)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("spec.wind: (absent) there, {\"jet_peak_mps\":3.0} now"),
         "{e}"
     );
     let e = resume(&SMALL.replace("chunk = 16", "chunk = 10"), None)
@@ -99,6 +107,16 @@ fn resume_checks_what_it_resumes_and_names_the_field() {
         before,
         "spec.toml not overwritten by a refused resume"
     );
+    // Comments and layout do not count: the spec's values are compared, not its text.
+    let o = resume(
+        &format!(
+            "# the same campaign, commented\n{}",
+            SMALL.replace("seed = 11", "seed   =   11  # kept")
+        ),
+        None,
+    )
+    .unwrap();
+    assert!(o.complete, "a comment-only edit resumes");
     // The one exception: raising --runs of a Monte Carlo campaign extends it.
     let o = resume(SMALL, Some(100)).unwrap();
     assert!(o.complete);

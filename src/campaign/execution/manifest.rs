@@ -36,10 +36,7 @@ impl Manifest {
             f.insert(k.to_string(), v);
         };
         put("spec_name", spec.name.clone().into());
-        put(
-            "spec_text_fnv64",
-            format!("{:016x}", fnv64(spec.text.as_bytes())).into(),
-        );
+        put("spec", spec_values(&spec.text));
         put("runs", spec.runs.into());
         put("vehicle", spec.vehicle.name.clone().into());
         put("vehicle_hash", spec.vehicle.hash().into());
@@ -136,23 +133,29 @@ impl Manifest {
         self.runs().div_ceil(self.chunk())
     }
 
-    /// The fields in which `other` differs from `self`: (name, ours, theirs).
+    /// The fields in which `other` differs from `self`, each to the key that differs
+    /// (`dispersions.v0_mps.sigma`): (key, ours, theirs). A key of the spec's own values is left
+    /// out where the field read from it differs too (`spec.dispersions...` beside
+    /// `dispersions...`).
     pub fn differences(&self, other: &Manifest) -> Vec<(String, String, String)> {
-        let mut keys: Vec<&String> = self.fields.keys().chain(other.fields.keys()).collect();
-        keys.sort();
-        keys.dedup();
-        keys.into_iter()
-            .filter(|k| self.fields.get(*k) != other.fields.get(*k))
-            .map(|k| {
-                let show = |v: Option<&serde_json::Value>| {
-                    v.map(|v| v.to_string())
-                        .unwrap_or_else(|| "(absent)".into())
-                };
-                (
-                    k.clone(),
-                    show(self.fields.get(k)),
-                    show(other.fields.get(k)),
-                )
+        let (a, b) = (
+            serde_json::to_value(&self.fields).unwrap_or_default(),
+            serde_json::to_value(&other.fields).unwrap_or_default(),
+        );
+        let mut all = Vec::new();
+        leaf_differences("", Some(&a), Some(&b), &mut all);
+        let read: Vec<String> = all
+            .iter()
+            .filter(|d| !d.0.starts_with("spec."))
+            .map(|d| d.0.clone())
+            .collect();
+        all.into_iter()
+            .filter(|d| match d.0.strip_prefix("spec.") {
+                Some(k) => {
+                    let top = k.split(['.', '[']).next().unwrap_or(k);
+                    !read.iter().any(|r| r.split(['.', '[']).next() == Some(top))
+                }
+                None => true,
             })
             .collect()
     }
@@ -462,4 +465,63 @@ pub fn chunk_states(dir: &Path) -> Result<(Manifest, Vec<PointStates>), String> 
         out.push((label, states));
     }
     Ok((m, out))
+}
+
+/// The spec's values as JSON, for the manifest: what it says, not how (comments, layout and key
+/// order do not count), less the keys recorded in fields of their own (`name`, `runs`) or by
+/// content (`vehicle`: the file's place may change, its hash may not).
+fn spec_values(text: &str) -> serde_json::Value {
+    let mut v: toml::Table = toml::from_str(text).unwrap_or_default();
+    for k in ["name", "runs", "vehicle"] {
+        v.remove(k);
+    }
+    serde_json::to_value(v).unwrap_or_default()
+}
+
+/// Where `a` and `b` differ below `path`, leaf by leaf (objects by key, arrays of one length
+/// by index; anything else whole), each value shown in at most 80 characters.
+fn leaf_differences(
+    path: &str,
+    a: Option<&serde_json::Value>,
+    b: Option<&serde_json::Value>,
+    out: &mut Vec<(String, String, String)>,
+) {
+    use serde_json::Value;
+    let join = |k: &str| {
+        if path.is_empty() {
+            k.to_string()
+        } else {
+            format!("{path}.{k}")
+        }
+    };
+    match (a, b) {
+        (Some(Value::Object(x)), Some(Value::Object(y))) => {
+            let mut keys: Vec<&String> = x.keys().chain(y.keys()).collect();
+            keys.sort();
+            keys.dedup();
+            for k in keys {
+                leaf_differences(&join(k), x.get(k), y.get(k), out);
+            }
+        }
+        (Some(Value::Array(x)), Some(Value::Array(y))) if x.len() == y.len() => {
+            for (i, (p, q)) in x.iter().zip(y).enumerate() {
+                leaf_differences(&format!("{path}[{i}]"), Some(p), Some(q), out);
+            }
+        }
+        _ if a != b => {
+            let show = |v: Option<&Value>| match v {
+                None => "(absent)".to_string(),
+                Some(v) => {
+                    let s = v.to_string();
+                    if s.chars().count() > 80 {
+                        format!("{}...", s.chars().take(77).collect::<String>())
+                    } else {
+                        s
+                    }
+                }
+            };
+            out.push((path.to_string(), show(a), show(b)));
+        }
+        _ => {}
+    }
 }
