@@ -381,6 +381,13 @@ fn the_gpu_backend_drops_into_a_campaign() {
         .zip(b.f64("perigee_km").unwrap())
         .map(|(x, y)| (x - y).abs())
         .fold(0.0f64, f64::max);
+    // The adapter column: rayon on the CPU, the adapter's name on the GPU (as `bench --json`).
+    let adapter = |t: &Table| match t.get("adapter") {
+        Some(ascentmc::output::Column::Str(v)) => v[0].clone(),
+        other => panic!("adapter column: {other:?}"),
+    };
+    assert_eq!(adapter(&a), "rayon");
+    assert_ne!(adapter(&b), "rayon");
     let gm = Table::read_parquet(&g.join("runs/part-00000.parquet")).unwrap();
     assert_eq!(
         gm.meta_value("backend"),

@@ -144,7 +144,8 @@ fn the_json_contracts_hold() {
     let v: serde_json::Value = serde_json::from_str(&text).expect("bench --json");
     assert!(v["trajectories_per_second"].as_f64().unwrap() > 0.0);
     assert_eq!(v["backend"], "cpu");
-    assert_eq!(v["adapter"], "cpu");
+    // The adapter as the parts' `adapter` column names it.
+    assert_eq!(v["adapter"], "rayon");
     // The engine it names: the lane engine with its width and instruction set, or the scalar
     // path, with the thread count it also reports.
     let threads = v["threads"].as_u64().expect("threads");

@@ -84,7 +84,7 @@ pub fn bench(
         None
     };
     let v = serde_json::json!({
-        "backend": be.kind(), "adapter": be.name(), "precision": be.mode(), "runs": runs, "dt_s": settings.dt, "spec": spec,
+        "backend": be.kind(), "adapter": be.adapter(), "precision": be.mode(), "runs": runs, "dt_s": settings.dt, "spec": spec,
         "trajectories_per_second": all, "trajectories_per_second_one_core": one.map(|o| o.0), "threads": rayon::current_num_threads(),
         "ns_per_rhs_all_cores": ns_all, "ns_per_rhs_one_core": one.map(|o| o.1),
         "scalar_trajectories_per_second": scalar.map(|s| s.0 .0),
@@ -190,7 +190,7 @@ fn compare_step_modes(
     }
     let (ma, mb) = (median(&mut a), median(&mut b));
     let v = serde_json::json!({
-        "backend": be.kind(), "adapter": be.name(), "precision": be.mode(), "runs": runs, "spec": spec, "dt_s": settings.dt,
+        "backend": be.kind(), "adapter": be.adapter(), "precision": be.mode(), "runs": runs, "spec": spec, "dt_s": settings.dt,
         "adaptive_trajectories_per_second": a, "fixed_trajectories_per_second": b,
         "adaptive_median": ma, "fixed_median": mb, "ratio_adaptive_over_fixed": ma / mb,
     });

@@ -13,6 +13,11 @@ pub trait Backend: Send + Sync {
     fn name(&self) -> String;
     /// "cpu" or "gpu".
     fn kind(&self) -> &'static str;
+    /// What flew the runs as the parts' `adapter` column and `bench --json` name it: the GPU
+    /// adapter's name, or "rayon" on the CPU.
+    fn adapter(&self) -> String {
+        self.name()
+    }
     /// Precision or integration mode, for provenance.
     fn mode(&self) -> String;
     /// What a batch's numbers depend on, of `mode` (a campaign's manifest compares it, so that
@@ -97,6 +102,9 @@ impl CpuBackend {
 impl Backend for CpuBackend {
     fn name(&self) -> String {
         "cpu".into()
+    }
+    fn adapter(&self) -> String {
+        "rayon".into()
     }
     fn kind(&self) -> &'static str {
         "cpu"

@@ -442,11 +442,7 @@ impl Job<'_> {
             }
         }
         let res = fly_chunk(be, schedule, &self.nominal, settings, &params, &devs)?;
-        let adapter = if be.kind() == "cpu" {
-            "rayon".to_string()
-        } else {
-            be.name()
-        };
+        let adapter = be.adapter();
         let prov = Provenance {
             campaign: &spec.name,
             backend: be.kind(),
