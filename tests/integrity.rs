@@ -523,6 +523,18 @@ fn report_refuses_what_is_not_one_complete_campaign() {
     .unwrap();
     let e = write_report(&out, false).unwrap_err();
     assert!(e.contains("belongs to another campaign"), "{e}");
+    // `status` agrees with `report`: the foreign part is not counted done (exit 3).
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_ascentmc"))
+        .args(["status", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(3), "{text}");
+    assert!(
+        text.contains("3 done, 0 missing, 0 in flight, 1 damaged")
+            && text.contains("part-00001: damaged (belongs to another campaign"),
+        "{text}"
+    );
     std::fs::write(runs.join("part-00001.parquet"), mine).unwrap();
     // Missing part: refused, or reported as partial with the count at the top.
     std::fs::remove_file(runs.join("part-00003.parquet")).unwrap();
