@@ -8,7 +8,7 @@
 //! along their end slopes; above the last, ln(rho) along its end slope (an exponential decay
 //! with the top's scale height) and a is held.
 
-use super::knots::{held_to, hermite_weights, monotone_slopes, KnotIndex};
+use super::knots::{held_to, hermite, hermite_weights, monotone_slopes, KnotIndex};
 use crate::num::Real;
 use serde::Serialize;
 
@@ -117,13 +117,6 @@ impl AtmosphereTable {
         let sound = hermite(&b, a0, ma0, a1, ma1) + beyond * R::select(below, ma0, zero);
         (ln_rho, sound)
     }
-}
-
-/// The Hermite cubic b00 y0 + b10 w m0 + b01 y1 + b11 w m1 from its weights `b` (a function,
-/// not a closure: the lane engine's target-feature code inlines only what is marked so).
-#[inline(always)]
-fn hermite<R: Real>(b: &[R; 4], y0: R, m0: R, y1: R, m1: R) -> R {
-    b[0] * y0 + b[1] * m0 + b[2] * y1 + b[3] * m1
 }
 
 /// The US Standard Atmosphere 1976 (NOAA/NASA/USAF, 1976), lower atmosphere to 86 km

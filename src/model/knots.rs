@@ -74,6 +74,13 @@ pub(crate) fn hermite_weights<R: Real>(t: R) -> [R; 4] {
     ]
 }
 
+/// The Hermite cubic b00 y0 + b10 w m0 + b01 y1 + b11 w m1 from its weights `b` (a function,
+/// not a closure: the lane engine's target-feature code inlines only what is marked so).
+#[inline(always)]
+pub(crate) fn hermite<R: Real>(b: &[R; 4], y0: R, m0: R, y1: R, m1: R) -> R {
+    b[0] * y0 + b[1] * m0 + b[2] * y1 + b[3] * m1
+}
+
 /// Fritsch-Carlson slopes of y over x: C1, no overshoot where the data are monotone.
 pub(crate) fn monotone_slopes(x: &[f64], y: &[f64]) -> Vec<f64> {
     let n = x.len();

@@ -7,7 +7,7 @@
 //! interval's slope (C1 at the end knots). The vehicle file is refused where that line is not
 //! positive at the stage's lowest mass or its ignition mass (definition::parse).
 
-use super::knots::{held_to, hermite_weights, monotone_slopes, KnotIndex};
+use super::knots::{held_to, hermite, hermite_weights, monotone_slopes, KnotIndex};
 use crate::num::Real;
 use serde::Serialize;
 
@@ -79,9 +79,8 @@ fn hermite_in_cell<R: Real>(m: R, [m0, w, y0, d0, y1, d1]: [R; 6]) -> R {
     let top = m0 + w;
     let xc = held_to(m, m0, top);
     let [b00, b10, b01, b11] = hermite_weights((xc - m0) / w);
-    let beyond = m - xc;
-    let end_slope = R::select(m.lt(m0), d0, d1);
-    b00 * y0 + b10 * w * d0 + b01 * y1 + b11 * w * d1 + beyond * end_slope
+    let b = [b00, b10 * w, b01, b11 * w];
+    hermite(&b, y0, d0, y1, d1) + (m - xc) * R::select(m.lt(m0), d0, d1)
 }
 
 /// The vehicle's inertia tables (`PitchInertia::Table` indexes them), and whether some stage
@@ -103,13 +102,23 @@ impl InertiaTables {
             self.tables[if k > 0.0 { k as usize } else { 0 }].cell(m)
         });
         let zero = R::splat(0.0);
-        let t = hermite_in_cell(m, v.map(|x| zero.add_value(x)));
+        let [m0, w, y0, d0, y1, d1] = v;
+        let cell = [lift(m0), lift(w), lift(y0), lift(d0), lift(y1), lift(d1)];
+        let t = hermite_in_cell(m, cell);
         if self.linear {
             R::select(index.lt(zero), linear, t)
         } else {
             t
         }
     }
+}
+
+/// A table's number as a number of the model (a constant of a dual number, a value per lane).
+/// (A function, not a closure: the lane engine's target-feature code inlines only what is
+/// marked so.)
+#[inline(always)]
+fn lift<R: Real>(x: R::Value) -> R {
+    R::splat(0.0).add_value(x)
 }
 
 #[cfg(test)]

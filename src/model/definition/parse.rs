@@ -387,6 +387,18 @@ fn parse_atmosphere(
     }
 }
 
+/// The index of `t` in `tables`, added if no equal table is there (a table several stages
+/// share is stored once).
+fn stored_once<T: PartialEq>(tables: &mut Vec<T>, t: T) -> usize {
+    match tables.iter().position(|x| *x == t) {
+        Some(i) => i,
+        None => {
+            tables.push(t);
+            tables.len() - 1
+        }
+    }
+}
+
 /// Each stage's aerodynamics: its own `[stage.aerodynamics]`, else the vehicle's; equal tables
 /// are kept once.
 fn assign_aero(
@@ -401,13 +413,7 @@ fn assign_aero(
             Some(a) => parse_aero(src, a, &format!("stage.{}.aerodynamics", k + 1))?,
             None => vehicle.clone(),
         };
-        st.aero_table = own.map(|t| match aero.tables.iter().position(|x| *x == t) {
-            Some(i) => i,
-            None => {
-                aero.tables.push(t);
-                aero.tables.len() - 1
-            }
-        });
+        st.aero_table = own.map(|t| stored_once(&mut aero.tables, t));
         aero.appendix_a |= st.aero_table.is_none();
     }
     Ok(aero)
@@ -846,14 +852,9 @@ fn parse_inertia(
                     ));
                 }
             }
-            let index = match inertia.tables.iter().position(|t| *t == table) {
-                Some(i) => i,
-                None => {
-                    inertia.tables.push(table);
-                    inertia.tables.len() - 1
-                }
-            };
-            Ok(PitchInertia::Table { table: index })
+            Ok(PitchInertia::Table {
+                table: stored_once(&mut inertia.tables, table),
+            })
         }
         other => Err(unknown_model(
             src,
