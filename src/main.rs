@@ -243,23 +243,9 @@ fn parse_shard(s: &str) -> std::result::Result<(usize, usize), String> {
 fn main() {
     ascentmc::campaign::execution::slurm::size_rayon_from_env();
     if let Err(e) = run() {
-        eprintln!("error: {}", error_chain(&e));
+        eprintln!("error: {}", ascentmc::commands::error_chain(&e));
         std::process::exit(1);
     }
-}
-
-/// The error and its causes, each said once ("a: b: c"; a cause whose text its parent already
-/// holds is not repeated).
-fn error_chain(e: &anyhow::Error) -> String {
-    let mut parts: Vec<String> = Vec::new();
-    for c in e.chain() {
-        let s = c.to_string();
-        if parts.last().map(|p| p.contains(&s)).unwrap_or(false) {
-            continue;
-        }
-        parts.push(s);
-    }
-    parts.join(": ")
 }
 
 fn run() -> Result<()> {
@@ -356,14 +342,8 @@ fn run() -> Result<()> {
             Ok(())
         }
         Command::Compare { a, b, out } => {
-            let name = |p: &std::path::Path| {
-                p.file_name()
-                    .map(|s| s.to_string_lossy().to_string())
-                    .unwrap_or_default()
-            };
-            let out = out.unwrap_or_else(|| {
-                PathBuf::from("results").join(format!("compare-{}-vs-{}", name(&a), name(&b)))
-            });
+            let out =
+                out.unwrap_or_else(|| ascentmc::campaign::analysis::compare::default_out(&a, &b));
             ascentmc::campaign::analysis::compare::compare(&a, &b, &out)
                 .map_err(anyhow::Error::msg)?;
             println!("wrote {0}/compare.md and {0}/compare.html", out.display());

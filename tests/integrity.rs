@@ -695,3 +695,51 @@ fn status_says_which_chunks_are_done_missing_or_damaged_per_shard() {
     .unwrap();
     assert_eq!(status(), Some(0), "every chunk done: exit 0");
 }
+
+#[test]
+fn a_watched_campaign_counts_its_runs_and_stops_between_chunks() {
+    use ascentmc::campaign::{run_text, Watch};
+    use std::sync::Arc;
+    let d = tmp("watch");
+    let out = d.join("out");
+    // A stop asked before the first chunk: the folder is set up, nothing is flown.
+    let w = Arc::new(Watch::default());
+    w.stop();
+    let o = run_text(
+        SMALL,
+        &d.join("<string>"),
+        &CampaignOptions {
+            watch: Some(w.clone()),
+            ..opts(&out)
+        },
+    )
+    .unwrap();
+    assert!(o.stopped && !o.complete && o.chunks_run == 0, "{o:?}");
+    assert_eq!(w.progress(), (0, 60));
+    // Resumed under a new watch: every run counted, the campaign the file's.
+    let w = Arc::new(Watch::default());
+    let o = run_text(
+        SMALL,
+        &d.join("<string>"),
+        &CampaignOptions {
+            resume: true,
+            watch: Some(w.clone()),
+            ..opts(&out)
+        },
+    )
+    .unwrap();
+    assert!(o.complete && !o.stopped && o.chunks_run == 4, "{o:?}");
+    assert_eq!(w.progress(), (60, 60));
+    let whole = d.join("whole");
+    run(&spec_file(&d, SMALL), &opts(&whole)).unwrap();
+    tables_equal(&read_runs(&out).unwrap(), &read_runs(&whole).unwrap());
+    // Text that is not a spec: the error names the origin and the place.
+    let e = run_text(
+        "runs = \"many\"\n",
+        &d.join("<string>"),
+        &opts(&d.join("bad")),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("<string>:1:"), "{e}");
+}

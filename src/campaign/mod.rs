@@ -15,4 +15,5 @@ pub mod execution;
 
 pub use definition::spec::{Spec, SpecError};
 pub use execution::error::CampaignError;
-pub use execution::runner::{run, CampaignOptions, CampaignOutcome};
+pub use execution::progress::Watch;
+pub use execution::runner::{run, run_spec, run_text, CampaignOptions, CampaignOutcome};

@@ -10,3 +10,17 @@ pub mod reference;
 pub mod simulate;
 pub mod status;
 pub mod submit;
+
+/// The error and its causes, each said once ("a: b: c"; a cause whose text its parent already
+/// holds is not repeated).
+pub fn error_chain(e: &anyhow::Error) -> String {
+    let mut parts: Vec<String> = Vec::new();
+    for c in e.chain() {
+        let s = c.to_string();
+        if parts.last().map(|p| p.contains(&s)).unwrap_or(false) {
+            continue;
+        }
+        parts.push(s);
+    }
+    parts.join(": ")
+}

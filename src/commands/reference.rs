@@ -8,18 +8,24 @@ use crate::ocp::{Problem, Reference, SolveSettings};
 use anyhow::{Context, Result};
 use std::path::PathBuf;
 
-#[allow(clippy::too_many_arguments)]
-pub fn reference(
-    vehicle: Option<PathBuf>,
-    out: PathBuf,
+/// What `ascentmc reference` solves and builds: the reference, its gain schedule and
+/// summary.json's value.
+pub struct Solved {
+    pub reference: Reference,
+    pub gains: crate::guidance::GainBuild,
+    pub summary: serde_json::Value,
+}
+
+/// Solve the reduced optimum of `vehicle` (the paper's without one) from scratch with `dt`
+/// and the arcs of each stage, and build the gain schedule of `variant` for `iyy_scale`.
+pub fn solve(
+    vehicle: Option<&std::path::Path>,
     dt: f64,
-    arcs1: usize,
-    arcs2: usize,
+    arcs: (usize, usize),
     variant: Variant,
     iyy_scale: f64,
-    plots: bool,
-    json: bool,
-) -> Result<()> {
+) -> Result<Solved> {
+    let (arcs1, arcs2) = arcs;
     anyhow::ensure!(dt > 0.0 && dt <= 5.0, "--dt must be in (0, 5] s, got {dt}");
     anyhow::ensure!(
         arcs1 >= 1 && arcs2 >= 1,
@@ -35,7 +41,7 @@ pub fn reference(
         n2: arcs2,
         ..SolveSettings::default()
     };
-    let vehicle = crate::model::VehicleDef::from_option(vehicle.as_deref())?;
+    let vehicle = crate::model::VehicleDef::from_option(vehicle)?;
     let r = Reference::solve(&Problem::of(vehicle), &settings).with_context(|| {
         format!(
             "solving the reference trajectory of {} ({})",
@@ -48,8 +54,32 @@ pub fn reference(
         ..ScheduleOptions::default()
     };
     let g = build(&r, &opts).context("building the gain schedule")?;
-    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     let v = summary_json(&r, &g, &settings, variant, iyy_scale)?;
+    Ok(Solved {
+        reference: r,
+        gains: g,
+        summary: v,
+    })
+}
+
+#[allow(clippy::too_many_arguments)]
+pub fn reference(
+    vehicle: Option<PathBuf>,
+    out: PathBuf,
+    dt: f64,
+    arcs1: usize,
+    arcs2: usize,
+    variant: Variant,
+    iyy_scale: f64,
+    plots: bool,
+    json: bool,
+) -> Result<()> {
+    let Solved {
+        reference: r,
+        gains: g,
+        summary: v,
+    } = solve(vehicle.as_deref(), dt, (arcs1, arcs2), variant, iyy_scale)?;
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&v)?)?;
     r.table().write_parquet(&out.join("reference.parquet"))?;
     g.schedule.write_parquet(&out.join("schedule.parquet"))?;

@@ -130,7 +130,42 @@ pub(crate) fn run_json(r: &crate::sim::RunResult, re: f64) -> serde_json::Value 
     })
 }
 
-pub fn simulate(a: SimulateArgs) -> Result<()> {
+impl Default for SimulateArgs {
+    /// The command line's defaults: the paper's nominal run on the default vehicle.
+    fn default() -> Self {
+        SimulateArgs {
+            vehicle: None,
+            inputs: InputFlags::default(),
+            gains_iyy_scale: 1.0,
+            alpha_constraint: false,
+            pitch_rate_reference: false,
+            no_outer_loop: false,
+            alpha_switch_fraction: None,
+            dt: crate::sim::SimSettings::default().dt,
+            step_mode: crate::sim::StepMode::Adaptive,
+            max_steps: crate::sim::StepControl::default().max_steps,
+            gimbal_limit_deg: None,
+            variant: Variant::Paper,
+            history: None,
+            json: false,
+        }
+    }
+}
+
+/// One run flown: the summary `simulate --json` prints, the result, the settings it flew with,
+/// the point-mass optimum's final mass and, where asked, the time history.
+pub struct Simulated {
+    pub json: serde_json::Value,
+    pub result: crate::sim::RunResult,
+    pub settings: crate::sim::SimSettings,
+    pub m_f_point_mass: f64,
+    pub history: Option<crate::output::Table>,
+    pub vehicle: &'static crate::model::VehicleDef,
+}
+
+/// Fly the run `a` describes (its `history` and `json` fields aside): the reference solved,
+/// the schedule built and the closed loop flown; the time history kept where `history`.
+pub fn fly_one(a: &SimulateArgs, history: bool) -> Result<Simulated> {
     use crate::sim::{fly, SimSettings};
     let vehicle = crate::model::VehicleDef::from_option(a.vehicle.as_deref())?;
     let re = vehicle.planet.radius;
@@ -186,19 +221,40 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
         &r.problem.vehicle,
         &p,
         &s,
-        a.history.as_ref().map(|_| &mut hist),
+        history.then_some(&mut hist),
     );
-    if let Some(path) = &a.history {
-        crate::sim::history::history_table(&hist, &p, &s, re)
-            .write_parquet(path)
-            .with_context(|| format!("writing {}", path.display()))?;
-    }
+    let history = history.then(|| crate::sim::history::history_table(&hist, &p, &s, re));
     let mut v = run_json(&res, re);
     v["vehicle"] = vehicle.name.clone().into();
     v["vehicle_hash"] = vehicle.hash().into();
     v["point_mass_m_f_kg"] = r.last().m.into();
     v["gimbal_limit_deg"] = crate::sim::gimbal_limit_json(s.gimbal_limit);
     v["integrator"] = crate::sim::run::describe(&s).into();
+    Ok(Simulated {
+        json: v,
+        result: res,
+        settings: s,
+        m_f_point_mass: r.last().m,
+        history,
+        vehicle,
+    })
+}
+
+pub fn simulate(a: SimulateArgs) -> Result<()> {
+    let Simulated {
+        json: v,
+        result: res,
+        settings: s,
+        m_f_point_mass,
+        history,
+        vehicle,
+    } = fly_one(&a, a.history.is_some())?;
+    let rows = history.as_ref().map(|t| t.rows()).unwrap_or(0);
+    if let (Some(path), Some(t)) = (&a.history, &history) {
+        t.write_parquet(path)
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    let re = vehicle.planet.radius;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
@@ -223,9 +279,7 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
         );
         println!(
             "  t_f = {:.3} s, m_f = {:.1} kg (point-mass optimum {:.1} kg)",
-            res.t_f,
-            res.m_f,
-            r.last().m
+            res.t_f, res.m_f, m_f_point_mass
         );
         println!(
             "  orbit: a = {:.6} Re, e = {:.5e}, perigee {:.3} km, apogee {:.3} km",
@@ -255,7 +309,7 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
             res.saturated_time, s.saturation_allowance
         );
         if let Some(path) = &a.history {
-            println!("  history: {} ({} rows)", path.display(), hist.len());
+            println!("  history: {} ({rows} rows)", path.display());
         }
     }
     Ok(())

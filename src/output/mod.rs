@@ -208,6 +208,23 @@ impl Table {
         self.columns.first().map(|(_, c)| c.len()).unwrap_or(0)
     }
 
+    /// The table as one Arrow record batch, its metadata on the schema (what the Python
+    /// package hands to pyarrow through the Arrow C data interface).
+    pub fn to_record_batch(&self) -> Result<RecordBatch, OutputError> {
+        let b = self.record_batch()?;
+        let schema = Schema::clone(b.schema().as_ref()).with_metadata(
+            self.metadata
+                .iter()
+                .map(|(k, v)| (k.clone(), v.clone()))
+                .collect(),
+        );
+        b.with_schema(Arc::new(schema))
+            .map_err(|e| OutputError::Parquet {
+                path: String::new(),
+                msg: e.to_string(),
+            })
+    }
+
     fn record_batch(&self) -> Result<RecordBatch, OutputError> {
         let n = self.rows();
         let mut fields = Vec::new();

@@ -92,6 +92,16 @@ fn ecdf(t: &Table, c: &str) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// Where `compare A B` writes without `--out`: results/compare-A-vs-B (the folders' names).
+pub fn default_out(a: &Path, b: &Path) -> std::path::PathBuf {
+    let name = |p: &Path| {
+        p.file_name()
+            .map(|s| s.to_string_lossy().to_string())
+            .unwrap_or_default()
+    };
+    Path::new("results").join(format!("compare-{}-vs-{}", name(a), name(b)))
+}
+
 /// Compare campaign folders `a` and `b`; compare.md, compare.html and figures into `out`.
 pub fn compare(a_dir: &Path, b_dir: &Path, out: &Path) -> Result<Document, String> {
     let (a, ta) = load(a_dir)?;

@@ -55,7 +55,7 @@ pub fn read_runs(dir: &Path) -> Result<Table, String> {
 /// part of the manifest's chunks checked against its record, no part file the manifest does
 /// not know. Missing parts are an error unless `partial`; the table back with the number of
 /// runs it holds.
-pub(crate) fn verified_runs(
+pub fn verified_runs(
     dir: &Path,
     m: &Manifest,
     label: &str,

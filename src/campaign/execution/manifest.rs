@@ -162,7 +162,7 @@ impl Manifest {
 
     /// The manifest of the campaign folder `dir`, or why `dir` is not one (naming the
     /// campaigns inside it, if any).
-    pub(crate) fn require(dir: &Path) -> Result<Manifest, String> {
+    pub fn require(dir: &Path) -> Result<Manifest, String> {
         Manifest::load(dir)?.ok_or_else(|| {
             let inside: Vec<String> = std::fs::read_dir(dir)
                 .map(|rd| {
@@ -392,7 +392,7 @@ pub(crate) fn shard_chunks(
 }
 
 /// The folder of a sweep point inside the campaign folder `out` (`out` itself without a sweep).
-pub(crate) fn point_dir(out: &Path, point: Option<f64>) -> PathBuf {
+pub fn point_dir(out: &Path, point: Option<f64>) -> PathBuf {
     match point {
         Some(_) => out.join(point_label(point)),
         None => out.to_path_buf(),
@@ -400,7 +400,7 @@ pub(crate) fn point_dir(out: &Path, point: Option<f64>) -> PathBuf {
 }
 
 /// The sweep-point label of a point folder ("" for a campaign without a sweep).
-pub(crate) fn point_label(point: Option<f64>) -> String {
+pub fn point_label(point: Option<f64>) -> String {
     point.map(|k| format!("iyy_{k}")).unwrap_or_default()
 }
 

@@ -3,6 +3,7 @@
 //! stamped RFC 3339, and a last line at the end. `ASCENTMC_PROGRESS_EVERY_S` sets the
 //! interval of the lines (seconds; 0 writes one per chunk).
 
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::{Duration, Instant, SystemTime};
 
@@ -19,6 +20,44 @@ pub(crate) enum Progress {
     Bar(indicatif::ProgressBar),
     /// stderr is not a terminal: lines.
     Lines(Mutex<Lines>),
+}
+
+/// A campaign watched from another thread (the Python package's progress bar and Ctrl-C):
+/// the runs this process will do, those done so far, and a stop asked for (honoured between
+/// chunks: a stopped campaign leaves the folder a kill leaves, finished by resume).
+#[derive(Debug, Default)]
+pub struct Watch {
+    total: AtomicUsize,
+    done: AtomicUsize,
+    stop: AtomicBool,
+}
+
+impl Watch {
+    /// Runs done so far (flown or found complete) and the runs this process will do (0 until
+    /// the campaign has read its folder).
+    pub fn progress(&self) -> (usize, usize) {
+        (
+            self.done.load(Ordering::Relaxed),
+            self.total.load(Ordering::Relaxed),
+        )
+    }
+
+    /// Ask the campaign to stop before its next chunk.
+    pub fn stop(&self) {
+        self.stop.store(true, Ordering::Relaxed);
+    }
+
+    pub(crate) fn stop_asked(&self) -> bool {
+        self.stop.load(Ordering::Relaxed)
+    }
+
+    pub(crate) fn set_total(&self, n: usize) {
+        self.total.store(n, Ordering::Relaxed);
+    }
+
+    pub(crate) fn add_done(&self, n: usize) {
+        self.done.fetch_add(n, Ordering::Relaxed);
+    }
 }
 
 /// The state of the log lines.

@@ -11,7 +11,7 @@ use super::manifest::{
     part_path, point_dir, point_label, shard_chunks, verify_part, Manifest, PartRecord, MANIFEST,
 };
 use super::parts::{fly_chunk, part_table, Provenance};
-use super::progress::Progress;
+use super::progress::{Progress, Watch};
 use crate::backend::{self, Backend, BackendChoice};
 use crate::campaign::definition::inputs::Deviations;
 use crate::campaign::definition::sampling;
@@ -39,6 +39,9 @@ pub struct CampaignOptions {
     /// Leave the report to a later `ascentmc report` (a Slurm array's dependent job) even when
     /// this process completes the campaign.
     pub skip_report: bool,
+    /// Watched from another thread (the Python package): runs done, and a stop asked for
+    /// between chunks (the folder is left as a kill leaves it, finished by `resume`).
+    pub watch: Option<std::sync::Arc<Watch>>,
 }
 
 /// What a campaign did.
@@ -52,6 +55,8 @@ pub struct CampaignOutcome {
     pub complete: bool,
     pub backend: String,
     pub seconds: f64,
+    /// Stopped before its end (`max_chunks`, or a stop asked through `watch`).
+    pub stopped: bool,
 }
 
 /// Remove temporary files left in `dir` by processes that no longer run.
@@ -79,10 +84,34 @@ fn has_parts(dir: &Path) -> bool {
         .unwrap_or(false)
 }
 
-/// Run a campaign.
+/// Run the campaign of the spec file `spec_path`.
 pub fn run(spec_path: &Path, opts: &CampaignOptions) -> Result<CampaignOutcome, CampaignError> {
+    run_spec(Spec::load(spec_path)?, spec_path, opts)
+}
+
+/// Run the campaign of spec text that was not read from a file (the Python package's TOML
+/// strings and dicts): `origin` names it in errors and provenance, and its folder is where a
+/// relative `vehicle = "..."` is looked for.
+pub fn run_text(
+    text: &str,
+    origin: &Path,
+    opts: &CampaignOptions,
+) -> Result<CampaignOutcome, CampaignError> {
+    run_spec(
+        Spec::parse(text, &origin.display().to_string())?,
+        origin,
+        opts,
+    )
+}
+
+/// Run the campaign of a parsed spec (`spec_path` names it in the parts' provenance).
+pub fn run_spec(
+    spec: Spec,
+    spec_path: &Path,
+    opts: &CampaignOptions,
+) -> Result<CampaignOutcome, CampaignError> {
     let t0 = std::time::Instant::now();
-    let spec = load_spec(spec_path, opts)?;
+    let spec = with_options(spec, spec_path, opts)?;
     let out = opts
         .out
         .clone()
@@ -128,6 +157,9 @@ pub fn run(spec_path: &Path, opts: &CampaignOptions) -> Result<CampaignOutcome, 
             my_runs(&spec, opts, n_chunks) * points.len(),
         ),
     };
+    if let Some(w) = &opts.watch {
+        w.set_total(my_runs(&spec, opts, n_chunks) * points.len());
+    }
     let mut tally = Tally::default();
     for ((point, dir), (schedule, m_f_ref, key)) in points.iter().zip(&schedules) {
         job.record_point(*point, dir, schedule, *m_f_ref, key)?;
@@ -153,12 +185,16 @@ pub fn run(spec_path: &Path, opts: &CampaignOptions) -> Result<CampaignOutcome, 
         complete,
         backend: be.name(),
         seconds: t0.elapsed().as_secs_f64(),
+        stopped: tally.stopped,
     })
 }
 
 /// The spec with the command line's --runs, and the shard checked.
-fn load_spec(spec_path: &Path, opts: &CampaignOptions) -> Result<Spec, CampaignError> {
-    let mut spec = Spec::load(spec_path)?;
+fn with_options(
+    mut spec: Spec,
+    spec_path: &Path,
+    opts: &CampaignOptions,
+) -> Result<Spec, CampaignError> {
     if let Some(n) = opts.runs {
         if n == 0 {
             return Err(CampaignError::Usage("--runs must be positive".into()));
@@ -310,6 +346,18 @@ struct Job<'a> {
 }
 
 impl Job<'_> {
+    /// `n` runs done (flown here, or found complete): the progress and the watch told.
+    fn advance(&self, n: usize, flown: bool) {
+        if flown {
+            self.progress.flown(n);
+        } else {
+            self.progress.found(n);
+        }
+        if let Some(w) = &self.opts.watch {
+            w.add_done(n);
+        }
+    }
+
     /// This process's chunks.
     fn mine(&self) -> impl DoubleEndedIterator<Item = usize> + ExactSizeIterator {
         shard_chunks(self.opts.shard, self.n_chunks)
@@ -392,7 +440,7 @@ impl Job<'_> {
                 match verify_part(&path, self.manifest, &label, c) {
                     Ok(_) => {
                         tally.skipped += 1;
-                        self.progress.found(last - first);
+                        self.advance(last - first, false);
                         continue;
                     }
                     Err(why) => {
@@ -406,18 +454,14 @@ impl Job<'_> {
                     }
                 }
             }
-            if self
-                .opts
-                .max_chunks
-                .map(|m| tally.ran >= m)
-                .unwrap_or(false)
-            {
+            let watch_stop = self.opts.watch.as_ref().is_some_and(|w| w.stop_asked());
+            if watch_stop || self.opts.max_chunks.is_some_and(|m| tally.ran >= m) {
                 return Ok(false);
             }
             let t = self.fly_part(point, schedule, key, &label, c)?;
             super::manifest::write_part(&path, &t)?;
             tally.ran += 1;
-            self.progress.flown(last - first);
+            self.advance(last - first, true);
         }
         Ok(true)
     }

@@ -1,0 +1,216 @@
+"""The Python package against the command line it wraps: the same numbers bit for bit, the
+command line's messages as exceptions, Ctrl-C then resume equal to an uninterrupted campaign.
+
+Run by scripts/test.sh (the README's test command) after `pip install ./python`; the command
+line is target/release/ascentmc (or $ASCENTMC_BIN).
+"""
+
+import _thread
+import json
+import os
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+
+import ascentmc
+
+ROOT = Path(__file__).resolve().parents[2]
+BIN = Path(os.environ.get("ASCENTMC_BIN", ROOT / "target" / "release" / "ascentmc"))
+
+# A small spec: every kind of dispersion, chunks of 100 runs.
+SMALL = """
+name = "py_small"
+runs = 300
+seed = 7
+chunk = 100
+alpha_constraint = true
+
+[success]
+perigee_tol_km = 2.0
+apogee_tol_km = 2.0
+
+[dispersions]
+h0_m = { dist = "normal", sigma = 20.0 }
+v0_mps = { dist = "normal", sigma = 1.0 }
+m0_kg = { dist = "normal", sigma = 1500.0 }
+iyy_scale = { dist = "truncated_normal", sigma = 0.05, lo = -0.15, hi = 0.15 }
+cd_scale = { dist = "uniform", lo = -0.05, hi = 0.05 }
+"""
+
+SMALL_DICT = {
+    "name": "py_small",
+    "runs": 300,
+    "seed": 7,
+    "chunk": 100,
+    "alpha_constraint": True,
+    "success": {"perigee_tol_km": 2.0, "apogee_tol_km": 2.0},
+    "dispersions": {
+        "h0_m": {"dist": "normal", "sigma": 20.0},
+        "v0_mps": {"dist": "normal", "sigma": 1.0},
+        "m0_kg": {"dist": "normal", "sigma": 1500.0},
+        "iyy_scale": {"dist": "truncated_normal", "sigma": 0.05, "lo": -0.15, "hi": 0.15},
+        "cd_scale": {"dist": "uniform", "lo": -0.05, "hi": 0.05},
+    },
+}
+
+
+def cli(*args, check=True):
+    r = subprocess.run([str(BIN), *map(str, args)], capture_output=True, text=True)
+    if check and r.returncode != 0:
+        raise AssertionError(f"ascentmc {' '.join(map(str, args))}: {r.stderr}")
+    return r
+
+
+def parts(folder):
+    """A folder's runs as the command line wrote them, read by pyarrow, in run order."""
+    t = pq.read_table(Path(folder) / "runs").replace_schema_metadata(None)
+    return t.sort_by("run_id")
+
+
+def same_rows(a: pa.Table, b: pa.Table):
+    a, b = a.replace_schema_metadata(None), b.replace_schema_metadata(None)
+    assert a.column_names == b.column_names
+    assert a.num_rows == b.num_rows
+    for name in a.column_names:
+        assert a.column(name).equals(b.column(name)), f"column {name} differs"
+
+
+@pytest.fixture(scope="session", autouse=True)
+def private_cache(tmp_path_factory):
+    """One schedule cache for the session (the first campaign solves, the rest read it)."""
+    os.environ["ASCENTMC_CACHE_DIR"] = str(tmp_path_factory.mktemp("cache"))
+
+
+def test_simulate_equals_the_command_line():
+    inputs = dict(iyy_scale=1.3, cd_scale=1.05, thrust_scale=0.99, alpha0_deg=0.4)
+    py = ascentmc.simulate(alpha_constraint=True, **inputs)
+    flags = [f"--{k.replace('_', '-')}={v}" for k, v in inputs.items()]
+    ours = json.loads(cli("simulate", "--json", "--alpha-constraint", *flags).stdout)
+    assert py == ours
+    assert py["status"] == "ok"
+
+
+def test_simulate_history_is_the_command_lines_file(tmp_path):
+    py = ascentmc.simulate(history=True, dt=0.5)
+    cli("simulate", "--dt", "0.5", "--history", tmp_path / "h.parquet")
+    same_rows(py["history"], pq.read_table(tmp_path / "h.parquet"))
+    assert py["history"].num_rows > 100
+
+
+def test_simulate_refuses_what_the_command_line_refuses():
+    with pytest.raises(ValueError, match="no input named \"h0_km\""):
+        ascentmc.simulate(h0_km=1.0)
+    with pytest.raises(ValueError, match="gains-iyy-scale must be a positive factor"):
+        ascentmc.simulate(gains_iyy_scale=0.0)
+    with pytest.raises(ValueError, match='step_mode = "sometimes"'):
+        ascentmc.simulate(step_mode="sometimes")
+    with pytest.raises(ValueError, match="not a number"):
+        ascentmc.simulate(m0_kg="heavy")
+    names = [n for n, _, _ in ascentmc.inputs()]
+    assert "alpha0_deg" in names and "m0_kg" in names
+
+
+def test_reference_gives_summary_trajectory_and_schedule(tmp_path):
+    summary, traj, sched = ascentmc.reference()
+    cli("reference", "--out", tmp_path, "--no-plots")
+    on_disk = json.loads((tmp_path / "summary.json").read_text())
+    for k in ("m_f_kg", "t_f_s", "perigee_km", "apogee_km", "k_btheta_t0", "vehicle_hash"):
+        assert summary[k] == on_disk[k], k
+    same_rows(traj, pq.read_table(tmp_path / "reference.parquet"))
+    same_rows(sched, pq.read_table(tmp_path / "schedule.parquet"))
+    with pytest.raises(ValueError, match="variant"):
+        ascentmc.reference(variant="mine")
+
+
+def test_a_2000_run_campaign_equals_the_command_lines(tmp_path):
+    spec = ROOT / "dispersions" / "baseline.toml"
+    c = ascentmc.campaign(spec, runs=2000, out=tmp_path / "py", backend="cpu", progress=False)
+    cli("campaign", spec, "--runs", 2000, "--out", tmp_path / "cli", "--backend", "cpu")
+    assert c.runs.num_rows == 2000
+    same_rows(c.runs, parts(tmp_path / "cli"))
+    assert c.complete
+    assert c.verdict.met == json.loads((tmp_path / "cli" / "summary.json").read_text())[
+        "verdict.perigee_miss.met"
+    ]
+    assert c.summary["runs"] == 2000
+    assert set(c.verdict.requirements) >= {"perigee_miss", "apogee_miss", "reached_orbit"}
+    assert str(c.verdict).startswith(("met", "not met"))
+    # Read back as the folder it is.
+    o = ascentmc.open(tmp_path / "cli")
+    same_rows(o.runs, c.runs)
+    written = o.report()
+    assert tmp_path / "cli" / "report.md" in written
+    cmp = ascentmc.compare(c, o, out=tmp_path / "cmp")
+    assert (tmp_path / "cmp" / "compare.md").exists() and "Comparison" in cmp.markdown
+
+
+def test_a_dict_spec_equals_the_same_spec_as_a_file_and_as_text(tmp_path):
+    f = tmp_path / "small.toml"
+    f.write_text(SMALL)
+    a = ascentmc.campaign(f, out=tmp_path / "file", backend="cpu", progress=False)
+    b = ascentmc.campaign(SMALL_DICT, out=tmp_path / "dict", backend="cpu", progress=False)
+    c = ascentmc.campaign(SMALL, out=tmp_path / "text", backend="cpu", progress=False)
+    same_rows(a.runs, b.runs)
+    same_rows(a.runs, c.runs)
+    # The same campaign: the dict's folder resumes from the file.
+    d = ascentmc.campaign(f, out=tmp_path / "dict", resume=True, backend="cpu", progress=False)
+    assert d.outcome["chunks_run"] == 0 and d.outcome["chunks_skipped"] == 3
+
+
+def test_keyboard_interrupt_stops_and_resume_finishes_bit_for_bit(tmp_path):
+    spec = dict(SMALL_DICT, name="py_interrupt", runs=6000, chunk=200)
+    out = tmp_path / "stopped"
+    seen = {}
+
+    def interrupt_at_first_part():
+        runs = out / "runs"
+        while not (runs.exists() and any(p.suffix == ".parquet" for p in runs.iterdir())):
+            time.sleep(0.005)
+        seen["at"] = time.monotonic()
+        _thread.interrupt_main()
+
+    t = threading.Thread(target=interrupt_at_first_part, daemon=True)
+    t.start()
+    with pytest.raises(KeyboardInterrupt):
+        ascentmc.campaign(spec, out=out, backend="cpu", progress=False)
+    stopped_after = time.monotonic() - seen["at"]
+    print(f"KeyboardInterrupt raised {stopped_after:.3f} s after the interrupt")
+    partial = ascentmc.open(out)
+    assert not partial.complete and 0 < partial.done_runs() < 6000
+    with pytest.raises(ValueError, match="already holds this campaign"):
+        ascentmc.campaign(spec, out=out, backend="cpu", progress=False)
+    done = ascentmc.campaign(spec, out=out, resume=True, backend="cpu", progress=False)
+    assert done.complete and done.outcome["chunks_skipped"] > 0
+    whole = ascentmc.campaign(spec, out=tmp_path / "whole", backend="cpu", progress=False)
+    same_rows(done.runs, whole.runs)
+
+
+def test_a_bad_spec_raises_value_error_naming_the_location(tmp_path):
+    bad = SMALL.replace("sigma = 1.0 }", "sigma = -1.0 }")
+    with pytest.raises(ValueError, match=r"<string>:\d+:\d+: dispersions\.v0_mps"):
+        ascentmc.campaign(bad, out=tmp_path / "bad", progress=False)
+    f = tmp_path / "bad.toml"
+    f.write_text(SMALL.replace('seed = 7', 'seed = 7\nsedd = 8'))
+    with pytest.raises(ValueError, match=r"bad\.toml:\d+:\d+"):
+        ascentmc.campaign(f, out=tmp_path / "bad2", progress=False)
+    with pytest.raises(ValueError, match="runs = -1"):
+        ascentmc.campaign(SMALL, runs=-1, out=tmp_path / "bad3", progress=False)
+    with pytest.raises(ValueError, match="backend"):
+        ascentmc.campaign(SMALL, backend="abacus", out=tmp_path / "bad4", progress=False)
+    with pytest.raises(ValueError):
+        ascentmc.open(tmp_path)
+    assert not (tmp_path / "bad").exists()
+
+
+def test_runs_go_to_pandas_and_polars(tmp_path):
+    c = ascentmc.campaign(SMALL, out=tmp_path / "frames", backend="cpu", progress=False)
+    pd = pytest.importorskip("pandas")
+    df = c.runs.to_pandas()
+    assert isinstance(df, pd.DataFrame) and len(df) == 300
+    pl = pytest.importorskip("polars")
+    assert pl.from_arrow(c.runs).height == 300
