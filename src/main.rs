@@ -159,6 +159,26 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Fly one run of a campaign folder again from what the folder records (spec, vehicle,
+    /// seed, sweep point, engine), check it against its recorded row column by column, and
+    /// write its time history. Exit code 0: bit for bit; 4: some column differs.
+    Rerun {
+        /// The campaign folder (a sweep's point folder for a sweep).
+        dir: PathBuf,
+        /// The run's run_id.
+        run_id: usize,
+        /// Write the run's time history to this Parquet file (the columns of `simulate
+        /// --history`).
+        #[arg(long)]
+        history: Option<PathBuf>,
+        /// recorded: the engine that flew the campaign (bit for bit); cpu: the CPU's lane
+        /// engine whatever flew it (a GPU campaign on a machine without one).
+        #[arg(long, value_enum, default_value_t = RerunBackend::Recorded)]
+        backend: RerunBackend,
+        /// Print the row and the check as JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Which chunks of a campaign folder are done, missing, damaged or in flight, per shard.
     /// Exit code 0: every chunk done; 2: some missing or in flight; 3: some damaged.
     Status {
@@ -238,6 +258,13 @@ fn parse_shard(s: &str) -> std::result::Result<(usize, usize), String> {
         return Err(format!("--shard {i}/{n}: need 0 <= I < N"));
     }
     Ok((i, n))
+}
+
+/// The engine `rerun` flies with.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+enum RerunBackend {
+    Recorded,
+    Cpu,
 }
 
 fn main() {
@@ -347,6 +374,25 @@ fn run() -> Result<()> {
             ascentmc::campaign::analysis::compare::compare(&a, &b, &out)
                 .map_err(anyhow::Error::msg)?;
             println!("wrote {0}/compare.md and {0}/compare.html", out.display());
+            Ok(())
+        }
+        Command::Rerun {
+            dir,
+            run_id,
+            history,
+            backend,
+            json,
+        } => {
+            let engine = match backend {
+                RerunBackend::Recorded => {
+                    ascentmc::campaign::execution::rerun::RerunEngine::Recorded
+                }
+                RerunBackend::Cpu => ascentmc::campaign::execution::rerun::RerunEngine::Cpu,
+            };
+            let same = commands::rerun::rerun(&dir, run_id, engine, history.as_deref(), json)?;
+            if !same {
+                std::process::exit(4);
+            }
             Ok(())
         }
         Command::Status { dir, shards, json } => {

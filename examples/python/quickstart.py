@@ -3,10 +3,11 @@
     pip install ./python          # once, from the repository's root
     python examples/python/quickstart.py [RUNS]
 
-Writes results/quickstart/ (the campaign folder, as `ascentmc campaign` writes it) and, where
-matplotlib is installed, results/quickstart/perigee_vs_m0.png.
+Writes results/quickstart/ afresh (the campaign folder, as `ascentmc campaign` writes it) and,
+where matplotlib is installed, results/quickstart/perigee_vs_m0.png.
 """
 
+import shutil
 import sys
 from pathlib import Path
 
@@ -14,7 +15,8 @@ import ascentmc
 
 runs = int(sys.argv[1]) if len(sys.argv) > 1 else 2000
 out = Path("results") / "quickstart"
-c = ascentmc.campaign("dispersions/baseline.toml", runs=runs, out=out, resume=out.exists())
+shutil.rmtree(out, ignore_errors=True)  # the example's own folder, flown afresh each time
+c = ascentmc.campaign("dispersions/baseline.toml", runs=runs, out=out)
 print(f"{c.runs.num_rows} runs in {c.path}: {c.verdict}")
 for name, r in c.verdict.requirements.items():
     print(f"  {name:<14} {r.verdict:<17} failures {r.failures} (allowed {r.allowed_failures})")

@@ -297,6 +297,23 @@ class Campaign:
             reqs.update(_verdict_of(s, label))
         return Verdict(reqs)
 
+    def rerun(self, run_id: int, history: bool = True, backend: str = "recorded") -> Dict[str, Any]:
+        """Fly run ``run_id`` again from what the folder records, as ``ascentmc rerun`` does.
+
+        Returns a dict: ``"row"`` (the run's columns, flown now), ``"bit_for_bit"`` (every
+        column equal to the recorded row), ``"differences"``, ``"engine"``; with ``history``,
+        ``"history"``: the time history as a ``pyarrow.Table`` (the scalar path's flight of the
+        same inputs, the columns of ``simulate(history=True)``). ``backend="cpu"`` flies it on
+        the CPU's lane engine whatever flew the campaign. For a sweep, open the point's folder.
+        """
+        if backend not in ("recorded", "cpu"):
+            raise ValueError(f'backend = {backend!r}: expected "recorded" or "cpu"')
+        text, hist = _native.rerun(os.fspath(self.path), int(run_id), backend == "cpu", bool(history))
+        out = json.loads(text)
+        if hist is not None:
+            out["history"] = _table(hist)
+        return out
+
     def report(self, partial: bool = False) -> List[Path]:
         """Write the report again (as ``ascentmc report``); the files written."""
         _native.report(os.fspath(self.path), bool(partial))

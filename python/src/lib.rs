@@ -379,6 +379,35 @@ fn runs<'py>(
         .collect()
 }
 
+/// Fly run `run_id` of the campaign folder `dir` again, as `ascentmc rerun --json` does (`cpu`:
+/// the CPU's lane engine whatever flew it); the check's JSON text and, where `history`, the
+/// time history.
+#[pyfunction]
+#[pyo3(signature = (dir, run_id, cpu, history))]
+fn rerun<'py>(
+    py: Python<'py>,
+    dir: PathBuf,
+    run_id: i64,
+    cpu: bool,
+    history: bool,
+) -> PyResult<(String, Option<Bound<'py, PyCapsule>>)> {
+    use ascentmc::campaign::execution::rerun::{rerun as fly_again, RerunEngine};
+    let run_id = usize::try_from(run_id)
+        .map_err(|_| PyValueError::new_err(format!("run_id = {run_id}: a run id is >= 0")))?;
+    let engine = if cpu {
+        RerunEngine::Cpu
+    } else {
+        RerunEngine::Recorded
+    };
+    let r = detached(py, || fly_again(&dir, run_id, engine, history))?
+        .map_err(PyValueError::new_err)?;
+    let h = match &r.history {
+        Some(t) => Some(stream(py, t)?),
+        None => None,
+    };
+    Ok((r.json().to_string(), h))
+}
+
 /// Write a campaign folder's report (report.md, report.html, summary.json, figures), as
 /// `ascentmc report [--partial]` does.
 #[pyfunction]
@@ -429,6 +458,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(points, m)?)?;
     m.add_function(wrap_pyfunction!(runs, m)?)?;
     m.add_function(wrap_pyfunction!(report, m)?)?;
+    m.add_function(wrap_pyfunction!(rerun, m)?)?;
     m.add_function(wrap_pyfunction!(compare, m)?)?;
     m.add_function(wrap_pyfunction!(build_info, m)?)?;
     Ok(())

@@ -145,6 +145,15 @@ def test_a_2000_run_campaign_equals_the_command_lines(tmp_path):
     same_rows(o.runs, c.runs)
     written = o.report()
     assert tmp_path / "cli" / "report.md" in written
+    worst = c.summary["perigee_km.worst_run"]
+    again = c.rerun(worst)
+    assert again["bit_for_bit"], again["differences"]
+    assert again["row"]["run_id"] == worst and again["history"].num_rows > 100
+    recorded = c.runs.slice(worst, 1).to_pylist()[0]
+    for k, v in again["row"].items():
+        assert v is None or v == recorded[k], k
+    with pytest.raises(ValueError, match="has runs 0..2000"):
+        c.rerun(2000)
     cmp = ascentmc.compare(c, o, out=tmp_path / "cmp")
     assert (tmp_path / "cmp" / "compare.md").exists() and "Comparison" in cmp.markdown
 

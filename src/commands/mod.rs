@@ -7,6 +7,7 @@ pub mod bench;
 pub mod campaign;
 pub mod paper;
 pub mod reference;
+pub mod rerun;
 pub mod simulate;
 pub mod status;
 pub mod submit;

@@ -285,6 +285,34 @@ impl Stats<'_> {
         .collect();
         let header: Vec<&str> = header.iter().map(String::as_str).collect();
         d.table(&header, self.rows(cols));
+        self.rerun_commands(d, cols);
+    }
+
+    /// The command that flies each quantity's worst run again with its time history.
+    fn rerun_commands(&self, d: &mut Document, cols: &[&str]) {
+        let folder = if self.a.folder.is_empty() {
+            "DIR"
+        } else {
+            &self.a.folder
+        };
+        let cmds: Vec<String> = cols
+            .iter()
+            .filter_map(|c| self.a.quantity(c))
+            .filter(|q| q.worst_run >= 0)
+            .map(|q| {
+                format!(
+                    "`ascentmc rerun {folder} {0} --history run-{0}.parquet` ({1})",
+                    q.worst_run, q.label
+                )
+            })
+            .collect();
+        if !cmds.is_empty() {
+            d.p(format!(
+                "Worst runs flown again, checked bit for bit against their rows, with their \
+                time histories: {}.",
+                cmds.join("; ")
+            ));
+        }
     }
 
     /// The rows of the quantities `cols`.

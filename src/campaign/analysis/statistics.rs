@@ -191,6 +191,9 @@ pub struct InputStats {
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Analysis {
     pub title: String,
+    /// The folder the runs were read from (empty where they were not read from one): the
+    /// report's `ascentmc rerun` commands name it.
+    pub folder: String,
     pub provenance: BTreeMap<String, String>,
     pub runs: usize,
     pub ok: usize,
@@ -249,15 +252,11 @@ pub(crate) fn ok_values(t: &Table, c: &str) -> Vec<f64> {
         .collect()
 }
 
-/// The analysis of a campaign folder's runs `t`: the spec the parts carry and the nominal
-/// closed loop of the folder's campaign.json (`report`, `compare`).
-pub(crate) fn analyze_folder(
-    dir: &std::path::Path,
-    t: &Table,
-    title: &str,
-) -> Result<Analysis, String> {
+/// The spec the parts `t` were flown from, with the vehicle they carry (the folder's runs, not
+/// whatever the spec's vehicle file holds now).
+pub(crate) fn parts_spec(t: &Table) -> Result<Spec, String> {
     let spec_text = t.meta_value("spec").ok_or("the parts carry no spec")?;
-    let spec = match t.meta_value("vehicle") {
+    match t.meta_value("vehicle") {
         Some(v) => {
             let vehicle = crate::model::VehicleDef::parse(v, "the parts' vehicle")
                 .map_err(|e| e.to_string())?;
@@ -267,11 +266,23 @@ pub(crate) fn analyze_folder(
         // Parts written before vehicle files: the paper's vehicle.
         None => Spec::parse(spec_text, "the parts' spec"),
     }
-    .map_err(|e| e.to_string())?;
+    .map_err(|e| e.to_string())
+}
+
+/// The analysis of a campaign folder's runs `t`: the spec the parts carry and the nominal
+/// closed loop of the folder's campaign.json (`report`, `compare`).
+pub(crate) fn analyze_folder(
+    dir: &std::path::Path,
+    t: &Table,
+    title: &str,
+) -> Result<Analysis, String> {
+    let spec = parts_spec(t)?;
     let meta: Option<Value> = std::fs::read_to_string(dir.join("campaign.json"))
         .ok()
         .and_then(|s| serde_json::from_str(&s).ok());
-    analyze(t, &spec, meta.as_ref(), title)
+    let mut a = analyze(t, &spec, meta.as_ref(), title)?;
+    a.folder = dir.display().to_string();
+    Ok(a)
 }
 
 fn column(t: &Table, name: &str) -> Result<Vec<f64>, String> {
@@ -421,6 +432,7 @@ pub(crate) fn analyze(
         .and_then(|v| v.first().copied())
         .unwrap_or(1.0);
     Ok(Analysis {
+        folder: String::new(),
         title: title.into(),
         provenance,
         runs: n,

@@ -9,5 +9,6 @@ pub mod lock;
 pub mod manifest;
 pub mod parts;
 pub mod progress;
+pub mod rerun;
 pub mod runner;
 pub mod slurm;

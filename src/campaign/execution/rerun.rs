@@ -1,0 +1,286 @@
+//! Re-flying one run of a campaign folder from what the folder records: the spec and vehicle
+//! its parts carry, the seed (run i depends on (seed, i) alone), the sweep point, the schedule
+//! (from the cache, keyed as the campaign's) and the engine that flew it (the manifest's
+//! arithmetic: the lane engine, the scalar path or the GPU). The row comes back with the
+//! recorded one beside it, column by column, so that "bit for bit" is checked, not assumed;
+//! the time history is the scalar path's flight of the same inputs.
+
+use super::cache::{default_cache_dir, reference_and_schedule};
+use super::manifest::{part_path, point_dir, point_label, verify_part, Manifest};
+use super::parts::{fly_chunk, part_table, Provenance};
+use crate::backend::Backend;
+use crate::campaign::analysis::statistics::parts_spec;
+use crate::campaign::definition::sampling;
+use crate::model::Vehicle;
+use crate::output::{Column, Table};
+use crate::sim::backend::{CpuBackend, CpuEngine};
+use std::path::{Path, PathBuf};
+
+/// Which engine re-flies the run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum RerunEngine {
+    /// The one the folder's manifest names (bit for bit).
+    #[default]
+    Recorded,
+    /// The CPU's lane engine, whatever flew the run (a GPU campaign on a machine without one:
+    /// within the GPU parity bounds, not bit for bit).
+    Cpu,
+}
+
+/// One run flown again.
+pub struct Rerun {
+    /// The campaign (or sweep point) folder the run belongs to.
+    pub folder: PathBuf,
+    pub run_id: usize,
+    /// The part that holds the recorded row.
+    pub part: PathBuf,
+    /// The row flown now (the part's columns) and the one recorded.
+    pub row: Table,
+    pub recorded: Table,
+    /// Columns whose values differ, with both (empty: bit for bit).
+    pub differences: Vec<(String, String, String)>,
+    /// The engine that flew it now.
+    pub engine: String,
+    /// The time history (the scalar path's flight of the same inputs), where asked.
+    pub history: Option<Table>,
+    /// The history's final mass and perigee against the row's (the scalar path against the
+    /// engine that flew the row): (m_f kg, perigee m).
+    pub history_offset: Option<(f64, f64)>,
+}
+
+/// The campaign's manifest, the root folder and the sweep point of `dir` (a campaign folder,
+/// or one sweep point's folder of a sweep).
+fn locate(dir: &Path) -> Result<(Manifest, PathBuf, Option<f64>), String> {
+    if let Some(m) = Manifest::load(dir)? {
+        let points = m.points();
+        return match points.as_slice() {
+            [p] => Ok((m, dir.to_path_buf(), *p)),
+            _ => Err(format!(
+                "{} is an epsilon sweep: give the point's folder ({})",
+                dir.display(),
+                points
+                    .iter()
+                    .map(|p| point_dir(dir, *p).display().to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )),
+        };
+    }
+    let root = dir
+        .parent()
+        .filter(|r| r.join(super::manifest::MANIFEST).exists())
+        .ok_or_else(|| {
+            format!(
+                "{}: not a campaign folder (no manifest.json)",
+                dir.display()
+            )
+        })?;
+    let m = Manifest::require(root)?;
+    let p = m
+        .points()
+        .into_iter()
+        .find(|p| point_dir(root, *p) == dir)
+        .ok_or_else(|| format!("{}: not one of {}'s folders", dir.display(), root.display()))?;
+    Ok((m, root.to_path_buf(), p))
+}
+
+/// The backend the manifest's arithmetic names (or the CPU's lane engine where asked).
+fn engine_of(m: &Manifest, engine: RerunEngine) -> Result<Box<dyn Backend>, String> {
+    let mode = m.fields["backend_mode"].as_str().unwrap_or("");
+    let lanes = || CpuBackend {
+        engine: CpuEngine::Lanes(crate::sim::lanes::LaneWidth::detect()),
+    };
+    if engine == RerunEngine::Cpu || mode == "f64 lane engine" {
+        return Ok(Box::new(lanes()));
+    }
+    if mode == "f64 scalar path" {
+        return Ok(Box::new(CpuBackend::scalar()));
+    }
+    let g = crate::gpu::GpuBackend::open().map_err(|e| {
+        format!(
+            "the campaign was flown on the GPU ({mode}) and this machine has none ({e}): \
+            --backend cpu flies it on the CPU (within the GPU parity bounds, not bit for bit)"
+        )
+    })?;
+    if g.results_mode() != mode {
+        return Err(format!(
+            "the campaign was flown by {mode:?}; this machine's GPU flies {:?}: --backend cpu \
+            flies it on the CPU (within the GPU parity bounds, not bit for bit)",
+            g.results_mode()
+        ));
+    }
+    Ok(Box::new(g))
+}
+
+/// A cell as text: the value, and its bits for numbers (so that two that print alike but
+/// differ show it).
+fn cell(c: &Column, i: usize) -> String {
+    match c {
+        Column::F64(v) => format!("{:?}", v[i]),
+        Column::I64(v) => v[i].to_string(),
+        Column::Str(v) => v[i].clone(),
+        Column::Bool(v) => v[i].to_string(),
+    }
+}
+
+/// Equal bit for bit (NaN equal to the same NaN).
+fn same(a: &Column, i: usize, b: &Column, j: usize) -> bool {
+    match (a, b) {
+        (Column::F64(x), Column::F64(y)) => x[i].to_bits() == y[j].to_bits(),
+        (Column::I64(x), Column::I64(y)) => x[i] == y[j],
+        (Column::Str(x), Column::Str(y)) => x[i] == y[j],
+        (Column::Bool(x), Column::Bool(y)) => x[i] == y[j],
+        _ => false,
+    }
+}
+
+/// Row `i` of `t`, as a one-row table with `t`'s columns.
+fn row_of(t: &Table, i: usize) -> Table {
+    let mut r = Table::default();
+    for (name, c) in &t.columns {
+        r.push(
+            name,
+            match c {
+                Column::F64(v) => Column::F64(vec![v[i]]),
+                Column::I64(v) => Column::I64(vec![v[i]]),
+                Column::Str(v) => Column::Str(vec![v[i].clone()]),
+                Column::Bool(v) => Column::Bool(vec![v[i]]),
+            },
+        );
+    }
+    r
+}
+
+/// Fly run `run_id` of the campaign folder `dir` again; its history too where `history`.
+pub fn rerun(
+    dir: &Path,
+    run_id: usize,
+    engine: RerunEngine,
+    history: bool,
+) -> Result<Rerun, String> {
+    let (m, root, point) = locate(dir)?;
+    let folder = point_dir(&root, point);
+    if run_id >= m.runs() {
+        return Err(format!(
+            "run {run_id}: {} has runs 0..{}",
+            folder.display(),
+            m.runs()
+        ));
+    }
+    let chunk = m.fields["chunk"]
+        .as_u64()
+        .ok_or("the manifest has no chunk size")? as usize;
+    let c = run_id / chunk;
+    let part = part_path(&folder.join("runs"), c);
+    if !part.exists() {
+        return Err(format!(
+            "run {run_id} is in chunk {c}, whose part {} is not there yet (finish the campaign \
+            with --resume)",
+            part.display()
+        ));
+    }
+    let t = verify_part(&part, &m, &point_label(point), c)
+        .map_err(|why| format!("{}: {why}", part.display()))?;
+    let spec = parts_spec(&t)?;
+    let cache = default_cache_dir(&root);
+    let (schedule, _, key) =
+        reference_and_schedule(&cache, spec.vehicle, spec.variant, point.unwrap_or(1.0))
+            .map_err(|e| e.to_string())?;
+    if t.meta_value("schedule_cache_key") != Some(key.as_str()) {
+        return Err(format!(
+            "{} was flown with the schedule {:?}; this build makes {key:?} (another build of \
+            ascentmc): rerun it with the build that flew it",
+            part.display(),
+            t.meta_value("schedule_cache_key").unwrap_or("")
+        ));
+    }
+    let be = engine_of(&m, engine)?;
+    let nominal = Vehicle::of(spec.vehicle);
+    let settings = spec.sim_settings();
+    let (dev, mut params) = sampling::run(&spec, run_id);
+    if let Some(k) = point {
+        params.iyy_scale *= k;
+    }
+    let res = fly_chunk(
+        be.as_ref(),
+        &schedule,
+        &nominal,
+        &settings,
+        &[params],
+        &[dev],
+    )
+    .map_err(|e| e.to_string())?;
+    let adapter = be.adapter();
+    let prov = Provenance {
+        campaign: &spec.name,
+        backend: be.kind(),
+        adapter: &adapter,
+    };
+    let row = part_table(&spec, run_id, &[dev], &res, point.unwrap_or(1.0), &prov);
+    let i = run_id - c * chunk;
+    let recorded = row_of(&t, i);
+    let mut differences = Vec::new();
+    for (name, now) in &row.columns {
+        match t.get(name) {
+            Some(was) if same(now, 0, was, i) => {}
+            Some(was) => differences.push((name.clone(), cell(was, i), cell(now, 0))),
+            None => differences.push((name.clone(), "(no column)".into(), cell(now, 0))),
+        }
+    }
+    let (history, history_offset) = if history {
+        let mut h = Vec::new();
+        let r = crate::sim::fly(&schedule, &nominal, &params, &settings, Some(&mut h));
+        let re = spec.vehicle.planet.radius;
+        let mut table = crate::sim::history::history_table(&h, &params, &settings, re);
+        table.meta("campaign", spec.name.clone());
+        table.meta("run_id", run_id.to_string());
+        table.meta("campaign_folder", folder.display().to_string());
+        (
+            Some(table),
+            Some((r.m_f - res[0].m_f, r.perigee_alt - res[0].perigee_alt)),
+        )
+    } else {
+        (None, None)
+    };
+    Ok(Rerun {
+        folder,
+        run_id,
+        part,
+        row,
+        recorded,
+        differences,
+        engine: format!("{} ({})", be.name(), be.mode()),
+        history,
+        history_offset,
+    })
+}
+
+impl Rerun {
+    /// The row as JSON: the part's column names and values, with what the rerun checked.
+    pub fn json(&self) -> serde_json::Value {
+        let mut row = serde_json::Map::new();
+        for (name, c) in &self.row.columns {
+            let v = match c {
+                Column::F64(v) if v[0].is_finite() => serde_json::json!(v[0]),
+                Column::F64(_) => serde_json::Value::Null,
+                Column::I64(v) => serde_json::json!(v[0]),
+                Column::Str(v) => serde_json::json!(v[0]),
+                Column::Bool(v) => serde_json::json!(v[0]),
+            };
+            row.insert(name.clone(), v);
+        }
+        serde_json::json!({
+            "folder": self.folder,
+            "run_id": self.run_id,
+            "part": self.part,
+            "engine": self.engine,
+            "bit_for_bit": self.differences.is_empty(),
+            "differences": self.differences.iter().map(|(k, a, b)| serde_json::json!({
+                "column": k, "recorded": a, "now": b})).collect::<Vec<_>>(),
+            "row": row,
+            "history_rows": self.history.as_ref().map(|h| h.rows()),
+            "history_minus_row": self.history_offset.map(|(m, p)| serde_json::json!({
+                "m_f_kg": m, "perigee_m": p})),
+        })
+    }
+}
