@@ -156,7 +156,9 @@ class Requirement:
     verdict: str
     met: bool
     failures: int
-    allowed_failures: int
+    #: Failures the runs allow with the requirement still demonstrated (None: too few runs to
+    #: demonstrate it even without a failure; ``runs_needed_without_failure`` says how many).
+    allowed_failures: Optional[int]
     #: The order-statistics bound on the requirement's quantity, in its unit (None: none).
     bound: Optional[float]
     #: How far the bound is inside the requirement (negative: outside), in its unit.
@@ -165,7 +167,8 @@ class Requirement:
 
 
 class Verdict:
-    """The verdicts of a campaign's requirements; true when every one is met.
+    """The verdicts of a campaign's requirements; true when every one is met (printed "met",
+    "not met" where any is not met, else "not demonstrated": too few runs to show it).
 
     ``verdict.requirements`` maps each requirement's name to its ``Requirement``; for an
     epsilon sweep the names carry the point (``"iyy_scale=2/perigee_miss"``).
@@ -185,7 +188,8 @@ class Verdict:
         return self.requirements[name]
 
     def __str__(self) -> str:
-        head = "met" if self.met else "not met"
+        words = [r.verdict for r in self.requirements.values()]
+        head = "met" if self.met else "not met" if "not met" in words else "not demonstrated"
         parts = [f"{n}: {r.verdict}" for n, r in self.requirements.items()]
         return f"{head} ({'; '.join(parts)})"
 
@@ -205,7 +209,7 @@ def _verdict_of(summary: Mapping[str, Any], prefix: str = "") -> Dict[str, Requi
             verdict=g("verdict"),
             met=bool(g("met")),
             failures=int(g("failures")),
-            allowed_failures=int(g("allowed_failures")),
+            allowed_failures=None if g("allowed_failures") is None else int(g("allowed_failures")),
             bound=g("bound"),
             margin=g("margin"),
             runs_needed_without_failure=g("runs_needed_without_failure"),
@@ -297,18 +301,33 @@ class Campaign:
             reqs.update(_verdict_of(s, label))
         return Verdict(reqs)
 
-    def rerun(self, run_id: int, history: bool = True, backend: str = "recorded") -> Dict[str, Any]:
+    def rerun(
+        self,
+        run_id: int,
+        history: bool = True,
+        backend: str = "recorded",
+        point: Optional[float] = None,
+    ) -> Dict[str, Any]:
         """Fly run ``run_id`` again from what the folder records, as ``ascentmc rerun`` does.
 
         Returns a dict: ``"row"`` (the run's columns, flown now), ``"bit_for_bit"`` (every
         column equal to the recorded row), ``"differences"``, ``"engine"``; with ``history``,
         ``"history"``: the time history as a ``pyarrow.Table`` (the scalar path's flight of the
         same inputs, the columns of ``simulate(history=True)``). ``backend="cpu"`` flies it on
-        the CPU's lane engine whatever flew the campaign. For a sweep, open the point's folder.
+        the CPU's lane engine whatever flew the campaign. For an epsilon sweep, ``point`` is the
+        sweep point's Iyy scale (the run's ``sweep_iyy_scale``).
         """
         if backend not in ("recorded", "cpu"):
             raise ValueError(f'backend = {backend!r}: expected "recorded" or "cpu"')
-        text, hist = _native.rerun(os.fspath(self.path), int(run_id), backend == "cpu", bool(history))
+        folder = self.path
+        if point is not None:
+            folders = {p: d for p, d in self._points() if p is not None}
+            if float(point) not in folders:
+                raise ValueError(
+                    f"point = {point!r}: the sweep points are {sorted(folders) or 'none'}"
+                )
+            folder = folders[float(point)]
+        text, hist = _native.rerun(os.fspath(folder), int(run_id), backend == "cpu", bool(history))
         out = json.loads(text)
         if hist is not None:
             out["history"] = _table(hist)

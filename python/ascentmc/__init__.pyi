@@ -43,7 +43,7 @@ class Requirement:
     verdict: str
     met: bool
     failures: int
-    allowed_failures: int
+    allowed_failures: Optional[int]
     bound: Optional[float]
     margin: Optional[float]
     runs_needed_without_failure: Optional[int]
@@ -74,7 +74,11 @@ class Campaign:
     @property
     def verdict(self) -> Verdict: ...
     def rerun(
-        self, run_id: int, history: bool = ..., backend: str = ...
+        self,
+        run_id: int,
+        history: bool = ...,
+        backend: str = ...,
+        point: Optional[float] = ...,
     ) -> Dict[str, Any]: ...
     def report(self, partial: bool = ...) -> List[Path]: ...
 

@@ -223,3 +223,24 @@ def test_runs_go_to_pandas_and_polars(tmp_path):
     assert isinstance(df, pd.DataFrame) and len(df) == 300
     pl = pytest.importorskip("polars")
     assert pl.from_arrow(c.runs).height == 300
+
+
+def test_a_sweep_point_run_flies_again(tmp_path):
+    spec = dict(SMALL_DICT, name="py_sweep", runs=40, chunk=20, sweep={"iyy_scale": [0.5, 2.0]})
+    c = ascentmc.campaign(spec, out=tmp_path / "sweep", backend="cpu", progress=False)
+    runs = c.runs
+    assert runs.num_rows == 80
+    assert sorted(set(runs.column("sweep_iyy_scale").to_pylist())) == [0.5, 2.0]
+    again = c.rerun(7, point=2.0, history=False)
+    assert again["bit_for_bit"] and again["row"]["sweep_iyy_scale"] == 2.0
+    with pytest.raises(ValueError, match="epsilon sweep"):
+        c.rerun(7)
+    with pytest.raises(ValueError, match="the sweep points are"):
+        c.rerun(7, point=3.0)
+    v = c.verdict
+    assert set(v.requirements) >= {"iyy_scale=0.5/perigee_miss", "iyy_scale=2/perigee_miss"}
+    # 40 runs cannot demonstrate 99.865% at 90%: said so, with the runs it would take.
+    r = v["iyy_scale=2/perigee_miss"]
+    assert r.verdict == "not demonstrated" and r.allowed_failures is None
+    assert r.runs_needed_without_failure == 1705 and not v.met
+    assert str(v).startswith("not demonstrated")
