@@ -2,6 +2,7 @@
 
 use anyhow::Result;
 use ascentmc::backend::BackendChoice;
+use ascentmc::campaign::execution::rerun::RerunEngine;
 use ascentmc::commands;
 use ascentmc::guidance::inner::Variant;
 use ascentmc::ocp::SolveSettings;
@@ -173,8 +174,8 @@ enum Command {
         history: Option<PathBuf>,
         /// recorded: the engine that flew the campaign (bit for bit); cpu: the CPU's lane
         /// engine whatever flew it (a GPU campaign on a machine without one).
-        #[arg(long, value_enum, default_value_t = RerunBackend::Recorded)]
-        backend: RerunBackend,
+        #[arg(long, value_enum, default_value_t = RerunEngine::Recorded)]
+        backend: RerunEngine,
         /// Print the row and the check as JSON.
         #[arg(long)]
         json: bool,
@@ -258,13 +259,6 @@ fn parse_shard(s: &str) -> std::result::Result<(usize, usize), String> {
         return Err(format!("--shard {i}/{n}: need 0 <= I < N"));
     }
     Ok((i, n))
-}
-
-/// The engine `rerun` flies with.
-#[derive(Clone, Copy, Debug, clap::ValueEnum)]
-enum RerunBackend {
-    Recorded,
-    Cpu,
 }
 
 fn main() {
@@ -383,13 +377,7 @@ fn run() -> Result<()> {
             backend,
             json,
         } => {
-            let engine = match backend {
-                RerunBackend::Recorded => {
-                    ascentmc::campaign::execution::rerun::RerunEngine::Recorded
-                }
-                RerunBackend::Cpu => ascentmc::campaign::execution::rerun::RerunEngine::Cpu,
-            };
-            let same = commands::rerun::rerun(&dir, run_id, engine, history.as_deref(), json)?;
+            let same = commands::rerun::rerun(&dir, run_id, backend, history.as_deref(), json)?;
             if !same {
                 std::process::exit(4);
             }

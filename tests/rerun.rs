@@ -6,20 +6,8 @@
 mod common;
 
 use std::path::Path;
-use std::process::Command;
 
-fn ascentmc(args: &[&str]) -> (i32, String, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_ascentmc"))
-        .args(args)
-        .env("ASCENTMC_CACHE_DIR", common::schedule_cache())
-        .output()
-        .expect("run ascentmc");
-    (
-        o.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
-}
+use common::ascentmc;
 
 fn spec(name: &str) -> String {
     Path::new(env!("CARGO_MANIFEST_DIR"))

@@ -74,18 +74,7 @@ fn unsharded() -> &'static ascentmc::output::Table {
     })
 }
 
-fn ascentmc(args: &[&str]) -> (i32, String, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_ascentmc"))
-        .args(args)
-        .env("ASCENTMC_CACHE_DIR", common::schedule_cache())
-        .output()
-        .expect("run ascentmc");
-    (
-        o.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
-}
+use common::ascentmc;
 
 /// The job ids `ascentmc submit` printed: (array, report).
 fn job_ids(out: &str) -> (String, String) {

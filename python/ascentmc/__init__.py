@@ -317,8 +317,6 @@ class Campaign:
         the CPU's lane engine whatever flew the campaign. For an epsilon sweep, ``point`` is the
         sweep point's Iyy scale (the run's ``sweep_iyy_scale``).
         """
-        if backend not in ("recorded", "cpu"):
-            raise ValueError(f'backend = {backend!r}: expected "recorded" or "cpu"')
         folder = self.path
         if point is not None:
             folders = {p: d for p, d in self._points() if p is not None}
@@ -327,7 +325,7 @@ class Campaign:
                     f"point = {point!r}: the sweep points are {sorted(folders) or 'none'}"
                 )
             folder = folders[float(point)]
-        text, hist = _native.rerun(os.fspath(folder), int(run_id), backend == "cpu", bool(history))
+        text, hist = _native.rerun(os.fspath(folder), int(run_id), backend, bool(history))
         out = json.loads(text)
         if hist is not None:
             out["history"] = _table(hist)
@@ -337,13 +335,13 @@ class Campaign:
         """Write the report again (as ``ascentmc report``); the files written."""
         _native.report(os.fspath(self.path), bool(partial))
         self._runs = None
+        folders = [d for _, d in self._points()]
+        if len(folders) > 1:
+            folders.append(self.path)  # the sweep's own page across its points
         written = []
-        for _, folder in self._points():
+        for folder in folders:
             written += [folder / n for n in ("report.md", "report.html", "summary.json")]
             written += sorted(folder.glob("*.svg"))
-        if len(self._points()) > 1:
-            written += [self.path / n for n in ("report.md", "report.html", "summary.json")]
-            written += sorted(self.path.glob("*.svg"))
         return [w for w in written if w.exists()]
 
 

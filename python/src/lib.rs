@@ -23,14 +23,16 @@ use pyo3::types::PyCapsule;
 use std::ffi::CStr;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::PathBuf;
-use std::sync::{mpsc, Arc};
-use std::time::Duration;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
 
 /// The capsule name the Arrow PyCapsule interface gives a stream.
 const STREAM: &CStr = c"arrow_array_stream";
 
 /// How often a campaign in flight looks for Ctrl-C and reports its progress.
 const POLL: Duration = Duration::from_millis(100);
+/// How often the waiting thread looks whether the campaign's thread has ended.
+const TICK: Duration = Duration::from_millis(5);
 
 /// A table as an Arrow C stream in a capsule: pyarrow takes the buffers over.
 fn stream<'py>(py: Python<'py>, t: &Table) -> PyResult<Bound<'py, PyCapsule>> {
@@ -45,16 +47,27 @@ fn stream<'py>(py: Python<'py>, t: &Table) -> PyResult<Bound<'py, PyCapsule>> {
 /// Run `f` with the GIL released; a panic in it becomes a RuntimeError.
 fn detached<T: Send, F: FnOnce() -> T + Send>(py: Python<'_>, f: F) -> PyResult<T> {
     py.detach(|| catch_unwind(AssertUnwindSafe(f)))
-        .map_err(|p| {
-            PyRuntimeError::new_err(format!("ascentmc: internal error: {}", panic_text(&p)))
-        })
+        .map_err(panic_error)
 }
 
-fn panic_text(p: &Box<dyn std::any::Any + Send>) -> String {
-    p.downcast_ref::<&str>()
+/// A panic's payload as the RuntimeError it becomes.
+fn panic_error(p: Box<dyn std::any::Any + Send>) -> PyErr {
+    let text = p
+        .downcast_ref::<&str>()
         .map(|s| s.to_string())
         .or_else(|| p.downcast_ref::<String>().cloned())
-        .unwrap_or_else(|| "a panic".into())
+        .unwrap_or_else(|| "a panic".into());
+    PyRuntimeError::new_err(format!("ascentmc: internal error: {text}"))
+}
+
+/// Wait, the GIL released, until `worker` ends or `limit` passes (None: until it ends).
+fn wait_for<T>(py: Python<'_>, worker: &std::thread::JoinHandle<T>, limit: Option<Duration>) {
+    py.detach(|| {
+        let t0 = Instant::now();
+        while !worker.is_finished() && limit.is_none_or(|l| t0.elapsed() < l) {
+            std::thread::sleep(TICK);
+        }
+    });
 }
 
 /// An error of the command-line layer as the exception a Python caller expects: a file that
@@ -266,22 +279,10 @@ fn campaign(
         watch: Some(watch.clone()),
         ..CampaignOptions::default()
     };
-    let (tx, rx) = mpsc::channel();
-    // In a mutex: the receiver is waited on with the GIL released, which wants it Sync.
-    let rx = std::sync::Mutex::new(rx);
-    let recv = |timeout: Option<Duration>| {
-        let rx = rx.lock().unwrap_or_else(|e| e.into_inner());
-        match timeout {
-            Some(t) => rx.recv_timeout(t),
-            None => rx.recv().map_err(|_| mpsc::RecvTimeoutError::Disconnected),
-        }
-    };
-    let worker = std::thread::spawn(move || {
-        let r = catch_unwind(AssertUnwindSafe(|| match &source {
-            SpecSource::File(p) => ascentmc::campaign::run(p, &opts),
-            SpecSource::Text(t, o) => ascentmc::campaign::run_text(t, o, &opts),
-        }));
-        let _ = tx.send(r);
+    // A panic in the campaign's thread comes back from join() as its payload.
+    let worker = std::thread::spawn(move || match &source {
+        SpecSource::File(p) => ascentmc::campaign::run(p, &opts),
+        SpecSource::Text(t, o) => ascentmc::campaign::run_text(t, o, &opts),
     });
     let report = |py: Python<'_>| -> PyResult<()> {
         if let Some(cb) = &on_progress {
@@ -289,32 +290,22 @@ fn campaign(
         }
         Ok(())
     };
-    // Stop the campaign, wait for its chunk in flight, and raise `e`.
-    let stop = |py: Python<'_>, e: PyErr| -> PyErr {
-        watch.stop();
-        let _ = py.detach(|| recv(None));
-        e
-    };
-    let result = loop {
-        match py.detach(|| recv(Some(POLL))) {
-            Ok(r) => break r,
-            Err(mpsc::RecvTimeoutError::Timeout) => {}
-            Err(mpsc::RecvTimeoutError::Disconnected) => {
-                break Err(Box::new("the campaign's thread ended without an answer")
-                    as Box<dyn std::any::Any + Send>)
-            }
+    loop {
+        wait_for(py, &worker, Some(POLL));
+        if worker.is_finished() {
+            break;
         }
         if let Err(e) = report(py).and_then(|_| py.check_signals()) {
-            let e = stop(py, e);
+            // Stop the campaign, let its chunk in flight be written, and raise `e`.
+            watch.stop();
+            wait_for(py, &worker, None);
             let _ = worker.join();
             return Err(e);
         }
-    };
-    let _ = worker.join();
-    let outcome = result
-        .map_err(|p| {
-            PyRuntimeError::new_err(format!("ascentmc: internal error: {}", panic_text(&p)))
-        })?
+    }
+    let outcome = worker
+        .join()
+        .map_err(panic_error)?
         .map_err(campaign_error)?;
     report(py)?;
     Ok(serde_json::json!({
@@ -379,26 +370,22 @@ fn runs<'py>(
         .collect()
 }
 
-/// Fly run `run_id` of the campaign folder `dir` again, as `ascentmc rerun --json` does (`cpu`:
-/// the CPU's lane engine whatever flew it); the check's JSON text and, where `history`, the
+/// Fly run `run_id` of the campaign folder `dir` again, as `ascentmc rerun --json` does
+/// (`backend`: "recorded", or "cpu" for the CPU's lane engine whatever flew it); the check's JSON text and, where `history`, the
 /// time history.
 #[pyfunction]
-#[pyo3(signature = (dir, run_id, cpu, history))]
+#[pyo3(signature = (dir, run_id, backend, history))]
 fn rerun<'py>(
     py: Python<'py>,
     dir: PathBuf,
     run_id: i64,
-    cpu: bool,
+    backend: &str,
     history: bool,
 ) -> PyResult<(String, Option<Bound<'py, PyCapsule>>)> {
     use ascentmc::campaign::execution::rerun::{rerun as fly_again, RerunEngine};
     let run_id = usize::try_from(run_id)
         .map_err(|_| PyValueError::new_err(format!("run_id = {run_id}: a run id is >= 0")))?;
-    let engine = if cpu {
-        RerunEngine::Cpu
-    } else {
-        RerunEngine::Recorded
-    };
+    let engine: RerunEngine = value_enum("backend", backend)?;
     let r = detached(py, || fly_again(&dir, run_id, engine, history))?
         .map_err(PyValueError::new_err)?;
     let h = match &r.history {

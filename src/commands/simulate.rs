@@ -131,24 +131,13 @@ pub(crate) fn run_json(r: &crate::sim::RunResult, re: f64) -> serde_json::Value 
 }
 
 impl Default for SimulateArgs {
-    /// The command line's defaults: the paper's nominal run on the default vehicle.
+    /// The command line's defaults (its attributes above, the one place they are stated): the
+    /// paper's nominal run on the default vehicle.
     fn default() -> Self {
-        SimulateArgs {
-            vehicle: None,
-            inputs: InputFlags::default(),
-            gains_iyy_scale: 1.0,
-            alpha_constraint: false,
-            pitch_rate_reference: false,
-            no_outer_loop: false,
-            alpha_switch_fraction: None,
-            dt: crate::sim::SimSettings::default().dt,
-            step_mode: crate::sim::StepMode::Adaptive,
-            max_steps: crate::sim::StepControl::default().max_steps,
-            gimbal_limit_deg: None,
-            variant: Variant::Paper,
-            history: None,
-            json: false,
-        }
+        use clap::{Args, FromArgMatches};
+        let cmd = SimulateArgs::augment_args(clap::Command::new("simulate"));
+        SimulateArgs::from_arg_matches(&cmd.get_matches_from(["simulate"]))
+            .expect("the command line's defaults parse")
     }
 }
 

@@ -341,7 +341,7 @@ impl Schedule {
             format!("{}", self.dropped_mass.to_bits()),
         );
         t.meta("build_info", self.build_info.clone());
-        t.meta("ascentmc_version", env!("CARGO_PKG_VERSION"));
+        t.meta("ascentmc_version", crate::build_info::VERSION);
         t.meta(
             "interpolation",
             "linear in mass within a stage, linear extrapolation beyond its ends",

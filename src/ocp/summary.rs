@@ -149,7 +149,7 @@ impl Reference {
         t.push_f64("thrust_n", col(&|x| x.thrust));
         t.push_f64("a_re", col(&|x| x.a / re));
         t.push_f64("e", col(&|x| x.e));
-        t.meta("ascentmc_version", env!("CARGO_PKG_VERSION"));
+        t.meta("ascentmc_version", crate::build_info::VERSION);
         t.meta(
             "units",
             "SI; angles in degrees where the column says _deg; costates normalised \

@@ -32,6 +32,6 @@ pub(crate) fn history_table(h: &[HistoryRow], p: &RunParams, s: &SimSettings, re
     t.meta("sim_settings", serde_json::to_string(s).unwrap_or_default());
     t.meta("integrator", super::run::describe(s));
     t.meta("gimbal_limit_deg", gimbal_limit_text(s.gimbal_limit));
-    t.meta("ascentmc_version", env!("CARGO_PKG_VERSION"));
+    t.meta("ascentmc_version", crate::build_info::VERSION);
     t
 }

@@ -76,6 +76,20 @@ pub fn schedule_cache() -> PathBuf {
     d
 }
 
+/// The binary run with `args` and the shared schedule cache: (exit code, stdout, stderr).
+pub fn ascentmc(args: &[&str]) -> (i32, String, String) {
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_ascentmc"))
+        .args(args)
+        .env("ASCENTMC_CACHE_DIR", schedule_cache())
+        .output()
+        .expect("run ascentmc");
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
 /// Two tables equal column by column, bit for bit.
 pub fn tables_equal(a: &ascentmc::output::Table, b: &ascentmc::output::Table) {
     assert_eq!(a.columns.len(), b.columns.len());

@@ -101,7 +101,7 @@ impl Manifest {
             fields: f,
             provenance: serde_json::json!({
                 "git_revision": crate::build_info::GIT_REV,
-                "ascentmc_version": env!("CARGO_PKG_VERSION"),
+                "ascentmc_version": crate::build_info::VERSION,
                 "written": crate::output::rfc3339_utc(std::time::SystemTime::now()),
                 "vehicle_file": spec.vehicle.file,
             }),

@@ -16,8 +16,8 @@ use crate::output::{Column, Table};
 use crate::sim::backend::{CpuBackend, CpuEngine};
 use std::path::{Path, PathBuf};
 
-/// Which engine re-flies the run.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+/// Which engine re-flies the run (`rerun --backend`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
 pub enum RerunEngine {
     /// The one the folder's manifest names (bit for bit).
     #[default]
@@ -34,9 +34,8 @@ pub struct Rerun {
     pub run_id: usize,
     /// The part that holds the recorded row.
     pub part: PathBuf,
-    /// The row flown now (the part's columns) and the one recorded.
+    /// The row flown now (the part's columns).
     pub row: Table,
-    pub recorded: Table,
     /// Columns whose values differ, with both (empty: bit for bit).
     pub differences: Vec<(String, String, String)>,
     /// The engine that flew it now.
@@ -112,8 +111,8 @@ fn engine_of(m: &Manifest, engine: RerunEngine) -> Result<Box<dyn Backend>, Stri
     Ok(Box::new(g))
 }
 
-/// A cell as text: the value, and its bits for numbers (so that two that print alike but
-/// differ show it).
+/// A cell as text (a number as its shortest round-trip decimal: two that differ print
+/// differently).
 fn cell(c: &Column, i: usize) -> String {
     match c {
         Column::F64(v) => format!("{:?}", v[i]),
@@ -132,23 +131,6 @@ fn same(a: &Column, i: usize, b: &Column, j: usize) -> bool {
         (Column::Bool(x), Column::Bool(y)) => x[i] == y[j],
         _ => false,
     }
-}
-
-/// Row `i` of `t`, as a one-row table with `t`'s columns.
-fn row_of(t: &Table, i: usize) -> Table {
-    let mut r = Table::default();
-    for (name, c) in &t.columns {
-        r.push(
-            name,
-            match c {
-                Column::F64(v) => Column::F64(vec![v[i]]),
-                Column::I64(v) => Column::I64(vec![v[i]]),
-                Column::Str(v) => Column::Str(vec![v[i].clone()]),
-                Column::Bool(v) => Column::Bool(vec![v[i]]),
-            },
-        );
-    }
-    r
 }
 
 /// Fly run `run_id` of the campaign folder `dir` again; its history too where `history`.
@@ -218,7 +200,6 @@ pub fn rerun(
     };
     let row = part_table(&spec, run_id, &[dev], &res, point.unwrap_or(1.0), &prov);
     let i = run_id - c * chunk;
-    let recorded = row_of(&t, i);
     let mut differences = Vec::new();
     for (name, now) in &row.columns {
         match t.get(name) {
@@ -247,7 +228,6 @@ pub fn rerun(
         run_id,
         part,
         row,
-        recorded,
         differences,
         engine: format!("{} ({})", be.name(), be.mode()),
         history,

@@ -142,6 +142,8 @@ pub fn run_spec(
         lock::acquire(&out, opts.shard, &mut |m| eprintln!("{m}")).map_err(CampaignError::Usage)?;
     let manifest = join(&out, manifest, &points, opts)?;
     let n_chunks = manifest.chunks();
+    // The runs this process does, over every sweep point.
+    let total = my_runs(&spec, opts, n_chunks) * points.len();
     let job = Job {
         spec: &spec,
         spec_path,
@@ -151,14 +153,10 @@ pub fn run_spec(
         nominal: Vehicle::of(spec.vehicle),
         n_chunks,
         opts,
-        progress: Progress::new(
-            opts.progress,
-            &spec.name,
-            my_runs(&spec, opts, n_chunks) * points.len(),
-        ),
+        progress: Progress::new(opts.progress, &spec.name, total),
     };
     if let Some(w) = &opts.watch {
-        w.set_total(my_runs(&spec, opts, n_chunks) * points.len());
+        w.set_total(total);
     }
     let mut tally = Tally::default();
     for ((point, dir), (schedule, m_f_ref, key)) in points.iter().zip(&schedules) {
@@ -497,7 +495,7 @@ impl Job<'_> {
         t.meta("spec_file", self.spec_path.display().to_string());
         t.meta("vehicle", spec.vehicle.text.clone());
         t.meta("vehicle_file", spec.vehicle.file.clone());
-        t.meta("ascentmc_version", env!("CARGO_PKG_VERSION"));
+        t.meta("ascentmc_version", crate::build_info::VERSION);
         t.meta("git_revision", crate::build_info::GIT_REV);
         t.meta("build_fingerprint", crate::build_info::BUILD_FINGERPRINT);
         t.meta("backend", be.kind());
