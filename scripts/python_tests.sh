@@ -4,9 +4,9 @@
 # pytest suite (python/tests) and the quickstart example (examples/python/quickstart.py).
 #
 # Needs python3 with venv and pip, and PyPI for maturin, pytest and the optional packages the
-# tests use where installed (tqdm, pandas, polars, matplotlib). Where no virtual environment can
-# be made the suite is skipped with a message, unless ASCENTMC_REQUIRE_PYTHON=1 (CI): then it
-# fails.
+# tests use where installed (tqdm, pandas, polars, matplotlib, duckdb: DuckDB reads runs/*).
+# Where no virtual environment can be made the suite is skipped with a message, unless
+# ASCENTMC_REQUIRE_PYTHON=1 (CI): then it fails.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -23,7 +23,7 @@ if ! python3 -m venv --system-site-packages "$venv" >/dev/null 2>&1; then
 fi
 py="$PWD/$venv/bin/python"
 pip=("$py" -m pip install -q --disable-pip-version-check)
-"${pip[@]}" "maturin>=1.5,<2" pytest "pyarrow>=14" tqdm pandas polars matplotlib
+"${pip[@]}" "maturin>=1.5,<2" pytest "pyarrow>=14" tqdm pandas polars matplotlib duckdb
 # The README's install command, without build isolation: the maturin just installed builds it.
 "${pip[@]}" --no-build-isolation ./python
 # Outside the source tree, so that `import ascentmc` is the installed package.

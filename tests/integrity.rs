@@ -367,6 +367,59 @@ fn a_campaign_of_a_trillion_runs_streams() {
     let part = ascentmc::output::Table::read_parquet(&d.join("huge/runs/part-00000.parquet"))
         .expect("the one part");
     assert_eq!(part.rows(), 8);
+    // runs/ holds the parts and nothing else (their records are in records/), so that every
+    // Parquet reader takes runs/* as it is.
+    let names = |sub: &str| -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(d.join("huge").join(sub))
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+            .collect();
+        v.sort();
+        v
+    };
+    assert_eq!(names("runs"), ["part-00000.parquet"]);
+    assert_eq!(names("records"), ["part-00000.parquet.record"]);
+    // status and report --partial cost the parts present, not the 1.25e11 chunks planned.
+    let bin = |args: &[&str]| {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_ascentmc"))
+            .args(args)
+            .output()
+            .unwrap();
+        (
+            o.status.code(),
+            String::from_utf8_lossy(&o.stdout).to_string() + &String::from_utf8_lossy(&o.stderr),
+        )
+    };
+    let dir = d.join("huge");
+    let dir = dir.to_str().unwrap();
+    let (code, text) = bin(&["status", dir]);
+    assert_eq!(code, Some(2), "{text}");
+    assert!(
+        text.contains("1 done, 124999999999 missing, 0 in flight, 0 damaged"),
+        "{text}"
+    );
+    let (code, text) = bin(&["status", dir, "--json"]);
+    assert_eq!(code, Some(2), "{text}");
+    let v: serde_json::Value = serde_json::from_str(&text).expect("status --json");
+    assert_eq!(v["points"][0]["missing"], 124999999999u64);
+    assert_eq!(v["points"][0]["found"][0]["state"], "done");
+    let (code, text) = bin(&["report", dir, "--partial"]);
+    assert_eq!(code, Some(0), "{text}");
+    // A Parquet file that is none of the campaign's parts is foreign, for status as for report.
+    std::fs::copy(
+        d.join("huge/runs/part-00000.parquet"),
+        d.join("huge/runs/copy.parquet"),
+    )
+    .unwrap();
+    let (code, text) = bin(&["status", dir]);
+    assert_eq!(code, Some(3), "{text}");
+    assert!(text.contains("copy.parquet: foreign"), "{text}");
+    let (code, text) = bin(&["report", dir, "--partial"]);
+    assert_eq!(code, Some(1), "{text}");
+    assert!(
+        text.contains("copy.parquet: not one of this campaign's"),
+        "{text}"
+    );
 }
 
 #[test]
@@ -641,13 +694,18 @@ fn status_says_which_chunks_are_done_missing_or_damaged_per_shard() {
     std::fs::write(&p0, &b[..b.len() - 10]).unwrap();
     let (m, points) = chunk_states(&out).unwrap();
     assert_eq!(m.chunks(), 4);
-    let st = &points[0].1;
-    assert!(matches!(st[0], ChunkState::Damaged { .. }), "{:?}", st[0]);
-    assert_eq!(st[1], ChunkState::Done);
+    let st = &points[0];
+    assert!(
+        matches!(st.state(0), ChunkState::Damaged { .. }),
+        "{:?}",
+        st.state(0)
+    );
+    assert_eq!(st.state(1), ChunkState::Done);
     assert_eq!(
-        (st[2].clone(), st[3].clone()),
+        (st.state(2), st.state(3)),
         (ChunkState::Missing, ChunkState::Missing)
     );
+    assert_eq!(st.found.len(), 2, "only the chunks with a file are kept");
     let o = std::process::Command::new(env!("CARGO_BIN_EXE_ascentmc"))
         .args(["status", out.to_str().unwrap(), "--shards", "2"])
         .output()
@@ -742,4 +800,51 @@ fn a_watched_campaign_counts_its_runs_and_stops_between_chunks() {
     .unwrap_err()
     .to_string();
     assert!(e.contains("<string>:1:"), "{e}");
+}
+
+#[test]
+fn a_long_description_is_kept_once_not_copied_into_every_part() {
+    let d = tmp("description");
+    let long = "x".repeat(5_000_000);
+    for (k, literal) in [
+        ("basic", format!("\"{long}\"")),
+        ("multiline", format!("\"\"\"\n{long}\n\"\"\"")),
+    ] {
+        let text = format!(
+            "name = \"described\"\ndescription = {literal}\nruns = 10\nchunk = 5\nbackend = \
+             \"cpu\"\n\n[dispersions]\nv0_mps = {{ dist = \"normal\", sigma = 1.0 }}\n"
+        );
+        let out = d.join(k);
+        run(&spec_file(&d, &text), &opts(&out)).unwrap();
+        for c in 0..2 {
+            let part = out.join(format!("runs/part-0000{c}.parquet"));
+            let bytes = std::fs::metadata(&part).unwrap().len();
+            assert!(bytes < 200_000, "{k}: part {c} is {bytes} bytes");
+            let t = Table::read_parquet(&part).unwrap();
+            let copy = t.meta_value("spec").unwrap();
+            let described = Spec::parse(&text, "x").unwrap().description.len();
+            assert!(described >= 5_000_000);
+            assert!(
+                copy.contains(&format!(
+                    "description = \"(a description of {described} bytes: see the campaign \
+                    folder's spec.toml)\""
+                )),
+                "{k}: {}",
+                &copy[..200.min(copy.len())]
+            );
+            // The part's copy is still the spec: it parses to the same campaign.
+            let again = Spec::parse(copy, "part").expect("the part's spec parses");
+            assert_eq!(again.runs, 10);
+            assert_eq!(
+                again.dispersions,
+                Spec::parse(&text, "x").unwrap().dispersions
+            );
+        }
+        // The folder's spec.toml keeps the description whole.
+        assert_eq!(
+            std::fs::read_to_string(out.join("spec.toml")).unwrap(),
+            text,
+            "{k}"
+        );
+    }
 }

@@ -225,6 +225,31 @@ def test_runs_go_to_pandas_and_polars(tmp_path):
     assert pl.from_arrow(c.runs).height == 300
 
 
+def test_duckdb_and_pyarrow_read_runs_star_as_it_is(tmp_path):
+    """runs/ holds the parts and nothing else (their records are in records/): DuckDB's
+    read_parquet('DIR/runs/*') and pyarrow's dataset of runs/ read the folder as it is."""
+    out = tmp_path / "dataset"
+    c = ascentmc.campaign(SMALL, out=out, backend="cpu", progress=False)
+    assert sorted(p.name for p in (out / "runs").iterdir()) == [
+        "part-00000.parquet",
+        "part-00001.parquet",
+        "part-00002.parquet",
+    ]
+    import pyarrow.dataset as ds
+
+    t = ds.dataset(out / "runs", format="parquet").to_table()
+    assert t.num_rows == 300
+    same_rows(t.sort_by("run_id"), c.runs)
+    duckdb = pytest.importorskip("duckdb")
+    con = duckdb.connect()
+    n, ok, mean_mf = con.execute(
+        f"select count(*), sum(success::int), avg(m_f_kg) from read_parquet('{out}/runs/*')"
+    ).fetchone()
+    assert n == 300
+    assert ok == sum(c.runs.column("success").to_pylist())
+    assert abs(mean_mf - sum(c.runs.column("m_f_kg").to_pylist()) / 300) < 1e-6
+
+
 def test_a_sweep_point_run_flies_again(tmp_path):
     spec = dict(SMALL_DICT, name="py_sweep", runs=40, chunk=20, sweep={"iyy_scale": [0.5, 2.0]})
     c = ascentmc.campaign(spec, out=tmp_path / "sweep", backend="cpu", progress=False)

@@ -26,18 +26,36 @@ pub fn status(dir: &std::path::Path, shards: usize, json: bool) -> Result<Found>
     use crate::campaign::execution::manifest::{chunk_states, ChunkState};
     anyhow::ensure!(shards >= 1, "--shards must be at least 1");
     let (m, points) = chunk_states(dir).map_err(anyhow::Error::msg)?;
-    let states = || points.iter().flat_map(|(_, st)| st.iter());
-    let found = if states().any(|s| matches!(s, ChunkState::Damaged { .. })) {
+    let damaged = points
+        .iter()
+        .any(|p| !p.foreign.is_empty() || p.counts(None).3 > 0);
+    let found = if damaged {
         Found::Damaged
-    } else if states().all(|s| *s == ChunkState::Done) {
+    } else if points.iter().all(|p| p.complete()) {
         Found::Complete
     } else {
         Found::Incomplete
     };
     if json {
+        // The chunks with a file, by state; the missing ones counted (a campaign may plan
+        // 10^9 chunks).
         let v: Vec<serde_json::Value> = points
             .iter()
-            .map(|(label, st)| serde_json::json!({"point": label, "chunks": st.iter().enumerate().map(|(c, s)| serde_json::json!({"chunk": c, "shard": c % shards, "state": s})).collect::<Vec<_>>()}))
+            .map(|p| {
+                let (done, missing, in_flight, damaged) = p.counts(None);
+                serde_json::json!({
+                    "point": p.label, "chunks": p.chunks, "done": done, "missing": missing,
+                    "in_flight": in_flight, "damaged": damaged,
+                    "found": p.found.iter().map(|(c, s)| {
+                        let mut e = serde_json::json!({"chunk": c, "shard": c % shards});
+                        if let (Some(o), serde_json::Value::Object(st)) = (e.as_object_mut(), serde_json::json!(s)) {
+                            o.extend(st);
+                        }
+                        e
+                    }).collect::<Vec<_>>(),
+                    "foreign": p.foreign.iter().map(|f| f.display().to_string()).collect::<Vec<_>>(),
+                })
+            })
             .collect();
         println!(
             "{}",
@@ -57,28 +75,19 @@ pub fn status(dir: &std::path::Path, shards: usize, json: bool) -> Result<Found>
     );
     let mut all_done = true;
     let mut unfinished: Vec<usize> = Vec::new();
-    for (label, st) in &points {
+    for p in &points {
+        let name = if p.label.is_empty() {
+            String::new()
+        } else {
+            format!("{} ", p.label)
+        };
         for shard in 0..shards {
-            let mine: Vec<(usize, &ChunkState)> =
-                crate::campaign::execution::manifest::shard_chunks(Some((shard, shards)), st.len())
-                    .map(|c| (c, &st[c]))
-                    .collect();
-            let count = |f: &dyn Fn(&ChunkState) -> bool| mine.iter().filter(|(_, s)| f(s)).count();
-            let (done, missing, flight, damaged) = (
-                count(&|s| *s == ChunkState::Done),
-                count(&|s| *s == ChunkState::Missing),
-                count(&|s| *s == ChunkState::InFlight),
-                count(&|s| matches!(s, ChunkState::Damaged { .. })),
-            );
-            all_done &= done == mine.len();
-            if done < mine.len() && !unfinished.contains(&shard) {
+            let (done, missing, flight, damaged) = p.counts(Some((shard, shards)));
+            let planned = done + missing + flight + damaged;
+            all_done &= done == planned;
+            if done < planned && !unfinished.contains(&shard) {
                 unfinished.push(shard);
             }
-            let name = if label.is_empty() {
-                String::new()
-            } else {
-                format!("{label} ")
-            };
             let which = if shards > 1 {
                 format!("shard {shard}/{shards}: ")
             } else {
@@ -88,11 +97,19 @@ pub fn status(dir: &std::path::Path, shards: usize, json: bool) -> Result<Found>
                 "  {name}{which}{done} done, {missing} missing, {flight} in flight, {damaged} \
                 damaged"
             );
-            for (c, s) in &mine {
+            for (c, s) in p.found.range(..).filter(|(c, _)| *c % shards == shard) {
                 if let ChunkState::Damaged { why } = s {
                     println!("    part-{c:05}: damaged ({why})");
                 }
             }
+        }
+        for f in &p.foreign {
+            println!(
+                "  {name}{}: foreign (none of this campaign's {} parts: a copy, or another \
+                campaign's): remove it",
+                f.display(),
+                p.chunks
+            );
         }
     }
     if !all_done {

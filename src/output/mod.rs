@@ -104,7 +104,17 @@ pub fn write_atomic(path: &Path, data: &[u8]) -> Result<(), OutputError> {
         source: e,
     };
     let result = (|| {
-        let mut f = std::fs::File::create(&tmp).map_err(|e| io(&tmp, e))?;
+        // A folder that cannot be written is named as the folder (with the file meant for
+        // it), not by the hidden temporary that was to become the file.
+        let mut f = std::fs::File::create(&tmp).map_err(|e| OutputError::Io {
+            path: match (path.parent(), path.file_name()) {
+                (Some(d), Some(n)) if !d.as_os_str().is_empty() => {
+                    format!("{} (writing {})", d.display(), n.to_string_lossy())
+                }
+                _ => path.display().to_string(),
+            },
+            source: e,
+        })?;
         f.write_all(data).map_err(|e| io(&tmp, e))?;
         f.sync_all().map_err(|e| io(&tmp, e))?;
         drop(f);

@@ -3,7 +3,7 @@
 
 use super::page::page;
 use super::statistics::{analyze_folder, ok_values, Analysis};
-use crate::campaign::execution::manifest::{part_path, verify_part, Manifest};
+use crate::campaign::execution::manifest::{present_parts, verify_part, Manifest};
 use crate::output::write_atomic;
 use crate::output::{Column, Table};
 use crate::report::document::Document;
@@ -63,35 +63,18 @@ pub fn verified_runs(
 ) -> Result<(Table, usize), String> {
     let runs = dir.join("runs");
     let n = m.chunks();
-    for e in std::fs::read_dir(&runs)
-        .map_err(|e| format!("{}: {e}", runs.display()))?
-        .flatten()
-    {
-        let name = e.file_name().to_string_lossy().to_string();
-        if !name.ends_with(".parquet") {
-            continue;
-        }
-        let idx = name
-            .strip_prefix("part-")
-            .and_then(|r| r.strip_suffix(".parquet"))
-            .and_then(|k| k.parse::<usize>().ok());
-        if !matches!(idx, Some(c) if c < n && name == format!("part-{c:05}.parquet")) {
-            return Err(format!(
-                "{}: not one of this campaign's {n} parts (a copy, or another \
-                campaign's): remove it",
-                e.path().display()
-            ));
-        }
+    // One listing of runs/: the cost is the parts there, not the chunks planned.
+    let (parts, foreign) = present_parts(&runs, n)?;
+    if let Some(f) = foreign.first() {
+        return Err(format!(
+            "{}: not one of this campaign's {n} parts (a copy, or another \
+            campaign's): remove it",
+            f.display()
+        ));
     }
     let mut all = Table::default();
-    let mut missing = Vec::new();
-    for c in 0..n {
-        let path = part_path(&runs, c);
-        if !path.exists() {
-            missing.push(c);
-            continue;
-        }
-        let t = verify_part(&path, m, label, c).map_err(|why| {
+    for (&c, path) in &parts {
+        let t = verify_part(path, m, label, c).map_err(|why| {
             format!(
                 "{}: {why}: delete it and \
             finish the campaign with `ascentmc campaign SPEC --out {} --resume`",
@@ -99,23 +82,22 @@ pub fn verified_runs(
                 dir.display()
             )
         })?;
-        append(&mut all, t, &path)?;
+        append(&mut all, t, path)?;
     }
+    let n_missing = n - parts.len();
+    // The first few missing chunks, from the gaps between the parts present.
+    let missing = (0..n).filter(|c| !parts.contains_key(c)).take(5);
     let have = all.rows();
-    if !missing.is_empty() && !partial {
-        let list: Vec<String> = missing
-            .iter()
-            .take(5)
-            .map(|c| format!("part-{c:05}"))
-            .collect();
+    if n_missing > 0 && !partial {
+        let list: Vec<String> = missing.map(|c| format!("part-{c:05}")).collect();
         return Err(format!(
             "{}: {have} of {} runs ({} of {n} parts missing: {}{}): finish it with `ascentmc \
                 campaign SPEC --out {} --resume`, or pass --partial to report what is there",
             dir.display(),
             m.runs(),
-            missing.len(),
+            n_missing,
             list.join(", "),
-            if missing.len() > 5 { ", ..." } else { "" },
+            if n_missing > 5 { ", ..." } else { "" },
             dir.display()
         ));
     }

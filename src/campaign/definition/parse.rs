@@ -18,7 +18,7 @@ use toml::Spanned;
 pub(super) struct RawSpec {
     name: Spanned<String>,
     #[serde(default)]
-    description: String,
+    description: Option<Spanned<String>>,
     runs: Spanned<i64>,
     #[serde(default)]
     seed: u64,
@@ -125,7 +125,8 @@ fn parse(
         dispersions: parse_dispersions(&src, &raw.dispersions, vehicle)?,
         sweep: parse_sweep(&src, &raw.sweep)?,
         name: raw.name.get_ref().clone(),
-        description: raw.description,
+        description_span: raw.description.as_ref().map(|d| d.span()),
+        description: raw.description.map(|d| d.into_inner()).unwrap_or_default(),
         runs,
         seed: raw.seed,
         sampling: raw.sampling,

@@ -179,6 +179,9 @@ pub struct Spec {
     /// The file's text, kept for provenance.
     #[serde(skip)]
     pub text: String,
+    /// Where `description = ...` has its value in `text` (for the parts' copy).
+    #[serde(skip)]
+    pub description_span: Option<std::ops::Range<usize>>,
 }
 
 /// A spec that could not be used: where and why.
@@ -241,6 +244,30 @@ pub(crate) fn leave_probability(d: &Dist, lo: f64, hi: f64) -> f64 {
         } => {
             let all = mass(sigma, a, b);
             (mass(sigma, a, b.min(lo)) + mass(sigma, a.max(hi), b)) / all
+        }
+    }
+}
+
+/// Descriptions longer than this are not copied into every part (the folder's spec.toml has it).
+pub const PART_DESCRIPTION_MAX: usize = 1024;
+
+impl Spec {
+    /// The spec text each part carries: the file's text, but for a description longer than
+    /// PART_DESCRIPTION_MAX bytes, which is replaced by a line saying where it is (the folder's
+    /// spec.toml and the manifest keep it whole; the runs do not depend on it).
+    pub fn text_for_parts(&self) -> std::borrow::Cow<'_, str> {
+        match &self.description_span {
+            Some(span) if self.description.len() > PART_DESCRIPTION_MAX => {
+                let mut t = String::with_capacity(self.text.len() - span.len() + 80);
+                t.push_str(&self.text[..span.start]);
+                t.push_str(&format!(
+                    "\"(a description of {} bytes: see the campaign folder's spec.toml)\"",
+                    self.description.len()
+                ));
+                t.push_str(&self.text[span.end..]);
+                std::borrow::Cow::Owned(t)
+            }
+            _ => std::borrow::Cow::Borrowed(&self.text),
         }
     }
 }

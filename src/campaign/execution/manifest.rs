@@ -276,10 +276,28 @@ impl PartRecord {
     }
 }
 
-/// The record beside a part: the file's length and hash, written after the part itself (a
-/// part without one was interrupted between the two and does not count). A hidden file, so
-/// that readers of `runs/` as a Parquet dataset (pyarrow, polars, DuckDB) skip it.
+/// The record of a part: the file's length and hash, written after the part itself (a part
+/// without one was interrupted between the two and does not count). Kept in `records/` beside
+/// `runs/`, so that `runs/` holds nothing but the parts and every reader takes it as a Parquet
+/// dataset as it is (pyarrow, polars, DuckDB's `read_parquet('DIR/runs/*')`).
 pub(crate) fn record_path(part: &Path) -> PathBuf {
+    let name = part
+        .file_name()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_default();
+    let runs = part.parent().unwrap_or(Path::new("."));
+    runs.parent()
+        .unwrap_or(Path::new("."))
+        .join(RECORDS)
+        .join(format!("{name}.record"))
+}
+
+/// The folder of the parts' records, beside `runs/`.
+pub(crate) const RECORDS: &str = "records";
+
+/// Where folders written before 0.x kept a part's record: hidden, inside `runs/` (read, never
+/// written, so that their campaigns still resume and report).
+fn legacy_record_path(part: &Path) -> PathBuf {
     let name = part
         .file_name()
         .map(|s| s.to_string_lossy().to_string())
@@ -287,12 +305,25 @@ pub(crate) fn record_path(part: &Path) -> PathBuf {
     part.with_file_name(format!(".{name}.record"))
 }
 
+/// Remove a part's record, wherever it is kept.
+pub(crate) fn remove_record(part: &Path) {
+    let _ = std::fs::remove_file(record_path(part));
+    let _ = std::fs::remove_file(legacy_record_path(part));
+}
+
 /// Write a part and then its record, each atomically.
 pub(crate) fn write_part(path: &Path, t: &Table) -> Result<(), crate::output::OutputError> {
     let bytes = t.parquet_bytes(path)?;
     write_atomic(path, &bytes)?;
     let rec = serde_json::json!({"bytes": bytes.len(), "file_fnv64": format!("{:016x}", fnv64(&bytes)), "rows": t.rows()});
-    write_atomic(&record_path(path), rec.to_string().as_bytes())
+    let record = record_path(path);
+    if let Some(dir) = record.parent() {
+        std::fs::create_dir_all(dir).map_err(|e| crate::output::OutputError::Io {
+            path: dir.display().to_string(),
+            source: e,
+        })?;
+    }
+    write_atomic(&record, rec.to_string().as_bytes())
 }
 
 /// The part file of chunk `c`.
@@ -310,6 +341,7 @@ pub(crate) fn verify_part(
     c: usize,
 ) -> Result<Table, String> {
     let rec: Option<serde_json::Value> = std::fs::read_to_string(record_path(path))
+        .or_else(|_| std::fs::read_to_string(legacy_record_path(path)))
         .ok()
         .and_then(|t| serde_json::from_str(&t).ok());
     let bytes = std::fs::read(path).map_err(|e| format!("unreadable ({e})"))?;
@@ -417,52 +449,124 @@ pub enum ChunkState {
     },
 }
 
-/// One sweep point's chunk states: (point label, states in chunk order).
-pub type PointStates = (String, Vec<ChunkState>);
+/// The chunk states of one sweep point, kept for the chunks that have a file (a part, or the
+/// temporary of one in flight): the others are missing. Its size is the parts present, not
+/// the chunks planned (a campaign may plan 10^9 chunks).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PointStates {
+    /// The point's label ("" without a sweep).
+    pub label: String,
+    /// Chunks planned.
+    pub chunks: usize,
+    /// The state of each chunk that is not missing.
+    pub found: std::collections::BTreeMap<usize, ChunkState>,
+    /// Parquet files in runs/ that are none of this campaign's parts (another campaign's, a
+    /// copy, a chunk past the end): report refuses the folder while they are there.
+    pub foreign: Vec<PathBuf>,
+}
 
-/// Every chunk's state, per sweep point.
+impl PointStates {
+    /// The state of chunk `c`.
+    pub fn state(&self, c: usize) -> ChunkState {
+        self.found.get(&c).cloned().unwrap_or(ChunkState::Missing)
+    }
+
+    /// (done, missing, in flight, damaged) among the chunks of shard I of N (None: all).
+    pub fn counts(&self, shard: Option<(usize, usize)>) -> (usize, usize, usize, usize) {
+        let mine = |c: &usize| shard.is_none_or(|(i, n)| c % n == i);
+        let count = |f: &dyn Fn(&ChunkState) -> bool| {
+            self.found.iter().filter(|(c, s)| mine(c) && f(s)).count()
+        };
+        let (done, flight, damaged) = (
+            count(&|s| *s == ChunkState::Done),
+            count(&|s| *s == ChunkState::InFlight),
+            count(&|s| matches!(s, ChunkState::Damaged { .. })),
+        );
+        let planned = shard_chunks(shard, self.chunks).len();
+        (done, planned - done - flight - damaged, flight, damaged)
+    }
+
+    /// Every chunk done and nothing foreign.
+    pub fn complete(&self) -> bool {
+        self.foreign.is_empty() && self.counts(None).0 == self.chunks
+    }
+}
+
+/// The part files of a point's `runs/`, found by listing the folder once: chunk -> path for
+/// each part named as one of the campaign's `n_chunks`, and every other Parquet file
+/// (foreign). A folder not there yet holds none.
+pub(crate) fn present_parts(
+    runs: &Path,
+    n_chunks: usize,
+) -> Result<(std::collections::BTreeMap<usize, PathBuf>, Vec<PathBuf>), String> {
+    let mut parts = std::collections::BTreeMap::new();
+    let mut foreign = Vec::new();
+    let rd = match std::fs::read_dir(runs) {
+        Ok(rd) => rd,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok((parts, foreign)),
+        Err(e) => return Err(format!("{}: {e}", runs.display())),
+    };
+    for e in rd.flatten() {
+        let name = e.file_name().to_string_lossy().to_string();
+        if !name.ends_with(".parquet") {
+            continue;
+        }
+        match part_chunk(&name) {
+            Some(c) if c < n_chunks => {
+                parts.insert(c, e.path());
+            }
+            _ => foreign.push(e.path()),
+        }
+    }
+    foreign.sort();
+    Ok((parts, foreign))
+}
+
+/// The chunk of a part file named `part-NNNNN.parquet` (as `part_path` names it).
+fn part_chunk(name: &str) -> Option<usize> {
+    let c = name
+        .strip_prefix("part-")?
+        .strip_suffix(".parquet")?
+        .parse::<usize>()
+        .ok()?;
+    (name == format!("part-{c:05}.parquet")).then_some(c)
+}
+
+/// Every chunk's state, per sweep point, at the cost of the files present.
 pub fn chunk_states(dir: &Path) -> Result<(Manifest, Vec<PointStates>), String> {
     let m = Manifest::require(dir)?;
-    let points = m.points();
     let mut out = Vec::new();
-    for p in points {
+    for p in m.points() {
         let label = point_label(p);
         let runs = point_dir(dir, p).join("runs");
-        // Temporary part files of live processes: .part-NNNNN.parquet.PID.K.tmp
-        let in_flight: std::collections::BTreeSet<String> = std::fs::read_dir(&runs)
-            .map(|rd| {
-                rd.flatten()
-                    .filter_map(|e| {
-                        let n = e.file_name().to_string_lossy().to_string();
-                        let (name, pid) = crate::output::temp_owner(&n)?;
-                        (crate::output::process_alive(pid)
-                            && name.starts_with("part-")
-                            && name.ends_with(".parquet"))
-                        .then(|| name.to_string())
-                    })
-                    .collect()
-            })
-            .unwrap_or_default();
-        let states = (0..m.chunks())
-            .map(|c| {
-                let path = part_path(&runs, c);
-                let name = path
-                    .file_name()
-                    .map(|s| s.to_string_lossy().to_string())
-                    .unwrap_or_default();
-                if path.exists() {
-                    match verify_part(&path, &m, &label, c) {
-                        Ok(_) => ChunkState::Done,
-                        Err(why) => ChunkState::Damaged { why },
-                    }
-                } else if in_flight.contains(&name) {
-                    ChunkState::InFlight
-                } else {
-                    ChunkState::Missing
-                }
+        let (parts, foreign) = present_parts(&runs, m.chunks())?;
+        let mut found: std::collections::BTreeMap<usize, ChunkState> = parts
+            .iter()
+            .map(|(c, path)| {
+                let s = match verify_part(path, &m, &label, *c) {
+                    Ok(_) => ChunkState::Done,
+                    Err(why) => ChunkState::Damaged { why },
+                };
+                (*c, s)
             })
             .collect();
-        out.push((label, states));
+        // Temporary part files of live processes: .part-NNNNN.parquet.PID.K.tmp
+        for e in std::fs::read_dir(&runs).into_iter().flatten().flatten() {
+            let n = e.file_name().to_string_lossy().to_string();
+            if let Some((name, pid)) = crate::output::temp_owner(&n) {
+                if let Some(c) = part_chunk(name).filter(|c| *c < m.chunks()) {
+                    if crate::output::process_alive(pid) && !found.contains_key(&c) {
+                        found.insert(c, ChunkState::InFlight);
+                    }
+                }
+            }
+        }
+        out.push(PointStates {
+            label,
+            chunks: m.chunks(),
+            found,
+            foreign,
+        });
     }
     Ok((m, out))
 }

@@ -168,9 +168,10 @@ pub fn run_spec(
     }
     job.progress.finish();
     let complete = !tally.stopped
-        && points
-            .iter()
-            .all(|(_, d)| (0..n_chunks).all(|c| part_path(&d.join("runs"), c).exists()));
+        && points.iter().all(|(_, d)| {
+            super::manifest::present_parts(&d.join("runs"), n_chunks)
+                .is_ok_and(|(parts, _)| parts.len() == n_chunks)
+        });
     if complete && !opts.skip_report {
         crate::campaign::analysis::report::write_report(&out, false)
             .map_err(CampaignError::Report)?;
@@ -296,8 +297,11 @@ fn refuse_without_resume(
             out.display()
         ))),
         Some((i, n)) => {
+            // One listing per point (the cost is the parts there, not the chunks planned).
             let mine_present = points.iter().any(|(_, d)| {
-                shard_chunks(opts.shard, n_chunks).any(|c| part_path(&d.join("runs"), c).exists())
+                super::manifest::present_parts(&d.join("runs"), n_chunks)
+                    .map(|(parts, _)| parts.keys().any(|c| c % n == i))
+                    .unwrap_or(false)
             });
             if mine_present {
                 return Err(CampaignError::Usage(format!(
@@ -376,6 +380,7 @@ impl Job<'_> {
         let runs_dir = dir.join("runs");
         std::fs::create_dir_all(&runs_dir).map_err(io(&runs_dir))?;
         remove_stale_temporaries(&runs_dir);
+        remove_stale_temporaries(&dir.join(super::manifest::RECORDS));
         crate::output::write_atomic(&dir.join("spec.toml"), spec.text.as_bytes())?;
         let nom = super::histories::nominal_run(spec, schedule, nominal, settings, point);
         let meta = serde_json::json!({
@@ -447,7 +452,7 @@ impl Job<'_> {
                             path.display()
                         );
                         std::fs::remove_file(&path).map_err(io(&path))?;
-                        let _ = std::fs::remove_file(super::manifest::record_path(&path));
+                        super::manifest::remove_record(&path);
                         tally.repaired += 1;
                     }
                 }
@@ -491,7 +496,7 @@ impl Job<'_> {
             adapter: &adapter,
         };
         let mut t = part_table(spec, first, &devs, &res, gains_iyy, &prov);
-        t.meta("spec", spec.text.clone());
+        t.meta("spec", spec.text_for_parts());
         t.meta("spec_file", self.spec_path.display().to_string());
         t.meta("vehicle", spec.vehicle.text.clone());
         t.meta("vehicle_file", spec.vehicle.file.clone());
