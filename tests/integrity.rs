@@ -549,6 +549,7 @@ fn report_refuses_what_is_not_one_complete_campaign() {
     let out = d.join("results").join("small");
     run(&spec, &opts(&out)).unwrap();
     let runs = out.join("runs");
+    write_report(&out, false).unwrap();
     // Duplicated part.
     std::fs::copy(
         runs.join("part-00000.parquet"),
@@ -560,6 +561,11 @@ fn report_refuses_what_is_not_one_complete_campaign() {
         e.contains("part-00009") && e.contains("not one of this campaign's 4 parts"),
         "{e}"
     );
+    // The old report was of runs the folder no longer holds as they were: removed, and said.
+    assert!(e.contains("report.md") && e.contains("removed"), "{e}");
+    for f in ["report.md", "report.html", "summary.json"] {
+        assert!(!out.join(f).exists(), "stale {f} removed");
+    }
     std::fs::remove_file(runs.join("part-00009.parquet")).unwrap();
     // Another campaign's part in place of one of ours.
     let other = d.join("other");
@@ -847,4 +853,68 @@ fn a_long_description_is_kept_once_not_copied_into_every_part() {
             "{k}"
         );
     }
+}
+
+#[test]
+fn a_report_that_cannot_be_written_says_the_runs_are_safe_and_names_the_folder() {
+    let d = tmp("unwritable");
+    let spec = spec_file(&d, SMALL);
+    let out = d.join("out");
+    run(
+        &spec,
+        &CampaignOptions {
+            max_chunks: Some(2),
+            ..opts(&out)
+        },
+    )
+    .unwrap();
+    // The report cannot be written (report.md is taken by a folder): the campaign finishes its
+    // runs, then says they are safe and how to make the report.
+    std::fs::create_dir_all(out.join("report.md/taken")).unwrap();
+    let bin = |args: &[&str]| {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_ascentmc"))
+            .args(args)
+            .output()
+            .unwrap();
+        (
+            o.status.code(),
+            String::from_utf8_lossy(&o.stderr).to_string(),
+        )
+    };
+    let (o, s) = (out.to_str().unwrap(), spec.to_str().unwrap());
+    let (code, err) = bin(&["campaign", s, "--out", o, "--resume", "--backend", "cpu"]);
+    assert_ne!(code, Some(0), "{err}");
+    assert!(
+        err.contains("report.md") && err.contains("every run is done and safe"),
+        "{err}"
+    );
+    assert!(
+        err.contains(&format!("make the report again with `ascentmc report {o}`")),
+        "{err}"
+    );
+    assert_eq!(read_runs(&out).unwrap().rows(), 60, "the runs are there");
+    std::fs::remove_dir_all(out.join("report.md")).unwrap();
+    assert_eq!(bin(&["report", o]).0, Some(0), "the report made again");
+    // A folder that cannot be written is named as the folder, not by a hidden temporary. (As
+    // root permissions do not bind: there a file in the folder's place stands for it.)
+    let ro = d.join("readonly");
+    std::fs::create_dir_all(&ro).unwrap();
+    let mut p = std::fs::metadata(&ro).unwrap().permissions();
+    std::os::unix::fs::PermissionsExt::set_mode(&mut p, 0o555);
+    std::fs::set_permissions(&ro, p).unwrap();
+    let target = if std::fs::write(ro.join("probe"), b"").is_err() {
+        ro.join("report.md")
+    } else {
+        let file = d.join("a_file");
+        std::fs::write(&file, b"").unwrap();
+        file.join("report.md")
+    };
+    let e = ascentmc::output::write_atomic(&target, b"x")
+        .unwrap_err()
+        .to_string();
+    let folder = target.parent().unwrap().display().to_string();
+    assert!(
+        e.starts_with(&format!("{folder} (writing report.md): ")) && !e.contains(".tmp"),
+        "{e}"
+    );
 }

@@ -162,6 +162,16 @@ pub(crate) fn report_folder(
     Ok((a, t))
 }
 
+/// Remove the report files of `dir` (report.md, report.html, summary.json) that describe runs
+/// the folder can no longer verify; the names of those removed.
+fn remove_stale_report(dir: &Path) -> Vec<String> {
+    ["report.md", "report.html", "summary.json"]
+        .iter()
+        .filter(|f| std::fs::remove_file(dir.join(f)).is_ok())
+        .map(|f| dir.join(f).display().to_string())
+        .collect()
+}
+
 /// Report a campaign output folder (a single campaign or an epsilon sweep of several).
 pub fn write_report(dir: &Path, partial: bool) -> Result<(), String> {
     let m = Manifest::require(dir)?;
@@ -174,7 +184,21 @@ pub fn write_report(dir: &Path, partial: bool) -> Result<(), String> {
     for p in &points {
         let label = crate::campaign::execution::manifest::point_label(*p);
         let pdir = crate::campaign::execution::manifest::point_dir(dir, *p);
-        let (t, have) = verified_runs(&pdir, &m, &label, partial)?;
+        let (t, have) = verified_runs(&pdir, &m, &label, partial).map_err(|e| {
+            let mut gone = remove_stale_report(&pdir);
+            if pdir != dir {
+                gone.extend(remove_stale_report(dir));
+            }
+            if gone.is_empty() {
+                e
+            } else {
+                format!(
+                    "{e} (the report there was of runs this folder no longer holds as they \
+                    were: {} removed)",
+                    gone.join(", ")
+                )
+            }
+        })?;
         let note = if have < m.runs() {
             format!(
                 "**Partial: {have} of {} runs** (the campaign is not finished; these numbers \

@@ -173,8 +173,14 @@ pub fn run_spec(
                 .is_ok_and(|(parts, _)| parts.len() == n_chunks)
         });
     if complete && !opts.skip_report {
-        crate::campaign::analysis::report::write_report(&out, false)
-            .map_err(CampaignError::Report)?;
+        crate::campaign::analysis::report::write_report(&out, false).map_err(|e| {
+            CampaignError::Report(format!(
+                "{e}\nevery run is done and safe in its part under {}: make the report again with `ascentmc \
+                report {}` once the cause is fixed",
+                out.display(),
+                crate::campaign::execution::slurm::shell_quote(&out.display().to_string())
+            ))
+        })?;
     }
     Ok(CampaignOutcome {
         out,
