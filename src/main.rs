@@ -285,7 +285,13 @@ fn run() -> Result<()> {
         } => commands::reference::reference(
             vehicle, out, dt, arcs1, arcs2, variant, iyy_scale, !no_plots, json,
         ),
-        Command::Simulate(a) => commands::simulate::simulate(a),
+        Command::Simulate(a) => {
+            if !commands::simulate::simulate(a)? {
+                // The status is printed above; a script acts on the code.
+                std::process::exit(commands::simulate::NOT_OK_EXIT);
+            }
+            Ok(())
+        }
         Command::Paper {
             vehicle,
             json,

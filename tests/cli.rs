@@ -311,3 +311,123 @@ fn progress_goes_to_a_non_terminal_stderr_as_lines() {
         "{err}"
     );
 }
+
+#[test]
+fn simulate_is_one_run_of_a_spec() {
+    use ascentmc::output::Column;
+    // Runs of the winds spec, flown by the scalar path (simulate's), then each flown again by
+    // simulate from its row: the row's inputs as flags (the columns' names and units) and the
+    // spec's [wind] as the wind flags. --json names every quantity as the columns do.
+    let d = tmpdir("one-run");
+    let out = d.join("winds");
+    let root = env!("CARGO_MANIFEST_DIR");
+    let (code, _, err) = ascentmc(&[
+        "campaign",
+        &format!("{root}/dispersions/winds.toml"),
+        "--runs",
+        "4",
+        "--out",
+        out.to_str().unwrap(),
+        "--backend",
+        "cpu-scalar",
+        "--no-report",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let t = ascentmc::campaign::analysis::report::read_runs(&out).unwrap();
+    let wind = [
+        "--jet-peak-mps",
+        "40",
+        "--jet-alt-km",
+        "12",
+        "--jet-fwhm-km",
+        "8",
+        "--gust-alt-km",
+        "10",
+        "--gust-thickness-km",
+        "1",
+    ];
+    for i in 0..4 {
+        let mut args: Vec<String> = ["simulate", "--json", "--alpha-constraint"]
+            .iter()
+            .chain(&wind)
+            .map(|s| s.to_string())
+            .collect();
+        for input in ascentmc::campaign::definition::inputs::INPUTS.iter() {
+            let v = t.f64(input.column).unwrap()[i];
+            args.push(format!("--{}={v:?}", input.flag()));
+        }
+        let a: Vec<&str> = args.iter().map(String::as_str).collect();
+        let (code, json, err) = ascentmc(&a);
+        let v: serde_json::Value = serde_json::from_str(&json).expect("simulate --json");
+        let ok = v["status"] == "ok";
+        assert_eq!(code, if ok { 0 } else { 5 }, "run {i}: {err}");
+        for (name, c) in &t.columns {
+            if ["run_id", "campaign", "sweep_iyy_scale", "adapter"].contains(&name.as_str()) {
+                continue;
+            }
+            let got = &v[name.as_str()];
+            assert!(
+                !got.is_null() || matches!(c, Column::F64(x) if !x[i].is_finite()),
+                "run {i}: simulate --json has no {name}"
+            );
+            match c {
+                Column::F64(x) if x[i].is_finite() => {
+                    let g = got.as_f64().unwrap();
+                    assert!(
+                        (g - x[i]).abs() <= 1e-9 * x[i].abs().max(1.0),
+                        "run {i}: {name} {g} flown again, {} in the row",
+                        x[i]
+                    );
+                }
+                Column::F64(_) => {}
+                Column::I64(x) => assert_eq!(got.as_i64(), Some(x[i]), "run {i}: {name}"),
+                Column::Str(x) => assert_eq!(got.as_str(), Some(x[i].as_str()), "run {i}: {name}"),
+                Column::Bool(x) => assert_eq!(got.as_bool(), Some(x[i]), "run {i}: {name}"),
+            }
+        }
+    }
+    // The same run without the wind flags is another run.
+    let (_, json, _) = ascentmc(&[
+        "simulate",
+        "--json",
+        "--alpha-constraint",
+        "--jet-peak-mps",
+        "40",
+    ]);
+    let (_, still, _) = ascentmc(&["simulate", "--json", "--alpha-constraint"]);
+    let m = |s: &str| serde_json::from_str::<serde_json::Value>(s).unwrap()["m_f_kg"].as_f64();
+    assert_ne!(m(&json), m(&still), "the jet is flown");
+    // A run that flies but is not "ok" exits 5, its status said.
+    let (code, out, _) = ascentmc(&["simulate", "--iyy-scale", "100"]);
+    assert_eq!(code, 5, "{out}");
+    assert!(out.contains("gimbal_saturated"), "{out}");
+    // The physical domain of each input, as a campaign's: the flag and the value named.
+    for (flag, value) in [
+        ("--h0-m", "-1"),
+        ("--v0-mps", "-10"),
+        ("--gamma0-deg", "-5"),
+        ("--iyy-scale", "0"),
+    ] {
+        let (code, _, err) = ascentmc(&["simulate", flag, value]);
+        assert_eq!(code, 1, "{flag} {value}: {err}");
+        assert!(
+            err.contains(&format!("{flag} {value}: outside the physical domain")),
+            "{flag} {value}: {err}"
+        );
+    }
+    // The wind flags are checked as the spec's [wind] keys.
+    let (code, _, err) = ascentmc(&["simulate", "--jet-fwhm-km", "-3"]);
+    assert_eq!(code, 1);
+    assert!(err.contains("--jet-fwhm-km: -3 is outside"), "{err}");
+}
+
+#[test]
+fn the_docs_hold_the_input_table_of_the_registry() {
+    let doc = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/inputs.md"))
+        .expect("docs/inputs.md");
+    let table = ascentmc::campaign::definition::inputs::markdown_table();
+    assert!(
+        doc.contains(&table),
+        "docs/inputs.md's table differs from the registry's; it should read:\n{table}"
+    );
+}

@@ -57,6 +57,50 @@ fn twenty_bit_for_bit(name: &str, runs: usize) {
         md.contains(&format!("`ascentmc rerun {out_s} {} --history", ids[0])),
         "the report gives the rerun command beside the worst run"
     );
+    // Each worst run's history was recorded with the report, and it is the history rerun
+    // gives: the columns of simulate --history, every value equal.
+    let recorded = out.join(format!("histories/run-{}.parquet", ids[0]));
+    assert!(
+        md.contains(&format!("history in `histories/run-{}.parquet`", ids[0])),
+        "the report names the recorded history"
+    );
+    let rec = ascentmc::output::Table::read_parquet(&recorded).expect("the worst run's history");
+    let again = d.join(format!("again-{}.parquet", ids[0]));
+    let (code, _, err) = ascentmc(&[
+        "rerun",
+        &out_s,
+        &ids[0].to_string(),
+        "--history",
+        again.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    common::tables_equal(
+        &rec,
+        &ascentmc::output::Table::read_parquet(&again).unwrap(),
+    );
+    let (code, _, err) = ascentmc(&[
+        "simulate",
+        "--history",
+        d.join("sim.parquet").to_str().unwrap(),
+    ]);
+    assert!(code == 0 || code == 5, "{err}");
+    let names = |t: &ascentmc::output::Table| -> Vec<String> {
+        t.columns.iter().map(|(n, _)| n.clone()).collect()
+    };
+    let sim = ascentmc::output::Table::read_parquet(&d.join("sim.parquet")).unwrap();
+    assert_eq!(
+        names(&rec),
+        names(&sim),
+        "rerun's and simulate's history columns"
+    );
+    // The campaign's histories (its first runs, on a 1 s grid): run_id, then the same columns.
+    let h = ascentmc::output::Table::read_parquet(&out.join("histories.parquet")).unwrap();
+    assert_eq!(names(&h)[0], "run_id");
+    assert_eq!(
+        names(&h)[1..],
+        names(&sim)[..],
+        "histories.parquet's columns"
+    );
     let mut k = 0;
     while ids.len() < 20 {
         let id = (k * 997 + 13) % runs;

@@ -1,6 +1,8 @@
 //! `ascentmc simulate`: one closed-loop 7-state run from the command line's inputs.
 
 use crate::campaign::definition::inputs::{self, INPUTS};
+use crate::campaign::definition::spec::Spec;
+use crate::campaign::execution::parts::{part_table, Provenance};
 use crate::guidance::inner::Variant;
 use crate::guidance::{build, ScheduleOptions};
 use crate::ocp::{Problem, Reference, SolveSettings};
@@ -68,6 +70,54 @@ impl clap::Args for InputFlags {
     }
 }
 
+/// The wind flown through, as a spec's `[wind]` gives it (its keys as flags; still air without
+/// any): a table from a CSV file, a jet, a 1-cosine gust (docs/model.md, model::wind).
+#[derive(clap::Args, Clone, Debug, Default)]
+#[command(next_help_heading = "Wind (a spec's [wind] keys)")]
+pub struct WindFlags {
+    /// Wind table: a CSV file of altitude_km,wind_mps lines ('#' comments, a header allowed).
+    #[arg(long, value_name = "CSV")]
+    pub wind_file: Option<String>,
+    /// Jet stream peak along-track wind [m/s] (positive: a tail wind).
+    #[arg(long, value_name = "M/S", allow_negative_numbers = true)]
+    pub jet_peak_mps: Option<f64>,
+    /// Altitude of the jet's peak [km] (default: the model's).
+    #[arg(long, value_name = "KM")]
+    pub jet_alt_km: Option<f64>,
+    /// Full width at half maximum of the jet [km] (default: the model's).
+    #[arg(long, value_name = "KM")]
+    pub jet_fwhm_km: Option<f64>,
+    /// 1-cosine gust amplitude [m/s].
+    #[arg(long, value_name = "M/S", allow_negative_numbers = true)]
+    pub gust_amplitude_mps: Option<f64>,
+    /// Altitude where the gust starts [km] (default: the model's).
+    #[arg(long, value_name = "KM")]
+    pub gust_alt_km: Option<f64>,
+    /// Thickness of the gust layer [km] (default: the model's).
+    #[arg(long, value_name = "KM")]
+    pub gust_thickness_km: Option<f64>,
+}
+
+impl WindFlags {
+    /// The profile, checked as a spec's `[wind]` is (an error names the flag).
+    pub fn profile(&self) -> Result<crate::model::wind::WindProfile> {
+        let w = crate::campaign::definition::spec::WindSpec {
+            file: self.wind_file.clone(),
+            jet_peak_mps: self.jet_peak_mps.unwrap_or(0.0),
+            jet_alt_km: self.jet_alt_km,
+            jet_fwhm_km: self.jet_fwhm_km,
+            gust_amplitude_mps: self.gust_amplitude_mps.unwrap_or(0.0),
+            gust_alt_km: self.gust_alt_km,
+            gust_thickness_km: self.gust_thickness_km,
+            ..Default::default()
+        };
+        w.profile("./simulate").map_err(|(key, why)| {
+            let flag = if key == "file" { "wind_file" } else { key };
+            anyhow::anyhow!("--{}: {why}", flag.replace('_', "-"))
+        })
+    }
+}
+
 #[derive(clap::Args)]
 pub struct SimulateArgs {
     /// The vehicle and mission file (docs/vehicle.md; default: the paper's, vehicles/als.toml).
@@ -75,6 +125,8 @@ pub struct SimulateArgs {
     pub vehicle: Option<PathBuf>,
     #[command(flatten)]
     pub inputs: InputFlags,
+    #[command(flatten)]
+    pub wind: WindFlags,
     /// Rebuild the inner gains for this Iyy scale (epsilon studies; default: the nominal's).
     #[arg(long, default_value_t = 1.0)]
     pub gains_iyy_scale: f64,
@@ -113,21 +165,6 @@ pub struct SimulateArgs {
     /// Print the terminal summary as JSON.
     #[arg(long)]
     pub json: bool,
-}
-
-pub(crate) fn run_json(r: &crate::sim::RunResult, re: f64) -> serde_json::Value {
-    serde_json::json!({
-        "status": r.status.name(),
-        "t_f_s": r.t_f, "m_f_kg": r.m_f, "a_re": r.a / re, "e": r.e,
-        "perigee_km": r.perigee_alt / 1e3, "apogee_km": r.apogee_alt / 1e3,
-        "t_stage_s": r.t_stage,
-        "alpha_at_staging_deg": r.alpha_at_staging.to_degrees(), "q_at_staging_degps": r.q_at_staging.to_degrees(),
-        "max_qbar_pa": r.max_qbar, "max_abs_alpha_deg": r.max_abs_alpha.to_degrees(),
-        "max_abs_beta_deg": r.max_abs_beta.to_degrees(), "max_gimbal_deg": r.max_abs_beta.to_degrees(), "max_abs_q_degps": r.max_abs_q.to_degrees(),
-        "gimbal_saturated_s": r.saturated_time, "max_abs_beta_cmd_deg": r.max_abs_beta_cmd.to_degrees(),
-        "steps": r.steps, "rejected_steps": r.rejected_steps, "max_error_norm": r.max_error_norm,
-        "terminal_state": {"r_m": r.x_f[0], "phi_rad": r.x_f[1], "v_mps": r.x_f[2], "gamma_deg": r.x_f[3].to_degrees(), "m_kg": r.x_f[4], "theta_deg": r.x_f[5].to_degrees(), "q_degps": r.x_f[6].to_degrees()},
-    })
 }
 
 impl Default for SimulateArgs {
@@ -172,7 +209,7 @@ pub fn fly_one(a: &SimulateArgs, history: bool) -> Result<Simulated> {
         "--gains-iyy-scale must be a positive factor, got {}",
         a.gains_iyy_scale
     );
-    let (_, p) = inputs::from_flown(vehicle, &a.inputs.values, a.alpha_constraint)
+    let (dev, p) = inputs::from_flown(vehicle, &a.inputs.values, a.alpha_constraint)
         .map_err(anyhow::Error::msg)?;
     let mut s = SimSettings {
         dt: a.dt,
@@ -193,6 +230,7 @@ pub fn fly_one(a: &SimulateArgs, history: bool) -> Result<Simulated> {
         "--alpha-switch-fraction must be in (0, 1)"
     );
     s.alpha_switch_fraction = switch;
+    s.wind = a.wind.profile()?;
     let r = Reference::solve(&Problem::of(vehicle), &SolveSettings::default())
         .context("solving the reference trajectory")?;
     let g = build(
@@ -213,7 +251,27 @@ pub fn fly_one(a: &SimulateArgs, history: bool) -> Result<Simulated> {
         history.then_some(&mut hist),
     );
     let history = history.then(|| crate::sim::history::history_table(&hist, &p, &s, re));
-    let mut v = run_json(&res, re);
+    // The run as a campaign's part holds it: one row of the same columns (a spec of one run
+    // with this run's settings and the default [success] tolerances).
+    let mut spec = Spec::parse_with_vehicle("name = \"simulate\"\nruns = 1\n", "simulate", vehicle)
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    spec.alpha_constraint = a.alpha_constraint;
+    let row = part_table(
+        &spec,
+        0,
+        &[dev],
+        std::slice::from_ref(&res),
+        1.0,
+        &Provenance {
+            campaign: "simulate",
+            backend: "cpu",
+            adapter: "scalar",
+        },
+    );
+    let mut v = serde_json::Value::Object(row.row_json(0));
+    for k in ["run_id", "campaign", "sweep_iyy_scale"] {
+        v.as_object_mut().map(|o| o.remove(k));
+    }
     v["vehicle"] = vehicle.name.clone().into();
     v["vehicle_hash"] = vehicle.hash().into();
     v["point_mass_m_f_kg"] = r.last().m.into();
@@ -229,7 +287,12 @@ pub fn fly_one(a: &SimulateArgs, history: bool) -> Result<Simulated> {
     })
 }
 
-pub fn simulate(a: SimulateArgs) -> Result<()> {
+/// The exit code of a run that flew but is not "ok" (its status printed, or in `--json`).
+pub const NOT_OK_EXIT: i32 = 5;
+
+/// `ascentmc simulate`: fly, print, write the history; whether the run is "ok" (the binary
+/// exits NOT_OK_EXIT when it is not).
+pub fn simulate(a: SimulateArgs) -> Result<bool> {
     let Simulated {
         json: v,
         result: res,
@@ -301,5 +364,5 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
             println!("  history: {} ({rows} rows)", path.display());
         }
     }
-    Ok(())
+    Ok(res.status == crate::sim::Status::Ok)
 }

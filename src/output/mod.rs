@@ -145,6 +145,25 @@ pub enum Column {
 }
 
 impl Column {
+    /// The columns one after another (all of one kind: an f64 column if there are none).
+    pub fn concat(parts: &[&Column], name: &str) -> Column {
+        let mut out = match parts.first() {
+            Some(Column::I64(_)) => Column::I64(Vec::new()),
+            Some(Column::Str(_)) => Column::Str(Vec::new()),
+            Some(Column::Bool(_)) => Column::Bool(Vec::new()),
+            _ => Column::F64(Vec::new()),
+        };
+        for p in parts {
+            match (&mut out, p) {
+                (Column::F64(a), Column::F64(b)) => a.extend_from_slice(b),
+                (Column::I64(a), Column::I64(b)) => a.extend_from_slice(b),
+                (Column::Str(a), Column::Str(b)) => a.extend(b.iter().cloned()),
+                (Column::Bool(a), Column::Bool(b)) => a.extend_from_slice(b),
+                _ => panic!("column {name}: parts of different kinds"),
+            }
+        }
+        out
+    }
     pub fn len(&self) -> usize {
         match self {
             Column::F64(v) => v.len(),
@@ -201,6 +220,22 @@ impl Table {
     }
     pub(crate) fn meta(&mut self, k: &str, v: impl Into<String>) {
         self.metadata.push((k.to_string(), v.into()));
+    }
+    /// Row `i` as JSON: each column's name and value (a non-finite number as null).
+    pub fn row_json(&self, i: usize) -> serde_json::Map<String, serde_json::Value> {
+        self.columns
+            .iter()
+            .map(|(name, c)| {
+                let v = match c {
+                    Column::F64(v) if v[i].is_finite() => serde_json::json!(v[i]),
+                    Column::F64(_) => serde_json::Value::Null,
+                    Column::I64(v) => serde_json::json!(v[i]),
+                    Column::Str(v) => serde_json::json!(v[i]),
+                    Column::Bool(v) => serde_json::json!(v[i]),
+                };
+                (name.clone(), v)
+            })
+            .collect()
     }
     pub fn get(&self, name: &str) -> Option<&Column> {
         self.columns.iter().find(|(n, _)| n == name).map(|(_, c)| c)

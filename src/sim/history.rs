@@ -26,6 +26,10 @@ pub(crate) fn history_table(h: &[HistoryRow], p: &RunParams, s: &SimSettings, re
     t.push_f64("beta_cmd_deg", col(&|r| r.beta_cmd.to_degrees()));
     t.push_f64("theta_cmd_deg", col(&|r| r.theta_cmd.to_degrees()));
     t.push_f64("qbar_pa", col(&|r| r.qbar));
+    t.push_f64(
+        "qbar_alpha_pa_deg",
+        col(&|r| r.qbar * r.alpha.abs().to_degrees()),
+    );
     t.push_f64("a_re", col(&|r| r.a / re));
     t.push_f64("e", col(&|r| r.e));
     t.meta("run_params", serde_json::to_string(p).unwrap_or_default());

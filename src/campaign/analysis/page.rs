@@ -300,16 +300,22 @@ impl Stats<'_> {
             .filter_map(|c| self.a.quantity(c))
             .filter(|q| q.worst_run >= 0)
             .map(|q| {
+                let recorded = match self.a.worst_histories.get(&q.worst_run) {
+                    Some(Ok(file)) => format!("history in `{file}`; "),
+                    Some(Err(why)) => format!("not recorded: {why}; "),
+                    None => String::new(),
+                };
                 format!(
-                    "`ascentmc rerun {folder} {0} --history run-{0}.parquet` ({1})",
+                    "run {0} ({1}): {recorded}`ascentmc rerun {folder} {0} --history \
+                    run-{0}.parquet`",
                     q.worst_run, q.label
                 )
             })
             .collect();
         if !cmds.is_empty() {
             d.p(format!(
-                "Worst runs flown again, checked bit for bit against their rows, with their \
-                time histories: {}.",
+                "Worst runs, their time histories recorded with this report, and the command \
+                that flies each again, checked bit for bit against its row: {}.",
                 cmds.join("; ")
             ));
         }

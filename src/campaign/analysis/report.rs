@@ -9,6 +9,7 @@ use crate::output::{Column, Table};
 use crate::report::document::Document;
 use crate::report::figure::Figure;
 use crate::report::stats::summarize;
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 fn p_is_single(points: &[Option<f64>]) -> bool {
@@ -148,7 +149,8 @@ pub(crate) fn report_folder(
     title: &str,
     note: &str,
 ) -> Result<(Analysis, Table), String> {
-    let a = analyze_folder(dir, &t, title)?;
+    let mut a = analyze_folder(dir, &t, title)?;
+    a.worst_histories = worst_histories(dir, &a);
     let h = crate::campaign::execution::histories::read(dir, &m.campaign_id);
     let doc = page(&a, &t, h.as_ref(), note);
     write_document(dir, &doc, &format!("Campaign report: {title}"))?;
@@ -160,6 +162,35 @@ pub(crate) fn report_folder(
     )
     .map_err(|e| e.to_string())?;
     Ok((a, t))
+}
+
+/// The worst run of each quantity flown again with its time history (the scalar path's flight,
+/// as `ascentmc rerun --history` gives it), written to `histories/run-N.parquet` in `dir`.
+fn worst_histories(dir: &Path, a: &Analysis) -> BTreeMap<i64, Result<String, String>> {
+    use crate::campaign::execution::rerun::{rerun, RerunEngine};
+    let mut ids: Vec<i64> = a
+        .quantities
+        .iter()
+        .map(|q| q.worst_run)
+        .filter(|r| *r >= 0)
+        .collect();
+    ids.sort_unstable();
+    ids.dedup();
+    ids.into_iter()
+        .map(|id| {
+            let file = format!("histories/run-{id}.parquet");
+            let written = rerun(dir, id as usize, RerunEngine::Cpu, true).and_then(|r| {
+                let h = r.history.ok_or("no history")?;
+                let path = dir.join(&file);
+                if let Some(p) = path.parent() {
+                    std::fs::create_dir_all(p).map_err(|e| format!("{}: {e}", p.display()))?;
+                }
+                h.write_parquet(&path).map_err(|e| e.to_string())?;
+                Ok(file)
+            });
+            (id, written)
+        })
+        .collect()
 }
 
 /// Remove the report files of `dir` (report.md, report.html, summary.json) that describe runs

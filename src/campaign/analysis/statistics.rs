@@ -216,6 +216,9 @@ pub struct Analysis {
     /// The vehicle flown (its file's name) and its target orbit.
     pub vehicle: String,
     pub target: crate::model::OrbitElements,
+    /// The time histories of the worst runs, recorded with the report: run id -> the file,
+    /// relative to the folder (or why it could not be flown again).
+    pub worst_histories: BTreeMap<i64, Result<String, String>>,
 }
 
 /// A distribution in words (of the deviation, in the spec's unit).
@@ -453,6 +456,7 @@ pub(crate) fn analyze(
         sweep_iyy_scale: sweep,
         vehicle: spec.vehicle.name.clone(),
         target: spec.vehicle.target_orbit(),
+        worst_histories: BTreeMap::new(),
     })
 }
 

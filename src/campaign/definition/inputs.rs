@@ -40,6 +40,34 @@ impl Input {
     }
 }
 
+/// The inputs as a Markdown table (docs/inputs.md holds it; a test keeps the two equal): for
+/// each, the spec key with the unit of its deviation, the Parquet column and `simulate`/`rerun`
+/// flag with the unit of the value flown, and what each means.
+pub fn markdown_table() -> String {
+    let mut t = String::from(
+        "| spec key (`[dispersions]`, `[[case]]`): a deviation | unit | column and `simulate` \
+         flag: the value flown | unit | meaning of the deviation | meaning of the value |\n\
+         |---|---|---|---|---|---|\n",
+    );
+    for i in &INPUTS {
+        t.push_str(&format!(
+            "| `{}` | {} | `{}`, `--{}` | {} | {} | {} |\n",
+            i.key,
+            if i.unit == "-" {
+                "- (factor less 1)"
+            } else {
+                i.unit
+            },
+            i.column,
+            i.flag(),
+            i.column_unit,
+            i.meaning,
+            i.column_meaning
+        ));
+    }
+    t
+}
+
 /// The deviation of a scale is the factor less one; the factor is what flies.
 fn scale_flown(_: &VehicleDef, dev: f64, _: &RunParams) -> f64 {
     1.0 + dev

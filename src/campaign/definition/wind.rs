@@ -5,6 +5,17 @@ use super::spec::WindSpec;
 use std::path::Path;
 
 /// The profile of a `[wind]` table: the field at fault and why on error.
+impl WindSpec {
+    /// The profile this `[wind]` describes, its CSV file relative to the folder of `spec_file`;
+    /// or the key at fault and why.
+    pub fn profile(
+        &self,
+        spec_file: &str,
+    ) -> Result<crate::model::wind::WindProfile, (&'static str, String)> {
+        wind_profile(self, spec_file)
+    }
+}
+
 pub(super) fn wind_profile(
     w: &WindSpec,
     spec_file: &str,

@@ -9,7 +9,7 @@ use crate::campaign::definition::spec::Spec;
 use crate::guidance::schedule::Schedule;
 use crate::model::Vehicle;
 use crate::output::{Column, Table};
-use crate::sim::{fly, HistoryRow, RunResult, SimSettings};
+use crate::sim::{fly, RunResult, SimSettings};
 use rayon::prelude::*;
 
 /// The file of the recorded histories in a campaign (or sweep point) folder.
@@ -37,51 +37,62 @@ pub(crate) fn nominal_run(
     fly(schedule, nominal, &p, settings, None)
 }
 
-/// The history's quantities, linear between the recorded steps at each GRID_S and at the end.
-fn resample(h: &[HistoryRow], re: f64) -> Vec<(f64, [f64; 7])> {
-    let q = |r: &HistoryRow| {
-        [
-            (r.x[0] - re) / 1e3,
-            r.x[2],
-            r.x[3].to_degrees(),
-            r.alpha.to_degrees(),
-            r.beta.to_degrees(),
-            r.qbar,
-            r.qbar * r.alpha.abs().to_degrees(),
-        ]
-    };
+/// The rows of a run's history table (`simulate --history`'s columns) at each GRID_S and at
+/// the end: every number linear between the recorded steps, the stage that of the step before.
+/// Returns (time, row index before, weight of the row after).
+fn grid(ts: &[f64]) -> Vec<(usize, f64)> {
     let mut out = Vec::new();
-    let Some(last) = h.last() else {
+    let Some(&last) = ts.last() else {
         return out;
     };
     let mut j = 0;
     let mut k = 0u32;
     loop {
         let t = f64::from(k) * GRID_S;
-        if t > last.t {
+        if t > last {
             break;
         }
-        while j + 1 < h.len() && h[j + 1].t < t {
+        while j + 1 < ts.len() && ts[j + 1] < t {
             j += 1;
         }
-        let (a, b) = (&h[j], &h[(j + 1).min(h.len() - 1)]);
-        let w = if b.t > a.t {
-            (t - a.t) / (b.t - a.t)
-        } else {
-            0.0
-        };
-        let (qa, qb) = (q(a), q(b));
-        out.push((
-            t,
-            std::array::from_fn(|i| qa[i] + w.clamp(0.0, 1.0) * (qb[i] - qa[i])),
-        ));
+        let (a, b) = (ts[j], ts[(j + 1).min(ts.len() - 1)]);
+        let w = if b > a { (t - a) / (b - a) } else { 0.0 };
+        out.push((j, w.clamp(0.0, 1.0)));
         k += 1;
     }
-    out.push((last.t, q(last)));
+    out.push((ts.len() - 1, 0.0));
     out
 }
 
-/// The columns of the histories table besides run_id and t_s.
+/// A history table resampled on the grid (its columns kept, in order).
+fn resample(h: &Table) -> Table {
+    let ts = h.f64("t_s").unwrap_or_default();
+    let g = grid(&ts);
+    let mut t = Table::default();
+    for (name, c) in &h.columns {
+        let col = match c {
+            Column::F64(v) => Column::F64(
+                g.iter()
+                    .map(|&(j, w)| {
+                        let b = v[(j + 1).min(v.len() - 1)];
+                        if w == 0.0 {
+                            v[j]
+                        } else {
+                            v[j] + w * (b - v[j])
+                        }
+                    })
+                    .collect(),
+            ),
+            Column::I64(v) => Column::I64(g.iter().map(|&(j, _)| v[j]).collect()),
+            Column::Str(v) => Column::Str(g.iter().map(|&(j, _)| v[j].clone()).collect()),
+            Column::Bool(v) => Column::Bool(g.iter().map(|&(j, _)| v[j]).collect()),
+        };
+        t.push(name, col);
+    }
+    t
+}
+
+/// The quantities the report draws envelopes of (columns of the histories table).
 pub(crate) const HISTORY_COLUMNS: [&str; 7] = [
     "h_km",
     "v_mps",
@@ -93,7 +104,8 @@ pub(crate) const HISTORY_COLUMNS: [&str; 7] = [
 ];
 
 /// Fly the first `n` runs of the campaign again with histories; one table of every run's
-/// resampled history (run_id, t_s, HISTORY_COLUMNS), rows in run order.
+/// history resampled on the grid: run_id, then the columns of `simulate --history` (and of
+/// `rerun --history`), rows in run order.
 pub(crate) fn histories_table(
     spec: &Spec,
     schedule: &Schedule,
@@ -103,29 +115,42 @@ pub(crate) fn histories_table(
     n: usize,
 ) -> Table {
     let n = n.min(spec.runs);
-    let per_run: Vec<Vec<(f64, [f64; 7])>> = (0..n)
+    let re = spec.vehicle.planet.radius;
+    let per_run: Vec<Option<Table>> = (0..n)
         .into_par_iter()
         .map(|i| {
             let (d, mut p) = sampling::run(spec, i);
             if inputs::domain_violation(spec.vehicle, &d).is_some() {
-                return vec![];
+                return None;
             }
             p.iyy_scale *= iyy_point.unwrap_or(1.0);
             let mut h = Vec::new();
             fly(schedule, nominal, &p, settings, Some(&mut h));
-            resample(&h, spec.vehicle.planet.radius)
+            Some(resample(&crate::sim::history::history_table(
+                &h, &p, settings, re,
+            )))
         })
         .collect();
     let mut t = Table::default();
     let ids = per_run
         .iter()
         .enumerate()
-        .flat_map(|(i, r)| std::iter::repeat_n(i as i64, r.len()))
+        .flat_map(|(i, r)| std::iter::repeat_n(i as i64, r.as_ref().map_or(0, |r| r.rows())))
         .collect();
     t.push("run_id", Column::I64(ids));
-    t.push_f64("t_s", per_run.iter().flatten().map(|(t, _)| *t).collect());
-    for (j, name) in HISTORY_COLUMNS.iter().enumerate() {
-        t.push_f64(name, per_run.iter().flatten().map(|(_, q)| q[j]).collect());
+    let empty = crate::sim::RunParams::nominal(spec.vehicle);
+    let names: Vec<String> = crate::sim::history::history_table(&[], &empty, settings, re)
+        .columns
+        .iter()
+        .map(|(n, _)| n.clone())
+        .collect();
+    for name in &names {
+        let parts: Vec<&Column> = per_run
+            .iter()
+            .flatten()
+            .filter_map(|r| r.get(name))
+            .collect();
+        t.push(name, Column::concat(&parts, name));
     }
     t
 }
@@ -133,6 +158,7 @@ pub(crate) fn histories_table(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sim::HistoryRow;
     const RE: f64 = 6_377_940.0;
 
     fn row(t: f64, h_m: f64) -> HistoryRow {
@@ -155,12 +181,25 @@ mod tests {
     #[test]
     fn resampling_is_linear_between_steps_and_keeps_the_end() {
         let h = [row(0.0, 0.0), row(0.4, 400.0), row(2.5, 2500.0)];
-        let r = resample(&h, RE);
-        let t: Vec<f64> = r.iter().map(|x| x.0).collect();
+        let p = crate::sim::RunParams::nominal(crate::model::VehicleDef::als());
+        let table = crate::sim::history::history_table(&h, &p, &SimSettings::default(), RE);
+        let r = resample(&table);
+        let t = r.f64("t_s").unwrap();
         assert_eq!(t, vec![0.0, 1.0, 2.0, 2.5]);
-        for (t, q) in &r {
-            assert!((q[0] - t).abs() < 1e-9, "h at {t}: {} km", q[0]);
+        let hk = r.f64("h_km").unwrap();
+        for (t, h) in t.iter().zip(&hk) {
+            assert!((h - t).abs() < 1e-9, "h at {t}: {h} km");
         }
-        assert!(resample(&[], RE).is_empty());
+        assert_eq!(r.columns.len(), table.columns.len(), "every column kept");
+        assert_eq!(
+            resample(&crate::sim::history::history_table(
+                &[],
+                &p,
+                &SimSettings::default(),
+                RE
+            ))
+            .rows(),
+            0
+        );
     }
 }

@@ -238,17 +238,7 @@ pub fn rerun(
 impl Rerun {
     /// The row as JSON: the part's column names and values, with what the rerun checked.
     pub fn json(&self) -> serde_json::Value {
-        let mut row = serde_json::Map::new();
-        for (name, c) in &self.row.columns {
-            let v = match c {
-                Column::F64(v) if v[0].is_finite() => serde_json::json!(v[0]),
-                Column::F64(_) => serde_json::Value::Null,
-                Column::I64(v) => serde_json::json!(v[0]),
-                Column::Str(v) => serde_json::json!(v[0]),
-                Column::Bool(v) => serde_json::json!(v[0]),
-            };
-            row.insert(name.clone(), v);
-        }
+        let row = self.row.row_json(0);
         serde_json::json!({
             "folder": self.folder,
             "run_id": self.run_id,
