@@ -159,6 +159,9 @@ enum Command {
         /// Output folder for compare.md, compare.html and figures [default: results/compare-A-vs-B].
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Compare campaigns not finished on the runs they have (said at the top).
+        #[arg(long)]
+        partial: bool,
     },
     /// Fly one run of a campaign folder again from what the folder records (spec, vehicle,
     /// seed, sweep point, engine), check it against its recorded row column by column, and
@@ -368,10 +371,10 @@ fn run() -> Result<()> {
             );
             Ok(())
         }
-        Command::Compare { a, b, out } => {
+        Command::Compare { a, b, out, partial } => {
             let out =
                 out.unwrap_or_else(|| ascentmc::campaign::analysis::compare::default_out(&a, &b));
-            ascentmc::campaign::analysis::compare::compare(&a, &b, &out)
+            ascentmc::campaign::analysis::compare::compare(&a, &b, &out, partial)
                 .map_err(anyhow::Error::msg)?;
             println!("wrote {0}/compare.md and {0}/compare.html", out.display());
             Ok(())

@@ -214,16 +214,81 @@ fn markdown_tables_are_well_formed_and_every_figure_is_there() {
 fn compare_sets_two_campaigns_side_by_side() {
     let a = campaign();
     let out = common::tmp_dir("report", "compare");
-    let d = ascentmc::campaign::analysis::compare::compare(a, a, &out).unwrap();
+    let d = ascentmc::campaign::analysis::compare::compare(a, a, &out, false).unwrap();
     let md = std::fs::read_to_string(out.join("compare.md")).unwrap();
     check_markdown_tables(&md).unwrap();
     assert!(out.join("compare.html").exists() && out.join("compare_cdf_m_f_kg.svg").exists());
-    // A campaign against itself: every mean difference is zero.
+    // A campaign against itself: every mean difference is zero, the manifests agree.
     assert!(md.contains("B - A = +0.00 points"), "{md}");
-    assert!(md.contains("| +0.000000 [") && !d.blocks.is_empty());
+    assert!(md.contains("The two manifests agree on every key") && !d.blocks.is_empty());
     // A folder that is not a campaign is refused with a reason.
-    let e = ascentmc::campaign::analysis::compare::compare(&out, a, &out).unwrap_err();
+    let e = ascentmc::campaign::analysis::compare::compare(&out, a, &out, false).unwrap_err();
     assert!(e.contains("not a campaign"), "{e}");
+    // Against a campaign of another spec, not finished: refused with advice that matches the
+    // command's flags, then compared with --partial, the differing keys shown.
+    let dir = common::tmp_dir("report", "compare-b");
+    let text = std::fs::read_to_string(a.join("spec.toml"))
+        .unwrap()
+        .replace(
+            "cd_scale = { dist = \"normal\", sigma = 0.05 }",
+            "cd_scale = { dist = \"normal\", sigma = 0.10 }",
+        )
+        .replace("runs = 2000", "runs = 1000");
+    assert!(
+        text.contains("sigma = 0.10"),
+        "the baseline disperses cd_scale"
+    );
+    let spec = dir.join("spec.toml");
+    std::fs::write(&spec, text).unwrap();
+    let b = dir.join("out");
+    run(
+        &spec,
+        &ascentmc::campaign::CampaignOptions {
+            max_chunks: Some(1),
+            ..common::campaign_options(&b)
+        },
+    )
+    .unwrap();
+    let cmp = |extra: &[&str]| {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_ascentmc"))
+            .args(["compare", a.to_str().unwrap(), b.to_str().unwrap(), "--out"])
+            .arg(dir.join("cmp"))
+            .args(extra)
+            .output()
+            .unwrap();
+        (
+            o.status.code(),
+            String::from_utf8_lossy(&o.stderr).to_string(),
+        )
+    };
+    let (code, err) = cmp(&[]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains("pass --partial to use the runs that are there"),
+        "{err}"
+    );
+    let (code, err) = cmp(&["--partial"]);
+    assert_eq!(code, Some(0), "{err}");
+    let md = std::fs::read_to_string(dir.join("cmp/compare.md")).unwrap();
+    check_markdown_tables(&md).unwrap();
+    assert!(md.contains("**Partial: B has 500 of 1000 runs**"), "{md}");
+    assert!(
+        md.lines()
+            .any(|l| l.contains("cd_scale") && l.contains("sigma") && l.contains("| 0.05 | 0.1 |")),
+        "the spec's difference shown: {md}"
+    );
+    // Each quantity by its scale: eccentricity (spread ~1e-5) with its digits, not +0.000000;
+    // the differences with their units.
+    let e_row = md
+        .lines()
+        .find(|l| l.starts_with("| eccentricity"))
+        .unwrap_or_else(|| panic!("no eccentricity row: {md}"));
+    assert!(!e_row.contains("+0.000000 ["), "{e_row}");
+    assert!(
+        md.lines()
+            .any(|l| l.starts_with("| perigee") && l.contains("] km |")),
+        "{md}"
+    );
 }
 
 /// Chromium's binary, if installed.

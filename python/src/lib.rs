@@ -417,7 +417,7 @@ fn compare(
 ) -> PyResult<(PathBuf, String)> {
     let out = out.unwrap_or_else(|| ascentmc::campaign::analysis::compare::default_out(&a, &b));
     let doc = detached(py, || {
-        ascentmc::campaign::analysis::compare::compare(&a, &b, &out)
+        ascentmc::campaign::analysis::compare::compare(&a, &b, &out, false)
     })?
     .map_err(PyValueError::new_err)?;
     Ok((out, doc.markdown()))

@@ -32,8 +32,9 @@ pub(crate) fn mean_difference(a: (f64, f64, usize), b: (f64, f64, usize)) -> (f6
     (d, d - 1.959963984540054 * se, d + 1.959963984540054 * se)
 }
 
-/// One campaign folder's analysis and runs (a single campaign, or one sweep point's folder).
-fn load(dir: &Path) -> Result<(Analysis, Table), String> {
+/// One campaign folder's analysis, runs and manifest (a single campaign, or one sweep point's
+/// folder); with `partial`, the runs done so far.
+fn load(dir: &Path, partial: bool) -> Result<(Analysis, Table, Manifest), String> {
     let (m, point) = match Manifest::load(dir)? {
         Some(m) => {
             let points = m.points();
@@ -71,12 +72,41 @@ fn load(dir: &Path) -> Result<(Analysis, Table), String> {
         }
     };
     let label = crate::campaign::execution::manifest::point_label(point);
-    let (t, _) = verified_runs(dir, &m, &label, false)?;
+    let (t, _) = verified_runs(dir, &m, &label, partial)?;
     let title = dir
         .file_name()
         .map(|s| s.to_string_lossy().to_string())
         .unwrap_or_default();
-    analyze_folder(dir, &t, &title).map(|a| (a, t))
+    analyze_folder(dir, &t, &title).map(|a| (a, t, m))
+}
+
+/// `x` with as many decimals as its `scale` asks for four significant digits of it (a
+/// quantity whose spread is 1e-5 shows 1e-8, one whose spread is 1000 shows none).
+fn by_scale(x: f64, scale: f64, sign: bool) -> String {
+    if !x.is_finite() {
+        return format!("{x}");
+    }
+    let s = if scale.is_finite() && scale > 0.0 {
+        scale
+    } else if x != 0.0 {
+        x.abs()
+    } else {
+        1.0
+    };
+    let decimals = (3.0 - s.log10().floor()).clamp(0.0, 15.0) as usize;
+    if sign {
+        format!("{x:+.decimals$}")
+    } else {
+        format!("{x:.decimals$}")
+    }
+}
+
+/// The unit in a quantity's label ("perigee [km]" -> "km"; "" where it has none).
+fn unit_of(label: &str) -> &str {
+    label
+        .rsplit_once('[')
+        .and_then(|(_, u)| u.strip_suffix(']'))
+        .unwrap_or("")
 }
 
 fn ecdf(t: &Table, c: &str) -> Vec<(f64, f64)> {
@@ -103,9 +133,10 @@ pub fn default_out(a: &Path, b: &Path) -> std::path::PathBuf {
 }
 
 /// Compare campaign folders `a` and `b`; compare.md, compare.html and figures into `out`.
-pub fn compare(a_dir: &Path, b_dir: &Path, out: &Path) -> Result<Document, String> {
-    let (a, ta) = load(a_dir)?;
-    let (b, tb) = load(b_dir)?;
+/// `partial`: campaigns not finished are compared on the runs they have (said at the top).
+pub fn compare(a_dir: &Path, b_dir: &Path, out: &Path, partial: bool) -> Result<Document, String> {
+    let (a, ta, ma) = load(a_dir, partial)?;
+    let (b, tb, mb) = load(b_dir, partial)?;
     let (an, bn) = (a_dir.display().to_string(), b_dir.display().to_string());
     let mut d = Document::default();
     d.h(1, format!("Comparison: A = {} vs B = {}", a.title, b.title));
@@ -140,6 +171,17 @@ pub fn compare(a_dir: &Path, b_dir: &Path, out: &Path) -> Result<Document, Strin
             ]))
             .collect(),
     );
+    for (x, t, m) in [("A", &ta, &ma), ("B", &tb, &mb)] {
+        if t.rows() < m.runs() {
+            d.p(format!(
+                "**Partial: {x} has {} of {} runs** (not finished; its numbers describe the \
+                runs done so far).",
+                t.rows(),
+                m.runs()
+            ));
+        }
+    }
+    spec_differences(&mut d, &ma, &mb);
     verdicts(&mut d, &a, &b);
     statistics(&mut d, &a, &b);
     cdfs(&mut d, &ta, &tb);
@@ -162,6 +204,23 @@ pub fn compare(a_dir: &Path, b_dir: &Path, out: &Path) -> Result<Document, Strin
     Ok(d)
 }
 
+/// What differs between the two campaigns' manifests (the specs' values, the vehicle, the
+/// engine, the build), key by key; the campaign ids and run counts aside.
+fn spec_differences(d: &mut Document, a: &Manifest, b: &Manifest) {
+    d.h(2, "How the campaigns differ");
+    let rows: Vec<Vec<String>> = a
+        .differences(b)
+        .into_iter()
+        .filter(|(k, _, _)| !["campaign_id", "created", "written"].contains(&k.as_str()))
+        .map(|(k, x, y)| vec![format!("`{k}`"), x, y])
+        .collect();
+    if rows.is_empty() {
+        d.p("The two manifests agree on every key: the same spec, vehicle, engine and build.");
+    } else {
+        d.table(&["key", "A", "B"], rows);
+    }
+}
+
 /// Success rates with the difference's interval, and each requirement's verdict in both.
 fn verdicts(d: &mut Document, a: &Analysis, b: &Analysis) {
     d.h(2, "Success and verdicts");
@@ -180,15 +239,24 @@ fn verdicts(d: &mut Document, a: &Analysis, b: &Analysis) {
             .find(|r| r.name == name)
             .map(|r| {
                 let v = &r.verification;
+                let margin = if v.margin.is_finite() {
+                    format!(
+                        "margin {} {}",
+                        by_scale(v.margin, v.margin.abs() / 100.0, true),
+                        r.unit
+                    )
+                    .trim_end()
+                    .to_string()
+                } else {
+                    "no margin: too few runs to bound it".to_string()
+                };
                 format!(
-                    "{} ({} failures, {} allowed; margin {:.4} {})",
+                    "{} ({} failures, {} allowed; {margin})",
                     v.word(),
                     v.failures,
                     v.allowed_failures
                         .map(|f| f.to_string())
                         .unwrap_or("none".into()),
-                    v.margin,
-                    r.unit
                 )
             })
             .unwrap_or_else(|| "-".into())
@@ -218,12 +286,15 @@ fn statistics(d: &mut Document, a: &Analysis, b: &Analysis) {
         };
         let (dm, lo, hi) =
             mean_difference((qa.mean, qa.sigma, qa.count), (qb.mean, qb.sigma, qb.count));
-        let g = |x: f64| format!("{x:.6}");
+        // Each quantity by its own scale: four digits of its spread.
+        let scale = qa.sigma.max(qb.sigma);
+        let g = |x: f64| by_scale(x, scale, false);
+        let sg = |x: f64| by_scale(x, scale, true);
         rows.push(vec![
             qa.label.clone(),
             g(qa.mean),
             g(qb.mean),
-            format!("{dm:+.6} [{lo:+.6}, {hi:+.6}]"),
+            format!("{} [{}, {}] {}", sg(dm), sg(lo), sg(hi), unit_of(&qa.label)),
             g(qa.sigma),
             g(qb.sigma),
             if qa.sigma > 0.0 {
@@ -276,6 +347,16 @@ fn cdfs(d: &mut Document, ta: &Table, tb: &Table) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn numbers_are_shown_by_their_scale() {
+        assert_eq!(by_scale(0.0098309, 1.2e-5, false), "0.00983090");
+        assert_eq!(by_scale(2.4e-7, 1.2e-5, true), "+0.00000024");
+        assert_eq!(by_scale(149921.74, 1500.0, false), "149922");
+        assert_eq!(by_scale(148.1937, 0.0091, true), "+148.19370");
+        assert_eq!(unit_of("perigee [km]"), "km");
+        assert_eq!(unit_of("e"), "");
+    }
 
     #[test]
     fn differences_and_their_intervals() {

@@ -93,7 +93,7 @@ pub fn verified_runs(
         let list: Vec<String> = missing.map(|c| format!("part-{c:05}")).collect();
         return Err(format!(
             "{}: {have} of {} runs ({} of {n} parts missing: {}{}): finish it with `ascentmc \
-                campaign SPEC --out {} --resume`, or pass --partial to report what is there",
+                campaign SPEC --out {} --resume`, or pass --partial to use the runs that are there",
             dir.display(),
             m.runs(),
             n_missing,
