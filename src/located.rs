@@ -30,3 +30,98 @@ pub(crate) fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let col = before.len() - before.rfind('\n').map(|i| i + 1).unwrap_or(0) + 1;
     (line, col)
 }
+
+/// The full key of the value at byte `offset` of a TOML text, for a parse error there: the
+/// table it is in (`[dispersions]`, `[[case]]`), the key on its line, and, inside an inline
+/// table, the key whose value the `message` quotes (`dispersions.h0_m.sigma`).
+pub(crate) fn key_path_at(text: &str, offset: usize, message: &str, fallback: &str) -> String {
+    let offset = offset.min(text.len());
+    let line_start = text[..offset].rfind('\n').map_or(0, |i| i + 1);
+    let line_end = text[offset..].find('\n').map_or(text.len(), |i| offset + i);
+    let line = &text[line_start..line_end];
+    let table = text[..line_start]
+        .lines()
+        .rev()
+        .map(str::trim)
+        .find(|l| l.starts_with('['))
+        .map(|l| {
+            l.trim_start_matches('[')
+                .split(']')
+                .next()
+                .unwrap_or("")
+                .trim()
+                .to_string()
+        });
+    let key = match line.split_once('=') {
+        Some((k, _)) if !line.trim_start().starts_with('[') => k.trim().to_string(),
+        _ => return key_on_line(text, offset, fallback),
+    };
+    let mut path: Vec<String> = table.into_iter().filter(|t| !t.is_empty()).collect();
+    path.push(key);
+    // Inside `{ ... }`: the inner key whose value the message quotes ("a" in `string "a"`,
+    // 3 in `integer `3``), or the inner key the error points into.
+    if let Some(open) = line.find('{') {
+        let inner = &line[open + 1..];
+        let quoted = message
+            .split(['`', '"'])
+            .nth(1)
+            .filter(|q| !q.is_empty())
+            .map(str::to_string);
+        let at = (offset - line_start).saturating_sub(open + 1);
+        let mut chosen = None;
+        for item in inner.split(',') {
+            if let Some((k, v)) = item.split_once('=') {
+                let v = v.trim().trim_end_matches('}').trim().trim_matches('"');
+                let start = item.as_ptr() as usize - inner.as_ptr() as usize;
+                let hit = match &quoted {
+                    Some(q) => v == q,
+                    None => (start..start + item.len()).contains(&at),
+                };
+                if hit {
+                    chosen = Some(k.trim().to_string());
+                    break;
+                }
+            }
+        }
+        if let Some(k) = chosen {
+            path.push(k);
+        }
+    }
+    path.join(".")
+}
+
+/// A TOML parser's message in words where it is not (a whole number past 64 bits).
+pub(crate) fn plain_message(message: &str) -> String {
+    if let Some(rest) = message.strip_prefix("invalid type: integer `") {
+        if let Some((n, _)) = rest.split_once("` as i128") {
+            return format!(
+                "{n} is too large: whole numbers here are at most {} ",
+                i64::MAX
+            )
+            .trim_end()
+            .to_string();
+        }
+    }
+    message.to_string()
+}
+
+#[cfg(test)]
+mod key_path_tests {
+    use super::*;
+
+    #[test]
+    fn a_key_is_named_in_full() {
+        let t =
+            "name = \"x\"\nruns = 10\n[dispersions]\nh0_m = { dist = \"normal\", sigma = \"a\" }\n";
+        let at = t.find("{ dist").unwrap();
+        assert_eq!(
+            key_path_at(t, at, "invalid type: string \"a\", expected f64", "(spec)"),
+            "dispersions.h0_m.sigma"
+        );
+        assert_eq!(key_path_at(t, t.find("10").unwrap(), "x", "(spec)"), "runs");
+        assert_eq!(
+            plain_message("invalid type: integer `99999999999999999999` as i128, expected i64"),
+            "99999999999999999999 is too large: whole numbers here are at most 9223372036854775807"
+        );
+    }
+}

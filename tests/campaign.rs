@@ -42,7 +42,7 @@ fn opts(out: &Path) -> CampaignOptions {
 
 /// Specs that must be refused: what is wrong, the spec text, the line:column the error names
 /// and the field it names.
-const BAD_SPECS: [(&str, &str, &str, &str); 12] = [
+const BAD_SPECS: [(&str, &str, &str, &str); 14] = [
     (
         "gimbal limit not a number",
         "name = \"x\"\nruns = 10\ngimbal_limit_deg = \"wide\"\n",
@@ -113,6 +113,19 @@ const BAD_SPECS: [(&str, &str, &str, &str); 12] = [
         "name = \"aaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaa\"\nruns = 10\n",
         "1:8",
         "name",
+    ),
+    (
+        "a nested key of the wrong type",
+        "name = \"x\"\nruns = 10\n[dispersions]\nh0_m = { dist = \"normal\", sigma = \"a\" }\n",
+        "4:8",
+        "dispersions.h0_m.sigma: invalid type: string \"a\"",
+    ),
+    (
+        "a whole number past 64 bits",
+        "name = \"x\"\nruns = 99999999999999999999\n",
+        "2:8",
+        "runs: 99999999999999999999 is too large: whole numbers here are at most \
+        9223372036854775807",
     ),
 ];
 

@@ -143,9 +143,10 @@ fn parse(
 fn parse_raw(src: &Src) -> Result<RawSpec, SpecError> {
     toml::from_str(src.text).map_err(|e| {
         let span = e.span().unwrap_or(0..0);
-        let msg = e.message().to_string();
-        // Name the field: the key on the error's line, if any.
-        let field = crate::located::key_on_line(src.text, span.start, "(spec)");
+        let raw = e.message().to_string();
+        let msg = crate::located::plain_message(&raw);
+        // Name the field in full: its table, its key, the inline table's key.
+        let field = crate::located::key_path_at(src.text, span.start, &raw, "(spec)");
         src.err(span, &field, msg)
     })
 }

@@ -226,7 +226,7 @@ pub(super) fn parse(text: &str, file: &str) -> Result<VehicleDef, VehicleFileErr
         src.err(
             span.clone(),
             &crate::located::key_on_line(text, span.start, "(vehicle)"),
-            e.message().to_string(),
+            crate::located::plain_message(e.message()),
         )
     })?;
     if raw.name.get_ref().trim().is_empty() {
