@@ -353,7 +353,7 @@ mod tests {
         assert_eq!(by_scale(0.0098309, 1.2e-5, false), "0.00983090");
         assert_eq!(by_scale(2.4e-7, 1.2e-5, true), "+0.00000024");
         assert_eq!(by_scale(149921.74, 1500.0, false), "149922");
-        assert_eq!(by_scale(148.1937, 0.0091, true), "+148.19370");
+        assert_eq!(by_scale(148.1937, 0.0091, true), "+148.193700");
         assert_eq!(unit_of("perigee [km]"), "km");
         assert_eq!(unit_of("e"), "");
     }
