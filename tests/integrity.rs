@@ -381,14 +381,8 @@ fn a_campaign_of_a_trillion_runs_streams() {
     assert_eq!(names("records"), ["part-00000.parquet.record"]);
     // status and report --partial cost the parts present, not the 1.25e11 chunks planned.
     let bin = |args: &[&str]| {
-        let o = std::process::Command::new(env!("CARGO_BIN_EXE_ascentmc"))
-            .args(args)
-            .output()
-            .unwrap();
-        (
-            o.status.code(),
-            String::from_utf8_lossy(&o.stdout).to_string() + &String::from_utf8_lossy(&o.stderr),
-        )
+        let (code, out, err) = common::ascentmc(args);
+        (Some(code), out + &err)
     };
     let dir = d.join("huge");
     let dir = dir.to_str().unwrap();
@@ -872,14 +866,8 @@ fn a_report_that_cannot_be_written_says_the_runs_are_safe_and_names_the_folder()
     // runs, then says they are safe and how to make the report.
     std::fs::create_dir_all(out.join("report.md/taken")).unwrap();
     let bin = |args: &[&str]| {
-        let o = std::process::Command::new(env!("CARGO_BIN_EXE_ascentmc"))
-            .args(args)
-            .output()
-            .unwrap();
-        (
-            o.status.code(),
-            String::from_utf8_lossy(&o.stderr).to_string(),
-        )
+        let (code, _, err) = common::ascentmc(args);
+        (Some(code), err)
     };
     let (o, s) = (out.to_str().unwrap(), spec.to_str().unwrap());
     let (code, err) = bin(&["campaign", s, "--out", o, "--resume", "--backend", "cpu"]);

@@ -65,8 +65,9 @@ pub fn verified_runs(
     let runs = dir.join("runs");
     let n = m.chunks();
     // One listing of runs/: the cost is the parts there, not the chunks planned.
-    let (parts, foreign) = present_parts(&runs, n)?;
-    if let Some(f) = foreign.first() {
+    let present = present_parts(&runs, n)?;
+    let parts = present.parts;
+    if let Some(f) = present.foreign.first() {
         return Err(format!(
             "{}: not one of this campaign's {n} parts (a copy, or another \
             campaign's): remove it",

@@ -492,34 +492,47 @@ impl PointStates {
     }
 }
 
-/// The part files of a point's `runs/`, found by listing the folder once: chunk -> path for
-/// each part named as one of the campaign's `n_chunks`, and every other Parquet file
-/// (foreign). A folder not there yet holds none.
-pub(crate) fn present_parts(
-    runs: &Path,
-    n_chunks: usize,
-) -> Result<(std::collections::BTreeMap<usize, PathBuf>, Vec<PathBuf>), String> {
-    let mut parts = std::collections::BTreeMap::new();
-    let mut foreign = Vec::new();
+/// The files of a point's `runs/`, found by listing the folder once.
+#[derive(Default)]
+pub(crate) struct PresentParts {
+    /// Chunk -> path of each part named as one of the campaign's chunks.
+    pub parts: std::collections::BTreeMap<usize, PathBuf>,
+    /// Every other Parquet file (foreign), sorted.
+    pub foreign: Vec<PathBuf>,
+    /// Chunks a live process is writing (its temporary `.part-NNNNN.parquet.PID.K.tmp`).
+    pub in_flight: std::collections::BTreeSet<usize>,
+}
+
+/// The files of `runs` for a campaign of `n_chunks` chunks (a folder not there yet holds none).
+pub(crate) fn present_parts(runs: &Path, n_chunks: usize) -> Result<PresentParts, String> {
+    let mut found = PresentParts::default();
     let rd = match std::fs::read_dir(runs) {
         Ok(rd) => rd,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok((parts, foreign)),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(found),
         Err(e) => return Err(format!("{}: {e}", runs.display())),
     };
     for e in rd.flatten() {
         let name = e.file_name().to_string_lossy().to_string();
+        if let Some((part, pid)) = crate::output::temp_owner(&name) {
+            if let Some(c) = part_chunk(part).filter(|c| *c < n_chunks) {
+                if crate::output::process_alive(pid) {
+                    found.in_flight.insert(c);
+                }
+            }
+            continue;
+        }
         if !name.ends_with(".parquet") {
             continue;
         }
         match part_chunk(&name) {
             Some(c) if c < n_chunks => {
-                parts.insert(c, e.path());
+                found.parts.insert(c, e.path());
             }
-            _ => foreign.push(e.path()),
+            _ => found.foreign.push(e.path()),
         }
     }
-    foreign.sort();
-    Ok((parts, foreign))
+    found.foreign.sort();
+    Ok(found)
 }
 
 /// The chunk of a part file named `part-NNNNN.parquet` (as `part_path` names it).
@@ -539,33 +552,25 @@ pub fn chunk_states(dir: &Path) -> Result<(Manifest, Vec<PointStates>), String> 
     for p in m.points() {
         let label = point_label(p);
         let runs = point_dir(dir, p).join("runs");
-        let (parts, foreign) = present_parts(&runs, m.chunks())?;
-        let mut found: std::collections::BTreeMap<usize, ChunkState> = parts
+        let present = present_parts(&runs, m.chunks())?;
+        let mut found: std::collections::BTreeMap<usize, ChunkState> = present
+            .in_flight
             .iter()
-            .map(|(c, path)| {
-                let s = match verify_part(path, &m, &label, *c) {
-                    Ok(_) => ChunkState::Done,
-                    Err(why) => ChunkState::Damaged { why },
-                };
-                (*c, s)
-            })
+            .map(|c| (*c, ChunkState::InFlight))
             .collect();
-        // Temporary part files of live processes: .part-NNNNN.parquet.PID.K.tmp
-        for e in std::fs::read_dir(&runs).into_iter().flatten().flatten() {
-            let n = e.file_name().to_string_lossy().to_string();
-            if let Some((name, pid)) = crate::output::temp_owner(&n) {
-                if let Some(c) = part_chunk(name).filter(|c| *c < m.chunks()) {
-                    if crate::output::process_alive(pid) && !found.contains_key(&c) {
-                        found.insert(c, ChunkState::InFlight);
-                    }
-                }
-            }
+        // A part that is there counts as what it is, whatever is being written beside it.
+        for (c, path) in &present.parts {
+            let s = match verify_part(path, &m, &label, *c) {
+                Ok(_) => ChunkState::Done,
+                Err(why) => ChunkState::Damaged { why },
+            };
+            found.insert(*c, s);
         }
         out.push(PointStates {
             label,
             chunks: m.chunks(),
             found,
-            foreign,
+            foreign: present.foreign,
         });
     }
     Ok((m, out))

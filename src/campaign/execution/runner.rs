@@ -170,7 +170,7 @@ pub fn run_spec(
     let complete = !tally.stopped
         && points.iter().all(|(_, d)| {
             super::manifest::present_parts(&d.join("runs"), n_chunks)
-                .is_ok_and(|(parts, _)| parts.len() == n_chunks)
+                .is_ok_and(|p| p.parts.len() == n_chunks)
         });
     if complete && !opts.skip_report {
         crate::campaign::analysis::report::write_report(&out, false).map_err(|e| {
@@ -306,7 +306,7 @@ fn refuse_without_resume(
             // One listing per point (the cost is the parts there, not the chunks planned).
             let mine_present = points.iter().any(|(_, d)| {
                 super::manifest::present_parts(&d.join("runs"), n_chunks)
-                    .map(|(parts, _)| parts.keys().any(|c| c % n == i))
+                    .map(|p| p.parts.keys().any(|c| c % n == i))
                     .unwrap_or(false)
             });
             if mine_present {
