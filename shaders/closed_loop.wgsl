@@ -153,7 +153,7 @@ fn iyy_at(stage: u32, m: R) -> R {
     return b.x * globals[y + i] + b.y * w * globals[d + i] + b.z * globals[y + i + 1u] + b.w * w * globals[d + i + 1u] + (m - xc) * end_slope;
 }
 
-// The vehicle's data of `stage` (1 or 2), field `k` (SD_...), from the globals.
+// The vehicle's data of `stage` (1, 2 or 3), field `k` (SD_...), from the globals.
 fn stage_data(stage: u32, k: u32) -> R {
     return globals[G_S1_ENGINES + (stage - 1u) * SD_N + k];
 }
@@ -169,12 +169,8 @@ struct Sv {
 }
 
 fn sched_at(stage: u32, m: R) -> Sv {
-    var off = u32(globals[G_SCHED_OFF1]);
-    var n = u32(globals[G_SCHED_N1]);
-    if (stage == 2u) {
-        off = u32(globals[G_SCHED_OFF2]);
-        n = u32(globals[G_SCHED_N2]);
-    }
+    let off = u32(globals[G_SCHED_OFF1 + 2u * (stage - 1u)]);
+    let n = u32(globals[G_SCHED_N1 + 2u * (stage - 1u)]);
     let m0 = sched[off];
     let mn = sched[off + n - 1u];
     let u = (m0 - m) / (m0 - mn) * R(f32(n - 1u));
@@ -480,11 +476,10 @@ fn vehicle_of(pb: u32) -> Veh {
     return v;
 }
 
-// A run's events (sim::flight::Events): whether it flies the alpha constraint, its staging
-// and switch times.
+// A run's events (sim::flight::Events): whether it flies the alpha constraint and its switch
+// time (its separations' times are the run's own, Run::t_next).
 struct Events {
     ac: bool,
-    t_stage: R,
     t_switch: R,
 }
 
@@ -501,6 +496,8 @@ struct Run {
     t0: R,
     td: R,
     stage: u32,
+    // The next separation's time (sim::flight::Events::t_stage; NO_EVENT after the last).
+    t_next: R,
     h_ctrl: R,
     steps: R,
     rejected: R,
@@ -518,6 +515,7 @@ fn load(base: u32, v: Veh, e: Events) -> Run {
     r.t0 = state[si(base, S_T)];
     r.td = state[si(base, S_TC)];
     r.stage = u32(state[si(base, S_STAGE)]);
+    r.t_next = state[si(base, S_T_NEXT)];
     r.h_ctrl = state[si(base, S_HCTRL)];
     r.steps = state[si(base, S_STEPS)];
     r.rejected = state[si(base, S_REJECTED)];
@@ -543,6 +541,7 @@ fn store(base: u32, r: Run) {
     state[si(base, S_T)] = r.t0;
     state[si(base, S_TC)] = r.td;
     state[si(base, S_STAGE)] = R(f32(r.stage));
+    state[si(base, S_T_NEXT)] = r.t_next;
     state[si(base, S_HCTRL)] = r.h_ctrl;
     state[si(base, S_STEPS)] = r.steps;
     state[si(base, S_REJECTED)] = r.rejected;
@@ -579,15 +578,13 @@ fn plan(r: Run, e: Events) -> Planned {
         h = max(min(min(h, r.h_ctrl), globals[G_STIFF] / r.k1.rho), globals[G_MIN_STEP]);
     }
     var ev = 0u;
-    if (r.stage == 1u) {
-        if (e.ac && t < e.t_switch - R(EVENT_TOL) && t + h >= e.t_switch - R(EVENT_TOL)) {
-            h = e.t_switch - t;
-            ev = 1u;
-        }
-        if (t + h >= e.t_stage - R(EVENT_TOL)) {
-            h = e.t_stage - t;
-            ev = 2u;
-        }
+    if (r.stage == 1u && e.ac && t < e.t_switch - R(EVENT_TOL) && t + h >= e.t_switch - R(EVENT_TOL)) {
+        h = e.t_switch - t;
+        ev = 1u;
+    }
+    if (!last_stage(r.stage) && t + h >= r.t_next - R(EVENT_TOL)) {
+        h = r.t_next - t;
+        ev = 2u;
     }
     return Planned(h, ev);
 }
@@ -625,13 +622,22 @@ fn end_at_orbit(v: Veh, base: u32, r: ptr<function, Run>, h: R, a_now: R, a_next
     (*r).status = R(STATUS_OK);
 }
 
-// Staging (sim::flight::Flight::stage_off): alpha and q recorded, the dropped mass (from the
-// schedule) off in whole quanta from the anchor and the rest from the deviation (the anchor
-// stays exact), stage 2 under the law without the switch.
+// The stage that reaches orbit (the one after the last separation).
+fn last_stage(stage: u32) -> bool {
+    return stage > u32(globals[G_N_SEP]);
+}
+
+// Staging (sim::flight::Flight::stage_off): alpha and q recorded at the first separation, the
+// dropped mass (from the schedule) off in whole quanta from the anchor and the rest from the
+// deviation (the anchor stays exact), the next stage under the law without the switch, and
+// its own separation, if any, at its burnout mass (a known time: its mass flow is constant).
 fn stage_off(v: Veh, base: u32, r: ptr<function, Run>) {
-    state[si(base, S_ALPHA_STAGE)] = (*r).k1.alpha;
-    state[si(base, S_Q_STAGE)] = (*r).x[6];
-    let drop = globals[G_DROPPED];
+    let k = (*r).stage - 1u;
+    if (k == 0u) {
+        state[si(base, S_ALPHA_STAGE)] = (*r).k1.alpha;
+        state[si(base, S_Q_STAGE)] = (*r).x[6];
+    }
+    let drop = globals[G_SEP1_DROPPED + 2u * k];
     if (ANCHORED) {
         let whole = floor(drop / QX[4]) * QX[4];
         (*r).p.x0[4] = (*r).p.x0[4] - whole;
@@ -640,8 +646,14 @@ fn stage_off(v: Veh, base: u32, r: ptr<function, Run>) {
         (*r).p.x0[4] = (*r).p.x0[4] - drop;
     }
     (*r).x = value((*r).p);
-    (*r).stage = 2u;
-    (*r).k1 = rhs_full(v, 2u, (*r).x, false);
+    (*r).stage = (*r).stage + 1u;
+    if (last_stage((*r).stage)) {
+        (*r).t_next = R(NO_EVENT);
+    } else {
+        let burnout = globals[G_SEP1_MASS + 2u * k + 2u];
+        (*r).t_next = (*r).t0 + (*r).td + ((*r).x[4] - burnout) / mass_flow(v, (*r).stage);
+    }
+    (*r).k1 = rhs_full(v, (*r).stage, (*r).x, false);
     record(base, (*r).x, (*r).k1, (*r).t0 + (*r).td);
 }
 
@@ -687,7 +699,7 @@ fn attempt(v: Veh, base: u32, e: Events, r: ptr<function, Run>) {
     }
     (*r).steps = (*r).steps + R(1.0);
     let a_next = semi_major(xn[0], xn[2]);
-    if ((*r).stage == 2u && a_next > R(0.0) && a_next < R(1e30) && a_next >= globals[G_A_F]) {
+    if (last_stage((*r).stage) && a_next > R(0.0) && a_next < R(1e30) && a_next >= globals[G_A_F]) {
         end_at_orbit(v, base, r, h, semi_major(x[0], x[2]), a_next, pn);
         return;
     }
@@ -734,7 +746,6 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let v = vehicle_of(run);
     let e = Events(
         params[P_ALPHA_CONSTRAINT * disp.total + run] > R(0.5),
-        state[si(run, S_T_STAGE)],
         state[si(run, S_T_SWITCH)],
     );
     var r = load(run, v, e);

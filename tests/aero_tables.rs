@@ -54,7 +54,7 @@ fn the_shipped_table_is_appendix_a_at_its_knots() {
     let als = Vehicle::of(VehicleDef::als());
     for (i, &m) in tab.mach.iter().enumerate() {
         for (j, &a) in tab.alpha_deg.iter().enumerate() {
-            let ([cl, cd, cm], _) = als.coefficients(Stage::One, m, a);
+            let ([cl, cd, cm], _) = als.coefficients(Stage::FIRST, m, a);
             assert_eq!(
                 (tab.cl[i][j], tab.cd[i][j], tab.cm[i][j]),
                 (cl, cd, cm),
@@ -79,8 +79,8 @@ fn the_shipped_table_is_appendix_a_at_its_knots() {
     for i in 0..640 {
         let m = 0.05 * i as f64 + 0.0123;
         for a in [-17.3, -2.2, 0.4, 3.7, 9.1, 21.6] {
-            let (x, out) = v.coefficients(Stage::One, m, a);
-            let (y, _) = als.coefficients(Stage::One, m, a);
+            let (x, out) = v.coefficients(Stage::FIRST, m, a);
+            let (y, _) = als.coefficients(Stage::FIRST, m, a);
             assert!(!out);
             for k in 0..3 {
                 worst[k] = worst[k].max((x[k] - y[k]).abs());

@@ -22,7 +22,7 @@ fn ballistic_orbit_keeps_a_and_e_over_one_revolution() {
     let n = (period / 0.5).ceil() as usize;
     let h = period / n as f64;
     let mut x = [r0, 0.0, v0, g0, 1.0e6, g0, 0.0];
-    let mut f = |_t: f64, x: &[f64; 7]| full_rhs(&veh, Stage::Two, x, 0.0);
+    let mut f = |_t: f64, x: &[f64; 7]| full_rhs(&veh, Stage::at(1), x, 0.0);
     for k in 0..n {
         x = rk4_step(&mut f, k as f64 * h, &x, h);
     }
@@ -50,7 +50,7 @@ fn automatic_derivatives_of_the_reduced_equations_match_central_differences() {
     // (r, V, gamma, m, theta, beta) at several flight conditions, both stages.
     let points = [
         (
-            Stage::One,
+            Stage::FIRST,
             [
                 RE + 893.0,
                 118.63,
@@ -61,7 +61,7 @@ fn automatic_derivatives_of_the_reduced_equations_match_central_differences() {
             ],
         ),
         (
-            Stage::One,
+            Stage::FIRST,
             [
                 RE + 12_000.0,
                 450.0,
@@ -72,7 +72,7 @@ fn automatic_derivatives_of_the_reduced_equations_match_central_differences() {
             ],
         ),
         (
-            Stage::One,
+            Stage::FIRST,
             [
                 RE + 9_500.0,
                 440.0,
@@ -83,7 +83,7 @@ fn automatic_derivatives_of_the_reduced_equations_match_central_differences() {
             ],
         ),
         (
-            Stage::Two,
+            Stage::at(1),
             [
                 RE + 90_000.0,
                 2500.0,
@@ -94,7 +94,7 @@ fn automatic_derivatives_of_the_reduced_equations_match_central_differences() {
             ],
         ),
         (
-            Stage::Two,
+            Stage::at(1),
             [
                 RE + 150_000.0,
                 7800.0,
@@ -140,13 +140,13 @@ fn automatic_derivatives_of_the_reduced_equations_match_central_differences() {
 #[test]
 fn mass_rate_gives_staging_at_103_1994_s() {
     let veh = Vehicle::default();
-    let mdot = veh.mass_flow(Stage::One);
+    let mdot = veh.mass_flow(Stage::FIRST);
     assert!((mdot - 6132.04).abs() < 0.01, "stage-1 mass flow {mdot}");
-    assert!((veh.mass_flow(Stage::Two) - 1839.61).abs() < 0.01);
+    assert!((veh.mass_flow(Stage::at(1)) - 1839.61).abs() < 0.01);
     // Integrate the 7-state equations (RK4, 0.05 s) and locate the staging mass crossing by
     // linear interpolation within the step that crosses it.
     let mut x = ascentmc::model::initial_state();
-    let mut f = |_t: f64, x: &[f64; 7]| full_rhs(&veh, Stage::One, x, 0.0);
+    let mut f = |_t: f64, x: &[f64; 7]| full_rhs(&veh, Stage::FIRST, x, 0.0);
     let (h, mut t) = (0.05, 0.0);
     let t_s = loop {
         let xn = ascentmc::integrate::rk4_step(&mut f, t, &x, h);
@@ -165,6 +165,6 @@ fn mass_rate_gives_staging_at_103_1994_s() {
 fn initial_pitch_rate_makes_theta_dot_zero() {
     let x0 = ascentmc::model::initial_state();
     assert!(x0[6] < 0.0, "R8: q0 is negative");
-    let d = full_rhs(&Vehicle::default(), Stage::One, &x0, 0.0);
+    let d = full_rhs(&Vehicle::default(), Stage::FIRST, &x0, 0.0);
     assert!(d[5].abs() < 1e-18, "theta-dot at t0 = {}", d[5]);
 }

@@ -224,9 +224,10 @@ fn outer_check(t: f64) -> Vec<(String, [f64; 2], [f64; 2])> {
         p.start.v *= 1.0 + dv;
         p.start.gamma *= 1.0 + dg;
         let q = base.resolve(&p).expect("perturbed re-solve");
-        let mq = match s.stage {
-            Stage::One => s.m,
-            Stage::Two => q.last().m + (s.m - base.last().m),
+        let mq = if s.stage == Stage::FIRST {
+            s.m
+        } else {
+            q.last().m + (s.m - base.last().m)
         };
         let x0 = at_mass(stage_samples(&base, s.stage), s.m);
         let x1 = at_mass(stage_samples(&q, s.stage), mq);

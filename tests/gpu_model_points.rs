@@ -35,9 +35,9 @@ fn wgsl_model_matches_rust_model_to_f32_precision() {
             for ia in 0..5 {
                 let alpha = (-6.0 + ia as f32 * 4.0).to_radians();
                 let stage = if (ih + iv + ia) % 2 == 0 {
-                    Stage::One
+                    Stage::FIRST
                 } else {
-                    Stage::Two
+                    Stage::at(1)
                 };
                 points.push(ModelPoint {
                     h_km,

@@ -429,19 +429,19 @@ fn a_shader_the_device_refuses_is_an_error_not_a_panic() {
 fn staging_comes_from_the_schedule_on_both_backends() {
     let (r, g) = setup();
     let mut sched = g.schedule.clone();
-    sched.stage_mass += 10_000.0;
-    sched.dropped_mass += 0.3;
+    sched.separations[0][0] += 10_000.0;
+    sched.separations[0][1] += 0.3;
     let p = vec![RunParams::default()];
     let s = SimSettings::default();
     let cpu = fly_batch(&sched, &r.problem.vehicle, &p, &s);
-    let mdot = r.problem.vehicle.mass_flow(ascentmc::model::Stage::One);
-    let want = (p[0].m0 - sched.stage_mass) / mdot;
+    let mdot = r.problem.vehicle.mass_flow(ascentmc::model::Stage::FIRST);
+    let want = (p[0].m0 - sched.separations[0][0]) / mdot;
     assert!(
         (cpu[0].t_stage - want).abs() < 1e-9,
         "{} vs {want}",
         cpu[0].t_stage
     );
-    assert!((cpu[0].t_stage - (p[0].m0 - g.schedule.stage_mass) / mdot).abs() > 1.0);
+    assert!((cpu[0].t_stage - (p[0].m0 - g.schedule.separations[0][0]) / mdot).abs() > 1.0);
     for precision in [Precision::F64, Precision::F32Compensated] {
         let Some(ctx) = common::gpu_context() else {
             return;

@@ -27,9 +27,9 @@ fn every_column_matches_the_independent_vectors() {
     let mut worst = (0.0f64, String::new());
     for (i, row) in rows.iter().enumerate() {
         let stage = if row["stage"] == 1.0 {
-            Stage::One
+            Stage::FIRST
         } else {
-            Stage::Two
+            Stage::at(1)
         };
         let r = RE + row["h_km"] * 1000.0;
         let f = veh.forces(stage, r, row["V_mps"], row["alpha_deg"].to_radians());

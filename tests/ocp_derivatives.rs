@@ -11,7 +11,7 @@ use num_dual::DualSVec64;
 /// A state/costate point in flight (normalised), stage 1 with aerodynamics.
 fn point() -> (Phase, [f64; 8]) {
     let p = Problem::default();
-    let ph = p.phase(Stage::One);
+    let ph = p.phase(Stage::FIRST);
     // r = Re + 12 km, V = 450 m/s, gamma = 50 deg, m = 0.8 m_t; costates of plausible shape.
     let y = [
         1.0 + 12e3 / 6_377_940.0,
@@ -43,7 +43,7 @@ fn optimal_alpha_is_a_minimum_of_the_reduced_hamiltonian() {
 #[test]
 fn vacuum_optimal_thrust_follows_the_primer_direction() {
     let p = Problem::default().with_aero_scale(0.0);
-    let ph = p.phase(Stage::Two);
+    let ph = p.phase(Stage::at(1));
     let y = [1.02, 0.6, 0.3, 0.3, -2.0, -1.0, -0.15, 0.5];
     let (a, _) = optimal_alpha(&ph, &y);
     let primer = (-y[6] / y[1]).atan2(-y[5]);

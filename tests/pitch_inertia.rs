@@ -43,7 +43,7 @@ fn the_linear_fit_as_a_table_flies_as_the_fit() {
     assert_eq!(t.inertia.tables.len(), 2);
     assert!(!t.inertia.linear);
     let (als, tab) = (Vehicle::default(), Vehicle::of(t));
-    for (stage, k) in [(Stage::One, 0), (Stage::Two, 1)] {
+    for (stage, k) in [(Stage::FIRST, 0), (Stage::at(1), 1)] {
         for m in [5.0e4, 3.0e5, 8.0e5, 1.2e6, 1.6e6] {
             let (a, b) = (als.iyy(stage, m), tab.iyy(stage, m));
             assert!((a - b).abs() <= 1e-12 * a, "stage {k}, m = {m}: {a} vs {b}");
@@ -82,7 +82,7 @@ fn a_curved_table_is_what_the_vehicle_flies_on_every_cpu_engine() {
     let t = def(&text, "curved.toml");
     let v = Vehicle::of(t);
     // At the knots the file's values, bit for bit; between them within the curve's resolution.
-    for (k, stage) in [Stage::One, Stage::Two].into_iter().enumerate() {
+    for (k, stage) in [Stage::FIRST, Stage::at(1)].into_iter().enumerate() {
         let tab = &t.inertia.tables[k];
         for (m, y) in tab.mass_kg.iter().zip(&tab.iyy_kgm2) {
             assert_eq!(v.iyy(stage, *m), *y, "stage {}, knot {m}", k + 1);
@@ -116,8 +116,8 @@ fn a_curved_table_is_what_the_vehicle_flies_on_every_cpu_engine() {
     let g = build(&r, &ScheduleOptions::default()).unwrap();
     let (a, b) = (&ga.schedule, &g.schedule);
     assert_ne!(
-        a.stage(Stage::One).unwrap().columns,
-        b.stage(Stage::One).unwrap().columns,
+        a.stage(Stage::FIRST).unwrap().columns,
+        b.stage(Stage::FIRST).unwrap().columns,
         "the inner gains follow Iyy"
     );
     // Dispersed runs: the scalar path and the lane engine agree.

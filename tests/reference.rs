@@ -122,7 +122,7 @@ fn output_rows_are_at_most_half_a_second_apart_and_staging_is_on_both_sides() {
         assert!(w[1].t >= w[0].t);
     }
     let i = r.stage2_index().expect("staging");
-    assert_eq!(s[i - 1].stage, Stage::One);
+    assert_eq!(s[i - 1].stage, Stage::FIRST);
     assert!(
         (s[i].t - s[i - 1].t).abs() < 1e-9,
         "both sides of staging at the same time"

@@ -209,11 +209,11 @@ fn bad_vehicle_files_are_refused_with_their_location_and_key() {
     )
     .unwrap_err();
     assert!(e.contains("belong to model = \"table\""), "{e}");
-    // Three stages: said in words, located at the first [[stage]].
+    // Four stages: said in words, located at the first [[stage]].
     let last = &ALS_TOML[ALS_TOML.rfind("[[stage]]").unwrap()..];
-    let three = format!("{ALS_TOML}\n{last}");
-    let e = VehicleDef::parse(&three, "v.toml").unwrap_err().to_string();
-    assert!(e.contains("two-stage vehicles today"), "{e}");
+    let four = format!("{ALS_TOML}\n{last}\n{last}");
+    let e = VehicleDef::parse(&four, "v.toml").unwrap_err().to_string();
+    assert!(e.contains("1 to 3 stages; this file has 4"), "{e}");
     // A file that is not there.
     let e = VehicleDef::read(std::path::Path::new("/nonexistent/v.toml"))
         .unwrap_err()
@@ -255,7 +255,7 @@ fn a_vehicle_file_flies_as_its_numbers_say_through_the_whole_chain() {
         ..Vehicle::default()
     };
     let x = [RE + 20e3, 0.0, 900.0, 0.6, 1.2e6, 0.62, 1e-3];
-    for st in [Stage::One, Stage::Two] {
+    for st in [Stage::FIRST, Stage::at(1)] {
         let a = ascentmc::dynamics::full_rhs(&Vehicle::of(def), st, &x, 0.01);
         let b = ascentmc::dynamics::full_rhs(&scaled, st, &x, 0.01);
         assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "{st:?}");
@@ -551,4 +551,187 @@ fn a_tabulated_atmosphere_flies_as_the_standard_it_samples() {
     println!("m_f: US 1976 {standard:.2} kg, its 2 km table {sampled:.2} kg, the paper's fit {paper:.2} kg");
     assert!((standard - sampled).abs() < 5.0, "{standard} vs {sampled}");
     assert!((standard - paper).abs() > (standard - sampled).abs());
+}
+
+/// The three-stage example's last stage alone, handed over where the three-stage optimum lights
+/// it (normalised by the same mass): a one-stage vehicle.
+fn last_stage_alone(three: &Reference) -> &'static VehicleDef {
+    let text = std::fs::read_to_string(
+        std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("vehicles/three_stage.toml"),
+    )
+    .unwrap();
+    let s = &three.samples[three.stage_range(Stage::at(2))][0];
+    let re = three.problem.vehicle.def.planet.radius;
+    let first = text.find("[[stage]]").unwrap();
+    let last = text.rfind("[[stage]]").unwrap();
+    let text = format!("{}{}", &text[..first], &text[last..])
+        .replace(
+            "altitude_m = 500.0",
+            &format!("altitude_m = {:?}", s.r - re),
+        )
+        .replace("speed_mps = 80.0", &format!("speed_mps = {:?}", s.v))
+        .replace(
+            "flight_path_deg = 84.0",
+            &format!("flight_path_deg = {:?}", s.gamma.to_degrees()),
+        )
+        .replace(
+            "alpha_switch_fraction = 0.95",
+            "alpha_switch_fraction = 0.95\nnormalising_mass_kg = 135100.0",
+        )
+        .replace("name = \"three_stage\"", "name = \"upper_stage\"");
+    VehicleDef::intern(VehicleDef::parse(&text, "upper_stage.toml").expect("valid one-stage file"))
+}
+
+#[test]
+fn one_and_three_stage_vehicles_fly_the_whole_chain() {
+    // Three stages: two separations in the optimum (H continuous across both), three stages in
+    // the schedule, the closed loop staging twice on both CPU engines. One stage (the third
+    // alone, lit where the three-stage optimum lights it): by the principle of optimality its
+    // optimum is the three-stage optimum's tail, so m_f and the time to go agree; no
+    // separation, no alpha switch, t_stage NaN.
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let def = VehicleDef::load(&root.join("vehicles/three_stage.toml")).unwrap();
+    assert_eq!(def.stages.len(), 3);
+    let three = Reference::solve(&Problem::of(def), &SolveSettings::default()).expect("optimum");
+    let s = &three.samples;
+    let separations: Vec<usize> = (1..s.len())
+        .filter(|&i| s[i].stage != s[i - 1].stage)
+        .collect();
+    assert_eq!(separations.len(), 2, "two separations");
+    for &i in &separations {
+        assert!(
+            (s[i].hamiltonian - s[i - 1].hamiltonian).abs() < 1e-10,
+            "H continuous at t = {}",
+            s[i].t
+        );
+        assert_eq!(s[i].t, s[i - 1].t, "both sides recorded");
+    }
+    let sum = three.summary();
+    assert!(sum.residual_norm < 1e-10 && sum.legendre_clebsch_min > 0.0);
+    // Each stage burns its propellant: the second separation at the second stage's burnout.
+    let sep = def.separations();
+    let i2 = separations[1];
+    assert!((s[i2 - 1].m - sep[1][0]).abs() < 1e-6, "{}", s[i2 - 1].m);
+    assert!((s[i2].m - (sep[1][0] - sep[1][1])).abs() < 1e-6);
+    let g = build(&three, &ScheduleOptions::default()).expect("gains");
+    assert_eq!(g.schedule.stages.len(), 3);
+    assert_eq!(g.schedule.separations, sep);
+    let set = SimSettings {
+        gimbal_limit: def.gimbal_limit_deg.to_radians(),
+        ..SimSettings::default()
+    };
+    let nominal = Vehicle::of(def);
+    let runs: Vec<RunParams> = (0..8)
+        .map(|i| {
+            let mut r = RunParams::nominal(def);
+            r.cd_scale = 1.0 + 0.02 * (i as f64 - 4.0);
+            r.thrust_scale = 1.0 + 0.002 * (i as f64 - 4.0);
+            r.alpha_constraint = i % 2 == 1;
+            r
+        })
+        .collect();
+    let flown_lanes = lanes(&g.schedule, &nominal, &runs, &set);
+    for (k, r) in runs.iter().enumerate() {
+        let mut history = Vec::new();
+        let a = fly(&g.schedule, &nominal, r, &set, Some(&mut history));
+        assert_eq!(a.status, ascentmc::sim::Status::Ok, "run {k}");
+        assert!(
+            (a.m_f - three.last().m).abs() < 50.0,
+            "run {k}: m_f {}",
+            a.m_f
+        );
+        let stages: std::collections::BTreeSet<u8> = history.iter().map(|h| h.stage).collect();
+        assert_eq!(stages.into_iter().collect::<Vec<_>>(), [1, 2, 3], "run {k}");
+        assert_eq!(flown_lanes[k].status, a.status, "run {k}");
+        assert!(
+            (flown_lanes[k].m_f - a.m_f).abs() < 1e-3,
+            "run {k} lanes m_f"
+        );
+        assert!(
+            (flown_lanes[k].perigee_alt - a.perigee_alt).abs() < 1e-2,
+            "run {k} lanes"
+        );
+    }
+    let nominal_run = fly(&g.schedule, &nominal, &RunParams::nominal(def), &set, None);
+    assert!(
+        (nominal_run.m_f - three.last().m).abs() < 5.0,
+        "nominal closed loop {} vs optimum {}",
+        nominal_run.m_f,
+        three.last().m
+    );
+
+    let one = last_stage_alone(&three);
+    assert_eq!(one.stages.len(), 1);
+    let r1 = Reference::solve(&Problem::of(one), &SolveSettings::default()).expect("optimum");
+    assert!(r1.samples.iter().all(|x| x.stage == Stage::FIRST));
+    let t_lit = three.samples[three.stage_range(Stage::at(2))][0].t;
+    println!(
+        "one stage: m_f {} vs the three-stage tail's {}; time to go {} vs {}",
+        r1.last().m,
+        three.last().m,
+        r1.last().t,
+        three.last().t - t_lit
+    );
+    assert!((r1.last().m - three.last().m).abs() < 1e-3, "m_f");
+    assert!((r1.last().t - (three.last().t - t_lit)).abs() < 1e-3, "t_f");
+    let g1 = build(&r1, &ScheduleOptions::default()).expect("gains");
+    assert!(g1.schedule.separations.is_empty());
+    let n1 = Vehicle::of(one);
+    let runs: Vec<RunParams> = (0..4)
+        .map(|i| {
+            let mut r = RunParams::nominal(one);
+            r.cd_scale = 1.0 + 0.05 * i as f64;
+            r.alpha_constraint = i % 2 == 1;
+            r
+        })
+        .collect();
+    let lanes1 = lanes(&g1.schedule, &n1, &runs, &set);
+    for (k, r) in runs.iter().enumerate() {
+        let a = fly(&g1.schedule, &n1, r, &set, None);
+        assert_eq!(a.status, ascentmc::sim::Status::Ok, "one stage, run {k}");
+        assert!(
+            (a.m_f - r1.last().m).abs() < 5.0,
+            "one stage run {k}: {}",
+            a.m_f
+        );
+        assert!(
+            a.t_stage.is_nan() && a.alpha_at_staging.is_nan(),
+            "no separation"
+        );
+        assert_eq!(lanes1[k].status, a.status);
+        assert!(
+            (lanes1[k].m_f - a.m_f).abs() < 1e-3,
+            "one stage run {k} lanes"
+        );
+    }
+    // On the GPU too (lavapipe in CI): the stage count reaches the shader through its buffers.
+    if let Some(ctx) = common::gpu_context() {
+        let eng = ascentmc::gpu::engine::GpuEngine::with_precision(ctx, None).expect("engine");
+        for (sched, nom, runs) in [
+            (&g.schedule, &nominal, &runs[..0]),
+            (&g1.schedule, &n1, &runs),
+        ] {
+            let runs: Vec<RunParams> = if runs.is_empty() {
+                (0..4).map(|_| RunParams::nominal(def)).collect()
+            } else {
+                runs.to_vec()
+            };
+            let cpu = ascentmc::sim::fly_batch(sched, nom, &runs, &set);
+            let gpu = eng.run_batch(sched, nom, &runs, &set).expect("GPU batch");
+            for (k, (a, b)) in cpu.iter().zip(&gpu).enumerate() {
+                assert_eq!(a.status, b.status, "{}: run {k}", nom.def.name);
+                assert!(
+                    (a.m_f - b.m_f).abs() < 0.05,
+                    "{}: run {k} m_f",
+                    nom.def.name
+                );
+                assert!(
+                    (a.perigee_alt - b.perigee_alt).abs() < 0.05,
+                    "{}: run {k}",
+                    nom.def.name
+                );
+                assert_eq!(a.t_stage.is_nan(), b.t_stage.is_nan());
+            }
+        }
+    }
 }

@@ -60,11 +60,14 @@ pub fn aero_table(
     command: &str,
 ) -> anyhow::Result<String> {
     let def = VehicleDef::from_option(vehicle)?;
-    let st = match stage {
-        1 => Stage::One,
-        2 => Stage::Two,
-        n => anyhow::bail!("--stage {n}: the vehicle has stages 1 and 2"),
-    };
+    let n = def.stages.len();
+    if !(1..=n).contains(&stage) {
+        anyhow::bail!(
+            "--stage {stage}: the vehicle '{}' has stages 1 to {n}",
+            def.name
+        );
+    }
+    let st = Stage::at(stage - 1);
     if mach[0] < 0.0 {
         anyhow::bail!("--mach: Mach knots must be non-negative, got {}", mach[0]);
     }
@@ -122,7 +125,7 @@ mod tests {
             assert!(e.contains(words), "{s}: {e}");
         }
         let e = aero_table(None, 3, &[0.0, 1.0], &[0.0, 1.0], "t").unwrap_err();
-        assert!(e.to_string().contains("stages 1 and 2"), "{e}");
+        assert!(e.to_string().contains("stages 1 to 2"), "{e}");
         let e = aero_table(None, 1, &[-1.0, 1.0], &[0.0, 1.0], "t").unwrap_err();
         assert!(e.to_string().contains("non-negative"), "{e}");
     }

@@ -7,7 +7,7 @@
 use super::context::{GpuContext, GpuError};
 use super::prelude;
 use crate::guidance::schedule::{Schedule, FIELDS};
-use crate::model::{OrbitElements, Stage, Vehicle};
+use crate::model::{OrbitElements, Vehicle};
 use crate::sim::{RunParams, RunResult, SimSettings, Status};
 use bytemuck::{Pod, Zeroable};
 use std::fmt::Write;
@@ -43,7 +43,7 @@ pub struct DispatchGpu {
 }
 
 /// Globals: one batch's settings and nominal vehicle.
-pub(crate) const GLOBALS: [&str; 72] = [
+pub(crate) const GLOBALS: [&str; 91] = [
     "G_DT",
     "G_T_MAX",
     "G_GIMBAL_LIMIT",
@@ -63,6 +63,8 @@ pub(crate) const GLOBALS: [&str; 72] = [
     "G_SCHED_N1",
     "G_SCHED_OFF2",
     "G_SCHED_N2",
+    "G_SCHED_OFF3",
+    "G_SCHED_N3",
     "G_STEP_ADAPTIVE",
     "G_STIFF",
     "G_RTOL",
@@ -75,7 +77,13 @@ pub(crate) const GLOBALS: [&str; 72] = [
     "G_ATOL_6",
     "G_MIN_STEP",
     "G_MAX_STEPS",
-    "G_DROPPED",
+    // The separations: how many, then each one's burnout and dropped mass (shader:
+    // G_SEP1_MASS + 2 (stage - 1) and G_SEP1_DROPPED + 2 (stage - 1)).
+    "G_N_SEP",
+    "G_SEP1_MASS",
+    "G_SEP1_DROPPED",
+    "G_SEP2_MASS",
+    "G_SEP2_DROPPED",
     "G_WIND_N",
     "G_WIND_OFF",
     "G_JET_PEAK",
@@ -118,6 +126,19 @@ pub(crate) const GLOBALS: [&str; 72] = [
     "G_S2_CM_SLOPE_0",
     "G_S2_AERO_OFF",
     "G_S2_IYY_OFF",
+    "G_S3_ENGINES",
+    "G_S3_DRAG_FACTOR",
+    "G_S3_S_REF",
+    "G_S3_CBAR",
+    "G_S3_EXIT_AREA",
+    "G_S3_IYY_PER_MASS",
+    "G_S3_IYY_B",
+    "G_S3_TVAC",
+    "G_S3_EXHAUST_VELOCITY",
+    "G_S3_CM_SLOPE_PER_MACH",
+    "G_S3_CM_SLOPE_0",
+    "G_S3_AERO_OFF",
+    "G_S3_IYY_OFF",
 ];
 
 /// Reads one packed parameter off a run.
@@ -153,7 +174,7 @@ pub(crate) const PARAMS: [(&str, ParamGetter); 18] = [
 ];
 
 /// Per-run state (x and its compensation are 7 wide).
-pub(crate) const STATE: [(&str, usize); 25] = [
+pub(crate) const STATE: [(&str, usize); 26] = [
     ("S_X", 7),
     ("S_C", 7),
     ("S_T", 1),
@@ -173,6 +194,7 @@ pub(crate) const STATE: [(&str, usize); 25] = [
     ("S_ALPHA_STAGE", 1),
     ("S_Q_STAGE", 1),
     ("S_T_STAGE", 1),
+    ("S_T_NEXT", 1),
     ("S_T_SWITCH", 1),
     ("S_SAT", 1),
     ("S_HCTRL", 1),
@@ -184,6 +206,10 @@ pub(crate) const STATE: [(&str, usize); 25] = [
 /// Gimbal limit handed to the shader for "none" (finite, so that no compiler's fast-math
 /// meets an infinity).
 const NO_GIMBAL_LIMIT: f64 = 1e30;
+
+/// The time of an event a run never meets (a one-stage vehicle's staging, a switch it does
+/// not fly, a separation after the last), finite for the same reason.
+const NO_EVENT: f64 = 1e30;
 
 fn offset(name: &str) -> usize {
     let mut o = 0;
@@ -229,6 +255,7 @@ pub(crate) fn layout_wgsl(precision: Precision, workgroup: u32) -> String {
         let _ = writeln!(s, "const {n} = {}u;", offset(n));
     }
     let _ = writeln!(s, "const NS = {}u;", ns());
+    let _ = writeln!(s, "const NO_EVENT = {NO_EVENT:e};");
     let anchored = precision == Precision::F32Compensated;
     let _ = writeln!(s, "const ANCHORED = {anchored};");
     let q: Vec<String> = ANCHOR_QUANTA
@@ -424,18 +451,16 @@ impl GpuEngine {
     ) -> (Vec<f64>, Vec<f64>) {
         let mut sched = Vec::new();
         let mut g = vec![0.0; GLOBALS.len()];
-        for (k, stage) in [Stage::One, Stage::Two].iter().enumerate() {
-            let st = schedule.stage(*stage).expect("schedule stage");
+        // Each stage's nodes (the shader reads G_SCHED_OFF1 + 2 (stage - 1) and
+        // G_SCHED_N1 + 2 (stage - 1)).
+        for st in &schedule.stages {
+            let k = st.stage.index();
             let (off, n) = (sched.len(), st.len());
             for f in 0..FIELDS.len() {
                 sched.extend_from_slice(&st.columns[f]);
             }
-            g[gi(if k == 0 {
-                "G_SCHED_OFF1"
-            } else {
-                "G_SCHED_OFF2"
-            })] = off as f64;
-            g[gi(if k == 0 { "G_SCHED_N1" } else { "G_SCHED_N2" })] = n as f64;
+            g[gi("G_SCHED_OFF1") + 2 * k] = off as f64;
+            g[gi("G_SCHED_N1") + 2 * k] = n as f64;
         }
         g[gi("G_DT")] = s.dt;
         g[gi("G_T_MAX")] = s.t_max;
@@ -474,7 +499,11 @@ impl GpuEngine {
             g[gi("G_ATOL_0") + i] = *a;
         }
         g[gi("G_MIN_STEP")] = c.min_step;
-        g[gi("G_DROPPED")] = schedule.dropped_mass;
+        g[gi("G_N_SEP")] = schedule.separations.len() as f64;
+        for (k, [mass, dropped]) in schedule.separations.iter().enumerate() {
+            g[gi("G_SEP1_MASS") + 2 * k] = *mass;
+            g[gi("G_SEP1_DROPPED") + 2 * k] = *dropped;
+        }
         g[gi("G_MAX_STEPS")] = c.max_steps as f64;
         // The wind profile: its scalars, and the table appended after the named globals.
         let w = &s.wind;
@@ -686,15 +715,19 @@ fn initial_state(
         let (t_stage, t_switch) = crate::sim::run::event_times(
             &p.vehicle(nominal),
             p.m0,
-            schedule.stage_mass,
+            &schedule.separations,
             s.alpha_switch_fraction,
         );
+        // No separation (one stage) or no switch: a time no run reaches (the buffer holds
+        // finite numbers).
+        let (t_stage, t_switch) = (t_stage.min(NO_EVENT), t_switch.min(NO_EVENT));
         let b = i * nsv;
         let x = [p.r0, 0.0, p.v0, p.gamma0, p.m0, p.theta0, p.q0];
         sv[b + offset("S_X")..b + offset("S_X") + 7].copy_from_slice(&x);
         sv[b + offset("S_STAGE")] = 1.0;
         sv[b + offset("S_STATUS")] = -1.0;
         sv[b + offset("S_T_STAGE")] = t_stage;
+        sv[b + offset("S_T_NEXT")] = t_stage;
         sv[b + offset("S_T_SWITCH")] = t_switch;
         // A run that ends before staging reports NaN there, as on the CPU.
         sv[b + offset("S_ALPHA_STAGE")] = f64::NAN;
@@ -749,7 +782,12 @@ fn result_from_state(planet: &crate::model::definition::Planet, st: &[f64]) -> R
         max_abs_q: o("S_MAX_Q"),
         alpha_at_staging: o("S_ALPHA_STAGE"),
         q_at_staging: o("S_Q_STAGE"),
-        t_stage: o("S_T_STAGE"),
+        // A one-stage vehicle never separates: NaN, as on the CPU.
+        t_stage: if o("S_T_STAGE") < NO_EVENT * 0.5 {
+            o("S_T_STAGE")
+        } else {
+            f64::NAN
+        },
         saturated_time: o("S_SAT"),
         steps: o("S_STEPS") as u32,
         rejected_steps: o("S_REJECTED") as u32,

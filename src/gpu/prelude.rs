@@ -6,6 +6,7 @@
 
 use crate::model::constants::*;
 use crate::model::definition::VehicleDef;
+use crate::model::MAX_STAGES;
 use std::fmt::Write;
 
 /// The per-stage vehicle data the shaders read (`stage_data(stage, SD_...)`), in buffer order.
@@ -25,8 +26,8 @@ pub(crate) const STAGE_FIELDS: [&str; 13] = [
     "IYY_OFF",
 ];
 
-/// The rows of four that both stages' data fill (the model smoke kernel's uniform).
-pub(crate) const SD_ROWS: usize = (2 * STAGE_FIELDS.len()).div_ceil(4);
+/// The rows of four that every stage's data fill (the model smoke kernel's uniform).
+pub(crate) const SD_ROWS: usize = (MAX_STAGES * STAGE_FIELDS.len()).div_ceil(4);
 
 /// Where the globals hold the vehicle's tables: `aero[i]` its aerodynamic table i, `inertia[i]`
 /// its pitch-inertia table i (a stage on Appendix A's model or the linear Iyy fit reads -1).
@@ -36,12 +37,14 @@ pub(crate) struct TableOffsets {
     pub inertia: Vec<f64>,
 }
 
-/// Both stages' data of `def`, stage 1 then stage 2, each in `STAGE_FIELDS` order: the block
-/// the shaders' `stage_data(stage, k)` reads at (stage - 1) SD_N + k, with the tables at
-/// `table_offsets`.
+/// Every stage's data of `def`, stage 1 first, each in `STAGE_FIELDS` order: the block the
+/// shaders' `stage_data(stage, k)` reads at (stage - 1) SD_N + k, with the tables at
+/// `table_offsets`; MAX_STAGES slots, those past the vehicle's last stage holding a copy of it
+/// (never flown, but valid numbers).
 pub(crate) fn stages_values(def: &VehicleDef, table_offsets: &TableOffsets) -> Vec<f64> {
-    (0..2)
-        .flat_map(|k| stage_values(def, k, table_offsets))
+    let last = def.stages.len() - 1;
+    (0..MAX_STAGES)
+        .flat_map(|k| stage_values(def, k.min(last), table_offsets))
         .collect()
 }
 
@@ -220,13 +223,13 @@ mod tests {
         }
     }
 
-    /// The globals hold both stages' block where the shader reads it: G_S1_ENGINES, then
-    /// every field of stage 1 and of stage 2 in STAGE_FIELDS order, contiguous.
+    /// The globals hold every stage's block where the shader reads it: G_S1_ENGINES, then
+    /// every field of stage 1, of stage 2, ... in STAGE_FIELDS order, contiguous.
     #[test]
     fn the_stage_block_of_the_globals_is_in_stage_fields_order() {
         use crate::gpu::engine::GLOBALS;
         let first = GLOBALS.iter().position(|n| *n == "G_S1_ENGINES").unwrap();
-        for k in 0..2 {
+        for k in 0..MAX_STAGES {
             for (i, f) in STAGE_FIELDS.iter().enumerate() {
                 let at = first + k * STAGE_FIELDS.len() + i;
                 assert_eq!(GLOBALS[at], format!("G_S{}_{f}", k + 1));
@@ -234,7 +237,7 @@ mod tests {
         }
         assert_eq!(
             stages_values(crate::model::VehicleDef::als(), &TableOffsets::default()).len(),
-            2 * STAGE_FIELDS.len()
+            MAX_STAGES * STAGE_FIELDS.len()
         );
     }
 

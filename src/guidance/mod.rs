@@ -6,7 +6,6 @@ pub mod law;
 pub mod noc;
 pub mod schedule;
 
-use crate::model::Stage;
 use crate::ocp::reference::{Reference, Sample};
 use inner::{gains_at, InnerError, InnerGains, OuterPoint, Variant};
 use rayon::prelude::*;
@@ -20,7 +19,8 @@ pub struct ScheduleOptions {
     pub variant: Variant,
     /// Iyy scale of the vehicle the inner gains are built for (epsilon studies).
     pub iyy_scale: f64,
-    /// Mass nodes in stage 1 and stage 2.
+    /// Mass nodes in each stage that separates (`nodes_stage1`) and in the last stage
+    /// (`nodes_stage2`; the paper's two stages).
     pub nodes_stage1: usize,
     pub nodes_stage2: usize,
     /// Size of the Table 6.1 perturbations (0.01 = 1%).
@@ -186,18 +186,15 @@ fn build_from(
     let p = &reference.problem;
     let mut stages = Vec::new();
     let mut outer = Vec::new();
-    let stage_list: Vec<Stage> = if p.has_staging() {
-        vec![Stage::One, Stage::Two]
-    } else {
-        vec![Stage::Two]
-    };
-    for st in stage_list {
+    let last = p.last_stage();
+    for st in p.flown_stages() {
         let ss = noc::stage_samples(reference, st);
         let (hi, lo) = (ss[0].m, ss[ss.len() - 1].m);
-        let n = if st == Stage::One {
-            opts.nodes_stage1
-        } else {
+        // The nodes of every stage that separates, then the last's.
+        let n = if st == last {
             opts.nodes_stage2
+        } else {
+            opts.nodes_stage1
         };
         let nodes = grid(hi, lo, n);
         let og = noc::stage_gains(reference, &perturbed, st, &nodes);
@@ -269,8 +266,7 @@ fn build_from(
         stages,
         tau_p,
         build_info: info.to_string(),
-        stage_mass: reference.problem.stage_mass,
-        dropped_mass: reference.problem.dropped_mass,
+        separations: p.vehicle.def.separations(),
     };
     schedule.validate().map_err(GuidanceError::Schedule)?;
     Ok(GainBuild {
@@ -290,7 +286,7 @@ impl InnerHistory {
         let is = self
             .stage
             .iter()
-            .position(|&s| s == 2)
+            .position(|&s| s != self.stage[0])
             .map(|i| i - 1)
             .unwrap_or(0);
         [

@@ -62,11 +62,7 @@ pub fn at_mass(samples: &[Sample], m: f64) -> Point {
 
 /// The samples of one stage of a reference (staging recorded on both sides).
 pub fn stage_samples(r: &Reference, stage: Stage) -> &[Sample] {
-    match (r.stage2_index(), stage) {
-        (Some(i), Stage::One) => &r.samples[..i],
-        (Some(i), Stage::Two) => &r.samples[i..],
-        (None, _) => &r.samples,
-    }
+    &r.samples[r.stage_range(stage)]
 }
 
 /// Outer gains on one stage's mass grid.
@@ -145,6 +141,7 @@ pub(crate) fn stage_gains(
 ) -> StageGains {
     let rs = stage_samples(reference, stage);
     let m_f_ref = reference.last().m;
+    let last = reference.problem.last_stage();
     let mut gains = Vec::with_capacity(nodes.len());
     let mut kappa = Vec::with_capacity(nodes.len());
     for &m in nodes {
@@ -153,11 +150,12 @@ pub(crate) fn stage_gains(
         let mut du = Vec::new();
         for q in perturbed {
             let qs = stage_samples(q, stage);
-            // Transverse comparison: stage 1 at equal mass-to-staging (equal mass: every
-            // trajectory stages at the same mass), stage 2 at equal mass-to-go.
-            let mq = match stage {
-                Stage::One => m,
-                Stage::Two => q.last().m + (m - m_f_ref),
+            // Transverse comparison: a stage that separates at equal mass-to-staging (equal
+            // mass: every trajectory stages at the same mass), the last at equal mass-to-go.
+            let mq = if stage == last {
+                q.last().m + (m - m_f_ref)
+            } else {
+                m
             };
             let p = at_mass(qs, mq);
             dx.push([p[0] - p0[0], p[1] - p0[1], p[2] - p0[2]]);

@@ -2,7 +2,7 @@
 //! the reference r, V, gamma, theta, beta and the eight gains (two inner, six
 //! neighboring-optimal), interpolated linearly in mass and extrapolated beyond its ends.
 
-use crate::model::Stage;
+use crate::model::{Stage, MAX_STAGES};
 use crate::num::{lane_struct, Lanes, Mask};
 use crate::output::{Column, OutputError, Table};
 use serde::{Deserialize, Serialize};
@@ -66,11 +66,11 @@ pub struct Schedule {
     pub tau_p: f64,
     /// How it was built (variant, Iyy scale, perturbations, blow-up rule...), as JSON text.
     pub build_info: String,
-    /// The staging of the problem the schedule was built for: stage 1 separates at this mass
-    /// \[kg\] and drops `dropped_mass` \[kg\] (paper 2.1; ocp::Problem). The closed loop, CPU
-    /// and GPU, takes its staging from here: one source.
-    pub stage_mass: f64,
-    pub dropped_mass: f64,
+    /// The stagings of the vehicle the schedule was built for, in order: each stage but the
+    /// last separates at its burnout mass \[kg\] and drops a mass \[kg\] (paper 2.1: 936 518
+    /// and 98 582 kg; VehicleDef::separations). The closed loop, CPU and GPU, takes its
+    /// staging from here: one source.
+    pub separations: Vec<[f64; 2]>,
 }
 
 /// Where mass `m` falls among nodes of decreasing mass: the interval index i (clamped to the
@@ -102,8 +102,8 @@ const VALUES: usize = 14;
 #[derive(Clone, Debug)]
 pub(crate) struct ScheduleRows {
     rows: Vec<f64>,
-    /// Per stage (index 0: stage 1, 1: stage 2).
-    stages: [StageIndex<f64>; 2],
+    /// Per stage (index 0: stage 1, ...).
+    stages: [StageIndex<f64>; MAX_STAGES],
     /// Pitch time scale tau_p \[s\] of the inner gains.
     pub tau_p: f64,
 }
@@ -157,9 +157,9 @@ impl ScheduleRows {
             m_first: f64::NAN,
             m_span: f64::NAN,
             intervals: 0.0,
-        }; 2];
-        for (k, st) in [Stage::One, Stage::Two].into_iter().enumerate() {
-            let Some(ss) = sched.stage(st) else { continue };
+        }; MAX_STAGES];
+        for ss in &sched.stages {
+            let k = ss.stage.index();
             let n = ss.len();
             let m = ss.mass();
             stages[k] = StageIndex {
@@ -186,10 +186,7 @@ impl ScheduleRows {
 
     /// Where `stage` lies in the rows.
     pub fn stage_index(&self, stage: Stage) -> StageIndex<f64> {
-        self.stages[match stage {
-            Stage::One => 0,
-            Stage::Two => 1,
-        }]
+        self.stages[stage.index()]
     }
 
     /// The schedule at each lane's mass: linear in mass, extrapolated beyond the ends; the
@@ -269,11 +266,29 @@ impl StageSchedule {
 }
 
 impl Schedule {
-    /// What the closed loop (CPU and shader) relies on: stage 2 present, every stage with at
-    /// least two nodes of strictly decreasing, finite mass and columns of one length.
+    /// The stage that reaches orbit (the one after the last separation).
+    pub fn last_stage(&self) -> Stage {
+        Stage::at(self.separations.len())
+    }
+
+    /// What the closed loop (CPU and shader) relies on: at most MAX_STAGES stages, the last
+    /// present, every stage with at least two nodes of strictly decreasing, finite mass and
+    /// columns of one length, stages in burning order.
     pub fn validate(&self) -> Result<(), String> {
-        if self.stage(Stage::Two).is_none() {
-            return Err("the schedule has no stage 2".into());
+        if self.separations.len() >= MAX_STAGES {
+            return Err(format!(
+                "{} separations: at most {MAX_STAGES} stages are flown",
+                self.separations.len()
+            ));
+        }
+        let last = self.last_stage();
+        if self.stage(last).is_none() {
+            return Err(format!("the schedule has no stage {}", last.number()));
+        }
+        if self.stages.windows(2).any(|w| w[1].stage <= w[0].stage)
+            || self.stages.iter().any(|s| s.stage > last)
+        {
+            return Err("stages out of burning order".into());
         }
         for s in &self.stages {
             let n = s.len();
@@ -335,10 +350,13 @@ impl Schedule {
         }
         t.meta("tau_p_s", format!("{:e}", self.tau_p));
         t.meta("tau_p_bits", format!("{}", self.tau_p.to_bits()));
-        t.meta("stage_mass_bits", format!("{}", self.stage_mass.to_bits()));
         t.meta(
-            "dropped_mass_bits",
-            format!("{}", self.dropped_mass.to_bits()),
+            "separations_bits",
+            self.separations
+                .iter()
+                .map(|[m, d]| format!("{},{}", m.to_bits(), d.to_bits()))
+                .collect::<Vec<_>>()
+                .join(";"),
         );
         t.meta("build_info", self.build_info.clone());
         t.meta("ascentmc_version", crate::build_info::VERSION);
@@ -366,9 +384,9 @@ impl Schedule {
             .map(|f| t.f64(f).ok_or_else(|| bad(&format!("no column {f}"))))
             .collect::<Result<_, _>>()?;
         let mut stages = Vec::new();
-        for (num, st) in [(1.0, Stage::One), (2.0, Stage::Two)] {
+        for st in (0..MAX_STAGES).map(Stage::at) {
             let idx: Vec<usize> = (0..stage_col.len())
-                .filter(|&i| stage_col[i] == num)
+                .filter(|&i| stage_col[i] == st.number() as f64)
                 .collect();
             if idx.is_empty() {
                 continue;
@@ -392,12 +410,27 @@ impl Schedule {
                 .map(f64::from_bits)
                 .ok_or_else(|| bad(&format!("no {k} metadata")))
         };
+        let separations = match t.meta_value("separations_bits") {
+            Some(text) => text
+                .split(';')
+                .filter(|p| !p.is_empty())
+                .map(|p| {
+                    let v: Vec<f64> = p
+                        .split(',')
+                        .filter_map(|b| b.parse::<u64>().ok())
+                        .map(f64::from_bits)
+                        .collect();
+                    <[f64; 2]>::try_from(v).map_err(|_| bad("bad separations_bits metadata"))
+                })
+                .collect::<Result<Vec<_>, _>>()?,
+            // Written before vehicles had more than two stages: one separation.
+            None => vec![[bits("stage_mass_bits")?, bits("dropped_mass_bits")?]],
+        };
         let s = Schedule {
             stages,
             tau_p,
             build_info: t.meta_value("build_info").unwrap_or("").to_string(),
-            stage_mass: bits("stage_mass_bits")?,
-            dropped_mass: bits("dropped_mass_bits")?,
+            separations,
         };
         s.validate().map_err(|m| bad(&m))?;
         Ok(s)
@@ -418,22 +451,21 @@ mod tests {
     fn a_schedule_the_closed_loop_cannot_interpolate_is_refused() {
         let ok = Schedule {
             stages: vec![
-                stage(Stage::One, &[3.0, 2.0]),
-                stage(Stage::Two, &[2.0, 1.0]),
+                stage(Stage::FIRST, &[3.0, 2.0]),
+                stage(Stage::at(1), &[2.0, 1.0]),
             ],
             tau_p: 6.0,
             build_info: String::new(),
-            stage_mass: 2.5,
-            dropped_mass: 0.5,
+            separations: vec![[2.5, 0.5]],
         };
         assert!(ok.validate().is_ok());
         let one_node = Schedule {
-            stages: vec![stage(Stage::Two, &[2.0])],
+            stages: vec![stage(Stage::at(1), &[2.0])],
             ..ok.clone()
         };
         assert!(one_node.validate().unwrap_err().contains("1 node"));
         let rising = Schedule {
-            stages: vec![stage(Stage::Two, &[1.0, 2.0])],
+            stages: vec![stage(Stage::at(1), &[1.0, 2.0])],
             ..ok.clone()
         };
         assert!(rising
@@ -441,9 +473,33 @@ mod tests {
             .unwrap_err()
             .contains("strictly decreasing"));
         let no_stage2 = Schedule {
-            stages: vec![stage(Stage::One, &[3.0, 2.0])],
-            ..ok
+            stages: vec![stage(Stage::FIRST, &[3.0, 2.0])],
+            ..ok.clone()
         };
         assert!(no_stage2.validate().unwrap_err().contains("no stage 2"));
+        let three = Schedule {
+            stages: vec![
+                stage(Stage::FIRST, &[5.0, 4.0]),
+                stage(Stage::at(1), &[3.0, 2.0]),
+                stage(Stage::at(2), &[1.5, 1.0]),
+            ],
+            separations: vec![[4.0, 0.5], [2.0, 0.3]],
+            ..ok.clone()
+        };
+        assert!(three.validate().is_ok());
+        let one = Schedule {
+            stages: vec![stage(Stage::FIRST, &[3.0, 2.0])],
+            separations: vec![],
+            ..ok.clone()
+        };
+        assert!(one.validate().is_ok());
+        let disordered = Schedule {
+            stages: vec![
+                stage(Stage::at(1), &[3.0, 2.0]),
+                stage(Stage::FIRST, &[5.0, 4.0]),
+            ],
+            ..ok
+        };
+        assert!(disordered.validate().unwrap_err().contains("burning order"));
     }
 }

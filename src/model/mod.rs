@@ -18,7 +18,7 @@ pub mod wind;
 
 pub use definition::VehicleDef;
 pub use orbit::OrbitElements;
-pub use vehicle::{Forces, Stage, StageVehicle, Vehicle};
+pub use vehicle::{Forces, Stage, StageVehicle, Vehicle, MAX_STAGES};
 
 /// Gravity g = g0 (Re / r)^2 \[m/s^2\] (paper 2.1) on the planet `d`.
 #[inline(always)]

@@ -10,29 +10,39 @@ use super::propulsion;
 use crate::num::{lane_struct, Kernels, Libm, ParamOps, Real};
 use serde::{Deserialize, Serialize};
 
-/// Which stage is burning (the vehicle file's first or second `[[stage]]`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
-pub enum Stage {
-    /// The first stage (the paper's: ten engines, full C_D).
-    One,
-    /// The second stage (the paper's: three engines, C_D halved, paper 2.1).
-    Two,
-}
+/// Which stage is burning: its place in the vehicle file's `[[stage]]` list (1 to
+/// `MAX_STAGES` stages; the paper's ALS has two: ten engines with full C_D, then three with
+/// C_D halved, paper 2.1).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct Stage(u8);
+
+/// The most stages a vehicle file may have.
+pub const MAX_STAGES: usize = 3;
 
 impl Stage {
+    /// The first stage.
+    pub const FIRST: Stage = Stage(0);
+
+    /// The stage at place `index` (0-based) of the vehicle file's list.
+    pub fn at(index: usize) -> Stage {
+        assert!(
+            index < MAX_STAGES,
+            "stage index {index} beyond {MAX_STAGES} stages"
+        );
+        Stage(index as u8)
+    }
     /// The stage's place in the vehicle file's list (0-based).
     pub fn index(self) -> usize {
-        match self {
-            Stage::One => 0,
-            Stage::Two => 1,
-        }
+        self.0 as usize
     }
-    /// Stage number as an integer (1 or 2), for outputs.
+    /// Stage number as an integer (1, 2, ...), for outputs.
     pub fn number(self) -> u8 {
-        match self {
-            Stage::One => 1,
-            Stage::Two => 2,
-        }
+        self.0 + 1
+    }
+    /// The stage that burns after this one.
+    pub fn next(self) -> Stage {
+        Stage::at(self.index() + 1)
     }
 }
 

@@ -1,16 +1,17 @@
 //! A flown first guess for the automatic start (no one's answer is used).
 //!
 //! 1. A steering law of the kind a guidance engineer would fly first: constant angle of
-//!    attack alpha_1 in stage 1, a linear-tangent pitch law in stage 2,
-//!    tan(chi) = tan(chi_2) - k (t - t_s), alpha = chi - gamma. For each alpha_1 of a fixed
+//!    attack alpha_1 in the first stage, a linear-tangent pitch law through the stages after
+//!    it, tan(chi) = tan(chi_2) - k (t - t_s), alpha = chi - gamma. For each alpha_1 of a fixed
 //!    grid, (chi_2, k) are found by Newton so that the flight reaches a = a_f with e = e_f and
-//!    gamma = 0 (insertion at perigee); the alpha_1 with the most final mass is kept.
+//!    gamma = 0 (insertion at perigee); the alpha_1 with the most final mass is kept. (A
+//!    one-stage vehicle, or a start in the last stage, flies the linear-tangent law alone.)
 //! 2. Costates along that flight: with the steering fixed, the costate equations are linear,
 //!    and (lambda_r, lambda_V, lambda_gamma) do not depend on lambda_m. Integrating backward
 //!    from the transversality conditions gives lambda = nu_12 L12(t) + nu_13 L13(t); the
 //!    direction of (nu_12, nu_13) is the least-squares solution of H_alpha = 0 along the flight
 //!    (H_alpha is linear in lambda), the scale comes from H(t_f) = 0 with lambda_m(t_f) = -1,
-//!    and nu_10 from H continuous at staging.
+//!    and each separation's nu (the paper's nu_10) from H continuous there, from the last back.
 //!
 //! The result seeds multiple shooting: node states from the flight, node costates from 2.
 
@@ -48,11 +49,27 @@ pub struct Flight {
     pub zdot: Vec<[f64; 4]>,
     pub stage: Vec<Stage>,
     pub law: GuessLaw,
-    /// Normalised time of the end (a = a_f) and of staging.
+    /// Normalised time of the end (a = a_f).
     pub t_f: f64,
+    /// Normalised time at which the law turns linear-tangent: the end of the first stage flown
+    /// when it separates, else 0.
     pub t1: f64,
-    /// Index of the first stage-2 sample (the post-staging copy of the staging point).
-    pub i_stage2: usize,
+    /// Normalised ignition time of each flown stage (0 for the start's).
+    pub stage_t: Vec<f64>,
+    /// Index of each flown stage's first sample (staging is recorded on both sides).
+    pub stage_first: Vec<usize>,
+}
+
+impl Flight {
+    /// Normalised time at which flown stage `j` ends.
+    pub fn stage_end(&self, j: usize) -> f64 {
+        self.stage_t.get(j + 1).copied().unwrap_or(self.t_f)
+    }
+    /// The sample range `lo..hi` of flown stage `j`.
+    pub fn stage_samples(&self, j: usize) -> (usize, usize) {
+        let hi = self.stage_first.get(j + 1).copied().unwrap_or(self.t.len());
+        (self.stage_first[j], hi)
+    }
 }
 
 fn rk4(ph: &Phase, z: [f64; 4], t: f64, h: f64, law: &GuessLaw, t1: f64) -> [f64; 4] {
@@ -65,7 +82,9 @@ fn rk4(ph: &Phase, z: [f64; 4], t: f64, h: f64, law: &GuessLaw, t1: f64) -> [f64
 pub fn fly(p: &Problem, law: &GuessLaw, dt: f64) -> Option<Flight> {
     let ts = p.scales().time();
     let h = dt / ts;
-    let t1 = p.stage1_duration();
+    let durations = p.stage_durations();
+    let t1 = durations.first().copied().unwrap_or(0.0);
+    let stages = p.flown_stages();
     let (ia, _) = p.target_normalised();
     let mut fl = Flight {
         t: vec![],
@@ -75,7 +94,8 @@ pub fn fly(p: &Problem, law: &GuessLaw, dt: f64) -> Option<Flight> {
         law: *law,
         t_f: 0.0,
         t1,
-        i_stage2: 0,
+        stage_t: vec![],
+        stage_first: vec![],
     };
     let push = |fl: &mut Flight, t: f64, z: [f64; 4], st: Stage| {
         let zd = normalised_rates(&p.phase(st), &z, law.alpha(t, t1, z[2])).0;
@@ -86,27 +106,40 @@ pub fn fly(p: &Problem, law: &GuessLaw, dt: f64) -> Option<Flight> {
     };
     let mut z = p.start.normalised(&p.scales());
     let mut t = 0.0;
-    if p.has_staging() {
-        let n = (t1 / h).ceil().max(4.0) as usize;
-        let hs = t1 / n as f64;
-        let ph = p.phase(Stage::One);
-        push(&mut fl, t, z, Stage::One);
+    // The stages that separate: each for its known duration.
+    for (j, d) in durations.iter().enumerate() {
+        let n = (d / h).ceil().max(4.0) as usize;
+        let hs = d / n as f64;
+        let ph = p.phase(stages[j]);
+        let t_start = t;
+        fl.stage_t.push(t_start);
+        fl.stage_first.push(fl.t.len());
+        push(&mut fl, t, z, stages[j]);
         for _ in 0..n {
             z = rk4(&ph, z, t, hs, law, t1);
             t += hs;
             if !(z.iter().all(|v| v.is_finite()) && z[0] > 1.0) {
                 return None;
             }
-            push(&mut fl, t, z, Stage::One);
+            push(&mut fl, t, z, stages[j]);
         }
-        t = t1;
-        z[3] -= p.dropped_normalised();
+        t = t_start + d;
+        z[3] -= p.dropped_normalised(stages[j]);
     }
-    fl.i_stage2 = fl.t.len();
-    let ph = p.phase(Stage::Two);
-    push(&mut fl, t, z, Stage::Two);
+    let last = *stages.last().unwrap();
+    fl.stage_t.push(t);
+    fl.stage_first.push(fl.t.len());
+    let ph = p.phase(last);
+    push(&mut fl, t, z, last);
     let psi12 = |z: &[f64; 4]| psi(&[z[0], z[1], z[2]], ia, 0.0).0;
-    let m_min = 0.03 * p.start.m / p.scales().mass;
+    // A flight that burns below 3% of its start mass has failed, or below half the last
+    // stage's burnout mass where that is lower (a three-stage vehicle ends near 2.5%).
+    let burnout = p.vehicle.def.empty_mass();
+    let m_min = (0.03 * p.start.m).min(if burnout.is_finite() {
+        0.5 * burnout
+    } else {
+        f64::INFINITY
+    }) / p.scales().mass;
     loop {
         let zn = rk4(&ph, z, t, h, law, t1);
         if !(zn.iter().all(|v| v.is_finite()) && zn[0] > 1.0 && zn[3] > m_min) {
@@ -119,12 +152,12 @@ pub fn fly(p: &Problem, law: &GuessLaw, dt: f64) -> Option<Flight> {
             let ze: [f64; 4] = std::array::from_fn(|i| z[i] + s * (zn[i] - z[i]));
             let t_end = t + s * h;
             fl.t_f = t_end;
-            push(&mut fl, t_end, ze, Stage::Two);
+            push(&mut fl, t_end, ze, last);
             return Some(fl);
         }
         z = zn;
         t += h;
-        push(&mut fl, t, z, Stage::Two);
+        push(&mut fl, t, z, last);
     }
 }
 
@@ -139,7 +172,7 @@ fn end_residual(p: &Problem, fl: &Flight) -> [f64; 2] {
 
 /// Solve (chi_2, k) for one alpha_1 by damped Newton with a finite-difference Jacobian.
 pub(crate) fn fit_stage2(p: &Problem, alpha1: f64, dt: f64) -> Option<Flight> {
-    let t1 = p.stage1_duration();
+    let t1 = first_duration(p);
     // Start: thrust along the velocity at staging, turning to horizontal at a rocket-equation t_f.
     let law0 = GuessLaw {
         alpha1,
@@ -208,16 +241,23 @@ pub(crate) fn fit_stage2(p: &Problem, alpha1: f64, dt: f64) -> Option<Flight> {
     None
 }
 
-/// Flight-path angle at the end of stage 1 under the guess law.
+/// Normalised duration of the first stage flown when it separates, else 0: where the guess
+/// law turns linear-tangent.
+fn first_duration(p: &Problem) -> f64 {
+    p.stage_durations().first().copied().unwrap_or(0.0)
+}
+
+/// Flight-path angle at the end of the first stage flown under the guess law (the start's
+/// when that stage is the last).
 fn fly_stage1_end(p: &Problem, law: &GuessLaw, dt: f64) -> Option<f64> {
     if !p.has_staging() {
         return Some(p.start.gamma);
     }
-    let t1 = p.stage1_duration();
+    let t1 = first_duration(p);
     let h = dt / p.scales().time();
     let n = (t1 / h).ceil().max(4.0) as usize;
     let hs = t1 / n as f64;
-    let ph = p.phase(Stage::One);
+    let ph = p.phase(p.start.stage);
     let mut z = p.start.normalised(&p.scales());
     for i in 0..n {
         z = rk4(&ph, z, i as f64 * hs, hs, law, t1);
@@ -228,7 +268,7 @@ fn fly_stage1_end(p: &Problem, law: &GuessLaw, dt: f64) -> Option<f64> {
     Some(z[2])
 }
 
-/// The best flown guess over a grid of stage-1 angles of attack (0..10 deg).
+/// The best flown guess over a grid of first-stage angles of attack (0..10 deg).
 pub(crate) fn best_flight(p: &Problem, dt: f64) -> Option<Flight> {
     let mut best: Option<Flight> = None;
     for i in 0..=10 {
@@ -247,10 +287,11 @@ pub(crate) fn best_flight(p: &Problem, dt: f64) -> Option<Flight> {
     best
 }
 
-/// Costates along a flight (see the module doc): lambda at every sample, and nu_10, nu_12, nu_13.
+/// Costates along a flight (see the module doc): lambda at every sample, each separation's nu
+/// (the paper's nu_10), nu_12 and nu_13.
 pub struct FlightCostates {
     pub lambda: Vec<[f64; 4]>,
-    pub nu10: f64,
+    pub nu_staging: Vec<f64>,
     pub nu12: f64,
     pub nu13: f64,
 }
@@ -357,33 +398,43 @@ pub fn costates(p: &Problem, fl: &Flight) -> FlightCostates {
             d[0] * l12[i][2] + d[1] * l13[i][2],
         ]
     };
-    let c = md(Stage::Two) / hs(n - 1, dir(n - 1));
+    let stages = p.flown_stages();
+    let last = stages.len() - 1;
+    let c = md(stages[last]) / hs(n - 1, dir(n - 1));
     let (nu12, nu13) = (c * d[0], c * d[1]);
     let lm_part = |i: usize| c * (d[0] * l12[i][3] + d[1] * l13[i][3]);
-    // lambda_m(t) = -1 + lm_part(t) after staging; before staging minus nu_10.
-    let mut nu10 = 0.0;
-    if p.has_staging() {
-        let is = fl.i_stage2;
-        let lm_plus = -1.0 + lm_part(is);
+    // lambda_m(t) = -1 + lm_part(t) - (the nu of every separation after t): across each
+    // separation (from the last back) H is continuous, which gives lambda_m just before it,
+    // and its nu = lambda_m+ - lambda_m-.
+    let mut after = vec![0.0; stages.len()];
+    let mut nu_staging = vec![0.0; last];
+    for j in (0..last).rev() {
+        let is = fl.stage_first[j + 1];
+        let lm_plus = -1.0 + lm_part(is) - after[j + 1];
         // H continuous: shape part the same on both sides up to the guess's control jump.
         let h1s = hs(is - 1, dir(is - 1));
         let h2s = hs(is, dir(is));
-        let lm_minus = (h2s * c + lm_plus * md(Stage::Two) - h1s * c) / md(Stage::One);
-        nu10 = lm_plus - lm_minus;
+        let lm_minus = (h2s * c + lm_plus * md(stages[j + 1]) - h1s * c) / md(stages[j]);
+        nu_staging[j] = lm_plus - lm_minus;
+        after[j] = after[j + 1] + nu_staging[j];
     }
+    let mut j = 0;
     let lambda = (0..n)
         .map(|i| {
+            while j < last && i >= fl.stage_first[j + 1] {
+                j += 1;
+            }
             let dv = dir(i);
             let mut lm = -1.0 + lm_part(i);
-            if p.has_staging() && i < fl.i_stage2 {
-                lm -= nu10;
+            if j < last {
+                lm -= after[j];
             }
             [c * dv[0], c * dv[1], c * dv[2], lm]
         })
         .collect();
     FlightCostates {
         lambda,
-        nu10,
+        nu_staging,
         nu12,
         nu13,
     }
@@ -392,16 +443,18 @@ pub fn costates(p: &Problem, fl: &Flight) -> FlightCostates {
 /// A rocket-equation estimate of the normalised t_f for a generic 9 km/s ascent budget.
 pub(crate) fn tf_estimate(p: &Problem) -> f64 {
     let veh = &p.vehicle;
-    let c1 = veh.exhaust_velocity(Stage::One);
-    let c = veh.exhaust_velocity(Stage::Two);
+    let stages = p.flown_stages();
+    let last = *stages.last().unwrap();
+    let sep = veh.def.separations();
     let mut dv = 9000.0 - p.start.v;
     let mut t = 0.0;
     let mut m = p.start.m;
-    if p.has_staging() {
-        dv -= c1 * (p.start.m / p.stage_mass).ln();
-        t += (p.start.m - p.stage_mass) / veh.mass_flow(Stage::One);
-        m = p.stage_mass - p.dropped_mass;
+    for st in &stages[..stages.len() - 1] {
+        let [burnout, dropped] = sep[st.index()];
+        dv -= veh.exhaust_velocity(*st) * (m / burnout).ln();
+        t += (m - burnout) / veh.mass_flow(*st);
+        m = burnout - dropped;
     }
-    let m_f = m * (-dv.max(500.0) / c).exp();
-    (t + (m - m_f) / veh.mass_flow(Stage::Two)) / p.scales().time()
+    let m_f = m * (-dv.max(500.0) / veh.exhaust_velocity(last)).exp();
+    (t + (m - m_f) / veh.mass_flow(last)) / p.scales().time()
 }

@@ -9,6 +9,11 @@ pub struct NewtonSettings {
     /// Converged when |F|_2 <= tol (normalised units).
     pub tol: f64,
     pub max_iter: usize,
+    /// Give up when |F| has not halved over this many iterations (0: never). The automatic
+    /// start sets it on its first attempt, which has a fallback (the continuation): from a
+    /// start that good, damped Newton halves |F| every iteration or two, and a stall means the
+    /// start is too far.
+    pub stall_window: usize,
 }
 
 impl Default for NewtonSettings {
@@ -16,6 +21,7 @@ impl Default for NewtonSettings {
         NewtonSettings {
             tol: 1e-11,
             max_iter: 40,
+            stall_window: 0,
         }
     }
 }
@@ -56,6 +62,21 @@ pub fn solve(sys: &Shooting, x0: DVector<f64>, settings: &NewtonSettings) -> New
                 history,
                 converged: true,
                 why: "converged".into(),
+            };
+        }
+        // Far from quadratic convergence: |F| not halved in `stall_window` iterations.
+        let (n, w) = (history.len(), settings.stall_window);
+        if w > 0 && n > w && norm > 0.5 * history[n - 1 - w] {
+            return NewtonOutcome {
+                x,
+                jacobian: None,
+                history,
+                converged: false,
+                why: format!(
+                    "stalled at |F| = {norm:.3e}: not halved in {w} iterations (tolerance \
+                     {:.1e})",
+                    settings.tol
+                ),
             };
         }
         let dx = match j.clone().lu().solve(&(-&f)) {

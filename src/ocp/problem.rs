@@ -38,7 +38,7 @@ impl Start {
             v: x[2],
             gamma: x[3],
             m: x[4],
-            stage: Stage::One,
+            stage: Stage::FIRST,
         }
     }
 
@@ -53,7 +53,8 @@ impl Start {
     }
 }
 
-/// The problem: vehicle, start, target orbit, staging.
+/// The problem: vehicle, start, target orbit; the stagings are the vehicle's
+/// (`VehicleDef::separations`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Problem {
     pub vehicle: Vehicle,
@@ -61,10 +62,6 @@ pub struct Problem {
     /// Target semi-major axis \[m\] and eccentricity.
     pub target_a: f64,
     pub target_e: f64,
-    /// Mass at which stage 1 separates \[kg\] (paper 2.1: m_s- = 936 518 kg).
-    pub stage_mass: f64,
-    /// Mass dropped at staging \[kg\] (paper 2.1: 98 582 kg).
-    pub dropped_mass: f64,
 }
 
 impl Default for Problem {
@@ -75,7 +72,7 @@ impl Default for Problem {
 }
 
 impl Problem {
-    /// The problem of the vehicle `def`: its hand-over state, target orbit and staging.
+    /// The problem of the vehicle `def`: its hand-over state and target orbit.
     pub fn of(def: &'static VehicleDef) -> Self {
         let t = def.target_orbit();
         Problem {
@@ -83,8 +80,6 @@ impl Problem {
             start: Start::of(def),
             target_a: t.a,
             target_e: t.e,
-            stage_mass: def.staging_mass(),
-            dropped_mass: def.dropped_mass(),
         }
     }
 
@@ -103,22 +98,51 @@ impl Problem {
         p
     }
 
-    /// Whether the solve includes the staging event.
+    /// The stage that reaches orbit.
+    pub(crate) fn last_stage(&self) -> Stage {
+        self.vehicle.def.last_stage()
+    }
+
+    /// The stages the solve flies, from the start's to the last.
+    pub(crate) fn flown_stages(&self) -> Vec<Stage> {
+        (self.start.stage.index()..=self.last_stage().index())
+            .map(Stage::at)
+            .collect()
+    }
+
+    /// Whether the solve includes a staging event.
     pub(crate) fn has_staging(&self) -> bool {
-        self.start.stage == Stage::One
+        self.start.stage != self.last_stage()
     }
 
-    /// Normalised duration of the stage-1 burn from the start (0 if the start is in stage 2).
-    pub(crate) fn stage1_duration(&self) -> f64 {
-        if !self.has_staging() {
-            return 0.0;
-        }
-        (self.start.m - self.stage_mass) / self.vehicle.mass_flow(Stage::One) / self.scales().time()
+    /// Normalised durations of the flown stages but the last (their mass flows are constant
+    /// and each separates at a fixed mass, so each burns for a known time): the start's stage
+    /// from the start's mass, the next ones from their ignition mass (burnout of the stage
+    /// before less what it dropped).
+    pub(crate) fn stage_durations(&self) -> Vec<f64> {
+        let sep = self.vehicle.def.separations();
+        let ts = self.scales().time();
+        let mut m = self.start.m;
+        let stages = self.flown_stages();
+        stages[..stages.len() - 1]
+            .iter()
+            .map(|st| {
+                let [burnout, dropped] = sep[st.index()];
+                let d = (m - burnout) / self.vehicle.mass_flow(*st) / ts;
+                m = burnout - dropped;
+                d
+            })
+            .collect()
     }
 
-    /// Normalised mass dropped at staging.
-    pub(crate) fn dropped_normalised(&self) -> f64 {
-        self.dropped_mass / self.scales().mass
+    /// Normalised time at which the last stage ignites (0 when the start is in it).
+    pub(crate) fn last_stage_ignition(&self) -> f64 {
+        self.stage_durations().iter().sum()
+    }
+
+    /// Normalised mass dropped when `stage` (not the last) separates.
+    pub(crate) fn dropped_normalised(&self, stage: Stage) -> f64 {
+        self.vehicle.def.separations()[stage.index()][1] / self.scales().mass
     }
 
     /// Normalised target (1/a_f, e_f^2) as they enter psi_12 and psi_13.

@@ -118,11 +118,21 @@ impl Reference {
         self.samples.last().expect("a reference has samples")
     }
 
-    /// Index of the first stage-2 sample (staging is recorded on both sides), if any.
+    /// Index of the first sample after the first separation (staging is recorded on both
+    /// sides), if the reference crosses one.
     pub fn stage2_index(&self) -> Option<usize> {
         if !self.problem.has_staging() {
             return None;
         }
-        self.samples.iter().position(|s| s.stage == Stage::Two)
+        let first = self.problem.start.stage;
+        self.samples.iter().position(|s| s.stage != first)
+    }
+
+    /// The samples of `stage` (both sides of each separation are recorded: a stage's range
+    /// starts at its own copy of the staging point); empty where the reference does not fly it.
+    pub fn stage_range(&self, stage: Stage) -> std::ops::Range<usize> {
+        let lo = self.samples.partition_point(|s| s.stage < stage);
+        let hi = self.samples.partition_point(|s| s.stage <= stage);
+        lo..hi
     }
 }

@@ -26,12 +26,15 @@ impl Reference {
         use crate::dynamics::reduced_rhs;
         let veh = self.problem.vehicle;
         let s = &self.samples;
-        let is = self.stage2_index().unwrap_or(0);
-        let segments: Vec<(usize, usize, Stage)> = if self.problem.has_staging() {
-            vec![(0, is - 1, Stage::One), (is, s.len() - 1, Stage::Two)]
-        } else {
-            vec![(0, s.len() - 1, Stage::Two)]
-        };
+        let segments: Vec<(usize, usize, Stage)> = self
+            .problem
+            .flown_stages()
+            .into_iter()
+            .map(|st| {
+                let r = self.stage_range(st);
+                (r.start, r.end - 1, st)
+            })
+            .collect();
         let mut x = [s[0].r, s[0].phi, s[0].v, s[0].gamma, s[0].m];
         for (a, b, stage) in segments {
             if a != 0 {

@@ -114,7 +114,8 @@ pub fn sample(sys: &Shooting, x: &DVector<f64>) -> Vec<Sample> {
         // An interior arc end is recorded by the next arc's start (its shooting node), except
         // at staging (the state before the jump) and at the final time.
         k_arc += 1;
-        if k_arc == sys.layout.n1 || k_arc == sys.layout.arcs() {
+        let lay = &sys.layout;
+        if k_arc == lay.arcs() || lay.stage_of_arc(k_arc) != lay.stage_of_arc(k_arc - 1) {
             record(&y, t, phi, &mut out);
         }
     }

@@ -1,11 +1,10 @@
-//! Multiple shooting for the reduced problem: the trajectory is cut into arcs (n1 before
-//! staging, n2 after), each integrated from its own unknown start; continuity, the staging
-//! conditions and the terminal conditions close the system (paper 3.3). The Jacobian is exact:
-//! each arc is integrated in dual numbers seeded on its start and its duration.
+//! Multiple shooting for the reduced problem: the trajectory is cut into arcs (a few in each
+//! stage), each integrated from its own unknown start; continuity, the staging conditions at
+//! every separation and the terminal conditions close the system (paper 3.3). The Jacobian is
+//! exact: each arc is integrated in dual numbers seeded on its start and its duration.
 
 use super::hamiltonian::{hamiltonian_at, rates, Phase};
 use super::problem::Problem;
-use crate::model::Stage;
 use nalgebra::{DMatrix, DVector, U1};
 use num_dual::{DualNum, DualSVec64, DualVec};
 use rayon::prelude::*;
@@ -16,36 +15,58 @@ pub type ArcDual = DualSVec64<9>;
 /// The arc layout and integration grid.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Layout {
-    /// Arcs before staging (0 when the start is in stage 2).
-    pub n1: usize,
-    /// Arcs after staging.
-    pub n2: usize,
+    /// Arcs in each stage flown, from the start's stage to the last (the paper's: 2 and 3).
+    pub per_stage: Vec<usize>,
     /// RK4 steps in each arc.
     pub steps: Vec<usize>,
 }
 
 impl Layout {
     pub fn arcs(&self) -> usize {
-        self.n1 + self.n2
+        self.per_stage.iter().sum()
     }
-    /// Choose steps per arc for a step of about `dt` seconds, given the stage durations.
-    pub fn new(n1: usize, n2: usize, stage1_s: f64, stage2_s: f64, dt: f64) -> Self {
+    /// Separations the solve crosses.
+    pub fn stagings(&self) -> usize {
+        self.per_stage.len() - 1
+    }
+    /// The place among the flown stages (0: the start's) of arc `k`.
+    pub fn stage_of_arc(&self, k: usize) -> usize {
+        let mut first = 0;
+        for (j, n) in self.per_stage.iter().enumerate() {
+            if k < first + n {
+                return j;
+            }
+            first += n;
+        }
+        panic!("arc {k} beyond the layout's {} arcs", self.arcs())
+    }
+    /// The first arc of flown stage `j`.
+    pub fn first_arc(&self, j: usize) -> usize {
+        self.per_stage[..j].iter().sum()
+    }
+    /// Choose steps per arc for a step of about `dt` seconds, given `per_stage` arcs over
+    /// stages of `seconds` each.
+    pub fn new(per_stage: &[usize], seconds: &[f64], dt: f64) -> Self {
+        assert_eq!(per_stage.len(), seconds.len(), "one duration per stage");
         let mut steps = Vec::new();
-        for _ in 0..n1 {
-            steps.push(((stage1_s / n1 as f64) / dt).ceil().max(4.0) as usize);
+        for (&n, &s) in per_stage.iter().zip(seconds) {
+            for _ in 0..n {
+                steps.push(((s / n as f64) / dt).ceil().max(4.0) as usize);
+            }
         }
-        for _ in 0..n2 {
-            steps.push(((stage2_s / n2 as f64) / dt).ceil().max(4.0) as usize);
+        Layout {
+            per_stage: per_stage.to_vec(),
+            steps,
         }
-        Layout { n1, n2, steps }
     }
 }
 
-/// Positions of the unknowns in the vector X.
+/// Positions of the unknowns in the vector X: lambda(t0) (4), the nodes of arcs 1.. (8
+/// each), one nu per separation crossed, nu_12, nu_13, t_f.
 #[derive(Clone, Copy, Debug)]
 pub struct Columns {
     pub arcs: usize,
-    pub staging: bool,
+    pub stagings: usize,
 }
 
 impl Columns {
@@ -53,11 +74,13 @@ impl Columns {
     pub fn node(&self, k: usize) -> usize {
         4 + 8 * (k - 1)
     }
-    pub(crate) fn nu10(&self) -> Option<usize> {
-        self.staging.then(|| 4 + 8 * (self.arcs - 1))
+    /// The multiplier of separation `j` (0: the first the solve crosses; the paper's nu_10).
+    pub(crate) fn nu_staging(&self, j: usize) -> usize {
+        debug_assert!(j < self.stagings);
+        4 + 8 * (self.arcs - 1) + j
     }
     pub(crate) fn nu12(&self) -> usize {
-        4 + 8 * (self.arcs - 1) + usize::from(self.staging)
+        4 + 8 * (self.arcs - 1) + self.stagings
     }
     pub(crate) fn nu13(&self) -> usize {
         self.nu12() + 1
@@ -121,14 +144,14 @@ struct ArcSpec {
 
 impl Shooting {
     pub fn new(problem: Problem, layout: Layout) -> Self {
-        let staging = problem.has_staging();
-        assert!(
-            staging == (layout.n1 > 0),
-            "stage-1 arcs exist exactly when the start is in stage 1"
+        assert_eq!(
+            layout.per_stage.len(),
+            problem.flown_stages().len(),
+            "the layout has arcs in every stage flown"
         );
         let cols = Columns {
             arcs: layout.arcs(),
-            staging,
+            stagings: layout.stagings(),
         };
         Shooting {
             problem,
@@ -149,9 +172,11 @@ impl Shooting {
     fn arc_specs(&self, x: &DVector<f64>) -> Vec<ArcSpec> {
         let p = &self.problem;
         let z0 = p.start.normalised(&p.scales());
-        let t1 = p.stage1_duration();
+        let stages = p.flown_stages();
+        let fixed = p.stage_durations();
+        let t_last = p.last_stage_ignition();
         let tf = x[self.cols.t_f()];
-        let (n1, n2) = (self.layout.n1, self.layout.n2);
+        let last = stages.len() - 1;
         (0..self.layout.arcs())
             .map(|k| {
                 let y0 = if k == 0 {
@@ -159,13 +184,15 @@ impl Shooting {
                 } else {
                     std::array::from_fn(|i| x[self.cols.node(k) + i])
                 };
-                let (stage, duration, dur_dtf) = if k < n1 {
-                    (Stage::One, t1 / n1 as f64, 0.0)
+                let j = self.layout.stage_of_arc(k);
+                let n = self.layout.per_stage[j] as f64;
+                let (duration, dur_dtf) = if j < last {
+                    (fixed[j] / n, 0.0)
                 } else {
-                    (Stage::Two, (tf - t1) / n2 as f64, 1.0 / n2 as f64)
+                    ((tf - t_last) / n, 1.0 / n)
                 };
                 ArcSpec {
-                    phase: p.phase(stage),
+                    phase: p.phase(stages[j]),
                     y0,
                     duration,
                     steps: self.layout.steps[k],
@@ -250,34 +277,36 @@ impl Shooting {
             }
         };
         let mut row = 0;
+        let stages = p.flown_stages();
         for k in 0..k_arcs - 1 {
-            let staging_here = c.staging && k + 1 == self.layout.n1;
+            let j = self.layout.stage_of_arc(k);
+            let staging_here = self.layout.stage_of_arc(k + 1) != j;
             let mut target = ends[k];
             if staging_here {
-                target[3] -= p.dropped_normalised();
-                target[7] += x[c.nu10().unwrap()];
+                target[3] -= p.dropped_normalised(stages[j]);
+                target[7] += x[c.nu_staging(j)];
             }
             let next = node(k + 1);
             for i in 0..8 {
                 f[row + i] = next[i] - target[i];
-                if let Some(j) = jac.as_mut() {
-                    j[(row + i, c.node(k + 1) + i)] += 1.0;
-                    add_end(j, row + i, k, i, -1.0);
+                if let Some(jm) = jac.as_mut() {
+                    jm[(row + i, c.node(k + 1) + i)] += 1.0;
+                    add_end(jm, row + i, k, i, -1.0);
                     if staging_here && i == 7 {
-                        j[(row + i, c.nu10().unwrap())] -= 1.0;
+                        jm[(row + i, c.nu_staging(j))] -= 1.0;
                     }
                 }
             }
             row += 8;
             if staging_here {
-                // H continuous across staging: H1(end of stage 1) - H2(start of stage 2).
-                let (h1, g1) = h_and_grad(&p.phase(Stage::One), &ends[k]);
-                let (h2, g2) = h_and_grad(&p.phase(Stage::Two), &next);
+                // H continuous across staging: H(end of the stage) - H(start of the next).
+                let (h1, g1) = h_and_grad(&p.phase(stages[j]), &ends[k]);
+                let (h2, g2) = h_and_grad(&p.phase(stages[j + 1]), &next);
                 f[row] = h1 - h2;
-                if let Some(j) = jac.as_mut() {
+                if let Some(jm) = jac.as_mut() {
                     for i in 0..8 {
-                        add_end(j, row, k, i, g1[i]);
-                        j[(row, c.node(k + 1) + i)] -= g2[i];
+                        add_end(jm, row, k, i, g1[i]);
+                        jm[(row, c.node(k + 1) + i)] -= g2[i];
                     }
                 }
                 row += 1;
@@ -292,7 +321,7 @@ impl Shooting {
         });
         let yd: [DualSVec64<10>; 8] = std::array::from_fn(|i| seeds[i]);
         let term = terminal_residual(&yd, seeds[8], seeds[9], ia, e2);
-        let (hf, ghf) = h_and_grad(&p.phase(Stage::Two), &yf);
+        let (hf, ghf) = h_and_grad(&p.phase(p.last_stage()), &yf);
         for (i, t) in term.iter().enumerate() {
             f[row + i] = t.re;
             if let Some(j) = jac.as_mut() {

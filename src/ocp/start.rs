@@ -25,13 +25,16 @@ pub struct StartLog {
     pub continuation_steps: Vec<(f64, usize)>,
 }
 
-/// Build a shooting system with `n1` and `n2` arcs at step `dt` for problem `p` and a
-/// normalised final time guess.
+/// Build a shooting system with `n1` arcs in every stage that separates and `n2` in the last
+/// at step `dt` for problem `p` and a normalised final time guess.
 pub fn system(p: &Problem, tf: f64, n1: usize, n2: usize, dt: f64) -> Shooting {
-    let t1 = p.stage1_duration() * p.scales().time();
-    let t2 = tf * p.scales().time() - t1;
-    let n1 = if p.has_staging() { n1 } else { 0 };
-    Shooting::new(*p, Layout::new(n1, n2, t1, t2, dt))
+    let ts = p.scales().time();
+    let fixed = p.stage_durations();
+    let mut per_stage = vec![n1; fixed.len()];
+    per_stage.push(n2);
+    let mut seconds: Vec<f64> = fixed.iter().map(|d| d * ts).collect();
+    seconds.push(tf * ts - p.last_stage_ignition() * ts);
+    Shooting::new(*p, Layout::new(&per_stage, &seconds, dt))
 }
 
 /// Errors of the automatic start, naming the stage that failed.
@@ -68,6 +71,11 @@ pub enum StartError {
         alpha_range: (f64, f64),
     },
 }
+
+/// The first Newton attempt from the flown guess stops when |F| has not halved in this many
+/// iterations (the three-stage example stalls near 1e-2 and takes 28 iterations to give up
+/// otherwise; the paper's vehicle converges in 11 without a stall).
+const FIRST_ATTEMPT_STALL_WINDOW: usize = 6;
 
 /// Settings of a solve.
 #[derive(Clone, Copy, Debug, serde::Serialize)]
@@ -116,7 +124,12 @@ pub(crate) fn solve_from_scratch_with_jacobian(
         fl.z.last()
             .map(|z| z[3] * p.scales().mass)
             .unwrap_or(f64::NAN);
-    let out = newton::solve(&sys, x0, &s.newton);
+    // The first attempt gives up early when it stalls: the continuation follows.
+    let first = NewtonSettings {
+        stall_window: FIRST_ATTEMPT_STALL_WINDOW,
+        ..s.newton
+    };
+    let out = newton::solve(&sys, x0, &first);
     log.residual_history = out.history.clone();
     // An extremal with less final mass than the flown guess (a feasible flight of the same
     // problem) is not the minimum: fall through to the continuation.
@@ -184,7 +197,7 @@ pub fn resolve(
     lu: Option<&nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>>,
     newton_settings: &NewtonSettings,
 ) -> Result<(Shooting, DVector<f64>), StartError> {
-    let layout = if p.has_staging() == sys.problem.has_staging() {
+    let layout = if p.start.stage == sys.problem.start.stage {
         sys.layout.clone()
     } else {
         return Err(StartError::Shooting {
@@ -295,17 +308,13 @@ pub fn from_flight(
     for i in 0..4 {
         x[i] = l0[i];
     }
-    // Node k starts at a fraction of its stage; take the nearest flown sample.
-    let t1 = p.stage1_duration();
-    for k in 1..sys.layout.arcs() {
-        let (t, after) = if k < sys.layout.n1 {
-            (t1 * k as f64 / sys.layout.n1 as f64, false)
-        } else {
-            let j = k - sys.layout.n1;
-            (t1 + (fl.t_f - t1) * j as f64 / sys.layout.n2 as f64, true)
-        };
-        let lo = if after { fl.i_stage2 } else { 0 };
-        let hi = if after { fl.t.len() } else { fl.i_stage2 };
+    // Node k starts at a fraction of its stage; take the nearest flown sample of that stage.
+    let lay = &sys.layout;
+    for k in 1..lay.arcs() {
+        let j = lay.stage_of_arc(k);
+        let (a, b) = (fl.stage_t[j], fl.stage_end(j));
+        let t = a + (b - a) * (k - lay.first_arc(j)) as f64 / lay.per_stage[j] as f64;
+        let (lo, hi) = fl.stage_samples(j);
         let i = (lo..hi)
             .min_by(|&a, &b| {
                 (fl.t[a] - t)
@@ -320,8 +329,8 @@ pub fn from_flight(
             x[sys.cols.node(k) + 4 + q] = l[q];
         }
     }
-    if let Some(c) = sys.cols.nu10() {
-        x[c] = co.nu10;
+    for (j, nu) in co.nu_staging.iter().enumerate() {
+        x[sys.cols.nu_staging(j)] = *nu;
     }
     x[sys.cols.nu12()] = co.nu12;
     x[sys.cols.nu13()] = co.nu13;

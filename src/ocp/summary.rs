@@ -66,14 +66,17 @@ impl Reference {
             });
         let c = self.shooting.cols;
         let is = self.stage2_index();
-        let (t_stage, h_jump, st) = match is {
-            Some(i) => (
-                self.samples[i].t,
-                (self.samples[i - 1].hamiltonian - self.samples[i].hamiltonian).abs(),
-                Some(self.samples[i - 1]),
-            ),
-            None => (f64::NAN, 0.0, None),
+        let (t_stage, st) = match is {
+            Some(i) => (self.samples[i].t, Some(self.samples[i - 1])),
+            None => (f64::NAN, None),
         };
+        // The jump of H across every separation (both sides are recorded).
+        let h_jump = self
+            .samples
+            .windows(2)
+            .filter(|w| w[0].stage != w[1].stage)
+            .map(|w| (w[0].hamiltonian - w[1].hamiltonian).abs())
+            .fold(0.0, f64::max);
         let lc_min = self
             .samples
             .iter()
@@ -106,7 +109,11 @@ impl Reference {
             lambda_v0: self.x[1],
             lambda_gamma0: self.x[2],
             lambda_m0: self.x[3],
-            nu10: c.nu10().map(|i| self.x[i]).unwrap_or(0.0),
+            nu10: if c.stagings > 0 {
+                self.x[c.nu_staging(0)]
+            } else {
+                0.0
+            },
             nu12: self.x[c.nu12()],
             nu13: self.x[c.nu13()],
             t_f_normalised: self.x[c.t_f()],

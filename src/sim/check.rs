@@ -20,25 +20,37 @@ pub fn fly_adaptive(
     let m = ClosedLoop::new(sched, s, nominal.def);
     let planet = nominal.def.planet;
     let rhs = |stage: Stage, x: &[f64; 7], sw: bool| closed_loop_rhs(&m, &veh, stage, x, sw);
-    let (t_stage, t_switch) = event_times(&veh, p.m0, sched.stage_mass, s.alpha_switch_fraction);
+    let seps = &sched.separations;
+    let (t_stage, t_switch) = event_times(&veh, p.m0, seps, s.alpha_switch_fraction);
     let atol = [1e-4, 1e-12, 1e-7, 1e-11, 1e-4, 1e-11, 1e-12];
     let mut x = [p.r0, 0.0, p.v0, p.gamma0, p.m0, p.theta0, p.q0];
     let seg = |t0: f64, t1: f64, x: [f64; 7], stage: Stage, sw: bool| {
         let mut f = |_t: f64, x: &[f64; 7]| rhs(stage, x, sw);
         dopri5(&mut f, t0, t1, &x, 1e-11, &atol)
     };
-    if p.alpha_constraint {
-        x = seg(0.0, t_switch, x, Stage::One, false);
-        x = seg(t_switch, t_stage, x, Stage::One, true);
-    } else {
-        x = seg(0.0, t_stage, x, Stage::One, false);
+    // Every stage that separates, to its separation (the first with the alpha switch).
+    let mut t = 0.0;
+    let mut stage = Stage::FIRST;
+    for (k, [burnout, dropped]) in seps.iter().enumerate() {
+        let t_sep = if k == 0 {
+            t_stage
+        } else {
+            t + (x[4] - burnout) / veh.mass_flow(stage)
+        };
+        if k == 0 && p.alpha_constraint {
+            x = seg(t, t_switch, x, stage, false);
+            x = seg(t_switch, t_sep, x, stage, true);
+        } else {
+            x = seg(t, t_sep, x, stage, false);
+        }
+        x[4] -= dropped;
+        t = t_sep;
+        stage = stage.next();
     }
-    x[4] -= sched.dropped_mass;
     let a_f = nominal.def.target_orbit().a;
     // March in 5 s pieces until a passes a_f, then Newton on the time of the crossing.
-    let mut t = t_stage;
     loop {
-        let xn = seg(t, t + 5.0, x, Stage::Two, false);
+        let xn = seg(t, t + 5.0, x, stage, false);
         if orbit::semi_major_axis(planet.mu, xn[0], xn[2]) >= a_f || t > s.t_max {
             break;
         }
@@ -48,9 +60,9 @@ pub fn fly_adaptive(
     let mut h = 0.0;
     let mut xe = x;
     for _ in 0..20 {
-        xe = seg(t, t + h, x, Stage::Two, false);
+        xe = seg(t, t + h, x, stage, false);
         let a = orbit::semi_major_axis(planet.mu, xe[0], xe[2]);
-        let d = rhs(Stage::Two, &xe, false);
+        let d = rhs(stage, &xe, false);
         // da/dt = 2 a^2 (V V' / mu + r' / r^2)
         let adot = 2.0 * a * a * (xe[2] * d[2] / planet.mu + d[0] / (xe[0] * xe[0]));
         let step = (a_f - a) / adot;

@@ -58,10 +58,11 @@ pub(crate) struct RunIn<R: Lanes> {
 impl<R: Lanes> RunIn<R> {
     /// Every lane empty (any values: lanes without a run are evaluated and ignored).
     pub fn new(m: &ClosedLoop) -> Self {
-        let v = Vehicle::of(m.def).in_stage(Stage::Two);
+        let last = m.def.last_stage();
+        let v = Vehicle::of(m.def).in_stage(last);
         RunIn {
             veh: StageVehicle::splat(&v),
-            ix: StageIndex::splat(&m.rows.stage_index(Stage::Two)),
+            ix: StageIndex::splat(&m.rows.stage_index(last)),
             switch: <R::Mask as Mask>::splat(false),
             still: <R::Mask as Mask>::splat(true),
             wind: R::array(WindRun::default()),
@@ -251,11 +252,7 @@ mod tests {
             let m = ClosedLoop::new(&sched, &s, VehicleDef::als());
             let case = |k: usize| {
                 let f = |a: f64| ((k as f64 + 0.5) * a).fract();
-                let stage = if k.is_multiple_of(2) {
-                    Stage::One
-                } else {
-                    Stage::Two
-                };
+                let stage = Stage::at(k % 2);
                 let veh = Vehicle {
                     iyy_scale: 0.5 + f(0.618),
                     cd_scale: 0.9 + 0.2 * f(0.414),
@@ -274,7 +271,7 @@ mod tests {
                     0.01,
                     150.0 + 7000.0 * f(0.5772),
                     gamma,
-                    if stage == Stage::One {
+                    if stage == Stage::FIRST {
                         1.0e6 + 5e5 * f(0.11)
                     } else {
                         2.0e5 + 4e5 * f(0.13)

@@ -78,15 +78,7 @@ fn occupy<R1: Lanes, K: Kernels<R1>>(
     let p = &params[*next];
     let veh = p.vehicle(task.nominal);
     let mut one = OneRun::<R1, K>::new(task.m, &veh);
-    let flight = Flight::start(
-        p,
-        &veh,
-        task.sched.stage_mass,
-        task.sched.dropped_mass,
-        task.s,
-        &mut one,
-        None,
-    );
+    let flight = Flight::start(p, &veh, &task.sched.separations, task.s, &mut one, None);
     *slot = Some(Occupant {
         index: *next,
         veh,

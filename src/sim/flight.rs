@@ -16,7 +16,7 @@ use super::step::{
     self, error_norm, step_factor, StepControl, StepMode, EVENT_TOL, MIN_STEP_REL, SWITCH_TOL,
 };
 use crate::model::definition::Planet;
-use crate::model::{orbit, OrbitElements, Stage, Vehicle, VehicleDef};
+use crate::model::{orbit, OrbitElements, Stage, Vehicle, VehicleDef, MAX_STAGES};
 use crate::num::{lane_struct, Lanes, Mask, Real};
 
 /// Where a run ends: the target semi-major axis a_f \[m\], about the planet it flies over
@@ -338,8 +338,13 @@ enum Event {
 /// A run in flight.
 pub(crate) struct Flight<'h> {
     goal: Goal,
+    /// The first separation's time \[s\] (the `t_stage` output; +inf for one stage).
     t_stage: f64,
-    dropped_mass: f64,
+    /// The vehicle's separations (burnout and dropped mass \[kg\]), the first `n_sep` of them.
+    separations: [[f64; 2]; MAX_STAGES - 1],
+    n_sep: usize,
+    /// Each stage's mass flow \[kg/s\] on this run's vehicle.
+    mass_flows: [f64; MAX_STAGES],
     adaptive: bool,
     pub stage: Stage,
     /// State, time, counters and maxima after the last accepted step.
@@ -362,21 +367,29 @@ impl<'h> Flight<'h> {
     pub fn start(
         p: &RunParams,
         veh: &Vehicle,
-        stage_mass: f64,
-        dropped_mass: f64,
+        separations: &[[f64; 2]],
         s: &SimSettings,
         ev: &mut impl Evaluator,
         history: Option<&'h mut Vec<HistoryRow>>,
     ) -> Self {
-        let (t_stage, t_switch) = event_times(veh, p.m0, stage_mass, s.alpha_switch_fraction);
+        let (t_stage, t_switch) = event_times(veh, p.m0, separations, s.alpha_switch_fraction);
         let x = [p.r0, 0.0, p.v0, p.gamma0, p.m0, p.theta0, p.q0];
-        let k1 = ev.eval(Stage::One, &x, false);
+        let k1 = ev.eval(Stage::FIRST, &x, false);
+        let n_sep = separations.len();
+        let mut seps = [[0.0; 2]; MAX_STAGES - 1];
+        seps[..n_sep].copy_from_slice(separations);
+        let mut mass_flows = [0.0; MAX_STAGES];
+        for (k, m) in mass_flows.iter_mut().enumerate().take(n_sep + 1) {
+            *m = veh.mass_flow(Stage::at(k));
+        }
         let mut f = Flight {
             goal: Goal::of(veh.def),
             t_stage,
-            dropped_mass,
+            separations: seps,
+            n_sep,
+            mass_flows,
             adaptive: s.step.mode == StepMode::Adaptive,
-            stage: Stage::One,
+            stage: Stage::FIRST,
             o: Ordinary {
                 x,
                 t: 0.0,
@@ -403,7 +416,7 @@ impl<'h> Flight<'h> {
                     f64::INFINITY
                 },
                 t_stage,
-                last: 0.0,
+                last: if n_sep == 0 { 1.0 } else { 0.0 },
             },
             status: Status::Ok,
             alpha_at_staging: f64::NAN,
@@ -602,18 +615,33 @@ impl<'h> Flight<'h> {
     }
 
     /// Staging (paper 2.1): the dropped mass leaves, the next stage burns under the law without
-    /// the alpha switch.
+    /// the alpha switch; alpha and q are recorded at the first separation (where the alpha
+    /// constraint holds, paper 7.4). The next separation, if any, is at the next stage's
+    /// burnout mass, reached at a known time (its mass flow is constant).
     fn stage_off(&mut self, ev: &mut impl Evaluator) {
-        self.alpha_at_staging = self.k1.alpha;
-        self.q_at_staging = self.o.x[6];
-        self.o.x[4] -= self.dropped_mass;
-        self.stage = Stage::Two;
-        self.ev = Events {
-            t_switch: f64::INFINITY,
-            t_stage: f64::INFINITY,
-            last: 1.0,
+        let k = self.stage.index();
+        if k == 0 {
+            self.alpha_at_staging = self.k1.alpha;
+            self.q_at_staging = self.o.x[6];
+        }
+        self.o.x[4] -= self.separations[k][1];
+        self.stage = self.stage.next();
+        let next = self.stage.index();
+        self.ev = if next < self.n_sep {
+            Events {
+                t_switch: f64::INFINITY,
+                t_stage: self.o.t
+                    + (self.o.x[4] - self.separations[next][0]) / self.mass_flows[next],
+                last: 0.0,
+            }
+        } else {
+            Events {
+                t_switch: f64::INFINITY,
+                t_stage: f64::INFINITY,
+                last: 1.0,
+            }
         };
-        self.k1 = ev.eval(Stage::Two, &self.o.x, false);
+        self.k1 = ev.eval(self.stage, &self.o.x, false);
         self.record_k1();
     }
 

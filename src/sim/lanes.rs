@@ -218,7 +218,7 @@ mod timing {
         let m = ClosedLoop::new(&sched, &s, crate::model::VehicleDef::als());
         let mut lin = RunIn::<L<8>>::new(&m);
         for j in 0..8 {
-            lin.set(j, &m, &Vehicle::default(), Stage::One, false);
+            lin.set(j, &m, &Vehicle::default(), Stage::FIRST, false);
         }
         let x0 = crate::model::initial_state();
         let mut x = [L::<8>::splat(0.0); 7];

@@ -250,8 +250,14 @@ pub struct RunResult {
 }
 
 impl RunResult {
-    /// A run about to start: no terminal values, no maxima yet.
+    /// A run about to start: no terminal values, no maxima yet; its first separation at
+    /// `t_stage` (+inf, written NaN: a one-stage vehicle never separates).
     pub fn unfinished(t_stage: f64) -> Self {
+        let t_stage = if t_stage.is_finite() {
+            t_stage
+        } else {
+            f64::NAN
+        };
         RunResult {
             status: Status::Ok,
             t_f: f64::NAN,
@@ -284,11 +290,11 @@ impl RunResult {
     pub fn invalid_input(
         veh: Vehicle,
         m0: f64,
-        stage_mass: f64,
+        separations: &[[f64; 2]],
         alpha_switch_fraction: f64,
     ) -> Self {
-        let t_stage = if veh.mass_flow(Stage::One) > 0.0 {
-            event_times(&veh, m0, stage_mass, alpha_switch_fraction).0
+        let t_stage = if veh.mass_flow(Stage::FIRST) > 0.0 {
+            event_times(&veh, m0, separations, alpha_switch_fraction).0
         } else {
             f64::NAN
         };
@@ -338,19 +344,24 @@ pub struct HistoryRow {
     pub e: f64,
 }
 
-/// Staging and alpha-switch times \[s\] of a run: the stage-1 mass flow is constant, so the
-/// staging mass (paper 2.1) and the switch point (a fraction of the stage-1 propellant burnt,
-/// paper 7.4) are reached at known times.
+/// First-staging and alpha-switch times \[s\] of a run: the first stage's mass flow is
+/// constant, so its separation mass (paper 2.1) and the switch point (a fraction of its
+/// propellant burnt, paper 7.4) are reached at known times. A one-stage vehicle has neither
+/// (both +inf): the alpha constraint is a staging constraint.
 pub(crate) fn event_times(
     veh: &Vehicle,
     m0: f64,
-    stage_mass: f64,
+    separations: &[[f64; 2]],
     alpha_switch_fraction: f64,
 ) -> (f64, f64) {
+    let Some([stage_mass, _]) = separations.first() else {
+        return (f64::INFINITY, f64::INFINITY);
+    };
     let burn = m0 - stage_mass;
-    let mdot1 = veh.mass_flow(Stage::One);
+    let mdot1 = veh.mass_flow(Stage::FIRST);
     (burn / mdot1, alpha_switch_fraction * burn / mdot1)
 }
+
 /// The gimbal limit as outputs write it: degrees, or "none".
 pub(crate) fn gimbal_limit_text(limit: f64) -> String {
     if limit.is_finite() {

@@ -118,15 +118,7 @@ fn fly_in(
 ) -> RunResult {
     let veh = p.vehicle(nominal);
     let mut ev = OneRun::<f64, Libm>::new(m, &veh);
-    let mut f = flight::Flight::start(
-        p,
-        &veh,
-        sched.stage_mass,
-        sched.dropped_mass,
-        s,
-        &mut ev,
-        history,
-    );
+    let mut f = flight::Flight::start(p, &veh, &sched.separations, s, &mut ev, history);
     while f.plan(s) {
         let at = flight::attempt(&f, &mut ev, &s.step);
         if !f.complete(s, at, &mut ev) {

@@ -150,7 +150,7 @@ pub fn fly_chunk(
             false => RunResult::invalid_input(
                 p.vehicle(nominal),
                 p.m0,
-                schedule.stage_mass,
+                &schedule.separations,
                 settings.alpha_switch_fraction,
             ),
         })

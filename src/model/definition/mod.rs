@@ -293,9 +293,25 @@ impl VehicleDef {
             .unwrap_or(f64::NEG_INFINITY)
     }
 
-    /// Mass dropped at the first separation \[kg\].
-    pub fn dropped_mass(&self) -> f64 {
-        self.stages[0].dropped_mass
+    /// The separations, in order: for every stage but the last, the stack mass at its burnout
+    /// and the mass it drops \[kg\] (paper 2.1: 936 518 and 98 582 kg for the ALS).
+    pub fn separations(&self) -> Vec<[f64; 2]> {
+        let n = self.stages.len();
+        self.stages[..n - 1]
+            .iter()
+            .map(|s| {
+                [
+                    s.burnout_mass
+                        .expect("a stage that separates has a burnout mass (parse checks)"),
+                    s.dropped_mass,
+                ]
+            })
+            .collect()
+    }
+
+    /// The stage that burns last (the one that reaches orbit).
+    pub fn last_stage(&self) -> super::Stage {
+        super::Stage::at(self.stages.len() - 1)
     }
 
     /// The hand-over state x0 = (r, phi, V, gamma, m, theta, q), theta0 = gamma0 and

@@ -162,8 +162,8 @@ const STANDARD_GRAVITY: f64 = 9.80665;
 /// The top of the paper's atmosphere fit's validity, for the target check \[m\] (the density
 /// there is below 1e-9 of sea level).
 const ATMOSPHERE_TOP_M: f64 = 120_000.0;
-/// The number of stages ascentmc flies today.
-const STAGES_FLOWN: usize = 2;
+/// The most stages ascentmc flies (model::MAX_STAGES).
+const STAGES_FLOWN: usize = crate::model::MAX_STAGES;
 /// Mass bookkeeping between stages: ignition = previous burnout - dropped, to this many kg.
 const MASS_TOL_KG: f64 = 1e-3;
 
@@ -577,12 +577,13 @@ fn parse_stages(
     inertia: &mut InertiaTables,
 ) -> Result<Vec<StageDef>, VehicleFileError> {
     let n = raw.get_ref().len();
-    if n != STAGES_FLOWN {
+    if !(1..=STAGES_FLOWN).contains(&n) {
         return Err(src.err(
             raw.span(),
             "stage",
             format!(
-                "ascentmc flies two-stage vehicles today; this file has {n} [[stage]] table(s)"
+                "ascentmc flies vehicles of 1 to {STAGES_FLOWN} stages; this file has {n} \
+                 [[stage]] table(s)"
             ),
         ));
     }
