@@ -11,7 +11,7 @@ struct VehicleParams {
     thrust_scale: f32,
     exhaust_velocity_scale: f32,
     iyy_scale: f32,
-    // The two stages' data (src/gpu/prelude.rs, stage_values), four to a row.
+    // The stage slots' data (src/gpu/prelude.rs, stages_values), four to a row.
     sd: array<vec4<f32>, SD_ROWS>,
 }
 

@@ -10,9 +10,9 @@ use common::paper::RE;
 
 #[test]
 fn vehicle_params_layout_is_eight_f32_and_the_stage_rows() {
-    // WGSL struct VehicleParams: eight f32 scales, then the two stages' data (13 fields each)
-    // as seven vec4 rows: size 32 + 112, align 4 (a multiple of 16, as a uniform wants).
-    assert_eq!(std::mem::size_of::<VehicleParamsGpu>(), 144);
+    // WGSL struct VehicleParams: eight f32 scales, then the three stage slots' data (13 fields
+    // each) as ten vec4 rows: size 32 + 160, align 4 (a multiple of 16, as a uniform wants).
+    assert_eq!(std::mem::size_of::<VehicleParamsGpu>(), 192);
     assert_eq!(std::mem::align_of::<VehicleParamsGpu>(), 4);
 }
 

@@ -533,7 +533,7 @@ impl GpuEngine {
         // The aerodynamic tables (model::aero_table), each at its offset: Mach and alpha knot
         // counts, the clamp floor, the knots, then per cell its bicubic coefficients (C_L,
         // C_D, C_M, 16 each); the pitch-inertia tables (model::pitch_inertia): the knot count,
-        // then masses, Iyy and slopes; then both stages' data, which say where their tables are.
+        // then masses, Iyy and slopes; then every stage's data, which say where their tables are.
         let mut table_offsets = super::prelude::TableOffsets::default();
         for t in &nominal.def.aero.tables {
             table_offsets.aero.push(g.len() as f64);

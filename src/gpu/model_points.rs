@@ -20,7 +20,7 @@ pub struct VehicleParamsGpu {
     pub thrust_scale: f32,
     pub exhaust_velocity_scale: f32,
     pub iyy_scale: f32,
-    /// Both stages' data (prelude::stage_values), four to a row.
+    /// Every stage's data (prelude::stage_values), four to a row.
     pub sd: [[f32; 4]; prelude::SD_ROWS],
 }
 

@@ -155,7 +155,7 @@ pub(crate) fn solve_from_scratch_with_jacobian(
     };
     let mut steps = Vec::new();
     let x = continuation(
-        0.25,
+        1.0,
         &settings,
         &layout,
         out.x,
@@ -175,7 +175,10 @@ pub(crate) fn solve_from_scratch_with_jacobian(
             history: vec![],
         });
     }
-    Ok((sys, x, log, None))
+    // The Jacobian at the solution, so that the gain schedule's eight warm re-solves can try
+    // chord iterations first (one Jacobian here against a Newton Jacobian per iteration each).
+    let (_, jacobian) = sys.residual_and_jacobian(&x);
+    Ok((sys, x, log, Some(jacobian)))
 }
 
 /// Final mass \[kg\] of a shooting solution.

@@ -234,9 +234,11 @@ pub struct RunResult {
     /// Largest gimbal angle commanded, before the limit \[rad\].
     pub max_abs_beta_cmd: f64,
     pub max_abs_q: f64,
-    /// Angle of attack and pitch rate at staging; NaN for a run that ended before it.
+    /// Angle of attack and pitch rate at the first separation (where the alpha constraint
+    /// holds, paper 7.4); NaN for a run that ended before it and for a one-stage vehicle.
     pub alpha_at_staging: f64,
     pub q_at_staging: f64,
+    /// Time of the first separation \[s\] (NaN for a one-stage vehicle).
     pub t_stage: f64,
     /// Time with the command beyond the gimbal limit \[s\] (crossings located within a step
     /// by linear interpolation of the command).
