@@ -22,6 +22,8 @@ if ! python3 -m venv --system-site-packages "$venv" >/dev/null 2>&1; then
     exit 0
 fi
 py="$PWD/$venv/bin/python"
+# The build backend runs `maturin` by name: the environment's own, on PATH as if activated.
+export PATH="$PWD/$venv/bin:$PATH"
 pip=("$py" -m pip install -q --disable-pip-version-check)
 "${pip[@]}" "maturin>=1.5,<2" pytest "pyarrow>=14" tqdm pandas polars matplotlib duckdb
 # The README's install command, without build isolation: the maturin just installed builds it.
