@@ -190,6 +190,21 @@ fn sched_at(stage: u32, m: R) -> Sv {
         lerp_col(c + 13u * n, w), lerp_col(c + 14u * n, w));
 }
 
+// Time to the next interior node of the stage's schedule below mass m at the mass rate dm
+// (< 0), where the law's slope changes (guidance::schedule::StageIndex::next_node and
+// sim::closed_loop::eval's to_node); NO_EVENT where none is ahead.
+fn to_node(stage: u32, m: R, dm: R) -> R {
+    let off = u32(globals[G_SCHED_OFF1 + 2u * (stage - 1u)]);
+    let n = u32(globals[G_SCHED_N1 + 2u * (stage - 1u)]);
+    let m0 = sched[off];
+    let span = m0 - sched[off + n - 1u];
+    let intervals = R(f32(n - 1u));
+    let u = (m0 - m) / span * intervals;
+    let k = max(floor(u + R(NODE_TOL)), R(0.0)) + R(1.0);
+    if (k > R(f32(n - 2u)) || !(-dm > R(0.0))) { return R(NO_EVENT); }
+    return (m - (m0 - span * (k / intervals))) / -dm;
+}
+
 // Linear interpolation between the node at index j of the schedule buffer and the next.
 fn lerp_col(j: u32, w: R) -> R {
     let a = sched[j];
@@ -501,6 +516,9 @@ struct Run {
     h_ctrl: R,
     steps: R,
     rejected: R,
+    // Right-hand-side evaluations as the CPU counts them (sim::flight::Ordinary::rhs; a
+    // dispatch's resumed k1 is not the run's and is not counted).
+    rhs: R,
     // Below 0 while flying, else the Status code.
     status: R,
     k1: Deriv,
@@ -519,6 +537,7 @@ fn load(base: u32, v: Veh, e: Events) -> Run {
     r.h_ctrl = state[si(base, S_HCTRL)];
     r.steps = state[si(base, S_STEPS)];
     r.rejected = state[si(base, S_REJECTED)];
+    r.rhs = state[si(base, S_RHS)];
     r.status = R(-1.0);
     r.x = value(r.p);
     if (state[si(base, S_STARTED)] < R(0.5)) {
@@ -526,6 +545,7 @@ fn load(base: u32, v: Veh, e: Events) -> Run {
         record(base, r.x, r.k1, r.t0 + r.td);
         state[si(base, S_STARTED)] = R(1.0);
         r.h_ctrl = globals[G_DT];
+        r.rhs = R(1.0);
     } else {
         // Resuming in a later dispatch: k1 at the stored state.
         r.k1 = rhs_full(v, r.stage, r.x, switched(e, r.stage, r.t0 + r.td));
@@ -545,6 +565,7 @@ fn store(base: u32, r: Run) {
     state[si(base, S_HCTRL)] = r.h_ctrl;
     state[si(base, S_STEPS)] = r.steps;
     state[si(base, S_REJECTED)] = r.rejected;
+    state[si(base, S_RHS)] = r.rhs;
     if (r.status < R(0.0)) {
         atomicAdd(&flying, 1u);
         return;
@@ -569,13 +590,23 @@ fn store(base: u32, r: Run) {
 struct Planned {
     h: R,
     ev: u32,
+    // Cut short to end on a schedule node.
+    cut: bool,
 }
 
 fn plan(r: Run, e: Events) -> Planned {
     let t = r.t0 + r.td;
     var h = globals[G_DT];
+    var cut = false;
     if (globals[G_STEP_ADAPTIVE] > R(0.5)) {
         h = max(min(min(h, r.h_ctrl), globals[G_STIFF] / r.k1.rho), globals[G_MIN_STEP]);
+        if (globals[G_LAND_ON_NODES] > R(0.5)) {
+            let tn = to_node(r.stage, r.x[4], r.k1.d[4]);
+            if (tn < h) {
+                h = tn;
+                cut = true;
+            }
+        }
     }
     var ev = 0u;
     if (r.stage == 1u && e.ac && t < e.t_switch - R(EVENT_TOL) && t + h >= e.t_switch - R(EVENT_TOL)) {
@@ -586,7 +617,7 @@ fn plan(r: Run, e: Events) -> Planned {
         h = r.t_next - t;
         ev = 2u;
     }
-    return Planned(h, ev);
+    return Planned(h, ev, cut && ev == 0u);
 }
 
 // The end (sim::flight::Flight::end_at_orbit): a crosses a_f within the step of length h from
@@ -603,6 +634,7 @@ fn end_at_orbit(v: Veh, base: u32, r: ptr<function, Run>, h: R, a_now: R, a_next
         if (abs(f1 - f0) > R(0.0)) { hm = h1 - f1 * (h1 - h0) / (f1 - f0); }
         hm = clamp(hm, R(0.0), h);
         pe = advance((*r).p.x0, (*r).p.dx, rk4_inc(v, (*r).stage, (*r).x, (*r).k1.d, false, hm).d);
+        (*r).rhs = (*r).rhs + R(3.0);
         let xe = value(pe);
         let fm = semi_major(xe[0], xe[2]) - a_f;
         h0 = h1;
@@ -617,6 +649,7 @@ fn end_at_orbit(v: Veh, base: u32, r: ptr<function, Run>, h: R, a_now: R, a_next
     (*r).p = pe;
     (*r).x = value(pe);
     let ke = rhs_full(v, (*r).stage, (*r).x, false);
+    (*r).rhs = (*r).rhs + R(1.0);
     state[si(base, S_SAT)] = state[si(base, S_SAT)] + time_beyond((*r).k1.beta_cmd, ke.beta_cmd, h1);
     record(base, (*r).x, ke, (*r).t0 + (*r).td);
     (*r).status = R(STATUS_OK);
@@ -654,6 +687,7 @@ fn stage_off(v: Veh, base: u32, r: ptr<function, Run>) {
         (*r).t_next = (*r).t0 + (*r).td + ((*r).x[4] - burnout) / mass_flow(v, (*r).stage);
     }
     (*r).k1 = rhs_full(v, (*r).stage, (*r).x, false);
+    (*r).rhs = (*r).rhs + R(1.0);
     record(base, (*r).x, (*r).k1, (*r).t0 + (*r).td);
 }
 
@@ -672,6 +706,7 @@ fn attempt(v: Veh, base: u32, e: Events, r: ptr<function, Run>) {
     let sw = switched(e, (*r).stage, t);
     let x = (*r).x;
     let inc = rk4_inc(v, (*r).stage, x, (*r).k1.d, sw, h);
+    (*r).rhs = (*r).rhs + R(ATTEMPT_RHS);
     let pn = advance((*r).p.x0, (*r).p.dx, inc.d);
     let xn = value(pn);
     let finite = finite7(xn);
@@ -679,18 +714,33 @@ fn attempt(v: Veh, base: u32, e: Events, r: ptr<function, Run>) {
     if (finite) { k5 = rhs_full(v, (*r).stage, xn, sw); }
     var err = R(1e30);
     if (finite && finite7(k5.d)) { err = error_norm(x, xn, inc.k4, k5.d, h); }
+    // A step across the gimbal limit's kink is retried ending at the crossing
+    // (sim::flight::kink_inside).
+    var kink = false;
+    var h_kink = h;
+    if (adaptive && globals[G_GIMBAL_KINKS] > R(0.5) && finite) {
+        let lim = globals[G_GIMBAL_LIMIT];
+        let s0 = abs((*r).k1.beta_cmd) - lim;
+        let s1 = abs(k5.beta_cmd) - lim;
+        h_kink = h * s0 / (s0 - s1);
+        kink = (s0 >= R(0.0)) != (s1 >= R(0.0)) && h_kink > R(KINK_TOL) && h - h_kink > R(KINK_TOL);
+    }
     if (adaptive) {
-        if (!(err <= R(1.0))) {
-            if (h <= min_step * R(1.0 + MIN_STEP_REL)) {
-                if (finite) { (*r).status = R(STATUS_STEP_UNRESOLVED); } else { (*r).status = R(STATUS_NON_FINITE); }
-                return;
-            }
+        let at_min = h <= min_step * R(1.0 + MIN_STEP_REL);
+        // At the smallest step a crossing is taken as it is; an error above the bound ends
+        // the run.
+        if (!(err <= R(1.0)) && at_min) {
+            if (finite) { (*r).status = R(STATUS_STEP_UNRESOLVED); } else { (*r).status = R(STATUS_NON_FINITE); }
+            return;
+        }
+        if ((!(err <= R(1.0)) || kink) && !at_min) {
             (*r).rejected = (*r).rejected + R(1.0);
             (*r).h_ctrl = h * step_factor(err);
+            if (kink) { (*r).h_ctrl = min((*r).h_ctrl, h_kink); }
             return;
         }
         let proposal = h * step_factor(err);
-        if (pl.ev == 0u) { (*r).h_ctrl = proposal; } else { (*r).h_ctrl = max((*r).h_ctrl, proposal); }
+        if (pl.ev == 0u && !pl.cut) { (*r).h_ctrl = proposal; } else { (*r).h_ctrl = max((*r).h_ctrl, proposal); }
     }
     if (err < R(1e30)) { state[si(base, S_MAX_ERR)] = max(state[si(base, S_MAX_ERR)], err); }
     if (!finite) {
@@ -722,6 +772,7 @@ fn attempt(v: Veh, base: u32, e: Events, r: ptr<function, Run>) {
         (*r).k1 = k5;
     } else {
         (*r).k1 = rhs_full(v, (*r).stage, xn, switched(e, (*r).stage, tn));
+        (*r).rhs = (*r).rhs + R(1.0);
     }
     record(base, xn, (*r).k1, tn);
     if (pl.ev == 2u) {

@@ -97,6 +97,17 @@ enum Command {
         /// alternating A/B three times, and print both medians and their ratio.
         #[arg(long)]
         compare_step_modes: bool,
+        /// Fly exactly this step on every step [s] (fixed mode: no step control, no retry), as
+        /// the numba peer does with 0.2: the same work, step for step.
+        #[arg(long, value_name = "S")]
+        fixed_dt: Option<f64>,
+        /// Measure accuracy, not speed: the runs flown as set (step control by default)
+        /// against their step-converged answer (fixed steps from 0.02 s halved until two agree
+        /// within a tenth of every bound), run by run: the worst difference in m_f, perigee,
+        /// apogee, t_f, alpha at staging, max qbar and max qbar |alpha|, and right-hand sides
+        /// per run.
+        #[arg(long, conflicts_with_all = ["compare_step_modes"])]
+        accuracy: bool,
         /// Print the result as JSON.
         #[arg(long)]
         json: bool,
@@ -316,8 +327,21 @@ fn run() -> Result<()> {
             runs,
             spec,
             compare_step_modes,
+            fixed_dt,
+            accuracy,
             json,
-        } => commands::bench::bench(vehicle, backend, runs, spec, compare_step_modes, json),
+        } => commands::bench::bench(
+            vehicle,
+            backend,
+            runs,
+            spec,
+            commands::bench::Mode {
+                compare_step_modes,
+                fixed_dt,
+                accuracy,
+            },
+            json,
+        ),
         Command::Campaign {
             spec,
             backend,

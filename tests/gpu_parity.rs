@@ -147,6 +147,7 @@ fn outputs(r: &RunResult) -> Vec<(&'static str, f64)> {
         ("saturated_s", r.saturated_time),
         ("steps", r.steps as f64),
         ("rejected_steps", r.rejected_steps as f64),
+        ("rhs_evaluations", r.rhs_evaluations as f64),
     ]
 }
 
@@ -176,6 +177,19 @@ fn wind_tolerance(name: &str) -> (f64, f64) {
         _ => (0.0, 0.0),
     };
     (a.max(wa), b.max(wb))
+}
+
+/// With the step control's kink events a step ends at the gimbal limit's crossing, located
+/// from the command at the step's ends: which side of the limit the end falls on is decided
+/// in round-off, and so is how the next step's time beyond the limit is split. The time
+/// beyond the limit is looser for it (the worst measured beside it); the rest as still air.
+fn kink_tolerance(name: &str) -> (f64, f64) {
+    let (a, b) = tolerance(name);
+    let (ka, kb) = match name {
+        "saturated_s" => (0.0, 2e-4), // 5.0e-8 (within the still-air bound) / 6.5e-5
+        _ => (0.0, 0.0),
+    };
+    (a.max(ka), b.max(kb))
 }
 
 /// Parity tolerance of each output for runs that reach orbit, (f64 state, f32 deviation form):
@@ -212,6 +226,8 @@ fn tolerance(name: &str) -> (f64, f64) {
         "saturated_s" => (2e-7, 6e-5),       // 6.3e-8 / 2.1e-5
         "steps" => (2.0, 40.0),              // 0 / 15
         "rejected_steps" => (2.0, 120.0),    // 0 / 59
+        // Four per step attempt of the two bounds above, and two secant iterations at cutoff.
+        "rhs_evaluations" => (24.0, 648.0),
         other => panic!("no parity tolerance for {other}"),
     }
 }
@@ -240,12 +256,23 @@ fn parity(precision: Precision) {
     sq.law.pitch_rate_reference = true;
     let sw = windy_settings();
     let windy = with_wind(&params[..256]);
+    // The step control's kink events (steps end at the gimbal limit's crossings and on the
+    // schedule's nodes), on the same tolerances.
+    let mut sk = s;
+    sk.step.gimbal_kinks = true;
+    sk.step.land_on_nodes = true;
     let mut worst: std::collections::BTreeMap<&str, f64> = Default::default();
     let mut worst_wind: std::collections::BTreeMap<&str, f64> = Default::default();
+    let mut worst_kink: std::collections::BTreeMap<&str, f64> = Default::default();
     let mut statuses: std::collections::BTreeMap<&str, usize> = Default::default();
-    for (k, (settings, set)) in [(&s, &params[..]), (&sq, &params[..256]), (&sw, &windy[..])]
-        .into_iter()
-        .enumerate()
+    for (k, (settings, set)) in [
+        (&s, &params[..]),
+        (&sq, &params[..256]),
+        (&sw, &windy[..]),
+        (&sk, &params[256..512]),
+    ]
+    .into_iter()
+    .enumerate()
     {
         let cpu = fly_batch(&g.schedule, &r.problem.vehicle, set, settings);
         let gpu = eng
@@ -277,15 +304,19 @@ fn parity(precision: Precision) {
             }
             for ((name, x), (_, y)) in outputs(a).into_iter().zip(outputs(b)) {
                 let d = (x - y).abs();
-                let w = if k == 2 { &mut worst_wind } else { &mut worst }
-                    .entry(name)
-                    .or_default();
+                let w = match k {
+                    2 => &mut worst_wind,
+                    3 => &mut worst_kink,
+                    _ => &mut worst,
+                }
+                .entry(name)
+                .or_default();
                 *w = w.max(d);
             }
         }
     }
     println!(
-        "{:?} parity over {} + 256 (pitch-rate reference) + 256 (in wind) runs, same status for every run: {:?}",
+        "{:?} parity over {} + 256 (pitch-rate reference) + 256 (in wind) + 256 (kink events) runs, same status for every run: {:?}",
         eng.precision,
         params.len(),
         statuses
@@ -295,6 +326,9 @@ fn parity(precision: Precision) {
     }
     for (name, w) in &worst_wind {
         println!("  in wind: worst |d {name}| = {w:.3e}");
+    }
+    for (name, w) in &worst_kink {
+        println!("  with kink events: worst |d {name}| = {w:.3e}");
     }
     assert!(
         statuses.len() >= 4,
@@ -317,6 +351,15 @@ fn parity(precision: Precision) {
             t32
         };
         assert!(*w <= tol, "in wind, {name}: worst {w} > {tol}");
+    }
+    for (name, w) in &worst_kink {
+        let (t64, t32) = kink_tolerance(name);
+        let tol = if eng.precision == Precision::F64 {
+            t64
+        } else {
+            t32
+        };
+        assert!(*w <= tol, "with kink events, {name}: worst {w} > {tol}");
     }
 }
 

@@ -30,7 +30,8 @@ grep -qw avx512f /proc/cpuinfo && isa=avx512f
 echo "{\"cpu\": \"$cpu\", \"cores\": $(nproc), \"widest_simd\": \"$isa\", \"runs\": $RUNS}"
 ratios=()
 for k in $(seq 1 "$K"); do
-  ours=$("$BIN" bench --backend cpu --runs "$RUNS" --json 2>/dev/null |
+  # --fixed-dt 0.2: exactly the peer's steps, whatever the step control's default.
+  ours=$("$BIN" bench --backend cpu --runs "$RUNS" --fixed-dt 0.2 --json 2>/dev/null |
     python3 -c 'import json,sys; print(json.load(sys.stdin)["trajectories_per_second"])')
   peer=$("$VENV/bin/python" benches/peer/peer.py "$REF/schedule.parquet" "$RUNS" --dt 0.2 |
     python3 -c 'import json,sys; print(json.load(sys.stdin)["trajectories_per_second"])')

@@ -6,16 +6,41 @@ use crate::ocp::{Problem, Reference, SolveSettings};
 use anyhow::{Context, Result};
 use std::path::PathBuf;
 
+/// What `bench` measures beyond its default (trajectories per second under the settings).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Mode {
+    /// Step control against fixed steps of the same largest length (`--compare-step-modes`).
+    pub compare_step_modes: bool,
+    /// Exactly this fixed step \[s\] (`--fixed-dt`).
+    pub fixed_dt: Option<f64>,
+    /// Accuracy against the step-converged answer (`--accuracy`).
+    pub accuracy: bool,
+}
+
 pub fn bench(
     vehicle: Option<PathBuf>,
     choice: BackendChoice,
     runs: usize,
     spec: Option<PathBuf>,
-    compare: bool,
+    mode: Mode,
     json: bool,
 ) -> Result<()> {
     use crate::sim::SimSettings;
+    let Mode {
+        compare_step_modes: compare,
+        fixed_dt,
+        accuracy,
+    } = mode;
     anyhow::ensure!(runs > 0, "--runs must be positive");
+    if let Some(dt) = fixed_dt {
+        anyhow::ensure!(
+            !compare,
+            "--fixed-dt and --compare-step-modes: the comparison flies both modes itself"
+        );
+        if let Err((_, why)) = crate::sim::step::check_request(dt, 1) {
+            anyhow::bail!("--fixed-dt {why}");
+        }
+    }
     let sp = spec
         .as_deref()
         .map(crate::campaign::definition::spec::Spec::load)
@@ -47,6 +72,10 @@ pub fn bench(
         }
         None => crate::sim::bench_params(def, runs),
     };
+    if let Some(dt) = fixed_dt {
+        settings.dt = dt;
+        settings.step.mode = crate::sim::StepMode::Fixed;
+    }
     // Warm-up: a small batch (shader compilation on first dispatch, thread pools).
     be.run_batch(
         &g.schedule,
@@ -67,7 +96,10 @@ pub fn bench(
     if compare {
         return compare_step_modes(&timer, be.as_ref(), &settings, &what, spec.as_ref(), json);
     }
-    let (all, ns_all) = timer.time(be.as_ref(), None, &settings)?;
+    if accuracy {
+        return accuracy_against_converged(&timer, be.as_ref(), &settings, &what, json);
+    }
+    let (all, ns_all, rhs_per_run) = timer.time(be.as_ref(), None, &settings)?;
     let one = if is_cpu {
         Some(timer.time(be.as_ref(), Some(1), &settings)?)
     } else {
@@ -85,6 +117,7 @@ pub fn bench(
     };
     let v = serde_json::json!({
         "backend": be.kind(), "adapter": be.adapter(), "precision": be.mode(), "runs": runs, "dt_s": settings.dt, "spec": spec,
+        "step_mode": settings.step.mode, "rhs_evaluations_per_run": rhs_per_run,
         "trajectories_per_second": all, "trajectories_per_second_one_core": one.map(|o| o.0), "threads": rayon::current_num_threads(),
         "ns_per_rhs_all_cores": ns_all, "ns_per_rhs_one_core": one.map(|o| o.1),
         "scalar_trajectories_per_second": scalar.map(|s| s.0 .0),
@@ -96,12 +129,17 @@ pub fn bench(
     if json {
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
+        let steps = match settings.step.mode {
+            crate::sim::StepMode::Adaptive => {
+                format!("RK4 steps <= {} s under step control", settings.dt)
+            }
+            crate::sim::StepMode::Fixed => format!("fixed RK4 steps of {} s", settings.dt),
+        };
         println!(
-            "{} ({}), {what}, RK4 steps <= {} s under step control: {:.0} trajectories/s, \
-             {:.1} ns per right-hand side{}",
+            "{} ({}), {what}, {steps}: {:.0} trajectories/s, {rhs_per_run:.0} right-hand sides \
+             per run, {:.1} ns per right-hand side{}",
             be.name(),
             be.mode(),
-            settings.dt,
             all,
             ns_all,
             one.map(|o| format!(
@@ -110,7 +148,7 @@ pub fn bench(
             ))
             .unwrap_or_default()
         );
-        if let Some(((sa, sna), (so, sno))) = scalar {
+        if let Some(((sa, sna, _), (so, sno, _))) = scalar {
             println!(
                 "scalar reference path on the same runs: {sa:.0} trajectories/s, {sna:.1} ns per \
                  right-hand side ({so:.0} trajectories/s, {sno:.1} ns on one core): the lane \
@@ -130,16 +168,15 @@ struct Timer<'a> {
 }
 
 impl Timer<'_> {
-    /// Trajectories per second and wall nanoseconds per right-hand-side evaluation on `b`
-    /// (`threads` rayon threads, all by default). Every step attempt, accepted or rejected,
-    /// evaluates the law and the vehicle four times: k2, k3, k4 and the derivative at the new
-    /// point that is the error estimate's k5 and the next k1.
+    /// Trajectories per second, wall nanoseconds per right-hand-side evaluation and the mean
+    /// evaluations per run on `b` (`threads` rayon threads, all by default), the evaluations
+    /// as each run counts them (`RunResult::rhs_evaluations`).
     fn time(
         &self,
         b: &dyn crate::sim::backend::Backend,
         threads: Option<usize>,
         s: &crate::sim::SimSettings,
-    ) -> Result<(f64, f64)> {
+    ) -> Result<(f64, f64, f64)> {
         let runs = self.params.len();
         eprintln!(
             "bench: flying {runs} runs on {} ({}){}",
@@ -157,11 +194,12 @@ impl Timer<'_> {
         };
         let dt = t.elapsed().as_secs_f64();
         anyhow::ensure!(res.len() == runs, "batch returned {} results", res.len());
-        let evals: f64 = res
-            .iter()
-            .map(|r| 4.0 * f64::from(r.steps + r.rejected_steps))
-            .sum();
-        Ok((runs as f64 / dt, dt * 1e9 / evals.max(1.0)))
+        let evals: f64 = res.iter().map(|r| r.rhs_evaluations as f64).sum();
+        Ok((
+            runs as f64 / dt,
+            dt * 1e9 / evals.max(1.0),
+            evals / runs as f64,
+        ))
     }
 }
 
@@ -206,6 +244,104 @@ fn compare_step_modes(
             settings.dt,
             mb,
             ma / mb
+        );
+    }
+    Ok(())
+}
+
+/// The first fixed step of the step-converged answer \[s\] and the most halvings from it
+/// (0.02 s down to 0.000625 s).
+const CONVERGED_START_DT: f64 = 0.02;
+const CONVERGED_HALVINGS: u32 = 5;
+
+/// The runs as set against their step-converged answer (sim::convergence), quantity by
+/// quantity: the worst difference, its run and its ratio to the bound.
+fn accuracy_against_converged(
+    timer: &Timer,
+    be: &dyn crate::sim::backend::Backend,
+    settings: &crate::sim::SimSettings,
+    what: &str,
+    json: bool,
+) -> Result<()> {
+    use crate::sim::convergence::{compare, step_converged, Bound, Ladder};
+    let ours = be.run_batch(timer.schedule, timer.vehicle, timer.params, settings)?;
+    let rhs_ours =
+        ours.iter().map(|r| r.rhs_evaluations as f64).sum::<f64>() / ours.len().max(1) as f64;
+    eprintln!(
+        "bench: step-converged answer of {what}: fixed steps from {CONVERGED_START_DT} s, \
+         halved until two agree within a tenth of every bound"
+    );
+    let conv = step_converged(
+        be,
+        timer.schedule,
+        timer.vehicle,
+        timer.params,
+        settings,
+        Ladder {
+            start: CONVERGED_START_DT,
+            halvings: CONVERGED_HALVINGS,
+        },
+        &mut |dt, c| {
+            let worst = c
+                .worst
+                .iter()
+                .max_by(|a, b| a.max_ratio.total_cmp(&b.max_ratio))
+                .map(|w| format!("{} at {:.3} of its bound", w.quantity, w.max_ratio))
+                .unwrap_or_default();
+            eprintln!(
+                "bench:   {dt} s against {} s: {} status differences, worst {worst}",
+                2.0 * dt,
+                c.status_differs.len()
+            );
+        },
+    )?;
+    let c = compare(&ours, &conv.results);
+    let mode = match settings.step.mode {
+        crate::sim::StepMode::Adaptive => format!("step control, steps <= {} s", settings.dt),
+        crate::sim::StepMode::Fixed => format!("fixed {} s steps", settings.dt),
+    };
+    let v = serde_json::json!({
+        "backend": be.kind(), "adapter": be.adapter(), "precision": be.mode(), "runs": timer.params.len(),
+        "flown": mode, "rhs_evaluations_per_run": rhs_ours,
+        "converged_dt_s": conv.dt, "converged_agreed": conv.agreed,
+        "converged_rhs_evaluations_per_run": conv.rhs_per_run,
+        "converged_last_halving": conv.last_halving,
+        "against_converged": c, "within_bounds": c.within(1.0),
+    });
+    if json {
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    println!(
+        "{} ({}), {what}, {mode}: {rhs_ours:.0} right-hand sides per run; against the \
+         step-converged answer (fixed {} s, {:.0} per run, {}):",
+        be.name(),
+        be.mode(),
+        conv.dt,
+        conv.rhs_per_run,
+        if conv.agreed {
+            "agreeing with its halving within a tenth of every bound"
+        } else {
+            "NOT converged: the finest step allowed reached first"
+        }
+    );
+    println!(
+        "  status: {} of {} runs differ",
+        c.status_differs.len(),
+        c.runs
+    );
+    for w in &c.worst {
+        let bound = match w.bound {
+            Bound::Absolute(e) => format!("{e}"),
+            Bound::Relative(e) => format!("{}%", e * 100.0),
+        };
+        println!(
+            "  {:<22} worst |diff| {:<12.4e} (bound {bound}, {:.3} of it{}){}",
+            w.quantity,
+            w.max_abs_diff,
+            w.max_ratio,
+            w.run.map(|i| format!(", run {i}")).unwrap_or_default(),
+            if w.max_ratio <= 1.0 { "" } else { "  BEYOND" }
         );
     }
     Ok(())

@@ -43,7 +43,7 @@ pub struct DispatchGpu {
 }
 
 /// Globals: one batch's settings and nominal vehicle.
-pub(crate) const GLOBALS: [&str; 91] = [
+pub(crate) const GLOBALS: [&str; 93] = [
     "G_DT",
     "G_T_MAX",
     "G_GIMBAL_LIMIT",
@@ -77,6 +77,8 @@ pub(crate) const GLOBALS: [&str; 91] = [
     "G_ATOL_6",
     "G_MIN_STEP",
     "G_MAX_STEPS",
+    "G_LAND_ON_NODES",
+    "G_GIMBAL_KINKS",
     // The separations: how many, then each one's burnout and dropped mass (shader:
     // G_SEP1_MASS + 2 (stage - 1) and G_SEP1_DROPPED + 2 (stage - 1)).
     "G_N_SEP",
@@ -174,7 +176,7 @@ pub(crate) const PARAMS: [(&str, ParamGetter); 18] = [
 ];
 
 /// Per-run state (x and its compensation are 7 wide).
-pub(crate) const STATE: [(&str, usize); 26] = [
+pub(crate) const STATE: [(&str, usize); 27] = [
     ("S_X", 7),
     ("S_C", 7),
     ("S_T", 1),
@@ -200,6 +202,7 @@ pub(crate) const STATE: [(&str, usize); 26] = [
     ("S_HCTRL", 1),
     ("S_STEPS", 1),
     ("S_REJECTED", 1),
+    ("S_RHS", 1),
     ("S_MAX_ERR", 1),
 ];
 
@@ -505,6 +508,8 @@ impl GpuEngine {
             g[gi("G_SEP1_DROPPED") + 2 * k] = *dropped;
         }
         g[gi("G_MAX_STEPS")] = c.max_steps as f64;
+        g[gi("G_LAND_ON_NODES")] = if c.land_on_nodes { 1.0 } else { 0.0 };
+        g[gi("G_GIMBAL_KINKS")] = if c.gimbal_kinks { 1.0 } else { 0.0 };
         // The wind profile: its scalars, and the table appended after the named globals.
         let w = &s.wind;
         g[gi("G_JET_PEAK")] = w.jet_peak_mps;
@@ -791,6 +796,7 @@ fn result_from_state(planet: &crate::model::definition::Planet, st: &[f64]) -> R
         saturated_time: o("S_SAT"),
         steps: o("S_STEPS") as u32,
         rejected_steps: o("S_REJECTED") as u32,
+        rhs_evaluations: o("S_RHS") as u64,
         max_error_norm: o("S_MAX_ERR"),
     }
 }

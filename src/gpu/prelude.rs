@@ -89,7 +89,7 @@ pub fn constants() -> Vec<(String, f64)> {
     ];
     // The step rules' constants (sim::step, sim::flight) and the status codes (sim::Status).
     {
-        use crate::sim::flight::{SECANT_AXIS_TOL, SECANT_STEP_TOL};
+        use crate::sim::flight::{ATTEMPT_RHS, SECANT_AXIS_TOL, SECANT_STEP_TOL};
         use crate::sim::step::*;
         for (name, x) in [
             ("EVENT_TOL", EVENT_TOL),
@@ -100,6 +100,9 @@ pub fn constants() -> Vec<(String, f64)> {
             ("STEP_FACTOR_MAX", STEP_FACTOR_MAX),
             ("SECANT_STEP_TOL", SECANT_STEP_TOL),
             ("SECANT_AXIS_TOL", SECANT_AXIS_TOL),
+            ("ATTEMPT_RHS", ATTEMPT_RHS),
+            ("NODE_TOL", crate::guidance::schedule::NODE_TOL),
+            ("KINK_TOL", KINK_TOL),
         ] {
             v.push((name.into(), x));
         }

@@ -148,6 +148,26 @@ impl<R: Lanes> Cursor<R> {
     }
 }
 
+/// A node within this fraction of an interval below the mass is behind it, not ahead (a step
+/// that landed on a node, give or take round-off, does not take a sliver of a step to it).
+pub(crate) const NODE_TOL: f64 = 1e-4;
+
+impl<R: Lanes> StageIndex<R> {
+    /// The mass of the next interior node below `mass` in each lane \[kg\] (where the law's
+    /// linear interpolation changes slope; the end nodes are not kinks, the law extrapolates
+    /// the end intervals), -inf where none is ahead: node k = floor(u + NODE_TOL) + 1 (at
+    /// least 1) of u = (m_first - m) / span x (n - 1), at m_first - span k / (n - 1), while
+    /// k <= n - 2.
+    #[inline(always)]
+    pub fn next_node(&self, mass: R) -> R {
+        let u = (self.m_first - mass) / self.m_span * self.intervals;
+        let k = (u + NODE_TOL).floor().max(R::splat(0.0)) + 1.0;
+        let m = self.m_first - self.m_span * (k / self.intervals);
+        k.le(self.last_interval)
+            .select(m, R::splat(f64::NEG_INFINITY))
+    }
+}
+
 impl ScheduleRows {
     pub fn new(sched: &Schedule) -> Self {
         let mut rows = Vec::new();

@@ -104,6 +104,10 @@ lane_struct! {
         pub alpha: R,
         /// Pitch-mode speed bound rho \[1/s\] (step::pitch_mode_rate); 0 where not asked for.
         pub rho: R,
+        /// Time to the schedule's next interior node \[s\] (where the law's slope in mass
+        /// changes: StageIndex::next_node, reached at the constant mass flow); +inf where
+        /// none is ahead or not asked for.
+        pub to_node: R,
         /// 1 where the aerodynamics were outside the stage's table (Forces::outside), else 0.
         pub outside: R,
     }
@@ -125,6 +129,7 @@ impl<R: Lanes> Eval<R> {
             qbar: m.select(a.qbar, b.qbar),
             alpha: m.select(a.alpha, b.alpha),
             rho: m.select(a.rho, b.rho),
+            to_node: m.select(a.to_node, b.to_node),
             outside: m.select(a.outside, b.outside),
         }
     }
@@ -163,23 +168,26 @@ pub(crate) fn eval<R: Lanes, K: Kernels<R>, const FULL: bool>(
     let sc = K::sin_cos(x[3]);
     let air = air_at::<R, K>(m, p, x, sc);
     let (d, f) = full_rates::<R, R, K>(&p.veh, x, sc, beta, &air);
-    let rho = if FULL {
+    let (rho, to_node) = if FULL {
         let m_alpha = f.qbar
             * p.veh.s_ref
             * p.veh.cbar
             * p.veh.cm_scale.abs()
             * aero::moment_slope_bound(p.veh.cm_slope_per_mach, p.veh.cm_slope_0, f.mach)
             * (180.0 / std::f64::consts::PI);
-        step::pitch_mode_rate(
+        let rho = step::pitch_mode_rate(
             f.thrust,
             p.veh.arm,
             iyy(&p.veh, x[4]),
             m_alpha,
             c.k_theta,
             c.k_q,
-        )
+        );
+        // The mass falls at -d[4] > 0: the node's time ahead (-inf node: +inf).
+        let to_node = (x[4] - p.ix.next_node(x[4])) / (-d[4]).max(R::splat(f64::MIN_POSITIVE));
+        (rho, to_node)
     } else {
-        R::splat(0.0)
+        (R::splat(0.0), R::splat(f64::INFINITY))
     };
     Eval {
         d,
@@ -189,6 +197,7 @@ pub(crate) fn eval<R: Lanes, K: Kernels<R>, const FULL: bool>(
         qbar: f.qbar,
         alpha: f.alpha,
         rho,
+        to_node,
         outside: f.outside,
     }
 }

@@ -55,12 +55,13 @@ impl<R: Lanes> Hot<R> {
     /// Lane `j`'s flight takes the state flown in the registers, with the attempt planned
     /// there (ordinary: step `h`, law `sw`).
     #[inline]
-    fn give(&self, j: usize, f: &mut Flight, h: R, sw: R::Mask) {
+    fn give(&self, j: usize, f: &mut Flight, h: R, sw: R::Mask, cut: R::Mask) {
         f.set_ordinary(
             &self.o.lane(j),
             &self.k1.lane(j),
             h.lane(j),
             R::mask_lane(sw, j),
+            R::mask_lane(cut, j),
         );
     }
 }
@@ -108,6 +109,7 @@ pub(crate) fn fly_runs<R: Lanes, R1: Lanes, K: Kernels<R> + Kernels<R1>>(
             h_ctrl: 0.0,
             steps: 0.0,
             rejected: 0.0,
+            rhs: 0.0,
             max_err: 0.0,
             sat: 0.0,
             max_qbar: 0.0,
@@ -128,6 +130,7 @@ pub(crate) fn fly_runs<R: Lanes, R1: Lanes, K: Kernels<R> + Kernels<R1>>(
             qbar: 0.0,
             alpha: 0.0,
             rho: 1.0,
+            to_node: f64::INFINITY,
             outside: 0.0,
         }),
         ev: Events::splat(&Events {
@@ -141,8 +144,8 @@ pub(crate) fn fly_runs<R: Lanes, R1: Lanes, K: Kernels<R> + Kernels<R1>>(
     loop {
         // The ordinary plan in every lane; lanes whose plan is not ordinary, and empty lanes,
         // plan on their flight.
-        let plan = flight::plan(&hot.o, hot.k1.rho, &hot.ev, s);
-        let (mut h, mut sw, mut special) = (plan.h, plan.sw, plan.special());
+        let plan = flight::plan(&hot.o, &hot.k1, &hot.ev, s);
+        let (mut h, mut sw, mut special, mut cut) = (plan.h, plan.sw, plan.special(), plan.cut);
         let mut active = 0;
         for (j, slot) in lanes.iter_mut().enumerate() {
             if slot.is_none() || R::mask_lane(special, j) {
@@ -156,12 +159,13 @@ pub(crate) fn fly_runs<R: Lanes, R1: Lanes, K: Kernels<R> + Kernels<R1>>(
                     }
                     let occ = slot.as_mut().expect("occupied");
                     if !new_run {
-                        hot.give(j, &mut occ.flight, h, sw);
+                        hot.give(j, &mut occ.flight, h, sw, cut);
                     }
                     if occ.flight.plan(s) {
                         hot.put(j, &occ.flight);
                         h.set_lane(j, occ.flight.h);
                         R::set_mask_lane(&mut sw, j, occ.flight.sw);
+                        R::set_mask_lane(&mut cut, j, occ.flight.cut);
                         R::set_mask_lane(&mut special, j, true);
                         break;
                     }
@@ -192,6 +196,7 @@ pub(crate) fn fly_runs<R: Lanes, R1: Lanes, K: Kernels<R> + Kernels<R1>>(
             special.not(),
             &at,
             h,
+            cut,
             &hot.ev,
             s,
             &goal,
@@ -204,7 +209,7 @@ pub(crate) fn fly_runs<R: Lanes, R1: Lanes, K: Kernels<R> + Kernels<R1>>(
                 continue;
             }
             if !R::mask_lane(special, j) {
-                hot.give(j, &mut occ.flight, h, sw);
+                hot.give(j, &mut occ.flight, h, sw, cut);
             }
             let mut one = OneRun::<R1, K>::new(m, &occ.veh);
             if occ.flight.complete(s, at.lane(j), &mut one) {
@@ -252,9 +257,17 @@ mod tests {
             }
             runs.push(p);
         }
-        for mode in [crate::sim::StepMode::Adaptive, crate::sim::StepMode::Fixed] {
+        for (mode, kinks) in [
+            (crate::sim::StepMode::Adaptive, false),
+            (crate::sim::StepMode::Fixed, false),
+            (crate::sim::StepMode::Adaptive, true),
+        ] {
             let mut s = SimSettings::default();
             s.step.mode = mode;
+            // The kink events: steps that end at the gimbal limit's crossings and on the
+            // schedule's nodes, planned in the registers and on the flights alike.
+            s.step.gimbal_kinks = kinks;
+            s.step.land_on_nodes = kinks;
             s.wind.jet_peak_mps = 25.0;
             let m = ClosedLoop::new(&sched, &s, nominal.def);
             let task = Task {
@@ -273,7 +286,7 @@ mod tests {
                     serde_json::to_string(&got[i]).unwrap(),
                     serde_json::to_string(&want).unwrap(),
                 );
-                assert_eq!(a, b, "run {i} in {mode:?}");
+                assert_eq!(a, b, "run {i} in {mode:?}, kinks {kinks}");
                 assert_eq!(got[i].m_f.to_bits(), want.m_f.to_bits(), "run {i}");
                 assert_eq!(got[i].x_f.map(f64::to_bits), want.x_f.map(f64::to_bits));
             }

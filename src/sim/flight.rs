@@ -68,6 +68,10 @@ lane_struct! {
         /// Accepted and rejected steps (integers, exact in f64).
         pub steps: R,
         pub rejected: R,
+        /// Right-hand-side evaluations (the law and the equations of motion at one state),
+        /// every one the run asked for: four per step attempt, one at lift-off, one after each
+        /// event, four per secant iteration at the end.
+        pub rhs: R,
         /// Largest error norm of an accepted step.
         pub max_err: R,
         /// Time with the command beyond the gimbal limit \[s\].
@@ -160,6 +164,8 @@ impl<R: Lanes> Attempt<R> {
 /// from being ordinary: the step budget spent, or the alpha switch or staging within reach.
 pub(crate) struct Plan<R: Real> {
     pub h: R,
+    /// The step was cut short to end on a schedule node (StepControl::land_on_nodes).
+    pub cut: R::Mask,
     pub sw: R::Mask,
     pub budget: R::Mask,
     pub to_switch: R::Mask,
@@ -182,20 +188,32 @@ fn reaches<R: Real>(t: R, h: R, t_event: R) -> R::Mask {
 
 /// The next step in every lane: at most dt; under step control also at most the error
 /// control's proposal and stiffness_factor / rho (the pitch-mode bound at the run's state),
-/// at least min_step (step.rs).
+/// at least min_step (step.rs), and ending on the next schedule node where it would cross
+/// one (`land_on_nodes`). `k1` is the evaluation at the run's state.
 #[inline(always)]
-pub(crate) fn plan<R: Real>(o: &Ordinary<R>, rho: R, ev: &Events<R>, s: &SimSettings) -> Plan<R> {
+pub(crate) fn plan<R: Lanes>(
+    o: &Ordinary<R>,
+    k1: &Eval<R>,
+    ev: &Events<R>,
+    s: &SimSettings,
+) -> Plan<R> {
     let ctl = &s.step;
     let mut h = R::splat(s.dt);
+    let mut cut = <R::Mask as Mask>::splat(false);
     if ctl.mode == StepMode::Adaptive {
         h = h
             .min(o.h_ctrl)
-            .min(R::splat(ctl.stiffness_factor) / rho)
+            .min(R::splat(ctl.stiffness_factor) / k1.rho)
             .max(R::splat(ctl.min_step));
+        if ctl.land_on_nodes {
+            cut = k1.to_node.lt(h);
+            h = cut.select(k1.to_node, h);
+        }
     }
     let t = o.t;
     Plan {
         h,
+        cut,
         sw: t.ge(ev.t_switch - SWITCH_TOL),
         budget: (o.steps + o.rejected).ge(R::splat(f64::from(ctl.max_steps))),
         to_switch: t
@@ -218,8 +236,9 @@ fn reaches_orbit<R: Real>(ev: &Events<R>, a_next: R, a_f: f64) -> R::Mask {
 
 /// Complete the attempted step `at` of length `h` in every lane: a step the error estimate
 /// rejects is retried shorter (h x factor; at the smallest step it is the flight's); in the
-/// lanes `ordinary` (no event), an accepted step that does not end the run is taken. Returns
-/// (taken, retried); the other lanes' steps are their flights' to complete.
+/// lanes `ordinary` (no event), an accepted step that does not end the run is taken. A step
+/// `cut` short at a node keeps the larger of the proposals (it says little about the next).
+/// Returns (taken, retried); the other lanes' steps are their flights' to complete.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub(crate) fn complete<R: Lanes>(
@@ -228,6 +247,7 @@ pub(crate) fn complete<R: Lanes>(
     ordinary: R::Mask,
     at: &Attempt<R>,
     h: R,
+    cut: R::Mask,
     ev: &Events<R>,
     s: &SimSettings,
     goal: &Goal,
@@ -244,6 +264,13 @@ pub(crate) fn complete<R: Lanes>(
         .or(at.xn[4].lt(R::splat(goal.m_empty)))
         .or(at.k5.outside.gt(R::splat(0.0)))
         .or((o.t + h).ge(R::splat(s.t_max)));
+    // A step across the gimbal limit's kink is retried ending at the crossing.
+    let (kink, h_kink) = if adaptive && ctl.gimbal_kinks {
+        kink_inside(s.gimbal_limit, k1.beta_cmd, at.k5.beta_cmd, h)
+    } else {
+        (<R::Mask as Mask>::splat(false), h)
+    };
+    let accepted = accepted.and(kink.not());
     let take = ordinary.and(accepted).and(at.finite).and(ends.not());
     let retry = if adaptive {
         accepted
@@ -253,9 +280,13 @@ pub(crate) fn complete<R: Lanes>(
         <R::Mask as Mask>::splat(false)
     };
     if adaptive {
-        o.h_ctrl = take.or(retry).select(h * at.factor, o.h_ctrl);
+        let proposal = h * at.factor;
+        let proposal = take.and(cut).select(proposal.max(o.h_ctrl), proposal);
+        let proposal = kink.select(proposal.min(h_kink), proposal);
+        o.h_ctrl = take.or(retry).select(proposal, o.h_ctrl);
     }
     o.rejected = retry.select(o.rejected + 1.0, o.rejected);
+    o.rhs = take.or(retry).select(o.rhs + ATTEMPT_RHS, o.rhs);
     count(o, take, at.err);
     advance(
         o,
@@ -270,6 +301,10 @@ pub(crate) fn complete<R: Lanes>(
     record(o, take, k1, goal.planet.radius);
     (take, retry)
 }
+
+/// Right-hand-side evaluations of one step attempt: k2, k3, k4 and the derivative at the new
+/// point (the error estimate's k5, the next k1).
+pub(crate) const ATTEMPT_RHS: f64 = 4.0;
 
 /// An accepted step in the lanes `m`: one more step, and its error norm in the largest.
 #[inline(always)]
@@ -305,6 +340,20 @@ fn record<R: Lanes>(o: &mut Ordinary<R>, m: R::Mask, e: &Eval<R>, radius: f64) {
     o.max_abs_beta = m.select(o.max_abs_beta.max(e.beta.abs()), o.max_abs_beta);
     o.max_abs_beta_cmd = m.select(o.max_abs_beta_cmd.max(e.beta_cmd.abs()), o.max_abs_beta_cmd);
     o.max_abs_q = m.select(o.max_abs_q.max(o.x[6].abs()), o.max_abs_q);
+}
+
+/// Whether the gimbal command crosses the limit inside the step (its ends on either side, the
+/// crossing, linear in the command between them, more than KINK_TOL from both ends), and the
+/// step to the crossing.
+#[inline(always)]
+pub(crate) fn kink_inside<R: Real>(limit: f64, b0: R, b1: R, h: R) -> (R::Mask, R) {
+    let (s0, s1) = (b0.abs() - limit, b1.abs() - limit);
+    let zero = R::splat(0.0);
+    let (p0, p1) = (s0.ge(zero), s1.ge(zero));
+    let across = p0.and(p1.not()).or(p1.and(p0.not()));
+    let to = h * s0 / (s0 - s1);
+    let tol = R::splat(step::KINK_TOL);
+    (across.and(to.gt(tol)).and((h - to).gt(tol)), to)
 }
 
 /// Time within a step spent with the commanded gimbal beyond the limit, from the command at
@@ -359,6 +408,8 @@ pub(crate) struct Flight<'h> {
     pub h: f64,
     event: Event,
     pub sw: bool,
+    /// The attempt was cut short to end on a schedule node.
+    pub cut: bool,
     history: Option<&'h mut Vec<HistoryRow>>,
 }
 
@@ -396,6 +447,8 @@ impl<'h> Flight<'h> {
                 h_ctrl: s.dt,
                 steps: 0.0,
                 rejected: 0.0,
+                // The evaluation at lift-off.
+                rhs: 1.0,
                 max_err: 0.0,
                 sat: 0.0,
                 max_qbar: 0.0,
@@ -424,6 +477,7 @@ impl<'h> Flight<'h> {
             h: s.dt,
             event: Event::None,
             sw: false,
+            cut: false,
             history,
         };
         f.record_k1();
@@ -431,13 +485,14 @@ impl<'h> Flight<'h> {
     }
 
     /// Take back the ordinary part flown elsewhere, with the attempt planned there (an
-    /// ordinary one: step `h`, no event, law `sw`).
-    pub fn set_ordinary(&mut self, o: &Ordinary<f64>, k1: &Eval<f64>, h: f64, sw: bool) {
+    /// ordinary one: step `h`, no event, law `sw`, cut short at a node or not).
+    pub fn set_ordinary(&mut self, o: &Ordinary<f64>, k1: &Eval<f64>, h: f64, sw: bool, cut: bool) {
         self.o = *o;
         self.k1 = *k1;
         self.h = h;
         self.event = Event::None;
         self.sw = sw;
+        self.cut = cut;
     }
 
     /// Bookkeeping at the current state from `self.k1`: maxima and history.
@@ -470,7 +525,7 @@ impl<'h> Flight<'h> {
     /// Set up the next attempt (`h`, `sw`, the event it lands on); false when the run has
     /// ended (its step budget spent).
     pub fn plan(&mut self, s: &SimSettings) -> bool {
-        let p = plan(&self.o, self.k1.rho, &self.ev, s);
+        let p = plan(&self.o, &self.k1, &self.ev, s);
         if p.budget {
             self.status = Status::StepUnresolved;
             return false;
@@ -488,6 +543,7 @@ impl<'h> Flight<'h> {
         self.h = h;
         self.event = event;
         self.sw = p.sw;
+        self.cut = p.cut && event == Event::None;
         true
     }
 
@@ -503,6 +559,7 @@ impl<'h> Flight<'h> {
             ordinary,
             &at,
             h,
+            self.cut,
             &self.ev,
             s,
             &self.goal,
@@ -513,6 +570,7 @@ impl<'h> Flight<'h> {
         if take || retry {
             return true;
         }
+        self.o.rhs += ATTEMPT_RHS;
         // What is left: a rejection at the smallest step, an accepted step that lands on an
         // event, ends the run or is not finite.
         if self.adaptive {
@@ -527,7 +585,7 @@ impl<'h> Flight<'h> {
             }
             let proposal = h * at.factor;
             // A step cut short by an event says little about the next one.
-            self.o.h_ctrl = if ordinary {
+            self.o.h_ctrl = if ordinary && !self.cut {
                 proposal
             } else {
                 self.o.h_ctrl.max(proposal)
@@ -562,11 +620,14 @@ impl<'h> Flight<'h> {
         }
         self.k1 = match self.event {
             Event::None => at.k5,
-            _ => ev.eval(
-                self.stage,
-                &self.o.x,
-                self.o.t >= self.ev.t_switch - SWITCH_TOL,
-            ),
+            _ => {
+                self.o.rhs += 1.0;
+                ev.eval(
+                    self.stage,
+                    &self.o.x,
+                    self.o.t >= self.ev.t_switch - SWITCH_TOL,
+                )
+            }
         };
         self.record_k1();
         if self.event == Event::Staging {
@@ -598,6 +659,7 @@ impl<'h> Flight<'h> {
             };
             let hm = hm.clamp(0.0, h);
             xe = ev.rk4(stage, &x, &self.k1.d, false, hm).0;
+            self.o.rhs += 3.0;
             let fm = orbit::semi_major_axis(self.goal.planet.mu, xe[0], xe[2]) - a_f;
             h0 = h1;
             f0 = f1;
@@ -608,6 +670,7 @@ impl<'h> Flight<'h> {
             }
         }
         let e = ev.eval(stage, &xe, false);
+        self.o.rhs += 1.0;
         let b0 = self.k1.beta_cmd;
         advance(&mut self.o, true, h1, &xe, b0, e.beta_cmd, s.gimbal_limit);
         self.k1 = e;
@@ -642,6 +705,7 @@ impl<'h> Flight<'h> {
             }
         };
         self.k1 = ev.eval(self.stage, &self.o.x, false);
+        self.o.rhs += 1.0;
         self.record_k1();
     }
 
@@ -675,6 +739,7 @@ impl<'h> Flight<'h> {
             saturated_time: o.sat,
             steps: o.steps as u32,
             rejected_steps: o.rejected as u32,
+            rhs_evaluations: o.rhs as u64,
             max_error_norm: o.max_err,
             ..RunResult::unfinished(self.t_stage)
         };

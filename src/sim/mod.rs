@@ -9,6 +9,7 @@
 pub mod backend;
 pub mod check;
 pub(crate) mod closed_loop;
+pub mod convergence;
 pub(crate) mod engine;
 pub(crate) mod flight;
 pub mod history;

@@ -246,6 +246,9 @@ pub struct RunResult {
     /// Accepted and rejected steps.
     pub steps: u32,
     pub rejected_steps: u32,
+    /// Right-hand-side evaluations the run took (sim::flight::Ordinary::rhs): the measure of
+    /// its cost that does not depend on the machine.
+    pub rhs_evaluations: u64,
     /// Largest error norm of an accepted step (step.rs): <= 1 under step control; in fixed
     /// mode a value above 1 says the fixed step did not resolve the run.
     pub max_error_norm: f64,
@@ -284,6 +287,7 @@ impl RunResult {
             saturated_time: 0.0,
             steps: 0,
             rejected_steps: 0,
+            rhs_evaluations: 0,
             max_error_norm: 0.0,
         }
     }
@@ -438,8 +442,19 @@ pub(crate) fn describe(s: &SimSettings) -> String {
         StepMode::Adaptive => format!(
             "RK4, step <= {} s and <= {} / rho (pitch-mode bound), embedded error estimate h/6 (k4 \
                 - k5) <= atol {:?} + rtol {} |x| (rejected steps retried), min step {} s, budget \
-                {} steps; staging and alpha switch on exact steps; end at a = a_f by secant",
-            s.dt, c.stiffness_factor, c.atol, c.rtol, c.min_step, c.max_steps
+                {} steps; staging and alpha switch on exact steps{}; end at a = a_f by secant",
+            s.dt,
+            c.stiffness_factor,
+            c.atol,
+            c.rtol,
+            c.min_step,
+            c.max_steps,
+            match (c.gimbal_kinks, c.land_on_nodes) {
+                (true, true) => "; steps end at the gimbal limit's crossings and on the schedule's nodes",
+                (true, false) => "; steps end at the gimbal limit's crossings",
+                (false, true) => "; steps end on the schedule's nodes",
+                (false, false) => "",
+            }
         ),
         StepMode::Fixed => format!(
             "RK4 fixed step {} s (no step control), budget {} steps; \

@@ -142,3 +142,92 @@ pub fn fly_batch(
         .map(|p| fly_in(&m, sched, nominal, p, s, None))
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::{RunParams, Status, StepMode};
+
+    /// An evaluator that counts what it is asked for: one right-hand side per `eval`, three
+    /// per `rk4` (k2, k3, k4; k1 is given).
+    struct Counting<'a> {
+        inner: OneRun<'a, f64, Libm>,
+        n: u64,
+    }
+
+    impl flight::Evaluator for Counting<'_> {
+        fn eval(&mut self, stage: Stage, x: &[f64; 7], switch: bool) -> Eval<f64> {
+            self.n += 1;
+            self.inner.eval(stage, x, switch)
+        }
+        fn rk4(
+            &mut self,
+            stage: Stage,
+            x: &[f64; 7],
+            k1: &[f64; 7],
+            switch: bool,
+            h: f64,
+        ) -> ([f64; 7], [f64; 7]) {
+            self.n += 3;
+            self.inner.rk4(stage, x, k1, switch, h)
+        }
+    }
+
+    /// `rhs_evaluations` is every evaluation the run asked its evaluator for: runs that reach
+    /// orbit (the secant at cutoff), with the alpha switch and staging, rejected steps (stiff),
+    /// fixed steps, and runs that fail.
+    #[test]
+    fn rhs_evaluations_count_what_the_run_evaluated() {
+        let sched = crate::sim::lanes::tests_support::schedule();
+        let nominal = Vehicle::default();
+        let mut statuses = std::collections::BTreeSet::new();
+        for (mode, kinks) in [
+            (StepMode::Adaptive, false),
+            (StepMode::Fixed, false),
+            (StepMode::Adaptive, true),
+        ] {
+            let mut s = SimSettings::default();
+            s.step.mode = mode;
+            s.step.gimbal_kinks = kinks;
+            s.step.land_on_nodes = kinks;
+            let m = ClosedLoop::new(&sched, &s, nominal.def);
+            for (k, iyy) in [1.0, 0.05, 2.0, 1.0].into_iter().enumerate() {
+                let p = RunParams {
+                    alpha_constraint: k % 2 == 0,
+                    iyy_scale: iyy,
+                    thrust_scale: if k == 3 { 0.6 } else { 1.0 },
+                    ..RunParams::default()
+                };
+                let veh = p.vehicle(&nominal);
+                let mut ev = Counting {
+                    inner: OneRun::<f64, Libm>::new(&m, &veh),
+                    n: 0,
+                };
+                let mut f = flight::Flight::start(&p, &veh, &sched.separations, &s, &mut ev, None);
+                while f.plan(&s) {
+                    let at = flight::attempt(&f, &mut ev, &s.step);
+                    if !f.complete(&s, at, &mut ev) {
+                        break;
+                    }
+                }
+                let res = f.finish(&s);
+                statuses.insert(res.status.name());
+                assert_eq!(
+                    res.rhs_evaluations, ev.n,
+                    "{mode:?} (kinks {kinks}) run {k}: {:?}",
+                    res.status
+                );
+                assert!(res.rhs_evaluations > 4 * u64::from(res.steps + res.rejected_steps));
+                // The counted run is the run flown.
+                let plain = fly(&sched, &nominal, &p, &s, None);
+                assert_eq!(plain.m_f.to_bits(), res.m_f.to_bits());
+                assert_eq!(plain.rhs_evaluations, res.rhs_evaluations);
+            }
+        }
+        assert!(statuses.contains(Status::Ok.name()), "{statuses:?}");
+        assert!(
+            statuses.len() >= 2,
+            "a failing run in the set: {statuses:?}"
+        );
+    }
+}

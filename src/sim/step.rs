@@ -38,6 +38,23 @@
 //! Scaled per component by atol_i + rtol |x_i| and maximised, it is the step's error norm:
 //! above 1 the step is rejected and retried shorter (h x max(0.2, 0.9 err^-1/4), the estimate
 //! being O(h^4)); otherwise the next step may grow again, up to dt and the pitch-mode bound.
+//!
+//! ## Kinks
+//!
+//! RK4 keeps its order only where the right-hand side is smooth across the step. Two kinks sit
+//! inside ordinary flight (docs/performance.md, "Step economy", measures each):
+//!
+//! - the gimbal clamp, beta = clamp(beta_cmd, +-limit), touched by almost every dispersed run:
+//!   a step whose two ends lie on either side of the limit, with the crossing (linear in the
+//!   command between the ends) more than KINK_TOL inside it, is rejected and retried ending
+//!   at the crossing (`gimbal_kinks`; off by default until the rest of the step economy
+//!   lands: GPU parity then needs its bounds measured again). It cut the worst m_f error of 400
+//!   baseline runs against the step-converged answer from 9.0 g to 1.1 g for 5 more
+//!   right-hand sides per run;
+//! - the schedule's nodes, where the law (linear in mass between nodes) changes slope: crossed
+//!   at known times (the mass flow is constant), so a step can end on each (`land_on_nodes`,
+//!   off by default: with nodes about 1 s apart it costs more steps than the accuracy it
+//!   buys at today's tolerances).
 
 use crate::num::{Mask, Real};
 use serde::{Deserialize, Serialize};
@@ -74,6 +91,16 @@ pub struct StepControl {
     /// Most steps (accepted and rejected) a run may take; past it the run ends with
     /// `step_unresolved`.
     pub max_steps: u32,
+    /// Under step control, end steps on the schedule's interior nodes (where the law,
+    /// linear in mass between nodes, changes slope: a kink in the right-hand side that no
+    /// step should straddle, or RK4 falls to low order there). Crossing times are known: the
+    /// mass flow is constant.
+    pub land_on_nodes: bool,
+    /// Under step control, end steps where the gimbal command crosses its limit (the clamp's
+    /// kink in the right-hand side): a step whose two ends lie on either side of the limit,
+    /// with the crossing (located linearly in the command) more than KINK_TOL inside it, is
+    /// retried ending at the crossing.
+    pub gimbal_kinks: bool,
 }
 
 impl Default for StepControl {
@@ -85,6 +112,8 @@ impl Default for StepControl {
             atol: DEFAULT_ATOL,
             min_step: 1e-4,
             max_steps: 400_000,
+            land_on_nodes: false,
+            gimbal_kinks: false,
         }
     }
 }
@@ -134,6 +163,10 @@ pub(crate) const EVENT_TOL: f64 = 1e-12;
 /// The alpha switch is in force from this long before its time \[s\] (a run that landed on
 /// the switch time by the sum of its steps is past it).
 pub(crate) const SWITCH_TOL: f64 = 1e-9;
+
+/// A gimbal-limit crossing within this of a step's end \[s\] is taken as on it
+/// (StepControl::gimbal_kinks).
+pub(crate) const KINK_TOL: f64 = 1e-3;
 
 /// A step counts as the smallest (`StepControl::min_step`) within this relative margin.
 pub(crate) const MIN_STEP_REL: f64 = 1e-9;

@@ -129,6 +129,11 @@ pub struct Integration {
     pub mode: crate::sim::StepMode,
     /// Step budget of a run (past it: status step_unresolved), 1..50 000 000.
     pub max_steps: u32,
+    /// Under "adaptive", steps end on the schedule's nodes (sim::StepControl::land_on_nodes).
+    pub land_on_nodes: bool,
+    /// Under "adaptive", steps end where the gimbal command crosses its limit
+    /// (sim::StepControl::gimbal_kinks).
+    pub gimbal_kinks: bool,
 }
 
 impl Default for Integration {
@@ -138,6 +143,8 @@ impl Default for Integration {
             dt: s.dt,
             mode: s.step.mode,
             max_steps: s.step.max_steps,
+            land_on_nodes: s.step.land_on_nodes,
+            gimbal_kinks: s.step.gimbal_kinks,
         }
     }
 }
@@ -326,6 +333,8 @@ impl Spec {
         };
         s.step.mode = self.integration.mode;
         s.step.max_steps = self.integration.max_steps;
+        s.step.land_on_nodes = self.integration.land_on_nodes;
+        s.step.gimbal_kinks = self.integration.gimbal_kinks;
         s.law.pitch_rate_reference = self.pitch_rate_reference;
         s.alpha_switch_fraction = self.vehicle.alpha_switch_fraction;
         s.wind = self.wind;

@@ -106,6 +106,10 @@ pub(crate) fn part_table(
         "rejected_steps",
         Column::I64(res.iter().map(|r| r.rejected_steps as i64).collect()),
     );
+    t.push(
+        "rhs_evaluations",
+        Column::I64(res.iter().map(|r| r.rhs_evaluations as i64).collect()),
+    );
     t.push_f64("max_error_norm", col(&|r| r.max_error_norm));
     t.push("backend", Column::Str(vec![prov.backend.to_string(); n]));
     t.push("adapter", Column::Str(vec![prov.adapter.to_string(); n]));
