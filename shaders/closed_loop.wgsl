@@ -420,8 +420,57 @@ fn time_beyond(b0: R, b1: R, h: R) -> R {
 }
 
 // Per-run bookkeeping of CPU `record`: maxima from an evaluation at x.
+// The peak of the parabola through three samples (sim::flight::parabola_peak): x = value, y =
+// time; valid only where `ok`.
+struct Peak {
+    ok: bool,
+    y: R,
+    t: R,
+}
+
+fn parabola_peak(t0: R, y0: R, t1: R, y1: R, t2: R, y2: R) -> Peak {
+    let d0 = t1 - t0;
+    let d1 = t2 - t1;
+    var p = Peak(false, R(0.0), R(0.0));
+    if (!(d0 > R(0.0) && d1 > R(0.0) && d0 <= d1 * R(PEAK_SPACING) && d1 <= d0 * R(PEAK_SPACING)
+        && y1 >= y0 && y1 >= y2)) { return p; }
+    let s0 = (y1 - y0) / d0;
+    let s1 = (y2 - y1) / d1;
+    let a = (s1 - s0) / (d0 + d1);
+    if (!(a < R(0.0))) { return p; }
+    let b = s0 + a * d0;
+    p.ok = true;
+    p.t = t1 - b / (a * R(2.0));
+    p.y = y1 - b * b / (a * R(4.0));
+    return p;
+}
+
 fn record(base: u32, x: array<R, 7>, k: Deriv, t: R) {
     let alpha = k.alpha;
+    if (globals[G_DENSE_PEAKS] > R(0.5)) {
+        let qa = k.qbar * abs(alpha);
+        let h = x[0] - globals[G_RE];
+        let t0 = state[si(base, S_PK_T0)];
+        let t1 = state[si(base, S_PK_T1)];
+        let h1 = state[si(base, S_PK_H1)];
+        let pa = parabola_peak(t0, state[si(base, S_PK_QA0)], t1, state[si(base, S_PK_QA1)], t, qa);
+        if (pa.ok && pa.y > state[si(base, S_MAX_QBAR_ALPHA)]) {
+            state[si(base, S_MAX_QBAR_ALPHA)] = pa.y;
+            state[si(base, S_T_QA)] = pa.t;
+            state[si(base, S_H_QA)] = h1 + (h - h1) * ((pa.t - t1) / (t - t1));
+        }
+        let pb = parabola_peak(t0, state[si(base, S_PK_QB0)], t1, state[si(base, S_PK_QB1)], t, k.qbar);
+        if (pb.ok && pb.y > state[si(base, S_MAX_QBAR)]) {
+            state[si(base, S_MAX_QBAR)] = pb.y;
+        }
+        state[si(base, S_PK_T0)] = t1;
+        state[si(base, S_PK_QA0)] = state[si(base, S_PK_QA1)];
+        state[si(base, S_PK_QB0)] = state[si(base, S_PK_QB1)];
+        state[si(base, S_PK_T1)] = t;
+        state[si(base, S_PK_QA1)] = qa;
+        state[si(base, S_PK_QB1)] = k.qbar;
+        state[si(base, S_PK_H1)] = h;
+    }
     if (k.qbar > state[si(base, S_MAX_QBAR)]) { state[si(base, S_ALPHA_MAXQ)] = alpha; }
     state[si(base, S_MAX_QBAR)] = max(state[si(base, S_MAX_QBAR)], k.qbar);
     if (k.qbar * abs(alpha) > state[si(base, S_MAX_QBAR_ALPHA)]) {

@@ -181,12 +181,15 @@ fn wind_tolerance(name: &str) -> (f64, f64) {
 
 /// With the step control's kink events a step ends at the gimbal limit's crossing, located
 /// from the command at the step's ends: which side of the limit the end falls on is decided
-/// in round-off, and so is how the next step's time beyond the limit is split. The time
-/// beyond the limit is looser for it (the worst measured beside it); the rest as still air.
+/// in round-off, and so is how the next step's time beyond the limit is split. With dense
+/// peaks the largest qbar |alpha| is a parabola's vertex, y1 - b^2 / 4a, which carries the
+/// samples' differences (the f32 transcendentals) about twice over. Those two are looser for
+/// it (the worst measured beside them; 0: within the still-air bound); the rest as still air.
 fn kink_tolerance(name: &str) -> (f64, f64) {
     let (a, b) = tolerance(name);
     let (ka, kb) = match name {
-        "saturated_s" => (0.0, 2e-4), // 5.0e-8 (within the still-air bound) / 6.5e-5
+        "saturated_s" => (0.0, 2e-4),            // 5.0e-8 / 6.5e-5
+        "max_qbar_alpha_pa_rad" => (0.015, 0.0), // 6.6e-3 / 9.3e-2
         _ => (0.0, 0.0),
     };
     (a.max(ka), b.max(kb))
@@ -257,10 +260,11 @@ fn parity(precision: Precision) {
     let sw = windy_settings();
     let windy = with_wind(&params[..256]);
     // The step control's kink events (steps end at the gimbal limit's crossings and on the
-    // schedule's nodes), on the same tolerances.
+    // schedule's nodes) and peaks located between samples, on the same tolerances but one.
     let mut sk = s;
     sk.step.gimbal_kinks = true;
     sk.step.land_on_nodes = true;
+    sk.step.dense_peaks = true;
     let mut worst: std::collections::BTreeMap<&str, f64> = Default::default();
     let mut worst_wind: std::collections::BTreeMap<&str, f64> = Default::default();
     let mut worst_kink: std::collections::BTreeMap<&str, f64> = Default::default();
@@ -316,7 +320,7 @@ fn parity(precision: Precision) {
         }
     }
     println!(
-        "{:?} parity over {} + 256 (pitch-rate reference) + 256 (in wind) + 256 (kink events) runs, same status for every run: {:?}",
+        "{:?} parity over {} + 256 (pitch-rate reference) + 256 (in wind) + 256 (kink events and dense peaks) runs, same status for every run: {:?}",
         eng.precision,
         params.len(),
         statuses

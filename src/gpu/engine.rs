@@ -43,7 +43,7 @@ pub struct DispatchGpu {
 }
 
 /// Globals: one batch's settings and nominal vehicle.
-pub(crate) const GLOBALS: [&str; 93] = [
+pub(crate) const GLOBALS: [&str; 94] = [
     "G_DT",
     "G_T_MAX",
     "G_GIMBAL_LIMIT",
@@ -79,6 +79,7 @@ pub(crate) const GLOBALS: [&str; 93] = [
     "G_MAX_STEPS",
     "G_LAND_ON_NODES",
     "G_GIMBAL_KINKS",
+    "G_DENSE_PEAKS",
     // The separations: how many, then each one's burnout and dropped mass (shader:
     // G_SEP1_MASS + 2 (stage - 1) and G_SEP1_DROPPED + 2 (stage - 1)).
     "G_N_SEP",
@@ -176,7 +177,7 @@ pub(crate) const PARAMS: [(&str, ParamGetter); 18] = [
 ];
 
 /// Per-run state (x and its compensation are 7 wide).
-pub(crate) const STATE: [(&str, usize); 27] = [
+pub(crate) const STATE: [(&str, usize); 34] = [
     ("S_X", 7),
     ("S_C", 7),
     ("S_T", 1),
@@ -204,6 +205,14 @@ pub(crate) const STATE: [(&str, usize); 27] = [
     ("S_REJECTED", 1),
     ("S_RHS", 1),
     ("S_MAX_ERR", 1),
+    // The last two peak samples (sim::flight::Ordinary::pk_*).
+    ("S_PK_T0", 1),
+    ("S_PK_T1", 1),
+    ("S_PK_QA0", 1),
+    ("S_PK_QA1", 1),
+    ("S_PK_H1", 1),
+    ("S_PK_QB0", 1),
+    ("S_PK_QB1", 1),
 ];
 
 /// Gimbal limit handed to the shader for "none" (finite, so that no compiler's fast-math
@@ -510,6 +519,7 @@ impl GpuEngine {
         g[gi("G_MAX_STEPS")] = c.max_steps as f64;
         g[gi("G_LAND_ON_NODES")] = if c.land_on_nodes { 1.0 } else { 0.0 };
         g[gi("G_GIMBAL_KINKS")] = if c.gimbal_kinks { 1.0 } else { 0.0 };
+        g[gi("G_DENSE_PEAKS")] = if c.dense_peaks { 1.0 } else { 0.0 };
         // The wind profile: its scalars, and the table appended after the named globals.
         let w = &s.wind;
         g[gi("G_JET_PEAK")] = w.jet_peak_mps;
@@ -740,6 +750,9 @@ fn initial_state(
         sv[b + offset("S_H_QA")] = f64::NAN;
         sv[b + offset("S_ALPHA_MAXQ")] = f64::NAN;
         sv[b + offset("S_Q_STAGE")] = f64::NAN;
+        for name in ["S_PK_QA0", "S_PK_QA1", "S_PK_QB0", "S_PK_QB1"] {
+            sv[b + offset(name)] = crate::sim::flight::NO_SAMPLE;
+        }
     }
     (pv, sv)
 }

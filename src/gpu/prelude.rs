@@ -89,7 +89,7 @@ pub fn constants() -> Vec<(String, f64)> {
     ];
     // The step rules' constants (sim::step, sim::flight) and the status codes (sim::Status).
     {
-        use crate::sim::flight::{ATTEMPT_RHS, SECANT_AXIS_TOL, SECANT_STEP_TOL};
+        use crate::sim::flight::{ATTEMPT_RHS, PEAK_SPACING, SECANT_AXIS_TOL, SECANT_STEP_TOL};
         use crate::sim::step::*;
         for (name, x) in [
             ("EVENT_TOL", EVENT_TOL),
@@ -101,6 +101,7 @@ pub fn constants() -> Vec<(String, f64)> {
             ("SECANT_STEP_TOL", SECANT_STEP_TOL),
             ("SECANT_AXIS_TOL", SECANT_AXIS_TOL),
             ("ATTEMPT_RHS", ATTEMPT_RHS),
+            ("PEAK_SPACING", PEAK_SPACING),
             ("NODE_TOL", crate::guidance::schedule::NODE_TOL),
             ("KINK_TOL", KINK_TOL),
         ] {

@@ -121,6 +121,13 @@ pub(crate) fn fly_runs<R: Lanes, R1: Lanes, K: Kernels<R> + Kernels<R1>>(
             max_abs_beta: 0.0,
             max_abs_beta_cmd: 0.0,
             max_abs_q: 0.0,
+            pk_t0: 0.0,
+            pk_t1: 0.0,
+            pk_qa0: 0.0,
+            pk_qa1: 0.0,
+            pk_h1: 0.0,
+            pk_qb0: 0.0,
+            pk_qb1: 0.0,
         }),
         k1: Eval::splat(&Eval {
             d: [0.0; 7],
@@ -268,6 +275,7 @@ mod tests {
             // schedule's nodes, planned in the registers and on the flights alike.
             s.step.gimbal_kinks = kinks;
             s.step.land_on_nodes = kinks;
+            s.step.dense_peaks = kinks;
             s.wind.jet_peak_mps = 25.0;
             let m = ClosedLoop::new(&sched, &s, nominal.def);
             let task = Task {

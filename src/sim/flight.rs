@@ -85,6 +85,15 @@ lane_struct! {
         pub max_abs_beta: R,
         pub max_abs_beta_cmd: R,
         pub max_abs_q: R,
+        /// The last two samples of qbar |alpha| and qbar with their times, and the altitude at
+        /// the last (StepControl::dense_peaks; NO_SAMPLE at time 0 before there are two).
+        pub pk_t0: R,
+        pub pk_t1: R,
+        pub pk_qa0: R,
+        pub pk_qa1: R,
+        pub pk_h1: R,
+        pub pk_qb0: R,
+        pub pk_qb1: R,
     }
 }
 
@@ -298,7 +307,7 @@ pub(crate) fn complete<R: Lanes>(
         s.gimbal_limit,
     );
     *k1 = Eval::select(take, &at.k5, k1);
-    record(o, take, k1, goal.planet.radius);
+    record(o, take, k1, goal.planet.radius, ctl.dense_peaks);
     (take, retry)
 }
 
@@ -323,11 +332,70 @@ fn advance<R: Real>(o: &mut Ordinary<R>, m: R::Mask, h: R, xn: &[R; 7], b0: R, b
     }
 }
 
-/// The maxima at the run's state and its evaluation `e` there, in the lanes `m`.
+/// A peak sample not taken yet (finite, as the shader needs; larger than any sample, so that no
+/// parabola is fitted through it, and its time 0 is no interval).
+pub(crate) const NO_SAMPLE: f64 = 1e30;
+
+/// The most two neighbouring sample spacings may differ by (a factor) for a parabola through
+/// them to locate a peak.
+pub(crate) const PEAK_SPACING: f64 = 2.0;
+
+/// The peak of the parabola through three samples (t0, y0), (t1, y1), (t2, y2) where y1 is
+/// at least both neighbours, the spacings within PEAK_SPACING of each other and the parabola
+/// opens downward: whether it applies, its value and
+/// its time (within [t0 + (t1 - t0) / 2, t1 + (t2 - t1) / 2]). With a = the divided difference
+/// of the two secant slopes s0, s1 and b = s0 + a (t1 - t0), the slope at t1: t* = t1 - b / 2a,
+/// y* = y1 - b^2 / 4a.
 #[inline(always)]
-fn record<R: Lanes>(o: &mut Ordinary<R>, m: R::Mask, e: &Eval<R>, radius: f64) {
+pub(crate) fn parabola_peak<R: Real>(t0: R, y0: R, t1: R, y1: R, t2: R, y2: R) -> (R::Mask, R, R) {
+    let (d0, d1) = (t1 - t0, t2 - t1);
+    let zero = R::splat(0.0);
+    let (s0, s1) = ((y1 - y0) / d0, (y2 - y1) / d1);
+    let a = (s1 - s0) / (d0 + d1);
+    let b = s0 + a * d0;
+    let ts = t1 - b / (a * 2.0);
+    let ys = y1 - b * b / (a * 4.0);
+    // Samples about evenly spaced (within PEAK_SPACING of each other): a parabola through
+    // uneven ones (a short step at an event or a kink beside a long one) takes its slope from
+    // the short one and turns round-off into a peak.
+    let ok = d0
+        .gt(zero)
+        .and(d1.gt(zero))
+        .and(d0.le(d1 * PEAK_SPACING))
+        .and(d1.le(d0 * PEAK_SPACING))
+        .and(y1.ge(y0))
+        .and(y1.ge(y2))
+        .and(a.lt(zero))
+        .and(ys.is_finite());
+    (ok, ys, ts)
+}
+
+/// The maxima at the run's state and its evaluation `e` there, in the lanes `m`; with
+/// `peaks` (StepControl::dense_peaks) a sample that was the largest of its neighbours gives
+/// way to its parabola's vertex.
+#[inline(always)]
+fn record<R: Lanes>(o: &mut Ordinary<R>, m: R::Mask, e: &Eval<R>, radius: f64, peaks: bool) {
     let alpha = e.alpha;
     let qa = e.qbar * alpha.abs();
+    if peaks {
+        let h = o.x[0] - radius;
+        let (ok, ys, ts) = parabola_peak(o.pk_t0, o.pk_qa0, o.pk_t1, o.pk_qa1, o.t, qa);
+        let up = m.and(ok).and(ys.gt(o.max_qbar_alpha));
+        o.max_qbar_alpha = up.select(ys, o.max_qbar_alpha);
+        o.t_max_qbar_alpha = up.select(ts, o.t_max_qbar_alpha);
+        let h_at = o.pk_h1 + (h - o.pk_h1) * ((ts - o.pk_t1) / (o.t - o.pk_t1));
+        o.h_max_qbar_alpha = up.select(h_at, o.h_max_qbar_alpha);
+        let (ok, ys, _) = parabola_peak(o.pk_t0, o.pk_qb0, o.pk_t1, o.pk_qb1, o.t, e.qbar);
+        let up = m.and(ok).and(ys.gt(o.max_qbar));
+        o.max_qbar = up.select(ys, o.max_qbar);
+        o.pk_t0 = m.select(o.pk_t1, o.pk_t0);
+        o.pk_qa0 = m.select(o.pk_qa1, o.pk_qa0);
+        o.pk_qb0 = m.select(o.pk_qb1, o.pk_qb0);
+        o.pk_t1 = m.select(o.t, o.pk_t1);
+        o.pk_qa1 = m.select(qa, o.pk_qa1);
+        o.pk_qb1 = m.select(e.qbar, o.pk_qb1);
+        o.pk_h1 = m.select(h, o.pk_h1);
+    }
     o.alpha_at_max_qbar = m
         .and(e.qbar.gt(o.max_qbar))
         .select(alpha, o.alpha_at_max_qbar);
@@ -395,6 +463,8 @@ pub(crate) struct Flight<'h> {
     /// Each stage's mass flow \[kg/s\] on this run's vehicle.
     mass_flows: [f64; MAX_STAGES],
     adaptive: bool,
+    /// StepControl::dense_peaks.
+    dense_peaks: bool,
     pub stage: Stage,
     /// State, time, counters and maxima after the last accepted step.
     pub o: Ordinary<f64>,
@@ -440,6 +510,7 @@ impl<'h> Flight<'h> {
             n_sep,
             mass_flows,
             adaptive: s.step.mode == StepMode::Adaptive,
+            dense_peaks: s.step.dense_peaks,
             stage: Stage::FIRST,
             o: Ordinary {
                 x,
@@ -460,6 +531,13 @@ impl<'h> Flight<'h> {
                 max_abs_beta: 0.0,
                 max_abs_beta_cmd: 0.0,
                 max_abs_q: 0.0,
+                pk_t0: 0.0,
+                pk_t1: 0.0,
+                pk_qa0: NO_SAMPLE,
+                pk_qa1: NO_SAMPLE,
+                pk_h1: 0.0,
+                pk_qb0: NO_SAMPLE,
+                pk_qb1: NO_SAMPLE,
             },
             k1,
             ev: Events {
@@ -497,7 +575,13 @@ impl<'h> Flight<'h> {
 
     /// Bookkeeping at the current state from `self.k1`: maxima and history.
     fn record_k1(&mut self) {
-        record(&mut self.o, true, &self.k1, self.goal.planet.radius);
+        record(
+            &mut self.o,
+            true,
+            &self.k1,
+            self.goal.planet.radius,
+            self.dense_peaks,
+        );
         self.push_history();
     }
 
@@ -757,4 +841,58 @@ pub(crate) fn attempt(
     let (xn, k4) = ev.rk4(f.stage, &f.o.x, &f.k1.d, f.sw, f.h);
     let k5 = ev.eval(f.stage, &xn, f.sw);
     Attempt::new(ctl, f.goal.planet.mu, &f.o.x, xn, &k4, k5, f.h)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A parabola's own samples give its vertex exactly; a sample that is not the largest of
+    /// its neighbours, uneven spacings, a straight line and the not-yet-taken samples give
+    /// none.
+    #[test]
+    fn the_peak_between_samples_is_the_parabolas_vertex() {
+        let p = |t: f64| 5.0 - 2.0 * (t - 1.3) * (t - 1.3);
+        let (ok, y, t) = parabola_peak(1.0, p(1.0), 1.2, p(1.2), 1.5, p(1.5));
+        assert!(ok);
+        assert!(
+            (t - 1.3).abs() < 1e-12 && (y - 5.0).abs() < 1e-12,
+            "{t} {y}"
+        );
+        assert!(
+            !parabola_peak(1.0, p(1.0), 1.1, p(1.1), 1.2, p(1.2)).0,
+            "still rising"
+        );
+        assert!(
+            !parabola_peak(1.0, p(1.0), 1.28, p(1.28), 1.35, p(1.35)).0,
+            "uneven"
+        );
+        assert!(!parabola_peak(0.0, 1.0, 1.0, 1.0, 2.0, 1.0).0, "flat");
+        assert!(
+            !parabola_peak(0.0, NO_SAMPLE, 0.0, NO_SAMPLE, 0.2, 3.0).0,
+            "no samples yet"
+        );
+        assert!(
+            !parabola_peak(0.0, NO_SAMPLE, 0.2, 3.0, 0.4, 2.0).0,
+            "one sample yet"
+        );
+    }
+
+    /// The gimbal command crossing its limit inside a step is a kink to end the step at; one
+    /// within KINK_TOL of an end, or none, is not.
+    #[test]
+    fn a_crossing_of_the_gimbal_limit_inside_a_step_is_found() {
+        let lim = 0.1;
+        let (k, h) = kink_inside(lim, 0.08, 0.12, 0.2);
+        assert!(k && (h - 0.1).abs() < 1e-12, "{h}");
+        let (k, h) = kink_inside(lim, -0.12, -0.09, 0.2);
+        assert!(
+            k && (h - 0.2 * 2.0 / 3.0).abs() < 1e-12,
+            "leaving the limit: {h}"
+        );
+        assert!(!kink_inside(lim, 0.05, 0.08, 0.2).0, "below throughout");
+        assert!(!kink_inside(lim, 0.11, 0.12, 0.2).0, "beyond throughout");
+        assert!(!kink_inside(lim, 0.0999999, 0.12, 0.2).0, "at the start");
+        assert!(!kink_inside(f64::INFINITY, 0.0, 1.0, 0.2).0, "no limit");
+    }
 }

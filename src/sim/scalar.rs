@@ -190,6 +190,7 @@ mod tests {
             s.step.mode = mode;
             s.step.gimbal_kinks = kinks;
             s.step.land_on_nodes = kinks;
+            s.step.dense_peaks = kinks;
             let m = ClosedLoop::new(&sched, &s, nominal.def);
             for (k, iyy) in [1.0, 0.05, 2.0, 1.0].into_iter().enumerate() {
                 let p = RunParams {

@@ -55,6 +55,9 @@
 //!   at known times (the mass flow is constant), so a step can end on each (`land_on_nodes`,
 //!   off by default: with nodes about 1 s apart it costs more steps than the accuracy it
 //!   buys at today's tolerances).
+//!
+//! `dense_peaks` (off by default) locates the peaks between samples (sim::flight::
+//! parabola_peak) instead of reading them at step ends.
 
 use crate::num::{Mask, Real};
 use serde::{Deserialize, Serialize};
@@ -101,6 +104,10 @@ pub struct StepControl {
     /// with the crossing (located linearly in the command) more than KINK_TOL inside it, is
     /// retried ending at the crossing.
     pub gimbal_kinks: bool,
+    /// Peaks (max qbar, max qbar |alpha| with its time and altitude) located between samples:
+    /// where a sample is the largest of its two neighbours, the vertex of the parabola through
+    /// the three (sim::flight::parabola_peak), not the sample itself.
+    pub dense_peaks: bool,
 }
 
 impl Default for StepControl {
@@ -114,6 +121,7 @@ impl Default for StepControl {
             max_steps: 400_000,
             land_on_nodes: false,
             gimbal_kinks: false,
+            dense_peaks: false,
         }
     }
 }

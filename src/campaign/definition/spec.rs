@@ -134,6 +134,8 @@ pub struct Integration {
     /// Under "adaptive", steps end where the gimbal command crosses its limit
     /// (sim::StepControl::gimbal_kinks).
     pub gimbal_kinks: bool,
+    /// Peaks located between samples (sim::StepControl::dense_peaks).
+    pub dense_peaks: bool,
 }
 
 impl Default for Integration {
@@ -145,6 +147,7 @@ impl Default for Integration {
             max_steps: s.step.max_steps,
             land_on_nodes: s.step.land_on_nodes,
             gimbal_kinks: s.step.gimbal_kinks,
+            dense_peaks: s.step.dense_peaks,
         }
     }
 }
@@ -335,6 +338,7 @@ impl Spec {
         s.step.max_steps = self.integration.max_steps;
         s.step.land_on_nodes = self.integration.land_on_nodes;
         s.step.gimbal_kinks = self.integration.gimbal_kinks;
+        s.step.dense_peaks = self.integration.dense_peaks;
         s.law.pitch_rate_reference = self.pitch_rate_reference;
         s.alpha_switch_fraction = self.vehicle.alpha_switch_fraction;
         s.wind = self.wind;
