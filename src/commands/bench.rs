@@ -265,8 +265,14 @@ fn accuracy_against_converged(
 ) -> Result<()> {
     use crate::sim::convergence::{compare, step_converged, Bound, Ladder};
     let ours = be.run_batch(timer.schedule, timer.vehicle, timer.params, settings)?;
-    let rhs_ours =
-        ours.iter().map(|r| r.rhs_evaluations as f64).sum::<f64>() / ours.len().max(1) as f64;
+    let mean = |f: &dyn Fn(&crate::sim::RunResult) -> f64| {
+        ours.iter().map(f).sum::<f64>() / ours.len().max(1) as f64
+    };
+    let rhs_ours = mean(&|r| r.rhs_evaluations as f64);
+    let (steps_ours, rejected_ours) = (
+        mean(&|r| f64::from(r.steps)),
+        mean(&|r| f64::from(r.rejected_steps)),
+    );
     eprintln!(
         "bench: step-converged answer of {what}: fixed steps from {CONVERGED_START_DT} s, \
          halved until two agree within a tenth of every bound"
@@ -303,6 +309,7 @@ fn accuracy_against_converged(
     let v = serde_json::json!({
         "backend": be.kind(), "adapter": be.adapter(), "precision": be.mode(), "runs": timer.params.len(),
         "flown": mode, "rhs_evaluations_per_run": rhs_ours,
+        "steps_per_run": steps_ours, "rejected_steps_per_run": rejected_ours,
         "converged_dt_s": conv.dt, "converged_agreed": conv.agreed,
         "converged_rhs_evaluations_per_run": conv.rhs_per_run,
         "converged_last_halving": conv.last_halving,
@@ -313,8 +320,9 @@ fn accuracy_against_converged(
         return Ok(());
     }
     println!(
-        "{} ({}), {what}, {mode}: {rhs_ours:.0} right-hand sides per run; against the \
-         step-converged answer (fixed {} s, {:.0} per run, {}):",
+        "{} ({}), {what}, {mode}: {rhs_ours:.0} right-hand sides per run ({steps_ours:.1} \
+         steps, {rejected_ours:.1} rejected); against the step-converged answer (fixed {} s, \
+         {:.0} per run, {}):",
         be.name(),
         be.mode(),
         conv.dt,
