@@ -76,6 +76,27 @@ fn every_command_exits_as_documented() {
     let (code, _, err) = ascentmc(&["bench", "--runs", "0"]);
     assert_eq!(code, 1);
     assert!(err.contains("--runs must be positive"), "{err}");
+    let (code, _, err) = ascentmc(&["bench", "--runs", "4", "--fixed-dt", "5"]);
+    assert_eq!(code, 1);
+    assert!(
+        err.contains("--fixed-dt must be in [0.001, 2] s, got 5"),
+        "{err}"
+    );
+    let (code, _, err) = ascentmc(&[
+        "bench",
+        "--runs",
+        "4",
+        "--fixed-dt",
+        "0.2",
+        "--compare-step-modes",
+    ]);
+    assert_eq!(code, 1);
+    assert!(err.contains("--fixed-dt and --compare-step-modes"), "{err}");
+    assert_eq!(
+        ascentmc(&["bench", "--accuracy", "--compare-step-modes"]).0,
+        2,
+        "clap refuses the pair"
+    );
     let (code, _, err) = ascentmc(&["paper", "--alpha-switch-fraction", "1.5"]);
     assert_eq!(code, 1);
     assert!(err.contains("--alpha-switch-fraction"), "{err}");
@@ -143,6 +164,10 @@ fn the_json_contracts_hold() {
     assert_eq!(code, 0, "{err}");
     let v: serde_json::Value = serde_json::from_str(&text).expect("bench --json");
     assert!(v["trajectories_per_second"].as_f64().unwrap() > 0.0);
+    // Four right-hand sides per step attempt and a few more at events: about 9 600 a run.
+    let rhs = v["rhs_evaluations_per_run"].as_f64().expect("rhs per run");
+    assert!((8000.0..12000.0).contains(&rhs), "{rhs}");
+    assert_eq!(v["step_mode"], "adaptive");
     assert_eq!(v["backend"], "cpu");
     // The adapter as the parts' `adapter` column names it.
     assert_eq!(v["adapter"], "rayon");
@@ -429,5 +454,50 @@ fn the_docs_hold_the_input_table_of_the_registry() {
     assert!(
         doc.contains(&table),
         "docs/inputs.md's table differs from the registry's; it should read:\n{table}"
+    );
+}
+
+#[test]
+fn bench_flies_fixed_steps_and_measures_accuracy_against_the_converged_answer() {
+    let (code, text, err) = ascentmc(&[
+        "bench",
+        "--backend",
+        "cpu",
+        "--runs",
+        "8",
+        "--fixed-dt",
+        "0.05",
+        "--accuracy",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&text).expect("bench --accuracy --json");
+    assert_eq!(v["flown"], "fixed 0.05 s steps");
+    // Fixed 0.05 s steps: 4 per step over ~477 s, and the converged answer took finer ones.
+    let rhs = v["rhs_evaluations_per_run"].as_f64().unwrap();
+    assert!((35_000.0..45_000.0).contains(&rhs), "{rhs}");
+    assert!(v["converged_agreed"].as_bool().unwrap());
+    assert!(v["converged_dt_s"].as_f64().unwrap() < 0.05);
+    let c = &v["against_converged"];
+    assert_eq!(c["runs"], 8);
+    assert_eq!(c["status_differs"].as_array().map(|a| a.len()), Some(0));
+    let worst = c["worst"].as_array().expect("worst");
+    assert_eq!(worst.len(), 7, "every quantity");
+    let m_f = worst.iter().find(|w| w["quantity"] == "m_f_kg").unwrap();
+    assert!(
+        m_f["max_abs_diff"].as_f64().unwrap() > 0.0,
+        "0.05 s is not converged"
+    );
+    let (code, text, err) = ascentmc(&["simulate", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&text).expect("simulate --json");
+    let (steps, rejected) = (
+        v["steps"].as_i64().unwrap(),
+        v["rejected_steps"].as_i64().unwrap(),
+    );
+    let rhs = v["rhs_evaluations"].as_i64().expect("rhs_evaluations");
+    assert!(
+        rhs > 4 * (steps + rejected) && rhs < 4 * (steps + rejected) + 200,
+        "{rhs}"
     );
 }
