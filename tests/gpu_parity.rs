@@ -151,6 +151,11 @@ fn outputs(r: &RunResult) -> Vec<(&'static str, f64)> {
     ]
 }
 
+/// The worst deviation of each output over a set of runs.
+type Worst<'a> = std::collections::BTreeMap<&'a str, f64>;
+/// An output's parity tolerance, (f64 state, f32 deviation form).
+type Tolerance = fn(&str) -> (f64, f64);
+
 /// In wind the air-relative angle of attack goes through the shader's f32 transcendentals
 /// (atan2, sin, cos of the airflow), so the f64 state's parity in wind is looser on what
 /// depends on alpha: 2-3x the worst measured in wind (given beside it), never tighter than
@@ -338,32 +343,22 @@ fn parity(precision: Precision) {
         statuses.len() >= 4,
         "the parity set must include failing runs of several kinds: {statuses:?}"
     );
-    for (name, w) in &worst {
-        let (t64, t32) = tolerance(name);
-        let tol = if eng.precision == Precision::F64 {
-            t64
-        } else {
-            t32
-        };
-        assert!(*w <= tol, "{name}: worst {w} > {tol}");
-    }
-    for (name, w) in &worst_wind {
-        let (t64, t32) = wind_tolerance(name);
-        let tol = if eng.precision == Precision::F64 {
-            t64
-        } else {
-            t32
-        };
-        assert!(*w <= tol, "in wind, {name}: worst {w} > {tol}");
-    }
-    for (name, w) in &worst_kink {
-        let (t64, t32) = kink_tolerance(name);
-        let tol = if eng.precision == Precision::F64 {
-            t64
-        } else {
-            t32
-        };
-        assert!(*w <= tol, "with kink events, {name}: worst {w} > {tol}");
+    // Each set against its own tolerances (f64 state or f32 deviation form).
+    let sets: [(&Worst, Tolerance, &str); 3] = [
+        (&worst, tolerance, ""),
+        (&worst_wind, wind_tolerance, "in wind, "),
+        (&worst_kink, kink_tolerance, "with kink events, "),
+    ];
+    for (worst, tolerance_of, what) in sets {
+        for (name, w) in worst {
+            let (t64, t32) = tolerance_of(name);
+            let tol = if eng.precision == Precision::F64 {
+                t64
+            } else {
+                t32
+            };
+            assert!(*w <= tol, "{what}{name}: worst {w} > {tol}");
+        }
     }
 }
 

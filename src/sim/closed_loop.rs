@@ -27,6 +27,9 @@ pub(crate) struct ClosedLoop {
     wind: WindProfile,
     /// Any run may meet wind (the profile is not still air).
     windy: bool,
+    /// The step control lands on the schedule's nodes (StepControl::land_on_nodes): only
+    /// then is the time to the next node worked out.
+    land_on_nodes: bool,
 }
 
 impl ClosedLoop {
@@ -38,6 +41,7 @@ impl ClosedLoop {
             law: s.law,
             wind: s.wind,
             windy: !s.wind.is_still(),
+            land_on_nodes: s.step.land_on_nodes,
         }
     }
 }
@@ -184,7 +188,11 @@ pub(crate) fn eval<R: Lanes, K: Kernels<R>, const FULL: bool>(
             c.k_q,
         );
         // The mass falls at -d[4] > 0: the node's time ahead (-inf node: +inf).
-        let to_node = (x[4] - p.ix.next_node(x[4])) / (-d[4]).max(R::splat(f64::MIN_POSITIVE));
+        let to_node = if m.land_on_nodes {
+            (x[4] - p.ix.next_node(x[4])) / (-d[4]).max(R::splat(f64::MIN_POSITIVE))
+        } else {
+            R::splat(f64::INFINITY)
+        };
         (rho, to_node)
     } else {
         (R::splat(0.0), R::splat(f64::INFINITY))
