@@ -643,16 +643,27 @@ struct Planned {
     cut: bool,
 }
 
-fn plan(r: Run, e: Events) -> Planned {
+fn plan(v: Veh, r: Run, e: Events) -> Planned {
     let t = r.t0 + r.td;
     var h = globals[G_DT];
     var cut = false;
     if (globals[G_STEP_ADAPTIVE] > R(0.5)) {
+        // Through the gust in at least GUST_STEPS steps (sim::flight::through_gust).
+        if (v.gust_amp != R(0.0)) {
+            let gust_r = globals[G_RE] + v.gust_alt * R(1e3);
+            let thick = globals[G_GUST_THICK] * R(1e3);
+            let up = max(r.k1.d[0], R(0.0));
+            if (r.x[0] + h * up >= gust_r && r.x[0] <= gust_r + thick) {
+                h = min(h, R(thick / R(GUST_STEPS)) / up);
+            }
+        }
         h = max(min(min(h, r.h_ctrl), globals[G_STIFF] / r.k1.rho), globals[G_MIN_STEP]);
         if (globals[G_LAND_ON_NODES] > R(0.5)) {
+            // Within NODE_SPLIT steps of the next node, equal steps that end on it
+            // (sim::flight::plan).
             let tn = to_node(r.stage, r.x[4], r.k1.d[4]);
-            if (tn < h) {
-                h = tn;
+            if (tn < h * R(NODE_SPLIT)) {
+                h = tn / (floor(tn / h * (R(1.0) - R(SPLIT_ROUND))) + R(1.0));
                 cut = true;
             }
         }
@@ -749,7 +760,7 @@ fn attempt(v: Veh, base: u32, e: Events, r: ptr<function, Run>) {
         (*r).status = R(STATUS_STEP_UNRESOLVED);
         return;
     }
-    let pl = plan(*r, e);
+    let pl = plan(v, *r, e);
     let h = pl.h;
     let t = (*r).t0 + (*r).td;
     let sw = switched(e, (*r).stage, t);

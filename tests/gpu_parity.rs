@@ -159,49 +159,69 @@ type Tolerance = fn(&str) -> (f64, f64);
 /// In wind the air-relative angle of attack goes through the shader's f32 transcendentals
 /// (atan2, sin, cos of the airflow), so the f64 state's parity in wind is looser on what
 /// depends on alpha: 2-3x the worst measured in wind (given beside it), never tighter than
-/// the still-air tolerance.
+/// the still-air tolerance of the default step control (`kink_tolerance`).
 fn wind_tolerance(name: &str) -> (f64, f64) {
-    let (a, b) = tolerance(name);
+    let (a, b) = kink_tolerance(name);
     let (wa, wb) = match name {
         "alpha_at_staging_rad" => (1.2e-6, 8e-6), // 4.7e-7 / 3.0e-6
         "max_abs_alpha_rad" => (8e-7, 4e-6),      // 2.6e-7 / 1.3e-6
         "max_abs_beta_rad" | "max_abs_beta_cmd_rad" => (1.5e-6, 3e-5), // 5.9e-7 / 1.2e-5
         "max_abs_q_radps" => (1e-6, 1e-4),        // 3.3e-7 / 3.4e-5
-        "max_qbar_pa" => (0.15, 4.0),             // 5.8e-2 / 1.6
-        "max_qbar_alpha_pa_rad" => (0.1, 0.4),    // 3.6e-2 / 0.16
-        "m_f_kg" => (0.025, 1.2),                 // 9.2e-3 / 0.52
-        "phi_f_rad" => (6e-8, 1.5e-6),            // 2.1e-8 / 5.5e-7
-        "gamma_f_rad" => (1e-8, 4e-6),            // 3.6e-9 / 1.6e-6
-        "theta_f_rad" => (2e-7, 2e-4),            // 6.3e-8 / 8.0e-5
-        "q_f_radps" => (1.5e-8, 3e-4),            // 5.3e-9 / 1.6e-4
-        "r_f_m" => (5e-4, 0.3),                   // 1.6e-4 / 0.10
-        "v_f_mps" => (6e-7, 2e-3),                // 1.9e-7 / 8.8e-4
-        "t_f_s" => (1.5e-5, 1e-3),                // 5.0e-6 / 3.8e-4
-        "saturated_s" => (6e-6, 6e-5),            // 2.1e-6 / 2.1e-5
-        "q_at_staging_radps" => (2e-8, 8e-7),     // 6.8e-9 / 2.8e-7
+        "max_qbar_pa" => (0.15, 10.0),            // 5.6e-2 / 3.9 (default steps)
+        // In the gust the default steps are short (sim::flight::through_gust) and the peak is
+        // a parabola's vertex through samples ~0.15 s apart: the f32 form's differences are
+        // amplified (2.6 Pa rad, 0.15% of the peak, measured with the default step control).
+        "max_qbar_alpha_pa_rad" => (0.1, 6.5), // 3.6e-2 / 2.6
+        "m_f_kg" => (0.025, 1.2),              // 9.2e-3 / 0.52
+        "phi_f_rad" => (6e-8, 1.5e-6),         // 2.1e-8 / 5.5e-7
+        "gamma_f_rad" => (1e-8, 4e-6),         // 3.6e-9 / 1.6e-6
+        "theta_f_rad" => (2e-7, 2e-4),         // 6.3e-8 / 8.0e-5
+        "q_f_radps" => (1.5e-8, 3e-4),         // 5.3e-9 / 1.6e-4
+        "r_f_m" => (5e-4, 0.3),                // 1.6e-4 / 0.10
+        "v_f_mps" => (6e-7, 2e-3),             // 1.9e-7 / 8.8e-4
+        "t_f_s" => (1.5e-5, 1e-3),             // 5.0e-6 / 3.8e-4
+        "saturated_s" => (6e-6, 6e-5),         // 2.1e-6 / 2.1e-5
+        "q_at_staging_radps" => (2e-8, 8e-7),  // 6.8e-9 / 2.8e-7
         _ => (0.0, 0.0),
     };
     (a.max(wa), b.max(wb))
 }
 
-/// With the step control's kink events a step ends at the gimbal limit's crossing, located
-/// from the command at the step's ends: which side of the limit the end falls on is decided
-/// in round-off, and so is how the next step's time beyond the limit is split. With dense
-/// peaks the largest qbar |alpha| is a parabola's vertex, y1 - b^2 / 4a, which carries the
-/// samples' differences (the f32 transcendentals) about twice over. Those two are looser for
-/// it (the worst measured beside them; 0: within the still-air bound); the rest as still air.
+/// The default step control (steps up to 2 s that end at the gimbal limit's crossings and on
+/// the schedule's nodes, peaks between samples): a step ends at the gimbal limit's crossing,
+/// located from the command at the step's ends, so which side of the limit the end falls on
+/// is decided in round-off, and so is how the next step's time beyond the limit is split. The
+/// largest qbar |alpha| is a parabola's vertex, y1 - b^2 / 4a, which carries the samples'
+/// differences (the f32 transcendentals) about twice over. Steps are about 1 s: where the two
+/// sides take different steps, they differ by the integration error; a near-tie
+/// between two samples of qbar moves alpha at max qbar by a 1 s step's change of alpha, and
+/// where a whole node interval's error estimate sits near 1 (late in stage 2) whether each
+/// interval takes one step or two is decided in the f32 form's round-off, interval after
+/// interval. Those are looser here (the worst measured beside them on lavapipe, Mesa 22.3.6;
+/// 0: within the bound of the step control before); the rest as `tolerance`.
 fn kink_tolerance(name: &str) -> (f64, f64) {
     let (a, b) = tolerance(name);
     let (ka, kb) = match name {
-        "saturated_s" => (0.0, 2e-4),            // 5.0e-8 / 6.5e-5
-        "max_qbar_alpha_pa_rad" => (0.015, 0.0), // 6.6e-3 / 9.3e-2
+        "saturated_s" => (0.0, 2e-4),            // 6.4e-8 / 6.5e-5
+        "max_qbar_alpha_pa_rad" => (0.025, 0.0), // 8.8e-3 / 0.21
+        "alpha_at_max_qbar_rad" => (7e-4, 0.0),  // 2.8e-4 / 3.1e-4
+        // Where the two sides' step sequences part (a decision taken in round-off), they differ
+        // by the integration error itself, well within issue 23's accuracy bounds.
+        "max_abs_alpha_rad" => (4e-6, 1.2e-5), // 1.6e-6 / 4.6e-6
+        "max_abs_q_radps" => (6e-7, 0.0),      // 2.3e-7 / 7.8e-5
+        "q_at_staging_radps" => (1e-7, 0.0),   // 4.0e-8 / 3.9e-7
+        "steps" => (15.0, 400.0),              // 6 / 156
+        "rejected_steps" => (5.0, 350.0),      // 2 / 136
+        "rhs_evaluations" => (100.0, 3000.0),  // 24 / 931
         _ => (0.0, 0.0),
     };
     (a.max(ka), b.max(kb))
 }
 
-/// Parity tolerance of each output for runs that reach orbit, (f64 state, f32 deviation form):
-/// 2-3x the worst deviation measured on lavapipe (Mesa 22.3.6), which is given beside it.
+/// Parity tolerance of each output for runs that reach orbit, (f64 state, f32 deviation form),
+/// under the step control before the default changed (steps <= 0.2 s, no kink events, peaks
+/// at step ends): 2-3x the worst deviation measured on lavapipe (Mesa 22.3.6), which is given
+/// beside it.
 fn tolerance(name: &str) -> (f64, f64) {
     match name {
         "perigee_m" | "apogee_m" => (8e-3, 15.0), // measured 3.0e-3 / 6.74
@@ -264,12 +284,13 @@ fn parity(precision: Precision) {
     sq.law.pitch_rate_reference = true;
     let sw = windy_settings();
     let windy = with_wind(&params[..256]);
-    // The step control's kink events (steps end at the gimbal limit's crossings and on the
-    // schedule's nodes) and peaks located between samples, on the same tolerances but one.
+    // The step control before the default changed: steps <= 0.2 s, no kink events, peaks at
+    // step ends (`tolerance`).
     let mut sk = s;
-    sk.step.gimbal_kinks = true;
-    sk.step.land_on_nodes = true;
-    sk.step.dense_peaks = true;
+    sk.dt = 0.2;
+    sk.step.gimbal_kinks = false;
+    sk.step.land_on_nodes = false;
+    sk.step.dense_peaks = false;
     let mut worst: std::collections::BTreeMap<&str, f64> = Default::default();
     let mut worst_wind: std::collections::BTreeMap<&str, f64> = Default::default();
     let mut worst_kink: std::collections::BTreeMap<&str, f64> = Default::default();
@@ -325,7 +346,7 @@ fn parity(precision: Precision) {
         }
     }
     println!(
-        "{:?} parity over {} + 256 (pitch-rate reference) + 256 (in wind) + 256 (kink events and dense peaks) runs, same status for every run: {:?}",
+        "{:?} parity over {} + 256 (pitch-rate reference) + 256 (in wind) + 256 (steps <= 0.2 s, no kink events, peaks at step ends) runs, same status for every run: {:?}",
         eng.precision,
         params.len(),
         statuses
@@ -337,7 +358,7 @@ fn parity(precision: Precision) {
         println!("  in wind: worst |d {name}| = {w:.3e}");
     }
     for (name, w) in &worst_kink {
-        println!("  with kink events: worst |d {name}| = {w:.3e}");
+        println!("  steps <= 0.2 s: worst |d {name}| = {w:.3e}");
     }
     assert!(
         statuses.len() >= 4,
@@ -345,9 +366,9 @@ fn parity(precision: Precision) {
     );
     // Each set against its own tolerances (f64 state or f32 deviation form).
     let sets: [(&Worst, Tolerance, &str); 3] = [
-        (&worst, tolerance, ""),
+        (&worst, kink_tolerance, ""),
         (&worst_wind, wind_tolerance, "in wind, "),
-        (&worst_kink, kink_tolerance, "with kink events, "),
+        (&worst_kink, tolerance, "steps <= 0.2 s, "),
     ];
     for (worst, tolerance_of, what) in sets {
         for (name, w) in worst {

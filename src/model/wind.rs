@@ -107,6 +107,15 @@ impl WindProfile {
         w[i] + (h_km - a[i]) / (a[i + 1] - a[i]) * (w[i + 1] - w[i])
     }
 
+    /// The radius \[m\] at which run `run` enters its gust, about a planet of `radius` \[m\];
+    /// +inf where the run has no gust (the altitude sum as the shader forms it).
+    pub fn gust_onset_radius(&self, run: &WindRun, radius: f64) -> f64 {
+        if self.gust_amplitude_mps + run.gust_amplitude_shift_mps == 0.0 {
+            return f64::INFINITY;
+        }
+        radius + (self.gust_alt_km + run.gust_alt_shift_km) * 1e3
+    }
+
     /// The wind of run `run` at altitude `h_km` \[m/s\], positive with the flight direction.
     pub fn at(&self, h_km: f64, run: &WindRun) -> f64 {
         let mut w = 0.0;

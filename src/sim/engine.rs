@@ -144,6 +144,7 @@ pub(crate) fn fly_runs<R: Lanes, R1: Lanes, K: Kernels<R> + Kernels<R1>>(
             t_switch: f64::INFINITY,
             t_stage: f64::INFINITY,
             last: 1.0,
+            gust_r: f64::INFINITY,
         }),
     };
     let mut cursor = Cursor::<R>::new();
@@ -271,6 +272,10 @@ mod tests {
         ] {
             let mut s = SimSettings::default();
             s.step.mode = mode;
+            if mode == crate::sim::StepMode::Fixed {
+                // Fixed steps short enough for most runs to reach orbit.
+                s.dt = 0.2;
+            }
             // The kink events: steps that end at the gimbal limit's crossings and on the
             // schedule's nodes, planned in the registers and on the flights alike.
             s.step.gimbal_kinks = kinks;

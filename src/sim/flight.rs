@@ -107,6 +107,8 @@ lane_struct! {
         pub t_stage: R,
         /// 1 in the last stage (where the run ends at a = a_f), 0 before.
         pub last: R,
+        /// The radius where the run's 1-cosine gust begins \[m\]; +inf where it has none.
+        pub gust_r: R,
     }
 }
 
@@ -210,13 +212,18 @@ pub(crate) fn plan<R: Lanes>(
     let mut h = R::splat(s.dt);
     let mut cut = <R::Mask as Mask>::splat(false);
     if ctl.mode == StepMode::Adaptive {
-        h = h
-            .min(o.h_ctrl)
-            .min(R::splat(ctl.stiffness_factor) / k1.rho)
-            .max(R::splat(ctl.min_step));
+        h = through_gust(
+            o.x[0],
+            k1.d[0],
+            ev.gust_r,
+            s.wind.gust_thickness_km * 1e3,
+            h,
+        )
+        .min(o.h_ctrl)
+        .min(R::splat(ctl.stiffness_factor) / k1.rho)
+        .max(R::splat(ctl.min_step));
         if ctl.land_on_nodes {
-            cut = k1.to_node.lt(h);
-            h = cut.select(k1.to_node, h);
+            (cut, h) = to_the_node(k1.to_node, h);
         }
     }
     let t = o.t;
@@ -230,6 +237,31 @@ pub(crate) fn plan<R: Lanes>(
             .and(reaches(t, h, ev.t_switch)),
         to_staging: reaches(t, h, ev.t_stage),
     }
+}
+
+/// Steps that land on the next schedule node `tn` \[s\] ahead, for a step `h`: within
+/// NODE_SPLIT steps of it, ceil(tn / h) equal steps (no sliver of a step is left before the
+/// node); whether the step was shortened for the node, and the step.
+#[inline(always)]
+pub(crate) fn to_the_node<R: Real>(tn: R, h: R) -> (R::Mask, R) {
+    let near = tn.lt(h * step::NODE_SPLIT);
+    let n = (tn / h * (1.0 - step::SPLIT_ROUND)).floor() + 1.0;
+    (near, near.select(tn / n, h))
+}
+
+/// The gust crossed in at least this many steps (`through_gust`).
+pub(crate) const GUST_STEPS: f64 = 16.0;
+
+/// A step that would reach the 1-cosine gust (model::wind), from radius `r` at the climb rate
+/// `climb` \[m/s\], or that starts inside it (onset radius `gust_r`, thickness `thick` \[m\]) is
+/// held to thick / (GUST_STEPS climb): its edges and its peak are crossed in steps short
+/// enough to resolve them (the gust is short against the steps the error estimate allows
+/// around it, and it shapes the peaks of qbar |alpha|).
+#[inline(always)]
+pub(crate) fn through_gust<R: Real>(r: R, climb: R, gust_r: R, thick: f64, h: R) -> R {
+    let up = climb.max(R::splat(0.0));
+    let near = (r + h * up).ge(gust_r).and(r.le(gust_r + thick));
+    near.select(h.min(R::splat(thick / GUST_STEPS) / up), h)
 }
 
 /// The run reaches its orbit within the step: a crosses a_f in the last stage (a grows
@@ -548,6 +580,7 @@ impl<'h> Flight<'h> {
                 },
                 t_stage,
                 last: if n_sep == 0 { 1.0 } else { 0.0 },
+                gust_r: s.wind.gust_onset_radius(&p.wind, veh.def.planet.radius),
             },
             status: Status::Ok,
             alpha_at_staging: f64::NAN,
@@ -780,12 +813,14 @@ impl<'h> Flight<'h> {
                 t_stage: self.o.t
                     + (self.o.x[4] - self.separations[next][0]) / self.mass_flows[next],
                 last: 0.0,
+                gust_r: self.ev.gust_r,
             }
         } else {
             Events {
                 t_switch: f64::INFINITY,
                 t_stage: f64::INFINITY,
                 last: 1.0,
+                gust_r: self.ev.gust_r,
             }
         };
         self.k1 = ev.eval(self.stage, &self.o.x, false);
@@ -875,6 +910,65 @@ mod tests {
         assert!(
             !parabola_peak(0.0, NO_SAMPLE, 0.2, 3.0, 0.4, 2.0).0,
             "one sample yet"
+        );
+    }
+
+    /// A node within NODE_SPLIT steps is reached in equal steps (one where it is within a
+    /// step, two where it is 1.2 steps away); a whole number of steps is kept; a node farther
+    /// away, or none (+inf), leaves the step alone.
+    #[test]
+    fn steps_land_on_the_next_node_in_equal_parts() {
+        assert_eq!(to_the_node(0.3, 1.0), (true, 0.3));
+        assert_eq!(to_the_node(1.2, 1.0), (true, 0.6));
+        assert_eq!(to_the_node(3.0, 1.0), (true, 1.0));
+        let (near, h) = to_the_node(3.0 * (1.0 + 1e-12), 1.0);
+        assert!(near && (h - 1.0).abs() < 1e-11, "{h}");
+        assert_eq!(to_the_node(3.5, 1.0), (true, 0.875));
+        assert_eq!(to_the_node(4.5, 1.0), (false, 1.0));
+        assert_eq!(to_the_node(f64::INFINITY, 1.0), (false, 1.0));
+    }
+
+    /// Steps into and through the gust are held to thickness / (GUST_STEPS climb rate); steps
+    /// that stay below it, start above it, or fly where there is no gust are not.
+    #[test]
+    fn the_gust_is_crossed_in_short_steps() {
+        let (gust_r, thick, climb) = (10_000.0, 1_000.0, 400.0);
+        let cap = thick / GUST_STEPS / climb;
+        assert_eq!(
+            through_gust(5_000.0, climb, gust_r, thick, 1.0),
+            1.0,
+            "far below"
+        );
+        assert_eq!(
+            through_gust(9_800.0, climb, gust_r, thick, 1.0),
+            cap,
+            "reaching it"
+        );
+        assert_eq!(
+            through_gust(10_500.0, climb, gust_r, thick, 1.0),
+            cap,
+            "inside"
+        );
+        assert_eq!(
+            through_gust(10_500.0, climb, gust_r, thick, 0.01),
+            0.01,
+            "already short"
+        );
+        assert_eq!(
+            through_gust(11_100.0, climb, gust_r, thick, 1.0),
+            1.0,
+            "above"
+        );
+        let none = f64::INFINITY;
+        assert_eq!(
+            through_gust(10_500.0, climb, none, thick, 1.0),
+            1.0,
+            "no gust"
+        );
+        assert_eq!(
+            through_gust(10_500.0, -5.0, gust_r, thick, 1.0),
+            1.0,
+            "not climbing"
         );
     }
 

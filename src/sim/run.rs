@@ -163,9 +163,9 @@ impl Status {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SimSettings {
     /// Largest RK4 step \[s\] (the step control takes shorter ones where the pitch loop is
-    /// fast or the error estimate asks; `StepMode::Fixed` takes exactly this). 0.2 s: halving
-    /// it changes perigee and apogee by < 0.3 mm and m_f by < 0.3 g on the paper's cases
-    /// (tests/closed_loop.rs).
+    /// fast, the error estimate asks, a node of the schedule or a gust is near;
+    /// `StepMode::Fixed` takes exactly this). 2 s by default: the accuracy asked, not the cap,
+    /// sets the steps (docs/performance.md, "Step economy").
     pub dt: f64,
     /// No orbit by this time: status time_limit \[s\].
     pub t_max: f64,
@@ -194,7 +194,7 @@ fn default_switch_fraction() -> f64 {
 impl Default for SimSettings {
     fn default() -> Self {
         SimSettings {
-            dt: 0.2,
+            dt: 2.0,
             t_max: 700.0,
             gimbal_limit: 10f64.to_radians(),
             saturation_allowance: 1.0,
@@ -442,7 +442,8 @@ pub(crate) fn describe(s: &SimSettings) -> String {
         StepMode::Adaptive => format!(
             "RK4, step <= {} s and <= {} / rho (pitch-mode bound), embedded error estimate h/6 (k4 \
                 - k5) <= atol {:?} + rtol {} |x| (rejected steps retried), min step {} s, budget \
-                {} steps; staging and alpha switch on exact steps{}; end at a = a_f by secant",
+                {} steps; staging and alpha switch on exact steps{}; a gust crossed in at least {} \
+                steps; peaks {}; end at a = a_f by secant",
             s.dt,
             c.stiffness_factor,
             c.atol,
@@ -454,6 +455,12 @@ pub(crate) fn describe(s: &SimSettings) -> String {
                 (true, false) => "; steps end at the gimbal limit's crossings",
                 (false, true) => "; steps end on the schedule's nodes",
                 (false, false) => "",
+            },
+            super::flight::GUST_STEPS,
+            if c.dense_peaks {
+                "between samples (parabola)"
+            } else {
+                "at step ends"
             }
         ),
         StepMode::Fixed => format!(

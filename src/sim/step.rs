@@ -21,7 +21,8 @@
 //! allows, and cos(beta) <= 1: rho is never below the true speed. RK4 is
 //! stable for |lambda| h < 2.78 on the real axis and 2.83 on the imaginary one; the step is held
 //! to h <= `stiffness_factor` / rho (default 2: a real fast mode is still damped, R(-2) = 0.33).
-//! With the nominal vehicle the bound never binds at the default 0.2 s step; at Iyy x 0.1
+//! With the nominal vehicle the bound does not bind (rho stays below 1.9 /s, the schedule's
+//! nodes hold steps to about 1 s); at Iyy x 0.1
 //! with the nominal's gains rho reaches ~45 /s late in stage 2, and the step follows it.
 //!
 //! ## The error estimate
@@ -42,22 +43,24 @@
 //! ## Kinks
 //!
 //! RK4 keeps its order only where the right-hand side is smooth across the step. Two kinks sit
-//! inside ordinary flight (docs/performance.md, "Step economy", measures each):
+//! inside ordinary flight (docs/performance.md, "Step economy", measures each); by default no
+//! accepted step straddles either:
 //!
 //! - the gimbal clamp, beta = clamp(beta_cmd, +-limit), touched by almost every dispersed run:
 //!   a step whose two ends lie on either side of the limit, with the crossing (linear in the
 //!   command between the ends) more than KINK_TOL inside it, is rejected and retried ending
-//!   at the crossing (`gimbal_kinks`; off by default until the rest of the step economy
-//!   lands: GPU parity then needs its bounds measured again). It cut the worst m_f error of 400
-//!   baseline runs against the step-converged answer from 9.0 g to 1.1 g for 5 more
-//!   right-hand sides per run;
+//!   at the crossing (`gimbal_kinks`). It cut the worst m_f error of 400 baseline runs against
+//!   the step-converged answer from 9.0 g to 1.1 g for 5 more right-hand sides per run;
 //! - the schedule's nodes, where the law (linear in mass between nodes) changes slope: crossed
-//!   at known times (the mass flow is constant), so a step can end on each (`land_on_nodes`,
-//!   off by default: with nodes about 1 s apart it costs more steps than the accuracy it
-//!   buys at today's tolerances).
+//!   at known times (the mass flow is constant), so steps end on each (`land_on_nodes`). Within
+//!   NODE_SPLIT steps of the next node the distance is split into equal steps, so that no
+//!   sliver of a step is left before it (the paper's vehicle has nodes about 1 s apart: most
+//!   steps are one node interval, or half of one where the error asks).
 //!
-//! `dense_peaks` (off by default) locates the peaks between samples (sim::flight::
-//! parabola_peak) instead of reading them at step ends.
+//! A 1-cosine gust (model::wind), a kilometre or so thick, is crossed in at least
+//! sim::flight::GUST_STEPS steps: the error estimate alone takes steps of a second there and
+//! misses the peaks the gust shapes. `dense_peaks` locates the peaks between samples
+//! (sim::flight::parabola_peak) instead of reading them at step ends.
 
 use crate::num::{Mask, Real};
 use serde::{Deserialize, Serialize};
@@ -119,9 +122,9 @@ impl Default for StepControl {
             atol: DEFAULT_ATOL,
             min_step: 1e-4,
             max_steps: 400_000,
-            land_on_nodes: false,
-            gimbal_kinks: false,
-            dense_peaks: false,
+            land_on_nodes: true,
+            gimbal_kinks: true,
+            dense_peaks: true,
         }
     }
 }
@@ -175,6 +178,14 @@ pub(crate) const SWITCH_TOL: f64 = 1e-9;
 /// A gimbal-limit crossing within this of a step's end \[s\] is taken as on it
 /// (StepControl::gimbal_kinks).
 pub(crate) const KINK_TOL: f64 = 1e-3;
+
+/// Steps land on the schedule's next node (StepControl::land_on_nodes) once it is within this
+/// many steps: the distance is split into equal steps.
+pub(crate) const NODE_SPLIT: f64 = 4.0;
+
+/// A distance to the node within this relative margin of a whole number of steps takes that
+/// number (not one more).
+pub(crate) const SPLIT_ROUND: f64 = 1e-9;
 
 /// A step counts as the smallest (`StepControl::min_step`) within this relative margin.
 pub(crate) const MIN_STEP_REL: f64 = 1e-9;
