@@ -19,7 +19,16 @@ fn ln_pmf(k: u64, n: u64, p: f64) -> f64 {
         + (nf - k) * (-p).ln_1p()
 }
 
+/// A tail's terms stop being added once below this fraction of the sum so far (they only
+/// shrink further out, geometrically).
+const TAIL_CUTOFF: f64 = 1e-18;
+
 /// P(X <= k) for X ~ Binomial(n, p), summed from the nearer tail (accurate in both tails).
+/// The tail is summed outward from its largest term, k (or k + 1), each term from the last by
+/// the ratio pmf(j - 1) / pmf(j) = j (1 - p) / ((n - j + 1) p) (or its inverse going up), until
+/// the terms fall below TAIL_CUTOFF of the sum: a handful of square roots of n terms, one
+/// lgamma for the first, where summing every term through lgamma cost a report of 10 000 runs
+/// a third of its time.
 pub(crate) fn binom_cdf(k: i64, n: u64, p: f64) -> f64 {
     if k < 0 {
         return 0.0;
@@ -28,11 +37,46 @@ pub(crate) fn binom_cdf(k: i64, n: u64, p: f64) -> f64 {
     if k >= n {
         return 1.0;
     }
-    let mean = n as f64 * p;
-    if (k as f64) <= mean {
-        (0..=k).map(|j| ln_pmf(j, n, p).exp()).sum::<f64>().min(1.0)
+    if p <= 0.0 {
+        return 1.0;
+    }
+    if p >= 1.0 {
+        return 0.0;
+    }
+    let nf = n as f64;
+    let odds = p / (1.0 - p);
+    // Below the mean the terms grow with j up to k; above it they shrink from k + 1 on.
+    let (first, lower) = if (k as f64) <= nf * p {
+        (k, true)
     } else {
-        (1.0 - (k + 1..=n).map(|j| ln_pmf(j, n, p).exp()).sum::<f64>()).max(0.0)
+        (k + 1, false)
+    };
+    let mut term = ln_pmf(first, n, p).exp();
+    let mut sum = 0.0;
+    let mut j = first;
+    loop {
+        sum += term;
+        if term < sum * TAIL_CUTOFF {
+            break;
+        }
+        if lower {
+            if j == 0 {
+                break;
+            }
+            term *= j as f64 / ((nf - j as f64 + 1.0) * odds);
+            j -= 1;
+        } else {
+            if j == n {
+                break;
+            }
+            term *= (nf - j as f64) * odds / (j as f64 + 1.0);
+            j += 1;
+        }
+    }
+    if lower {
+        sum.min(1.0)
+    } else {
+        (1.0 - sum).max(0.0)
     }
 }
 
@@ -195,6 +239,23 @@ mod tests {
 
     #[test]
     fn binomial_cdf_against_exact_sums() {
+        // Against the sum of every term through lgamma, in both tails and far out in them
+        // (each term through lgamma(n + 1) ~ 8e4 is itself good to ~1e-11).
+        let direct = |k: u64, n: u64, p: f64| (0..=k).map(|j| ln_pmf(j, n, p).exp()).sum::<f64>();
+        for (k, n, p) in [
+            (3, 10_000, 1.0 - 0.99865),
+            (25, 10_000, 1.0 - 0.99865),
+            (4_900, 10_000, 0.5),
+            (5_100, 10_000, 0.5),
+            (9_990, 10_000, 0.999),
+            (0, 2_000, 0.01),
+        ] {
+            let (a, b) = (binom_cdf(k as i64, n, p), direct(k, n, p).min(1.0));
+            assert!(
+                (a - b).abs() <= 1e-10 * b,
+                "cdf({k}, {n}, {p}) = {a} against {b}"
+            );
+        }
         // Binomial(10, 0.3): P(X <= 2) = 0.3827827864 (tabulated).
         assert!((binom_cdf(2, 10, 0.3) - 0.3827827864).abs() < 1e-9);
         assert!((binom_cdf(7, 10, 0.3) - 0.9984096136).abs() < 1e-9);
