@@ -934,42 +934,19 @@ mod tests {
     fn the_gust_is_crossed_in_short_steps() {
         let (gust_r, thick, climb) = (10_000.0, 1_000.0, 400.0);
         let cap = thick / GUST_STEPS / climb;
-        assert_eq!(
-            through_gust(5_000.0, climb, gust_r, thick, 1.0),
-            1.0,
-            "far below"
-        );
-        assert_eq!(
-            through_gust(9_800.0, climb, gust_r, thick, 1.0),
-            cap,
-            "reaching it"
-        );
-        assert_eq!(
-            through_gust(10_500.0, climb, gust_r, thick, 1.0),
-            cap,
-            "inside"
-        );
-        assert_eq!(
-            through_gust(10_500.0, climb, gust_r, thick, 0.01),
-            0.01,
-            "already short"
-        );
-        assert_eq!(
-            through_gust(11_100.0, climb, gust_r, thick, 1.0),
-            1.0,
-            "above"
-        );
         let none = f64::INFINITY;
-        assert_eq!(
-            through_gust(10_500.0, climb, none, thick, 1.0),
-            1.0,
-            "no gust"
-        );
-        assert_eq!(
-            through_gust(10_500.0, -5.0, gust_r, thick, 1.0),
-            1.0,
-            "not climbing"
-        );
+        // (radius, climb rate, onset, step asked, step taken, what)
+        for (r, up, onset, h, want, what) in [
+            (5_000.0, climb, gust_r, 1.0, 1.0, "far below"),
+            (9_800.0, climb, gust_r, 1.0, cap, "reaching it"),
+            (10_500.0, climb, gust_r, 1.0, cap, "inside"),
+            (10_500.0, climb, gust_r, 0.01, 0.01, "already short"),
+            (11_100.0, climb, gust_r, 1.0, 1.0, "above"),
+            (10_500.0, climb, none, 1.0, 1.0, "no gust"),
+            (10_500.0, -5.0, gust_r, 1.0, 1.0, "not climbing"),
+        ] {
+            assert_eq!(through_gust(r, up, onset, thick, h), want, "{what}");
+        }
     }
 
     /// The gimbal command crossing its limit inside a step is a kink to end the step at; one
