@@ -460,9 +460,19 @@ fn record(base: u32, x: array<R, 7>, k: Deriv, t: R) {
             state[si(base, S_H_QA)] = h1 + (h - h1) * ((pa.t - t1) / (t - t1));
         }
         let pb = parabola_peak(t0, state[si(base, S_PK_QB0)], t1, state[si(base, S_PK_QB1)], t, k.qbar);
+        let al0 = state[si(base, S_PK_AL0)];
+        let al1 = state[si(base, S_PK_AL1)];
         if (pb.ok && pb.y > state[si(base, S_MAX_QBAR)]) {
             state[si(base, S_MAX_QBAR)] = pb.y;
+            // alpha at max qbar, linear between the samples beside the vertex.
+            if (pb.t <= t1) {
+                state[si(base, S_ALPHA_MAXQ)] = al0 + (al1 - al0) * ((pb.t - t0) / (t1 - t0));
+            } else {
+                state[si(base, S_ALPHA_MAXQ)] = al1 + (alpha - al1) * ((pb.t - t1) / (t - t1));
+            }
         }
+        state[si(base, S_PK_AL0)] = al1;
+        state[si(base, S_PK_AL1)] = alpha;
         state[si(base, S_PK_T0)] = t1;
         state[si(base, S_PK_QA0)] = state[si(base, S_PK_QA1)];
         state[si(base, S_PK_QB0)] = state[si(base, S_PK_QB1)];

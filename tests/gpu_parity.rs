@@ -193,9 +193,9 @@ fn wind_tolerance(name: &str) -> (f64, f64) {
 /// is decided in round-off, and so is how the next step's time beyond the limit is split. The
 /// largest qbar |alpha| is a parabola's vertex, y1 - b^2 / 4a, which carries the samples'
 /// differences (the f32 transcendentals) about twice over. Steps are about 1 s: where the two
-/// sides take different steps, they differ by the integration error; a near-tie
-/// between two samples of qbar moves alpha at max qbar by a 1 s step's change of alpha, and
-/// where a whole node interval's error estimate sits near 1 (late in stage 2) whether each
+/// sides take different steps, they differ by the integration error (alpha at max qbar is
+/// taken at the parabola's vertex, so a near-tie between two samples no longer moves it by a
+/// step: 4.3e-7 / 2.2e-4 rad, within `tolerance`), and where a whole node interval's error estimate sits near 1 (late in stage 2) whether each
 /// interval takes one step or two is decided in the f32 form's round-off, interval after
 /// interval. Those are looser here (the worst measured beside them on lavapipe, Mesa 22.3.6;
 /// 0: within the bound of the step control before); the rest as `tolerance`.
@@ -204,7 +204,6 @@ fn kink_tolerance(name: &str) -> (f64, f64) {
     let (ka, kb) = match name {
         "saturated_s" => (0.0, 2e-4),            // 6.4e-8 / 6.5e-5
         "max_qbar_alpha_pa_rad" => (0.025, 0.0), // 8.8e-3 / 0.21
-        "alpha_at_max_qbar_rad" => (7e-4, 0.0),  // 2.8e-4 / 3.1e-4
         // Where the two sides' step sequences part (a decision taken in round-off), they differ
         // by the integration error itself, well within issue 23's accuracy bounds.
         "max_abs_alpha_rad" => (4e-6, 1.2e-5), // 1.6e-6 / 4.6e-6

@@ -177,7 +177,7 @@ pub(crate) const PARAMS: [(&str, ParamGetter); 18] = [
 ];
 
 /// Per-run state (x and its compensation are 7 wide).
-pub(crate) const STATE: [(&str, usize); 34] = [
+pub(crate) const STATE: [(&str, usize); 36] = [
     ("S_X", 7),
     ("S_C", 7),
     ("S_T", 1),
@@ -213,6 +213,8 @@ pub(crate) const STATE: [(&str, usize); 34] = [
     ("S_PK_H1", 1),
     ("S_PK_QB0", 1),
     ("S_PK_QB1", 1),
+    ("S_PK_AL0", 1),
+    ("S_PK_AL1", 1),
 ];
 
 /// Gimbal limit handed to the shader for "none" (finite, so that no compiler's fast-math

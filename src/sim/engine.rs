@@ -128,6 +128,8 @@ pub(crate) fn fly_runs<R: Lanes, R1: Lanes, K: Kernels<R> + Kernels<R1>>(
             pk_h1: 0.0,
             pk_qb0: 0.0,
             pk_qb1: 0.0,
+            pk_al0: 0.0,
+            pk_al1: 0.0,
         }),
         k1: Eval::splat(&Eval {
             d: [0.0; 7],

@@ -94,6 +94,9 @@ lane_struct! {
         pub pk_h1: R,
         pub pk_qb0: R,
         pub pk_qb1: R,
+        /// alpha at the last two samples (for alpha at max qbar at the parabola's vertex).
+        pub pk_al0: R,
+        pub pk_al1: R,
     }
 }
 
@@ -404,7 +407,8 @@ pub(crate) fn parabola_peak<R: Real>(t0: R, y0: R, t1: R, y1: R, t2: R, y2: R) -
 
 /// The maxima at the run's state and its evaluation `e` there, in the lanes `m`; with
 /// `peaks` (StepControl::dense_peaks) a sample that was the largest of its neighbours gives
-/// way to its parabola's vertex.
+/// way to its parabola's vertex (and alpha at max qbar to alpha there, linear between the
+/// samples beside it).
 #[inline(always)]
 fn record<R: Lanes>(o: &mut Ordinary<R>, m: R::Mask, e: &Eval<R>, radius: f64, peaks: bool) {
     let alpha = e.alpha;
@@ -417,9 +421,17 @@ fn record<R: Lanes>(o: &mut Ordinary<R>, m: R::Mask, e: &Eval<R>, radius: f64, p
         o.t_max_qbar_alpha = up.select(ts, o.t_max_qbar_alpha);
         let h_at = o.pk_h1 + (h - o.pk_h1) * ((ts - o.pk_t1) / (o.t - o.pk_t1));
         o.h_max_qbar_alpha = up.select(h_at, o.h_max_qbar_alpha);
-        let (ok, ys, _) = parabola_peak(o.pk_t0, o.pk_qb0, o.pk_t1, o.pk_qb1, o.t, e.qbar);
+        let (ok, ys, ts) = parabola_peak(o.pk_t0, o.pk_qb0, o.pk_t1, o.pk_qb1, o.t, e.qbar);
         let up = m.and(ok).and(ys.gt(o.max_qbar));
         o.max_qbar = up.select(ys, o.max_qbar);
+        // alpha at max qbar: linear in time between the samples on either side of the vertex.
+        let al_at = ts.le(o.pk_t1).select(
+            o.pk_al0 + (o.pk_al1 - o.pk_al0) * ((ts - o.pk_t0) / (o.pk_t1 - o.pk_t0)),
+            o.pk_al1 + (alpha - o.pk_al1) * ((ts - o.pk_t1) / (o.t - o.pk_t1)),
+        );
+        o.alpha_at_max_qbar = up.select(al_at, o.alpha_at_max_qbar);
+        o.pk_al0 = m.select(o.pk_al1, o.pk_al0);
+        o.pk_al1 = m.select(alpha, o.pk_al1);
         o.pk_t0 = m.select(o.pk_t1, o.pk_t0);
         o.pk_qa0 = m.select(o.pk_qa1, o.pk_qa0);
         o.pk_qb0 = m.select(o.pk_qb1, o.pk_qb0);
@@ -570,6 +582,8 @@ impl<'h> Flight<'h> {
                 pk_h1: 0.0,
                 pk_qb0: NO_SAMPLE,
                 pk_qb1: NO_SAMPLE,
+                pk_al0: 0.0,
+                pk_al1: 0.0,
             },
             k1,
             ev: Events {

@@ -109,7 +109,8 @@ pub struct StepControl {
     pub gimbal_kinks: bool,
     /// Peaks (max qbar, max qbar |alpha| with its time and altitude) located between samples:
     /// where a sample is the largest of its two neighbours, the vertex of the parabola through
-    /// the three (sim::flight::parabola_peak), not the sample itself.
+    /// the three (sim::flight::parabola_peak), not the sample itself; alpha at max qbar is
+    /// alpha at that vertex, linear between the samples beside it.
     pub dense_peaks: bool,
 }
 
