@@ -104,7 +104,7 @@ pub fn constants() -> Vec<(String, f64)> {
             ("PEAK_SPACING", PEAK_SPACING),
             ("NODE_TOL", crate::guidance::schedule::NODE_TOL),
             ("KINK_TOL", KINK_TOL),
-            ("GUST_STEPS", crate::sim::flight::GUST_STEPS),
+            ("GUST_STEPS", crate::sim::step::GUST_STEPS),
             ("NODE_SPLIT", crate::sim::step::NODE_SPLIT),
             ("SPLIT_ROUND", crate::sim::step::SPLIT_ROUND),
         ] {

@@ -252,9 +252,6 @@ pub(crate) fn to_the_node<R: Real>(tn: R, h: R) -> (R::Mask, R) {
     (near, near.select(tn / n, h))
 }
 
-/// The gust crossed in at least this many steps (`through_gust`).
-pub(crate) const GUST_STEPS: f64 = 16.0;
-
 /// A step that would reach the 1-cosine gust (model::wind), from radius `r` at the climb rate
 /// `climb` \[m/s\], or that starts inside it (onset radius `gust_r`, thickness `thick` \[m\]) is
 /// held to thick / (GUST_STEPS climb): its edges and its peak are crossed in steps short
@@ -264,7 +261,7 @@ pub(crate) const GUST_STEPS: f64 = 16.0;
 pub(crate) fn through_gust<R: Real>(r: R, climb: R, gust_r: R, thick: f64, h: R) -> R {
     let up = climb.max(R::splat(0.0));
     let near = (r + h * up).ge(gust_r).and(r.le(gust_r + thick));
-    near.select(h.min(R::splat(thick / GUST_STEPS) / up), h)
+    near.select(h.min(R::splat(thick / step::GUST_STEPS) / up), h)
 }
 
 /// The run reaches its orbit within the step: a crosses a_f in the last stage (a grows
@@ -405,6 +402,12 @@ pub(crate) fn parabola_peak<R: Real>(t0: R, y0: R, t1: R, y1: R, t2: R, y2: R) -
     (ok, ys, ts)
 }
 
+/// The value at `t` of the line through (t0, y0) and (t1, y1).
+#[inline(always)]
+fn between<R: Real>(t0: R, y0: R, t1: R, y1: R, t: R) -> R {
+    y0 + (y1 - y0) * ((t - t0) / (t1 - t0))
+}
+
 /// The maxima at the run's state and its evaluation `e` there, in the lanes `m`; with
 /// `peaks` (StepControl::dense_peaks) a sample that was the largest of its neighbours gives
 /// way to its parabola's vertex (and alpha at max qbar to alpha there, linear between the
@@ -419,15 +422,15 @@ fn record<R: Lanes>(o: &mut Ordinary<R>, m: R::Mask, e: &Eval<R>, radius: f64, p
         let up = m.and(ok).and(ys.gt(o.max_qbar_alpha));
         o.max_qbar_alpha = up.select(ys, o.max_qbar_alpha);
         o.t_max_qbar_alpha = up.select(ts, o.t_max_qbar_alpha);
-        let h_at = o.pk_h1 + (h - o.pk_h1) * ((ts - o.pk_t1) / (o.t - o.pk_t1));
+        let h_at = between(o.pk_t1, o.pk_h1, o.t, h, ts);
         o.h_max_qbar_alpha = up.select(h_at, o.h_max_qbar_alpha);
         let (ok, ys, ts) = parabola_peak(o.pk_t0, o.pk_qb0, o.pk_t1, o.pk_qb1, o.t, e.qbar);
         let up = m.and(ok).and(ys.gt(o.max_qbar));
         o.max_qbar = up.select(ys, o.max_qbar);
         // alpha at max qbar: linear in time between the samples on either side of the vertex.
         let al_at = ts.le(o.pk_t1).select(
-            o.pk_al0 + (o.pk_al1 - o.pk_al0) * ((ts - o.pk_t0) / (o.pk_t1 - o.pk_t0)),
-            o.pk_al1 + (alpha - o.pk_al1) * ((ts - o.pk_t1) / (o.t - o.pk_t1)),
+            between(o.pk_t0, o.pk_al0, o.pk_t1, o.pk_al1, ts),
+            between(o.pk_t1, o.pk_al1, o.t, alpha, ts),
         );
         o.alpha_at_max_qbar = up.select(al_at, o.alpha_at_max_qbar);
         o.pk_al0 = m.select(o.pk_al1, o.pk_al0);
@@ -947,7 +950,7 @@ mod tests {
     #[test]
     fn the_gust_is_crossed_in_short_steps() {
         let (gust_r, thick, climb) = (10_000.0, 1_000.0, 400.0);
-        let cap = thick / GUST_STEPS / climb;
+        let cap = thick / step::GUST_STEPS / climb;
         let none = f64::INFINITY;
         // (radius, climb rate, onset, step asked, step taken, what)
         for (r, up, onset, h, want, what) in [

@@ -456,7 +456,7 @@ pub(crate) fn describe(s: &SimSettings) -> String {
                 (false, true) => "; steps end on the schedule's nodes",
                 (false, false) => "",
             },
-            super::flight::GUST_STEPS,
+            super::step::GUST_STEPS,
             if c.dense_peaks {
                 "between samples (parabola)"
             } else {

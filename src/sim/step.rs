@@ -58,7 +58,7 @@
 //!   steps are one node interval, or half of one where the error asks).
 //!
 //! A 1-cosine gust (model::wind), a kilometre or so thick, is crossed in at least
-//! sim::flight::GUST_STEPS steps: the error estimate alone takes steps of a second there and
+//! GUST_STEPS steps (sim::flight::through_gust): the error estimate alone takes steps of a second there and
 //! misses the peaks the gust shapes. `dense_peaks` locates the peaks between samples
 //! (sim::flight::parabola_peak) instead of reading them at step ends.
 
@@ -179,6 +179,9 @@ pub(crate) const SWITCH_TOL: f64 = 1e-9;
 /// A gimbal-limit crossing within this of a step's end \[s\] is taken as on it
 /// (StepControl::gimbal_kinks).
 pub(crate) const KINK_TOL: f64 = 1e-3;
+
+/// A 1-cosine gust is crossed in at least this many steps (sim::flight::through_gust).
+pub(crate) const GUST_STEPS: f64 = 16.0;
 
 /// Steps land on the schedule's next node (StepControl::land_on_nodes) once it is within this
 /// many steps: the distance is split into equal steps.
