@@ -667,6 +667,10 @@ fn plan(v: Veh, r: Run, e: Events) -> Planned {
                 h = min(h, R(thick / R(GUST_STEPS)) / up);
             }
         }
+        // Steps before a staging held short (sim::flight::before_staging).
+        if (!last_stage(r.stage) && r.t_next - t < R(APPROACH_TIME)) {
+            h = min(h, R(APPROACH_STEP));
+        }
         h = max(min(min(h, r.h_ctrl), globals[G_STIFF] / r.k1.rho), globals[G_MIN_STEP]);
         if (globals[G_LAND_ON_NODES] > R(0.5)) {
             // Within NODE_SPLIT steps of the next node, equal steps that end on it

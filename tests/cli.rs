@@ -50,9 +50,10 @@ fn simulate_json_reports_the_gimbal_limit_the_integrator_and_the_step_counts() {
     let v: serde_json::Value = serde_json::from_str(&out).expect("JSON");
     assert_eq!(v["gimbal_limit_deg"], "none");
     assert_eq!(v["status"], "ok");
-    // About one step per node of the schedule (1 s apart), a few more where the error asks.
+    // Steps of one or two seconds where the error allows, shorter where it asks and before
+    // staging: about 490 (a 0.2 s cap would take 2 400).
     let steps = v["steps"].as_u64().unwrap();
-    assert!((450..1000).contains(&steps), "{steps}");
+    assert!((350..800).contains(&steps), "{steps}");
     assert!(v["integrator"]
         .as_str()
         .unwrap()
@@ -166,9 +167,9 @@ fn the_json_contracts_hold() {
     assert_eq!(code, 0, "{err}");
     let v: serde_json::Value = serde_json::from_str(&text).expect("bench --json");
     assert!(v["trajectories_per_second"].as_f64().unwrap() > 0.0);
-    // Four right-hand sides per step attempt and a few more at events: about 2 700 a run.
+    // Four right-hand sides per step attempt and a few more at events: about 2 200 a run.
     let rhs = v["rhs_evaluations_per_run"].as_f64().expect("rhs per run");
-    assert!((2000.0..3500.0).contains(&rhs), "{rhs}");
+    assert!((1500.0..3000.0).contains(&rhs), "{rhs}");
     assert_eq!(v["step_mode"], "adaptive");
     assert_eq!(v["backend"], "cpu");
     // The adapter as the parts' `adapter` column names it.

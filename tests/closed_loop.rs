@@ -87,9 +87,11 @@ fn halving_the_step_changes_the_orbit_by_less_than_10_m_and_the_mass_by_less_tha
             a.status,
             b.status
         );
-        // Measured worst: 2.1e-4 m, 2.6e-4 kg (+2% m0, nominal); held at about 3x.
+        // Held to a tenth of issue 23's accuracy bounds (perigee and apogee 1 m, m_f 0.01 kg):
+        // the default steps are chosen to be within those (docs/performance.md, "Step
+        // economy"); measured worst 6.1e-4 m and 2.2e-4 kg (nominal, dt 2 vs 1 s).
         assert!(
-            dp < 6e-4 && da < 6e-4 && dm < 8e-4,
+            dp < 0.1 && da < 0.1 && dm < 1e-3,
             "{name}: {dp} m, {da} m, {dm} kg"
         );
     }
@@ -115,12 +117,14 @@ fn fixed_step_agrees_with_the_tight_adaptive_integrator() {
             a.perigee_alt - hp,
             a.apogee_alt - ha
         );
-        // Measured worst: 1.8e-7 s, 3.3e-4 kg, 1.9e-4 m; held at about 3x.
+        // Within issue 23's accuracy bounds (t_f 1 ms, m_f 0.01 kg, perigee and apogee 1 m),
+        // which the default steps are chosen to meet: measured worst 1.4e-6 s, 2.6e-3 kg
+        // (alpha constraint) and 4.0e-3 m (+2% m0), held at 2-70x.
         assert!(
-            (a.t_f - tf).abs() < 5e-7
-                && (a.m_f - mf).abs() < 1e-3
-                && (a.perigee_alt - hp).abs() < 5e-4
-                && (a.apogee_alt - ha).abs() < 5e-4,
+            (a.t_f - tf).abs() < 1e-4
+                && (a.m_f - mf).abs() < 6e-3
+                && (a.perigee_alt - hp).abs() < 0.1
+                && (a.apogee_alt - ha).abs() < 0.1,
             "{name}"
         );
     }

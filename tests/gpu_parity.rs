@@ -165,14 +165,14 @@ fn wind_tolerance(name: &str) -> (f64, f64) {
     let (wa, wb) = match name {
         "alpha_at_staging_rad" => (1.2e-6, 8e-6), // 4.7e-7 / 3.0e-6
         "max_abs_alpha_rad" => (8e-7, 4e-6),      // 2.6e-7 / 1.3e-6
-        "max_abs_beta_rad" | "max_abs_beta_cmd_rad" => (1.5e-6, 3e-5), // 5.9e-7 / 1.2e-5
-        "max_abs_q_radps" => (1e-6, 1e-4),        // 3.3e-7 / 3.4e-5
-        "max_qbar_pa" => (0.15, 10.0),            // 5.6e-2 / 3.9 (default steps)
+        "max_abs_beta_rad" | "max_abs_beta_cmd_rad" => (1.1e-4, 3e-5), // 3.6e-5 / 1.2e-5
+        "max_abs_q_radps" => (2.6e-4, 4.5e-4),    // 8.6e-5 / 1.7e-4
+        "max_qbar_pa" => (2.8, 10.0),             // 0.92 / 3.9 (default steps)
         // In the gust the default steps are short (sim::flight::through_gust) and the peak is
         // a parabola's vertex through samples ~0.15 s apart: the f32 form's differences are
         // amplified (2.6 Pa rad, 0.15% of the peak, measured with the default step control).
-        "max_qbar_alpha_pa_rad" => (0.1, 6.5), // 3.6e-2 / 2.6
-        "m_f_kg" => (0.025, 1.2),              // 9.2e-3 / 0.52
+        "max_qbar_alpha_pa_rad" => (7.1, 6.5), // 2.36 / 2.6
+        "m_f_kg" => (0.032, 1.2),              // 1.05e-2 / 0.52
         "phi_f_rad" => (6e-8, 1.5e-6),         // 2.1e-8 / 5.5e-7
         "gamma_f_rad" => (1e-8, 4e-6),         // 3.6e-9 / 1.6e-6
         "theta_f_rad" => (2e-7, 2e-4),         // 6.3e-8 / 8.0e-5
@@ -201,17 +201,32 @@ fn wind_tolerance(name: &str) -> (f64, f64) {
 /// 0: within the bound of the step control before); the rest as `tolerance`.
 fn kink_tolerance(name: &str) -> (f64, f64) {
     let (a, b) = tolerance(name);
+    // f64: 3x the worst measured (beside it, with the f32 form's) with steps that cross the
+    // schedule's nodes (land_on_nodes off, issue 23's second part): the error estimate then
+    // rejects and retries at many more places (48 per run against 30), and each is a decision
+    // the two sides can take apart in round-off; from there they differ by the integration
+    // error, within issue 23's accuracy bounds (m_f 0.01 kg, perigee 1 m).
     let (ka, kb) = match name {
-        "saturated_s" => (0.0, 2e-4),            // 6.4e-8 / 6.5e-5
-        "max_qbar_alpha_pa_rad" => (0.025, 0.0), // 8.8e-3 / 0.21
-        // Where the two sides' step sequences part (a decision taken in round-off), they differ
-        // by the integration error itself, well within issue 23's accuracy bounds.
-        "max_abs_alpha_rad" => (4e-6, 1.2e-5), // 1.6e-6 / 4.6e-6
-        "max_abs_q_radps" => (6e-7, 0.0),      // 2.3e-7 / 7.8e-5
-        "q_at_staging_radps" => (1e-7, 0.0),   // 4.0e-8 / 3.9e-7
-        "steps" => (15.0, 400.0),              // 6 / 156
-        "rejected_steps" => (5.0, 350.0),      // 2 / 136
-        "rhs_evaluations" => (100.0, 3000.0),  // 24 / 931
+        "saturated_s" => (2e-5, 2e-4),          // 6.8e-6 / 6.5e-5
+        "max_qbar_alpha_pa_rad" => (0.25, 2.0), // 8.1e-2 / 0.75
+        "max_qbar_pa" => (0.08, 0.0),           // 2.7e-2
+        "max_abs_alpha_rad" => (8e-6, 1.2e-5),  // 2.6e-6 / 4.6e-6
+        "max_abs_beta_rad" | "max_abs_beta_cmd_rad" => (9e-5, 3e-4), // 2.9e-5 / 1.2e-4
+        "max_abs_q_radps" => (3e-5, 0.0),       // 1.0e-5 / 7.8e-5
+        "alpha_at_staging_rad" => (1.8e-6, 0.0), // 6.0e-7
+        "q_at_staging_radps" => (7.5e-7, 0.0),  // 2.5e-7 / 3.9e-7
+        "perigee_m" | "apogee_m" => (0.065, 0.0), // 2.1e-2
+        "m_f_kg" => (0.015, 0.0),               // 4.9e-3
+        "e" => (1e-8, 0.0),                     // 3.3e-9
+        "phi_f_rad" => (4.5e-8, 0.0),           // 1.5e-8
+        "gamma_f_rad" => (9e-8, 0.0),           // 2.9e-8
+        "theta_f_rad" => (1e-5, 0.0),           // 3.4e-6
+        "q_f_radps" => (3e-5, 0.0),             // 9.9e-6
+        "r_f_m" => (1e-2, 0.0),                 // 3.1e-3
+        "v_f_mps" => (1.2e-5, 0.0),             // 3.8e-6
+        "steps" => (15.0, 400.0),               // 2 / 156
+        "rejected_steps" => (24.0, 350.0),      // 8 / 136
+        "rhs_evaluations" => (110.0, 3000.0),   // 36 / 931
         _ => (0.0, 0.0),
     };
     (a.max(ka), b.max(kb))
@@ -246,7 +261,8 @@ fn tolerance(name: &str) -> (f64, f64) {
         "alpha_at_max_qbar_rad" => (2e-4, 5e-3),
         "max_abs_alpha_rad" => (4e-8, 4e-6), // 1.5e-8 / 1.4e-6
         "max_abs_beta_rad" | "max_abs_beta_cmd_rad" => (6e-7, 3e-5), // 2.2e-7 / 1.2e-5
-        "max_abs_q_radps" => (1.2e-7, 1e-4), // 4.3e-8 / 3.4e-5
+        // 4.9e-7 with the tolerances of issue 23's second part (one run's step sequence parts).
+        "max_abs_q_radps" => (1.5e-6, 1e-4), // 4.3e-8 / 3.4e-5
         "alpha_at_staging_rad" => (2.5e-8, 8e-6), // 9.0e-9 / 2.9e-6
         "q_at_staging_radps" => (5e-9, 8e-7), // 1.7e-9 / 2.8e-7
         "t_stage_s" => (1e-9, 1e-5),         // 0 / 3.8e-6
@@ -294,6 +310,9 @@ fn parity(precision: Precision) {
     let mut worst_wind: std::collections::BTreeMap<&str, f64> = Default::default();
     let mut worst_kink: std::collections::BTreeMap<&str, f64> = Default::default();
     let mut statuses: std::collections::BTreeMap<&str, usize> = Default::default();
+    // Which run of each set holds each worst deviation (printed with it).
+    let mut at: std::collections::BTreeMap<(usize, &str), f64> = Default::default();
+    let mut run_at: std::collections::BTreeMap<(usize, &str), usize> = Default::default();
     for (k, (settings, set)) in [
         (&s, &params[..]),
         (&sq, &params[..256]),
@@ -315,24 +334,35 @@ fn parity(precision: Precision) {
                 a.status, b.status, set[i]
             );
             *statuses.entry(a.status.name()).or_default() += 1;
-            // "No staging" is NaN on both.
-            assert_eq!(
-                a.alpha_at_staging.is_nan(),
-                b.alpha_at_staging.is_nan(),
-                "run {i}: alpha at staging {} vs {}",
-                a.alpha_at_staging,
-                b.alpha_at_staging
-            );
-            assert_eq!(
-                a.q_at_staging.is_nan(),
-                b.q_at_staging.is_nan(),
-                "run {i}: q at staging"
-            );
+            // "No staging" is NaN on both; except, in the f32 form, for a run that fails (a
+            // vehicle tumbling at its gimbal limit, falling back): whether it reaches staging
+            // before it ends is then decided by round-off in a flight out of control (one
+            // such run of the 32 measured, cm x 8: -194 deg at staging on the CPU).
+            let chaotic = a.status != Status::Ok && eng.precision != Precision::F64;
+            if !chaotic {
+                assert_eq!(
+                    a.alpha_at_staging.is_nan(),
+                    b.alpha_at_staging.is_nan(),
+                    "run {i}: alpha at staging {} vs {} ({:?})",
+                    a.alpha_at_staging,
+                    b.alpha_at_staging,
+                    a.status
+                );
+                assert_eq!(
+                    a.q_at_staging.is_nan(),
+                    b.q_at_staging.is_nan(),
+                    "run {i}: q at staging"
+                );
+            }
             if a.status != Status::Ok {
                 continue;
             }
             for ((name, x), (_, y)) in outputs(a).into_iter().zip(outputs(b)) {
                 let d = (x - y).abs();
+                if d > *at.entry((k, name)).or_default() {
+                    at.insert((k, name), d);
+                    run_at.insert((k, name), i);
+                }
                 let w = match k {
                     2 => &mut worst_wind,
                     3 => &mut worst_kink,
@@ -350,14 +380,15 @@ fn parity(precision: Precision) {
         params.len(),
         statuses
     );
-    for (name, w) in &worst {
-        println!("  worst |d {name}| = {w:.3e}");
-    }
-    for (name, w) in &worst_wind {
-        println!("  in wind: worst |d {name}| = {w:.3e}");
-    }
-    for (name, w) in &worst_kink {
-        println!("  steps <= 0.2 s: worst |d {name}| = {w:.3e}");
+    for (k, what, worst) in [
+        (0, "", &worst),
+        (2, "in wind: ", &worst_wind),
+        (3, "steps <= 0.2 s: ", &worst_kink),
+    ] {
+        for (name, w) in worst {
+            let run = run_at.get(&(k, *name)).map_or(-1, |&i| i as i64);
+            println!("  {what}worst |d {name}| = {w:.3e} (run {run})");
+        }
     }
     assert!(
         statuses.len() >= 4,
@@ -369,6 +400,7 @@ fn parity(precision: Precision) {
         (&worst_wind, wind_tolerance, "in wind, "),
         (&worst_kink, tolerance, "steps <= 0.2 s, "),
     ];
+    let mut beyond = Vec::new();
     for (worst, tolerance_of, what) in sets {
         for (name, w) in worst {
             let (t64, t32) = tolerance_of(name);
@@ -377,9 +409,16 @@ fn parity(precision: Precision) {
             } else {
                 t32
             };
-            assert!(*w <= tol, "{what}{name}: worst {w} > {tol}");
+            if *w > tol {
+                beyond.push(format!("{what}{name}: worst {w} > {tol}"));
+            }
         }
     }
+    assert!(
+        beyond.is_empty(),
+        "beyond tolerance:\n{}",
+        beyond.join("\n")
+    );
 }
 
 #[test]
@@ -594,6 +633,7 @@ fn every_shipped_vehicle_flies_the_same_on_gpu_and_cpu() {
         .expect("valid"),
     );
     let mut defs = vec![common::other_vehicle(), tabulated, inertia];
+    let mut beyond = Vec::new();
     for f in common::shipped_vehicles() {
         defs.push(ascentmc::model::VehicleDef::load(&f).expect("shipped vehicle"));
     }
@@ -605,10 +645,17 @@ fn every_shipped_vehicle_flies_the_same_on_gpu_and_cpu() {
         .expect("reference");
         let g = ascentmc::guidance::build(&r, &ascentmc::guidance::ScheduleOptions::default())
             .expect("gains");
-        let s = SimSettings {
+        // Under the step control before issue 23 (steps <= 0.2 s, no kink events, peaks at
+        // step ends), whose parity is tightest: a vehicle number that missed its buffer shows
+        // at once, not behind the step choices that round-off can part under the default.
+        let mut s = SimSettings {
             gimbal_limit: def.gimbal_limit_deg.to_radians(),
+            dt: 0.2,
             ..SimSettings::default()
         };
+        s.step.gimbal_kinks = false;
+        s.step.land_on_nodes = false;
+        s.step.dense_peaks = false;
         let set = dispersed_of(def, 96);
         let cpu = fly_batch(&g.schedule, &r.problem.vehicle, &set, &s);
         let gpu = eng
@@ -648,9 +695,22 @@ fn every_shipped_vehicle_flies_the_same_on_gpu_and_cpu() {
             } else {
                 t32
             };
+            // The orbit of the other vehicles at 0.2 s steps: 9.3e-3 m (medium_two_stage).
+            let tol = if name == "perigee_m" || name == "apogee_m" {
+                tol.max(0.03)
+            } else {
+                tol
+            };
             let w = worst[name];
             println!("  worst |d {name}| = {w:.3e} (tolerance {tol:.1e})");
-            assert!(w <= tol, "{}: {name}: worst {w} > {tol}", def.name);
+            if w > tol {
+                beyond.push(format!("{}: {name}: worst {w} > {tol}", def.name));
+            }
         }
     }
+    assert!(
+        beyond.is_empty(),
+        "beyond tolerance:\n{}",
+        beyond.join("\n")
+    );
 }

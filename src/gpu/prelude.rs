@@ -105,6 +105,8 @@ pub fn constants() -> Vec<(String, f64)> {
             ("NODE_TOL", crate::guidance::schedule::NODE_TOL),
             ("KINK_TOL", KINK_TOL),
             ("GUST_STEPS", crate::sim::step::GUST_STEPS),
+            ("APPROACH_TIME", crate::sim::step::APPROACH_TIME),
+            ("APPROACH_STEP", crate::sim::step::APPROACH_STEP),
             ("NODE_SPLIT", crate::sim::step::NODE_SPLIT),
             ("SPLIT_ROUND", crate::sim::step::SPLIT_ROUND),
         ] {

@@ -202,8 +202,9 @@ fn reaches<R: Real>(t: R, h: R, t_event: R) -> R::Mask {
 
 /// The next step in every lane: at most dt; under step control also at most the error
 /// control's proposal and stiffness_factor / rho (the pitch-mode bound at the run's state),
-/// at least min_step (step.rs), and ending on the next schedule node where it would cross
-/// one (`land_on_nodes`). `k1` is the evaluation at the run's state.
+/// at least min_step (step.rs), at most APPROACH_STEP just before a staging and short through
+/// a gust, and ending on the next schedule node where it would cross one (`land_on_nodes`).
+/// `k1` is the evaluation at the run's state.
 #[inline(always)]
 pub(crate) fn plan<R: Lanes>(
     o: &Ordinary<R>,
@@ -220,7 +221,7 @@ pub(crate) fn plan<R: Lanes>(
             k1.d[0],
             ev.gust_r,
             s.wind.gust_thickness_km * 1e3,
-            h,
+            before_staging(o.t, ev.t_stage, h),
         )
         .min(o.h_ctrl)
         .min(R::splat(ctl.stiffness_factor) / k1.rho)
@@ -250,6 +251,14 @@ pub(crate) fn to_the_node<R: Real>(tn: R, h: R) -> (R::Mask, R) {
     let near = tn.lt(h * step::NODE_SPLIT);
     let n = (tn / h * (1.0 - step::SPLIT_ROUND)).floor() + 1.0;
     (near, near.select(tn / n, h))
+}
+
+/// A step `h` that starts within APPROACH_TIME of the staging at `t_stage` (from `t`) is held to
+/// APPROACH_STEP (step.rs, "Kinks"): alpha at staging is read at the end of those steps.
+#[inline(always)]
+pub(crate) fn before_staging<R: Real>(t: R, t_stage: R, h: R) -> R {
+    let near = (t_stage - t).lt(R::splat(step::APPROACH_TIME));
+    near.select(h.min(R::splat(step::APPROACH_STEP)), h)
 }
 
 /// A step that would reach the 1-cosine gust (model::wind), from radius `r` at the climb rate

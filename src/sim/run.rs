@@ -442,8 +442,8 @@ pub(crate) fn describe(s: &SimSettings) -> String {
         StepMode::Adaptive => format!(
             "RK4, step <= {} s and <= {} / rho (pitch-mode bound), embedded error estimate h/6 (k4 \
                 - k5) <= atol {:?} + rtol {} |x| (rejected steps retried), min step {} s, budget \
-                {} steps; staging and alpha switch on exact steps{}; a gust crossed in at least {} \
-                steps; peaks {}; end at a = a_f by secant",
+                {} steps; staging and alpha switch on exact steps{}; steps within {} s of a staging \
+                <= {} s; a gust crossed in at least {} steps; peaks {}; end at a = a_f by secant",
             s.dt,
             c.stiffness_factor,
             c.atol,
@@ -456,6 +456,8 @@ pub(crate) fn describe(s: &SimSettings) -> String {
                 (false, true) => "; steps end on the schedule's nodes",
                 (false, false) => "",
             },
+            super::step::APPROACH_TIME,
+            super::step::APPROACH_STEP,
             super::step::GUST_STEPS,
             if c.dense_peaks {
                 "between samples (parabola)"

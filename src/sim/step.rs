@@ -21,8 +21,8 @@
 //! allows, and cos(beta) <= 1: rho is never below the true speed. RK4 is
 //! stable for |lambda| h < 2.78 on the real axis and 2.83 on the imaginary one; the step is held
 //! to h <= `stiffness_factor` / rho (default 2: a real fast mode is still damped, R(-2) = 0.33).
-//! With the nominal vehicle the bound does not bind (rho stays below 1.9 /s, the schedule's
-//! nodes hold steps to about 1 s); at Iyy x 0.1
+//! With the nominal vehicle the bound does not bind (rho stays below 1.9 /s, the error
+//! estimate holds steps to 2 s or less); at Iyy x 0.1
 //! with the nominal's gains rho reaches ~45 /s late in stage 2, and the step follows it.
 //!
 //! ## The error estimate
@@ -43,19 +43,26 @@
 //! ## Kinks
 //!
 //! RK4 keeps its order only where the right-hand side is smooth across the step. Two kinks sit
-//! inside ordinary flight (docs/performance.md, "Step economy", measures each); by default no
-//! accepted step straddles either:
+//! inside ordinary flight (docs/performance.md, "Step economy", measures each):
 //!
 //! - the gimbal clamp, beta = clamp(beta_cmd, +-limit), touched by almost every dispersed run:
 //!   a step whose two ends lie on either side of the limit, with the crossing (linear in the
 //!   command between the ends) more than KINK_TOL inside it, is rejected and retried ending
 //!   at the crossing (`gimbal_kinks`). It cut the worst m_f error of 400 baseline runs against
 //!   the step-converged answer from 9.0 g to 1.1 g for 5 more right-hand sides per run;
-//! - the schedule's nodes, where the law (linear in mass between nodes) changes slope: crossed
-//!   at known times (the mass flow is constant), so steps end on each (`land_on_nodes`). Within
-//!   NODE_SPLIT steps of the next node the distance is split into equal steps, so that no
-//!   sliver of a step is left before it (the paper's vehicle has nodes about 1 s apart: most
-//!   steps are one node interval, or half of one where the error asks).
+//! - the schedule's nodes, where the law (linear in mass between nodes) changes slope. The
+//!   change is small (the slope of a smooth reference sampled about 1 s apart changes by its
+//!   second derivative times the spacing), and by default steps cross them: the error estimate
+//!   sees each, and a step it finds too large is retried. With `land_on_nodes` steps end on
+//!   each instead (crossed at known times: the mass flow is constant; within NODE_SPLIT steps
+//!   of the next node the distance is split into equal steps). That holds a run to one step
+//!   per node interval at least: 2 900 right-hand sides per baseline run against 2 300
+//!   crossing them, for an m_f error of 1.9 g against 3.7 g (400 runs, docs/performance.md).
+//!
+//! Steps that start within APPROACH_TIME (5 s) of a staging are at most APPROACH_STEP (0.25 s,
+//! sim::flight::before_staging): alpha at staging is sampled there, and its error is the
+//! local error of the last few steps before it. Without the rule, 2 s steps put it at 1.6 of
+//! its 1e-4 deg bound; with it, 0.21.
 //!
 //! A 1-cosine gust (model::wind), a kilometre or so thick, is crossed in at least
 //! GUST_STEPS steps (sim::flight::through_gust): the error estimate alone takes steps of a second there and
@@ -98,9 +105,9 @@ pub struct StepControl {
     /// `step_unresolved`.
     pub max_steps: u32,
     /// Under step control, end steps on the schedule's interior nodes (where the law,
-    /// linear in mass between nodes, changes slope: a kink in the right-hand side that no
-    /// step should straddle, or RK4 falls to low order there). Crossing times are known: the
-    /// mass flow is constant.
+    /// linear in mass between nodes, changes slope: a small kink in the right-hand side).
+    /// Crossing times are known: the mass flow is constant. Off by default: the error
+    /// estimate handles the kinks at fewer right-hand sides (module docs).
     pub land_on_nodes: bool,
     /// Under step control, end steps where the gimbal command crosses its limit (the clamp's
     /// kink in the right-hand side): a step whose two ends lie on either side of the limit,
@@ -123,7 +130,7 @@ impl Default for StepControl {
             atol: DEFAULT_ATOL,
             min_step: 1e-4,
             max_steps: 400_000,
-            land_on_nodes: true,
+            land_on_nodes: false,
             gimbal_kinks: true,
             dense_peaks: true,
         }
@@ -163,10 +170,13 @@ pub(crate) fn check_request(dt: f64, max_steps: u32) -> Result<(), (&'static str
     Ok(())
 }
 
-/// Default absolute tolerances (see `StepControl::atol`): chosen so that the nominal
-/// campaign's 0.2 s steps pass with a wide margin (docs/validation.md, "Step control", gives the measured
-/// estimates) while an unstable or under-resolved pitch loop does not.
-pub(crate) const DEFAULT_ATOL: [f64; 7] = [1e-2, 1e-9, 1e-4, 3e-7, 1e-3, 3e-6, 3e-5];
+/// Default absolute tolerances (see `StepControl::atol`), chosen by measurement against the
+/// step-converged answer (docs/performance.md, "Step economy"): gamma's sets m_f and the peaks
+/// (at 3e-7 rad the worst max qbar |alpha| of 400 winds runs was 0.99 of its bound, at 1.5e-7
+/// 0.26); theta's and q's are four times those before, which held every step to a node
+/// interval. An unstable or under-resolved pitch loop still fails them by orders of magnitude
+/// (docs/validation.md, "Step control").
+pub(crate) const DEFAULT_ATOL: [f64; 7] = [1e-2, 1e-9, 1e-4, 1.5e-7, 1e-3, 1.2e-5, 1.2e-4];
 
 /// A step that reaches within this of an event time \[s\] lands on the event (staging, the
 /// alpha switch): float round-off in the sum of steps never leaves a sliver of a step.
@@ -181,7 +191,15 @@ pub(crate) const SWITCH_TOL: f64 = 1e-9;
 pub(crate) const KINK_TOL: f64 = 1e-3;
 
 /// A 1-cosine gust is crossed in at least this many steps (sim::flight::through_gust).
-pub(crate) const GUST_STEPS: f64 = 16.0;
+pub(crate) const GUST_STEPS: f64 = 32.0;
+
+/// Steps that start within this long before a staging \[s\] are at most APPROACH_STEP
+/// (sim::flight::before_staging): alpha at staging is sampled there, and its error is the local
+/// error of the last few steps (the pitch loop damps what came before within a second or two).
+pub(crate) const APPROACH_TIME: f64 = 5.0;
+
+/// The largest step \[s\] within APPROACH_TIME before a staging.
+pub(crate) const APPROACH_STEP: f64 = 0.25;
 
 /// Steps land on the schedule's next node (StepControl::land_on_nodes) once it is within this
 /// many steps: the distance is split into equal steps.
