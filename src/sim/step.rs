@@ -56,8 +56,9 @@
 //!   sees each, and a step it finds too large is retried. With `land_on_nodes` steps end on
 //!   each instead (crossed at known times: the mass flow is constant; within NODE_SPLIT steps
 //!   of the next node the distance is split into equal steps). That holds a run to one step
-//!   per node interval at least: 2 900 right-hand sides per baseline run against 2 300
-//!   crossing them, for an m_f error of 1.9 g against 3.7 g (400 runs, docs/performance.md).
+//!   per node interval at least: 2 740 right-hand sides per baseline run against 2 270
+//!   crossing them, for a worst m_f error of 1.9 g against 3.7 g (400 runs,
+//!   docs/performance.md).
 //!
 //! Steps that start within APPROACH_TIME (5 s) of a staging are at most APPROACH_STEP (0.25 s,
 //! sim::flight::before_staging): alpha at staging is sampled there, and its error is the
