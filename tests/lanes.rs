@@ -115,10 +115,13 @@ fn the_lane_engine_agrees_with_the_scalar_path_run_by_run() {
         let scalar = fly_batch(&g.schedule, &nominal, runs, s);
         let (dp, dm, ok) = compare(what, &lanes, &scalar);
         assert!(ok > 0, "{what}: no run reached orbit");
-        // Measured (AVX-512, 8 lanes): 4.1e-8 m and 6.4e-10 kg, the lane kernels' polynomial
-        // exp/sin/cos/atan against libm; held at 10x that.
-        assert!(dp <= 4e-7, "{what}: perigee/apogee differ by {dp} m");
-        assert!(dm <= 6e-9, "{what}: m_f differs by {dm} kg");
+        // The lane kernels' polynomial exp/sin/cos/atan against libm. Measured (AVX-512, 8
+        // lanes) 4.1e-8 m and 6.4e-10 kg with steps landed on the schedule's nodes; with the
+        // nodes crossed (issue 23's second part: more steps retried where the estimate sits
+        // near 1, each amplifying the last bits) 3.0e-7 m (baseline) and 2.3e-8 kg (the
+        // mixed set), AVX2, 4 lanes; held at about 3x that.
+        assert!(dp <= 1e-6, "{what}: perigee/apogee differ by {dp} m");
+        assert!(dm <= 6e-8, "{what}: m_f differs by {dm} kg");
     }
 }
 

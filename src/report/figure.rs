@@ -580,7 +580,8 @@ fn draw_layer(s: &mut String, l: &Layer, sx: &dyn Fn(f64) -> f64, sy: &dyn Fn(f6
 }
 
 /// The range of the finite values, padded by `pad` of the span each side; a unit frame for
-/// no data and a unit span around a single value.
+/// no data and a unit span around a single value (or values that differ only in their last
+/// bits: a span below SPAN_RESOLUTION of their magnitude).
 pub fn padded(v: &[f64], pad: f64) -> (f64, f64) {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for &x in v.iter().filter(|x| x.is_finite()) {
@@ -590,7 +591,7 @@ pub fn padded(v: &[f64], pad: f64) -> (f64, f64) {
     if !lo.is_finite() {
         return (0.0, 1.0);
     }
-    if !(lo < hi) {
+    if !(hi - lo > SPAN_RESOLUTION * lo.abs().max(hi.abs())) {
         let w = if lo == 0.0 { 0.5 } else { 0.05 * lo.abs() };
         return (lo - w, hi + w);
     }
@@ -598,10 +599,15 @@ pub fn padded(v: &[f64], pad: f64) -> (f64, f64) {
     (lo - p, hi + p)
 }
 
-/// Tick positions on a 1-2-5 step inside [lo, hi], about `target` of them.
+/// A span of values below this fraction of their magnitude is taken as one value: its ticks
+/// would be closer than f64 resolves (k step rounds to the same number for neighbouring k).
+const SPAN_RESOLUTION: f64 = 1e-12;
+
+/// Tick positions on a 1-2-5 step inside [lo, hi], about `target` of them; `lo` alone where
+/// the span is empty, not finite, or below SPAN_RESOLUTION of the values.
 pub(crate) fn ticks(lo: f64, hi: f64, target: usize, integer: bool) -> Vec<f64> {
     let raw = (hi - lo) / target.max(1) as f64;
-    if !(raw > 0.0) || !raw.is_finite() {
+    if !(raw > 0.0) || !raw.is_finite() || hi - lo <= SPAN_RESOLUTION * lo.abs().max(hi.abs()) {
         return vec![lo];
     }
     let mag = 10f64.powf(raw.log10().floor());
@@ -628,10 +634,9 @@ pub(crate) fn ticks(lo: f64, hi: f64, target: usize, integer: bool) -> Vec<f64> 
 /// A tick's label with as many decimals as the step needs; scientific notation for very small
 /// or very large values.
 pub(crate) fn tick_label(v: f64, all: &[f64]) -> String {
-    let step = if all.len() > 1 {
-        (all[1] - all[0]).abs()
-    } else {
-        v.abs().max(1.0)
+    let step = match all {
+        [a, b, ..] if (b - a).abs() > 0.0 => (b - a).abs(),
+        _ => v.abs().max(1.0),
     };
     let big = all.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     if v == 0.0 {
@@ -641,10 +646,11 @@ pub(crate) fn tick_label(v: f64, all: &[f64]) -> String {
         let digits = ((big / step).log10().floor() as usize).clamp(0, 6);
         return format!("{v:.digits$e}");
     }
+    // At most the 17 decimals an f64 holds (a format precision beyond u16 panics).
     let decimals = if step >= 1.0 {
         0
     } else {
-        (-step.log10().floor()) as usize
+        ((-step.log10().floor()) as usize).min(17)
     };
     let s = format!("{v:.decimals$}");
     if s.starts_with('-') && s[1..].chars().all(|c| c == '0' || c == '.') {
@@ -766,6 +772,19 @@ mod tests {
         assert_eq!(tick_label(t[1], &t), "500");
         let t = ticks(0.0, 3.0, 6, true);
         assert!(t.iter().all(|v| v.fract() == 0.0), "{t:?}");
+    }
+
+    #[test]
+    fn values_that_differ_in_their_last_bits_get_one_tick_and_a_label() {
+        // A column whose runs differ by an ulp (a report of a few runs): no ticks closer than
+        // f64 resolves, and no label formatted with an impossible precision (it panicked).
+        let x = 149_798.325_591_744_42_f64;
+        let y = f64::from_bits(x.to_bits() + 3);
+        let (lo, hi) = padded(&[x, y], 0.05);
+        assert!(hi - lo > 1e3, "a frame around the one value: {lo} {hi}");
+        assert_eq!(ticks(x, y, 6, false), vec![x]);
+        assert_eq!(tick_label(x, &[x, x]), "149798");
+        assert!(!tick_label(1e-3, &[1e-3, 1e-3 + 1e-300]).is_empty());
     }
 
     #[test]
