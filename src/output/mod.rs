@@ -329,12 +329,20 @@ impl Table {
             .iter()
             .map(|(k, v)| KeyValue::new(k.clone(), v.clone()))
             .collect();
-        let props = WriterProperties::builder()
+        let mut props = WriterProperties::builder()
             .set_compression(Compression::ZSTD(
                 ZstdLevel::try_new(3).map_err(|e| pq(&e))?,
             ))
-            .set_key_value_metadata(Some(kv))
-            .build();
+            .set_key_value_metadata(Some(kv));
+        // Floating-point columns plain (zstd still compresses them): their values are almost
+        // all distinct, so a dictionary only hashes every value to be dropped at its size
+        // limit (it was a tenth of a campaign's CPU time, in the 1 s histories).
+        for (name, c) in &self.columns {
+            if matches!(c, Column::F64(_)) {
+                props = props.set_column_dictionary_enabled(name.as_str().into(), false);
+            }
+        }
+        let props = props.build();
         let mut buf = Vec::new();
         let mut w =
             ArrowWriter::try_new(&mut buf, batch.schema(), Some(props)).map_err(|e| pq(&e))?;

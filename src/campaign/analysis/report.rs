@@ -9,6 +9,7 @@ use crate::output::{Column, Table};
 use crate::report::document::Document;
 use crate::report::figure::Figure;
 use crate::report::stats::summarize;
+use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -74,9 +75,16 @@ pub fn verified_runs(
             f.display()
         ));
     }
+    // Read and verified in parallel, appended in chunk order (the first bad part in that order
+    // is the one named).
+    let parts_in_order: Vec<(&usize, &PathBuf)> = parts.iter().collect();
+    let verified: Vec<Result<Table, String>> = parts_in_order
+        .par_iter()
+        .map(|&(&c, path)| verify_part(path, m, label, c))
+        .collect();
     let mut all = Table::default();
-    for (&c, path) in &parts {
-        let t = verify_part(path, m, label, c).map_err(|why| {
+    for ((_, path), t) in parts_in_order.into_iter().zip(verified) {
+        let t = t.map_err(|why| {
             format!(
                 "{}: {why}: delete it and \
             finish the campaign with `ascentmc campaign SPEC --out {} --resume`",
@@ -177,7 +185,8 @@ fn worst_histories(dir: &Path, a: &Analysis) -> BTreeMap<i64, Result<String, Str
         .collect();
     ids.sort_unstable();
     ids.dedup();
-    ids.into_iter()
+    // Each run flown on its own task (the files differ).
+    ids.into_par_iter()
         .map(|id| {
             let file = format!("histories/run-{id}.parquet");
             let written = rerun(dir, id as usize, RerunEngine::Cpu, true).and_then(|r| {
@@ -191,6 +200,8 @@ fn worst_histories(dir: &Path, a: &Analysis) -> BTreeMap<i64, Result<String, Str
             });
             (id, written)
         })
+        .collect::<Vec<_>>()
+        .into_iter()
         .collect()
 }
 

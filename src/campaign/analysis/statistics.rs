@@ -10,6 +10,7 @@ use crate::output::{Column, Table};
 use crate::report::drivers::{drivers, Drivers};
 use crate::report::order_stats::{quantile_interval, verify_upper, Verification};
 use crate::report::stats::{percentile, wilson};
+use rayon::prelude::*;
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
 
@@ -410,8 +411,9 @@ pub(crate) fn analyze(
     }
     let tg = &spec.vehicle.target;
     let target_km = (tg.perigee_alt / 1e3, tg.apogee_alt / 1e3);
+    // One quantity per task (their sorts are most of a report's time), in QUANTITIES order.
     let quantities: Vec<QuantityStats> = QUANTITIES
-        .iter()
+        .par_iter()
         .map(|q| {
             quantity_stats(
                 q,
