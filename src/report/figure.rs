@@ -591,7 +591,7 @@ pub fn padded(v: &[f64], pad: f64) -> (f64, f64) {
     if !lo.is_finite() {
         return (0.0, 1.0);
     }
-    if !(hi - lo > SPAN_RESOLUTION * lo.abs().max(hi.abs())) {
+    if one_value(lo, hi) {
         let w = if lo == 0.0 { 0.5 } else { 0.05 * lo.abs() };
         return (lo - w, hi + w);
     }
@@ -603,11 +603,17 @@ pub fn padded(v: &[f64], pad: f64) -> (f64, f64) {
 /// would be closer than f64 resolves (k step rounds to the same number for neighbouring k).
 const SPAN_RESOLUTION: f64 = 1e-12;
 
+/// [lo, hi] holds one value: empty, or narrower than SPAN_RESOLUTION of its magnitude (NaN
+/// included).
+fn one_value(lo: f64, hi: f64) -> bool {
+    !(hi - lo > SPAN_RESOLUTION * lo.abs().max(hi.abs()))
+}
+
 /// Tick positions on a 1-2-5 step inside [lo, hi], about `target` of them; `lo` alone where
 /// the span is empty, not finite, or below SPAN_RESOLUTION of the values.
 pub(crate) fn ticks(lo: f64, hi: f64, target: usize, integer: bool) -> Vec<f64> {
     let raw = (hi - lo) / target.max(1) as f64;
-    if !(raw > 0.0) || !raw.is_finite() || hi - lo <= SPAN_RESOLUTION * lo.abs().max(hi.abs()) {
+    if !raw.is_finite() || one_value(lo, hi) {
         return vec![lo];
     }
     let mag = 10f64.powf(raw.log10().floor());

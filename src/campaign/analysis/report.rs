@@ -200,8 +200,6 @@ fn worst_histories(dir: &Path, a: &Analysis) -> BTreeMap<i64, Result<String, Str
             });
             (id, written)
         })
-        .collect::<Vec<_>>()
-        .into_iter()
         .collect()
 }
 
