@@ -671,6 +671,16 @@ fn plan(v: Veh, r: Run, e: Events) -> Planned {
         if (!last_stage(r.stage) && r.t_next - t < R(APPROACH_TIME)) {
             h = min(h, R(APPROACH_STEP));
         }
+        // Steps in the final stretch held short (sim::flight::before_the_end): the orbit energy
+        // still to gain, at its present rate, within END_TIME.
+        if (last_stage(r.stage)) {
+            let mu = globals[G_MU];
+            let energy = R(0.5) * r.x[2] * r.x[2] - mu / r.x[0];
+            let rate = r.x[2] * r.k1.d[2] + mu / (r.x[0] * r.x[0]) * r.k1.d[0];
+            if (-mu / (R(2.0) * globals[G_A_F]) - energy < rate * R(END_TIME)) {
+                h = min(h, R(END_STEP));
+            }
+        }
         h = max(min(min(h, r.h_ctrl), globals[G_STIFF] / r.k1.rho), globals[G_MIN_STEP]);
         if (globals[G_LAND_ON_NODES] > R(0.5)) {
             // Within NODE_SPLIT steps of the next node, equal steps that end on it

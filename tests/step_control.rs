@@ -1,7 +1,8 @@
 //! Step control (src/sim/step.rs, docs/model.md R10): every run is right or flagged. For the Iyy
 //! scales of an epsilon study, with the nominal's gains and with gains rebuilt for that
 //! inertia, with and without the alpha constraint, `simulate`'s default settings either give
-//! "ok" within 1 kg and 20 m of the step-converged answer, or a non-ok status; the GPU gives
+//! "ok" within issue 23's bounds of the step-converged answer (m_f 0.01 kg, perigee and apogee
+//! 1 m), or the converged answer's non-ok status; the GPU gives
 //! the same statuses and numbers; a campaign with Iyy spread over x0.05..x10 has no silent
 //! outliers on either backend; a step budget ends a run that asks for too many steps.
 
@@ -11,6 +12,13 @@ use ascentmc::guidance::{build, rebuild_for_iyy, GainBuild, ScheduleOptions};
 use ascentmc::ocp::{Problem, Reference, SolveSettings};
 use ascentmc::sim::{fly, fly_batch, RunParams, RunResult, SimSettings, Status, StepMode};
 use std::sync::OnceLock;
+
+/// Issue 23's bounds on m_f \[kg\] and on perigee and apogee \[m\] against the step-converged
+/// answer. Measured (machine D, the default settings): the worst "ok" run of the grid is Iyy x
+/// 100 with rebuilt gains, 0.008 kg and 0.06 m; before the final stretch's rule (step.rs) Iyy x
+/// 30 with the nominal's gains was 0.011 kg.
+const M_F_BOUND: f64 = 0.01;
+const ORBIT_BOUND: f64 = 1.0;
 
 const IYY_SCALES: [f64; 9] = [0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0, 30.0, 100.0];
 
@@ -29,7 +37,8 @@ fn setup() -> &'static (Reference, GainBuild, Vec<GainBuild>) {
 }
 
 /// The step-converged answer: fixed RK4 steps halved from 0.05 s until two in a row agree
-/// within 0.02 kg and 0.5 m; None when they never settle (down to 0.4 ms).
+/// within a tenth of issue 23's bounds (0.001 kg, 0.1 m); None when they never settle (down to
+/// 0.4 ms).
 fn converged(g: &GainBuild, r: &Reference, p: &RunParams) -> Option<(RunResult, f64)> {
     let mut s = SimSettings::default();
     s.step.mode = StepMode::Fixed;
@@ -44,9 +53,9 @@ fn converged(g: &GainBuild, r: &Reference, p: &RunParams) -> Option<(RunResult, 
         s.dt = dt;
         let next = fly(&g.schedule, &r.problem.vehicle, p, &s, None);
         let settled = next.status == prev.status
-            && (next.m_f - prev.m_f).abs() < 0.02
-            && (next.perigee_alt - prev.perigee_alt).abs() < 0.5
-            && (next.apogee_alt - prev.apogee_alt).abs() < 0.5;
+            && (next.m_f - prev.m_f).abs() < 0.1 * M_F_BOUND
+            && (next.perigee_alt - prev.perigee_alt).abs() < 0.1 * ORBIT_BOUND
+            && (next.apogee_alt - prev.apogee_alt).abs() < 0.1 * ORBIT_BOUND;
         if settled {
             return Some((next, dt));
         }
@@ -91,6 +100,14 @@ fn every_run_of_the_epsilon_grid_is_right_or_flagged() {
                     None => println!("{line}; fixed steps never settle"),
                 }
                 if a.status != Status::Ok {
+                    // Flagged: the converged answer (where fixed steps settle) says the same.
+                    if let Some((c, _)) = &c {
+                        assert_eq!(
+                            a.status, c.status,
+                            "{line}: the converged run is {:?}",
+                            c.status
+                        );
+                    }
                     flagged += 1;
                     continue;
                 }
@@ -103,13 +120,13 @@ fn every_run_of_the_epsilon_grid_is_right_or_flagged() {
                     c.status
                 );
                 assert!(
-                    (a.m_f - c.m_f).abs() <= 1.0,
+                    (a.m_f - c.m_f).abs() <= M_F_BOUND,
                     "{line}: m_f off by {} kg",
                     a.m_f - c.m_f
                 );
                 assert!(
-                    (a.perigee_alt - c.perigee_alt).abs() <= 20.0
-                        && (a.apogee_alt - c.apogee_alt).abs() <= 20.0,
+                    (a.perigee_alt - c.perigee_alt).abs() <= ORBIT_BOUND
+                        && (a.apogee_alt - c.apogee_alt).abs() <= ORBIT_BOUND,
                     "{line}: orbit off"
                 );
             }
@@ -177,7 +194,7 @@ fn the_gpu_flies_the_epsilon_grid_like_the_cpu() {
 }
 
 /// A campaign with iyy_scale uniform over -0.95..+9 (Iyy x 0.05..x10, the nominal's gains),
-/// on the CPU and on the GPU: every run either is flagged or agrees within 90 g and 6 mm with
+/// on the CPU and on the GPU: every run either is flagged or agrees within 90 g and 3 cm with
 /// the same run flown at half the step, half the pitch-mode bound and a tenth of the
 /// tolerances; the two backends give the same statuses.
 #[test]
@@ -241,10 +258,13 @@ fn a_campaign_over_a_wide_inertia_spread_has_no_silent_outliers() {
              tight run",
             t.rows()
         );
-        // Measured: 5.2e-3 kg and 5.3e-4 m on the CPU, 8.8e-3 kg and 5.0e-4 m on the GPU (f32
-        // transcendentals); held at about 10x.
+        // Measured: 7.4e-3 kg and 1.35e-2 m on the CPU, 1.19e-2 kg and 1.35e-2 m on the GPU
+        // (f32 transcendentals); m_f held at about 8x. The orbit's bound was 6 mm (10x the
+        // 0.53 mm of issue 23's first part) until the final stretch's rule (step.rs) moved the
+        // worst run to 13.5 mm; against the step-converged answer that run is 10.4 mm off,
+        // 0.010 of issue 23's 1 m (`bench --accuracy` on this spec). Held at about 2x.
         assert!(
-            dm <= 0.09 && dp <= 6e-3,
+            dm <= 0.09 && dp <= 0.03,
             "{be:?}: {dm} kg, {dp} m from the tight runs"
         );
         statuses.push(statuses_by_run(&t));

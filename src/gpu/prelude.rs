@@ -107,6 +107,8 @@ pub fn constants() -> Vec<(String, f64)> {
             ("GUST_STEPS", crate::sim::step::GUST_STEPS),
             ("APPROACH_TIME", crate::sim::step::APPROACH_TIME),
             ("APPROACH_STEP", crate::sim::step::APPROACH_STEP),
+            ("END_TIME", crate::sim::step::END_TIME),
+            ("END_STEP", crate::sim::step::END_STEP),
             ("NODE_SPLIT", crate::sim::step::NODE_SPLIT),
             ("SPLIT_ROUND", crate::sim::step::SPLIT_ROUND),
         ] {

@@ -154,7 +154,7 @@ pub(crate) fn fly_runs<R: Lanes, R1: Lanes, K: Kernels<R> + Kernels<R1>>(
     loop {
         // The ordinary plan in every lane; lanes whose plan is not ordinary, and empty lanes,
         // plan on their flight.
-        let plan = flight::plan(&hot.o, &hot.k1, &hot.ev, s);
+        let plan = flight::plan(&hot.o, &hot.k1, &hot.ev, s, &goal);
         let (mut h, mut sw, mut special, mut cut) = (plan.h, plan.sw, plan.special(), plan.cut);
         let mut active = 0;
         for (j, slot) in lanes.iter_mut().enumerate() {

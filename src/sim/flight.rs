@@ -211,6 +211,7 @@ pub(crate) fn plan<R: Lanes>(
     k1: &Eval<R>,
     ev: &Events<R>,
     s: &SimSettings,
+    goal: &Goal,
 ) -> Plan<R> {
     let ctl = &s.step;
     let mut h = R::splat(s.dt);
@@ -221,7 +222,11 @@ pub(crate) fn plan<R: Lanes>(
             k1.d[0],
             ev.gust_r,
             s.wind.gust_thickness_km * 1e3,
-            before_staging(o.t, ev.t_stage, h),
+            before_staging(
+                o.t,
+                ev.t_stage,
+                before_the_end(goal, ev.last, &o.x, &k1.d, h),
+            ),
         )
         .min(o.h_ctrl)
         .min(R::splat(ctl.stiffness_factor) / k1.rho)
@@ -259,6 +264,24 @@ pub(crate) fn to_the_node<R: Real>(tn: R, h: R) -> (R::Mask, R) {
 pub(crate) fn before_staging<R: Real>(t: R, t_stage: R, h: R) -> R {
     let near = (t_stage - t).lt(R::splat(step::APPROACH_TIME));
     near.select(h.min(R::splat(step::APPROACH_STEP)), h)
+}
+
+/// A step `h` that starts in the last stage (`last` 1) within END_TIME of the end at a = a_f, as
+/// the orbit energy still to gain at its present rate puts it, is held to END_STEP (step.rs,
+/// "The final stretch"). `x` the state, `d` its derivative. The rate grows towards the end
+/// (the speed and the thrust acceleration both grow), so the estimate is never short of the
+/// time left: the stretch begins no later than END_TIME before the end.
+#[inline(always)]
+pub(crate) fn before_the_end<R: Real>(goal: &Goal, last: R, x: &[R; 7], d: &[R; 7], h: R) -> R {
+    let mu = goal.planet.mu;
+    // Specific orbit energy V^2/2 - mu/r and its rate V V' + mu/r^2 r'.
+    let energy = x[2] * x[2] * 0.5 - R::splat(mu) / x[0];
+    let rate = x[2] * d[2] + R::splat(mu) / (x[0] * x[0]) * d[0];
+    let to_gain = R::splat(-mu / (2.0 * goal.a_f)) - energy;
+    let near = last
+        .gt(R::splat(0.5))
+        .and(to_gain.lt(rate * step::END_TIME));
+    near.select(h.min(R::splat(step::END_STEP)), h)
 }
 
 /// A step that would reach the 1-cosine gust (model::wind), from radius `r` at the climb rate
@@ -668,7 +691,7 @@ impl<'h> Flight<'h> {
     /// Set up the next attempt (`h`, `sw`, the event it lands on); false when the run has
     /// ended (its step budget spent).
     pub fn plan(&mut self, s: &SimSettings) -> bool {
-        let p = plan(&self.o, &self.k1, &self.ev, s);
+        let p = plan(&self.o, &self.k1, &self.ev, s, &self.goal);
         if p.budget {
             self.status = Status::StepUnresolved;
             return false;
@@ -972,6 +995,50 @@ mod tests {
             (10_500.0, -5.0, gust_r, 1.0, 1.0, "not climbing"),
         ] {
             assert_eq!(through_gust(r, up, onset, thick, h), want, "{what}");
+        }
+    }
+
+    /// Steps in the last stage's final stretch (the energy still to gain within END_TIME at its
+    /// present rate) are held to END_STEP; earlier, or in an earlier stage, they are not.
+    #[test]
+    fn the_final_stretch_is_flown_in_short_steps() {
+        let (radius, g0) = (6.378e6, 9.81);
+        let planet = crate::model::planet::Planet {
+            radius,
+            g0,
+            mu: g0 * radius * radius,
+        };
+        let mu = planet.mu;
+        let r = radius + 150e3;
+        let goal = Goal {
+            a_f: r,
+            planet,
+            m_empty: 0.0,
+        };
+        // Level flight at r, accelerating at 30 m/s^2: the energy to gain is V_c dv for a
+        // speed dv short of circular V_c, gained at V 30 per second.
+        let v_c = (mu / r).sqrt();
+        let d = [0.0, 0.0, 30.0, 0.0, -500.0, 0.0, 0.0];
+        // (speed short of circular, last stage, the time left within END_TIME, what)
+        for (dv, last, want_short, what) in [
+            (3000.0, 1.0, false, "far from the end"),
+            (1500.0, 1.0, true, "within the stretch"),
+            (10.0, 1.0, true, "about to end"),
+            (1500.0, 0.0, false, "an earlier stage"),
+        ] {
+            let v = v_c - dv;
+            let t_left = (v_c * v_c - v * v) / 2.0 / (v * 30.0);
+            if last == 1.0 {
+                assert_eq!(
+                    t_left < step::END_TIME,
+                    want_short,
+                    "{what}: {t_left} s left"
+                );
+            }
+            let x = [r, 0.0, v, 0.0, 1e5, 0.0, 0.0];
+            let h = before_the_end(&goal, last, &x, &d, 2.0);
+            let want = if want_short { step::END_STEP } else { 2.0 };
+            assert_eq!(h, want, "{what}: {t_left} s left");
         }
     }
 

@@ -443,7 +443,7 @@ pub(crate) fn describe(s: &SimSettings) -> String {
             "RK4, step <= {} s and <= {} / rho (pitch-mode bound), embedded error estimate h/6 (k4 \
                 - k5) <= atol {:?} + rtol {} |x| (rejected steps retried), min step {} s, budget \
                 {} steps; staging and alpha switch on exact steps{}; steps within {} s of a staging \
-                <= {} s; a gust crossed in at least {} steps; peaks {}; end at a = a_f by secant",
+                <= {} s, within {} s of the end <= {} s; a gust crossed in at least {} steps; peaks {}; end at a = a_f by secant",
             s.dt,
             c.stiffness_factor,
             c.atol,
@@ -458,6 +458,8 @@ pub(crate) fn describe(s: &SimSettings) -> String {
             },
             super::step::APPROACH_TIME,
             super::step::APPROACH_STEP,
+            super::step::END_TIME,
+            super::step::END_STEP,
             super::step::GUST_STEPS,
             if c.dense_peaks {
                 "between samples (parabola)"

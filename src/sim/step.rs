@@ -65,6 +65,18 @@
 //! local error of the last few steps before it. Without the rule, 2 s steps put it at 1.6 of
 //! its 1e-4 deg bound; with it, 0.21.
 //!
+//! ## The final stretch
+//!
+//! Steps that start in the last stage within END_TIME (80 s) of the end at a = a_f are at most
+//! END_STEP (1 s, sim::flight::before_the_end). The time left is the orbit energy still to gain
+//! over its present rate, which grows towards the end, so the stretch starts no later than 80 s
+//! before it. A local error made there has no time left to be flown out: it lands in the
+//! terminal state, and m_f's 0.01 kg bound is an energy error of about 1 J/kg. An off-design
+//! pitch loop (Iyy x 30 with the nominal's gains) oscillates with the outer loop's gains, which
+//! grow towards the end, and took 2 s steps there that the error estimate passed: m_f was
+//! 0.012 kg off the converged answer, 0.002 kg with the rule. The baseline's steps are at most
+//! 1 s there already: the rule costs it no right-hand sides (docs/performance.md).
+//!
 //! A 1-cosine gust (model::wind), a kilometre or so thick, is crossed in at least
 //! GUST_STEPS steps (sim::flight::through_gust): the error estimate alone takes steps of a second there and
 //! misses the peaks the gust shapes. `dense_peaks` locates the peaks between samples
@@ -201,6 +213,14 @@ pub(crate) const APPROACH_TIME: f64 = 5.0;
 
 /// The largest step \[s\] within APPROACH_TIME before a staging.
 pub(crate) const APPROACH_STEP: f64 = 0.25;
+
+/// Steps that start in the last stage within this long of the end at a = a_f \[s\] (as the orbit
+/// energy still to gain at its present rate puts it) are at most END_STEP
+/// (sim::flight::before_the_end; module docs, "The final stretch").
+pub(crate) const END_TIME: f64 = 80.0;
+
+/// The largest step \[s\] in the final stretch (END_TIME).
+pub(crate) const END_STEP: f64 = 1.0;
 
 /// Steps land on the schedule's next node (StepControl::land_on_nodes) once it is within this
 /// many steps: the distance is split into equal steps.
