@@ -74,3 +74,223 @@ pub fn fly_adaptive(
     let el = OrbitElements::from_state(&planet, xe[0], xe[2], xe[3]);
     (t + h, xe[4], el.perigee_alt, el.apogee_alt)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::step::DEFAULT_ATOL;
+    use crate::sim::{fly, Status, StepMode};
+
+    /// Dormand-Prince 5(4) coefficients (the stages' a, the 5th-order weights b, and b - b* for
+    /// the error), as integrate::dopri5 has them.
+    const A: [[f64; 6]; 6] = [
+        [0.2, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
+        [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
+        [
+            19372.0 / 6561.0,
+            -25360.0 / 2187.0,
+            64448.0 / 6561.0,
+            -212.0 / 729.0,
+            0.0,
+            0.0,
+        ],
+        [
+            9017.0 / 3168.0,
+            -355.0 / 33.0,
+            46732.0 / 5247.0,
+            49.0 / 176.0,
+            -5103.0 / 18656.0,
+            0.0,
+        ],
+        [
+            35.0 / 384.0,
+            0.0,
+            500.0 / 1113.0,
+            125.0 / 192.0,
+            -2187.0 / 6784.0,
+            11.0 / 84.0,
+        ],
+    ];
+    const E: [f64; 7] = [
+        71.0 / 57600.0,
+        0.0,
+        -71.0 / 16695.0,
+        71.0 / 1920.0,
+        -17253.0 / 339200.0,
+        22.0 / 525.0,
+        -1.0 / 40.0,
+    ];
+
+    /// One DP5 step of `h` from `x` with known derivative `k1`: the new state (the 6th row of
+    /// A is the 5th-order solution), its derivative (first same as last) and the error norm
+    /// against `atol`. Six right-hand sides.
+    fn step(
+        f: &mut impl FnMut(&[f64; 7]) -> [f64; 7],
+        x: &[f64; 7],
+        k1: &[f64; 7],
+        h: f64,
+        atol: &[f64; 7],
+    ) -> ([f64; 7], [f64; 7], f64) {
+        let mut k = [[0.0; 7]; 7];
+        k[0] = *k1;
+        let mut xs = *x;
+        for s in 0..6 {
+            xs = *x;
+            for (j, a) in A[s].iter().enumerate().take(s + 1) {
+                for i in 0..7 {
+                    xs[i] += h * a * k[j][i];
+                }
+            }
+            k[s + 1] = f(&xs);
+        }
+        let mut err = 0.0f64;
+        for i in 0..7 {
+            let e: f64 = (0..7).map(|s| h * E[s] * k[s][i]).sum();
+            err = err.max((e / atol[i]).abs());
+        }
+        (xs, k[6], if err.is_finite() { err } else { f64::INFINITY })
+    }
+
+    /// A run flown by DP5 under the textbook controller (h x 0.9 err^-1/5 within 0.2..5, at
+    /// most `dt`), the events at their exact times as `fly_adaptive` takes them, the end at
+    /// a = a_f by secant on the last step: (m_f, perigee altitude, right-hand sides).
+    fn fly_dp5(
+        sched: &Schedule,
+        nominal: &Vehicle,
+        p: &RunParams,
+        s: &SimSettings,
+        atol: &[f64; 7],
+        dt: f64,
+    ) -> (f64, f64, u64) {
+        let veh = p.vehicle(nominal);
+        let m = ClosedLoop::new(sched, s, nominal.def);
+        let planet = nominal.def.planet;
+        let a_f = nominal.def.target_orbit().a;
+        let rhs = std::cell::Cell::new(0u64);
+        let (t_stage, t_switch) =
+            event_times(&veh, p.m0, &sched.separations, s.alpha_switch_fraction);
+        let mut x = [p.r0, 0.0, p.v0, p.gamma0, p.m0, p.theta0, p.q0];
+        let mut h = dt;
+        // (stage, switch, until): the segments between events; the last runs to the end.
+        let mut segs = vec![];
+        if p.alpha_constraint {
+            segs.push((Stage::FIRST, false, t_switch));
+            segs.push((Stage::FIRST, true, t_stage));
+        } else {
+            segs.push((Stage::FIRST, false, t_stage));
+        }
+        segs.push((Stage::FIRST.next(), false, f64::INFINITY));
+        let mut t = 0.0;
+        for (n, (stage, sw, until)) in segs.into_iter().enumerate() {
+            if n > 0 && stage != Stage::FIRST {
+                x[4] -= sched.separations[0][1];
+            }
+            let mut f = |x: &[f64; 7]| {
+                rhs.set(rhs.get() + 1);
+                closed_loop_rhs(&m, &veh, stage, x, sw)
+            };
+            let mut k1 = f(&x);
+            loop {
+                let last = until.is_infinite();
+                let hh = h.min(dt).min(until - t);
+                let (xn, k7, err) = step(&mut f, &x, &k1, hh, atol);
+                let fac = (0.9 * err.powf(-0.2)).clamp(0.2, 5.0);
+                if err > 1.0 {
+                    h = hh * fac;
+                    continue;
+                }
+                if last && orbit::semi_major_axis(planet.mu, xn[0], xn[2]) >= a_f {
+                    // Secant on the step length for a = a_f.
+                    let (mut h0, mut g0) =
+                        (0.0, orbit::semi_major_axis(planet.mu, x[0], x[2]) - a_f);
+                    let (mut h1, mut g1) =
+                        (hh, orbit::semi_major_axis(planet.mu, xn[0], xn[2]) - a_f);
+                    let mut xe = xn;
+                    for _ in 0..30 {
+                        let hm = (h1 - g1 * (h1 - h0) / (g1 - g0)).clamp(0.0, hh);
+                        xe = step(&mut f, &x, &k1, hm, atol).0;
+                        let gm = orbit::semi_major_axis(planet.mu, xe[0], xe[2]) - a_f;
+                        (h0, g0, h1, g1) = (h1, g1, hm, gm);
+                        if (h1 - h0).abs() < 1e-6 || gm.abs() < 1e-6 {
+                            break;
+                        }
+                    }
+                    let el = OrbitElements::from_state(&planet, xe[0], xe[2], xe[3]);
+                    return (xe[4], el.perigee_alt, rhs.get());
+                }
+                t += hh;
+                x = xn;
+                k1 = k7;
+                h = hh * fac;
+                if !last && t >= until - 1e-12 {
+                    break;
+                }
+            }
+        }
+        unreachable!("the last segment ends the run")
+    }
+
+    /// Work against precision of DP5 (FSAL, the textbook controller, no kink events, no rules)
+    /// in the closed loop, next to the default RK4 step control, against the step-converged
+    /// answer (fixed 0.005 s): issue 23 asked for the pair to be chosen by measurement
+    /// (docs/performance.md, "Step economy"). A measurement, not a check:
+    /// `cargo test --release --lib dp5_in_the_closed_loop -- --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn dp5_in_the_closed_loop() {
+        let sched = crate::sim::lanes::tests_support::schedule();
+        let nominal = Vehicle::default();
+        for (name, p) in [
+            ("nominal", RunParams::default()),
+            (
+                "nominal, alpha constraint",
+                RunParams {
+                    alpha_constraint: true,
+                    ..RunParams::default()
+                },
+            ),
+            (
+                "Iyy x 30",
+                RunParams {
+                    iyy_scale: 30.0,
+                    ..RunParams::default()
+                },
+            ),
+            (
+                "cd x 1.1, thrust x 0.99",
+                RunParams {
+                    cd_scale: 1.1,
+                    thrust_scale: 0.99,
+                    ..RunParams::default()
+                },
+            ),
+        ] {
+            let mut s = SimSettings::default();
+            let rk4 = fly(&sched, &nominal, &p, &s, None);
+            s.step.mode = StepMode::Fixed;
+            s.dt = 0.005;
+            s.step.max_steps = 5_000_000;
+            let c = fly(&sched, &nominal, &p, &s, None);
+            assert_eq!(c.status, Status::Ok, "{name}");
+            let s = SimSettings::default();
+            println!(
+                "{name}: RK4 default {} rhs, d m_f {:+.4} kg, d perigee {:+.4} m",
+                rk4.rhs_evaluations,
+                rk4.m_f - c.m_f,
+                rk4.perigee_alt - c.perigee_alt
+            );
+            for k in [1.0, 0.3, 0.1, 0.03, 0.01, 0.001] {
+                for dt in [2.0, 5.0] {
+                    let atol = DEFAULT_ATOL.map(|a| a * k);
+                    let (mf, hp, n) = fly_dp5(&sched, &nominal, &p, &s, &atol, dt);
+                    println!(
+                        "  DP5 atol x {k:<6} dt {dt}: {n:>6} rhs, d m_f {:+.4} kg, d perigee {:+.4} m",
+                        mf - c.m_f,
+                        hp - c.perigee_alt
+                    );
+                }
+            }
+        }
+    }
+}
