@@ -71,7 +71,7 @@
 //! END_STEP (1 s, sim::flight::before_the_end). The time left is the orbit energy still to gain
 //! over its present rate, which grows towards the end, so the stretch starts no later than 80 s
 //! before it. A local error made there has no time left to be flown out: it lands in the
-//! terminal state, and m_f's 0.01 kg bound is an energy error of about 1 J/kg. An off-design
+//! terminal state, and m_f's 0.01 kg bound is an energy error of about 2 J/kg. An off-design
 //! pitch loop (Iyy x 30 with the nominal's gains) oscillates with the outer loop's gains, which
 //! grow towards the end, and took 2 s steps there that the error estimate passed: m_f was
 //! 0.012 kg off the converged answer, 0.002 kg with the rule. The baseline's steps are at most
