@@ -101,6 +101,90 @@ where
 /// Most steps (accepted and rejected) one `dopri5` call may take.
 pub(crate) const DOPRI5_MAX_STEPS: u64 = 10_000_000;
 
+/// Dormand-Prince 5(4): the nodes c, the stages' a, the 5th-order weights b and b - b* (the
+/// error estimate's weights).
+const DP5_C: [f64; 7] = [0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0];
+const DP5_A: [[f64; 6]; 7] = [
+    [0.0; 6],
+    [0.2, 0.0, 0.0, 0.0, 0.0, 0.0],
+    [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
+    [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
+    [
+        19372.0 / 6561.0,
+        -25360.0 / 2187.0,
+        64448.0 / 6561.0,
+        -212.0 / 729.0,
+        0.0,
+        0.0,
+    ],
+    [
+        9017.0 / 3168.0,
+        -355.0 / 33.0,
+        46732.0 / 5247.0,
+        49.0 / 176.0,
+        -5103.0 / 18656.0,
+        0.0,
+    ],
+    [
+        35.0 / 384.0,
+        0.0,
+        500.0 / 1113.0,
+        125.0 / 192.0,
+        -2187.0 / 6784.0,
+        11.0 / 84.0,
+    ],
+];
+const DP5_B: [f64; 7] = [
+    35.0 / 384.0,
+    0.0,
+    500.0 / 1113.0,
+    125.0 / 192.0,
+    -2187.0 / 6784.0,
+    11.0 / 84.0,
+    0.0,
+];
+const DP5_E: [f64; 7] = [
+    71.0 / 57600.0,
+    0.0,
+    -71.0 / 16695.0,
+    71.0 / 1920.0,
+    -17253.0 / 339200.0,
+    22.0 / 525.0,
+    -1.0 / 40.0,
+];
+
+/// One Dormand-Prince step of `h` from (`t`, `x`) whose derivative `k1` is known: the seven
+/// stages (the last is f(t + h, xn), the next step's first: first same as last), the
+/// 5th-order solution xn and its error estimate h sum (b - b*) k. Six right-hand sides.
+pub(crate) fn dp5_step<const N: usize>(
+    f: &mut impl FnMut(f64, &[f64; N]) -> [f64; N],
+    t: f64,
+    x: &[f64; N],
+    k1: &[f64; N],
+    h: f64,
+) -> ([[f64; N]; 7], [f64; N], [f64; N]) {
+    let mut k = [[0.0; N]; 7];
+    k[0] = *k1;
+    for s in 1..7 {
+        let mut xs = *x;
+        for (j, a) in DP5_A[s].iter().enumerate().take(s) {
+            for i in 0..N {
+                xs[i] += h * a * k[j][i];
+            }
+        }
+        k[s] = f(t + DP5_C[s] * h, &xs);
+    }
+    let mut xn = *x;
+    let mut e = [0.0; N];
+    for i in 0..N {
+        for s in 0..7 {
+            xn[i] += h * DP5_B[s] * k[s][i];
+            e[i] += h * DP5_E[s] * k[s][i];
+        }
+    }
+    (k, xn, e)
+}
+
 /// Adaptive Dormand-Prince 5(4) integration of `x' = f(t, x)` from `t0` to `t1` with mixed
 /// tolerance `atol + rtol |x|` per component; returns x(t1). For checking fixed-step results.
 pub(crate) fn dopri5<const N: usize>(
@@ -111,55 +195,6 @@ pub(crate) fn dopri5<const N: usize>(
     rtol: f64,
     atol: &[f64; N],
 ) -> [f64; N] {
-    const C: [f64; 7] = [0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0];
-    const A: [[f64; 6]; 7] = [
-        [0.0; 6],
-        [0.2, 0.0, 0.0, 0.0, 0.0, 0.0],
-        [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
-        [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
-        [
-            19372.0 / 6561.0,
-            -25360.0 / 2187.0,
-            64448.0 / 6561.0,
-            -212.0 / 729.0,
-            0.0,
-            0.0,
-        ],
-        [
-            9017.0 / 3168.0,
-            -355.0 / 33.0,
-            46732.0 / 5247.0,
-            49.0 / 176.0,
-            -5103.0 / 18656.0,
-            0.0,
-        ],
-        [
-            35.0 / 384.0,
-            0.0,
-            500.0 / 1113.0,
-            125.0 / 192.0,
-            -2187.0 / 6784.0,
-            11.0 / 84.0,
-        ],
-    ];
-    const B: [f64; 7] = [
-        35.0 / 384.0,
-        0.0,
-        500.0 / 1113.0,
-        125.0 / 192.0,
-        -2187.0 / 6784.0,
-        11.0 / 84.0,
-        0.0,
-    ];
-    const E: [f64; 7] = [
-        71.0 / 57600.0,
-        0.0,
-        -71.0 / 16695.0,
-        71.0 / 1920.0,
-        -17253.0 / 339200.0,
-        22.0 / 525.0,
-        -1.0 / 40.0,
-    ];
     let mut t = t0;
     let mut x = *x0;
     let mut h = (t1 - t0) / 100.0;
@@ -174,26 +209,12 @@ pub(crate) fn dopri5<const N: usize>(
         if t + h > t1 {
             h = t1 - t;
         }
-        let mut k = [[0.0; N]; 7];
-        for s in 0..7 {
-            let mut xs = x;
-            for (j, a) in A[s].iter().enumerate().take(s) {
-                for i in 0..N {
-                    xs[i] += h * a * k[j][i];
-                }
-            }
-            k[s] = f(t + C[s] * h, &xs);
-        }
-        let mut xn = x;
+        let k1 = f(t, &x);
+        let (_, xn, e) = dp5_step(f, t, &x, &k1, h);
         let mut err = 0.0f64;
         for i in 0..N {
-            let mut e = 0.0;
-            for s in 0..7 {
-                xn[i] += h * B[s] * k[s][i];
-                e += h * E[s] * k[s][i];
-            }
             let sc = atol[i] + rtol * x[i].abs().max(xn[i].abs());
-            let r = (e / sc).abs();
+            let r = (e[i] / sc).abs();
             err = if r.is_nan() {
                 f64::INFINITY
             } else {

@@ -78,53 +78,13 @@ pub fn fly_adaptive(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::integrate::dp5_step;
     use crate::sim::step::DEFAULT_ATOL;
     use crate::sim::{fly, Status, StepMode};
 
-    /// Dormand-Prince 5(4) coefficients (the stages' a, the 5th-order weights b, and b - b* for
-    /// the error), as integrate::dopri5 has them.
-    const A: [[f64; 6]; 6] = [
-        [0.2, 0.0, 0.0, 0.0, 0.0, 0.0],
-        [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
-        [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
-        [
-            19372.0 / 6561.0,
-            -25360.0 / 2187.0,
-            64448.0 / 6561.0,
-            -212.0 / 729.0,
-            0.0,
-            0.0,
-        ],
-        [
-            9017.0 / 3168.0,
-            -355.0 / 33.0,
-            46732.0 / 5247.0,
-            49.0 / 176.0,
-            -5103.0 / 18656.0,
-            0.0,
-        ],
-        [
-            35.0 / 384.0,
-            0.0,
-            500.0 / 1113.0,
-            125.0 / 192.0,
-            -2187.0 / 6784.0,
-            11.0 / 84.0,
-        ],
-    ];
-    const E: [f64; 7] = [
-        71.0 / 57600.0,
-        0.0,
-        -71.0 / 16695.0,
-        71.0 / 1920.0,
-        -17253.0 / 339200.0,
-        22.0 / 525.0,
-        -1.0 / 40.0,
-    ];
-
-    /// One DP5 step of `h` from `x` with known derivative `k1`: the new state (the 6th row of
-    /// A is the 5th-order solution), its derivative (first same as last) and the error norm
-    /// against `atol`. Six right-hand sides.
+    /// One DP5 step of `h` from `x` with known derivative `k1` (integrate::dp5_step): the new
+    /// state, its derivative (first same as last) and the error norm against `atol`. Six
+    /// right-hand sides.
     fn step(
         f: &mut impl FnMut(&[f64; 7]) -> [f64; 7],
         x: &[f64; 7],
@@ -132,24 +92,12 @@ mod tests {
         h: f64,
         atol: &[f64; 7],
     ) -> ([f64; 7], [f64; 7], f64) {
-        let mut k = [[0.0; 7]; 7];
-        k[0] = *k1;
-        let mut xs = *x;
-        for s in 0..6 {
-            xs = *x;
-            for (j, a) in A[s].iter().enumerate().take(s + 1) {
-                for i in 0..7 {
-                    xs[i] += h * a * k[j][i];
-                }
-            }
-            k[s + 1] = f(&xs);
-        }
+        let (k, xn, e) = dp5_step(&mut |_t, x: &[f64; 7]| f(x), 0.0, x, k1, h);
         let mut err = 0.0f64;
         for i in 0..7 {
-            let e: f64 = (0..7).map(|s| h * E[s] * k[s][i]).sum();
-            err = err.max((e / atol[i]).abs());
+            err = err.max((e[i] / atol[i]).abs());
         }
-        (xs, k[6], if err.is_finite() { err } else { f64::INFINITY })
+        (xn, k[6], if err.is_finite() { err } else { f64::INFINITY })
     }
 
     /// A run flown by DP5 under the textbook controller (h x 0.9 err^-1/5 within 0.2..5, at
