@@ -101,62 +101,145 @@ where
 /// Most steps (accepted and rejected) one `dopri5` call may take.
 pub(crate) const DOPRI5_MAX_STEPS: u64 = 10_000_000;
 
-/// Dormand-Prince 5(4): the nodes c, the stages' a, the 5th-order weights b and b - b* (the
-/// error estimate's weights).
-const DP5_C: [f64; 7] = [0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0];
-const DP5_A: [[f64; 6]; 7] = [
-    [0.0; 6],
-    [0.2, 0.0, 0.0, 0.0, 0.0, 0.0],
-    [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
-    [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
-    [
-        19372.0 / 6561.0,
-        -25360.0 / 2187.0,
-        64448.0 / 6561.0,
-        -212.0 / 729.0,
-        0.0,
-        0.0,
+/// An embedded explicit Runge-Kutta pair of orders 5(4) with seven stages whose last is taken
+/// at the new point (first same as last: the last row of `a` is `b`): the nodes c, the
+/// stages' a, the 5th-order weights b and e = b - b* (the error estimate's weights).
+pub(crate) struct Pair {
+    pub c: [f64; 7],
+    pub a: [[f64; 6]; 7],
+    pub b: [f64; 7],
+    pub e: [f64; 7],
+}
+
+/// Dormand-Prince 5(4) (Dormand and Prince 1980; Hairer, Norsett and Wanner, Solving ODEs I,
+/// table II.5.2).
+pub(crate) const DORMAND_PRINCE: Pair = Pair {
+    c: [0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0],
+    a: [
+        [0.0; 6],
+        [0.2, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
+        [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
+        [
+            19372.0 / 6561.0,
+            -25360.0 / 2187.0,
+            64448.0 / 6561.0,
+            -212.0 / 729.0,
+            0.0,
+            0.0,
+        ],
+        [
+            9017.0 / 3168.0,
+            -355.0 / 33.0,
+            46732.0 / 5247.0,
+            49.0 / 176.0,
+            -5103.0 / 18656.0,
+            0.0,
+        ],
+        [
+            35.0 / 384.0,
+            0.0,
+            500.0 / 1113.0,
+            125.0 / 192.0,
+            -2187.0 / 6784.0,
+            11.0 / 84.0,
+        ],
     ],
-    [
-        9017.0 / 3168.0,
-        -355.0 / 33.0,
-        46732.0 / 5247.0,
-        49.0 / 176.0,
-        -5103.0 / 18656.0,
-        0.0,
-    ],
-    [
+    b: [
         35.0 / 384.0,
         0.0,
         500.0 / 1113.0,
         125.0 / 192.0,
         -2187.0 / 6784.0,
         11.0 / 84.0,
+        0.0,
     ],
-];
-const DP5_B: [f64; 7] = [
-    35.0 / 384.0,
+    e: [
+        71.0 / 57600.0,
+        0.0,
+        -71.0 / 16695.0,
+        71.0 / 1920.0,
+        -17253.0 / 339200.0,
+        22.0 / 525.0,
+        -1.0 / 40.0,
+    ],
+};
+
+#[cfg(test)]
+/// The weights of Tsitouras' 5(4) pair, the 5th-order solution's (the last row of its `a`).
+const TSITOURAS_B: [f64; 7] = [
+    0.09646076681806523,
+    0.01,
+    0.4798896504144996,
+    1.379008574103742,
+    -3.290069515436081,
+    2.324710524099774,
     0.0,
-    500.0 / 1113.0,
-    125.0 / 192.0,
-    -2187.0 / 6784.0,
-    11.0 / 84.0,
-    0.0,
-];
-const DP5_E: [f64; 7] = [
-    71.0 / 57600.0,
-    0.0,
-    -71.0 / 16695.0,
-    71.0 / 1920.0,
-    -17253.0 / 339200.0,
-    22.0 / 525.0,
-    -1.0 / 40.0,
 ];
 
-/// One Dormand-Prince step of `h` from (`t`, `x`) whose derivative `k1` is known: the seven
+/// Tsitouras 5(4) (Ch. Tsitouras, "Runge-Kutta pairs of order 5(4) satisfying only the first
+/// column simplifying assumption", Computers & Mathematics with Applications 62 (2011)
+/// 770-775, table 1): smaller principal error coefficients than Dormand-Prince at the same
+/// six right-hand sides a step. The coefficients are the paper's to 16 digits; the tests
+/// below hold their row sums and their orders. Measured in the closed loop, not flown by the
+/// product (sim::check, docs/performance.md).
+#[cfg(test)]
+pub(crate) const TSITOURAS: Pair = Pair {
+    c: [0.0, 0.161, 0.327, 0.9, 0.9800255409045097, 1.0, 1.0],
+    a: [
+        [0.0; 6],
+        [0.161, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [-0.008480655492356989, 0.335480655492357, 0.0, 0.0, 0.0, 0.0],
+        [
+            2.8971530571054935,
+            -6.359448489975075,
+            4.3622954328695815,
+            0.0,
+            0.0,
+            0.0,
+        ],
+        [
+            5.325864828439257,
+            -11.748883564062828,
+            7.4955393428898365,
+            -0.09249506636175525,
+            0.0,
+            0.0,
+        ],
+        [
+            5.86145544294642,
+            -12.92096931784711,
+            8.159367898576159,
+            -0.071584973281401,
+            -0.028269050394068383,
+            0.0,
+        ],
+        [
+            TSITOURAS_B[0],
+            TSITOURAS_B[1],
+            TSITOURAS_B[2],
+            TSITOURAS_B[3],
+            TSITOURAS_B[4],
+            TSITOURAS_B[5],
+        ],
+    ],
+    b: TSITOURAS_B,
+    e: [
+        -0.001780011052225777,
+        -0.0008164344596567469,
+        0.007880878010261995,
+        -0.1447110071732629,
+        0.5823571654525552,
+        -0.45808210592918697,
+        1.0 / 66.0,
+    ],
+};
+
+/// One step of the pair `p` of `h` from (`t`, `x`) whose derivative `k1` is known: the seven
 /// stages (the last is f(t + h, xn), the next step's first: first same as last), the
-/// 5th-order solution xn and its error estimate h sum (b - b*) k. Six right-hand sides.
-pub(crate) fn dp5_step<const N: usize>(
+/// 5th-order solution xn and its error estimate h sum e k. Six right-hand sides.
+pub(crate) fn pair_step<const N: usize>(
+    p: &Pair,
     f: &mut impl FnMut(f64, &[f64; N]) -> [f64; N],
     t: f64,
     x: &[f64; N],
@@ -167,19 +250,19 @@ pub(crate) fn dp5_step<const N: usize>(
     k[0] = *k1;
     for s in 1..7 {
         let mut xs = *x;
-        for (j, a) in DP5_A[s].iter().enumerate().take(s) {
+        for (j, a) in p.a[s].iter().enumerate().take(s) {
             for i in 0..N {
                 xs[i] += h * a * k[j][i];
             }
         }
-        k[s] = f(t + DP5_C[s] * h, &xs);
+        k[s] = f(t + p.c[s] * h, &xs);
     }
     let mut xn = *x;
     let mut e = [0.0; N];
     for i in 0..N {
-        for s in 0..7 {
-            xn[i] += h * DP5_B[s] * k[s][i];
-            e[i] += h * DP5_E[s] * k[s][i];
+        for (ks, (b, w)) in k.iter().zip(p.b.iter().zip(&p.e)) {
+            xn[i] += h * b * ks[i];
+            e[i] += h * w * ks[i];
         }
     }
     (k, xn, e)
@@ -210,7 +293,7 @@ pub(crate) fn dopri5<const N: usize>(
             h = t1 - t;
         }
         let k1 = f(t, &x);
-        let (_, xn, e) = dp5_step(f, t, &x, &k1, h);
+        let (_, xn, e) = pair_step(&DORMAND_PRINCE, f, t, &x, &k1, h);
         let mut err = 0.0f64;
         for i in 0..N {
             let sc = atol[i] + rtol * x[i].abs().max(xn[i].abs());
@@ -259,5 +342,59 @@ mod tests {
             (x[0] - 10f64.cos()).abs() < 1e-9 && (x[1] + 10f64.sin()).abs() < 1e-9,
             "{x:?}"
         );
+    }
+
+    /// The pairs' tableaux: every stage's row sums to its node, the weights to 1 and the
+    /// error weights to 0, and the last stage is the new point (first same as last).
+    #[test]
+    fn the_pairs_rows_sum_to_their_nodes() {
+        for (name, p) in [("DP5", &DORMAND_PRINCE), ("Tsit5", &TSITOURAS)] {
+            for s in 0..7 {
+                let sum: f64 = p.a[s].iter().take(s).sum();
+                assert!((sum - p.c[s]).abs() < 1e-14, "{name} row {s}: {sum}");
+            }
+            assert!((p.b.iter().sum::<f64>() - 1.0).abs() < 1e-14, "{name}");
+            assert!(p.e.iter().sum::<f64>().abs() < 1e-14, "{name}");
+            for j in 0..6 {
+                assert!((p.a[6][j] - p.b[j]).abs() < 1e-15, "{name}");
+            }
+            assert_eq!(p.b[6], 0.0, "{name}");
+        }
+    }
+
+    /// Global errors in fixed steps on a forced pendulum over 4 s, from the differences of
+    /// successive halvings (80, 160, 320 steps): the 5th-order solution's fall 32-fold per
+    /// halving (measured 2^5.1 and 2^5.4), the embedded 4th-order one's (xn - e, flown on its
+    /// own) 16-fold (2^4.0, 2^4.1). A coefficient wrong by 1e-6 makes it first order.
+    #[test]
+    fn the_pairs_have_their_orders() {
+        let mut f =
+            |t: f64, x: &[f64; 2]| [x[0] * (1.0 - x[1]) + 0.1 * t.sin(), x[1] * (x[0] - 1.0)];
+        for (name, p) in [("DP5", &DORMAND_PRINCE), ("Tsit5", &TSITOURAS)] {
+            let mut fly = |n: u32, embedded: bool| {
+                let h = 4.0 / f64::from(n);
+                let mut x = [1.0, 0.0];
+                for i in 0..n {
+                    let t = f64::from(i) * h;
+                    let k1 = f(t, &x);
+                    let (_, xn, e) = pair_step(p, &mut f, t, &x, &k1, h);
+                    x = if embedded {
+                        [xn[0] - e[0], xn[1] - e[1]]
+                    } else {
+                        xn
+                    };
+                }
+                x
+            };
+            for (embedded, order) in [(false, 5.0), (true, 4.0)] {
+                let y: Vec<[f64; 2]> = [80, 160, 320].iter().map(|&n| fly(n, embedded)).collect();
+                let d = |a: &[f64; 2], b: &[f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
+                let o = (d(&y[0], &y[1]) / d(&y[1], &y[2])).log2();
+                assert!(
+                    (order - 0.5..order + 0.5).contains(&o),
+                    "{name}: order {o} where {order} (embedded: {embedded})"
+                );
+            }
+        }
     }
 }

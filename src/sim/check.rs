@@ -78,37 +78,45 @@ pub fn fly_adaptive(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::integrate::dp5_step;
-    use crate::sim::step::DEFAULT_ATOL;
+    use crate::integrate::{pair_step, Pair, DORMAND_PRINCE, TSITOURAS};
+    use crate::num::Libm;
+    use crate::sim::closed_loop::Eval;
+    use crate::sim::convergence::compare;
+    use crate::sim::flight::{Attempt, Evaluator, Flight};
+    use crate::sim::run::{bench_params, RunResult};
+    use crate::sim::scalar::OneRun;
+    use crate::sim::step::{StepControl, DEFAULT_ATOL};
     use crate::sim::{fly, Status, StepMode};
 
-    /// One DP5 step of `h` from `x` with known derivative `k1` (integrate::dp5_step): the new
-    /// state, its derivative (first same as last) and the error norm against `atol`. Six
-    /// right-hand sides.
-    fn step(
-        f: &mut impl FnMut(&[f64; 7]) -> [f64; 7],
-        x: &[f64; 7],
-        k1: &[f64; 7],
-        h: f64,
-        atol: &[f64; 7],
-    ) -> ([f64; 7], [f64; 7], f64) {
-        let (k, xn, e) = dp5_step(&mut |_t, x: &[f64; 7]| f(x), 0.0, x, k1, h);
+    /// The error norm of a pair's estimate `e` (step::error_norm's scaling) and the step
+    /// factor it implies for an O(h^5) estimate: 0.9 err^(-1/5) within 0.2..5 (0.2 for NaN).
+    fn norm_and_factor(ctl: &StepControl, x: &[f64; 7], xn: &[f64; 7], e: &[f64; 7]) -> (f64, f64) {
         let mut err = 0.0f64;
         for i in 0..7 {
-            err = err.max((e[i] / atol[i]).abs());
+            let sc = ctl.atol[i] + ctl.rtol * x[i].abs().max(xn[i].abs());
+            let r = (e[i] / sc).abs();
+            err = if r.is_nan() { f64::NAN } else { err.max(r) };
         }
-        (xn, k[6], if err.is_finite() { err } else { f64::INFINITY })
+        let factor = if err.is_nan() {
+            0.2
+        } else if err == 0.0 {
+            5.0
+        } else {
+            (0.9 * err.powf(-0.2)).clamp(0.2, 5.0)
+        };
+        (err, factor)
     }
 
-    /// A run flown by DP5 under the textbook controller (h x 0.9 err^-1/5 within 0.2..5, at
-    /// most `dt`), the events at their exact times as `fly_adaptive` takes them, the end at
-    /// a = a_f by secant on the last step: (m_f, perigee altitude, right-hand sides).
-    fn fly_dp5(
+    /// A run flown by the pair `pair` under the textbook controller (h x 0.9 err^-1/5 within
+    /// 0.2..5, at most `dt`), the events at their exact times as `fly_adaptive` takes them,
+    /// the end at a = a_f by secant on the last step; no kink events and none of the rules:
+    /// (m_f, perigee altitude, right-hand sides).
+    fn fly_bare(
+        pair: &Pair,
         sched: &Schedule,
         nominal: &Vehicle,
         p: &RunParams,
         s: &SimSettings,
-        atol: &[f64; 7],
         dt: f64,
     ) -> (f64, f64, u64) {
         let veh = p.vehicle(nominal);
@@ -134,16 +142,29 @@ mod tests {
             if n > 0 && stage != Stage::FIRST {
                 x[4] -= sched.separations[0][1];
             }
-            let mut f = |x: &[f64; 7]| {
+            let mut f = |_t: f64, x: &[f64; 7]| {
                 rhs.set(rhs.get() + 1);
                 closed_loop_rhs(&m, &veh, stage, x, sw)
             };
-            let mut k1 = f(&x);
+            let mut k1 = f(t, &x);
+            // One step: the new state, its derivative (first same as last), the error norm.
+            let step = |f: &mut dyn FnMut(f64, &[f64; 7]) -> [f64; 7],
+                        x: &[f64; 7],
+                        k1: &[f64; 7],
+                        hh: f64| {
+                let (k, xn, e) = pair_step(pair, &mut |t, x: &[f64; 7]| f(t, x), 0.0, x, k1, hh);
+                let (err, fac) = norm_and_factor(&s.step, x, &xn, &e);
+                (
+                    xn,
+                    k[6],
+                    if err.is_nan() { f64::INFINITY } else { err },
+                    fac,
+                )
+            };
             loop {
                 let last = until.is_infinite();
                 let hh = h.min(dt).min(until - t);
-                let (xn, k7, err) = step(&mut f, &x, &k1, hh, atol);
-                let fac = (0.9 * err.powf(-0.2)).clamp(0.2, 5.0);
+                let (xn, k7, err, fac) = step(&mut f, &x, &k1, hh);
                 if err > 1.0 {
                     h = hh * fac;
                     continue;
@@ -157,7 +178,7 @@ mod tests {
                     let mut xe = xn;
                     for _ in 0..30 {
                         let hm = (h1 - g1 * (h1 - h0) / (g1 - g0)).clamp(0.0, hh);
-                        xe = step(&mut f, &x, &k1, hm, atol).0;
+                        xe = step(&mut f, &x, &k1, hm).0;
                         let gm = orbit::semi_major_axis(planet.mu, xe[0], xe[2]) - a_f;
                         (h0, g0, h1, g1) = (h1, g1, hm, gm);
                         if (h1 - h0).abs() < 1e-6 || gm.abs() < 1e-6 {
@@ -179,16 +200,128 @@ mod tests {
         unreachable!("the last segment ends the run")
     }
 
-    /// Work against precision of DP5 (FSAL, the textbook controller, no kink events, no rules)
-    /// in the closed loop, next to the default RK4 step control, against the step-converged
-    /// answer (fixed 0.005 s): issue 23 asked for the pair to be chosen by measurement
-    /// (docs/performance.md, "Step economy"). A measurement, not a check:
-    /// `cargo test --release --lib dp5_in_the_closed_loop -- --ignored --nocapture`.
+    /// An evaluator that counts the right-hand sides asked of it (three a step of `rk4`:
+    /// its k1 is known).
+    struct Counted<E> {
+        ev: E,
+        rhs: u64,
+    }
+
+    impl<E: Evaluator> Evaluator for Counted<E> {
+        fn eval(&mut self, stage: Stage, x: &[f64; 7], switch: bool) -> Eval<f64> {
+            self.rhs += 1;
+            self.ev.eval(stage, x, switch)
+        }
+        fn rk4(
+            &mut self,
+            stage: Stage,
+            x: &[f64; 7],
+            k1: &[f64; 7],
+            switch: bool,
+            h: f64,
+        ) -> ([f64; 7], [f64; 7]) {
+            self.rhs += 3;
+            self.ev.rk4(stage, x, k1, switch, h)
+        }
+    }
+
+    /// The attempt the flight `f` planned, flown by the pair (its last stage, at the new
+    /// point, is the evaluation the bookkeeping reads and the next step's k1).
+    fn pair_attempt(
+        pair: &Pair,
+        f: &Flight,
+        ev: &mut impl Evaluator,
+        s: &SimSettings,
+        mu: f64,
+    ) -> Attempt<f64> {
+        let (stage, sw, x) = (f.stage, f.sw, f.o.x);
+        let mut at_end = None;
+        let mut g = |_t: f64, xs: &[f64; 7]| {
+            let e = ev.eval(stage, xs, sw);
+            at_end = Some(e);
+            e.d
+        };
+        let (_, xn, e) = pair_step(pair, &mut g, 0.0, &x, &f.k1.d, f.h);
+        let mut finite = true;
+        for v in &xn {
+            finite &= v.is_finite();
+        }
+        let (err, factor) = norm_and_factor(&s.step, &x, &xn, &e);
+        let err = if finite { err } else { f64::NAN };
+        Attempt {
+            xn,
+            k5: at_end.expect("seven stages"),
+            finite,
+            err,
+            factor: if err.is_nan() { 0.2 } else { factor },
+            a_now: orbit::semi_major_axis(mu, x[0], x[2]),
+            a_next: orbit::semi_major_axis(mu, xn[0], xn[2]),
+        }
+    }
+
+    /// A run flown by the flight's own step machine (flight.rs: its events, the gimbal kinks,
+    /// the rules before staging, through a gust and at the end, the peaks between samples),
+    /// each attempt by the pair instead of RK4; the end's secant stays RK4's (short steps
+    /// from the last state). The result and the right-hand sides counted.
+    fn fly_with_rules(
+        pair: &Pair,
+        sched: &Schedule,
+        nominal: &Vehicle,
+        p: &RunParams,
+        s: &SimSettings,
+    ) -> (RunResult, u64) {
+        let m = ClosedLoop::new(sched, s, nominal.def);
+        let veh = p.vehicle(nominal);
+        let mut ev = Counted {
+            ev: OneRun::<f64, Libm>::new(&m, &veh),
+            rhs: 0,
+        };
+        let mu = nominal.def.planet.mu;
+        let mut f = Flight::start(p, &veh, &sched.separations, s, &mut ev, None);
+        while f.plan(s) {
+            let at = pair_attempt(pair, &f, &mut ev, s, mu);
+            if !f.complete(s, at, &mut ev) {
+                break;
+            }
+        }
+        (f.finish(s), ev.rhs)
+    }
+
+    /// The worst of `a` against the converged `c` as fractions of issue 23's bounds, in the
+    /// order m_f, perigee, apogee, t_f, alpha at staging, max qbar, max qbar |alpha|.
+    fn fractions(a: &[RunResult], c: &[RunResult]) -> String {
+        let cmp = compare(a, c);
+        assert!(cmp.status_differs.is_empty(), "statuses");
+        cmp.worst
+            .iter()
+            .map(|w| format!("{:.3}", w.max_ratio))
+            .collect::<Vec<_>>()
+            .join(" ")
+    }
+
+    /// Work against precision of the 5(4) pairs (Dormand-Prince, Tsitouras; first same as
+    /// last, six right-hand sides a step) in the closed loop, next to the default RK4 step
+    /// control, against the step-converged answer (fixed 0.005 s): issue 23 asked for the pair
+    /// to be chosen by measurement (docs/performance.md, "Step economy"). Each pair flies two
+    /// ways: bare (the textbook controller, exact events, no kink events, none of the rules)
+    /// and in the flight's own step machine with every rule and the kink events. A
+    /// measurement, not a check:
+    /// `cargo test --release --lib pairs_in_the_closed_loop -- --ignored --nocapture`.
     #[test]
     #[ignore]
-    fn dp5_in_the_closed_loop() {
+    fn pairs_in_the_closed_loop() {
         let sched = crate::sim::lanes::tests_support::schedule();
         let nominal = Vehicle::default();
+        let pairs = [("DP5", &DORMAND_PRINCE), ("Tsit5", &TSITOURAS)];
+        let mut converged = SimSettings::default();
+        converged.step.mode = StepMode::Fixed;
+        converged.dt = 0.005;
+        converged.step.max_steps = 5_000_000;
+        let tol = |k: f64| {
+            let mut s = SimSettings::default();
+            s.step.atol = DEFAULT_ATOL.map(|a| a * k);
+            s
+        };
         for (name, p) in [
             ("nominal", RunParams::default()),
             (
@@ -214,28 +347,74 @@ mod tests {
                 },
             ),
         ] {
-            let mut s = SimSettings::default();
-            let rk4 = fly(&sched, &nominal, &p, &s, None);
-            s.step.mode = StepMode::Fixed;
-            s.dt = 0.005;
-            s.step.max_steps = 5_000_000;
-            let c = fly(&sched, &nominal, &p, &s, None);
-            assert_eq!(c.status, Status::Ok, "{name}");
             let s = SimSettings::default();
+            let rk4 = fly(&sched, &nominal, &p, &s, None);
+            let c = fly(&sched, &nominal, &p, &converged, None);
+            assert_eq!(c.status, Status::Ok, "{name}");
             println!(
-                "{name}: RK4 default {} rhs, d m_f {:+.4} kg, d perigee {:+.4} m",
+                "{name}: RK4 default {} rhs, d m_f {:+.4} kg, d perigee {:+.4} m, bounds {}",
                 rk4.rhs_evaluations,
                 rk4.m_f - c.m_f,
-                rk4.perigee_alt - c.perigee_alt
+                rk4.perigee_alt - c.perigee_alt,
+                fractions(&[rk4.clone()], &[c.clone()])
             );
-            for k in [1.0, 0.3, 0.1, 0.03, 0.01, 0.001] {
+            for (pn, pair) in pairs {
+                for k in [1.0, 0.3, 0.1] {
+                    for dt in [2.0, 5.0] {
+                        let (mf, hp, n) = fly_bare(pair, &sched, &nominal, &p, &tol(k), dt);
+                        println!(
+                            "  {pn:<5} bare  atol x {k:<4} dt {dt}: {n:>6} rhs, d m_f {:+.4} kg, d perigee {:+.4} m",
+                            mf - c.m_f,
+                            hp - c.perigee_alt
+                        );
+                    }
+                }
+                for k in [1.0, 0.5, 0.3] {
+                    for dt in [2.0, 5.0] {
+                        let mut s = tol(k);
+                        s.dt = dt;
+                        let (r, n) = fly_with_rules(pair, &sched, &nominal, &p, &s);
+                        println!(
+                            "  {pn:<5} rules atol x {k:<4} dt {dt}: {n:>6} rhs, d m_f {:+.4} kg, d perigee {:+.4} m, bounds {}",
+                            r.m_f - c.m_f,
+                            r.perigee_alt - c.perigee_alt,
+                            fractions(&[r], &[c])
+                        );
+                    }
+                }
+            }
+        }
+        // A sample of mildly dispersed runs (bench_params): mean right-hand sides and the worst
+        // fraction of every bound.
+        let runs = bench_params(nominal.def, 24);
+        let conv: Vec<RunResult> = runs
+            .iter()
+            .map(|p| fly(&sched, &nominal, p, &converged, None))
+            .collect();
+        let s = SimSettings::default();
+        let rk4: Vec<RunResult> = runs
+            .iter()
+            .map(|p| fly(&sched, &nominal, p, &s, None))
+            .collect();
+        let mean = |n: u64| n as f64 / runs.len() as f64;
+        println!(
+            "24 dispersed runs (bounds: m_f perigee apogee t_f alpha_st max_qbar max_qbar_alpha):\n  RK4 default: {:.0} rhs, bounds {}",
+            mean(rk4.iter().map(|r| r.rhs_evaluations).sum()),
+            fractions(&rk4, &conv)
+        );
+        for (pn, pair) in pairs {
+            for k in [1.0, 0.5, 0.3] {
                 for dt in [2.0, 5.0] {
-                    let atol = DEFAULT_ATOL.map(|a| a * k);
-                    let (mf, hp, n) = fly_dp5(&sched, &nominal, &p, &s, &atol, dt);
+                    let mut s = tol(k);
+                    s.dt = dt;
+                    let (res, n): (Vec<RunResult>, Vec<u64>) = runs
+                        .iter()
+                        .map(|p| fly_with_rules(pair, &sched, &nominal, p, &s))
+                        .unzip();
                     println!(
-                        "  DP5 atol x {k:<6} dt {dt}: {n:>6} rhs, d m_f {:+.4} kg, d perigee {:+.4} m",
-                        mf - c.m_f,
-                        hp - c.perigee_alt
+                        "  {pn:<5} rules atol x {k:<4} dt {dt}: {:.0} rhs, bounds {}",
+                        mean(n.iter().sum()),
+                        fractions(&res, &conv)
                     );
                 }
             }
