@@ -242,6 +242,8 @@ struct Deriv {
     beta_cmd: R,
     qbar: R,
     rho: R,
+    // The pitch loop's least decay rate (sim::step::pitch_mode).
+    sigma: R,
     alpha: R,
     // 1 outside the stage's aerodynamic table (Forces::outside), else 0.
     outside: R,
@@ -305,15 +307,17 @@ fn rhs(v: Veh, stage: u32, x: array<R, 7>, sw: bool) -> array<R, 7> {
     return rhs_core(v, stage, x, sw).d;
 }
 
-// The derivative with the bookkeeping and the pitch-mode speed bound of
-// sim::step::pitch_mode_rate (mirrors sim::eval): at step ends only.
+// The derivative with the bookkeeping, the pitch-mode speed bound and the damping of
+// sim::step::pitch_mode (mirrors sim::eval): at step ends only.
 fn rhs_full(v: Veh, stage: u32, x: array<R, 7>, sw: bool) -> Deriv {
     let c = rhs_core(v, stage, x, sw);
     let m_alpha = c.qbar * stage_data(stage, SD_S_REF) * stage_data(stage, SD_CBAR) * abs(v.cm) * (abs(c.mach) * stage_data(stage, SD_CM_SLOPE_PER_MACH) + stage_data(stage, SD_CM_SLOPE_0)) * R(180.0 / PI);
     let tl = abs(c.thrust) * v.arm;
     let b = tl * c.kq / c.iyy;
-    let rho = max(pair_radius((-m_alpha - tl * c.kt) / c.iyy, b), pair_radius((m_alpha - tl * c.kt) / c.iyy, b));
-    return Deriv(c.d, c.beta, c.beta_cmd, c.qbar, rho, c.alpha, c.outside);
+    let a_hi = (m_alpha - tl * c.kt) / c.iyy;
+    let rho = max(pair_radius((-m_alpha - tl * c.kt) / c.iyy, b), pair_radius(a_hi, b));
+    let sigma = R(0.5) * b - sqrt(max(R(0.25) * b * b + a_hi, R(0.0)));
+    return Deriv(c.d, c.beta, c.beta_cmd, c.qbar, rho, sigma, c.alpha, c.outside);
 }
 
 // Full 7-state equations (mirrors dynamics::full_rhs_with_forces) under the law.
@@ -667,9 +671,20 @@ fn plan(v: Veh, r: Run, e: Events) -> Planned {
                 h = min(h, R(thick / R(GUST_STEPS)) / up);
             }
         }
-        // Steps before a staging held short (sim::flight::before_staging).
-        if (!last_stage(r.stage) && r.t_next - t < R(APPROACH_TIME)) {
-            h = min(h, R(APPROACH_STEP));
+        // Steps before a staging held short (sim::flight::before_staging): within APPROACH_TIME,
+        // and within APPROACH_DAMPING / sigma for a slowly damped pitch loop.
+        if (!last_stage(r.stage)) {
+            let to_go = r.t_next - t;
+            var window = R(APPROACH_TIME_MAX);
+            if (r.k1.sigma > R(APPROACH_DAMPING / APPROACH_TIME_MAX)) {
+                window = R(APPROACH_DAMPING) / r.k1.sigma;
+            }
+            if (to_go < window) {
+                h = min(h, R(APPROACH_FAR_STEP));
+            }
+            if (to_go < R(APPROACH_TIME)) {
+                h = min(h, R(APPROACH_STEP));
+            }
         }
         // Steps in the final stretch held short (sim::flight::before_the_end): the orbit energy
         // still to gain, at its present rate, within END_TIME.

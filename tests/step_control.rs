@@ -1,8 +1,10 @@
 //! Step control (src/sim/step.rs, docs/model.md R10): every run is right or flagged. For the Iyy
 //! scales of an epsilon study, with the nominal's gains and with gains rebuilt for that
 //! inertia, with and without the alpha constraint, `simulate`'s default settings either give
-//! "ok" within issue 23's bounds of the step-converged answer (m_f 0.01 kg, perigee and apogee
-//! 1 m), or the converged answer's non-ok status; the GPU gives
+//! "ok" within issue 23's bounds of the step-converged answer in every quantity it bounds (m_f
+//! 0.01 kg, perigee and apogee 1 m, t_f 1 ms, alpha at staging 1e-4 deg, max qbar and max qbar
+//! |alpha| 0.05%: sim::convergence::QUANTITIES), or the converged answer's non-ok status; the
+//! GPU gives
 //! the same statuses and numbers; a campaign with Iyy spread over x0.05..x10 has no silent
 //! outliers on either backend; a step budget ends a run that asks for too many steps.
 
@@ -10,13 +12,17 @@ mod common;
 
 use ascentmc::guidance::{build, rebuild_for_iyy, GainBuild, ScheduleOptions};
 use ascentmc::ocp::{Problem, Reference, SolveSettings};
+use ascentmc::sim::convergence::{compare, AGREEMENT};
 use ascentmc::sim::{fly, fly_batch, RunParams, RunResult, SimSettings, Status, StepMode};
 use std::sync::OnceLock;
 
 /// Issue 23's bounds on m_f \[kg\] and on perigee and apogee \[m\] against the step-converged
-/// answer. Measured (machine D, the default settings): the worst "ok" run of the grid is Iyy x
-/// 100 with rebuilt gains, 0.008 kg and 0.06 m; before the final stretch's rule (step.rs) Iyy x
-/// 30 with the nominal's gains was 0.011 kg.
+/// answer (the converged answer settles in these whatever the runs' status; the grid's "ok" runs
+/// are held to every bound of sim::convergence::QUANTITIES). Measured (machine E, the default
+/// settings): the worst "ok" run of the grid is Iyy x 100 with rebuilt gains, 0.008 kg (0.77
+/// of the bound) and 0.06 m; the worst alpha at staging is Iyy x 30 with the nominal's gains,
+/// 0.57 of its bound (3.4 before the slow loop's approach rule, step.rs); before the final
+/// stretch's rule that run's m_f was 0.011 kg off.
 const M_F_BOUND: f64 = 0.01;
 const ORBIT_BOUND: f64 = 1.0;
 
@@ -37,8 +43,8 @@ fn setup() -> &'static (Reference, GainBuild, Vec<GainBuild>) {
 }
 
 /// The step-converged answer: fixed RK4 steps halved from 0.05 s until two in a row agree
-/// within a tenth of issue 23's bounds (0.001 kg, 0.1 m); None when they never settle (down to
-/// 0.4 ms).
+/// within a tenth of issue 23's bounds (0.001 kg, 0.1 m, and every other quantity's where both
+/// are "ok"); None when they never settle (down to 0.4 ms).
 fn converged(g: &GainBuild, r: &Reference, p: &RunParams) -> Option<(RunResult, f64)> {
     let mut s = SimSettings::default();
     s.step.mode = StepMode::Fixed;
@@ -52,10 +58,13 @@ fn converged(g: &GainBuild, r: &Reference, p: &RunParams) -> Option<(RunResult, 
         dt /= 2.0;
         s.dt = dt;
         let next = fly(&g.schedule, &r.problem.vehicle, p, &s, None);
+        // m_f and the orbit whatever the status (a run flagged at both steps can still be
+        // unresolved), every quantity of issue 23 where both are "ok".
         let settled = next.status == prev.status
-            && (next.m_f - prev.m_f).abs() < 0.1 * M_F_BOUND
-            && (next.perigee_alt - prev.perigee_alt).abs() < 0.1 * ORBIT_BOUND
-            && (next.apogee_alt - prev.apogee_alt).abs() < 0.1 * ORBIT_BOUND;
+            && (next.m_f - prev.m_f).abs() < AGREEMENT * M_F_BOUND
+            && (next.perigee_alt - prev.perigee_alt).abs() < AGREEMENT * ORBIT_BOUND
+            && (next.apogee_alt - prev.apogee_alt).abs() < AGREEMENT * ORBIT_BOUND
+            && compare(&[next], &[prev]).within(AGREEMENT);
         if settled {
             return Some((next, dt));
         }
@@ -69,6 +78,7 @@ fn every_run_of_the_epsilon_grid_is_right_or_flagged() {
     let (r, g, rebuilt) = setup();
     let s = SimSettings::default();
     let mut flagged = 0;
+    let mut beyond = vec![];
     for (k, &iyy) in IYY_SCALES.iter().enumerate() {
         for (gname, gains) in [("nominal gains", g), ("rebuilt gains", &rebuilt[k])] {
             for alpha in [false, true] {
@@ -119,20 +129,27 @@ fn every_run_of_the_epsilon_grid_is_right_or_flagged() {
                     "{line}: 'ok' where the converged run is {:?}",
                     c.status
                 );
-                assert!(
-                    (a.m_f - c.m_f).abs() <= M_F_BOUND,
-                    "{line}: m_f off by {} kg",
-                    a.m_f - c.m_f
-                );
-                assert!(
-                    (a.perigee_alt - c.perigee_alt).abs() <= ORBIT_BOUND
-                        && (a.apogee_alt - c.apogee_alt).abs() <= ORBIT_BOUND,
-                    "{line}: orbit off"
-                );
+                let cmp = compare(&[a], &[c]);
+                let fr: Vec<String> = cmp
+                    .worst
+                    .iter()
+                    .map(|w| format!("{} {:.3}", w.quantity, w.max_ratio))
+                    .collect();
+                println!("    of the bounds: {}", fr.join(", "));
+                for w in &cmp.worst {
+                    if w.max_ratio > 1.0 {
+                        beyond.push(format!(
+                            "{line}: {} at {:.3} of its bound",
+                            w.quantity, w.max_ratio
+                        ));
+                    }
+                }
             }
         }
     }
+    println!("{}", beyond.join("\n"));
     println!("{flagged} of 36 runs flagged non-ok");
+    assert!(beyond.is_empty(), "beyond the bounds");
 }
 
 /// The epsilon grid flown on the GPU (f64 state where the adapter has it) gives the CPU's
@@ -258,8 +275,9 @@ fn a_campaign_over_a_wide_inertia_spread_has_no_silent_outliers() {
              tight run",
             t.rows()
         );
-        // Measured: 7.4e-3 kg and 1.35e-2 m on the CPU, 1.19e-2 kg and 1.35e-2 m on the GPU
-        // (f32 transcendentals); m_f held at about 8x. The orbit's bound was 6 mm (10x the
+        // Measured: 9.1e-3 kg and 1.34e-2 m on the CPU, 1.39e-2 kg and 1.36e-2 m on the GPU
+        // (f32 transcendentals; 7.4e-3 and 1.19e-2 kg before the slow loop's approach rule,
+        // step.rs); m_f held at about 6x. The orbit's bound was 6 mm (10x the
         // 0.53 mm of issue 23's first part) until the final stretch's rule (step.rs) moved the
         // worst run to 13.5 mm; against the step-converged answer that run is 10.4 mm off,
         // 0.010 of issue 23's 1 m (`bench --accuracy` on this spec). Held at about 2x.

@@ -356,7 +356,7 @@ mod tests {
                 rk4.rhs_evaluations,
                 rk4.m_f - c.m_f,
                 rk4.perigee_alt - c.perigee_alt,
-                fractions(&[rk4.clone()], &[c.clone()])
+                fractions(&[rk4], &[c])
             );
             for (pn, pair) in pairs {
                 for k in [1.0, 0.3, 0.1] {

@@ -106,8 +106,11 @@ lane_struct! {
         /// The angle of attack the aerodynamics saw \[rad\]: theta - gamma in still air,
         /// against the air-relative velocity in wind.
         pub alpha: R,
-        /// Pitch-mode speed bound rho \[1/s\] (step::pitch_mode_rate); 0 where not asked for.
+        /// Pitch-mode speed bound rho \[1/s\] (step::pitch_mode); 0 where not asked for.
         pub rho: R,
+        /// The pitch loop's least decay rate sigma \[1/s\] (step::pitch_mode); 0 where not
+        /// asked for.
+        pub sigma: R,
         /// Time to the schedule's next interior node \[s\] (where the law's slope in mass
         /// changes: StageIndex::next_node, reached at the constant mass flow); +inf where
         /// none is ahead or not asked for.
@@ -133,6 +136,7 @@ impl<R: Lanes> Eval<R> {
             qbar: m.select(a.qbar, b.qbar),
             alpha: m.select(a.alpha, b.alpha),
             rho: m.select(a.rho, b.rho),
+            sigma: m.select(a.sigma, b.sigma),
             to_node: m.select(a.to_node, b.to_node),
             outside: m.select(a.outside, b.outside),
         }
@@ -172,14 +176,14 @@ pub(crate) fn eval<R: Lanes, K: Kernels<R>, const FULL: bool>(
     let sc = K::sin_cos(x[3]);
     let air = air_at::<R, K>(m, p, x, sc);
     let (d, f) = full_rates::<R, R, K>(&p.veh, x, sc, beta, &air);
-    let (rho, to_node) = if FULL {
+    let (rho, sigma, to_node) = if FULL {
         let m_alpha = f.qbar
             * p.veh.s_ref
             * p.veh.cbar
             * p.veh.cm_scale.abs()
             * aero::moment_slope_bound(p.veh.cm_slope_per_mach, p.veh.cm_slope_0, f.mach)
             * (180.0 / std::f64::consts::PI);
-        let rho = step::pitch_mode_rate(
+        let (rho, sigma) = step::pitch_mode(
             f.thrust,
             p.veh.arm,
             iyy(&p.veh, x[4]),
@@ -193,9 +197,9 @@ pub(crate) fn eval<R: Lanes, K: Kernels<R>, const FULL: bool>(
         } else {
             R::splat(f64::INFINITY)
         };
-        (rho, to_node)
+        (rho, sigma, to_node)
     } else {
-        (R::splat(0.0), R::splat(f64::INFINITY))
+        (R::splat(0.0), R::splat(0.0), R::splat(f64::INFINITY))
     };
     Eval {
         d,
@@ -205,6 +209,7 @@ pub(crate) fn eval<R: Lanes, K: Kernels<R>, const FULL: bool>(
         qbar: f.qbar,
         alpha: f.alpha,
         rho,
+        sigma,
         to_node,
         outside: f.outside,
     }

@@ -139,6 +139,7 @@ pub(crate) fn fly_runs<R: Lanes, R1: Lanes, K: Kernels<R> + Kernels<R1>>(
             qbar: 0.0,
             alpha: 0.0,
             rho: 1.0,
+            sigma: 1.0,
             to_node: f64::INFINITY,
             outside: 0.0,
         }),

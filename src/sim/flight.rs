@@ -202,7 +202,7 @@ fn reaches<R: Real>(t: R, h: R, t_event: R) -> R::Mask {
 
 /// The next step in every lane: at most dt; under step control also at most the error
 /// control's proposal and stiffness_factor / rho (the pitch-mode bound at the run's state),
-/// at least min_step (step.rs), at most APPROACH_STEP just before a staging and short through
+/// at least min_step (step.rs), short before a staging (before_staging) and through
 /// a gust, and ending on the next schedule node where it would cross one (`land_on_nodes`).
 /// `k1` is the evaluation at the run's state.
 #[inline(always)]
@@ -225,6 +225,7 @@ pub(crate) fn plan<R: Lanes>(
             before_staging(
                 o.t,
                 ev.t_stage,
+                k1.sigma,
                 before_the_end(goal, ev.last, &o.x, &k1.d, h),
             ),
         )
@@ -259,10 +260,22 @@ pub(crate) fn to_the_node<R: Real>(tn: R, h: R) -> (R::Mask, R) {
 }
 
 /// A step `h` that starts within APPROACH_TIME of the staging at `t_stage` (from `t`) is held to
-/// APPROACH_STEP (step.rs, "Kinks"): alpha at staging is read at the end of those steps.
+/// APPROACH_STEP (step.rs, "Kinks"): alpha at staging is read at the end of those steps. One
+/// that starts within APPROACH_DAMPING / `sigma` of it (the pitch loop's least decay rate;
+/// at most APPROACH_TIME_MAX, and that where the loop does not damp) is held to
+/// APPROACH_FAR_STEP: a slow loop carries its errors to staging from further back.
 #[inline(always)]
-pub(crate) fn before_staging<R: Real>(t: R, t_stage: R, h: R) -> R {
-    let near = (t_stage - t).lt(R::splat(step::APPROACH_TIME));
+pub(crate) fn before_staging<R: Real>(t: R, t_stage: R, sigma: R, h: R) -> R {
+    let to_go = t_stage - t;
+    let undamped = sigma.le(R::splat(step::APPROACH_DAMPING / step::APPROACH_TIME_MAX));
+    let window = undamped.select(
+        R::splat(step::APPROACH_TIME_MAX),
+        R::splat(step::APPROACH_DAMPING) / sigma,
+    );
+    let h = to_go
+        .lt(window)
+        .select(h.min(R::splat(step::APPROACH_FAR_STEP)), h);
+    let near = to_go.lt(R::splat(step::APPROACH_TIME));
     near.select(h.min(R::splat(step::APPROACH_STEP)), h)
 }
 
@@ -1040,6 +1053,53 @@ mod tests {
             let want = if want_short { step::END_STEP } else { 2.0 };
             assert_eq!(h, want, "{what}: {t_left} s left");
         }
+    }
+
+    /// Before a staging: within APPROACH_TIME the short steps; a slowly damped loop's window
+    /// reaches APPROACH_DAMPING / sigma back (at most APPROACH_TIME_MAX, that where the loop
+    /// does not damp) in steps of APPROACH_FAR_STEP; a well damped loop's is APPROACH_TIME.
+    #[test]
+    fn a_slow_pitch_loop_approaches_staging_in_short_steps_from_further_back() {
+        use step::{APPROACH_DAMPING, APPROACH_FAR_STEP, APPROACH_STEP, APPROACH_TIME_MAX};
+        let t_stage = 150.0;
+        // (sigma, time to staging, the step wanted, what)
+        for (sigma, to_go, want, what) in [
+            (1.6, 3.0, APPROACH_STEP, "a damped loop within 5 s"),
+            (1.6, 8.0, 2.0, "a damped loop beyond 5 s"),
+            (0.054, 3.0, APPROACH_STEP, "a slow loop within 5 s"),
+            (
+                0.054,
+                40.0,
+                APPROACH_FAR_STEP,
+                "a slow loop within its window",
+            ),
+            (
+                0.054,
+                APPROACH_DAMPING / 0.054 + 1.0,
+                2.0,
+                "a slow loop beyond its window",
+            ),
+            (
+                0.0,
+                APPROACH_TIME_MAX - 1.0,
+                APPROACH_FAR_STEP,
+                "no damping, within the most",
+            ),
+            (
+                -0.3,
+                APPROACH_TIME_MAX + 1.0,
+                2.0,
+                "growing, beyond the most",
+            ),
+        ] {
+            let h = before_staging(t_stage - to_go, t_stage, sigma, 2.0);
+            assert_eq!(h, want, "{what}");
+        }
+        assert_eq!(
+            before_staging(100.0, t_stage, 0.054, 0.3),
+            0.3,
+            "a shorter step stays"
+        );
     }
 
     /// The gimbal command crossing its limit inside a step is a kink to end the step at; one

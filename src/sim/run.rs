@@ -443,7 +443,8 @@ pub(crate) fn describe(s: &SimSettings) -> String {
             "RK4, step <= {} s and <= {} / rho (pitch-mode bound), embedded error estimate h/6 (k4 \
                 - k5) <= atol {:?} + rtol {} |x| (rejected steps retried), min step {} s, budget \
                 {} steps; staging and alpha switch on exact steps{}; steps within {} s of a staging \
-                <= {} s, within {} s of the end <= {} s; a gust crossed in at least {} steps; peaks {}; end at a = a_f by secant",
+                <= {} s (within {} / sigma, the pitch loop's damping, at most {} s: <= {} s), \
+                within {} s of the end <= {} s; a gust crossed in at least {} steps; peaks {}; end at a = a_f by secant",
             s.dt,
             c.stiffness_factor,
             c.atol,
@@ -458,6 +459,9 @@ pub(crate) fn describe(s: &SimSettings) -> String {
             },
             super::step::APPROACH_TIME,
             super::step::APPROACH_STEP,
+            super::step::APPROACH_DAMPING,
+            super::step::APPROACH_TIME_MAX,
+            super::step::APPROACH_FAR_STEP,
             super::step::END_TIME,
             super::step::END_STEP,
             super::step::GUST_STEPS,

@@ -64,6 +64,13 @@
 //! sim::flight::before_staging): alpha at staging is sampled there, and its error is the
 //! local error of the last few steps before it. Without the rule, 2 s steps put it at 1.6 of
 //! its 1e-4 deg bound; with it, 0.21.
+//! That holds where the pitch loop damps within a second or two, as the paper's vehicle's does
+//! (sigma, the loop's least decay rate, 1.6 /s at staging). An off-design loop damps slower
+//! (Iyy x 30 with the nominal's gains: 0.054 /s), and errors made well before the 5 s are still
+//! in alpha at staging: 3.4 of its bound on that run. Steps that start within
+//! APPROACH_DAMPING / sigma (2.5 / sigma, at most 60 s) of a staging are therefore at most
+//! APPROACH_FAR_STEP (0.5 s): 46 s on that run, for 0.57 of the bound (1 s steps there: 1.3;
+//! a window of 2 / sigma or 3 / sigma: within 0.6). The paper's vehicle's window stays 5 s.
 //!
 //! ## The final stretch
 //!
@@ -214,6 +221,19 @@ pub(crate) const APPROACH_TIME: f64 = 5.0;
 /// The largest step \[s\] within APPROACH_TIME before a staging.
 pub(crate) const APPROACH_STEP: f64 = 0.25;
 
+/// A slowly damped pitch loop carries its errors to staging from further back: steps that start
+/// within APPROACH_DAMPING / sigma of a staging (sigma the loop's least decay rate,
+/// step::pitch_mode), at most APPROACH_TIME_MAX, are at most APPROACH_FAR_STEP
+/// (sim::flight::before_staging; module docs, "Kinks"). The paper's vehicle damps at 1.6 /s
+/// there, so the window is its 5 s.
+pub(crate) const APPROACH_DAMPING: f64 = 2.5;
+
+/// The largest step \[s\] in the slow loop's window before a staging (APPROACH_DAMPING).
+pub(crate) const APPROACH_FAR_STEP: f64 = 0.5;
+
+/// The longest window before a staging \[s\] (a loop that does not damp, or barely).
+pub(crate) const APPROACH_TIME_MAX: f64 = 60.0;
+
 /// Steps that start in the last stage within this long of the end at a = a_f \[s\] (as the orbit
 /// energy still to gain at its present rate puts it) are at most END_STEP
 /// (sim::flight::before_the_end; module docs, "The final stretch").
@@ -233,18 +253,19 @@ pub(crate) const SPLIT_ROUND: f64 = 1e-9;
 /// A step counts as the smallest (`StepControl::min_step`) within this relative margin.
 pub(crate) const MIN_STEP_REL: f64 = 1e-9;
 
-/// The spectral-radius bound rho \[1/s\] of the linearised pitch loop (module docs).
+/// The linearised pitch loop's speed and damping (module docs): its spectral-radius bound rho
+/// \[1/s\] and its least decay rate sigma \[1/s\], both over the M_alpha its bound allows.
 /// `thrust` \[N\], `arm` \[m\], `iyy` \[kg m^2\], `m_alpha_bound` \[N m/rad\] (|dMaero/dalpha|
 /// bound), `k_theta` \[rad/rad\] and `k_q` \[s\] the law's gains on theta and q.
 #[inline(always)]
-pub(crate) fn pitch_mode_rate<R: Real>(
+pub(crate) fn pitch_mode<R: Real>(
     thrust: R,
     arm: R,
     iyy: R,
     m_alpha_bound: R,
     k_theta: R,
     k_q: R,
-) -> R {
+) -> (R, R) {
     let tl = thrust.abs() * arm;
     let b = tl * k_q / iyy;
     // a lies in [a_lo, a_hi] (M_alpha known only within its bound); rho grows with a where
@@ -252,7 +273,12 @@ pub(crate) fn pitch_mode_rate<R: Real>(
     // interval is at one of its ends.
     let a_lo = (-m_alpha_bound - tl * k_theta) / iyy;
     let a_hi = (m_alpha_bound - tl * k_theta) / iyy;
-    pair_spectral_radius(a_lo, b).max(pair_spectral_radius(a_hi, b))
+    let rho = pair_spectral_radius(a_lo, b).max(pair_spectral_radius(a_hi, b));
+    // The eigenvalues -b/2 +- sqrt(b^2/4 + a): the slower decays at b/2 - sqrt(b^2/4 + a) where
+    // real, at b/2 where complex; b^2/4 + a grows with a, so the least rate is at a_hi.
+    let disc = b * 0.25 * b + a_hi;
+    let sigma = b * 0.5 - disc.max(R::splat(0.0)).sqrt();
+    (rho, sigma)
 }
 
 /// Spectral radius of [[0, 1], [a, -b]]: |b|/2 + sqrt(b^2/4 + a) for real roots, sqrt(-a) for
@@ -324,7 +350,7 @@ mod tests {
             (1e8, 1e9, 0.0, 1.0, 0.0),
             (9e8, 5e8, 2e9, 0.3, 1.0),
         ] {
-            let rho = pitch_mode_rate(tl, 1.0, iyy, ma, kt, kq);
+            let (rho, _) = pitch_mode(tl, 1.0, iyy, ma, kt, kq);
             for f in [-1.0, -0.5, 0.0, 0.5, 1.0] {
                 let a = (f * ma - tl * kt) / iyy;
                 let b = -tl * kq / iyy;
@@ -335,6 +361,38 @@ mod tests {
                     assert!(
                         (rho - true_rho).abs() <= 1e-9 * true_rho,
                         "exact without aerodynamics: {rho} vs {true_rho}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_damping_is_the_slowest_decay_of_the_pitch_pair() {
+        // Against an eigen-solve of [[0, 1], [a, b]]: exact where M_alpha is known (bound 0),
+        // and never above the true least decay rate for any M_alpha within its bound.
+        for (tl, iyy, ma, kt, kq) in [
+            (8e8, 5e8, 0.0, 1.1, 1.6),
+            (2.6e8, 5.5e6, 0.0, 1.0, 1.6),
+            (9e8, 5e8, 2e8, 1.1, 0.1),
+            (1e8, 1e9, 0.0, 1.0, 0.0),
+            (9e8, 5e8, 2e9, 0.3, 1.0),
+            (8e8, 1.5e10, 1e8, 1.1, 1.6),
+        ] {
+            let (_, sigma) = pitch_mode(tl, 1.0, iyy, ma, kt, kq);
+            for f in [-1.0, -0.5, 0.0, 0.5, 1.0] {
+                let a = (f * ma - tl * kt) / iyy;
+                let b = -tl * kq / iyy;
+                let ev = nalgebra::Matrix2::new(0.0, 1.0, a, b).complex_eigenvalues();
+                let least = ev.iter().map(|z| -z.re).fold(f64::INFINITY, f64::min);
+                assert!(
+                    sigma <= least + 1e-12 * least.abs().max(1e-9),
+                    "sigma {sigma} > {least}"
+                );
+                if ma == 0.0 {
+                    assert!(
+                        (sigma - least).abs() <= 1e-9 * least.abs().max(1e-9),
+                        "exact without aerodynamics: {sigma} vs {least}"
                     );
                 }
             }
