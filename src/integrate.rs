@@ -111,6 +111,17 @@ pub(crate) struct Pair {
     pub e: [f64; 7],
 }
 
+/// The weights of Dormand-Prince 5(4), the 5th-order solution's (the last row of its `a`).
+const DORMAND_PRINCE_B: [f64; 7] = [
+    35.0 / 384.0,
+    0.0,
+    500.0 / 1113.0,
+    125.0 / 192.0,
+    -2187.0 / 6784.0,
+    11.0 / 84.0,
+    0.0,
+];
+
 /// Dormand-Prince 5(4) (Dormand and Prince 1980; Hairer, Norsett and Wanner, Solving ODEs I,
 /// table II.5.2).
 pub(crate) const DORMAND_PRINCE: Pair = Pair {
@@ -137,23 +148,15 @@ pub(crate) const DORMAND_PRINCE: Pair = Pair {
             0.0,
         ],
         [
-            35.0 / 384.0,
-            0.0,
-            500.0 / 1113.0,
-            125.0 / 192.0,
-            -2187.0 / 6784.0,
-            11.0 / 84.0,
+            DORMAND_PRINCE_B[0],
+            DORMAND_PRINCE_B[1],
+            DORMAND_PRINCE_B[2],
+            DORMAND_PRINCE_B[3],
+            DORMAND_PRINCE_B[4],
+            DORMAND_PRINCE_B[5],
         ],
     ],
-    b: [
-        35.0 / 384.0,
-        0.0,
-        500.0 / 1113.0,
-        125.0 / 192.0,
-        -2187.0 / 6784.0,
-        11.0 / 84.0,
-        0.0,
-    ],
+    b: DORMAND_PRINCE_B,
     e: [
         71.0 / 57600.0,
         0.0,

@@ -80,11 +80,10 @@ mod tests {
     use super::*;
     use crate::integrate::{pair_step, Pair, DORMAND_PRINCE, TSITOURAS};
     use crate::num::Libm;
-    use crate::sim::closed_loop::Eval;
     use crate::sim::convergence::compare;
     use crate::sim::flight::{Attempt, Evaluator, Flight};
     use crate::sim::run::{bench_params, RunResult};
-    use crate::sim::scalar::OneRun;
+    use crate::sim::scalar::{Counting, OneRun};
     use crate::sim::step::{StepControl, DEFAULT_ATOL};
     use crate::sim::{fly, Status, StepMode};
 
@@ -200,31 +199,6 @@ mod tests {
         unreachable!("the last segment ends the run")
     }
 
-    /// An evaluator that counts the right-hand sides asked of it (three a step of `rk4`:
-    /// its k1 is known).
-    struct Counted<E> {
-        ev: E,
-        rhs: u64,
-    }
-
-    impl<E: Evaluator> Evaluator for Counted<E> {
-        fn eval(&mut self, stage: Stage, x: &[f64; 7], switch: bool) -> Eval<f64> {
-            self.rhs += 1;
-            self.ev.eval(stage, x, switch)
-        }
-        fn rk4(
-            &mut self,
-            stage: Stage,
-            x: &[f64; 7],
-            k1: &[f64; 7],
-            switch: bool,
-            h: f64,
-        ) -> ([f64; 7], [f64; 7]) {
-            self.rhs += 3;
-            self.ev.rk4(stage, x, k1, switch, h)
-        }
-    }
-
     /// The attempt the flight `f` planned, flown by the pair (its last stage, at the new
     /// point, is the evaluation the bookkeeping reads and the next step's k1).
     fn pair_attempt(
@@ -272,9 +246,9 @@ mod tests {
     ) -> (RunResult, u64) {
         let m = ClosedLoop::new(sched, s, nominal.def);
         let veh = p.vehicle(nominal);
-        let mut ev = Counted {
-            ev: OneRun::<f64, Libm>::new(&m, &veh),
-            rhs: 0,
+        let mut ev = Counting {
+            inner: OneRun::<f64, Libm>::new(&m, &veh),
+            n: 0,
         };
         let mu = nominal.def.planet.mu;
         let mut f = Flight::start(p, &veh, &sched.separations, s, &mut ev, None);
@@ -284,7 +258,7 @@ mod tests {
                 break;
             }
         }
-        (f.finish(s), ev.rhs)
+        (f.finish(s), ev.n)
     }
 
     /// The worst of `a` against the converged `c` as fractions of issue 23's bounds, in the

@@ -143,35 +143,37 @@ pub fn fly_batch(
         .collect()
 }
 
+/// An evaluator that counts what it is asked for: one right-hand side per `eval`, three per
+/// `rk4` (k2, k3, k4; k1 is given). For tests and measurements that count a run's work.
+#[cfg(test)]
+pub(crate) struct Counting<E> {
+    pub inner: E,
+    pub n: u64,
+}
+
+#[cfg(test)]
+impl<E: flight::Evaluator> flight::Evaluator for Counting<E> {
+    fn eval(&mut self, stage: Stage, x: &[f64; 7], switch: bool) -> Eval<f64> {
+        self.n += 1;
+        self.inner.eval(stage, x, switch)
+    }
+    fn rk4(
+        &mut self,
+        stage: Stage,
+        x: &[f64; 7],
+        k1: &[f64; 7],
+        switch: bool,
+        h: f64,
+    ) -> ([f64; 7], [f64; 7]) {
+        self.n += 3;
+        self.inner.rk4(stage, x, k1, switch, h)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::sim::{RunParams, Status, StepMode};
-
-    /// An evaluator that counts what it is asked for: one right-hand side per `eval`, three
-    /// per `rk4` (k2, k3, k4; k1 is given).
-    struct Counting<'a> {
-        inner: OneRun<'a, f64, Libm>,
-        n: u64,
-    }
-
-    impl flight::Evaluator for Counting<'_> {
-        fn eval(&mut self, stage: Stage, x: &[f64; 7], switch: bool) -> Eval<f64> {
-            self.n += 1;
-            self.inner.eval(stage, x, switch)
-        }
-        fn rk4(
-            &mut self,
-            stage: Stage,
-            x: &[f64; 7],
-            k1: &[f64; 7],
-            switch: bool,
-            h: f64,
-        ) -> ([f64; 7], [f64; 7]) {
-            self.n += 3;
-            self.inner.rk4(stage, x, k1, switch, h)
-        }
-    }
 
     /// `rhs_evaluations` is every evaluation the run asked its evaluator for: runs that reach
     /// orbit (the secant at cutoff), with the alpha switch and staging, rejected steps (stiff),

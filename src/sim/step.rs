@@ -340,37 +340,10 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_bound_is_the_spectral_radius_of_the_pitch_pair() {
-        // Against an eigen-solve of [[0, 1], [a, b]]: exact where M_alpha is known (bound 0),
-        // and never below the true radius for any M_alpha within its bound.
-        for (tl, iyy, ma, kt, kq) in [
-            (8e8, 5e8, 0.0, 1.1, 1.6),
-            (2.6e8, 5.5e6, 0.0, 1.0, 1.6),
-            (9e8, 5e8, 2e8, 1.1, 0.1),
-            (1e8, 1e9, 0.0, 1.0, 0.0),
-            (9e8, 5e8, 2e9, 0.3, 1.0),
-        ] {
-            let (rho, _) = pitch_mode(tl, 1.0, iyy, ma, kt, kq);
-            for f in [-1.0, -0.5, 0.0, 0.5, 1.0] {
-                let a = (f * ma - tl * kt) / iyy;
-                let b = -tl * kq / iyy;
-                let ev = nalgebra::Matrix2::new(0.0, 1.0, a, b).complex_eigenvalues();
-                let true_rho = ev.iter().map(|z| z.norm()).fold(0.0, f64::max);
-                assert!(rho >= true_rho * (1.0 - 1e-12), "rho {rho} < {true_rho}");
-                if ma == 0.0 {
-                    assert!(
-                        (rho - true_rho).abs() <= 1e-9 * true_rho,
-                        "exact without aerodynamics: {rho} vs {true_rho}"
-                    );
-                }
-            }
-        }
-    }
-
-    #[test]
-    fn the_damping_is_the_slowest_decay_of_the_pitch_pair() {
-        // Against an eigen-solve of [[0, 1], [a, b]]: exact where M_alpha is known (bound 0),
-        // and never above the true least decay rate for any M_alpha within its bound.
+    fn the_bound_and_the_damping_are_the_pitch_pairs() {
+        // Against an eigen-solve of [[0, 1], [a, b]]: exact where M_alpha is known (bound 0);
+        // for any M_alpha within its bound, rho never below the true radius and sigma never
+        // above the true least decay rate.
         for (tl, iyy, ma, kt, kq) in [
             (8e8, 5e8, 0.0, 1.1, 1.6),
             (2.6e8, 5.5e6, 0.0, 1.0, 1.6),
@@ -379,19 +352,23 @@ mod tests {
             (9e8, 5e8, 2e9, 0.3, 1.0),
             (8e8, 1.5e10, 1e8, 1.1, 1.6),
         ] {
-            let (_, sigma) = pitch_mode(tl, 1.0, iyy, ma, kt, kq);
+            let (rho, sigma) = pitch_mode(tl, 1.0, iyy, ma, kt, kq);
             for f in [-1.0, -0.5, 0.0, 0.5, 1.0] {
                 let a = (f * ma - tl * kt) / iyy;
                 let b = -tl * kq / iyy;
                 let ev = nalgebra::Matrix2::new(0.0, 1.0, a, b).complex_eigenvalues();
+                let true_rho = ev.iter().map(|z| z.norm()).fold(0.0, f64::max);
                 let least = ev.iter().map(|z| -z.re).fold(f64::INFINITY, f64::min);
-                assert!(
-                    sigma <= least + 1e-12 * least.abs().max(1e-9),
-                    "sigma {sigma} > {least}"
-                );
+                assert!(rho >= true_rho * (1.0 - 1e-12), "rho {rho} < {true_rho}");
+                let tol = 1e-12 * least.abs().max(1e-9);
+                assert!(sigma <= least + tol, "sigma {sigma} > {least}");
                 if ma == 0.0 {
                     assert!(
-                        (sigma - least).abs() <= 1e-9 * least.abs().max(1e-9),
+                        (rho - true_rho).abs() <= 1e-9 * true_rho,
+                        "exact without aerodynamics: {rho} vs {true_rho}"
+                    );
+                    assert!(
+                        (sigma - least).abs() <= 1e3 * tol,
                         "exact without aerodynamics: {sigma} vs {least}"
                     );
                 }
