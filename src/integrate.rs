@@ -371,8 +371,7 @@ mod tests {
     /// own) 16-fold (2^4.0, 2^4.1). A coefficient wrong by 1e-6 makes it first order.
     #[test]
     fn the_pairs_have_their_orders() {
-        let mut f =
-            |t: f64, x: &[f64; 2]| [x[0] * (1.0 - x[1]) + 0.1 * t.sin(), x[1] * (x[0] - 1.0)];
+        let mut f = |t: f64, x: &[f64; 2]| [x[1], -x[0].sin() + 0.3 * (1.3 * t).cos()];
         for (name, p) in [("DP5", &DORMAND_PRINCE), ("Tsit5", &TSITOURAS)] {
             let mut fly = |n: u32, embedded: bool| {
                 let h = 4.0 / f64::from(n);

@@ -84,26 +84,21 @@ mod tests {
     use crate::sim::flight::{Attempt, Evaluator, Flight};
     use crate::sim::run::{bench_params, RunResult};
     use crate::sim::scalar::{Counting, OneRun};
-    use crate::sim::step::{StepControl, DEFAULT_ATOL};
+    use crate::sim::step::{
+        scaled_norm, DEFAULT_ATOL, STEP_FACTOR_MAX, STEP_FACTOR_MIN, STEP_SAFETY,
+    };
     use crate::sim::{fly, Status, StepMode};
 
-    /// The error norm of a pair's estimate `e` (step::error_norm's scaling) and the step
-    /// factor it implies for an O(h^5) estimate: 0.9 err^(-1/5) within 0.2..5 (0.2 for NaN).
-    fn norm_and_factor(ctl: &StepControl, x: &[f64; 7], xn: &[f64; 7], e: &[f64; 7]) -> (f64, f64) {
-        let mut err = 0.0f64;
-        for i in 0..7 {
-            let sc = ctl.atol[i] + ctl.rtol * x[i].abs().max(xn[i].abs());
-            let r = (e[i] / sc).abs();
-            err = if r.is_nan() { f64::NAN } else { err.max(r) };
-        }
-        let factor = if err.is_nan() {
-            0.2
+    /// The step factor after a pair's step with error norm `err` (step::scaled_norm), the
+    /// estimate being O(h^5): step::step_factor's safety and bounds with err^(-1/5).
+    fn pair_factor(err: f64) -> f64 {
+        if err.is_nan() {
+            STEP_FACTOR_MIN
         } else if err == 0.0 {
-            5.0
+            STEP_FACTOR_MAX
         } else {
-            (0.9 * err.powf(-0.2)).clamp(0.2, 5.0)
-        };
-        (err, factor)
+            (STEP_SAFETY * err.powf(-0.2)).clamp(STEP_FACTOR_MIN, STEP_FACTOR_MAX)
+        }
     }
 
     /// A run flown by the pair `pair` under the textbook controller (h x 0.9 err^-1/5 within
@@ -152,12 +147,12 @@ mod tests {
                         k1: &[f64; 7],
                         hh: f64| {
                 let (k, xn, e) = pair_step(pair, &mut |t, x: &[f64; 7]| f(t, x), 0.0, x, k1, hh);
-                let (err, fac) = norm_and_factor(&s.step, x, &xn, &e);
+                let err = scaled_norm(&s.step, x, &xn, &e);
                 (
                     xn,
                     k[6],
                     if err.is_nan() { f64::INFINITY } else { err },
-                    fac,
+                    pair_factor(err),
                 )
             };
             loop {
@@ -220,14 +215,17 @@ mod tests {
         for v in &xn {
             finite &= v.is_finite();
         }
-        let (err, factor) = norm_and_factor(&s.step, &x, &xn, &e);
-        let err = if finite { err } else { f64::NAN };
+        let err = if finite {
+            scaled_norm(&s.step, &x, &xn, &e)
+        } else {
+            f64::NAN
+        };
         Attempt {
             xn,
             k5: at_end.expect("seven stages"),
             finite,
             err,
-            factor: if err.is_nan() { 0.2 } else { factor },
+            factor: pair_factor(err),
             a_now: orbit::semi_major_axis(mu, x[0], x[2]),
             a_next: orbit::semi_major_axis(mu, xn[0], xn[2]),
         }

@@ -302,10 +302,18 @@ pub(crate) fn error_norm<R: Real>(
     h: R,
 ) -> R {
     let h6 = h / 6.0;
+    let e: [R; 7] = std::array::from_fn(|i| h6 * (k4[i] - k5[i]));
+    scaled_norm(c, x, xn, &e)
+}
+
+/// The norm of a step's error estimate `e` from `x` to `xn`: max_i |e_i| / (atol_i + rtol
+/// max(|x_i|, |xn_i|)); NaN when an e_i is NaN.
+#[inline(always)]
+pub(crate) fn scaled_norm<R: Real>(c: &StepControl, x: &[R; 7], xn: &[R; 7], e: &[R; 7]) -> R {
     let mut err = R::splat(0.0);
     let mut bad = <R::Mask as Mask>::splat(false);
     for i in 0..7 {
-        let e = (h6 * (k4[i] - k5[i])).abs();
+        let e = e[i].abs();
         bad = bad.or(e.is_nan());
         let sc = if c.rtol == 0.0 {
             R::splat(c.atol[i])
