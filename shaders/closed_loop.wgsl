@@ -449,7 +449,34 @@ fn parabola_peak(t0: R, y0: R, t1: R, y1: R, t2: R, y2: R) -> Peak {
     return p;
 }
 
-fn record(base: u32, x: array<R, 7>, k: Deriv, t: R) {
+// The extremum inside a step of the cubic Hermite interpolant through (y0, d0) and (y1, d1),
+// h apart (sim::flight::hermite_extremum): y = value, valid only where `ok`; t unused.
+fn hermite_extremum(h: R, y0: R, d0: R, y1: R, d1: R) -> Peak {
+    var p = Peak(false, R(0.0), R(0.0));
+    if (!(h > R(0.0) && ((d0 > R(0.0) && d1 < R(0.0)) || (d0 < R(0.0) && d1 > R(0.0))))) { return p; }
+    let m0 = h * d0;
+    let m1 = h * d1;
+    let dy = y1 - y0;
+    let c2 = R(3.0) * dy - R(2.0) * m0 - m1;
+    let c3 = m0 + m1 - R(2.0) * dy;
+    let a = R(3.0) * c3;
+    let b = R(2.0) * c2;
+    let disc = max(b * b - R(4.0) * a * m0, R(0.0));
+    var sb = R(-1.0);
+    if (b >= R(0.0)) { sb = R(1.0); }
+    let q = R(-0.5) * (b + sb * sqrt(disc));
+    if (q == R(0.0)) { return p; }
+    var s = m0 / q;
+    if (!(s >= R(0.0) && s <= R(1.0)) && a != R(0.0)) { s = q / a; }
+    if (!(s >= R(0.0) && s <= R(1.0))) { return p; }
+    p.ok = true;
+    p.y = y0 + s * (m0 + s * (c2 + s * c3));
+    return p;
+}
+
+// dq_end: the rate q' at the step's end under the step's own law (k.d[6] but where the step
+// ends on a switch of the law).
+fn record(base: u32, x: array<R, 7>, k: Deriv, dq_end: R, t: R) {
     let alpha = k.alpha;
     if (globals[G_DENSE_PEAKS] > R(0.5)) {
         let qa = k.qbar * abs(alpha);
@@ -475,6 +502,17 @@ fn record(base: u32, x: array<R, 7>, k: Deriv, t: R) {
                 state[si(base, S_ALPHA_MAXQ)] = al1 + (alpha - al1) * ((pb.t - t1) / (t - t1));
             }
         }
+        // max |alpha| at its parabola's vertex.
+        let aa = abs(alpha);
+        let pq = parabola_peak(t0, state[si(base, S_PK_AA0)], t1, state[si(base, S_PK_AA1)], t, aa);
+        if (pq.ok && pq.y > state[si(base, S_MAX_ALPHA)]) { state[si(base, S_MAX_ALPHA)] = pq.y; }
+        state[si(base, S_PK_AA0)] = state[si(base, S_PK_AA1)];
+        state[si(base, S_PK_AA1)] = aa;
+        // max |q| at the extremum of the step's cubic Hermite interpolant.
+        let pr = hermite_extremum(t - t1, state[si(base, S_PK_Q1)], state[si(base, S_PK_DQ1)], x[6], dq_end);
+        if (pr.ok && abs(pr.y) > state[si(base, S_MAX_Q)]) { state[si(base, S_MAX_Q)] = abs(pr.y); }
+        state[si(base, S_PK_Q1)] = x[6];
+        state[si(base, S_PK_DQ1)] = k.d[6];
         state[si(base, S_PK_AL0)] = al1;
         state[si(base, S_PK_AL1)] = alpha;
         state[si(base, S_PK_T0)] = t1;
@@ -605,7 +643,7 @@ fn load(base: u32, v: Veh, e: Events) -> Run {
     r.x = value(r.p);
     if (state[si(base, S_STARTED)] < R(0.5)) {
         r.k1 = rhs_full(v, 1u, r.x, false);
-        record(base, r.x, r.k1, r.t0 + r.td);
+        record(base, r.x, r.k1, r.k1.d[6], r.t0 + r.td);
         state[si(base, S_STARTED)] = R(1.0);
         r.h_ctrl = globals[G_DT];
         r.rhs = R(1.0);
@@ -750,7 +788,7 @@ fn end_at_orbit(v: Veh, base: u32, r: ptr<function, Run>, h: R, a_now: R, a_next
     let ke = rhs_full(v, (*r).stage, (*r).x, false);
     (*r).rhs = (*r).rhs + R(1.0);
     state[si(base, S_SAT)] = state[si(base, S_SAT)] + time_beyond((*r).k1.beta_cmd, ke.beta_cmd, h1);
-    record(base, (*r).x, ke, (*r).t0 + (*r).td);
+    record(base, (*r).x, ke, ke.d[6], (*r).t0 + (*r).td);
     (*r).status = R(STATUS_OK);
 }
 
@@ -787,7 +825,7 @@ fn stage_off(v: Veh, base: u32, r: ptr<function, Run>) {
     }
     (*r).k1 = rhs_full(v, (*r).stage, (*r).x, false);
     (*r).rhs = (*r).rhs + R(1.0);
-    record(base, (*r).x, (*r).k1, (*r).t0 + (*r).td);
+    record(base, (*r).x, (*r).k1, (*r).k1.d[6], (*r).t0 + (*r).td);
 }
 
 // One step attempt of the run (sim::flight: plan, the RK4 step, complete): rejected and
@@ -873,7 +911,7 @@ fn attempt(v: Veh, base: u32, e: Events, r: ptr<function, Run>) {
         (*r).k1 = rhs_full(v, (*r).stage, xn, switched(e, (*r).stage, tn));
         (*r).rhs = (*r).rhs + R(1.0);
     }
-    record(base, xn, (*r).k1, tn);
+    record(base, xn, (*r).k1, k5.d[6], tn);
     if (pl.ev == 2u) {
         stage_off(v, base, r);
     }

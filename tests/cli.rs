@@ -485,7 +485,7 @@ fn bench_flies_fixed_steps_and_measures_accuracy_against_the_converged_answer() 
     assert_eq!(c["runs"], 8);
     assert_eq!(c["status_differs"].as_array().map(|a| a.len()), Some(0));
     let worst = c["worst"].as_array().expect("worst");
-    assert_eq!(worst.len(), 7, "every quantity");
+    assert_eq!(worst.len(), 9, "every quantity");
     let m_f = worst.iter().find(|w| w["quantity"] == "m_f_kg").unwrap();
     assert!(
         m_f["max_abs_diff"].as_f64().unwrap() > 0.0,

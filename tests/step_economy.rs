@@ -2,8 +2,8 @@
 //! against the step-converged answer (`ascentmc bench --accuracy`: fixed steps from 0.02 s
 //! halved until two agree within a tenth of every bound) on a sample of the baseline and the
 //! winds specs. Every run keeps its status, and every quantity is within its bound: m_f
-//! 0.01 kg, perigee and apogee 1 m, t_f 1 ms, alpha at staging 1e-4 deg, max qbar and
-//! max qbar |alpha| 0.05%. The whole 10 000 baseline runs are checked by the command in
+//! 0.01 kg, perigee and apogee 1 m, t_f 1 ms, alpha at staging 1e-4 deg, max qbar,
+//! max qbar |alpha|, max |alpha| and max |q| 0.05%. The whole 10 000 baseline runs are checked by the command in
 //! docs/performance.md.
 
 mod common;
@@ -41,7 +41,7 @@ fn within_bounds(spec: &str, runs: usize) {
         "{spec}: statuses"
     );
     let worst = c["worst"].as_array().expect("worst");
-    assert_eq!(worst.len(), 7, "every quantity");
+    assert_eq!(worst.len(), 9, "every quantity");
     println!(
         "{spec}, {runs} runs: {:.0} right-hand sides per run ({:.1} steps, {:.1} rejected)",
         v["rhs_evaluations_per_run"].as_f64().unwrap(),

@@ -177,7 +177,7 @@ pub(crate) const PARAMS: [(&str, ParamGetter); 18] = [
 ];
 
 /// Per-run state (x and its compensation are 7 wide).
-pub(crate) const STATE: [(&str, usize); 36] = [
+pub(crate) const STATE: [(&str, usize); 40] = [
     ("S_X", 7),
     ("S_C", 7),
     ("S_T", 1),
@@ -215,6 +215,10 @@ pub(crate) const STATE: [(&str, usize); 36] = [
     ("S_PK_QB1", 1),
     ("S_PK_AL0", 1),
     ("S_PK_AL1", 1),
+    ("S_PK_AA0", 1),
+    ("S_PK_AA1", 1),
+    ("S_PK_Q1", 1),
+    ("S_PK_DQ1", 1),
 ];
 
 /// Gimbal limit handed to the shader for "none" (finite, so that no compiler's fast-math
@@ -752,7 +756,9 @@ fn initial_state(
         sv[b + offset("S_H_QA")] = f64::NAN;
         sv[b + offset("S_ALPHA_MAXQ")] = f64::NAN;
         sv[b + offset("S_Q_STAGE")] = f64::NAN;
-        for name in ["S_PK_QA0", "S_PK_QA1", "S_PK_QB0", "S_PK_QB1"] {
+        for name in [
+            "S_PK_QA0", "S_PK_QA1", "S_PK_QB0", "S_PK_QB1", "S_PK_AA0", "S_PK_AA1",
+        ] {
             sv[b + offset(name)] = crate::sim::flight::NO_SAMPLE;
         }
     }

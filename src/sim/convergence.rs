@@ -39,8 +39,9 @@ pub struct Quantity {
 
 /// The quantities compared and their bounds: m_f within 0.01 kg, perigee and apogee within
 /// 1 m, t_f within 1 ms, alpha at staging within 1e-4 deg, max qbar and max qbar |alpha|
-/// within 0.05%.
-pub const QUANTITIES: [Quantity; 7] = [
+/// within 0.05%; max |alpha| and max |q| (located inside steps like the other peaks) within
+/// 0.05% too.
+pub const QUANTITIES: [Quantity; 9] = [
     Quantity {
         name: "m_f_kg",
         value: |r| r.m_f,
@@ -74,6 +75,16 @@ pub const QUANTITIES: [Quantity; 7] = [
     Quantity {
         name: "max_qbar_alpha_pa_deg",
         value: |r| r.max_qbar_alpha.to_degrees(),
+        bound: Bound::Relative(5e-4),
+    },
+    Quantity {
+        name: "max_abs_alpha_deg",
+        value: |r| r.max_abs_alpha.to_degrees(),
+        bound: Bound::Relative(5e-4),
+    },
+    Quantity {
+        name: "max_abs_q_degps",
+        value: |r| r.max_abs_q.to_degrees(),
         bound: Bound::Relative(5e-4),
     },
 ];

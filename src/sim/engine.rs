@@ -130,6 +130,10 @@ pub(crate) fn fly_runs<R: Lanes, R1: Lanes, K: Kernels<R> + Kernels<R1>>(
             pk_qb1: 0.0,
             pk_al0: 0.0,
             pk_al1: 0.0,
+            pk_aa0: 0.0,
+            pk_aa1: 0.0,
+            pk_q1: 0.0,
+            pk_dq1: 0.0,
         }),
         k1: Eval::splat(&Eval {
             d: [0.0; 7],

@@ -97,6 +97,14 @@ lane_struct! {
         /// alpha at the last two samples (for alpha at max qbar at the parabola's vertex).
         pub pk_al0: R,
         pub pk_al1: R,
+        /// |alpha| at the last two samples (max |alpha| at its parabola's vertex; NO_SAMPLE
+        /// before there are two).
+        pub pk_aa0: R,
+        pub pk_aa1: R,
+        /// q and its rate q' at the last sample, the rate under the law of the step ahead (max
+        /// |q| at the extremum of the step's cubic Hermite interpolant).
+        pub pk_q1: R,
+        pub pk_dq1: R,
     }
 }
 
@@ -384,7 +392,7 @@ pub(crate) fn complete<R: Lanes>(
         s.gimbal_limit,
     );
     *k1 = Eval::select(take, &at.k5, k1);
-    record(o, take, k1, goal.planet.radius, ctl.dense_peaks);
+    record(o, take, k1, k1.d[6], goal.planet.radius, ctl.dense_peaks);
     (take, retry)
 }
 
@@ -447,6 +455,36 @@ pub(crate) fn parabola_peak<R: Real>(t0: R, y0: R, t1: R, y1: R, t2: R, y2: R) -
     (ok, ys, ts)
 }
 
+/// The extremum inside a step of the cubic Hermite interpolant through the values `y0`, `y1`
+/// and the rates `d0`, `d1` at its ends, `h` apart, where the rate changes sign inside (the
+/// one root in (0, 1) of the interpolant's quadratic derivative): whether it applies and its
+/// value. With s = (t - t0) / h, m0 = h d0, m1 = h d1, D = y1 - y0:
+/// p(s) = y0 + m0 s + c2 s^2 + c3 s^3, c2 = 3 D - 2 m0 - m1, c3 = m0 + m1 - 2 D, and
+/// p'(s) = m0 + 2 c2 s + 3 c3 s^2, its roots by the stable form q = -(B + sgn(B) sqrt(B^2 -
+/// 4AC)) / 2: q / A and C / q.
+#[inline(always)]
+pub(crate) fn hermite_extremum<R: Real>(h: R, y0: R, d0: R, y1: R, d1: R) -> (R::Mask, R) {
+    let (zero, one) = (R::splat(0.0), R::splat(1.0));
+    let (m0, m1) = (h * d0, h * d1);
+    let dy = y1 - y0;
+    let c2 = dy * 3.0 - m0 * 2.0 - m1;
+    let c3 = m0 + m1 - dy * 2.0;
+    let (a, b) = (c3 * 3.0, c2 * 2.0);
+    let disc = (b * b - a * m0 * 4.0).max(zero);
+    let q = (b + b.ge(zero).select(one, -one) * disc.sqrt()) * -0.5;
+    let inside = |r: R| r.ge(zero).and(r.le(one));
+    // C / q is the root where A vanishes (then q = -B, the linear root); q / A otherwise.
+    let r2 = m0 / q;
+    let s = inside(r2).select(r2, a.eq(zero).select(r2, q / a));
+    let y = y0 + s * (m0 + s * (c2 + s * c3));
+    let across = d0
+        .gt(zero)
+        .and(d1.lt(zero))
+        .or(d0.lt(zero).and(d1.gt(zero)));
+    let ok = across.and(h.gt(zero)).and(q.eq(zero).not()).and(inside(s));
+    (ok.and(y.is_finite()), y)
+}
+
 /// The value at `t` of the line through (t0, y0) and (t1, y1).
 #[inline(always)]
 fn between<R: Real>(t0: R, y0: R, t1: R, y1: R, t: R) -> R {
@@ -456,9 +494,18 @@ fn between<R: Real>(t0: R, y0: R, t1: R, y1: R, t: R) -> R {
 /// The maxima at the run's state and its evaluation `e` there, in the lanes `m`; with
 /// `peaks` (StepControl::dense_peaks) a sample that was the largest of its neighbours gives
 /// way to its parabola's vertex (and alpha at max qbar to alpha there, linear between the
-/// samples beside it).
+/// samples beside it), and max |q| to the extremum of the step's cubic Hermite interpolant,
+/// `dq_end` the rate q' at the step's end under the step's own law (`e.d[6]` but where the
+/// step ends on a switch of the law).
 #[inline(always)]
-fn record<R: Lanes>(o: &mut Ordinary<R>, m: R::Mask, e: &Eval<R>, radius: f64, peaks: bool) {
+fn record<R: Lanes>(
+    o: &mut Ordinary<R>,
+    m: R::Mask,
+    e: &Eval<R>,
+    dq_end: R,
+    radius: f64,
+    peaks: bool,
+) {
     let alpha = e.alpha;
     let qa = e.qbar * alpha.abs();
     if peaks {
@@ -478,6 +525,22 @@ fn record<R: Lanes>(o: &mut Ordinary<R>, m: R::Mask, e: &Eval<R>, radius: f64, p
             between(o.pk_t1, o.pk_al1, o.t, alpha, ts),
         );
         o.alpha_at_max_qbar = up.select(al_at, o.alpha_at_max_qbar);
+        // max |alpha| at its parabola's vertex (alpha's rate is not at hand in wind: the
+        // aerodynamics see it against the air).
+        let abs_alpha = alpha.abs();
+        let (ok, ys, _) = parabola_peak(o.pk_t0, o.pk_aa0, o.pk_t1, o.pk_aa1, o.t, abs_alpha);
+        let up = m.and(ok).and(ys.gt(o.max_abs_alpha));
+        o.max_abs_alpha = up.select(ys, o.max_abs_alpha);
+        o.pk_aa0 = m.select(o.pk_aa1, o.pk_aa0);
+        o.pk_aa1 = m.select(abs_alpha, o.pk_aa1);
+        // max |q| at the extremum of the step's cubic Hermite interpolant: q' is the state's
+        // own rate, and q turns sharply in the pitch transients, where three samples miss.
+        let q = o.x[6];
+        let (ok, yq) = hermite_extremum(o.t - o.pk_t1, o.pk_q1, o.pk_dq1, q, dq_end);
+        let up = m.and(ok).and(yq.abs().gt(o.max_abs_q));
+        o.max_abs_q = up.select(yq.abs(), o.max_abs_q);
+        o.pk_q1 = m.select(q, o.pk_q1);
+        o.pk_dq1 = m.select(e.d[6], o.pk_dq1);
         o.pk_al0 = m.select(o.pk_al1, o.pk_al0);
         o.pk_al1 = m.select(alpha, o.pk_al1);
         o.pk_t0 = m.select(o.pk_t1, o.pk_t0);
@@ -632,6 +695,10 @@ impl<'h> Flight<'h> {
                 pk_qb1: NO_SAMPLE,
                 pk_al0: 0.0,
                 pk_al1: 0.0,
+                pk_aa0: NO_SAMPLE,
+                pk_aa1: NO_SAMPLE,
+                pk_q1: 0.0,
+                pk_dq1: 0.0,
             },
             k1,
             ev: Events {
@@ -653,7 +720,7 @@ impl<'h> Flight<'h> {
             cut: false,
             history,
         };
-        f.record_k1();
+        f.record_k1(f.k1.d[6]);
         f
     }
 
@@ -668,12 +735,14 @@ impl<'h> Flight<'h> {
         self.cut = cut;
     }
 
-    /// Bookkeeping at the current state from `self.k1`: maxima and history.
-    fn record_k1(&mut self) {
+    /// Bookkeeping at the current state from `self.k1`: maxima and history; `dq_end` the rate
+    /// q' here under the law of the step that ended here (record).
+    fn record_k1(&mut self, dq_end: f64) {
         record(
             &mut self.o,
             true,
             &self.k1,
+            dq_end,
             self.goal.planet.radius,
             self.dense_peaks,
         );
@@ -808,7 +877,7 @@ impl<'h> Flight<'h> {
                 )
             }
         };
-        self.record_k1();
+        self.record_k1(at.k5.d[6]);
         if self.event == Event::Staging {
             self.stage_off(ev);
         }
@@ -853,7 +922,7 @@ impl<'h> Flight<'h> {
         let b0 = self.k1.beta_cmd;
         advance(&mut self.o, true, h1, &xe, b0, e.beta_cmd, s.gimbal_limit);
         self.k1 = e;
-        self.record_k1();
+        self.record_k1(self.k1.d[6]);
     }
 
     /// Staging (paper 2.1): the dropped mass leaves, the next stage burns under the law without
@@ -887,7 +956,7 @@ impl<'h> Flight<'h> {
         };
         self.k1 = ev.eval(self.stage, &self.o.x, false);
         self.o.rhs += 1.0;
-        self.record_k1();
+        self.record_k1(self.k1.d[6]);
     }
 
     /// The run's result once `plan` or `complete` said it ended.
@@ -975,6 +1044,38 @@ mod tests {
         );
     }
 
+    /// The Hermite interpolant of a cubic is the cubic: its extremum inside the step is found
+    /// exactly, a maximum or a minimum, from either root of the derivative and where the
+    /// cubic term vanishes (a parabola); a rate that keeps its sign, or no step, gives none.
+    /// On a sine it is fourth order: halving the step divides the error by about 16.
+    #[test]
+    fn the_extremum_inside_a_step_is_the_hermite_interpolants() {
+        let hermite = |f: &dyn Fn(f64) -> f64, df: &dyn Fn(f64) -> f64, t0: f64, t1: f64| {
+            hermite_extremum(t1 - t0, f(t0), df(t0), f(t1), df(t1))
+        };
+        // c(t) = (t - 1)^2 (t + 2) - 3: a minimum at t = 1 (-3), a maximum at t = -1 (1).
+        let c = |t: f64| (t - 1.0) * (t - 1.0) * (t + 2.0) - 3.0;
+        let dc = |t: f64| 3.0 * (t - 1.0) * (t + 1.0);
+        for (t0, t1, want) in [(0.2, 1.7, -3.0), (-1.6, -0.3, 1.0), (0.9, 1.05, -3.0)] {
+            let (ok, y) = hermite(&c, &dc, t0, t1);
+            assert!(ok && (y - want).abs() < 1e-12, "[{t0}, {t1}]: {ok} {y}");
+        }
+        let p = |t: f64| 5.0 - 2.0 * (t - 1.3) * (t - 1.3);
+        let dp = |t: f64| -4.0 * (t - 1.3);
+        let (ok, y) = hermite(&p, &dp, 1.0, 1.5);
+        assert!(ok && (y - 5.0).abs() < 1e-12, "parabola: {y}");
+        assert!(!hermite(&p, &dp, 1.0, 1.2).0, "still rising");
+        assert!(!hermite(&c, &dc, -0.5, 0.5).0, "falling throughout");
+        assert!(!hermite(&p, &dp, 1.2, 1.2).0, "no step");
+        let err = |h: f64| {
+            let peak = std::f64::consts::FRAC_PI_2;
+            let (ok, y) = hermite(&f64::sin, &f64::cos, peak - 0.3 * h, peak + 0.7 * h);
+            assert!(ok);
+            (y - 1.0).abs()
+        };
+        let ratio = err(0.4) / err(0.2);
+        assert!((12.0..20.0).contains(&ratio), "order: {ratio}");
+    }
     /// A node within NODE_SPLIT steps is reached in equal steps (one where it is within a
     /// step, two where it is 1.2 steps away); a whole number of steps is kept; a node farther
     /// away, or none (+inf), leaves the step alone.

@@ -466,7 +466,7 @@ pub(crate) fn describe(s: &SimSettings) -> String {
             super::step::END_STEP,
             super::step::GUST_STEPS,
             if c.dense_peaks {
-                "between samples (parabola)"
+                "inside steps (parabola; max |q| cubic Hermite)"
             } else {
                 "at step ends"
             }

@@ -87,7 +87,8 @@
 //! A 1-cosine gust (model::wind), a kilometre or so thick, is crossed in at least
 //! GUST_STEPS steps (sim::flight::through_gust): the error estimate alone takes steps of a second there and
 //! misses the peaks the gust shapes. `dense_peaks` locates the peaks between samples
-//! (sim::flight::parabola_peak) instead of reading them at step ends.
+//! (sim::flight::parabola_peak; max |q| by the step's cubic Hermite interpolant,
+//! sim::flight::hermite_extremum) instead of reading them at step ends.
 
 use crate::num::{Mask, Real};
 use serde::{Deserialize, Serialize};
@@ -134,10 +135,12 @@ pub struct StepControl {
     /// with the crossing (located linearly in the command) more than KINK_TOL inside it, is
     /// retried ending at the crossing.
     pub gimbal_kinks: bool,
-    /// Peaks (max qbar, max qbar |alpha| with its time and altitude) located between samples:
-    /// where a sample is the largest of its two neighbours, the vertex of the parabola through
-    /// the three (sim::flight::parabola_peak), not the sample itself; alpha at max qbar is
-    /// alpha at that vertex, linear between the samples beside it.
+    /// Peaks (max qbar, max qbar |alpha| with its time and altitude, max |alpha|) located
+    /// between samples: where a sample is the largest of its two neighbours, the vertex of the
+    /// parabola through the three (sim::flight::parabola_peak), not the sample itself; alpha at
+    /// max qbar is alpha at that vertex, linear between the samples beside it. max |q| is the
+    /// extremum inside the step of the cubic Hermite interpolant from q and q' at its two ends
+    /// (sim::flight::hermite_extremum).
     pub dense_peaks: bool,
 }
 
