@@ -906,3 +906,33 @@ fn a_report_that_cannot_be_written_says_the_runs_are_safe_and_names_the_folder()
         "{e}"
     );
 }
+
+/// The histories are written while the chunks fly: where they cannot be (histories.parquet is
+/// taken by a folder) the campaign still flies every run, then fails naming the file; once the
+/// folder is gone, --resume writes them and flies nothing again.
+#[test]
+fn histories_that_cannot_be_written_are_named_after_the_runs_are_flown() {
+    let d = tmp("histories_unwritable");
+    let spec = spec_file(&d, SMALL);
+    let out = d.join("out");
+    std::fs::create_dir_all(out.join("histories.parquet/taken")).unwrap();
+    let e = run(&spec, &opts(&out)).unwrap_err().to_string();
+    assert!(e.contains("histories.parquet"), "{e}");
+    assert_eq!(read_runs(&out).unwrap().rows(), 60, "the runs are there");
+    assert!(
+        !out.join("report.md").exists(),
+        "no report without the histories"
+    );
+    std::fs::remove_dir_all(out.join("histories.parquet")).unwrap();
+    let o = run(
+        &spec,
+        &CampaignOptions {
+            resume: true,
+            ..opts(&out)
+        },
+    )
+    .unwrap();
+    assert_eq!((o.chunks_run, o.chunks_skipped), (0, 4));
+    assert!(out.join("histories.parquet").is_file());
+    assert!(out.join("report.md").is_file());
+}

@@ -160,8 +160,19 @@ pub fn run_spec(
     }
     let mut tally = Tally::default();
     for ((point, dir), (schedule, m_f_ref, key)) in points.iter().zip(&schedules) {
-        job.record_point(*point, dir, schedule, *m_f_ref, key)?;
-        if !job.fly_point(*point, dir, schedule, key, &mut tally)? {
+        let histories = job.record_point(*point, dir, schedule, *m_f_ref, key)?;
+        // The histories are encoded and written on a thread of their own while the chunks fly
+        // (one thread's work that would otherwise leave the other cores idle); a flight's
+        // error comes first, then the histories'.
+        let (flown, written) = std::thread::scope(|sc| {
+            let writer = histories.map(|(path, t)| sc.spawn(move || t.write_parquet(&path)));
+            let flown = job.fly_point(*point, dir, schedule, key, &mut tally);
+            let written = writer.map(|w| w.join().expect("the histories writer panicked"));
+            (flown, written)
+        });
+        let flown = flown?;
+        written.transpose()?;
+        if !flown {
             tally.stopped = true;
             break;
         }
@@ -372,8 +383,9 @@ impl Job<'_> {
     }
 
     /// What a sweep point's folder records beside its parts: the spec, campaign.json (the
-    /// point-mass optimum, the cache key, the nominal closed loop) and the histories (by the
-    /// shard owning chunk 0; they depend on the spec alone).
+    /// point-mass optimum, the cache key, the nominal closed loop) and the histories flown (by
+    /// the shard owning chunk 0, where they are not there already; they depend on the spec
+    /// alone): the histories table with the path to write it to.
     fn record_point(
         &self,
         point: Option<f64>,
@@ -381,7 +393,7 @@ impl Job<'_> {
         schedule: &Schedule,
         m_f_ref: f64,
         key: &str,
-    ) -> Result<(), CampaignError> {
+    ) -> Result<Option<(PathBuf, Table)>, CampaignError> {
         let (spec, settings, nominal) = (self.spec, &self.settings, &self.nominal);
         let runs_dir = dir.join("runs");
         std::fs::create_dir_all(&runs_dir).map_err(io(&runs_dir))?;
@@ -424,9 +436,9 @@ impl Job<'_> {
             );
             t.meta("campaign_id", self.manifest.campaign_id.clone());
             t.meta("campaign", spec.name.clone());
-            t.write_parquet(&hpath)?;
+            return Ok(Some((hpath, t)));
         }
-        Ok(())
+        Ok(None)
     }
 
     /// Every chunk of this process at a sweep point: a part already there and verified is
