@@ -1076,6 +1076,7 @@ mod tests {
         let ratio = err(0.4) / err(0.2);
         assert!((12.0..20.0).contains(&ratio), "order: {ratio}");
     }
+
     /// A node within NODE_SPLIT steps is reached in equal steps (one where it is within a
     /// step, two where it is 1.2 steps away); a whole number of steps is kept; a node farther
     /// away, or none (+inf), leaves the step alone.
