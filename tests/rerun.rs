@@ -129,6 +129,68 @@ fn twenty_wind_runs_fly_again_bit_for_bit() {
     twenty_bit_for_bit("winds", 1000);
 }
 
+/// A Latin hypercube and a Sobol design flown with `--runs` other than their file's: a Latin
+/// hypercube's run i depends on the design's size (a Sobol point does not, today; it is held
+/// too), which the spec text the parts carry does not hold; rerun and the report's worst-run
+/// histories take it from the manifest, bit for bit (before, rerun flew other inputs).
+#[test]
+fn designs_flown_with_another_number_of_runs_fly_again_bit_for_bit() {
+    for (sampling, runs) in [("lhs", 24), ("sobol", 16)] {
+        let d = common::tmp_dir("rerun", &format!("{sampling}_runs"));
+        let out = d.join("out");
+        let out_s = out.display().to_string();
+        let spec_file = d.join("design.toml");
+        std::fs::write(
+            &spec_file,
+            format!(
+                "name = \"design\"\nruns = 64\nseed = 5\nchunk = 8\nbackend = \"cpu\"\n\
+                sampling = \"{sampling}\"\n[report]\nhistories = 0\n[dispersions]\n\
+                v0_mps = {{ dist = \"normal\", sigma = 1.0 }}\n\
+                cd_scale = {{ dist = \"normal\", sigma = 0.05 }}\n"
+            ),
+        )
+        .unwrap();
+        let (code, _, err) = ascentmc(&[
+            "campaign",
+            &spec_file.display().to_string(),
+            "--runs",
+            &runs.to_string(),
+            "--out",
+            &out_s,
+        ]);
+        assert_eq!(code, 0, "{sampling}: {err}");
+        for id in [0, 7, runs - 1] {
+            let (code, json, err) = ascentmc(&["rerun", &out_s, &id.to_string(), "--json"]);
+            assert_eq!(code, 0, "{sampling} run {id}: {err}{json}");
+            let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+            assert_eq!(
+                v["bit_for_bit"], true,
+                "{sampling} run {id}: {}",
+                v["differences"]
+            );
+        }
+        // The report's history of its worst perigee is the one rerun gives.
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
+        let worst = summary["perigee_km.worst_run"].as_u64().unwrap();
+        let again = d.join("again.parquet");
+        let (code, _, err) = ascentmc(&[
+            "rerun",
+            &out_s,
+            &worst.to_string(),
+            "--history",
+            again.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{err}");
+        let recorded = out.join(format!("histories/run-{worst}.parquet"));
+        common::tables_equal(
+            &ascentmc::output::Table::read_parquet(&recorded).unwrap(),
+            &ascentmc::output::Table::read_parquet(&again).unwrap(),
+        );
+    }
+}
+
 #[test]
 fn a_rerun_writes_the_history_simulate_writes_and_refuses_what_it_cannot_fly() {
     let d = common::tmp_dir("rerun", "history");

@@ -5,7 +5,7 @@ use arrow::array::{Array, ArrayRef, BooleanArray, Float64Array, Int64Array, Stri
 use arrow::datatypes::{DataType, Field, Schema};
 use arrow::record_batch::RecordBatch;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
-use parquet::arrow::ArrowWriter;
+use parquet::arrow::{ArrowWriter, ProjectionMask};
 use parquet::basic::{Compression, ZstdLevel};
 use parquet::file::metadata::KeyValue;
 use parquet::file::properties::WriterProperties;
@@ -130,6 +130,31 @@ pub fn write_atomic(path: &Path, data: &[u8]) -> Result<(), OutputError> {
         let _ = std::fs::remove_file(&tmp);
     }
     result
+}
+
+/// `write_atomic` of every (path, data) pair, on up to 16 threads at once: each file's time is
+/// mostly the disk's (its sync and rename), which threads overlap. The first failure in the
+/// list's order is returned; the others are still written.
+pub fn write_atomic_all(files: &[(std::path::PathBuf, &[u8])]) -> Result<(), OutputError> {
+    let per_thread = files.len().div_ceil(16).max(1);
+    std::thread::scope(|sc| {
+        let writers: Vec<_> = files
+            .chunks(per_thread)
+            .map(|batch| {
+                sc.spawn(move || {
+                    batch
+                        .iter()
+                        .map(|(path, data)| write_atomic(path, data))
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        writers
+            .into_iter()
+            .flat_map(|w| w.join().expect("a file's writer panicked"))
+            .collect::<Result<Vec<()>, _>>()
+            .map(|_| ())
+    })
 }
 
 /// The metadata key under which a part records its content hash (left out of the hash).
@@ -407,6 +432,13 @@ impl Table {
 
     /// Read a table written by `write_parquet` (or any flat table of f64/i64/utf8 columns).
     pub fn read_parquet(path: &Path) -> Result<Table, OutputError> {
+        Self::read_parquet_columns(path, None)
+    }
+
+    /// Read the columns named in `only` (those the file has, in the file's order; every column
+    /// where None) of a table written by `write_parquet`, with all its metadata: the other
+    /// columns are not decoded.
+    pub fn read_parquet_columns(path: &Path, only: Option<&[&str]>) -> Result<Table, OutputError> {
         let p = path.display().to_string();
         let pq = |e: &dyn std::fmt::Display| OutputError::Parquet {
             path: p.clone(),
@@ -428,10 +460,15 @@ impl Table {
             })
             .unwrap_or_default();
         let schema = builder.schema().clone();
-        let reader = builder.build().map_err(|e| pq(&e))?;
-        let mut columns: Vec<(String, Column)> = schema
-            .fields()
+        // A flat table: the file's root columns are the schema's fields.
+        let kept: Vec<usize> = (0..schema.fields().len())
+            .filter(|&i| only.is_none_or(|o| o.contains(&schema.field(i).name().as_str())))
+            .collect();
+        let mask = ProjectionMask::roots(builder.parquet_schema(), kept.iter().copied());
+        let reader = builder.with_projection(mask).build().map_err(|e| pq(&e))?;
+        let mut columns: Vec<(String, Column)> = kept
             .iter()
+            .map(|&i| schema.field(i))
             .map(|f| {
                 let c = match f.data_type() {
                     DataType::Int64 => Column::I64(vec![]),
@@ -515,6 +552,52 @@ mod tests {
         assert_eq!(back.columns, t.columns);
         assert_eq!(back.meta_value("spec"), Some("name = \"x\""));
         assert!(!path.with_extension("parquet.tmp").exists());
+        // Only the columns asked for, in the file's order, the metadata whole; none asked, none
+        // read; a name the file lacks is passed over.
+        let some = Table::read_parquet_columns(&path, Some(&["b", "x", "absent"])).unwrap();
+        let names: Vec<&str> = some.columns.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(names, ["x", "b"]);
+        assert_eq!(some.get("b"), t.get("b"));
+        assert_eq!(some.meta_value("spec"), Some("name = \"x\""));
+        let none = Table::read_parquet_columns(&path, Some(&[])).unwrap();
+        assert!(none.columns.is_empty());
+        assert_eq!(none.meta_value("spec"), Some("name = \"x\""));
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn files_written_together_name_the_first_that_fails_and_write_the_rest() {
+        let dir = std::env::temp_dir().join(format!("ascentmc-all-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let missing = dir.join("no-such-folder");
+        // More files than threads, the failures among them.
+        let mut files: Vec<(std::path::PathBuf, Vec<u8>)> = (0..40)
+            .map(|i| {
+                (
+                    dir.join(format!("f{i}.txt")),
+                    format!("file {i}").into_bytes(),
+                )
+            })
+            .collect();
+        files[17].0 = missing.join("a.txt");
+        files[30].0 = missing.join("b.txt");
+        let list: Vec<(std::path::PathBuf, &[u8])> = files
+            .iter()
+            .map(|(p, d)| (p.clone(), d.as_slice()))
+            .collect();
+        let e = write_atomic_all(&list).unwrap_err().to_string();
+        assert!(e.contains("no-such-folder") && e.contains("a.txt"), "{e}");
+        for (i, (p, d)) in files.iter().enumerate() {
+            if i != 17 && i != 30 {
+                assert_eq!(&std::fs::read(p).unwrap(), d, "{}", p.display());
+            }
+        }
+        let left: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .flatten()
+            .filter(|e| e.file_name().to_string_lossy().contains("tmp"))
+            .collect();
+        assert!(left.is_empty(), "temporaries left: {left:?}");
         std::fs::remove_dir_all(&dir).ok();
     }
 }

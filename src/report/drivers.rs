@@ -4,7 +4,7 @@
 //! explains (the shares add up to R^2); R^2 well below 1 says the response is not linear and
 //! the rank correlations are the better guide.
 
-use super::stats::spearman;
+use super::stats::{rank_correlation, ranks};
 use nalgebra::{DMatrix, DVector};
 
 /// One input's influence on one output.
@@ -32,18 +32,39 @@ fn standardize(v: &[f64]) -> Option<Vec<f64>> {
     (s > 0.0 && s.is_finite()).then(|| v.iter().map(|x| (x - m) / s).collect())
 }
 
-/// Drivers of `y` among `inputs` (name, values), over the rows where y and every input are
-/// finite. Constant inputs (not dispersed) are left out.
-pub fn drivers(output: &str, y: &[f64], inputs: &[(String, Vec<f64>)]) -> Drivers {
+/// An input of `drivers`: its name, its values (one per run) and their ranks, taken once for
+/// every output it may drive.
+pub struct Input {
+    pub name: String,
+    pub values: Vec<f64>,
+    ranks: Vec<f64>,
+}
+
+impl Input {
+    pub fn new(name: impl Into<String>, values: Vec<f64>) -> Self {
+        let ranks = ranks(&values);
+        Input {
+            name: name.into(),
+            values,
+            ranks,
+        }
+    }
+}
+
+/// Drivers of `y` among `inputs`, over the rows where y and every input are finite. Constant
+/// inputs (not dispersed) are left out.
+pub fn drivers(output: &str, y: &[f64], inputs: &[Input]) -> Drivers {
     let rows: Vec<usize> = (0..y.len())
-        .filter(|&i| y[i].is_finite() && inputs.iter().all(|(_, x)| x[i].is_finite()))
+        .filter(|&i| y[i].is_finite() && inputs.iter().all(|x| x.values[i].is_finite()))
         .collect();
+    // Every row kept: the inputs' own ranks are those of the rows.
+    let all_rows = rows.len() == y.len();
     let ys: Vec<f64> = rows.iter().map(|&i| y[i]).collect();
     let mut cols = Vec::new();
-    for (name, x) in inputs {
-        let xs: Vec<f64> = rows.iter().map(|&i| x[i]).collect();
+    for x in inputs {
+        let xs: Vec<f64> = rows.iter().map(|&i| x.values[i]).collect();
         if let Some(z) = standardize(&xs) {
-            cols.push((name.clone(), xs, z));
+            cols.push((x, xs, z));
         }
     }
     let empty = Drivers {
@@ -70,12 +91,18 @@ pub fn drivers(output: &str, y: &[f64], inputs: &[(String, Vec<f64>)]) -> Driver
         .unwrap_or_else(|| DVector::from_element(k, f64::NAN));
     let resid = &b - &a * &beta;
     let r_squared = 1.0 - resid.norm_squared() / b.norm_squared();
+    // The output ranked once for every input's rank correlation.
+    let ry = ranks(&ys);
     let mut drivers: Vec<Driver> = cols
         .iter()
         .enumerate()
-        .map(|(j, (name, xs, _))| Driver {
-            input: name.clone(),
-            spearman: spearman(xs, &ys),
+        .map(|(j, (x, xs, _))| Driver {
+            input: x.name.clone(),
+            spearman: if all_rows {
+                rank_correlation(&x.ranks, &ry)
+            } else {
+                rank_correlation(&ranks(xs), &ry)
+            },
             src: beta[j],
             variance_share: beta[j] * beta[j],
         })
@@ -122,10 +149,10 @@ mod tests {
             "y",
             &y,
             &[
-                ("a".into(), a),
-                ("b".into(), b),
-                ("c".into(), c),
-                ("k".into(), vec![1.0; n]),
+                Input::new("a", a),
+                Input::new("b", b),
+                Input::new("c", c),
+                Input::new("k", vec![1.0; n]),
             ],
         );
         assert!((d.r_squared - 1.0).abs() < 1e-9);

@@ -176,7 +176,7 @@ pub(crate) fn verify_upper(x: &[f64], limit: f64, prob: f64, conf: f64) -> Verif
         .iter()
         .map(|a| if a.is_nan() { f64::INFINITY } else { *a })
         .collect();
-    v.sort_by(|a, b| a.total_cmp(b));
+    v.sort_unstable_by(|a, b| a.total_cmp(b));
     let failures = v.iter().filter(|a| !(**a <= limit)).count() as u64;
     let allowed = allowed_failures(n, prob, conf);
     let rank = allowed.map(|f| f + 1);

@@ -64,9 +64,10 @@ pub(crate) fn wilson(k: usize, n: usize) -> (f64, f64) {
 }
 
 /// Average ranks (ties share their mean rank).
-fn ranks(x: &[f64]) -> Vec<f64> {
+pub fn ranks(x: &[f64]) -> Vec<f64> {
     let mut idx: Vec<usize> = (0..x.len()).collect();
-    idx.sort_by(|&a, &b| x[a].partial_cmp(&x[b]).unwrap_or(std::cmp::Ordering::Equal));
+    // Ties are found by value below, so the sort need not keep their order.
+    idx.sort_unstable_by(|&a, &b| x[a].partial_cmp(&x[b]).unwrap_or(std::cmp::Ordering::Equal));
     let mut r = vec![0.0; x.len()];
     let mut i = 0;
     while i < idx.len() {
@@ -85,7 +86,12 @@ fn ranks(x: &[f64]) -> Vec<f64> {
 
 /// Spearman rank correlation (0 when either side is constant).
 pub fn spearman(x: &[f64], y: &[f64]) -> f64 {
-    let (rx, ry) = (ranks(x), ranks(y));
+    rank_correlation(&ranks(x), &ranks(y))
+}
+
+/// Spearman's rho from ranks already taken (`ranks`): their Pearson correlation, 0 when either
+/// side is constant.
+pub fn rank_correlation(rx: &[f64], ry: &[f64]) -> f64 {
     let n = rx.len() as f64;
     let (mx, my) = (rx.iter().sum::<f64>() / n, ry.iter().sum::<f64>() / n);
     let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);

@@ -114,7 +114,7 @@ fn ecdf(t: &Table, c: &str) -> Vec<(f64, f64)> {
         .into_iter()
         .filter(|x| x.is_finite())
         .collect();
-    v.sort_by(|a, b| a.total_cmp(b));
+    v.sort_unstable_by(|a, b| a.total_cmp(b));
     let n = v.len().max(1) as f64;
     v.into_iter()
         .enumerate()

@@ -9,6 +9,7 @@ use crate::report::document::Document;
 use crate::report::figure::{hbars, Figure};
 use crate::report::plot::{covariance_ellipse, histogram};
 use crate::report::stats::percentile;
+use rayon::prelude::*;
 
 /// A number with `d` decimals, "-" for NaN.
 fn f(x: f64, d: usize) -> String {
@@ -81,37 +82,42 @@ pub fn envelopes(h: &Table) -> Vec<(&'static str, Envelope)> {
         u.dedup();
         u.len()
     };
-    let mut out = Vec::new();
-    for name in HISTORY_COLUMNS {
-        let Some(v) = h.f64(name) else { continue };
-        let mut by_k: Vec<Vec<f64>> = Vec::new();
-        for i in 0..ts.len() {
-            let k = (ts[i] / GRID_S).round();
-            if (ts[i] - k * GRID_S).abs() > 1e-9 || !v[i].is_finite() {
-                continue;
-            }
-            let k = k as usize;
-            if by_k.len() <= k {
-                by_k.resize(k + 1, vec![]);
-            }
-            by_k[k].push(v[i]);
+    // One quantity per task, in HISTORY_COLUMNS order.
+    HISTORY_COLUMNS
+        .par_iter()
+        .filter_map(|&name| Some((name, envelope(&ts, &h.f64(name)?, runs))))
+        .collect()
+}
+
+/// The envelope of one quantity `v` over the recorded histories at times `ts` (`runs` of
+/// them): on the grid, while at least half are still flying.
+fn envelope(ts: &[f64], v: &[f64], runs: usize) -> Envelope {
+    let mut by_k: Vec<Vec<f64>> = Vec::new();
+    for i in 0..ts.len() {
+        let k = (ts[i] / GRID_S).round();
+        if (ts[i] - k * GRID_S).abs() > 1e-9 || !v[i].is_finite() {
+            continue;
         }
-        let mut env = Vec::new();
-        for (k, mut xs) in by_k.into_iter().enumerate() {
-            if 2 * xs.len() < runs {
-                break;
-            }
-            xs.sort_by(|a, b| a.total_cmp(b));
-            env.push((
-                k as f64 * GRID_S,
-                percentile(&xs, 0.135),
-                percentile(&xs, 50.0),
-                percentile(&xs, 99.865),
-            ));
+        let k = k as usize;
+        if by_k.len() <= k {
+            by_k.resize(k + 1, vec![]);
         }
-        out.push((name, env));
+        by_k[k].push(v[i]);
     }
-    out
+    let mut env = Vec::new();
+    for (k, mut xs) in by_k.into_iter().enumerate() {
+        if 2 * xs.len() < runs {
+            break;
+        }
+        xs.sort_unstable_by(|a, b| a.total_cmp(b));
+        env.push((
+            k as f64 * GRID_S,
+            percentile(&xs, 0.135),
+            percentile(&xs, 50.0),
+            percentile(&xs, 99.865),
+        ));
+    }
+    env
 }
 
 const ENVELOPE_LABELS: [(&str, &str); 7] = [

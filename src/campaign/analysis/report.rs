@@ -4,7 +4,8 @@
 use super::page::page;
 use super::statistics::{analyze_folder, ok_values, Analysis};
 use crate::campaign::execution::manifest::{present_parts, verify_part, Manifest};
-use crate::output::write_atomic;
+use crate::campaign::execution::rerun::Reflight;
+use crate::output::{write_atomic, write_atomic_all};
 use crate::output::{Column, Table};
 use crate::report::document::Document;
 use crate::report::figure::Figure;
@@ -140,27 +141,40 @@ fn append(all: &mut Table, t: Table, path: &Path) -> Result<(), String> {
     Ok(())
 }
 
-/// Write a Document's figures, report.md and report.html into `dir`.
+/// Write a Document's figures, then report.md and report.html, into `dir` (the pages appear
+/// once their figures are there).
 pub(crate) fn write_document(dir: &Path, d: &Document, title: &str) -> Result<(), String> {
-    for (file, svg) in d.figures() {
-        write_atomic(&dir.join(file), svg.as_bytes()).map_err(|e| e.to_string())?;
-    }
-    write_atomic(&dir.join("report.md"), d.markdown().as_bytes()).map_err(|e| e.to_string())?;
-    write_atomic(&dir.join("report.html"), d.html(title).as_bytes()).map_err(|e| e.to_string())
+    let figures: Vec<(PathBuf, &[u8])> = d
+        .figures()
+        .into_iter()
+        .map(|(f, svg)| (dir.join(f), svg.as_bytes()))
+        .collect();
+    write_atomic_all(&figures).map_err(|e| e.to_string())?;
+    let (md, html) = (d.markdown(), d.html(title));
+    write_atomic_all(&[
+        (dir.join("report.md"), md.as_bytes()),
+        (dir.join("report.html"), html.as_bytes()),
+    ])
+    .map_err(|e| e.to_string())
 }
 
 /// Statistics, report.md, report.html, summary.json and figures of one campaign folder from
-/// its runs.
+/// its verified runs `t`: the folder of sweep point `point` (None: the campaign's own) of the
+/// campaign in `root`.
 pub(crate) fn report_folder(
-    dir: &Path,
+    (root, point, dir): (&Path, Option<f64>, &Path),
     t: Table,
     m: &Manifest,
     title: &str,
     note: &str,
 ) -> Result<(Analysis, Table), String> {
     let mut a = analyze_folder(dir, &t, title)?;
-    a.worst_histories = worst_histories(dir, &a);
-    let h = crate::campaign::execution::histories::read(dir, &m.campaign_id);
+    // The worst runs flown again while the recorded histories are read.
+    let (worst, h) = rayon::join(
+        || worst_histories((root, point, dir), (&t, m.runs()), &a),
+        || crate::campaign::execution::histories::read(dir, &m.campaign_id, true),
+    );
+    a.worst_histories = worst;
     let doc = page(&a, &t, h.as_ref(), note);
     write_document(dir, &doc, &format!("Campaign report: {title}"))?;
     write_atomic(
@@ -174,9 +188,13 @@ pub(crate) fn report_folder(
 }
 
 /// The worst run of each quantity flown again with its time history (the scalar path's flight,
-/// as `ascentmc rerun --history` gives it), written to `histories/run-N.parquet` in `dir`.
-fn worst_histories(dir: &Path, a: &Analysis) -> BTreeMap<i64, Result<String, String>> {
-    use crate::campaign::execution::rerun::{rerun, RerunEngine};
+/// as `ascentmc rerun --history` gives it, from the folder's verified runs `t` of a campaign of
+/// `runs` runs), written to `histories/run-N.parquet` in `dir`.
+fn worst_histories(
+    (root, point, dir): (&Path, Option<f64>, &Path),
+    (t, runs): (&Table, usize),
+    a: &Analysis,
+) -> BTreeMap<i64, Result<String, String>> {
     let mut ids: Vec<i64> = a
         .quantities
         .iter()
@@ -185,12 +203,14 @@ fn worst_histories(dir: &Path, a: &Analysis) -> BTreeMap<i64, Result<String, Str
         .collect();
     ids.sort_unstable();
     ids.dedup();
+    // The spec, schedule and settings once for every run.
+    let again = Reflight::of((root, point), t, runs, &dir.join("runs"));
     // Each run flown on its own task (the files differ).
     ids.into_par_iter()
         .map(|id| {
             let file = format!("histories/run-{id}.parquet");
-            let written = rerun(dir, id as usize, RerunEngine::Cpu, true).and_then(|r| {
-                let h = r.history.ok_or("no history")?;
+            let written = again.as_ref().map_err(Clone::clone).and_then(|again| {
+                let (_, h) = again.history(id as usize, dir);
                 let path = dir.join(&file);
                 if let Some(p) = path.parent() {
                     std::fs::create_dir_all(p).map_err(|e| format!("{}: {e}", p.display()))?;
@@ -254,7 +274,7 @@ pub fn write_report(dir: &Path, partial: bool) -> Result<(), String> {
         } else {
             name.clone()
         };
-        rows.push(report_folder(&pdir, t, &m, &title, &note)?);
+        rows.push(report_folder((dir, *p, &pdir), t, &m, &title, &note)?);
     }
     if p_is_single(&points) {
         return Ok(());

@@ -7,7 +7,7 @@
 use crate::campaign::definition::inputs::INPUTS;
 use crate::campaign::definition::spec::{Dist, Spec};
 use crate::output::{Column, Table};
-use crate::report::drivers::{drivers, Drivers};
+use crate::report::drivers::{drivers, Drivers, Input};
 use crate::report::order_stats::{quantile_interval, verify_upper, Verification};
 use crate::report::stats::{percentile, wilson};
 use rayon::prelude::*;
@@ -325,7 +325,7 @@ fn quantity_stats(
         .filter(|(v, _)| v.is_finite())
         .collect();
     let mut v: Vec<f64> = picked.iter().map(|p| p.0).collect();
-    v.sort_by(|a, b| a.total_cmp(b));
+    v.sort_unstable_by(|a, b| a.total_cmp(b));
     let (mean, sigma) = mean_sigma(&v);
     let (lo_p, hi_p) = (0.00135, 0.99865);
     let worst_is = match q.worst {
@@ -546,20 +546,23 @@ fn input_drivers(
     ok: &[usize],
     cols: &BTreeMap<&str, Vec<f64>>,
 ) -> Vec<Drivers> {
-    let inputs_cols: Vec<(String, Vec<f64>)> = INPUTS
-        .iter()
+    // Each input ranked once, on its own task, for every output.
+    let inputs_cols: Vec<Input> = INPUTS
+        .par_iter()
         .filter(|input| spec.dispersions.contains_key(input.key))
         .filter_map(|input| {
             let v = column(t, input.column).ok()?;
-            Some((input.column.to_string(), ok.iter().map(|&i| v[i]).collect()))
+            Some(Input::new(input.column, ok.iter().map(|&i| v[i]).collect()))
         })
         .collect();
-    let mut driver_list = Vec::new();
-    for out in DRIVEN {
-        let y: Vec<f64> = ok.iter().map(|&i| cols[out][i]).collect();
-        driver_list.push(drivers(out, &y, &inputs_cols));
-    }
-    driver_list
+    // One output per task, in DRIVEN order.
+    DRIVEN
+        .par_iter()
+        .map(|out| {
+            let y: Vec<f64> = ok.iter().map(|&i| cols[out][i]).collect();
+            drivers(out, &y, &inputs_cols)
+        })
+        .collect()
 }
 
 /// Each dispersed input as realized: its distribution and the statistics of the values flown.

@@ -10,10 +10,14 @@ use super::manifest::{part_path, point_dir, point_label, verify_part, Manifest};
 use super::parts::{fly_chunk, part_table, Provenance};
 use crate::backend::Backend;
 use crate::campaign::analysis::statistics::parts_spec;
+use crate::campaign::definition::inputs::Deviations;
 use crate::campaign::definition::sampling;
+use crate::campaign::definition::spec::Spec;
+use crate::guidance::schedule::Schedule;
 use crate::model::Vehicle;
 use crate::output::{Column, Table};
 use crate::sim::backend::{CpuBackend, CpuEngine};
+use crate::sim::{RunParams, RunResult, SimSettings};
 use std::path::{Path, PathBuf};
 
 /// Which engine re-flies the run (`rerun --backend`).
@@ -133,6 +137,83 @@ fn same(a: &Column, i: usize, b: &Column, j: usize) -> bool {
     }
 }
 
+/// What flying a campaign's runs again takes, from what its (verified) parts carry: the spec
+/// and vehicle, with the campaign's number of runs (the manifest's: a `--runs` override is not
+/// in the spec's text, and a Latin hypercube or Sobol design's run i depends on it), the sweep
+/// point, the schedule from the cache (the one the parts were flown with, or an error naming
+/// `flown_in`) and the settings. Made once for many runs (the report's worst runs).
+pub(crate) struct Reflight {
+    pub spec: Spec,
+    pub point: Option<f64>,
+    pub schedule: Schedule,
+    pub nominal: Vehicle,
+    pub settings: SimSettings,
+}
+
+impl Reflight {
+    /// From the parts `t` of the campaign of `runs` runs whose root folder is `root`, at sweep
+    /// point `point`.
+    pub(crate) fn of(
+        (root, point): (&Path, Option<f64>),
+        t: &Table,
+        runs: usize,
+        flown_in: &Path,
+    ) -> Result<Self, String> {
+        let mut spec = parts_spec(t)?;
+        spec.set_runs(runs)
+            .map_err(|e| format!("{}: the campaign's {runs} runs: {e}", flown_in.display()))?;
+        let cache = default_cache_dir(root);
+        let (schedule, _, key) =
+            reference_and_schedule(&cache, spec.vehicle, spec.variant, point.unwrap_or(1.0))
+                .map_err(|e| e.to_string())?;
+        if t.meta_value("schedule_cache_key") != Some(key.as_str()) {
+            return Err(format!(
+                "{} was flown with the schedule {:?}; this build makes {key:?} (another build of \
+                ascentmc): rerun it with the build that flew it",
+                flown_in.display(),
+                t.meta_value("schedule_cache_key").unwrap_or("")
+            ));
+        }
+        Ok(Reflight {
+            nominal: Vehicle::of(spec.vehicle),
+            settings: spec.sim_settings(),
+            spec,
+            point,
+            schedule,
+        })
+    }
+
+    /// Run `run_id`'s deviations and parameters (the sweep point's Iyy included).
+    pub(crate) fn inputs(&self, run_id: usize) -> (Deviations, RunParams) {
+        let (dev, mut params) = sampling::run(&self.spec, run_id);
+        if let Some(k) = self.point {
+            params.iyy_scale *= k;
+        }
+        (dev, params)
+    }
+
+    /// Run `run_id` flown on the scalar path with its time history (`rerun --history`'s table,
+    /// naming `folder` in its metadata).
+    pub(crate) fn history(&self, run_id: usize, folder: &Path) -> (RunResult, Table) {
+        let (_, params) = self.inputs(run_id);
+        let mut h = Vec::new();
+        let (spec, settings) = (&self.spec, &self.settings);
+        let r = crate::sim::fly(
+            &self.schedule,
+            &self.nominal,
+            &params,
+            settings,
+            Some(&mut h),
+        );
+        let re = spec.vehicle.planet.radius;
+        let mut table = crate::sim::history::history_table(&h, &params, settings, re);
+        table.meta("campaign", spec.name.clone());
+        table.meta("run_id", run_id.to_string());
+        table.meta("campaign_folder", folder.display().to_string());
+        (r, table)
+    }
+}
+
 /// Fly run `run_id` of the campaign folder `dir` again; its history too where `history`.
 pub fn rerun(
     dir: &Path,
@@ -163,31 +244,15 @@ pub fn rerun(
     }
     let t = verify_part(&part, &m, &point_label(point), c)
         .map_err(|why| format!("{}: {why}", part.display()))?;
-    let spec = parts_spec(&t)?;
-    let cache = default_cache_dir(&root);
-    let (schedule, _, key) =
-        reference_and_schedule(&cache, spec.vehicle, spec.variant, point.unwrap_or(1.0))
-            .map_err(|e| e.to_string())?;
-    if t.meta_value("schedule_cache_key") != Some(key.as_str()) {
-        return Err(format!(
-            "{} was flown with the schedule {:?}; this build makes {key:?} (another build of \
-            ascentmc): rerun it with the build that flew it",
-            part.display(),
-            t.meta_value("schedule_cache_key").unwrap_or("")
-        ));
-    }
+    let again = Reflight::of((&root, point), &t, m.runs(), &part)?;
     let be = engine_of(&m, engine)?;
-    let nominal = Vehicle::of(spec.vehicle);
-    let settings = spec.sim_settings();
-    let (dev, mut params) = sampling::run(&spec, run_id);
-    if let Some(k) = point {
-        params.iyy_scale *= k;
-    }
+    let (spec, settings) = (&again.spec, &again.settings);
+    let (dev, params) = again.inputs(run_id);
     let res = fly_chunk(
         be.as_ref(),
-        &schedule,
-        &nominal,
-        &settings,
+        &again.schedule,
+        &again.nominal,
+        settings,
         &[params],
         &[dev],
     )
@@ -198,7 +263,7 @@ pub fn rerun(
         backend: be.kind(),
         adapter: &adapter,
     };
-    let row = part_table(&spec, run_id, &[dev], &res, point.unwrap_or(1.0), &prov);
+    let row = part_table(spec, run_id, &[dev], &res, point.unwrap_or(1.0), &prov);
     let i = run_id - c * chunk;
     let mut differences = Vec::new();
     for (name, now) in &row.columns {
@@ -209,13 +274,7 @@ pub fn rerun(
         }
     }
     let (history, history_offset) = if history {
-        let mut h = Vec::new();
-        let r = crate::sim::fly(&schedule, &nominal, &params, &settings, Some(&mut h));
-        let re = spec.vehicle.planet.radius;
-        let mut table = crate::sim::history::history_table(&h, &params, &settings, re);
-        table.meta("campaign", spec.name.clone());
-        table.meta("run_id", run_id.to_string());
-        table.meta("campaign_folder", folder.display().to_string());
+        let (r, table) = again.history(run_id, &folder);
         (
             Some(table),
             Some((r.m_f - res[0].m_f, r.perigee_alt - res[0].perigee_alt)),

@@ -1,6 +1,7 @@
 //! Running a campaign: reference and schedule from a cache keyed by everything they depend
 //! on, chunks of runs on the chosen backend, one Parquet part per chunk written under a
-//! temporary name and renamed when complete (a kill loses at most the chunk in flight),
+//! temporary name and renamed when complete, on its own thread while the next chunk flies (a
+//! kill loses at most the chunk in flight and the part being written),
 //! `--resume` to finish, `--shard I/N` for a deterministic slice (chunk c belongs to shard
 //! c mod N, so the shards' parts together are exactly the unsharded campaign's).
 
@@ -423,7 +424,7 @@ impl Job<'_> {
         });
         crate::output::write_atomic(&dir.join("campaign.json"), meta.to_string().as_bytes())?;
         let hpath = dir.join(super::histories::HISTORIES);
-        let fresh = super::histories::read(dir, &self.manifest.campaign_id).is_some();
+        let fresh = super::histories::read(dir, &self.manifest.campaign_id, false).is_some();
         let owner = self.mine().next() == Some(0);
         if spec.report.histories > 0 && !fresh && owner {
             let mut t = super::histories::histories_table(
@@ -442,7 +443,11 @@ impl Job<'_> {
     }
 
     /// Every chunk of this process at a sweep point: a part already there and verified is
-    /// kept, a damaged one flown again, a missing one flown. False where --max-chunks stopped.
+    /// kept, a damaged one flown again, a missing one flown. Each part is encoded and written
+    /// on a thread of its own while the next chunk flies (one thread's work that would leave
+    /// the other cores idle), and waited for before the next part's write begins and before
+    /// this returns: a kill loses at most the chunk in flight and the part being written. False
+    /// where --max-chunks or the watch stopped it.
     fn fly_point(
         &self,
         point: Option<f64>,
@@ -451,40 +456,63 @@ impl Job<'_> {
         key: &str,
         tally: &mut Tally,
     ) -> Result<bool, CampaignError> {
-        let spec = self.spec;
-        let label = point_label(point);
-        let runs_dir = dir.join("runs");
-        for c in self.mine() {
-            let path = part_path(&runs_dir, c);
-            let (first, last) = (c * spec.chunk, ((c + 1) * spec.chunk).min(spec.runs));
-            if path.exists() {
-                match verify_part(&path, self.manifest, &label, c) {
-                    Ok(_) => {
-                        tally.skipped += 1;
-                        self.advance(last - first, false);
-                        continue;
-                    }
-                    Err(why) => {
-                        eprintln!(
-                            "{} is damaged ({why}): running chunk {c} again",
-                            path.display()
-                        );
-                        std::fs::remove_file(&path).map_err(io(&path))?;
-                        super::manifest::remove_record(&path);
-                        tally.repaired += 1;
+        std::thread::scope(|sc| {
+            // The part being written, with its runs.
+            let mut writing: Option<(std::thread::ScopedJoinHandle<_>, usize)> = None;
+            // The part being written done: its runs counted (its error, if any).
+            let written = |w: Option<(std::thread::ScopedJoinHandle<_>, usize)>| match w {
+                Some((h, n)) => {
+                    let r: Result<(), crate::output::OutputError> =
+                        h.join().expect("a part's writer panicked");
+                    r?;
+                    self.advance(n, true);
+                    Ok::<_, CampaignError>(())
+                }
+                None => Ok(()),
+            };
+            let spec = self.spec;
+            let label = point_label(point);
+            let runs_dir = dir.join("runs");
+            for c in self.mine() {
+                let path = part_path(&runs_dir, c);
+                let (first, last) = (c * spec.chunk, ((c + 1) * spec.chunk).min(spec.runs));
+                if path.exists() {
+                    match verify_part(&path, self.manifest, &label, c) {
+                        Ok(_) => {
+                            tally.skipped += 1;
+                            self.advance(last - first, false);
+                            continue;
+                        }
+                        Err(why) => {
+                            eprintln!(
+                                "{} is damaged ({why}): running chunk {c} again",
+                                path.display()
+                            );
+                            std::fs::remove_file(&path).map_err(io(&path))?;
+                            super::manifest::remove_record(&path);
+                            tally.repaired += 1;
+                        }
                     }
                 }
+                let watch_stop = self.opts.watch.as_ref().is_some_and(|w| w.stop_asked());
+                if watch_stop || self.opts.max_chunks.is_some_and(|m| tally.ran >= m) {
+                    written(writing.take())?;
+                    return Ok(false);
+                }
+                // A flight's error first, then the part before it's.
+                let flown = self.fly_part(point, schedule, key, &label, c);
+                let before = written(writing.take());
+                let t = flown?;
+                before?;
+                writing = Some((
+                    sc.spawn(move || super::manifest::write_part(&path, &t)),
+                    last - first,
+                ));
+                tally.ran += 1;
             }
-            let watch_stop = self.opts.watch.as_ref().is_some_and(|w| w.stop_asked());
-            if watch_stop || self.opts.max_chunks.is_some_and(|m| tally.ran >= m) {
-                return Ok(false);
-            }
-            let t = self.fly_part(point, schedule, key, &label, c)?;
-            super::manifest::write_part(&path, &t)?;
-            tally.ran += 1;
-            self.advance(last - first, true);
-        }
-        Ok(true)
+            written(writing.take())?;
+            Ok(true)
+        })
     }
 
     /// Chunk `c` at a sweep point flown, as its part's table with its metadata and record.
