@@ -163,4 +163,39 @@ mod tests {
         assert!((d.drivers[1].src - 1.0 / 10f64.sqrt()).abs() < 0.05);
         assert!(d.drivers[2].src.abs() < 0.01);
     }
+
+    #[test]
+    fn rows_left_out_are_left_out_of_the_ranks_too() {
+        // y = a^3 + b / 100 over 200 rows, two of them NaN: the drivers equal those of the 198
+        // rows alone (the inputs' ranks over every row would shift every rank past a NaN's).
+        let n = 200;
+        let a: Vec<f64> = (0..n)
+            .map(|i| ((i * 37) % n) as f64 / n as f64 - 0.5)
+            .collect();
+        let b: Vec<f64> = (0..n)
+            .map(|i| ((i * 91 + 7) % n) as f64 / n as f64)
+            .collect();
+        let mut y: Vec<f64> = (0..n).map(|i| a[i].powi(3) + 0.01 * b[i]).collect();
+        y[3] = f64::NAN;
+        y[150] = f64::NAN;
+        let kept: Vec<usize> = (0..n).filter(|&i| y[i].is_finite()).collect();
+        let pick = |v: &[f64]| kept.iter().map(|&i| v[i]).collect::<Vec<f64>>();
+        let with_nan = drivers(
+            "y",
+            &y,
+            &[Input::new("a", a.clone()), Input::new("b", b.clone())],
+        );
+        let without = drivers(
+            "y",
+            &pick(&y),
+            &[Input::new("a", pick(&a)), Input::new("b", pick(&b))],
+        );
+        assert_eq!(with_nan.drivers.len(), 2);
+        for (p, q) in with_nan.drivers.iter().zip(&without.drivers) {
+            assert_eq!(p.input, q.input);
+            assert_eq!(p.spearman.to_bits(), q.spearman.to_bits(), "{}", p.input);
+            assert_eq!(p.src.to_bits(), q.src.to_bits(), "{}", p.input);
+        }
+        assert!(with_nan.drivers[0].spearman > 0.9, "a drives y");
+    }
 }
