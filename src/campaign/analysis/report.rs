@@ -172,7 +172,7 @@ pub(crate) fn report_folder(
     // The worst runs flown again while the recorded histories are read.
     let (worst, h) = rayon::join(
         || worst_histories((root, point, dir), (&t, m.runs()), &a),
-        || crate::campaign::execution::histories::read(dir, &m.campaign_id, true),
+        || crate::campaign::execution::histories::read(dir, &m.campaign_id),
     );
     a.worst_histories = worst;
     let doc = page(&a, &t, h.as_ref(), note);

@@ -15,15 +15,24 @@ use rayon::prelude::*;
 /// The file of the recorded histories in a campaign (or sweep point) folder.
 pub(crate) const HISTORIES: &str = "histories.parquet";
 
-/// The histories recorded in `dir`, if they are this campaign's (the file's campaign id): the
-/// columns the report draws (run_id, t_s and HISTORY_COLUMNS), or none where `columns` is
-/// false (a look at whose they are).
-pub(crate) fn read(dir: &std::path::Path, campaign_id: &str, columns: bool) -> Option<Table> {
-    let mut drawn = vec!["run_id", "t_s"];
-    drawn.extend(HISTORY_COLUMNS);
-    let only: &[&str] = if columns { &drawn } else { &[] };
+/// The columns `only` of the histories recorded in `dir`, if they are this campaign's (the
+/// file's campaign id).
+fn read_columns(dir: &std::path::Path, campaign_id: &str, only: &[&str]) -> Option<Table> {
     let h = Table::read_parquet_columns(&dir.join(HISTORIES), Some(only)).ok()?;
     (h.meta_value("campaign_id") == Some(campaign_id)).then_some(h)
+}
+
+/// The histories recorded in `dir`, if they are this campaign's: the columns the report draws
+/// (run_id, t_s and HISTORY_COLUMNS).
+pub(crate) fn read(dir: &std::path::Path, campaign_id: &str) -> Option<Table> {
+    let mut drawn = vec!["run_id", "t_s"];
+    drawn.extend(HISTORY_COLUMNS);
+    read_columns(dir, campaign_id, &drawn)
+}
+
+/// Whether `dir` holds this campaign's histories (their metadata read, no column).
+pub(crate) fn recorded(dir: &std::path::Path, campaign_id: &str) -> bool {
+    read_columns(dir, campaign_id, &[]).is_some()
 }
 
 /// The grid of the recorded histories \[s\].

@@ -424,7 +424,7 @@ impl Job<'_> {
         });
         crate::output::write_atomic(&dir.join("campaign.json"), meta.to_string().as_bytes())?;
         let hpath = dir.join(super::histories::HISTORIES);
-        let fresh = super::histories::read(dir, &self.manifest.campaign_id, false).is_some();
+        let fresh = super::histories::recorded(dir, &self.manifest.campaign_id);
         let owner = self.mine().next() == Some(0);
         if spec.report.histories > 0 && !fresh && owner {
             let mut t = super::histories::histories_table(
