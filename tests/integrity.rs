@@ -12,7 +12,7 @@ use ascentmc::campaign::execution::cache::{
 };
 use ascentmc::campaign::execution::manifest::Manifest;
 use ascentmc::campaign::execution::parts::fly_chunk;
-use ascentmc::campaign::{run, CampaignOptions, Spec};
+use ascentmc::campaign::{run, CampaignError, CampaignOptions, CampaignOutcome, Spec};
 use ascentmc::guidance::inner::Variant;
 use ascentmc::output::Table;
 use std::path::{Path, PathBuf};
@@ -48,6 +48,17 @@ fn opts(out: &Path) -> CampaignOptions {
         backend: Some(BackendChoice::Cpu),
         ..common::campaign_options(out)
     }
+}
+
+/// The campaign of `spec` in `out` finished with --resume (the CPU, as `opts`).
+fn resume(spec: &Path, out: &Path) -> Result<CampaignOutcome, CampaignError> {
+    run(
+        spec,
+        &CampaignOptions {
+            resume: true,
+            ..opts(out)
+        },
+    )
 }
 
 fn tables_equal(a: &Table, b: &Table) {
@@ -221,15 +232,7 @@ fn one_folder_one_campaign_process_per_shard() {
     let e = Manifest::load(&out).unwrap().unwrap().differences(&other);
     assert_eq!(e.len(), 1);
     assert_eq!(e[0].0, "backend");
-    let e = run(
-        &spec,
-        &CampaignOptions {
-            resume: true,
-            ..opts(&out)
-        },
-    )
-    .map(|_| ())
-    .map_err(|e| e.to_string());
+    let e = resume(&spec, &out).map(|_| ()).map_err(|e| e.to_string());
     assert!(e.is_ok(), "the same campaign resumes: {e:?}");
 }
 
@@ -514,14 +517,7 @@ fn a_damaged_part_is_found_named_and_run_again() {
     std::fs::write(&p2, &b2).unwrap();
     let e = write_report(&out, false).unwrap_err();
     assert!(e.contains("part-0000") && e.contains("--resume"), "{e}");
-    let o = run(
-        &spec,
-        &CampaignOptions {
-            resume: true,
-            ..opts(&out)
-        },
-    )
-    .unwrap();
+    let o = resume(&spec, &out).unwrap();
     assert_eq!(
         o.chunks_repaired, 2,
         "both damaged parts found and run again"
@@ -743,14 +739,7 @@ fn status_says_which_chunks_are_done_missing_or_damaged_per_shard() {
             .code()
     };
     assert_eq!(status(), Some(2), "missing chunks: exit 2");
-    run(
-        &spec,
-        &CampaignOptions {
-            resume: true,
-            ..opts(&out)
-        },
-    )
-    .unwrap();
+    resume(&spec, &out).unwrap();
     assert_eq!(status(), Some(0), "every chunk done: exit 0");
 }
 
@@ -924,14 +913,7 @@ fn histories_that_cannot_be_written_are_named_after_the_runs_are_flown() {
         "no report without the histories"
     );
     std::fs::remove_dir_all(out.join("histories.parquet")).unwrap();
-    let o = run(
-        &spec,
-        &CampaignOptions {
-            resume: true,
-            ..opts(&out)
-        },
-    )
-    .unwrap();
+    let o = resume(&spec, &out).unwrap();
     assert_eq!((o.chunks_run, o.chunks_skipped), (0, 4));
     assert!(out.join("histories.parquet").is_file());
     assert!(out.join("report.md").is_file());
