@@ -7,10 +7,17 @@ steps, the step control before issue 23 and the default one, each at several lar
 
     scripts/work_precision.py [SPEC] [RUNS] [OUT.svg]
         (default dispersions/baseline.toml, 200, docs/work_precision_<spec name>.svg)
+    scripts/work_precision.py --grid [OUT.svg]
+        (the stiff Iyy grid; default docs/work_precision_stiff_grid.svg)
 
-Every point is one `ascentmc bench --backend cpu --accuracy --json` of the first RUNS runs of
-SPEC with its [integration] table replaced (a hidden file beside SPEC, removed afterwards).
-Python's standard library only; the binary is BIN or target/release/ascentmc.
+Every point of a spec is one `ascentmc bench --backend cpu --accuracy --json` of the first
+RUNS runs of SPEC with its [integration] table replaced (a hidden file beside SPEC, removed
+afterwards); the binary is BIN or target/release/ascentmc. The grid's points are the 36 runs
+of tests/step_control.rs (Iyy x 0.01..100, the nominal's and rebuilt gains, with and without
+the alpha constraint), flown at every table by its ignored test
+`work_against_precision_on_the_grid` (cargo test --release) against the step-converged answer
+of each run; a point whose runs' statuses differ from that answer's is drawn hollow, with the
+count. Python's standard library only (3.11: tomllib).
 """
 
 import json
@@ -18,6 +25,7 @@ import math
 import os
 import subprocess
 import sys
+import tomllib
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BIN = os.environ.get("BIN", os.path.join(ROOT, "target", "release", "ascentmc"))
@@ -33,6 +41,13 @@ FAMILIES = [
         [0.1, 0.2, 0.5, 1.0, 2.0],
     ),
     ("default step control", "#1f77b4", "dt = {dt}\n", [0.25, 0.5, 1.0, 2.0]),
+]
+# The stiff grid: fixed steps down to the stiffest runs' pitch mode (coarser ones are unstable
+# there), the other families as above.
+GRID_FAMILIES = [
+    ("fixed steps", "#7f7f7f", 'mode = "fixed"\ndt = {dt}\n', [0.05, 0.02, 0.01, 0.005]),
+    FAMILIES[1],
+    FAMILIES[2],
 ]
 # (bench quantity, panel title, issue 23's bound)
 PANELS = [
@@ -73,6 +88,42 @@ def measure(spec, runs, table):
     v = json.loads(out)
     worst = {w["quantity"]: w for w in v["against_converged"]["worst"]}
     return v, worst
+
+
+def measure_grid():
+    """Every family's points on the stiff grid, from one run of the ignored test."""
+    tables = [
+        {"label": label, "integration": tomllib.loads(table.format(dt=dt))}
+        for label, _, table, dts in GRID_FAMILIES
+        for dt in dts
+    ]
+    env = dict(os.environ, ASCENTMC_WORK_PRECISION=json.dumps(tables))
+    out = subprocess.run(
+        ["cargo", "test", "--release", "--test", "step_control",
+         "work_against_precision_on_the_grid", "--", "--ignored", "--nocapture"],
+        check=True, capture_output=True, text=True, cwd=ROOT, env=env,
+    ).stdout
+    lines = [json.loads(l.split(" ", 1)[1]) for l in out.splitlines()
+             if l.startswith("WORK_PRECISION ")]
+    if len(lines) != len(tables):
+        sys.exit(f"work_precision.py: {len(lines)} of {len(tables)} points came back:\n{out}")
+    results = []
+    for label, colour, _, dts in GRID_FAMILIES:
+        pts = []
+        for v in [v for v in lines if v["label"] == label]:
+            worst = {w["quantity"]: w for w in v["against_converged"]["worst"]}
+            err = {q: worst[q]["max_ratio"] for q, _, _ in PANELS}
+            differ = len(v["against_converged"]["status_differs"])
+            pts.append({"dt": v["dt"], "rhs": v["rhs_evaluations_per_run"], "err": err,
+                        "differ": differ})
+            print(f"{label}, dt {v['dt']} s: {v['rhs_evaluations_per_run']:.0f} rhs per run "
+                  f"(median {v['rhs_evaluations_median']:.0f}); "
+                  + ", ".join(f"{q} {worst[q]['max_abs_diff']:.3g} ({err[q]:.3f} of its bound, "
+                              f"{v['worst_run'].get(q, 'no run')})" for q, _, _ in PANELS)
+                  + f"; statuses differ: {v['status_differs']}", flush=True)
+        results.append((label, colour, pts))
+    print(f"left out (fixed steps never settle): {lines[0]['never_settle']}")
+    return results
 
 
 def svg(title, results, out):
@@ -123,24 +174,39 @@ def svg(title, results, out):
             parts.append(f'<polyline points="{path}" fill="none" stroke="{colour}" '
                          'stroke-width="1.5"/>')
             for r in pts:
+                differ = r.get("differ", 0)
+                fill = "white" if differ else colour
+                note = f" ({differ} statuses differ)" if differ else ""
                 parts.append(f'<circle cx="{px(r["rhs"]):.1f}" cy="{py(r["err"][q]):.1f}" '
-                             f'r="3.5" fill="{colour}"><title>{label}, dt {r["dt"]} s: '
-                             f'{r["rhs"]:.0f} rhs, {r["err"][q]:.3g} of the bound</title></circle>')
+                             f'r="3.5" fill="{fill}" stroke="{colour}"><title>{label}, dt '
+                             f'{r["dt"]} s: {r["rhs"]:.0f} rhs, {r["err"][q]:.3g} of the bound'
+                             f'{note}</title></circle>')
+                tag = f'{r["dt"]:g}' + (f" ({differ}x)" if differ else "")
                 parts.append(f'<text x="{px(r["rhs"]) + 5:.1f}" y="{py(r["err"][q]) - 5:.1f}" '
-                             f'font-size="9" fill="{colour}">{r["dt"]:g}</text>')
+                             f'font-size="9" fill="{colour}">{tag}</text>')
     ly = h - 18
     for i, (label, colour, _) in enumerate(results):
         lx = pad + i * 250
         parts.append(f'<rect x="{lx}" y="{ly - 9}" width="14" height="3" fill="{colour}"/>')
         parts.append(f'<text x="{lx + 20}" y="{ly - 4}">{label}</text>')
+    hollow = any(r.get("differ") for _, _, pts in results for r in pts)
     parts.append(f'<text x="{w - pad}" y="{ly - 4}" text-anchor="end">point labels: the '
                  'largest step [s]</text>')
+    if hollow:
+        parts.append(f'<text x="{w - pad}" y="{ly + 10}" text-anchor="end">hollow, (nx): n '
+                     'runs whose status differs from the converged answer\'s</text>')
     parts.append("</svg>")
     with open(out, "w") as f:
         f.write("\n".join(parts) + "\n")
 
 
 def main():
+    if len(sys.argv) > 1 and sys.argv[1] == "--grid":
+        out = sys.argv[2] if len(sys.argv) > 2 else "docs/work_precision_stiff_grid.svg"
+        svg("Work against precision: the stiff Iyy grid (36 runs) against their step-converged "
+            "answer", measure_grid(), out)
+        print(f"wrote {out}")
+        return
     spec = sys.argv[1] if len(sys.argv) > 1 else "dispersions/baseline.toml"
     runs = int(sys.argv[2]) if len(sys.argv) > 2 else 200
     name = os.path.splitext(os.path.basename(spec))[0]

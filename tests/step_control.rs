@@ -6,7 +6,8 @@
 //! |alpha| 0.05%: sim::convergence::QUANTITIES), or the converged answer's non-ok status; the
 //! GPU gives
 //! the same statuses and numbers; a campaign with Iyy spread over x0.05..x10 has no silent
-//! outliers on either backend; a step budget ends a run that asks for too many steps.
+//! outliers on either backend; a step budget ends a run that asks for too many steps. The grid's
+//! work against precision (`scripts/work_precision.py --grid`) is measured here too (ignored).
 
 mod common;
 
@@ -73,12 +74,11 @@ fn converged(g: &GainBuild, r: &Reference, p: &RunParams) -> Option<(RunResult, 
     None
 }
 
-#[test]
-fn every_run_of_the_epsilon_grid_is_right_or_flagged() {
-    let (r, g, rebuilt) = setup();
-    let s = SimSettings::default();
-    let mut flagged = 0;
-    let mut beyond = vec![];
+/// The grid's 36 runs: each Iyy scale with the nominal's gains and with gains rebuilt for it,
+/// without and with the alpha constraint (the gains' name with each).
+fn grid() -> Vec<(&'static str, &'static GainBuild, RunParams)> {
+    let (_, g, rebuilt) = setup();
+    let mut runs = Vec::new();
     for (k, &iyy) in IYY_SCALES.iter().enumerate() {
         for (gname, gains) in [("nominal gains", g), ("rebuilt gains", &rebuilt[k])] {
             for alpha in [false, true] {
@@ -87,69 +87,164 @@ fn every_run_of_the_epsilon_grid_is_right_or_flagged() {
                     alpha_constraint: alpha,
                     ..RunParams::default()
                 };
-                let a = fly(&gains.schedule, &r.problem.vehicle, &p, &s, None);
-                let c = converged(gains, r, &p);
-                let line = format!(
-                    "Iyy x {iyy:<5} {gname}, alpha constraint {alpha:<5}: {:<16} m_f {:>10.2} kg, \
-                        {:>6} steps ({} rejected)",
-                    a.status.name(),
-                    a.m_f,
-                    a.steps,
-                    a.rejected_steps
-                );
-                match &c {
-                    Some((c, dt)) => println!(
-                        "{line}; converged ({} at dt {dt}) {:>10.2} kg: d m_f {:+.3} kg, d perigee \
-                            {:+.2} m, d apogee {:+.2} m",
-                        c.status.name(),
-                        c.m_f,
-                        a.m_f - c.m_f,
-                        a.perigee_alt - c.perigee_alt,
-                        a.apogee_alt - c.apogee_alt
-                    ),
-                    None => println!("{line}; fixed steps never settle"),
-                }
-                if a.status != Status::Ok {
-                    // Flagged: the converged answer (where fixed steps settle) says the same.
-                    if let Some((c, _)) = &c {
-                        assert_eq!(
-                            a.status, c.status,
-                            "{line}: the converged run is {:?}",
-                            c.status
-                        );
-                    }
-                    flagged += 1;
-                    continue;
-                }
-                let (c, _) =
-                    c.unwrap_or_else(|| panic!("{line}: 'ok' where fixed steps never converge"));
+                runs.push((gname, gains, p));
+            }
+        }
+    }
+    runs
+}
+
+#[test]
+fn every_run_of_the_epsilon_grid_is_right_or_flagged() {
+    let (r, _, _) = setup();
+    let s = SimSettings::default();
+    let mut flagged = 0;
+    let mut beyond = vec![];
+    for (gname, gains, p) in grid() {
+        let (iyy, alpha) = (p.iyy_scale, p.alpha_constraint);
+        let a = fly(&gains.schedule, &r.problem.vehicle, &p, &s, None);
+        let c = converged(gains, r, &p);
+        let line = format!(
+            "Iyy x {iyy:<5} {gname}, alpha constraint {alpha:<5}: {:<16} m_f {:>10.2} kg, \
+                {:>6} steps ({} rejected)",
+            a.status.name(),
+            a.m_f,
+            a.steps,
+            a.rejected_steps
+        );
+        match &c {
+            Some((c, dt)) => println!(
+                "{line}; converged ({} at dt {dt}) {:>10.2} kg: d m_f {:+.3} kg, d perigee \
+                    {:+.2} m, d apogee {:+.2} m",
+                c.status.name(),
+                c.m_f,
+                a.m_f - c.m_f,
+                a.perigee_alt - c.perigee_alt,
+                a.apogee_alt - c.apogee_alt
+            ),
+            None => println!("{line}; fixed steps never settle"),
+        }
+        if a.status != Status::Ok {
+            // Flagged: the converged answer (where fixed steps settle) says the same.
+            if let Some((c, _)) = &c {
                 assert_eq!(
-                    c.status,
-                    Status::Ok,
-                    "{line}: 'ok' where the converged run is {:?}",
+                    a.status, c.status,
+                    "{line}: the converged run is {:?}",
                     c.status
                 );
-                let cmp = compare(&[a], &[c]);
-                let fr: Vec<String> = cmp
-                    .worst
-                    .iter()
-                    .map(|w| format!("{} {:.3}", w.quantity, w.max_ratio))
-                    .collect();
-                println!("    of the bounds: {}", fr.join(", "));
-                for w in &cmp.worst {
-                    if w.max_ratio > 1.0 {
-                        beyond.push(format!(
-                            "{line}: {} at {:.3} of its bound",
-                            w.quantity, w.max_ratio
-                        ));
-                    }
-                }
+            }
+            flagged += 1;
+            continue;
+        }
+        let (c, _) = c.unwrap_or_else(|| panic!("{line}: 'ok' where fixed steps never converge"));
+        assert_eq!(
+            c.status,
+            Status::Ok,
+            "{line}: 'ok' where the converged run is {:?}",
+            c.status
+        );
+        let cmp = compare(&[a], &[c]);
+        let fr: Vec<String> = cmp
+            .worst
+            .iter()
+            .map(|w| format!("{} {:.3}", w.quantity, w.max_ratio))
+            .collect();
+        println!("    of the bounds: {}", fr.join(", "));
+        for w in &cmp.worst {
+            if w.max_ratio > 1.0 {
+                beyond.push(format!(
+                    "{line}: {} at {:.3} of its bound",
+                    w.quantity, w.max_ratio
+                ));
             }
         }
     }
     println!("{}", beyond.join("\n"));
     println!("{flagged} of 36 runs flagged non-ok");
     assert!(beyond.is_empty(), "beyond the bounds");
+}
+
+/// Work against precision on the grid (docs/performance.md, drawn by `scripts/work_precision.py
+/// --grid`): the grid flown at each `[integration]` table of ASCENTMC_WORK_PRECISION (a JSON
+/// list of {"label": ..., "integration": {...}}, the keys of a spec's table), one line
+/// `WORK_PRECISION {json}` each: the right-hand sides per run (mean and median over the 36)
+/// and, against the step-converged answer, the worst difference of every quantity over the
+/// runs "ok" in both with the runs whose status differs (sim::convergence::compare). Runs whose
+/// fixed steps never settle are left out of the comparison (and counted).
+#[test]
+#[ignore = "a measurement: scripts/work_precision.py --grid"]
+fn work_against_precision_on_the_grid() {
+    use ascentmc::campaign::definition::spec::Integration;
+    use rayon::prelude::*;
+    #[derive(serde::Deserialize)]
+    struct Table {
+        label: String,
+        integration: Integration,
+    }
+    let tables: Vec<Table> = serde_json::from_str(
+        &std::env::var("ASCENTMC_WORK_PRECISION")
+            .expect("ASCENTMC_WORK_PRECISION: the [integration] tables to fly, as JSON"),
+    )
+    .expect("ASCENTMC_WORK_PRECISION: a JSON list of {\"label\", \"integration\"}");
+    let (r, _, _) = setup();
+    let runs = grid();
+    let names: Vec<String> = runs
+        .iter()
+        .map(|(gname, _, p)| {
+            format!(
+                "Iyy x {}, {gname}, alpha constraint {}",
+                p.iyy_scale, p.alpha_constraint
+            )
+        })
+        .collect();
+    let fly_all = |s: &SimSettings| -> Vec<RunResult> {
+        runs.par_iter()
+            .map(|(_, gains, p)| fly(&gains.schedule, &r.problem.vehicle, p, s, None))
+            .collect()
+    };
+    let truth: Vec<Option<RunResult>> = runs
+        .par_iter()
+        .map(|(_, gains, p)| converged(gains, r, p).map(|(c, _)| c))
+        .collect();
+    let settled: Vec<usize> = (0..runs.len()).filter(|&i| truth[i].is_some()).collect();
+    let truth: Vec<RunResult> = settled.iter().filter_map(|&i| truth[i]).collect();
+    for t in &tables {
+        let mut s = SimSettings::default();
+        t.integration.apply(&mut s);
+        let ours = fly_all(&s);
+        let mut rhs: Vec<f64> = ours.iter().map(|o| o.rhs_evaluations as f64).collect();
+        rhs.sort_by(f64::total_cmp);
+        let mean = rhs.iter().sum::<f64>() / rhs.len() as f64;
+        let median = 0.5 * (rhs[rhs.len() / 2 - 1] + rhs[rhs.len() / 2]);
+        let kept: Vec<RunResult> = settled.iter().map(|&i| ours[i]).collect();
+        let cmp = compare(&kept, &truth);
+        // Each quantity's worst run by name.
+        let worst: serde_json::Map<String, serde_json::Value> = cmp
+            .worst
+            .iter()
+            .filter_map(|w| {
+                Some((
+                    w.quantity.to_string(),
+                    names[settled[w.run?]].clone().into(),
+                ))
+            })
+            .collect();
+        let line = serde_json::json!({
+            "label": t.label,
+            "dt": t.integration.dt,
+            "runs": runs.len(),
+            "rhs_evaluations_per_run": mean,
+            "rhs_evaluations_median": median,
+            "never_settle": (0..runs.len())
+                .filter(|i| !settled.contains(i))
+                .map(|i| names[i].clone())
+                .collect::<Vec<_>>(),
+            "status_differs": cmp.status_differs.iter().map(|&i| names[settled[i]].clone()).collect::<Vec<_>>(),
+            "worst_run": worst,
+            "against_converged": cmp,
+        });
+        println!("WORK_PRECISION {line}");
+    }
 }
 
 /// The epsilon grid flown on the GPU (f64 state where the adapter has it) gives the CPU's

@@ -152,6 +152,18 @@ impl Default for Integration {
     }
 }
 
+impl Integration {
+    /// `s` integrated as the table says (its largest step, mode, budget and rules).
+    pub fn apply(&self, s: &mut crate::sim::SimSettings) {
+        s.dt = self.dt;
+        s.step.mode = self.mode;
+        s.step.max_steps = self.max_steps;
+        s.step.land_on_nodes = self.land_on_nodes;
+        s.step.gimbal_kinks = self.gimbal_kinks;
+        s.step.dense_peaks = self.dense_peaks;
+    }
+}
+
 /// A fixed case: a name and parameter deviations.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Case {
@@ -330,15 +342,10 @@ impl Spec {
     /// The closed loop's settings for this spec's runs.
     pub fn sim_settings(&self) -> crate::sim::SimSettings {
         let mut s = crate::sim::SimSettings {
-            dt: self.integration.dt,
             gimbal_limit: self.gimbal_limit,
             ..Default::default()
         };
-        s.step.mode = self.integration.mode;
-        s.step.max_steps = self.integration.max_steps;
-        s.step.land_on_nodes = self.integration.land_on_nodes;
-        s.step.gimbal_kinks = self.integration.gimbal_kinks;
-        s.step.dense_peaks = self.integration.dense_peaks;
+        self.integration.apply(&mut s);
         s.law.pitch_rate_reference = self.pitch_rate_reference;
         s.alpha_switch_fraction = self.vehicle.alpha_switch_fraction;
         s.wind = self.wind;
