@@ -735,9 +735,9 @@ fn plan(v: Veh, r: Run, e: Events) -> Planned {
             }
         }
         h = max(min(min(h, r.h_ctrl), globals[G_STIFF] / r.k1.rho), globals[G_MIN_STEP]);
-        if (globals[G_LAND_ON_NODES] > R(0.5)) {
-            // Within NODE_SPLIT steps of the next node, equal steps that end on it
-            // (sim::flight::plan).
+        if (globals[G_LAND_ON_NODES] > R(0.5) || r.k1.sigma < R(NODE_DAMPING)) {
+            // Within NODE_SPLIT steps of the next node, equal steps that end on it, where
+            // land_on_nodes asks and where the pitch loop damps slowly (sim::flight::plan).
             let tn = to_node(r.stage, r.x[4], r.k1.d[4]);
             if (tn < h * R(NODE_SPLIT)) {
                 h = tn / (floor(tn / h * (R(1.0) - R(SPLIT_ROUND))) + R(1.0));

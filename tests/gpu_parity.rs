@@ -337,8 +337,14 @@ fn parity(precision: Precision) {
             // "No staging" is NaN on both; except, in the f32 form, for a run that fails (a
             // vehicle tumbling at its gimbal limit, falling back): whether it reaches staging
             // before it ends is then decided by round-off in a flight out of control (one
-            // such run of the 32 measured, cm x 8: -194 deg at staging on the CPU).
-            let chaotic = a.status != Status::Ok && eng.precision != Precision::F64;
+            // such run of the 32 measured, cm x 8: -194 deg at staging on the CPU). In the f64
+            // form too for a run that tumbles (|alpha| past 90 deg): the slow loop's rule lands
+            // its steps on the schedule's nodes while sigma < step::NODE_DAMPING, and a sigma
+            // swinging through that line in a flight out of control flips with round-off (Iyy
+            // x 100 with the nominal's gains: -194 deg at staging on the CPU, no staging on
+            // the GPU, step_unresolved on both).
+            let tumbling = a.max_abs_alpha > std::f64::consts::FRAC_PI_2;
+            let chaotic = a.status != Status::Ok && (eng.precision != Precision::F64 || tumbling);
             if !chaotic {
                 assert_eq!(
                     a.alpha_at_staging.is_nan(),

@@ -1,6 +1,7 @@
 //! Step control (src/sim/step.rs, docs/model.md R10): every run is right or flagged. For the Iyy
 //! scales of an epsilon study, with the nominal's gains and with gains rebuilt for that
-//! inertia, with and without the alpha constraint, `simulate`'s default settings either give
+//! inertia, with and without the alpha constraint, `simulate`'s default settings (at the default
+//! largest step, 2 s, and at 1.5, 1 and 0.5 s) either give
 //! "ok" within issue 23's bounds of the step-converged answer in every quantity it bounds (m_f
 //! 0.01 kg, perigee and apogee 1 m, t_f 1 ms, alpha at staging 1e-4 deg, max qbar and max qbar
 //! |alpha| 0.05%: sim::convergence::QUANTITIES), or the converged answer's non-ok status; the
@@ -20,14 +21,19 @@ use std::sync::OnceLock;
 /// Issue 23's bounds on m_f \[kg\] and on perigee and apogee \[m\] against the step-converged
 /// answer (the converged answer settles in these whatever the runs' status; the grid's "ok" runs
 /// are held to every bound of sim::convergence::QUANTITIES). Measured (machine E, the default
-/// settings): the worst "ok" run of the grid is Iyy x 100 with rebuilt gains, 0.008 kg (0.77
-/// of the bound) and 0.06 m; the worst alpha at staging is Iyy x 30 with the nominal's gains,
-/// 0.57 of its bound (3.4 before the slow loop's approach rule, step.rs); before the final
-/// stretch's rule that run's m_f was 0.011 kg off.
+/// settings, with the slow loop's node rule, step::NODE_DAMPING): the worst "ok" run in m_f is
+/// Iyy x 1 with the constraint, 0.0026 kg (0.26 of the bound), in the orbit Iyy x 100 with
+/// rebuilt gains, 0.02 m (before the node rule that run was 0.008 kg off, 0.78 of the bound,
+/// by two errors of opposite sign); the worst of every quantity is max |q| at Iyy x 0.3 with
+/// rebuilt gains, 0.91 of its bound; alpha at staging 0.15 (Iyy x 30 with the nominal's gains
+/// was 3.4 before the slow loop's approach rule, step.rs).
 const M_F_BOUND: f64 = 0.01;
 const ORBIT_BOUND: f64 = 1.0;
 
 const IYY_SCALES: [f64; 9] = [0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0, 30.0, 100.0];
+
+/// The largest steps the grid is held at \[s\]: the default first.
+const LARGEST_STEPS: [f64; 4] = [2.0, 1.5, 1.0, 0.5];
 
 fn setup() -> &'static (Reference, GainBuild, Vec<GainBuild>) {
     static S: OnceLock<(Reference, GainBuild, Vec<GainBuild>)> = OnceLock::new();
@@ -97,70 +103,88 @@ fn grid() -> Vec<(&'static str, &'static GainBuild, RunParams)> {
 #[test]
 fn every_run_of_the_epsilon_grid_is_right_or_flagged() {
     let (r, _, _) = setup();
-    let s = SimSettings::default();
+    assert_eq!(
+        LARGEST_STEPS[0],
+        SimSettings::default().dt,
+        "the default first"
+    );
     let mut flagged = 0;
     let mut beyond = vec![];
     for (gname, gains, p) in grid() {
         let (iyy, alpha) = (p.iyy_scale, p.alpha_constraint);
-        let a = fly(&gains.schedule, &r.problem.vehicle, &p, &s, None);
         let c = converged(gains, r, &p);
-        let line = format!(
-            "Iyy x {iyy:<5} {gname}, alpha constraint {alpha:<5}: {:<16} m_f {:>10.2} kg, \
-                {:>6} steps ({} rejected)",
-            a.status.name(),
-            a.m_f,
-            a.steps,
-            a.rejected_steps
-        );
-        match &c {
-            Some((c, dt)) => println!(
-                "{line}; converged ({} at dt {dt}) {:>10.2} kg: d m_f {:+.3} kg, d perigee \
-                    {:+.2} m, d apogee {:+.2} m",
-                c.status.name(),
-                c.m_f,
-                a.m_f - c.m_f,
-                a.perigee_alt - c.perigee_alt,
-                a.apogee_alt - c.apogee_alt
-            ),
-            None => println!("{line}; fixed steps never settle"),
-        }
-        if a.status != Status::Ok {
-            // Flagged: the converged answer (where fixed steps settle) says the same.
-            if let Some((c, _)) = &c {
-                assert_eq!(
-                    a.status, c.status,
-                    "{line}: the converged run is {:?}",
-                    c.status
-                );
+        // The default, and largest steps below it: a shorter step must not be less right (the
+        // schedule's nodes crossed at 0.5, 1 and 1.5 s left one off-design run each beyond a
+        // bound before the slow loop's node rule, step::NODE_DAMPING).
+        for dt in LARGEST_STEPS {
+            let s = SimSettings {
+                dt,
+                ..SimSettings::default()
+            };
+            let a = fly(&gains.schedule, &r.problem.vehicle, &p, &s, None);
+            let line = format!(
+                "Iyy x {iyy:<5} {gname}, alpha constraint {alpha:<5}, dt {dt:<3}: {:<16} m_f \
+                    {:>10.2} kg, {:>6} steps ({} rejected)",
+                a.status.name(),
+                a.m_f,
+                a.steps,
+                a.rejected_steps
+            );
+            match &c {
+                Some((c, dt)) => println!(
+                    "{line}; converged ({} at dt {dt}) {:>10.2} kg: d m_f {:+.3} kg, d perigee \
+                        {:+.2} m, d apogee {:+.2} m",
+                    c.status.name(),
+                    c.m_f,
+                    a.m_f - c.m_f,
+                    a.perigee_alt - c.perigee_alt,
+                    a.apogee_alt - c.apogee_alt
+                ),
+                None => println!("{line}; fixed steps never settle"),
             }
-            flagged += 1;
-            continue;
-        }
-        let (c, _) = c.unwrap_or_else(|| panic!("{line}: 'ok' where fixed steps never converge"));
-        assert_eq!(
-            c.status,
-            Status::Ok,
-            "{line}: 'ok' where the converged run is {:?}",
-            c.status
-        );
-        let cmp = compare(&[a], &[c]);
-        let fr: Vec<String> = cmp
-            .worst
-            .iter()
-            .map(|w| format!("{} {:.3}", w.quantity, w.max_ratio))
-            .collect();
-        println!("    of the bounds: {}", fr.join(", "));
-        for w in &cmp.worst {
-            if w.max_ratio > 1.0 {
-                beyond.push(format!(
-                    "{line}: {} at {:.3} of its bound",
-                    w.quantity, w.max_ratio
-                ));
+            if a.status != Status::Ok {
+                // Flagged: the converged answer (where fixed steps settle) says the same.
+                if let Some((c, _)) = &c {
+                    assert_eq!(
+                        a.status, c.status,
+                        "{line}: the converged run is {:?}",
+                        c.status
+                    );
+                }
+                flagged += 1;
+                continue;
+            }
+            let (c, _) = c
+                .as_ref()
+                .unwrap_or_else(|| panic!("{line}: 'ok' where fixed steps never converge"));
+            assert_eq!(
+                c.status,
+                Status::Ok,
+                "{line}: 'ok' where the converged run is {:?}",
+                c.status
+            );
+            let cmp = compare(&[a], std::slice::from_ref(c));
+            let fr: Vec<String> = cmp
+                .worst
+                .iter()
+                .map(|w| format!("{} {:.3}", w.quantity, w.max_ratio))
+                .collect();
+            println!("    of the bounds: {}", fr.join(", "));
+            for w in &cmp.worst {
+                if w.max_ratio > 1.0 {
+                    beyond.push(format!(
+                        "{line}: {} at {:.3} of its bound",
+                        w.quantity, w.max_ratio
+                    ));
+                }
             }
         }
     }
     println!("{}", beyond.join("\n"));
-    println!("{flagged} of 36 runs flagged non-ok");
+    println!(
+        "{flagged} of {} flights flagged non-ok",
+        36 * LARGEST_STEPS.len()
+    );
     assert!(beyond.is_empty(), "beyond the bounds");
 }
 

@@ -113,6 +113,7 @@ pub fn constants() -> Vec<(String, f64)> {
             ("END_TIME", crate::sim::step::END_TIME),
             ("END_STEP", crate::sim::step::END_STEP),
             ("NODE_SPLIT", crate::sim::step::NODE_SPLIT),
+            ("NODE_DAMPING", crate::sim::step::NODE_DAMPING),
             ("SPLIT_ROUND", crate::sim::step::SPLIT_ROUND),
         ] {
             v.push((name.into(), x));

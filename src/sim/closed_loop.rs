@@ -27,9 +27,10 @@ pub(crate) struct ClosedLoop {
     wind: WindProfile,
     /// Any run may meet wind (the profile is not still air).
     windy: bool,
-    /// The step control lands on the schedule's nodes (StepControl::land_on_nodes): only
-    /// then is the time to the next node worked out.
-    land_on_nodes: bool,
+    /// Under step control steps may land on the schedule's nodes (StepControl::land_on_nodes,
+    /// or a slowly damped loop: step::NODE_DAMPING): only then is the time to the next node
+    /// worked out.
+    node_times: bool,
 }
 
 impl ClosedLoop {
@@ -41,7 +42,7 @@ impl ClosedLoop {
             law: s.law,
             wind: s.wind,
             windy: !s.wind.is_still(),
-            land_on_nodes: s.step.land_on_nodes,
+            node_times: s.step.mode == super::StepMode::Adaptive,
         }
     }
 }
@@ -192,7 +193,7 @@ pub(crate) fn eval<R: Lanes, K: Kernels<R>, const FULL: bool>(
             c.k_q,
         );
         // The mass falls at -d[4] > 0: the node's time ahead (-inf node: +inf).
-        let to_node = if m.land_on_nodes {
+        let to_node = if m.node_times {
             (x[4] - p.ix.next_node(x[4])) / (-d[4]).max(R::splat(f64::MIN_POSITIVE))
         } else {
             R::splat(f64::INFINITY)

@@ -211,7 +211,8 @@ fn reaches<R: Real>(t: R, h: R, t_event: R) -> R::Mask {
 /// The next step in every lane: at most dt; under step control also at most the error
 /// control's proposal and stiffness_factor / rho (the pitch-mode bound at the run's state),
 /// at least min_step (step.rs), short before a staging (before_staging) and through
-/// a gust, and ending on the next schedule node where it would cross one (`land_on_nodes`).
+/// a gust, and ending on the next schedule node where it would cross one (`land_on_nodes`, and
+/// wherever the pitch loop damps slower than step::NODE_DAMPING).
 /// `k1` is the evaluation at the run's state.
 #[inline(always)]
 pub(crate) fn plan<R: Lanes>(
@@ -240,9 +241,16 @@ pub(crate) fn plan<R: Lanes>(
         .min(o.h_ctrl)
         .min(R::splat(ctl.stiffness_factor) / k1.rho)
         .max(R::splat(ctl.min_step));
-        if ctl.land_on_nodes {
-            (cut, h) = to_the_node(k1.to_node, h);
-        }
+        // On the next node where land_on_nodes asks and where the pitch loop damps slowly
+        // (step::NODE_DAMPING).
+        let land = if ctl.land_on_nodes {
+            <R::Mask as Mask>::splat(true)
+        } else {
+            k1.sigma.lt(R::splat(step::NODE_DAMPING))
+        };
+        let (near, to_node) = to_the_node(k1.to_node, h);
+        cut = land.and(near);
+        h = land.select(to_node, h);
     }
     let t = o.t;
     Plan {

@@ -442,7 +442,8 @@ pub(crate) fn describe(s: &SimSettings) -> String {
         StepMode::Adaptive => format!(
             "RK4, step <= {} s and <= {} / rho (pitch-mode bound), embedded error estimate h/6 (k4 \
                 - k5) <= atol {:?} + rtol {} |x| (rejected steps retried), min step {} s, budget \
-                {} steps; staging and alpha switch on exact steps{}; steps within {} s of a staging \
+                {} steps; staging and alpha switch on exact steps{}; steps end on the schedule's \
+                nodes where sigma < {} /s; steps within {} s of a staging \
                 <= {} s (within {} / sigma, the pitch loop's damping, at most {} s: <= {} s), \
                 within {} s of the end <= {} s; a gust crossed in at least {} steps; peaks {}; end at a = a_f by secant",
             s.dt,
@@ -457,6 +458,7 @@ pub(crate) fn describe(s: &SimSettings) -> String {
                 (false, true) => "; steps end on the schedule's nodes",
                 (false, false) => "",
             },
+            super::step::NODE_DAMPING,
             super::step::APPROACH_TIME,
             super::step::APPROACH_STEP,
             super::step::APPROACH_DAMPING,

@@ -58,7 +58,14 @@
 //!   of the next node the distance is split into equal steps). That holds a run to one step
 //!   per node interval at least: 2 740 right-hand sides per baseline run against 2 270
 //!   crossing them, for a worst m_f error of 1.9 g against 3.7 g (400 runs,
-//!   docs/performance.md).
+//!   docs/performance.md). A slowly damped pitch loop carries each kink's transient further
+//!   and adds them up: on the stiff grid, crossing the nodes at a largest step of 0.5, 1 or
+//!   1.5 s left one off-design run each beyond a bound with status ok (alpha at staging at
+//!   Iyy x 3, m_f at Iyy x 100 with rebuilt gains). So a run whose loop damps slower than
+//!   NODE_DAMPING (sigma < 0.8 /s, half the paper's vehicle's 1.6 /s at staging) lands on the
+//!   nodes whatever `land_on_nodes` says: every largest step from 0.25 to 2 s then holds the
+//!   grid within its bounds, for 8 more right-hand sides per baseline run (docs/performance.md,
+//!   the stiff grid's work against precision).
 //!
 //! Steps that start within APPROACH_TIME (5 s) of a staging are at most APPROACH_STEP (0.25 s,
 //! sim::flight::before_staging): alpha at staging is sampled there, and its error is the
@@ -244,6 +251,11 @@ pub(crate) const END_TIME: f64 = 80.0;
 
 /// The largest step \[s\] in the final stretch (END_TIME).
 pub(crate) const END_STEP: f64 = 1.0;
+
+/// Under step control, a run whose pitch loop damps slower than this \[1/s\] (sigma, its least
+/// decay rate) lands on the schedule's nodes whatever `land_on_nodes` says (module docs,
+/// "Kinks"); the paper's vehicle's damps at 1.6 /s at staging.
+pub(crate) const NODE_DAMPING: f64 = 0.8;
 
 /// Steps land on the schedule's next node (StepControl::land_on_nodes) once it is within this
 /// many steps: the distance is split into equal steps.
