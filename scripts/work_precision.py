@@ -47,7 +47,10 @@ FAMILIES = [
 GRID_FAMILIES = [
     ("fixed steps", "#7f7f7f", 'mode = "fixed"\ndt = {dt}\n', [0.05, 0.02, 0.01, 0.005]),
     FAMILIES[1],
-    FAMILIES[2],
+    ("default step control", "#1f77b4", "dt = {dt}\n", [0.25, 0.5, 1.0, 1.5, 2.0]),
+    # The default with steps that end on the schedule's nodes (the law's kinks).
+    ("default, land_on_nodes", "#9467bd", "dt = {dt}\nland_on_nodes = true\n",
+     [0.25, 0.5, 1.0, 1.5, 2.0]),
 ]
 # (bench quantity, panel title, issue 23's bound)
 PANELS = [
@@ -121,6 +124,9 @@ def measure_grid():
                   + ", ".join(f"{q} {worst[q]['max_abs_diff']:.3g} ({err[q]:.3f} of its bound, "
                               f"{v['worst_run'].get(q, 'no run')})" for q, _, _ in PANELS)
                   + f"; statuses differ: {v['status_differs']}", flush=True)
+            top = max(v["against_converged"]["worst"], key=lambda w: w["max_ratio"])
+            print(f"    worst of every quantity: {top['quantity']} at {top['max_ratio']:.3f} of "
+                  f"its bound ({v['worst_run'].get(top['quantity'], 'no run')})", flush=True)
         results.append((label, colour, pts))
     print(f"left out (fixed steps never settle): {lines[0]['never_settle']}")
     return results
@@ -184,17 +190,19 @@ def svg(title, results, out):
                 tag = f'{r["dt"]:g}' + (f" ({differ}x)" if differ else "")
                 parts.append(f'<text x="{px(r["rhs"]) + 5:.1f}" y="{py(r["err"][q]) - 5:.1f}" '
                              f'font-size="9" fill="{colour}">{tag}</text>')
-    ly = h - 18
+    # Four families or hollow points: the notes go on a line of their own.
+    hollow = any(r.get("differ") for _, _, pts in results for r in pts)
+    crowded = hollow or len(results) > 3
+    ly = h - (28 if crowded else 18)
     for i, (label, colour, _) in enumerate(results):
-        lx = pad + i * 250
+        lx = pad + i * (250 if len(results) <= 3 else 210)
         parts.append(f'<rect x="{lx}" y="{ly - 9}" width="14" height="3" fill="{colour}"/>')
         parts.append(f'<text x="{lx + 20}" y="{ly - 4}">{label}</text>')
-    hollow = any(r.get("differ") for _, _, pts in results for r in pts)
-    parts.append(f'<text x="{w - pad}" y="{ly - 4}" text-anchor="end">point labels: the '
-                 'largest step [s]</text>')
+    note = "point labels: the largest step [s]"
     if hollow:
-        parts.append(f'<text x="{w - pad}" y="{ly + 10}" text-anchor="end">hollow, (nx): n '
-                     'runs whose status differs from the converged answer\'s</text>')
+        note += "; hollow, (nx): n runs whose status differs from the converged answer's"
+    parts.append(f'<text x="{w - pad}" y="{ly + 12 if crowded else ly - 4}" '
+                 f'text-anchor="end">{note}</text>')
     parts.append("</svg>")
     with open(out, "w") as f:
         f.write("\n".join(parts) + "\n")
