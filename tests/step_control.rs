@@ -110,7 +110,8 @@ fn every_run_of_the_epsilon_grid_is_right_or_flagged() {
     );
     let mut flagged = 0;
     let mut beyond = vec![];
-    for (gname, gains, p) in grid() {
+    let runs = grid();
+    for &(gname, gains, p) in &runs {
         let (iyy, alpha) = (p.iyy_scale, p.alpha_constraint);
         let c = converged(gains, r, &p);
         // The default, and largest steps below it: a shorter step must not be less right (the
@@ -183,7 +184,7 @@ fn every_run_of_the_epsilon_grid_is_right_or_flagged() {
     println!("{}", beyond.join("\n"));
     println!(
         "{flagged} of {} flights flagged non-ok",
-        36 * LARGEST_STEPS.len()
+        runs.len() * LARGEST_STEPS.len()
     );
     assert!(beyond.is_empty(), "beyond the bounds");
 }

@@ -84,13 +84,8 @@ pub fn ranks(x: &[f64]) -> Vec<f64> {
     r
 }
 
-/// Spearman rank correlation (0 when either side is constant).
-pub fn spearman(x: &[f64], y: &[f64]) -> f64 {
-    rank_correlation(&ranks(x), &ranks(y))
-}
-
-/// Spearman's rho from ranks already taken (`ranks`): their Pearson correlation, 0 when either
-/// side is constant.
+/// Spearman's rank correlation from ranks already taken (`ranks`, once per column however
+/// many pairs it enters): their Pearson correlation, 0 when either side is constant.
 pub fn rank_correlation(rx: &[f64], ry: &[f64]) -> f64 {
     let n = rx.len() as f64;
     let (mx, my) = (rx.iter().sum::<f64>() / n, ry.iter().sum::<f64>() / n);
@@ -132,6 +127,7 @@ mod tests {
 
     #[test]
     fn spearman_of_monotone_and_reversed() {
+        let spearman = |x: &[f64], y: &[f64]| rank_correlation(&ranks(x), &ranks(y));
         let x: Vec<f64> = (0..50).map(|i| i as f64).collect();
         let y: Vec<f64> = x.iter().map(|v| v.powi(3)).collect();
         assert!((spearman(&x, &y) - 1.0).abs() < 1e-12);
