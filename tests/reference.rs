@@ -47,10 +47,11 @@ fn nominal_reference_reproduces_table_4_1() {
     let r = nominal();
     assert_converged(r, "nominal");
     let s = r.summary();
+    let t_stage = s.t_stage_s.expect("the paper's vehicle stages");
     println!(
         "nominal: m_f = {:.3} kg, t_f = {:.4} s, staging {:.4} s, max gimbal {:.3} deg at {:.1} s, \
             |F| = {:.1e}, {} Newton iterations, {:.2} s",
-        s.m_f_kg, s.t_f_s, s.t_stage_s, s.max_gimbal_deg, s.max_gimbal_t_s, s.residual_norm, s.newton_iterations, s.solve_seconds
+        s.m_f_kg, s.t_f_s, t_stage, s.max_gimbal_deg, s.max_gimbal_t_s, s.residual_norm, s.newton_iterations, s.solve_seconds
     );
     let p = ascentmc::paper::TABLE_4_1.values;
     assert!(
@@ -80,13 +81,12 @@ fn nominal_reference_reproduces_table_4_1() {
         "{dhp} {dha} {dmf}"
     );
     assert!(
-        (s.t_stage_s - ascentmc::paper::STAGING_TIME_S).abs() < 1e-3,
-        "staging at {}",
-        s.t_stage_s
+        (t_stage - ascentmc::paper::STAGING_TIME_S).abs() < 1e-3,
+        "staging at {t_stage}"
     );
     assert!(
         (s.max_gimbal_deg - ascentmc::paper::MAX_GIMBAL_DEG).abs() < 0.1
-            && s.max_gimbal_t_s < s.t_stage_s,
+            && s.max_gimbal_t_s < t_stage,
         "max gimbal {} deg at {} s",
         s.max_gimbal_deg,
         s.max_gimbal_t_s

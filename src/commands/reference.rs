@@ -140,6 +140,18 @@ fn summary_json(
     v["k_bq_t0_consistent"] = cf.k_bq.into();
     v["k_btheta_stage_bwd_consistent"] = cb.k_btheta.into();
     v["k_bq_stage_bwd_consistent"] = cb.k_bq.into();
+    if s.t_stage_s.is_none() {
+        // One stage: there is no staging for these gains to be at.
+        for k in [
+            "k_btheta_stage_bwd",
+            "k_bq_stage_bwd",
+            "k_btheta_stage_bwd_consistent",
+            "k_bq_stage_bwd_consistent",
+        ] {
+            v[k] = serde_json::Value::Null;
+        }
+    }
+    v["insertion"] = def.target.insertion.describe().into();
     v["schedule_variant"] = serde_json::to_value(variant)?;
     v["schedule_iyy_scale"] = iyy_scale.into();
     v["schedule_build_seconds"] = g.seconds.into();
@@ -169,9 +181,26 @@ fn print_tables(r: &Reference, g: &crate::guidance::GainBuild, variant: Variant)
         "  |H(ts-) - H(ts+)| = {:.1e}, |H(tf)| = {:.1e}, min H_theta_theta = {:.3e}",
         s.h_jump_at_staging, s.h_final, s.legendre_clebsch_min
     );
+    match (
+        s.t_stage_s,
+        s.stage_altitude_km,
+        s.stage_v_mps,
+        s.stage_gamma_deg,
+        s.stage_alpha_deg,
+    ) {
+        (Some(t), Some(h), Some(v), Some(g), Some(a)) => println!(
+            "  staging at {t:.4} s: h = {h:.2} km, V = {v:.1} m/s, gamma = {g:.2} deg, alpha = {a:.2} deg"
+        ),
+        _ => println!("  one stage: no staging"),
+    }
+    let target = r.problem.target();
     println!(
-        "  staging at {:.4} s: h = {:.2} km, V = {:.1} m/s, gamma = {:.2} deg, alpha = {:.2} deg",
-        s.t_stage_s, s.stage_altitude_km, s.stage_v_mps, s.stage_gamma_deg, s.stage_alpha_deg
+        "  target {} x {} km{}, insertion {} (true anomaly {:.3} deg)",
+        crate::output::human((target.perigee_alt / 1e3 * 1e3).round() / 1e3),
+        crate::output::human((target.apogee_alt / 1e3 * 1e3).round() / 1e3),
+        if target.e == 0.0 { " (circular)" } else { "" },
+        r.problem.insertion.describe(),
+        s.insertion_anomaly_deg
     );
     println!(
         "  max gimbal {:.3} deg at t = {:.1} s; max qbar {:.0} Pa",
@@ -189,10 +218,18 @@ fn print_tables(r: &Reference, g: &crate::guidance::GainBuild, variant: Variant)
             "  vehicle {} ({}): m_f = {:.1} kg, t_f = {:.3} s, perigee {:.3} km, apogee {:.3} km",
             def.name, def.file, s.m_f_kg, s.t_f_s, s.perigee_km, s.apogee_km
         );
+        let at_staging = if s.t_stage_s.is_some() {
+            format!(
+                ", K_btheta(ts-) {:.4}, K_bq(ts-) {:.4}",
+                pb.k_btheta, pb.k_bq
+            )
+        } else {
+            String::new()
+        };
         println!(
-            "  inner gains (q scaled by tau_p = {:.3} s): K_btheta(t0) {:.4}, K_bq(t0) {:.4}, \
-            K_btheta(ts-) {:.4}, K_bq(ts-) {:.4} ({variant:?} variant; consistent: {:.4}, {:.4})",
-            g.schedule.tau_p, pf.k_btheta, pf.k_bq, pb.k_btheta, pb.k_bq, cf.k_btheta, cf.k_bq
+            "  inner gains (q scaled by tau_p = {:.3} s): K_btheta(t0) {:.4}, K_bq(t0) {:.4}\
+            {at_staging} ({variant:?} variant; consistent: {:.4}, {:.4})",
+            g.schedule.tau_p, pf.k_btheta, pf.k_bq, cf.k_btheta, cf.k_bq
         );
         println!(
             "  schedule built in {:.2} s from 8 re-solved Table 6.1 perturbations",

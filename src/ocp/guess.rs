@@ -4,22 +4,24 @@
 //!    attack alpha_1 in the first stage, a linear-tangent pitch law through the stages after
 //!    it, tan(chi) = tan(chi_2) - k (t - t_s), alpha = chi - gamma. For each alpha_1 of a fixed
 //!    grid, (chi_2, k) are found by Newton so that the flight reaches a = a_f with e = e_f and
-//!    gamma = 0 (insertion at perigee); the alpha_1 with the most final mass is kept. (A
+//!    gamma = 0 (insertion at perigee; at the insertion altitude's point where the vehicle file
+//!    fixes one); the alpha_1 with the most final mass is kept. (A
 //!    one-stage vehicle, or a start in the last stage, flies the linear-tangent law alone.)
 //! 2. Costates along that flight: with the steering fixed, the costate equations are linear,
-//!    and (lambda_r, lambda_V, lambda_gamma) do not depend on lambda_m. Integrating backward
-//!    from the transversality conditions gives lambda = nu_12 L12(t) + nu_13 L13(t); the
-//!    direction of (nu_12, nu_13) is the least-squares solution of H_alpha = 0 along the flight
-//!    (H_alpha is linear in lambda), the scale comes from H(t_f) = 0 with lambda_m(t_f) = -1,
-//!    and each separation's nu (the paper's nu_10) from H continuous there, from the last back.
+//!    and (lambda_r, lambda_V, lambda_gamma) do not depend on lambda_m. At t_f they lie in the
+//!    space the terminal conditions leave free (`terminal_basis`: normal to the orbit where
+//!    the optimum chooses the insertion point, any direction where it is fixed); integrating
+//!    backward from each basis vector b_i gives lambda = sum c_i L_i(t); the direction of c is
+//!    the least-squares solution of H_alpha = 0 along the flight (H_alpha is linear in
+//!    lambda), the scale comes from H(t_f) = 0 with lambda_m(t_f) = -1, and each separation's
+//!    nu (the paper's nu_10) from H continuous there, from the last back.
 //!
 //! The result seeds multiple shooting: node states from the flight, node costates from 2.
 
 use super::hamiltonian::{normalised_rates, rates_at_control, Phase};
-use super::problem::Problem;
-use super::shooting::psi;
+use super::problem::{Problem, TargetOrbit};
 use crate::model::Stage;
-use nalgebra::{DMatrix, U1};
+use nalgebra::DMatrix;
 use num_dual::Dual64;
 
 /// The steering law of the guess.
@@ -77,6 +79,9 @@ fn rk4(ph: &Phase, z: [f64; 4], t: f64, h: f64, law: &GuessLaw, t1: f64) -> [f64
     crate::integrate::rk4_step(&mut f, t, &z, h)
 }
 
+/// The guess flight's time limit, in rocket-equation estimates of t_f (`tf_estimate`).
+const GUESS_TIME_FACTOR: f64 = 3.0;
+
 /// Fly the guess law until a = a_f (or failure). Returns the flight with its last sample
 /// moved onto the event by linear interpolation.
 pub fn fly(p: &Problem, law: &GuessLaw, dt: f64) -> Option<Flight> {
@@ -85,7 +90,7 @@ pub fn fly(p: &Problem, law: &GuessLaw, dt: f64) -> Option<Flight> {
     let durations = p.stage_durations();
     let t1 = durations.first().copied().unwrap_or(0.0);
     let stages = p.flown_stages();
-    let (ia, _) = p.target_normalised();
+    let ia = 1.0 / p.terminal().a;
     let mut fl = Flight {
         t: vec![],
         z: vec![],
@@ -131,7 +136,8 @@ pub fn fly(p: &Problem, law: &GuessLaw, dt: f64) -> Option<Flight> {
     fl.stage_first.push(fl.t.len());
     let ph = p.phase(last);
     push(&mut fl, t, z, last);
-    let psi12 = |z: &[f64; 4]| psi(&[z[0], z[1], z[2]], ia, 0.0).0;
+    // 2/r - V^2 - 1/a_f (normalised, mu = 1): positive below the target's energy.
+    let psi12 = |z: &[f64; 4]| 2.0 / z[0] - z[1] * z[1] - ia;
     // A flight that burns below 3% of its start mass has failed, or below half the last
     // stage's burnout mass where that is lower (a three-stage vehicle ends near 2.5%).
     let burnout = p.vehicle.def.empty_mass();
@@ -140,9 +146,12 @@ pub fn fly(p: &Problem, law: &GuessLaw, dt: f64) -> Option<Flight> {
     } else {
         f64::INFINITY
     }) / p.scales().mass;
+    // A flight still short of the orbit at three times the rocket-equation estimate of t_f
+    // has failed (and one whose mass flow is next to nothing would otherwise never end).
+    let t_cap = GUESS_TIME_FACTOR * tf_estimate(p);
     loop {
         let zn = rk4(&ph, z, t, h, law, t1);
-        if !(zn.iter().all(|v| v.is_finite()) && zn[0] > 1.0 && zn[3] > m_min) {
+        if !(zn.iter().all(|v| v.is_finite()) && zn[0] > 1.0 && zn[3] > m_min) || t > t_cap {
             return None;
         }
         // psi_12 = 2/r - V^2 - 1/a_f falls through zero when a reaches a_f.
@@ -161,27 +170,68 @@ pub fn fly(p: &Problem, law: &GuessLaw, dt: f64) -> Option<Flight> {
     }
 }
 
-/// e - e_f and gamma at the end of a flight.
-fn end_residual(p: &Problem, fl: &Flight) -> [f64; 2] {
-    let z = fl.z.last().unwrap();
-    let (_, e2) = p.target_normalised();
-    let nu = z[0] * z[1] * z[1];
-    let e = (1.0 + nu * z[2].cos().powi(2) * (nu - 2.0)).max(0.0).sqrt();
-    [e - e2.sqrt(), z[2]]
+/// The true anomaly the guess inserts at: the fixed one, else perigee.
+pub(crate) fn guess_anomaly(orbit: &TargetOrbit) -> f64 {
+    orbit.fixed_anomaly.unwrap_or(0.0)
 }
 
-/// Solve (chi_2, k) for one alpha_1 by damped Newton with a finite-difference Jacobian.
-pub(crate) fn fit_stage2(p: &Problem, alpha1: f64, dt: f64) -> Option<Flight> {
+/// The end of a flight (on a = a_f) against the orbit's point at the guess's anomaly: radius
+/// (relative) and flight-path angle. Both are regular for a circular target, where e - e_f
+/// is not (e has a corner at 0).
+fn end_residual(p: &Problem, fl: &Flight) -> [f64; 2] {
+    let z = fl.z.last().unwrap();
+    let orbit = p.terminal();
+    let [r, _, g] = orbit.state(guess_anomaly(&orbit));
+    [z[0] / r - 1.0, z[2] - g]
+}
+
+/// Directions of (lambda_r, lambda_V, lambda_gamma)(t_f) that the terminal conditions leave
+/// free: all three where the insertion point is fixed; the two normal to the orbit's tangent
+/// at the guess's anomaly where the optimum chooses it (lambda . tangent = 0).
+fn terminal_basis(orbit: &TargetOrbit) -> Vec<[f64; 3]> {
+    let unit = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    if orbit.fixed_anomaly.is_some() {
+        return unit.to_vec();
+    }
+    let t = orbit.tangent(guess_anomaly(orbit));
+    let n = (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt();
+    let t = t.map(|v| v / n);
+    // Gram-Schmidt of the unit vectors against t, keeping the two least parallel to it.
+    let mut order = [0usize, 1, 2];
+    order.sort_by(|&i, &j| t[i].abs().total_cmp(&t[j].abs()));
+    let mut basis: Vec<[f64; 3]> = Vec::new();
+    for &i in &order[..2] {
+        let mut b = unit[i];
+        for d in std::iter::once(t).chain(basis.iter().copied()) {
+            let dot = b[0] * d[0] + b[1] * d[1] + b[2] * d[2];
+            b = std::array::from_fn(|k| b[k] - dot * d[k]);
+        }
+        let nb = (b[0] * b[0] + b[1] * b[1] + b[2] * b[2]).sqrt();
+        basis.push(b.map(|v| v / nb));
+    }
+    basis
+}
+
+/// Solve (chi_2, k) for one alpha_1 by damped Newton with a finite-difference Jacobian,
+/// from the pitch `chi_start` at the linear-tangent law's start (None: along the velocity
+/// there), turning to horizontal at a rocket-equation t_f.
+pub(crate) fn fit_stage2(
+    p: &Problem,
+    alpha1: f64,
+    chi_start: Option<f64>,
+    dt: f64,
+) -> Option<Flight> {
     let t1 = first_duration(p);
-    // Start: thrust along the velocity at staging, turning to horizontal at a rocket-equation t_f.
     let law0 = GuessLaw {
         alpha1,
         chi2: 0.0,
         k: 0.0,
     };
-    let coast = fly_stage1_end(p, &law0, dt)?;
+    let chi2 = match chi_start {
+        Some(c) => c,
+        None => fly_stage1_end(p, &law0, dt)?.max(0.05),
+    };
     let tf_est = tf_estimate(p);
-    let chi2 = coast.max(0.05);
     let mut x = [chi2, chi2.tan() / (tf_est - t1).max(0.05)];
     let eval = |x: &[f64; 2]| -> Option<([f64; 2], Flight)> {
         let fl = fly(
@@ -268,32 +318,49 @@ fn fly_stage1_end(p: &Problem, law: &GuessLaw, dt: f64) -> Option<f64> {
     Some(z[2])
 }
 
-/// The best flown guess over a grid of first-stage angles of attack (0..10 deg).
+/// Pitch angles at the linear-tangent law's start tried when a start in the last stage (no
+/// first-stage grid) does not converge from along the velocity: a weak upper stage handed over
+/// flat must pitch up to hold its height while it gains speed.
+const LAST_STAGE_PITCH_STARTS_DEG: [f64; 5] = [10.0, 20.0, 30.0, 45.0, 60.0];
+
+/// The best flown guess over a grid of first-stage angles of attack (0..10 deg); a start in
+/// the last stage has no first-stage angle to try, so it tries pitch angles at its start
+/// instead (`LAST_STAGE_PITCH_STARTS_DEG`, after the one along the velocity).
 pub(crate) fn best_flight(p: &Problem, dt: f64) -> Option<Flight> {
     let mut best: Option<Flight> = None;
-    for i in 0..=10 {
-        let alpha1 = (i as f64).to_radians();
-        if let Some(fl) = fit_stage2(p, alpha1, dt) {
-            let m = fl.z.last().unwrap()[3];
-            if best
-                .as_ref()
-                .map(|b| m > b.z.last().unwrap()[3])
-                .unwrap_or(true)
-            {
-                best = Some(fl);
+    let mut keep = |fl: Flight| {
+        let m = fl.z.last().unwrap()[3];
+        if best
+            .as_ref()
+            .map(|b| m > b.z.last().unwrap()[3])
+            .unwrap_or(true)
+        {
+            best = Some(fl);
+        }
+    };
+    if p.has_staging() {
+        for i in 0..=10 {
+            if let Some(fl) = fit_stage2(p, (i as f64).to_radians(), None, dt) {
+                keep(fl);
+            }
+        }
+    } else if let Some(fl) = fit_stage2(p, 0.0, None, dt) {
+        keep(fl);
+    } else {
+        for c in LAST_STAGE_PITCH_STARTS_DEG {
+            if let Some(fl) = fit_stage2(p, 0.0, Some(c.to_radians()), dt) {
+                keep(fl);
             }
         }
     }
     best
 }
 
-/// Costates along a flight (see the module doc): lambda at every sample, each separation's nu
-/// (the paper's nu_10), nu_12 and nu_13.
+/// Costates along a flight (see the module doc): lambda at every sample and each
+/// separation's nu (the paper's nu_10).
 pub struct FlightCostates {
     pub lambda: Vec<[f64; 4]>,
     pub nu_staging: Vec<f64>,
-    pub nu12: f64,
-    pub nu13: f64,
 }
 
 /// Hermite interpolation of the flown state inside step i at fraction s.
@@ -313,19 +380,18 @@ fn interp(fl: &Flight, i: usize, s: f64) -> [f64; 4] {
 
 pub fn costates(p: &Problem, fl: &Flight) -> FlightCostates {
     let n = fl.t.len();
-    let (ia, e2) = p.target_normalised();
-    let zf = fl.z[n - 1];
-    // Gradients of psi_12, psi_13 at the end.
-    let zs: [num_dual::DualVec<f64, f64, nalgebra::Const<3>>; 3] =
-        std::array::from_fn(|i| num_dual::DualSVec::<f64, f64, 3>::from_re(zf[i]).derivative(i));
-    let (p12, p13) = psi(&zs, ia, e2);
-    let g12 = p12.eps.unwrap_generic(nalgebra::Const::<3>, U1);
-    let g13 = p13.eps.unwrap_generic(nalgebra::Const::<3>, U1);
-    // Backward integration of the two fundamental costate solutions (lambda_m part from 0).
-    let mut l12 = vec![[0.0; 4]; n];
-    let mut l13 = vec![[0.0; 4]; n];
-    l12[n - 1] = [g12[0], g12[1], g12[2], 0.0];
-    l13[n - 1] = [g13[0], g13[1], g13[2], 0.0];
+    let basis = terminal_basis(&p.terminal());
+    let k = basis.len();
+    // Backward integration of one fundamental costate solution per basis vector (lambda_m
+    // part from 0).
+    let mut fund: Vec<Vec<[f64; 4]>> = basis
+        .iter()
+        .map(|b| {
+            let mut l = vec![[0.0; 4]; n];
+            l[n - 1] = [b[0], b[1], b[2], 0.0];
+            l
+        })
+        .collect();
     let lam_rate = |i: usize, s: f64, l: &[f64; 4]| -> [f64; 4] {
         let z = if s <= 0.0 {
             fl.z[i]
@@ -343,7 +409,7 @@ pub fn costates(p: &Problem, fl: &Flight) -> FlightCostates {
     };
     for i in (0..n - 1).rev() {
         let h = fl.t[i + 1] - fl.t[i];
-        for l in [&mut l12, &mut l13] {
+        for l in fund.iter_mut() {
             let x = l[i + 1];
             if h == 0.0 {
                 l[i] = x; // the staging point (same time, two samples)
@@ -355,17 +421,16 @@ pub fn costates(p: &Problem, fl: &Flight) -> FlightCostates {
             l[i] = crate::integrate::rk4_step(&mut g, 1.0, &x, -1.0);
         }
     }
-    // Least squares for the direction of (nu_12, nu_13) from H_alpha = 0 along the flight.
-    let mut a = DMatrix::<f64>::zeros(n, 2);
+    // Least squares for the direction of the coefficients from H_alpha = 0 along the flight.
+    let mut a = DMatrix::<f64>::zeros(n, k);
     for i in 0..n {
         let z = fl.z[i];
         let al = fl.law.alpha(fl.t[i], fl.t1, z[2]);
         let ph = p.phase(fl.stage[i]);
-        for (c, l) in [&l12, &l13].iter().enumerate() {
-            let zd = z.map(Dual64::from_re);
-            let (f, _) = normalised_rates(&ph, &zd, Dual64::from_re(al).derivative());
-            let h_a = l[i][0] * f[0].eps + l[i][1] * f[1].eps + l[i][2] * f[2].eps;
-            a[(i, c)] = h_a;
+        let zd = z.map(Dual64::from_re);
+        let (f, _) = normalised_rates(&ph, &zd, Dual64::from_re(al).derivative());
+        for (c, l) in fund.iter().enumerate() {
+            a[(i, c)] = l[i][0] * f[0].eps + l[i][1] * f[1].eps + l[i][2] * f[2].eps;
         }
     }
     let svd = a.svd(false, true);
@@ -378,10 +443,13 @@ pub fn costates(p: &Problem, fl: &Flight) -> FlightCostates {
                 (0, f64::INFINITY),
                 |acc, (i, v)| if *v < acc.1 { (i, *v) } else { acc },
             );
-    let mut d = [vt[(imin, 0)], vt[(imin, 1)]];
+    let mut d: Vec<f64> = (0..k).map(|c| vt[(imin, c)]).collect();
+    let combine = |d: &[f64], i: usize, q: usize| -> f64 {
+        d.iter().zip(&fund).map(|(dc, l)| dc * l[i][q]).sum()
+    };
     // Sign: lambda_V(t_f) must be negative (more speed, more final mass).
-    if d[0] * l12[n - 1][1] + d[1] * l13[n - 1][1] > 0.0 {
-        d = [-d[0], -d[1]];
+    if combine(&d, n - 1, 1) > 0.0 {
+        d.iter_mut().for_each(|v| *v = -*v);
     }
     // Scale from H(t_f) = 0 with lambda_m(t_f) = -1.
     let md = |st: Stage| -p.vehicle.mass_flow(st) * p.scales().time() / p.scales().mass;
@@ -391,18 +459,11 @@ pub fn costates(p: &Problem, fl: &Flight) -> FlightCostates {
         let (f, _) = normalised_rates(&p.phase(fl.stage[i]), &z, al);
         lam[0] * f[0] + lam[1] * f[1] + lam[2] * f[2]
     };
-    let dir = |i: usize| {
-        [
-            d[0] * l12[i][0] + d[1] * l13[i][0],
-            d[0] * l12[i][1] + d[1] * l13[i][1],
-            d[0] * l12[i][2] + d[1] * l13[i][2],
-        ]
-    };
+    let dir = |i: usize| -> [f64; 3] { std::array::from_fn(|q| combine(&d, i, q)) };
     let stages = p.flown_stages();
     let last = stages.len() - 1;
     let c = md(stages[last]) / hs(n - 1, dir(n - 1));
-    let (nu12, nu13) = (c * d[0], c * d[1]);
-    let lm_part = |i: usize| c * (d[0] * l12[i][3] + d[1] * l13[i][3]);
+    let lm_part = |i: usize| c * combine(&d, i, 3);
     // lambda_m(t) = -1 + lm_part(t) - (the nu of every separation after t): across each
     // separation (from the last back) H is continuous, which gives lambda_m just before it,
     // and its nu = lambda_m+ - lambda_m-.
@@ -432,12 +493,7 @@ pub fn costates(p: &Problem, fl: &Flight) -> FlightCostates {
             [c * dv[0], c * dv[1], c * dv[2], lm]
         })
         .collect();
-    FlightCostates {
-        lambda,
-        nu_staging,
-        nu12,
-        nu13,
-    }
+    FlightCostates { lambda, nu_staging }
 }
 
 /// A rocket-equation estimate of the normalised t_f for a generic 9 km/s ascent budget.

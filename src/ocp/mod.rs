@@ -1,6 +1,7 @@
 //! The reduced (eps = 0) minimum-fuel ascent, solved by the indirect method: multiple
 //! shooting on the necessary conditions of paper ch. 3.
 
+pub mod feasibility;
 pub mod guess;
 pub mod hamiltonian;
 pub mod newton;

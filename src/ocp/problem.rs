@@ -2,9 +2,10 @@
 //! where it starts, what it must reach, and the normalised quantities the solver uses.
 
 use super::hamiltonian::Phase;
-use crate::model::definition::VehicleDef;
+use crate::model::definition::{Insertion, VehicleDef};
 use crate::model::scales::Scales;
 use crate::model::{OrbitElements, Stage, Vehicle};
+use num_dual::DualNum;
 use serde::{Deserialize, Serialize};
 
 /// Where a solve starts: a slow state (SI units) and the stage burning. Time is counted from
@@ -62,6 +63,9 @@ pub struct Problem {
     /// Target semi-major axis \[m\] and eccentricity.
     pub target_a: f64,
     pub target_e: f64,
+    /// Where the ascent meets the target orbit.
+    #[serde(default)]
+    pub insertion: Insertion,
 }
 
 impl Default for Problem {
@@ -80,6 +84,7 @@ impl Problem {
             start: Start::of(def),
             target_a: t.a,
             target_e: t.e,
+            insertion: def.target.insertion,
         }
     }
 
@@ -145,12 +150,29 @@ impl Problem {
         self.vehicle.def.separations()[stage.index()][1] / self.scales().mass
     }
 
-    /// Normalised target (1/a_f, e_f^2) as they enter psi_12 and psi_13.
-    pub(crate) fn target_normalised(&self) -> (f64, f64) {
-        (
-            self.scales().length / self.target_a,
-            self.target_e * self.target_e,
-        )
+    /// The target orbit in normalised units, with where the ascent inserts.
+    pub(crate) fn terminal(&self) -> TargetOrbit {
+        let sc = self.scales();
+        let a = self.target_a / sc.length;
+        let e = self.target_e;
+        let fixed_anomaly = match self.insertion {
+            Insertion::Optimal => None,
+            Insertion::Perigee => Some(0.0),
+            Insertion::Altitude(h) => {
+                let r = (self.vehicle.def.planet.radius + h) / sc.length;
+                let p = a * (1.0 - e * e);
+                Some(if e > 0.0 {
+                    ((p / r - 1.0) / e).clamp(-1.0, 1.0).acos()
+                } else {
+                    0.0
+                })
+            }
+        };
+        TargetOrbit {
+            a,
+            e,
+            fixed_anomaly,
+        }
     }
 
     pub fn phase(&self, stage: Stage) -> Phase {
@@ -168,5 +190,45 @@ impl Problem {
             perigee_alt: self.target_a * (1.0 - self.target_e) - self.vehicle.def.planet.radius,
             apogee_alt: self.target_a * (1.0 + self.target_e) - self.vehicle.def.planet.radius,
         }
+    }
+}
+
+/// The target orbit in normalised units (mu = 1) as the terminal conditions see it: the state
+/// (r, V, gamma) at true anomaly nu, and its derivative in nu divided by e, which stays
+/// regular as e -> 0 (a circular orbit is one point of (r, V, gamma); the free insertion's
+/// optimality condition in nu is written divided by e, so it holds in the limit too).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct TargetOrbit {
+    /// Semi-major axis / Re.
+    pub a: f64,
+    pub e: f64,
+    /// The true anomaly of insertion where it is fixed (perigee: 0; an altitude: its climbing
+    /// anomaly); None where the optimum chooses it.
+    pub fixed_anomaly: Option<f64>,
+}
+
+impl TargetOrbit {
+    /// (r, V, gamma) on the orbit at true anomaly `nu`: r = p / (1 + e cos nu),
+    /// V^2 = 2/r - 1/a, tan gamma = e sin nu / (1 + e cos nu), p = a (1 - e^2).
+    pub fn state<T: DualNum<f64> + Copy>(&self, nu: T) -> [T; 3] {
+        let (a, e) = (self.a, self.e);
+        let den = nu.cos() * e + 1.0;
+        let r = den.recip() * (a * (1.0 - e * e));
+        let v = (r.recip() * 2.0 - 1.0 / a).sqrt();
+        let g = (nu.sin() * e / den).atan();
+        [r, v, g]
+    }
+
+    /// d(r, V, gamma)/d nu divided by e: (p sin nu / (1 + e cos nu)^2, -(that) / (r^2 V),
+    /// (cos nu + e) / (1 + 2 e cos nu + e^2)).
+    pub fn tangent<T: DualNum<f64> + Copy>(&self, nu: T) -> [T; 3] {
+        let (a, e) = (self.a, self.e);
+        let (s, c) = (nu.sin(), nu.cos());
+        let den = c * e + 1.0;
+        let dr = s * (a * (1.0 - e * e)) / (den * den);
+        let [r, v, _] = self.state(nu);
+        let dv = -dr / (r * r * v);
+        let dg = (c + e) / (c * (2.0 * e) + (1.0 + e * e));
+        [dr, dv, dg]
     }
 }

@@ -4,9 +4,9 @@
 //! exact: each arc is integrated in dual numbers seeded on its start and its duration.
 
 use super::hamiltonian::{hamiltonian_at, rates, Phase};
-use super::problem::Problem;
+use super::problem::{Problem, TargetOrbit};
 use nalgebra::{DMatrix, DVector, U1};
-use num_dual::{DualNum, DualSVec64, DualVec};
+use num_dual::{DualNum, DualSVec64};
 use rayon::prelude::*;
 
 /// Dual number carrying derivatives with respect to an arc's 8 start values and its duration.
@@ -62,7 +62,7 @@ impl Layout {
 }
 
 /// Positions of the unknowns in the vector X: lambda(t0) (4), the nodes of arcs 1.. (8
-/// each), one nu per separation crossed, nu_12, nu_13, t_f.
+/// each), one nu per separation crossed, the true anomaly of insertion nu_f, t_f.
 #[derive(Clone, Copy, Debug)]
 pub struct Columns {
     pub arcs: usize,
@@ -79,14 +79,12 @@ impl Columns {
         debug_assert!(j < self.stagings);
         4 + 8 * (self.arcs - 1) + j
     }
-    pub(crate) fn nu12(&self) -> usize {
+    /// The true anomaly of insertion on the target orbit.
+    pub(crate) fn anomaly(&self) -> usize {
         4 + 8 * (self.arcs - 1) + self.stagings
     }
-    pub(crate) fn nu13(&self) -> usize {
-        self.nu12() + 1
-    }
     pub fn t_f(&self) -> usize {
-        self.nu12() + 2
+        self.anomaly() + 1
     }
     pub fn len(&self) -> usize {
         self.t_f() + 1
@@ -312,25 +310,25 @@ impl Shooting {
                 row += 1;
             }
         }
-        // Terminal conditions: psi_12, psi_13, transversality (4), H(t_f) = 0.
+        // Terminal conditions: on the orbit at nu_f (3), nu_f's condition, lambda_m = -1,
+        // H(t_f) = 0.
         let yf = ends[k_arcs - 1];
-        let (ia, e2) = p.target_normalised();
-        let seeds: [DualSVec64<10>; 10] = std::array::from_fn(|i| {
-            let v = if i < 8 { yf[i] } else { x[c.nu12() + i - 8] };
+        let orbit = p.terminal();
+        let seeds: [DualSVec64<9>; 9] = std::array::from_fn(|i| {
+            let v = if i < 8 { yf[i] } else { x[c.anomaly()] };
             DualSVec64::from_re(v).derivative(i)
         });
-        let yd: [DualSVec64<10>; 8] = std::array::from_fn(|i| seeds[i]);
-        let term = terminal_residual(&yd, seeds[8], seeds[9], ia, e2);
+        let yd: [DualSVec64<9>; 8] = std::array::from_fn(|i| seeds[i]);
+        let term = terminal_residual(&yd, seeds[8], &orbit);
         let (hf, ghf) = h_and_grad(&p.phase(p.last_stage()), &yf);
         for (i, t) in term.iter().enumerate() {
             f[row + i] = t.re;
             if let Some(j) = jac.as_mut() {
-                let g = t.eps.unwrap_generic(nalgebra::Const::<10>, U1);
+                let g = t.eps.unwrap_generic(nalgebra::Const::<9>, U1);
                 for q in 0..8 {
                     add_end(j, row + i, k_arcs - 1, q, g[q]);
                 }
-                j[(row + i, c.nu12())] += g[8];
-                j[(row + i, c.nu13())] += g[9];
+                j[(row + i, c.anomaly())] += g[8];
             }
         }
         row += term.len();
@@ -354,37 +352,30 @@ pub(crate) fn h_and_grad(ph: &Phase, y: &[f64; 8]) -> (f64, [f64; 8]) {
     (h.re, std::array::from_fn(|i| g[i]))
 }
 
-/// Terminal point conditions psi_12 = 2/r - V^2 - 1/a_f and
-/// psi_13 = cos^2(gamma)(V^4 r^2 - 2 V^2 r) + 1 - e_f^2 (paper 3.2, normalised units) and the transversality conditions (eq. 3.6d)
-/// lambda(t_f) = d(-m)/dz + nu_12 dpsi_12/dz + nu_13 dpsi_13/dz, gradients by AD.
+/// The terminal conditions at the state and costates `y` with the true anomaly of insertion
+/// `nu` (normalised units). With psi = (r, V, gamma) - orbit(nu) and J = -m(t_f), the
+/// transversality conditions (eq. 3.6d) make (lambda_r, lambda_V, lambda_gamma)(t_f) the
+/// multipliers of psi, so they are eliminated:
+/// - psi = 0: the state is on the orbit at nu (3 rows);
+/// - nu's own condition: where the optimum chooses it, d(nu . psi)/d nu = 0, that is
+///   lambda . (d orbit / d nu) = 0, written divided by e (`TargetOrbit::tangent`) so that it
+///   holds as e -> 0; where the insertion is fixed, nu = nu_fixed;
+/// - lambda_m(t_f) = -1.
+///
+/// Every target from circular to e -> 1 is regular here, where the paper's
+/// psi_13 = ... + 1 - e_f^2 loses its gradient at e_f = 0.
 pub(crate) fn terminal_residual<T: DualNum<f64> + Copy>(
     y: &[T; 8],
-    nu12: T,
-    nu13: T,
-    inv_a: f64,
-    e2: f64,
-) -> [T; 6] {
-    let zs: [DualVec<T, f64, nalgebra::Const<3>>; 3] =
-        std::array::from_fn(|i| num_dual::DualSVec::<T, f64, 3>::from_re(y[i]).derivative(i));
-    let (psi12, psi13) = psi(&zs, inv_a, e2);
-    let g12 = psi12.eps.unwrap_generic(nalgebra::Const::<3>, U1);
-    let g13 = psi13.eps.unwrap_generic(nalgebra::Const::<3>, U1);
-    [
-        psi12.re,
-        psi13.re,
-        y[4] - nu12 * g12[0] - nu13 * g13[0],
-        y[5] - nu12 * g12[1] - nu13 * g13[1],
-        y[6] - nu12 * g12[2] - nu13 * g13[2],
-        y[7] + 1.0,
-    ]
-}
-
-/// (psi_12, psi_13) at (r, V, gamma), normalised.
-pub(crate) fn psi<S: DualNum<f64> + Copy>(z: &[S; 3], inv_a: f64, e2: f64) -> (S, S) {
-    let (r, v, g) = (z[0], z[1], z[2]);
-    let p12 = r.recip() * 2.0 - v * v - inv_a;
-    let c = g.cos();
-    let v2 = v * v;
-    let p13 = c * c * (v2 * v2 * r * r - v2 * r * 2.0) + (1.0 - e2);
-    (p12, p13)
+    nu: T,
+    orbit: &TargetOrbit,
+) -> [T; 5] {
+    let z = orbit.state(nu);
+    let anomaly = match orbit.fixed_anomaly {
+        Some(fixed) => nu - fixed,
+        None => {
+            let d = orbit.tangent(nu);
+            y[4] * d[0] + y[5] * d[1] + y[6] * d[2]
+        }
+    };
+    [y[0] - z[0], y[1] - z[1], y[2] - z[2], anomaly, y[7] + 1.0]
 }

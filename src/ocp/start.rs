@@ -40,8 +40,11 @@ pub fn system(p: &Problem, tf: f64, n1: usize, n2: usize, dt: f64) -> Shooting {
 /// Errors of the automatic start, naming the stage that failed.
 #[derive(Debug, thiserror::Error)]
 pub enum StartError {
-    #[error("flown first guess: no steering of the stage-1 alpha grid reached the target orbit")]
-    Guess,
+    #[error(
+        "flown first guess: no steering of the stage-1 alpha grid reached the target orbit \
+        (likely: {diagnosis})"
+    )]
+    Guess { diagnosis: String },
     #[error(
         "multiple shooting at {stage}: did not converge ({why}); residual history {history:?}"
     )]
@@ -118,7 +121,10 @@ pub(crate) fn solve_from_scratch_with_jacobian(
     StartError,
 > {
     let mut log = StartLog::default();
-    let (sys, x0, fl) = from_flight(p, s.n1, s.n2, s.dt).ok_or(StartError::Guess)?;
+    let guess_failed = || StartError::Guess {
+        diagnosis: super::feasibility::diagnosis(p),
+    };
+    let (sys, x0, fl) = from_flight(p, s.n1, s.n2, s.dt).ok_or_else(guess_failed)?;
     log.guess_law = Some(fl.law);
     log.guess_m_f_kg =
         fl.z.last()
@@ -138,7 +144,7 @@ pub(crate) fn solve_from_scratch_with_jacobian(
     }
     // Continuation from the vacuum problem.
     let pv = p.with_aero_scale(0.0);
-    let (sys0, x0, _) = from_flight(&pv, s.n1, s.n2, s.dt).ok_or(StartError::Guess)?;
+    let (sys0, x0, _) = from_flight(&pv, s.n1, s.n2, s.dt).ok_or_else(guess_failed)?;
     let out = newton::solve(&sys0, x0, &s.newton);
     if !out.converged {
         return Err(StartError::Shooting {
@@ -335,8 +341,7 @@ pub fn from_flight(
     for (j, nu) in co.nu_staging.iter().enumerate() {
         x[sys.cols.nu_staging(j)] = *nu;
     }
-    x[sys.cols.nu12()] = co.nu12;
-    x[sys.cols.nu13()] = co.nu13;
+    x[sys.cols.anomaly()] = guess::guess_anomaly(&p.terminal());
     x[sys.cols.t_f()] = fl.t_f;
     Some((sys, x, fl))
 }

@@ -11,7 +11,8 @@ use serde::Serialize;
 pub struct ReferenceSummary {
     pub t_f_s: f64,
     pub m_f_kg: f64,
-    pub t_stage_s: f64,
+    /// Time of the first separation \[s\] (None for one stage).
+    pub t_stage_s: Option<f64>,
     pub perigee_km: f64,
     pub apogee_km: f64,
     pub a_re: f64,
@@ -31,20 +32,19 @@ pub struct ReferenceSummary {
     pub legendre_clebsch_min: f64,
     pub legendre_clebsch_max_violation: f64,
     /// The unknowns: lambda_r, lambda_V, lambda_gamma, lambda_m at t0 (normalised), nu_10,
-    /// nu_12, nu_13, t_f (normalised).
+    /// the true anomaly of insertion on the target orbit \[deg\], t_f (normalised).
     pub lambda_r0: f64,
     pub lambda_v0: f64,
     pub lambda_gamma0: f64,
     pub lambda_m0: f64,
-    pub nu10: f64,
-    pub nu12: f64,
-    pub nu13: f64,
+    pub nu10: Option<f64>,
+    pub insertion_anomaly_deg: f64,
     pub t_f_normalised: f64,
-    /// Staging state.
-    pub stage_altitude_km: f64,
-    pub stage_v_mps: f64,
-    pub stage_gamma_deg: f64,
-    pub stage_alpha_deg: f64,
+    /// The state at the first separation (None for one stage).
+    pub stage_altitude_km: Option<f64>,
+    pub stage_v_mps: Option<f64>,
+    pub stage_gamma_deg: Option<f64>,
+    pub stage_alpha_deg: Option<f64>,
 }
 
 impl Reference {
@@ -67,8 +67,8 @@ impl Reference {
         let c = self.shooting.cols;
         let is = self.stage2_index();
         let (t_stage, st) = match is {
-            Some(i) => (self.samples[i].t, Some(self.samples[i - 1])),
-            None => (f64::NAN, None),
+            Some(i) => (Some(self.samples[i].t), Some(self.samples[i - 1])),
+            None => (None, None),
         };
         // The jump of H across every separation (both sides are recorded).
         let h_jump = self
@@ -109,18 +109,13 @@ impl Reference {
             lambda_v0: self.x[1],
             lambda_gamma0: self.x[2],
             lambda_m0: self.x[3],
-            nu10: if c.stagings > 0 {
-                self.x[c.nu_staging(0)]
-            } else {
-                0.0
-            },
-            nu12: self.x[c.nu12()],
-            nu13: self.x[c.nu13()],
+            nu10: (c.stagings > 0).then(|| self.x[c.nu_staging(0)]),
+            insertion_anomaly_deg: self.x[c.anomaly()].to_degrees(),
             t_f_normalised: self.x[c.t_f()],
-            stage_altitude_km: st.map(|s| (s.r - re) / 1e3).unwrap_or(f64::NAN),
-            stage_v_mps: st.map(|s| s.v).unwrap_or(f64::NAN),
-            stage_gamma_deg: st.map(|s| s.gamma.to_degrees()).unwrap_or(f64::NAN),
-            stage_alpha_deg: st.map(|s| s.alpha.to_degrees()).unwrap_or(f64::NAN),
+            stage_altitude_km: st.map(|s| (s.r - re) / 1e3),
+            stage_v_mps: st.map(|s| s.v),
+            stage_gamma_deg: st.map(|s| s.gamma.to_degrees()),
+            stage_alpha_deg: st.map(|s| s.alpha.to_degrees()),
         }
     }
 

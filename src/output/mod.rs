@@ -63,6 +63,17 @@ pub(crate) fn rfc3339_utc(t: std::time::SystemTime) -> String {
     )
 }
 
+/// A number as a person writes it: rounded to 12 significant digits and printed in its
+/// shortest form (6, not 6.000000000000001; 0.3, not 0.30000000000000004); "null" where it is
+/// not finite.
+pub fn human(x: f64) -> String {
+    if !x.is_finite() {
+        return "null".into();
+    }
+    let rounded: f64 = format!("{x:.11e}").parse().unwrap_or(x);
+    format!("{rounded}")
+}
+
 /// FNV-1a 64 of a byte string.
 pub(crate) fn fnv64(data: &[u8]) -> u64 {
     let mut h = Fnv64::new();
@@ -521,6 +532,18 @@ impl Table {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn numbers_print_as_a_person_writes_them() {
+        use super::human;
+        assert_eq!(human(6.000000000000001), "6");
+        assert_eq!(human(0.1 + 0.2), "0.3");
+        assert_eq!(human(148.164), "148.164");
+        assert_eq!(human(-2.5e-7), "-0.00000025");
+        assert_eq!(human(1569340.69), "1569340.69");
+        assert_eq!(human(f64::NAN), "null");
+        assert_eq!(human(f64::INFINITY), "null");
+    }
+
     #[test]
     fn timestamps_are_rfc_3339_utc() {
         let at =

@@ -256,6 +256,10 @@ pub(crate) fn write_figures(dir: &Path, rep: &PaperReport) -> Result<Vec<String>
     let refs = &rep.reference.samples;
     let re = rep.reference.problem.vehicle.def.planet.radius;
     let t_stage = rep.reference.summary().t_stage_s;
+    let mark = |f: crate::report::figure::Figure| match t_stage {
+        Some(t) => f.vline(t, "staging", true),
+        None => f,
+    };
     let pm = |f: &dyn Fn(&crate::ocp::reference::Sample) -> f64| {
         refs.iter().map(|s| (s.t, f(s))).collect::<Vec<_>>()
     };
@@ -327,14 +331,13 @@ pub(crate) fn write_figures(dir: &Path, rep: &PaperReport) -> Result<Vec<String>
                 Series::new("feedback (7-state)", fb(h, ff.as_ref())),
                 Series::new("point mass (reference)", pm(fp.as_ref())).dashed(),
             ];
-            line_figure(
+            mark(line_figure(
                 &format!("{name}: {q}, feedback vs point mass"),
                 "t [s]",
                 label,
                 &series,
                 None,
-            )
-            .vline(t_stage, "staging", true)
+            ))
             .write(&dir.join(&file))?;
             out.push(file);
         }
@@ -358,14 +361,13 @@ pub(crate) fn write_figures(dir: &Path, rep: &PaperReport) -> Result<Vec<String>
             })
             .collect();
         let file = format!("fig_7_4_epsilon_{q}.svg");
-        line_figure(
+        mark(line_figure(
             &format!("Epsilon family near staging (alpha constraint on): {q}"),
             "t [s]",
             label,
             &series,
             None,
-        )
-        .vline(t_stage, "staging", true)
+        ))
         .write(&dir.join(&file))?;
         out.push(file);
     }

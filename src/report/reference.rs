@@ -27,7 +27,7 @@ pub(crate) fn write_figures(
 struct Figures<'a> {
     dir: &'a Path,
     /// Staging time \[s\], marked on every figure against time.
-    t_stage: f64,
+    t_stage: Option<f64>,
     out: Vec<String>,
 }
 
@@ -43,8 +43,8 @@ impl Figures<'_> {
         gap: Option<f64>,
     ) -> Result<(), String> {
         let mut f = line_figure(title, xl, yl, &series, gap);
-        if xl == "t [s]" {
-            f = f.vline(self.t_stage, "staging", true);
+        if let (Some(t), "t [s]") = (self.t_stage, xl) {
+            f = f.vline(t, "staging", true);
         }
         f.write(&self.dir.join(name))?;
         self.out.push(name.to_string());

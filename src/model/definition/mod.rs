@@ -64,13 +64,51 @@ pub struct Initial {
     pub flight_path_deg: f64,
     /// Mass \[kg\].
     pub mass: f64,
+    /// Whether the file gave the mass (`mass_kg`); without it the mass is stage 1's ignition
+    /// mass. Not part of the content hash: the numbers are.
+    #[serde(skip)]
+    pub mass_given: bool,
 }
 
-/// The target orbit's perigee and apogee altitudes above the planet's radius \[m\].
+/// The target orbit's perigee and apogee altitudes above the planet's radius \[m\], and where
+/// on it the ascent inserts.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Target {
     pub perigee_alt: f64,
     pub apogee_alt: f64,
+    /// Where the ascent meets the orbit (left out of the content hash when `Optimal`, the
+    /// paper's free insertion, so that files without the key keep their hash).
+    #[serde(skip_serializing_if = "Insertion::is_optimal")]
+    pub insertion: Insertion,
+}
+
+/// Where on the target orbit the ascent ends (`target.insertion` in a vehicle file).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Insertion {
+    /// Wherever the final mass is largest: the true anomaly of insertion is an unknown of the
+    /// optimum (the paper's terminal conditions a = a_f, e = e_f).
+    #[default]
+    Optimal,
+    /// At the orbit's perigee (true anomaly 0, flight-path angle 0).
+    Perigee,
+    /// At this altitude above the planet's radius \[m\], climbing (true anomaly in [0, pi]).
+    Altitude(f64),
+}
+
+impl Insertion {
+    pub fn is_optimal(&self) -> bool {
+        matches!(self, Insertion::Optimal)
+    }
+
+    /// The insertion in words, as outputs print it.
+    pub fn describe(&self) -> String {
+        match self {
+            Insertion::Optimal => "optimal".into(),
+            Insertion::Perigee => "perigee".into(),
+            Insertion::Altitude(h) => format!("at {} km", crate::output::human(h / 1e3)),
+        }
+    }
 }
 
 /// A vehicle and its mission, as read from its file.
@@ -312,6 +350,21 @@ impl VehicleDef {
     /// The stage that burns last (the one that reaches orbit).
     pub fn last_stage(&self) -> super::Stage {
         super::Stage::at(self.stages.len() - 1)
+    }
+
+    /// Thrust-to-weight at the hand-over, judged from the hand-over state: the thrust at the
+    /// hand-over altitude's pressure against the weight in the gravity there less the relief
+    /// of the horizontal speed, m (mu / r^2 - (V cos gamma)^2 / r). Returns it with the
+    /// thrust and the weight \[N\].
+    pub fn hand_over_thrust_to_weight(&self) -> (f64, f64, f64) {
+        let s = &self.stages[0];
+        let r = self.initial.radius;
+        let h_km = (r - self.planet.radius) / 1e3;
+        let p = self.atmosphere.at(h_km).pressure;
+        let thrust = s.engines * (s.tvac - p * s.exit_area);
+        let vh = self.initial.speed * self.initial.flight_path_deg.to_radians().cos();
+        let weight = self.initial.mass * (self.planet.mu / (r * r) - vh * vh / r);
+        (thrust / weight, thrust, weight)
     }
 
     /// The hand-over state x0 = (r, phi, V, gamma, m, theta, q), theta0 = gamma0 and

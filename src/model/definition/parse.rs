@@ -116,13 +116,15 @@ struct RawInitial {
 struct RawTarget {
     perigee_altitude_m: N,
     apogee_altitude_m: N,
+    insertion: Option<Spanned<String>>,
+    insertion_altitude_m: Option<N>,
 }
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawGuidance {
     gimbal_limit_deg: N,
-    alpha_switch_fraction: N,
+    alpha_switch_fraction: Option<N>,
     normalising_mass_kg: Option<N>,
 }
 
@@ -157,6 +159,9 @@ struct RawInertia {
     iyy_kgm2: Option<Spanned<Vec<N>>>,
 }
 
+/// The alpha constraint's switch without `alpha_switch_fraction`: the paper's (7.4). A
+/// one-stage vehicle has no switch and needs no value.
+const DEFAULT_ALPHA_SWITCH_FRACTION: f64 = 0.95;
 /// Standard gravity, for a vacuum Isp given in seconds \[m/s^2\].
 const STANDARD_GRAVITY: f64 = 9.80665;
 /// The top of the paper's atmosphere fit's validity, for the target check \[m\] (the density
@@ -249,14 +254,16 @@ pub(super) fn parse(text: &str, file: &str) -> Result<VehicleDef, VehicleFileErr
             format!("must be at most 90, got {gimbal_limit_deg}"),
         ));
     }
-    let alpha_switch_fraction = src.num(
-        &g.alpha_switch_fraction,
-        "guidance.alpha_switch_fraction",
-        false,
-    )?;
+    let alpha_switch_fraction = src
+        .opt(
+            &g.alpha_switch_fraction,
+            "guidance.alpha_switch_fraction",
+            false,
+        )?
+        .unwrap_or(DEFAULT_ALPHA_SWITCH_FRACTION);
     if alpha_switch_fraction > 1.0 {
         return Err(src.err(
-            g.alpha_switch_fraction.span(),
+            g.alpha_switch_fraction.as_ref().unwrap().span(),
             "guidance.alpha_switch_fraction",
             format!("is a share of the stage-1 propellant, in (0, 1]; got {alpha_switch_fraction}"),
         ));
@@ -923,6 +930,7 @@ fn parse_initial(
         speed: src.num(&r.speed_mps, "initial.speed_mps", false)?,
         flight_path_deg: fpa,
         mass,
+        mass_given: r.mass_kg.is_some(),
     })
 }
 
@@ -944,25 +952,80 @@ fn parse_target(src: &Src, t: &Spanned<RawTarget>) -> Result<Target, VehicleFile
             format!("perigee {perigee_alt} m is above the apogee {apogee_alt} m"),
         ));
     }
+    let insertion =
+        match r.insertion.as_ref().map(|s| s.get_ref().as_str()) {
+            None | Some("optimal") | Some("perigee") if r.insertion_altitude_m.is_some() => {
+                return Err(src.err(
+                    r.insertion_altitude_m.as_ref().unwrap().span(),
+                    "target.insertion_altitude_m",
+                    "belongs to insertion = \"altitude\"".into(),
+                ))
+            }
+            None | Some("optimal") => Insertion::Optimal,
+            Some("perigee") => Insertion::Perigee,
+            Some("altitude") => {
+                let Some(n) = r.insertion_altitude_m.as_ref() else {
+                    return Err(src.err(
+                        r.insertion.as_ref().unwrap().span(),
+                        "target.insertion",
+                        "insertion = \"altitude\" needs insertion_altitude_m".into(),
+                    ));
+                };
+                let h = src.num(n, "target.insertion_altitude_m", false)?;
+                // An orbit holds its altitudes from perigee to apogee only (1 m either side is
+                // the file's rounding).
+                if h < perigee_alt - 1.0 || h > apogee_alt + 1.0 {
+                    return Err(src.err(
+                        n.span(),
+                        "target.insertion_altitude_m",
+                        format!(
+                            "{h} m is not on the target orbit, which spans {perigee_alt} m \
+                        (perigee) to {apogee_alt} m (apogee)"
+                        ),
+                    ));
+                }
+                Insertion::Altitude(h.clamp(perigee_alt, apogee_alt))
+            }
+            Some(other) => return Err(src.err(
+                r.insertion.as_ref().unwrap().span(),
+                "target.insertion",
+                format!(
+                    "unknown insertion \"{other}\"; known: \"optimal\", \"perigee\", \"altitude\""
+                ),
+            )),
+        };
     Ok(Target {
         perigee_alt,
         apogee_alt,
+        insertion,
     })
 }
 
-/// Thrust-to-weight at the hand-over must exceed 1 (vacuum thrust less the sea-level
-/// back-pressure of the vehicle's atmosphere, against surface gravity).
+/// A hand-over slower than this share of the circular speed at its radius is a lift-off or the
+/// early ascent: it has not the kinetic energy to trade for height, so its thrust must carry
+/// its weight. A faster one (an upper stage handed over high) may have less thrust than
+/// weight, as upper stages do: whether it reaches orbit is for the first guess to find.
+pub(crate) const LIFT_OFF_SPEED_FRACTION: f64 = 0.1;
+
 fn check_lift_off(src: &Src, raw: &RawVehicle, d: &VehicleDef) -> Result<(), VehicleFileError> {
-    let s = &d.stages[0];
-    let p0 = d.atmosphere.at(0.0).pressure;
-    let thrust = s.engines * (s.tvac - p0 * s.exit_area);
-    let tw = thrust / (d.initial.mass * d.planet.g0);
+    let r = d.initial.radius;
+    let v_circular = (d.planet.mu / r).sqrt();
+    if d.initial.speed >= LIFT_OFF_SPEED_FRACTION * v_circular {
+        return Ok(());
+    }
+    let (tw, thrust, weight) = d.hand_over_thrust_to_weight();
     if tw <= 1.0 {
         let st = &raw.stage.get_ref()[0];
+        let h = crate::output::human(((r - d.planet.radius) / 1e3 * 1e3).round() / 1e3);
         return Err(src.err(
             st.get_ref().vacuum_thrust_per_engine_n.span(),
             "stage.1.vacuum_thrust_per_engine_n",
-            format!("thrust-to-weight at the hand-over is {tw:.3} (sea-level thrust {thrust:.0} N against {:.0} N of weight): it must exceed 1", d.initial.mass * d.planet.g0),
+            format!(
+                "thrust-to-weight at the hand-over is {tw:.3} ({thrust:.0} N of thrust at {h} km \
+                against {weight:.0} N of weight there): a hand-over this slow ({:.0} m/s, under \
+                {} of the circular speed) has no speed to trade for height, so it must exceed 1",
+                d.initial.speed, LIFT_OFF_SPEED_FRACTION
+            ),
         ));
     }
     Ok(())

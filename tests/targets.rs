@@ -1,0 +1,166 @@
+//! Target orbits (docs/vehicle.md `[target]`, docs/model.md "The reduced optimal ascent"):
+//! circular and near-circular targets solve, the optimum ends on its orbit as an independent
+//! re-integration sees it, the insertion options put the end where they say, and a target
+//! nearly circular gives nearly the circular optimum (the formulation is regular at e = 0).
+
+use ascentmc::model::definition::ALS_TOML;
+use ascentmc::model::{OrbitElements, VehicleDef};
+use ascentmc::ocp::{Problem, Reference, SolveSettings};
+
+/// The paper's vehicle with the target `[target]` table's body replaced by `target`.
+fn als_to(target: &str, name: &str) -> &'static VehicleDef {
+    let text = ALS_TOML.replace(
+        "perigee_altitude_m = 148164.0\napogee_altitude_m = 277813.0",
+        target,
+    );
+    assert!(text.contains(target), "the target lines were found");
+    VehicleDef::intern(VehicleDef::parse(&text, name).expect("a valid file"))
+}
+
+fn solve(def: &'static VehicleDef) -> Reference {
+    Reference::solve(&Problem::of(def), &SolveSettings::default())
+        .unwrap_or_else(|e| panic!("{}: {e}", def.file))
+}
+
+/// The orbit the solved controls fly to, re-integrated independently of the solver.
+fn flown_orbit(r: &Reference) -> OrbitElements {
+    let x = r.reintegrated_final_state();
+    OrbitElements::from_state(&r.problem.vehicle.def.planet, x[0], x[2], x[3])
+}
+
+#[test]
+fn circular_targets_solve_and_end_on_their_orbit() {
+    for km in [150.0, 200.0, 400.0] {
+        let h = km * 1e3;
+        let def = als_to(
+            &format!("perigee_altitude_m = {h:.1}\napogee_altitude_m = {h:.1}"),
+            &format!("als_circular_{km}.toml"),
+        );
+        let r = solve(def);
+        let s = r.summary();
+        let el = flown_orbit(&r);
+        println!(
+            "{km} km circular: m_f {:.1} kg, t_f {:.2} s, re-integrated perigee {:.4} km, \
+            apogee {:.4} km, e {:.2e}, {} Newton iterations",
+            s.m_f_kg,
+            s.t_f_s,
+            el.perigee_alt / 1e3,
+            el.apogee_alt / 1e3,
+            el.e,
+            s.newton_iterations
+        );
+        assert!(s.residual_norm < 1e-9, "{km} km: |F| = {}", s.residual_norm);
+        // The paper's target re-integrates within 1.5e-5 km (tests/reference.rs); a circular
+        // one is held to the same.
+        assert!(
+            (el.perigee_alt - h).abs() < 1.5e-2 && (el.apogee_alt - h).abs() < 1.5e-2,
+            "{km} km: flies to {} x {} m",
+            el.perigee_alt,
+            el.apogee_alt
+        );
+        assert!(r.last().gamma.abs() < 1e-9, "gamma_f = {}", r.last().gamma);
+    }
+}
+
+#[test]
+fn a_nearly_circular_target_gives_nearly_the_circular_optimum() {
+    let circular = solve(als_to(
+        "perigee_altitude_m = 200000.0\napogee_altitude_m = 200000.0",
+        "c.toml",
+    ));
+    let near = solve(als_to(
+        "perigee_altitude_m = 200000.0\napogee_altitude_m = 200010.0",
+        "near.toml",
+    ));
+    let (mc, mn) = (circular.summary().m_f_kg, near.summary().m_f_kg);
+    // 10 m of apogee is 5 m of semi-major axis: about 0.15 kg of propellant at 30 kg/km
+    // (the 150 to 200 km optima's slope); 1 kg bounds it.
+    println!("m_f circular {mc:.3} kg, 200 x 200.01 km {mn:.3} kg");
+    assert!((mc - mn).abs() < 1.0, "{mc} vs {mn}");
+    let el = flown_orbit(&near);
+    assert!(
+        (el.apogee_alt - 200_010.0).abs() < 1.5e-2 && (el.perigee_alt - 200_000.0).abs() < 1.5e-2,
+        "flies to {} x {} m",
+        el.perigee_alt,
+        el.apogee_alt
+    );
+}
+
+#[test]
+fn the_insertion_options_put_the_end_where_they_say() {
+    let orbit = "perigee_altitude_m = 148164.0\napogee_altitude_m = 277813.0";
+    let optimal = solve(als_to(orbit, "optimal.toml"));
+    let perigee = solve(als_to(
+        &format!("{orbit}\ninsertion = \"perigee\""),
+        "perigee.toml",
+    ));
+    let at_200 = solve(als_to(
+        &format!("{orbit}\ninsertion = \"altitude\"\ninsertion_altitude_m = 200000.0"),
+        "altitude.toml",
+    ));
+    let re = VehicleDef::als().planet.radius;
+    let (mo, mp, ma) = (
+        optimal.summary().m_f_kg,
+        perigee.summary().m_f_kg,
+        at_200.summary().m_f_kg,
+    );
+    println!(
+        "m_f: optimal {mo:.2} kg (anomaly {:.3} deg), perigee {mp:.2} kg, at 200 km {ma:.2} kg \
+        (anomaly {:.3} deg)",
+        optimal.summary().insertion_anomaly_deg,
+        at_200.summary().insertion_anomaly_deg
+    );
+    // The free insertion is the best of all insertions.
+    assert!(mo >= mp - 1e-6 && mo >= ma - 1e-6, "{mo} {mp} {ma}");
+    assert!(perigee.summary().insertion_anomaly_deg.abs() < 1e-9);
+    assert!(perigee.last().gamma.abs() < 1e-9);
+    assert!(((perigee.last().r - re) - 148_164.0).abs() < 1e-3);
+    assert!(((at_200.last().r - re) - 200_000.0).abs() < 1e-3);
+    assert!(at_200.last().gamma > 0.0, "inserts climbing");
+    for r in [&perigee, &at_200] {
+        let el = flown_orbit(r);
+        assert!(
+            (el.perigee_alt - 148_164.0).abs() < 1.5e-2
+                && (el.apogee_alt - 277_813.0).abs() < 1.5e-2,
+            "flies to {} x {} m",
+            el.perigee_alt,
+            el.apogee_alt
+        );
+    }
+}
+
+#[test]
+fn bad_insertions_are_refused_with_their_key() {
+    let orbit = "perigee_altitude_m = 148164.0\napogee_altitude_m = 277813.0";
+    let cases = [
+        (
+            format!("{orbit}\ninsertion = \"apogee_kick\""),
+            "target.insertion",
+            "unknown insertion",
+        ),
+        (
+            format!("{orbit}\ninsertion = \"altitude\""),
+            "target.insertion",
+            "needs insertion_altitude_m",
+        ),
+        (
+            format!("{orbit}\ninsertion = \"altitude\"\ninsertion_altitude_m = 300000.0"),
+            "target.insertion_altitude_m",
+            "is not on the target orbit",
+        ),
+        (
+            format!("{orbit}\ninsertion_altitude_m = 200000.0"),
+            "target.insertion_altitude_m",
+            "belongs to insertion = \"altitude\"",
+        ),
+    ];
+    for (target, key, why) in cases {
+        let text = ALS_TOML.replace(
+            "perigee_altitude_m = 148164.0\napogee_altitude_m = 277813.0",
+            &target,
+        );
+        let e = VehicleDef::parse(&text, "v.toml").expect_err(&target);
+        let msg = e.to_string();
+        assert!(msg.contains(key) && msg.contains(why), "{target}: {msg}");
+    }
+}
