@@ -735,3 +735,112 @@ fn one_and_three_stage_vehicles_fly_the_whole_chain() {
         }
     }
 }
+
+#[test]
+fn an_upper_stage_handed_over_fast_may_have_less_thrust_than_weight() {
+    // The three-stage example's last stage alone at 120 km and 5 km/s: 260 kN against about
+    // 130 kN of weight at 13.8 t, less the speed's relief. At 0.1 of the thrust it is a weak
+    // upper stage (thrust-to-weight 0.2), which a file may describe: only a slow hand-over (a
+    // lift-off) must carry its weight.
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(root.join("vehicles/three_stage.toml")).unwrap();
+    let first = text.find("[[stage]]").unwrap();
+    let last = text.rfind("[[stage]]").unwrap();
+    let upper = format!("{}{}", &text[..first], &text[last..])
+        .replace("altitude_m = 500.0", "altitude_m = 120000.0")
+        .replace("speed_mps = 80.0", "speed_mps = 5000.0")
+        .replace("flight_path_deg = 84.0", "flight_path_deg = 10.0")
+        .replace(
+            "vacuum_thrust_per_engine_n = 260000.0",
+            "vacuum_thrust_per_engine_n = 26000.0",
+        );
+    let def = VehicleDef::parse(&upper, "upper.toml").expect("a weak upper stage is a vehicle");
+    let (tw, thrust, weight) = def.hand_over_thrust_to_weight();
+    assert!(tw < 1.0 && tw > 0.0, "thrust-to-weight {tw}");
+    // The weight at 120 km less the relief of 5 km/s cos(10 deg), by hand.
+    let r = def.initial.radius;
+    let vh = 5000.0 * 10f64.to_radians().cos();
+    let w = 13_800.0 * (def.planet.mu / (r * r) - vh * vh / r);
+    assert!((weight - w).abs() < 1e-6 * w, "{weight} vs {w}");
+    assert!(
+        (thrust - 26_000.0).abs() < 1.0,
+        "next to vacuum at 120 km: {thrust}"
+    );
+    // The same stage lit slowly near the ground is a lift-off: refused, saying why.
+    let slow = upper
+        .replace("altitude_m = 120000.0", "altitude_m = 500.0")
+        .replace("speed_mps = 5000.0", "speed_mps = 80.0");
+    let e = VehicleDef::parse(&slow, "slow.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("stage.1.vacuum_thrust_per_engine_n")
+            && e.contains("thrust-to-weight at the hand-over is")
+            && e.contains("at 0.5 km")
+            && e.contains("must exceed 1"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_first_guess_that_cannot_fly_names_the_likely_cause() {
+    // The three-stage example with its last stage's burnout mass raised to 13 t (almost no
+    // propellant): the ideal delta-v falls far short of the target's energy, and its mass at
+    // hand-over left to default: both are named, with the hand-over's figures.
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(root.join("vehicles/three_stage.toml")).unwrap();
+    let heavy = text.replace("burnout_mass_kg = 3300.0", "burnout_mass_kg = 13000.0");
+    let def = VehicleDef::intern(VehicleDef::parse(&heavy, "heavy.toml").unwrap());
+    let p = Problem::of(def);
+    let b = ascentmc::ocp::feasibility::budget(&p);
+    // Rocket equation by hand from the file's numbers (c = Isp g0).
+    let c = |isp: f64| isp * 9.80665;
+    let ideal = c(280.0) * (135_100.0f64 / 47_100.0).ln()
+        + c(287.5) * (39_700.0f64 / 15_800.0).ln()
+        + c(295.9) * (13_800.0f64 / 13_000.0).ln();
+    assert!(
+        (b.ideal_dv.unwrap() - ideal).abs() < 1e-6,
+        "{:?} vs {ideal}",
+        b.ideal_dv
+    );
+    let why = ascentmc::ocp::feasibility::diagnosis(&p);
+    assert!(why.contains("the vehicle cannot reach it"), "{why}");
+    assert!(why.contains("initial.mass_kg is not given"), "{why}");
+    assert!(why.contains("hand-over at 0.5 km, 80 m/s"), "{why}");
+    match Reference::solve(&p, &SolveSettings::default()) {
+        Err(e) => {
+            let m = e.to_string();
+            assert!(
+                m.contains("delta-v") || m.contains("has not the propellant"),
+                "a physical reason: {m}"
+            );
+        }
+        Ok(_) => panic!("a vehicle without the propellant is refused"),
+    }
+}
+
+#[test]
+fn a_one_stage_reference_has_no_staging_in_its_summary() {
+    let def = last_stage_alone(
+        &Reference::solve(
+            &Problem::of(
+                VehicleDef::load(
+                    &std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+                        .join("vehicles/three_stage.toml"),
+                )
+                .unwrap(),
+            ),
+            &SolveSettings::default(),
+        )
+        .unwrap(),
+    );
+    let s = Reference::solve(&Problem::of(def), &SolveSettings::default())
+        .unwrap()
+        .summary();
+    assert_eq!(s.t_stage_s, None);
+    assert_eq!(s.nu10, None);
+    let json = serde_json::to_value(&s).unwrap();
+    for k in ["t_stage_s", "stage_alpha_deg", "stage_altitude_km", "nu10"] {
+        assert!(json[k].is_null(), "{k}: {}", json[k]);
+    }
+}

@@ -61,6 +61,7 @@ pub fn bench(
     let mut settings = SimSettings {
         alpha_switch_fraction: def.alpha_switch_fraction,
         gimbal_limit: def.gimbal_limit_deg.to_radians(),
+        saturation_allowance: def.saturation_allowance_s,
         ..SimSettings::default()
     };
     let params = match &sp {

@@ -216,6 +216,7 @@ pub fn fly_one(a: &SimulateArgs, history: bool) -> Result<Simulated> {
         gimbal_limit: a
             .gimbal_limit_deg
             .unwrap_or(vehicle.gimbal_limit_deg.to_radians()),
+        saturation_allowance: vehicle.saturation_allowance_s,
         ..SimSettings::default()
     };
     s.step.mode = a.step_mode;
@@ -340,12 +341,18 @@ pub fn simulate(a: SimulateArgs) -> Result<bool> {
             res.perigee_alt / 1e3,
             res.apogee_alt / 1e3
         );
-        println!(
-            "  staging at {:.3} s: alpha = {:.3} deg, q = {:.4} deg/s",
-            res.t_stage,
-            res.alpha_at_staging.to_degrees(),
-            res.q_at_staging.to_degrees()
-        );
+        if res.t_stage.is_finite() {
+            println!(
+                "  staging at {:.3} s: alpha = {:.3} deg, q = {:.4} deg/s",
+                res.t_stage,
+                res.alpha_at_staging.to_degrees(),
+                res.q_at_staging.to_degrees()
+            );
+        } else if vehicle.stages.len() == 1 {
+            println!("  one stage: no staging");
+        } else {
+            println!("  no staging: the run ended before its first separation");
+        }
         println!(
             "  max qbar {:.0} Pa, max |alpha| {:.2} deg, max |beta| {:.2} deg (commanded \
             {:.2} deg; limit {}), max |q| {:.3} deg/s",

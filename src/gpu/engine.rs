@@ -481,7 +481,7 @@ impl GpuEngine {
             g[gi("G_SCHED_N1") + 2 * k] = n as f64;
         }
         g[gi("G_DT")] = s.dt;
-        g[gi("G_T_MAX")] = s.t_max;
+        g[gi("G_T_MAX")] = crate::sim::flight::Goal::of(nominal.def).time_limit(s);
         g[gi("G_GIMBAL_LIMIT")] = if s.gimbal_limit.is_finite() {
             s.gimbal_limit
         } else {

@@ -187,6 +187,9 @@ fn build_from(
     let mut stages = Vec::new();
     let mut outer = Vec::new();
     let last = p.last_stage();
+    let veh = reference.problem.vehicle;
+    let sc = veh.scales();
+    let tau_p = sc.tau_p(sc.iyy_ref, veh.moment_arm);
     for st in p.flown_stages() {
         let ss = noc::stage_samples(reference, st);
         let (hi, lo) = (ss[0].m, ss[ss.len() - 1].m);
@@ -197,7 +200,11 @@ fn build_from(
             opts.nodes_stage1
         };
         let nodes = grid(hi, lo, n);
-        let og = noc::stage_gains(reference, &perturbed, st, &nodes);
+        let mut og = noc::stage_gains(reference, &perturbed, st, &nodes);
+        if st == last && n > 1 {
+            let dt = (nodes[0] - nodes[1]) / veh.mass_flow(st);
+            og.held_from = noc::hold_near_cutoff(&mut og, dt, tau_p);
+        }
         // Inner gains of the chosen variant, forward-stable (the closed loop flies those).
         let idx: Vec<usize> = (0..inner.t.len())
             .filter(|&i| inner.stage[i] == st.number())
@@ -246,9 +253,6 @@ fn build_from(
         });
         outer.push(og);
     }
-    let veh = reference.problem.vehicle;
-    let sc = veh.scales();
-    let tau_p = sc.tau_p(sc.iyy_ref, veh.moment_arm);
     let info = serde_json::json!({
         "options": opts,
         "inner_gains": "forward-stable, eq. 5.8, stable eigen-pair of eq. 5.6 at every reference \
@@ -259,6 +263,10 @@ fn build_from(
             perturbation matrix < {} x its stage median, gains extrapolated linearly from the two \
             nodes before", noc::KAPPA_FRACTION),
         "limited_from_mass_kg": outer.iter().map(|o| o.limited_from.map(|i| o.mass[i])).collect::<Vec<_>>(),
+        "hold_rule": format!("in the last stage, from the first node where a gain above its \
+            stage median grows by more than e in one tau_p = {tau_p:.3} s, gains held at the node \
+            before; none where the stage's reference burn is shorter than tau_p"),
+        "held_from_mass_kg": outer.iter().map(|o| o.held_from.map(|i| o.mass[i])).collect::<Vec<_>>(),
         "reference_m_f_kg": reference.last().m,
         "perturbed_m_f_kg": perturbed.iter().map(|r| r.last().m).collect::<Vec<_>>(),
     });

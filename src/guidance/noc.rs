@@ -18,6 +18,54 @@ use nalgebra::{DMatrix, DVector};
 /// The kappa threshold of the blow-up rule, relative to the stage median.
 pub(crate) const KAPPA_FRACTION: f64 = 0.05;
 
+/// The hold rule looks at the last `HOLD_SEARCH_TAUS` pitch time scales before the cutoff.
+pub(crate) const HOLD_SEARCH_TAUS: f64 = 10.0;
+
+/// Apply the hold rule to the last stage's gains (mass nodes in flight order, `dt` seconds
+/// apart on the reference, pitch time scale `tau_p`). Neighboring-optimal gains grow without
+/// bound as the time to go falls to zero (as 1 / t_go: e-fold in one t_go), while the pitch
+/// loop cannot follow a command that changes faster than its own time scale. So:
+/// - from the first node within `HOLD_SEARCH_TAUS` tau_p of the cutoff at which a gain's
+///   magnitude, above its stage median, grows by more than a factor e over one tau_p
+///   (d ln|K| / dt > 1 / tau_p), every gain is held at the node before (gain freezing; a
+///   1 / t_go blow-up is met one tau_p before the cutoff);
+/// - a last stage whose whole reference burn is shorter than tau_p has no outer gains (the
+///   loop flies the reference attitude: there is no time for a correction to act).
+///
+/// Returns the first held node.
+pub(crate) fn hold_near_cutoff(g: &mut StageGains, dt: f64, tau_p: f64) -> Option<usize> {
+    let n = g.gains.len();
+    if n == 0 {
+        return None;
+    }
+    if dt * ((n - 1) as f64) < tau_p {
+        g.gains.iter_mut().for_each(|k| *k = [0.0; 6]);
+        return Some(0);
+    }
+    let median: [f64; 6] = std::array::from_fn(|c| {
+        let mut v: Vec<f64> = g.gains.iter().map(|k| k[c].abs()).collect();
+        v.sort_by(f64::total_cmp);
+        v[n / 2]
+    });
+    // The blow-up is a near-cutoff growth: only nodes within HOLD_SEARCH_TAUS pitch time
+    // scales of the cutoff are looked at (earlier, gains that cross zero grow fast in ratio
+    // while they are small).
+    let first = (1..n)
+        .find(|&j| ((n - 1 - j) as f64) * dt < HOLD_SEARCH_TAUS * tau_p)
+        .unwrap_or(n);
+    let from = (first..n).find(|&j| {
+        (0..6).any(|c| {
+            let (a, b) = (g.gains[j - 1][c].abs(), g.gains[j][c].abs());
+            b > a && b > median[c] && (b / a).ln() / dt > 1.0 / tau_p
+        })
+    })?;
+    let held = g.gains[from - 1];
+    for k in &mut g.gains[from..] {
+        *k = held;
+    }
+    Some(from)
+}
+
 /// The perturbations of Table 6.1: signs of (+-1% altitude, +-1% V, +-1% gamma).
 pub const TABLE_6_1: [(i8, i8, i8); 8] = [
     (1, 1, 1),
@@ -77,6 +125,8 @@ pub struct StageGains {
     pub kappa: Vec<f64>,
     /// First node replaced by extrapolation (None if none were).
     pub limited_from: Option<usize>,
+    /// First node held by the hold rule near cutoff (None if none were).
+    pub held_from: Option<usize>,
 }
 
 /// Least-squares gains at one node from the perturbation differences.
@@ -172,6 +222,7 @@ pub(crate) fn stage_gains(
         gains,
         kappa,
         limited_from,
+        held_from: None,
     }
 }
 
@@ -194,6 +245,63 @@ pub(crate) fn perturbed_problems(reference: &Reference, fraction: f64) -> Vec<cr
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn stage(gains: Vec<[f64; 6]>) -> StageGains {
+        let n = gains.len();
+        StageGains {
+            stage: Stage::at(1),
+            mass: (0..n).map(|i| 1000.0 - i as f64).collect(),
+            kappa: vec![0.5; n],
+            gains,
+            limited_from: None,
+            held_from: None,
+        }
+    }
+
+    #[test]
+    fn the_hold_rule_freezes_a_blow_up_one_tau_before_the_cutoff() {
+        // Nodes 1 s apart, the last at the cutoff; one gain grows as 1 / t_go (t_go + 0.5 s
+        // to keep it finite): it e-folds in one t_go, so with tau_p = 5 s the rule holds from
+        // the first node where t_go + 0.5 < 5 s (node 196 of 201, t_go 4 s).
+        let n = 201;
+        let gains: Vec<[f64; 6]> = (0..n)
+            .map(|j| {
+                let t_go = (n - 1 - j) as f64;
+                [1.0, 2.0, 3.0, 4.0, 5.0, -1.0 / (t_go + 0.5)]
+            })
+            .collect();
+        let mut g = stage(gains.clone());
+        let from = hold_near_cutoff(&mut g, 1.0, 5.0).expect("held");
+        let t_go = (n - 1 - from) as f64;
+        assert!((3.0..=5.0).contains(&t_go), "held from t_go {t_go}");
+        for k in &g.gains[from..] {
+            assert_eq!(*k, gains[from - 1]);
+        }
+        assert_eq!(&g.gains[..from], &gains[..from]);
+    }
+
+    #[test]
+    fn the_hold_rule_leaves_gains_that_grow_slowly_alone() {
+        // Linear growth (the kappa rule's extrapolation) and gains crossing zero early in the
+        // stage: no node is held.
+        let n = 201;
+        let gains: Vec<[f64; 6]> = (0..n)
+            .map(|j| {
+                let x = j as f64;
+                [1e-9 * (x - 20.0), -0.5 - 0.1 * x, 3.0, 4.0, 5.0, 6.0]
+            })
+            .collect();
+        let mut g = stage(gains.clone());
+        assert_eq!(hold_near_cutoff(&mut g, 1.0, 5.0), None);
+        assert_eq!(g.gains, gains);
+    }
+
+    #[test]
+    fn a_last_stage_shorter_than_tau_has_no_outer_gains() {
+        let mut g = stage(vec![[1.0; 6]; 5]);
+        assert_eq!(hold_near_cutoff(&mut g, 1.0, 5.0), Some(0));
+        assert!(g.gains.iter().all(|k| *k == [0.0; 6]));
+    }
 
     #[test]
     fn a_nan_conditioning_is_ill_conditioned_not_a_panic() {

@@ -28,7 +28,16 @@ pub(crate) struct Goal {
     pub planet: Planet,
     /// The last stage's burnout mass \[kg\]; -inf where the file gives none.
     pub m_empty: f64,
+    /// The vehicle's own time limit \[s\]: `BURN_TIME_LIMIT` times its burn from the hand-over
+    /// to the last stage's burnout (0 where the last stage gives no burnout mass).
+    pub t_burn_limit: f64,
 }
+
+/// A run is given this many times its vehicle's whole burn before it is cut (status
+/// time_limit), where that is longer than the settings' t_max: a run cannot burn longer than
+/// its propellant at its thrust (the dispersed thrust is within a few percent), so only a run
+/// that never ends meets it.
+pub(crate) const BURN_TIME_LIMIT: f64 = 1.25;
 
 impl Goal {
     /// The target orbit of the vehicle `def`.
@@ -37,7 +46,14 @@ impl Goal {
             a_f: def.target_orbit().a,
             planet: def.planet,
             m_empty: def.empty_mass(),
+            t_burn_limit: def.burn_time().map_or(0.0, |t| BURN_TIME_LIMIT * t),
         }
+    }
+
+    /// The time limit of a run under `s`: the larger of the settings' t_max and the vehicle's
+    /// own (`t_burn_limit`).
+    pub fn time_limit(&self, s: &SimSettings) -> f64 {
+        s.t_max.max(self.t_burn_limit)
     }
 }
 
@@ -365,7 +381,7 @@ pub(crate) fn complete<R: Lanes>(
         .or(at.xn[0].lt(R::splat(goal.planet.radius)))
         .or(at.xn[4].lt(R::splat(goal.m_empty)))
         .or(at.k5.outside.gt(R::splat(0.0)))
-        .or((o.t + h).ge(R::splat(s.t_max)));
+        .or((o.t + h).ge(R::splat(goal.time_limit(s))));
     // A step across the gimbal limit's kink is retried ending at the crossing.
     let (kink, h_kink) = if adaptive && ctl.gimbal_kinks {
         kink_inside(s.gimbal_limit, k1.beta_cmd, at.k5.beta_cmd, h)
@@ -893,7 +909,7 @@ impl<'h> Flight<'h> {
             self.status = Status::OutOfTable;
             return false;
         }
-        if self.o.t >= s.t_max {
+        if self.o.t >= self.goal.time_limit(s) {
             self.status = Status::TimeLimit;
             return false;
         }
@@ -1137,6 +1153,7 @@ mod tests {
             a_f: r,
             planet,
             m_empty: 0.0,
+            t_burn_limit: 0.0,
         };
         // Level flight at r, accelerating at 30 m/s^2: the energy to gain is V_c dv for a
         // speed dv short of circular V_c, gained at V 30 per second.

@@ -371,7 +371,7 @@ pub(crate) fn event_times(
 /// The gimbal limit as outputs write it: degrees, or "none".
 pub(crate) fn gimbal_limit_text(limit: f64) -> String {
     if limit.is_finite() {
-        format!("{}", limit.to_degrees())
+        crate::output::human(limit.to_degrees())
     } else {
         "none".into()
     }

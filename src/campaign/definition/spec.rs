@@ -348,6 +348,7 @@ impl Spec {
         self.integration.apply(&mut s);
         s.law.pitch_rate_reference = self.pitch_rate_reference;
         s.alpha_switch_fraction = self.vehicle.alpha_switch_fraction;
+        s.saturation_allowance = self.vehicle.saturation_allowance_s;
         s.wind = self.wind;
         s
     }

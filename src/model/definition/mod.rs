@@ -111,6 +111,13 @@ impl Insertion {
     }
 }
 
+/// The saturation allowance without `saturation_allowance_s` \[s\].
+pub const DEFAULT_SATURATION_ALLOWANCE_S: f64 = 1.0;
+
+fn is_default_saturation_allowance(s: &f64) -> bool {
+    *s == DEFAULT_SATURATION_ALLOWANCE_S
+}
+
 /// A vehicle and its mission, as read from its file.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct VehicleDef {
@@ -135,6 +142,10 @@ pub struct VehicleDef {
     /// Share of the stage-1 propellant burnt when the alpha constraint switches the commanded
     /// pitch to gamma (paper 7.4).
     pub alpha_switch_fraction: f64,
+    /// Total time the gimbal command may sit at its limit before a run is flagged
+    /// `gimbal_saturated` \[s\] (left out of the content hash at its default, 1 s).
+    #[serde(skip_serializing_if = "is_default_saturation_allowance")]
+    pub saturation_allowance_s: f64,
     /// m_t, the mass that normalises Iyy and the optimal-control problem (docs/model.md R5).
     pub normalising_mass: f64,
     /// The stages, in burning order.
@@ -345,6 +356,25 @@ impl VehicleDef {
                 ]
             })
             .collect()
+    }
+
+    /// The whole burn from the hand-over mass to the last stage's burnout mass at the stages'
+    /// vacuum mass flows \[s\] (None where the last stage gives no burnout mass).
+    pub fn burn_time(&self) -> Option<f64> {
+        let empty = self.empty_mass();
+        if !(empty > 0.0) {
+            return None;
+        }
+        let n = self.stages.len();
+        let mut m = self.initial.mass;
+        let mut t = 0.0;
+        for (k, s) in self.stages.iter().enumerate() {
+            let burnout = if k + 1 < n { s.burnout_mass? } else { empty };
+            let mdot = s.engines * s.tvac / s.exhaust_velocity;
+            t += (m - burnout) / mdot;
+            m = burnout - s.dropped_mass;
+        }
+        Some(t)
     }
 
     /// The stage that burns last (the one that reaches orbit).

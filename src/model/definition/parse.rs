@@ -126,6 +126,7 @@ struct RawGuidance {
     gimbal_limit_deg: N,
     alpha_switch_fraction: Option<N>,
     normalising_mass_kg: Option<N>,
+    saturation_allowance_s: Option<N>,
 }
 
 #[derive(Deserialize)]
@@ -268,6 +269,13 @@ pub(super) fn parse(text: &str, file: &str) -> Result<VehicleDef, VehicleFileErr
             format!("is a share of the stage-1 propellant, in (0, 1]; got {alpha_switch_fraction}"),
         ));
     }
+    let saturation_allowance_s = src
+        .opt(
+            &g.saturation_allowance_s,
+            "guidance.saturation_allowance_s",
+            true,
+        )?
+        .unwrap_or(DEFAULT_SATURATION_ALLOWANCE_S);
     let normalising_mass = src
         .opt(
             &g.normalising_mass_kg,
@@ -296,6 +304,7 @@ pub(super) fn parse(text: &str, file: &str) -> Result<VehicleDef, VehicleFileErr
         target,
         gimbal_limit_deg,
         alpha_switch_fraction,
+        saturation_allowance_s,
         normalising_mass,
         stages,
         inertia,
@@ -952,48 +961,49 @@ fn parse_target(src: &Src, t: &Spanned<RawTarget>) -> Result<Target, VehicleFile
             format!("perigee {perigee_alt} m is above the apogee {apogee_alt} m"),
         ));
     }
-    let insertion =
-        match r.insertion.as_ref().map(|s| s.get_ref().as_str()) {
-            None | Some("optimal") | Some("perigee") if r.insertion_altitude_m.is_some() => {
+    let insertion = match r.insertion.as_ref().map(|s| s.get_ref().as_str()) {
+        None | Some("optimal") | Some("perigee") if r.insertion_altitude_m.is_some() => {
+            return Err(src.err(
+                r.insertion_altitude_m.as_ref().unwrap().span(),
+                "target.insertion_altitude_m",
+                "belongs to insertion = \"altitude\"".into(),
+            ))
+        }
+        None | Some("optimal") => Insertion::Optimal,
+        Some("perigee") => Insertion::Perigee,
+        Some("altitude") => {
+            let Some(n) = r.insertion_altitude_m.as_ref() else {
                 return Err(src.err(
-                    r.insertion_altitude_m.as_ref().unwrap().span(),
+                    r.insertion.as_ref().unwrap().span(),
+                    "target.insertion",
+                    "insertion = \"altitude\" needs insertion_altitude_m".into(),
+                ));
+            };
+            let h = src.num(n, "target.insertion_altitude_m", false)?;
+            // An orbit holds its altitudes from perigee to apogee only (1 m either side is
+            // the file's rounding).
+            if h < perigee_alt - 1.0 || h > apogee_alt + 1.0 {
+                return Err(src.err(
+                    n.span(),
                     "target.insertion_altitude_m",
-                    "belongs to insertion = \"altitude\"".into(),
-                ))
-            }
-            None | Some("optimal") => Insertion::Optimal,
-            Some("perigee") => Insertion::Perigee,
-            Some("altitude") => {
-                let Some(n) = r.insertion_altitude_m.as_ref() else {
-                    return Err(src.err(
-                        r.insertion.as_ref().unwrap().span(),
-                        "target.insertion",
-                        "insertion = \"altitude\" needs insertion_altitude_m".into(),
-                    ));
-                };
-                let h = src.num(n, "target.insertion_altitude_m", false)?;
-                // An orbit holds its altitudes from perigee to apogee only (1 m either side is
-                // the file's rounding).
-                if h < perigee_alt - 1.0 || h > apogee_alt + 1.0 {
-                    return Err(src.err(
-                        n.span(),
-                        "target.insertion_altitude_m",
-                        format!(
-                            "{h} m is not on the target orbit, which spans {perigee_alt} m \
+                    format!(
+                        "{h} m is not on the target orbit, which spans {perigee_alt} m \
                         (perigee) to {apogee_alt} m (apogee)"
-                        ),
-                    ));
-                }
-                Insertion::Altitude(h.clamp(perigee_alt, apogee_alt))
+                    ),
+                ));
             }
-            Some(other) => return Err(src.err(
+            Insertion::Altitude(h.clamp(perigee_alt, apogee_alt))
+        }
+        Some(other) => {
+            return Err(src.err(
                 r.insertion.as_ref().unwrap().span(),
                 "target.insertion",
                 format!(
                     "unknown insertion \"{other}\"; known: \"optimal\", \"perigee\", \"altitude\""
                 ),
-            )),
-        };
+            ))
+        }
+    };
     Ok(Target {
         perigee_alt,
         apogee_alt,
