@@ -15,6 +15,7 @@ pub mod build_info;
 pub mod campaign;
 pub mod commands;
 pub mod dynamics;
+pub mod family;
 pub mod gpu;
 pub mod guidance;
 pub mod integrate;

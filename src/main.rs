@@ -223,6 +223,25 @@ enum Command {
         #[arg(long, value_parser = commands::aero_table::parse_knots)]
         alpha_deg: commands::aero_table::Knots,
     },
+    /// Make a seeded family of generated vehicles (src/family.rs) and fly each through the
+    /// chain: reference and gains, the nominal closed loop and a dispersion campaign.
+    Family {
+        /// The family's seed (vehicle i of a seed is always the same vehicle).
+        #[arg(long, default_value_t = 20261224)]
+        seed: u64,
+        /// How many vehicles.
+        #[arg(long, default_value_t = 200)]
+        count: u64,
+        /// The first vehicle's index.
+        #[arg(long, default_value_t = 0)]
+        first: u64,
+        /// Where the vehicle files, specs and the table (family.md, family.jsonl) go.
+        #[arg(long, default_value = "results/family")]
+        out: PathBuf,
+        /// Runs in each vehicle's campaign (0: reference and gains only).
+        #[arg(long, default_value_t = 1000)]
+        runs: usize,
+    },
     /// Print the GPU adapter wgpu finds (or why none).
     Adapter {
         /// Print the adapter and its limits as JSON.
@@ -442,6 +461,27 @@ fn run() -> Result<()> {
                     &cmd
                 )?
             );
+            Ok(())
+        }
+        Command::Family {
+            seed,
+            count,
+            first,
+            out,
+            runs,
+        } => {
+            let rows = commands::family::family(&commands::family::FamilyArgs {
+                seed,
+                count,
+                first,
+                out: out.clone(),
+                runs,
+            })?;
+            println!(
+                "{}",
+                commands::family::table(&rows).lines().next().unwrap_or("")
+            );
+            println!("  wrote {0}/family.md and {0}/family.jsonl", out.display());
             Ok(())
         }
         Command::Adapter { json } => match ascentmc::gpu::GpuContext::new() {

@@ -30,13 +30,46 @@ pub struct GuessLaw {
     pub alpha1: f64,
     pub chi2: f64,
     pub k: f64,
+    /// Where set, stage 1 flies this flight-path profile instead of the constant alpha1.
+    pub path: Option<FlightPath>,
 }
 
+/// A first-stage law that flies the flight-path angle from its hand-over value down to a
+/// chosen value at the stage's end, linear in time: alpha from the normal acceleration the
+/// profile needs, V (gamma_des' + (gamma_des - gamma) / tau) + (g - V^2 / r) cos gamma, over
+/// the thrust acceleration (lift left to the feedback), within +-30 deg. It cannot fall over or
+/// loop as a constant alpha can where the thrust-to-weight grows several-fold over a long first
+/// stage. Normalised units (mu = 1).
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct FlightPath {
+    pub gamma0: f64,
+    pub gamma1: f64,
+    /// Stage 1's vacuum thrust over (m_t g0).
+    pub thrust: f64,
+    /// The feedback's time constant.
+    pub tau: f64,
+}
+
+/// The profile law's largest angle of attack \[rad\] (30 deg).
+const PATH_ALPHA_MAX: f64 = 0.5235987755982988;
+
 impl GuessLaw {
-    /// Angle of attack at normalised time `t` (stage-1 duration `t1`) and flight-path angle `gamma`.
-    pub fn alpha(&self, t: f64, t1: f64, gamma: f64) -> f64 {
+    /// Angle of attack at normalised time `t` (stage-1 duration `t1`) and state `z`.
+    pub fn alpha(&self, t: f64, t1: f64, z: &[f64; 4]) -> f64 {
+        let gamma = z[2];
         if t < t1 {
-            self.alpha1
+            match self.path {
+                None => self.alpha1,
+                Some(fp) => {
+                    let rate = (fp.gamma1 - fp.gamma0) / t1;
+                    let want = fp.gamma0 + rate * t;
+                    let (r, v) = (z[0], z[1]);
+                    let normal = v * (rate + (want - gamma) / fp.tau)
+                        + (1.0 / (r * r) - v * v / r) * gamma.cos();
+                    let s = (normal * z[3] / fp.thrust).clamp(-1.0, 1.0);
+                    s.asin().clamp(-PATH_ALPHA_MAX, PATH_ALPHA_MAX)
+                }
+            }
         } else {
             (self.chi2.tan() - self.k * (t - t1)).atan() - gamma
         }
@@ -75,7 +108,7 @@ impl Flight {
 }
 
 fn rk4(ph: &Phase, z: [f64; 4], t: f64, h: f64, law: &GuessLaw, t1: f64) -> [f64; 4] {
-    let mut f = |t: f64, z: &[f64; 4]| normalised_rates(ph, z, law.alpha(t, t1, z[2])).0;
+    let mut f = |t: f64, z: &[f64; 4]| normalised_rates(ph, z, law.alpha(t, t1, z)).0;
     crate::integrate::rk4_step(&mut f, t, &z, h)
 }
 
@@ -103,7 +136,7 @@ pub fn fly(p: &Problem, law: &GuessLaw, dt: f64) -> Option<Flight> {
         stage_first: vec![],
     };
     let push = |fl: &mut Flight, t: f64, z: [f64; 4], st: Stage| {
-        let zd = normalised_rates(&p.phase(st), &z, law.alpha(t, t1, z[2])).0;
+        let zd = normalised_rates(&p.phase(st), &z, law.alpha(t, t1, &z)).0;
         fl.t.push(t);
         fl.z.push(z);
         fl.zdot.push(zd);
@@ -218,6 +251,7 @@ fn terminal_basis(orbit: &TargetOrbit) -> Vec<[f64; 3]> {
 pub(crate) fn fit_stage2(
     p: &Problem,
     alpha1: f64,
+    path: Option<FlightPath>,
     chi_start: Option<f64>,
     dt: f64,
 ) -> Option<Flight> {
@@ -226,6 +260,7 @@ pub(crate) fn fit_stage2(
         alpha1,
         chi2: 0.0,
         k: 0.0,
+        path,
     };
     let chi2 = match chi_start {
         Some(c) => c,
@@ -240,6 +275,7 @@ pub(crate) fn fit_stage2(
                 alpha1,
                 chi2: x[0],
                 k: x[1],
+                path,
             },
             dt,
         )?;
@@ -318,42 +354,72 @@ fn fly_stage1_end(p: &Problem, law: &GuessLaw, dt: f64) -> Option<f64> {
     Some(z[2])
 }
 
+/// The flight-path angles at stage 1's end that the profile law tries \[deg\].
+const PATH_END_DEG: [f64; 6] = [5.0, 10.0, 20.0, 30.0, 45.0, 60.0];
+/// The profile law's feedback time constant \[s\].
+const PATH_TAU_S: f64 = 5.0;
+
+/// How far beyond 0..10 deg the guess's first-stage angle of attack goes, either way, where
+/// that grid found nothing \[deg\]: -15..-1 and 11..25.
+const WIDE_ALPHA1_DEG: i32 = 15;
+
 /// Pitch angles at the linear-tangent law's start tried when a start in the last stage (no
 /// first-stage grid) does not converge from along the velocity: a weak upper stage handed over
 /// flat must pitch up to hold its height while it gains speed.
 const LAST_STAGE_PITCH_STARTS_DEG: [f64; 5] = [10.0, 20.0, 30.0, 45.0, 60.0];
 
-/// The best flown guess over a grid of first-stage angles of attack (0..10 deg); a start in
+/// The best flown guess over a grid of first-stage angles of attack (0..10 deg, then
+/// `WIDE_ALPHA1_DEG` further either way where none reached the orbit); a start in
 /// the last stage has no first-stage angle to try, so it tries pitch angles at its start
 /// instead (`LAST_STAGE_PITCH_STARTS_DEG`, after the one along the velocity).
 pub(crate) fn best_flight(p: &Problem, dt: f64) -> Option<Flight> {
-    let mut best: Option<Flight> = None;
-    let mut keep = |fl: Flight| {
-        let m = fl.z.last().unwrap()[3];
-        if best
-            .as_ref()
-            .map(|b| m > b.z.last().unwrap()[3])
-            .unwrap_or(true)
-        {
-            best = Some(fl);
+    let fits = |alphas: &mut dyn Iterator<Item = i32>| -> Vec<Flight> {
+        alphas
+            .filter_map(|i| fit_stage2(p, (i as f64).to_radians(), None, None, dt))
+            .collect()
+    };
+    let flights = if p.has_staging() {
+        let mut f = fits(&mut (0..=10));
+        // Where none of the first grid reached the orbit: wider constant angles either way,
+        // then flight-path profiles ending stage 1 at 5..60 deg (`FlightPath`).
+        if f.is_empty() {
+            f = fits(&mut (1..=WIDE_ALPHA1_DEG).flat_map(|i| [-i, 10 + i]));
+        }
+        if f.is_empty() {
+            let st = p.start.stage;
+            let thrust = p.vehicle.def.stage(st.index()).engines * p.vehicle.tvac(st)
+                / (p.scales().mass * p.vehicle.def.planet.g0);
+            let tau = PATH_TAU_S / p.scales().time();
+            f = PATH_END_DEG
+                .iter()
+                .filter_map(|g1| {
+                    let path = FlightPath {
+                        gamma0: p.start.gamma,
+                        gamma1: g1.to_radians(),
+                        thrust,
+                        tau,
+                    };
+                    fit_stage2(p, 0.0, Some(path), None, dt)
+                })
+                .collect();
+        }
+        f
+    } else {
+        match fit_stage2(p, 0.0, None, None, dt) {
+            Some(fl) => vec![fl],
+            None => LAST_STAGE_PITCH_STARTS_DEG
+                .iter()
+                .filter_map(|c| fit_stage2(p, 0.0, None, Some(c.to_radians()), dt))
+                .collect(),
         }
     };
-    if p.has_staging() {
-        for i in 0..=10 {
-            if let Some(fl) = fit_stage2(p, (i as f64).to_radians(), None, dt) {
-                keep(fl);
-            }
-        }
-    } else if let Some(fl) = fit_stage2(p, 0.0, None, dt) {
-        keep(fl);
-    } else {
-        for c in LAST_STAGE_PITCH_STARTS_DEG {
-            if let Some(fl) = fit_stage2(p, 0.0, Some(c.to_radians()), dt) {
-                keep(fl);
-            }
-        }
-    }
-    best
+    // The most final mass; the first of equals (the grid's order).
+    flights
+        .into_iter()
+        .fold(None, |best: Option<Flight>, fl| match best {
+            Some(b) if b.z.last().unwrap()[3] >= fl.z.last().unwrap()[3] => Some(b),
+            _ => Some(fl),
+        })
 }
 
 /// Costates along a flight (see the module doc): lambda at every sample and each
@@ -402,7 +468,7 @@ pub fn costates(p: &Problem, fl: &Flight) -> FlightCostates {
         };
         let t = fl.t[i] + s * (fl.t[i + 1] - fl.t[i]);
         let st = fl.stage[i + 1];
-        let a = fl.law.alpha(t, fl.t1, z[2]);
+        let a = fl.law.alpha(t, fl.t1, &z);
         let y = [z[0], z[1], z[2], z[3], l[0], l[1], l[2], l[3]];
         let r = rates_at_control(&p.phase(st), &y, a);
         [r[4], r[5], r[6], r[7]]
@@ -425,7 +491,7 @@ pub fn costates(p: &Problem, fl: &Flight) -> FlightCostates {
     let mut a = DMatrix::<f64>::zeros(n, k);
     for i in 0..n {
         let z = fl.z[i];
-        let al = fl.law.alpha(fl.t[i], fl.t1, z[2]);
+        let al = fl.law.alpha(fl.t[i], fl.t1, &z);
         let ph = p.phase(fl.stage[i]);
         let zd = z.map(Dual64::from_re);
         let (f, _) = normalised_rates(&ph, &zd, Dual64::from_re(al).derivative());
@@ -455,7 +521,7 @@ pub fn costates(p: &Problem, fl: &Flight) -> FlightCostates {
     let md = |st: Stage| -p.vehicle.mass_flow(st) * p.scales().time() / p.scales().mass;
     let hs = |i: usize, lam: [f64; 3]| {
         let z = fl.z[i];
-        let al = fl.law.alpha(fl.t[i], fl.t1, z[2]);
+        let al = fl.law.alpha(fl.t[i], fl.t1, &z);
         let (f, _) = normalised_rates(&p.phase(fl.stage[i]), &z, al);
         lam[0] * f[0] + lam[1] * f[1] + lam[2] * f[2]
     };
