@@ -481,32 +481,50 @@ const REDRAWS: u64 = 8;
 
 /// Vehicle `index` of `seed`, drawn and sized: D corrected until the file's ideal delta-v is
 /// (1 + margin) times what its optimum spends (within a tenth of the margin), by fixed-point
-/// steps.
+/// steps. A draw that cannot carry any payload to its orbit (its stages' Isp and structure
+/// fall short of what the optimum needs) is not a vehicle anyone would build: it is drawn
+/// again (the next `attempt`, so the family stays a function of the seed).
 /// Where no optimum is found, the last file is returned with `sized_margin` None.
 pub fn size(seed: u64, index: u64) -> Generated {
-    let mut attempt = 0;
-    let (d, mut dv, mut file) = loop {
-        let d = draw_vehicle(seed, index, attempt);
-        let dv = first_dv_estimate(&d) * (1.0 + d.margin);
-        if let Some(f) = vehicle_file(&d, dv) {
-            break (d, dv, f);
+    let mut last = None;
+    for attempt in 0..REDRAWS {
+        match size_draw(seed, index, draw_vehicle(seed, index, attempt)) {
+            Ok(g) => return g,
+            Err(g) => last = g.map(|b| *b).or(last),
         }
-        attempt += 1;
-        if attempt >= REDRAWS {
-            // No design of this draw carries a payload at its first estimate: keep the last
-            // one, at the largest delta-v that still leaves 0.2% (a file that will be refused
-            // for its propellant, saying so).
-            let d = draw_vehicle(seed, index, attempt);
-            let mut dv = first_dv_estimate(&d);
-            while vehicle_file(&d, dv).is_none() && dv > 1000.0 {
-                dv *= 0.95;
-            }
-            let f = vehicle_file(&d, dv).unwrap_or_default();
-            break (d, dv, f);
+    }
+    // No draw of this vehicle carries a payload to its orbit: the last one that made a file,
+    // to be refused for its propellant, saying so; else a file at the largest delta-v that
+    // leaves a payload.
+    last.unwrap_or_else(|| {
+        let d = draw_vehicle(seed, index, REDRAWS);
+        let mut dv = first_dv_estimate(&d);
+        while vehicle_file(&d, dv).is_none() && dv > 1000.0 {
+            dv *= 0.95;
         }
+        let f = vehicle_file(&d, dv).unwrap_or_default();
+        Generated {
+            name: format!("gen_{seed}_{index:03}"),
+            draw: d,
+            ideal_dv: dv,
+            payload_kg: f.1,
+            toml: f.0,
+            sized_margin: None,
+        }
+    })
+}
+
+/// Size one draw. Err where the design cannot carry a payload at the delta-v its optimum
+/// needs (a physically inconsistent design: the caller draws again), with the file it made if
+/// any.
+fn size_draw(seed: u64, index: u64, d: Draw) -> Result<Generated, Option<Box<Generated>>> {
+    let mut dv = first_dv_estimate(&d) * (1.0 + d.margin);
+    let Some(mut file) = vehicle_file(&d, dv) else {
+        return Err(None);
     };
     let name = format!("gen_{seed}_{index:03}");
     let mut sized_margin = None;
+    let mut infeasible = false;
     for _ in 0..SIZING_SOLVES {
         let Ok(def) = VehicleDef::parse(&file.0, &format!("{name}.toml")) else {
             break;
@@ -537,16 +555,24 @@ pub fn size(seed: u64, index: u64) -> Generated {
                 file = f;
                 sized_margin = None;
             }
-            None => break,
+            None => {
+                infeasible = margin < 0.0;
+                break;
+            }
         }
     }
-    Generated {
+    let g = Generated {
         name,
         draw: d,
         ideal_dv: dv,
         payload_kg: file.1,
         toml: file.0,
         sized_margin,
+    };
+    if infeasible {
+        Err(Some(Box::new(g)))
+    } else {
+        Ok(g)
     }
 }
 
