@@ -24,6 +24,7 @@
 
 use crate::campaign::definition::sampling::uniform;
 use crate::model::definition::VehicleDef;
+use crate::ocp::feasibility;
 use crate::ocp::start::StartError;
 use crate::ocp::{Problem, Reference, SolveSettings};
 
@@ -454,26 +455,6 @@ pub fn generic_aero_table(p: [f64; 3]) -> String {
     )
 }
 
-/// The delta-v the optimum of `def` spends: the rocket equation from the hand-over mass
-/// through every stage to the optimum's final mass \[m/s\].
-fn spent_dv(def: &VehicleDef, m_f: f64) -> f64 {
-    let mut m = def.initial.mass;
-    let mut dv = 0.0;
-    let n = def.stages.len();
-    for (k, s) in def.stages.iter().enumerate() {
-        if k + 1 < n {
-            let b = s
-                .burnout_mass
-                .expect("a stage that separates has a burnout mass");
-            dv += s.exhaust_velocity * (m / b).ln();
-            m = b - s.dropped_mass;
-        } else {
-            dv += s.exhaust_velocity * (m / m_f).ln();
-        }
-    }
-    dv
-}
-
 /// Most sizing solves per vehicle.
 const SIZING_SOLVES: usize = 5;
 /// Most redraws of a design that cannot carry a payload.
@@ -529,8 +510,8 @@ fn size_draw(seed: u64, index: u64, d: Draw) -> Result<Generated, Option<Box<Gen
         let Ok(def) = VehicleDef::parse(&file.0, &format!("{name}.toml")) else {
             break;
         };
-        let def = VehicleDef::intern(def);
-        let m_f = match Reference::solve(&Problem::of(def), &SolveSettings::default()) {
+        let p = Problem::of(VehicleDef::intern(def));
+        let m_f = match Reference::solve(&p, &SolveSettings::default()) {
             Ok(r) => r.summary().m_f_kg,
             // An optimum that burns past the last stage's burnout: its m_f says how much more
             // delta-v the file needs.
@@ -538,9 +519,9 @@ fn size_draw(seed: u64, index: u64, d: Draw) -> Result<Generated, Option<Box<Gen
             // No optimum: the vehicle stays as drawn, to be refused with its reason.
             Err(_) => break,
         };
-        let p = Problem::of(def);
-        let spent = spent_dv(def, m_f);
-        let ideal = crate::ocp::feasibility::budget(&p).ideal_dv.unwrap_or(dv);
+        // The delta-v the optimum spends, and the file's, from the hand-over mass.
+        let spent = feasibility::ideal_dv_to(&p, m_f);
+        let ideal = feasibility::budget(&p).ideal_dv.unwrap_or(dv);
         let margin = ideal / spent - 1.0;
         sized_margin = Some(margin);
         if (margin - d.margin).abs() <= 0.1 * d.margin {

@@ -196,8 +196,8 @@ fn print_tables(r: &Reference, g: &crate::guidance::GainBuild, variant: Variant)
     let target = r.problem.target();
     println!(
         "  target {} x {} km{}, insertion {} (true anomaly {:.3} deg)",
-        crate::output::human((target.perigee_alt / 1e3 * 1e3).round() / 1e3),
-        crate::output::human((target.apogee_alt / 1e3 * 1e3).round() / 1e3),
+        crate::output::human(target.perigee_alt.round() / 1e3),
+        crate::output::human(target.apogee_alt.round() / 1e3),
         if target.e == 0.0 { " (circular)" } else { "" },
         r.problem.insertion.describe(),
         s.insertion_anomaly_deg

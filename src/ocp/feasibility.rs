@@ -21,12 +21,13 @@ pub struct Budget {
     pub thrust_to_weight: f64,
 }
 
-/// The budget of problem `p`.
-pub fn budget(p: &Problem) -> Budget {
+/// The rocket equation from the start of `p` through the stages before the last (each to its
+/// burnout mass, dropping its inert mass): their delta-v \[m/s\], with the last stage's
+/// exhaust velocity and ignition mass \[kg\].
+fn before_last(p: &Problem) -> (f64, f64, f64) {
     let veh = &p.vehicle;
-    let def = veh.def;
     let stages = p.flown_stages();
-    let sep = def.separations();
+    let sep = veh.def.separations();
     let mut m = p.start.m;
     let mut dv = 0.0;
     for st in &stages[..stages.len() - 1] {
@@ -34,10 +35,22 @@ pub fn budget(p: &Problem) -> Budget {
         dv += veh.exhaust_velocity(*st) * (m / burnout).ln();
         m = burnout - dropped;
     }
-    let before_last_dv = dv;
-    let empty = def.empty_mass();
     let last = *stages.last().expect("a problem flies a stage");
-    let ideal_dv = (empty > 0.0).then(|| dv + veh.exhaust_velocity(last) * (m / empty).ln());
+    (dv, veh.exhaust_velocity(last), m)
+}
+
+/// The ideal delta-v of `p` from its start to the mass `m_end` in its last stage \[m/s\].
+pub fn ideal_dv_to(p: &Problem, m_end: f64) -> f64 {
+    let (dv, c, m) = before_last(p);
+    dv + c * (m / m_end).ln()
+}
+
+/// The budget of problem `p`.
+pub fn budget(p: &Problem) -> Budget {
+    let def = p.vehicle.def;
+    let (before_last_dv, _, _) = before_last(p);
+    let empty = def.empty_mass();
+    let ideal_dv = (empty > 0.0).then(|| ideal_dv_to(p, empty));
     let mu = def.planet.mu;
     let energy_f = -mu / (2.0 * p.target_a);
     let v_needed = (2.0 * (energy_f + mu / p.start.r)).max(0.0).sqrt();

@@ -370,7 +370,7 @@ impl VehicleDef {
         let mut t = 0.0;
         for (k, s) in self.stages.iter().enumerate() {
             let burnout = if k + 1 < n { s.burnout_mass? } else { empty };
-            let mdot = s.engines * s.tvac / s.exhaust_velocity;
+            let mdot = crate::model::propulsion::mass_flow(s.engines, s.tvac, s.exhaust_velocity);
             t += (m - burnout) / mdot;
             m = burnout - s.dropped_mass;
         }
@@ -391,7 +391,7 @@ impl VehicleDef {
         let r = self.initial.radius;
         let h_km = (r - self.planet.radius) / 1e3;
         let p = self.atmosphere.at(h_km).pressure;
-        let thrust = s.engines * (s.tvac - p * s.exit_area);
+        let thrust = crate::model::propulsion::thrust(s.engines, s.tvac, s.exit_area, p);
         let vh = self.initial.speed * self.initial.flight_path_deg.to_radians().cos();
         let weight = self.initial.mass * (self.planet.mu / (r * r) - vh * vh / r);
         (thrust / weight, thrust, weight)

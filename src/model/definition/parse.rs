@@ -1026,7 +1026,7 @@ fn check_lift_off(src: &Src, raw: &RawVehicle, d: &VehicleDef) -> Result<(), Veh
     let (tw, thrust, weight) = d.hand_over_thrust_to_weight();
     if tw <= 1.0 {
         let st = &raw.stage.get_ref()[0];
-        let h = crate::output::human(((r - d.planet.radius) / 1e3 * 1e3).round() / 1e3);
+        let h = crate::output::human((r - d.planet.radius).round() / 1e3);
         return Err(src.err(
             st.get_ref().vacuum_thrust_per_engine_n.span(),
             "stage.1.vacuum_thrust_per_engine_n",
