@@ -229,8 +229,11 @@ fn law(stage: u32, x: array<R, 7>, sw: bool) -> Law {
     if (sw) { theta_cmd = x[3]; }
     var q_ref = R(0.0);
     if (globals[G_PITCH_RATE_REF] > R(0.5)) { q_ref = s.qref; }
-    let beta = s.beta + s.kbr * dr + s.kbv * dv + s.kbg * dg + s.kbt * (x[5] - theta_cmd) + s.kbq * globals[G_TAU_P] * (x[6] - q_ref);
     let lim = globals[G_GIMBAL_LIMIT];
+    // The attitude term is limited to the gimbal's travel: a larger step is flown as a slew.
+    let alim = globals[G_ATTITUDE_LIMIT];
+    let attitude = clamp(s.kbt * (x[5] - theta_cmd), -alim, alim);
+    let beta = s.beta + s.kbr * dr + s.kbv * dv + s.kbg * dg + attitude + s.kbq * globals[G_TAU_P] * (x[6] - q_ref);
     return Law(clamp(beta, -lim, lim), theta_cmd, beta, s.kbt, s.kbq * globals[G_TAU_P]);
 }
 

@@ -31,6 +31,10 @@ pub fn paper_tables(
         (10.0, rebuild_for_iyy(&reference, &nominal, 10.0)?),
     ];
     let vehicle = reference.problem.vehicle;
+    // The paper's law as printed: a command step beyond the gimbal saturates it.
+    let mut paper_law = *settings;
+    paper_law.law.unlimited_attitude = true;
+    let settings = &paper_law;
     let flown = cases_for(def)
         .into_iter()
         .map(|case| {

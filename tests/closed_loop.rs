@@ -188,6 +188,34 @@ fn failing_runs_report_why_and_do_not_panic() {
     );
 }
 
+/// A command step beyond the gimbal's travel (the vehicle handed over 25 deg off the reference
+/// attitude: K_btheta x 25 deg against a 10 deg gimbal) is flown as a slew: the gimbal leaves
+/// its limit at once, where the paper's law rests on it for most of a second. Within the
+/// travel the two laws are one (the nominal run, bit for bit).
+#[test]
+fn a_command_step_beyond_the_gimbal_is_flown_as_a_slew() {
+    let (r, g, _) = setup();
+    let s = SimSettings::default();
+    let mut paper = SimSettings::default();
+    paper.law.unlimited_attitude = true;
+    let mut p = RunParams::default();
+    p.theta0 = p.gamma0 + 25f64.to_radians();
+    let slew = fly(&g.schedule, &r.problem.vehicle, &p, &s, None);
+    let step = fly(&g.schedule, &r.problem.vehicle, &p, &paper, None);
+    println!(
+        "25 deg off at t0: saturated {:.3} s as a slew, {:.3} s as the paper's step",
+        slew.saturated_time, step.saturated_time
+    );
+    assert_eq!(slew.status, Status::Ok);
+    assert!(step.saturated_time > 0.5, "{}", step.saturated_time);
+    assert!(slew.saturated_time < 0.05, "{}", slew.saturated_time);
+    let b = RunParams::default();
+    let a = fly(&g.schedule, &r.problem.vehicle, &b, &s, None);
+    let c = fly(&g.schedule, &r.problem.vehicle, &b, &paper, None);
+    assert_eq!(a.m_f.to_bits(), c.m_f.to_bits());
+    assert_eq!(a.t_f.to_bits(), c.t_f.to_bits());
+}
+
 #[test]
 fn paper_tables_7_1_to_7_4() {
     let rep = ascentmc::studies::paper_tables(

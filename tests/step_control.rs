@@ -499,24 +499,18 @@ fn a_run_past_its_step_budget_ends_step_unresolved() {
 #[test]
 fn the_fixed_step_that_was_silently_wrong_is_now_caught_by_the_estimate() {
     // Iyy x 0.1 with the nominal's gains, alpha constraint: fixed 0.1 s steps gave "ok" 600 kg
-    // off (the report). The step control's estimate on that step is far above 1.
+    // off (the report). The step control's estimate on that step is far above 1. The
+    // paper's law, as R10's independent check flew it.
     let (r, g, _) = setup();
     let p = RunParams {
         iyy_scale: 0.1,
         alpha_constraint: true,
         ..RunParams::default()
     };
-    let a = fly(
-        &g.schedule,
-        &r.problem.vehicle,
-        &p,
-        &SimSettings::default(),
-        None,
-    );
-    let mut fx = SimSettings {
-        dt: 0.1,
-        ..SimSettings::default()
-    };
+    let mut paper = SimSettings::default();
+    paper.law.unlimited_attitude = true;
+    let a = fly(&g.schedule, &r.problem.vehicle, &p, &paper, None);
+    let mut fx = SimSettings { dt: 0.1, ..paper };
     fx.step.mode = StepMode::Fixed;
     let b = fly(&g.schedule, &r.problem.vehicle, &p, &fx, None);
     println!(

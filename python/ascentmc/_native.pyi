@@ -19,6 +19,7 @@ def simulate(
     alpha_constraint: bool,
     pitch_rate_reference: bool,
     no_outer_loop: bool,
+    unlimited_attitude: bool,
     alpha_switch_fraction: Optional[float],
     dt: Optional[float],
     step_mode: str,

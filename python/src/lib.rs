@@ -161,7 +161,7 @@ fn input_names() -> Vec<(&'static str, &'static str, &'static str)> {
 /// text and, where `history`, the time history.
 #[pyfunction]
 #[pyo3(signature = (inputs, vehicle, gains_iyy_scale, alpha_constraint, pitch_rate_reference,
-    no_outer_loop, alpha_switch_fraction, dt, step_mode, max_steps, gimbal_limit_deg, variant,
+    no_outer_loop, unlimited_attitude, alpha_switch_fraction, dt, step_mode, max_steps, gimbal_limit_deg, variant,
     history))]
 #[allow(clippy::too_many_arguments)]
 fn simulate<'py>(
@@ -172,6 +172,7 @@ fn simulate<'py>(
     alpha_constraint: bool,
     pitch_rate_reference: bool,
     no_outer_loop: bool,
+    unlimited_attitude: bool,
     alpha_switch_fraction: Option<f64>,
     dt: Option<f64>,
     step_mode: &str,
@@ -196,6 +197,7 @@ fn simulate<'py>(
     a.alpha_constraint = alpha_constraint;
     a.pitch_rate_reference = pitch_rate_reference;
     a.no_outer_loop = no_outer_loop;
+    a.unlimited_attitude = unlimited_attitude;
     a.alpha_switch_fraction = alpha_switch_fraction;
     if let Some(dt) = dt {
         a.dt = dt;

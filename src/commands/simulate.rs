@@ -139,6 +139,10 @@ pub struct SimulateArgs {
     /// Diagnostic: fly without the neighboring-optimal (outer-loop) corrections.
     #[arg(long)]
     pub no_outer_loop: bool,
+    /// The paper's law: the attitude term not limited to the gimbal's travel (a command step
+    /// beyond it saturates the gimbal instead of being flown as a slew).
+    #[arg(long)]
+    pub unlimited_attitude: bool,
     /// Fraction of the stage-1 propellant burnt at the alpha switch (default: the vehicle
     /// file's; the paper's 0.95).
     #[arg(long)]
@@ -223,6 +227,7 @@ pub fn fly_one(a: &SimulateArgs, history: bool) -> Result<Simulated> {
     s.step.max_steps = a.max_steps;
     s.law.pitch_rate_reference = a.pitch_rate_reference;
     s.law.no_outer_loop = a.no_outer_loop;
+    s.law.unlimited_attitude = a.unlimited_attitude;
     let switch = a
         .alpha_switch_fraction
         .unwrap_or(vehicle.alpha_switch_fraction);
@@ -313,7 +318,7 @@ pub fn simulate(a: SimulateArgs) -> Result<bool> {
     } else {
         println!(
             "closed-loop run: {} (RK4, {} steps of at most {} s, {} rejected, {:?} inner \
-            gains{}{})",
+            gains{}{}{})",
             res.status.name(),
             res.steps,
             a.dt,
@@ -326,6 +331,11 @@ pub fn simulate(a: SimulateArgs) -> Result<bool> {
             },
             if a.pitch_rate_reference {
                 ", pitch-rate reference"
+            } else {
+                ""
+            },
+            if a.unlimited_attitude {
+                ", attitude term unlimited"
             } else {
                 ""
             }

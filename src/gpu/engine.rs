@@ -43,7 +43,7 @@ pub struct DispatchGpu {
 }
 
 /// Globals: one batch's settings and nominal vehicle.
-pub(crate) const GLOBALS: [&str; 94] = [
+pub(crate) const GLOBALS: [&str; 95] = [
     "G_DT",
     "G_T_MAX",
     "G_GIMBAL_LIMIT",
@@ -51,6 +51,7 @@ pub(crate) const GLOBALS: [&str; 94] = [
     "G_TAU_P",
     "G_A_F",
     "G_PITCH_RATE_REF",
+    "G_ATTITUDE_LIMIT",
     "G_CL",
     "G_CD",
     "G_CM",
@@ -497,6 +498,11 @@ impl GpuEngine {
         // No burnout mass: a mass no run reaches (the buffer holds finite numbers).
         g[gi("G_M_EMPTY")] = nominal.def.empty_mass().max(-1e30);
         g[gi("G_PITCH_RATE_REF")] = if s.law.pitch_rate_reference { 1.0 } else { 0.0 };
+        g[gi("G_ATTITUDE_LIMIT")] = if s.law.unlimited_attitude {
+            NO_GIMBAL_LIMIT
+        } else {
+            g[gi("G_GIMBAL_LIMIT")]
+        };
         g[gi("G_CL")] = nominal.cl_scale;
         g[gi("G_CD")] = nominal.cd_scale;
         g[gi("G_CM")] = nominal.cm_scale;

@@ -8,6 +8,13 @@
 //! (extrapolated outside the table), q_ref = 0 as in the paper (or the reference's own pitch
 //! rate with `pitch_rate_reference`), and the angle-of-attack constraint (paper 7.4): from the
 //! moment 95% of the stage-1 propellant is burnt until staging, theta_cmd = gamma.
+//!
+//! The attitude term K_btheta (theta - theta_cmd) is limited to the gimbal's own travel,
+//! +-beta_max (docs/model.md, "Slews"): a step in the command larger than the gimbal can
+//! answer (the hand-over's alpha_ref(t0), the alpha switch, a new stage's alpha_ref) is flown
+//! as a slew at the rate the pitch-rate term settles to, K_btheta e / (K_bq tau_p) with
+//! e = beta_max / K_btheta, instead of a saturated step. Within the limit the law is the
+//! paper's, unchanged.
 
 use super::schedule::{Cursor, ScheduleRows, StageIndex};
 use crate::num::{Lanes, Mask};
@@ -21,6 +28,11 @@ pub struct LawOptions {
     /// neighboring-optimal corrections, to show what the outer loop does.
     #[serde(default)]
     pub no_outer_loop: bool,
+    /// The paper's law as printed: the attitude term not limited to the gimbal's travel, so
+    /// a command step beyond it saturates the gimbal instead of being flown as a slew
+    /// (`ascentmc paper`; a spec's `unlimited_attitude`, `simulate --unlimited-attitude`).
+    #[serde(default)]
+    pub unlimited_attitude: bool,
 }
 
 /// The gimbal command and its parts at one state.
@@ -37,7 +49,8 @@ pub struct Command<R> {
 
 /// Evaluate the law (one run or lanes). `x` = (r, phi, V, gamma, m, theta, q) in the stage
 /// `ix` of the schedule `rows` (the cursor keeps each lane's interval); `alpha_switch` set
-/// where the commanded pitch is gamma (the run's alpha constraint is active).
+/// where the commanded pitch is gamma (the run's alpha constraint is active); `gimbal_limit`
+/// \[rad\] bounds the attitude term (+inf: no limit).
 #[inline(always)]
 pub(crate) fn command<R: Lanes>(
     rows: &ScheduleRows,
@@ -46,6 +59,7 @@ pub(crate) fn command<R: Lanes>(
     x: &[R; 7],
     alpha_switch: R::Mask,
     opts: &LawOptions,
+    gimbal_limit: f64,
 ) -> Command<R> {
     let (r, v, gamma, m, theta, q) = (x[0], x[2], x[3], x[4], x[5], x[6]);
     let s = rows.at(ix, cursor, m);
@@ -65,11 +79,16 @@ pub(crate) fn command<R: Lanes>(
         zero
     };
     let k_q = s.k_bq * rows.tau_p;
+    let limit = if opts.unlimited_attitude {
+        f64::INFINITY
+    } else {
+        gimbal_limit
+    };
     let beta = s.beta
         + s.k_br * dr
         + s.k_bv * dv
         + s.k_bgamma * dg
-        + s.k_btheta * (theta - theta_cmd)
+        + (s.k_btheta * (theta - theta_cmd)).clamp(-limit, limit)
         + k_q * (q - q_ref);
     Command {
         beta,

@@ -172,7 +172,7 @@ pub(crate) fn eval<R: Lanes, K: Kernels<R>, const FULL: bool>(
     cursor: &mut Cursor<R>,
     x: &[R; 7],
 ) -> Eval<R> {
-    let c = command(&m.rows, &p.ix, cursor, x, p.switch, &m.law);
+    let c = command(&m.rows, &p.ix, cursor, x, p.switch, &m.law, m.gimbal_limit);
     let beta = c.beta.clamp(-m.gimbal_limit, m.gimbal_limit);
     let sc = K::sin_cos(x[3]);
     let air = air_at::<R, K>(m, p, x, sc);

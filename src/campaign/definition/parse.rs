@@ -31,6 +31,8 @@ pub(super) struct RawSpec {
     #[serde(default)]
     pitch_rate_reference: bool,
     #[serde(default)]
+    unlimited_attitude: bool,
+    #[serde(default)]
     variant: Variant,
     #[serde(default)]
     vehicle: Option<Spanned<String>>,
@@ -133,6 +135,7 @@ fn parse(
         backend: raw.backend,
         alpha_constraint: raw.alpha_constraint,
         pitch_rate_reference: raw.pitch_rate_reference,
+        unlimited_attitude: raw.unlimited_attitude,
         variant: raw.variant,
         cases,
         text: text.to_string(),

@@ -182,6 +182,8 @@ pub struct Spec {
     pub backend: BackendChoice,
     pub alpha_constraint: bool,
     pub pitch_rate_reference: bool,
+    /// The paper's law: the attitude term not limited to the gimbal's travel.
+    pub unlimited_attitude: bool,
     pub variant: Variant,
     /// Gimbal limit \[rad\] (docs/model.md R9; infinity for `"none"`).
     pub gimbal_limit: f64,
@@ -347,6 +349,7 @@ impl Spec {
         };
         self.integration.apply(&mut s);
         s.law.pitch_rate_reference = self.pitch_rate_reference;
+        s.law.unlimited_attitude = self.unlimited_attitude;
         s.alpha_switch_fraction = self.vehicle.alpha_switch_fraction;
         s.saturation_allowance = self.vehicle.saturation_allowance_s;
         s.wind = self.wind;

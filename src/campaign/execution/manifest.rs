@@ -48,6 +48,9 @@ impl Manifest {
         put("chunk", spec.chunk.into());
         put("alpha_constraint", spec.alpha_constraint.into());
         put("pitch_rate_reference", spec.pitch_rate_reference.into());
+        if spec.unlimited_attitude {
+            put("unlimited_attitude", true.into());
+        }
         put(
             "variant",
             serde_json::to_value(spec.variant).unwrap_or_default(),
