@@ -398,3 +398,77 @@ fn report_html_renders_in_headless_chromium() {
     assert!(dom.matches("<svg").count() >= figs);
     println!("chromium rendered report.html: {figs} figures, screenshot {size} bytes");
 }
+
+/// A campaign of the spec `text` (with `vehicle = "<root>/vehicles/<vehicle>"`) in `name`'s
+/// folder: its report.md and summary.json.
+fn small_campaign(name: &str, vehicle: &str, text: &str) -> (String, serde_json::Value, PathBuf) {
+    let dir = common::tmp_dir("report", name);
+    let veh = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("vehicles")
+        .join(vehicle);
+    let spec = dir.join("spec.toml");
+    std::fs::write(
+        &spec,
+        format!(
+            "name = \"{name}\"\nvehicle = \"{}\"\nruns = 40\nchunk = 20\nbackend = \"cpu\"\n{text}",
+            veh.display()
+        ),
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let o = run(&spec, &common::campaign_options(&out)).unwrap();
+    assert!(o.complete);
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    let s =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    (md, s, out)
+}
+
+/// A one-stage vehicle has no staging: no alpha-at-staging row or figure, its staging columns
+/// null in the parts (never NaN), no "run -1" and no NaN anywhere in the report.
+#[test]
+fn a_one_stage_report_shows_no_staging_and_no_nan() {
+    let (md, s, out) = small_campaign(
+        "one_stage",
+        "upper_stage.toml",
+        "[dispersions]\nv0_mps = { dist = \"normal\", sigma = 1.0 }\n",
+    );
+    assert!(!md.contains("alpha at staging"), "a staging row:\n{md}");
+    assert!(!md.contains("alpha_at_staging.svg"));
+    assert!(md.contains("one stage, so there is no staging"));
+    for bad in ["NaN", "nan", "run -1"] {
+        assert!(!md.contains(bad), "{bad} in the report");
+    }
+    assert_eq!(s["alpha_at_staging_deg.worst_run"], serde_json::Value::Null);
+    let f = std::fs::File::open(out.join("runs/part-00000.parquet")).unwrap();
+    let reader = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(f)
+        .unwrap()
+        .build()
+        .unwrap();
+    let (mut nulls, mut rows) = (0, 0);
+    for batch in reader {
+        let b = batch.unwrap();
+        let c = b.column_by_name("alpha_at_staging_deg").unwrap();
+        nulls += arrow::array::Array::null_count(c.as_ref());
+        rows += b.num_rows();
+        let t = b.column_by_name("t_f_s").unwrap();
+        assert_eq!(arrow::array::Array::null_count(t.as_ref()), 0);
+    }
+    assert_eq!((nulls, rows), (20, 20), "every run's staging is null");
+}
+
+/// A campaign with no run on orbit says so, with no NaN and no statistics of nothing.
+#[test]
+fn a_report_with_no_run_on_orbit_says_so() {
+    // Half the thrust: every run falls back.
+    let (md, s, _) = small_campaign(
+        "no_orbit",
+        "small_two_stage.toml",
+        "[dispersions]\nthrust_scale = { dist = \"uniform\", lo = -0.52, hi = -0.48 }\n",
+    );
+    assert_eq!(s["status.ok"].as_f64().unwrap_or(0.0), 0.0, "{s}");
+    assert!(md.contains("No run reached orbit"), "{md}");
+    for bad in ["NaN", "nan", "run -1", "Perigee bias"] {
+        assert!(!md.contains(bad), "{bad} in the report:\n{md}");
+    }
+}

@@ -320,8 +320,14 @@ impl Table {
             }
             match col {
                 Column::F64(v) => {
-                    fields.push(Field::new(name, DataType::Float64, false));
-                    arrays.push(Arc::new(Float64Array::from(v.clone())));
+                    // A value a run does not have (NaN inside: no staging, say) is null in
+                    // the file, never NaN.
+                    fields.push(Field::new(name, DataType::Float64, true));
+                    let a: Float64Array = v
+                        .iter()
+                        .map(|x| if x.is_nan() { None } else { Some(*x) })
+                        .collect();
+                    arrays.push(Arc::new(a));
                 }
                 Column::I64(v) => {
                     fields.push(Field::new(name, DataType::Int64, false));
@@ -500,7 +506,7 @@ impl Table {
                             .as_any()
                             .downcast_ref::<Float64Array>()
                             .ok_or_else(|| pq(&"column is not f64"))?;
-                        v.extend(a.values().iter());
+                        v.extend(a.iter().map(|x| x.unwrap_or(f64::NAN)));
                     }
                     Column::I64(v) => {
                         let a = a

@@ -137,11 +137,22 @@ pub fn page(a: &Analysis, t: &Table, histories: Option<&Table>, note: &str) -> D
     heading(&mut d, a, note);
     verdict(&mut d, a);
     let st = Stats { a };
-    orbit(&mut d, a, t, &st);
-    insertion(&mut d, a, t, &st);
-    propellant(&mut d, a, t, &st);
-    control_and_loads(&mut d, a, t, &st);
-    drivers_section(&mut d, a, t);
+    if a.ok == 0 {
+        // Every statistic below is of the runs that reached orbit: there are none to show.
+        d.h(2, "No run reached orbit");
+        d.p(format!(
+            "None of the {} runs reached orbit, so this report has no orbit, insertion, \
+            propellant, loads or driver statistics; the statuses are in the verdict above, and \
+            any run flies again with its history by `ascentmc rerun`.",
+            a.runs
+        ));
+    } else {
+        orbit(&mut d, a, t, &st);
+        insertion(&mut d, a, t, &st);
+        propellant(&mut d, a, t, &st);
+        control_and_loads(&mut d, a, t, &st);
+        drivers_section(&mut d, a, t);
+    }
     envelopes_section(&mut d, a, histories);
     inputs_section(&mut d, a);
     d
@@ -327,11 +338,13 @@ impl Stats<'_> {
         }
     }
 
-    /// The rows of the quantities `cols`.
+    /// The rows of the quantities `cols` that some run has (a one-stage vehicle has no
+    /// staging: no alpha-at-staging row).
     fn rows(&self, cols: &[&str]) -> Vec<Vec<String>> {
         let a = self.a;
         cols.iter()
             .filter_map(|c| a.quantity(c))
+            .filter(|q| q.count > 0)
             .map(|q| {
                 let k = decimals(q);
                 vec![
@@ -351,7 +364,11 @@ impl Stats<'_> {
                         f(q.p_high_ci.0, k),
                         f(q.p_high_ci.1, k)
                     ),
-                    format!("{} (run {})", f(q.worst, k), q.worst_run),
+                    if q.worst_run >= 0 {
+                        format!("{} (run {})", f(q.worst, k), q.worst_run)
+                    } else {
+                        "-".into()
+                    },
                     q.margin
                         .map(|m| {
                             format!(
@@ -492,13 +509,22 @@ fn propellant(d: &mut Document, a: &Analysis, t: &Table, st: &Stats) {
 fn control_and_loads(d: &mut Document, a: &Analysis, t: &Table, st: &Stats) {
     // Control and loads.
     d.h(2, "Control and loads");
+    // NaN where a run has no staging.
+    let al: Vec<f64> = ok_values(t, "alpha_at_staging_deg")
+        .into_iter()
+        .filter(|x| x.is_finite())
+        .collect();
     d.p(format!(
         "{:.1}% of runs command the gimbal to its limit at some point (time at the limit below). \
          Loads are read as a loads engineer reads them first: qbar |alpha| (the normal-force \
          indicator, alpha against the air-relative velocity), where and when it peaks, and alpha \
-         at max qbar (where design winds are checked); the angle of attack at staging is the \
-         paper's alpha = 0 constraint.",
-        100.0 * a.saturated_share
+         at max qbar (where design winds are checked){}.",
+        100.0 * a.saturated_share,
+        if al.is_empty() {
+            "; the vehicle has one stage, so there is no staging"
+        } else {
+            "; the angle of attack at staging is the paper's alpha = 0 constraint"
+        }
     ));
     st.table(
         d,
@@ -540,17 +566,18 @@ fn control_and_loads(d: &mut Document, a: &Analysis, t: &Table, st: &Stats) {
         "Aerodynamic load indicator qbar |alpha|, largest per run",
         fq.svg(),
     );
-    let al = ok_values(t, "alpha_at_staging_deg");
-    let fa = histogram("Angle of attack at staging", "alpha(t_s) [deg]", &al, 50).vline(
-        0.0,
-        "constraint alpha = 0",
-        false,
-    );
-    d.figure(
-        "alpha_at_staging.svg",
-        "Angle of attack at staging",
-        fa.svg(),
-    );
+    if !al.is_empty() {
+        let fa = histogram("Angle of attack at staging", "alpha(t_s) [deg]", &al, 50).vline(
+            0.0,
+            "constraint alpha = 0",
+            false,
+        );
+        d.figure(
+            "alpha_at_staging.svg",
+            "Angle of attack at staging",
+            fa.svg(),
+        );
+    }
 }
 
 /// The drivers of each headline output, with their bars and the two strongest scatters.

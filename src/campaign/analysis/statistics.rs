@@ -683,7 +683,14 @@ impl Analysis {
             ] {
                 f.insert(format!("{k}.{name}"), num(x));
             }
-            f.insert(format!("{k}.worst_run"), json!(q.worst_run));
+            f.insert(
+                format!("{k}.worst_run"),
+                if q.worst_run >= 0 {
+                    json!(q.worst_run)
+                } else {
+                    Value::Null
+                },
+            );
             if let Some(m) = q.margin {
                 f.insert(format!("{k}.margin"), num(m));
             }
