@@ -338,17 +338,17 @@ fn epsilon_sweep_smallest_iyy_meets_alpha_zero_at_staging_best() {
 
 #[test]
 fn the_shipped_specs_validate() {
-    for f in [
-        "baseline.toml",
-        "paper_table_7_2.toml",
-        "eps_sweep.toml",
-        "winds.toml",
-        "medium_two_stage.toml",
-        "small_two_stage.toml",
-    ] {
-        let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-            .join("dispersions")
-            .join(f);
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("dispersions");
+    let mut specs: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    specs.sort();
+    assert!(specs.len() >= 9, "{specs:?}");
+    for p in specs {
+        let f = p.file_name().unwrap().to_string_lossy().to_string();
         let s = Spec::load(&p).unwrap_or_else(|e| panic!("{e}"));
         println!(
             "{f}: {} runs, {} dispersed parameters, {} cases",

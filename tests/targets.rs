@@ -28,37 +28,81 @@ fn flown_orbit(r: &Reference) -> OrbitElements {
     OrbitElements::from_state(&r.problem.vehicle.def.planet, x[0], x[2], x[3])
 }
 
+/// Every vehicle of vehicles/ (the paper's included) with its `[target]` replaced by the
+/// circular orbit at `h` m.
+fn shipped_to_circular(h: f64) -> Vec<&'static VehicleDef> {
+    let dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("vehicles");
+    let mut files: Vec<std::path::PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 6, "{files:?}");
+    files
+        .iter()
+        .map(|f| {
+            let text: String = std::fs::read_to_string(f)
+                .unwrap()
+                .lines()
+                .map(|l| {
+                    if l.starts_with("perigee_altitude_m") {
+                        format!("perigee_altitude_m = {h:.1}")
+                    } else if l.starts_with("apogee_altitude_m") {
+                        format!("apogee_altitude_m = {h:.1}")
+                    } else {
+                        l.to_string()
+                    }
+                })
+                .collect::<Vec<_>>()
+                .join("\n");
+            assert!(text.contains(&format!("apogee_altitude_m = {h:.1}")));
+            let name = format!(
+                "{}_circular_{h}.toml",
+                f.file_stem().unwrap().to_string_lossy()
+            );
+            VehicleDef::intern(VehicleDef::parse(&text, &name).expect("a valid file"))
+        })
+        .collect()
+}
+
 #[test]
 fn circular_targets_solve_and_end_on_their_orbit() {
     for km in [150.0, 200.0, 400.0] {
-        let h = km * 1e3;
-        let def = als_to(
-            &format!("perigee_altitude_m = {h:.1}\napogee_altitude_m = {h:.1}"),
-            &format!("als_circular_{km}.toml"),
-        );
-        let r = solve(def);
-        let s = r.summary();
-        let el = flown_orbit(&r);
-        println!(
-            "{km} km circular: m_f {:.1} kg, t_f {:.2} s, re-integrated perigee {:.4} km, \
+        for def in shipped_to_circular(km * 1e3) {
+            let h = km * 1e3;
+            let r = solve(def);
+            let s = r.summary();
+            let el = flown_orbit(&r);
+            println!(
+                "{} {km} km circular: m_f {:.1} kg, t_f {:.2} s, re-integrated perigee {:.4} km, \
             apogee {:.4} km, e {:.2e}, {} Newton iterations",
-            s.m_f_kg,
-            s.t_f_s,
-            el.perigee_alt / 1e3,
-            el.apogee_alt / 1e3,
-            el.e,
-            s.newton_iterations
-        );
-        assert!(s.residual_norm < 1e-9, "{km} km: |F| = {}", s.residual_norm);
-        // The paper's target re-integrates within 1.5e-5 km (tests/reference.rs); a circular
-        // one is held to the same.
-        assert!(
-            (el.perigee_alt - h).abs() < 1.5e-2 && (el.apogee_alt - h).abs() < 1.5e-2,
-            "{km} km: flies to {} x {} m",
-            el.perigee_alt,
-            el.apogee_alt
-        );
-        assert!(r.last().gamma.abs() < 1e-9, "gamma_f = {}", r.last().gamma);
+                def.name,
+                s.m_f_kg,
+                s.t_f_s,
+                el.perigee_alt / 1e3,
+                el.apogee_alt / 1e3,
+                el.e,
+                s.newton_iterations
+            );
+            assert!(s.residual_norm < 1e-9, "{km} km: |F| = {}", s.residual_norm);
+            // The re-integrated end differs from the solver's by (dr, dV, dgamma); to first order
+            // on a circle that moves a by at most 2 dr + 2 r dV / V and a e by at most
+            // dr + 2 r dV / V + r dgamma. The orbit is missed by no more than that: the solver's
+            // own end is on the orbit (the paper's vehicle: 1.6e-3 m here).
+            let [dr, dv, dg, _] = r.reintegration_check();
+            let (rf, vf) = (r.last().r, r.last().v);
+            let bound = 3.0 * dr + 4.0 * rf * dv / vf + rf * dg;
+            assert!(
+                (el.perigee_alt - h).abs() <= bound && (el.apogee_alt - h).abs() <= bound,
+                "{} {km} km: flies to {} x {} m (bound {bound} m)",
+                def.name,
+                el.perigee_alt,
+                el.apogee_alt
+            );
+            assert!(r.last().gamma.abs() < 1e-9, "gamma_f = {}", r.last().gamma);
+        }
     }
 }
 

@@ -449,6 +449,17 @@ fn every_shipped_vehicle_reaches_orbit_in_its_2000_run_campaign() {
         assert_eq!(runs, 2000.0, "{name}");
         assert!(ok >= 0.99 * runs, "{name}: {ok} of {runs} reach orbit");
         assert_eq!(s["verdict.reached_orbit.verdict"], "met", "{name}");
+        // Every requirement of the vehicle's own spec (its orbit tolerances) is met.
+        let verdicts: Vec<(&String, &serde_json::Value)> = s
+            .as_object()
+            .unwrap()
+            .iter()
+            .filter(|(k, _)| k.starts_with("verdict.") && k.ends_with(".verdict"))
+            .collect();
+        assert!(verdicts.len() >= 3, "{name}: {verdicts:?}");
+        for (k, v) in verdicts {
+            assert_eq!(v, "met", "{name}: {k}");
+        }
         let md = std::fs::read_to_string(out.join("report.md")).unwrap();
         assert!(
             md.contains(&format!("Vehicle: {name} (")),
@@ -473,7 +484,7 @@ fn a_last_stage_that_runs_dry_before_the_orbit_is_flagged_on_every_engine() {
         .last()
         .m;
     let burnout = (m_f - 2.0).round();
-    let from = "burnout_mass_kg = 500.0";
+    let from = "burnout_mass_kg = 400.0";
     assert!(small.text.contains(from));
     let tight = small
         .text
@@ -533,10 +544,8 @@ fn a_tabulated_atmosphere_flies_as_the_standard_it_samples() {
     use ascentmc::model::atmosphere_table::us1976;
     let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let text = std::fs::read_to_string(root.join("vehicles/medium_two_stage.toml")).unwrap();
-    let paper_fit = "model = \"paper\"";
-    assert!(text.contains(paper_fit));
-    let text = text.replacen(paper_fit, "model = \"us1976\"", 1);
     let from = "model = \"us1976\"";
+    assert!(text.contains(from));
     let tab = common::atmosphere_table_toml(&us1976::at);
     let solve = |t: String, name: &str| {
         let d = VehicleDef::intern(VehicleDef::parse(&t, name).expect("valid"));
@@ -789,7 +798,9 @@ fn a_first_guess_that_cannot_fly_names_the_likely_cause() {
     // hand-over left to default: both are named, with the hand-over's figures.
     let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let text = std::fs::read_to_string(root.join("vehicles/three_stage.toml")).unwrap();
-    let heavy = text.replace("burnout_mass_kg = 3300.0", "burnout_mass_kg = 13000.0");
+    let from = "burnout_mass_kg = 2300.0";
+    assert!(text.contains(from));
+    let heavy = text.replace(from, "burnout_mass_kg = 13000.0");
     let def = VehicleDef::intern(VehicleDef::parse(&heavy, "heavy.toml").unwrap());
     let p = Problem::of(def);
     let b = ascentmc::ocp::feasibility::budget(&p);
