@@ -105,6 +105,31 @@ pub(crate) fn plain_message(message: &str) -> String {
     message.to_string()
 }
 
+/// The text of a file a user names, refusing anything but a regular file: opening a named
+/// pipe blocks until a writer comes (for ever, in a batch job), and a directory or a device
+/// is no file to read.
+pub(crate) fn read_user_file(path: &std::path::Path) -> std::io::Result<String> {
+    let kind = std::fs::metadata(path)?.file_type();
+    if !kind.is_file() {
+        #[cfg(unix)]
+        let fifo = std::os::unix::fs::FileTypeExt::is_fifo(&kind);
+        #[cfg(not(unix))]
+        let fifo = false;
+        let what = if kind.is_dir() {
+            "a directory"
+        } else if fifo {
+            "a named pipe (FIFO)"
+        } else {
+            "a device or socket"
+        };
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            format!("{what}, not a regular file"),
+        ));
+    }
+    std::fs::read_to_string(path)
+}
+
 #[cfg(test)]
 mod key_path_tests {
     use super::*;

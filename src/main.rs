@@ -195,7 +195,8 @@ enum Command {
         json: bool,
     },
     /// Which chunks of a campaign folder are done, missing, damaged or in flight, per shard.
-    /// Exit code 0: every chunk done; 2: some missing or in flight; 3: some damaged.
+    /// Exit code 0: every chunk done; 4: some missing or in flight; 3: some damaged; 1: no
+    /// campaign folder; 2: a usage error.
     Status {
         /// The campaign output folder.
         dir: PathBuf,

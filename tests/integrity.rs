@@ -390,13 +390,13 @@ fn a_campaign_of_a_trillion_runs_streams() {
     let dir = d.join("huge");
     let dir = dir.to_str().unwrap();
     let (code, text) = bin(&["status", dir]);
-    assert_eq!(code, Some(2), "{text}");
+    assert_eq!(code, Some(4), "{text}");
     assert!(
         text.contains("1 done, 124999999999 missing, 0 in flight, 0 damaged"),
         "{text}"
     );
     let (code, text) = bin(&["status", dir, "--json"]);
-    assert_eq!(code, Some(2), "{text}");
+    assert_eq!(code, Some(4), "{text}");
     let v: serde_json::Value = serde_json::from_str(&text).expect("status --json");
     assert_eq!(v["points"][0]["missing"], 124999999999u64);
     assert_eq!(v["points"][0]["found"][0]["state"], "done");
@@ -728,7 +728,7 @@ fn status_says_which_chunks_are_done_missing_or_damaged_per_shard() {
         )),
         "{text}"
     );
-    // Without the damaged part (moved away), the folder is incomplete: exit 2; finished, 0.
+    // Without the damaged part (moved away), the folder is incomplete: exit 4; finished, 0.
     std::fs::remove_file(&p0).unwrap();
     let status = || {
         std::process::Command::new(env!("CARGO_BIN_EXE_ascentmc"))
@@ -738,7 +738,11 @@ fn status_says_which_chunks_are_done_missing_or_damaged_per_shard() {
             .status
             .code()
     };
-    assert_eq!(status(), Some(2), "missing chunks: exit 2");
+    assert_eq!(
+        status(),
+        Some(4),
+        "missing chunks: exit 4 (2 is a usage error)"
+    );
     resume(&spec, &out).unwrap();
     assert_eq!(status(), Some(0), "every chunk done: exit 0");
 }

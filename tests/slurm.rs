@@ -180,7 +180,7 @@ fn a_cancelled_task_resubmitted_with_resume_completes_the_same_table() {
     assert!(!out.join("report.md").exists());
     let (code, st, _) = ascentmc(&["status", &out.display().to_string(), "--shards", "4"]);
     println!("{}", st.trim());
-    assert_eq!(code, 2, "an unfinished campaign: status exits 2");
+    assert_eq!(code, 4, "an unfinished campaign: status exits 4");
     assert!(st.contains("shard 2/4: 0 done, 2 missing"), "{st}");
     assert!(
         st.contains("sbatch --array=2 "),

@@ -855,3 +855,79 @@ fn a_one_stage_reference_has_no_staging_in_its_summary() {
         assert!(json[k].is_null(), "{k}: {}", json[k]);
     }
 }
+
+/// Values no vehicle has are refused at their key, with the domain and its reason.
+#[test]
+fn keys_outside_their_physical_domain_are_refused_with_the_reason() {
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(root.join("vehicles/small_two_stage.toml")).unwrap();
+    for (from, to, key, why) in [
+        (
+            "vacuum_isp_s = 311.0",
+            "vacuum_isp_s = 1e160",
+            "stage.1.vacuum_isp_s",
+            "outside 50-10000 s",
+        ),
+        (
+            "vacuum_isp_s = 311.0",
+            "vacuum_isp_s = 20.0",
+            "stage.1.vacuum_isp_s",
+            "outside 50-10000 s",
+        ),
+        (
+            "engines = 9",
+            "engines = 1000000000000000",
+            "stage.1.engines",
+            "at most 1000",
+        ),
+    ] {
+        assert!(text.contains(from), "{from}");
+        let e = VehicleDef::parse(&text.replacen(from, to, 1), "odd.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(key) && e.contains(why), "{to}: {e}");
+        assert!(
+            !e.contains("00000000000"),
+            "numbers as a person writes them: {e}"
+        );
+    }
+}
+
+/// Every known hang case ends, with an error, well within a test's time: a pitch inertia so
+/// large its square overflows (the SVD of a non-finite matrix never returned).
+#[test]
+fn known_hang_cases_end_with_an_error() {
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(root.join("vehicles/small_two_stage.toml")).unwrap();
+    let from = "pitch_inertia = { model = \"linear\", a_kgm2 = 3.2e5, b_kgm2 = 2.0e4 }";
+    assert!(text.contains(from));
+    for big in [
+        "a_kgm2 = 1e154, b_kgm2 = 2.0e4",
+        "a_kgm2 = 3.2e5, b_kgm2 = 1e160",
+        "a_kgm2 = 1e300, b_kgm2 = 1e300",
+    ] {
+        let t = text.replacen(
+            from,
+            &format!("pitch_inertia = {{ model = \"linear\", {big} }}"),
+            1,
+        );
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let def = VehicleDef::intern(VehicleDef::parse(&t, "huge_iyy.toml").expect("valid"));
+            let out = Reference::solve(&Problem::of(def), &SolveSettings::default())
+                .map_err(|e| e.to_string())
+                .and_then(|r| {
+                    build(&r, &ScheduleOptions::default())
+                        .map(|_| ())
+                        .map_err(|e| e.to_string())
+                });
+            tx.send(out).ok();
+        });
+        let out = rx
+            .recv_timeout(std::time::Duration::from_secs(60))
+            .unwrap_or_else(|_| panic!("{big}: no answer in 60 s"));
+        let e = out.expect_err("no gains from an overflowing inertia");
+        assert!(e.contains("inner gains"), "{big}: {e}");
+        println!("{big}: {e}");
+    }
+}

@@ -134,3 +134,113 @@ fn wind_spec_errors_name_the_field() {
     assert_eq!(s.wind.table_len, 3);
     assert_eq!(s.wind.at(6.0, &WindRun::default()), 22.5);
 }
+
+/// A wind file is read strictly: every shape that is not `altitude_km,wind_mps` rows is refused
+/// with the file, the line and the column, never flown as still air; from `simulate` the
+/// message names `--wind-file`.
+#[test]
+fn a_wind_file_that_is_not_the_format_is_refused_where_it_is_wrong() {
+    use ascentmc::campaign::Spec;
+    let dir = common::tmp_dir("winds", "bad_csv");
+    for (name, text, want) in [
+        ("empty.csv", "", "no data rows"),
+        ("comments.csv", "# only a comment\n\n", "no data rows"),
+        ("header.csv", "altitude_km,wind_mps\n", "no data rows"),
+        (
+            "semicolon.csv",
+            "0;0\n10;5\n",
+            "bad.csv:1:1: want two comma-separated",
+        ),
+        (
+            "three.csv",
+            "0,0,1\n10,5,2\n",
+            ":1:1: want two comma-separated columns",
+        ),
+        (
+            "word.csv",
+            "0,0\n10,fast\n",
+            ":2:4: wind_mps: 'fast' is not a finite number",
+        ),
+        (
+            "nan.csv",
+            "0,0\n10,nan\n",
+            ":2:4: wind_mps: 'nan' is not a finite number",
+        ),
+        (
+            "late_header.csv",
+            "0,0\nalt,wind\n",
+            ":2:1: altitude_km: 'alt'",
+        ),
+        ("one_row.csv", "0,0\n", "one data row"),
+        (
+            "falling.csv",
+            "0,0\n10,5\n5,1\n",
+            ":3:1: altitude_km: 5 km after 10 km",
+        ),
+        (
+            "gale.csv",
+            "0,0\n10,400\n",
+            ":2:4: wind_mps: 400 m/s is beyond 300 m/s",
+        ),
+    ] {
+        let csv = dir.join(name);
+        std::fs::write(&csv, text).unwrap();
+        // Each under the same name, so that the expected messages can name it.
+        std::fs::copy(&csv, dir.join("bad.csv")).unwrap();
+        let spec = dir.join("s.toml");
+        std::fs::write(
+            &spec,
+            "name = \"w\"\nruns = 4\n[wind]\nfile = \"bad.csv\"\n",
+        )
+        .unwrap();
+        let e = Spec::load(&spec).unwrap_err();
+        assert_eq!(e.field, "wind.file", "{name}: {e}");
+        assert!(e.to_string().contains(want), "{name}: {e}");
+        let flag = ascentmc::commands::simulate::WindFlags {
+            wind_file: Some(dir.join("bad.csv").display().to_string()),
+            ..Default::default()
+        }
+        .profile()
+        .unwrap_err()
+        .to_string();
+        assert!(
+            flag.starts_with("--wind-file: ") && flag.contains(want),
+            "{name}: {flag}"
+        );
+    }
+}
+
+/// A named pipe given as a file is refused at once (opening it would wait for a writer for
+/// ever), and so is a directory.
+#[cfg(unix)]
+#[test]
+fn a_fifo_or_a_directory_is_refused_not_waited_on() {
+    let dir = common::tmp_dir("winds", "fifo");
+    let fifo = dir.join("pipe.toml");
+    let made = std::process::Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .expect("mkfifo");
+    assert!(made.success());
+    let e = ascentmc::model::VehicleDef::load(&fifo)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("a named pipe (FIFO), not a regular file"), "{e}");
+    let e = ascentmc::campaign::Spec::load(&fifo)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("a named pipe (FIFO), not a regular file"), "{e}");
+    let e = ascentmc::campaign::Spec::load(&dir)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("a directory, not a regular file"), "{e}");
+    std::fs::write(
+        dir.join("s.toml"),
+        "name = \"w\"\nruns = 4\n[wind]\nfile = \"pipe.toml\"\n",
+    )
+    .unwrap();
+    let e = ascentmc::campaign::Spec::load(&dir.join("s.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("a named pipe (FIFO), not a regular file"), "{e}");
+}

@@ -3,8 +3,9 @@
 
 use anyhow::Result;
 
-/// What `status` found, as its exit code says it: 0 every chunk done, 2 some chunk missing or
-/// in flight (none damaged), 3 some chunk damaged (1 is an error: no campaign folder).
+/// What `status` found, as its exit code says it: 0 every chunk done, 4 some chunk missing or
+/// in flight (none damaged), 3 some chunk damaged (1 is an error: no campaign folder; 2 a
+/// usage error, as for every command).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Found {
     Complete,
@@ -16,7 +17,7 @@ impl Found {
     pub fn exit_code(self) -> i32 {
         match self {
             Found::Complete => 0,
-            Found::Incomplete => 2,
+            Found::Incomplete => 4,
             Found::Damaged => 3,
         }
     }

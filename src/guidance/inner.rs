@@ -72,6 +72,11 @@ pub enum InnerError {
     Layer { layer: &'static str, found: usize },
     #[error("the {layer} layer's eigenvectors do not span (dtheta, dq): det = {det:e}")]
     Degenerate { layer: &'static str, det: f64 },
+    #[error(
+        "the pitch-loop matrix is not finite (the pitch inertia, moment arm or aerodynamic \
+        moment overflows f64 at this node): no gains"
+    )]
+    NonFinite,
 }
 
 /// A point of the outer solution: slow state (SI), normalised costates, controls.
@@ -239,6 +244,13 @@ impl InnerSystem {
     /// case 1: an eigenvector and a generalised eigenvector), dtheta and dq fix (alpha_1,
     /// alpha_2) of eq. 5.7, which fix dlambda_q, which fixes dbeta by eq. 5.5.
     pub fn gains(&self, layer: Layer) -> Result<InnerGains, InnerError> {
+        // A non-finite matrix would send the decompositions below into an endless iteration.
+        if !(self.a.iter().flatten().all(|x| x.is_finite())
+            && self.dbeta_dtheta.is_finite()
+            && self.dbeta_dlambda_q.is_finite())
+        {
+            return Err(InnerError::NonFinite);
+        }
         let [m1, m2] = self.layer_eigenvalues(layer)?;
         let (v1, v2): ([f64; 4], [f64; 4]) = match self.case {
             EigenCase::DistinctReal => {

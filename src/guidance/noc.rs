@@ -139,6 +139,11 @@ fn node_gains(dx: &[[f64; 3]], du: &[[f64; 2]]) -> ([f64; 6], f64) {
             .max(1e-300)
     });
     let x = DMatrix::from_fn(n, 3, |i, j| dx[i][j] / scale[j]);
+    // A non-finite difference would send the SVD into an endless iteration: no gains here
+    // (kappa NaN counts as ill-conditioned, so the blow-up rule extrapolates over the node).
+    if !(x.iter().all(|v| v.is_finite()) && du.iter().flatten().all(|v| v.is_finite())) {
+        return ([0.0; 6], f64::NAN);
+    }
     let svd = x.clone().svd(true, true);
     let s = &svd.singular_values;
     let kappa = s.min() / s.max();

@@ -182,9 +182,17 @@ pub fn fly(p: &Problem, law: &GuessLaw, dt: f64) -> Option<Flight> {
     // A flight still short of the orbit at three times the rocket-equation estimate of t_f
     // has failed (and one whose mass flow is next to nothing would otherwise never end).
     let t_cap = GUESS_TIME_FACTOR * tf_estimate(p);
+    // However the estimate reads (a burn of ages at an absurd Isp), no more steps than the
+    // closed loop's own budget: a guess flight always ends.
+    let max_steps = crate::sim::StepControl::default().max_steps;
+    let mut steps = 0u32;
     loop {
         let zn = rk4(&ph, z, t, h, law, t1);
-        if !(zn.iter().all(|v| v.is_finite()) && zn[0] > 1.0 && zn[3] > m_min) || t > t_cap {
+        steps += 1;
+        if !(zn.iter().all(|v| v.is_finite()) && zn[0] > 1.0 && zn[3] > m_min)
+            || t > t_cap
+            || steps > max_steps
+        {
             return None;
         }
         // psi_12 = 2/r - V^2 - 1/a_f falls through zero when a reaches a_f.
@@ -499,6 +507,11 @@ pub fn costates(p: &Problem, fl: &Flight) -> FlightCostates {
             a[(i, c)] = l[i][0] * f[0].eps + l[i][1] * f[1].eps + l[i][2] * f[2].eps;
         }
     }
+    // A non-finite entry would send the SVD into an endless iteration; a sample whose
+    // sensitivity overflowed says nothing about the direction (a zero row).
+    a.iter_mut()
+        .filter(|v| !v.is_finite())
+        .for_each(|v| *v = 0.0);
     let svd = a.svd(false, true);
     let vt = svd.v_t.unwrap();
     let (imin, _) =

@@ -79,6 +79,16 @@ pub fn solve(sys: &Shooting, x0: DVector<f64>, settings: &NewtonSettings) -> New
                 ),
             };
         }
+        // A non-finite Jacobian would send the SVD fallback into an endless iteration.
+        if !j.iter().all(|v| v.is_finite()) {
+            return NewtonOutcome {
+                x,
+                jacobian: None,
+                history,
+                converged: false,
+                why: "non-finite Jacobian".into(),
+            };
+        }
         let dx = match j.clone().lu().solve(&(-&f)) {
             Some(dx) if dx.iter().all(|v| v.is_finite()) => dx,
             _ => match j.svd(true, true).solve(&(-&f), 1e-14) {

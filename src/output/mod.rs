@@ -64,14 +64,19 @@ pub(crate) fn rfc3339_utc(t: std::time::SystemTime) -> String {
 }
 
 /// A number as a person writes it: rounded to 12 significant digits and printed in its
-/// shortest form (6, not 6.000000000000001; 0.3, not 0.30000000000000004); "null" where it is
-/// not finite.
+/// shortest form (6, not 6.000000000000001; 0.3, not 0.30000000000000004; 1e160, not 161
+/// digits); "null" where it is not finite.
 pub fn human(x: f64) -> String {
     if !x.is_finite() {
         return "null".into();
     }
     let rounded: f64 = format!("{x:.11e}").parse().unwrap_or(x);
-    format!("{rounded}")
+    let a = rounded.abs();
+    if a != 0.0 && !(1e-9..1e15).contains(&a) {
+        format!("{rounded:e}")
+    } else {
+        format!("{rounded}")
+    }
 }
 
 /// FNV-1a 64 of a byte string.
@@ -548,6 +553,9 @@ mod tests {
         assert_eq!(human(1569340.69), "1569340.69");
         assert_eq!(human(f64::NAN), "null");
         assert_eq!(human(f64::INFINITY), "null");
+        assert_eq!(human(1e160), "1e160");
+        assert_eq!(human(1e15), "1e15");
+        assert_eq!(human(5e-324), "5e-324");
     }
 
     #[test]

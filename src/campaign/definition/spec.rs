@@ -300,7 +300,7 @@ impl Spec {
     /// Read and validate a spec file.
     pub fn load(path: &Path) -> Result<Spec, SpecError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| SpecError {
+        let text = crate::located::read_user_file(path).map_err(|e| SpecError {
             file: file.clone(),
             line: 0,
             column: 0,

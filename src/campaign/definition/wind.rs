@@ -34,35 +34,7 @@ pub(super) fn wind_profile(
                 .parent()
                 .unwrap_or(Path::new("."))
                 .join(f);
-            let text = std::fs::read_to_string(&path)
-                .map_err(|e| ("file", format!("{}: {e}", path.display())))?;
-            let (mut a, mut s) = (Vec::new(), Vec::new());
-            for (n, line) in text.lines().enumerate() {
-                let l = line.split('#').next().unwrap_or("").trim();
-                if l.is_empty() {
-                    continue;
-                }
-                let cells: Vec<&str> = l.split(',').map(str::trim).collect();
-                let nums: Option<Vec<f64>> = cells.iter().map(|c| c.parse().ok()).collect();
-                match nums {
-                    Some(v) if v.len() == 2 => {
-                        a.push(v[0]);
-                        s.push(v[1]);
-                    }
-                    _ if a.is_empty() => {} // a header
-                    _ => {
-                        return Err((
-                            "file",
-                            format!(
-                                "{}:{}: want altitude_km,wind_mps, got '{l}'",
-                                path.display(),
-                                n + 1
-                            ),
-                        ))
-                    }
-                }
-            }
-            (a, s)
+            read_wind_csv(&path).map_err(|why| ("file", why))?
         }
         None => (w.altitude_km.clone(), w.speed_mps.clone()),
     };
@@ -112,4 +84,91 @@ pub(super) fn wind_profile(
         }
     }
     Ok(p)
+}
+
+/// The wind table of a CSV file: lines of `altitude_km,wind_mps` (km above the planet's
+/// radius, m/s along track), `#` starting a comment, blank lines skipped, and the first line
+/// a header where both its cells are names. Anything else is refused at its file:line:column:
+/// another separator, another number of columns, a cell that is not a number, a file with no
+/// data, a value that is not finite, altitudes that do not increase, a wind beyond 300 m/s,
+/// more than `MAX_TABLE` rows.
+pub(crate) fn read_wind_csv(path: &Path) -> Result<(Vec<f64>, Vec<f64>), String> {
+    use crate::model::wind::MAX_TABLE;
+    let file = path.display().to_string();
+    let text = crate::located::read_user_file(path).map_err(|e| format!("{file}: {e}"))?;
+    let (mut alt, mut spd) = (Vec::new(), Vec::new());
+    let mut seen_line = false;
+    for (n, line) in text.lines().enumerate() {
+        let at = |col: usize, why: String| format!("{file}:{}:{col}: {why}", n + 1);
+        let body = line.split('#').next().unwrap_or("");
+        if body.trim().is_empty() {
+            continue;
+        }
+        let first = !seen_line;
+        seen_line = true;
+        let cells: Vec<&str> = body.split(',').collect();
+        if cells.len() != 2 {
+            let hint = if body.contains(';') || body.contains('\t') {
+                " (the separator is a comma)"
+            } else {
+                ""
+            };
+            return Err(at(
+                1,
+                format!(
+                    "want two comma-separated columns altitude_km,wind_mps, got {} in '{}'{hint}",
+                    cells.len(),
+                    body.trim()
+                ),
+            ));
+        }
+        let nums: Vec<Option<f64>> = cells.iter().map(|c| c.trim().parse().ok()).collect();
+        if first && nums.iter().all(Option::is_none) {
+            continue; // the header
+        }
+        let mut row = [0.0; 2];
+        let mut col = 1;
+        for (k, (c, v)) in cells.iter().zip(&nums).enumerate() {
+            let name = ["altitude_km", "wind_mps"][k];
+            match v {
+                Some(x) if x.is_finite() => row[k] = *x,
+                _ => {
+                    return Err(at(
+                        col,
+                        format!("{name}: '{}' is not a finite number", c.trim()),
+                    ))
+                }
+            }
+            col += c.len() + 1;
+        }
+        if let Some(prev) = alt.last() {
+            if !(row[0] > *prev) {
+                return Err(at(
+                    1,
+                    format!(
+                        "altitude_km: {} km after {prev} km: altitudes must increase",
+                        row[0]
+                    ),
+                ));
+            }
+        }
+        if row[1].abs() > 300.0 {
+            return Err(at(
+                cells[0].len() + 2,
+                format!("wind_mps: {} m/s is beyond 300 m/s", row[1]),
+            ));
+        }
+        alt.push(row[0]);
+        spd.push(row[1]);
+        if alt.len() > MAX_TABLE {
+            return Err(at(1, format!("a wind table has at most {MAX_TABLE} rows")));
+        }
+    }
+    match alt.len() {
+        0 => Err(format!(
+            "{file}: no data rows (want altitude_km,wind_mps lines, a header allowed)"
+        )),
+        1 => Err(format!("{file}: one data row; a table has 2..{MAX_TABLE}")),
+        _ => Ok((alt, spd)),
+    }
 }

@@ -162,7 +162,7 @@ pub struct VehicleDef {
 impl VehicleDef {
     /// Read and check a vehicle file; errors name file:line:column and the key.
     pub fn read(path: &Path) -> Result<VehicleDef, VehicleFileError> {
-        let text = std::fs::read_to_string(path).map_err(|e| VehicleFileError {
+        let text = crate::located::read_user_file(path).map_err(|e| VehicleFileError {
             file: path.display().to_string(),
             line: 0,
             column: 0,

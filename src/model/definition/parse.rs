@@ -646,14 +646,38 @@ fn parse_stage(
             format!("must be a whole number, got {engines}"),
         ));
     }
+    if engines > MAX_ENGINES {
+        return Err(src.err(
+            r.engines.span(),
+            &key("engines"),
+            format!(
+                "{} engines: at most {MAX_ENGINES} (the most any stage has flown is 33; more is \
+                 a typing error)",
+                crate::output::human(engines)
+            ),
+        ));
+    }
     let tvac = src.num(
         &r.vacuum_thrust_per_engine_n,
         &key("vacuum_thrust_per_engine_n"),
         false,
     )?;
     let exhaust_velocity = match (&r.exhaust_velocity_mps, &r.vacuum_isp_s) {
-        (Some(c), None) => src.num(c, &key("exhaust_velocity_mps"), false)?,
-        (None, Some(isp)) => src.num(isp, &key("vacuum_isp_s"), false)? * STANDARD_GRAVITY,
+        (Some(c), None) => {
+            let v = src.num(c, &key("exhaust_velocity_mps"), false)?;
+            isp_in_domain(
+                src,
+                c.span(),
+                &key("exhaust_velocity_mps"),
+                v / STANDARD_GRAVITY,
+            )?;
+            v
+        }
+        (None, Some(isp)) => {
+            let v = src.num(isp, &key("vacuum_isp_s"), false)?;
+            isp_in_domain(src, isp.span(), &key("vacuum_isp_s"), v)?;
+            v * STANDARD_GRAVITY
+        }
         _ => {
             return Err(src.err(
                 s.span(),
@@ -687,6 +711,35 @@ fn parse_stage(
         pitch_inertia,
         aero_table: None,
     })
+}
+
+/// The most engines a stage may have.
+const MAX_ENGINES: f64 = 1000.0;
+/// The vacuum Isp a stage may have \[s\]: below 50 s no propellant is a rocket's (cold gas is
+/// about 70 s), above 10 000 s no thruster gives a launch vehicle's thrust (ion engines reach
+/// a few thousand seconds at newtons).
+const ISP_DOMAIN_S: (f64, f64) = (50.0, 10_000.0);
+
+/// A stage's Isp within `ISP_DOMAIN_S`, or the key's error.
+fn isp_in_domain(
+    src: &Src,
+    span: std::ops::Range<usize>,
+    key: &str,
+    isp: f64,
+) -> Result<(), VehicleFileError> {
+    let (lo, hi) = ISP_DOMAIN_S;
+    if (lo..=hi).contains(&isp) {
+        return Ok(());
+    }
+    Err(src.err(
+        span,
+        key,
+        format!(
+            "a vacuum Isp of {} s is outside {lo}-{hi} s (no rocket propellant gives less, \
+             no thruster of a launch vehicle's thrust more)",
+            crate::output::human(isp)
+        ),
+    ))
 }
 
 /// A stage's masses: (ignition, burnout if any, dropped at separation) \[kg\].
