@@ -105,6 +105,36 @@ pub(crate) fn plain_message(message: &str) -> String {
     message.to_string()
 }
 
+/// Where a TOML deserializer's "missing field `x`" belongs: the parser points at the table
+/// the key is missing from, which for a top-level key is the start of the file (line 1,
+/// whatever is written there), for a table its header. Returns None for any other message;
+/// else the key (`x`, or `table.x`) and whether it is a top-level key, to be said without a
+/// line.
+pub(crate) fn missing_key(
+    text: &str,
+    span: std::ops::Range<usize>,
+    message: &str,
+) -> Option<(String, bool)> {
+    let field = message
+        .strip_prefix("missing field `")?
+        .split('`')
+        .next()?
+        .to_string();
+    let top = span.start == 0 && !text.starts_with('[');
+    if top {
+        return Some((field, true));
+    }
+    let table = key_on_line(text, span.start, "");
+    Some((
+        if table.is_empty() {
+            field
+        } else {
+            format!("{table}.{field}")
+        },
+        false,
+    ))
+}
+
 /// The text of a file a user names, refusing anything but a regular file: opening a named
 /// pipe blocks until a writer comes (for ever, in a batch job), and a directory or a device
 /// is no file to read.

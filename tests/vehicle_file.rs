@@ -931,3 +931,25 @@ fn known_hang_cases_end_with_an_error() {
         println!("{big}: {e}");
     }
 }
+
+/// A key missing from the top level is said without a line: the parser points at the whole
+/// file, and line 1 is whatever is written there (a comment, say). One missing from a table
+/// is said at the table's header, named in full.
+#[test]
+fn a_missing_key_is_named_where_it_belongs() {
+    let text = format!(
+        "# a comment on line 1\n{}",
+        ALS_TOML.replacen("name = \"als\"", "", 1)
+    );
+    let e = VehicleDef::parse(&text, "v.toml").unwrap_err().to_string();
+    assert_eq!(e, "v.toml: missing the top-level key `name`");
+    let e = edited("radius_m = 6377940.0", "").unwrap_err();
+    assert!(
+        e.starts_with("v.toml:10:1: planet.radius_m: missing field `radius_m`"),
+        "{e}"
+    );
+    let spec = ascentmc::campaign::Spec::parse("# a spec\nname = \"x\"\n", "s.toml")
+        .unwrap_err()
+        .to_string();
+    assert_eq!(spec, "s.toml: missing the top-level key `runs`");
+}
