@@ -27,6 +27,19 @@ fn simulate_refuses_a_step_no_run_could_finish_with() {
 }
 
 #[test]
+fn simulate_names_the_gains_iyy_scale_outside_its_domain() {
+    for bad in ["1e308", "0", "-1", "2000", "nan"] {
+        let (code, out, err) = ascentmc(&["simulate", "--gains-iyy-scale", bad]);
+        assert_eq!(code, 1, "{bad}: {err}");
+        assert!(
+            err.contains("--gains-iyy-scale must be a factor within 1e-6 to 1000"),
+            "{bad}: {err}"
+        );
+        assert!(out.is_empty(), "{bad}: refused before any flight: {out}");
+    }
+}
+
+#[test]
 fn simulate_takes_a_gimbal_limit_in_degrees_or_none_and_nothing_else() {
     for bad in ["0", "-3", "91", "wide"] {
         let (code, _, err) = ascentmc(&["simulate", "--gimbal-limit-deg", bad]);

@@ -105,7 +105,7 @@ def test_simulate_history_is_the_command_lines_file(tmp_path):
 def test_simulate_refuses_what_the_command_line_refuses():
     with pytest.raises(ValueError, match="no input named \"h0_km\""):
         ascentmc.simulate(h0_km=1.0)
-    with pytest.raises(ValueError, match="gains-iyy-scale must be a positive factor"):
+    with pytest.raises(ValueError, match="gains-iyy-scale must be a factor within 1e-6 to 1000"):
         ascentmc.simulate(gains_iyy_scale=0.0)
     with pytest.raises(ValueError, match='step_mode = "sometimes"'):
         ascentmc.simulate(step_mode="sometimes")

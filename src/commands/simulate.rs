@@ -208,10 +208,17 @@ pub fn fly_one(a: &SimulateArgs, history: bool) -> Result<Simulated> {
         };
         anyhow::bail!("--{} {why}{hint}", what.replace('_', "-"));
     }
+    // The gains' pitch inertia within the true one's domain (a campaign's iyy_scale).
+    let k = a.gains_iyy_scale;
     anyhow::ensure!(
-        a.gains_iyy_scale.is_finite() && a.gains_iyy_scale > 0.0,
-        "--gains-iyy-scale must be a positive factor, got {}",
-        a.gains_iyy_scale
+        (1e-6..=1000.0).contains(&k),
+        "--gains-iyy-scale must be a factor within 1e-6 to 1000 (the pitch inertia's domain, as \
+         iyy_scale's), got {}",
+        if k.is_finite() {
+            crate::output::human(k)
+        } else {
+            k.to_string()
+        }
     );
     let (dev, p) = inputs::from_flown(vehicle, &a.inputs.values, a.alpha_constraint)
         .map_err(anyhow::Error::msg)?;
@@ -247,7 +254,16 @@ pub fn fly_one(a: &SimulateArgs, history: bool) -> Result<Simulated> {
             ..ScheduleOptions::default()
         },
     )
-    .context("building the gain schedule")?;
+    .with_context(|| {
+        if a.gains_iyy_scale == 1.0 {
+            "building the gain schedule".to_string()
+        } else {
+            format!(
+                "building the gain schedule for --gains-iyy-scale {}",
+                crate::output::human(a.gains_iyy_scale)
+            )
+        }
+    })?;
     let mut hist = Vec::new();
     let res = fly(
         &g.schedule,
