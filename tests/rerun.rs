@@ -235,7 +235,7 @@ fn a_rerun_writes_the_history_simulate_writes_and_refuses_what_it_cannot_fly() {
     let (code, _, err) = ascentmc(&["rerun", &out_s, "40"]);
     assert_eq!(code, 1);
     assert!(
-        err.contains("run 40:") && err.contains("has runs 0..40"),
+        err.contains("run 40:") && err.contains("has runs 0 to 39 (40 runs)"),
         "{err}"
     );
     std::fs::remove_file(out.join("runs").join("part-00001.parquet")).unwrap();

@@ -152,7 +152,7 @@ def test_a_2000_run_campaign_equals_the_command_lines(tmp_path):
     recorded = c.runs.slice(worst, 1).to_pylist()[0]
     for k, v in again["row"].items():
         assert v is None or v == recorded[k], k
-    with pytest.raises(ValueError, match="has runs 0..2000"):
+    with pytest.raises(ValueError, match="has runs 0 to 1999 \\(2000 runs\\)"):
         c.rerun(2000)
     cmp = ascentmc.compare(c, o, out=tmp_path / "cmp")
     assert (tmp_path / "cmp" / "compare.md").exists() and "Comparison" in cmp.markdown

@@ -224,11 +224,14 @@ pub fn rerun(
     let (m, root, point) = locate(dir)?;
     let folder = point_dir(&root, point);
     if run_id >= m.runs() {
-        return Err(format!(
-            "run {run_id}: {} has runs 0..{}",
-            folder.display(),
-            m.runs()
-        ));
+        return Err(match m.runs() {
+            0 => format!("run {run_id}: {} has no runs", folder.display()),
+            n => format!(
+                "run {run_id}: {} has runs 0 to {} ({n} runs)",
+                folder.display(),
+                n - 1
+            ),
+        });
     }
     let chunk = m.fields["chunk"]
         .as_u64()
