@@ -105,34 +105,45 @@ pub(crate) fn plain_message(message: &str) -> String {
     message.to_string()
 }
 
-/// Where a TOML deserializer's "missing field `x`" belongs: the parser points at the table
-/// the key is missing from, which for a top-level key is the start of the file (line 1,
-/// whatever is written there), for a table its header. Returns None for any other message;
-/// else the key (`x`, or `table.x`) and whether it is a top-level key, to be said without a
-/// line.
+/// A key a TOML deserializer found missing, said where it belongs.
+pub(crate) struct MissingKey {
+    /// `x`, or `table.x` for a key of a table.
+    pub key: String,
+    pub message: String,
+    /// A top-level key: said without a line (the parser points at the file's start, line 1,
+    /// whatever is written there); a table's key is said at the table's header.
+    pub top: bool,
+}
+
+/// The missing key of a TOML deserializer's "missing field `x`" message at `span`, or None for
+/// any other message.
 pub(crate) fn missing_key(
     text: &str,
     span: std::ops::Range<usize>,
     message: &str,
-) -> Option<(String, bool)> {
+) -> Option<MissingKey> {
     let field = message
         .strip_prefix("missing field `")?
         .split('`')
         .next()?
         .to_string();
-    let top = span.start == 0 && !text.starts_with('[');
-    if top {
-        return Some((field, true));
+    if span.start == 0 && !text.starts_with('[') {
+        return Some(MissingKey {
+            message: format!("missing the top-level key `{field}`"),
+            key: field,
+            top: true,
+        });
     }
     let table = key_on_line(text, span.start, "");
-    Some((
-        if table.is_empty() {
-            field
+    Some(MissingKey {
+        key: if table.is_empty() {
+            field.clone()
         } else {
             format!("{table}.{field}")
         },
-        false,
-    ))
+        message: format!("missing field `{field}`"),
+        top: false,
+    })
 }
 
 /// The text of a file a user names, refusing anything but a regular file: opening a named

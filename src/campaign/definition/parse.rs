@@ -146,12 +146,10 @@ fn parse(
 fn parse_raw(src: &Src) -> Result<RawSpec, SpecError> {
     toml::from_str(src.text).map_err(|e| {
         let span = e.span().unwrap_or(0..0);
-        if let Some((key, top)) = crate::located::missing_key(src.text, span.clone(), e.message()) {
-            let field = key.rsplit('.').next().unwrap_or(&key).to_string();
-            let mut err = src.err(span, &key, format!("missing field `{field}`"));
-            if top {
+        if let Some(m) = crate::located::missing_key(src.text, span.clone(), e.message()) {
+            let mut err = src.err(span, &m.key, m.message);
+            if m.top {
                 err.line = 0;
-                err.message = format!("missing the top-level key `{key}`");
             }
             return err;
         }

@@ -229,12 +229,10 @@ pub(super) fn parse(text: &str, file: &str) -> Result<VehicleDef, VehicleFileErr
     let src = Src { text, file };
     let raw: RawVehicle = toml::from_str(text).map_err(|e| {
         let span = e.span().unwrap_or(0..0);
-        if let Some((key, top)) = crate::located::missing_key(text, span.clone(), e.message()) {
-            let field = key.rsplit('.').next().unwrap_or(&key).to_string();
-            let mut err = src.err(span, &key, format!("missing field `{field}`"));
-            if top {
+        if let Some(m) = crate::located::missing_key(text, span.clone(), e.message()) {
+            let mut err = src.err(span, &m.key, m.message);
+            if m.top {
                 err.line = 0;
-                err.message = format!("missing the top-level key `{key}`");
             }
             return err;
         }
