@@ -880,6 +880,42 @@ fn keys_outside_their_physical_domain_are_refused_with_the_reason() {
             "stage.1.engines",
             "at most 1000",
         ),
+        (
+            "radius_m = 6378137.0",
+            "radius_m = 1.0",
+            "planet.radius_m",
+            "1 m is outside 100000 m to 100000000 m",
+        ),
+        (
+            "speed_mps = 80.0",
+            "speed_mps = 20000.0",
+            "initial.speed_mps",
+            "beyond the escape speed",
+        ),
+        (
+            "apogee_altitude_m = 500000.0",
+            "apogee_altitude_m = 1e12",
+            "target.apogee_altitude_m",
+            "planet radii",
+        ),
+        (
+            "apogee_altitude_m = 500000.0",
+            "apogee_altitude_m = 300000000.0",
+            "target.apogee_altitude_m",
+            "eccentricity is 0.958",
+        ),
+        (
+            "reference_length_m = 18.0",
+            "reference_length_m = 1e-300",
+            "stage.1.reference_length_m",
+            "outside 0.01 m to 1000 m",
+        ),
+        (
+            "gimbal_limit_deg = 8.0",
+            "gimbal_limit_deg = 5e-324",
+            "guidance.gimbal_limit_deg",
+            "outside 0.1 deg to 90 deg",
+        ),
     ] {
         assert!(text.contains(from), "{from}");
         let e = VehicleDef::parse(&text.replacen(from, to, 1), "odd.toml")
@@ -901,19 +937,27 @@ fn known_hang_cases_end_with_an_error() {
     let text = std::fs::read_to_string(root.join("vehicles/small_two_stage.toml")).unwrap();
     let from = "pitch_inertia = { model = \"linear\", a_kgm2 = 3.2e5, b_kgm2 = 2.0e4 }";
     assert!(text.contains(from));
-    for big in [
-        "a_kgm2 = 1e154, b_kgm2 = 2.0e4",
-        "a_kgm2 = 3.2e5, b_kgm2 = 1e160",
-        "a_kgm2 = 1e300, b_kgm2 = 1e300",
-    ] {
+    for (a, b) in [(1e154, 2.0e4), (3.2e5, 1e160), (1e300, 1e300)] {
+        let big = format!("a_kgm2 = {a:e}, b_kgm2 = {b:e}");
         let t = text.replacen(
             from,
             &format!("pitch_inertia = {{ model = \"linear\", {big} }}"),
             1,
         );
+        // The file is refused for its inertia; past the file (a program building the
+        // vehicle itself), the solver's own guard ends the solve.
+        let e = VehicleDef::parse(&t, "huge_iyy.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("stage.1.pitch_inertia") && e.contains("times m l^2 / 3"),
+            "{big}: {e}"
+        );
+        let mut def = VehicleDef::parse(&text, "small.toml").expect("valid");
+        def.stages[0].pitch_inertia = ascentmc::model::definition::PitchInertia::Linear { a, b };
         let (tx, rx) = std::sync::mpsc::channel();
         std::thread::spawn(move || {
-            let def = VehicleDef::intern(VehicleDef::parse(&t, "huge_iyy.toml").expect("valid"));
+            let def = VehicleDef::intern(def);
             let out = Reference::solve(&Problem::of(def), &SolveSettings::default())
                 .map_err(|e| e.to_string())
                 .and_then(|r| {
@@ -926,7 +970,7 @@ fn known_hang_cases_end_with_an_error() {
         let out = rx
             .recv_timeout(std::time::Duration::from_secs(60))
             .unwrap_or_else(|_| panic!("{big}: no answer in 60 s"));
-        let e = out.expect_err("no gains from an overflowing inertia");
+        let e = out.expect_err(&format!("{big}: no gains from an overflowing inertia"));
         assert!(e.contains("inner gains"), "{big}: {e}");
         println!("{big}: {e}");
     }

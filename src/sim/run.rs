@@ -386,6 +386,16 @@ pub(crate) fn gimbal_limit_json(limit: f64) -> serde_json::Value {
     }
 }
 
+/// The gimbal limit's domain \[deg\]: an engine that swivels less than 0.1 deg cannot steer a
+/// launcher (gimbals travel 2-10 deg); past 90 deg the thrust points backwards.
+pub(crate) const GIMBAL_LIMIT_DEG: crate::model::definition::Domain =
+    crate::model::definition::Domain {
+        lo: 0.1,
+        hi: 90.0,
+        unit: "deg",
+        why: "an engine swivelling less cannot steer a launcher; gimbals travel 2-10 deg",
+    };
+
 /// Parse a gimbal limit given in degrees (0 < limit <= 90) or "none"; radians back
 /// (infinity for none).
 pub(crate) fn parse_gimbal_limit_deg(s: &str) -> Result<f64, String> {
@@ -396,11 +406,9 @@ pub(crate) fn parse_gimbal_limit_deg(s: &str) -> Result<f64, String> {
     let v: f64 = t
         .parse()
         .map_err(|_| format!("gimbal limit: '{s}' is neither a number of degrees nor 'none'"))?;
-    if !(v > 0.0 && v <= 90.0) {
-        return Err(format!(
-            "gimbal limit: {v} deg is outside (0, 90] (use 'none' for no limit)"
-        ));
-    }
+    let v = GIMBAL_LIMIT_DEG
+        .check(v)
+        .map_err(|m| format!("gimbal limit: {m}; 'none' for no limit"))?;
     Ok(v.to_radians())
 }
 

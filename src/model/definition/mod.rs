@@ -6,6 +6,7 @@
 
 mod parse;
 
+pub(crate) use parse::Domain;
 pub use parse::VehicleFileError;
 
 pub use super::aero_table::{AeroTable, AeroTables};

@@ -173,6 +173,100 @@ const STAGES_FLOWN: usize = crate::model::MAX_STAGES;
 /// Mass bookkeeping between stages: ignition = previous burnout - dropped, to this many kg.
 const MASS_TOL_KG: f64 = 1e-3;
 
+/// A key's physical domain: the values a real vehicle or planet can have, and why
+/// (docs/vehicle.md states each beside its key). A value outside is a typing error or a unit
+/// slip, refused before it reaches a solver.
+pub(crate) struct Domain {
+    pub lo: f64,
+    pub hi: f64,
+    pub unit: &'static str,
+    pub why: &'static str,
+}
+
+impl Domain {
+    /// `x` itself, or the message saying the domain and its reason.
+    pub(crate) fn check(&self, x: f64) -> Result<f64, String> {
+        if (self.lo..=self.hi).contains(&x) {
+            return Ok(x);
+        }
+        let h = |v: f64| {
+            let n = crate::output::human(v);
+            if self.unit.is_empty() {
+                n
+            } else {
+                format!("{n} {}", self.unit)
+            }
+        };
+        Err(format!(
+            "{} is outside {} to {} ({})",
+            h(x),
+            h(self.lo),
+            h(self.hi),
+            self.why
+        ))
+    }
+}
+
+/// The planet's radius.
+const PLANET_RADIUS: Domain = Domain {
+    lo: 1e5,
+    hi: 1e8,
+    unit: "m",
+    why: "a body under 100 km has an escape speed of tens of m/s and needs no booster; no \
+          planet is larger than 100 000 km (Jupiter: 71 492 km)",
+};
+/// The planet's surface gravity.
+const SURFACE_GRAVITY: Domain = Domain {
+    lo: 0.01,
+    hi: 100.0,
+    unit: "m/s^2",
+    why: "from the smallest moons to four times Jupiter's 24.8 m/s^2",
+};
+/// A length of the vehicle (thrust moment arm, aerodynamic reference length).
+const LENGTH: Domain = Domain {
+    lo: 0.01,
+    hi: 1000.0,
+    unit: "m",
+    why: "a launcher's lengths lie between 1 cm and 1 km",
+};
+/// The aerodynamic reference area.
+const AREA: Domain = Domain {
+    lo: 1e-4,
+    hi: 1e4,
+    unit: "m^2",
+    why: "a launcher's cross-section lies between 1 cm^2 and a body 100 m across",
+};
+/// The drag factor (a multiplier on C_D).
+const DRAG_FACTOR: Domain = Domain {
+    lo: 0.0,
+    hi: 100.0,
+    unit: "",
+    why: "a multiplier on the drag coefficient; beyond 100 it is no longer the vehicle's",
+};
+/// A stage's ignition mass.
+const STAGE_MASS: Domain = Domain {
+    lo: 1.0,
+    hi: 1e7,
+    unit: "kg",
+    why: "from a 1 kg kick stage to 10 000 t, twice the heaviest launcher built",
+};
+/// One engine's vacuum thrust.
+const ENGINE_THRUST: Domain = Domain {
+    lo: 1e-3,
+    hi: 1e8,
+    unit: "N",
+    why: "up to 100 MN, over ten times the largest engine flown (F-1: 7.8 MN)",
+};
+/// The pitch inertia against m l^2 / 3, a uniform rod of twice the thrust moment arm (the arm
+/// runs from the centre of mass to the gimbal, about half the vehicle's length).
+const IYY_RATIO: (f64, f64) = (1e-3, 1e3);
+/// The target orbit's largest eccentricity: beyond it the orbit is an escape in all but name
+/// (a geostationary transfer orbit has 0.73, a Molniya orbit 0.74).
+const MAX_TARGET_ECCENTRICITY: f64 = 0.9;
+/// The farthest a target or hand-over may be, in planet radii: beyond it the planet's gravity
+/// is not the only one that counts (the Moon is at 60 Earth radii).
+const MAX_RADII: f64 = 100.0;
+
 struct Src<'a> {
     text: &'a str,
     file: &'a str,
@@ -210,6 +304,12 @@ impl Src<'_> {
             return Err(self.err(n.span(), key, format!("must be finite, got {x}")));
         }
         Ok(x)
+    }
+
+    /// A positive value within its key's physical domain, or the key's error with the reason.
+    fn within(&self, n: &N, key: &str, d: &Domain) -> Result<f64, VehicleFileError> {
+        let x = self.num(n, key, false)?;
+        d.check(x).map_err(|m| self.err(n.span(), key, m))
     }
 
     fn opt(
@@ -252,16 +352,12 @@ pub(super) fn parse(text: &str, file: &str) -> Result<VehicleDef, VehicleFileErr
     let mut stages = parse_stages(&src, &raw.stage, &mut inertia)?;
     let aero = assign_aero(&src, &raw.stage, vehicle_aero, &mut stages)?;
     let initial = parse_initial(&src, &raw.initial, &planet, &stages)?;
-    let target = parse_target(&src, &raw.target)?;
+    let target = parse_target(&src, &raw.target, &planet)?;
     let g = raw.guidance.get_ref();
     let gimbal_limit_deg = src.num(&g.gimbal_limit_deg, "guidance.gimbal_limit_deg", false)?;
-    if gimbal_limit_deg > 90.0 {
-        return Err(src.err(
-            g.gimbal_limit_deg.span(),
-            "guidance.gimbal_limit_deg",
-            format!("must be at most 90, got {gimbal_limit_deg}"),
-        ));
-    }
+    crate::sim::GIMBAL_LIMIT_DEG
+        .check(gimbal_limit_deg)
+        .map_err(|m| src.err(g.gimbal_limit_deg.span(), "guidance.gimbal_limit_deg", m))?;
     let alpha_switch_fraction = src
         .opt(
             &g.alpha_switch_fraction,
@@ -319,6 +415,7 @@ pub(super) fn parse(text: &str, file: &str) -> Result<VehicleDef, VehicleFileErr
         text: text.to_string(),
     };
     check_lift_off(&src, &raw, &def)?;
+    check_pitch_inertia(&src, &raw, &def)?;
     Ok(def)
 }
 
@@ -575,10 +672,19 @@ fn parse_aero(
 
 fn parse_planet(src: &Src, p: &Spanned<RawPlanet>) -> Result<Planet, VehicleFileError> {
     let r = p.get_ref();
-    let radius = src.num(&r.radius_m, "planet.radius_m", false)?;
+    let radius = src.within(&r.radius_m, "planet.radius_m", &PLANET_RADIUS)?;
     let g0 = match (&r.surface_gravity_mps2, &r.mu_m3ps2) {
-        (Some(g), None) => src.num(g, "planet.surface_gravity_mps2", false)?,
-        (None, Some(mu)) => src.num(mu, "planet.mu_m3ps2", false)? / (radius * radius),
+        (Some(g), None) => src.within(g, "planet.surface_gravity_mps2", &SURFACE_GRAVITY)?,
+        (None, Some(mu)) => {
+            let g0 = src.num(mu, "planet.mu_m3ps2", false)? / (radius * radius);
+            SURFACE_GRAVITY.check(g0).map_err(|m| {
+                src.err(
+                    mu.span(),
+                    "planet.mu_m3ps2",
+                    format!("the surface gravity mu / radius^2: {m}"),
+                )
+            })?
+        }
         _ => {
             return Err(src.err(
                 p.span(),
@@ -664,10 +770,10 @@ fn parse_stage(
             ),
         ));
     }
-    let tvac = src.num(
+    let tvac = src.within(
         &r.vacuum_thrust_per_engine_n,
         &key("vacuum_thrust_per_engine_n"),
-        false,
+        &ENGINE_THRUST,
     )?;
     let exhaust_velocity = match (&r.exhaust_velocity_mps, &r.vacuum_isp_s) {
         (Some(c), None) => {
@@ -709,12 +815,18 @@ fn parse_stage(
         ignition_mass,
         burnout_mass,
         dropped_mass,
-        moment_arm: src.num(&r.thrust_moment_arm_m, &key("thrust_moment_arm_m"), false)?,
-        s_ref: src.num(&r.reference_area_m2, &key("reference_area_m2"), false)?,
-        cbar: src.num(&r.reference_length_m, &key("reference_length_m"), false)?,
-        drag_factor: src
-            .opt(&r.drag_factor, &key("drag_factor"), true)?
-            .unwrap_or(1.0),
+        moment_arm: src.within(&r.thrust_moment_arm_m, &key("thrust_moment_arm_m"), &LENGTH)?,
+        s_ref: src.within(&r.reference_area_m2, &key("reference_area_m2"), &AREA)?,
+        cbar: src.within(&r.reference_length_m, &key("reference_length_m"), &LENGTH)?,
+        drag_factor: match &r.drag_factor {
+            Some(n) => {
+                let x = src.num(n, &key("drag_factor"), true)?;
+                DRAG_FACTOR
+                    .check(x)
+                    .map_err(|m| src.err(n.span(), &key("drag_factor"), m))?
+            }
+            None => 1.0,
+        },
         pitch_inertia,
         aero_table: None,
     })
@@ -758,7 +870,7 @@ fn parse_masses(
 ) -> Result<(f64, Option<f64>, f64), VehicleFileError> {
     let r = s.get_ref();
     let key = |name: &str| format!("stage.{}.{name}", k + 1);
-    let ignition_mass = src.num(&r.ignition_mass_kg, &key("ignition_mass_kg"), false)?;
+    let ignition_mass = src.within(&r.ignition_mass_kg, &key("ignition_mass_kg"), &STAGE_MASS)?;
     let burnout_mass = match (&r.burnout_mass_kg, &r.propellant_mass_kg) {
         (Some(b), None) => Some(src.num(b, &key("burnout_mass_kg"), false)?),
         (None, Some(p)) => Some(ignition_mass - src.num(p, &key("propellant_mass_kg"), false)?),
@@ -971,6 +1083,35 @@ fn parse_initial(
             ),
         ));
     }
+    if radius > MAX_RADII * planet.radius {
+        return Err(src.err(
+            r.radius_m
+                .as_ref()
+                .or(r.altitude_m.as_ref())
+                .map(|x| x.span())
+                .unwrap_or(i.span()),
+            "initial",
+            format!(
+                "the hand-over is {} planet radii from the centre; at most {MAX_RADII} (beyond, \
+                the planet's gravity is not the only one that counts)",
+                crate::output::human((radius / planet.radius * 10.0).round() / 10.0)
+            ),
+        ));
+    }
+    let speed = src.num(&r.speed_mps, "initial.speed_mps", false)?;
+    let v_escape = (2.0 * planet.mu / radius).sqrt();
+    if speed >= v_escape {
+        return Err(src.err(
+            r.speed_mps.span(),
+            "initial.speed_mps",
+            format!(
+                "{} m/s is at or beyond the escape speed at the hand-over ({:.0} m/s): the \
+                vehicle leaves the planet and has no orbit to reach",
+                crate::output::human(speed),
+                v_escape
+            ),
+        ));
+    }
     let fpa = r.flight_path_deg.get_ref().0;
     if !fpa.is_finite() || !(-90.0..=90.0).contains(&fpa) {
         return Err(src.err(
@@ -996,17 +1137,44 @@ fn parse_initial(
     }
     Ok(Initial {
         radius,
-        speed: src.num(&r.speed_mps, "initial.speed_mps", false)?,
+        speed,
         flight_path_deg: fpa,
         mass,
         mass_given: r.mass_kg.is_some(),
     })
 }
 
-fn parse_target(src: &Src, t: &Spanned<RawTarget>) -> Result<Target, VehicleFileError> {
+fn parse_target(
+    src: &Src,
+    t: &Spanned<RawTarget>,
+    planet: &Planet,
+) -> Result<Target, VehicleFileError> {
     let r = t.get_ref();
     let perigee_alt = src.num(&r.perigee_altitude_m, "target.perigee_altitude_m", false)?;
     let apogee_alt = src.num(&r.apogee_altitude_m, "target.apogee_altitude_m", false)?;
+    let (rp, ra) = (planet.radius + perigee_alt, planet.radius + apogee_alt);
+    if ra > MAX_RADII * planet.radius {
+        return Err(src.err(
+            r.apogee_altitude_m.span(),
+            "target.apogee_altitude_m",
+            format!(
+                "the apogee is {} planet radii from the centre; at most {MAX_RADII} (beyond, \
+                the planet's gravity is not the only one that counts)",
+                crate::output::human((ra / planet.radius * 10.0).round() / 10.0)
+            ),
+        ));
+    }
+    let e = (ra - rp) / (ra + rp);
+    if e > MAX_TARGET_ECCENTRICITY {
+        return Err(src.err(
+            r.apogee_altitude_m.span(),
+            "target.apogee_altitude_m",
+            format!(
+                "the target's eccentricity is {e:.3}; at most {MAX_TARGET_ECCENTRICITY} (beyond, \
+                an orbit is an escape in all but name; a geostationary transfer has 0.73)"
+            ),
+        ));
+    }
     if perigee_alt < ATMOSPHERE_TOP_M {
         return Err(src.err(
             r.perigee_altitude_m.span(),
@@ -1069,6 +1237,49 @@ fn parse_target(src: &Src, t: &Spanned<RawTarget>) -> Result<Target, VehicleFile
         apogee_alt,
         insertion,
     })
+}
+
+/// Each stage's Iyy at ignition and burnout within IYY_RATIO of m l^2 / 3 (l its thrust moment
+/// arm): an Iyy outside is a unit slip, and it sets epsilon, the pitch loop's time scale.
+fn check_pitch_inertia(
+    src: &Src,
+    raw: &RawVehicle,
+    d: &VehicleDef,
+) -> Result<(), VehicleFileError> {
+    let (lo, hi) = IYY_RATIO;
+    for (k, st) in d.stages.iter().enumerate() {
+        for m in [Some(st.ignition_mass), st.burnout_mass]
+            .into_iter()
+            .flatten()
+        {
+            let rod = m * st.moment_arm * st.moment_arm / 3.0;
+            let iyy = d.iyy(k, m);
+            let ratio = iyy / rod;
+            if !(lo..=hi).contains(&ratio) {
+                return Err(src.err(
+                    raw.stage.get_ref()[k].get_ref().pitch_inertia.span(),
+                    &format!("stage.{}.pitch_inertia", k + 1),
+                    format!(
+                        "Iyy at {} kg is {} kg m^2, {} times m l^2 / 3 = {} kg m^2 (a rod of \
+                        twice the {} m thrust moment arm); a launcher's is within {} to {} of it",
+                        crate::output::human(m),
+                        crate::output::human(iyy),
+                        crate::output::human(float_3(ratio)),
+                        crate::output::human(float_3(rod)),
+                        crate::output::human(st.moment_arm),
+                        crate::output::human(lo),
+                        crate::output::human(hi)
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// `x` to three significant digits.
+fn float_3(x: f64) -> f64 {
+    format!("{x:.2e}").parse().unwrap_or(x)
 }
 
 /// A hand-over slower than this share of the circular speed at its radius is a lift-off or the
