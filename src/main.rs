@@ -409,6 +409,11 @@ fn run() -> Result<()> {
         Command::Report { dir, partial } => {
             ascentmc::campaign::analysis::report::write_report(&dir, partial)
                 .map_err(anyhow::Error::msg)?;
+            if let Ok(m) = ascentmc::campaign::execution::manifest::Manifest::require(&dir) {
+                for d in ascentmc::campaign::execution::manifest::folder_drift(&dir, &m) {
+                    eprintln!("warning: {d}");
+                }
+            }
             println!(
                 "wrote {0}/report.md, {0}/report.html and {0}/summary.json",
                 dir.display()

@@ -244,3 +244,99 @@ fn a_fifo_or_a_directory_is_refused_not_waited_on() {
         .to_string();
     assert!(e.contains("a named pipe (FIFO), not a regular file"), "{e}");
 }
+
+/// `ascentmc ARGS` run in the folder `cwd`: (exit code, stdout, stderr).
+fn ascentmc_in(cwd: &std::path::Path, args: &[&str]) -> (i32, String, String) {
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_ascentmc"))
+        .args(args)
+        .current_dir(cwd)
+        .env("ASCENTMC_CACHE_DIR", common::schedule_cache())
+        .output()
+        .expect("run ascentmc");
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+/// A campaign whose wind comes from a CSV file keeps a copy of it (and of the vehicle) in its
+/// folder and its parts: moved to another folder, with the original CSV gone, it reruns bit
+/// for bit and reports from any working directory. A copy or a spec.toml edited afterwards is
+/// named by status, rerun and report, with the key that differs.
+#[test]
+fn a_wind_file_campaign_moved_elsewhere_reruns_bit_for_bit() {
+    let d = common::tmp_dir("winds", "moved");
+    let (src, other, away) = (d.join("src"), d.join("other"), d.join("away"));
+    for f in [&src, &other, &away] {
+        std::fs::create_dir_all(f).unwrap();
+    }
+    let csv = "# a shear layer\naltitude_km,wind_mps\n0,0\n8,-25\n12,-40\n20,-10\n40,0\n";
+    std::fs::write(src.join("shear.csv"), csv).unwrap();
+    std::fs::write(
+        src.join("spec.toml"),
+        "name = \"shear\"\nruns = 6\nchunk = 3\nseed = 5\nalpha_constraint = true\n\
+         backend = \"cpu\"\n\
+         [dispersions]\nv0_mps = { dist = \"normal\", sigma = 1.0 }\n\
+         wind_scale = { dist = \"uniform\", lo = -0.5, hi = 0.5 }\n\
+         [wind]\nfile = \"shear.csv\"\n",
+    )
+    .unwrap();
+    let camp = d.join("camp");
+    let camp_s = camp.display().to_string();
+    let (code, _, err) = ascentmc_in(&src, &["campaign", "spec.toml", "--out", &camp_s]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(
+        std::fs::read_to_string(camp.join("inputs/wind.csv")).unwrap(),
+        csv
+    );
+    assert!(camp.join("inputs/vehicle.toml").exists());
+    // Moved, with the CSV it was made from gone.
+    let moved = away.join("moved");
+    std::fs::rename(&camp, &moved).unwrap();
+    std::fs::remove_file(src.join("shear.csv")).unwrap();
+    let moved_s = moved.display().to_string();
+    let (code, out, err) = ascentmc_in(&other, &["rerun", &moved_s, "4"]);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(out.contains("bit for bit"), "{out}");
+    assert!(!err.contains("warning"), "{err}");
+    let (code, out, err) = ascentmc_in(&away, &["rerun", "moved", "1"]);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(out.contains("bit for bit"), "{out}");
+    let (code, _, err) = ascentmc_in(&other, &["report", &moved_s]);
+    assert_eq!(code, 0, "{err}");
+    let (code, out, _) = ascentmc_in(&other, &["status", &moved_s]);
+    assert_eq!(code, 0, "{out}");
+    assert!(!out.contains("warning"), "{out}");
+    // An edited copy and an edited spec.toml are named; the runs still follow the parts.
+    std::fs::write(moved.join("inputs/wind.csv"), csv.replace("-40", "-45")).unwrap();
+    let spec = std::fs::read_to_string(moved.join("spec.toml")).unwrap();
+    std::fs::write(
+        moved.join("spec.toml"),
+        spec.replace("seed = 5", "seed = 6"),
+    )
+    .unwrap();
+    let (code, out, _) = ascentmc_in(&other, &["status", &moved_s]);
+    assert_eq!(code, 0, "{out}");
+    assert!(
+        out.contains("inputs/wind.csv was changed after the campaign copied it from \"shear.csv\""),
+        "{out}"
+    );
+    assert!(out.contains("spec.toml no longer matches"), "{out}");
+    assert!(out.contains("seed is 6, the campaign's 5"), "{out}");
+    let (code, out, err) = ascentmc_in(&other, &["rerun", &moved_s, "4"]);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(out.contains("bit for bit"), "{out}");
+    assert!(
+        err.contains("warning: inputs/wind.csv was changed"),
+        "{err}"
+    );
+    assert!(err.contains("seed is 6"), "{err}");
+    let (code, _, err) = ascentmc_in(&other, &["report", &moved_s]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        err.contains("warning: spec.toml no longer matches"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}

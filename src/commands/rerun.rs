@@ -19,6 +19,9 @@ pub fn rerun(
         h.write_parquet(path)
             .with_context(|| format!("writing {}", path.display()))?;
     }
+    for d in &r.drift {
+        eprintln!("warning: {d}");
+    }
     if json {
         println!("{}", serde_json::to_string_pretty(&r.json())?);
         return Ok(r.differences.is_empty());

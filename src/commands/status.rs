@@ -27,6 +27,7 @@ pub fn status(dir: &std::path::Path, shards: usize, json: bool) -> Result<Found>
     use crate::campaign::execution::manifest::{chunk_states, ChunkState};
     anyhow::ensure!(shards >= 1, "--shards must be at least 1");
     let (m, points) = chunk_states(dir).map_err(anyhow::Error::msg)?;
+    let drift = crate::campaign::execution::manifest::folder_drift(dir, &m);
     let damaged = points
         .iter()
         .any(|p| !p.foreign.is_empty() || p.counts(None).3 > 0);
@@ -61,7 +62,7 @@ pub fn status(dir: &std::path::Path, shards: usize, json: bool) -> Result<Found>
         println!(
             "{}",
             serde_json::to_string_pretty(
-                &serde_json::json!({"campaign_id": m.campaign_id, "runs": m.runs(), "chunks": m.chunks(), "shards": shards, "complete": found == Found::Complete, "points": v})
+                &serde_json::json!({"campaign_id": m.campaign_id, "runs": m.runs(), "chunks": m.chunks(), "shards": shards, "complete": found == Found::Complete, "points": v, "folder_drift": drift})
             )?
         );
         return Ok(found);
@@ -74,6 +75,9 @@ pub fn status(dir: &std::path::Path, shards: usize, json: bool) -> Result<Found>
         m.chunks(),
         m.chunk()
     );
+    for d in &drift {
+        println!("  warning: {d}");
+    }
     let mut all_done = true;
     let mut unfinished: Vec<usize> = Vec::new();
     for p in &points {
@@ -135,16 +139,21 @@ pub fn status(dir: &std::path::Path, shards: usize, json: bool) -> Result<Found>
 }
 
 /// The spec to resume with: the folder's own copy (spec.toml) with the folder's run count (a
-/// `--runs` given at the start is not in the copy), unless that names its vehicle by a path
-/// relative to where the spec was (then the spec the campaign started from, which the folder
-/// does not record).
+/// `--runs` given at the start is not in the copy), unless that names a file (its vehicle, a
+/// wind table) by a path relative to where the spec was: then the spec the campaign started
+/// from.
 fn resume_spec(dir: &std::path::Path, runs: usize) -> String {
     let copy = dir.join("spec.toml");
-    let names_vehicle = std::fs::read_to_string(&copy)
+    let names_file = std::fs::read_to_string(&copy)
         .ok()
         .and_then(|t| t.parse::<toml::Table>().ok())
-        .map(|t| t.contains_key("vehicle"));
-    match names_vehicle {
+        .map(|t| {
+            t.contains_key("vehicle")
+                || t.get("wind")
+                    .and_then(|w| w.as_table())
+                    .is_some_and(|w| w.contains_key("file"))
+        });
+    match names_file {
         Some(false) => format!(
             "{} --runs {runs}",
             crate::campaign::execution::slurm::shell_quote(&copy.display().to_string())

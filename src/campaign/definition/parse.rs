@@ -87,7 +87,7 @@ impl Src<'_> {
 impl Spec {
     /// Parse and validate spec text; `file` names it in errors.
     pub fn parse(text: &str, file: &str) -> Result<Spec, SpecError> {
-        parse(text, file, None)
+        parse(text, file, None, None)
     }
 
     /// Parse spec text whose vehicle is `vehicle`, already read (a campaign's parts carry the
@@ -97,7 +97,20 @@ impl Spec {
         file: &str,
         vehicle: &'static crate::model::VehicleDef,
     ) -> Result<Spec, SpecError> {
-        parse(text, file, Some(vehicle))
+        parse(text, file, Some(vehicle), None)
+    }
+
+    /// Parse spec text as a campaign recorded it: its vehicle (the paper's where None, as
+    /// parts written before vehicle files) and the files it names, read from `files` (key ->
+    /// file) instead of the disk.
+    pub fn parse_recorded(
+        text: &str,
+        file: &str,
+        vehicle: Option<&'static crate::model::VehicleDef>,
+        files: &BTreeMap<String, super::spec::NamedFile>,
+    ) -> Result<Spec, SpecError> {
+        let vehicle = vehicle.unwrap_or_else(crate::model::VehicleDef::als);
+        parse(text, file, Some(vehicle), Some(files))
     }
 }
 
@@ -106,6 +119,7 @@ fn parse(
     text: &str,
     file: &str,
     given: Option<&'static crate::model::VehicleDef>,
+    recorded: Option<&BTreeMap<String, super::spec::NamedFile>>,
 ) -> Result<Spec, SpecError> {
     let src = Src { text, file };
     let raw = parse_raw(&src)?;
@@ -116,11 +130,17 @@ fn parse(
     };
     let cases = parse_cases(&src, &raw.case, vehicle)?;
     let runs = check_runs(&src, &raw, &cases)?;
+    let (wind, wind_file) = parse_wind(&src, &raw.wind, recorded)?;
+    let files = wind_file
+        .map(|f| ("wind.file".to_string(), f))
+        .into_iter()
+        .collect();
     Ok(Spec {
+        files,
         chunk: parse_chunk(&src, &raw.chunk)?,
         success: parse_success(&src, &raw.success)?,
         report: parse_report(&src, &raw.report)?,
-        wind: parse_wind(&src, &raw.wind)?,
+        wind,
         gimbal_limit: parse_gimbal_limit(&src, &raw.gimbal_limit_deg, vehicle)?,
         vehicle,
         integration: parse_integration(&src, &raw.integration)?,
@@ -393,16 +413,28 @@ fn parse_report(
     })
 }
 
-/// The `[wind]` profile (still air without it).
+/// The `[wind]` profile (still air without it) and the CSV file it read, if any: from
+/// `recorded` where given (a campaign's own copy), else beside the spec.
 fn parse_wind(
     src: &Src,
     wind: &Option<Spanned<WindSpec>>,
-) -> Result<crate::model::wind::WindProfile, SpecError> {
+    recorded: Option<&BTreeMap<String, super::spec::NamedFile>>,
+) -> Result<
+    (
+        crate::model::wind::WindProfile,
+        Option<super::spec::NamedFile>,
+    ),
+    SpecError,
+> {
     Ok(match wind {
-        None => crate::model::wind::WindProfile::default(),
+        None => (crate::model::wind::WindProfile::default(), None),
         Some(w) => {
             let at = |key: &str| src.key(w.span(), key);
-            super::wind::wind_profile(w.get_ref(), src.file)
+            let from = match recorded {
+                Some(files) => super::wind::CsvSource::Recorded(files.get("wind.file")),
+                None => super::wind::CsvSource::BesideSpec(src.file),
+            };
+            super::wind::wind_profile(w.get_ref(), from)
                 .map_err(|(key, why)| src.err(at(key), &format!("wind.{key}"), why))?
         }
     })

@@ -206,6 +206,19 @@ pub struct Spec {
     /// Where `description = ...` has its value in `text` (for the parts' copy).
     #[serde(skip)]
     pub description_span: Option<std::ops::Range<usize>>,
+    /// The files the spec names besides the vehicle, by the key that names them
+    /// (`wind.file`), as they were read.
+    #[serde(skip)]
+    pub files: BTreeMap<String, NamedFile>,
+}
+
+/// A file a spec names (besides its vehicle) as it was read: its name as the spec writes it
+/// and its text. A campaign keeps each in its folder (`inputs/`) and in its parts, so that it
+/// re-flies and reports from any folder and any working directory.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct NamedFile {
+    pub name: String,
+    pub text: String,
 }
 
 /// A spec that could not be used: where and why.

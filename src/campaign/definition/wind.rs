@@ -1,10 +1,9 @@
 //! The `[wind]` table of a spec as the profile the runs fly through (model::wind): a table
 //! inline or from a CSV file beside the spec, a jet, a gust, each value checked.
 
-use super::spec::WindSpec;
+use super::spec::{NamedFile, WindSpec};
 use std::path::Path;
 
-/// The profile of a `[wind]` table: the field at fault and why on error.
 impl WindSpec {
     /// The profile this `[wind]` describes, its CSV file relative to the folder of `spec_file`;
     /// or the key at fault and why.
@@ -12,16 +11,27 @@ impl WindSpec {
         &self,
         spec_file: &str,
     ) -> Result<crate::model::wind::WindProfile, (&'static str, String)> {
-        wind_profile(self, spec_file)
+        wind_profile(self, CsvSource::BesideSpec(spec_file)).map(|(p, _)| p)
     }
 }
 
+/// Where a `[wind]` table's CSV file is read from.
+pub(super) enum CsvSource<'a> {
+    /// The file beside the spec file named here (its folder is where `file` is looked for).
+    BesideSpec(&'a str),
+    /// A campaign's own copy (None: the campaign recorded none).
+    Recorded(Option<&'a NamedFile>),
+}
+
+/// The profile of a `[wind]` table and the CSV file it read, if any; or the key at fault and
+/// why.
 pub(super) fn wind_profile(
     w: &WindSpec,
-    spec_file: &str,
-) -> Result<crate::model::wind::WindProfile, (&'static str, String)> {
+    from: CsvSource,
+) -> Result<(crate::model::wind::WindProfile, Option<NamedFile>), (&'static str, String)> {
     use crate::model::wind::{WindProfile, MAX_TABLE};
     let d = WindProfile::default();
+    let mut read = None;
     let (alt, spd) = match &w.file {
         Some(f) => {
             if !w.altitude_km.is_empty() || !w.speed_mps.is_empty() {
@@ -30,11 +40,31 @@ pub(super) fn wind_profile(
                     "give the table inline or as a file, not both".into(),
                 ));
             }
-            let path = Path::new(spec_file)
-                .parent()
-                .unwrap_or(Path::new("."))
-                .join(f);
-            read_wind_csv(&path).map_err(|why| ("file", why))?
+            let (label, text) = match from {
+                CsvSource::BesideSpec(spec_file) => {
+                    let path = Path::new(spec_file)
+                        .parent()
+                        .unwrap_or(Path::new("."))
+                        .join(f);
+                    let label = path.display().to_string();
+                    let text = crate::located::read_user_file(&path)
+                        .map_err(|e| ("file", format!("{label}: {e}")))?;
+                    (label, text)
+                }
+                CsvSource::Recorded(Some(copy)) => (
+                    format!("the campaign's copy of {}", copy.name),
+                    copy.text.clone(),
+                ),
+                CsvSource::Recorded(None) => {
+                    return Err(("file", format!("{f}: the campaign recorded no copy of it")))
+                }
+            };
+            let table = parse_wind_csv(&text, &label).map_err(|why| ("file", why))?;
+            read = Some(NamedFile {
+                name: f.clone(),
+                text,
+            });
+            table
         }
         None => (w.altitude_km.clone(), w.speed_mps.clone()),
     };
@@ -83,19 +113,17 @@ pub(super) fn wind_profile(
             return Err((key, format!("{x} is outside [{lo}, {hi}]")));
         }
     }
-    Ok(p)
+    Ok((p, read))
 }
 
-/// The wind table of a CSV file: lines of `altitude_km,wind_mps` (km above the planet's
-/// radius, m/s along track), `#` starting a comment, blank lines skipped, and the first line
-/// a header where both its cells are names. Anything else is refused at its file:line:column:
-/// another separator, another number of columns, a cell that is not a number, a file with no
-/// data, a value that is not finite, altitudes that do not increase, a wind beyond 300 m/s,
-/// more than `MAX_TABLE` rows.
-pub(crate) fn read_wind_csv(path: &Path) -> Result<(Vec<f64>, Vec<f64>), String> {
+/// The wind table of a CSV file's text (`file` names it in errors): lines of
+/// `altitude_km,wind_mps` (km above the planet's radius, m/s along track), `#` starting a
+/// comment, blank lines skipped, and the first line a header where both its cells are names.
+/// Anything else is refused at its file:line:column: another separator, another number of
+/// columns, a cell that is not a number, a file with no data, a value that is not finite,
+/// altitudes that do not increase, a wind beyond 300 m/s, more than `MAX_TABLE` rows.
+pub(crate) fn parse_wind_csv(text: &str, file: &str) -> Result<(Vec<f64>, Vec<f64>), String> {
     use crate::model::wind::MAX_TABLE;
-    let file = path.display().to_string();
-    let text = crate::located::read_user_file(path).map_err(|e| format!("{file}: {e}"))?;
     let (mut alt, mut spd) = (Vec::new(), Vec::new());
     let mut seen_line = false;
     for (n, line) in text.lines().enumerate() {

@@ -51,6 +51,16 @@ impl Manifest {
         if spec.unlimited_attitude {
             put("unlimited_attitude", true.into());
         }
+        if spec.files.contains_key("wind.file") {
+            // The table's numbers (not its comments or layout), as the vehicle's hash counts.
+            let w = &spec.wind;
+            let table = (&w.table_alt_km[..w.table_len], &w.table_mps[..w.table_len]);
+            let json = serde_json::to_string(&table).unwrap_or_default();
+            put(
+                "wind_table_hash",
+                format!("{:016x}", fnv64(json.as_bytes())).into(),
+            );
+        }
         put(
             "variant",
             serde_json::to_value(spec.variant).unwrap_or_default(),
@@ -107,6 +117,13 @@ impl Manifest {
                 "ascentmc_version": crate::build_info::VERSION,
                 "written": crate::output::rfc3339_utc(std::time::SystemTime::now()),
                 "vehicle_file": spec.vehicle.file,
+                "inputs": input_copies(spec)
+                    .iter()
+                    .map(|c| (c.path.clone(), serde_json::json!({
+                        "from": c.from,
+                        "fnv64": format!("{:016x}", fnv64(c.text.as_bytes())),
+                    })))
+                    .collect::<serde_json::Map<_, _>>(),
             }),
         }
     }
@@ -251,6 +268,141 @@ impl Manifest {
         }
         Ok(())
     }
+}
+
+/// The parts' metadata key of the files the spec names (key -> name and text, JSON).
+pub(crate) const NAMED_FILES_KEY: &str = "named_files";
+
+/// The folder of a campaign's copies of its input files, beside manifest.json.
+pub const INPUTS: &str = "inputs";
+
+/// A copy of an input file the campaign keeps in its folder.
+pub(crate) struct InputCopy {
+    /// Its path inside the campaign folder (`inputs/vehicle.toml`).
+    pub path: String,
+    /// Where it was read from, as the spec or the command named it.
+    pub from: String,
+    pub text: String,
+}
+
+/// The input files of `spec` as the campaign keeps them: the vehicle file and each file the
+/// spec names (`wind.file`: `inputs/wind.csv`).
+pub(crate) fn input_copies(spec: &Spec) -> Vec<InputCopy> {
+    let mut v = vec![InputCopy {
+        path: format!("{INPUTS}/vehicle.toml"),
+        from: spec.vehicle.file.clone(),
+        text: spec.vehicle.text.clone(),
+    }];
+    for (key, f) in &spec.files {
+        let name = match key.as_str() {
+            "wind.file" => "wind.csv".to_string(),
+            other => other.replace('.', "_"),
+        };
+        v.push(InputCopy {
+            path: format!("{INPUTS}/{name}"),
+            from: f.name.clone(),
+            text: f.text.clone(),
+        });
+    }
+    v
+}
+
+/// Write the campaign's copies of its input files into `out/inputs/` (each atomically; a copy
+/// changed on disk is put back as the campaign read it).
+pub(crate) fn write_input_copies(
+    out: &Path,
+    spec: &Spec,
+) -> Result<(), crate::output::OutputError> {
+    let dir = out.join(INPUTS);
+    std::fs::create_dir_all(&dir).map_err(|e| crate::output::OutputError::Io {
+        path: dir.display().to_string(),
+        source: e,
+    })?;
+    for c in input_copies(spec) {
+        write_atomic(&out.join(&c.path), c.text.as_bytes())?;
+    }
+    Ok(())
+}
+
+/// What in the campaign folder `dir` no longer matches its manifest, a line each: a spec.toml
+/// whose values differ (naming each differing key) and a copy in inputs/ whose bytes changed.
+/// The results do not depend on them (the parts carry the spec and the files the runs read),
+/// but a folder that says one thing and holds another misleads its reader.
+pub fn folder_drift(dir: &Path, m: &Manifest) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut specs = vec![dir.join("spec.toml")];
+    for p in m.points().into_iter().filter(|p| p.is_some()) {
+        specs.push(point_dir(dir, p).join("spec.toml"));
+    }
+    for path in specs {
+        let Ok(text) = std::fs::read_to_string(&path) else {
+            continue;
+        };
+        let shown = path
+            .strip_prefix(dir)
+            .unwrap_or(&path)
+            .display()
+            .to_string();
+        let Ok(table) = text.parse::<toml::Table>() else {
+            out.push(format!(
+                "{shown} is no longer TOML; the campaign's spec is in its manifest and parts"
+            ));
+            continue;
+        };
+        let name = table
+            .get("name")
+            .and_then(|v| v.as_str())
+            .map(str::to_string);
+        let mut diffs = Vec::new();
+        if let Some(n) = &name {
+            if Some(n.as_str()) != m.fields["spec_name"].as_str() {
+                diffs.push(format!(
+                    "name is {n:?}, the campaign's {}",
+                    m.fields["spec_name"]
+                ));
+            }
+        }
+        let mut found = Vec::new();
+        leaf_differences(
+            "",
+            Some(&m.fields["spec"]),
+            Some(&spec_values(&text)),
+            &mut found,
+        );
+        for (k, ours, theirs) in found {
+            diffs.push(format!("{k} is {theirs}, the campaign's {ours}"));
+        }
+        if !diffs.is_empty() {
+            out.push(format!(
+                "{shown} no longer matches the campaign in manifest.json: {} (the runs follow \
+                the manifest)",
+                diffs.join("; ")
+            ));
+        }
+    }
+    if let Some(inputs) = m.provenance["inputs"].as_object() {
+        for (path, rec) in inputs {
+            let want = rec["fnv64"].as_str().unwrap_or("");
+            match std::fs::read(dir.join(path)) {
+                Ok(bytes) => {
+                    let got = format!("{:016x}", fnv64(&bytes));
+                    if got != want {
+                        out.push(format!(
+                            "{path} was changed after the campaign copied it from {} (its bytes \
+                            hash to {got}, the manifest records {want}); the runs flew the \
+                            copy their parts carry",
+                            rec["from"]
+                        ));
+                    }
+                }
+                Err(e) => out.push(format!(
+                    "{path}: {e} (the campaign's copy of {}; its parts carry the text)",
+                    rec["from"]
+                )),
+            }
+        }
+    }
+    out
 }
 
 /// A part's record, as its Parquet metadata holds it.

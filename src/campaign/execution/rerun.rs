@@ -49,6 +49,8 @@ pub struct Rerun {
     /// The history's final mass and perigee against the row's (the scalar path against the
     /// engine that flew the row): (m_f kg, perigee m).
     pub history_offset: Option<(f64, f64)>,
+    /// What in the folder no longer matches its manifest (manifest::folder_drift).
+    pub drift: Vec<String>,
 }
 
 /// The campaign's manifest, the root folder and the sweep point of `dir` (a campaign folder,
@@ -294,6 +296,7 @@ pub fn rerun(
         engine: format!("{} ({})", be.name(), be.mode()),
         history,
         history_offset,
+        drift: super::manifest::folder_drift(&root, &m),
     })
 }
 
@@ -313,6 +316,7 @@ impl Rerun {
             "history_rows": self.history.as_ref().map(|h| h.rows()),
             "history_minus_row": self.history_offset.map(|(m, p)| serde_json::json!({
                 "m_f_kg": m, "perigee_m": p})),
+            "folder_drift": self.drift,
         })
     }
 }

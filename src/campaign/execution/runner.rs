@@ -142,6 +142,7 @@ pub fn run_spec(
     let _lock =
         lock::acquire(&out, opts.shard, &mut |m| eprintln!("{m}")).map_err(CampaignError::Usage)?;
     let manifest = join(&out, manifest, &points, opts)?;
+    super::manifest::write_input_copies(&out, &spec)?;
     let n_chunks = manifest.chunks();
     // The runs this process does, over every sweep point.
     let total = my_runs(&spec, opts, n_chunks) * points.len();
@@ -546,6 +547,12 @@ impl Job<'_> {
         t.meta("spec_file", self.spec_path.display().to_string());
         t.meta("vehicle", spec.vehicle.text.clone());
         t.meta("vehicle_file", spec.vehicle.file.clone());
+        if !spec.files.is_empty() {
+            t.meta(
+                super::manifest::NAMED_FILES_KEY,
+                serde_json::to_string(&spec.files).unwrap_or_default(),
+            );
+        }
         t.meta("ascentmc_version", crate::build_info::VERSION);
         t.meta("git_revision", crate::build_info::GIT_REV);
         t.meta("build_fingerprint", crate::build_info::BUILD_FINGERPRINT);
