@@ -16,6 +16,7 @@ pub mod campaign;
 pub mod commands;
 pub mod dynamics;
 pub mod family;
+pub mod fuzz;
 pub mod gpu;
 pub mod guidance;
 pub mod integrate;

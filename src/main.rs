@@ -243,6 +243,10 @@ enum Command {
         #[arg(long, default_value_t = 1000)]
         runs: usize,
     },
+    /// Fuzz the input readers and the chain behind them: seeded mutants of the shipped vehicle
+    /// files, specs and a wind table, each answered as the commands answer it (exit 3 on a
+    /// panic, a hang or an accepted input whose change was ignored).
+    Fuzz(commands::fuzz::FuzzArgs),
     /// Print the GPU adapter wgpu finds (or why none).
     Adapter {
         /// Print the adapter and its limits as JSON.
@@ -438,6 +442,12 @@ fn run() -> Result<()> {
             let same = commands::rerun::rerun(&dir, run_id, backend, history.as_deref(), json)?;
             if !same {
                 std::process::exit(4);
+            }
+            Ok(())
+        }
+        Command::Fuzz(a) => {
+            if !commands::fuzz::fuzz(&a)? {
+                std::process::exit(commands::fuzz::FOUND_EXIT);
             }
             Ok(())
         }

@@ -954,7 +954,7 @@ fn known_hang_cases_end_with_an_error() {
             "{big}: {e}"
         );
         let mut def = VehicleDef::parse(&text, "small.toml").expect("valid");
-        def.stages[0].pitch_inertia = ascentmc::model::definition::PitchInertia::Linear { a, b };
+        def.stages[0].pitch_inertia = PitchInertia::Linear { a, b };
         let (tx, rx) = std::sync::mpsc::channel();
         std::thread::spawn(move || {
             let def = VehicleDef::intern(def);
@@ -996,4 +996,25 @@ fn a_missing_key_is_named_where_it_belongs() {
         .unwrap_err()
         .to_string();
     assert_eq!(spec, "s.toml: missing the top-level key `runs`");
+}
+
+/// Every solve has a wall-clock guard besides its iteration caps: past its time limit it ends
+/// unconverged, naming the stage it was in and the limit (a Slurm task never burns its hours).
+#[test]
+fn a_solve_past_its_time_limit_ends_naming_the_stage() {
+    let settings = SolveSettings {
+        time_limit_s: 0.0,
+        ..SolveSettings::default()
+    };
+    let e = Reference::solve(&Problem::default(), &settings)
+        .map(|_| ())
+        .expect_err("no solve in 0 s")
+        .to_string();
+    assert!(
+        e.starts_with("multiple shooting at vacuum problem (k = 0) of the continuation")
+            && e.contains("stopped by the wall-clock guard: the solve's time limit of 0 s passed"),
+        "{e}"
+    );
+    // The guard is the solve's own: the default limit solves the paper's vehicle.
+    assert!(Reference::solve(&Problem::default(), &SolveSettings::default()).is_ok());
 }

@@ -6,6 +6,7 @@ pub mod aero_table;
 pub mod bench;
 pub mod campaign;
 pub mod family;
+pub mod fuzz;
 pub mod paper;
 pub mod reference;
 pub mod rerun;

@@ -14,6 +14,43 @@ pub struct NewtonSettings {
     /// start that good, damped Newton halves |F| every iteration or two, and a stall means the
     /// start is too far.
     pub stall_window: usize,
+    /// The wall-clock guard: past it, the solve stops unconverged, saying so (set by each
+    /// solve from its time limit; None: no guard).
+    #[serde(skip)]
+    pub deadline: Option<Deadline>,
+}
+
+/// A solve's wall-clock guard: when it ends and the limit it came from.
+#[derive(Clone, Copy, Debug)]
+pub struct Deadline {
+    pub at: std::time::Instant,
+    pub limit_s: f64,
+}
+
+impl Deadline {
+    /// A guard `limit_s` from now.
+    pub fn after(limit_s: f64) -> Deadline {
+        Deadline {
+            at: std::time::Instant::now()
+                + std::time::Duration::from_secs_f64(limit_s.clamp(0.0, 1e9)),
+            limit_s,
+        }
+    }
+
+    /// Why a solve stopped, where the guard has passed.
+    pub fn passed(self) -> Option<String> {
+        (std::time::Instant::now() > self.at).then(|| {
+            format!(
+                "stopped by the wall-clock guard: the solve's time limit of {} s passed",
+                crate::output::human(self.limit_s)
+            )
+        })
+    }
+}
+
+/// Why `settings`' guard stopped a solve, if it has passed.
+pub(crate) fn guard_passed(settings: &NewtonSettings) -> Option<String> {
+    settings.deadline.and_then(Deadline::passed)
 }
 
 impl Default for NewtonSettings {
@@ -22,6 +59,7 @@ impl Default for NewtonSettings {
             tol: 1e-11,
             max_iter: 40,
             stall_window: 0,
+            deadline: None,
         }
     }
 }
@@ -43,6 +81,15 @@ pub fn solve(sys: &Shooting, x0: DVector<f64>, settings: &NewtonSettings) -> New
     let mut x = x0;
     let mut history = Vec::new();
     for _ in 0..settings.max_iter {
+        if let Some(why) = guard_passed(settings) {
+            return NewtonOutcome {
+                x,
+                jacobian: None,
+                history,
+                converged: false,
+                why,
+            };
+        }
         let (f, j) = sys.residual_and_jacobian(&x);
         let norm = f.norm();
         history.push(norm);
@@ -161,7 +208,7 @@ pub(crate) fn chord(
     for _ in 0..settings.max_iter {
         let norm = f.norm();
         history.push(norm);
-        if !norm.is_finite() {
+        if !norm.is_finite() || guard_passed(settings).is_some() {
             break;
         }
         if norm <= settings.tol {

@@ -29,7 +29,9 @@ impl Reference {
     /// Solve from scratch (automatic start).
     pub fn solve(problem: &Problem, settings: &SolveSettings) -> Result<Self, StartError> {
         let t0 = std::time::Instant::now();
-        let (sys, x, log, jac) = start::solve_from_scratch_with_jacobian(problem, settings)?;
+        let mut guarded = *settings;
+        guarded.newton.deadline = Some(super::newton::Deadline::after(settings.time_limit_s));
+        let (sys, x, log, jac) = start::solve_from_scratch_with_jacobian(problem, &guarded)?;
         let mut r = Self::finish(sys, x, *settings, log.residual_history.clone(), log, t0);
         r.jacobian_lu = jac.map(|j| j.lu());
         let burnout = problem.vehicle.def.empty_mass();
@@ -71,12 +73,16 @@ impl Reference {
     /// Re-solve a nearby problem warm-started from this solution.
     pub fn resolve(&self, problem: &Problem) -> Result<Self, StartError> {
         let t0 = std::time::Instant::now();
+        let newton = super::newton::NewtonSettings {
+            deadline: Some(super::newton::Deadline::after(self.settings.time_limit_s)),
+            ..self.settings.newton
+        };
         let (sys, x) = start::resolve(
             problem,
             &self.shooting,
             &self.x,
             self.jacobian_lu.as_ref(),
-            &self.settings.newton,
+            &newton,
         )?;
         let hist = vec![sys.residual(&x).norm()];
         Ok(Self::finish(

@@ -46,7 +46,8 @@ pub enum StartError {
     )]
     Guess { diagnosis: String },
     #[error(
-        "multiple shooting at {stage}: did not converge ({why}); residual history {history:?}"
+        "multiple shooting at {stage}: did not converge ({why}){}",
+        residual_history(.history)
     )]
     Shooting {
         stage: String,
@@ -75,10 +76,31 @@ pub enum StartError {
     },
 }
 
+/// "; residual history 4.31e-3, 2.16e-3, ..." (three digits each), or nothing without one.
+fn residual_history(h: &[f64]) -> String {
+    if h.is_empty() {
+        return String::new();
+    }
+    let v: Vec<String> = h
+        .iter()
+        .map(|x| {
+            if x.is_finite() {
+                format!("{x:.2e}")
+            } else {
+                "non-finite".into()
+            }
+        })
+        .collect();
+    format!("; residual history {}", v.join(", "))
+}
+
 /// The first Newton attempt from the flown guess stops when |F| has not halved in this many
 /// iterations (the three-stage example stalls near 1e-2 and takes 28 iterations to give up
 /// otherwise; the paper's vehicle converges in 11 without a stall).
 const FIRST_ATTEMPT_STALL_WINDOW: usize = 6;
+
+/// `SolveSettings::time_limit_s` by default \[s\].
+pub const DEFAULT_TIME_LIMIT_S: f64 = 300.0;
 
 /// Settings of a solve.
 #[derive(Clone, Copy, Debug, serde::Serialize)]
@@ -91,6 +113,11 @@ pub struct SolveSettings {
     /// Target RK4 step \[s\]. m_f changes by 1e-4 kg from 0.5 s to 0.125 s (measured).
     pub dt: f64,
     pub newton: NewtonSettings,
+    /// The wall-clock guard of one solve (a reference, or one warm re-solve of the gains)
+    /// \[s\]: past it the solve ends with the stage it was in. 300 s is 25 times the slowest
+    /// vehicle measured (a Saturn-class one, 11.8 s); iteration caps bound every stage too.
+    #[serde(skip)]
+    pub time_limit_s: f64,
 }
 
 impl Default for SolveSettings {
@@ -100,6 +127,7 @@ impl Default for SolveSettings {
             n2: 8,
             dt: 0.5,
             newton: NewtonSettings::default(),
+            time_limit_s: DEFAULT_TIME_LIMIT_S,
         }
     }
 }
@@ -254,6 +282,13 @@ fn continuation(
 ) -> Result<DVector<f64>, StartError> {
     let (mut s, mut step) = (0.0f64, first_step);
     while s < 1.0 {
+        if let Some(why) = newton::guard_passed(settings) {
+            return Err(StartError::Shooting {
+                stage: what(s),
+                why,
+                history: vec![],
+            });
+        }
         let sn = (s + step).min(1.0);
         let sys = Shooting::new(problem_at(sn), layout.clone());
         let out = newton::solve(&sys, x.clone(), settings);

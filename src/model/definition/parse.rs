@@ -257,6 +257,8 @@ const ENGINE_THRUST: Domain = Domain {
     unit: "N",
     why: "up to 100 MN, over ten times the largest engine flown (F-1: 7.8 MN)",
 };
+/// The largest |C_L|, |C_D| or |C_M| an aerodynamic table may hold.
+const AERO_COEFFICIENT_MAX: f64 = 100.0;
 /// The pitch inertia against m l^2 / 3, a uniform rod of twice the thrust moment arm (the arm
 /// runs from the centre of mass to the gimbal, about half the vehicle's length).
 const IYY_RATIO: (f64, f64) = (1e-3, 1e3);
@@ -640,11 +642,24 @@ fn parse_aero(
                             .enumerate()
                             .map(|(j, x)| {
                                 let k = format!("{at}.{key}[{i}][{j}]");
-                                if key == "cd" {
-                                    src.num(x, &k, true)
+                                let v = if key == "cd" {
+                                    src.num(x, &k, true)?
                                 } else {
-                                    src.finite(x, &k)
+                                    src.finite(x, &k)?
+                                };
+                                if v.abs() > AERO_COEFFICIENT_MAX {
+                                    return Err(src.err(
+                                        x.span(),
+                                        &k,
+                                        format!(
+                                            "{} is beyond +-{AERO_COEFFICIENT_MAX} (a launcher's \
+                                            coefficients are of order 1 to 10 over any Mach and \
+                                            alpha; this is a typing or unit error)",
+                                            crate::output::human(v)
+                                        ),
+                                    ));
                                 }
+                                Ok(v)
                             })
                             .collect()
                     })
