@@ -338,5 +338,14 @@ fn a_wind_file_campaign_moved_elsewhere_reruns_bit_for_bit() {
         err.contains("warning: spec.toml no longer matches"),
         "{err}"
     );
+    // Resumed from its spec with the CSV's numbers changed, the campaign is refused, naming
+    // the table.
+    std::fs::write(src.join("shear.csv"), csv.replace("-40", "-45")).unwrap();
+    let (code, _, err) = ascentmc_in(
+        &src,
+        &["campaign", "spec.toml", "--out", &moved_s, "--resume"],
+    );
+    assert_ne!(code, 0);
+    assert!(err.contains("wind_table_hash"), "{err}");
     let _ = std::fs::remove_dir_all(&d);
 }

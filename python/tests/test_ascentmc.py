@@ -199,6 +199,31 @@ def test_keyboard_interrupt_stops_and_resume_finishes_bit_for_bit(tmp_path):
     same_rows(done.runs, whole.runs)
 
 
+def test_an_unsolvable_vehicle_is_refused_with_the_command_lines_message(tmp_path):
+    text = (ROOT / "vehicles" / "small_two_stage.toml").read_text()
+    for a, b in [
+        ('name = "small_two_stage"', 'name = "hopeless"'),
+        ("perigee_altitude_m = 180000.0", "perigee_altitude_m = 35786000.0"),
+        ("apogee_altitude_m = 500000.0", "apogee_altitude_m = 35786000.0"),
+    ]:
+        assert a in text
+        text = text.replace(a, b)
+    v = tmp_path / "hopeless.toml"
+    v.write_text(text)
+    r = cli("reference", "--vehicle", v, "--no-plots", "--out", tmp_path / "r", check=False)
+    assert r.returncode == 1
+    said = r.stderr.strip().removeprefix("error: ")
+    assert said.startswith(f"solving the reference trajectory of hopeless ({v})"), said
+    with pytest.raises(RuntimeError) as e:
+        ascentmc.reference(vehicle=v)
+    assert str(e.value) == said
+    with pytest.raises(RuntimeError, match=f"of hopeless \\({v}\\)"):
+        ascentmc.simulate(vehicle=v)
+    spec = SMALL.replace('name = "py_small"', f'name = "hopeless_c"\nvehicle = "{v}"')
+    with pytest.raises(RuntimeError, match=f"of hopeless \\({v}\\)"):
+        ascentmc.campaign(spec, out=tmp_path / "c", progress=False)
+
+
 def test_a_bad_spec_raises_value_error_naming_the_location(tmp_path):
     bad = SMALL.replace("sigma = 1.0 }", "sigma = -1.0 }")
     with pytest.raises(ValueError, match=r"<string>:\d+:\d+: dispersions\.v0_mps"):

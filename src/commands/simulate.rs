@@ -244,8 +244,13 @@ pub fn fly_one(a: &SimulateArgs, history: bool) -> Result<Simulated> {
     );
     s.alpha_switch_fraction = switch;
     s.wind = a.wind.profile()?;
-    let r = Reference::solve(&Problem::of(vehicle), &SolveSettings::default())
-        .context("solving the reference trajectory")?;
+    let r =
+        Reference::solve(&Problem::of(vehicle), &SolveSettings::default()).with_context(|| {
+            format!(
+                "solving the reference trajectory of {} ({})",
+                vehicle.name, vehicle.file
+            )
+        })?;
     let g = build(
         &r,
         &ScheduleOptions {

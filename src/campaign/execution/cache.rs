@@ -79,8 +79,14 @@ pub fn reference_and_schedule(
     if let Some((s, mf)) = read(&dir) {
         return Ok((s, mf, key));
     }
-    let r = Reference::solve(&problem, &settings).map_err(crate::guidance::GuidanceError::from)?;
-    let g = build(&r, &opts)?;
+    let named = |source| CampaignError::Guidance {
+        vehicle: vehicle.name.clone(),
+        file: vehicle.file.clone(),
+        source: Box::new(source),
+    };
+    let r = Reference::solve(&problem, &settings)
+        .map_err(|e| named(crate::guidance::GuidanceError::from(e)))?;
+    let g = build(&r, &opts).map_err(named)?;
     std::fs::create_dir_all(cache).map_err(io(cache))?;
     let tmp = crate::output::temp_path(&dir);
     std::fs::create_dir_all(&tmp).map_err(io(&tmp))?;

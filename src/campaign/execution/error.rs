@@ -13,8 +13,13 @@ pub enum CampaignError {
     Usage(String),
     #[error("{0}")]
     Backend(#[from] backend::BackendError),
-    #[error("reference/schedule: {0}")]
-    Guidance(#[from] crate::guidance::GuidanceError),
+    /// The reference or the gains of the campaign's vehicle could not be built.
+    #[error("solving the reference trajectory and gains of {vehicle} ({file}): {source}")]
+    Guidance {
+        vehicle: String,
+        file: String,
+        source: Box<crate::guidance::GuidanceError>,
+    },
     #[error("output: {0}")]
     Output(#[from] crate::output::OutputError),
     #[error("{path}: {source}")]
