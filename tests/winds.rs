@@ -245,21 +245,6 @@ fn a_fifo_or_a_directory_is_refused_not_waited_on() {
     assert!(e.contains("a named pipe (FIFO), not a regular file"), "{e}");
 }
 
-/// `ascentmc ARGS` run in the folder `cwd`: (exit code, stdout, stderr).
-fn ascentmc_in(cwd: &std::path::Path, args: &[&str]) -> (i32, String, String) {
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_ascentmc"))
-        .args(args)
-        .current_dir(cwd)
-        .env("ASCENTMC_CACHE_DIR", common::schedule_cache())
-        .output()
-        .expect("run ascentmc");
-    (
-        o.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
-}
-
 /// A campaign whose wind comes from a CSV file keeps a copy of it (and of the vehicle) in its
 /// folder and its parts: moved to another folder, with the original CSV gone, it reruns bit
 /// for bit and reports from any working directory. A copy or a spec.toml edited afterwards is
@@ -284,7 +269,7 @@ fn a_wind_file_campaign_moved_elsewhere_reruns_bit_for_bit() {
     .unwrap();
     let camp = d.join("camp");
     let camp_s = camp.display().to_string();
-    let (code, _, err) = ascentmc_in(&src, &["campaign", "spec.toml", "--out", &camp_s]);
+    let (code, _, err) = common::ascentmc_in(&src, &["campaign", "spec.toml", "--out", &camp_s]);
     assert_eq!(code, 0, "{err}");
     assert_eq!(
         std::fs::read_to_string(camp.join("inputs/wind.csv")).unwrap(),
@@ -296,16 +281,16 @@ fn a_wind_file_campaign_moved_elsewhere_reruns_bit_for_bit() {
     std::fs::rename(&camp, &moved).unwrap();
     std::fs::remove_file(src.join("shear.csv")).unwrap();
     let moved_s = moved.display().to_string();
-    let (code, out, err) = ascentmc_in(&other, &["rerun", &moved_s, "4"]);
+    let (code, out, err) = common::ascentmc_in(&other, &["rerun", &moved_s, "4"]);
     assert_eq!(code, 0, "{out}{err}");
     assert!(out.contains("bit for bit"), "{out}");
     assert!(!err.contains("warning"), "{err}");
-    let (code, out, err) = ascentmc_in(&away, &["rerun", "moved", "1"]);
+    let (code, out, err) = common::ascentmc_in(&away, &["rerun", "moved", "1"]);
     assert_eq!(code, 0, "{out}{err}");
     assert!(out.contains("bit for bit"), "{out}");
-    let (code, _, err) = ascentmc_in(&other, &["report", &moved_s]);
+    let (code, _, err) = common::ascentmc_in(&other, &["report", &moved_s]);
     assert_eq!(code, 0, "{err}");
-    let (code, out, _) = ascentmc_in(&other, &["status", &moved_s]);
+    let (code, out, _) = common::ascentmc_in(&other, &["status", &moved_s]);
     assert_eq!(code, 0, "{out}");
     assert!(!out.contains("warning"), "{out}");
     // An edited copy and an edited spec.toml are named; the runs still follow the parts.
@@ -316,7 +301,7 @@ fn a_wind_file_campaign_moved_elsewhere_reruns_bit_for_bit() {
         spec.replace("seed = 5", "seed = 6"),
     )
     .unwrap();
-    let (code, out, _) = ascentmc_in(&other, &["status", &moved_s]);
+    let (code, out, _) = common::ascentmc_in(&other, &["status", &moved_s]);
     assert_eq!(code, 0, "{out}");
     assert!(
         out.contains("inputs/wind.csv was changed after the campaign copied it from \"shear.csv\""),
@@ -324,7 +309,7 @@ fn a_wind_file_campaign_moved_elsewhere_reruns_bit_for_bit() {
     );
     assert!(out.contains("spec.toml no longer matches"), "{out}");
     assert!(out.contains("seed is 6, the campaign's 5"), "{out}");
-    let (code, out, err) = ascentmc_in(&other, &["rerun", &moved_s, "4"]);
+    let (code, out, err) = common::ascentmc_in(&other, &["rerun", &moved_s, "4"]);
     assert_eq!(code, 0, "{out}{err}");
     assert!(out.contains("bit for bit"), "{out}");
     assert!(
@@ -332,7 +317,7 @@ fn a_wind_file_campaign_moved_elsewhere_reruns_bit_for_bit() {
         "{err}"
     );
     assert!(err.contains("seed is 6"), "{err}");
-    let (code, _, err) = ascentmc_in(&other, &["report", &moved_s]);
+    let (code, _, err) = common::ascentmc_in(&other, &["report", &moved_s]);
     assert_eq!(code, 0, "{err}");
     assert!(
         err.contains("warning: spec.toml no longer matches"),
@@ -341,7 +326,7 @@ fn a_wind_file_campaign_moved_elsewhere_reruns_bit_for_bit() {
     // Resumed from its spec with the CSV's numbers changed, the campaign is refused, naming
     // the table.
     std::fs::write(src.join("shear.csv"), csv.replace("-40", "-45")).unwrap();
-    let (code, _, err) = ascentmc_in(
+    let (code, _, err) = common::ascentmc_in(
         &src,
         &["campaign", "spec.toml", "--out", &moved_s, "--resume"],
     );

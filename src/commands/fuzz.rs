@@ -19,6 +19,9 @@ pub struct FuzzArgs {
     /// How many inputs.
     #[arg(long, default_value_t = 3000)]
     pub inputs: usize,
+    /// The first input's index (one input again: `--first I --inputs 1`).
+    #[arg(long, default_value_t = 0)]
+    pub first: usize,
     /// The long mode: 100 000 inputs.
     #[arg(long, conflicts_with = "inputs")]
     pub long: bool,
@@ -48,6 +51,7 @@ pub fn fuzz(a: &FuzzArgs) -> Result<bool> {
     }
     let opts = crate::fuzz::FuzzOptions {
         seed: a.seed,
+        first: a.first,
         inputs: if a.long { LONG_INPUTS } else { a.inputs },
         limit_s: a.limit_s,
         keep: a.out.clone(),
@@ -76,8 +80,8 @@ pub fn fuzz(a: &FuzzArgs) -> Result<bool> {
 
 fn print_report(r: &crate::fuzz::FuzzReport) {
     println!(
-        "fuzz: {} inputs of seed {} in {:.0} s; slowest answer {:.2} s (input {})",
-        r.inputs, r.seed, r.seconds, r.slowest_s, r.slowest_input
+        "fuzz: {} inputs of seed {} in {:.0} s; slowest answer {:.2} s (input {}, {})",
+        r.inputs, r.seed, r.seconds, r.slowest_s, r.slowest_input, r.slowest_is
     );
     println!("  | file | inputs | refused | accepted | accepted and flown |");
     println!("  |---|---|---|---|---|");

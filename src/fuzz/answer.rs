@@ -120,7 +120,7 @@ pub enum Verdict {
 /// spec input is written (so `vehicle = "../vehicles/..."` resolves), and a schedule cache.
 pub struct Workspace {
     pub root: PathBuf,
-    /// The wall-clock guard of each solve (the reference, each of the gains' re-solves) \[s\].
+    /// The wall-clock guard of the reference, and of the gains' re-solves together \[s\].
     pub solve_limit_s: f64,
 }
 

@@ -15,13 +15,15 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 /// The share of the answer's time limit each solve may take (a vehicle's answer is a reference
-/// and the gains' re-solves, each guarded, then a flight).
-const SOLVE_SHARE: f64 = 0.4;
+/// and the gains' re-solves, each of the two guarded, then a flight).
+const SOLVE_SHARE: f64 = 0.35;
 
 /// What the harness is asked to do.
 #[derive(Clone, Debug)]
 pub struct FuzzOptions {
     pub seed: u64,
+    /// The first input's index (inputs first..first + inputs are answered).
+    pub first: usize,
     pub inputs: usize,
     /// An input not answered within this is a hang \[s\].
     pub limit_s: f64,
@@ -78,9 +80,10 @@ pub struct FuzzReport {
     pub hangs: usize,
     pub ignored: usize,
     pub findings: Vec<Finding>,
-    /// The slowest answer \[s\] and its input.
+    /// The slowest answer \[s\], its input, and what that input is (its base file and changes).
     pub slowest_s: f64,
     pub slowest_input: usize,
+    pub slowest_is: String,
     pub seconds: f64,
 }
 
@@ -112,7 +115,8 @@ pub fn run(opts: &FuzzOptions, done: &(dyn Fn() + Sync)) -> Result<FuzzReport, S
     let stop = std::sync::atomic::AtomicBool::new(false);
     let report = std::thread::scope(|sc| {
         sc.spawn(|| watchdog(opts, &bases, &flight, &stop));
-        let answers: Vec<(usize, Option<Finding>, Option<bool>, f64)> = (0..opts.inputs)
+        let answers: Vec<(usize, Option<Finding>, Option<bool>, f64)> = (opts.first
+            ..opts.first + opts.inputs)
             .into_par_iter()
             .map(|i| {
                 let w = rayon::current_thread_index().unwrap_or(threads - 1);
@@ -171,7 +175,8 @@ fn tally(
         inputs: opts.inputs,
         ..Default::default()
     };
-    for (i, (b, finding, accepted, secs)) in answers.into_iter().enumerate() {
+    for (k, (b, finding, accepted, secs)) in answers.into_iter().enumerate() {
+        let i = opts.first + k;
         let c = match bases[b].kind {
             Kind::Vehicle => &mut r.vehicle,
             Kind::Spec => &mut r.spec,
@@ -197,6 +202,9 @@ fn tally(
             r.findings.push(f);
         }
     }
+    let (b, _, ops) = input(opts.seed, r.slowest_input, bases);
+    let changes: Vec<String> = ops.iter().map(Op::describe).collect();
+    r.slowest_is = format!("{}: {}", bases[b].name, changes.join("; "));
     r.seconds = t0.elapsed().as_secs_f64();
     r
 }

@@ -143,14 +143,18 @@ fn grid(hi: f64, lo: f64, n: usize) -> Vec<f64> {
 pub fn build(reference: &Reference, opts: &ScheduleOptions) -> Result<GainBuild, GuidanceError> {
     let t0 = std::time::Instant::now();
     let problems = noc::perturbed_problems(reference, opts.perturbation_fraction);
+    // One wall-clock guard for the eight re-solves together: the solve's time limit.
+    let deadline = crate::ocp::newton::Deadline::after(reference.settings.time_limit_s);
     let perturbed = problems
         .par_iter()
         .enumerate()
         .map(|(i, p)| {
-            reference.resolve(p).map_err(|e| GuidanceError::Perturbed {
-                index: i + 1,
-                source: e,
-            })
+            reference
+                .resolve_until(p, deadline)
+                .map_err(|e| GuidanceError::Perturbed {
+                    index: i + 1,
+                    source: e,
+                })
         })
         .collect::<Result<Vec<_>, _>>()?;
     build_from(reference, opts, perturbed, t0)

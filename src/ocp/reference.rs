@@ -70,11 +70,24 @@ impl Reference {
         Ok(())
     }
 
-    /// Re-solve a nearby problem warm-started from this solution.
+    /// Re-solve a nearby problem warm-started from this solution, within the solve's time
+    /// limit from now.
     pub fn resolve(&self, problem: &Problem) -> Result<Self, StartError> {
+        self.resolve_until(
+            problem,
+            super::newton::Deadline::after(self.settings.time_limit_s),
+        )
+    }
+
+    /// `resolve`, stopping at `deadline` (the gains' re-solves share one).
+    pub fn resolve_until(
+        &self,
+        problem: &Problem,
+        deadline: super::newton::Deadline,
+    ) -> Result<Self, StartError> {
         let t0 = std::time::Instant::now();
         let newton = super::newton::NewtonSettings {
-            deadline: Some(super::newton::Deadline::after(self.settings.time_limit_s)),
+            deadline: Some(deadline),
             ..self.settings.newton
         };
         let (sys, x) = start::resolve(

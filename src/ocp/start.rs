@@ -113,8 +113,8 @@ pub struct SolveSettings {
     /// Target RK4 step \[s\]. m_f changes by 1e-4 kg from 0.5 s to 0.125 s (measured).
     pub dt: f64,
     pub newton: NewtonSettings,
-    /// The wall-clock guard of one solve (a reference, or one warm re-solve of the gains)
-    /// \[s\]: past it the solve ends with the stage it was in. 300 s is 25 times the slowest
+    /// The wall-clock guard of one solve (a reference, or the gains' eight warm re-solves
+    /// together) \[s\]: past it the solve ends with the stage it was in. 300 s is 25 times the slowest
     /// vehicle measured (a Saturn-class one, 11.8 s); iteration caps bound every stage too.
     #[serde(skip)]
     pub time_limit_s: f64,

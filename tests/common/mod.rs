@@ -1,7 +1,7 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// The test data shipped with the repository (tests/data/).
 pub fn data_dir() -> PathBuf {
@@ -78,8 +78,14 @@ pub fn schedule_cache() -> PathBuf {
 
 /// The binary run with `args` and the shared schedule cache: (exit code, stdout, stderr).
 pub fn ascentmc(args: &[&str]) -> (i32, String, String) {
+    ascentmc_in(Path::new("."), args)
+}
+
+/// `ascentmc` run in the folder `cwd`.
+pub fn ascentmc_in(cwd: &Path, args: &[&str]) -> (i32, String, String) {
     let o = std::process::Command::new(env!("CARGO_BIN_EXE_ascentmc"))
         .args(args)
+        .current_dir(cwd)
         .env("ASCENTMC_CACHE_DIR", schedule_cache())
         .output()
         .expect("run ascentmc");
