@@ -97,7 +97,7 @@ pub(crate) fn numbers(text: &[u8]) -> Vec<(usize, usize)> {
             || (c == b'-' || c == b'+') && i + 1 < text.len() && text[i + 1].is_ascii_digit();
         let boundary = i == 0
             || !(text[i - 1].is_ascii_alphanumeric() || matches!(text[i - 1], b'_' | b'.' | b'-'));
-        if starts && boundary && !in_comment && !in_str {
+        if starts && boundary {
             let mut j = i + 1;
             while j < text.len()
                 && (text[j].is_ascii_alphanumeric() || matches!(text[j], b'.' | b'_' | b'+' | b'-'))
