@@ -70,6 +70,35 @@ impl Layer {
             | Layer::Bars { color, .. } => color,
         }
     }
+    /// The layer with its coordinates mapped by `fx` and `fy`.
+    fn mapped(&self, fx: &dyn Fn(f64) -> f64, fy: &dyn Fn(f64) -> f64) -> Layer {
+        let pts = |p: &[(f64, f64)]| p.iter().map(|(x, y)| (fx(*x), fy(*y))).collect();
+        let bars = |b: &[(f64, f64, f64)], xy: bool| {
+            b.iter()
+                .map(|(a, b, c)| {
+                    if xy {
+                        (fx(*a), fy(*b), fy(*c))
+                    } else {
+                        (fx(*a), fx(*b), fy(*c))
+                    }
+                })
+                .collect()
+        };
+        let mut l = self.clone();
+        match &mut l {
+            Layer::Line { points, .. } | Layer::Points { points, .. } => *points = pts(points),
+            Layer::Band {
+                x, lower, upper, ..
+            } => {
+                *x = x.iter().map(|v| fx(*v)).collect();
+                *lower = lower.iter().map(|v| fy(*v)).collect();
+                *upper = upper.iter().map(|v| fy(*v)).collect();
+            }
+            Layer::ErrorBars { bars: b, .. } => *b = bars(b, true),
+            Layer::Bars { bars: b, .. } => *b = bars(b, false),
+        }
+        l
+    }
     fn extent(&self, xs: &mut Vec<f64>, ys: &mut Vec<f64>) {
         match self {
             Layer::Line { points, .. } | Layer::Points { points, .. } => {
@@ -127,6 +156,11 @@ pub struct Figure {
     /// Fixed ranges instead of the data's.
     pub x_range: Option<(f64, f64)>,
     pub y_range: Option<(f64, f64)>,
+    /// Logarithmic x and y axes (data and ranges given as they are; values <= 0 are not
+    /// drawn on a log axis).
+    pub log: (bool, bool),
+    /// The coordinates are already log10 of the data: ticks are labelled with their powers.
+    decades: (bool, bool),
 }
 
 impl Figure {
@@ -143,7 +177,44 @@ impl Figure {
             y_integer: false,
             x_range: None,
             y_range: None,
+            log: (false, false),
+            decades: (false, false),
         }
+    }
+
+    /// Logarithmic axes: x, y or both.
+    pub(crate) fn log_axes(mut self, x: bool, y: bool) -> Self {
+        self.log = (x, y);
+        self
+    }
+
+    /// This figure in log10 coordinates on its log axes, the other axis as it is.
+    fn logged(&self) -> Figure {
+        let l = |on: bool| {
+            move |v: f64| {
+                if !on {
+                    v
+                } else if v > 0.0 {
+                    v.log10()
+                } else {
+                    f64::NAN
+                }
+            }
+        };
+        let (fx, fy) = (l(self.log.0), l(self.log.1));
+        let mut f = self.clone();
+        f.layers = self.layers.iter().map(|la| la.mapped(&fx, &fy)).collect();
+        for r in &mut f.x_lines {
+            r.at = fx(r.at);
+        }
+        for r in &mut f.y_lines {
+            r.at = fy(r.at);
+        }
+        f.x_range = self.x_range.map(|(a, b)| (fx(a), fx(b)));
+        f.y_range = self.y_range.map(|(a, b)| (fy(a), fy(b)));
+        f.decades = self.log;
+        f.log = (false, false);
+        f
     }
 
     /// The next colour of the cycle (by the number of layers so far).
@@ -256,6 +327,9 @@ impl Figure {
     /// The SVG document: the frame (title, grid, ticks, axis labels), the layers and reference
     /// lines clipped to the plot, the legend outside it on the right.
     pub fn svg(&self) -> String {
+        if self.log.0 || self.log.1 {
+            return self.logged().svg();
+        }
         let (mut xs, mut ys) = (vec![], vec![]);
         for l in &self.layers {
             l.extent(&mut xs, &mut ys);
@@ -318,24 +392,24 @@ impl Figure {
             ml + pw / 2.0,
             esc(&self.title)
         );
-        let xt = ticks(fr.x.0, fr.x.1, 8, false);
-        let yt = ticks(fr.y.0, fr.y.1, 6, self.y_integer);
-        for t in &xt {
+        let (xt, xl) = axis_ticks(fr.x, 8, false, self.decades.0);
+        let (yt, yl) = axis_ticks(fr.y, 6, self.y_integer, self.decades.1);
+        for (t, label) in xt.iter().zip(&xl) {
             let x = fr.sx(*t);
             let _ = write!(
                 s,
                 r##"<line x1="{x:.1}" y1="{mt}" x2="{x:.1}" y2="{b}" stroke="#e5e5e5"/><text x="{x:.1}" y="{ty}" text-anchor="middle">{}</text>"##,
-                tick_label(*t, &xt),
+                label,
                 b = mt + ph,
                 ty = mt + ph + 16.0
             );
         }
-        for t in &yt {
+        for (t, label) in yt.iter().zip(&yl) {
             let y = fr.sy(*t);
             let _ = write!(
                 s,
                 r##"<line x1="{ml}" y1="{y:.1}" x2="{r}" y2="{y:.1}" stroke="#e5e5e5"/><text x="{tx}" y="{ty:.1}" text-anchor="end">{}</text>"##,
-                tick_label(*t, &yt),
+                label,
                 r = ml + pw,
                 tx = ml - 6.0,
                 ty = y + 4.0
@@ -607,6 +681,43 @@ const SPAN_RESOLUTION: f64 = 1e-12;
 /// included).
 fn one_value(lo: f64, hi: f64) -> bool {
     !(hi - lo > SPAN_RESOLUTION * lo.abs().max(hi.abs()))
+}
+
+/// An axis's tick positions and labels over `range`: 1-2-5 steps, or on a log axis (`decades`:
+/// the coordinates are log10 of the values) the powers of ten and, where few decades are
+/// shown, their 2 and 5 multiples, labelled with the values.
+fn axis_ticks(
+    range: (f64, f64),
+    target: usize,
+    integer: bool,
+    decades: bool,
+) -> (Vec<f64>, Vec<String>) {
+    if !decades {
+        let t = ticks(range.0, range.1, target, integer);
+        let labels = t.iter().map(|v| tick_label(*v, &t)).collect();
+        return (t, labels);
+    }
+    let (lo, hi) = range;
+    if !(lo.is_finite() && hi.is_finite()) || hi - lo > 300.0 {
+        return (vec![], vec![]);
+    }
+    let multiples: &[f64] = if hi - lo <= 2.5 {
+        &[1.0, 2.0, 5.0]
+    } else {
+        &[1.0]
+    };
+    let mut at = Vec::new();
+    for k in (lo.floor() as i32)..=(hi.ceil() as i32) {
+        for m in multiples {
+            let v = m * 10f64.powi(k);
+            let x = v.log10();
+            if x >= lo - 1e-9 && x <= hi + 1e-9 {
+                at.push((x, v));
+            }
+        }
+    }
+    let labels = at.iter().map(|(_, v)| crate::output::human(*v)).collect();
+    (at.into_iter().map(|(x, _)| x).collect(), labels)
 }
 
 /// Tick positions on a 1-2-5 step inside [lo, hi], about `target` of them; `lo` alone where
