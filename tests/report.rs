@@ -355,12 +355,39 @@ fn report_html_renders_in_headless_chromium() {
         );
         return;
     };
-    let out = campaign();
+    // A campaign's report and an epsilon study's, each with every figure it has.
+    render(&chrome, campaign(), "campaign");
+    render(&chrome, &study(), "study");
+}
+
+/// An epsilon study of the paper's vehicle, 5 points of 20 runs (its report.html).
+fn study() -> PathBuf {
+    let dir = common::tmp_dir("report", "study");
+    let spec = dir.join("spec.toml");
+    std::fs::write(
+        &spec,
+        "name = \"study\"\nruns = 20\nchunk = 20\nbackend = \"cpu\"\nalpha_constraint = true\n\
+        [study]\nepsilon = { from = 0.3, to = 3.0, points = 5 }\n\
+        [dispersions]\nv0_mps = { dist = \"normal\", sigma = 1.0 }\n",
+    )
+    .unwrap();
+    let out = dir.join("out");
+    assert!(
+        run(&spec, &common::campaign_options(&out))
+            .unwrap()
+            .complete
+    );
+    out
+}
+
+/// The report.html of `out` rendered by headless Chromium: no console message, a screenshot,
+/// and every figure of its report.md in the DOM as an SVG.
+fn render(chrome: &Path, out: &Path, what: &str) {
     let page = format!("file://{}", out.join("report.html").display());
     let png = out.join("report.png");
-    let profile = common::tmp_dir("report", "chromium-profile");
+    let profile = common::tmp_dir("report", &format!("chromium-profile-{what}"));
     let base = |extra: &[&str]| {
-        let mut c = std::process::Command::new(&chrome);
+        let mut c = std::process::Command::new(chrome);
         c.args([
             "--headless",
             "--no-sandbox",
@@ -396,7 +423,7 @@ fn report_html_renders_in_headless_chromium() {
     let figs = figures_of(&md).len();
     assert_eq!(dom.matches("<figure").count(), figs, "figures in the DOM");
     assert!(dom.matches("<svg").count() >= figs);
-    println!("chromium rendered report.html: {figs} figures, screenshot {size} bytes");
+    println!("chromium rendered the {what}'s report.html: {figs} figures, screenshot {size} bytes");
 }
 
 /// A campaign of the spec `text` (with `vehicle = "<root>/vehicles/<vehicle>"`) in `name`'s

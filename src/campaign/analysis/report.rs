@@ -279,6 +279,11 @@ pub fn write_report(dir: &Path, partial: bool) -> Result<(), String> {
     if p_is_single(&points) {
         return Ok(());
     }
+    if let Some(study) = m.fields.get("study").filter(|v| !v.is_null()) {
+        let study = serde_json::from_value(study.clone())
+            .map_err(|e| format!("the manifest's study is not readable ({e})"))?;
+        return super::study::write_study(dir, &m, &rows, &study);
+    }
     // Sweep table ordered by Iyy scale.
     rows.sort_by(|a, b| a.0.sweep_iyy_scale.total_cmp(&b.0.sweep_iyy_scale));
     let mut d = Document::default();

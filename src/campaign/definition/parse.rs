@@ -4,7 +4,7 @@
 use super::inputs::{self, INPUTS};
 use super::spec::{
     leave_probability, sobol_runs, Case, Dist, Integration, ReportSettings, Sampling, Spec,
-    SpecError, Success, Sweep, WindSpec, DOMAIN_TOLERANCE, MAX_CHUNK, MAX_RUNS,
+    SpecError, Study, Success, Sweep, WindSpec, DOMAIN_TOLERANCE, MAX_CHUNK, MAX_RUNS,
 };
 use crate::backend::BackendChoice;
 use crate::guidance::inner::Variant;
@@ -52,6 +52,8 @@ pub(super) struct RawSpec {
     dispersions: BTreeMap<Spanned<String>, Spanned<Dist>>,
     #[serde(default)]
     sweep: Option<Spanned<Sweep>>,
+    #[serde(default)]
+    study: Option<Spanned<Study>>,
     #[serde(default)]
     case: Vec<Spanned<BTreeMap<Spanned<String>, Spanned<toml::Value>>>>,
 }
@@ -145,7 +147,11 @@ fn parse(
         vehicle,
         integration: parse_integration(&src, &raw.integration)?,
         dispersions: parse_dispersions(&src, &raw.dispersions, vehicle)?,
-        sweep: parse_sweep(&src, &raw.sweep)?,
+        sweep: match &raw.study {
+            Some(st) => Some(study_sweep(&src, st, &raw.sweep)?),
+            None => parse_sweep(&src, &raw.sweep)?,
+        },
+        study: raw.study.as_ref().map(|s| s.get_ref().clone()),
         name: raw.name.get_ref().clone(),
         description_span: raw.description.as_ref().map(|d| d.span()),
         description: raw.description.map(|d| d.into_inner()).unwrap_or_default(),
@@ -608,6 +614,70 @@ fn parse_sweep(src: &Src, sweep: &Option<Spanned<Sweep>>) -> Result<Option<Sweep
         }
         None => None,
     })
+}
+
+/// `[study]`: its epsilon axis checked, as the sweep of Iyy scales it flies.
+fn study_sweep(
+    src: &Src,
+    study: &Spanned<Study>,
+    sweep: &Option<Spanned<Sweep>>,
+) -> Result<Sweep, SpecError> {
+    if let Some(s) = sweep {
+        return Err(src.err(
+            s.span(),
+            "sweep",
+            "a spec with [study] has no [sweep]: the study's epsilon axis gives its points".into(),
+        ));
+    }
+    let st = study.get_ref();
+    let a = st.epsilon;
+    let at = |key: &str| src.key(study.span(), key);
+    // Iyy x eps^2 stays within the sweep's (0, 1000].
+    const EPS_MAX: f64 = 31.6;
+    const EPS_MIN: f64 = 0.01;
+    if !(a.from >= EPS_MIN && a.to <= EPS_MAX && a.from < a.to) {
+        return Err(src.err(
+            at("epsilon"),
+            "study.epsilon",
+            format!(
+                "from = {} and to = {} must satisfy {EPS_MIN} <= from < to <= {EPS_MAX} (in units                 of the vehicle's own eps_b; Iyy scales as eps^2)",
+                crate::output::human(a.from),
+                crate::output::human(a.to)
+            ),
+        ));
+    }
+    if !(super::spec::MIN_FIT_POINTS..=64).contains(&a.points) {
+        return Err(src.err(
+            at("epsilon"),
+            "study.epsilon.points",
+            format!(
+                "{} points: a study takes {} to 64 (the order fits need {})",
+                a.points,
+                super::spec::MIN_FIT_POINTS,
+                super::spec::MIN_FIT_POINTS
+            ),
+        ));
+    }
+    if !(st.fit_below > 0.0 && st.fit_below.is_finite()) {
+        return Err(src.err(
+            at("fit_below"),
+            "study.fit_below",
+            format!(
+                "{} is not a positive epsilon",
+                crate::output::human(st.fit_below)
+            ),
+        ));
+    }
+    let iyy_scale = st.iyy_scales();
+    if iyy_scale.windows(2).any(|w| w[0] >= w[1]) {
+        return Err(src.err(
+            at("epsilon"),
+            "study.epsilon",
+            "two points fall on the same epsilon (to 6 digits of Iyy): fewer points, or a             wider range"
+                .into(),
+        ));
+    }
+    Ok(Sweep { iyy_scale })
 }
 
 /// The span of `key = ...` in the table that starts at `table` (up to the next table header;

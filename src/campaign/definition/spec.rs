@@ -119,6 +119,68 @@ pub struct Sweep {
     pub iyy_scale: Vec<f64>,
 }
 
+/// An epsilon study (`[study]`, paper 7.5): the singular perturbation parameter as the
+/// campaign's axis, in units of the vehicle's own eps_b. Each point reaches its epsilon
+/// through the pitch inertia (Iyy scales as eps^2: `sweep.iyy_scale`, which the study
+/// generates), the inner gains rebuilt for it, the same dispersed draws flown at every point.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Study {
+    pub epsilon: EpsilonAxis,
+    /// The order fits use the points at or below this epsilon (in eps_b), and at least the
+    /// lowest MIN_FIT_POINTS.
+    #[serde(default = "default_fit_below")]
+    pub fit_below: f64,
+}
+
+fn default_fit_below() -> f64 {
+    1.0
+}
+
+/// The points of a study's epsilon axis.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EpsilonAxis {
+    pub from: f64,
+    pub to: f64,
+    pub points: usize,
+    #[serde(default)]
+    pub spacing: Spacing,
+}
+
+/// How a study's points lie between its ends.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Spacing {
+    #[default]
+    Log,
+    Linear,
+}
+
+/// The fewest points an order fit takes (its parameters and one degree of freedom).
+pub const MIN_FIT_POINTS: usize = crate::report::order_fit::PARAMETERS + 1;
+
+impl Study {
+    /// The Iyy scales of the points, in increasing epsilon: eps^2, rounded to 6 significant
+    /// digits so that a point's folder reads as it is written (iyy_0.01, not
+    /// iyy_0.010000000000000002). Each point's epsilon is the square root of its scale.
+    pub fn iyy_scales(&self) -> Vec<f64> {
+        let a = self.epsilon;
+        let n = a.points.max(2);
+        (0..n)
+            .map(|k| {
+                let w = k as f64 / (n - 1) as f64;
+                let eps = match a.spacing {
+                    Spacing::Log => 10f64.powf(a.from.log10() + w * (a.to / a.from).log10()),
+                    Spacing::Linear => a.from + w * (a.to - a.from),
+                };
+                let k2 = eps * eps;
+                format!("{k2:.5e}").parse().unwrap_or(k2)
+            })
+            .collect()
+    }
+}
+
 /// How the closed loop is integrated (`[integration]`; sim::StepControl has the rest).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -195,6 +257,8 @@ pub struct Spec {
     pub wind: crate::model::wind::WindProfile,
     pub dispersions: BTreeMap<String, Dist>,
     pub sweep: Option<Sweep>,
+    /// An epsilon study: its points are `sweep`'s Iyy scales.
+    pub study: Option<Study>,
     pub cases: Vec<Case>,
     /// The vehicle the campaign flies (`vehicle = "FILE"`, relative to the spec; the paper's
     /// vehicles/als.toml without one).

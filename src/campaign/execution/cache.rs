@@ -51,51 +51,71 @@ pub fn schedule_cache_key(
     (format!("{:016x}", fnv64(key_src.as_bytes())), key_src)
 }
 
-/// Reference and schedule for (variant, gains Iyy scale), from the cache or solved and stored.
-/// A cache entry is a folder written under a temporary name and renamed into place, so
-/// concurrent shards never see half an entry; the first rename wins and the others use it.
-pub fn reference_and_schedule(
+/// The reduced optimum's time histories as a table (t_s, h_km, gamma_deg, theta_deg, q_degps,
+/// alpha_deg, beta_deg, m_kg): the eps -> 0 limit an epsilon study's closed loops tend to.
+pub(crate) const REDUCED_OPTIMUM: &str = "reduced_optimum.parquet";
+
+fn reduced_optimum_table(r: &Reference) -> crate::output::Table {
+    let re = r.problem.vehicle.def.planet.radius;
+    let col = |f: &dyn Fn(&crate::ocp::reference::Sample) -> f64| -> Vec<f64> {
+        r.samples.iter().map(f).collect()
+    };
+    let mut t = crate::output::Table::default();
+    t.push_f64("t_s", col(&|s| s.t));
+    t.push_f64("h_km", col(&|s| (s.r - re) / 1e3));
+    t.push_f64("gamma_deg", col(&|s| s.gamma.to_degrees()));
+    t.push_f64("theta_deg", col(&|s| s.theta.to_degrees()));
+    // The pitch rate of the reduced optimum: theta' (the body's rate in the local frame plus
+    // the frame's, V cos(gamma) / r, as the closed loop's q).
+    t.push_f64(
+        "q_degps",
+        col(&|s| (s.rates[3] - s.v * s.gamma.cos() / s.r).to_degrees()),
+    );
+    t.push_f64("alpha_deg", col(&|s| s.alpha.to_degrees()));
+    t.push_f64("beta_deg", col(&|s| s.beta.to_degrees()));
+    t.push_f64("m_kg", col(&|s| s.m));
+    t
+}
+
+/// The reduced optimum cached beside the schedule `key` (None where the cache has no entry).
+pub(crate) fn cached_reduced_optimum(cache: &Path, key: &str) -> Option<crate::output::Table> {
+    crate::output::Table::read_parquet(&cache.join(key).join(REDUCED_OPTIMUM)).ok()
+}
+
+/// A cache entry read back: the schedule and the optimum's m_f, where the entry is whole and
+/// of this key.
+fn read_entry(dir: &Path, key_src: &str) -> Option<(Schedule, f64)> {
+    let s = Schedule::read_parquet(&dir.join("schedule.parquet")).ok()?;
+    let m = std::fs::read_to_string(dir.join("reference.json")).ok()?;
+    let v: serde_json::Value = serde_json::from_str(&m).ok()?;
+    (v["key_source"].as_str() == Some(key_src)).then_some(())?;
+    dir.join(REDUCED_OPTIMUM).is_file().then_some(())?;
+    Some((s, v["m_f_kg"].as_f64()?))
+}
+
+/// Store a schedule and its reference under `key` (a folder written under a temporary name and
+/// renamed into place, so concurrent shards never see half an entry; the first rename wins and
+/// the others use it).
+fn store(
     cache: &Path,
-    vehicle: &'static VehicleDef,
-    variant: Variant,
-    iyy_scale: f64,
-) -> Result<(Schedule, f64, String), CampaignError> {
-    let problem = Problem::of(vehicle);
-    let settings = SolveSettings::default();
-    let opts = ScheduleOptions {
-        variant,
-        iyy_scale,
-        ..ScheduleOptions::default()
-    };
-    let (key, key_src) = schedule_cache_key(vehicle, variant, iyy_scale);
-    let dir = cache.join(&key);
-    let read = |dir: &Path| -> Option<(Schedule, f64)> {
-        let s = Schedule::read_parquet(&dir.join("schedule.parquet")).ok()?;
-        let m = std::fs::read_to_string(dir.join("reference.json")).ok()?;
-        let v: serde_json::Value = serde_json::from_str(&m).ok()?;
-        (v["key_source"].as_str() == Some(key_src.as_str())).then_some(())?;
-        Some((s, v["m_f_kg"].as_f64()?))
-    };
-    if let Some((s, mf)) = read(&dir) {
-        return Ok((s, mf, key));
-    }
-    let named = |source| CampaignError::Guidance {
-        vehicle: vehicle.name.clone(),
-        file: vehicle.file.clone(),
-        source: Box::new(source),
-    };
-    let r = Reference::solve(&problem, &settings)
-        .map_err(|e| named(crate::guidance::GuidanceError::from(e)))?;
-    let g = build(&r, &opts).map_err(named)?;
+    (key, key_src): (&str, &str),
+    r: &Reference,
+    schedule: &Schedule,
+) -> Result<(), CampaignError> {
+    let dir = cache.join(key);
     std::fs::create_dir_all(cache).map_err(io(cache))?;
     let tmp = crate::output::temp_path(&dir);
     std::fs::create_dir_all(&tmp).map_err(io(&tmp))?;
     let meta =
         serde_json::json!({"m_f_kg": r.last().m, "summary": r.summary(), "key_source": key_src});
-    let written = g
-        .schedule
+    let written = schedule
         .write_parquet(&tmp.join("schedule.parquet"))
         .map_err(CampaignError::from)
+        .and_then(|_| {
+            reduced_optimum_table(r)
+                .write_parquet(&tmp.join(REDUCED_OPTIMUM))
+                .map_err(CampaignError::from)
+        })
         .and_then(|_| {
             crate::output::write_atomic(
                 &tmp.join("reference.json"),
@@ -112,9 +132,80 @@ pub fn reference_and_schedule(
     if std::fs::rename(&tmp, &dir).is_err() {
         // Another process stored the same entry first (or a damaged one is in the way).
         let _ = std::fs::remove_dir_all(&tmp);
-        if read(&dir).is_none() {
+        if read_entry(&dir, key_src).is_none() {
             let _ = std::fs::remove_dir_all(&dir);
         }
     }
-    Ok((g.schedule, r.last().m, key))
+    Ok(())
+}
+
+/// Reference and schedule for (variant, gains Iyy scale), from the cache or solved and stored.
+pub fn reference_and_schedule(
+    cache: &Path,
+    vehicle: &'static VehicleDef,
+    variant: Variant,
+    iyy_scale: f64,
+) -> Result<(Schedule, f64, String), CampaignError> {
+    Ok(reference_and_schedules(cache, vehicle, variant, &[iyy_scale])?.remove(0))
+}
+
+/// Reference and schedules for (variant, each gains Iyy scale): those cached read back, the
+/// others from one solve of the reference and its perturbed optima (only the inner gains
+/// depend on Iyy, eq. 5.6: guidance::rebuild_for_iyy), rebuilt in parallel and stored.
+pub fn reference_and_schedules(
+    cache: &Path,
+    vehicle: &'static VehicleDef,
+    variant: Variant,
+    iyy_scales: &[f64],
+) -> Result<Vec<(Schedule, f64, String)>, CampaignError> {
+    use rayon::prelude::*;
+    let keys: Vec<(String, String)> = iyy_scales
+        .iter()
+        .map(|k| schedule_cache_key(vehicle, variant, *k))
+        .collect();
+    let cached: Vec<Option<(Schedule, f64)>> = keys
+        .iter()
+        .map(|(key, src)| read_entry(&cache.join(key), src))
+        .collect();
+    let Some(first) = cached.iter().position(Option::is_none) else {
+        return Ok(cached
+            .into_iter()
+            .zip(keys)
+            .map(|(c, (key, _))| {
+                let (s, m) = c.expect("every entry read");
+                (s, m, key)
+            })
+            .collect());
+    };
+    let named = |source| CampaignError::Guidance {
+        vehicle: vehicle.name.clone(),
+        file: vehicle.file.clone(),
+        source: Box::new(source),
+    };
+    let r = Reference::solve(&Problem::of(vehicle), &SolveSettings::default())
+        .map_err(|e| named(crate::guidance::GuidanceError::from(e)))?;
+    let opts = ScheduleOptions {
+        variant,
+        iyy_scale: iyy_scales[first],
+        ..ScheduleOptions::default()
+    };
+    let base = build(&r, &opts).map_err(named)?;
+    cached
+        .into_par_iter()
+        .zip(keys)
+        .zip(iyy_scales)
+        .enumerate()
+        .map(|(i, ((c, (key, key_src)), k))| {
+            if let Some((s, m)) = c {
+                return Ok((s, m, key));
+            }
+            let g = if i == first {
+                base.clone()
+            } else {
+                crate::guidance::rebuild_for_iyy(&r, &base, *k).map_err(named)?
+            };
+            store(cache, (&key, &key_src), &r, &g.schedule)?;
+            Ok((g.schedule, r.last().m, key))
+        })
+        .collect()
 }

@@ -38,17 +38,49 @@ pub(crate) fn recorded(dir: &std::path::Path, campaign_id: &str) -> bool {
 /// The grid of the recorded histories \[s\].
 pub(crate) const GRID_S: f64 = 1.0;
 
-/// The nominal closed loop: every deviation zero, the spec's alpha constraint and settings.
-pub(crate) fn nominal_run(
-    spec: &Spec,
-    schedule: &Schedule,
-    nominal: &Vehicle,
-    settings: &SimSettings,
-    iyy_point: Option<f64>,
-) -> RunResult {
+/// The file of an epsilon study point's nominal closed loop, its whole history.
+pub(crate) const NOMINAL_HISTORY: &str = "nominal_history.parquet";
+
+/// The nominal run's parameters: every deviation zero, the spec's alpha constraint, the sweep
+/// point's Iyy.
+pub(crate) fn nominal_params(spec: &Spec, iyy_point: Option<f64>) -> crate::sim::RunParams {
     let mut p = run_params(spec.vehicle, &[0.0; inputs::N], spec.alpha_constraint);
     p.iyy_scale *= iyy_point.unwrap_or(1.0);
-    fly(schedule, nominal, &p, settings, None)
+    p
+}
+
+/// The nominal closed loop under (schedule, vehicle, settings), its history kept in `history`
+/// where given.
+pub(crate) fn nominal_run(
+    spec: &Spec,
+    (schedule, nominal, settings): (&Schedule, &Vehicle, &SimSettings),
+    iyy_point: Option<f64>,
+    history: Option<&mut Vec<crate::sim::HistoryRow>>,
+) -> RunResult {
+    let p = nominal_params(spec, iyy_point);
+    fly(schedule, nominal, &p, settings, history)
+}
+
+/// What campaign.json says of a nominal closed loop (`re`: the planet's radius) (null, not
+/// NaN, where a quantity does not exist).
+pub(crate) fn nominal_json(nom: &RunResult, re: f64) -> serde_json::Value {
+    serde_json::json!({
+        "status": nom.status.name(),
+        "m_f_kg": nom.m_f,
+        "perigee_km": nom.perigee_alt / 1e3,
+        "apogee_km": nom.apogee_alt / 1e3,
+        "e": nom.e,
+        "t_f_s": nom.t_f,
+        "h_f_km": (nom.x_f[0] - re) / 1e3,
+        "v_f_mps": nom.x_f[2],
+        "gamma_f_deg": nom.x_f[3].to_degrees(),
+        "t_stage_s": nom.t_stage,
+        "max_qbar_pa": nom.max_qbar,
+        "max_qbar_alpha_pa_deg": nom.max_qbar_alpha.to_degrees(),
+        "alpha_at_staging_deg": nom.alpha_at_staging.to_degrees(),
+        "max_abs_q_degps": nom.max_abs_q.to_degrees(),
+        "gimbal_saturated_s": nom.saturated_time,
+    })
 }
 
 /// The rows of a run's history table (`simulate --history`'s columns) at each GRID_S and at

@@ -85,6 +85,9 @@ impl Manifest {
             "sweep",
             serde_json::to_value(&spec.sweep).unwrap_or_default(),
         );
+        if let Some(st) = &spec.study {
+            put("study", serde_json::to_value(st).unwrap_or_default());
+        }
         put(
             "cases",
             serde_json::to_value(&spec.cases).unwrap_or_default(),

@@ -5,7 +5,7 @@
 //! `--resume` to finish, `--shard I/N` for a deterministic slice (chunk c belongs to shard
 //! c mod N, so the shards' parts together are exactly the unsharded campaign's).
 
-use super::cache::{default_cache_dir, reference_and_schedule};
+use super::cache::{default_cache_dir, reference_and_schedules};
 use super::error::{io, CampaignError};
 use super::lock;
 use super::manifest::{
@@ -133,16 +133,30 @@ pub fn run_spec(
     let be: Box<dyn Backend> = backend::open(choice, &mut |l| eprintln!("{l}"))?;
     // Every sweep point's schedule before anything is written: a point that cannot be built
     // stops the campaign with nothing on disk.
-    let schedules = points
-        .iter()
-        .map(|(p, _)| reference_and_schedule(&cache, spec.vehicle, spec.variant, p.unwrap_or(1.0)))
-        .collect::<Result<Vec<_>, _>>()?;
+    // An epsilon study also flies each point's nominal with the gains kept at eps_b.
+    let mut scales: Vec<f64> = points.iter().map(|(p, _)| p.unwrap_or(1.0)).collect();
+    let kept_at = match scales.iter().position(|k| *k == 1.0) {
+        Some(i) => i,
+        None => {
+            scales.push(1.0);
+            scales.len() - 1
+        }
+    };
+    let mut schedules = reference_and_schedules(&cache, spec.vehicle, spec.variant, &scales)?;
+    let kept_gains = spec.study.is_some().then(|| schedules[kept_at].0.clone());
+    schedules.truncate(points.len());
     let keys: Vec<String> = schedules.iter().map(|s| s.2.clone()).collect();
     let manifest = Manifest::new(&spec, (&be.name(), &be.results_mode()), &keys);
     let _lock =
         lock::acquire(&out, opts.shard, &mut |m| eprintln!("{m}")).map_err(CampaignError::Usage)?;
     let manifest = join(&out, manifest, &points, opts)?;
     super::manifest::write_input_copies(&out, &spec)?;
+    if spec.study.is_some() {
+        // The eps -> 0 limit the study's closed loops are drawn against.
+        if let Some(t) = super::cache::cached_reduced_optimum(&cache, &keys[0]) {
+            t.write_parquet(&out.join(super::cache::REDUCED_OPTIMUM))?;
+        }
+    }
     let n_chunks = manifest.chunks();
     // The runs this process does, over every sweep point.
     let total = my_runs(&spec, opts, n_chunks) * points.len();
@@ -155,6 +169,7 @@ pub fn run_spec(
         nominal: Vehicle::of(spec.vehicle),
         n_chunks,
         opts,
+        kept_gains,
         progress: Progress::new(opts.progress, &spec.name, total),
     };
     if let Some(w) = &opts.watch {
@@ -363,6 +378,8 @@ struct Job<'a> {
     nominal: Vehicle,
     n_chunks: usize,
     opts: &'a CampaignOptions,
+    /// An epsilon study's schedule at eps_b, for each point's nominal with the gains kept.
+    kept_gains: Option<Schedule>,
     progress: Progress,
 }
 
@@ -402,27 +419,45 @@ impl Job<'_> {
         remove_stale_temporaries(&runs_dir);
         remove_stale_temporaries(&dir.join(super::manifest::RECORDS));
         crate::output::write_atomic(&dir.join("spec.toml"), spec.text.as_bytes())?;
-        let nom = super::histories::nominal_run(spec, schedule, nominal, settings, point);
-        let meta = serde_json::json!({
+        let re = nominal.def.planet.radius;
+        let mut history = Vec::new();
+        let nom = super::histories::nominal_run(
+            spec,
+            (schedule, nominal, settings),
+            point,
+            spec.study.is_some().then_some(&mut history),
+        );
+        let mut meta = serde_json::json!({
             "m_f_point_mass_kg": m_f_ref,
             "schedule_cache_key": key,
             "sweep_iyy_scale": point,
             "campaign_id": self.manifest.campaign_id,
-            "nominal_closed_loop": {
-                "status": nom.status.name(),
-                "m_f_kg": nom.m_f,
-                "perigee_km": nom.perigee_alt / 1e3,
-                "apogee_km": nom.apogee_alt / 1e3,
-                "e": nom.e,
-                "t_f_s": nom.t_f,
-                "h_f_km": (nom.x_f[0] - nominal.def.planet.radius) / 1e3,
-                "v_f_mps": nom.x_f[2],
-                "gamma_f_deg": nom.x_f[3].to_degrees(),
-                "t_stage_s": nom.t_stage,
-                "max_qbar_pa": nom.max_qbar,
-                "max_qbar_alpha_pa_deg": nom.max_qbar_alpha.to_degrees(),
-            },
+            "nominal_closed_loop": super::histories::nominal_json(&nom, re),
         });
+        if let Some(kept) = &self.kept_gains {
+            // The study's comparisons, each the nominal closed loop: the gains kept at eps_b
+            // (an inertia error the gains were not redesigned for), and the pitch-rate
+            // reference switched.
+            let kept_run =
+                super::histories::nominal_run(spec, (kept, nominal, settings), point, None);
+            let mut switched = *settings;
+            switched.law.pitch_rate_reference = !settings.law.pitch_rate_reference;
+            let q_run =
+                super::histories::nominal_run(spec, (schedule, nominal, &switched), point, None);
+            meta["study_nominals"] = serde_json::json!({
+                "gains_kept": super::histories::nominal_json(&kept_run, re),
+                "pitch_rate_reference_switched": super::histories::nominal_json(&q_run, re),
+                "pitch_rate_reference_switched_to": switched.law.pitch_rate_reference,
+            });
+            let mut t = crate::sim::history::history_table(
+                &history,
+                &super::histories::nominal_params(spec, point),
+                settings,
+                re,
+            );
+            t.meta("campaign_id", self.manifest.campaign_id.clone());
+            t.write_parquet(&dir.join(super::histories::NOMINAL_HISTORY))?;
+        }
         crate::output::write_atomic(&dir.join("campaign.json"), meta.to_string().as_bytes())?;
         let hpath = dir.join(super::histories::HISTORIES);
         let fresh = super::histories::recorded(dir, &self.manifest.campaign_id);
