@@ -34,6 +34,7 @@ __all__ = [
     "Campaign",
     "Comparison",
     "Requirement",
+    "Study",
     "Verdict",
     "campaign",
     "compare",
@@ -41,6 +42,7 @@ __all__ = [
     "open",
     "reference",
     "simulate",
+    "study",
     "__version__",
 ]
 
@@ -417,6 +419,59 @@ def campaign(
         if bar is not None:
             bar.close()
     return Campaign(outcome["out"], outcome)
+
+
+@dataclass(frozen=True)
+class Study:
+    """An epsilon study's results (a spec with ``[study]``): ``table``, one row per point as a
+    ``pyarrow.Table`` (study.parquet: eps, the Iyy scale, the success rate with its Wilson
+    interval, alpha at staging, the propellant penalty, the orbit miss, the time at the gimbal
+    limit, max |q|, max qbar |alpha|, the nominal closed loop and the two comparisons);
+    ``fits``, each fitted quantity's order in epsilon (column -> {limit, limit_ci95, order,
+    order_ci95, coefficient, next_coefficient, points, eps_range, rms_residual, at_bound}, or
+    None where too few points have a value); ``breaking``, the first epsilon whose point fails
+    a requirement with what fails there (None where none does); ``campaign``, the folder."""
+
+    table: pa.Table
+    fits: Dict[str, Optional[Dict[str, Any]]]
+    breaking: Optional[Dict[str, Any]]
+    campaign: Campaign
+
+
+def study(
+    spec: Union[PathLike, str, Mapping[str, Any]],
+    out: Optional[PathLike] = None,
+    runs: Optional[int] = None,
+    backend: str = "auto",
+    resume: bool = False,
+    progress: bool = True,
+) -> Study:
+    """Run an epsilon study (a spec with ``[study]``), as ``ascentmc campaign`` does, and
+    return its per-point table and fits (``Study``). The arguments are ``campaign``'s; a spec
+    without ``[study]`` raises ValueError before anything is flown."""
+    path, text, origin = _spec_source(spec)
+    no_study = ValueError(
+        f"{origin}: no [study] table: an epsilon study's spec gives "
+        "[study] epsilon = { from = ..., to = ..., points = ... }"
+    )
+    source = text
+    if source is None and Path(path).is_file():
+        source = Path(path).read_text()
+    keys = None if source is None else _native.spec_keys(source)
+    if keys is not None and "study" not in json.loads(keys):
+        raise no_study
+    c = campaign(spec, out=out, runs=runs, backend=backend, resume=resume, progress=progress)
+    if "study" not in c.manifest:
+        raise no_study
+    import pyarrow.parquet as pq
+
+    summary = json.loads((c.path / "summary.json").read_text())
+    return Study(
+        table=pq.read_table(c.path / "study.parquet"),
+        fits=summary["fits"],
+        breaking=summary.get("breaking"),
+        campaign=c,
+    )
 
 
 def open(path: PathLike) -> Campaign:  # noqa: A001 (the package's verb for a folder)

@@ -91,6 +91,21 @@ def campaign(
     resume: bool = ...,
     progress: bool = ...,
 ) -> Campaign: ...
+@dataclass(frozen=True)
+class Study:
+    table: pa.Table
+    fits: Dict[str, Optional[Dict[str, Any]]]
+    breaking: Optional[Dict[str, Any]]
+    campaign: Campaign
+
+def study(
+    spec: Union[PathLike, str, Mapping[str, Any]],
+    out: Optional[PathLike] = ...,
+    runs: Optional[int] = ...,
+    backend: str = ...,
+    resume: bool = ...,
+    progress: bool = ...,
+) -> Study: ...
 def open(path: PathLike) -> Campaign: ...
 @dataclass(frozen=True)
 class Comparison:

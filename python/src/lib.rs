@@ -229,6 +229,14 @@ fn spec_toml(json: &str) -> PyResult<String> {
     toml::to_string(&v).map_err(|e| PyValueError::new_err(format!("the spec as TOML: {e}")))
 }
 
+/// The top-level keys and tables of spec text, as a JSON list (None where the text is not
+/// TOML: the campaign then says why, located).
+#[pyfunction]
+fn spec_keys(text: &str) -> Option<String> {
+    let t: toml::Table = text.parse().ok()?;
+    serde_json::to_string(&t.keys().collect::<Vec<_>>()).ok()
+}
+
 /// Where the spec of `campaign` comes from.
 enum SpecSource {
     File(PathBuf),
@@ -442,6 +450,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(input_names, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(spec_toml, m)?)?;
+    m.add_function(wrap_pyfunction!(spec_keys, m)?)?;
     m.add_function(wrap_pyfunction!(campaign, m)?)?;
     m.add_function(wrap_pyfunction!(manifest, m)?)?;
     m.add_function(wrap_pyfunction!(points, m)?)?;

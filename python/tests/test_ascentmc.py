@@ -294,3 +294,30 @@ def test_a_sweep_point_run_flies_again(tmp_path):
     assert r.verdict == "not demonstrated" and r.allowed_failures is None
     assert r.runs_needed_without_failure == 1705 and not v.met
     assert str(v).startswith("not demonstrated")
+
+
+def test_a_study_returns_its_points_and_fits(tmp_path):
+    spec = dict(
+        SMALL_DICT,
+        name="py_study",
+        runs=20,
+        chunk=20,
+        alpha_constraint=True,
+        study={"epsilon": {"from": 0.25, "to": 4.0, "points": 5}},
+    )
+    s = ascentmc.study(spec, out=tmp_path / "study", backend="cpu", progress=False)
+    assert isinstance(s.table, pa.Table) and s.table.num_rows == 5
+    eps = s.table.column("eps").to_pylist()
+    assert eps == [0.25, 0.5, 1.0, 2.0, 4.0]
+    summary = json.loads((s.campaign.path / "summary.json").read_text())
+    assert s.fits == summary["fits"]
+    penalty = s.fits["nominal_penalty_kg"]
+    lo, hi = penalty["order_ci95"]
+    assert lo <= penalty["order"] <= hi
+    # The table's nominal penalty is the point-mass optimum's m_f less the nominal loop's.
+    pt = json.loads((s.campaign.path / "iyy_1" / "campaign.json").read_text())
+    want = pt["m_f_point_mass_kg"] - pt["nominal_closed_loop"]["m_f_kg"]
+    assert s.table.column("nominal_penalty_kg")[2].as_py() == want
+    with pytest.raises(ValueError, match=r"no \[study\] table"):
+        ascentmc.study(dict(SMALL_DICT, name="no_study"), out=tmp_path / "no", progress=False)
+    assert not (tmp_path / "no").exists(), "nothing flown for a spec that is no study"
