@@ -106,6 +106,10 @@ fn the_study_axis_is_checked_and_gives_its_iyy_scales() {
             "epsilon = { from = 0.1, to = 1.0, points = 5 }\nroute = \"arm\"",
             "route",
         ),
+        (
+            "epsilon = { from = 0.1, to = 1.0, points = 5 }\ncollapse_runs = 200000",
+            "at most 100000",
+        ),
     ] {
         let e = parse(bad).expect_err(bad).to_string();
         assert!(e.contains(says) && e.contains("s.toml:"), "{bad}: {e}");
@@ -234,6 +238,30 @@ fn the_study_reproduces_table_7_4_at_its_three_points() {
     }
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(md.contains("## Table 7.4 at its three points"), "{md}");
+    // The collapse check: at eps_b the moment-arm route is the Iyy route's vehicle, so every
+    // paired run is the same up to the engines' kernels (the check flies the scalar path with
+    // the platform's libm, the campaign the lane engine's polynomials: 1e-9 kg, 1e-12 km).
+    let t = ascentmc::output::Table::read_parquet(&out.join("study.parquet")).unwrap();
+    let col = |c: &str| t.f64(c).unwrap();
+    let at = col("eps").iter().position(|e| *e == 1.0).unwrap();
+    assert_eq!(col("collapse_runs"), vec![8.0; 5]);
+    assert_eq!(col("collapse_paired")[at], 8.0);
+    for c in [
+        "collapse_dm_f_kg",
+        "collapse_dalpha_at_staging_deg",
+        "collapse_dperigee_km",
+    ] {
+        let (m, h) = (col(&format!("{c}_mean"))[at], col(&format!("{c}_ci95"))[at]);
+        assert!(m.abs() < 1e-7 && h < 1e-7, "{c}: {m} +- {h}");
+    }
+    assert_eq!(col("collapse_arm_scale")[0], 10.0);
+    let arm = ascentmc::output::Table::read_parquet(&out.join("iyy_0.1").join("collapse.parquet"))
+        .unwrap();
+    assert_eq!(arm.rows(), 8);
+    assert!(
+        md.contains("## Collapse: epsilon through the moment arm"),
+        "{md}"
+    );
 }
 
 #[test]

@@ -103,6 +103,8 @@ fn point(a: &Analysis, t: &Table) -> Point {
             .collect()
     };
     let (failed, undemonstrated) = (verdicts("not met"), verdicts("not demonstrated"));
+    let col = collapse_of(a, t);
+    let cf = |f: &dyn Fn(&Collapse) -> f64| col.as_ref().map_or(f64::NAN, f);
     Point {
         values: vec![
             ("eps", a.sweep_iyy_scale.sqrt()),
@@ -141,6 +143,17 @@ fn point(a: &Analysis, t: &Table) -> Point {
             ("switched_penalty_kg", s_pen),
             ("switched_abs_alpha_at_staging_deg", s_al),
             ("switched_perigee_miss_km", s_hp),
+            ("collapse_arm_scale", cf(&|_| 1.0 / a.sweep_iyy_scale)),
+            ("collapse_runs", cf(&|c| c.flown as f64)),
+            ("collapse_ok_arm", cf(&|c| c.ok_arm as f64)),
+            ("collapse_ok_iyy", cf(&|c| c.ok_iyy as f64)),
+            ("collapse_paired", cf(&|c| c.paired as f64)),
+            ("collapse_dm_f_kg_mean", cf(&|c| c.diffs[0].0)),
+            ("collapse_dm_f_kg_ci95", cf(&|c| c.diffs[0].1)),
+            ("collapse_dalpha_at_staging_deg_mean", cf(&|c| c.diffs[1].0)),
+            ("collapse_dalpha_at_staging_deg_ci95", cf(&|c| c.diffs[1].1)),
+            ("collapse_dperigee_km_mean", cf(&|c| c.diffs[2].0)),
+            ("collapse_dperigee_km_ci95", cf(&|c| c.diffs[2].1)),
         ],
         failed,
         undemonstrated,
@@ -238,6 +251,7 @@ pub(crate) fn write_study(
     quantity_figures(&mut d, &points);
     overlay_figures(&mut d, dir, rows);
     comparisons(&mut d, &points);
+    collapse_section(&mut d, &points);
     if let Some(t) = table_7_4(m, rows) {
         d.h(2, "Table 7.4 at its three points");
         d.p(
@@ -361,6 +375,9 @@ fn summary_section(
         ),
         None => "No point fails the spec's requirements.".into(),
     });
+    if let Some(line) = collapse_summary(points) {
+        items.push(line);
+    }
     let few: Vec<String> = points
         .iter()
         .filter(|p| !p.undemonstrated.is_empty())
@@ -374,6 +391,52 @@ fn summary_section(
         ));
     }
     d.list(items);
+}
+
+/// The differences the collapse check reads as none whatever their intervals: below the step
+/// control's accuracy of a run (10 g and 1 m, docs/validation.md) and 1e-4 deg of alpha, where
+/// the two routes' engines (the scalar path's libm, the lane engine's polynomials) differ.
+const COLLAPSE_RESOLUTION: [(&str, f64); 3] = [
+    ("collapse_dm_f_kg", 0.01),
+    ("collapse_dalpha_at_staging_deg", 1e-4),
+    ("collapse_dperigee_km", 1e-3),
+];
+
+/// The collapse check in one line: the points where the moment-arm route flies the Iyy
+/// route's closed loop within the 95% intervals (m_f, alpha at staging and perigee), and
+/// those where it does not.
+fn collapse_summary(points: &[Point]) -> Option<String> {
+    let checked: Vec<&Point> = points
+        .iter()
+        .filter(|p| p.get("collapse_paired") >= 2.0)
+        .collect();
+    if checked.is_empty() {
+        return None;
+    }
+    let same = |p: &Point| {
+        COLLAPSE_RESOLUTION.iter().all(|(c, r)| {
+            let m = p.get(&format!("{c}_mean")).abs();
+            m <= p.get(&format!("{c}_ci95")).max(*r)
+        })
+    };
+    let list = |want: bool| -> String {
+        let v: Vec<String> = checked
+            .iter()
+            .filter(|p| same(p) == want)
+            .map(|p| cell(p.get("eps")))
+            .collect();
+        if v.is_empty() {
+            "none".into()
+        } else {
+            v.join(", ")
+        }
+    };
+    Some(format!(
+        "Collapse (epsilon through the thrust moment arm, the same draws): the closed loop is the \
+        Iyy route's within the 95% intervals at eps = {} eps_b; it differs at {}.",
+        list(true),
+        list(false)
+    ))
 }
 
 /// The columns of the page's table: (column, header).
@@ -689,4 +752,160 @@ fn table_7_4(m: &Manifest, rows: &[(Analysis, Table)]) -> Option<Vec<Vec<String>
         ]);
     }
     (!out.is_empty()).then_some(out)
+}
+
+/// A study point's collapse check: its moment-arm runs against their Iyy-route twins, paired
+/// by run: the runs paired (ok on both routes), the runs flown each way with the share ok, and
+/// the mean difference (arm - Iyy) of m_f, alpha at staging and perigee with the half-width
+/// of its 95% interval.
+struct Collapse {
+    flown: usize,
+    ok_arm: usize,
+    ok_iyy: usize,
+    paired: usize,
+    diffs: [(f64, f64); 3],
+}
+
+fn collapse_of(a: &Analysis, t: &Table) -> Option<Collapse> {
+    let c = Table::read_parquet(
+        &Path::new(&a.folder).join(crate::campaign::execution::collapse::COLLAPSE),
+    )
+    .ok()?;
+    let status = |t: &Table| match t.get("status") {
+        Some(Column::Str(s)) => s.clone(),
+        _ => vec![],
+    };
+    let (ids, cs) = (c.f64("run_id")?, status(&c));
+    let (tid, ts) = (t.f64("run_id")?, status(t));
+    let row: BTreeMap<i64, usize> = tid
+        .iter()
+        .enumerate()
+        .map(|(k, i)| (*i as i64, k))
+        .collect();
+    let cols = ["m_f_kg", "alpha_at_staging_deg", "perigee_km"];
+    let (cv, tv): (Vec<Vec<f64>>, Vec<Vec<f64>>) = cols
+        .iter()
+        .map(|k| (c.f64(k).unwrap_or_default(), t.f64(k).unwrap_or_default()))
+        .unzip();
+    let mut d: [Vec<f64>; 3] = Default::default();
+    let (mut ok_arm, mut ok_iyy, mut flown) = (0, 0, 0);
+    for (j, id) in ids.iter().enumerate() {
+        let Some(&k) = row.get(&(*id as i64)) else {
+            continue;
+        };
+        flown += 1;
+        let (arm, iyy) = (cs[j] == "ok", ts[k] == "ok");
+        ok_arm += usize::from(arm);
+        ok_iyy += usize::from(iyy);
+        if arm && iyy {
+            for q in 0..3 {
+                d[q].push(cv[q][j] - tv[q][k]);
+            }
+        }
+    }
+    let paired = d[0].len();
+    let diff = |v: &[f64]| {
+        let n = v.len();
+        if n < 2 {
+            return (f64::NAN, f64::NAN);
+        }
+        let m = v.iter().sum::<f64>() / n as f64;
+        let sd = (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt();
+        (
+            m,
+            crate::report::order_fit::t_975(n - 1) * sd / (n as f64).sqrt(),
+        )
+    };
+    Some(Collapse {
+        flown,
+        ok_arm,
+        ok_iyy,
+        paired,
+        diffs: [diff(&d[0]), diff(&d[1]), diff(&d[2])],
+    })
+}
+
+/// The collapse check: each point's moment-arm route beside its Iyy route, paired by run.
+fn collapse_section(d: &mut Document, points: &[Point]) {
+    if points.iter().all(|p| !p.get("collapse_paired").is_finite()) {
+        return;
+    }
+    d.h(2, "Collapse: epsilon through the moment arm");
+    d.p(
+        "Does the closed loop depend on epsilon alone? Each point's first runs flown again with \
+        the same draws, epsilon reached through the thrust moment arm instead of the pitch \
+        inertia (every stage's arm divided by (eps / eps_b)^2, the true Iyy kept; the \
+        reference, its perturbed optima and the gains solved again for that vehicle). The \
+        differences are arm route less Iyy route over the runs on orbit both ways, with 95% \
+        intervals. The arm also sets the gimbal angle that trims the aerodynamic moment (it \
+        scales as 1 / l), which epsilon alone does not.",
+    );
+    let pm = |p: &Point, c: &str| {
+        let (m, h) = (p.get(&format!("{c}_mean")), p.get(&format!("{c}_ci95")));
+        if m.is_finite() {
+            format!("{} +- {}", cell(m), cell(h))
+        } else {
+            "-".into()
+        }
+    };
+    let rows = points
+        .iter()
+        .map(|p| {
+            vec![
+                cell(p.get("eps")),
+                cell(p.get("collapse_arm_scale")),
+                cell(p.get("collapse_runs")),
+                format!(
+                    "{} / {}",
+                    cell(p.get("collapse_ok_arm")),
+                    cell(p.get("collapse_ok_iyy"))
+                ),
+                pm(p, "collapse_dm_f_kg"),
+                pm(p, "collapse_dalpha_at_staging_deg"),
+                pm(p, "collapse_dperigee_km"),
+            ]
+        })
+        .collect();
+    d.table(
+        &[
+            "eps / eps_b",
+            "arm scale",
+            "runs",
+            "on orbit: arm / Iyy",
+            "d m_f kg",
+            "d alpha(ts) deg",
+            "d perigee km",
+        ],
+        rows,
+    );
+    type Series = (Vec<(f64, f64)>, Vec<(f64, f64, f64)>);
+    let bars = |c: &str| -> Series {
+        points
+            .iter()
+            .filter(|p| p.get(&format!("{c}_mean")).is_finite())
+            .map(|p| {
+                let (e, m, h) = (
+                    p.get("eps"),
+                    p.get(&format!("{c}_mean")),
+                    p.get(&format!("{c}_ci95")),
+                );
+                ((e, m), (e, m - h, m + h))
+            })
+            .unzip()
+    };
+    let (mf, mf_bars) = bars("collapse_dm_f_kg");
+    let fig = Figure::new(
+        "Collapse: m_f, moment-arm route less Iyy route",
+        "eps / eps_b",
+        "d m_f [kg]",
+    )
+    .line_markers("mean difference", mf)
+    .error_bars("95% interval", mf_bars)
+    .hline(0.0, "epsilon alone", true)
+    .log_axes(true, false);
+    d.figure(
+        "study_collapse_m_f.svg",
+        "m_f of the moment-arm route less the Iyy route's at equal epsilon, paired by run",
+        fig.svg(),
+    );
 }

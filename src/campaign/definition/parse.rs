@@ -616,6 +616,9 @@ fn parse_sweep(src: &Src, sweep: &Option<Spanned<Sweep>>) -> Result<Option<Sweep
     })
 }
 
+/// The most runs a study point's collapse check flies (on the scalar path, beside the study).
+const MAX_COLLAPSE_RUNS: usize = 100_000;
+
 /// `[study]`: its epsilon axis checked, as the sweep of Iyy scales it flies.
 fn study_sweep(
     src: &Src,
@@ -665,6 +668,16 @@ fn study_sweep(
             format!(
                 "{} is not a positive epsilon",
                 crate::output::human(st.fit_below)
+            ),
+        ));
+    }
+    if st.collapse_runs > MAX_COLLAPSE_RUNS {
+        return Err(src.err(
+            at("collapse_runs"),
+            "study.collapse_runs",
+            format!(
+                "{} runs: the collapse check flies at most {MAX_COLLAPSE_RUNS} a point (0 for none)",
+                st.collapse_runs
             ),
         ));
     }

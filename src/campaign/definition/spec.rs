@@ -131,6 +131,14 @@ pub struct Study {
     /// lowest MIN_FIT_POINTS.
     #[serde(default = "default_fit_below")]
     pub fit_below: f64,
+    /// The collapse check: this many of each point's runs (at most the spec's) flown again
+    /// with epsilon reached through the thrust moment arm; 0 for none.
+    #[serde(default = "default_collapse_runs")]
+    pub collapse_runs: usize,
+}
+
+fn default_collapse_runs() -> usize {
+    200
 }
 
 fn default_fit_below() -> f64 {

@@ -449,6 +449,7 @@ impl Job<'_> {
                 "pitch_rate_reference_switched": super::histories::nominal_json(&q_run, re),
                 "pitch_rate_reference_switched_to": switched.law.pitch_rate_reference,
             });
+            meta["collapse"] = self.collapse(dir, point.unwrap_or(1.0))?;
             let mut t = crate::sim::history::history_table(
                 &history,
                 &super::histories::nominal_params(spec, point),
@@ -476,6 +477,28 @@ impl Job<'_> {
             return Ok(Some((hpath, t)));
         }
         Ok(None)
+    }
+
+    /// An epsilon study point's collapse check (super::collapse) written to its folder `dir`;
+    /// what campaign.json says of it. A moment-arm vehicle that cannot be solved is said
+    /// there, not a failure of the study.
+    fn collapse(&self, dir: &Path, iyy_point: f64) -> Result<serde_json::Value, CampaignError> {
+        let path = dir.join(super::collapse::COLLAPSE);
+        let n = self.spec.study.as_ref().map_or(0, |s| s.collapse_runs);
+        let _ = std::fs::remove_file(&path);
+        if n == 0 {
+            return Ok(serde_json::Value::Null);
+        }
+        let arm_scale = 1.0 / iyy_point;
+        Ok(
+            match super::collapse::fly_arm_route(self.spec, iyy_point, n, &self.settings) {
+                Ok(t) => {
+                    t.write_parquet(&path)?;
+                    serde_json::json!({"arm_scale": arm_scale, "runs": t.rows()})
+                }
+                Err(e) => serde_json::json!({"arm_scale": arm_scale, "error": e.to_string()}),
+            },
+        )
     }
 
     /// Every chunk of this process at a sweep point: a part already there and verified is
