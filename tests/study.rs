@@ -9,15 +9,15 @@ use common::ascentmc;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 
-/// A study spec of the paper's vehicle (or `vehicle`), the paper's law, `runs` runs of one
-/// small dispersion, with the `[study]` body `study`.
+/// A study spec of the paper's vehicle and the paper's law as printed (or `vehicle` and the
+/// default law), `runs` runs of one small dispersion, with the `[study]` body `study`.
 fn spec_text(name: &str, vehicle: Option<&Path>, runs: usize, study: &str) -> String {
-    let v = vehicle.map_or(String::new(), |v| {
+    let v = vehicle.map_or("unlimited_attitude = true\n".into(), |v| {
         format!("vehicle = \"{}\"\n", v.display())
     });
     format!(
         "name = \"{name}\"\n{v}runs = {runs}\nchunk = {runs}\nseed = 3\nbackend = \"cpu\"\n\
-        alpha_constraint = true\nunlimited_attitude = true\n[study]\n{study}\n\
+        alpha_constraint = true\n[study]\n{study}\n\
         [dispersions]\nv0_mps = {{ dist = \"normal\", sigma = 1.0 }}\n\
         m0_kg = {{ dist = \"normal\", sigma = 500.0 }}\n"
     )
@@ -281,6 +281,9 @@ fn a_study_runs_for_every_shipped_vehicle() {
         );
         let s = json(&out.join("summary.json"));
         assert_eq!(s["points"].as_array().unwrap().len(), 5, "{name}");
+        for p in s["points"].as_array().unwrap() {
+            assert_eq!(p["successes"], p["runs"], "{name}: every run flies: {p}");
+        }
         let pen = &s["fits"]["nominal_penalty_kg"];
         assert!(pen["order"].as_f64().is_some(), "{name}: {pen}");
         let md = std::fs::read_to_string(out.join("report.md")).unwrap();

@@ -179,14 +179,27 @@ fn sig(v: f64, sig: i32) -> String {
     format!("{v:.decimals$}")
 }
 
-/// An interval "lo to hi" with the fewest significant digits (2 at least) that tell its ends
-/// apart.
+/// An interval "lo to hi", both ends to the same decimals: the fewest that give the end
+/// nearer zero 2 significant digits and tell the ends apart (up to 4 more).
 pub fn interval(lo: f64, hi: f64) -> String {
-    let mut d = 2;
-    while d < 6 && sig(lo, d) == sig(hi, d) {
+    if !(lo.is_finite() && hi.is_finite()) {
+        return format!("{} to {}", sig(lo, 2), sig(hi, 2));
+    }
+    let small = match (lo.abs(), hi.abs()) {
+        (a, b) if a > 0.0 && b > 0.0 => a.min(b),
+        (a, b) => a.max(b),
+    };
+    let mag = if small > 0.0 {
+        small.log10().floor() as i32
+    } else {
+        0
+    };
+    let first = (1 - mag).max(0) as usize;
+    let mut d = first;
+    while d < first + 4 && format!("{lo:.d$}") == format!("{hi:.d$}") {
         d += 1;
     }
-    format!("{} to {}", sig(lo, d), sig(hi, d))
+    format!("{lo:.d$} to {hi:.d$}")
 }
 
 impl OrderFit {
@@ -302,7 +315,7 @@ mod tests {
         let text = f.describe("y", "kg");
         assert!(
             text.starts_with(
-                "y = 9.989 kg + 1.94 kg eps^0.965 - 0.418 kg eps^1.96 (p 0.86 to 1.1)"
+                "y = 9.989 kg + 1.94 kg eps^0.965 - 0.418 kg eps^1.96 (p 0.86 to 1.07)"
             ),
             "{text}"
         );
@@ -323,6 +336,9 @@ mod tests {
         // Five points: one degree of freedom, an interval at t = 12.7.
         let f = fit(&[(0.1, 1.1), (0.2, 1.2), (0.4, 1.41), (0.8, 1.8), (1.0, 2.02)]).unwrap();
         assert!(f.order_ci95.is_some());
+        assert_eq!(interval(0.9951, 1.003), "0.995 to 1.003");
+        assert_eq!(interval(0.88, 1.02), "0.88 to 1.02");
+        assert_eq!(interval(147.5, 147.6), "147.5 to 147.6");
     }
 
     #[test]

@@ -78,11 +78,15 @@ fn point(a: &Analysis, t: &Table) -> Point {
     let meta: Option<Value> = std::fs::read_to_string(Path::new(&a.folder).join("campaign.json"))
         .ok()
         .and_then(|s| serde_json::from_str(&s).ok());
+    // A nominal loop that did not end "ok" (saturated, crashed, ...) gives no numbers.
     let nominal = |which: Option<&str>| -> [f64; 6] {
-        let v = meta.as_ref().and_then(|m| match which {
-            None => m.get("nominal_closed_loop"),
-            Some(k) => m.get("study_nominals").and_then(|s| s.get(k)),
-        });
+        let v = meta
+            .as_ref()
+            .and_then(|m| match which {
+                None => m.get("nominal_closed_loop"),
+                Some(k) => m.get("study_nominals").and_then(|s| s.get(k)),
+            })
+            .filter(|v| v["status"] == "ok");
         [
             m_f_ref - field(v, "m_f_kg"),
             field(v, "alpha_at_staging_deg").abs(),
@@ -353,6 +357,9 @@ fn summary_section(
                     };
                     format!("{} ({limit})", f.describe(name, unit))
                 }
+                None if points.iter().all(|p| !p.get(c).is_finite()) => {
+                    format!("{name}: no point has one (no staging, or no run on orbit)")
+                }
                 None => format!("{name}: too few points with a value to fit"),
             }
         })
@@ -419,24 +426,32 @@ fn collapse_summary(points: &[Point]) -> Option<String> {
             m <= p.get(&format!("{c}_ci95")).max(*r)
         })
     };
-    let list = |want: bool| -> String {
-        let v: Vec<String> = checked
+    let list = |want: bool| -> Vec<String> {
+        checked
             .iter()
             .filter(|p| same(p) == want)
             .map(|p| cell(p.get("eps")))
-            .collect();
-        if v.is_empty() {
-            "none".into()
-        } else {
-            v.join(", ")
-        }
+            .collect()
     };
-    Some(format!(
-        "Collapse (epsilon through the thrust moment arm, the same draws): the closed loop is the \
-        Iyy route's within the 95% intervals at eps = {} eps_b; it differs at {}.",
-        list(true),
-        list(false)
-    ))
+    let (same_at, differs_at) = (list(true), list(false));
+    let head = "Collapse (epsilon through the thrust moment arm, the same draws)";
+    Some(match (same_at.is_empty(), differs_at.is_empty()) {
+        (_, true) => format!(
+            "{head}: the closed loop is the Iyy route's within the 95% intervals at every \
+            point checked."
+        ),
+        (true, false) => format!(
+            "{head}: the closed loop differs from the Iyy route's at every point checked ({} \
+            eps_b).",
+            differs_at.join(", ")
+        ),
+        (false, false) => format!(
+            "{head}: the closed loop is the Iyy route's within the 95% intervals at eps = {} \
+            eps_b; it differs at {} eps_b.",
+            same_at.join(", "),
+            differs_at.join(", ")
+        ),
+    })
 }
 
 /// The columns of the page's table: (column, header).
