@@ -139,6 +139,32 @@ fn store(
     Ok(())
 }
 
+/// A guidance failure of `vehicle` as a campaign error naming it `label` and its file.
+pub(crate) fn guidance_error(
+    label: String,
+    vehicle: &VehicleDef,
+) -> impl Fn(crate::guidance::GuidanceError) -> CampaignError + Sync {
+    let file = vehicle.file.clone();
+    move |source| CampaignError::Guidance {
+        vehicle: label.clone(),
+        file: file.clone(),
+        source: Box::new(source),
+    }
+}
+
+/// The reference of `vehicle` and its gains under `opts`, solved from scratch; a failure
+/// through `named`.
+pub(crate) fn solve_and_build(
+    vehicle: &'static VehicleDef,
+    opts: &ScheduleOptions,
+    named: &dyn Fn(crate::guidance::GuidanceError) -> CampaignError,
+) -> Result<(Reference, crate::guidance::GainBuild), CampaignError> {
+    let r = Reference::solve(&Problem::of(vehicle), &SolveSettings::default())
+        .map_err(|e| named(crate::guidance::GuidanceError::from(e)))?;
+    let g = build(&r, opts).map_err(named)?;
+    Ok((r, g))
+}
+
 /// Reference and schedule for (variant, gains Iyy scale), from the cache or solved and stored.
 pub fn reference_and_schedule(
     cache: &Path,
@@ -177,19 +203,13 @@ pub fn reference_and_schedules(
             })
             .collect());
     };
-    let named = |source| CampaignError::Guidance {
-        vehicle: vehicle.name.clone(),
-        file: vehicle.file.clone(),
-        source: Box::new(source),
-    };
-    let r = Reference::solve(&Problem::of(vehicle), &SolveSettings::default())
-        .map_err(|e| named(crate::guidance::GuidanceError::from(e)))?;
+    let named = guidance_error(vehicle.name.clone(), vehicle);
     let opts = ScheduleOptions {
         variant,
         iyy_scale: iyy_scales[first],
         ..ScheduleOptions::default()
     };
-    let base = build(&r, &opts).map_err(named)?;
+    let (r, base) = solve_and_build(vehicle, &opts, &named)?;
     cached
         .into_par_iter()
         .zip(keys)
@@ -202,7 +222,7 @@ pub fn reference_and_schedules(
             let g = if i == first {
                 base.clone()
             } else {
-                crate::guidance::rebuild_for_iyy(&r, &base, *k).map_err(named)?
+                crate::guidance::rebuild_for_iyy(&r, &base, *k).map_err(&named)?
             };
             store(cache, (&key, &key_src), &r, &g.schedule)?;
             Ok((g.schedule, r.last().m, key))

@@ -9,9 +9,8 @@ use super::error::CampaignError;
 use crate::campaign::definition::inputs::{self, run_params};
 use crate::campaign::definition::sampling;
 use crate::campaign::definition::spec::Spec;
-use crate::guidance::{build, ScheduleOptions};
+use crate::guidance::ScheduleOptions;
 use crate::model::{Vehicle, VehicleDef};
-use crate::ocp::{Problem, Reference, SolveSettings};
 use crate::output::{Column, Table};
 use crate::sim::{fly, SimSettings};
 use rayon::prelude::*;
@@ -40,18 +39,15 @@ pub(crate) fn fly_arm_route(
     settings: &SimSettings,
 ) -> Result<Table, CampaignError> {
     let def = arm_route(spec.vehicle, iyy_point.sqrt());
-    let named = |source| CampaignError::Guidance {
-        vehicle: format!("{} (the collapse check's moment arm)", def.name),
-        file: def.file.clone(),
-        source: Box::new(source),
-    };
-    let r = Reference::solve(&Problem::of(def), &SolveSettings::default())
-        .map_err(|e| named(crate::guidance::GuidanceError::from(e)))?;
+    let named = super::cache::guidance_error(
+        format!("{} (the collapse check's moment arm)", def.name),
+        def,
+    );
     let opts = ScheduleOptions {
         variant: spec.variant,
         ..ScheduleOptions::default()
     };
-    let g = build(&r, &opts).map_err(named)?;
+    let (_, g) = super::cache::solve_and_build(def, &opts, &named)?;
     let vehicle = Vehicle::of(def);
     let flown: Vec<(usize, crate::sim::RunResult)> = (0..n.min(spec.runs))
         .into_par_iter()
