@@ -61,6 +61,9 @@ pub struct Draw {
     pub upper_stage_alone: bool,
     /// Hand-over altitude \[m\], speed \[m/s\], flight-path angle \[deg\].
     pub hand_over: [f64; 3],
+    /// Whether the file leaves the hand-over flight-path angle to the optimum
+    /// (`flight_path_deg = "optimal"`; `hand_over[2]` is then not written).
+    pub optimal_flight_path: bool,
     /// Length over diameter of the stack.
     pub fineness: f64,
     /// Share of stage 1's vacuum thrust lost to back-pressure at sea level.
@@ -164,6 +167,7 @@ pub fn draw_vehicle(seed: u64, index: u64, attempt: u64) -> Draw {
         gimbal_limit_deg: (u(42, 4.0, 10.0) * 2.0).round() / 2.0,
         upper_stage_alone,
         hand_over,
+        optimal_flight_path: u(48, 0.0, 1.0) < 0.5,
         fineness: u(43, 6.0, 16.0),
         back_pressure_share: u(44, 0.06, 0.12),
         aero: [u(45, 2.0, 3.0), u(46, 0.05, 0.2), u(47, 0.8, 1.2)],
@@ -333,7 +337,11 @@ fn file_text(d: &Draw, stages: &[[f64; 3]], payload: f64) -> String {
         "[initial]\naltitude_m = {}\nspeed_mps = {}\nflight_path_deg = {}\nmass_kg = {}\n\n",
         n(d.hand_over[0]),
         n(d.hand_over[1]),
-        n(d.hand_over[2]),
+        if d.optimal_flight_path {
+            "\"optimal\"".to_string()
+        } else {
+            n(d.hand_over[2])
+        },
         n(hand_over_mass)
     );
     s += &format!(
@@ -499,8 +507,13 @@ pub fn size(seed: u64, index: u64) -> Generated {
 /// needs (a physically inconsistent design: the caller draws again), with the file it made if
 /// any.
 fn size_draw(seed: u64, index: u64, d: Draw) -> Result<Generated, Option<Box<Generated>>> {
+    // Sized at the drawn flight-path angle: an optimal one only adds margin.
+    let given = Draw {
+        optimal_flight_path: false,
+        ..d.clone()
+    };
     let mut dv = first_dv_estimate(&d) * (1.0 + d.margin);
-    let Some(mut file) = vehicle_file(&d, dv) else {
+    let Some(mut file) = vehicle_file(&given, dv) else {
         return Err(None);
     };
     let name = format!("gen_{seed}_{index:03}");
@@ -530,7 +543,7 @@ fn size_draw(seed: u64, index: u64, d: Draw) -> Result<Generated, Option<Box<Gen
         // The file's ideal delta-v counts from the hand-over mass, D from lift-off: scale D
         // by the ratio the file needs.
         let next = dv * spent * (1.0 + d.margin) / ideal;
-        match vehicle_file(&d, next) {
+        match vehicle_file(&given, next) {
             Some(f) => {
                 dv = next;
                 file = f;
@@ -541,6 +554,9 @@ fn size_draw(seed: u64, index: u64, d: Draw) -> Result<Generated, Option<Box<Gen
                 break;
             }
         }
+    }
+    if d.optimal_flight_path {
+        file = vehicle_file(&d, dv).unwrap_or(file);
     }
     let g = Generated {
         name,

@@ -199,6 +199,7 @@ fn outer_check(t: f64) -> Vec<(String, [f64; 2], [f64; 2])> {
         gamma: s.gamma,
         m: s.m,
         stage: s.stage,
+        free_gamma: None,
     };
     let base_p = Problem { start, ..r.problem };
     let base = Reference::solve(&base_p, &SolveSettings::default())

@@ -51,7 +51,7 @@ pub fn bench(
     );
     let def = match &sp {
         Some(s) => s.vehicle,
-        None => crate::model::VehicleDef::from_option(vehicle.as_deref())?,
+        None => crate::commands::vehicle(vehicle.as_deref())?,
     };
     let be = crate::backend::open(choice, &mut |l| eprintln!("{l}"))?;
     eprintln!("bench: solving the reference and gains of {}", def.name);

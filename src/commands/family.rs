@@ -127,10 +127,11 @@ pub fn fly_one(g: &Generated, dir: &Path, runs: usize) -> Result<FamilyRow> {
         atmosphere: if d.us76 { "us1976" } else { "paper" },
         aerodynamics: if d.table_aero { "table" } else { "appendix_a" },
         gimbal_limit_deg: d.gimbal_limit_deg,
-        hand_over: if d.upper_stage_alone {
-            "high"
-        } else {
-            "ground"
+        hand_over: match (d.upper_stage_alone, d.optimal_flight_path) {
+            (true, false) => "high",
+            (true, true) => "high, optimal angle",
+            (false, false) => "ground",
+            (false, true) => "ground, optimal angle",
         },
         margin_drawn: d.margin,
         margin_sized: g.sized_margin,
@@ -155,6 +156,14 @@ pub fn fly_one(g: &Generated, dir: &Path, runs: usize) -> Result<FamilyRow> {
     let cache = dir.join(".cache");
     std::fs::remove_dir_all(&cache).ok();
     let t0 = Instant::now();
+    let def = match crate::campaign::definition::chosen_vehicle(def) {
+        Ok(def) => def,
+        Err(m) => {
+            row.refusal_physical = Some(is_physical(&m));
+            row.refused = Some(m);
+            return Ok(row);
+        }
+    };
     if let Err(e) = reference_and_schedule(&cache, def, Variant::Paper, 1.0) {
         let m = crate::commands::error_chain(&anyhow::Error::new(e));
         row.refusal_physical = Some(is_physical(&m));

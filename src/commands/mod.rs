@@ -14,6 +14,21 @@ pub mod simulate;
 pub mod status;
 pub mod submit;
 
+/// `--vehicle FILE` as the commands take it (the paper's vehicle without one), with its
+/// hand-over flight-path angle chosen where the file asks the optimum for it.
+pub fn vehicle(
+    path: Option<&std::path::Path>,
+) -> anyhow::Result<&'static crate::model::VehicleDef> {
+    let def = crate::model::VehicleDef::from_option(path)?;
+    crate::ocp::hand_over::choose(def).map_err(|e| {
+        anyhow::anyhow!(
+            "choosing the hand-over flight-path angle of {} ({}): {e}",
+            def.name,
+            def.file
+        )
+    })
+}
+
 /// The error and its causes, each said once ("a: b: c"; a cause whose text its parent already
 /// holds is not repeated).
 pub fn error_chain(e: &anyhow::Error) -> String {

@@ -16,7 +16,7 @@ pub fn paper(
         alpha_switch_fraction > 0.0 && alpha_switch_fraction < 1.0,
         "--alpha-switch-fraction must be in (0, 1)"
     );
-    let def = crate::model::VehicleDef::from_option(vehicle)?;
+    let def = crate::commands::vehicle(vehicle)?;
     let settings = crate::sim::SimSettings {
         alpha_switch_fraction,
         gimbal_limit,

@@ -41,7 +41,7 @@ pub fn solve(
         n2: arcs2,
         ..SolveSettings::default()
     };
-    let vehicle = crate::model::VehicleDef::from_option(vehicle)?;
+    let vehicle = crate::commands::vehicle(vehicle)?;
     let r = Reference::solve(&Problem::of(vehicle), &settings).with_context(|| {
         format!(
             "solving the reference trajectory of {} ({})",
@@ -218,6 +218,12 @@ fn print_tables(r: &Reference, g: &crate::guidance::GainBuild, variant: Variant)
             "  vehicle {} ({}): m_f = {:.1} kg, t_f = {:.3} s, perigee {:.3} km, apogee {:.3} km",
             def.name, def.file, s.m_f_kg, s.t_f_s, s.perigee_km, s.apogee_km
         );
+        if def.initial.flight_path == crate::model::definition::FlightPath::Chosen {
+            println!(
+                "  hand-over flight-path angle {:.3} deg, chosen by the optimum (lambda_gamma(t0) = 0)",
+                def.initial.flight_path_deg
+            );
+        }
         let at_staging = if s.t_stage_s.is_some() {
             format!(
                 ", K_btheta(ts-) {:.4}, K_bq(ts-) {:.4}",

@@ -197,7 +197,7 @@ pub struct Simulated {
 /// the schedule built and the closed loop flown; the time history kept where `history`.
 pub fn fly_one(a: &SimulateArgs, history: bool) -> Result<Simulated> {
     use crate::sim::{fly, SimSettings};
-    let vehicle = crate::model::VehicleDef::from_option(a.vehicle.as_deref())?;
+    let vehicle = crate::commands::vehicle(a.vehicle.as_deref())?;
     let re = vehicle.planet.radius;
     if let Err((what, why)) = crate::sim::step::check_request(a.dt, a.max_steps) {
         let hint = if what == "dt" {

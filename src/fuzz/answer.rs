@@ -187,12 +187,14 @@ fn solved(def: &'static VehicleDef, limit_s: f64) -> String {
     {
         return s.clone();
     }
-    let problem = crate::ocp::Problem::of(def);
     let settings = crate::ocp::SolveSettings {
         time_limit_s: limit_s,
         ..Default::default()
     };
-    let out = match crate::ocp::Reference::solve(&problem, &settings) {
+    let flown = |def: &'static VehicleDef| match crate::ocp::Reference::solve(
+        &crate::ocp::Problem::of(def),
+        &settings,
+    ) {
         Err(e) => format!("reference refused: {e}"),
         Ok(r) => match crate::guidance::build(&r, &crate::guidance::ScheduleOptions::default()) {
             Err(e) => format!("gains refused: {e}"),
@@ -208,6 +210,10 @@ fn solved(def: &'static VehicleDef, limit_s: f64) -> String {
                 format!("flown: {}", res.status.name())
             }
         },
+    };
+    let out = match crate::ocp::hand_over::choose_with(def, &settings) {
+        Ok(def) => flown(def),
+        Err(e) => format!("hand-over flight-path angle refused: {e}"),
     };
     DONE.lock()
         .unwrap_or_else(|e| e.into_inner())

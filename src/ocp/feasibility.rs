@@ -113,12 +113,27 @@ pub fn diagnosis(p: &Problem) -> String {
         ));
     }
     let h = def.initial.radius - def.planet.radius;
+    let flight_path = if def.initial.flight_path.is_unchosen() {
+        use super::hand_over::{STAND_IN_GRID_DEG as G, STAND_IN_REFINED_DEG as R};
+        let tried = G.iter().chain(&R);
+        format!(
+            "free (none of the {} angles tried, {} to {} deg, reached the orbit)",
+            G.len() + R.len(),
+            human(tried.clone().copied().fold(f64::INFINITY, f64::min)),
+            human(tried.copied().fold(0.0, f64::max))
+        )
+    } else {
+        format!(
+            "{} deg",
+            human((p.start.gamma.to_degrees() * 1e6).round() / 1e6)
+        )
+    };
     format!(
-        "{}; hand-over at {} km, {} m/s, flight-path angle {} deg, {} kg",
+        "{}; hand-over at {} km, {} m/s, flight-path angle {}, {} kg",
         causes.join("; "),
         human((h / 1e3 * 100.0).round() / 100.0),
         human(def.initial.speed.round()),
-        human(def.initial.flight_path_deg),
+        flight_path,
         human(p.start.m.round())
     )
 }

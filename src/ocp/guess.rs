@@ -381,6 +381,18 @@ const LAST_STAGE_PITCH_STARTS_DEG: [f64; 5] = [10.0, 20.0, 30.0, 45.0, 60.0];
 /// the last stage has no first-stage angle to try, so it tries pitch angles at its start
 /// instead (`LAST_STAGE_PITCH_STARTS_DEG`, after the one along the velocity).
 pub(crate) fn best_flight(p: &Problem, dt: f64) -> Option<Flight> {
+    flown(p, dt, true)
+}
+
+/// `best_flight` from the first grid alone (alpha_1 of 0..10 deg; the law along the velocity
+/// alone for one stage): the cheap look at a start that `hand_over` ranks its stand-ins by.
+pub(crate) fn first_grid_flight(p: &Problem, dt: f64) -> Option<Flight> {
+    flown(p, dt, false)
+}
+
+/// The best flight of the first grid, and (`wide`) where none reached the orbit, of the
+/// wider ones.
+fn flown(p: &Problem, dt: f64, wide: bool) -> Option<Flight> {
     let fits = |alphas: &mut dyn Iterator<Item = i32>| -> Vec<Flight> {
         alphas
             .filter_map(|i| fit_stage2(p, (i as f64).to_radians(), None, None, dt))
@@ -390,10 +402,10 @@ pub(crate) fn best_flight(p: &Problem, dt: f64) -> Option<Flight> {
         let mut f = fits(&mut (0..=10));
         // Where none of the first grid reached the orbit: wider constant angles either way,
         // then flight-path profiles ending stage 1 at 5..60 deg (`FlightPath`).
-        if f.is_empty() {
+        if f.is_empty() && wide {
             f = fits(&mut (1..=WIDE_ALPHA1_DEG).flat_map(|i| [-i, 10 + i]));
         }
-        if f.is_empty() {
+        if f.is_empty() && wide {
             let st = p.start.stage;
             let thrust = p.vehicle.def.stage(st.index()).engines * p.vehicle.tvac(st)
                 / (p.scales().mass * p.vehicle.def.planet.g0);
@@ -415,6 +427,7 @@ pub(crate) fn best_flight(p: &Problem, dt: f64) -> Option<Flight> {
     } else {
         match fit_stage2(p, 0.0, None, None, dt) {
             Some(fl) => vec![fl],
+            None if !wide => vec![],
             None => LAST_STAGE_PITCH_STARTS_DEG
                 .iter()
                 .filter_map(|c| fit_stage2(p, 0.0, None, Some(c.to_radians()), dt))

@@ -4,6 +4,7 @@
 pub mod feasibility;
 pub mod guess;
 pub mod hamiltonian;
+pub mod hand_over;
 pub mod newton;
 pub mod problem;
 pub mod reference;

@@ -23,6 +23,11 @@ pub struct Start {
     pub m: f64,
     /// The stage burning at the start.
     pub stage: Stage,
+    /// `Some(l)`: gamma at the start is an unknown of the solve and lambda_gamma there is held
+    /// at l. The optimal hand-over (`ocp::hand_over`) is l = 0, the transversality condition
+    /// of a free initial flight-path angle; `None`: gamma is the given one.
+    #[serde(default)]
+    pub free_gamma: Option<f64>,
 }
 
 impl Start {
@@ -40,6 +45,7 @@ impl Start {
             gamma: x[3],
             m: x[4],
             stage: Stage::FIRST,
+            free_gamma: None,
         }
     }
 

@@ -28,12 +28,7 @@ pub struct Reference {
 impl Reference {
     /// Solve from scratch (automatic start).
     pub fn solve(problem: &Problem, settings: &SolveSettings) -> Result<Self, StartError> {
-        let t0 = std::time::Instant::now();
-        let mut guarded = *settings;
-        guarded.newton.deadline = Some(super::newton::Deadline::after(settings.time_limit_s));
-        let (sys, x, log, jac) = start::solve_from_scratch_with_jacobian(problem, &guarded)?;
-        let mut r = Self::finish(sys, x, *settings, log.residual_history.clone(), log, t0);
-        r.jacobian_lu = jac.map(|j| j.lu());
+        let r = Self::solve_extremal(problem, settings)?;
         let burnout = problem.vehicle.def.empty_mass();
         if r.last().m < burnout {
             return Err(StartError::Propellant {
@@ -43,6 +38,50 @@ impl Reference {
         }
         r.check_in_tables()?;
         Ok(r)
+    }
+
+    /// The converged extremal from scratch, before the checks of `solve` (the propellant
+    /// and the tables): a step on the way to another optimum (`hand_over`) may burn past
+    /// burnout or leave a table where the optimum does not.
+    pub(crate) fn solve_extremal(
+        problem: &Problem,
+        settings: &SolveSettings,
+    ) -> Result<Self, StartError> {
+        let t0 = std::time::Instant::now();
+        let mut guarded = *settings;
+        guarded.newton.deadline = Some(super::newton::Deadline::after(settings.time_limit_s));
+        if let Some((layout, x)) = super::hand_over::seed(problem, settings) {
+            let sys = Shooting::new(*problem, layout);
+            let out = super::newton::solve(&sys, x, &guarded.newton);
+            if out.converged {
+                let log = StartLog {
+                    residual_history: out.history.clone(),
+                    ..StartLog::default()
+                };
+                let mut r = Self::finish(sys, out.x, *settings, out.history, log, t0);
+                r.jacobian_lu = out.jacobian.map(|j| j.lu());
+                return Ok(r);
+            }
+        }
+        let (sys, x, log, jac) = start::solve_from_scratch_with_jacobian(problem, &guarded)?;
+        let mut r = Self::finish(sys, x, *settings, log.residual_history.clone(), log, t0);
+        r.jacobian_lu = jac.map(|j| j.lu());
+        Ok(r)
+    }
+
+    /// The automatic start's first attempt alone (`start::first_attempt`): the extremal where
+    /// Newton from the flown guess converges on the full problem, without the continuation.
+    pub(crate) fn first_attempt(problem: &Problem, settings: &SolveSettings) -> Option<Self> {
+        let t0 = std::time::Instant::now();
+        let mut guarded = *settings;
+        guarded.newton.deadline = Some(super::newton::Deadline::after(settings.time_limit_s));
+        let ((sys, x, log, jac), _) = match start::first_attempt(problem, &guarded)? {
+            (Some(solved), log) => (solved, log),
+            (None, _) => return None,
+        };
+        let mut r = Self::finish(sys, x, *settings, log.residual_history.clone(), log, t0);
+        r.jacobian_lu = jac.map(|j| j.lu());
+        Some(r)
     }
 
     /// Every sample within its stage's aerodynamic table (or below the table's clamp floor of

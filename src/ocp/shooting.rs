@@ -67,6 +67,9 @@ impl Layout {
 pub struct Columns {
     pub arcs: usize,
     pub stagings: usize,
+    /// Whether gamma(t0) is an unknown (`Start::free_gamma`): it then takes lambda_gamma(t0)'s
+    /// column, and lambda_gamma(t0) is held.
+    pub free_gamma: bool,
 }
 
 impl Columns {
@@ -93,9 +96,12 @@ impl Columns {
     pub fn is_empty(&self) -> bool {
         false
     }
-    /// Columns of the 8 start values of arc k (None where fixed: the state at t0).
+    /// Columns of the 8 start values of arc k (None where fixed: the state at t0, or with a
+    /// free gamma(t0) the state but gamma, and lambda_gamma(t0)).
     pub fn start(&self, k: usize) -> [Option<usize>; 8] {
-        if k == 0 {
+        if k == 0 && self.free_gamma {
+            [None, None, Some(2), None, Some(0), Some(1), None, Some(3)]
+        } else if k == 0 {
             [None, None, None, None, Some(0), Some(1), Some(2), Some(3)]
         } else {
             std::array::from_fn(|i| Some(self.node(k) + i))
@@ -150,6 +156,7 @@ impl Shooting {
         let cols = Columns {
             arcs: layout.arcs(),
             stagings: layout.stagings(),
+            free_gamma: problem.start.free_gamma.is_some(),
         };
         Shooting {
             problem,
@@ -177,10 +184,10 @@ impl Shooting {
         let last = stages.len() - 1;
         (0..self.layout.arcs())
             .map(|k| {
-                let y0 = if k == 0 {
-                    [z0[0], z0[1], z0[2], z0[3], x[0], x[1], x[2], x[3]]
-                } else {
-                    std::array::from_fn(|i| x[self.cols.node(k) + i])
+                let y0 = match (k, p.start.free_gamma) {
+                    (0, None) => [z0[0], z0[1], z0[2], z0[3], x[0], x[1], x[2], x[3]],
+                    (0, Some(l)) => [z0[0], z0[1], x[2], z0[3], x[0], x[1], l, x[3]],
+                    _ => std::array::from_fn(|i| x[self.cols.node(k) + i]),
                 };
                 let j = self.layout.stage_of_arc(k);
                 let n = self.layout.per_stage[j] as f64;

@@ -148,27 +148,12 @@ pub(crate) fn solve_from_scratch_with_jacobian(
     ),
     StartError,
 > {
-    let mut log = StartLog::default();
     let guess_failed = || StartError::Guess {
         diagnosis: super::feasibility::diagnosis(p),
     };
-    let (sys, x0, fl) = from_flight(p, s.n1, s.n2, s.dt).ok_or_else(guess_failed)?;
-    log.guess_law = Some(fl.law);
-    log.guess_m_f_kg =
-        fl.z.last()
-            .map(|z| z[3] * p.scales().mass)
-            .unwrap_or(f64::NAN);
-    // The first attempt gives up early when it stalls: the continuation follows.
-    let first = NewtonSettings {
-        stall_window: FIRST_ATTEMPT_STALL_WINDOW,
-        ..s.newton
-    };
-    let out = newton::solve(&sys, x0, &first);
-    log.residual_history = out.history.clone();
-    // An extremal with less final mass than the flown guess (a feasible flight of the same
-    // problem) is not the minimum: fall through to the continuation.
-    if out.converged && final_mass(&sys, &out.x) >= log.guess_m_f_kg {
-        return Ok((sys, out.x, log, out.jacobian));
+    let (first, mut log) = first_attempt(p, s).ok_or_else(guess_failed)?;
+    if let Some(solved) = first {
+        return Ok(solved);
     }
     // Continuation from the vacuum problem.
     let pv = p.with_aero_scale(0.0);
@@ -213,6 +198,41 @@ pub(crate) fn solve_from_scratch_with_jacobian(
     // chord iterations first (one Jacobian here against a Newton Jacobian per iteration each).
     let (_, jacobian) = sys.residual_and_jacobian(&x);
     Ok((sys, x, log, Some(jacobian)))
+}
+
+/// The first attempt of the automatic start: the flown guess (None where no guess reaches the
+/// orbit), then damped Newton from it on the full problem, giving up early where it stalls.
+/// The solution where it converged to an extremal with at least the guess's final mass (a
+/// feasible flight of the same problem: one with less is not the minimum), and the log.
+#[allow(clippy::type_complexity)]
+pub(crate) fn first_attempt(
+    p: &Problem,
+    s: &SolveSettings,
+) -> Option<(
+    Option<(
+        Shooting,
+        DVector<f64>,
+        StartLog,
+        Option<nalgebra::DMatrix<f64>>,
+    )>,
+    StartLog,
+)> {
+    let mut log = StartLog::default();
+    let (sys, x0, fl) = from_flight(p, s.n1, s.n2, s.dt)?;
+    log.guess_law = Some(fl.law);
+    log.guess_m_f_kg =
+        fl.z.last()
+            .map(|z| z[3] * p.scales().mass)
+            .unwrap_or(f64::NAN);
+    let first = NewtonSettings {
+        stall_window: FIRST_ATTEMPT_STALL_WINDOW,
+        ..s.newton
+    };
+    let out = newton::solve(&sys, x0, &first);
+    log.residual_history = out.history.clone();
+    let solved = (out.converged && final_mass(&sys, &out.x) >= log.guess_m_f_kg)
+        .then(|| (sys, out.x, log.clone(), out.jacobian));
+    Some((solved, log))
 }
 
 /// Final mass \[kg\] of a shooting solution.
@@ -271,7 +291,7 @@ pub fn resolve(
 /// s + step, warm-started from the last solution; a converged step lets the next grow by 1.5
 /// (to at most 0.5), a failed one halves it; below 1e-3 the continuation fails, naming where
 /// (`what`). `on_step` hears (s, Newton iterations) of each converged step.
-fn continuation(
+pub(crate) fn continuation(
     first_step: f64,
     settings: &NewtonSettings,
     layout: &Layout,

@@ -65,6 +65,8 @@ impl Reference {
                 }
             });
         let c = self.shooting.cols;
+        // lambda(t0) as the first arc starts (with a free gamma(t0), x[2] is gamma).
+        let lambda0 = self.shooting.arc_starts(&self.x)[0].0;
         let is = self.stage2_index();
         let (t_stage, st) = match is {
             Some(i) => (Some(self.samples[i].t), Some(self.samples[i - 1])),
@@ -105,10 +107,10 @@ impl Reference {
                 .fold(0.0, f64::max),
             legendre_clebsch_min: lc_min,
             legendre_clebsch_max_violation: (-lc_min).max(0.0),
-            lambda_r0: self.x[0],
-            lambda_v0: self.x[1],
-            lambda_gamma0: self.x[2],
-            lambda_m0: self.x[3],
+            lambda_r0: lambda0[4],
+            lambda_v0: lambda0[5],
+            lambda_gamma0: lambda0[6],
+            lambda_m0: lambda0[7],
             nu10: (c.stagings > 0).then(|| self.x[c.nu_staging(0)]),
             insertion_anomaly_deg: self.x[c.anomaly()].to_degrees(),
             t_f_normalised: self.x[c.t_f()],

@@ -165,8 +165,17 @@ fn heading(d: &mut Document, a: &Analysis, note: &str) {
     if !note.is_empty() {
         d.p(note.trim());
     }
+    let chosen = a
+        .chosen_flight_path_deg
+        .map(|g| {
+            format!(
+                "; hand-over flight-path angle {} deg, chosen by the optimum",
+                crate::output::human((g * 1e3).round() / 1e3)
+            )
+        })
+        .unwrap_or_default();
     d.p(format!(
-        "Vehicle: {}; target orbit {:.3} x {:.3} km.",
+        "Vehicle: {}; target orbit {:.3} x {:.3} km{chosen}.",
         p("vehicle"),
         a.target.perigee_alt / 1e3,
         a.target.apogee_alt / 1e3

@@ -217,6 +217,9 @@ pub struct Analysis {
     /// The vehicle flown (its file's name) and its target orbit.
     pub vehicle: String,
     pub target: crate::model::OrbitElements,
+    /// The hand-over flight-path angle \[deg\] where the optimum chose it
+    /// (`flight_path_deg = "optimal"`).
+    pub chosen_flight_path_deg: Option<f64>,
     /// The time histories of the worst runs, recorded with the report: run id -> the file,
     /// relative to the folder (or why it could not be flown again).
     pub worst_histories: BTreeMap<i64, Result<String, String>>,
@@ -262,9 +265,12 @@ pub(crate) fn parts_spec(t: &Table) -> Result<Spec, String> {
     let spec_text = t.meta_value("spec").ok_or("the parts carry no spec")?;
     // Parts written before vehicle files flew the paper's vehicle.
     let vehicle = match t.meta_value("vehicle") {
-        Some(v) => Some(crate::model::VehicleDef::intern(
-            crate::model::VehicleDef::parse(v, "the parts' vehicle").map_err(|e| e.to_string())?,
-        )),
+        Some(v) => Some(crate::campaign::definition::chosen_vehicle(
+            crate::model::VehicleDef::intern(
+                crate::model::VehicleDef::parse(v, "the parts' vehicle")
+                    .map_err(|e| e.to_string())?,
+            ),
+        )?),
         None => None,
     };
     match t.meta_value(crate::campaign::execution::manifest::NAMED_FILES_KEY) {
@@ -471,6 +477,9 @@ pub(crate) fn analyze(
         sweep_iyy_scale: sweep,
         vehicle: spec.vehicle.name.clone(),
         target: spec.vehicle.target_orbit(),
+        chosen_flight_path_deg: (spec.vehicle.initial.flight_path
+            == crate::model::definition::FlightPath::Chosen)
+            .then_some(spec.vehicle.initial.flight_path_deg),
         worst_histories: BTreeMap::new(),
     })
 }

@@ -460,7 +460,9 @@ fn parse_vehicle(
         .parent()
         .unwrap_or(std::path::Path::new("."));
     let path = base.join(v.get_ref());
-    crate::model::VehicleDef::load(&path).map_err(|e| src.err(v.span(), "vehicle", e.to_string()))
+    let def = crate::model::VehicleDef::load(&path)
+        .map_err(|e| src.err(v.span(), "vehicle", e.to_string()))?;
+    super::chosen_vehicle(def).map_err(|e| src.err(v.span(), "vehicle", e))
 }
 
 fn parse_gimbal_limit(

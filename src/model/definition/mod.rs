@@ -61,14 +61,41 @@ pub struct Initial {
     pub radius: f64,
     /// Speed \[m/s\].
     pub speed: f64,
-    /// Flight-path angle \[deg\].
+    /// Flight-path angle \[deg\] (NaN while `flight_path` is `Optimal`: not yet chosen).
     pub flight_path_deg: f64,
+    /// Where the flight-path angle comes from (left out of the content hash when `Given`).
+    #[serde(skip_serializing_if = "FlightPath::is_given")]
+    pub flight_path: FlightPath,
     /// Mass \[kg\].
     pub mass: f64,
     /// Whether the file gave the mass (`mass_kg`); without it the mass is stage 1's ignition
     /// mass. Not part of the content hash: the numbers are.
     #[serde(skip)]
     pub mass_given: bool,
+}
+
+/// Where the hand-over flight-path angle comes from (`initial.flight_path_deg`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FlightPath {
+    /// The file's number.
+    #[default]
+    Given,
+    /// `flight_path_deg = "optimal"`, not yet chosen: `ocp::hand_over::choose` solves for it.
+    Optimal,
+    /// Chosen by the optimum: gamma(t0) free, so lambda_gamma(t0) = 0 and alpha(t0) = 0.
+    Chosen,
+}
+
+impl FlightPath {
+    pub fn is_given(&self) -> bool {
+        matches!(self, FlightPath::Given)
+    }
+
+    /// Whether the angle is still to be chosen by the optimum.
+    pub fn is_unchosen(&self) -> bool {
+        matches!(self, FlightPath::Optimal)
+    }
 }
 
 /// The target orbit's perigee and apogee altitudes above the planet's radius \[m\], and where
@@ -393,7 +420,13 @@ impl VehicleDef {
         let h_km = (r - self.planet.radius) / 1e3;
         let p = self.atmosphere.at(h_km).pressure;
         let thrust = crate::model::propulsion::thrust(s.engines, s.tvac, s.exit_area, p);
-        let vh = self.initial.speed * self.initial.flight_path_deg.to_radians().cos();
+        // An angle still to be chosen counts as vertical: no relief from the horizontal speed.
+        let gamma = if self.initial.flight_path.is_unchosen() {
+            90.0
+        } else {
+            self.initial.flight_path_deg
+        };
+        let vh = self.initial.speed * gamma.to_radians().cos();
         let weight = self.initial.mass * (self.planet.mu / (r * r) - vh * vh / r);
         (thrust / weight, thrust, weight)
     }

@@ -107,7 +107,7 @@ struct RawInitial {
     radius_m: Option<N>,
     altitude_m: Option<N>,
     speed_mps: N,
-    flight_path_deg: N,
+    flight_path_deg: Spanned<toml::Value>,
     mass_kg: Option<N>,
 }
 
@@ -1127,14 +1127,7 @@ fn parse_initial(
             ),
         ));
     }
-    let fpa = r.flight_path_deg.get_ref().0;
-    if !fpa.is_finite() || !(-90.0..=90.0).contains(&fpa) {
-        return Err(src.err(
-            r.flight_path_deg.span(),
-            "initial.flight_path_deg",
-            format!("must be within [-90, 90] deg, got {fpa}"),
-        ));
-    }
+    let (fpa, flight_path) = parse_flight_path(src, &r.flight_path_deg)?;
     let mass = src
         .opt(&r.mass_kg, "initial.mass_kg", false)?
         .unwrap_or(stages[0].ignition_mass);
@@ -1154,9 +1147,50 @@ fn parse_initial(
         radius,
         speed,
         flight_path_deg: fpa,
+        flight_path,
         mass,
         mass_given: r.mass_kg.is_some(),
     })
+}
+
+/// `initial.flight_path_deg`: a number in [-90, 90] deg, or "optimal" (chosen by the optimum;
+/// NaN until `ocp::hand_over::choose`).
+fn parse_flight_path(
+    src: &Src,
+    v: &Spanned<toml::Value>,
+) -> Result<(f64, crate::model::definition::FlightPath), VehicleFileError> {
+    use crate::model::definition::FlightPath;
+    let key = "initial.flight_path_deg";
+    let fpa = match v.get_ref() {
+        toml::Value::Float(x) => *x,
+        toml::Value::Integer(i) => *i as f64,
+        toml::Value::String(s) if s == "optimal" => return Ok((f64::NAN, FlightPath::Optimal)),
+        toml::Value::String(s) => {
+            return Err(src.err(
+                v.span(),
+                key,
+                format!("must be a number of degrees or \"optimal\", got \"{s}\""),
+            ))
+        }
+        other => {
+            return Err(src.err(
+                v.span(),
+                key,
+                format!(
+                    "must be a number of degrees or \"optimal\", got {}",
+                    other.type_str()
+                ),
+            ))
+        }
+    };
+    if !fpa.is_finite() || !(-90.0..=90.0).contains(&fpa) {
+        return Err(src.err(
+            v.span(),
+            key,
+            format!("must be within [-90, 90] deg, got {fpa}"),
+        ));
+    }
+    Ok((fpa, FlightPath::Given))
 }
 
 fn parse_target(
