@@ -80,3 +80,32 @@ pub fn open(
         },
     }
 }
+
+/// The backend whose results mode (`Backend::results_mode`) is `mode`, so that recorded runs
+/// are flown again by the arithmetic that flew them: the lane engine (at this machine's
+/// width, even where `open` would take the scalar path: every lane width gives the same bits),
+/// the scalar path, or a GPU whose mode is `mode`.
+pub fn open_for_results(mode: &str) -> Result<Box<dyn Backend>, BackendError> {
+    if mode == "f64 lane engine" {
+        return Ok(Box::new(CpuBackend {
+            engine: CpuEngine::Lanes(crate::sim::lanes::LaneWidth::detect()),
+        }));
+    }
+    if mode == "f64 scalar path" {
+        return Ok(Box::new(CpuBackend::scalar()));
+    }
+    let g = crate::gpu::GpuBackend::open().map_err(|e| BackendError {
+        backend: "gpu".into(),
+        message: format!("the runs were flown on the GPU ({mode}) and this machine has none ({e})"),
+    })?;
+    if g.results_mode() != mode {
+        return Err(BackendError {
+            backend: "gpu".into(),
+            message: format!(
+                "the runs were flown by {mode:?}; this machine's GPU flies {:?}",
+                g.results_mode()
+            ),
+        });
+    }
+    Ok(Box::new(g))
+}

@@ -8,12 +8,17 @@
 //!   and Slurm arrays, and what is recorded beside the parts for the report;
 //! - `analysis`: reading it back: the statistics and verdicts of a folder, its report page,
 //!   and the comparison of two campaigns.
+//!
+//! Each part reads only those before it (definition, then execution, then analysis);
+//! `flow` runs a campaign and then reports it.
 
 pub mod analysis;
 pub mod definition;
 pub mod execution;
+pub mod flow;
 
 pub use definition::spec::{Spec, SpecError};
 pub use execution::error::CampaignError;
 pub use execution::progress::Watch;
-pub use execution::runner::{run, run_spec, run_text, CampaignOptions, CampaignOutcome};
+pub use execution::runner::{CampaignOptions, CampaignOutcome};
+pub use flow::{run, run_spec, run_text};

@@ -160,3 +160,36 @@ pub fn fly_chunk(
         })
         .collect())
 }
+
+/// The spec the parts `t` were flown from, with the vehicle they carry (the folder's runs, not
+/// whatever the spec's vehicle file holds now).
+pub fn parts_spec(t: &Table) -> Result<Spec, String> {
+    let spec_text = t.meta_value("spec").ok_or("the parts carry no spec")?;
+    // Parts written before vehicle files flew the paper's vehicle.
+    let vehicle = match t.meta_value("vehicle") {
+        Some(v) => Some(crate::campaign::definition::chosen_vehicle(
+            crate::model::VehicleDef::intern(
+                crate::model::VehicleDef::parse(v, "the parts' vehicle")
+                    .map_err(|e| e.to_string())?,
+            ),
+        )?),
+        None => None,
+    };
+    match t.meta_value(super::manifest::NAMED_FILES_KEY) {
+        Some(j) => {
+            let files = serde_json::from_str(j)
+                .map_err(|e| format!("the parts' named files are not readable ({e})"))?;
+            Spec::parse_recorded(spec_text, "the parts' spec", vehicle, &files)
+        }
+        // Parts written before the named files were kept: a file the spec names is looked
+        // for beside the spec the campaign started from.
+        None => {
+            let origin = t.meta_value("spec_file").unwrap_or("the parts' spec");
+            match vehicle {
+                Some(v) => Spec::parse_with_vehicle(spec_text, origin, v),
+                None => Spec::parse(spec_text, origin),
+            }
+        }
+    }
+    .map_err(|e| e.to_string())
+}

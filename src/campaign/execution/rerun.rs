@@ -7,16 +7,15 @@
 
 use super::cache::{default_cache_dir, reference_and_schedule};
 use super::manifest::{part_path, point_dir, point_label, verify_part, Manifest};
+use super::parts::parts_spec;
 use super::parts::{fly_chunk, part_table, Provenance};
 use crate::backend::Backend;
-use crate::campaign::analysis::statistics::parts_spec;
 use crate::campaign::definition::inputs::Deviations;
 use crate::campaign::definition::sampling;
 use crate::campaign::definition::spec::Spec;
 use crate::guidance::schedule::Schedule;
 use crate::model::Vehicle;
 use crate::output::{Column, Table};
-use crate::sim::backend::{CpuBackend, CpuEngine};
 use crate::sim::{RunParams, RunResult, SimSettings};
 use std::path::{Path, PathBuf};
 
@@ -91,30 +90,17 @@ fn locate(dir: &Path) -> Result<(Manifest, PathBuf, Option<f64>), String> {
 
 /// The backend the manifest's arithmetic names (or the CPU's lane engine where asked).
 fn engine_of(m: &Manifest, engine: RerunEngine) -> Result<Box<dyn Backend>, String> {
-    let mode = m.fields["backend_mode"].as_str().unwrap_or("");
-    let lanes = || CpuBackend {
-        engine: CpuEngine::Lanes(crate::sim::lanes::LaneWidth::detect()),
+    let mode = match engine {
+        RerunEngine::Cpu => "f64 lane engine",
+        _ => m.fields["backend_mode"].as_str().unwrap_or(""),
     };
-    if engine == RerunEngine::Cpu || mode == "f64 lane engine" {
-        return Ok(Box::new(lanes()));
-    }
-    if mode == "f64 scalar path" {
-        return Ok(Box::new(CpuBackend::scalar()));
-    }
-    let g = crate::gpu::GpuBackend::open().map_err(|e| {
+    crate::backend::open_for_results(mode).map_err(|e| {
         format!(
-            "the campaign was flown on the GPU ({mode}) and this machine has none ({e}): \
-            --backend cpu flies it on the CPU (within the GPU parity bounds, not bit for bit)"
+            "{}: --backend cpu flies it on the CPU (within the GPU parity bounds, not bit for \
+            bit)",
+            e.message
         )
-    })?;
-    if g.results_mode() != mode {
-        return Err(format!(
-            "the campaign was flown by {mode:?}; this machine's GPU flies {:?}: --backend cpu \
-            flies it on the CPU (within the GPU parity bounds, not bit for bit)",
-            g.results_mode()
-        ));
-    }
-    Ok(Box::new(g))
+    })
 }
 
 /// A cell as text (a number as its shortest round-trip decimal: two that differ print

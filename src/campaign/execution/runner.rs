@@ -200,16 +200,6 @@ pub fn run_spec(
             super::manifest::present_parts(&d.join("runs"), n_chunks)
                 .is_ok_and(|p| p.parts.len() == n_chunks)
         });
-    if complete && !opts.skip_report {
-        crate::campaign::analysis::report::write_report(&out, false).map_err(|e| {
-            CampaignError::Report(format!(
-                "{e}\nevery run is done and safe in its part under {}: make the report again with `ascentmc \
-                report {}` once the cause is fixed",
-                out.display(),
-                crate::campaign::execution::slurm::shell_quote(&out.display().to_string())
-            ))
-        })?;
-    }
     Ok(CampaignOutcome {
         out,
         chunks_run: tally.ran,
