@@ -4,17 +4,7 @@
 pub use crate::sim::backend::{Backend, BackendError, CpuBackend, CpuEngine};
 
 /// Which backend a batch runs on.
-#[derive(
-    Clone,
-    Copy,
-    Debug,
-    PartialEq,
-    Eq,
-    serde::Serialize,
-    serde::Deserialize,
-    clap::ValueEnum,
-    Default,
-)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum BackendChoice {
     /// A hardware GPU when one is found, else the CPU lane engine (a software adapter such as
@@ -27,9 +17,20 @@ pub enum BackendChoice {
     /// The rayon CPU path: the lane engine (SIMD across runs).
     Cpu,
     /// The scalar CPU reference path (one run at a time per thread, libm).
-    #[value(name = "cpu-scalar")]
     #[serde(rename = "cpu-scalar")]
     CpuScalar,
+}
+
+impl BackendChoice {
+    /// The choice as specs, manifests and the command line spell it.
+    pub fn name(self) -> &'static str {
+        match self {
+            BackendChoice::Auto => "auto",
+            BackendChoice::Gpu => "gpu",
+            BackendChoice::Cpu => "cpu",
+            BackendChoice::CpuScalar => "cpu-scalar",
+        }
+    }
 }
 
 /// Open the backend for a choice. `log` receives one line saying what was chosen and why.

@@ -148,7 +148,7 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
         #[command(flatten)]
-        opts: ascentmc::campaign::execution::slurm::SubmitOptions,
+        opts: ascentmc::commands::submit::SubmitArgs,
         /// Print the scripts and the sbatch commands; submit and write nothing.
         #[arg(long)]
         dry_run: bool,
@@ -374,56 +374,15 @@ fn run() -> Result<()> {
             shard,
             resume,
             no_report,
-        } => {
-            let (shard, skip_report) = match shard {
-                None => (None, no_report),
-                Some(ShardArg::Fixed(i, n)) => (Some((i, n)), no_report),
-                // An array task never writes the report: the dependent job does.
-                Some(ShardArg::Slurm) => (
-                    Some(
-                        ascentmc::campaign::execution::slurm::shard_from_env(&|k| {
-                            std::env::var(k).ok()
-                        })
-                        .map_err(anyhow::Error::msg)?,
-                    ),
-                    true,
-                ),
-            };
-            commands::campaign::campaign(
-                &spec,
-                ascentmc::campaign::CampaignOptions {
-                    backend,
-                    runs,
-                    out,
-                    shard,
-                    resume,
-                    progress: true,
-                    skip_report,
-                    ..Default::default()
-                },
-            )
-        }
+        } => campaign(spec, backend, runs, out, shard, resume, no_report),
         Command::Submit {
             spec,
             slurm: _,
             out,
             opts,
             dry_run,
-        } => commands::submit::submit(&spec, out, &opts, dry_run),
-        Command::Report { dir, partial } => {
-            ascentmc::campaign::analysis::report::write_report(&dir, partial)
-                .map_err(anyhow::Error::msg)?;
-            if let Ok(m) = ascentmc::campaign::execution::manifest::Manifest::require(&dir) {
-                for d in ascentmc::campaign::execution::manifest::folder_drift(&dir, &m) {
-                    eprintln!("warning: {d}");
-                }
-            }
-            println!(
-                "wrote {0}/report.md, {0}/report.html and {0}/summary.json",
-                dir.display()
-            );
-            Ok(())
-        }
+        } => commands::submit::submit(&spec, out, &opts.into(), dry_run),
+        Command::Report { dir, partial } => report(&dir, partial),
         Command::Compare { a, b, out, partial } => {
             let out =
                 out.unwrap_or_else(|| ascentmc::campaign::analysis::compare::default_out(&a, &b));
@@ -485,34 +444,95 @@ fn run() -> Result<()> {
             first,
             out,
             runs,
-        } => {
-            let rows = commands::family::family(&commands::family::FamilyArgs {
-                seed,
-                count,
-                first,
-                out: out.clone(),
-                runs,
-            })?;
-            println!(
-                "{}",
-                commands::family::table(&rows).lines().next().unwrap_or("")
-            );
-            println!("  wrote {0}/family.md and {0}/family.jsonl", out.display());
+        } => family(seed, count, first, out, runs),
+        Command::Adapter { json } => adapter(json),
+    }
+}
+
+/// `ascentmc adapter`: the GPU adapter wgpu finds, or exit 2 saying why there is none.
+fn adapter(json: bool) -> Result<()> {
+    match ascentmc::gpu::GpuContext::new() {
+        Ok(ctx) => {
+            if json {
+                println!("{}", ctx.adapter_json());
+            } else {
+                println!("{}", ctx.adapter_line());
+            }
             Ok(())
         }
-        Command::Adapter { json } => match ascentmc::gpu::GpuContext::new() {
-            Ok(ctx) => {
-                if json {
-                    println!("{}", ctx.adapter_json());
-                } else {
-                    println!("{}", ctx.adapter_line());
-                }
-                Ok(())
-            }
-            Err(e) => {
-                eprintln!("{e}");
-                std::process::exit(2);
-            }
-        },
+        Err(e) => {
+            eprintln!("{e}");
+            std::process::exit(2);
+        }
     }
+}
+
+/// `ascentmc campaign`: the shard (a Slurm array task's from its environment) and the run.
+#[allow(clippy::too_many_arguments)]
+fn campaign(
+    spec: PathBuf,
+    backend: Option<BackendChoice>,
+    runs: Option<usize>,
+    out: Option<PathBuf>,
+    shard: Option<ShardArg>,
+    resume: bool,
+    no_report: bool,
+) -> Result<()> {
+    let (shard, skip_report) = match shard {
+        None => (None, no_report),
+        Some(ShardArg::Fixed(i, n)) => (Some((i, n)), no_report),
+        // An array task never writes the report: the dependent job does.
+        Some(ShardArg::Slurm) => (
+            Some(
+                ascentmc::campaign::execution::slurm::shard_from_env(&|k| std::env::var(k).ok())
+                    .map_err(anyhow::Error::msg)?,
+            ),
+            true,
+        ),
+    };
+    commands::campaign::campaign(
+        &spec,
+        ascentmc::campaign::CampaignOptions {
+            backend,
+            runs,
+            out,
+            shard,
+            resume,
+            progress: true,
+            skip_report,
+            ..Default::default()
+        },
+    )
+}
+
+/// `ascentmc report`: the report of a folder, and the drift of its files since it was flown.
+fn report(dir: &std::path::Path, partial: bool) -> Result<()> {
+    ascentmc::campaign::analysis::report::write_report(dir, partial).map_err(anyhow::Error::msg)?;
+    if let Ok(m) = ascentmc::campaign::execution::manifest::Manifest::require(dir) {
+        for d in ascentmc::campaign::execution::manifest::folder_drift(dir, &m) {
+            eprintln!("warning: {d}");
+        }
+    }
+    println!(
+        "wrote {0}/report.md, {0}/report.html and {0}/summary.json",
+        dir.display()
+    );
+    Ok(())
+}
+
+/// `ascentmc family`: the family flown, its summary line and where the table went.
+fn family(seed: u64, count: u64, first: u64, out: PathBuf, runs: usize) -> Result<()> {
+    let rows = commands::family::family(&commands::family::FamilyArgs {
+        seed,
+        count,
+        first,
+        out: out.clone(),
+        runs,
+    })?;
+    println!(
+        "{}",
+        commands::family::table(&rows).lines().next().unwrap_or("")
+    );
+    println!("  wrote {0}/family.md and {0}/family.jsonl", out.display());
+    Ok(())
 }

@@ -13,6 +13,7 @@ pub mod rerun;
 pub mod simulate;
 pub mod status;
 pub mod submit;
+pub mod values;
 
 /// `--vehicle FILE` as the commands take it (the paper's vehicle without one), with its
 /// hand-over flight-path angle chosen where the file asks the optimum for it.

@@ -3,6 +3,46 @@
 use anyhow::Result;
 use std::path::PathBuf;
 
+/// `ascentmc submit`'s options: what it asks of the cluster (`slurm::SubmitOptions`).
+#[derive(Clone, Debug, Default, clap::Args)]
+pub struct SubmitArgs {
+    /// Array tasks (shards).
+    #[arg(long)]
+    pub tasks: usize,
+    /// Slurm partition.
+    #[arg(long)]
+    pub partition: Option<String>,
+    /// Time limit per task (Slurm's format, e.g. 01:00:00).
+    #[arg(long)]
+    pub time: Option<String>,
+    /// GPUs per task (asks for --gres=gpu:K).
+    #[arg(long)]
+    pub gpus_per_task: Option<usize>,
+    /// CPUs per task (rayon is sized from it on the node) [default: 1].
+    #[arg(long)]
+    pub cpus_per_task: Option<usize>,
+    /// Override the spec's backend on the nodes.
+    #[arg(long, value_enum)]
+    pub backend: Option<crate::backend::BackendChoice>,
+    /// Submit the array held (start it with `scontrol release ID`).
+    #[arg(long)]
+    pub hold: bool,
+}
+
+impl From<SubmitArgs> for crate::campaign::execution::slurm::SubmitOptions {
+    fn from(a: SubmitArgs) -> Self {
+        crate::campaign::execution::slurm::SubmitOptions {
+            tasks: a.tasks,
+            partition: a.partition,
+            time: a.time,
+            gpus_per_task: a.gpus_per_task,
+            cpus_per_task: a.cpus_per_task,
+            backend: a.backend,
+            hold: a.hold,
+        }
+    }
+}
+
 /// `ascentmc submit`: validate the spec, write the array and report scripts into OUT/slurm/
 /// and submit them (or print them with --dry-run).
 pub fn submit(

@@ -19,7 +19,7 @@ use num_dual::{hessian, DualNum};
 use serde::{Deserialize, Serialize};
 
 /// Which B_beta the linearised H_beta = 0 uses (docs/model.md R6).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum Variant {
     /// The paper's printed B_beta (its gains and tables were computed this way).

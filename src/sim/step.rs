@@ -101,7 +101,7 @@ use crate::num::{Mask, Real};
 use serde::{Deserialize, Serialize};
 
 /// How the closed loop chooses its steps.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum StepMode {
     /// At most dt, at most `stiffness_factor / rho` (the pitch-mode bound), error-checked on

@@ -20,7 +20,7 @@ use crate::sim::{RunParams, RunResult, SimSettings};
 use std::path::{Path, PathBuf};
 
 /// Which engine re-flies the run (`rerun --backend`).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum RerunEngine {
     /// The one the folder's manifest names (bit for bit).
     #[default]

@@ -63,28 +63,21 @@ pub fn size_rayon_from_env() {
 }
 
 /// What `ascentmc submit` asks of the cluster (its command-line options).
-#[derive(Clone, Debug, Default, clap::Args)]
+#[derive(Clone, Debug, Default)]
 pub struct SubmitOptions {
     /// Array tasks (shards).
-    #[arg(long)]
     pub tasks: usize,
     /// Slurm partition.
-    #[arg(long)]
     pub partition: Option<String>,
     /// Time limit per task (Slurm's format, e.g. 01:00:00).
-    #[arg(long)]
     pub time: Option<String>,
     /// GPUs per task (asks for --gres=gpu:K).
-    #[arg(long)]
     pub gpus_per_task: Option<usize>,
     /// CPUs per task (rayon is sized from it on the node) [default: 1].
-    #[arg(long)]
     pub cpus_per_task: Option<usize>,
     /// Override the spec's backend on the nodes.
-    #[arg(long, value_enum)]
     pub backend: Option<crate::backend::BackendChoice>,
     /// Submit the array held (start it with `scontrol release ID`).
-    #[arg(long)]
     pub hold: bool,
 }
 
@@ -118,11 +111,10 @@ pub fn scripts(
         head += &format!("#SBATCH --time={t}\n");
     }
     let cpus = o.cpus_per_task.unwrap_or(1);
-    // The choice as `campaign --backend` spells it (the same clap value names).
+    // The choice as `campaign --backend` spells it.
     let backend = o
         .backend
-        .and_then(|b| clap::ValueEnum::to_possible_value(&b))
-        .map(|v| format!(" --backend {}", v.get_name()))
+        .map(|b| format!(" --backend {}", b.name()))
         .unwrap_or_default();
     let gres = o
         .gpus_per_task
