@@ -529,6 +529,9 @@ fn size_draw(seed: u64, index: u64, d: Draw) -> Result<Generated, Option<Box<Gen
             // An optimum that burns past the last stage's burnout: its m_f says how much more
             // delta-v the file needs.
             Err(StartError::Propellant { m_f, .. }) if m_f > 0.0 => m_f,
+            // No optimum, and the best flown steering burns past burnout: its m_f bounds what
+            // the file lacks (the optimum would spend no more).
+            Err(StartError::GuessPropellant { guess_m_f, .. }) if guess_m_f > 0.0 => guess_m_f,
             // No optimum: the vehicle stays as drawn, to be refused with its reason.
             Err(_) => break,
         };

@@ -792,6 +792,30 @@ fn an_upper_stage_handed_over_fast_may_have_less_thrust_than_weight() {
 }
 
 #[test]
+fn a_flown_guess_past_burnout_without_an_extremal_names_the_propellant() {
+    // A generated one-stage vehicle whose best flown steering reaches the orbit only past its
+    // burnout mass, and whose Newton solves (from the guess, and from the vacuum problem) find
+    // no extremal: the refusal names the propellant, with the guess's mass against burnout.
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let def = VehicleDef::load(&root.join("tests/data/vehicles/short_of_propellant.toml"))
+        .expect("the file reads");
+    let e = Reference::solve(&Problem::of(def), &SolveSettings::default())
+        .err()
+        .expect("a vehicle short of propellant is refused");
+    let m = e.to_string();
+    match e {
+        ascentmc::ocp::start::StartError::GuessPropellant {
+            guess_m_f, burnout, ..
+        } => assert!(guess_m_f < burnout, "{m}"),
+        _ => panic!("refused for its propellant: {m}"),
+    }
+    assert!(m.contains("has not the propellant"), "{m}");
+    assert!(m.contains("below the last stage's burnout mass"), "{m}");
+    assert!(m.contains("ideal delta-v"), "{m}");
+    assert!(!m.contains("NaN"), "{m}");
+}
+
+#[test]
 fn a_first_guess_that_cannot_fly_names_the_likely_cause() {
     // The three-stage example with its last stage's burnout mass raised to 13 t (almost no
     // propellant): the ideal delta-v falls far short of the target's energy, and its mass at

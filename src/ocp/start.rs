@@ -60,6 +60,19 @@ pub enum StartError {
     )]
     Propellant { m_f: f64, burnout: f64 },
     #[error(
+        "no extremal found from the flown guess ({solver}), and the best flown steering reaches \
+        the target orbit only at m_f = {guess_m_f:.0} kg, {short:.0} kg below the last stage's \
+        burnout mass {burnout:.0} kg: the vehicle likely has not the propellant for this orbit from \
+        this hand-over ({diagnosis})",
+        short = .burnout - .guess_m_f
+    )]
+    GuessPropellant {
+        guess_m_f: f64,
+        burnout: f64,
+        solver: String,
+        diagnosis: String,
+    },
+    #[error(
         "the optimum leaves stage {stage}'s aerodynamic table at t = {t:.2} s (Mach {mach:.3}, \
         alpha {alpha_deg:.3} deg, qbar {qbar:.1} Pa; the table spans Mach {mach_range:?}, alpha \
         {alpha_range:?} deg): extend the table, or raise its clamp_below_qbar_pa above this \
@@ -151,10 +164,46 @@ pub(crate) fn solve_from_scratch_with_jacobian(
     let guess_failed = || StartError::Guess {
         diagnosis: super::feasibility::diagnosis(p),
     };
-    let (first, mut log) = first_attempt(p, s).ok_or_else(guess_failed)?;
+    let (first, log) = first_attempt(p, s).ok_or_else(guess_failed)?;
     if let Some(solved) = first {
         return Ok(solved);
     }
+    let guess_m_f = log.guess_m_f_kg;
+    from_vacuum(p, s, log).map_err(|e| {
+        // Where no extremal is found and the guess itself burns past the last stage's burnout,
+        // the vehicle's propellant is the likely cause, not the solver.
+        let burnout = p.vehicle.def.empty_mass();
+        match e {
+            StartError::Shooting { .. } if guess_m_f < burnout => StartError::GuessPropellant {
+                guess_m_f,
+                burnout,
+                solver: e.to_string(),
+                diagnosis: super::feasibility::diagnosis(p),
+            },
+            e => e,
+        }
+    })
+}
+
+/// The fallback of the automatic start: the vacuum problem from its flown guess, then
+/// continuation in the aerodynamic scale to the full problem.
+#[allow(clippy::type_complexity)]
+fn from_vacuum(
+    p: &Problem,
+    s: &SolveSettings,
+    mut log: StartLog,
+) -> Result<
+    (
+        Shooting,
+        DVector<f64>,
+        StartLog,
+        Option<nalgebra::DMatrix<f64>>,
+    ),
+    StartError,
+> {
+    let guess_failed = || StartError::Guess {
+        diagnosis: super::feasibility::diagnosis(p),
+    };
     // Continuation from the vacuum problem.
     let pv = p.with_aero_scale(0.0);
     let (sys0, x0, _) = from_flight(&pv, s.n1, s.n2, s.dt).ok_or_else(guess_failed)?;
