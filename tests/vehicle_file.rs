@@ -799,9 +799,9 @@ fn a_flown_guess_past_burnout_without_an_extremal_names_the_propellant() {
     let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let def = VehicleDef::load(&root.join("tests/data/vehicles/short_of_propellant.toml"))
         .expect("the file reads");
-    let e = Reference::solve(&Problem::of(def), &SolveSettings::default())
-        .err()
-        .expect("a vehicle short of propellant is refused");
+    let Err(e) = Reference::solve(&Problem::of(def), &SolveSettings::default()) else {
+        panic!("a vehicle short of propellant is refused");
+    };
     let m = e.to_string();
     match e {
         ascentmc::ocp::start::StartError::GuessPropellant {

@@ -145,26 +145,30 @@ impl Default for SolveSettings {
     }
 }
 
+/// A started solve: the shooting system, its solution, how it was found, and the Jacobian at
+/// the solution where Newton computed it.
+pub(crate) type Started = (
+    Shooting,
+    DVector<f64>,
+    StartLog,
+    Option<nalgebra::DMatrix<f64>>,
+);
+
+/// The refusal of a problem whose first guess cannot fly, with the likely causes.
+fn guess_failed(p: &Problem) -> StartError {
+    StartError::Guess {
+        diagnosis: super::feasibility::diagnosis(p),
+    }
+}
+
 /// Solve `p` from nothing: flown guess, multiple shooting, and (only if that fails)
 /// continuation in the aerodynamic scale; with the Jacobian at the solution when Newton
 /// computed it.
-#[allow(clippy::type_complexity)]
 pub(crate) fn solve_from_scratch_with_jacobian(
     p: &Problem,
     s: &SolveSettings,
-) -> Result<
-    (
-        Shooting,
-        DVector<f64>,
-        StartLog,
-        Option<nalgebra::DMatrix<f64>>,
-    ),
-    StartError,
-> {
-    let guess_failed = || StartError::Guess {
-        diagnosis: super::feasibility::diagnosis(p),
-    };
-    let (first, log) = first_attempt(p, s).ok_or_else(guess_failed)?;
+) -> Result<Started, StartError> {
+    let (first, log) = first_attempt(p, s).ok_or_else(|| guess_failed(p))?;
     if let Some(solved) = first {
         return Ok(solved);
     }
@@ -187,26 +191,10 @@ pub(crate) fn solve_from_scratch_with_jacobian(
 
 /// The fallback of the automatic start: the vacuum problem from its flown guess, then
 /// continuation in the aerodynamic scale to the full problem.
-#[allow(clippy::type_complexity)]
-fn from_vacuum(
-    p: &Problem,
-    s: &SolveSettings,
-    mut log: StartLog,
-) -> Result<
-    (
-        Shooting,
-        DVector<f64>,
-        StartLog,
-        Option<nalgebra::DMatrix<f64>>,
-    ),
-    StartError,
-> {
-    let guess_failed = || StartError::Guess {
-        diagnosis: super::feasibility::diagnosis(p),
-    };
+fn from_vacuum(p: &Problem, s: &SolveSettings, mut log: StartLog) -> Result<Started, StartError> {
     // Continuation from the vacuum problem.
     let pv = p.with_aero_scale(0.0);
-    let (sys0, x0, _) = from_flight(&pv, s.n1, s.n2, s.dt).ok_or_else(guess_failed)?;
+    let (sys0, x0, _) = from_flight(&pv, s.n1, s.n2, s.dt).ok_or_else(|| guess_failed(p))?;
     let out = newton::solve(&sys0, x0, &s.newton);
     if !out.converged {
         return Err(StartError::Shooting {
@@ -253,19 +241,7 @@ fn from_vacuum(
 /// orbit), then damped Newton from it on the full problem, giving up early where it stalls.
 /// The solution where it converged to an extremal with at least the guess's final mass (a
 /// feasible flight of the same problem: one with less is not the minimum), and the log.
-#[allow(clippy::type_complexity)]
-pub(crate) fn first_attempt(
-    p: &Problem,
-    s: &SolveSettings,
-) -> Option<(
-    Option<(
-        Shooting,
-        DVector<f64>,
-        StartLog,
-        Option<nalgebra::DMatrix<f64>>,
-    )>,
-    StartLog,
-)> {
+pub(crate) fn first_attempt(p: &Problem, s: &SolveSettings) -> Option<(Option<Started>, StartLog)> {
     let mut log = StartLog::default();
     let (sys, x0, fl) = from_flight(p, s.n1, s.n2, s.dt)?;
     log.guess_law = Some(fl.law);
