@@ -156,7 +156,7 @@ pub fn fly_one(g: &Generated, dir: &Path, runs: usize) -> Result<FamilyRow> {
     let cache = dir.join(".cache");
     std::fs::remove_dir_all(&cache).ok();
     let t0 = Instant::now();
-    let def = match crate::campaign::definition::chosen_vehicle(def) {
+    let def = match crate::ocp::hand_over::choose_named(def) {
         Ok(def) => def,
         Err(m) => {
             row.refusal_physical = Some(is_physical(&m));

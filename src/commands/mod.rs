@@ -21,13 +21,7 @@ pub fn vehicle(
     path: Option<&std::path::Path>,
 ) -> anyhow::Result<&'static crate::model::VehicleDef> {
     let def = crate::model::VehicleDef::from_option(path)?;
-    crate::ocp::hand_over::choose(def).map_err(|e| {
-        anyhow::anyhow!(
-            "choosing the hand-over flight-path angle of {} ({}): {e}",
-            def.name,
-            def.file
-        )
-    })
+    crate::ocp::hand_over::choose_named(def).map_err(anyhow::Error::msg)
 }
 
 /// The error and its causes, each said once ("a: b: c"; a cause whose text its parent already

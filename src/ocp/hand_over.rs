@@ -46,6 +46,17 @@ pub fn choose(def: &'static VehicleDef) -> Result<&'static VehicleDef, StartErro
     choose_with(def, &SolveSettings::default())
 }
 
+/// `choose`, its refusal naming the vehicle and its file (as the commands and campaign specs
+/// report it).
+pub fn choose_named(def: &'static VehicleDef) -> Result<&'static VehicleDef, String> {
+    choose(def).map_err(|e| {
+        format!(
+            "choosing the hand-over flight-path angle of {} ({}): {e}",
+            def.name, def.file
+        )
+    })
+}
+
 /// `choose` with the solves' settings (their time limit bounds the whole choice).
 pub fn choose_with(
     def: &'static VehicleDef,

@@ -9,6 +9,13 @@ use super::start::{self, SolveSettings, StartError, StartLog};
 use crate::model::Stage;
 use nalgebra::DVector;
 
+/// `settings` with Newton's deadline at their time limit from now (one solve's guard).
+fn guarded(settings: &SolveSettings) -> SolveSettings {
+    let mut g = *settings;
+    g.newton.deadline = Some(super::newton::Deadline::after(settings.time_limit_s));
+    g
+}
+
 /// A solved reference.
 #[derive(Clone, Debug)]
 pub struct Reference {
@@ -48,40 +55,37 @@ impl Reference {
         settings: &SolveSettings,
     ) -> Result<Self, StartError> {
         let t0 = std::time::Instant::now();
-        let mut guarded = *settings;
-        guarded.newton.deadline = Some(super::newton::Deadline::after(settings.time_limit_s));
+        let guarded = guarded(settings);
         if let Some((layout, x)) = super::hand_over::seed(problem, settings) {
             let sys = Shooting::new(*problem, layout);
             let out = super::newton::solve(&sys, x, &guarded.newton);
             if out.converged {
                 let log = StartLog {
-                    residual_history: out.history.clone(),
+                    residual_history: out.history,
                     ..StartLog::default()
                 };
-                let mut r = Self::finish(sys, out.x, *settings, out.history, log, t0);
-                r.jacobian_lu = out.jacobian.map(|j| j.lu());
-                return Ok(r);
+                return Ok(Self::started((sys, out.x, log, out.jacobian), settings, t0));
             }
         }
-        let (sys, x, log, jac) = start::solve_from_scratch_with_jacobian(problem, &guarded)?;
-        let mut r = Self::finish(sys, x, *settings, log.residual_history.clone(), log, t0);
-        r.jacobian_lu = jac.map(|j| j.lu());
-        Ok(r)
+        let solved = start::solve_from_scratch_with_jacobian(problem, &guarded)?;
+        Ok(Self::started(solved, settings, t0))
     }
 
     /// The automatic start's first attempt alone (`start::first_attempt`): the extremal where
     /// Newton from the flown guess converges on the full problem, without the continuation.
     pub(crate) fn first_attempt(problem: &Problem, settings: &SolveSettings) -> Option<Self> {
         let t0 = std::time::Instant::now();
-        let mut guarded = *settings;
-        guarded.newton.deadline = Some(super::newton::Deadline::after(settings.time_limit_s));
-        let ((sys, x, log, jac), _) = match start::first_attempt(problem, &guarded)? {
-            (Some(solved), log) => (solved, log),
-            (None, _) => return None,
-        };
+        let solved = start::first_attempt(problem, &guarded(settings))?.ok()?;
+        Some(Self::started(solved, settings, t0))
+    }
+
+    /// The reference of a started solve, with the LU factors of its Jacobian where Newton
+    /// computed one.
+    fn started(s: start::Started, settings: &SolveSettings, t0: std::time::Instant) -> Self {
+        let (sys, x, log, jac) = s;
         let mut r = Self::finish(sys, x, *settings, log.residual_history.clone(), log, t0);
         r.jacobian_lu = jac.map(|j| j.lu());
-        Some(r)
+        r
     }
 
     /// Every sample within its stage's aerodynamic table (or below the table's clamp floor of

@@ -168,10 +168,10 @@ pub(crate) fn solve_from_scratch_with_jacobian(
     p: &Problem,
     s: &SolveSettings,
 ) -> Result<Started, StartError> {
-    let (first, log) = first_attempt(p, s).ok_or_else(|| guess_failed(p))?;
-    if let Some(solved) = first {
-        return Ok(solved);
-    }
+    let log = match first_attempt(p, s).ok_or_else(|| guess_failed(p))? {
+        Ok(solved) => return Ok(solved),
+        Err(log) => log,
+    };
     let guess_m_f = log.guess_m_f_kg;
     from_vacuum(p, s, log).map_err(|e| {
         // Where no extremal is found and the guess itself burns past the last stage's burnout,
@@ -240,8 +240,8 @@ fn from_vacuum(p: &Problem, s: &SolveSettings, mut log: StartLog) -> Result<Star
 /// The first attempt of the automatic start: the flown guess (None where no guess reaches the
 /// orbit), then damped Newton from it on the full problem, giving up early where it stalls.
 /// The solution where it converged to an extremal with at least the guess's final mass (a
-/// feasible flight of the same problem: one with less is not the minimum), and the log.
-pub(crate) fn first_attempt(p: &Problem, s: &SolveSettings) -> Option<(Option<Started>, StartLog)> {
+/// feasible flight of the same problem: one with less is not the minimum), else the log.
+pub(crate) fn first_attempt(p: &Problem, s: &SolveSettings) -> Option<Result<Started, StartLog>> {
     let mut log = StartLog::default();
     let (sys, x0, fl) = from_flight(p, s.n1, s.n2, s.dt)?;
     log.guess_law = Some(fl.law);
@@ -255,9 +255,11 @@ pub(crate) fn first_attempt(p: &Problem, s: &SolveSettings) -> Option<(Option<St
     };
     let out = newton::solve(&sys, x0, &first);
     log.residual_history = out.history.clone();
-    let solved = (out.converged && final_mass(&sys, &out.x) >= log.guess_m_f_kg)
-        .then(|| (sys, out.x, log.clone(), out.jacobian));
-    Some((solved, log))
+    if out.converged && final_mass(&sys, &out.x) >= log.guess_m_f_kg {
+        Some(Ok((sys, out.x, log, out.jacobian)))
+    } else {
+        Some(Err(log))
+    }
 }
 
 /// Final mass \[kg\] of a shooting solution.

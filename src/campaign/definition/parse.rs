@@ -462,7 +462,7 @@ fn parse_vehicle(
     let path = base.join(v.get_ref());
     let def = crate::model::VehicleDef::load(&path)
         .map_err(|e| src.err(v.span(), "vehicle", e.to_string()))?;
-    super::chosen_vehicle(def).map_err(|e| src.err(v.span(), "vehicle", e))
+    crate::ocp::hand_over::choose_named(def).map_err(|e| src.err(v.span(), "vehicle", e))
 }
 
 fn parse_gimbal_limit(

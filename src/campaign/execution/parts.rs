@@ -167,7 +167,7 @@ pub fn parts_spec(t: &Table) -> Result<Spec, String> {
     let spec_text = t.meta_value("spec").ok_or("the parts carry no spec")?;
     // Parts written before vehicle files flew the paper's vehicle.
     let vehicle = match t.meta_value("vehicle") {
-        Some(v) => Some(crate::campaign::definition::chosen_vehicle(
+        Some(v) => Some(crate::ocp::hand_over::choose_named(
             crate::model::VehicleDef::intern(
                 crate::model::VehicleDef::parse(v, "the parts' vehicle")
                     .map_err(|e| e.to_string())?,
