@@ -41,20 +41,22 @@ pub(crate) fn slow_rates_in<R: ParamOps<P>, P: Copy, K: Kernels<R>>(
     air: &Air<R>,
 ) -> ([R; 5], Forces<R>) {
     let f = forces::<R, P, K>(veh, r, air.speed, alpha - air.delta);
+    let g = gravity(veh.planet, r);
     (
-        slow_rates_given::<R, P, K>(veh, &f, r, v, (sg, cg), m, alpha, beta, air),
+        slow_rates_given::<R, P, K>(veh, &f, g, r, v, (sg, cg), m, alpha, beta, air),
         f,
     )
 }
 
 /// The slow-state derivatives of `slow_rates_in` from the forces `f` already computed at
-/// (r, air-relative speed, alpha - delta): for callers that need the forces first (the
-/// reduced problem's moment balance gives beta from them).
+/// (r, air-relative speed, alpha - delta) and the gravity `g` at r: for callers that need
+/// the forces first (the reduced problem's moment balance gives beta from them).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub(crate) fn slow_rates_given<R: ParamOps<P>, P: Copy, K: Kernels<R>>(
     veh: &StageVehicle<P>,
     f: &Forces<R>,
+    g: R,
     r: R,
     v: R,
     (sg, cg): (R, R),
@@ -63,7 +65,6 @@ pub(crate) fn slow_rates_given<R: ParamOps<P>, P: Copy, K: Kernels<R>>(
     beta: R,
     air: &Air<R>,
 ) -> [R; 5] {
-    let g = gravity(veh.planet, r);
     let ab = alpha + beta;
     let (sab, cab) = K::sin_cos(ab);
     let (along, perp) = rotate_aero(f.lift, f.drag, air);
@@ -86,13 +87,37 @@ pub(crate) fn full_rates<R: ParamOps<P>, P: Copy, K: Kernels<R>>(
     beta: R,
     air: &Air<R>,
 ) -> ([R; 7], Forces<R>) {
+    let alpha = x[5] - x[3];
+    let f = forces::<R, P, K>(veh, x[0], air.speed, alpha - air.delta);
+    let g = gravity(veh.planet, x[0]);
+    let i = iyy(veh, x[4]);
+    (
+        full_rates_given::<R, P, K>(veh, &f, g, i, x, sc_gamma, beta, air),
+        f,
+    )
+}
+
+/// The 7-state derivative of `full_rates` from the forces `f`, the gravity `g` and the
+/// pitch inertia `iyy` at the state `x`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(crate) fn full_rates_given<R: ParamOps<P>, P: Copy, K: Kernels<R>>(
+    veh: &StageVehicle<P>,
+    f: &Forces<R>,
+    g: R,
+    iyy: R,
+    x: &[R; 7],
+    sc_gamma: (R, R),
+    beta: R,
+    air: &Air<R>,
+) -> [R; 7] {
     let (r, v, gamma, m, theta, q) = (x[0], x[2], x[3], x[4], x[5], x[6]);
     let alpha = theta - gamma;
-    let (s, f) = slow_rates_in::<R, P, K>(veh, r, v, sc_gamma, m, alpha, beta, air);
+    let s = slow_rates_given::<R, P, K>(veh, f, g, r, v, sc_gamma, m, alpha, beta, air);
     // theta' = q + V cos(gamma) / r: the second term is phi' (eq. 2.1b).
     let theta_dot = q + s[1];
-    let q_dot = (f.moment - f.thrust * veh.arm * K::sin(beta)) / iyy(veh, m);
-    ([s[0], s[1], s[2], s[3], s[4], theta_dot, q_dot], f)
+    let q_dot = (f.moment - f.thrust * veh.arm * K::sin(beta)) / iyy;
+    [s[0], s[1], s[2], s[3], s[4], theta_dot, q_dot]
 }
 
 /// Slow-state derivatives in still air for one run (libm; f64 or dual numbers): returns
@@ -143,7 +168,8 @@ where
 {
     let sc = Libm::sin_cos(gamma);
     let air = Air::still(v);
-    slow_rates_given::<R, f64, Libm>(sv, f, r, v, sc, m, alpha, beta, &air)
+    let g = gravity(sv.planet, r);
+    slow_rates_given::<R, f64, Libm>(sv, f, g, r, v, sc, m, alpha, beta, &air)
 }
 
 /// Full 7-state equations of motion (paper eq. 2.1) in still air for gimbal angle `beta`, one

@@ -16,8 +16,8 @@
 //! e = beta_max / K_btheta, instead of a saturated step. Within the limit the law is the
 //! paper's, unchanged.
 
-use super::schedule::{Cursor, ScheduleRows, StageIndex};
-use crate::num::{Lanes, Mask};
+use super::schedule::{Cursor, ScheduleRows, ScheduleValues, StageIndex};
+use crate::num::{Lanes, Mask, Real};
 
 /// Options of the law.
 #[derive(Clone, Copy, Debug, Default, serde::Serialize, serde::Deserialize, PartialEq)]
@@ -61,34 +61,62 @@ pub(crate) fn command<R: Lanes>(
     opts: &LawOptions,
     gimbal_limit: f64,
 ) -> Command<R> {
-    let (r, v, gamma, m, theta, q) = (x[0], x[2], x[3], x[4], x[5], x[6]);
-    let s = rows.at(ix, cursor, m);
-    let zero = R::splat(0.0);
-    let (dr, dv, dg) = if opts.no_outer_loop {
-        (zero, zero, zero)
-    } else {
-        (r - s.r, v - s.v, gamma - s.gamma)
-    };
-    let theta_cmd = alpha_switch.select(
-        gamma,
-        s.theta + s.k_thetar * dr + s.k_thetav * dv + s.k_thetagamma * dg,
-    );
-    let q_ref = if opts.pitch_rate_reference {
-        s.q_ref
-    } else {
-        zero
-    };
-    let k_q = s.k_bq * rows.tau_p;
+    let s = rows.at(ix, cursor, x[4]);
     let limit = if opts.unlimited_attitude {
         f64::INFINITY
     } else {
         gimbal_limit
     };
+    // Without the outer loop the reference state is the run's own: dr = dV = dgamma = 0.
+    let s = if opts.no_outer_loop {
+        ScheduleValues {
+            r: x[0],
+            v: x[2],
+            gamma: x[3],
+            ..s
+        }
+    } else {
+        s
+    };
+    let k = LawConstants {
+        tau_p: R::splat(rows.tau_p),
+        attitude_limit: R::splat(limit),
+        q_ref: R::Mask::splat(opts.pitch_rate_reference),
+    };
+    command_given(&s, x, alpha_switch, &k)
+}
+
+/// What the law reads besides the schedule: the pitch time scale tau_p \[s\], the limit on
+/// the attitude term \[rad\] (+inf: none), and whether q_ref is the reference's pitch rate.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct LawConstants<R: Real> {
+    pub tau_p: R,
+    pub attitude_limit: R,
+    pub q_ref: R::Mask,
+}
+
+/// The law (paper 7.1) at the state `x` from the schedule's values `s` at its mass.
+#[inline(always)]
+pub(crate) fn command_given<R: Real>(
+    s: &ScheduleValues<R>,
+    x: &[R; 7],
+    alpha_switch: R::Mask,
+    k: &LawConstants<R>,
+) -> Command<R> {
+    let (r, v, gamma, theta, q) = (x[0], x[2], x[3], x[5], x[6]);
+    let (dr, dv, dg) = (r - s.r, v - s.v, gamma - s.gamma);
+    let theta_cmd = alpha_switch.select(
+        gamma,
+        s.theta + s.k_thetar * dr + s.k_thetav * dv + s.k_thetagamma * dg,
+    );
+    let q_ref = k.q_ref.select(s.q_ref, R::splat(0.0));
+    let k_q = s.k_bq * k.tau_p;
+    let limit = k.attitude_limit;
     let beta = s.beta
         + s.k_br * dr
         + s.k_bv * dv
         + s.k_bgamma * dg
-        + (s.k_btheta * (theta - theta_cmd)).clamp(-limit, limit)
+        + (s.k_btheta * (theta - theta_cmd)).clamp_to(-limit, limit)
         + k_q * (q - q_ref);
     Command {
         beta,

@@ -77,7 +77,7 @@ pub(crate) fn coefficients<R: ParamOps<P>, P: Copy, K: Kernels<R>>(
 /// Appendix A's three coefficients, never outside. (A function, not a closure: the lane
 /// engine's target-feature code inlines only what is marked so.)
 #[inline(always)]
-fn appendix_a<R: Real, K: Kernels<R>>(mach: R, a_d: R) -> Coefficients<R> {
+pub(crate) fn appendix_a<R: Real, K: Kernels<R>>(mach: R, a_d: R) -> Coefficients<R> {
     Coefficients {
         cl: lift_coefficient(mach, a_d),
         cd: drag_coefficient::<R, K>(mach, a_d),

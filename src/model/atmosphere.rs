@@ -8,16 +8,13 @@ use crate::num::{Kernels, Mask, Real};
 use serde::Serialize;
 
 /// Speed of sound \[m/s\]: a = a0 sum c_i h^i (Appendix A), held at its 160 km value above
-/// 160 km (docs/model.md R4). Horner form.
+/// 160 km (docs/model.md R4). Horner form (expanded about the middle of the fit's range where
+/// the number type asks: Real::polynomial).
 #[inline(always)]
 pub fn sound_speed<R: Real>(h_km: R) -> R {
     let hold = R::splat(SOUND_HOLD_KM);
     let h = h_km.gt(hold).select(hold, h_km);
-    let mut p = R::splat(SOUND_C[6]);
-    for i in (0..6).rev() {
-        p = p * h + SOUND_C[i];
-    }
-    p * SOUND_A0
+    h.polynomial(&SOUND_C, SOUND_HOLD_KM / 2.0) * SOUND_A0
 }
 
 /// Density \[kg/m^3\]: rho = b3 exp(-b1 - b2 h + b1 exp(-(a1 h + a2 h^2 + a3 h^3 + a4 h^4)))

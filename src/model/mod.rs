@@ -23,8 +23,15 @@ pub use vehicle::{Forces, Stage, StageVehicle, Vehicle, MAX_STAGES};
 /// Gravity g = g0 (Re / r)^2 \[m/s^2\] (paper 2.1) on the planet `d`.
 #[inline(always)]
 pub(crate) fn gravity<R: crate::num::Real>(d: &planet::Planet, r: R) -> R {
-    let x = r.recip() * d.radius;
-    x * x * d.g0
+    gravity_at(d.radius, d.g0, r)
+}
+
+/// Gravity g = g0 (Re / r)^2 \[m/s^2\] (paper 2.1) at radius `r` on a planet of radius
+/// `radius` and surface gravity `g0`.
+#[inline(always)]
+pub(crate) fn gravity_at<R: crate::num::ParamOps<P>, P: Copy>(radius: P, g0: P, r: R) -> R {
+    let x = r.recip() * radius;
+    x * x * g0
 }
 
 /// The paper's initial state (docs/model.md; q0 per R8: -V0 cos(gamma0)/r0 so that theta-dot = 0).

@@ -2,11 +2,11 @@
 //! e^2 = 1 + (r V^2 cos^2 gamma / mu)(r V^2 / mu - 2), about the vehicle's planet.
 
 use super::planet::Planet;
-use crate::num::{Kernels, Libm, Mask, Real};
+use crate::num::{Kernels, Libm, Mask, ParamOps, Real};
 
 /// Semi-major axis \[m\] about a planet of gravitational parameter `mu`.
 #[inline(always)]
-pub(crate) fn semi_major_axis<R: Real>(mu: f64, r: R, v: R) -> R {
+pub(crate) fn semi_major_axis<R: ParamOps<P>, P: Copy>(mu: P, r: R, v: R) -> R {
     (r.recip() * 2.0 - v * v / mu).recip()
 }
 

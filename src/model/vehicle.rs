@@ -262,7 +262,7 @@ impl Vehicle {
 /// stage's table (model::pitch_inertia) x scale, of the vehicle `v` in its stage.
 #[inline(always)]
 pub(crate) fn iyy<R: ParamOps<P>, P: Copy>(v: &StageVehicle<P>, m: R) -> R {
-    let linear = m * v.iyy_per_mass + v.iyy_b;
+    let linear = iyy_fit(v, m);
     if v.inertia_tables.tables.is_empty() {
         return linear * v.iyy_scale;
     }
@@ -270,8 +270,17 @@ pub(crate) fn iyy<R: ParamOps<P>, P: Copy>(v: &StageVehicle<P>, m: R) -> R {
     v.inertia_tables.at(index, m, linear) * v.iyy_scale
 }
 
+/// The linear pitch-inertia fit Iyy = A m / m_t + B \[kg m^2\] (paper 2.1) of the vehicle `v`
+/// in its stage, before the run's scale.
+#[inline(always)]
+pub(crate) fn iyy_fit<R: ParamOps<P>, P: Copy>(v: &StageVehicle<P>, m: R) -> R {
+    m * v.iyy_per_mass + v.iyy_b
+}
+
 /// Forces and moment on the vehicle `v` at radius `r` \[m\], air-relative speed `speed`
-/// \[m/s\] and angle of attack `alpha` \[rad\] (Appendix A; paper 2.1 for the thrust).
+/// \[m/s\] and angle of attack `alpha` \[rad\] (Appendix A; paper 2.1 for the thrust): the
+/// vehicle's atmosphere and aerodynamics looked up (fit or table) at the flight condition,
+/// then `forces_given`.
 #[inline(always)]
 pub fn forces<R: ParamOps<P>, P: Copy, K: Kernels<R>>(
     v: &StageVehicle<P>,
@@ -281,30 +290,76 @@ pub fn forces<R: ParamOps<P>, P: Copy, K: Kernels<R>>(
 ) -> Forces<R> {
     let h_km = (r - v.planet.radius) * 1e-3;
     let atm = Atmosphere::of::<K>(v.atmosphere, h_km);
-    let rho = atm.density * v.density_scale;
-    let p = atm.pressure * v.density_scale;
-    let mach = speed / atm.sound_speed;
-    let qbar = rho * speed * speed * 0.5;
-    let a_d = alpha * (180.0 / std::f64::consts::PI);
-    let c = aero::coefficients::<R, P, K>(v.aero_tables, v.aero, mach, a_d);
+    let fc = flight_condition(v, atm.density, atm.sound_speed, speed, alpha);
+    let c = aero::coefficients::<R, P, K>(v.aero_tables, v.aero, fc.mach, fc.alpha_deg);
+    forces_given(v, &fc, &c)
+}
+
+/// The flight condition the aerodynamics are looked up at.
+#[derive(Clone, Copy, Debug)]
+pub struct FlightCondition<R> {
+    pub sound_speed: R,
+    /// Density and static pressure with the run's density scale.
+    pub density: R,
+    pub pressure: R,
+    pub mach: R,
+    /// Dynamic pressure qbar = rho V^2 / 2 \[Pa\].
+    pub qbar: R,
+    /// The angle of attack \[rad\] and in degrees (the coefficients' argument, R7).
+    pub alpha: R,
+    pub alpha_deg: R,
+}
+
+/// The flight condition of `v` in air of density `rho` \[kg/m^3\] and speed of sound
+/// `sound_speed` \[m/s\] (before the run's density scale), at air-relative `speed` \[m/s\] and
+/// angle of attack `alpha` \[rad\]: p = rho a^2 / gamma_air (Appendix A).
+#[inline(always)]
+pub fn flight_condition<R: ParamOps<P>, P: Copy>(
+    v: &StageVehicle<P>,
+    rho: R,
+    sound_speed: R,
+    speed: R,
+    alpha: R,
+) -> FlightCondition<R> {
+    let p = super::atmosphere::pressure(rho, sound_speed);
+    let rho = rho * v.density_scale;
+    FlightCondition {
+        sound_speed,
+        density: rho,
+        pressure: p * v.density_scale,
+        mach: speed / sound_speed,
+        qbar: rho * speed * speed * 0.5,
+        alpha,
+        alpha_deg: alpha * (180.0 / std::f64::consts::PI),
+    }
+}
+
+/// The forces and moment on `v` at the flight condition `fc` with the stage's coefficients
+/// `c` (before the run's scales and the stage's drag factor).
+#[inline(always)]
+pub fn forces_given<R: ParamOps<P>, P: Copy>(
+    v: &StageVehicle<P>,
+    fc: &FlightCondition<R>,
+    c: &super::aero_table::Coefficients<R>,
+) -> Forces<R> {
     let cl = c.cl * v.cl_scale;
     let cd = c.cd * v.cd_factor;
     let cm = c.cm * v.cm_scale;
-    let qs = qbar * v.s_ref;
+    let qs = fc.qbar * v.s_ref;
     Forces {
-        sound_speed: atm.sound_speed,
-        density: rho,
-        pressure: p,
-        mach,
-        qbar,
+        sound_speed: fc.sound_speed,
+        density: fc.density,
+        pressure: fc.pressure,
+        mach: fc.mach,
+        qbar: fc.qbar,
         cl,
         cd,
         cm,
-        thrust: propulsion::thrust(v.engines, v.tvac, v.exit_area, p),
+        thrust: propulsion::thrust(v.engines, v.tvac, v.exit_area, fc.pressure),
         lift: qs * cl,
         drag: qs * cd,
         moment: qs * cm * v.cbar,
-        alpha,
-        outside: R::select(qbar.ge(c.clamp_below_qbar), c.outside, R::splat(0.0)),
+        alpha: fc.alpha,
+        outside: R::select(fc.qbar.ge(c.clamp_below_qbar), c.outside, R::splat(0.0)),
     }
 }

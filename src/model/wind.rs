@@ -12,7 +12,7 @@
 //! with the table and the jet multiplied by a run's `wind_scale` (negative reverses them: head
 //! for tail) and the jet's altitude, the gust's amplitude and altitude shifted per run.
 
-use crate::num::{Kernels, Mask, Real};
+use crate::num::{Kernels, Libm, Mask, Real};
 use serde::{Deserialize, Serialize};
 
 /// The most table points a profile holds (a fixed size keeps the settings `Copy` and the
@@ -123,19 +123,36 @@ impl WindProfile {
             w += self.table_at(h_km);
         }
         if self.jet_peak_mps != 0.0 {
-            let u = (h_km - (self.jet_alt_km + run.jet_alt_shift_km)) / self.jet_fwhm_km;
-            w += self.jet_peak_mps * (-JET_SHAPE * u * u).exp();
+            let alt = self.jet_alt_km + run.jet_alt_shift_km;
+            w += jet::<f64, Libm>(h_km, self.jet_peak_mps, alt, self.jet_fwhm_km);
         }
         w *= run.scale;
         let amp = self.gust_amplitude_mps + run.gust_amplitude_shift_mps;
         if amp != 0.0 {
-            let z = (h_km - (self.gust_alt_km + run.gust_alt_shift_km)) / self.gust_thickness_km;
-            if (0.0..=1.0).contains(&z) {
-                w += 0.5 * amp * (1.0 - (std::f64::consts::TAU * z).cos());
-            }
+            let alt = self.gust_alt_km + run.gust_alt_shift_km;
+            w = with_gust::<f64, Libm>(w, h_km, amp, alt, self.gust_thickness_km);
         }
         w
     }
+}
+
+/// The jet's wind at `h_km` \[m/s\]: a bell of peak `peak` \[m/s\] at `alt_km` whose full width
+/// at half maximum is `fwhm_km`, peak exp(-4 ln 2 u^2) with u = (h - alt) / fwhm.
+#[inline(always)]
+pub fn jet<R: Real, K: Kernels<R>>(h_km: R, peak: R, alt_km: R, fwhm_km: R) -> R {
+    let u = (h_km - alt_km) / fwhm_km;
+    peak * K::exp(R::splat(-JET_SHAPE) * u * u)
+}
+
+/// The wind `w` \[m/s\] at `h_km` with the 1-cosine gust of amplitude `amp` \[m/s\] added
+/// within its layer: from `alt_km` to `alt_km + thickness_km`, amp (1 - cos(2 pi z)) / 2 with
+/// z = (h - alt) / thickness.
+#[inline(always)]
+pub fn with_gust<R: Real, K: Kernels<R>>(w: R, h_km: R, amp: R, alt_km: R, thickness_km: R) -> R {
+    let z = (h_km - alt_km) / thickness_km;
+    let inside = z.ge(R::splat(0.0)).and(z.le(R::splat(1.0)));
+    let cos = K::sin_cos(z * std::f64::consts::TAU).1;
+    inside.select(w + R::splat(0.5) * amp * (R::splat(1.0) - cos), w)
 }
 
 /// The airflow the aerodynamics see: air-relative speed, the angle delta from the inertial to

@@ -120,7 +120,23 @@ pub trait Real:
     /// `f64::clamp` (NaN stays NaN).
     #[inline(always)]
     fn clamp(self, lo: f64, hi: f64) -> Self {
-        let (lo, hi) = (Self::splat(lo), Self::splat(hi));
+        self.clamp_to(Self::splat(lo), Self::splat(hi))
+    }
+    /// The polynomial sum c_i self^i, by Horner's rule in self. `centre` is the middle of the
+    /// range it is evaluated over: a number type of less precision may expand it there
+    /// instead (the shaders, whose f32 form would lose digits to cancellation: gpu::codegen).
+    #[inline(always)]
+    fn polynomial<const N: usize>(self, c: &[f64; N], centre: f64) -> Self {
+        let _ = centre;
+        let mut p = Self::splat(c[N - 1]);
+        for i in (0..N - 1).rev() {
+            p = p * self + c[i];
+        }
+        p
+    }
+    /// `f64::clamp` between numbers of the model (NaN stays NaN).
+    #[inline(always)]
+    fn clamp_to(self, lo: Self, hi: Self) -> Self {
         let x = Self::select(self.lt(lo), lo, self);
         Self::select(x.gt(hi), hi, x)
     }

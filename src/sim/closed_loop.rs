@@ -13,8 +13,8 @@ use crate::guidance::law::{command, LawOptions};
 use crate::guidance::schedule::{Cursor, Schedule, ScheduleRows, StageIndex};
 use crate::model::vehicle::iyy;
 use crate::model::wind::{airflow, Air, WindProfile, WindRun};
-use crate::model::{aero, Stage, StageVehicle, Vehicle, VehicleDef};
-use crate::num::{lane_struct, Kernels, Lanes, Mask};
+use crate::model::{aero, Forces, Stage, StageVehicle, Vehicle, VehicleDef};
+use crate::num::{lane_struct, Kernels, Lanes, Mask, Real};
 
 /// What every run of a batch shares: the schedule as rows, the law's settings, the gimbal
 /// limit, the wind profile, the vehicle's definition.
@@ -178,20 +178,7 @@ pub(crate) fn eval<R: Lanes, K: Kernels<R>, const FULL: bool>(
     let air = air_at::<R, K>(m, p, x, sc);
     let (d, f) = full_rates::<R, R, K>(&p.veh, x, sc, beta, &air);
     let (rho, sigma, to_node) = if FULL {
-        let m_alpha = f.qbar
-            * p.veh.s_ref
-            * p.veh.cbar
-            * p.veh.cm_scale.abs()
-            * aero::moment_slope_bound(p.veh.cm_slope_per_mach, p.veh.cm_slope_0, f.mach)
-            * (180.0 / std::f64::consts::PI);
-        let (rho, sigma) = step::pitch_mode(
-            f.thrust,
-            p.veh.arm,
-            iyy(&p.veh, x[4]),
-            m_alpha,
-            c.k_theta,
-            c.k_q,
-        );
+        let (rho, sigma) = pitch_mode_at(&p.veh, &f, iyy(&p.veh, x[4]), c.k_theta, c.k_q);
         // The mass falls at -d[4] > 0: the node's time ahead (-inf node: +inf).
         let to_node = if m.node_times {
             (x[4] - p.ix.next_node(x[4])) / (-d[4]).max(R::splat(f64::MIN_POSITIVE))
@@ -214,6 +201,26 @@ pub(crate) fn eval<R: Lanes, K: Kernels<R>, const FULL: bool>(
         to_node,
         outside: f.outside,
     }
+}
+
+/// The pitch loop's speed bound rho and least decay rate sigma (step::pitch_mode) of the
+/// vehicle `v` at the forces `f`, with pitch inertia `iyy` and the law's gains `k_theta` and
+/// `k_q`: M_alpha bounded by qbar S cbar |C_M scale| |dC_M/d(a_d)| (180 / pi).
+#[inline(always)]
+pub(crate) fn pitch_mode_at<R: Real>(
+    v: &StageVehicle<R>,
+    f: &Forces<R>,
+    iyy: R,
+    k_theta: R,
+    k_q: R,
+) -> (R, R) {
+    let m_alpha = f.qbar
+        * v.s_ref
+        * v.cbar
+        * v.cm_scale.abs()
+        * aero::moment_slope_bound(v.cm_slope_per_mach, v.cm_slope_0, f.mach)
+        * (180.0 / std::f64::consts::PI);
+    step::pitch_mode(f.thrust, v.arm, iyy, m_alpha, k_theta, k_q)
 }
 
 /// One RK4 step from `x`, whose derivative `k1` is known, with each lane's step `h`
