@@ -137,7 +137,7 @@ fn aero_at(stage: u32, mach: R, a_d: R) -> Aero {
 fn iyy_at(stage: u32, m: R) -> R {
     let off_f = stage_data(stage, SD_IYY_OFF);
     if (off_f < R(0.0)) {
-        return m * stage_data(stage, SD_IYY_PER_MASS) + stage_data(stage, SD_IYY_B);
+        return iyy_fit(stage, m);
     }
     let off = u32(off_f);
     let n = u32(globals[off]);
@@ -158,16 +158,8 @@ fn stage_data(stage: u32, k: u32) -> R {
     return globals[G_S1_ENGINES + (stage - 1u) * SD_N + k];
 }
 
-fn mass_flow(v: Veh, stage: u32) -> R {
-    return stage_data(stage, SD_ENGINES) * (stage_data(stage, SD_TVAC) * v.ts) / (stage_data(stage, SD_EXHAUST_VELOCITY) * v.es);
-}
-
-// Schedule value `field` at mass m in `stage` (uniform mass grid, linear, extrapolated).
-struct Sv {
-    r: R, v: R, gamma: R, theta: R, beta: R,
-    kbt: R, kbq: R, kbr: R, kbv: R, kbg: R, ktr: R, ktv: R, ktg: R, qref: R,
-}
-
+// Schedule values at mass m in `stage` (uniform mass grid, linear, extrapolated): the
+// generated struct Sv (guidance::schedule::ScheduleValues), field by field.
 fn sched_at(stage: u32, m: R) -> Sv {
     let off = u32(globals[G_SCHED_OFF1 + 2u * (stage - 1u)]);
     let n = u32(globals[G_SCHED_N1 + 2u * (stage - 1u)]);
@@ -211,30 +203,10 @@ fn lerp_col(j: u32, w: R) -> R {
     return a + w * (sched[j + 1u] - a);
 }
 
-// The combined law (mirrors guidance::law::command).
-struct Law {
-    beta: R,      // clamped at the gimbal limit
-    theta_cmd: R,
-    beta_cmd: R,  // before the clamp
-    kt: R,        // d(beta)/d(theta)
-    kq: R,        // d(beta)/d(q) = K_bq tau_p
-}
-
-fn law(stage: u32, x: array<R, 7>, sw: bool) -> Law {
-    let s = sched_at(stage, x[4]);
-    let dr = x[0] - s.r;
-    let dv = x[2] - s.v;
-    let dg = x[3] - s.gamma;
-    var theta_cmd = s.theta + s.ktr * dr + s.ktv * dv + s.ktg * dg;
-    if (sw) { theta_cmd = x[3]; }
-    var q_ref = R(0.0);
-    if (globals[G_PITCH_RATE_REF] > R(0.5)) { q_ref = s.qref; }
-    let lim = globals[G_GIMBAL_LIMIT];
-    // The attitude term is limited to the gimbal's travel: a larger step is flown as a slew.
-    let alim = globals[G_ATTITUDE_LIMIT];
-    let attitude = clamp(s.kbt * (x[5] - theta_cmd), -alim, alim);
-    let beta = s.beta + s.kbr * dr + s.kbv * dv + s.kbg * dg + attitude + s.kbq * globals[G_TAU_P] * (x[6] - q_ref);
-    return Law(clamp(beta, -lim, lim), theta_cmd, beta, s.kbt, s.kbq * globals[G_TAU_P]);
+// The combined law (guidance::law::command; generated: command_given) at the schedule's
+// values at the run's mass.
+fn law(stage: u32, x: array<R, 7>, sw: bool) -> Command {
+    return command_given(sched_at(stage, x[4]), x, sw, globals[G_TAU_P], globals[G_ATTITUDE_LIMIT], globals[G_PITCH_RATE_REF] > R(0.5));
 }
 
 // The derivative at a state with what the bookkeeping and the step control need from the same
@@ -252,9 +224,9 @@ struct Deriv {
     outside: R,
 }
 
-// The along-track wind at h_km [m/s] (mirrors model::wind::WindProfile::at): table (from the
-// globals at G_WIND_OFF: G_WIND_N altitudes, then as many speeds) plus jet, scaled by the run's
-// factor, plus the 1-cosine gust.
+// The along-track wind at h_km [m/s] (model::wind::WindProfile::at; generated: jet_wind and
+// with_gust): the table (from the globals at G_WIND_OFF: G_WIND_N altitudes, then as many
+// speeds) plus the jet, scaled by the run's factor, with the run's 1-cosine gust.
 fn wind_at(v: Veh, h_km: R) -> R {
     var w = R(0.0);
     let n = u32(globals[G_WIND_N]);
@@ -277,15 +249,11 @@ fn wind_at(v: Veh, h_km: R) -> R {
     }
     let peak = globals[G_JET_PEAK];
     if (peak != R(0.0)) {
-        let u = (h_km - v.jet_alt) / globals[G_JET_FWHM];
-        w = w + peak * exp_r(-R(JET_SHAPE) * u * u);
+        w = w + jet_wind(h_km, peak, v.jet_alt, globals[G_JET_FWHM]);
     }
     w = w * v.wscale;
     if (v.gust_amp != R(0.0)) {
-        let z = (h_km - v.gust_alt) / globals[G_GUST_THICK];
-        if (z >= R(0.0) && z <= R(1.0)) {
-            w = w + R(0.5) * v.gust_amp * (R(1.0) - cos_r(R(2.0 * PI) * z));
-        }
+        w = with_gust(w, h_km, v.gust_amp, v.gust_alt, globals[G_GUST_THICK]);
     }
     return w;
 }
@@ -295,14 +263,10 @@ struct Core {
     d: array<R, 7>,
     beta: R,
     beta_cmd: R,
-    qbar: R,
-    mach: R,
-    thrust: R,
+    f: Forces,
     iyy: R,
     kt: R,
     kq: R,
-    alpha: R,
-    outside: R,
 }
 
 // The derivative alone: the RK4 stages (no pitch-mode bound computed there).
@@ -310,56 +274,30 @@ fn rhs(v: Veh, stage: u32, x: array<R, 7>, sw: bool) -> array<R, 7> {
     return rhs_core(v, stage, x, sw).d;
 }
 
-// The derivative with the bookkeeping, the pitch-mode speed bound and the damping of
-// sim::step::pitch_mode (mirrors sim::eval): at step ends only.
+// The derivative with the bookkeeping and the pitch-mode bound (sim::closed_loop::eval with
+// FULL; generated: pitch_mode_at): at step ends only.
 fn rhs_full(v: Veh, stage: u32, x: array<R, 7>, sw: bool) -> Deriv {
     let c = rhs_core(v, stage, x, sw);
-    let m_alpha = c.qbar * stage_data(stage, SD_S_REF) * stage_data(stage, SD_CBAR) * abs(v.cm) * (abs(c.mach) * stage_data(stage, SD_CM_SLOPE_PER_MACH) + stage_data(stage, SD_CM_SLOPE_0)) * R(180.0 / PI);
-    let tl = abs(c.thrust) * v.arm;
-    let b = tl * c.kq / c.iyy;
-    let a_hi = (m_alpha - tl * c.kt) / c.iyy;
-    let rho = max(pair_radius((-m_alpha - tl * c.kt) / c.iyy, b), pair_radius(a_hi, b));
-    let sigma = R(0.5) * b - sqrt(max(R(0.25) * b * b + a_hi, R(0.0)));
-    return Deriv(c.d, c.beta, c.beta_cmd, c.qbar, rho, sigma, c.alpha, c.outside);
+    let pm = pitch_mode_at(v, stage, c.f, c.iyy, c.kt, c.kq);
+    return Deriv(c.d, c.beta, c.beta_cmd, c.f.qbar, pm.rho, pm.sigma, c.f.alpha, c.f.outside);
 }
 
-// Full 7-state equations (mirrors dynamics::full_rhs_with_forces) under the law.
+// The 7-state equations under the law (sim::closed_loop::eval; generated: command_given,
+// airflow, forces, gravity_r, full_rates_given): the gimbal command clamped at its limit, the
+// airflow in the run's wind, the forces, the pitch inertia with the run's scale.
 fn rhs_core(v: Veh, stage: u32, x: array<R, 7>, sw: bool) -> Core {
     let lw = law(stage, x, sw);
-    let beta = lw.beta;
-    let r = x[0];
-    let vel = x[2];
-    let gamma = x[3];
-    let m = x[4];
-    let alpha = x[5] - gamma;
-    let h_km = (r - globals[G_RE]) * R(1e-3);
-    let air = airflow(vel, gamma, wind_at(v, h_km));
-    let f = forces_r(v, stage, h_km, air.speed, alpha - air.delta);
-    let rr = globals[G_RE] / r;
-    let g = rr * rr * globals[G_G0];
-    let sg = sin_r(gamma);
-    let cg = cos_r(gamma);
-    let ab = alpha + beta;
-    var d: array<R, 7>;
-    d[0] = vel * sg;
-    d[1] = vel * cg / r;
-    // Lift and drag rotated by delta into the inertial flight-path frame (wind::rotate_aero).
-    let along = -f.drag * air.cd - f.lift * air.sd;
-    let perp = f.lift * air.cd - f.drag * air.sd;
-    d[2] = (f.thrust * cos_r(ab) + along) / m - g * sg;
-    d[3] = (f.thrust * sin_r(ab) + perp) / (m * vel) + (vel / r - g / vel) * cg;
-    d[4] = -mass_flow(v, stage);
-    d[5] = x[6] + d[1];
-    let iyy = iyy_at(stage, m) * v.iyy;
-    d[6] = (f.moment - f.thrust * v.arm * sin_r(beta)) / iyy;
-    return Core(d, beta, lw.beta_cmd, f.qbar, f.mach, f.thrust, iyy, lw.kt, lw.kq, alpha - air.delta, f.outside);
-}
-
-// sim::step::pair_spectral_radius: the spectral radius of [[0, 1], [a, -b]].
-fn pair_radius(a: R, b: R) -> R {
-    let disc = R(0.25) * b * b + a;
-    if (disc >= R(0.0)) { return R(0.5) * abs(b) + sqrt_r(disc); }
-    return sqrt_r(-a);
+    let lim = globals[G_GIMBAL_LIMIT];
+    let beta = clamp(lw.beta, -lim, lim);
+    let sg = sin_r(x[3]);
+    let cg = cos_r(x[3]);
+    let h_km = (x[0] - globals[G_RE]) * R(1e-3);
+    let air = airflow(x[2], sg, cg, wind_at(v, h_km));
+    let f = forces_r(v, stage, h_km, air.speed, x[5] - x[3] - air.delta);
+    let g = gravity_r(globals[G_RE], globals[G_G0], x[0]);
+    let iyy = iyy_at(stage, x[4]) * v.iyy;
+    let d = full_rates_given(v, stage, f, g, iyy, x, sg, cg, beta, air);
+    return Core(d, beta, lw.beta, f, iyy, lw.k_theta, lw.k_q);
 }
 
 fn axpy(x: array<R, 7>, k: array<R, 7>, c: R) -> array<R, 7> {
@@ -384,8 +322,9 @@ fn rk4_inc(v: Veh, stage: u32, x: array<R, 7>, k1: array<R, 7>, sw: bool, h: R) 
     return Inc(d, k4);
 }
 
+// The semi-major axis about the vehicle's planet (generated: semi_major_axis).
 fn semi_major(r: R, v: R) -> R {
-    return R(1.0) / (R(2.0) / r - v * v / globals[G_MU]);
+    return semi_major_axis(globals[G_MU], r, v);
 }
 
 fn finite7(x: array<R, 7>) -> bool {

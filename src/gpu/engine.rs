@@ -301,10 +301,12 @@ pub fn shader_source(precision: Precision) -> String {
 /// The full shader source for a precision and workgroup size.
 pub fn shader_source_with(precision: Precision, workgroup: u32) -> String {
     format!(
-        "{}\n{}\n{}\n{}",
+        "{}\n{}\n{}\n{}\n{}\n{}",
         prelude::wgsl(),
         layout_wgsl(precision, workgroup),
         prelude::MODEL_WGSL,
+        super::codegen::model_wgsl(),
+        super::codegen::closed_loop_wgsl(),
         include_str!("../../shaders/closed_loop.wgsl")
     )
 }

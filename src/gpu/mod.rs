@@ -1,6 +1,7 @@
 //! The GPU side: a headless wgpu context, the WGSL prelude generated from the Rust model's
 //! constants, and the kernels.
 
+pub(crate) mod codegen;
 pub mod context;
 pub mod engine;
 pub mod model_points;

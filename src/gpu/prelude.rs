@@ -1,10 +1,9 @@
-//! The WGSL prelude: every constant of the model's kinds (Appendix A's atmosphere and
-//! aerodynamics) and of the step rules the shaders use, generated from Rust so that no number
-//! is typed twice. Constants are emitted as WGSL abstract floats, so a shader may use them in
-//! f32 or f64 expressions at full precision. The vehicle itself (planet, stages) reaches the
+//! The WGSL prelude: every constant of the step rules and the status codes the shaders use,
+//! generated from Rust so that no number is typed twice (the model's own constants are in
+//! the generated model, gpu::codegen). Constants are emitted as WGSL abstract floats, so a
+//! shader may use them in f32 or f64 expressions at full precision. The vehicle itself (planet, stages) reaches the
 //! shaders through buffers (`stage_values`, the closed loop's globals), not constants.
 
-use crate::model::constants::*;
 use crate::model::definition::VehicleDef;
 use crate::model::MAX_STAGES;
 use std::fmt::Write;
@@ -72,21 +71,9 @@ fn stage_values(def: &VehicleDef, k: usize, table_offsets: &TableOffsets) -> [f6
 
 /// (name, value) of every constant the shaders see.
 pub fn constants() -> Vec<(String, f64)> {
-    let mut v: Vec<(String, f64)> = vec![
-        ("GAMMA_AIR".into(), GAMMA_AIR),
-        ("SOUND_A0".into(), SOUND_A0),
-        ("SOUND_HOLD_KM".into(), SOUND_HOLD_KM),
-        ("CL_0".into(), CL_0),
-        ("CL_M".into(), CL_M),
-        ("CDK_M".into(), CDK_M),
-        ("CDK_0".into(), CDK_0),
-        ("CM2_MACH0".into(), CM2_MACH0),
-        ("CM2_M1".into(), CM2_M1),
-        ("CM2_M2".into(), CM2_M2),
-        ("CM2_WN".into(), CM2_WN),
-        ("PI".into(), std::f64::consts::PI),
-        ("JET_SHAPE".into(), crate::model::wind::JET_SHAPE),
-    ];
+    // Appendix A's atmosphere and aerodynamics reach the shaders inside the generated model
+    // (gpu::codegen), not as constants.
+    let mut v: Vec<(String, f64)> = vec![("PI".into(), std::f64::consts::PI)];
     // The step rules' constants (sim::step, sim::flight) and the status codes (sim::Status).
     {
         use crate::sim::flight::{ATTEMPT_RHS, PEAK_SPACING, SECANT_AXIS_TOL, SECANT_STEP_TOL};
@@ -135,46 +122,7 @@ pub fn constants() -> Vec<(String, f64)> {
             ));
         }
     }
-    let arrays: [(&str, &[f64]); 6] = [
-        ("SOUND_C", &SOUND_C),
-        ("RHO_A", &RHO_A),
-        ("RHO_B", &RHO_B),
-        ("CD0_D", &CD0_D),
-        ("CM1_P", &CM1_P),
-        ("CM2_E", &CM2_E),
-    ];
-    // The speed-of-sound polynomial re-expanded about the middle of its range (a Taylor
-    // shift of the same polynomial, computed here in f64): in f32 the monomial form loses
-    // ~1.5 digits to cancellation at 100-160 km; the shifted form does not.
-    v.push(("SOUND_SHIFT_KM".into(), SOUND_SHIFT_KM));
-    for (k, d) in shifted_sound_coefficients().iter().enumerate() {
-        v.push((format!("SOUND_S_{k}"), *d));
-    }
-    for (name, vals) in arrays {
-        for (i, x) in vals.iter().enumerate() {
-            v.push((format!("{name}_{i}"), *x));
-        }
-    }
     v
-}
-
-/// Centre of the shifted speed-of-sound expansion \[km\].
-pub(crate) const SOUND_SHIFT_KM: f64 = 80.0;
-
-/// Coefficients d_k of a(h)/a0 = sum d_k (h - SOUND_SHIFT_KM)^k, from Appendix A's c_i:
-/// d_k = sum_{i >= k} c_i C(i, k) h_c^(i-k).
-pub(crate) fn shifted_sound_coefficients() -> [f64; 7] {
-    let mut d = [0.0; 7];
-    for (k, dk) in d.iter_mut().enumerate() {
-        for (i, ci) in SOUND_C.iter().enumerate().skip(k) {
-            *dk += ci * binomial(i, k) * SOUND_SHIFT_KM.powi((i - k) as i32);
-        }
-    }
-    d
-}
-
-fn binomial(n: usize, k: usize) -> f64 {
-    (0..k).fold(1.0, |acc, j| acc * (n - j) as f64 / (j + 1) as f64)
 }
 
 /// WGSL source text of the prelude.
@@ -207,36 +155,21 @@ pub fn wgsl() -> String {
 /// The shared model functions (shaders/model.wgsl), after the prelude.
 pub(crate) const MODEL_WGSL: &str = include_str!("../../shaders/model.wgsl");
 
-/// Prelude + `alias R = f32;` + model functions + a kernel's own source (the f32 kernels).
+/// Prelude + `alias R = f32;` + model functions (shaders/model.wgsl and the generated model)
+/// + a kernel's own source (the f32 kernels).
 pub fn with_model(kernel: &str) -> String {
-    format!("{}\nalias R = f32;\n{}\n{}", wgsl(), MODEL_WGSL, kernel)
+    format!(
+        "{}\nalias R = f32;\n{}\n{}\n{}",
+        wgsl(),
+        MODEL_WGSL,
+        super::codegen::model_wgsl(),
+        kernel
+    )
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn shifted_sound_polynomial_is_the_same_polynomial() {
-        for i in 0..=32 {
-            let h = i as f64 * 5.0;
-            let direct: f64 = SOUND_C
-                .iter()
-                .enumerate()
-                .map(|(k, c)| c * h.powi(k as i32))
-                .sum();
-            let x = h - SOUND_SHIFT_KM;
-            let shifted: f64 = shifted_sound_coefficients()
-                .iter()
-                .enumerate()
-                .map(|(k, d)| d * x.powi(k as i32))
-                .sum();
-            assert!(
-                (direct - shifted).abs() < 1e-12,
-                "h={h}: {direct} vs {shifted}"
-            );
-        }
-    }
 
     /// The globals hold every stage's block where the shader reads it: G_S1_ENGINES, then
     /// every field of stage 1, of stage 2, ... in STAGE_FIELDS order, contiguous.

@@ -1,0 +1,622 @@
+//! The shaders' physics, generated from the Rust model: each generic model function is
+//! called on traced numbers (sym.rs) and written out as WGSL (emit.rs). The model is thus
+//! written once, in Rust, for the scalar path, the lane engine, the solver's dual numbers
+//! and the GPU; the hand-written WGSL (shaders/) keeps the kernels' skeleton: buffers, table
+//! reads, the per-run loop, the step machine.
+//!
+//! Two sources come out: `model_wgsl` (the atmosphere fit, Appendix A's aerodynamics, the
+//! flight condition, the forces, the airflow, gravity and mass flow: every kernel that
+//! evaluates the vehicle) and `closed_loop_wgsl` (the gain law, the equations of motion, the
+//! pitch-mode bound). Each is written to shaders/generated/ for a reader, and a test keeps
+//! those files current; the engines build from the functions here, not from the files.
+//!
+//! What a generated function reads of the vehicle comes from the kernel: the run's scales in
+//! `veh: Veh` and the stage's data through `stage_data(stage, SD_...)` (prelude.rs).
+
+mod emit;
+mod sym;
+
+pub use sym::{Sym, SymMask, Wgsl};
+
+use crate::dynamics::full_rates_given;
+use crate::guidance::law::{command_given, Command, LawConstants};
+use crate::guidance::schedule::ScheduleValues;
+use crate::model::aero_table::Coefficients;
+use crate::model::definition::{AeroTables, AtmosphereModel, InertiaTables, Planet};
+use crate::model::vehicle::{flight_condition, forces_given, FlightCondition};
+use crate::model::wind::{airflow, jet, with_gust, Air};
+use crate::model::{atmosphere, Forces, StageVehicle};
+use emit::{function, struct_def, Returns};
+use std::sync::OnceLock;
+
+/// A struct of the model as a WGSL struct of the same name's fields: read from a parameter
+/// (`input`), or returned (`fields`). The struct literal lists every Rust field, so a field
+/// added in Rust fails to compile here until the WGSL gets it too.
+trait Traced: Sized {
+    /// The WGSL struct's name.
+    const WGSL: &'static str;
+    const FIELDS: &'static [&'static str];
+    /// Every field read from the WGSL value `param`.
+    fn input(param: &str) -> Self;
+    fn fields(&self) -> Vec<(&'static str, Sym)>;
+}
+
+macro_rules! traced {
+    ($ty:ident, $wgsl:literal, [$($f:ident),* $(,)?]) => {
+        impl Traced for $ty<Sym> {
+            const WGSL: &'static str = $wgsl;
+            const FIELDS: &'static [&'static str] = &[$(stringify!($f)),*];
+            fn input(param: &str) -> Self {
+                $ty { $($f: Sym::input(format!("{param}.{}", stringify!($f)))),* }
+            }
+            fn fields(&self) -> Vec<(&'static str, Sym)> {
+                vec![$((stringify!($f), self.$f)),*]
+            }
+        }
+    };
+}
+
+traced!(
+    Coefficients,
+    "Aero",
+    [cl, cd, cm, outside, clamp_below_qbar]
+);
+traced!(
+    FlightCondition,
+    "Condition",
+    [sound_speed, density, pressure, mach, qbar, alpha, alpha_deg]
+);
+traced!(
+    Forces,
+    "Forces",
+    [
+        sound_speed,
+        density,
+        pressure,
+        mach,
+        qbar,
+        cl,
+        cd,
+        cm,
+        thrust,
+        lift,
+        drag,
+        moment,
+        alpha,
+        outside
+    ]
+);
+traced!(Air, "Air", [speed, delta, cos_d, sin_d]);
+traced!(
+    ScheduleValues,
+    "Sv",
+    [
+        r,
+        v,
+        gamma,
+        theta,
+        beta,
+        k_btheta,
+        k_bq,
+        k_br,
+        k_bv,
+        k_bgamma,
+        k_thetar,
+        k_thetav,
+        k_thetagamma,
+        q_ref
+    ]
+);
+traced!(Command, "Command", [beta, theta_cmd, k_theta, k_q]);
+
+fn struct_of<T: Traced>() -> String {
+    struct_def(T::WGSL, T::FIELDS)
+}
+
+fn returns<T: Traced>(v: &T) -> Returns<'static> {
+    Returns::Struct(T::WGSL, v.fields())
+}
+
+/// `f` traced over inputs it builds itself, written as the WGSL function `name(params)`.
+fn generate(name: &str, params: &[(&str, &str)], f: impl FnOnce() -> Returns<'static>) -> String {
+    let (ret, nodes) = sym::trace(f);
+    function(name, params, &ret, &nodes)
+}
+
+/// The planet the traced vehicle carries: never read by a generated function (the kernels
+/// pass the planet's numbers in); NaN, so that a read would fail to emit.
+static UNTRACED_PLANET: Planet = Planet {
+    radius: f64::NAN,
+    g0: f64::NAN,
+    mu: f64::NAN,
+};
+static PAPER_ATMOSPHERE: AtmosphereModel = AtmosphereModel::Paper;
+static NO_AERO_TABLES: AeroTables = AeroTables {
+    tables: Vec::new(),
+    appendix_a: true,
+};
+static NO_INERTIA_TABLES: InertiaTables = InertiaTables {
+    tables: Vec::new(),
+    linear: true,
+};
+
+/// `stage_data(stage, SD_<field>)`, for a field of prelude::STAGE_FIELDS.
+fn stage_data(field: &str) -> Sym {
+    assert!(
+        super::prelude::STAGE_FIELDS.contains(&field),
+        "{field} is not a stage field"
+    );
+    Sym::input(format!("stage_data(stage, SD_{field})"))
+}
+
+/// The vehicle in its stage as the kernels hold it (`veh: Veh`, `stage: u32`), in the order
+/// `Vehicle::in_stage` computes it.
+fn stage_vehicle() -> StageVehicle<Sym> {
+    let veh = |f: &str| Sym::input(format!("veh.{f}"));
+    StageVehicle {
+        iyy_scale: veh("iyy"),
+        cl_scale: veh("cl"),
+        cd_factor: stage_data("DRAG_FACTOR") * veh("cd"),
+        cm_scale: veh("cm"),
+        density_scale: veh("dens"),
+        tvac: stage_data("TVAC") * veh("ts"),
+        engines: stage_data("ENGINES"),
+        mass_flow: Sym::input("mass_flow(veh, stage)"),
+        arm: veh("arm"),
+        exit_area: stage_data("EXIT_AREA"),
+        s_ref: stage_data("S_REF"),
+        cbar: stage_data("CBAR"),
+        iyy_per_mass: stage_data("IYY_PER_MASS"),
+        iyy_b: stage_data("IYY_B"),
+        iyy_table: stage_data("IYY_OFF"),
+        aero: stage_data("AERO_OFF"),
+        cm_slope_per_mach: stage_data("CM_SLOPE_PER_MACH"),
+        cm_slope_0: stage_data("CM_SLOPE_0"),
+        planet: &UNTRACED_PLANET,
+        atmosphere: &PAPER_ATMOSPHERE,
+        aero_tables: &NO_AERO_TABLES,
+        inertia_tables: &NO_INERTIA_TABLES,
+    }
+}
+
+const VEH: [(&str, &str); 2] = [("veh", "Veh"), ("stage", "u32")];
+
+fn state(param: &str) -> [Sym; 7] {
+    std::array::from_fn(|i| Sym::input(format!("{param}[{i}]")))
+}
+
+fn header(what: &str) -> String {
+    format!(
+        "// Generated by ascentmc::gpu::codegen from {what}. Do not edit: change the Rust, and \
+        `ASCENTMC_WRITE_SHADERS=1 cargo test --lib codegen` rewrites this file.\n"
+    )
+}
+
+/// The vehicle's model in WGSL (after the prelude and `alias R`; the kernel defines `Veh`,
+/// `stage_data` and the transcendentals of shaders/model.wgsl).
+pub fn model_wgsl() -> &'static str {
+    static SRC: OnceLock<String> = OnceLock::new();
+    SRC.get_or_init(|| {
+        let one = |name: &str, arg: &str, f: fn(Sym) -> Sym| {
+            generate(name, &[(arg, "R")], || Returns::Value(f(Sym::input(arg))))
+        };
+        [
+            header("src/model (atmosphere, aero, vehicle, wind, propulsion)"),
+            struct_of::<Coefficients<Sym>>(),
+            struct_of::<FlightCondition<Sym>>(),
+            struct_of::<Forces<Sym>>(),
+            struct_of::<Air<Sym>>(),
+            one("sound_speed_r", "h_km", atmosphere::sound_speed),
+            one("density_r", "h_km", atmosphere::density_with::<Sym, Wgsl>),
+            generate("aero_appendix_a", &[("mach", "R"), ("a_d", "R")], || {
+                returns(&crate::model::aero::appendix_a::<Sym, Wgsl>(
+                    Sym::input("mach"),
+                    Sym::input("a_d"),
+                ))
+            }),
+            generate("mass_flow", &VEH, || {
+                Returns::Value(crate::model::propulsion::mass_flow(
+                    stage_data("ENGINES"),
+                    stage_data("TVAC") * Sym::input("veh.ts"),
+                    stage_data("EXHAUST_VELOCITY") * Sym::input("veh.es"),
+                ))
+            }),
+            generate(
+                "flight_condition",
+                &[
+                    VEH[0],
+                    VEH[1],
+                    ("rho", "R"),
+                    ("sound_speed", "R"),
+                    ("speed", "R"),
+                    ("alpha", "R"),
+                ],
+                || {
+                    returns(&flight_condition(
+                        &stage_vehicle(),
+                        Sym::input("rho"),
+                        Sym::input("sound_speed"),
+                        Sym::input("speed"),
+                        Sym::input("alpha"),
+                    ))
+                },
+            ),
+            generate(
+                "forces_given",
+                &[VEH[0], VEH[1], ("fc", "Condition"), ("c", "Aero")],
+                || {
+                    returns(&forces_given(
+                        &stage_vehicle(),
+                        &FlightCondition::input("fc"),
+                        &Coefficients::input("c"),
+                    ))
+                },
+            ),
+            generate(
+                "airflow",
+                &[("vel", "R"), ("sg", "R"), ("cg", "R"), ("w", "R")],
+                || {
+                    returns(&airflow::<Sym, Wgsl>(
+                        Sym::input("vel"),
+                        Sym::input("sg"),
+                        Sym::input("cg"),
+                        Sym::input("w"),
+                    ))
+                },
+            ),
+            generate(
+                "jet_wind",
+                &[
+                    ("h_km", "R"),
+                    ("peak", "R"),
+                    ("alt_km", "R"),
+                    ("fwhm_km", "R"),
+                ],
+                || {
+                    let i = |s: &str| Sym::input(s);
+                    Returns::Value(jet::<Sym, Wgsl>(
+                        i("h_km"),
+                        i("peak"),
+                        i("alt_km"),
+                        i("fwhm_km"),
+                    ))
+                },
+            ),
+            generate(
+                "with_gust",
+                &[
+                    ("w", "R"),
+                    ("h_km", "R"),
+                    ("amp", "R"),
+                    ("alt_km", "R"),
+                    ("thickness_km", "R"),
+                ],
+                || {
+                    let i = |s: &str| Sym::input(s);
+                    Returns::Value(with_gust::<Sym, Wgsl>(
+                        i("w"),
+                        i("h_km"),
+                        i("amp"),
+                        i("alt_km"),
+                        i("thickness_km"),
+                    ))
+                },
+            ),
+            generate("iyy_fit", &[("stage", "u32"), ("m", "R")], || {
+                Returns::Value(crate::model::vehicle::iyy_fit(
+                    &stage_vehicle(),
+                    Sym::input("m"),
+                ))
+            }),
+            generate(
+                "gravity_r",
+                &[("radius", "R"), ("g0", "R"), ("r", "R")],
+                || {
+                    Returns::Value(crate::model::gravity_at(
+                        Sym::input("radius"),
+                        Sym::input("g0"),
+                        Sym::input("r"),
+                    ))
+                },
+            ),
+        ]
+        .join("\n")
+    })
+}
+
+/// The closed loop's law, equations of motion and pitch-mode bound in WGSL (after
+/// `model_wgsl`).
+pub fn closed_loop_wgsl() -> &'static str {
+    static SRC: OnceLock<String> = OnceLock::new();
+    SRC.get_or_init(|| {
+        [
+            header("src/guidance/law.rs, src/dynamics.rs, src/model/orbit.rs and src/sim/closed_loop.rs"),
+            struct_of::<ScheduleValues<Sym>>(),
+            struct_of::<Command<Sym>>(),
+            struct_def("PitchMode", &["rho", "sigma"]),
+            generate(
+                "command_given",
+                &[
+                    ("s", "Sv"),
+                    ("x", "array<R, 7>"),
+                    ("alpha_switch", "bool"),
+                    ("tau_p", "R"),
+                    ("attitude_limit", "R"),
+                    ("pitch_rate_reference", "bool"),
+                ],
+                || {
+                    let k = LawConstants {
+                        tau_p: Sym::input("tau_p"),
+                        attitude_limit: Sym::input("attitude_limit"),
+                        q_ref: SymMask::input("pitch_rate_reference"),
+                    };
+                    returns(&command_given(
+                        &ScheduleValues::input("s"),
+                        &state("x"),
+                        SymMask::input("alpha_switch"),
+                        &k,
+                    ))
+                },
+            ),
+            generate(
+                "full_rates_given",
+                &[
+                    VEH[0],
+                    VEH[1],
+                    ("f", "Forces"),
+                    ("g", "R"),
+                    ("iyy", "R"),
+                    ("x", "array<R, 7>"),
+                    ("sg", "R"),
+                    ("cg", "R"),
+                    ("beta", "R"),
+                    ("air", "Air"),
+                ],
+                || {
+                    let d = full_rates_given::<Sym, Sym, Wgsl>(
+                        &stage_vehicle(),
+                        &Forces::input("f"),
+                        Sym::input("g"),
+                        Sym::input("iyy"),
+                        &state("x"),
+                        (Sym::input("sg"), Sym::input("cg")),
+                        Sym::input("beta"),
+                        &Air::input("air"),
+                    );
+                    Returns::Array(d.to_vec())
+                },
+            ),
+            generate(
+                "semi_major_axis",
+                &[("mu", "R"), ("r", "R"), ("v", "R")],
+                || {
+                    Returns::Value(crate::model::orbit::semi_major_axis(
+                        Sym::input("mu"),
+                        Sym::input("r"),
+                        Sym::input("v"),
+                    ))
+                },
+            ),
+            generate(
+                "pitch_mode_at",
+                &[
+                    VEH[0],
+                    VEH[1],
+                    ("f", "Forces"),
+                    ("iyy", "R"),
+                    ("k_theta", "R"),
+                    ("k_q", "R"),
+                ],
+                || {
+                    let (rho, sigma) = crate::sim::closed_loop::pitch_mode_at(
+                        &stage_vehicle(),
+                        &Forces::input("f"),
+                        Sym::input("iyy"),
+                        Sym::input("k_theta"),
+                        Sym::input("k_q"),
+                    );
+                    Returns::Struct("PitchMode", vec![("rho", rho), ("sigma", sigma)])
+                },
+            ),
+        ]
+        .join("\n")
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::num::Real;
+
+    /// Where each generated source is kept for a reader, relative to the repository.
+    /// A generated source: its function.
+    type Source = fn() -> &'static str;
+    const FILES: [(&str, Source); 2] = [
+        ("shaders/generated/model.wgsl", model_wgsl),
+        ("shaders/generated/closed_loop.wgsl", closed_loop_wgsl),
+    ];
+
+    /// The files in shaders/generated/ are what the Rust model generates today
+    /// (`ASCENTMC_WRITE_SHADERS=1` rewrites them).
+    #[test]
+    fn generated_shaders_are_current() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let write = std::env::var("ASCENTMC_WRITE_SHADERS").is_ok_and(|v| v == "1");
+        for (path, src) in FILES {
+            let path = root.join(path);
+            if write {
+                std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+                std::fs::write(&path, src()).unwrap();
+            }
+            let on_disk = std::fs::read_to_string(&path).unwrap_or_default();
+            assert!(
+                on_disk == src(),
+                "{} is not what the Rust model generates: run \
+                ASCENTMC_WRITE_SHADERS=1 cargo test --lib codegen",
+                path.display()
+            );
+        }
+    }
+
+    /// A traced function is the f64 function: the tape, evaluated in f64, gives the Rust
+    /// model's value bit for bit (the tracer records the same operations in the same order).
+    #[test]
+    fn a_traced_function_evaluates_to_the_rust_one() {
+        for h in [0.0, 12.5, 47.0, 99.9, 150.0, 171.0] {
+            let (out, nodes) =
+                sym::trace(|| atmosphere::density_with::<Sym, Wgsl>(Sym::input("h")));
+            let v = sym::evaluate(&nodes, out, &|_| h);
+            assert_eq!(v.to_bits(), atmosphere::density(h).to_bits(), "h = {h}");
+        }
+    }
+
+    /// The vehicle's model as generated is the Rust model: the traced flight condition,
+    /// forces and 7-state rates of a dispersed vehicle in stage 2, evaluated in f64, are what
+    /// the CPU engines compute, bit for bit, field by field.
+    #[test]
+    fn the_traced_forces_and_rates_are_the_rust_ones_bit_for_bit() {
+        use crate::gpu::prelude::{stages_values, TableOffsets, STAGE_FIELDS};
+        use crate::model::{Stage, Vehicle};
+        use crate::num::Libm;
+        let veh = Vehicle {
+            cl_scale: 1.1,
+            cd_scale: 0.9,
+            cm_scale: 1.05,
+            density_scale: 0.97,
+            thrust_scale: 1.01,
+            exhaust_velocity_scale: 0.99,
+            iyy_scale: 1.2,
+            ..Vehicle::default()
+        };
+        let stage = Stage::at(1);
+        let sv = veh.in_stage(stage);
+        let sd = stages_values(veh.def, &TableOffsets::default());
+        let (r, speed) = (sv.planet.radius + 41e3, 1234.5);
+        let x = [r, 0.01, speed, 0.4, 3.1e5, 0.431, -0.002];
+        let alpha = x[5] - x[3];
+        let sc = (x[3].sin(), x[3].cos());
+        let beta = 0.012;
+        let atm = crate::model::atmosphere::Atmosphere::at::<Libm>((r - sv.planet.radius) * 1e-3);
+        let f = crate::model::vehicle::forces::<f64, f64, Libm>(&sv, r, speed, alpha);
+        let (d, _) =
+            crate::dynamics::full_rates::<f64, f64, Libm>(&sv, &x, sc, beta, &Air::still(speed));
+        let value = |name: &str| -> f64 {
+            if let Some(field) = name
+                .strip_prefix("stage_data(stage, SD_")
+                .and_then(|n| n.strip_suffix(')'))
+            {
+                let i = STAGE_FIELDS.iter().position(|n| *n == field).unwrap();
+                return sd[stage.index() * STAGE_FIELDS.len() + i];
+            }
+            if let Some(i) = name.strip_prefix("x[").and_then(|n| n.strip_suffix(']')) {
+                return x[i.parse::<usize>().unwrap()];
+            }
+            match name {
+                "veh.cl" => veh.cl_scale,
+                "veh.cd" => veh.cd_scale,
+                "veh.cm" => veh.cm_scale,
+                "veh.dens" => veh.density_scale,
+                "veh.ts" => veh.thrust_scale,
+                "veh.es" => veh.exhaust_velocity_scale,
+                "veh.iyy" => veh.iyy_scale,
+                "veh.arm" => veh.moment_arm,
+                "mass_flow(veh, stage)" => veh.mass_flow(stage),
+                "rho" => atm.density,
+                "a" => atm.sound_speed,
+                "speed" => speed,
+                "alpha" => alpha,
+                "g" => crate::model::gravity(sv.planet, r),
+                "iyy" => veh.iyy(stage, x[4]),
+                "sg" => sc.0,
+                "cg" => sc.1,
+                "beta" => beta,
+                "air.speed" => speed,
+                "air.delta" | "air.sin_d" => 0.0,
+                "air.cos_d" => 1.0,
+                other => panic!("no value for {other}"),
+            }
+        };
+        let (fields, nodes) = sym::trace(|| {
+            let v = stage_vehicle();
+            let i = |s: &str| Sym::input(s);
+            let fc = flight_condition(&v, i("rho"), i("a"), i("speed"), i("alpha"));
+            let c = crate::model::aero::appendix_a::<Sym, Wgsl>(fc.mach, fc.alpha_deg);
+            let forces = forces_given(&v, &fc, &c);
+            let x = state("x");
+            let air = Air::input("air");
+            let d = full_rates_given::<Sym, Sym, Wgsl>(
+                &v,
+                &forces,
+                i("g"),
+                i("iyy"),
+                &x,
+                (i("sg"), i("cg")),
+                i("beta"),
+                &air,
+            );
+            (forces.fields(), d)
+        });
+        let rust = [
+            f.sound_speed,
+            f.density,
+            f.pressure,
+            f.mach,
+            f.qbar,
+            f.cl,
+            f.cd,
+            f.cm,
+            f.thrust,
+            f.lift,
+            f.drag,
+            f.moment,
+            f.alpha,
+            f.outside,
+        ];
+        for ((name, s), want) in fields.0.iter().zip(rust) {
+            let got = sym::evaluate(&nodes, *s, &value);
+            assert_eq!(
+                got.to_bits(),
+                want.to_bits(),
+                "{name}: {got} against {want}"
+            );
+        }
+        for (k, (s, want)) in fields.1.iter().zip(d).enumerate() {
+            // The traced rates read forces from the trace's own forces: the same numbers.
+            let got = sym::evaluate(&nodes, *s, &value);
+            assert_eq!(
+                got.to_bits(),
+                want.to_bits(),
+                "d[{k}]: {got} against {want}"
+            );
+        }
+    }
+
+    /// The expansion the shaders evaluate the speed of sound in is the same polynomial.
+    #[test]
+    fn a_shifted_polynomial_is_the_same_polynomial() {
+        use crate::model::constants::{SOUND_C, SOUND_HOLD_KM};
+        let centre = SOUND_HOLD_KM / 2.0;
+        let d = sym::taylor_shift(&SOUND_C, centre);
+        for i in 0..=32 {
+            let h = i as f64 * 5.0;
+            let direct: f64 = (0..7).map(|k| SOUND_C[k] * h.powi(k as i32)).sum();
+            let shifted: f64 = (0..7).map(|k| d[k] * (h - centre).powi(k as i32)).sum();
+            assert!(
+                (direct - shifted).abs() < 1e-12,
+                "h={h}: {direct} vs {shifted}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_table_lookup_or_a_branch_on_a_mask_is_refused() {
+        let gather = std::panic::catch_unwind(|| {
+            sym::trace(|| Sym::input("x").gather(|x| [x]));
+        });
+        assert!(gather.is_err());
+        let branch = std::panic::catch_unwind(|| {
+            sym::trace(|| crate::num::Mask::any(Sym::input("x").gt(Sym::splat(1.0))));
+        });
+        assert!(branch.is_err());
+    }
+}
