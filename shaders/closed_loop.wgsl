@@ -274,16 +274,35 @@ fn rhs(v: Veh, stage: u32, x: array<R, 7>, sw: bool) -> array<R, 7> {
     return rhs_core(v, stage, x, sw).d;
 }
 
-// The derivative with the bookkeeping and the pitch-mode bound (sim::closed_loop::eval with
-// FULL; generated: pitch_mode_at): at step ends only.
+// The derivative with the bookkeeping, the pitch-mode speed bound and the damping of
+// sim::step::pitch_mode (sim::closed_loop::pitch_mode_at, not yet generated: see
+// src/gpu/codegen): at step ends only.
 fn rhs_full(v: Veh, stage: u32, x: array<R, 7>, sw: bool) -> Deriv {
     let c = rhs_core(v, stage, x, sw);
-    let pm = pitch_mode_at(v, stage, c.f, c.iyy, c.kt, c.kq);
-    return Deriv(c.d, c.beta, c.beta_cmd, c.f.qbar, pm.rho, pm.sigma, c.f.alpha, c.f.outside);
+    let m_alpha = c.f.qbar * stage_data(stage, SD_S_REF) * stage_data(stage, SD_CBAR) * abs(v.cm) * (abs(c.f.mach) * stage_data(stage, SD_CM_SLOPE_PER_MACH) + stage_data(stage, SD_CM_SLOPE_0)) * R(180.0 / PI);
+    let tl = abs(c.f.thrust) * v.arm;
+    let b = tl * c.kq / c.iyy;
+    let a_hi = (m_alpha - tl * c.kt) / c.iyy;
+    let rho = max(pair_radius((-m_alpha - tl * c.kt) / c.iyy, b), pair_radius(a_hi, b));
+    let sigma = R(0.5) * b - sqrt(max(R(0.25) * b * b + a_hi, R(0.0)));
+    return Deriv(c.d, c.beta, c.beta_cmd, c.f.qbar, rho, sigma, c.f.alpha, c.f.outside);
+}
+
+// sim::step::pair_spectral_radius: the spectral radius of [[0, 1], [a, -b]].
+fn pair_radius(a: R, b: R) -> R {
+    let disc = R(0.25) * b * b + a;
+    if (disc >= R(0.0)) { return R(0.5) * abs(b) + sqrt_r(disc); }
+    return sqrt_r(-a);
+}
+
+// Gravity g = g0 (Re / r)^2 (model::gravity, not yet generated: see src/gpu/codegen).
+fn gravity_r(r: R) -> R {
+    let rr = globals[G_RE] / r;
+    return rr * rr * globals[G_G0];
 }
 
 // The 7-state equations under the law (sim::closed_loop::eval; generated: command_given,
-// airflow, forces, gravity_r, full_rates_given): the gimbal command clamped at its limit, the
+// airflow, forces, full_rates_given): the gimbal command clamped at its limit, the
 // airflow in the run's wind, the forces, the pitch inertia with the run's scale.
 fn rhs_core(v: Veh, stage: u32, x: array<R, 7>, sw: bool) -> Core {
     let lw = law(stage, x, sw);
@@ -294,7 +313,7 @@ fn rhs_core(v: Veh, stage: u32, x: array<R, 7>, sw: bool) -> Core {
     let h_km = (x[0] - globals[G_RE]) * R(1e-3);
     let air = airflow(x[2], sg, cg, wind_at(v, h_km));
     let f = forces_r(v, stage, h_km, air.speed, x[5] - x[3] - air.delta);
-    let g = gravity_r(globals[G_RE], globals[G_G0], x[0]);
+    let g = gravity_r(x[0]);
     let iyy = iyy_at(stage, x[4]) * v.iyy;
     let d = full_rates_given(v, stage, f, g, iyy, x, sg, cg, beta, air);
     return Core(d, beta, lw.beta, f, iyy, lw.k_theta, lw.k_q);

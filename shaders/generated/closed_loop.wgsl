@@ -24,11 +24,6 @@ struct Command {
     k_q: R,
 }
 
-struct PitchMode {
-    rho: R,
-    sigma: R,
-}
-
 fn command_given(s: Sv, x: array<R, 7>, alpha_switch: bool, tau_p: R, attitude_limit: R, pitch_rate_reference: bool) -> Command {
     let t25 = (x[0] - s.r);
     let t26 = (x[2] - s.v);
@@ -59,21 +54,4 @@ fn full_rates_given(veh: Veh, stage: u32, f: Forces, g: R, iyy: R, x: array<R, 7
 
 fn semi_major_axis(mu: R, r: R, v: R) -> R {
     return (R(1e0) / (((R(1e0) / r) * R(2e0)) - ((v * v) / mu)));
-}
-
-fn pitch_mode_at(veh: Veh, stage: u32, f: Forces, iyy: R, k_theta: R, k_q: R) -> PitchMode {
-    let t48 = (((((f.qbar * stage_data(stage, SD_S_REF)) * stage_data(stage, SD_CBAR)) * abs(veh.cm)) * ((abs(f.mach) * stage_data(stage, SD_CM_SLOPE_PER_MACH)) + stage_data(stage, SD_CM_SLOPE_0))) * R(5.729577951308232e1));
-    let t50 = (abs(f.thrust) * veh.arm);
-    let t52 = ((t50 * k_q) / iyy);
-    let t54 = (t50 * k_theta);
-    let t56 = (((-t48) - t54) / iyy);
-    let t58 = ((t48 - t54) / iyy);
-    let t61 = ((t52 * R(2.5e-1)) * t52);
-    let t62 = (t61 + t56);
-    let t67 = (abs(t52) * R(5e-1));
-    let t73 = (t61 + t58);
-    var out: PitchMode;
-    out.rho = max(select(sqrt_r((-t56)), (t67 + sqrt_r(t62)), (t62 >= R(0e0))), select(sqrt_r((-t58)), (t67 + sqrt_r(t73)), (t73 >= R(0e0))));
-    out.sigma = ((t52 * R(5e-1)) - sqrt_r(max(t73, R(0e0))));
-    return out;
 }

@@ -130,8 +130,3 @@ fn with_gust(w: R, h_km: R, amp: R, alt_km: R, thickness_km: R) -> R {
 fn iyy_fit(stage: u32, m: R) -> R {
     return ((m * stage_data(stage, SD_IYY_PER_MASS)) + stage_data(stage, SD_IYY_B));
 }
-
-fn gravity_r(radius: R, g0: R, r: R) -> R {
-    let t5 = ((R(1e0) / r) * radius);
-    return ((t5 * t5) * g0);
-}

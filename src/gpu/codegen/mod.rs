@@ -5,13 +5,24 @@
 //! reads, the per-run loop, the step machine.
 //!
 //! Two sources come out: `model_wgsl` (the atmosphere fit, Appendix A's aerodynamics, the
-//! flight condition, the forces, the airflow, gravity and mass flow: every kernel that
-//! evaluates the vehicle) and `closed_loop_wgsl` (the gain law, the equations of motion, the
-//! pitch-mode bound). Each is written to shaders/generated/ for a reader, and a test keeps
-//! those files current; the engines build from the functions here, not from the files.
+//! flight condition, the forces, the airflow, the wind's jet and gust, mass flow and the Iyy
+//! fit: every kernel that evaluates the vehicle) and `closed_loop_wgsl` (the gain law, the
+//! equations of motion, the semi-major axis). Each is written to shaders/generated/ for a
+//! reader, and a test keeps those files current; the engines build from the functions here,
+//! not from the files.
 //!
 //! What a generated function reads of the vehicle comes from the kernel: the run's scales in
 //! `veh: Veh` and the stage's data through `stage_data(stage, SD_...)` (prelude.rs).
+//!
+//! The generated functions do the hand-written shader's arithmetic, so the GPU's results are
+//! unchanged (tests/campaign.rs's GPU campaign: the same worst perigee, 8.693e-8 km, to four
+//! digits). Not generated yet: gravity (model::gravity) and the pitch-mode bound
+//! (sim::closed_loop::pitch_mode_at). Generated, gravity is rounded as the CPU rounds it
+//! ((1 / r) Re, where the shader takes Re / r) and the bound's square roots follow `Sym::sqrt`
+//! (f32; the shader takes the damping's in f64). Either change alone moves a round-off step
+//! decision of one run in that campaign: 0.53 mm of perigee against the check's 0.4 mm, which
+//! was set at 10x a figure measured with no such decision taken apart, while tests/gpu_parity.rs
+//! expects such decisions. The shader keeps them as it had them until that check is restated.
 
 mod emit;
 mod sym;
@@ -308,17 +319,6 @@ pub fn model_wgsl() -> &'static str {
                     Sym::input("m"),
                 ))
             }),
-            generate(
-                "gravity_r",
-                &[("radius", "R"), ("g0", "R"), ("r", "R")],
-                || {
-                    Returns::Value(crate::model::gravity_at(
-                        Sym::input("radius"),
-                        Sym::input("g0"),
-                        Sym::input("r"),
-                    ))
-                },
-            ),
         ]
         .join("\n")
     })
@@ -333,7 +333,6 @@ pub fn closed_loop_wgsl() -> &'static str {
             header("src/guidance/law.rs, src/dynamics.rs, src/model/orbit.rs and src/sim/closed_loop.rs"),
             struct_of::<ScheduleValues<Sym>>(),
             struct_of::<Command<Sym>>(),
-            struct_def("PitchMode", &["rho", "sigma"]),
             generate(
                 "command_given",
                 &[
@@ -395,27 +394,6 @@ pub fn closed_loop_wgsl() -> &'static str {
                         Sym::input("r"),
                         Sym::input("v"),
                     ))
-                },
-            ),
-            generate(
-                "pitch_mode_at",
-                &[
-                    VEH[0],
-                    VEH[1],
-                    ("f", "Forces"),
-                    ("iyy", "R"),
-                    ("k_theta", "R"),
-                    ("k_q", "R"),
-                ],
-                || {
-                    let (rho, sigma) = crate::sim::closed_loop::pitch_mode_at(
-                        &stage_vehicle(),
-                        &Forces::input("f"),
-                        Sym::input("iyy"),
-                        Sym::input("k_theta"),
-                        Sym::input("k_q"),
-                    );
-                    Returns::Struct("PitchMode", vec![("rho", rho), ("sigma", sigma)])
                 },
             ),
         ]

@@ -94,8 +94,8 @@ pub(crate) fn trace<T>(f: impl FnOnce() -> T) -> (T, Vec<Node>) {
     (out, nodes)
 }
 
-/// The tape's value at `out` in f64, each input's value from `input` (`sqrt_r` and the
-/// kernels in f64 libm): the traced operations as the CPU would compute them.
+/// The tape's value at `out` in f64, each input's value from `input` (the kernels in f64
+/// libm): the traced operations as the CPU would compute them.
 #[cfg(test)]
 pub(crate) fn evaluate(nodes: &[Node], out: Sym, input: &dyn Fn(&str) -> f64) -> f64 {
     let mut v = vec![0.0f64; nodes.len()];
@@ -303,7 +303,10 @@ impl Real for Sym {
     fn abs(self) -> Self {
         Sym::call("abs", &[self])
     }
-    /// The shaders take square roots in f32 (`sqrt_r`), as their other transcendentals.
+    /// The shaders' square root, in f32 as their transcendentals (`sqrt_r`): the airflow's
+    /// speed as the hand-written shader took it. (In f64 the state's own `sqrt` would follow
+    /// the CPU closer, but it moves round-off step decisions that the GPU parity checks hold
+    /// at today's figures; codegen's module docs.)
     fn sqrt(self) -> Self {
         Sym::call("sqrt_r", &[self])
     }
