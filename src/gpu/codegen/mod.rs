@@ -61,6 +61,12 @@ macro_rules! traced {
                 $ty { $($f: Sym::input(format!("{param}.{}", stringify!($f)))),* }
             }
             fn fields(&self) -> Vec<(&'static str, Sym)> {
+                self.named()
+            }
+        }
+        impl<R: Copy> $ty<R> {
+            /// Every field by name, in the WGSL struct's order.
+            fn named(&self) -> Vec<(&'static str, R)> {
                 vec![$((stringify!($f), self.$f)),*]
             }
         }
@@ -534,22 +540,7 @@ mod tests {
             );
             (forces.fields(), d)
         });
-        let rust = [
-            f.sound_speed,
-            f.density,
-            f.pressure,
-            f.mach,
-            f.qbar,
-            f.cl,
-            f.cd,
-            f.cm,
-            f.thrust,
-            f.lift,
-            f.drag,
-            f.moment,
-            f.alpha,
-            f.outside,
-        ];
+        let rust = f.named().into_iter().map(|(_, v)| v);
         for ((name, s), want) in fields.0.iter().zip(rust) {
             let got = sym::evaluate(&nodes, *s, &value);
             assert_eq!(
