@@ -385,7 +385,7 @@ fn time_beyond(b0: R, b1: R, h: R) -> R {
 }
 
 // Per-run bookkeeping of CPU `record`: maxima from an evaluation at x.
-// The peak of the parabola through three samples (sim::flight::parabola_peak): x = value, y =
+// The peak of the parabola through three samples (sim::maxima::parabola_peak): x = value, y =
 // time; valid only where `ok`.
 struct Peak {
     ok: bool,
@@ -411,7 +411,7 @@ fn parabola_peak(t0: R, y0: R, t1: R, y1: R, t2: R, y2: R) -> Peak {
 }
 
 // The extremum inside a step of the cubic Hermite interpolant through (y0, d0) and (y1, d1),
-// h apart (sim::flight::hermite_extremum): y = value, valid only where `ok`; t unused.
+// h apart (sim::maxima::hermite_extremum): y = value, valid only where `ok`; t unused.
 fn hermite_extremum(h: R, y0: R, d0: R, y1: R, d1: R) -> Peak {
     var p = Peak(false, R(0.0), R(0.0));
     if (!(h > R(0.0) && ((d0 > R(0.0) && d1 < R(0.0)) || (d0 < R(0.0) && d1 > R(0.0))))) { return p; }
@@ -553,7 +553,7 @@ fn vehicle_of(pb: u32) -> Veh {
     return v;
 }
 
-// A run's events (sim::flight::Events): whether it flies the alpha constraint and its switch
+// A run's events (sim::ordinary::Events): whether it flies the alpha constraint and its switch
 // time (its separations' times are the run's own, Run::t_next).
 struct Events {
     ac: bool,
@@ -573,12 +573,12 @@ struct Run {
     t0: R,
     td: R,
     stage: u32,
-    // The next separation's time (sim::flight::Events::t_stage; NO_EVENT after the last).
+    // The next separation's time (sim::ordinary::Events::t_stage; NO_EVENT after the last).
     t_next: R,
     h_ctrl: R,
     steps: R,
     rejected: R,
-    // Right-hand-side evaluations as the CPU counts them (sim::flight::Ordinary::rhs; a
+    // Right-hand-side evaluations as the CPU counts them (sim::ordinary::Ordinary::rhs; a
     // dispatch's resumed k1 is not the run's and is not counted).
     rhs: R,
     // Below 0 while flying, else the Status code.
@@ -646,7 +646,7 @@ fn store(base: u32, r: Run) {
     state[si(base, S_STATUS)] = status;
 }
 
-// The next step (sim::flight::plan): at most dt, under step control at most the proposal and
+// The next step (sim::ordinary::plan): at most dt, under step control at most the proposal and
 // STIFF / rho and at least the smallest step, landing on the alpha switch or staging when it
 // reaches them. `ev`: 0 none, 1 the switch, 2 staging.
 struct Planned {
@@ -661,7 +661,7 @@ fn plan(v: Veh, r: Run, e: Events) -> Planned {
     var h = globals[G_DT];
     var cut = false;
     if (globals[G_STEP_ADAPTIVE] > R(0.5)) {
-        // Through the gust in at least GUST_STEPS steps (sim::flight::through_gust).
+        // Through the gust in at least GUST_STEPS steps (sim::ordinary::through_gust).
         if (v.gust_amp != R(0.0)) {
             let gust_r = globals[G_RE] + v.gust_alt * R(1e3);
             let thick = globals[G_GUST_THICK] * R(1e3);
@@ -670,7 +670,7 @@ fn plan(v: Veh, r: Run, e: Events) -> Planned {
                 h = min(h, R(thick / R(GUST_STEPS)) / up);
             }
         }
-        // Steps before a staging held short (sim::flight::before_staging): within APPROACH_TIME,
+        // Steps before a staging held short (sim::ordinary::before_staging): within APPROACH_TIME,
         // and within APPROACH_DAMPING / sigma for a slowly damped pitch loop.
         if (!last_stage(r.stage)) {
             let to_go = r.t_next - t;
@@ -685,7 +685,7 @@ fn plan(v: Veh, r: Run, e: Events) -> Planned {
                 h = min(h, R(APPROACH_STEP));
             }
         }
-        // Steps in the final stretch held short (sim::flight::before_the_end): the orbit energy
+        // Steps in the final stretch held short (sim::ordinary::before_the_end): the orbit energy
         // still to gain, at its present rate, within END_TIME.
         if (last_stage(r.stage)) {
             let mu = globals[G_MU];
@@ -698,7 +698,7 @@ fn plan(v: Veh, r: Run, e: Events) -> Planned {
         h = max(min(min(h, r.h_ctrl), globals[G_STIFF] / r.k1.rho), globals[G_MIN_STEP]);
         if (globals[G_LAND_ON_NODES] > R(0.5) || r.k1.sigma < R(NODE_DAMPING)) {
             // Within NODE_SPLIT steps of the next node, equal steps that end on it, where
-            // land_on_nodes asks and where the pitch loop damps slowly (sim::flight::plan).
+            // land_on_nodes asks and where the pitch loop damps slowly (sim::ordinary::plan).
             let tn = to_node(r.stage, r.x[4], r.k1.d[4]);
             if (tn < h * R(NODE_SPLIT)) {
                 h = tn / (floor(tn / h * (R(1.0) - R(SPLIT_ROUND))) + R(1.0));
@@ -813,7 +813,7 @@ fn attempt(v: Veh, base: u32, e: Events, r: ptr<function, Run>) {
     var err = R(1e30);
     if (finite && finite7(k5.d)) { err = error_norm(x, xn, inc.k4, k5.d, h); }
     // A step across the gimbal limit's kink is retried ending at the crossing
-    // (sim::flight::kink_inside).
+    // (sim::maxima::kink_inside).
     var kink = false;
     var h_kink = h;
     if (adaptive && globals[G_GIMBAL_KINKS] > R(0.5) && finite) {

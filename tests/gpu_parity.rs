@@ -168,7 +168,7 @@ fn wind_tolerance(name: &str) -> (f64, f64) {
         "max_abs_beta_rad" | "max_abs_beta_cmd_rad" => (1.1e-4, 3e-5), // 3.6e-5 / 1.2e-5
         "max_abs_q_radps" => (2.6e-4, 4.5e-4),    // 8.6e-5 / 1.7e-4
         "max_qbar_pa" => (2.8, 10.0),             // 0.92 / 3.9 (default steps)
-        // In the gust the default steps are short (sim::flight::through_gust) and the peak is
+        // In the gust the default steps are short (sim::ordinary::through_gust) and the peak is
         // a parabola's vertex through samples ~0.15 s apart: the f32 form's differences are
         // amplified (2.6 Pa rad, 0.15% of the peak, measured with the default step control).
         "max_qbar_alpha_pa_rad" => (7.1, 6.5), // 2.36 / 2.6

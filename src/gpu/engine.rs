@@ -206,7 +206,7 @@ pub(crate) const STATE: [(&str, usize); 40] = [
     ("S_REJECTED", 1),
     ("S_RHS", 1),
     ("S_MAX_ERR", 1),
-    // The last two peak samples (sim::flight::Ordinary::pk_*).
+    // The last two peak samples (sim::ordinary::Ordinary::pk_*).
     ("S_PK_T0", 1),
     ("S_PK_T1", 1),
     ("S_PK_QA0", 1),
@@ -767,7 +767,7 @@ fn initial_state(
         for name in [
             "S_PK_QA0", "S_PK_QA1", "S_PK_QB0", "S_PK_QB1", "S_PK_AA0", "S_PK_AA1",
         ] {
-            sv[b + offset(name)] = crate::sim::flight::NO_SAMPLE;
+            sv[b + offset(name)] = crate::sim::maxima::NO_SAMPLE;
         }
     }
     (pv, sv)

@@ -76,7 +76,9 @@ pub fn constants() -> Vec<(String, f64)> {
     let mut v: Vec<(String, f64)> = vec![("PI".into(), std::f64::consts::PI)];
     // The step rules' constants (sim::step, sim::flight) and the status codes (sim::Status).
     {
-        use crate::sim::flight::{ATTEMPT_RHS, PEAK_SPACING, SECANT_AXIS_TOL, SECANT_STEP_TOL};
+        use crate::sim::flight::{SECANT_AXIS_TOL, SECANT_STEP_TOL};
+        use crate::sim::maxima::PEAK_SPACING;
+        use crate::sim::ordinary::ATTEMPT_RHS;
         use crate::sim::step::*;
         for (name, x) in [
             ("EVENT_TOL", EVENT_TOL),

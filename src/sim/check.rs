@@ -81,7 +81,8 @@ mod tests {
     use crate::integrate::{pair_step, Pair, DORMAND_PRINCE, TSITOURAS};
     use crate::num::Libm;
     use crate::sim::convergence::compare;
-    use crate::sim::flight::{Attempt, Evaluator, Flight};
+    use crate::sim::flight::{Evaluator, Flight};
+    use crate::sim::ordinary::Attempt;
     use crate::sim::run::{bench_params, RunResult};
     use crate::sim::scalar::{Counting, OneRun};
     use crate::sim::step::{

@@ -1,7 +1,7 @@
 //! The lane engine's loop: R::N runs fly in lockstep, one per lane of the number R (L<W>: one
 //! per SIMD lane), each with its own step length, stage, law and events. Ordinary steps (no
 //! event, no end; accepted or rejected) are planned and completed for all lanes at once by the
-//! step rules of flight.rs; a lane whose step is anything else goes to its run's `Flight`,
+//! step rules of ordinary.rs; a lane whose step is anything else goes to its run's `Flight`,
 //! which plans or completes that step exactly as the scalar path (`sim::fly`) does, evaluating
 //! its run alone in lane 0 of R1 (L<1>: the same arithmetic as its lane). A lane whose run ends
 //! takes the next run of its task at once, so runs of different lengths (stiff runs take more
@@ -9,7 +9,8 @@
 //! lane count, the thread count or how a campaign is chunked or sharded (tests/lanes.rs).
 
 use super::closed_loop::{self, ClosedLoop, Eval, RunIn};
-use super::flight::{self, Attempt, Events, Flight, Ordinary};
+use super::flight::{self, Flight};
+use super::ordinary::{self, Attempt, Events, Ordinary};
 use super::run::{RunParams, RunResult, SimSettings};
 use super::scalar::OneRun;
 use crate::guidance::schedule::{Cursor, Schedule};
@@ -159,7 +160,7 @@ pub(crate) fn fly_runs<R: Lanes, R1: Lanes, K: Kernels<R> + Kernels<R1>>(
     loop {
         // The ordinary plan in every lane; lanes whose plan is not ordinary, and empty lanes,
         // plan on their flight.
-        let plan = flight::plan(&hot.o, &hot.k1, &hot.ev, s, &goal);
+        let plan = ordinary::plan(&hot.o, &hot.k1, &hot.ev, s, &goal);
         let (mut h, mut sw, mut special, mut cut) = (plan.h, plan.sw, plan.special(), plan.cut);
         let mut active = 0;
         for (j, slot) in lanes.iter_mut().enumerate() {
@@ -205,7 +206,7 @@ pub(crate) fn fly_runs<R: Lanes, R1: Lanes, K: Kernels<R> + Kernels<R1>>(
         let (xn, k4) = closed_loop::rk4::<R, K>(m, &input, &mut cursor, &hot.o.x, &hot.k1.d, h);
         let k5 = closed_loop::eval::<R, K, true>(m, &input, &mut cursor, &xn);
         let at = Attempt::new(&s.step, goal.planet.mu, &hot.o.x, xn, &k4, k5, h);
-        let (take, retry) = flight::complete(
+        let (take, retry) = ordinary::complete(
             &mut hot.o,
             &mut hot.k1,
             special.not(),

@@ -1,6 +1,6 @@
 //! The lane engine: the default CPU backend. W runs fly in lockstep, one per SIMD lane
 //! (W = 8 with AVX-512, 4 with AVX2, 2 otherwise, chosen at run time, so one binary serves
-//! every x86-64 machine): the closed loop of closed_loop.rs and the step rules of flight.rs
+//! every x86-64 machine): the closed loop of closed_loop.rs and the step rules of ordinary.rs
 //! over `L<W>` with the lane kernels (num::kernels::Poly), flown by the loop of engine.rs.
 //! This module picks the width and spreads a batch over rayon tasks.
 //!

@@ -14,6 +14,8 @@ pub(crate) mod engine;
 pub(crate) mod flight;
 pub mod history;
 pub mod lanes;
+pub(crate) mod maxima;
+pub(crate) mod ordinary;
 pub mod run;
 pub mod scalar;
 pub mod step;

@@ -246,7 +246,7 @@ pub struct RunResult {
     /// Accepted and rejected steps.
     pub steps: u32,
     pub rejected_steps: u32,
-    /// Right-hand-side evaluations the run took (sim::flight::Ordinary::rhs): the measure of
+    /// Right-hand-side evaluations the run took (sim::ordinary::Ordinary::rhs): the measure of
     /// its cost that does not depend on the machine.
     pub rhs_evaluations: u64,
     /// Largest error norm of an accepted step (step.rs): <= 1 under step control; in fixed

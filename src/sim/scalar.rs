@@ -1,5 +1,5 @@
 //! The scalar path: one run at a time, f64 with the platform's libm, through the same closed
-//! loop (closed_loop.rs) and step machine (flight.rs) as the lane engine: the reference every
+//! loop (closed_loop.rs) and step machine (ordinary.rs, flight.rs) as the lane engine: the reference every
 //! engine is held to.
 
 use super::closed_loop::{self, ClosedLoop, Eval, RunIn};

@@ -68,7 +68,7 @@
 //!   the stiff grid's work against precision).
 //!
 //! Steps that start within APPROACH_TIME (5 s) of a staging are at most APPROACH_STEP (0.25 s,
-//! sim::flight::before_staging): alpha at staging is sampled there, and its error is the
+//! sim::ordinary::before_staging): alpha at staging is sampled there, and its error is the
 //! local error of the last few steps before it. Without the rule, 2 s steps put it at 1.6 of
 //! its 1e-4 deg bound; with it, 0.21.
 //! That holds where the pitch loop damps within a second or two, as the paper's vehicle's does
@@ -82,7 +82,7 @@
 //! ## The final stretch
 //!
 //! Steps that start in the last stage within END_TIME (80 s) of the end at a = a_f are at most
-//! END_STEP (1 s, sim::flight::before_the_end). The time left is the orbit energy still to gain
+//! END_STEP (1 s, sim::ordinary::before_the_end). The time left is the orbit energy still to gain
 //! over its present rate, which grows towards the end, so the stretch starts no later than 80 s
 //! before it. A local error made there has no time left to be flown out: it lands in the
 //! terminal state, and m_f's 0.01 kg bound is an energy error of about 2 J/kg. An off-design
@@ -92,10 +92,10 @@
 //! 1 s there already: the rule costs it no right-hand sides (docs/performance.md).
 //!
 //! A 1-cosine gust (model::wind), a kilometre or so thick, is crossed in at least
-//! GUST_STEPS steps (sim::flight::through_gust): the error estimate alone takes steps of a second there and
+//! GUST_STEPS steps (sim::ordinary::through_gust): the error estimate alone takes steps of a second there and
 //! misses the peaks the gust shapes. `dense_peaks` locates the peaks between samples
-//! (sim::flight::parabola_peak; max |q| by the step's cubic Hermite interpolant,
-//! sim::flight::hermite_extremum) instead of reading them at step ends.
+//! (sim::maxima::parabola_peak; max |q| by the step's cubic Hermite interpolant,
+//! sim::maxima::hermite_extremum) instead of reading them at step ends.
 
 use crate::num::{Mask, Real};
 use serde::{Deserialize, Serialize};
@@ -144,10 +144,10 @@ pub struct StepControl {
     pub gimbal_kinks: bool,
     /// Peaks (max qbar, max qbar |alpha| with its time and altitude, max |alpha|) located
     /// between samples: where a sample is the largest of its two neighbours, the vertex of the
-    /// parabola through the three (sim::flight::parabola_peak), not the sample itself; alpha at
+    /// parabola through the three (sim::maxima::parabola_peak), not the sample itself; alpha at
     /// max qbar is alpha at that vertex, linear between the samples beside it. max |q| is the
     /// extremum inside the step of the cubic Hermite interpolant from q and q' at its two ends
-    /// (sim::flight::hermite_extremum).
+    /// (sim::maxima::hermite_extremum).
     pub dense_peaks: bool,
 }
 
@@ -220,11 +220,11 @@ pub(crate) const SWITCH_TOL: f64 = 1e-9;
 /// (StepControl::gimbal_kinks).
 pub(crate) const KINK_TOL: f64 = 1e-3;
 
-/// A 1-cosine gust is crossed in at least this many steps (sim::flight::through_gust).
+/// A 1-cosine gust is crossed in at least this many steps (sim::ordinary::through_gust).
 pub(crate) const GUST_STEPS: f64 = 32.0;
 
 /// Steps that start within this long before a staging \[s\] are at most APPROACH_STEP
-/// (sim::flight::before_staging): alpha at staging is sampled there, and its error is the local
+/// (sim::ordinary::before_staging): alpha at staging is sampled there, and its error is the local
 /// error of the last few steps (the pitch loop damps what came before within a second or two).
 pub(crate) const APPROACH_TIME: f64 = 5.0;
 
@@ -234,7 +234,7 @@ pub(crate) const APPROACH_STEP: f64 = 0.25;
 /// A slowly damped pitch loop carries its errors to staging from further back: steps that start
 /// within APPROACH_DAMPING / sigma of a staging (sigma the loop's least decay rate,
 /// step::pitch_mode), at most APPROACH_TIME_MAX, are at most APPROACH_FAR_STEP
-/// (sim::flight::before_staging; module docs, "Kinks"). The paper's vehicle damps at 1.6 /s
+/// (sim::ordinary::before_staging; module docs, "Kinks"). The paper's vehicle damps at 1.6 /s
 /// there, so the window is its 5 s.
 pub(crate) const APPROACH_DAMPING: f64 = 2.5;
 
@@ -246,7 +246,7 @@ pub(crate) const APPROACH_TIME_MAX: f64 = 60.0;
 
 /// Steps that start in the last stage within this long of the end at a = a_f \[s\] (as the orbit
 /// energy still to gain at its present rate puts it) are at most END_STEP
-/// (sim::flight::before_the_end; module docs, "The final stretch").
+/// (sim::ordinary::before_the_end; module docs, "The final stretch").
 pub(crate) const END_TIME: f64 = 80.0;
 
 /// The largest step \[s\] in the final stretch (END_TIME).
