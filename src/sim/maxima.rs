@@ -250,10 +250,6 @@ mod tests {
         assert!((12.0..20.0).contains(&ratio), "order: {ratio}");
     }
 
-    /// A node within NODE_SPLIT steps is reached in equal steps (one where it is within a
-    /// step, two where it is 1.2 steps away); a whole number of steps is kept; a node farther
-    /// away, or none (+inf), leaves the step alone.
-
     /// The gimbal command crossing its limit inside a step is a kink to end the step at; one
     /// within KINK_TOL of an end, or none, is not.
     #[test]

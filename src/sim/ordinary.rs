@@ -395,6 +395,9 @@ pub(crate) fn advance<R: Real>(
 mod tests {
     use super::*;
 
+    /// A node within NODE_SPLIT steps is reached in equal steps (one where it is within a
+    /// step, two where it is 1.2 steps away); a whole number of steps is kept; a node farther
+    /// away, or none (+inf), leaves the step alone.
     #[test]
     fn steps_land_on_the_next_node_in_equal_parts() {
         assert_eq!(to_the_node(0.3, 1.0), (true, 0.3));
