@@ -384,117 +384,16 @@ fn time_beyond(b0: R, b1: R, h: R) -> R {
     return R(0.0);
 }
 
-// Per-run bookkeeping of CPU `record`: maxima from an evaluation at x.
-// The peak of the parabola through three samples (sim::maxima::parabola_peak): x = value, y =
-// time; valid only where `ok`.
-struct Peak {
-    ok: bool,
-    y: R,
-    t: R,
-}
-
-fn parabola_peak(t0: R, y0: R, t1: R, y1: R, t2: R, y2: R) -> Peak {
-    let d0 = t1 - t0;
-    let d1 = t2 - t1;
-    var p = Peak(false, R(0.0), R(0.0));
-    if (!(d0 > R(0.0) && d1 > R(0.0) && d0 <= d1 * R(PEAK_SPACING) && d1 <= d0 * R(PEAK_SPACING)
-        && y1 >= y0 && y1 >= y2)) { return p; }
-    let s0 = (y1 - y0) / d0;
-    let s1 = (y2 - y1) / d1;
-    let a = (s1 - s0) / (d0 + d1);
-    if (!(a < R(0.0))) { return p; }
-    let b = s0 + a * d0;
-    p.ok = true;
-    p.t = t1 - b / (a * R(2.0));
-    p.y = y1 - b * b / (a * R(4.0));
-    return p;
-}
-
-// The extremum inside a step of the cubic Hermite interpolant through (y0, d0) and (y1, d1),
-// h apart (sim::maxima::hermite_extremum): y = value, valid only where `ok`; t unused.
-fn hermite_extremum(h: R, y0: R, d0: R, y1: R, d1: R) -> Peak {
-    var p = Peak(false, R(0.0), R(0.0));
-    if (!(h > R(0.0) && ((d0 > R(0.0) && d1 < R(0.0)) || (d0 < R(0.0) && d1 > R(0.0))))) { return p; }
-    let m0 = h * d0;
-    let m1 = h * d1;
-    let dy = y1 - y0;
-    let c2 = R(3.0) * dy - R(2.0) * m0 - m1;
-    let c3 = m0 + m1 - R(2.0) * dy;
-    let a = R(3.0) * c3;
-    let b = R(2.0) * c2;
-    let disc = max(b * b - R(4.0) * a * m0, R(0.0));
-    var sb = R(-1.0);
-    if (b >= R(0.0)) { sb = R(1.0); }
-    let q = R(-0.5) * (b + sb * sqrt(disc));
-    if (q == R(0.0)) { return p; }
-    var s = m0 / q;
-    if (!(s >= R(0.0) && s <= R(1.0)) && a != R(0.0)) { s = q / a; }
-    if (!(s >= R(0.0) && s <= R(1.0))) { return p; }
-    p.ok = true;
-    p.y = y0 + s * (m0 + s * (c2 + s * c3));
-    return p;
-}
-
-// dq_end: the rate q' at the step's end under the step's own law (k.d[6] but where the step
-// ends on a switch of the law).
+// The maxima at a step end (sim::maxima::record; generated: load_maxima, record_dense,
+// record_sparse, store_maxima). dq_end: the rate q' at the step's end under the step's own law
+// (k.d[6] but where the step ends on a switch of the law).
 fn record(base: u32, x: array<R, 7>, k: Deriv, dq_end: R, t: R) {
-    let alpha = k.alpha;
+    let m = load_maxima(base);
     if (globals[G_DENSE_PEAKS] > R(0.5)) {
-        let qa = k.qbar * abs(alpha);
-        let h = x[0] - globals[G_RE];
-        let t0 = state[si(base, S_PK_T0)];
-        let t1 = state[si(base, S_PK_T1)];
-        let h1 = state[si(base, S_PK_H1)];
-        let pa = parabola_peak(t0, state[si(base, S_PK_QA0)], t1, state[si(base, S_PK_QA1)], t, qa);
-        if (pa.ok && pa.y > state[si(base, S_MAX_QBAR_ALPHA)]) {
-            state[si(base, S_MAX_QBAR_ALPHA)] = pa.y;
-            state[si(base, S_T_QA)] = pa.t;
-            state[si(base, S_H_QA)] = h1 + (h - h1) * ((pa.t - t1) / (t - t1));
-        }
-        let pb = parabola_peak(t0, state[si(base, S_PK_QB0)], t1, state[si(base, S_PK_QB1)], t, k.qbar);
-        let al0 = state[si(base, S_PK_AL0)];
-        let al1 = state[si(base, S_PK_AL1)];
-        if (pb.ok && pb.y > state[si(base, S_MAX_QBAR)]) {
-            state[si(base, S_MAX_QBAR)] = pb.y;
-            // alpha at max qbar, linear between the samples beside the vertex.
-            if (pb.t <= t1) {
-                state[si(base, S_ALPHA_MAXQ)] = al0 + (al1 - al0) * ((pb.t - t0) / (t1 - t0));
-            } else {
-                state[si(base, S_ALPHA_MAXQ)] = al1 + (alpha - al1) * ((pb.t - t1) / (t - t1));
-            }
-        }
-        // max |alpha| at its parabola's vertex.
-        let aa = abs(alpha);
-        let pq = parabola_peak(t0, state[si(base, S_PK_AA0)], t1, state[si(base, S_PK_AA1)], t, aa);
-        if (pq.ok && pq.y > state[si(base, S_MAX_ALPHA)]) { state[si(base, S_MAX_ALPHA)] = pq.y; }
-        state[si(base, S_PK_AA0)] = state[si(base, S_PK_AA1)];
-        state[si(base, S_PK_AA1)] = aa;
-        // max |q| at the extremum of the step's cubic Hermite interpolant.
-        let pr = hermite_extremum(t - t1, state[si(base, S_PK_Q1)], state[si(base, S_PK_DQ1)], x[6], dq_end);
-        if (pr.ok && abs(pr.y) > state[si(base, S_MAX_Q)]) { state[si(base, S_MAX_Q)] = abs(pr.y); }
-        state[si(base, S_PK_Q1)] = x[6];
-        state[si(base, S_PK_DQ1)] = k.d[6];
-        state[si(base, S_PK_AL0)] = al1;
-        state[si(base, S_PK_AL1)] = alpha;
-        state[si(base, S_PK_T0)] = t1;
-        state[si(base, S_PK_QA0)] = state[si(base, S_PK_QA1)];
-        state[si(base, S_PK_QB0)] = state[si(base, S_PK_QB1)];
-        state[si(base, S_PK_T1)] = t;
-        state[si(base, S_PK_QA1)] = qa;
-        state[si(base, S_PK_QB1)] = k.qbar;
-        state[si(base, S_PK_H1)] = h;
+        store_maxima(base, record_dense(m, t, x, k, dq_end));
+    } else {
+        store_maxima(base, record_sparse(m, t, x, k, dq_end));
     }
-    if (k.qbar > state[si(base, S_MAX_QBAR)]) { state[si(base, S_ALPHA_MAXQ)] = alpha; }
-    state[si(base, S_MAX_QBAR)] = max(state[si(base, S_MAX_QBAR)], k.qbar);
-    if (k.qbar * abs(alpha) > state[si(base, S_MAX_QBAR_ALPHA)]) {
-        state[si(base, S_T_QA)] = t;
-        state[si(base, S_H_QA)] = x[0] - globals[G_RE];
-    }
-    state[si(base, S_MAX_QBAR_ALPHA)] = max(state[si(base, S_MAX_QBAR_ALPHA)], k.qbar * abs(alpha));
-    state[si(base, S_MAX_ALPHA)] = max(state[si(base, S_MAX_ALPHA)], abs(alpha));
-    state[si(base, S_MAX_BETA)] = max(state[si(base, S_MAX_BETA)], abs(k.beta));
-    state[si(base, S_MAX_BETA_CMD)] = max(state[si(base, S_MAX_BETA_CMD)], abs(k.beta_cmd));
-    state[si(base, S_MAX_Q)] = max(state[si(base, S_MAX_Q)], abs(x[6]));
 }
 
 // One step of the deviation form: (x0, dx) += d. Returns the new pair packed as [x0, dx].

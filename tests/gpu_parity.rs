@@ -132,15 +132,15 @@ fn outputs(r: &RunResult) -> Vec<(&'static str, f64)> {
         ("gamma_f_rad", r.x_f[3]),
         ("theta_f_rad", r.x_f[5]),
         ("q_f_radps", r.x_f[6]),
-        ("max_qbar_pa", r.max_qbar),
-        ("max_qbar_alpha_pa_rad", r.max_qbar_alpha),
-        ("t_max_qbar_alpha_s", r.t_max_qbar_alpha),
-        ("h_max_qbar_alpha_m", r.h_max_qbar_alpha),
-        ("alpha_at_max_qbar_rad", r.alpha_at_max_qbar),
-        ("max_abs_alpha_rad", r.max_abs_alpha),
-        ("max_abs_beta_rad", r.max_abs_beta),
-        ("max_abs_beta_cmd_rad", r.max_abs_beta_cmd),
-        ("max_abs_q_radps", r.max_abs_q),
+        ("max_qbar_pa", r.peaks.max_qbar),
+        ("max_qbar_alpha_pa_rad", r.peaks.max_qbar_alpha),
+        ("t_max_qbar_alpha_s", r.peaks.t_max_qbar_alpha),
+        ("h_max_qbar_alpha_m", r.peaks.h_max_qbar_alpha),
+        ("alpha_at_max_qbar_rad", r.peaks.alpha_at_max_qbar),
+        ("max_abs_alpha_rad", r.peaks.max_abs_alpha),
+        ("max_abs_beta_rad", r.peaks.max_abs_beta),
+        ("max_abs_beta_cmd_rad", r.peaks.max_abs_beta_cmd),
+        ("max_abs_q_radps", r.peaks.max_abs_q),
         ("alpha_at_staging_rad", r.alpha_at_staging),
         ("q_at_staging_radps", r.q_at_staging),
         ("t_stage_s", r.t_stage),
@@ -343,7 +343,7 @@ fn parity(precision: Precision) {
             // swinging through that line in a flight out of control flips with round-off (Iyy
             // x 100 with the nominal's gains: -194 deg at staging on the CPU, no staging on
             // the GPU, step_unresolved on both).
-            let tumbling = a.max_abs_alpha > std::f64::consts::FRAC_PI_2;
+            let tumbling = a.peaks.max_abs_alpha > std::f64::consts::FRAC_PI_2;
             let chaotic = a.status != Status::Ok && (eng.precision != Precision::F64 || tumbling);
             if !chaotic {
                 assert_eq!(

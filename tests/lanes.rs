@@ -65,7 +65,7 @@ fn bits(r: &RunResult) -> String {
                 r.m_f,
                 r.perigee_alt,
                 r.apogee_alt,
-                r.max_qbar,
+                r.peaks.max_qbar,
                 r.max_error_norm
             ]
             .map(f64::to_bits)

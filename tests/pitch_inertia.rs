@@ -109,8 +109,8 @@ fn a_curved_table_is_what_the_vehicle_flies_on_every_cpu_engine() {
     println!(
         "curved Iyy - fit, nominal closed loop: m_f {:+.3} kg, max |alpha| {:+.4} deg, max |q| {:+.4} deg/s",
         f.m_f - fa.m_f,
-        (f.max_abs_alpha - fa.max_abs_alpha).to_degrees(),
-        (f.max_abs_q - fa.max_abs_q).to_degrees()
+        (f.peaks.max_abs_alpha - fa.peaks.max_abs_alpha).to_degrees(),
+        (f.peaks.max_abs_q - fa.peaks.max_abs_q).to_degrees()
     );
     let r = Reference::solve(&Problem::of(t), &SolveSettings::default()).unwrap();
     let g = build(&r, &ScheduleOptions::default()).unwrap();

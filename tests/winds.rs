@@ -72,28 +72,30 @@ fn a_headwind_at_max_qbar_raises_qbar_and_alpha() {
         None,
     );
     // Where max qbar |alpha| occurs in still air, the jet's peak.
-    let h_km = still.h_max_qbar_alpha / 1e3;
+    let h_km = still.peaks.h_max_qbar_alpha / 1e3;
     let head = fly(&g.schedule, &r.problem.vehicle, &p, &jet(-30.0, h_km), None);
     let tail = fly(&g.schedule, &r.problem.vehicle, &p, &jet(30.0, h_km), None);
     println!(
         "max qbar: still {:.0} Pa, head {:.0}, tail {:.0}; max qbar |alpha|: still {:.0} Pa deg, head {:.0}, tail {:.0} (jet at {h_km:.2} km)",
-        still.max_qbar,
-        head.max_qbar,
-        tail.max_qbar,
-        still.max_qbar_alpha.to_degrees(),
-        head.max_qbar_alpha.to_degrees(),
-        tail.max_qbar_alpha.to_degrees()
+        still.peaks.max_qbar,
+        head.peaks.max_qbar,
+        tail.peaks.max_qbar,
+        still.peaks.max_qbar_alpha.to_degrees(),
+        head.peaks.max_qbar_alpha.to_degrees(),
+        tail.peaks.max_qbar_alpha.to_degrees()
     );
-    assert!(head.max_qbar > still.max_qbar && still.max_qbar > tail.max_qbar);
-    assert!(head.max_qbar_alpha > still.max_qbar_alpha);
+    assert!(
+        head.peaks.max_qbar > still.peaks.max_qbar && still.peaks.max_qbar > tail.peaks.max_qbar
+    );
+    assert!(head.peaks.max_qbar_alpha > still.peaks.max_qbar_alpha);
     println!(
         "alpha at max qbar: still {:.3} deg, head {:.3}, tail {:.3}",
-        still.alpha_at_max_qbar.to_degrees(),
-        head.alpha_at_max_qbar.to_degrees(),
-        tail.alpha_at_max_qbar.to_degrees()
+        still.peaks.alpha_at_max_qbar.to_degrees(),
+        head.peaks.alpha_at_max_qbar.to_degrees(),
+        tail.peaks.alpha_at_max_qbar.to_degrees()
     );
-    assert!(head.alpha_at_max_qbar.abs() > still.alpha_at_max_qbar.abs());
-    assert!(still.alpha_at_max_qbar.abs() > tail.alpha_at_max_qbar.abs());
+    assert!(head.peaks.alpha_at_max_qbar.abs() > still.peaks.alpha_at_max_qbar.abs());
+    assert!(still.peaks.alpha_at_max_qbar.abs() > tail.peaks.alpha_at_max_qbar.abs());
 }
 
 #[test]

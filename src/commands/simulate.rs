@@ -387,12 +387,12 @@ pub fn simulate(a: SimulateArgs) -> Result<bool> {
         println!(
             "  max qbar {:.0} Pa, max |alpha| {:.2} deg, max |beta| {:.2} deg (commanded \
             {:.2} deg; limit {}), max |q| {:.3} deg/s",
-            res.max_qbar,
-            res.max_abs_alpha.to_degrees(),
-            res.max_abs_beta.to_degrees(),
-            res.max_abs_beta_cmd.to_degrees(),
+            res.peaks.max_qbar,
+            res.peaks.max_abs_alpha.to_degrees(),
+            res.peaks.max_abs_beta.to_degrees(),
+            res.peaks.max_abs_beta_cmd.to_degrees(),
             crate::sim::gimbal_limit_text(s.gimbal_limit),
-            res.max_abs_q.to_degrees()
+            res.peaks.max_abs_q.to_degrees()
         );
         println!(
             "  gimbal at its limit for {:.3} s (allowed {:.1} s)",

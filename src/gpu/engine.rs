@@ -8,6 +8,7 @@ use super::context::{GpuContext, GpuError};
 use super::prelude;
 use crate::guidance::schedule::{Schedule, FIELDS};
 use crate::model::{OrbitElements, Vehicle};
+use crate::sim::peaks::{Peaks, Samples};
 use crate::sim::{RunParams, RunResult, SimSettings, Status};
 use bytemuck::{Pod, Zeroable};
 use std::fmt::Write;
@@ -177,8 +178,9 @@ pub(crate) const PARAMS: [(&str, ParamGetter); 18] = [
     }),
 ];
 
-/// Per-run state (x and its compensation are 7 wide).
-pub(crate) const STATE: [(&str, usize); 40] = [
+/// Per-run state kept by the step machine (x and its compensation are 7 wide); the maxima
+/// follow it (`state_layout`).
+const STEP_STATE: [(&str, usize); 18] = [
     ("S_X", 7),
     ("S_C", 7),
     ("S_T", 1),
@@ -186,15 +188,6 @@ pub(crate) const STATE: [(&str, usize); 40] = [
     ("S_STAGE", 1),
     ("S_STATUS", 1),
     ("S_STARTED", 1),
-    ("S_MAX_QBAR", 1),
-    ("S_MAX_QBAR_ALPHA", 1),
-    ("S_T_QA", 1),
-    ("S_H_QA", 1),
-    ("S_ALPHA_MAXQ", 1),
-    ("S_MAX_ALPHA", 1),
-    ("S_MAX_BETA", 1),
-    ("S_MAX_BETA_CMD", 1),
-    ("S_MAX_Q", 1),
     ("S_ALPHA_STAGE", 1),
     ("S_Q_STAGE", 1),
     ("S_T_STAGE", 1),
@@ -206,21 +199,36 @@ pub(crate) const STATE: [(&str, usize); 40] = [
     ("S_REJECTED", 1),
     ("S_RHS", 1),
     ("S_MAX_ERR", 1),
-    // The last two peak samples (sim::ordinary::Ordinary::pk_*).
-    ("S_PK_T0", 1),
-    ("S_PK_T1", 1),
-    ("S_PK_QA0", 1),
-    ("S_PK_QA1", 1),
-    ("S_PK_H1", 1),
-    ("S_PK_QB0", 1),
-    ("S_PK_QB1", 1),
-    ("S_PK_AL0", 1),
-    ("S_PK_AL1", 1),
-    ("S_PK_AA0", 1),
-    ("S_PK_AA1", 1),
-    ("S_PK_Q1", 1),
-    ("S_PK_DQ1", 1),
 ];
+
+/// The state buffer's name of a maximum (`S_<FIELD>`) or of a dense-peak sample
+/// (`S_PK_<FIELD>`), fields of sim::peaks.
+pub(crate) fn peak_slot(field: &str) -> String {
+    format!("S_{}", field.to_uppercase())
+}
+pub(crate) fn sample_slot(field: &str) -> String {
+    format!("S_PK_{}", field.to_uppercase())
+}
+
+/// Per-run state: the step machine's, then the registry's maxima and samples (sim::peaks),
+/// one slot each.
+pub(crate) fn state_layout() -> &'static [(String, usize)] {
+    static LAYOUT: std::sync::OnceLock<Vec<(String, usize)>> = std::sync::OnceLock::new();
+    LAYOUT.get_or_init(|| {
+        let mut l: Vec<(String, usize)> = STEP_STATE
+            .iter()
+            .map(|(n, w)| (n.to_string(), *w))
+            .collect();
+        l.extend(Peaks::START.named().iter().map(|(f, _)| (peak_slot(f), 1)));
+        l.extend(
+            Samples::START
+                .named()
+                .iter()
+                .map(|(f, _)| (sample_slot(f), 1)),
+        );
+        l
+    })
+}
 
 /// Gimbal limit handed to the shader for "none" (finite, so that no compiler's fast-math
 /// meets an infinity).
@@ -232,7 +240,7 @@ const NO_EVENT: f64 = 1e30;
 
 fn offset(name: &str) -> usize {
     let mut o = 0;
-    for (n, w) in STATE {
+    for (n, w) in state_layout() {
         if n == name {
             return o;
         }
@@ -243,7 +251,7 @@ fn offset(name: &str) -> usize {
 
 /// Number of R values per run in the state buffer.
 pub(crate) fn ns() -> usize {
-    STATE.iter().map(|s| s.1).sum()
+    state_layout().iter().map(|s| s.1).sum()
 }
 
 fn gi(name: &str) -> usize {
@@ -270,11 +278,17 @@ pub(crate) fn layout_wgsl(precision: Precision, workgroup: u32) -> String {
         let _ = writeln!(s, "const {n} = {i}u;");
     }
     let _ = writeln!(s, "const NP = {}u;", PARAMS.len());
-    for (n, _) in STATE {
+    for (n, _) in state_layout() {
         let _ = writeln!(s, "const {n} = {}u;", offset(n));
     }
     let _ = writeln!(s, "const NS = {}u;", ns());
     let _ = writeln!(s, "const NO_EVENT = {NO_EVENT:e};");
+    let r_max = if precision == Precision::F64 {
+        f64::MAX
+    } else {
+        f64::from(f32::MAX)
+    };
+    let _ = writeln!(s, "const R_MAX = R({r_max:e});");
     let anchored = precision == Precision::F32Compensated;
     let _ = writeln!(s, "const ANCHORED = {anchored};");
     let q: Vec<String> = ANCHOR_QUANTA
@@ -760,14 +774,12 @@ fn initial_state(
         sv[b + offset("S_T_SWITCH")] = t_switch;
         // A run that ends before staging reports NaN there, as on the CPU.
         sv[b + offset("S_ALPHA_STAGE")] = f64::NAN;
-        sv[b + offset("S_T_QA")] = f64::NAN;
-        sv[b + offset("S_H_QA")] = f64::NAN;
-        sv[b + offset("S_ALPHA_MAXQ")] = f64::NAN;
         sv[b + offset("S_Q_STAGE")] = f64::NAN;
-        for name in [
-            "S_PK_QA0", "S_PK_QA1", "S_PK_QB0", "S_PK_QB1", "S_PK_AA0", "S_PK_AA1",
-        ] {
-            sv[b + offset(name)] = crate::sim::maxima::NO_SAMPLE;
+        for (f, v) in Peaks::START.named() {
+            sv[b + offset(&peak_slot(f))] = v;
+        }
+        for (f, v) in Samples::START.named() {
+            sv[b + offset(&sample_slot(f))] = v;
         }
     }
     (pv, sv)
@@ -805,15 +817,7 @@ fn result_from_state(planet: &crate::model::definition::Planet, st: &[f64]) -> R
         e: el.e,
         perigee_alt: el.perigee_alt,
         apogee_alt: el.apogee_alt,
-        max_qbar: o("S_MAX_QBAR"),
-        max_qbar_alpha: o("S_MAX_QBAR_ALPHA"),
-        t_max_qbar_alpha: o("S_T_QA"),
-        h_max_qbar_alpha: o("S_H_QA"),
-        alpha_at_max_qbar: o("S_ALPHA_MAXQ"),
-        max_abs_alpha: o("S_MAX_ALPHA"),
-        max_abs_beta: o("S_MAX_BETA"),
-        max_abs_beta_cmd: o("S_MAX_BETA_CMD"),
-        max_abs_q: o("S_MAX_Q"),
+        peaks: Peaks::from_fn(|f| o(&peak_slot(f))),
         alpha_at_staging: o("S_ALPHA_STAGE"),
         q_at_staging: o("S_Q_STAGE"),
         // A one-stage vehicle never separates: NaN, as on the CPU.

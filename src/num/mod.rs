@@ -406,6 +406,29 @@ macro_rules! lane_struct {
                 $name { $( $f: $crate::num::MapField::map_field(&self.$f, &f) ),* }
             }
         }
+        // A lane struct is a field of another.
+        impl<R: $crate::num::Lanes> $crate::num::LaneField for $name<R> {
+            type One = $name<f64>;
+            #[inline(always)]
+            fn splat_of(v: &$name<f64>) -> Self {
+                $name::splat(v)
+            }
+            #[inline(always)]
+            fn lane_of(&self, j: usize) -> $name<f64> {
+                self.lane(j)
+            }
+            #[inline(always)]
+            fn set_lane_of(&mut self, j: usize, v: &$name<f64>) {
+                self.set_lane(j, v)
+            }
+        }
+        impl<S> $crate::num::MapField<S> for $name<f64> {
+            type Out = $name<S>;
+            #[inline(always)]
+            fn map_field(&self, f: &impl Fn(f64) -> S) -> $name<S> {
+                self.map(f)
+            }
+        }
     };
 }
 pub(crate) use lane_struct;

@@ -69,22 +69,22 @@ pub const QUANTITIES: [Quantity; 9] = [
     },
     Quantity {
         name: "max_qbar_pa",
-        value: |r| r.max_qbar,
+        value: |r| r.peaks.max_qbar,
         bound: Bound::Relative(5e-4),
     },
     Quantity {
         name: "max_qbar_alpha_pa_deg",
-        value: |r| r.max_qbar_alpha.to_degrees(),
+        value: |r| r.peaks.max_qbar_alpha.to_degrees(),
         bound: Bound::Relative(5e-4),
     },
     Quantity {
         name: "max_abs_alpha_deg",
-        value: |r| r.max_abs_alpha.to_degrees(),
+        value: |r| r.peaks.max_abs_alpha.to_degrees(),
         bound: Bound::Relative(5e-4),
     },
     Quantity {
         name: "max_abs_q_degps",
-        value: |r| r.max_abs_q.to_degrees(),
+        value: |r| r.peaks.max_abs_q.to_degrees(),
         bound: Bound::Relative(5e-4),
     },
 ];
@@ -233,6 +233,7 @@ pub fn step_converged(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sim::peaks::Peaks;
 
     fn ok(m_f: f64, alpha: f64) -> RunResult {
         RunResult {
@@ -241,8 +242,11 @@ mod tests {
             apogee_alt: 277e3,
             t_f: 477.0,
             alpha_at_staging: alpha,
-            max_qbar: 3e4,
-            max_qbar_alpha: 1800.0,
+            peaks: Peaks {
+                max_qbar: 3e4,
+                max_qbar_alpha: 1800.0,
+                ..Peaks::START
+            },
             ..RunResult::unfinished(100.0)
         }
     }
@@ -252,7 +256,7 @@ mod tests {
         let b = vec![ok(100.0, 0.0), ok(200.0, 0.0), ok(300.0, f64::NAN)];
         let mut a = b.clone();
         a[1].m_f += 0.02; // twice the 0.01 kg bound
-        a[2].max_qbar *= 1.0 + 1e-4; // a fifth of 0.05%
+        a[2].peaks.max_qbar *= 1.0 + 1e-4; // a fifth of 0.05%
         let c = compare(&a, &b);
         let w = |n: &str| c.worst.iter().find(|w| w.quantity == n).unwrap().clone();
         assert_eq!(w("m_f_kg").run, Some(1));

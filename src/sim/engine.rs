@@ -11,6 +11,7 @@
 use super::closed_loop::{self, ClosedLoop, Eval, RunIn};
 use super::flight::{self, Flight};
 use super::ordinary::{self, Attempt, Events, Ordinary};
+use super::peaks::{Peaks, Samples};
 use super::run::{RunParams, RunResult, SimSettings};
 use super::scalar::OneRun;
 use crate::guidance::schedule::{Cursor, Schedule};
@@ -113,28 +114,8 @@ pub(crate) fn fly_runs<R: Lanes, R1: Lanes, K: Kernels<R> + Kernels<R1>>(
             rhs: 0.0,
             max_err: 0.0,
             sat: 0.0,
-            max_qbar: 0.0,
-            alpha_at_max_qbar: 0.0,
-            max_qbar_alpha: 0.0,
-            t_max_qbar_alpha: 0.0,
-            h_max_qbar_alpha: 0.0,
-            max_abs_alpha: 0.0,
-            max_abs_beta: 0.0,
-            max_abs_beta_cmd: 0.0,
-            max_abs_q: 0.0,
-            pk_t0: 0.0,
-            pk_t1: 0.0,
-            pk_qa0: 0.0,
-            pk_qa1: 0.0,
-            pk_h1: 0.0,
-            pk_qb0: 0.0,
-            pk_qb1: 0.0,
-            pk_al0: 0.0,
-            pk_al1: 0.0,
-            pk_aa0: 0.0,
-            pk_aa1: 0.0,
-            pk_q1: 0.0,
-            pk_dq1: 0.0,
+            peaks: Peaks::START,
+            samples: Samples::START,
         }),
         k1: Eval::splat(&Eval {
             d: [0.0; 7],

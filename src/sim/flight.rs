@@ -6,10 +6,11 @@
 //! gimbal limit `maxima.rs`'s; both fly the same logic for one run or W in lockstep.
 
 use super::closed_loop::Eval;
-use super::maxima::{record, NO_SAMPLE};
+use super::maxima::record;
 use super::ordinary::{
     advance, complete, count, plan, reaches, reaches_orbit, Attempt, Events, Ordinary, ATTEMPT_RHS,
 };
+use super::peaks::{Peaks, Samples};
 use super::run::{event_times, HistoryRow, RunParams, RunResult, SimSettings, Status};
 use super::step::{self, StepMode, SWITCH_TOL};
 use crate::model::definition::Planet;
@@ -152,28 +153,8 @@ impl<'h> Flight<'h> {
                 rhs: 1.0,
                 max_err: 0.0,
                 sat: 0.0,
-                max_qbar: 0.0,
-                alpha_at_max_qbar: f64::NAN,
-                max_qbar_alpha: 0.0,
-                t_max_qbar_alpha: f64::NAN,
-                h_max_qbar_alpha: f64::NAN,
-                max_abs_alpha: 0.0,
-                max_abs_beta: 0.0,
-                max_abs_beta_cmd: 0.0,
-                max_abs_q: 0.0,
-                pk_t0: 0.0,
-                pk_t1: 0.0,
-                pk_qa0: NO_SAMPLE,
-                pk_qa1: NO_SAMPLE,
-                pk_h1: 0.0,
-                pk_qb0: NO_SAMPLE,
-                pk_qb1: NO_SAMPLE,
-                pk_al0: 0.0,
-                pk_al1: 0.0,
-                pk_aa0: NO_SAMPLE,
-                pk_aa1: NO_SAMPLE,
-                pk_q1: 0.0,
-                pk_dq1: 0.0,
+                peaks: Peaks::START,
+                samples: Samples::START,
             },
             k1,
             ev: Events {
@@ -213,9 +194,13 @@ impl<'h> Flight<'h> {
     /// Bookkeeping at the current state from `self.k1`: maxima and history; `dq_end` the rate
     /// q' here under the law of the step that ended here (record).
     fn record_k1(&mut self, dq_end: f64) {
+        let o = &mut self.o;
         record(
-            &mut self.o,
+            &mut o.peaks,
+            &mut o.samples,
             true,
+            o.t,
+            &o.x,
             &self.k1,
             dq_end,
             self.goal.planet.radius,
@@ -450,15 +435,7 @@ impl<'h> Flight<'h> {
         }
         let mut res = RunResult {
             status,
-            max_qbar: o.max_qbar,
-            max_qbar_alpha: o.max_qbar_alpha,
-            t_max_qbar_alpha: o.t_max_qbar_alpha,
-            h_max_qbar_alpha: o.h_max_qbar_alpha,
-            alpha_at_max_qbar: o.alpha_at_max_qbar,
-            max_abs_alpha: o.max_abs_alpha,
-            max_abs_beta: o.max_abs_beta,
-            max_abs_beta_cmd: o.max_abs_beta_cmd,
-            max_abs_q: o.max_abs_q,
+            peaks: o.peaks,
             alpha_at_staging: self.alpha_at_staging,
             q_at_staging: self.q_at_staging,
             saturated_time: o.sat,

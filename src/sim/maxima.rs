@@ -3,9 +3,9 @@
 //! written once over the numbers of crate::num.
 
 use super::closed_loop::Eval;
-use super::ordinary::Ordinary;
+use super::peaks::{Peaks, Samples};
 use super::step;
-use crate::num::{Lanes, Mask, Real};
+use crate::num::{Mask, Real};
 
 /// A peak sample not taken yet (finite, as the shader needs; larger than any sample, so that no
 /// parabola is fitted through it, and its time 0 is no interval).
@@ -81,78 +81,83 @@ fn between<R: Real>(t0: R, y0: R, t1: R, y1: R, t: R) -> R {
     y0 + (y1 - y0) * ((t - t0) / (t1 - t0))
 }
 
-/// The maxima at the run's state and its evaluation `e` there, in the lanes `m`; with
+/// The maxima `p` at the run's time `t`, state `x` and its evaluation `e` there, in the
+/// lanes `m`, `sm` the dense peaks' samples (`radius`: the planet's); with
 /// `peaks` (StepControl::dense_peaks) a sample that was the largest of its neighbours gives
 /// way to its parabola's vertex (and alpha at max qbar to alpha there, linear between the
 /// samples beside it), and max |q| to the extremum of the step's cubic Hermite interpolant,
 /// `dq_end` the rate q' at the step's end under the step's own law (`e.d[6]` but where the
 /// step ends on a switch of the law).
 #[inline(always)]
-pub(crate) fn record<R: Lanes>(
-    o: &mut Ordinary<R>,
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn record<R: Real>(
+    p: &mut Peaks<R>,
+    sm: &mut Samples<R>,
     m: R::Mask,
+    t: R,
+    x: &[R; 7],
     e: &Eval<R>,
     dq_end: R,
-    radius: f64,
+    radius: R,
     peaks: bool,
 ) {
     let alpha = e.alpha;
     let qa = e.qbar * alpha.abs();
     if peaks {
-        let h = o.x[0] - radius;
-        let (ok, ys, ts) = parabola_peak(o.pk_t0, o.pk_qa0, o.pk_t1, o.pk_qa1, o.t, qa);
-        let up = m.and(ok).and(ys.gt(o.max_qbar_alpha));
-        o.max_qbar_alpha = up.select(ys, o.max_qbar_alpha);
-        o.t_max_qbar_alpha = up.select(ts, o.t_max_qbar_alpha);
-        let h_at = between(o.pk_t1, o.pk_h1, o.t, h, ts);
-        o.h_max_qbar_alpha = up.select(h_at, o.h_max_qbar_alpha);
-        let (ok, ys, ts) = parabola_peak(o.pk_t0, o.pk_qb0, o.pk_t1, o.pk_qb1, o.t, e.qbar);
-        let up = m.and(ok).and(ys.gt(o.max_qbar));
-        o.max_qbar = up.select(ys, o.max_qbar);
+        let h = x[0] - radius;
+        let (ok, ys, ts) = parabola_peak(sm.t0, sm.qa0, sm.t1, sm.qa1, t, qa);
+        let up = m.and(ok).and(ys.gt(p.max_qbar_alpha));
+        p.max_qbar_alpha = up.select(ys, p.max_qbar_alpha);
+        p.t_max_qbar_alpha = up.select(ts, p.t_max_qbar_alpha);
+        let h_at = between(sm.t1, sm.h1, t, h, ts);
+        p.h_max_qbar_alpha = up.select(h_at, p.h_max_qbar_alpha);
+        let (ok, ys, ts) = parabola_peak(sm.t0, sm.qb0, sm.t1, sm.qb1, t, e.qbar);
+        let up = m.and(ok).and(ys.gt(p.max_qbar));
+        p.max_qbar = up.select(ys, p.max_qbar);
         // alpha at max qbar: linear in time between the samples on either side of the vertex.
-        let al_at = ts.le(o.pk_t1).select(
-            between(o.pk_t0, o.pk_al0, o.pk_t1, o.pk_al1, ts),
-            between(o.pk_t1, o.pk_al1, o.t, alpha, ts),
+        let al_at = ts.le(sm.t1).select(
+            between(sm.t0, sm.al0, sm.t1, sm.al1, ts),
+            between(sm.t1, sm.al1, t, alpha, ts),
         );
-        o.alpha_at_max_qbar = up.select(al_at, o.alpha_at_max_qbar);
+        p.alpha_at_max_qbar = up.select(al_at, p.alpha_at_max_qbar);
         // max |alpha| at its parabola's vertex (alpha's rate is not at hand in wind: the
         // aerodynamics see it against the air).
         let abs_alpha = alpha.abs();
-        let (ok, ys, _) = parabola_peak(o.pk_t0, o.pk_aa0, o.pk_t1, o.pk_aa1, o.t, abs_alpha);
-        let up = m.and(ok).and(ys.gt(o.max_abs_alpha));
-        o.max_abs_alpha = up.select(ys, o.max_abs_alpha);
-        o.pk_aa0 = m.select(o.pk_aa1, o.pk_aa0);
-        o.pk_aa1 = m.select(abs_alpha, o.pk_aa1);
+        let (ok, ys, _) = parabola_peak(sm.t0, sm.aa0, sm.t1, sm.aa1, t, abs_alpha);
+        let up = m.and(ok).and(ys.gt(p.max_abs_alpha));
+        p.max_abs_alpha = up.select(ys, p.max_abs_alpha);
+        sm.aa0 = m.select(sm.aa1, sm.aa0);
+        sm.aa1 = m.select(abs_alpha, sm.aa1);
         // max |q| at the extremum of the step's cubic Hermite interpolant: q' is the state's
         // own rate, and q turns sharply in the pitch transients, where three samples miss.
-        let q = o.x[6];
-        let (ok, yq) = hermite_extremum(o.t - o.pk_t1, o.pk_q1, o.pk_dq1, q, dq_end);
-        let up = m.and(ok).and(yq.abs().gt(o.max_abs_q));
-        o.max_abs_q = up.select(yq.abs(), o.max_abs_q);
-        o.pk_q1 = m.select(q, o.pk_q1);
-        o.pk_dq1 = m.select(e.d[6], o.pk_dq1);
-        o.pk_al0 = m.select(o.pk_al1, o.pk_al0);
-        o.pk_al1 = m.select(alpha, o.pk_al1);
-        o.pk_t0 = m.select(o.pk_t1, o.pk_t0);
-        o.pk_qa0 = m.select(o.pk_qa1, o.pk_qa0);
-        o.pk_qb0 = m.select(o.pk_qb1, o.pk_qb0);
-        o.pk_t1 = m.select(o.t, o.pk_t1);
-        o.pk_qa1 = m.select(qa, o.pk_qa1);
-        o.pk_qb1 = m.select(e.qbar, o.pk_qb1);
-        o.pk_h1 = m.select(h, o.pk_h1);
+        let q = x[6];
+        let (ok, yq) = hermite_extremum(t - sm.t1, sm.q1, sm.dq1, q, dq_end);
+        let up = m.and(ok).and(yq.abs().gt(p.max_abs_q));
+        p.max_abs_q = up.select(yq.abs(), p.max_abs_q);
+        sm.q1 = m.select(q, sm.q1);
+        sm.dq1 = m.select(e.d[6], sm.dq1);
+        sm.al0 = m.select(sm.al1, sm.al0);
+        sm.al1 = m.select(alpha, sm.al1);
+        sm.t0 = m.select(sm.t1, sm.t0);
+        sm.qa0 = m.select(sm.qa1, sm.qa0);
+        sm.qb0 = m.select(sm.qb1, sm.qb0);
+        sm.t1 = m.select(t, sm.t1);
+        sm.qa1 = m.select(qa, sm.qa1);
+        sm.qb1 = m.select(e.qbar, sm.qb1);
+        sm.h1 = m.select(h, sm.h1);
     }
-    o.alpha_at_max_qbar = m
-        .and(e.qbar.gt(o.max_qbar))
-        .select(alpha, o.alpha_at_max_qbar);
-    o.max_qbar = m.select(o.max_qbar.max(e.qbar), o.max_qbar);
-    let up = m.and(qa.gt(o.max_qbar_alpha));
-    o.t_max_qbar_alpha = up.select(o.t, o.t_max_qbar_alpha);
-    o.h_max_qbar_alpha = up.select(o.x[0] - radius, o.h_max_qbar_alpha);
-    o.max_qbar_alpha = m.select(o.max_qbar_alpha.max(qa), o.max_qbar_alpha);
-    o.max_abs_alpha = m.select(o.max_abs_alpha.max(alpha.abs()), o.max_abs_alpha);
-    o.max_abs_beta = m.select(o.max_abs_beta.max(e.beta.abs()), o.max_abs_beta);
-    o.max_abs_beta_cmd = m.select(o.max_abs_beta_cmd.max(e.beta_cmd.abs()), o.max_abs_beta_cmd);
-    o.max_abs_q = m.select(o.max_abs_q.max(o.x[6].abs()), o.max_abs_q);
+    p.alpha_at_max_qbar = m
+        .and(e.qbar.gt(p.max_qbar))
+        .select(alpha, p.alpha_at_max_qbar);
+    p.max_qbar = m.select(p.max_qbar.max(e.qbar), p.max_qbar);
+    let up = m.and(qa.gt(p.max_qbar_alpha));
+    p.t_max_qbar_alpha = up.select(t, p.t_max_qbar_alpha);
+    p.h_max_qbar_alpha = up.select(x[0] - radius, p.h_max_qbar_alpha);
+    p.max_qbar_alpha = m.select(p.max_qbar_alpha.max(qa), p.max_qbar_alpha);
+    p.max_abs_alpha = m.select(p.max_abs_alpha.max(alpha.abs()), p.max_abs_alpha);
+    p.max_abs_beta = m.select(p.max_abs_beta.max(e.beta.abs()), p.max_abs_beta);
+    p.max_abs_beta_cmd = m.select(p.max_abs_beta_cmd.max(e.beta_cmd.abs()), p.max_abs_beta_cmd);
+    p.max_abs_q = m.select(p.max_abs_q.max(x[6].abs()), p.max_abs_q);
 }
 
 /// Whether the gimbal command crosses the limit inside the step (its ends on either side, the

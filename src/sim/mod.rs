@@ -16,6 +16,7 @@ pub mod history;
 pub mod lanes;
 pub(crate) mod maxima;
 pub(crate) mod ordinary;
+pub mod peaks;
 pub mod run;
 pub mod scalar;
 pub mod step;

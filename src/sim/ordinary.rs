@@ -7,6 +7,7 @@
 use super::closed_loop::Eval;
 use super::flight::Goal;
 use super::maxima::{kink_inside, record, time_beyond};
+use super::peaks::{Peaks, Samples};
 use super::run::SimSettings;
 use super::step::{
     self, error_norm, step_factor, StepControl, StepMode, EVENT_TOL, MIN_STEP_REL, SWITCH_TOL,
@@ -34,35 +35,9 @@ lane_struct! {
         pub max_err: R,
         /// Time with the command beyond the gimbal limit \[s\].
         pub sat: R,
-        pub max_qbar: R,
-        pub alpha_at_max_qbar: R,
-        pub max_qbar_alpha: R,
-        pub t_max_qbar_alpha: R,
-        pub h_max_qbar_alpha: R,
-        pub max_abs_alpha: R,
-        pub max_abs_beta: R,
-        pub max_abs_beta_cmd: R,
-        pub max_abs_q: R,
-        /// The last two samples of qbar |alpha| and qbar with their times, and the altitude at
-        /// the last (StepControl::dense_peaks; NO_SAMPLE at time 0 before there are two).
-        pub pk_t0: R,
-        pub pk_t1: R,
-        pub pk_qa0: R,
-        pub pk_qa1: R,
-        pub pk_h1: R,
-        pub pk_qb0: R,
-        pub pk_qb1: R,
-        /// alpha at the last two samples (for alpha at max qbar at the parabola's vertex).
-        pub pk_al0: R,
-        pub pk_al1: R,
-        /// |alpha| at the last two samples (max |alpha| at its parabola's vertex; NO_SAMPLE
-        /// before there are two).
-        pub pk_aa0: R,
-        pub pk_aa1: R,
-        /// q and its rate q' at the last sample, the rate under the law of the step ahead (max
-        /// |q| at the extremum of the step's cubic Hermite interpolant).
-        pub pk_q1: R,
-        pub pk_dq1: R,
+        /// The maxima (the registry's outputs, peaks.rs) and the dense peaks' last samples.
+        pub peaks: Peaks<R>,
+        pub samples: Samples<R>,
     }
 }
 
@@ -358,7 +333,17 @@ pub(crate) fn complete<R: Lanes>(
         s.gimbal_limit,
     );
     *k1 = Eval::select(take, &at.k5, k1);
-    record(o, take, k1, k1.d[6], goal.planet.radius, ctl.dense_peaks);
+    record(
+        &mut o.peaks,
+        &mut o.samples,
+        take,
+        o.t,
+        &o.x,
+        k1,
+        k1.d[6],
+        R::splat(goal.planet.radius),
+        ctl.dense_peaks,
+    );
     (take, retry)
 }
 

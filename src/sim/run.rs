@@ -2,6 +2,7 @@
 //! integration (SimSettings), how it ended (Status) and its outputs (RunResult, HistoryRow),
 //! and the few facts every engine derives from them (event times, the target).
 
+use super::peaks::Peaks;
 use super::step::{StepControl, StepMode};
 use crate::guidance::law::LawOptions;
 use crate::model::{OrbitElements, Stage, Vehicle, VehicleDef};
@@ -218,22 +219,9 @@ pub struct RunResult {
     pub e: f64,
     pub perigee_alt: f64,
     pub apogee_alt: f64,
-    pub max_qbar: f64,
-    /// Largest qbar |alpha| \[Pa rad\]: the aerodynamic load indicator (normal force per unit
-    /// C_N_alpha and area) read first by loads engineers; alpha air-relative.
-    pub max_qbar_alpha: f64,
-    /// When and at what altitude above Re \[s, m\] it occurred.
-    pub t_max_qbar_alpha: f64,
-    pub h_max_qbar_alpha: f64,
-    /// Angle of attack at the run's maximum dynamic pressure \[rad\] (the condition design
-    /// winds are checked at).
-    pub alpha_at_max_qbar: f64,
-    pub max_abs_alpha: f64,
-    /// Largest gimbal angle flown (at most the limit) \[rad\].
-    pub max_abs_beta: f64,
-    /// Largest gimbal angle commanded, before the limit \[rad\].
-    pub max_abs_beta_cmd: f64,
-    pub max_abs_q: f64,
+    /// The maxima (the registry's outputs, sim::peaks).
+    #[serde(flatten)]
+    pub peaks: Peaks<f64>,
     /// Angle of attack and pitch rate at the first separation (where the alpha constraint
     /// holds, paper 7.4); NaN for a run that ended before it and for a one-stage vehicle.
     pub alpha_at_staging: f64,
@@ -272,15 +260,7 @@ impl RunResult {
             e: f64::NAN,
             perigee_alt: f64::NAN,
             apogee_alt: f64::NAN,
-            max_qbar: 0.0,
-            max_qbar_alpha: 0.0,
-            t_max_qbar_alpha: f64::NAN,
-            h_max_qbar_alpha: f64::NAN,
-            alpha_at_max_qbar: f64::NAN,
-            max_abs_alpha: 0.0,
-            max_abs_beta: 0.0,
-            max_abs_beta_cmd: 0.0,
-            max_abs_q: 0.0,
+            peaks: Peaks::START,
             alpha_at_staging: f64::NAN,
             q_at_staging: f64::NAN,
             t_stage,
@@ -306,15 +286,7 @@ impl RunResult {
         };
         RunResult {
             status: Status::InvalidInput,
-            max_qbar: f64::NAN,
-            max_qbar_alpha: f64::NAN,
-            t_max_qbar_alpha: f64::NAN,
-            h_max_qbar_alpha: f64::NAN,
-            alpha_at_max_qbar: f64::NAN,
-            max_abs_alpha: f64::NAN,
-            max_abs_beta: f64::NAN,
-            max_abs_beta_cmd: f64::NAN,
-            max_abs_q: f64::NAN,
+            peaks: Peaks::START.map(|_| f64::NAN),
             saturated_time: f64::NAN,
             max_error_norm: f64::NAN,
             ..RunResult::unfinished(t_stage)

@@ -75,10 +75,10 @@ pub(crate) fn nominal_json(nom: &RunResult, re: f64) -> serde_json::Value {
         "v_f_mps": nom.x_f[2],
         "gamma_f_deg": nom.x_f[3].to_degrees(),
         "t_stage_s": nom.t_stage,
-        "max_qbar_pa": nom.max_qbar,
-        "max_qbar_alpha_pa_deg": nom.max_qbar_alpha.to_degrees(),
+        "max_qbar_pa": nom.peaks.max_qbar,
+        "max_qbar_alpha_pa_deg": nom.peaks.max_qbar_alpha.to_degrees(),
         "alpha_at_staging_deg": nom.alpha_at_staging.to_degrees(),
-        "max_abs_q_degps": nom.max_abs_q.to_degrees(),
+        "max_abs_q_degps": nom.peaks.max_abs_q.to_degrees(),
         "gimbal_saturated_s": nom.saturated_time,
     })
 }

@@ -8,6 +8,7 @@ use crate::campaign::definition::spec::Spec;
 use crate::guidance::schedule::Schedule;
 use crate::model::Vehicle;
 use crate::output::{Column, Table};
+use crate::sim::peaks::Peaks;
 use crate::sim::{RunResult, SimSettings};
 
 /// Where a part's rows come from: the campaign (spec name) and the engine that flew them.
@@ -73,20 +74,14 @@ pub(crate) fn part_table(
     t.push_f64("h_f_km", col(&|r| (r.x_f[0] - re) / 1e3));
     t.push_f64("v_f_mps", col(&|r| r.x_f[2]));
     t.push_f64("gamma_f_deg", col(&|r| r.x_f[3].to_degrees()));
-    t.push_f64("max_qbar_pa", col(&|r| r.max_qbar));
-    t.push_f64(
-        "max_qbar_alpha_pa_deg",
-        col(&|r| r.max_qbar_alpha.to_degrees()),
-    );
-    t.push_f64("max_qbar_alpha_t_s", col(&|r| r.t_max_qbar_alpha));
-    t.push_f64("max_qbar_alpha_h_km", col(&|r| r.h_max_qbar_alpha / 1e3));
-    t.push_f64(
-        "alpha_at_max_qbar_deg",
-        col(&|r| r.alpha_at_max_qbar.to_degrees()),
-    );
-    t.push_f64("max_abs_alpha_deg", col(&|r| r.max_abs_alpha.to_degrees()));
-    t.push_f64("max_abs_beta_deg", col(&|r| r.max_abs_beta.to_degrees()));
-    t.push_f64("max_abs_q_degps", col(&|r| r.max_abs_q.to_degrees()));
+    // The maxima, as the registry declares them (sim::peaks).
+    let peaks: Vec<Vec<(&str, f64)>> = res.iter().map(|r| r.peaks.named()).collect();
+    for (i, out) in Peaks::OUTPUTS.iter().enumerate() {
+        t.push_f64(
+            out.column,
+            peaks.iter().map(|p| out.conversion.of(p[i].1)).collect(),
+        );
+    }
     t.push_f64(
         "alpha_at_staging_deg",
         col(&|r| r.alpha_at_staging.to_degrees()),
@@ -94,10 +89,6 @@ pub(crate) fn part_table(
     t.push_f64("q_at_staging_degps", col(&|r| r.q_at_staging.to_degrees()));
     t.push_f64("t_stage_s", col(&|r| r.t_stage));
     t.push_f64("gimbal_saturated_s", col(&|r| r.saturated_time));
-    t.push_f64(
-        "max_abs_beta_cmd_deg",
-        col(&|r| r.max_abs_beta_cmd.to_degrees()),
-    );
     t.push(
         "steps",
         Column::I64(res.iter().map(|r| r.steps as i64).collect()),

@@ -7,7 +7,8 @@
 //! Two sources come out: `model_wgsl` (the atmosphere fit, Appendix A's aerodynamics, the
 //! flight condition, the forces, the airflow, the wind's jet and gust, mass flow and the Iyy
 //! fit: every kernel that evaluates the vehicle) and `closed_loop_wgsl` (the gain law, the
-//! equations of motion, the semi-major axis). Each is written to shaders/generated/ for a
+//! equations of motion, the semi-major axis, and the maxima of sim::peaks: their struct,
+//! their load and store, and sim::maxima::record). Each is written to shaders/generated/ for a
 //! reader, and a test keeps those files current; the engines build from the functions here,
 //! not from the files.
 //!
@@ -29,6 +30,7 @@ mod sym;
 
 pub use sym::{Sym, SymMask, Wgsl};
 
+use super::engine::{peak_slot, sample_slot};
 use crate::dynamics::full_rates_given;
 use crate::guidance::law::{command_given, Command, LawConstants};
 use crate::guidance::schedule::ScheduleValues;
@@ -37,6 +39,9 @@ use crate::model::definition::{AeroTables, AtmosphereModel, InertiaTables, Plane
 use crate::model::vehicle::{flight_condition, forces_given, FlightCondition};
 use crate::model::wind::{airflow, jet, with_gust, Air};
 use crate::model::{atmosphere, Forces, StageVehicle};
+use crate::sim::closed_loop::Eval;
+use crate::sim::maxima::record;
+use crate::sim::peaks::{Peaks, Samples};
 use emit::{function, struct_def, Returns};
 use std::sync::OnceLock;
 
@@ -336,7 +341,7 @@ pub fn closed_loop_wgsl() -> &'static str {
     static SRC: OnceLock<String> = OnceLock::new();
     SRC.get_or_init(|| {
         [
-            header("src/guidance/law.rs, src/dynamics.rs, src/model/orbit.rs and src/sim/closed_loop.rs"),
+            header("src/guidance/law.rs, src/dynamics.rs, src/model/orbit.rs, src/sim/peaks.rs and src/sim/maxima.rs"),
             struct_of::<ScheduleValues<Sym>>(),
             struct_of::<Command<Sym>>(),
             generate(
@@ -391,6 +396,10 @@ pub fn closed_loop_wgsl() -> &'static str {
                     Returns::Array(d.to_vec())
                 },
             ),
+            maxima_struct(),
+            maxima_io(),
+            record_maxima("record_dense", true),
+            record_maxima("record_sparse", false),
             generate(
                 "semi_major_axis",
                 &[("mu", "R"), ("r", "R"), ("v", "R")],
@@ -405,6 +414,92 @@ pub fn closed_loop_wgsl() -> &'static str {
         ]
         .join("\n")
     })
+}
+
+/// The maxima and the dense peaks' samples of sim::peaks as the WGSL struct `Maxima`, one
+/// field each by its Rust name (a name both had would not compile).
+fn maxima_names() -> Vec<&'static str> {
+    let mut n: Vec<&'static str> = Peaks::START.named().iter().map(|p| p.0).collect();
+    n.extend(Samples::START.named().iter().map(|p| p.0));
+    n
+}
+
+fn maxima_struct() -> String {
+    struct_def("Maxima", &maxima_names())
+}
+
+/// `load_maxima(base)` and `store_maxima(base, m)`: the `Maxima` of a run from and to its
+/// slots of the state buffer (gpu::engine::state_layout).
+fn maxima_io() -> String {
+    let slots: Vec<(String, &str)> = Peaks::START
+        .named()
+        .iter()
+        .map(|(f, _)| (peak_slot(f), *f))
+        .chain(
+            Samples::START
+                .named()
+                .iter()
+                .map(|(f, _)| (sample_slot(f), *f)),
+        )
+        .collect();
+    let mut s = String::from("fn load_maxima(base: u32) -> Maxima {\n    var m: Maxima;\n");
+    for (slot, f) in &slots {
+        s.push_str(&format!("    m.{f} = state[si(base, {slot})];\n"));
+    }
+    s.push_str("    return m;\n}\n\nfn store_maxima(base: u32, m: Maxima) {\n");
+    for (slot, f) in &slots {
+        s.push_str(&format!("    state[si(base, {slot})] = m.{f};\n"));
+    }
+    s.push_str("}\n");
+    s
+}
+
+/// sim::maxima::record at the time `t` and state `x` of a run whose evaluation there is
+/// `k: Deriv`, with (`dense`) or without the dense peaks: the `Maxima` after the sample.
+fn record_maxima(name: &str, dense: bool) -> String {
+    generate(
+        name,
+        &[
+            ("mx", "Maxima"),
+            ("t", "R"),
+            ("x", "array<R, 7>"),
+            ("k", "Deriv"),
+            ("dq_end", "R"),
+        ],
+        || {
+            let mut p = Peaks::from_fn(|f| Sym::input(format!("mx.{f}")));
+            let mut sm = Samples::from_fn(|f| Sym::input(format!("mx.{f}")));
+            let k = |f: &str| Sym::input(format!("k.{f}"));
+            // What Deriv does not carry is NaN: a read would fail to emit.
+            let none = <Sym as crate::num::Real>::splat(f64::NAN);
+            let e = Eval {
+                d: state("k.d"),
+                beta: k("beta"),
+                beta_cmd: k("beta_cmd"),
+                theta_cmd: none,
+                qbar: k("qbar"),
+                alpha: k("alpha"),
+                rho: k("rho"),
+                sigma: k("sigma"),
+                to_node: none,
+                outside: k("outside"),
+            };
+            record(
+                &mut p,
+                &mut sm,
+                <SymMask as crate::num::Mask>::splat(true),
+                Sym::input("t"),
+                &state("x"),
+                &e,
+                Sym::input("dq_end"),
+                Sym::input("globals[G_RE]"),
+                dense,
+            );
+            let mut fields = p.named();
+            fields.extend(sm.named());
+            Returns::Struct("Maxima", fields)
+        },
+    )
 }
 
 #[cfg(test)]

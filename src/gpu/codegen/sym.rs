@@ -334,8 +334,11 @@ impl Real for Sym {
     fn is_nan(self) -> SymMask {
         panic!("codegen: WGSL has no NaN test the shaders can rely on")
     }
+    /// |x| at most the largest finite R (`R_MAX`, the kernel's per precision): an infinity
+    /// fails it; a NaN fails it where the device compares as IEEE 754 does (WGSL leaves NaN
+    /// to the implementation, so no test can promise more).
     fn is_finite(self) -> SymMask {
-        panic!("codegen: WGSL has no finiteness test the shaders can rely on")
+        self.abs().cmp("<=", Sym::input("R_MAX"))
     }
     fn gather<const N: usize>(self, _f: impl Fn(f64) -> [f64; N]) -> [Self; N] {
         panic!("codegen: a table chosen by value is read by the kernel, not traced")
