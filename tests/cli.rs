@@ -74,6 +74,22 @@ fn simulate_json_reports_the_gimbal_limit_the_integrator_and_the_step_counts() {
     assert!(v["max_abs_beta_cmd_deg"].as_f64().unwrap() >= v["max_abs_beta_deg"].as_f64().unwrap());
 }
 
+/// The paper's vehicle peaks in axial acceleration at cutoff, in vacuum with the gimbal near
+/// 0: the three stage-2 engines' vacuum thrust (3 x 2 585 880 N) over the mass at cutoff and
+/// the planet's g0 (vehicles/als.toml: 9.807 m/s^2), to the cosine of the gimbal and the
+/// pressure at 150 km.
+#[test]
+fn the_largest_axial_acceleration_is_the_thrust_over_the_mass_at_cutoff() {
+    let (code, out, err) = ascentmc(&["simulate", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).expect("JSON");
+    let f = |k: &str| v[k].as_f64().unwrap_or_else(|| panic!("{k}: {}", v[k]));
+    let want = 3.0 * 2_585_880.0 / (f("m_f_kg") * 9.807);
+    let got = f("max_axial_accel_g");
+    assert!((got / want - 1.0).abs() < 1e-4, "{got} g against {want} g");
+    assert!((f("max_axial_accel_t_s") - f("t_f_s")).abs() < 1e-9);
+}
+
 fn tmpdir(name: &str) -> std::path::PathBuf {
     let d = std::env::temp_dir().join(format!("ascentmc-cli-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);

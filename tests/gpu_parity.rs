@@ -119,7 +119,9 @@ fn with_wind(base: &[RunParams]) -> Vec<RunParams> {
 
 /// Every output of a run, by name, for the parity comparison.
 fn outputs(r: &RunResult) -> Vec<(&'static str, f64)> {
-    vec![
+    // The maxima by their registry's names (sim::peaks), then the rest.
+    let mut out = r.peaks.named();
+    out.extend([
         ("perigee_m", r.perigee_alt),
         ("apogee_m", r.apogee_alt),
         ("m_f_kg", r.m_f),
@@ -132,15 +134,6 @@ fn outputs(r: &RunResult) -> Vec<(&'static str, f64)> {
         ("gamma_f_rad", r.x_f[3]),
         ("theta_f_rad", r.x_f[5]),
         ("q_f_radps", r.x_f[6]),
-        ("max_qbar_pa", r.peaks.max_qbar),
-        ("max_qbar_alpha_pa_rad", r.peaks.max_qbar_alpha),
-        ("t_max_qbar_alpha_s", r.peaks.t_max_qbar_alpha),
-        ("h_max_qbar_alpha_m", r.peaks.h_max_qbar_alpha),
-        ("alpha_at_max_qbar_rad", r.peaks.alpha_at_max_qbar),
-        ("max_abs_alpha_rad", r.peaks.max_abs_alpha),
-        ("max_abs_beta_rad", r.peaks.max_abs_beta),
-        ("max_abs_beta_cmd_rad", r.peaks.max_abs_beta_cmd),
-        ("max_abs_q_radps", r.peaks.max_abs_q),
         ("alpha_at_staging_rad", r.alpha_at_staging),
         ("q_at_staging_radps", r.q_at_staging),
         ("t_stage_s", r.t_stage),
@@ -148,7 +141,8 @@ fn outputs(r: &RunResult) -> Vec<(&'static str, f64)> {
         ("steps", r.steps as f64),
         ("rejected_steps", r.rejected_steps as f64),
         ("rhs_evaluations", r.rhs_evaluations as f64),
-    ]
+    ]);
+    out
 }
 
 /// The worst deviation of each output over a set of runs.
@@ -164,24 +158,25 @@ fn wind_tolerance(name: &str) -> (f64, f64) {
     let (a, b) = kink_tolerance(name);
     let (wa, wb) = match name {
         "alpha_at_staging_rad" => (1.2e-6, 8e-6), // 4.7e-7 / 3.0e-6
-        "max_abs_alpha_rad" => (8e-7, 4e-6),      // 2.6e-7 / 1.3e-6
-        "max_abs_beta_rad" | "max_abs_beta_cmd_rad" => (1.1e-4, 3e-5), // 3.6e-5 / 1.2e-5
-        "max_abs_q_radps" => (2.6e-4, 4.5e-4),    // 8.6e-5 / 1.7e-4
-        "max_qbar_pa" => (2.8, 10.0),             // 0.92 / 3.9 (default steps)
+        "max_abs_alpha" => (8e-7, 4e-6),          // 2.6e-7 / 1.3e-6
+        "max_abs_beta" | "max_abs_beta_cmd" => (1.1e-4, 3e-5), // 3.6e-5 / 1.2e-5
+        "max_abs_q" => (2.6e-4, 4.5e-4),          // 8.6e-5 / 1.7e-4
+        "max_qbar" => (2.8, 10.0),                // 0.92 / 3.9 (default steps)
         // In the gust the default steps are short (sim::ordinary::through_gust) and the peak is
         // a parabola's vertex through samples ~0.15 s apart: the f32 form's differences are
         // amplified (2.6 Pa rad, 0.15% of the peak, measured with the default step control).
-        "max_qbar_alpha_pa_rad" => (7.1, 6.5), // 2.36 / 2.6
-        "m_f_kg" => (0.032, 1.2),              // 1.05e-2 / 0.52
-        "phi_f_rad" => (6e-8, 1.5e-6),         // 2.1e-8 / 5.5e-7
-        "gamma_f_rad" => (1e-8, 4e-6),         // 3.6e-9 / 1.6e-6
-        "theta_f_rad" => (2e-7, 2e-4),         // 6.3e-8 / 8.0e-5
-        "q_f_radps" => (1.5e-8, 3e-4),         // 5.3e-9 / 1.6e-4
-        "r_f_m" => (5e-4, 0.3),                // 1.6e-4 / 0.10
-        "v_f_mps" => (6e-7, 2e-3),             // 1.9e-7 / 8.8e-4
-        "t_f_s" => (1.5e-5, 1e-3),             // 5.0e-6 / 3.8e-4
-        "saturated_s" => (6e-6, 6e-5),         // 2.1e-6 / 2.1e-5
-        "q_at_staging_radps" => (2e-8, 8e-7),  // 6.8e-9 / 2.8e-7
+        "max_qbar_alpha" => (7.1, 6.5), // 2.36 / 2.6
+        "m_f_kg" => (0.032, 1.2),       // 1.05e-2 / 0.52
+        "phi_f_rad" => (6e-8, 1.5e-6),  // 2.1e-8 / 5.5e-7
+        "gamma_f_rad" => (1e-8, 4e-6),  // 3.6e-9 / 1.6e-6
+        "theta_f_rad" => (2e-7, 2e-4),  // 6.3e-8 / 8.0e-5
+        "q_f_radps" => (1.5e-8, 3e-4),  // 5.3e-9 / 1.6e-4
+        "r_f_m" => (5e-4, 0.3),         // 1.6e-4 / 0.10
+        "v_f_mps" => (6e-7, 2e-3),      // 1.9e-7 / 8.8e-4
+        // t_max_axial_accel: 5.2e-6 / 3.3e-4 (the paper vehicle peaks at cutoff).
+        "t_f_s" | "t_max_axial_accel" => (1.5e-5, 1e-3), // 5.0e-6 / 3.8e-4
+        "saturated_s" => (6e-6, 6e-5),                   // 2.1e-6 / 2.1e-5
+        "q_at_staging_radps" => (2e-8, 8e-7),            // 6.8e-9 / 2.8e-7
         _ => (0.0, 0.0),
     };
     (a.max(wa), b.max(wb))
@@ -207,26 +202,26 @@ fn kink_tolerance(name: &str) -> (f64, f64) {
     // the two sides can take apart in round-off; from there they differ by the integration
     // error, within issue 23's accuracy bounds (m_f 0.01 kg, perigee 1 m).
     let (ka, kb) = match name {
-        "saturated_s" => (2e-5, 2e-4),          // 6.8e-6 / 6.5e-5
-        "max_qbar_alpha_pa_rad" => (0.25, 2.0), // 8.1e-2 / 0.75
-        "max_qbar_pa" => (0.08, 0.0),           // 2.7e-2
-        "max_abs_alpha_rad" => (8e-6, 1.2e-5),  // 2.6e-6 / 4.6e-6
-        "max_abs_beta_rad" | "max_abs_beta_cmd_rad" => (9e-5, 3e-4), // 2.9e-5 / 1.2e-4
-        "max_abs_q_radps" => (3e-5, 0.0),       // 1.0e-5 / 7.8e-5
-        "alpha_at_staging_rad" => (1.8e-6, 0.0), // 6.0e-7
-        "q_at_staging_radps" => (7.5e-7, 0.0),  // 2.5e-7 / 3.9e-7
-        "perigee_m" | "apogee_m" => (0.065, 0.0), // 2.1e-2
-        "m_f_kg" => (0.015, 0.0),               // 4.9e-3
-        "e" => (1e-8, 0.0),                     // 3.3e-9
-        "phi_f_rad" => (4.5e-8, 0.0),           // 1.5e-8
-        "gamma_f_rad" => (9e-8, 0.0),           // 2.9e-8
-        "theta_f_rad" => (1e-5, 0.0),           // 3.4e-6
-        "q_f_radps" => (3e-5, 0.0),             // 9.9e-6
-        "r_f_m" => (1e-2, 0.0),                 // 3.1e-3
-        "v_f_mps" => (1.2e-5, 0.0),             // 3.8e-6
-        "steps" => (15.0, 400.0),               // 2 / 156
-        "rejected_steps" => (24.0, 350.0),      // 8 / 136
-        "rhs_evaluations" => (110.0, 3000.0),   // 36 / 931
+        "saturated_s" => (2e-5, 2e-4),                       // 6.8e-6 / 6.5e-5
+        "max_qbar_alpha" => (0.25, 2.0),                     // 8.1e-2 / 0.75
+        "max_qbar" => (0.08, 0.0),                           // 2.7e-2
+        "max_abs_alpha" => (8e-6, 1.2e-5),                   // 2.6e-6 / 4.6e-6
+        "max_abs_beta" | "max_abs_beta_cmd" => (9e-5, 3e-4), // 2.9e-5 / 1.2e-4
+        "max_abs_q" => (3e-5, 0.0),                          // 1.0e-5 / 7.8e-5
+        "alpha_at_staging_rad" => (1.8e-6, 0.0),             // 6.0e-7
+        "q_at_staging_radps" => (7.5e-7, 0.0),               // 2.5e-7 / 3.9e-7
+        "perigee_m" | "apogee_m" => (0.065, 0.0),            // 2.1e-2
+        "m_f_kg" => (0.015, 0.0),                            // 4.9e-3
+        "e" => (1e-8, 0.0),                                  // 3.3e-9
+        "phi_f_rad" => (4.5e-8, 0.0),                        // 1.5e-8
+        "gamma_f_rad" => (9e-8, 0.0),                        // 2.9e-8
+        "theta_f_rad" => (1e-5, 0.0),                        // 3.4e-6
+        "q_f_radps" => (3e-5, 0.0),                          // 9.9e-6
+        "r_f_m" => (1e-2, 0.0),                              // 3.1e-3
+        "v_f_mps" => (1.2e-5, 0.0),                          // 3.8e-6
+        "steps" => (15.0, 400.0),                            // 2 / 156
+        "rejected_steps" => (24.0, 350.0),                   // 8 / 136
+        "rhs_evaluations" => (110.0, 3000.0),                // 36 / 931
         _ => (0.0, 0.0),
     };
     (a.max(ka), b.max(kb))
@@ -242,27 +237,32 @@ fn tolerance(name: &str) -> (f64, f64) {
         // a at the end is fixed by the end-location rule (secant to 1e-6 s or 1e-6 m in a), not by
         // the trajectory: measured 1.4e-6..1.1e-4 (f64) across builds, 1.5 (f32); 1e-6 s is ~0.05 m of a.
         "a_m" => (0.05, 4.0),
-        "r_f_m" => (3e-4, 0.3),                 // 9.8e-5 / 0.10
-        "m_f_kg" => (0.01, 1.2),                // 4.0e-3 / 0.53
-        "t_f_s" => (6e-6, 1e-3),                // 2.2e-6 / 3.8e-4
-        "e" => (1.2e-9, 2.5e-6),                // 4.5e-10 / 9.6e-7
-        "phi_f_rad" => (1e-8, 1.5e-6),          // 3.8e-9 / 5.5e-7
-        "v_f_mps" => (3e-7, 2e-3),              // 1.2e-7 / 8.8e-4
-        "gamma_f_rad" => (2e-9, 4e-6),          // 8.1e-10 / 1.4e-6
-        "theta_f_rad" => (2e-8, 2e-4),          // 7.0e-9 / 8.0e-5
-        "q_f_radps" => (2e-9, 3e-4),            // 5.9e-10 / 9.8e-5
-        "max_qbar_pa" => (0.03, 4.0),           // 1.1e-2 / 1.6
-        "max_qbar_alpha_pa_rad" => (5e-3, 0.3), // 1.9e-3 / 0.11
+        "r_f_m" => (3e-4, 0.3),          // 9.8e-5 / 0.10
+        "m_f_kg" => (0.01, 1.2),         // 4.0e-3 / 0.53
+        "t_f_s" => (6e-6, 1e-3),         // 2.2e-6 / 3.8e-4
+        "e" => (1.2e-9, 2.5e-6),         // 4.5e-10 / 9.6e-7
+        "phi_f_rad" => (1e-8, 1.5e-6),   // 3.8e-9 / 5.5e-7
+        "v_f_mps" => (3e-7, 2e-3),       // 1.2e-7 / 8.8e-4
+        "gamma_f_rad" => (2e-9, 4e-6),   // 8.1e-10 / 1.4e-6
+        "theta_f_rad" => (2e-8, 2e-4),   // 7.0e-9 / 8.0e-5
+        "q_f_radps" => (2e-9, 3e-4),     // 5.9e-10 / 9.8e-5
+        "max_qbar" => (0.03, 4.0),       // 1.1e-2 / 1.6
+        "max_qbar_alpha" => (5e-3, 0.3), // 1.9e-3 / 0.11
         // Where a maximum falls is an argmax over accepted steps: a near-tie between two steps
         // moves it by one step (0.2 s, ~100 m of altitude), measured 0.2 s / 84 m / 6.3e-5 rad
         // (f64, in wind) and 0.6 s / 216 m / 1.7e-3 rad (f32).
-        "t_max_qbar_alpha_s" => (0.5, 1.5),
-        "h_max_qbar_alpha_m" => (250.0, 600.0),
-        "alpha_at_max_qbar_rad" => (2e-4, 5e-3),
-        "max_abs_alpha_rad" => (4e-8, 4e-6), // 1.5e-8 / 1.4e-6
-        "max_abs_beta_rad" | "max_abs_beta_cmd_rad" => (6e-7, 3e-5), // 2.2e-7 / 1.2e-5
+        "t_max_qbar_alpha" => (0.5, 1.5),
+        "h_max_qbar_alpha" => (250.0, 600.0),
+        "alpha_at_max_qbar" => (2e-4, 5e-3),
+        "max_abs_alpha" => (4e-8, 4e-6), // 1.5e-8 / 1.4e-6
+        "max_abs_beta" | "max_abs_beta_cmd" => (6e-7, 3e-5), // 2.2e-7 / 1.2e-5
         // 4.9e-7 with the tolerances of issue 23's second part (one run's step sequence parts).
-        "max_abs_q_radps" => (1.5e-6, 1e-4), // 4.3e-8 / 3.4e-5
+        "max_abs_q" => (1.5e-6, 1e-4), // 4.3e-8 / 3.4e-5
+        // Through the shader's f32 sin and cos of gamma and theta - gamma; in wind 4.9e-7 /
+        // 2.0e-5, with the default steps 4.5e-7 / 1.9e-5.
+        "max_axial_accel_g" => (1.2e-6, 5e-5), // 4.2e-7 / 1.9e-5
+        // The paper's vehicle peaks at cutoff: t_f's.
+        "t_max_axial_accel" => (6e-6, 1e-3), // 2.1e-6 / 3.4e-4
         "alpha_at_staging_rad" => (2.5e-8, 8e-6), // 9.0e-9 / 2.9e-6
         "q_at_staging_radps" => (5e-9, 8e-7), // 1.7e-9 / 2.8e-7
         "t_stage_s" => (1e-9, 1e-5),         // 0 / 3.8e-6
@@ -693,7 +693,7 @@ fn every_shipped_vehicle_flies_the_same_on_gpu_and_cpu() {
             "m_f_kg",
             "t_f_s",
             "t_stage_s",
-            "max_abs_beta_rad",
+            "max_abs_beta",
         ] {
             let (t64, t32) = tolerance(name);
             let tol = if eng.precision == Precision::F64 {

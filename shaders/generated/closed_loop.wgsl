@@ -62,6 +62,8 @@ struct Maxima {
     max_abs_beta: R,
     max_abs_beta_cmd: R,
     max_abs_q: R,
+    max_axial_accel_g: R,
+    t_max_axial_accel: R,
     t0: R,
     t1: R,
     qa0: R,
@@ -88,6 +90,8 @@ fn load_maxima(base: u32) -> Maxima {
     m.max_abs_beta = state[si(base, S_MAX_ABS_BETA)];
     m.max_abs_beta_cmd = state[si(base, S_MAX_ABS_BETA_CMD)];
     m.max_abs_q = state[si(base, S_MAX_ABS_Q)];
+    m.max_axial_accel_g = state[si(base, S_MAX_AXIAL_ACCEL_G)];
+    m.t_max_axial_accel = state[si(base, S_T_MAX_AXIAL_ACCEL)];
     m.t0 = state[si(base, S_PK_T0)];
     m.t1 = state[si(base, S_PK_T1)];
     m.qa0 = state[si(base, S_PK_QA0)];
@@ -114,6 +118,8 @@ fn store_maxima(base: u32, m: Maxima) {
     state[si(base, S_MAX_ABS_BETA)] = m.max_abs_beta;
     state[si(base, S_MAX_ABS_BETA_CMD)] = m.max_abs_beta_cmd;
     state[si(base, S_MAX_ABS_Q)] = m.max_abs_q;
+    state[si(base, S_MAX_AXIAL_ACCEL_G)] = m.max_axial_accel_g;
+    state[si(base, S_T_MAX_AXIAL_ACCEL)] = m.t_max_axial_accel;
     state[si(base, S_PK_T0)] = m.t0;
     state[si(base, S_PK_T1)] = m.t1;
     state[si(base, S_PK_QA0)] = m.qa0;
@@ -130,84 +136,98 @@ fn store_maxima(base: u32, m: Maxima) {
 }
 
 fn record_dense(mx: Maxima, t: R, x: array<R, 7>, k: Deriv, dq_end: R) -> Maxima {
-    let t48 = abs(k.alpha);
-    let t49 = (k.qbar * t48);
-    let t50 = (x[0] - globals[G_RE]);
-    let t51 = (mx.t1 - mx.t0);
-    let t52 = (t - mx.t1);
-    let t55 = ((mx.qa1 - mx.qa0) / t51);
-    let t59 = (t51 + t52);
-    let t60 = ((((t49 - mx.qa1) / t52) - t55) / t59);
-    let t62 = (t55 + (t60 * t51));
-    let t66 = (mx.t1 - (t62 / (t60 * R(2e0))));
-    let t71 = (mx.qa1 - ((t62 * t62) / (t60 * R(4e0))));
-    let t73 = (t52 > R(0e0));
-    let t80 = ((((t51 > R(0e0)) && t73) && (t51 <= (t52 * R(2e0)))) && (t52 <= (t51 * R(2e0))));
-    let t92 = (((((t80 && (mx.qa1 >= mx.qa0)) && (mx.qa1 >= t49)) && (t60 < R(0e0))) && (abs(t71) <= R_MAX)) && (t71 > mx.max_qbar_alpha));
-    let t93 = select(mx.max_qbar_alpha, t71, t92);
-    let t102 = ((mx.qb1 - mx.qb0) / t51);
-    let t106 = ((((k.qbar - mx.qb1) / t52) - t102) / t59);
-    let t108 = (t102 + (t106 * t51));
-    let t111 = (mx.t1 - (t108 / (t106 * R(2e0))));
-    let t115 = (mx.qb1 - ((t108 * t108) / (t106 * R(4e0))));
-    let t126 = (((((t80 && (mx.qb1 >= mx.qb0)) && (mx.qb1 >= k.qbar)) && (t106 < R(0e0))) && (abs(t115) <= R_MAX)) && (t115 > mx.max_qbar));
-    let t127 = select(mx.max_qbar, t115, t126);
-    let t142 = ((mx.aa1 - mx.aa0) / t51);
-    let t146 = ((((t48 - mx.aa1) / t52) - t142) / t59);
-    let t148 = (t142 + (t146 * t51));
-    let t155 = (mx.aa1 - ((t148 * t148) / (t146 * R(4e0))));
-    let t169 = (t52 * mx.dq1);
-    let t170 = (t52 * dq_end);
-    let t171 = (x[6] - mx.q1);
-    let t176 = (((t171 * R(3e0)) - (t169 * R(2e0))) - t170);
-    let t179 = ((t169 + t170) - (t171 * R(2e0)));
-    let t180 = (t179 * R(3e0));
-    let t181 = (t176 * R(2e0));
-    let t194 = ((t181 + (select(R(-1e0), R(1e0), (t181 >= R(0e0))) * sqrt_r(max(((t181 * t181) - ((t180 * t169) * R(4e0))), R(0e0))))) * R(-5e-1));
-    let t195 = (t169 / t194);
-    let t202 = select(select((t194 / t180), t195, (t180 == R(0e0))), t195, ((t195 >= R(0e0)) && (t195 <= R(1e0))));
-    let t224 = abs((mx.q1 + (t202 * (t169 + (t202 * (t176 + (t202 * t179)))))));
-    let t233 = (t49 > t93);
+    let t51 = abs(k.alpha);
+    let t52 = (k.qbar * t51);
+    let t53 = (x[0] - globals[G_RE]);
+    let t54 = (mx.t1 - mx.t0);
+    let t55 = (t - mx.t1);
+    let t58 = ((mx.qa1 - mx.qa0) / t54);
+    let t62 = (t54 + t55);
+    let t63 = ((((t52 - mx.qa1) / t55) - t58) / t62);
+    let t65 = (t58 + (t63 * t54));
+    let t69 = (mx.t1 - (t65 / (t63 * R(2e0))));
+    let t74 = (mx.qa1 - ((t65 * t65) / (t63 * R(4e0))));
+    let t76 = (t55 > R(0e0));
+    let t83 = ((((t54 > R(0e0)) && t76) && (t54 <= (t55 * R(2e0)))) && (t55 <= (t54 * R(2e0))));
+    let t95 = (((((t83 && (mx.qa1 >= mx.qa0)) && (mx.qa1 >= t52)) && (t63 < R(0e0))) && (abs(t74) <= R_MAX)) && (t74 > mx.max_qbar_alpha));
+    let t96 = select(mx.max_qbar_alpha, t74, t95);
+    let t105 = ((mx.qb1 - mx.qb0) / t54);
+    let t109 = ((((k.qbar - mx.qb1) / t55) - t105) / t62);
+    let t111 = (t105 + (t109 * t54));
+    let t114 = (mx.t1 - (t111 / (t109 * R(2e0))));
+    let t118 = (mx.qb1 - ((t111 * t111) / (t109 * R(4e0))));
+    let t129 = (((((t83 && (mx.qb1 >= mx.qb0)) && (mx.qb1 >= k.qbar)) && (t109 < R(0e0))) && (abs(t118) <= R_MAX)) && (t118 > mx.max_qbar));
+    let t130 = select(mx.max_qbar, t118, t129);
+    let t145 = ((mx.aa1 - mx.aa0) / t54);
+    let t149 = ((((t51 - mx.aa1) / t55) - t145) / t62);
+    let t151 = (t145 + (t149 * t54));
+    let t158 = (mx.aa1 - ((t151 * t151) / (t149 * R(4e0))));
+    let t172 = (t55 * mx.dq1);
+    let t173 = (t55 * dq_end);
+    let t174 = (x[6] - mx.q1);
+    let t179 = (((t174 * R(3e0)) - (t172 * R(2e0))) - t173);
+    let t182 = ((t172 + t173) - (t174 * R(2e0)));
+    let t183 = (t182 * R(3e0));
+    let t184 = (t179 * R(2e0));
+    let t197 = ((t184 + (select(R(-1e0), R(1e0), (t184 >= R(0e0))) * sqrt_r(max(((t184 * t184) - ((t183 * t172) * R(4e0))), R(0e0))))) * R(-5e-1));
+    let t198 = (t172 / t197);
+    let t205 = select(select((t197 / t183), t198, (t183 == R(0e0))), t198, ((t198 >= R(0e0)) && (t198 <= R(1e0))));
+    let t227 = abs((mx.q1 + (t205 * (t172 + (t205 * (t179 + (t205 * t182)))))));
+    let t236 = (t52 > t96);
+    let t248 = ((R(1e0) / x[0]) * globals[G_RE]);
+    let t250 = ((t248 * t248) * globals[G_G0]);
+    let t253 = (x[5] - x[3]);
+    let t267 = ((((k.d[2] + (t250 * sin_r(x[3]))) * cos_r(t253)) + (((x[2] * k.d[3]) + ((t250 - ((x[2] * x[2]) / x[0])) * cos_r(x[3]))) * sin_r(t253))) / globals[G_G0]);
+    let t268 = (t267 > mx.max_axial_accel_g);
     var out: Maxima;
-    out.max_qbar = max(t127, k.qbar);
-    out.max_qbar_alpha = max(t93, t49);
-    out.t_max_qbar_alpha = select(select(mx.t_max_qbar_alpha, t66, t92), t, t233);
-    out.h_max_qbar_alpha = select(select(mx.h_max_qbar_alpha, (mx.h1 + ((t50 - mx.h1) * ((t66 - mx.t1) / t52))), t92), t50, t233);
-    out.alpha_at_max_qbar = select(select(mx.alpha_at_max_qbar, select((mx.al1 + ((k.alpha - mx.al1) * ((t111 - mx.t1) / t52))), (mx.al0 + ((mx.al1 - mx.al0) * ((t111 - mx.t0) / t51))), (t111 <= mx.t1)), t126), k.alpha, (k.qbar > t127));
-    out.max_abs_alpha = max(select(mx.max_abs_alpha, t155, (((((t80 && (mx.aa1 >= mx.aa0)) && (mx.aa1 >= t48)) && (t146 < R(0e0))) && (abs(t155) <= R_MAX)) && (t155 > mx.max_abs_alpha))), t48);
+    out.max_qbar = max(t130, k.qbar);
+    out.max_qbar_alpha = max(t96, t52);
+    out.t_max_qbar_alpha = select(select(mx.t_max_qbar_alpha, t69, t95), t, t236);
+    out.h_max_qbar_alpha = select(select(mx.h_max_qbar_alpha, (mx.h1 + ((t53 - mx.h1) * ((t69 - mx.t1) / t55))), t95), t53, t236);
+    out.alpha_at_max_qbar = select(select(mx.alpha_at_max_qbar, select((mx.al1 + ((k.alpha - mx.al1) * ((t114 - mx.t1) / t55))), (mx.al0 + ((mx.al1 - mx.al0) * ((t114 - mx.t0) / t54))), (t114 <= mx.t1)), t129), k.alpha, (k.qbar > t130));
+    out.max_abs_alpha = max(select(mx.max_abs_alpha, t158, (((((t83 && (mx.aa1 >= mx.aa0)) && (mx.aa1 >= t51)) && (t149 < R(0e0))) && (abs(t158) <= R_MAX)) && (t158 > mx.max_abs_alpha))), t51);
     out.max_abs_beta = max(mx.max_abs_beta, abs(k.beta));
     out.max_abs_beta_cmd = max(mx.max_abs_beta_cmd, abs(k.beta_cmd));
-    out.max_abs_q = max(select(mx.max_abs_q, t224, ((((((((mx.dq1 > R(0e0)) && (dq_end < R(0e0))) || ((mx.dq1 < R(0e0)) && (dq_end > R(0e0)))) && t73) && (!(t194 == R(0e0)))) && ((t202 >= R(0e0)) && (t202 <= R(1e0)))) && (t224 <= R_MAX)) && (t224 > mx.max_abs_q))), abs(x[6]));
+    out.max_abs_q = max(select(mx.max_abs_q, t227, ((((((((mx.dq1 > R(0e0)) && (dq_end < R(0e0))) || ((mx.dq1 < R(0e0)) && (dq_end > R(0e0)))) && t76) && (!(t197 == R(0e0)))) && ((t205 >= R(0e0)) && (t205 <= R(1e0)))) && (t227 <= R_MAX)) && (t227 > mx.max_abs_q))), abs(x[6]));
+    out.max_axial_accel_g = select(mx.max_axial_accel_g, t267, t268);
+    out.t_max_axial_accel = select(mx.t_max_axial_accel, t, t268);
     out.t0 = mx.t1;
     out.t1 = t;
     out.qa0 = mx.qa1;
-    out.qa1 = t49;
-    out.h1 = t50;
+    out.qa1 = t52;
+    out.h1 = t53;
     out.qb0 = mx.qb1;
     out.qb1 = k.qbar;
     out.al0 = mx.al1;
     out.al1 = k.alpha;
     out.aa0 = mx.aa1;
-    out.aa1 = t48;
+    out.aa1 = t51;
     out.q1 = x[6];
     out.dq1 = k.d[6];
     return out;
 }
 
 fn record_sparse(mx: Maxima, t: R, x: array<R, 7>, k: Deriv, dq_end: R) -> Maxima {
-    let t48 = abs(k.alpha);
-    let t49 = (k.qbar * t48);
-    let t53 = (t49 > mx.max_qbar_alpha);
+    let t51 = abs(k.alpha);
+    let t52 = (k.qbar * t51);
+    let t56 = (t52 > mx.max_qbar_alpha);
+    let t70 = ((R(1e0) / x[0]) * globals[G_RE]);
+    let t72 = ((t70 * t70) * globals[G_G0]);
+    let t75 = (x[5] - x[3]);
+    let t89 = ((((k.d[2] + (t72 * sin_r(x[3]))) * cos_r(t75)) + (((x[2] * k.d[3]) + ((t72 - ((x[2] * x[2]) / x[0])) * cos_r(x[3]))) * sin_r(t75))) / globals[G_G0]);
+    let t90 = (t89 > mx.max_axial_accel_g);
     var out: Maxima;
     out.max_qbar = max(mx.max_qbar, k.qbar);
-    out.max_qbar_alpha = max(mx.max_qbar_alpha, t49);
-    out.t_max_qbar_alpha = select(mx.t_max_qbar_alpha, t, t53);
-    out.h_max_qbar_alpha = select(mx.h_max_qbar_alpha, (x[0] - globals[G_RE]), t53);
+    out.max_qbar_alpha = max(mx.max_qbar_alpha, t52);
+    out.t_max_qbar_alpha = select(mx.t_max_qbar_alpha, t, t56);
+    out.h_max_qbar_alpha = select(mx.h_max_qbar_alpha, (x[0] - globals[G_RE]), t56);
     out.alpha_at_max_qbar = select(mx.alpha_at_max_qbar, k.alpha, (k.qbar > mx.max_qbar));
-    out.max_abs_alpha = max(mx.max_abs_alpha, t48);
+    out.max_abs_alpha = max(mx.max_abs_alpha, t51);
     out.max_abs_beta = max(mx.max_abs_beta, abs(k.beta));
     out.max_abs_beta_cmd = max(mx.max_abs_beta_cmd, abs(k.beta_cmd));
     out.max_abs_q = max(mx.max_abs_q, abs(x[6]));
+    out.max_axial_accel_g = select(mx.max_axial_accel_g, t89, t90);
+    out.t_max_axial_accel = select(mx.t_max_axial_accel, t, t90);
     out.t0 = mx.t0;
     out.t1 = mx.t1;
     out.qa0 = mx.qa0;

@@ -187,7 +187,7 @@ pub(crate) fn fly_runs<R: Lanes, R1: Lanes, K: Kernels<R> + Kernels<R1>>(
         let (xn, k4) = closed_loop::rk4::<R, K>(m, &input, &mut cursor, &hot.o.x, &hot.k1.d, h);
         let k5 = closed_loop::eval::<R, K, true>(m, &input, &mut cursor, &xn);
         let at = Attempt::new(&s.step, goal.planet.mu, &hot.o.x, xn, &k4, k5, h);
-        let (take, retry) = ordinary::complete(
+        let (take, retry) = ordinary::complete::<R, K>(
             &mut hot.o,
             &mut hot.k1,
             special.not(),

@@ -15,6 +15,7 @@ use super::run::{event_times, HistoryRow, RunParams, RunResult, SimSettings, Sta
 use super::step::{self, StepMode, SWITCH_TOL};
 use crate::model::definition::Planet;
 use crate::model::{orbit, OrbitElements, Stage, Vehicle, VehicleDef, MAX_STAGES};
+use crate::num::Libm;
 
 /// Where a run ends: the target semi-major axis a_f \[m\], about the planet it flies over
 /// (below whose radius it has crashed), with the mass below which the last stage has burnt
@@ -195,7 +196,8 @@ impl<'h> Flight<'h> {
     /// q' here under the law of the step that ended here (record).
     fn record_k1(&mut self, dq_end: f64) {
         let o = &mut self.o;
-        record(
+        let planet = &self.goal.planet;
+        record::<f64, Libm>(
             &mut o.peaks,
             &mut o.samples,
             true,
@@ -203,7 +205,7 @@ impl<'h> Flight<'h> {
             &o.x,
             &self.k1,
             dq_end,
-            self.goal.planet.radius,
+            (planet.radius, planet.g0),
             self.dense_peaks,
         );
         self.push_history();
@@ -261,7 +263,7 @@ impl<'h> Flight<'h> {
     pub fn complete(&mut self, s: &SimSettings, at: Attempt<f64>, ev: &mut impl Evaluator) -> bool {
         let h = self.h;
         let ordinary = self.event == Event::None;
-        let (take, retry) = complete(
+        let (take, retry) = complete::<f64, Libm>(
             &mut self.o,
             &mut self.k1,
             ordinary,

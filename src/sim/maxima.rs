@@ -5,7 +5,8 @@
 use super::closed_loop::Eval;
 use super::peaks::{Peaks, Samples};
 use super::step;
-use crate::num::{Mask, Real};
+use crate::model::gravity_at;
+use crate::num::{Kernels, Mask, Real};
 
 /// A peak sample not taken yet (finite, as the shader needs; larger than any sample, so that no
 /// parabola is fitted through it, and its time 0 is no interval).
@@ -82,7 +83,8 @@ fn between<R: Real>(t0: R, y0: R, t1: R, y1: R, t: R) -> R {
 }
 
 /// The maxima `p` at the run's time `t`, state `x` and its evaluation `e` there, in the
-/// lanes `m`, `sm` the dense peaks' samples (`radius`: the planet's); with
+/// lanes `m`, `sm` the dense peaks' samples (`planet`: its radius and surface gravity; `K`
+/// the transcendentals); with
 /// `peaks` (StepControl::dense_peaks) a sample that was the largest of its neighbours gives
 /// way to its parabola's vertex (and alpha at max qbar to alpha there, linear between the
 /// samples beside it), and max |q| to the extremum of the step's cubic Hermite interpolant,
@@ -90,7 +92,7 @@ fn between<R: Real>(t0: R, y0: R, t1: R, y1: R, t: R) -> R {
 /// step ends on a switch of the law).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn record<R: Real>(
+pub(crate) fn record<R: Real, K: Kernels<R>>(
     p: &mut Peaks<R>,
     sm: &mut Samples<R>,
     m: R::Mask,
@@ -98,7 +100,7 @@ pub(crate) fn record<R: Real>(
     x: &[R; 7],
     e: &Eval<R>,
     dq_end: R,
-    radius: R,
+    (radius, g0): (R, R),
     peaks: bool,
 ) {
     let alpha = e.alpha;
@@ -158,6 +160,19 @@ pub(crate) fn record<R: Real>(
     p.max_abs_beta = m.select(p.max_abs_beta.max(e.beta.abs()), p.max_abs_beta);
     p.max_abs_beta_cmd = m.select(p.max_abs_beta_cmd.max(e.beta_cmd.abs()), p.max_abs_beta_cmd);
     p.max_abs_q = m.select(p.max_abs_q.max(x[6].abs()), p.max_abs_q);
+    // The specific force (acceleration less gravity) along the body axis, from the rates of
+    // eq. 2.1: along the velocity V' + g sin(gamma), across it V gamma' + (g - V^2 / r)
+    // cos(gamma), the body axis at theta - gamma from the velocity. At its sample maximum
+    // (it peaks at a stage's burnout, a step end, not between samples).
+    let g = gravity_at(radius, g0, x[0]);
+    let (sg, cg) = K::sin_cos(x[3]);
+    let (sa, ca) = K::sin_cos(x[5] - x[3]);
+    let along = e.d[2] + g * sg;
+    let across = x[2] * e.d[3] + (g - x[2] * x[2] / x[0]) * cg;
+    let axial = (along * ca + across * sa) / g0;
+    let up = m.and(axial.gt(p.max_axial_accel_g));
+    p.t_max_axial_accel = up.select(t, p.t_max_axial_accel);
+    p.max_axial_accel_g = up.select(axial, p.max_axial_accel_g);
 }
 
 /// Whether the gimbal command crosses the limit inside the step (its ends on either side, the

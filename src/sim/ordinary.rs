@@ -13,7 +13,7 @@ use super::step::{
     self, error_norm, step_factor, StepControl, StepMode, EVENT_TOL, MIN_STEP_REL, SWITCH_TOL,
 };
 use crate::model::orbit;
-use crate::num::{lane_struct, Lanes, Mask, Real};
+use crate::num::{lane_struct, Kernels, Lanes, Mask, Real};
 
 lane_struct! {
     /// What an ordinary step (no event, no end) changes in a run: the state, the time, the
@@ -276,7 +276,7 @@ pub(crate) fn reaches_orbit<R: Real>(ev: &Events<R>, a_next: R, a_f: f64) -> R::
 /// Returns (taken, retried); the other lanes' steps are their flights' to complete.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-pub(crate) fn complete<R: Lanes>(
+pub(crate) fn complete<R: Lanes, K: Kernels<R>>(
     o: &mut Ordinary<R>,
     k1: &mut Eval<R>,
     ordinary: R::Mask,
@@ -333,7 +333,7 @@ pub(crate) fn complete<R: Lanes>(
         s.gimbal_limit,
     );
     *k1 = Eval::select(take, &at.k5, k1);
-    record(
+    record::<R, K>(
         &mut o.peaks,
         &mut o.samples,
         take,
@@ -341,7 +341,7 @@ pub(crate) fn complete<R: Lanes>(
         &o.x,
         k1,
         k1.d[6],
-        R::splat(goal.planet.radius),
+        (R::splat(goal.planet.radius), R::splat(goal.planet.g0)),
         ctl.dense_peaks,
     );
     (take, retry)

@@ -139,6 +139,12 @@ peaks_registry! {
         max_abs_beta_cmd = 0.0 => "max_abs_beta_cmd_deg", "deg", Degrees,
             "largest |gimbal angle| commanded, before the limit";
         max_abs_q = 0.0 => "max_abs_q_degps", "deg/s", Degrees, "largest |pitch rate|";
+        /// Largest specific force along the body axis (thrust less the axial aerodynamic
+        /// force, per unit mass) over the planet's surface gravity g0 \[g\].
+        max_axial_accel_g = 0.0 => "max_axial_accel_g", "g", Si,
+            "largest acceleration along the body axis (thrust less axial drag, per unit mass) in units of the planet's surface gravity";
+        t_max_axial_accel = f64::NAN => "max_axial_accel_t_s", "s", Si,
+            "time of the largest axial acceleration";
     }
     samples {
         /// The last two samples' times (NO_SAMPLE's time 0 before there are two).

@@ -514,7 +514,8 @@ fn propellant(d: &mut Document, a: &Analysis, t: &Table, st: &Stats) {
     );
 }
 
-/// Control and loads: the gimbal, pitch rate, angle of attack and qbar |alpha|.
+/// Control and loads: the gimbal, pitch rate, angle of attack, qbar |alpha| and the axial
+/// acceleration.
 fn control_and_loads(d: &mut Document, a: &Analysis, t: &Table, st: &Stats) {
     // Control and loads.
     d.h(2, "Control and loads");
@@ -526,8 +527,9 @@ fn control_and_loads(d: &mut Document, a: &Analysis, t: &Table, st: &Stats) {
     d.p(format!(
         "{:.1}% of runs command the gimbal to its limit at some point (time at the limit below). \
          Loads are read as a loads engineer reads them first: qbar |alpha| (the normal-force \
-         indicator, alpha against the air-relative velocity), where and when it peaks, and alpha \
-         at max qbar (where design winds are checked){}.",
+         indicator, alpha against the air-relative velocity), where and when it peaks, alpha \
+         at max qbar (where design winds are checked), and the largest axial acceleration (the \
+         thrust less the axial drag per unit mass, in g: the vehicle's axial load){}.",
         100.0 * a.saturated_share,
         if al.is_empty() {
             "; the vehicle has one stage, so there is no staging"
@@ -548,6 +550,8 @@ fn control_and_loads(d: &mut Document, a: &Analysis, t: &Table, st: &Stats) {
             "max_qbar_alpha_pa_deg",
             "max_qbar_alpha_h_km",
             "max_qbar_alpha_t_s",
+            "max_axial_accel_g",
+            "max_axial_accel_t_s",
         ],
     );
     let qa = ok_values(t, "max_qbar_alpha_pa_deg");

@@ -35,7 +35,7 @@ pub enum Worst {
 }
 
 /// The quantities tabulated, in report order: orbit, propellant, insertion, control, loads.
-pub(crate) const QUANTITIES: [Quantity; 18] = [
+pub(crate) const QUANTITIES: [Quantity; 20] = [
     Quantity {
         column: "perigee_km",
         label: "perigee [km]",
@@ -125,6 +125,16 @@ pub(crate) const QUANTITIES: [Quantity; 18] = [
         column: "alpha_at_max_qbar_deg",
         label: "alpha at max qbar [deg]",
         worst: Worst::FarFrom(0.0),
+    },
+    Quantity {
+        column: "max_axial_accel_g",
+        label: "max axial acceleration [g]",
+        worst: Worst::High,
+    },
+    Quantity {
+        column: "max_axial_accel_t_s",
+        label: "time of max axial acceleration [s]",
+        worst: Worst::FarFrom(f64::NAN),
     },
 ];
 

@@ -484,7 +484,7 @@ fn record_maxima(name: &str, dense: bool) -> String {
                 to_node: none,
                 outside: k("outside"),
             };
-            record(
+            record::<Sym, Wgsl>(
                 &mut p,
                 &mut sm,
                 <SymMask as crate::num::Mask>::splat(true),
@@ -492,7 +492,7 @@ fn record_maxima(name: &str, dense: bool) -> String {
                 &state("x"),
                 &e,
                 Sym::input("dq_end"),
-                Sym::input("globals[G_RE]"),
+                (Sym::input("globals[G_RE]"), Sym::input("globals[G_G0]")),
                 dense,
             );
             let mut fields = p.named();
