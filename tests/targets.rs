@@ -173,6 +173,51 @@ fn the_insertion_options_put_the_end_where_they_say() {
     }
 }
 
+/// A stage handed over high and climbing inserts far above perigee: vehicle 140 of the
+/// family's seed (one stage, handed over at 186 km and 6.2 km/s climbing at 13.6 deg, to
+/// 213 x 1175 km). The flown guess inserts at perigee, and Newton from it finds no extremal or
+/// a worse one; the free insertion is reached from the perigee solution raised up the orbit
+/// (ocp::start). It is at least as good as every fixed insertion altitude, and it inserts
+/// climbing, above perigee.
+#[test]
+fn a_stage_handed_over_high_and_climbing_finds_its_free_insertion() {
+    let g = ascentmc::family::size(20261224, 140);
+    let with = |extra: &str, name: &str| {
+        let text = g.toml.replace("[target]\n", &format!("[target]\n{extra}"));
+        VehicleDef::intern(VehicleDef::parse(&text, name).expect("a valid file"))
+    };
+    let free = solve(with("", "free.toml"));
+    let mo = free.summary().m_f_kg;
+    let el = free.problem.target();
+    let re = free.problem.vehicle.def.planet.radius;
+    for k in [0.0, 0.1, 0.15, 0.2, 0.3] {
+        let h = el.perigee_alt + k * (el.apogee_alt - el.perigee_alt);
+        let extra = if k == 0.0 {
+            "insertion = \"perigee\"\n".to_string()
+        } else {
+            format!("insertion = \"altitude\"\ninsertion_altitude_m = {h}\n")
+        };
+        let fixed = Reference::solve(
+            &Problem::of(with(&extra, "fixed.toml")),
+            &SolveSettings::default(),
+        );
+        match fixed {
+            Ok(r) => {
+                let m = r.summary().m_f_kg;
+                println!("inserting at {:.0} km: m_f {m:.1} kg", h / 1e3);
+                assert!(mo >= m - 1e-6, "free {mo} kg below {m} kg at {h} m");
+            }
+            Err(e) => println!("inserting at {:.0} km: {e}", h / 1e3),
+        }
+    }
+    println!(
+        "free: m_f {mo:.1} kg at {:.1} km (anomaly {:.2} deg)",
+        (free.last().r - re) / 1e3,
+        free.summary().insertion_anomaly_deg
+    );
+    assert!(free.last().r - re > el.perigee_alt + 1e3 && free.last().gamma > 0.0);
+}
+
 #[test]
 fn bad_insertions_are_refused_with_their_key() {
     let orbit = "perigee_altitude_m = 148164.0\napogee_altitude_m = 277813.0";

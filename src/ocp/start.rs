@@ -7,6 +7,9 @@
 //! 3. If Newton fails on the full problem, continuation in the aerodynamic scale k: the same
 //!    seed on the problem with C_L, C_D, C_M scaled by k (k = 0 is a vacuum problem), then k
 //!    raised to 1, each step warm-started from the last (step halved on failure).
+//! 4. If that fails too and the insertion is free on an eccentric orbit: the problem inserting
+//!    at perigee, the insertion altitude raised up the orbit while the final mass grows, and
+//!    the free problem from the best of those (`by_insertion_altitude`).
 
 use super::newton::{self, NewtonSettings};
 use super::problem::Problem;
@@ -173,19 +176,71 @@ pub(crate) fn solve_from_scratch_with_jacobian(
         Err(log) => log,
     };
     let guess_m_f = log.guess_m_f_kg;
-    from_vacuum(p, s, log).map_err(|e| {
-        // Where no extremal is found and the guess itself burns past the last stage's burnout,
-        // the vehicle's propellant is the likely cause, not the solver.
-        let burnout = p.vehicle.def.empty_mass();
-        match e {
-            StartError::Shooting { .. } if guess_m_f < burnout => StartError::GuessPropellant {
-                guess_m_f,
-                burnout,
-                solver: e.to_string(),
-                diagnosis: super::feasibility::diagnosis(p),
-            },
-            e => e,
+    from_vacuum(p, s, log)
+        .or_else(|e| by_insertion_altitude(p, s).ok_or(e))
+        .map_err(|e| {
+            // Where no extremal is found and the guess itself burns past the last stage's burnout,
+            // the vehicle's propellant is the likely cause, not the solver.
+            let burnout = p.vehicle.def.empty_mass();
+            match e {
+                StartError::Shooting { .. } if guess_m_f < burnout => StartError::GuessPropellant {
+                    guess_m_f,
+                    burnout,
+                    solver: e.to_string(),
+                    diagnosis: super::feasibility::diagnosis(p),
+                },
+                e => e,
+            }
+        })
+}
+
+/// Steps of the insertion altitude from perigee to apogee in `by_insertion_altitude`.
+const INSERTION_STEPS: usize = 16;
+
+/// The last fallback of a free insertion on an eccentric orbit: the problem solved inserting
+/// at perigee (where the flown guess inserts), the insertion altitude then raised up the orbit
+/// in INSERTION_STEPS steps, each warm-started from the last, while the final mass grows, and
+/// the free problem solved from the best of them. The guess's anomaly can lie far from the
+/// optimum's (a stage handed over high and climbing inserts well above perigee), where Newton
+/// from it finds no extremal or a worse one; a solved neighbour at the optimum's altitude
+/// lies close. None where this does not apply or gives no better extremal than perigee's.
+fn by_insertion_altitude(p: &Problem, s: &SolveSettings) -> Option<Started> {
+    use crate::model::definition::Insertion;
+    if p.insertion != Insertion::Optimal || p.target_e <= 0.0 {
+        return None;
+    }
+    let at = |h: Option<f64>| {
+        let mut q = *p;
+        q.insertion = h.map_or(Insertion::Perigee, Insertion::Altitude);
+        q
+    };
+    let (sys, mut x, log, _) = solve_from_scratch_with_jacobian(&at(None), s).ok()?;
+    let settings = NewtonSettings {
+        max_iter: 15,
+        ..s.newton
+    };
+    let el = p.target();
+    let mut best = (final_mass(&sys, &x), x.clone());
+    for k in 1..INSERTION_STEPS {
+        let h =
+            el.perigee_alt + (el.apogee_alt - el.perigee_alt) * k as f64 / INSERTION_STEPS as f64;
+        let sys = Shooting::new(at(Some(h)), sys.layout.clone());
+        let out = newton::solve(&sys, x, &settings);
+        if !out.converged {
+            break;
         }
+        x = out.x;
+        let m = final_mass(&sys, &x);
+        if !(m > best.0) {
+            break;
+        }
+        best = (m, x.clone());
+    }
+    let free = Shooting::new(*p, sys.layout.clone());
+    let out = newton::solve(&free, best.1, &settings);
+    (out.converged && final_mass(&free, &out.x) >= best.0).then(|| {
+        let (_, jacobian) = free.residual_and_jacobian(&out.x);
+        (free, out.x, log, Some(jacobian))
     })
 }
 
