@@ -794,13 +794,25 @@ fn an_upper_stage_handed_over_fast_may_have_less_thrust_than_weight() {
 #[test]
 fn a_flown_guess_past_burnout_without_an_extremal_names_the_propellant() {
     // A generated one-stage vehicle whose best flown steering reaches the orbit only past its
-    // burnout mass, and whose Newton solves (from the guess, and from the vacuum problem) find
-    // no extremal: the refusal names the propellant, with the guess's mass against burnout.
+    // burnout mass. Solved in full, its optimum (from the perigee insertion raised up the
+    // orbit, ocp::start) reaches the orbit below burnout too: refused for its propellant with
+    // the optimum's mass. With Newton held to one iteration no extremal is found at all: the
+    // refusal names the propellant with the guess's mass against burnout.
     let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let def = VehicleDef::load(&root.join("tests/data/vehicles/short_of_propellant.toml"))
         .expect("the file reads");
-    let Err(e) = Reference::solve(&Problem::of(def), &SolveSettings::default()) else {
+    let p = Problem::of(def);
+    let Err(e) = Reference::solve(&p, &SolveSettings::default()) else {
         panic!("a vehicle short of propellant is refused");
+    };
+    let m = e.to_string();
+    assert!(m.contains("the optimum reaches the target orbit"), "{m}");
+    assert!(m.contains("has not the propellant"), "{m}");
+    assert!(m.contains("below the last stage's burnout mass"), "{m}");
+    let mut s = SolveSettings::default();
+    s.newton.max_iter = 1;
+    let Err(e) = Reference::solve(&p, &s) else {
+        panic!("no extremal in one Newton iteration");
     };
     let m = e.to_string();
     match e {
