@@ -1,6 +1,10 @@
 //! Fixed-step integrators over small state arrays, generic over the number type.
 
 use num_dual::DualNum;
+
+/// The most steps one flight takes (the closed loop's default budget, StepControl::max_steps,
+/// and the cap of the solver's flown guesses): an end however its steps read.
+pub const MAX_STEPS: u32 = 400_000;
 use std::ops::{Add, Div, Mul};
 
 /// A right-hand side x' = f(t, x) for the integrators: any closure, or a type whose evaluation

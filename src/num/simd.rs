@@ -652,7 +652,10 @@ mod tests {
                 if std::is_x86_feature_detected!("avx2") {
                     check::<4>(wide(k), wide(k + 3));
                 }
-                if crate::sim::lanes::LaneWidth::detect() == crate::sim::lanes::LaneWidth::X8 {
+                if std::is_x86_feature_detected!("avx512f")
+                    && std::is_x86_feature_detected!("avx512dq")
+                    && std::is_x86_feature_detected!("avx512vl")
+                {
                     check::<8>(wide(k), wide(k + 3));
                 }
             }

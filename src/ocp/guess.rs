@@ -184,7 +184,7 @@ pub fn fly(p: &Problem, law: &GuessLaw, dt: f64) -> Option<Flight> {
     let t_cap = GUESS_TIME_FACTOR * tf_estimate(p);
     // However the estimate reads (a burn of ages at an absurd Isp), no more steps than the
     // closed loop's own budget: a guess flight always ends.
-    let max_steps = crate::sim::StepControl::default().max_steps;
+    let max_steps = crate::integrate::MAX_STEPS;
     let mut steps = 0u32;
     loop {
         let zn = rk4(&ph, z, t, h, law, t1);

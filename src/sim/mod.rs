@@ -21,9 +21,7 @@ pub mod run;
 pub mod scalar;
 pub mod step;
 
-pub(crate) use run::{
-    bench_params, gimbal_limit_json, gimbal_limit_text, parse_gimbal_limit_deg, GIMBAL_LIMIT_DEG,
-};
+pub(crate) use run::{bench_params, gimbal_limit_json, gimbal_limit_text, parse_gimbal_limit_deg};
 pub use run::{HistoryRow, RunParams, RunResult, SimSettings, Status};
 pub use scalar::{fly, fly_batch};
 pub use step::{StepControl, StepMode};

@@ -5,6 +5,7 @@
 use super::peaks::Peaks;
 use super::step::{StepControl, StepMode};
 use crate::guidance::law::LawOptions;
+use crate::model::definition::GIMBAL_LIMIT_DEG;
 use crate::model::{OrbitElements, Stage, Vehicle, VehicleDef};
 use serde::{Deserialize, Serialize};
 
@@ -357,16 +358,6 @@ pub(crate) fn gimbal_limit_json(limit: f64) -> serde_json::Value {
         "none".into()
     }
 }
-
-/// The gimbal limit's domain \[deg\]: an engine that swivels less than 0.1 deg cannot steer a
-/// launcher (gimbals travel 2-10 deg); past 90 deg the thrust points backwards.
-pub(crate) const GIMBAL_LIMIT_DEG: crate::model::definition::Domain =
-    crate::model::definition::Domain {
-        lo: 0.1,
-        hi: 90.0,
-        unit: "deg",
-        why: "an engine swivelling less cannot steer a launcher; gimbals travel 2-10 deg",
-    };
 
 /// Parse a gimbal limit given in degrees (0 < limit <= 90) or "none"; radians back
 /// (infinity for none).

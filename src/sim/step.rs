@@ -159,7 +159,7 @@ impl Default for StepControl {
             rtol: 0.0,
             atol: DEFAULT_ATOL,
             min_step: 1e-4,
-            max_steps: 400_000,
+            max_steps: crate::integrate::MAX_STEPS,
             land_on_nodes: false,
             gimbal_kinks: true,
             dense_peaks: true,

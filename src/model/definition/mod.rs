@@ -6,8 +6,8 @@
 
 mod parse;
 
-pub(crate) use parse::Domain;
 pub use parse::VehicleFileError;
+pub(crate) use parse::GIMBAL_LIMIT_DEG;
 
 pub use super::aero_table::{AeroTable, AeroTables};
 pub use super::atmosphere::AtmosphereModel;

@@ -173,6 +173,16 @@ const STAGES_FLOWN: usize = crate::model::MAX_STAGES;
 /// Mass bookkeeping between stages: ignition = previous burnout - dropped, to this many kg.
 const MASS_TOL_KG: f64 = 1e-3;
 
+/// The gimbal limit's domain \[deg\] (`guidance.gimbal_limit_deg`, and a run's
+/// `--gimbal-limit-deg`): an engine that swivels less than 0.1 deg cannot steer a launcher
+/// (gimbals travel 2-10 deg); past 90 deg the thrust points backwards.
+pub(crate) const GIMBAL_LIMIT_DEG: Domain = Domain {
+    lo: 0.1,
+    hi: 90.0,
+    unit: "deg",
+    why: "an engine swivelling less cannot steer a launcher; gimbals travel 2-10 deg",
+};
+
 /// A key's physical domain: the values a real vehicle or planet can have, and why
 /// (docs/vehicle.md states each beside its key). A value outside is a typing error or a unit
 /// slip, refused before it reaches a solver.
@@ -357,7 +367,7 @@ pub(super) fn parse(text: &str, file: &str) -> Result<VehicleDef, VehicleFileErr
     let target = parse_target(&src, &raw.target, &planet)?;
     let g = raw.guidance.get_ref();
     let gimbal_limit_deg = src.num(&g.gimbal_limit_deg, "guidance.gimbal_limit_deg", false)?;
-    crate::sim::GIMBAL_LIMIT_DEG
+    GIMBAL_LIMIT_DEG
         .check(gimbal_limit_deg)
         .map_err(|m| src.err(g.gimbal_limit_deg.span(), "guidance.gimbal_limit_deg", m))?;
     let alpha_switch_fraction = src
