@@ -203,31 +203,44 @@ const STEP_STATE: [(&str, usize); 18] = [
 
 /// The state buffer's name of a maximum (`S_<FIELD>`) or of a dense-peak sample
 /// (`S_PK_<FIELD>`), fields of sim::peaks.
-pub(crate) fn peak_slot(field: &str) -> String {
+fn peak_slot(field: &str) -> String {
     format!("S_{}", field.to_uppercase())
 }
-pub(crate) fn sample_slot(field: &str) -> String {
+fn sample_slot(field: &str) -> String {
     format!("S_PK_{}", field.to_uppercase())
 }
 
-/// Per-run state: the step machine's, then the registry's maxima and samples (sim::peaks),
-/// one slot each.
+/// Every maximum, then every dense-peak sample, of the registry (sim::peaks) with its state
+/// slot, in the state's order.
+pub(crate) fn maxima_slots() -> &'static [(&'static str, String)] {
+    static SLOTS: std::sync::OnceLock<Vec<(&'static str, String)>> = std::sync::OnceLock::new();
+    SLOTS.get_or_init(|| {
+        let peaks = Peaks::START
+            .named()
+            .into_iter()
+            .map(|(f, _)| (f, peak_slot(f)));
+        let samples = Samples::START
+            .named()
+            .into_iter()
+            .map(|(f, _)| (f, sample_slot(f)));
+        peaks.chain(samples).collect()
+    })
+}
+
+/// Per-run state: the step machine's, then the registry's maxima and samples, one slot each.
 pub(crate) fn state_layout() -> &'static [(String, usize)] {
     static LAYOUT: std::sync::OnceLock<Vec<(String, usize)>> = std::sync::OnceLock::new();
     LAYOUT.get_or_init(|| {
-        let mut l: Vec<(String, usize)> = STEP_STATE
-            .iter()
-            .map(|(n, w)| (n.to_string(), *w))
-            .collect();
-        l.extend(Peaks::START.named().iter().map(|(f, _)| (peak_slot(f), 1)));
-        l.extend(
-            Samples::START
-                .named()
-                .iter()
-                .map(|(f, _)| (sample_slot(f), 1)),
-        );
-        l
+        let step = STEP_STATE.iter().map(|(n, w)| (n.to_string(), *w));
+        let maxima = maxima_slots().iter().map(|(_, slot)| (slot.clone(), 1));
+        step.chain(maxima).collect()
     })
+}
+
+/// Each maximum's offset in a run's state.
+fn peak_offsets() -> &'static Peaks<usize> {
+    static OFFSETS: std::sync::OnceLock<Peaks<usize>> = std::sync::OnceLock::new();
+    OFFSETS.get_or_init(|| Peaks::from_fn(|f| offset(&peak_slot(f))))
 }
 
 /// Gimbal limit handed to the shader for "none" (finite, so that no compiler's fast-math
@@ -753,6 +766,16 @@ fn initial_state(
     let mut pv = Vec::with_capacity(n * PARAMS.len());
     let nsv = ns();
     let mut sv = vec![0.0; n * nsv];
+    // The maxima's and samples' values before the first sample, at their offsets.
+    let start_values = Peaks::START
+        .named()
+        .into_iter()
+        .chain(Samples::START.named());
+    let maxima_start: Vec<(usize, f64)> = maxima_slots()
+        .iter()
+        .zip(start_values)
+        .map(|((_, slot), (_, v))| (offset(slot), v))
+        .collect();
     for (i, p) in params.iter().enumerate() {
         pv.extend(PARAMS.iter().map(|(_, get)| get(p)));
         let (t_stage, t_switch) = crate::sim::run::event_times(
@@ -775,11 +798,8 @@ fn initial_state(
         // A run that ends before staging reports NaN there, as on the CPU.
         sv[b + offset("S_ALPHA_STAGE")] = f64::NAN;
         sv[b + offset("S_Q_STAGE")] = f64::NAN;
-        for (f, v) in Peaks::START.named() {
-            sv[b + offset(&peak_slot(f))] = v;
-        }
-        for (f, v) in Samples::START.named() {
-            sv[b + offset(&sample_slot(f))] = v;
+        for (o, v) in &maxima_start {
+            sv[b + o] = *v;
         }
     }
     (pv, sv)
@@ -817,7 +837,7 @@ fn result_from_state(planet: &crate::model::definition::Planet, st: &[f64]) -> R
         e: el.e,
         perigee_alt: el.perigee_alt,
         apogee_alt: el.apogee_alt,
-        peaks: Peaks::from_fn(|f| o(&peak_slot(f))),
+        peaks: peak_offsets().map_fields(|o| st[o]),
         alpha_at_staging: o("S_ALPHA_STAGE"),
         q_at_staging: o("S_Q_STAGE"),
         // A one-stage vehicle never separates: NaN, as on the CPU.

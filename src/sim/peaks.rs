@@ -42,6 +42,8 @@ pub struct Output {
     pub unit: &'static str,
     pub conversion: Conversion,
     pub meaning: &'static str,
+    /// The field's SI value in a run's maxima.
+    pub value: fn(&Peaks<f64>) -> f64,
 }
 
 macro_rules! peaks_registry {
@@ -81,6 +83,7 @@ macro_rules! peaks_registry {
                     unit: $unit,
                     conversion: Conversion::$conv,
                     meaning: $meaning,
+                    value: |p| p.$f,
                 }, )*
             ];
         }
@@ -98,6 +101,10 @@ macro_rules! peaks_registry {
             /// Every field from its name.
             pub fn from_fn(mut f: impl FnMut(&'static str) -> R) -> Self {
                 Peaks { $( $f: f(stringify!($f)), )* }
+            }
+            /// Every field through `f`.
+            pub fn map_fields<T>(&self, mut f: impl FnMut(R) -> T) -> Peaks<T> {
+                Peaks { $( $f: f(self.$f), )* }
             }
         }
 

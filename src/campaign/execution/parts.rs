@@ -75,11 +75,10 @@ pub(crate) fn part_table(
     t.push_f64("v_f_mps", col(&|r| r.x_f[2]));
     t.push_f64("gamma_f_deg", col(&|r| r.x_f[3].to_degrees()));
     // The maxima, as the registry declares them (sim::peaks).
-    let peaks: Vec<Vec<(&str, f64)>> = res.iter().map(|r| r.peaks.named()).collect();
-    for (i, out) in Peaks::OUTPUTS.iter().enumerate() {
+    for out in Peaks::OUTPUTS {
         t.push_f64(
             out.column,
-            peaks.iter().map(|p| out.conversion.of(p[i].1)).collect(),
+            col(&|r| out.conversion.of((out.value)(&r.peaks))),
         );
     }
     t.push_f64(

@@ -30,7 +30,7 @@ mod sym;
 
 pub use sym::{Sym, SymMask, Wgsl};
 
-use super::engine::{peak_slot, sample_slot};
+use super::engine::maxima_slots;
 use crate::dynamics::full_rates_given;
 use crate::guidance::law::{command_given, Command, LawConstants};
 use crate::guidance::schedule::ScheduleValues;
@@ -418,36 +418,21 @@ pub fn closed_loop_wgsl() -> &'static str {
 
 /// The maxima and the dense peaks' samples of sim::peaks as the WGSL struct `Maxima`, one
 /// field each by its Rust name (a name both had would not compile).
-fn maxima_names() -> Vec<&'static str> {
-    let mut n: Vec<&'static str> = Peaks::START.named().iter().map(|p| p.0).collect();
-    n.extend(Samples::START.named().iter().map(|p| p.0));
-    n
-}
-
 fn maxima_struct() -> String {
-    struct_def("Maxima", &maxima_names())
+    let names: Vec<&str> = maxima_slots().iter().map(|(f, _)| *f).collect();
+    struct_def("Maxima", &names)
 }
 
 /// `load_maxima(base)` and `store_maxima(base, m)`: the `Maxima` of a run from and to its
 /// slots of the state buffer (gpu::engine::state_layout).
 fn maxima_io() -> String {
-    let slots: Vec<(String, &str)> = Peaks::START
-        .named()
-        .iter()
-        .map(|(f, _)| (peak_slot(f), *f))
-        .chain(
-            Samples::START
-                .named()
-                .iter()
-                .map(|(f, _)| (sample_slot(f), *f)),
-        )
-        .collect();
+    let slots = maxima_slots();
     let mut s = String::from("fn load_maxima(base: u32) -> Maxima {\n    var m: Maxima;\n");
-    for (slot, f) in &slots {
+    for (f, slot) in slots {
         s.push_str(&format!("    m.{f} = state[si(base, {slot})];\n"));
     }
     s.push_str("    return m;\n}\n\nfn store_maxima(base: u32, m: Maxima) {\n");
-    for (slot, f) in &slots {
+    for (f, slot) in slots {
         s.push_str(&format!("    state[si(base, {slot})] = m.{f};\n"));
     }
     s.push_str("}\n");
