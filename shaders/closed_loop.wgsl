@@ -657,16 +657,14 @@ fn last_stage(stage: u32) -> bool {
     return stage > u32(globals[G_N_SEP]);
 }
 
-// Staging (sim::flight::Flight::stage_off): alpha and q recorded at the first separation, the
-// dropped mass (from the schedule) off in whole quanta from the anchor and the rest from the
-// deviation (the anchor stays exact), the next stage under the law without the switch, and
-// its own separation, if any, at its burnout mass (a known time: its mass flow is constant).
+// Staging (sim::flight::Flight::stage_off): the separation's record taken (sim::separation),
+// the dropped mass (from the schedule) off in whole quanta from the anchor and the rest from
+// the deviation (the anchor stays exact), the next stage under the law without the switch,
+// and its own separation, if any, at its burnout mass (a known time: its mass flow is
+// constant).
 fn stage_off(v: Veh, base: u32, r: ptr<function, Run>) {
     let k = (*r).stage - 1u;
-    if (k == 0u) {
-        state[si(base, S_ALPHA_STAGE)] = (*r).k1.alpha;
-        state[si(base, S_Q_STAGE)] = (*r).x[6];
-    }
+    store_separation(base, k, at_separation((*r).t0 + (*r).td, (*r).x, (*r).k1, globals[G_RE]));
     let drop = globals[G_SEP1_DROPPED + 2u * k];
     if (ANCHORED) {
         let whole = floor(drop / QX[4]) * QX[4];

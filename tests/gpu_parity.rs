@@ -7,6 +7,7 @@
 mod common;
 
 use ascentmc::gpu::engine::{DispatchGpu, GpuEngine, Precision};
+use ascentmc::sim::separation::{AtSeparation, MAX_SEPARATIONS};
 use ascentmc::sim::{fly_batch, RunParams, RunResult, SimSettings, Status};
 
 fn setup() -> &'static (ascentmc::ocp::Reference, ascentmc::guidance::GainBuild) {
@@ -117,10 +118,50 @@ fn with_wind(base: &[RunParams]) -> Vec<RunParams> {
         .collect()
 }
 
+/// The parity name of separation `k`'s (from 0) output `field`: `sep<k+1>.<field>`.
+fn separation_names() -> &'static [Vec<&'static str>] {
+    static NAMES: std::sync::OnceLock<Vec<Vec<&'static str>>> = std::sync::OnceLock::new();
+    NAMES.get_or_init(|| {
+        (0..MAX_SEPARATIONS)
+            .map(|k| {
+                AtSeparation::NONE
+                    .named()
+                    .iter()
+                    .map(|(f, _)| &*Box::leak(format!("sep{}.{f}", k + 1).into_boxed_str()))
+                    .collect()
+            })
+            .collect()
+    })
+}
+
+/// Every separation's outputs of a run (SI), by parity name, the first first.
+fn separation_outputs(r: &RunResult) -> Vec<(&'static str, f64)> {
+    r.separations
+        .iter()
+        .zip(separation_names())
+        .flat_map(|(at, names)| names.iter().zip(at.named()).map(|(n, (_, v))| (*n, v)))
+        .collect()
+}
+
+/// The tolerance's name of a parity name: every separation's `sep<k>.<field>` is `sep.<field>`.
+fn generic(name: &str) -> String {
+    match name.strip_prefix("sep") {
+        Some(rest) if rest.starts_with(|c: char| c.is_ascii_digit()) => {
+            format!(
+                "sep{}",
+                rest.trim_start_matches(|c: char| c.is_ascii_digit())
+            )
+        }
+        _ => name.to_string(),
+    }
+}
+
 /// Every output of a run, by name, for the parity comparison.
 fn outputs(r: &RunResult) -> Vec<(&'static str, f64)> {
-    // The maxima by their registry's names (sim::peaks), then the rest.
+    // The maxima by their registry's names (sim::peaks), the separations' by theirs
+    // (sim::separation), then the rest.
     let mut out = r.peaks.named();
+    out.extend(separation_outputs(r));
     out.extend([
         ("perigee_m", r.perigee_alt),
         ("apogee_m", r.apogee_alt),
@@ -134,8 +175,6 @@ fn outputs(r: &RunResult) -> Vec<(&'static str, f64)> {
         ("gamma_f_rad", r.x_f[3]),
         ("theta_f_rad", r.x_f[5]),
         ("q_f_radps", r.x_f[6]),
-        ("alpha_at_staging_rad", r.alpha_at_staging),
-        ("q_at_staging_radps", r.q_at_staging),
         ("t_stage_s", r.t_stage),
         ("saturated_s", r.saturated_time),
         ("steps", r.steps as f64),
@@ -157,11 +196,11 @@ type Tolerance = fn(&str) -> (f64, f64);
 fn wind_tolerance(name: &str) -> (f64, f64) {
     let (a, b) = kink_tolerance(name);
     let (wa, wb) = match name {
-        "alpha_at_staging_rad" => (1.2e-6, 8e-6), // 4.7e-7 / 3.0e-6
-        "max_abs_alpha" => (8e-7, 4e-6),          // 2.6e-7 / 1.3e-6
+        "sep.alpha" => (1.2e-6, 8e-6),   // 4.7e-7 / 3.0e-6
+        "max_abs_alpha" => (8e-7, 4e-6), // 2.6e-7 / 1.3e-6
         "max_abs_beta" | "max_abs_beta_cmd" => (1.1e-4, 3e-5), // 3.6e-5 / 1.2e-5
-        "max_abs_q" => (2.6e-4, 4.5e-4),          // 8.6e-5 / 1.7e-4
-        "max_qbar" => (2.8, 10.0),                // 0.92 / 3.9 (default steps)
+        "max_abs_q" => (2.6e-4, 4.5e-4), // 8.6e-5 / 1.7e-4
+        "max_qbar" => (2.8, 10.0),       // 0.92 / 3.9 (default steps)
         // In the gust the default steps are short (sim::ordinary::through_gust) and the peak is
         // a parabola's vertex through samples ~0.15 s apart: the f32 form's differences are
         // amplified (2.6 Pa rad, 0.15% of the peak, measured with the default step control).
@@ -176,7 +215,9 @@ fn wind_tolerance(name: &str) -> (f64, f64) {
         // t_max_axial_accel: 5.2e-6 / 3.3e-4 (the paper vehicle peaks at cutoff).
         "t_f_s" | "t_max_axial_accel" => (1.5e-5, 1e-3), // 5.0e-6 / 3.8e-4
         "saturated_s" => (6e-6, 6e-5),                   // 2.1e-6 / 2.1e-5
-        "q_at_staging_radps" => (2e-8, 8e-7),            // 6.8e-9 / 2.8e-7
+        "sep.q" => (2e-8, 8e-7),                         // 6.8e-9 / 2.8e-7
+        "sep.h" => (0.1, 1.8),                           // 3.4e-2 / 0.60
+        "sep.v" => (1.2e-3, 0.031),                      // 3.8e-4 / 1.0e-2
         _ => (0.0, 0.0),
     };
     (a.max(wa), b.max(wb))
@@ -208,8 +249,12 @@ fn kink_tolerance(name: &str) -> (f64, f64) {
         "max_abs_alpha" => (8e-6, 1.2e-5),                   // 2.6e-6 / 4.6e-6
         "max_abs_beta" | "max_abs_beta_cmd" => (9e-5, 3e-4), // 2.9e-5 / 1.2e-4
         "max_abs_q" => (3e-5, 0.0),                          // 1.0e-5 / 7.8e-5
-        "alpha_at_staging_rad" => (1.8e-6, 0.0),             // 6.0e-7
-        "q_at_staging_radps" => (7.5e-7, 0.0),               // 2.5e-7 / 3.9e-7
+        "sep.alpha" => (1.8e-6, 0.0),                        // 6.0e-7
+        "sep.q" => (7.5e-7, 0.0),                            // 2.5e-7 / 3.9e-7
+        "sep.t" => (0.0, 2.5e-5),                            // 0 / 8.4e-6
+        "sep.h" => (0.06, 1.8),                              // 2.0e-2 / 0.60
+        "sep.v" => (6e-4, 0.03),                             // 2.0e-4 / 1.0e-2
+        "sep.qbar" => (0.06, 1.2),                           // 1.9e-2 / 0.39
         "perigee_m" | "apogee_m" => (0.065, 0.0),            // 2.1e-2
         "m_f_kg" => (0.015, 0.0),                            // 4.9e-3
         "e" => (1e-8, 0.0),                                  // 3.3e-9
@@ -263,15 +308,33 @@ fn tolerance(name: &str) -> (f64, f64) {
         "max_axial_accel_g" => (1.2e-6, 5e-5), // 4.2e-7 / 1.9e-5
         // The paper's vehicle peaks at cutoff: t_f's.
         "t_max_axial_accel" => (6e-6, 1e-3), // 2.1e-6 / 3.4e-4
-        "alpha_at_staging_rad" => (2.5e-8, 8e-6), // 9.0e-9 / 2.9e-6
-        "q_at_staging_radps" => (5e-9, 8e-7), // 1.7e-9 / 2.8e-7
-        "t_stage_s" => (1e-9, 1e-5),         // 0 / 3.8e-6
-        "saturated_s" => (2e-7, 6e-5),       // 6.3e-8 / 2.1e-5
-        "steps" => (2.0, 40.0),              // 0 / 15
-        "rejected_steps" => (2.0, 120.0),    // 0 / 59
+        "sep.alpha" => (2.5e-8, 8e-6),       // 9.0e-9 / 2.9e-6
+        "sep.q" => (5e-9, 8e-7),             // 1.7e-9 / 2.8e-7
+        // The state at each separation: its time as t_stage's; altitude r - Re carries the
+        // f32 form's round-off of r (half a metre at 6 400 km).
+        "sep.t" => (1e-9, 1e-5),          // 0 / 3.8e-6
+        "sep.h" => (4e-3, 1.5),           // 1.4e-3 / 0.55
+        "sep.v" => (2e-4, 0.03),          // 7.3e-5 / 9.5e-3
+        "sep.qbar" => (7.5e-3, 0.7),      // 2.5e-3 / 0.23
+        "t_stage_s" => (1e-9, 1e-5),      // 0 / 3.8e-6
+        "saturated_s" => (2e-7, 6e-5),    // 6.3e-8 / 2.1e-5
+        "steps" => (2.0, 40.0),           // 0 / 15
+        "rejected_steps" => (2.0, 120.0), // 0 / 59
         // Four per step attempt of the two bounds above, and two secant iterations at cutoff.
         "rhs_evaluations" => (24.0, 648.0),
         other => panic!("no parity tolerance for {other}"),
+    }
+}
+
+/// Both sides reached the same separations: each separation output NaN on both or on neither.
+fn same_separations_reached(a: &RunResult, b: &RunResult, what: &str) {
+    for ((name, x), (_, y)) in separation_outputs(a).into_iter().zip(separation_outputs(b)) {
+        assert_eq!(
+            x.is_nan(),
+            y.is_nan(),
+            "{what}: {name} {x} vs {y} ({:?})",
+            a.status
+        );
     }
 }
 
@@ -346,19 +409,7 @@ fn parity(precision: Precision) {
             let tumbling = a.peaks.max_abs_alpha > std::f64::consts::FRAC_PI_2;
             let chaotic = a.status != Status::Ok && (eng.precision != Precision::F64 || tumbling);
             if !chaotic {
-                assert_eq!(
-                    a.alpha_at_staging.is_nan(),
-                    b.alpha_at_staging.is_nan(),
-                    "run {i}: alpha at staging {} vs {} ({:?})",
-                    a.alpha_at_staging,
-                    b.alpha_at_staging,
-                    a.status
-                );
-                assert_eq!(
-                    a.q_at_staging.is_nan(),
-                    b.q_at_staging.is_nan(),
-                    "run {i}: q at staging"
-                );
+                same_separations_reached(a, b, &format!("run {i}"));
             }
             if a.status != Status::Ok {
                 continue;
@@ -409,7 +460,7 @@ fn parity(precision: Precision) {
     let mut beyond = Vec::new();
     for (worst, tolerance_of, what) in sets {
         for (name, w) in worst {
-            let (t64, t32) = tolerance_of(name);
+            let (t64, t32) = tolerance_of(&generic(name));
             let tol = if eng.precision == Precision::F64 {
                 t64
             } else {
@@ -674,6 +725,7 @@ fn every_shipped_vehicle_flies_the_same_on_gpu_and_cpu() {
             if a.status != Status::Ok {
                 continue;
             }
+            same_separations_reached(a, b, &format!("{}: run {i}", def.name));
             ok += 1;
             for ((name, x), (_, y)) in outputs(a).into_iter().zip(outputs(b)) {
                 let w = worst.entry(name).or_default();
@@ -687,25 +739,30 @@ fn every_shipped_vehicle_flies_the_same_on_gpu_and_cpu() {
             set.len()
         );
         assert!(ok * 2 > set.len(), "{}: most runs reach orbit", def.name);
-        for name in [
+        let names = [
             "perigee_m",
             "apogee_m",
             "m_f_kg",
             "t_f_s",
             "t_stage_s",
             "max_abs_beta",
-        ] {
-            let (t64, t32) = tolerance(name);
+        ];
+        for name in names
+            .into_iter()
+            .chain(separation_names().iter().flatten().copied())
+        {
+            let (t64, t32) = tolerance(&generic(name));
             let tol = if eng.precision == Precision::F64 {
                 t64
             } else {
                 t32
             };
-            // The orbit of the other vehicles at 0.2 s steps: 9.3e-3 m (medium_two_stage).
-            let tol = if name == "perigee_m" || name == "apogee_m" {
-                tol.max(0.03)
-            } else {
-                tol
+            // The orbit of the other vehicles at 0.2 s steps: 9.3e-3 m (medium_two_stage);
+            // their pitch rate at separation 1.7e-8 rad/s (small_two_stage).
+            let tol = match generic(name).as_str() {
+                "perigee_m" | "apogee_m" => tol.max(0.03),
+                "sep.q" => tol.max(5e-8),
+                _ => tol,
             };
             let w = worst[name];
             println!("  worst |d {name}| = {w:.3e} (tolerance {tol:.1e})");

@@ -462,6 +462,8 @@ fn a_one_stage_report_shows_no_staging_and_no_nan() {
     );
     assert!(!md.contains("alpha at staging"), "a staging row:\n{md}");
     assert!(!md.contains("alpha_at_staging.svg"));
+    assert!(!md.contains("At each separation") && !md.contains("at separation"));
+    assert_eq!(s["t_sep1_s.worst_run"], serde_json::Value::Null);
     assert!(md.contains("one stage, so there is no staging"));
     for bad in ["NaN", "nan", "run -1"] {
         assert!(!md.contains(bad), "{bad} in the report");
@@ -477,11 +479,109 @@ fn a_one_stage_report_shows_no_staging_and_no_nan() {
         let b = batch.unwrap();
         let c = b.column_by_name("alpha_at_staging_deg").unwrap();
         nulls += arrow::array::Array::null_count(c.as_ref());
+        for col in separation_columns(&[1, 2]) {
+            let c = b.column_by_name(&col).unwrap();
+            assert_eq!(
+                arrow::array::Array::null_count(c.as_ref()),
+                b.num_rows(),
+                "{col}"
+            );
+        }
         rows += b.num_rows();
         let t = b.column_by_name("t_f_s").unwrap();
         assert_eq!(arrow::array::Array::null_count(t.as_ref()), 0);
     }
     assert_eq!((nulls, rows), (20, 20), "every run's staging is null");
+}
+
+/// Every separation column of the separations `ks` (sim::separation's registry).
+fn separation_columns(ks: &[usize]) -> Vec<String> {
+    use ascentmc::sim::separation::AtSeparation;
+    ks.iter()
+        .flat_map(|k| {
+            AtSeparation::OUTPUTS
+                .iter()
+                .map(move |o| o.columns[k - 1].to_string())
+        })
+        .collect()
+}
+
+/// The ok runs' values of the columns `cols` in a campaign's parts: for each column, the
+/// values (None for null).
+fn ok_columns(out: &std::path::Path, cols: &[String]) -> Vec<Vec<Option<f64>>> {
+    use arrow::array::{Array, Float64Array, StringArray};
+    let mut v = vec![Vec::new(); cols.len()];
+    for part in std::fs::read_dir(out.join("runs")).unwrap() {
+        let f = std::fs::File::open(part.unwrap().path()).unwrap();
+        let reader = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(f)
+            .unwrap()
+            .build()
+            .unwrap();
+        for batch in reader {
+            let b = batch.unwrap();
+            let status = b.column_by_name("status").unwrap();
+            let status = status.as_any().downcast_ref::<StringArray>().unwrap();
+            for (j, col) in cols.iter().enumerate() {
+                let c = b.column_by_name(col).unwrap();
+                let c = c.as_any().downcast_ref::<Float64Array>().unwrap();
+                for i in 0..b.num_rows() {
+                    if status.value(i) == "ok" {
+                        v[j].push(c.is_valid(i).then(|| c.value(i)));
+                    }
+                }
+            }
+        }
+    }
+    v
+}
+
+/// A three-stage vehicle's parts hold both separations of every run that reached orbit, the
+/// second after the first and higher, faster, in thinner air; its report has a row for each
+/// quantity at each; a two-stage vehicle's has none for a second separation it does not have.
+#[test]
+fn each_separation_has_its_columns_and_its_report_rows() {
+    let disp = "[dispersions]\nv0_mps = { dist = \"normal\", sigma = 1.0 }\n";
+    let (md, s, out) = small_campaign("three_separations", "three_stage.toml", disp);
+    for k in [1, 2] {
+        for q in ["t", "h", "V", "qbar", "alpha", "q"] {
+            assert!(
+                md.contains(&format!("{q} at separation {k} [")),
+                "{q} at {k}:\n{md}"
+            );
+        }
+    }
+    let cols = separation_columns(&[1, 2]);
+    let v = ok_columns(&out, &cols);
+    let at = |name: &str| &v[cols.iter().position(|c| c == name).unwrap()];
+    let n = at("t_sep1_s").len();
+    assert!(n > 30, "{n} runs reached orbit");
+    for col in &v {
+        assert!(
+            col.iter().all(Option::is_some),
+            "a null separation output on orbit"
+        );
+    }
+    let x = |name: &str, i: usize| at(name)[i].unwrap();
+    for i in 0..n {
+        assert!(x("t_sep2_s", i) > x("t_sep1_s", i) + 10.0);
+        assert!(x("h_at_sep2_km", i) > x("h_at_sep1_km", i));
+        assert!(x("v_at_sep2_mps", i) > x("v_at_sep1_mps", i));
+        assert!(x("qbar_at_sep2_pa", i) < x("qbar_at_sep1_pa", i));
+    }
+    // The first separation's alpha is the one the studies call alpha at staging.
+    assert_eq!(s["alpha_at_sep1_deg.mean"], s["alpha_at_staging_deg.mean"]);
+
+    let (md, s, out) = small_campaign("one_separation", "small_two_stage.toml", disp);
+    assert!(md.contains("alpha at separation 1 [deg]"), "{md}");
+    assert!(
+        !md.contains("at separation 2"),
+        "a second separation's row:\n{md}"
+    );
+    assert_eq!(s["t_sep2_s.worst_run"], serde_json::Value::Null);
+    let v = ok_columns(&out, &separation_columns(&[1, 2]));
+    let (first, second) = v.split_at(v.len() / 2);
+    assert!(first.iter().flatten().all(Option::is_some));
+    assert!(second.iter().flatten().all(Option::is_none));
 }
 
 /// A campaign with no run on orbit says so, with no NaN and no statistics of nothing.

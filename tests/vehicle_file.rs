@@ -704,7 +704,7 @@ fn one_and_three_stage_vehicles_fly_the_whole_chain() {
             a.m_f
         );
         assert!(
-            a.t_stage.is_nan() && a.alpha_at_staging.is_nan(),
+            a.t_stage.is_nan() && a.alpha_at_staging().is_nan(),
             "no separation"
         );
         assert_eq!(lanes1[k].status, a.status);

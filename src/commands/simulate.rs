@@ -372,17 +372,26 @@ pub fn simulate(a: SimulateArgs) -> Result<bool> {
             res.perigee_alt / 1e3,
             res.apogee_alt / 1e3
         );
-        if res.t_stage.is_finite() {
+        let reached: Vec<_> = res.separations.iter().filter(|s| s.t.is_finite()).collect();
+        for (k, at) in reached.iter().enumerate() {
             println!(
-                "  staging at {:.3} s: alpha = {:.3} deg, q = {:.4} deg/s",
-                res.t_stage,
-                res.alpha_at_staging.to_degrees(),
-                res.q_at_staging.to_degrees()
+                "  separation {} at {:.3} s: h = {:.3} km, V = {:.1} m/s, qbar = {:.0} Pa, \
+                alpha = {:.3} deg, q = {:.4} deg/s",
+                k + 1,
+                at.t,
+                at.h / 1e3,
+                at.v,
+                at.qbar,
+                at.alpha.to_degrees(),
+                at.q.to_degrees()
             );
-        } else if vehicle.stages.len() == 1 {
-            println!("  one stage: no staging");
-        } else {
-            println!("  no staging: the run ended before its first separation");
+        }
+        if reached.is_empty() {
+            if vehicle.stages.len() == 1 {
+                println!("  one stage: no staging");
+            } else {
+                println!("  no staging: the run ended before its first separation");
+            }
         }
         println!(
             "  max qbar {:.0} Pa, max |alpha| {:.2} deg, max |beta| {:.2} deg (commanded \

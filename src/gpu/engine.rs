@@ -9,6 +9,7 @@ use super::prelude;
 use crate::guidance::schedule::{Schedule, FIELDS};
 use crate::model::{OrbitElements, Vehicle};
 use crate::sim::peaks::{Peaks, Samples};
+use crate::sim::separation::{AtSeparation, MAX_SEPARATIONS};
 use crate::sim::{RunParams, RunResult, SimSettings, Status};
 use bytemuck::{Pod, Zeroable};
 use std::fmt::Write;
@@ -180,7 +181,7 @@ pub(crate) const PARAMS: [(&str, ParamGetter); 18] = [
 
 /// Per-run state kept by the step machine (x and its compensation are 7 wide); the maxima
 /// follow it (`state_layout`).
-const STEP_STATE: [(&str, usize); 18] = [
+const STEP_STATE: [(&str, usize); 16] = [
     ("S_X", 7),
     ("S_C", 7),
     ("S_T", 1),
@@ -188,8 +189,6 @@ const STEP_STATE: [(&str, usize); 18] = [
     ("S_STAGE", 1),
     ("S_STATUS", 1),
     ("S_STARTED", 1),
-    ("S_ALPHA_STAGE", 1),
-    ("S_Q_STAGE", 1),
     ("S_T_STAGE", 1),
     ("S_T_NEXT", 1),
     ("S_T_SWITCH", 1),
@@ -227,13 +226,53 @@ pub(crate) fn maxima_slots() -> &'static [(&'static str, String)] {
     })
 }
 
-/// Per-run state: the step machine's, then the registry's maxima and samples, one slot each.
+/// Every separation's outputs of the registry (sim::separation) with its state slot
+/// (`S_SEP<k>_<FIELD>`, k from 1): separation by separation, each in the registry's order.
+pub(crate) fn separation_slots() -> &'static [[(&'static str, String); SEPARATION_FIELDS]] {
+    static SLOTS: std::sync::OnceLock<Vec<[(&'static str, String); SEPARATION_FIELDS]>> =
+        std::sync::OnceLock::new();
+    SLOTS.get_or_init(|| {
+        (1..=MAX_SEPARATIONS)
+            .map(|k| {
+                std::array::from_fn(|i| {
+                    let f = AtSeparation::OUTPUTS[i].field;
+                    (f, separation_slot(k, f))
+                })
+            })
+            .collect()
+    })
+}
+
+/// The fields of a separation's record.
+pub(crate) const SEPARATION_FIELDS: usize = AtSeparation::OUTPUTS.len();
+
+/// Per-run state: the step machine's, then the registry's maxima and samples, then each
+/// separation's record, one slot each.
 pub(crate) fn state_layout() -> &'static [(String, usize)] {
     static LAYOUT: std::sync::OnceLock<Vec<(String, usize)>> = std::sync::OnceLock::new();
     LAYOUT.get_or_init(|| {
         let step = STEP_STATE.iter().map(|(n, w)| (n.to_string(), *w));
         let maxima = maxima_slots().iter().map(|(_, slot)| (slot.clone(), 1));
-        step.chain(maxima).collect()
+        let seps = separation_slots()
+            .iter()
+            .flatten()
+            .map(|(_, slot)| (slot.clone(), 1));
+        step.chain(maxima).chain(seps).collect()
+    })
+}
+
+/// The state buffer's name of separation `k`'s (from 1) output `field` (sim::separation).
+fn separation_slot(k: usize, field: &str) -> String {
+    format!("S_SEP{k}_{}", field.to_uppercase())
+}
+
+/// Each separation's record's offsets in a run's state, the first first.
+fn separation_offsets() -> &'static [AtSeparation<usize>] {
+    static OFFSETS: std::sync::OnceLock<Vec<AtSeparation<usize>>> = std::sync::OnceLock::new();
+    OFFSETS.get_or_init(|| {
+        (1..=MAX_SEPARATIONS)
+            .map(|k| AtSeparation::from_fn(|f| offset(&separation_slot(k, f))))
+            .collect()
     })
 }
 
@@ -776,6 +815,10 @@ fn initial_state(
         .zip(start_values)
         .map(|((_, slot), (_, v))| (offset(slot), v))
         .collect();
+    let separation_start: Vec<usize> = separation_offsets()
+        .iter()
+        .flat_map(|s| s.named().into_iter().map(|(_, o)| o))
+        .collect();
     for (i, p) in params.iter().enumerate() {
         pv.extend(PARAMS.iter().map(|(_, get)| get(p)));
         let (t_stage, t_switch) = crate::sim::run::event_times(
@@ -795,9 +838,10 @@ fn initial_state(
         sv[b + offset("S_T_STAGE")] = t_stage;
         sv[b + offset("S_T_NEXT")] = t_stage;
         sv[b + offset("S_T_SWITCH")] = t_switch;
-        // A run that ends before staging reports NaN there, as on the CPU.
-        sv[b + offset("S_ALPHA_STAGE")] = f64::NAN;
-        sv[b + offset("S_Q_STAGE")] = f64::NAN;
+        // A separation the run does not reach reports NaN, as on the CPU.
+        for o in &separation_start {
+            sv[b + o] = f64::NAN;
+        }
         for (o, v) in &maxima_start {
             sv[b + o] = *v;
         }
@@ -838,8 +882,7 @@ fn result_from_state(planet: &crate::model::definition::Planet, st: &[f64]) -> R
         perigee_alt: el.perigee_alt,
         apogee_alt: el.apogee_alt,
         peaks: peak_offsets().map_fields(|o| st[o]),
-        alpha_at_staging: o("S_ALPHA_STAGE"),
-        q_at_staging: o("S_Q_STAGE"),
+        separations: std::array::from_fn(|k| separation_offsets()[k].map_fields(|o| st[o])),
         // A one-stage vehicle never separates: NaN, as on the CPU.
         t_stage: if o("S_T_STAGE") < NO_EVENT * 0.5 {
             o("S_T_STAGE")

@@ -237,7 +237,7 @@ pub(crate) fn tabulate(
             paper_mass_change_vs_optimum_kg: dp,
             direction_matches: dm.signum() == dp.signum(),
             status: r.status.name().into(),
-            alpha_at_staging_deg: Some(r.alpha_at_staging.to_degrees()),
+            alpha_at_staging_deg: Some(r.alpha_at_staging().to_degrees()),
             note: c.note.into(),
         });
     }

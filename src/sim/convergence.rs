@@ -64,7 +64,7 @@ pub const QUANTITIES: [Quantity; 9] = [
     },
     Quantity {
         name: "alpha_at_staging_deg",
-        value: |r| r.alpha_at_staging.to_degrees(),
+        value: |r| r.alpha_at_staging().to_degrees(),
         bound: Bound::Absolute(1e-4),
     },
     Quantity {
@@ -236,19 +236,20 @@ mod tests {
     use crate::sim::peaks::Peaks;
 
     fn ok(m_f: f64, alpha: f64) -> RunResult {
-        RunResult {
+        let mut r = RunResult {
             m_f,
             perigee_alt: 148e3,
             apogee_alt: 277e3,
             t_f: 477.0,
-            alpha_at_staging: alpha,
             peaks: Peaks {
                 max_qbar: 3e4,
                 max_qbar_alpha: 1800.0,
                 ..Peaks::START
             },
             ..RunResult::unfinished(100.0)
-        }
+        };
+        r.separations[0].alpha = alpha;
+        r
     }
 
     #[test]
@@ -271,14 +272,14 @@ mod tests {
     fn a_status_or_a_nan_on_one_side_is_a_difference() {
         let b = vec![ok(100.0, 0.1), ok(200.0, 0.0)];
         let mut a = b.clone();
-        a[0].alpha_at_staging = f64::NAN;
+        a[0].separations[0].alpha = f64::NAN;
         let c = compare(&a, &b);
         let w = c
             .worst
             .iter()
             .find(|w| w.quantity == "alpha_at_staging_deg");
         assert_eq!(w.unwrap().max_ratio, f64::INFINITY);
-        a[0].alpha_at_staging = 0.1;
+        a[0].separations[0].alpha = 0.1;
         a[1].status = Status::Crashed;
         let c = compare(&a, &b);
         assert_eq!(c.status_differs, vec![1]);

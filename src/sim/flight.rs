@@ -12,6 +12,7 @@ use super::ordinary::{
 };
 use super::peaks::{Peaks, Samples};
 use super::run::{event_times, HistoryRow, RunParams, RunResult, SimSettings, Status};
+use super::separation::{at_separation, AtSeparation, MAX_SEPARATIONS};
 use super::step::{self, StepMode, SWITCH_TOL};
 use crate::model::definition::Planet;
 use crate::model::{orbit, OrbitElements, Stage, Vehicle, VehicleDef, MAX_STAGES};
@@ -104,8 +105,8 @@ pub(crate) struct Flight<'h> {
     pub k1: Eval<f64>,
     pub ev: Events<f64>,
     status: Status,
-    alpha_at_staging: f64,
-    q_at_staging: f64,
+    /// The record at each separation reached (sim::separation).
+    at_separations: [AtSeparation<f64>; MAX_SEPARATIONS],
     /// The attempt `plan` set up: its length, the event it lands on, the law (alpha switch).
     pub h: f64,
     event: Event,
@@ -169,8 +170,7 @@ impl<'h> Flight<'h> {
                 gust_r: s.wind.gust_onset_radius(&p.wind, veh.def.planet.radius),
             },
             status: Status::Ok,
-            alpha_at_staging: f64::NAN,
-            q_at_staging: f64::NAN,
+            at_separations: [AtSeparation::NONE; MAX_SEPARATIONS],
             h: s.dt,
             event: Event::None,
             sw: false,
@@ -387,16 +387,14 @@ impl<'h> Flight<'h> {
         self.record_k1(self.k1.d[6]);
     }
 
-    /// Staging (paper 2.1): the dropped mass leaves, the next stage burns under the law without
-    /// the alpha switch; alpha and q are recorded at the first separation (where the alpha
-    /// constraint holds, paper 7.4). The next separation, if any, is at the next stage's
-    /// burnout mass, reached at a known time (its mass flow is constant).
+    /// Staging (paper 2.1): the separation's record is taken (sim::separation), the dropped
+    /// mass leaves, the next stage burns under the law without the alpha switch. The next
+    /// separation, if any, is at the next stage's burnout mass, reached at a known time (its
+    /// mass flow is constant).
     fn stage_off(&mut self, ev: &mut impl Evaluator) {
         let k = self.stage.index();
-        if k == 0 {
-            self.alpha_at_staging = self.k1.alpha;
-            self.q_at_staging = self.o.x[6];
-        }
+        self.at_separations[k] =
+            at_separation(self.o.t, &self.o.x, &self.k1, self.goal.planet.radius);
         self.o.x[4] -= self.separations[k][1];
         self.stage = self.stage.next();
         let next = self.stage.index();
@@ -438,8 +436,7 @@ impl<'h> Flight<'h> {
         let mut res = RunResult {
             status,
             peaks: o.peaks,
-            alpha_at_staging: self.alpha_at_staging,
-            q_at_staging: self.q_at_staging,
+            separations: self.at_separations,
             saturated_time: o.sat,
             steps: o.steps as u32,
             rejected_steps: o.rejected as u32,

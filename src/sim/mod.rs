@@ -19,6 +19,7 @@ pub(crate) mod ordinary;
 pub mod peaks;
 pub mod run;
 pub mod scalar;
+pub mod separation;
 pub mod step;
 
 pub(crate) use run::{bench_params, gimbal_limit_json, gimbal_limit_text, parse_gimbal_limit_deg};

@@ -3,6 +3,7 @@
 //! and the few facts every engine derives from them (event times, the target).
 
 use super::peaks::Peaks;
+use super::separation::{AtSeparation, MAX_SEPARATIONS};
 use super::step::{StepControl, StepMode};
 use crate::guidance::law::LawOptions;
 use crate::model::definition::GIMBAL_LIMIT_DEG;
@@ -223,10 +224,9 @@ pub struct RunResult {
     /// The maxima (the registry's outputs, sim::peaks).
     #[serde(flatten)]
     pub peaks: Peaks<f64>,
-    /// Angle of attack and pitch rate at the first separation (where the alpha constraint
-    /// holds, paper 7.4); NaN for a run that ended before it and for a one-stage vehicle.
-    pub alpha_at_staging: f64,
-    pub q_at_staging: f64,
+    /// The record at each separation (sim::separation), the first first; NaN in every field
+    /// of a separation the run did not reach (a one-stage vehicle has none).
+    pub separations: [AtSeparation<f64>; MAX_SEPARATIONS],
     /// Time of the first separation \[s\] (NaN for a one-stage vehicle).
     pub t_stage: f64,
     /// Time with the command beyond the gimbal limit \[s\] (crossings located within a step
@@ -262,8 +262,7 @@ impl RunResult {
             perigee_alt: f64::NAN,
             apogee_alt: f64::NAN,
             peaks: Peaks::START,
-            alpha_at_staging: f64::NAN,
-            q_at_staging: f64::NAN,
+            separations: [AtSeparation::NONE; MAX_SEPARATIONS],
             t_stage,
             saturated_time: 0.0,
             steps: 0,
@@ -292,6 +291,17 @@ impl RunResult {
             max_error_norm: f64::NAN,
             ..RunResult::unfinished(t_stage)
         }
+    }
+
+    /// Angle of attack at the first separation \[rad\], where the alpha constraint holds
+    /// (paper 7.4); NaN where there is none.
+    pub fn alpha_at_staging(&self) -> f64 {
+        self.separations[0].alpha
+    }
+
+    /// Pitch rate at the first separation \[rad/s\]; NaN where there is none.
+    pub fn q_at_staging(&self) -> f64 {
+        self.separations[0].q
     }
 
     /// Fill in the terminal values from the final time and state.

@@ -83,8 +83,9 @@ fn load(dir: &Path, partial: bool) -> Result<(Analysis, Table, Manifest), String
 /// `x` with as many decimals as its `scale` asks for four significant digits of it (a
 /// quantity whose spread is 1e-5 shows 1e-8, one whose spread is 1000 shows none).
 fn by_scale(x: f64, scale: f64, sign: bool) -> String {
+    // A value one side does not have (no run on orbit, no such separation).
     if !x.is_finite() {
-        return format!("{x}");
+        return "-".into();
     }
     let s = if scale.is_finite() && scale > 0.0 {
         scale
@@ -284,6 +285,10 @@ fn statistics(d: &mut Document, a: &Analysis, b: &Analysis) {
         let Some(qb) = b.quantity(&qa.column) else {
             continue;
         };
+        // What neither has (a separation the vehicles do not have) has no row.
+        if qa.count == 0 && qb.count == 0 {
+            continue;
+        }
         let (dm, lo, hi) =
             mean_difference((qa.mean, qa.sigma, qa.count), (qb.mean, qb.sigma, qb.count));
         // Each quantity by its own scale: four digits of its spread.
@@ -354,6 +359,7 @@ mod tests {
         assert_eq!(by_scale(2.4e-7, 1.2e-5, true), "+0.00000024");
         assert_eq!(by_scale(149921.74, 1500.0, false), "149922");
         assert_eq!(by_scale(148.1937, 0.0091, true), "+148.193700");
+        assert_eq!(by_scale(f64::NAN, 1.0, true), "-");
         assert_eq!(unit_of("perigee [km]"), "km");
         assert_eq!(unit_of("e"), "");
     }

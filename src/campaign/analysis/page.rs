@@ -2,7 +2,7 @@
 //! verdict first, with its figures (report.md + SVG files, and report.html with the same
 //! content inline).
 
-use super::statistics::{ok_values, Analysis, QuantityStats};
+use super::statistics::{ok_values, separation_quantities, Analysis, QuantityStats};
 use crate::campaign::execution::histories::{GRID_S, HISTORY_COLUMNS};
 use crate::output::Table;
 use crate::report::document::Document;
@@ -39,7 +39,8 @@ fn ordinal(n: u64) -> String {
 /// Decimals that show a quantity's spread (three significant digits of its sigma).
 fn decimals(q: &QuantityStats) -> usize {
     let s = q.sigma.abs();
-    if !(s > 0.0) || !s.is_finite() {
+    // No spread beyond round-off (a time no dispersion moves): three decimals.
+    if !(s > 1e-9 * q.mean.abs()) || !s.is_finite() {
         return 3;
     }
     ((2.0 - s.log10().floor()).max(0.0) as usize).min(10)
@@ -543,7 +544,6 @@ fn control_and_loads(d: &mut Document, a: &Analysis, t: &Table, st: &Stats) {
             "max_abs_beta_deg",
             "gimbal_saturated_s",
             "max_abs_q_degps",
-            "alpha_at_staging_deg",
             "max_abs_alpha_deg",
             "max_qbar_pa",
             "alpha_at_max_qbar_deg",
@@ -554,6 +554,9 @@ fn control_and_loads(d: &mut Document, a: &Analysis, t: &Table, st: &Stats) {
             "max_axial_accel_t_s",
         ],
     );
+    if !al.is_empty() {
+        separations(d, st);
+    }
     let qa = ok_values(t, "max_qbar_alpha_pa_deg");
     let mut fq = histogram(
         "Largest qbar |alpha| of each run",
@@ -591,6 +594,19 @@ fn control_and_loads(d: &mut Document, a: &Analysis, t: &Table, st: &Stats) {
             fa.svg(),
         );
     }
+}
+
+/// The state at each separation the vehicle has (sim::separation): a row for each quantity
+/// some run has, separation by separation.
+fn separations(d: &mut Document, st: &Stats) {
+    d.h(3, "At each separation");
+    d.p(
+        "The time, altitude, speed, dynamic pressure, angle of attack (the paper's alpha = 0 \
+        constraint holds at the first separation) and pitch rate as each separation begins, \
+        before the spent stage leaves.",
+    );
+    let cols: Vec<&str> = separation_quantities().iter().map(|q| q.column).collect();
+    st.table(d, &cols);
 }
 
 /// The drivers of each headline output, with their bars and the two strongest scatters.

@@ -10,6 +10,7 @@ use crate::output::{Column, Table};
 use crate::report::drivers::{drivers, Drivers, Input};
 use crate::report::order_stats::{quantile_interval, verify_upper, Verification};
 use crate::report::stats::{percentile, wilson};
+use crate::sim::separation::{AtSeparation, MAX_SEPARATIONS};
 use rayon::prelude::*;
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
@@ -285,6 +286,29 @@ pub(crate) fn analyze_folder(
     Ok(a)
 }
 
+/// The quantities of each separation (sim::separation's registry), separation by
+/// separation: its time, altitude, speed and pitch rate two-sided about their mean, qbar
+/// high, alpha far from 0 (the paper's alpha = 0 constraint at the first).
+pub(crate) fn separation_quantities() -> &'static [Quantity] {
+    static Q: std::sync::OnceLock<Vec<Quantity>> = std::sync::OnceLock::new();
+    Q.get_or_init(|| {
+        (0..MAX_SEPARATIONS)
+            .flat_map(|k| {
+                AtSeparation::OUTPUTS.iter().map(move |o| Quantity {
+                    column: o.columns[k],
+                    label: o.labels[k],
+                    worst: match o.field {
+                        "t" | "h" | "v" | "q" => Worst::FarFrom(f64::NAN),
+                        "qbar" => Worst::High,
+                        "alpha" => Worst::FarFrom(0.0),
+                        other => panic!("no worst side for the separation output {other}"),
+                    },
+                })
+            })
+            .collect()
+    })
+}
+
 fn column(t: &Table, name: &str) -> Result<Vec<f64>, String> {
     t.get(name).and_then(|c| c.as_f64()).ok_or_else(|| {
         format!("no column {name} (a part of an older version? run the campaign again)")
@@ -405,10 +429,17 @@ pub(crate) fn analyze(
     for q in QUANTITIES {
         cols.insert(q.column, column(t, q.column)?);
     }
+    // A part written before the separation columns has none: no separation rows.
+    for q in separation_quantities() {
+        let c = column(t, q.column).unwrap_or_else(|_| vec![f64::NAN; n]);
+        cols.insert(q.column, c);
+    }
     let tg = &spec.vehicle.target;
     let target_km = (tg.perigee_alt / 1e3, tg.apogee_alt / 1e3);
-    // One quantity per task (their sorts are most of a report's time), in QUANTITIES order.
-    let quantities: Vec<QuantityStats> = QUANTITIES
+    // One quantity per task (their sorts are most of a report's time), in QUANTITIES order,
+    // then the separations'.
+    let all: Vec<&Quantity> = QUANTITIES.iter().chain(separation_quantities()).collect();
+    let quantities: Vec<QuantityStats> = all
         .par_iter()
         .map(|q| {
             quantity_stats(

@@ -78,7 +78,7 @@ pub(crate) fn fly_arm_route(
     t.push_f64("m_f_kg", col(&|r| r.m_f));
     t.push_f64(
         "alpha_at_staging_deg",
-        col(&|r| r.alpha_at_staging.to_degrees()),
+        col(&|r| r.alpha_at_staging().to_degrees()),
     );
     t.push_f64("perigee_km", col(&|r| r.perigee_alt / 1e3));
     t.push_f64("apogee_km", col(&|r| r.apogee_alt / 1e3));

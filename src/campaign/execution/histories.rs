@@ -9,6 +9,7 @@ use crate::campaign::definition::spec::Spec;
 use crate::guidance::schedule::Schedule;
 use crate::model::Vehicle;
 use crate::output::{Column, Table};
+use crate::sim::separation::AtSeparation;
 use crate::sim::{fly, RunResult, SimSettings};
 use rayon::prelude::*;
 
@@ -64,7 +65,7 @@ pub(crate) fn nominal_run(
 /// What campaign.json says of a nominal closed loop (`re`: the planet's radius) (null, not
 /// NaN, where a quantity does not exist).
 pub(crate) fn nominal_json(nom: &RunResult, re: f64) -> serde_json::Value {
-    serde_json::json!({
+    let mut v = serde_json::json!({
         "status": nom.status.name(),
         "m_f_kg": nom.m_f,
         "perigee_km": nom.perigee_alt / 1e3,
@@ -77,10 +78,17 @@ pub(crate) fn nominal_json(nom: &RunResult, re: f64) -> serde_json::Value {
         "t_stage_s": nom.t_stage,
         "max_qbar_pa": nom.peaks.max_qbar,
         "max_qbar_alpha_pa_deg": nom.peaks.max_qbar_alpha.to_degrees(),
-        "alpha_at_staging_deg": nom.alpha_at_staging.to_degrees(),
+        "alpha_at_staging_deg": nom.alpha_at_staging().to_degrees(),
         "max_abs_q_degps": nom.peaks.max_abs_q.to_degrees(),
         "gimbal_saturated_s": nom.saturated_time,
-    })
+    });
+    // Each separation's record by its columns (sim::separation).
+    for (k, at) in nom.separations.iter().enumerate() {
+        for out in AtSeparation::OUTPUTS {
+            v[out.columns[k]] = serde_json::json!(out.conversion.of((out.value)(at)));
+        }
+    }
+    v
 }
 
 /// The rows of a run's history table (`simulate --history`'s columns) at each GRID_S and at

@@ -30,7 +30,7 @@ mod sym;
 
 pub use sym::{Sym, SymMask, Wgsl};
 
-use super::engine::maxima_slots;
+use super::engine::{maxima_slots, separation_slots};
 use crate::dynamics::full_rates_given;
 use crate::guidance::law::{command_given, Command, LawConstants};
 use crate::guidance::schedule::ScheduleValues;
@@ -42,6 +42,7 @@ use crate::model::{atmosphere, Forces, StageVehicle};
 use crate::sim::closed_loop::Eval;
 use crate::sim::maxima::record;
 use crate::sim::peaks::{Peaks, Samples};
+use crate::sim::separation::{at_separation, AtSeparation};
 use emit::{function, struct_def, Returns};
 use std::sync::OnceLock;
 
@@ -341,7 +342,7 @@ pub fn closed_loop_wgsl() -> &'static str {
     static SRC: OnceLock<String> = OnceLock::new();
     SRC.get_or_init(|| {
         [
-            header("src/guidance/law.rs, src/dynamics.rs, src/model/orbit.rs, src/sim/peaks.rs and src/sim/maxima.rs"),
+            header("src/guidance/law.rs, src/dynamics.rs, src/model/orbit.rs, src/sim/peaks.rs, src/sim/maxima.rs and src/sim/separation.rs"),
             struct_of::<ScheduleValues<Sym>>(),
             struct_of::<Command<Sym>>(),
             generate(
@@ -400,6 +401,7 @@ pub fn closed_loop_wgsl() -> &'static str {
             maxima_io(),
             record_maxima("record_dense", true),
             record_maxima("record_sparse", false),
+            separation_record(),
             generate(
                 "semi_major_axis",
                 &[("mu", "R"), ("r", "R"), ("v", "R")],
@@ -439,6 +441,62 @@ fn maxima_io() -> String {
     s
 }
 
+/// The evaluation a kernel's `Deriv` named `k` holds; what Deriv does not carry is NaN, so
+/// that a read would fail to emit.
+fn eval_of_deriv(k: &str) -> Eval<Sym> {
+    let f = |f: &str| Sym::input(format!("{k}.{f}"));
+    let none = <Sym as crate::num::Real>::splat(f64::NAN);
+    Eval {
+        d: state(&format!("{k}.d")),
+        beta: f("beta"),
+        beta_cmd: f("beta_cmd"),
+        theta_cmd: none,
+        qbar: f("qbar"),
+        alpha: f("alpha"),
+        rho: f("rho"),
+        sigma: f("sigma"),
+        to_node: none,
+        outside: f("outside"),
+    }
+}
+
+/// sim::separation's record as the WGSL struct `AtSep`, `at_separation(t, x, k, radius)` from
+/// sim::separation::at_separation, and `store_separation(base, k, s)`, which writes the
+/// record of separation `k` (from 0) to its slots of the state buffer.
+fn separation_record() -> String {
+    let names: Vec<&str> = AtSeparation::NONE.named().iter().map(|(f, _)| *f).collect();
+    let mut s = struct_def("AtSep", &names);
+    s.push('\n');
+    s.push_str(&generate(
+        "at_separation",
+        &[
+            ("t", "R"),
+            ("x", "array<R, 7>"),
+            ("k", "Deriv"),
+            ("radius", "R"),
+        ],
+        || {
+            let a = at_separation(
+                Sym::input("t"),
+                &state("x"),
+                &eval_of_deriv("k"),
+                Sym::input("radius"),
+            );
+            Returns::Struct("AtSep", a.named())
+        },
+    ));
+    s.push_str("\nfn store_separation(base: u32, k: u32, s: AtSep) {\n");
+    for (k, slots) in separation_slots().iter().enumerate() {
+        let cond = if k == 0 { "if" } else { "} else if" };
+        s.push_str(&format!("    {cond} (k == {k}u) {{\n"));
+        for (f, slot) in slots {
+            s.push_str(&format!("        state[si(base, {slot})] = s.{f};\n"));
+        }
+    }
+    s.push_str("    }\n}\n");
+    s
+}
+
 /// sim::maxima::record at the time `t` and state `x` of a run whose evaluation there is
 /// `k: Deriv`, with (`dense`) or without the dense peaks: the `Maxima` after the sample.
 fn record_maxima(name: &str, dense: bool) -> String {
@@ -454,21 +512,7 @@ fn record_maxima(name: &str, dense: bool) -> String {
         || {
             let mut p = Peaks::from_fn(|f| Sym::input(format!("mx.{f}")));
             let mut sm = Samples::from_fn(|f| Sym::input(format!("mx.{f}")));
-            let k = |f: &str| Sym::input(format!("k.{f}"));
-            // What Deriv does not carry is NaN: a read would fail to emit.
-            let none = <Sym as crate::num::Real>::splat(f64::NAN);
-            let e = Eval {
-                d: state("k.d"),
-                beta: k("beta"),
-                beta_cmd: k("beta_cmd"),
-                theta_cmd: none,
-                qbar: k("qbar"),
-                alpha: k("alpha"),
-                rho: k("rho"),
-                sigma: k("sigma"),
-                to_node: none,
-                outside: k("outside"),
-            };
+            let e = eval_of_deriv("k");
             record::<Sym, Wgsl>(
                 &mut p,
                 &mut sm,
