@@ -96,12 +96,23 @@ pub fn ascentmc_in(cwd: &Path, args: &[&str]) -> (i32, String, String) {
     )
 }
 
-/// Two tables equal column by column, bit for bit.
+/// Two tables equal column by column, bit for bit (a null, read as NaN, equals a null).
 pub fn tables_equal(a: &ascentmc::output::Table, b: &ascentmc::output::Table) {
+    use ascentmc::output::Column;
     assert_eq!(a.columns.len(), b.columns.len());
     for ((n1, c1), (n2, c2)) in a.columns.iter().zip(&b.columns) {
         assert_eq!(n1, n2);
-        assert_eq!(c1, c2, "column {n1}");
+        match (c1, c2) {
+            (Column::F64(x), Column::F64(y)) => {
+                let bits = |v: &[f64]| -> Vec<Option<u64>> {
+                    v.iter()
+                        .map(|x| (!x.is_nan()).then(|| x.to_bits()))
+                        .collect()
+                };
+                assert_eq!(bits(x), bits(y), "column {n1}");
+            }
+            _ => assert_eq!(c1, c2, "column {n1}"),
+        }
     }
 }
 
