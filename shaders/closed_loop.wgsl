@@ -367,23 +367,6 @@ fn error_norm(x: array<R, 7>, xn: array<R, 7>, k4: array<R, 7>, k5: array<R, 7>,
     return err;
 }
 
-// sim::step::step_factor.
-fn step_factor(err: R) -> R {
-    if (err <= R(0.0)) { return R(STEP_FACTOR_MAX); }
-    return clamp(R(STEP_SAFETY) / sqrt_r(sqrt_r(err)), R(STEP_FACTOR_MIN), R(STEP_FACTOR_MAX));
-}
-
-// Time with the command beyond the limit within a step (sim::time_beyond).
-fn time_beyond(b0: R, b1: R, h: R) -> R {
-    let lim = globals[G_GIMBAL_LIMIT];
-    let s0 = abs(b0) - lim;
-    let s1 = abs(b1) - lim;
-    if (s0 >= R(0.0) && s1 >= R(0.0)) { return h; }
-    if (s0 >= R(0.0)) { return h * s0 / (s0 - s1); }
-    if (s1 >= R(0.0)) { return h * s1 / (s1 - s0); }
-    return R(0.0);
-}
-
 // The maxima at a step end (sim::maxima::record; generated: load_maxima, record_dense,
 // record_sparse, store_maxima). dq_end: the rate q' at the step's end under the step's own law
 // (k.d[6] but where the step ends on a switch of the law).
@@ -560,50 +543,19 @@ fn plan(v: Veh, r: Run, e: Events) -> Planned {
     var h = globals[G_DT];
     var cut = false;
     if (globals[G_STEP_ADAPTIVE] > R(0.5)) {
-        // Through the gust in at least GUST_STEPS steps (sim::ordinary::through_gust).
+        // The step rules (sim::ordinary::controlled_step, generated).
+        var gust_r = R(NO_EVENT);
         if (v.gust_amp != R(0.0)) {
-            let gust_r = globals[G_RE] + v.gust_alt * R(1e3);
-            let thick = globals[G_GUST_THICK] * R(1e3);
-            let up = max(r.k1.d[0], R(0.0));
-            if (r.x[0] + h * up >= gust_r && r.x[0] <= gust_r + thick) {
-                h = min(h, R(thick / R(GUST_STEPS)) / up);
-            }
+            gust_r = globals[G_RE] + v.gust_alt * R(1e3);
         }
-        // Steps before a staging held short (sim::ordinary::before_staging): within APPROACH_TIME,
-        // and within APPROACH_DAMPING / sigma for a slowly damped pitch loop.
-        if (!last_stage(r.stage)) {
-            let to_go = r.t_next - t;
-            var window = R(APPROACH_TIME_MAX);
-            if (r.k1.sigma > R(APPROACH_DAMPING / APPROACH_TIME_MAX)) {
-                window = R(APPROACH_DAMPING) / r.k1.sigma;
-            }
-            if (to_go < window) {
-                h = min(h, R(APPROACH_FAR_STEP));
-            }
-            if (to_go < R(APPROACH_TIME)) {
-                h = min(h, R(APPROACH_STEP));
-            }
-        }
-        // Steps in the final stretch held short (sim::ordinary::before_the_end): the orbit energy
-        // still to gain, at its present rate, within END_TIME.
+        var last = R(0.0);
         if (last_stage(r.stage)) {
-            let mu = globals[G_MU];
-            let energy = R(0.5) * r.x[2] * r.x[2] - mu / r.x[0];
-            let rate = r.x[2] * r.k1.d[2] + mu / (r.x[0] * r.x[0]) * r.k1.d[0];
-            if (-mu / (R(2.0) * globals[G_A_F]) - energy < rate * R(END_TIME)) {
-                h = min(h, R(END_STEP));
-            }
+            last = R(1.0);
         }
-        h = max(min(min(h, r.h_ctrl), globals[G_STIFF] / r.k1.rho), globals[G_MIN_STEP]);
-        if (globals[G_LAND_ON_NODES] > R(0.5) || r.k1.sigma < R(NODE_DAMPING)) {
-            // Within NODE_SPLIT steps of the next node, equal steps that end on it, where
-            // land_on_nodes asks and where the pitch loop damps slowly (sim::ordinary::plan).
-            let tn = to_node(r.stage, r.x[4], r.k1.d[4]);
-            if (tn < h * R(NODE_SPLIT)) {
-                h = tn / (floor(tn / h * (R(1.0) - R(SPLIT_ROUND))) + R(1.0));
-                cut = true;
-            }
-        }
+        let tn = to_node(r.stage, r.x[4], r.k1.d[4]);
+        let c = controlled_step(h, r.x, t, r.h_ctrl, r.k1, tn, r.t_next, last, gust_r);
+        h = c.h;
+        cut = c.cut > R(0.5);
     }
     var ev = 0u;
     if (r.stage == 1u && e.ac && t < e.t_switch - R(EVENT_TOL) && t + h >= e.t_switch - R(EVENT_TOL)) {

@@ -193,7 +193,7 @@ pub(crate) fn kink_inside<R: Real>(limit: f64, b0: R, b1: R, h: R) -> (R::Mask, 
 /// the step's two ends (linear in between): the whole step, none of it, or the part on the
 /// far side of the crossing.
 #[inline(always)]
-pub(crate) fn time_beyond<R: Real>(limit: f64, b0: R, b1: R, h: R) -> R {
+pub(crate) fn time_beyond<R: Real>(limit: R, b0: R, b1: R, h: R) -> R {
     let (s0, s1) = (b0.abs() - limit, b1.abs() - limit);
     let zero = R::splat(0.0);
     let (p0, p1) = (s0.ge(zero), s1.ge(zero));

@@ -159,31 +159,7 @@ pub(crate) fn plan<R: Lanes>(
     let mut h = R::splat(s.dt);
     let mut cut = <R::Mask as Mask>::splat(false);
     if ctl.mode == StepMode::Adaptive {
-        h = through_gust(
-            o.x[0],
-            k1.d[0],
-            ev.gust_r,
-            s.wind.gust_thickness_km * 1e3,
-            before_staging(
-                o.t,
-                ev.t_stage,
-                k1.sigma,
-                before_the_end(goal, ev.last, &o.x, &k1.d, h),
-            ),
-        )
-        .min(o.h_ctrl)
-        .min(R::splat(ctl.stiffness_factor) / k1.rho)
-        .max(R::splat(ctl.min_step));
-        // On the next node where land_on_nodes asks and where the pitch loop damps slowly
-        // (step::NODE_DAMPING).
-        let land = if ctl.land_on_nodes {
-            <R::Mask as Mask>::splat(true)
-        } else {
-            k1.sigma.lt(R::splat(step::NODE_DAMPING))
-        };
-        let (near, to_node) = to_the_node(k1.to_node, h);
-        cut = land.and(near);
-        h = land.select(to_node, h);
+        (h, cut) = controlled_step(h, o, k1, ev, &StepRules::of(s, goal));
     }
     let t = o.t;
     Plan {
@@ -196,6 +172,73 @@ pub(crate) fn plan<R: Lanes>(
             .and(reaches(t, h, ev.t_switch)),
         to_staging: reaches(t, h, ev.t_stage),
     }
+}
+
+/// The numbers the step rules read besides the run's own (StepControl, the wind, the goal), as
+/// numbers of the engine: the GPU's come from its globals.
+pub(crate) struct StepRules<R: Real> {
+    pub stiffness_factor: R,
+    pub min_step: R,
+    /// The gust's thickness \[m\].
+    pub gust_thickness: R,
+    /// StepControl::land_on_nodes.
+    pub land_on_nodes: R::Mask,
+    /// The goal's planet's mu \[m^3/s^2\] and target semi-major axis \[m\].
+    pub mu: R,
+    pub a_f: R,
+}
+
+impl<R: Real> StepRules<R> {
+    /// A run's rules under the settings `s` to the goal `goal`.
+    #[inline(always)]
+    pub fn of(s: &SimSettings, goal: &Goal) -> Self {
+        StepRules {
+            stiffness_factor: R::splat(s.step.stiffness_factor),
+            min_step: R::splat(s.step.min_step),
+            gust_thickness: R::splat(s.wind.gust_thickness_km * 1e3),
+            land_on_nodes: <R::Mask as Mask>::splat(s.step.land_on_nodes),
+            mu: R::splat(goal.planet.mu),
+            a_f: R::splat(goal.a_f),
+        }
+    }
+}
+
+/// The step under step control from the longest `h` (dt) at the run's state `o` with the
+/// evaluation `k1` there and its events `ev`: short through a gust, before a staging and at
+/// the end, at most the error control's proposal and stiffness_factor / rho, at least
+/// min_step, and ending on the next schedule node where it would cross one (`land_on_nodes`,
+/// and wherever the pitch loop damps slower than step::NODE_DAMPING). Returns the step and
+/// whether it was cut short for the node. The GPU's `controlled_step` is generated from it.
+#[inline(always)]
+pub(crate) fn controlled_step<R: Real>(
+    h: R,
+    o: &Ordinary<R>,
+    k1: &Eval<R>,
+    ev: &Events<R>,
+    c: &StepRules<R>,
+) -> (R, R::Mask) {
+    let h = through_gust(
+        o.x[0],
+        k1.d[0],
+        ev.gust_r,
+        c.gust_thickness,
+        before_staging(
+            o.t,
+            ev.t_stage,
+            k1.sigma,
+            before_the_end((c.mu, c.a_f), ev.last, &o.x, &k1.d, h),
+        ),
+    )
+    .min(o.h_ctrl)
+    .min(c.stiffness_factor / k1.rho)
+    .max(c.min_step);
+    // On the next node where land_on_nodes asks and where the pitch loop damps slowly
+    // (step::NODE_DAMPING).
+    let land = c
+        .land_on_nodes
+        .or(k1.sigma.lt(R::splat(step::NODE_DAMPING)));
+    let (near, to_node) = to_the_node(k1.to_node, h);
+    (land.select(to_node, h), land.and(near))
 }
 
 /// Steps that land on the next schedule node `tn` \[s\] ahead, for a step `h`: within
@@ -234,12 +277,17 @@ pub(crate) fn before_staging<R: Real>(t: R, t_stage: R, sigma: R, h: R) -> R {
 /// (the speed and the thrust acceleration both grow), so the estimate is never short of the
 /// time left: the stretch begins no later than END_TIME before the end.
 #[inline(always)]
-pub(crate) fn before_the_end<R: Real>(goal: &Goal, last: R, x: &[R; 7], d: &[R; 7], h: R) -> R {
-    let mu = goal.planet.mu;
+pub(crate) fn before_the_end<R: Real>(
+    (mu, a_f): (R, R),
+    last: R,
+    x: &[R; 7],
+    d: &[R; 7],
+    h: R,
+) -> R {
     // Specific orbit energy V^2/2 - mu/r and its rate V V' + mu/r^2 r'.
-    let energy = x[2] * x[2] * 0.5 - R::splat(mu) / x[0];
-    let rate = x[2] * d[2] + R::splat(mu) / (x[0] * x[0]) * d[0];
-    let to_gain = R::splat(-mu / (2.0 * goal.a_f)) - energy;
+    let energy = x[2] * x[2] * 0.5 - mu / x[0];
+    let rate = x[2] * d[2] + mu / (x[0] * x[0]) * d[0];
+    let to_gain = -mu / (a_f * 2.0) - energy;
     let near = last
         .gt(R::splat(0.5))
         .and(to_gain.lt(rate * step::END_TIME));
@@ -252,10 +300,10 @@ pub(crate) fn before_the_end<R: Real>(goal: &Goal, last: R, x: &[R; 7], d: &[R; 
 /// enough to resolve them (the gust is short against the steps the error estimate allows
 /// around it, and it shapes the peaks of qbar |alpha|).
 #[inline(always)]
-pub(crate) fn through_gust<R: Real>(r: R, climb: R, gust_r: R, thick: f64, h: R) -> R {
+pub(crate) fn through_gust<R: Real>(r: R, climb: R, gust_r: R, thick: R, h: R) -> R {
     let up = climb.max(R::splat(0.0));
     let near = (r + h * up).ge(gust_r).and(r.le(gust_r + thick));
-    near.select(h.min(R::splat(thick / step::GUST_STEPS) / up), h)
+    near.select(h.min(thick / step::GUST_STEPS / up), h)
 }
 
 /// The run reaches its orbit within the step: a crosses a_f in the last stage (a grows
@@ -369,7 +417,7 @@ pub(crate) fn advance<R: Real>(
     b1: R,
     limit: f64,
 ) {
-    o.sat = m.select(o.sat + time_beyond(limit, b0, b1, h), o.sat);
+    o.sat = m.select(o.sat + time_beyond(R::splat(limit), b0, b1, h), o.sat);
     o.t = m.select(o.t + h, o.t);
     for (x, v) in o.x.iter_mut().zip(xn) {
         *x = m.select(*v, *x);
@@ -421,19 +469,8 @@ mod tests {
     #[test]
     fn the_final_stretch_is_flown_in_short_steps() {
         let (radius, g0) = (6.378e6, 9.81);
-        let planet = crate::model::planet::Planet {
-            radius,
-            g0,
-            mu: g0 * radius * radius,
-        };
-        let mu = planet.mu;
+        let mu = g0 * radius * radius;
         let r = radius + 150e3;
-        let goal = Goal {
-            a_f: r,
-            planet,
-            m_empty: 0.0,
-            t_burn_limit: 0.0,
-        };
         // Level flight at r, accelerating at 30 m/s^2: the energy to gain is V_c dv for a
         // speed dv short of circular V_c, gained at V 30 per second.
         let v_c = (mu / r).sqrt();
@@ -455,7 +492,7 @@ mod tests {
                 );
             }
             let x = [r, 0.0, v, 0.0, 1e5, 0.0, 0.0];
-            let h = before_the_end(&goal, last, &x, &d, 2.0);
+            let h = before_the_end((mu, r), last, &x, &d, 2.0);
             let want = if want_short { step::END_STEP } else { 2.0 };
             assert_eq!(h, want, "{what}: {t_left} s left");
         }

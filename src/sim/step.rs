@@ -355,7 +355,8 @@ pub(crate) fn step_factor<R: Real>(err: R) -> R {
     // err^(-1/4) as two square roots (a pow per step costs 3% of a run).
     let f = (R::splat(STEP_SAFETY) / err.sqrt().sqrt()).clamp(STEP_FACTOR_MIN, STEP_FACTOR_MAX);
     let f = err.eq(R::splat(0.0)).select(R::splat(STEP_FACTOR_MAX), f);
-    err.is_nan().select(R::splat(STEP_FACTOR_MIN), f)
+    // A NaN norm fails the comparison (an error norm is never negative).
+    err.ge(R::splat(0.0)).select(f, R::splat(STEP_FACTOR_MIN))
 }
 
 #[cfg(test)]

@@ -40,9 +40,11 @@ use crate::model::vehicle::{flight_condition, forces_given, FlightCondition};
 use crate::model::wind::{airflow, jet, with_gust, Air};
 use crate::model::{atmosphere, Forces, StageVehicle};
 use crate::sim::closed_loop::Eval;
-use crate::sim::maxima::record;
+use crate::sim::maxima::{record, time_beyond};
+use crate::sim::ordinary::{controlled_step, Events, Ordinary, StepRules};
 use crate::sim::peaks::{Peaks, Samples};
 use crate::sim::separation::{at_separation, AtSeparation};
+use crate::sim::step::step_factor;
 use emit::{function, struct_def, Returns};
 use std::sync::OnceLock;
 
@@ -342,7 +344,7 @@ pub fn closed_loop_wgsl() -> &'static str {
     static SRC: OnceLock<String> = OnceLock::new();
     SRC.get_or_init(|| {
         [
-            header("src/guidance/law.rs, src/dynamics.rs, src/model/orbit.rs, src/sim/peaks.rs, src/sim/maxima.rs and src/sim/separation.rs"),
+            header("src/guidance/law.rs, src/dynamics.rs, src/model/orbit.rs, src/sim/peaks.rs, src/sim/maxima.rs, src/sim/separation.rs and src/sim/ordinary.rs"),
             struct_of::<ScheduleValues<Sym>>(),
             struct_of::<Command<Sym>>(),
             generate(
@@ -402,6 +404,7 @@ pub fn closed_loop_wgsl() -> &'static str {
             record_maxima("record_dense", true),
             record_maxima("record_sparse", false),
             separation_record(),
+            step_rules(),
             generate(
                 "semi_major_axis",
                 &[("mu", "R"), ("r", "R"), ("v", "R")],
@@ -494,6 +497,95 @@ fn separation_record() -> String {
         }
     }
     s.push_str("    }\n}\n");
+    s
+}
+
+/// sim::step::step_factor as the WGSL `step_factor(err)`, sim::maxima::time_beyond as
+/// `time_beyond(b0, b1, h)` at the gimbal limit of the globals, and sim::ordinary::
+/// controlled_step as the WGSL `controlled_step(h, x, t, h_ctrl, k, tn,
+/// t_stage, last, gust_r) -> Stepped`: the step under step control from the longest `h` at
+/// the state `x` and time `t`, with the error control's proposal `h_ctrl`, the evaluation `k`
+/// there, the time `tn` to the schedule's next node, the next staging's time `t_stage`, `last`
+/// 1 in the last stage and the gust's onset radius `gust_r`; the rules' numbers from the
+/// globals. `Stepped.cut` is 1 where the step was cut short to end on the node, else 0.
+fn step_rules() -> String {
+    let mut s = struct_def("Stepped", &["h", "cut"]);
+    s.push('\n');
+    s.push_str(&generate("step_factor", &[("err", "R")], || {
+        Returns::Value(step_factor(Sym::input("err")))
+    }));
+    s.push('\n');
+    s.push_str(&generate(
+        "time_beyond",
+        &[("b0", "R"), ("b1", "R"), ("h", "R")],
+        || {
+            Returns::Value(time_beyond(
+                Sym::input("globals[G_GIMBAL_LIMIT]"),
+                Sym::input("b0"),
+                Sym::input("b1"),
+                Sym::input("h"),
+            ))
+        },
+    ));
+    s.push('\n');
+    s.push_str(&generate(
+        "controlled_step",
+        &[
+            ("h", "R"),
+            ("x", "array<R, 7>"),
+            ("t", "R"),
+            ("h_ctrl", "R"),
+            ("k", "Deriv"),
+            ("tn", "R"),
+            ("t_stage", "R"),
+            ("last", "R"),
+            ("gust_r", "R"),
+        ],
+        || {
+            // What the rules do not read is NaN: a read would fail to emit.
+            let none = || <Sym as crate::num::Real>::splat(f64::NAN);
+            let o = Ordinary {
+                x: state("x"),
+                t: Sym::input("t"),
+                h_ctrl: Sym::input("h_ctrl"),
+                steps: none(),
+                rejected: none(),
+                rhs: none(),
+                max_err: none(),
+                sat: none(),
+                peaks: Peaks::from_fn(|_| none()),
+                samples: Samples::from_fn(|_| none()),
+            };
+            let k1 = Eval {
+                to_node: Sym::input("tn"),
+                ..eval_of_deriv("k")
+            };
+            let ev = Events {
+                t_switch: none(),
+                t_stage: Sym::input("t_stage"),
+                last: Sym::input("last"),
+                gust_r: Sym::input("gust_r"),
+            };
+            let rules = StepRules {
+                stiffness_factor: Sym::input("globals[G_STIFF]"),
+                min_step: Sym::input("globals[G_MIN_STEP]"),
+                gust_thickness: Sym::input("globals[G_GUST_THICK]") * 1e3,
+                land_on_nodes: SymMask::input("(globals[G_LAND_ON_NODES] > R(0.5))"),
+                mu: Sym::input("globals[G_MU]"),
+                a_f: Sym::input("globals[G_A_F]"),
+            };
+            let (h, cut) = controlled_step(Sym::input("h"), &o, &k1, &ev, &rules);
+            let one = <Sym as crate::num::Real>::splat(1.0);
+            let zero = <Sym as crate::num::Real>::splat(0.0);
+            Returns::Struct(
+                "Stepped",
+                vec![
+                    ("h", h),
+                    ("cut", <Sym as crate::num::Real>::select(cut, one, zero)),
+                ],
+            )
+        },
+    ));
     s
 }
 
