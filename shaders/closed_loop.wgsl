@@ -48,10 +48,10 @@ fn atm_at(h_km: R) -> vec2<R> {
     let w = globals[off + i + 1u] - h0;
     let xc = min(max(h_km, h0), h0 + w);
     let b = hermite_weights((xc - h0) / w);
-    let b00 = b.x;
-    let b10 = b.y;
-    let b01 = b.z;
-    let b11 = b.w;
+    let b00 = b[0];
+    let b10 = b[1];
+    let b01 = b[2];
+    let b11 = b[3];
     let beyond = h_km - xc;
     let below = h_km < h0;
     let lr = off + n;
@@ -68,14 +68,6 @@ fn atm_at(h_km: R) -> vec2<R> {
         ln_rho = ln_rho + beyond * globals[ls + i + 1u];
     }
     return vec2<R>(globals[rk + i] * exp_r(ln_rho - globals[lr + i]), snd);
-}
-
-// The cubic Hermite basis at t in [0, 1]: the weights of the start value, start slope x width,
-// end value and end slope x width (mirrors model::knots::hermite_weights).
-fn hermite_weights(t: R) -> vec4<R> {
-    let t2 = t * t;
-    let t3 = t2 * t;
-    return vec4<R>(t3 * R(2.0) - t2 * R(3.0) + R(1.0), t3 - t2 * R(2.0) + t, t2 * R(3.0) - t3 * R(2.0), t3 - t2);
 }
 
 // The interval of x among the n knots at globals[off..]: the last knot <= x, within [0, n - 2]
@@ -150,7 +142,7 @@ fn iyy_at(stage: u32, m: R) -> R {
     let y = mk + n;
     let d = mk + 2u * n;
     let end_slope = select(globals[d + i + 1u], globals[d + i], m < m0);
-    return b.x * globals[y + i] + b.y * w * globals[d + i] + b.z * globals[y + i + 1u] + b.w * w * globals[d + i + 1u] + (m - xc) * end_slope;
+    return b[0] * globals[y + i] + b[1] * w * globals[d + i] + b[2] * globals[y + i + 1u] + b[3] * w * globals[d + i + 1u] + (m - xc) * end_slope;
 }
 
 // The vehicle's data of `stage` (1, 2 or 3), field `k` (SD_...), from the globals.
@@ -354,17 +346,6 @@ fn finite7(x: array<R, 7>) -> bool {
         ok = ok && (a < R(1e30));
     }
     return ok;
-}
-
-// The error norm of sim::step::error_norm; a value that is not <= 1 rejects the step.
-fn error_norm(x: array<R, 7>, xn: array<R, 7>, k4: array<R, 7>, k5: array<R, 7>, h: R) -> R {
-    var err = R(0.0);
-    for (var i = 0u; i < 7u; i++) {
-        let e = abs(h / R(6.0) * (k4[i] - k5[i]));
-        let sc = globals[G_ATOL_0 + i] + globals[G_RTOL] * max(abs(x[i]), abs(xn[i]));
-        err = max(err, e / sc);
-    }
-    return err;
 }
 
 // The maxima at a step end (sim::maxima::record; generated: load_maxima, record_dense,

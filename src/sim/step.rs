@@ -325,19 +325,34 @@ pub(crate) fn error_norm<R: Real>(
 /// max(|x_i|, |xn_i|)); NaN when an e_i is NaN.
 #[inline(always)]
 pub(crate) fn scaled_norm<R: Real>(c: &StepControl, x: &[R; 7], xn: &[R; 7], e: &[R; 7]) -> R {
-    let mut err = R::splat(0.0);
     let mut bad = <R::Mask as Mask>::splat(false);
-    for i in 0..7 {
-        let e = e[i].abs();
+    for e in e {
         bad = bad.or(e.is_nan());
-        let sc = if c.rtol == 0.0 {
-            R::splat(c.atol[i])
-        } else {
-            x[i].abs().max(xn[i].abs()) * c.rtol + c.atol[i]
-        };
-        err = err.max(e / sc);
     }
-    bad.select(R::splat(f64::NAN), err)
+    let atol = c.atol.map(R::splat);
+    bad.select(
+        R::splat(f64::NAN),
+        finite_norm(&atol, R::splat(c.rtol), x, xn, e),
+    )
+}
+
+/// max_i |e_i| / (atol_i + rtol max(|x_i|, |xn_i|)) of a finite estimate `e` from a finite
+/// `x` (the scale is atol_i exactly where rtol is 0). The GPU's `finite_norm` is generated
+/// from it; its steps guard the estimate's finiteness themselves.
+#[inline(always)]
+pub(crate) fn finite_norm<R: Real>(
+    atol: &[R; 7],
+    rtol: R,
+    x: &[R; 7],
+    xn: &[R; 7],
+    e: &[R; 7],
+) -> R {
+    let mut err = R::splat(0.0);
+    for i in 0..7 {
+        let sc = x[i].abs().max(xn[i].abs()) * rtol + atol[i];
+        err = err.max(e[i].abs() / sc);
+    }
+    err
 }
 
 /// The safety factor on the step the error estimate asks for.

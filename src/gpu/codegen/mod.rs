@@ -44,7 +44,7 @@ use crate::sim::maxima::{record, time_beyond};
 use crate::sim::ordinary::{controlled_step, Events, Ordinary, StepRules};
 use crate::sim::peaks::{Peaks, Samples};
 use crate::sim::separation::{at_separation, AtSeparation};
-use crate::sim::step::step_factor;
+use crate::sim::step::{finite_norm, step_factor};
 use emit::{function, struct_def, Returns};
 use std::sync::OnceLock;
 
@@ -344,7 +344,7 @@ pub fn closed_loop_wgsl() -> &'static str {
     static SRC: OnceLock<String> = OnceLock::new();
     SRC.get_or_init(|| {
         [
-            header("src/guidance/law.rs, src/dynamics.rs, src/model/orbit.rs, src/sim/peaks.rs, src/sim/maxima.rs, src/sim/separation.rs and src/sim/ordinary.rs"),
+            header("src/guidance/law.rs, src/dynamics.rs, src/model/orbit.rs, src/sim/peaks.rs, src/sim/maxima.rs, src/sim/separation.rs, src/sim/ordinary.rs, src/sim/step.rs and src/model/knots.rs"),
             struct_of::<ScheduleValues<Sym>>(),
             struct_of::<Command<Sym>>(),
             generate(
@@ -405,6 +405,9 @@ pub fn closed_loop_wgsl() -> &'static str {
             record_maxima("record_sparse", false),
             separation_record(),
             step_rules(),
+            generate("hermite_weights", &[("t", "R")], || {
+                Returns::Array(crate::model::knots::hermite_weights(Sym::input("t")).to_vec())
+            }),
             generate(
                 "semi_major_axis",
                 &[("mu", "R"), ("r", "R"), ("v", "R")],
@@ -500,7 +503,8 @@ fn separation_record() -> String {
     s
 }
 
-/// sim::step::step_factor as the WGSL `step_factor(err)`, sim::maxima::time_beyond as
+/// sim::step's error norm of a finite estimate as the WGSL `error_norm(x, xn, k4, k5, h)`
+/// (the tolerances from the globals), sim::step::step_factor as `step_factor(err)`, sim::maxima::time_beyond as
 /// `time_beyond(b0, b1, h)` at the gimbal limit of the globals, and sim::ordinary::
 /// controlled_step as the WGSL `controlled_step(h, x, t, h_ctrl, k, tn,
 /// t_stage, last, gust_r) -> Stepped`: the step under step control from the longest `h` at
@@ -510,6 +514,32 @@ fn separation_record() -> String {
 /// globals. `Stepped.cut` is 1 where the step was cut short to end on the node, else 0.
 fn step_rules() -> String {
     let mut s = struct_def("Stepped", &["h", "cut"]);
+    s.push('\n');
+    s.push_str(&generate(
+        "error_norm",
+        &[
+            ("x", "array<R, 7>"),
+            ("xn", "array<R, 7>"),
+            ("k4", "array<R, 7>"),
+            ("k5", "array<R, 7>"),
+            ("h", "R"),
+        ],
+        || {
+            // sim::step::error_norm's estimate h/6 (k4 - k5), finite where the kernel asks.
+            let h6 = Sym::input("h") / 6.0;
+            let (k4, k5) = (state("k4"), state("k5"));
+            let e: [Sym; 7] = std::array::from_fn(|i| h6 * (k4[i] - k5[i]));
+            let atol: [Sym; 7] =
+                std::array::from_fn(|i| Sym::input(format!("globals[G_ATOL_0 + {i}u]")));
+            Returns::Value(finite_norm(
+                &atol,
+                Sym::input("globals[G_RTOL]"),
+                &state("x"),
+                &state("xn"),
+                &e,
+            ))
+        },
+    ));
     s.push('\n');
     s.push_str(&generate("step_factor", &[("err", "R")], || {
         Returns::Value(step_factor(Sym::input("err")))
