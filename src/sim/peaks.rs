@@ -178,19 +178,36 @@ peaks_registry! {
     }
 }
 
-/// The maxima as a Markdown table (docs/inputs.md holds it; a test keeps the two equal), a
-/// meaning's `|` escaped.
+/// The maxima as a Markdown table (docs/inputs.md holds it; a test keeps the two equal).
 pub fn markdown_table() -> String {
+    outputs_table(Peaks::OUTPUTS.iter().map(|o| (o.column, o.unit, o.meaning)))
+}
+
+/// A registry's outputs, (column, unit, meaning) each, as docs/inputs.md's Markdown table, a
+/// meaning's `|` escaped.
+pub(crate) fn outputs_table<'a>(
+    rows: impl IntoIterator<Item = (impl std::fmt::Display, &'a str, &'a str)>,
+) -> String {
     let mut t = String::from("| column | unit | meaning |\n|---|---|---|\n");
-    for o in Peaks::OUTPUTS {
+    for (column, unit, meaning) in rows {
         t.push_str(&format!(
-            "| `{}` | {} | {} |\n",
-            o.column,
-            o.unit,
-            o.meaning.replace('|', "\\|")
+            "| `{column}` | {unit} | {} |\n",
+            meaning.replace('|', "\\|")
         ));
     }
     t
+}
+
+/// docs/inputs.md holds `table`, the registry's table of `what`; a panic that shows the
+/// table where it does not.
+#[cfg(test)]
+pub(crate) fn assert_the_docs_hold(table: &str, what: &str) {
+    let doc = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/inputs.md"))
+        .expect("docs/inputs.md");
+    assert!(
+        doc.contains(table),
+        "docs/inputs.md's table of {what} differs from the registry's; it should read:\n{table}"
+    );
 }
 
 #[cfg(test)]
@@ -200,14 +217,7 @@ mod tests {
     /// docs/inputs.md holds the registry's table of the maxima.
     #[test]
     fn the_docs_hold_the_table_of_the_maxima() {
-        let doc = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/inputs.md"))
-            .expect("docs/inputs.md");
-        let table = markdown_table();
-        assert!(
-            doc.contains(&table),
-            "docs/inputs.md's table of the maxima differs from the registry's; it should \
-             read:\n{table}"
-        );
+        assert_the_docs_hold(&markdown_table(), "the maxima");
     }
 
     /// Every output has a column of its own, and the fields and samples have distinct names

@@ -121,16 +121,11 @@ pub(crate) fn at_separation<R: Real>(t: R, x: &[R; 7], e: &Eval<R>, radius: R) -
 /// The separation outputs as a Markdown table, `k` for the separation's number (docs/inputs.md
 /// holds it; a test keeps the two equal).
 pub fn markdown_table() -> String {
-    let mut t = String::from("| column | unit | meaning |\n|---|---|---|\n");
-    for o in AtSeparation::OUTPUTS {
-        t.push_str(&format!(
-            "| `{}` | {} | {} |\n",
-            o.columns[0].replacen('1', "<k>", 1),
-            o.unit,
-            o.meaning.replace('|', "\\|")
-        ));
-    }
-    t
+    super::peaks::outputs_table(
+        AtSeparation::OUTPUTS
+            .iter()
+            .map(|o| (o.columns[0].replacen('1', "<k>", 1), o.unit, o.meaning)),
+    )
 }
 
 #[cfg(test)]
@@ -140,14 +135,7 @@ mod tests {
     /// docs/inputs.md holds the registry's table of the separation outputs.
     #[test]
     fn the_docs_hold_the_table_of_the_separations() {
-        let doc = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/inputs.md"))
-            .expect("docs/inputs.md");
-        let table = markdown_table();
-        assert!(
-            doc.contains(&table),
-            "docs/inputs.md's table of the separation outputs differs from the registry's; \
-             it should read:\n{table}"
-        );
+        super::super::peaks::assert_the_docs_hold(&markdown_table(), "the separation outputs");
     }
 
     /// Every column is its own, names the separation's number once, and differs from every
