@@ -9,6 +9,7 @@ import _thread
 import json
 import os
 import subprocess
+import signal
 import threading
 import time
 from pathlib import Path
@@ -184,9 +185,15 @@ def test_keyboard_interrupt_stops_and_resume_finishes_bit_for_bit(tmp_path):
         _thread.interrupt_main()
 
     t = threading.Thread(target=interrupt_at_first_part, daemon=True)
-    t.start()
-    with pytest.raises(KeyboardInterrupt):
-        ascentmc.campaign(spec, out=out, backend="cpu", progress=False)
+    # A process started in the background inherits SIGINT ignored, and Python then installs
+    # no handler, so interrupt_main would do nothing: Ctrl-C's default handler, as in a shell.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        t.start()
+        with pytest.raises(KeyboardInterrupt):
+            ascentmc.campaign(spec, out=out, backend="cpu", progress=False)
+    finally:
+        signal.signal(signal.SIGINT, previous)
     stopped_after = time.monotonic() - seen["at"]
     print(f"KeyboardInterrupt raised {stopped_after:.3f} s after the interrupt")
     partial = ascentmc.open(out)
