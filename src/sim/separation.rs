@@ -40,6 +40,19 @@ pub struct SeparationOutput {
     pub value: fn(&AtSeparation<f64>) -> f64,
 }
 
+impl SeparationOutput {
+    /// Its column's value for the record `at`.
+    pub fn column_value(&self, at: &AtSeparation<f64>) -> f64 {
+        self.conversion.of((self.value)(at))
+    }
+}
+
+/// Every column of every separation: (separation index from 0, its output), separation by
+/// separation, each in the registry's order (the parts' order).
+pub fn columns() -> impl Iterator<Item = (usize, &'static SeparationOutput)> {
+    (0..MAX_SEPARATIONS).flat_map(|k| AtSeparation::OUTPUTS.iter().map(move |o| (k, o)))
+}
+
 macro_rules! separation_registry {
     (
         $( $(#[$fm:meta])* $f:ident => $pre:literal, $suf:literal, $label:literal,

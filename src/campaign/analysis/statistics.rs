@@ -10,7 +10,7 @@ use crate::output::{Column, Table};
 use crate::report::drivers::{drivers, Drivers, Input};
 use crate::report::order_stats::{quantile_interval, verify_upper, Verification};
 use crate::report::stats::{percentile, wilson};
-use crate::sim::separation::{AtSeparation, MAX_SEPARATIONS};
+use crate::sim::separation;
 use rayon::prelude::*;
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
@@ -292,18 +292,16 @@ pub(crate) fn analyze_folder(
 pub(crate) fn separation_quantities() -> &'static [Quantity] {
     static Q: std::sync::OnceLock<Vec<Quantity>> = std::sync::OnceLock::new();
     Q.get_or_init(|| {
-        (0..MAX_SEPARATIONS)
-            .flat_map(|k| {
-                AtSeparation::OUTPUTS.iter().map(move |o| Quantity {
-                    column: o.columns[k],
-                    label: o.labels[k],
-                    worst: match o.field {
-                        "t" | "h" | "v" | "q" => Worst::FarFrom(f64::NAN),
-                        "qbar" => Worst::High,
-                        "alpha" => Worst::FarFrom(0.0),
-                        other => panic!("no worst side for the separation output {other}"),
-                    },
-                })
+        separation::columns()
+            .map(|(k, o)| Quantity {
+                column: o.columns[k],
+                label: o.labels[k],
+                worst: match o.field {
+                    "t" | "h" | "v" | "q" => Worst::FarFrom(f64::NAN),
+                    "qbar" => Worst::High,
+                    "alpha" => Worst::FarFrom(0.0),
+                    other => panic!("no worst side for the separation output {other}"),
+                },
             })
             .collect()
     })

@@ -9,7 +9,7 @@ use crate::campaign::definition::spec::Spec;
 use crate::guidance::schedule::Schedule;
 use crate::model::Vehicle;
 use crate::output::{Column, Table};
-use crate::sim::separation::AtSeparation;
+use crate::sim::separation;
 use crate::sim::{fly, RunResult, SimSettings};
 use rayon::prelude::*;
 
@@ -83,10 +83,8 @@ pub(crate) fn nominal_json(nom: &RunResult, re: f64) -> serde_json::Value {
         "gimbal_saturated_s": nom.saturated_time,
     });
     // Each separation's record by its columns (sim::separation).
-    for (k, at) in nom.separations.iter().enumerate() {
-        for out in AtSeparation::OUTPUTS {
-            v[out.columns[k]] = serde_json::json!(out.conversion.of((out.value)(at)));
-        }
+    for (k, out) in separation::columns() {
+        v[out.columns[k]] = serde_json::json!(out.column_value(&nom.separations[k]));
     }
     v
 }

@@ -9,7 +9,7 @@ use crate::guidance::schedule::Schedule;
 use crate::model::Vehicle;
 use crate::output::{Column, Table};
 use crate::sim::peaks::Peaks;
-use crate::sim::separation::{AtSeparation, MAX_SEPARATIONS};
+use crate::sim::separation;
 use crate::sim::{RunResult, SimSettings};
 
 /// Where a part's rows come from: the campaign (spec name) and the engine that flew them.
@@ -92,13 +92,11 @@ pub(crate) fn part_table(
     );
     t.push_f64("t_stage_s", col(&|r| r.t_stage));
     // Each separation's record, as the registry declares it (sim::separation).
-    for k in 0..MAX_SEPARATIONS {
-        for out in AtSeparation::OUTPUTS {
-            t.push_f64(
-                out.columns[k],
-                col(&|r| out.conversion.of((out.value)(&r.separations[k]))),
-            );
-        }
+    for (k, out) in separation::columns() {
+        t.push_f64(
+            out.columns[k],
+            col(&|r| out.column_value(&r.separations[k])),
+        );
     }
     t.push_f64("gimbal_saturated_s", col(&|r| r.saturated_time));
     t.push(
