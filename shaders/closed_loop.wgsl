@@ -34,40 +34,21 @@ fn si(r: u32, f: u32) -> u32 { return f * disp.total + r; }
 @group(0) @binding(5) var<storage, read_write> flying: atomic<u32>;
 
 // The vehicle's atmosphere at h_km: (density, speed of sound). Appendix A's fit where the
-// globals hold no table (G_ATM_N = 0); else the table at G_ATM_OFF (knots, ln rho, its slopes,
-// a, its slopes, rho; G_ATM_N each), C1 cubic Hermite, with model::atmosphere_table's rule
-// outside. The density is the knot's times exp of the step from it (f32 exp of a small number).
+// globals hold no table (G_ATM_N = 0); else the table (generated: atm_table).
 fn atm_at(h_km: R) -> vec2<R> {
-    let n = u32(globals[G_ATM_N]);
-    if (n == 0u) {
+    if (u32(globals[G_ATM_N]) == 0u) {
         return vec2<R>(density_r(h_km), sound_speed_r(h_km));
     }
+    let t = atm_table(h_km);
+    return vec2<R>(t[0], t[1]);
+}
+
+// Where the atmosphere's cell of h_km starts: the table at G_ATM_OFF holds G_ATM_N knots,
+// then ATM_CELL numbers per cell.
+fn atm_cell(h_km: R) -> u32 {
+    let n = u32(globals[G_ATM_N]);
     let off = u32(globals[G_ATM_OFF]);
-    let i = knot_interval(off, n, h_km);
-    let h0 = globals[off + i];
-    let w = globals[off + i + 1u] - h0;
-    let xc = min(max(h_km, h0), h0 + w);
-    let b = hermite_weights((xc - h0) / w);
-    let b00 = b[0];
-    let b10 = b[1];
-    let b01 = b[2];
-    let b11 = b[3];
-    let beyond = h_km - xc;
-    let below = h_km < h0;
-    let lr = off + n;
-    let ls = off + 2u * n;
-    let sa = off + 3u * n;
-    let ss = off + 4u * n;
-    let rk = off + 5u * n;
-    var ln_rho = b00 * globals[lr + i] + b10 * w * globals[ls + i] + b01 * globals[lr + i + 1u] + b11 * w * globals[ls + i + 1u];
-    var snd = b00 * globals[sa + i] + b10 * w * globals[ss + i] + b01 * globals[sa + i + 1u] + b11 * w * globals[ss + i + 1u];
-    if (below) {
-        ln_rho = ln_rho + beyond * globals[ls + i];
-        snd = snd + beyond * globals[ss + i];
-    } else {
-        ln_rho = ln_rho + beyond * globals[ls + i + 1u];
-    }
-    return vec2<R>(globals[rk + i] * exp_r(ln_rho - globals[lr + i]), snd);
+    return off + n + knot_interval(off, n, h_km) * ATM_CELL;
 }
 
 // The interval of x among the n knots at globals[off..]: the last knot <= x, within [0, n - 2]
@@ -75,74 +56,52 @@ fn atm_at(h_km: R) -> vec2<R> {
 fn knot_interval(off: u32, n: u32, x: R) -> u32 {
     var lo = 0u;
     var hi = n - 1u;
-    for (var k = 0u; k < 32u && hi - lo > 1u; k = k + 1u) {
+    for (var k = 0u; k < KNOT_HALVINGS && hi - lo > 1u; k = k + 1u) {
         let mid = (lo + hi) / 2u;
         if (globals[off + mid] <= x) { lo = mid; } else { hi = mid; }
     }
     return lo;
 }
 
-// sum_k t^k (sum_l c_kl u^l) of the 16 coefficients at globals[c..] (mirrors AeroTables::at).
-fn bicubic(c: u32, t: R, u: R) -> R {
-    let t2 = t * t;
-    let u2 = u * u;
-    let tk = array<R, 4>(R(1.0), t, t2, t2 * t);
-    let u3 = u2 * u;
-    var p = R(0.0);
-    for (var k = 0u; k < 4u; k++) {
-        let b = c + 4u * k;
-        let row = u * globals[b + 1u] + globals[b] + u2 * globals[b + 2u] + u3 * globals[b + 3u];
-        if (k == 0u) { p = row; } else { p = p + tk[k] * row; }
-    }
-    return p;
-}
-
 // The stage's aerodynamics: Appendix A's model where its SD_AERO_OFF is negative, else its
-// table at that offset in the globals (knot counts, clamp floor, Mach and alpha knots, then
-// AERO_CELL coefficients per cell), bicubic in the cell, the nearest edge's outside the box
-// (mirrors model::aero_table::AeroTables::at).
+// table there (generated: aero_table).
 fn aero_at(stage: u32, mach: R, a_d: R) -> Aero {
-    let off_f = stage_data(stage, SD_AERO_OFF);
-    if (off_f < R(0.0)) {
+    let off = stage_data(stage, SD_AERO_OFF);
+    if (off < R(0.0)) {
         return aero_appendix_a(mach, a_d);
     }
+    return aero_table(off, mach, a_d);
+}
+
+// Where the cell of (mach, a_d) starts in the aerodynamic table at off_f: Mach and alpha knot
+// counts, the knots, then AERO_CELL numbers per cell, Mach-major.
+fn aero_cell(off_f: R, mach: R, a_d: R) -> u32 {
     let off = u32(off_f);
     let nm = u32(globals[off]);
     let na = u32(globals[off + 1u]);
-    let mk = off + 3u;
+    let mk = off + 2u;
     let ak = mk + nm;
     let i = knot_interval(mk, nm, mach);
     let j = knot_interval(ak, na, a_d);
-    let t = (mach - globals[mk + i]) * (R(1.0) / (globals[mk + i + 1u] - globals[mk + i]));
-    let u = (a_d - globals[ak + j]) * (R(1.0) / (globals[ak + j + 1u] - globals[ak + j]));
-    let out = t < R(0.0) || t > R(1.0) || u < R(0.0) || u > R(1.0);
-    let tc = clamp(t, R(0.0), R(1.0));
-    let uc = clamp(u, R(0.0), R(1.0));
-    let c = ak + na + (i * (na - 1u) + j) * AERO_CELL;
-    return Aero(bicubic(c, tc, uc), bicubic(c + 16u, tc, uc), bicubic(c + 32u, tc, uc), select(R(0.0), R(1.0), out), globals[off + 2u]);
+    return ak + na + (i * (na - 1u) + j) * AERO_CELL;
 }
 
 // The stage's pitch inertia at mass m (before the run's scale): the linear fit where its
-// SD_IYY_OFF is negative, else its table at that offset in the globals (knot count, masses,
-// Iyy, slopes), C1 cubic Hermite, along the end slopes outside the knots (mirrors
-// model::pitch_inertia::InertiaTables::at).
+// SD_IYY_OFF is negative, else its table there (generated: iyy_table).
 fn iyy_at(stage: u32, m: R) -> R {
-    let off_f = stage_data(stage, SD_IYY_OFF);
-    if (off_f < R(0.0)) {
+    let off = stage_data(stage, SD_IYY_OFF);
+    if (off < R(0.0)) {
         return iyy_fit(stage, m);
     }
+    return iyy_table(off, m);
+}
+
+// Where the cell of mass m starts in the pitch-inertia table at off_f: the knot count, the
+// masses, then IYY_CELL numbers per cell.
+fn iyy_cell(off_f: R, m: R) -> u32 {
     let off = u32(off_f);
     let n = u32(globals[off]);
-    let mk = off + 1u;
-    let i = knot_interval(mk, n, m);
-    let m0 = globals[mk + i];
-    let w = globals[mk + i + 1u] - m0;
-    let xc = min(max(m, m0), m0 + w);
-    let b = hermite_weights((xc - m0) / w);
-    let y = mk + n;
-    let d = mk + 2u * n;
-    let end_slope = select(globals[d + i + 1u], globals[d + i], m < m0);
-    return b[0] * globals[y + i] + b[1] * w * globals[d + i] + b[2] * globals[y + i + 1u] + b[3] * w * globals[d + i + 1u] + (m - xc) * end_slope;
+    return off + 1u + n + knot_interval(off + 1u, n, m) * IYY_CELL;
 }
 
 // The vehicle's data of `stage` (1, 2 or 3), field `k` (SD_...), from the globals.
@@ -150,28 +109,19 @@ fn stage_data(stage: u32, k: u32) -> R {
     return globals[G_S1_ENGINES + (stage - 1u) * SD_N + k];
 }
 
-// Schedule values at mass m in `stage` (uniform mass grid, linear, extrapolated): the
-// generated struct Sv (guidance::schedule::ScheduleValues), field by field.
+// Schedule values at mass m in `stage` (generated: schedule_values) from where its nodes lie
+// in the schedule buffer.
 fn sched_at(stage: u32, m: R) -> Sv {
     let off = u32(globals[G_SCHED_OFF1 + 2u * (stage - 1u)]);
     let n = u32(globals[G_SCHED_N1 + 2u * (stage - 1u)]);
     let m0 = sched[off];
-    let mn = sched[off + n - 1u];
-    let u = (m0 - m) / (m0 - mn) * R(f32(n - 1u));
-    let i = u32(clamp(floor(u), R(0.0), R(f32(n - 2u))));
-    let ma = sched[off + i];
-    let mb = sched[off + i + 1u];
-    let w = (m - ma) / (mb - ma);
-    // Each column read straight from the schedule buffer (no dynamically indexed private
-    // array, which real GPUs spill to local memory); neighbouring invocations at similar
-    // masses read the same nodes.
-    let c = off + i;
-    return Sv(
-        lerp_col(c + n, w), lerp_col(c + 2u * n, w), lerp_col(c + 3u * n, w),
-        lerp_col(c + 4u * n, w), lerp_col(c + 5u * n, w), lerp_col(c + 6u * n, w),
-        lerp_col(c + 7u * n, w), lerp_col(c + 8u * n, w), lerp_col(c + 9u * n, w),
-        lerp_col(c + 10u * n, w), lerp_col(c + 11u * n, w), lerp_col(c + 12u * n, w),
-        lerp_col(c + 13u * n, w), lerp_col(c + 14u * n, w));
+    return schedule_values(R(f32(off)), R(f32(n)), m0, m0 - sched[off + n - 1u], m);
+}
+
+// Where the cell of interval i starts: the stage's n_f node masses at off_f, then SCHED_CELL
+// numbers per interval.
+fn sched_cell(off_f: R, n_f: R, i: R) -> u32 {
+    return u32(off_f) + u32(n_f) + u32(i) * SCHED_CELL;
 }
 
 // Time to the next interior node of the stage's schedule below mass m at the mass rate dm
@@ -187,12 +137,6 @@ fn to_node(stage: u32, m: R, dm: R) -> R {
     let k = max(floor(u + R(NODE_TOL)), R(0.0)) + R(1.0);
     if (k > R(f32(n - 2u)) || !(-dm > R(0.0))) { return R(NO_EVENT); }
     return (m - (m0 - span * (k / intervals))) / -dm;
-}
-
-// Linear interpolation between the node at index j of the schedule buffer and the next.
-fn lerp_col(j: u32, w: R) -> R {
-    let a = sched[j];
-    return a + w * (sched[j + 1u] - a);
 }
 
 // The combined law (guidance::law::command; generated: command_given) at the schedule's
@@ -266,35 +210,16 @@ fn rhs(v: Veh, stage: u32, x: array<R, 7>, sw: bool) -> array<R, 7> {
     return rhs_core(v, stage, x, sw).d;
 }
 
-// The derivative with the bookkeeping, the pitch-mode speed bound and the damping of
-// sim::step::pitch_mode (sim::closed_loop::pitch_mode_at, not yet generated: see
-// src/gpu/codegen): at step ends only.
+// The derivative with the bookkeeping, the pitch-mode speed bound and the damping (generated:
+// pitch_mode_at): at step ends only.
 fn rhs_full(v: Veh, stage: u32, x: array<R, 7>, sw: bool) -> Deriv {
     let c = rhs_core(v, stage, x, sw);
-    let m_alpha = c.f.qbar * stage_data(stage, SD_S_REF) * stage_data(stage, SD_CBAR) * abs(v.cm) * (abs(c.f.mach) * stage_data(stage, SD_CM_SLOPE_PER_MACH) + stage_data(stage, SD_CM_SLOPE_0)) * R(180.0 / PI);
-    let tl = abs(c.f.thrust) * v.arm;
-    let b = tl * c.kq / c.iyy;
-    let a_hi = (m_alpha - tl * c.kt) / c.iyy;
-    let rho = max(pair_radius((-m_alpha - tl * c.kt) / c.iyy, b), pair_radius(a_hi, b));
-    let sigma = R(0.5) * b - sqrt(max(R(0.25) * b * b + a_hi, R(0.0)));
-    return Deriv(c.d, c.beta, c.beta_cmd, c.f.qbar, rho, sigma, c.f.alpha, c.f.outside);
-}
-
-// sim::step::pair_spectral_radius: the spectral radius of [[0, 1], [a, -b]].
-fn pair_radius(a: R, b: R) -> R {
-    let disc = R(0.25) * b * b + a;
-    if (disc >= R(0.0)) { return R(0.5) * abs(b) + sqrt_r(disc); }
-    return sqrt_r(-a);
-}
-
-// Gravity g = g0 (Re / r)^2 (model::gravity, not yet generated: see src/gpu/codegen).
-fn gravity_r(r: R) -> R {
-    let rr = globals[G_RE] / r;
-    return rr * rr * globals[G_G0];
+    let pm = pitch_mode_at(v, stage, c.f, c.iyy, c.kt, c.kq);
+    return Deriv(c.d, c.beta, c.beta_cmd, c.f.qbar, pm.rho, pm.sigma, c.f.alpha, c.f.outside);
 }
 
 // The 7-state equations under the law (sim::closed_loop::eval; generated: command_given,
-// airflow, forces, full_rates_given): the gimbal command clamped at its limit, the
+// airflow, forces, gravity, full_rates_given): the gimbal command clamped at its limit, the
 // airflow in the run's wind, the forces, the pitch inertia with the run's scale.
 fn rhs_core(v: Veh, stage: u32, x: array<R, 7>, sw: bool) -> Core {
     let lw = law(stage, x, sw);
@@ -305,7 +230,7 @@ fn rhs_core(v: Veh, stage: u32, x: array<R, 7>, sw: bool) -> Core {
     let h_km = (x[0] - globals[G_RE]) * R(1e-3);
     let air = airflow(x[2], sg, cg, wind_at(v, h_km));
     let f = forces_r(v, stage, h_km, air.speed, x[5] - x[3] - air.delta);
-    let g = gravity_r(x[0]);
+    let g = gravity(x[0]);
     let iyy = iyy_at(stage, x[4]) * v.iyy;
     let d = full_rates_given(v, stage, f, g, iyy, x, sg, cg, beta, air);
     return Core(d, beta, lw.beta, f, iyy, lw.k_theta, lw.k_q);
@@ -342,8 +267,8 @@ fn finite7(x: array<R, 7>) -> bool {
     var ok = true;
     for (var i = 0u; i < 7u; i++) {
         let a = abs(x[i]);
-        // NaN fails every comparison; infinity exceeds any bound.
-        ok = ok && (a < R(1e30));
+        // NaN fails every comparison; infinity exceeds the largest finite R.
+        ok = ok && (a <= R_MAX);
     }
     return ok;
 }
@@ -564,7 +489,7 @@ fn end_at_orbit(v: Veh, base: u32, r: ptr<function, Run>, h: R, a_now: R, a_next
         if (abs(f1 - f0) > R(0.0)) { hm = h1 - f1 * (h1 - h0) / (f1 - f0); }
         hm = clamp(hm, R(0.0), h);
         pe = advance((*r).p.x0, (*r).p.dx, rk4_inc(v, (*r).stage, (*r).x, (*r).k1.d, false, hm).d);
-        (*r).rhs = (*r).rhs + R(3.0);
+        (*r).rhs = (*r).rhs + R(SECANT_RHS);
         let xe = value(pe);
         let fm = semi_major(xe[0], xe[2]) - a_f;
         h0 = h1;
@@ -640,7 +565,7 @@ fn attempt(v: Veh, base: u32, e: Events, r: ptr<function, Run>) {
     let finite = finite7(xn);
     var k5: Deriv;
     if (finite) { k5 = rhs_full(v, (*r).stage, xn, sw); }
-    var err = R(1e30);
+    var err = R_MAX;
     if (finite && finite7(k5.d)) { err = error_norm(x, xn, inc.k4, k5.d, h); }
     // A step across the gimbal limit's kink is retried ending at the crossing
     // (sim::maxima::kink_inside).
@@ -670,14 +595,14 @@ fn attempt(v: Veh, base: u32, e: Events, r: ptr<function, Run>) {
         let proposal = h * step_factor(err);
         if (pl.ev == 0u && !pl.cut) { (*r).h_ctrl = proposal; } else { (*r).h_ctrl = max((*r).h_ctrl, proposal); }
     }
-    if (err < R(1e30)) { state[si(base, S_MAX_ERR)] = max(state[si(base, S_MAX_ERR)], err); }
+    if (err < R_MAX) { state[si(base, S_MAX_ERR)] = max(state[si(base, S_MAX_ERR)], err); }
     if (!finite) {
         (*r).status = R(STATUS_NON_FINITE);
         return;
     }
     (*r).steps = (*r).steps + R(1.0);
     let a_next = semi_major(xn[0], xn[2]);
-    if (last_stage((*r).stage) && a_next > R(0.0) && a_next < R(1e30) && a_next >= globals[G_A_F]) {
+    if (last_stage((*r).stage) && a_next > R(0.0) && a_next <= R_MAX && a_next >= globals[G_A_F]) {
         end_at_orbit(v, base, r, h, semi_major(x[0], x[2]), a_next, pn);
         return;
     }

@@ -410,9 +410,12 @@ fn the_gpu_backend_drops_into_a_campaign() {
     let mode = gm
         .meta_value("backend_mode")
         .expect("the part names the shader precision");
-    // Measured on lavapipe: 3.9e-8 km with the f64 shader; the f32 shader's worst perigee in
-    // tests/gpu_parity.rs is 4.8 m. Held at about 10x and 4x.
-    let tol = if mode.starts_with("f64") { 4e-7 } else { 0.02 };
+    // The campaign flies the default step control in still air: a run may take a round-off
+    // step decision (a gimbal crossing, a node interval's error near 1) apart on the two
+    // sides, and from there they differ by the integration error. That is what
+    // tests/gpu_parity.rs bounds for every run of its set (kink_tolerance, in metres).
+    let (t64, t32) = common::parity::kink_tolerance("perigee_m");
+    let tol = 1e-3 * if mode.starts_with("f64") { t64 } else { t32 };
     println!("GPU ({mode}) vs CPU campaign: worst |d perigee| {worst:.3e} km");
     assert!(worst < tol, "perigee differs by {worst} km ({mode})");
     assert_eq!(

@@ -6,7 +6,7 @@
 
 use super::context::{GpuContext, GpuError};
 use super::prelude;
-use crate::guidance::schedule::{Schedule, FIELDS};
+use crate::guidance::schedule::Schedule;
 use crate::model::{OrbitElements, Vehicle};
 use crate::sim::peaks::{Peaks, Samples};
 use crate::sim::separation::{AtSeparation, MAX_SEPARATIONS};
@@ -538,14 +538,14 @@ impl GpuEngine {
     ) -> (Vec<f64>, Vec<f64>) {
         let mut sched = Vec::new();
         let mut g = vec![0.0; GLOBALS.len()];
-        // Each stage's nodes (the shader reads G_SCHED_OFF1 + 2 (stage - 1) and
-        // G_SCHED_N1 + 2 (stage - 1)).
+        // Each stage's node masses, then its intervals' cells as the CPU's cursor reads them
+        // (guidance::schedule::StageSchedule::cells; the shader reads G_SCHED_OFF1 + 2 (stage
+        // - 1) and G_SCHED_N1 + 2 (stage - 1)).
         for st in &schedule.stages {
             let k = st.stage.index();
             let (off, n) = (sched.len(), st.len());
-            for f in 0..FIELDS.len() {
-                sched.extend_from_slice(&st.columns[f]);
-            }
+            sched.extend_from_slice(st.mass());
+            sched.extend(st.cells().flatten());
             g[gi("G_SCHED_OFF1") + 2 * k] = off as f64;
             g[gi("G_SCHED_N1") + 2 * k] = n as f64;
         }
@@ -608,45 +608,31 @@ impl GpuEngine {
         g[gi("G_GUST_AMP")] = w.gust_amplitude_mps;
         g[gi("G_GUST_ALT")] = w.gust_alt_km;
         g[gi("G_GUST_THICK")] = w.gust_thickness_km;
-        // The atmosphere's table (model::atmosphere_table), if the vehicle has one.
+        // The vehicle's tables, each as its knots and then its cells as the Rust table lays
+        // them out (the numbers the shaders' cell readers hand to the generated lookups): the
+        // atmosphere's (model::atmosphere_table), if it has one; the aerodynamic tables
+        // (model::aero_table: Mach and alpha knot counts, then the knots); the pitch-inertia
+        // tables (model::pitch_inertia: the knot count, then the masses); then every stage's
+        // data, which say where their tables are.
         if let Some(t) = nominal.def.atmosphere.table() {
             g[gi("G_ATM_N")] = t.h_km.len() as f64;
             g[gi("G_ATM_OFF")] = g.len() as f64;
-            for col in [
-                &t.h_km,
-                &t.ln_rho,
-                &t.ln_rho_slope,
-                &t.sound,
-                &t.sound_slope,
-            ] {
-                g.extend_from_slice(col);
-            }
-            // The knots' densities themselves: the shader's f32 exp then only sees the small
-            // step from the cell's knot, not the whole ln(rho).
-            g.extend(t.ln_rho.iter().map(|l| l.exp()));
+            g.extend_from_slice(&t.h_km);
+            g.extend(t.cells().flatten());
         }
-        // The aerodynamic tables (model::aero_table), each at its offset: Mach and alpha knot
-        // counts, the clamp floor, the knots, then per cell its bicubic coefficients (C_L,
-        // C_D, C_M, 16 each); the pitch-inertia tables (model::pitch_inertia): the knot count,
-        // then masses, Iyy and slopes; then every stage's data, which say where their tables are.
         let mut table_offsets = super::prelude::TableOffsets::default();
         for t in &nominal.def.aero.tables {
             table_offsets.aero.push(g.len() as f64);
-            g.extend([
-                t.mach.len() as f64,
-                t.alpha_deg.len() as f64,
-                t.clamp_below_qbar_pa,
-            ]);
+            g.extend([t.mach.len() as f64, t.alpha_deg.len() as f64]);
             g.extend_from_slice(&t.mach);
             g.extend_from_slice(&t.alpha_deg);
-            g.extend(t.cell_coefficients());
+            g.extend(t.cells().flatten().copied());
         }
         for t in &nominal.def.inertia.tables {
             table_offsets.inertia.push(g.len() as f64);
             g.push(t.mass_kg.len() as f64);
-            for col in [&t.mass_kg, &t.iyy_kgm2, &t.slope] {
-                g.extend_from_slice(col);
-            }
+            g.extend_from_slice(&t.mass_kg);
+            g.extend(t.cells().flatten());
         }
         let block = super::prelude::stages_values(nominal.def, &table_offsets);
         let first = gi("G_S1_ENGINES");

@@ -76,7 +76,7 @@ pub fn constants() -> Vec<(String, f64)> {
     let mut v: Vec<(String, f64)> = vec![("PI".into(), std::f64::consts::PI)];
     // The step rules' constants (sim::step, sim::flight) and the status codes (sim::Status).
     {
-        use crate::sim::flight::{SECANT_AXIS_TOL, SECANT_STEP_TOL};
+        use crate::sim::flight::{SECANT_AXIS_TOL, SECANT_RHS, SECANT_STEP_TOL};
         use crate::sim::maxima::PEAK_SPACING;
         use crate::sim::ordinary::ATTEMPT_RHS;
         use crate::sim::step::*;
@@ -90,6 +90,7 @@ pub fn constants() -> Vec<(String, f64)> {
             ("SECANT_STEP_TOL", SECANT_STEP_TOL),
             ("SECANT_AXIS_TOL", SECANT_AXIS_TOL),
             ("ATTEMPT_RHS", ATTEMPT_RHS),
+            ("SECANT_RHS", SECANT_RHS),
             ("PEAK_SPACING", PEAK_SPACING),
             ("NODE_TOL", crate::guidance::schedule::NODE_TOL),
             ("KINK_TOL", KINK_TOL),
@@ -146,11 +147,17 @@ pub fn wgsl() -> String {
     }
     let _ = writeln!(s, "const SD_N = {}u;", STAGE_FIELDS.len());
     let _ = writeln!(s, "const SD_ROWS = {SD_ROWS}u;");
-    let _ = writeln!(
-        s,
-        "const AERO_CELL = {}u;",
-        crate::model::aero_table::CELL_VALUES - 5
-    );
+    // A knot search halves a u32 count of knots: within 32 halvings it is down to one interval.
+    let _ = writeln!(s, "const KNOT_HALVINGS = {}u;", u32::BITS);
+    // The numbers of one cell of each kind of table (the shaders' cell readers step by them).
+    for (name, n) in [
+        ("AERO_CELL", crate::model::aero_table::CELL_VALUES),
+        ("ATM_CELL", crate::model::atmosphere_table::CELL),
+        ("IYY_CELL", crate::model::pitch_inertia::CELL),
+        ("SCHED_CELL", crate::guidance::schedule::CELL),
+    ] {
+        let _ = writeln!(s, "const {name} = {n}u;");
+    }
     s
 }
 

@@ -209,9 +209,8 @@ impl ScheduleRows {
         self.stages[stage.index()]
     }
 
-    /// The schedule at each lane's mass: linear in mass, extrapolated beyond the ends; the
-    /// interval index direct on the uniform grid, u = (m_first - m) / span x (n - 1), interval
-    /// floor(u) within [0, n - 2] (0 for NaN); value_i + w (value_i+1 - value_i).
+    /// The schedule at each lane's mass: linear in mass, extrapolated beyond the ends
+    /// (`StageIndex::interval`, `blend`).
     #[inline(always)]
     pub fn at<R: Lanes>(
         &self,
@@ -219,12 +218,7 @@ impl ScheduleRows {
         c: &mut Cursor<R>,
         mass: R,
     ) -> ScheduleValues<R> {
-        let u = (ix.m_first - mass) / ix.m_span * ix.intervals;
-        let zero = R::splat(0.0);
-        let i = u
-            .is_nan()
-            .select(zero, u.floor().max(zero).min(ix.last_interval));
-        let at = (ix.first_row + i) * ROW as f64;
+        let at = (ix.first_row + ix.interval(mass)) * ROW as f64;
         let stale = at.eq(c.key).not();
         if stale.any() {
             let lane_index = R::from_fn(|j| j as f64);
@@ -235,45 +229,115 @@ impl ScheduleRows {
                 // Blend the lane's new values in register-wide (a scalar store into a vector
                 // that is then loaded whole would stall the load on every refresh).
                 let k = at.lane(j) as usize;
-                let r0 = &self.rows[k..k + ROW];
-                let r1 = &self.rows[k + ROW..k + 2 * ROW];
+                let cell = cell(&self.rows[k..k + ROW], &self.rows[k + ROW..k + 2 * ROW]);
                 let lane = lane_index.eq(R::splat(j as f64));
-                c.m0 = lane.select(R::splat(r0[0]), c.m0);
-                c.dm = lane.select(R::splat(r1[0] - r0[0]), c.dm);
+                c.m0 = lane.select(R::splat(cell[0]), c.m0);
+                c.dm = lane.select(R::splat(cell[1]), c.dm);
                 for f in 0..VALUES {
-                    c.lo[f] = lane.select(R::splat(r0[f + 1]), c.lo[f]);
-                    c.step[f] = lane.select(R::splat(r1[f + 1] - r0[f + 1]), c.step[f]);
+                    c.lo[f] = lane.select(R::splat(cell[2 + f]), c.lo[f]);
+                    c.step[f] = lane.select(R::splat(cell[2 + VALUES + f]), c.step[f]);
                 }
             }
             c.key = at;
         }
-        let w = (mass - c.m0) / c.dm;
-        // A loop, not a closure: inlined into the lane engine's target-feature entry points
-        // (a closure compiled apart would call every vector instruction out of line).
-        let mut v = [R::splat(0.0); VALUES];
-        for (f, vf) in v.iter_mut().enumerate() {
-            *vf = c.lo[f] + w * c.step[f];
-        }
-        ScheduleValues {
-            r: v[0],
-            v: v[1],
-            gamma: v[2],
-            theta: v[3],
-            beta: v[4],
-            k_btheta: v[5],
-            k_bq: v[6],
-            k_br: v[7],
-            k_bv: v[8],
-            k_bgamma: v[9],
-            k_thetar: v[10],
-            k_thetav: v[11],
-            k_thetagamma: v[12],
-            q_ref: v[13],
-        }
+        blend(mass, c.m0, c.dm, &c.lo, &c.step)
     }
 }
 
+/// The numbers of one interval's cell: its first node's mass and the mass step to the next,
+/// the values at its first node, and their steps to the next.
+pub(crate) const CELL: usize = 2 + 2 * VALUES;
+
+/// The cell of the interval from the node row `r0` to the next, `r1` (FIELDS order).
+#[inline(always)]
+fn cell(r0: &[f64], r1: &[f64]) -> [f64; CELL] {
+    let mut c = [0.0; CELL];
+    c[0] = r0[0];
+    c[1] = r1[0] - r0[0];
+    for f in 0..VALUES {
+        c[2 + f] = r0[f + 1];
+        c[2 + VALUES + f] = r1[f + 1] - r0[f + 1];
+    }
+    c
+}
+
+impl<R: crate::num::Real> StageIndex<R> {
+    /// The interval of `mass`, direct on the uniform grid: u = (m_first - m) / span x (n - 1),
+    /// interval floor(u) within [0, n - 2] (0 for NaN).
+    #[inline(always)]
+    pub fn interval(&self, mass: R) -> R {
+        let u = (self.m_first - mass) / self.m_span * self.intervals;
+        let zero = R::splat(0.0);
+        u.is_nan()
+            .select(zero, u.floor().max(zero).min(self.last_interval))
+    }
+}
+
+/// The schedule's values at `mass` in the interval that starts at mass `m0` with the mass step
+/// `dm` to the next node, the values `lo` there and their steps `step`: lo + w step, with
+/// w = (mass - m0) / dm (extrapolated outside the interval).
+#[inline(always)]
+pub(crate) fn blend<R: crate::num::Real>(
+    mass: R,
+    m0: R,
+    dm: R,
+    lo: &[R; VALUES],
+    step: &[R; VALUES],
+) -> ScheduleValues<R> {
+    let w = (mass - m0) / dm;
+    // A loop, not a closure: inlined into the lane engine's target-feature entry points
+    // (a closure compiled apart would call every vector instruction out of line).
+    let mut v = [R::splat(0.0); VALUES];
+    for (f, vf) in v.iter_mut().enumerate() {
+        *vf = lo[f] + w * step[f];
+    }
+    ScheduleValues {
+        r: v[0],
+        v: v[1],
+        gamma: v[2],
+        theta: v[3],
+        beta: v[4],
+        k_btheta: v[5],
+        k_bq: v[6],
+        k_br: v[7],
+        k_bv: v[8],
+        k_bgamma: v[9],
+        k_thetar: v[10],
+        k_thetav: v[11],
+        k_thetagamma: v[12],
+        q_ref: v[13],
+    }
+}
+
+/// The schedule's values at `mass` in the stage `ix`, its interval's cell read by value at
+/// `table` (a number type whose lookups a kernel reads: the GPU's cells, `StageSchedule::
+/// cells`, at the stage's offset and node count).
+#[inline(always)]
+pub(crate) fn values_in_cell<R: crate::num::Real>(
+    ix: &StageIndex<R>,
+    table: [R; 2],
+    mass: R,
+) -> ScheduleValues<R> {
+    let c = R::gather_values(
+        [table[0], table[1], ix.interval(mass)],
+        |_| -> [f64; CELL] {
+            panic!("the schedule's cells by value are a kernel's to read (StageSchedule::cells)")
+        },
+    );
+    let lift = |x: R::Value| R::splat(0.0).add_value(x);
+    let lo: [R; VALUES] = std::array::from_fn(|f| lift(c[2 + f]));
+    let step: [R; VALUES] = std::array::from_fn(|f| lift(c[2 + VALUES + f]));
+    blend(mass, lift(c[0]), lift(c[1]), &lo, &step)
+}
+
 impl StageSchedule {
+    /// Every interval's cell, in flight order (`CELL` numbers each, the cursor's numbers):
+    /// the layout the shaders read.
+    pub(crate) fn cells(&self) -> impl Iterator<Item = [f64; CELL]> + '_ {
+        let row = |i: usize| -> [f64; FIELDS.len()] { std::array::from_fn(|f| self.columns[f][i]) };
+        (0..self.len().saturating_sub(1)).map(move |i| cell(&row(i), &row(i + 1)))
+    }
+
     pub fn len(&self) -> usize {
         self.columns[0].len()
     }

@@ -119,9 +119,10 @@ impl AeroTable {
         self.cm_slope_bound
     }
 
-    /// The cells' bicubic coefficients in buffer order (the GPU's copy: 48 per cell).
-    pub(crate) fn cell_coefficients(&self) -> impl Iterator<Item = f64> + '_ {
-        self.cells.iter().flat_map(|c| c[5..].iter().copied())
+    /// Every cell, `CELL_VALUES` numbers each, cell (i, j) at i (alpha knots - 1) + j: the
+    /// layout the shaders read.
+    pub(crate) fn cells(&self) -> impl Iterator<Item = &[f64; CELL_VALUES]> + '_ {
+        self.cells.iter()
     }
 
     /// Whether (Mach, alpha \[deg\]) lies in the table's box (the knots' range, ends included;

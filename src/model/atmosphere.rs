@@ -61,8 +61,7 @@ impl<R: Real> Atmosphere<R> {
         match model.table() {
             None => Self::at::<K>(h_km),
             Some(t) => {
-                let (ln_rho, a) = t.at(h_km);
-                let rho = K::exp(ln_rho);
+                let (rho, a) = t.density_and_sound::<R, K>(h_km);
                 Atmosphere {
                     sound_speed: a,
                     density: rho,

@@ -9,7 +9,7 @@
 //! with the top's scale height) and a is held.
 
 use super::knots::{held_to, hermite, hermite_weights, monotone_slopes, KnotIndex};
-use crate::num::Real;
+use crate::num::{Kernels, Real};
 use serde::Serialize;
 
 /// Knots and values of a tabulated atmosphere, with the Hermite slopes at each knot.
@@ -23,10 +23,18 @@ pub struct AtmosphereTable {
     /// Speed of sound \[m/s\] and its slope \[m/s per km\].
     pub sound: Vec<f64>,
     pub sound_slope: Vec<f64>,
+    /// The density at each knot, exp(ln rho) (a number type that loses digits of a large
+    /// argument takes the density from the cell's knot: Kernels::exp_from).
+    #[serde(skip)]
+    rho_at_knot: Vec<f64>,
     /// The knots' index, for a lookup without search.
     #[serde(skip)]
     index: KnotIndex,
 }
+
+/// The numbers of one cell: (h0, width, ln rho and slope at both ends, a and slope at both
+/// ends, the density at h0).
+pub(crate) const CELL: usize = 11;
 
 impl AtmosphereTable {
     /// A table from samples (altitude \[km\], density \[kg/m^3\], speed of sound \[m/s\]):
@@ -37,6 +45,7 @@ impl AtmosphereTable {
         let ln_rho: Vec<f64> = rho.iter().map(|r| r.ln()).collect();
         AtmosphereTable {
             h_km: h_km.to_vec(),
+            rho_at_knot: ln_rho.iter().map(|l| l.exp()).collect(),
             ln_rho_slope: monotone_slopes(h_km, &ln_rho),
             ln_rho,
             sound_slope: monotone_slopes(h_km, sound),
@@ -73,6 +82,7 @@ impl AtmosphereTable {
         }
         AtmosphereTable {
             index: KnotIndex::of(&h),
+            rho_at_knot: lr.iter().map(|l| l.exp()).collect(),
             h_km: h,
             ln_rho: lr,
             ln_rho_slope: ls,
@@ -81,14 +91,11 @@ impl AtmosphereTable {
         }
     }
 
-    /// The cell of altitude `x` \[km\]: (h0, width, ln rho and slope at both ends, a and slope at
-    /// both ends). The first or last cell outside the knots.
-    fn cell(&self, x: f64) -> [f64; 10] {
-        let i = self.index.interval(&self.h_km, x);
-        let w = self.h_km[i + 1] - self.h_km[i];
+    /// Cell `i` (from knot i to knot i + 1) as its `CELL` numbers.
+    fn cell_at(&self, i: usize) -> [f64; CELL] {
         [
             self.h_km[i],
-            w,
+            self.h_km[i + 1] - self.h_km[i],
             self.ln_rho[i],
             self.ln_rho_slope[i],
             self.ln_rho[i + 1],
@@ -97,13 +104,39 @@ impl AtmosphereTable {
             self.sound_slope[i],
             self.sound[i + 1],
             self.sound_slope[i + 1],
+            self.rho_at_knot[i],
         ]
+    }
+
+    /// Every cell in altitude order, `CELL` numbers each: the layout the shaders read.
+    pub(crate) fn cells(&self) -> impl Iterator<Item = [f64; CELL]> + '_ {
+        (0..self.h_km.len() - 1).map(|i| self.cell_at(i))
+    }
+
+    /// The cell of altitude `x` \[km\] (the first or last cell outside the knots).
+    fn cell(&self, x: f64) -> [f64; CELL] {
+        self.cell_at(self.index.interval(&self.h_km, x))
     }
 
     /// (ln density, speed of sound) at altitude `h_km`, C1 in the altitude.
     #[inline(always)]
     pub fn at<R: Real>(&self, h_km: R) -> (R, R) {
-        let [h0, w, l0, ml0, l1, ml1, a0, ma0, a1, ma1] = h_km.gather(|x| self.cell(x));
+        let (ln_rho, sound, _) = self.in_cell(h_km);
+        (ln_rho, sound)
+    }
+
+    /// (density, speed of sound) at altitude `h_km`: exp of `at`'s ln density, with the
+    /// cell's knot for the number types that take it (Kernels::exp_from).
+    #[inline(always)]
+    pub fn density_and_sound<R: Real, K: Kernels<R>>(&self, h_km: R) -> (R, R) {
+        let (ln_rho, sound, (l0, rho0)) = self.in_cell(h_km);
+        (K::exp_from(ln_rho, l0, rho0), sound)
+    }
+
+    /// `at`, with the cell's (ln rho, rho) at its first knot.
+    #[inline(always)]
+    fn in_cell<R: Real>(&self, h_km: R) -> (R, R, (R, R)) {
+        let [h0, w, l0, ml0, l1, ml1, a0, ma0, a1, ma1, rho0] = h_km.gather(|x| self.cell(x));
         let top = h0 + w;
         // Inside the cell the Hermite cubic; outside the knots the end value plus the rule's
         // straight line (x - xc is zero inside).
@@ -115,7 +148,7 @@ impl AtmosphereTable {
         let zero = R::splat(0.0);
         let ln_rho = hermite(&b, l0, ml0, l1, ml1) + beyond * R::select(below, ml0, ml1);
         let sound = hermite(&b, a0, ma0, a1, ma1) + beyond * R::select(below, ma0, zero);
-        (ln_rho, sound)
+        (ln_rho, sound, (l0, rho0))
     }
 }
 

@@ -39,6 +39,9 @@ pub struct InertiaTable {
     index: KnotIndex,
 }
 
+/// The numbers of one cell: (m0, width, Iyy and slope at both ends).
+pub(crate) const CELL: usize = 6;
+
 impl InertiaTable {
     /// A table from samples (mass \[kg\], Iyy \[kg m^2\]); the caller checks them (at least
     /// two, masses strictly increasing, values finite and positive).
@@ -54,8 +57,18 @@ impl InertiaTable {
     /// The cell of mass `m` \[kg\]: (m0, width, Iyy and slope at both ends); the first or last
     /// cell outside the knots.
     #[inline]
-    fn cell(&self, m: f64) -> [f64; 6] {
-        let i = self.index.interval(&self.mass_kg, m);
+    fn cell(&self, m: f64) -> [f64; CELL] {
+        self.cell_at(self.index.interval(&self.mass_kg, m))
+    }
+
+    /// Every cell in mass order, `CELL` numbers each: the layout the shaders read.
+    pub(crate) fn cells(&self) -> impl Iterator<Item = [f64; CELL]> + '_ {
+        (0..self.mass_kg.len() - 1).map(|i| self.cell_at(i))
+    }
+
+    /// Cell `i` (from knot i to knot i + 1).
+    #[inline]
+    fn cell_at(&self, i: usize) -> [f64; CELL] {
         [
             self.mass_kg[i],
             self.mass_kg[i + 1] - self.mass_kg[i],

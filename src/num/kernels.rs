@@ -31,6 +31,12 @@ pub trait Kernels<R>: Copy {
     }
     fn atan(x: R) -> R;
     fn atan2(y: R, x: R) -> R;
+    /// exp(x), where exp(x0) = e0 is known at a nearby x0: `exp`, but for kernels that lose
+    /// digits of a large argument (the shaders' f32 exp), which take e0 exp(x - x0).
+    #[inline(always)]
+    fn exp_from(x: R, _x0: R, _e0: R) -> R {
+        Self::exp(x)
+    }
 }
 
 /// This module's vectorizable kernels, for lanes.

@@ -76,6 +76,8 @@ pub(crate) const SECANT_ITERATIONS: u32 = 30;
 pub(crate) const SECANT_STEP_TOL: f64 = 1e-6;
 /// ... or a is within this of a_f \[m\].
 pub(crate) const SECANT_AXIS_TOL: f64 = 1e-6;
+/// Right-hand-side evaluations of one secant iteration: an RK4 step from the known k1.
+pub(crate) const SECANT_RHS: f64 = 3.0;
 
 /// Which event a step lands on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -369,7 +371,7 @@ impl<'h> Flight<'h> {
             };
             let hm = hm.clamp(0.0, h);
             xe = ev.rk4(stage, &x, &self.k1.d, false, hm).0;
-            self.o.rhs += 3.0;
+            self.o.rhs += SECANT_RHS;
             let fm = orbit::semi_major_axis(self.goal.planet.mu, xe[0], xe[2]) - a_f;
             h0 = h1;
             f0 = f1;

@@ -39,7 +39,9 @@ pub(crate) fn function(
     let mut named = vec![false; nodes.len()];
     let mut body = String::new();
     for (i, n) in nodes.iter().enumerate() {
-        if uses[i] > 1 && !is_leaf(n) {
+        // A cell's reader is called once, its start named.
+        let cell = matches!(n, Node::Cell(..)) && uses[i] > 0;
+        if (uses[i] > 1 || cell) && !is_leaf(n) {
             let e = expr(nodes, &named, i as u32);
             let _ = writeln!(body, "    let t{i} = {e};");
             named[i] = true;
@@ -82,7 +84,8 @@ fn operands(n: &Node) -> Vec<u32> {
     match n {
         Node::Bin(_, a, b) | Node::Cmp(_, a, b) | Node::Logic(_, a, b) => vec![*a, *b],
         Node::Neg(a) | Node::Not(a) => vec![*a],
-        Node::Call(_, args) => args.clone(),
+        Node::Call(_, args) | Node::Cell(_, args) => args.clone(),
+        Node::Part(c, _) => vec![*c],
         Node::Select(m, a, b) => vec![*m, *a, *b],
         _ => vec![],
     }
@@ -130,5 +133,13 @@ fn expr(nodes: &[Node], named: &[bool], i: u32) -> String {
         }
         Node::Select(m, a, b) => format!("select({}, {}, {})", e(*b), e(*a), e(*m)),
         Node::Cmp(op, a, b) | Node::Logic(op, a, b) => format!("({} {op} {})", e(*a), e(*b)),
+        Node::Cell(r, args) => {
+            let a: Vec<String> = args.iter().map(|&j| e(j)).collect();
+            format!("{}({})", r.function, a.join(", "))
+        }
+        Node::Part(c, k) => match &nodes[*c as usize] {
+            Node::Cell(r, _) => format!("{}[{} + {k}u]", r.buffer, e(*c)),
+            _ => unreachable!("a part of a cell"),
+        },
     }
 }

@@ -1,39 +1,40 @@
 //! The shaders' physics, generated from the Rust model: each generic model function is
 //! called on traced numbers (sym.rs) and written out as WGSL (emit.rs). The model is thus
 //! written once, in Rust, for the scalar path, the lane engine, the solver's dual numbers
-//! and the GPU; the hand-written WGSL (shaders/) keeps the kernels' skeleton: buffers, table
-//! reads, the per-run loop, the step machine.
+//! and the GPU; the hand-written WGSL (shaders/) keeps the kernels' skeleton: buffers, the
+//! tables' cell readers (where a cell lies in the globals), the per-run loop, the step
+//! machine.
 //!
 //! Two sources come out: `model_wgsl` (the atmosphere fit, Appendix A's aerodynamics, the
 //! flight condition, the forces, the airflow, the wind's jet and gust, mass flow and the Iyy
-//! fit: every kernel that evaluates the vehicle) and `closed_loop_wgsl` (the gain law, the
-//! equations of motion, the semi-major axis, and the maxima of sim::peaks: their struct,
-//! their load and store, and sim::maxima::record). Each is written to shaders/generated/ for a
-//! reader, and a test keeps those files current; the engines build from the functions here,
-//! not from the files.
+//! fit: every kernel that evaluates the vehicle) and `closed_loop_wgsl` (the lookups of the
+//! atmosphere, aerodynamic and pitch-inertia tables and of the gain schedule, the gain law, the
+//! equations of motion, gravity, the pitch-mode bound, the semi-major axis, the maxima of
+//! sim::peaks (their struct, their load and store, and sim::maxima::record), the record at
+//! each separation, the error norm and the step rules). Each is written to shaders/generated/
+//! for a reader, and a test keeps those files current; the engines build from the functions
+//! here, not from the files. A table's lookup is traced as a call of the kernel's reader of
+//! its cell (sym::trace_reading), whose numbers the Rust table lays out (`cells()`).
 //!
 //! What a generated function reads of the vehicle comes from the kernel: the run's scales in
 //! `veh: Veh` and the stage's data through `stage_data(stage, SD_...)` (prelude.rs).
 //!
-//! The generated functions do the hand-written shader's arithmetic, so the GPU's results are
-//! unchanged (tests/campaign.rs's GPU campaign: the same worst perigee, 8.693e-8 km, to four
-//! digits). Not generated yet: gravity (model::gravity) and the pitch-mode bound
-//! (sim::closed_loop::pitch_mode_at). Generated, gravity is rounded as the CPU rounds it
-//! ((1 / r) Re, where the shader takes Re / r) and the bound's square roots follow `Sym::sqrt`
-//! (f32; the shader takes the damping's in f64). Either change alone moves a round-off step
-//! decision of one run in that campaign: 0.53 mm of perigee against the check's 0.4 mm, which
-//! was set at 10x a figure measured with no such decision taken apart, while tests/gpu_parity.rs
-//! expects such decisions. The shader keeps them as it had them until that check is restated.
+//! The generated functions evaluate the Rust model's operations in the Rust model's order;
+//! what the GPU still does its own way is the precision of the transcendentals and square
+//! roots (f32, `Wgsl` and `Sym::sqrt`). Those round-off differences can take a step decision
+//! (a gimbal crossing, a node interval's error estimate near 1) apart on the two sides, which
+//! tests/gpu_parity.rs's tolerances for the default step control allow for.
 
 mod emit;
 mod sym;
 
+use sym::Reader;
 pub use sym::{Sym, SymMask, Wgsl};
 
 use super::engine::{maxima_slots, separation_slots};
 use crate::dynamics::full_rates_given;
 use crate::guidance::law::{command_given, Command, LawConstants};
-use crate::guidance::schedule::ScheduleValues;
+use crate::guidance::schedule::{values_in_cell, ScheduleValues, StageIndex};
 use crate::model::aero_table::Coefficients;
 use crate::model::definition::{AeroTables, AtmosphereModel, InertiaTables, Planet};
 use crate::model::vehicle::{flight_condition, forces_given, FlightCondition};
@@ -344,7 +345,12 @@ pub fn closed_loop_wgsl() -> &'static str {
     static SRC: OnceLock<String> = OnceLock::new();
     SRC.get_or_init(|| {
         [
-            header("src/guidance/law.rs, src/dynamics.rs, src/model/orbit.rs, src/sim/peaks.rs, src/sim/maxima.rs, src/sim/separation.rs, src/sim/ordinary.rs, src/sim/step.rs and src/model/knots.rs"),
+            header(
+                "src/model's tables, src/guidance/schedule.rs, src/guidance/law.rs, \
+                src/dynamics.rs, src/model/mod.rs, src/sim/closed_loop.rs, src/model/orbit.rs, \
+                src/sim/peaks.rs, src/sim/maxima.rs, src/sim/separation.rs, \
+                src/sim/ordinary.rs, src/sim/step.rs and src/model/knots.rs",
+            ),
             struct_of::<ScheduleValues<Sym>>(),
             struct_of::<Command<Sym>>(),
             generate(
@@ -405,6 +411,15 @@ pub fn closed_loop_wgsl() -> &'static str {
             record_maxima("record_sparse", false),
             separation_record(),
             step_rules(),
+            table_lookups(),
+            pitch_mode(),
+            generate("gravity", &[("r", "R")], || {
+                Returns::Value(crate::model::gravity_at(
+                    Sym::input("globals[G_RE]"),
+                    Sym::input("globals[G_G0]"),
+                    Sym::input("r"),
+                ))
+            }),
             generate("hermite_weights", &[("t", "R")], || {
                 Returns::Array(crate::model::knots::hermite_weights(Sym::input("t")).to_vec())
             }),
@@ -422,6 +437,130 @@ pub fn closed_loop_wgsl() -> &'static str {
         ]
         .join("\n")
     })
+}
+
+/// `f` traced with its table lookups read by the kernel's `readers` (sym::trace_reading),
+/// written as the WGSL function `name(params)`.
+fn generate_reading(
+    name: &str,
+    params: &[(&str, &str)],
+    readers: &[Reader],
+    f: impl FnOnce() -> Returns<'static>,
+) -> String {
+    let (ret, nodes) = sym::trace_reading(readers, f);
+    function(name, params, &ret, &nodes)
+}
+
+/// The kernel's reader `function` of a cell in the globals.
+const fn in_globals(function: &'static str) -> Reader {
+    Reader {
+        function,
+        buffer: "globals",
+    }
+}
+
+/// The tables' lookups, each from the cell its reader in the kernel finds (the cell's
+/// numbers as the Rust table lays them out in the globals): `atm_table(h_km)`, the density
+/// and speed of sound of model::atmosphere_table; `aero_table(off_f, mach, a_d) -> Aero`, the
+/// coefficients of model::aero_table of the table at `off_f`; `iyy_table(off_f, m)`, the pitch
+/// inertia of model::pitch_inertia of the table at `off_f`, before the run's scale.
+fn table_lookups() -> String {
+    static ONE_TABLE: InertiaTables = InertiaTables {
+        tables: Vec::new(),
+        linear: false,
+    };
+    let atm = generate_reading(
+        "atm_table",
+        &[("h_km", "R")],
+        &[in_globals("atm_cell")],
+        || {
+            // The lookup reads only the cell (the table's own numbers are the kernel's).
+            let t = crate::model::atmosphere_table::AtmosphereTable::from_samples(
+                &[0.0, 1.0],
+                &[1.0, 1.0],
+                &[1.0, 1.0],
+            );
+            let (rho, a) = t.density_and_sound::<Sym, Wgsl>(Sym::input("h_km"));
+            Returns::Array(vec![rho, a])
+        },
+    );
+    let aero = generate_reading(
+        "aero_table",
+        &[("off_f", "R"), ("mach", "R"), ("a_d", "R")],
+        &[in_globals("aero_cell")],
+        || returns(&NO_AERO_TABLES.at(Sym::input("off_f"), Sym::input("mach"), Sym::input("a_d"))),
+    );
+    let iyy = generate_reading(
+        "iyy_table",
+        &[("off_f", "R"), ("m", "R")],
+        &[in_globals("iyy_cell")],
+        || {
+            let none = <Sym as crate::num::Real>::splat(f64::NAN);
+            Returns::Value(ONE_TABLE.at(Sym::input("off_f"), Sym::input("m"), none))
+        },
+    );
+    // The schedule: `schedule_values(off_f, n_f, m_first, m_span, m) -> Sv` of the stage whose
+    // n_f nodes (from m_first over a mass span m_span) are at off_f in the schedule buffer.
+    let schedule = generate_reading(
+        "schedule_values",
+        &[
+            ("off_f", "R"),
+            ("n_f", "R"),
+            ("m_first", "R"),
+            ("m_span", "R"),
+            ("m", "R"),
+        ],
+        &[Reader {
+            function: "sched_cell",
+            buffer: "sched",
+        }],
+        || {
+            let n = Sym::input("n_f");
+            let ix = StageIndex {
+                first_row: <Sym as crate::num::Real>::splat(f64::NAN),
+                last_interval: n - 2.0,
+                m_first: Sym::input("m_first"),
+                m_span: Sym::input("m_span"),
+                intervals: n - 1.0,
+            };
+            returns(&values_in_cell(
+                &ix,
+                [Sym::input("off_f"), n],
+                Sym::input("m"),
+            ))
+        },
+    );
+    [atm, aero, iyy, schedule].join("\n")
+}
+
+/// sim::closed_loop::pitch_mode_at as the WGSL `pitch_mode_at(veh, stage, f, iyy, k_theta,
+/// k_q) -> Mode`: the pitch loop's speed bound `rho` and least decay rate `sigma` of the
+/// vehicle in its stage at the forces `f`.
+fn pitch_mode() -> String {
+    let mut s = struct_def("Mode", &["rho", "sigma"]);
+    s.push('\n');
+    s.push_str(&generate(
+        "pitch_mode_at",
+        &[
+            VEH[0],
+            VEH[1],
+            ("f", "Forces"),
+            ("iyy", "R"),
+            ("k_theta", "R"),
+            ("k_q", "R"),
+        ],
+        || {
+            let (rho, sigma) = crate::sim::closed_loop::pitch_mode_at(
+                &stage_vehicle(),
+                &Forces::input("f"),
+                Sym::input("iyy"),
+                Sym::input("k_theta"),
+                Sym::input("k_q"),
+            );
+            Returns::Struct("Mode", vec![("rho", rho), ("sigma", sigma)])
+        },
+    ));
+    s
 }
 
 /// The maxima and the dense peaks' samples of sim::peaks as the WGSL struct `Maxima`, one
@@ -823,8 +962,89 @@ mod tests {
         }
     }
 
+    /// A traced table lookup is the Rust one bit for bit, its cell read where the Rust table
+    /// lays it out: a pitch-inertia table's and the gain schedule's, evaluated in f64 from
+    /// their `cells()`, are what the CPU engines compute, inside and outside the knots.
     #[test]
-    fn a_table_lookup_or_a_branch_on_a_mask_is_refused() {
+    fn traced_lookups_read_the_rust_tables_cells_bit_for_bit() {
+        use crate::guidance::schedule::{Cursor, ScheduleRows};
+        use crate::model::pitch_inertia::InertiaTable;
+        let interval = |u: f64, last: usize| (u.floor().max(0.0) as usize).min(last);
+        let knots = [1.0e5, 2.5e5, 6.0e5, 1.1e6];
+        let t = InertiaTable::from_samples(&knots, &[2.0e6, 3.1e6, 5.5e6, 9.0e6]);
+        let cells: Vec<_> = t.cells().collect();
+        let one = InertiaTables {
+            tables: Vec::new(),
+            linear: false,
+        };
+        let (out, nodes) = sym::trace_reading(&[in_globals("iyy_cell")], || {
+            one.at(Sym::input("off"), Sym::input("m"), Sym::splat(f64::NAN))
+        });
+        for m in [5.0e4, 1.0e5, 3.3e5, 6.0e5, 9.9e5, 1.1e6, 1.3e6] {
+            let i = interval(knots.partition_point(|k| *k <= m) as f64 - 1.0, 2);
+            let got = sym::evaluate(&nodes, out, &|name| match name {
+                "m" => m,
+                "off" => 0.0,
+                part => {
+                    cells[i][part["iyy_cell[".len()..part.len() - 1]
+                        .parse::<usize>()
+                        .unwrap()]
+                }
+            });
+            assert_eq!(got.to_bits(), t.value(m).to_bits(), "Iyy at m = {m}");
+        }
+        let sched = crate::sim::lanes::tests_support::schedule();
+        let rows = ScheduleRows::new(&sched);
+        let st = &sched.stages[1];
+        let (mass, n) = (st.mass(), st.len());
+        let cells: Vec<_> = st.cells().collect();
+        let (fields, nodes) = sym::trace_reading(
+            &[Reader {
+                function: "sched_cell",
+                buffer: "sched",
+            }],
+            || {
+                let n_f = Sym::input("n_f");
+                let ix = StageIndex {
+                    first_row: Sym::splat(f64::NAN),
+                    last_interval: n_f - 2.0,
+                    m_first: Sym::input("m_first"),
+                    m_span: Sym::input("m_span"),
+                    intervals: n_f - 1.0,
+                };
+                values_in_cell(&ix, [Sym::input("off_f"), n_f], Sym::input("m")).named()
+            },
+        );
+        let span = mass[0] - mass[n - 1];
+        for m in [
+            mass[0] + 500.0,
+            mass[0],
+            mass[3],
+            0.5 * (mass[4] + mass[5]),
+            mass[n - 1] - 500.0,
+        ] {
+            let i = interval((mass[0] - m) / span * (n - 1) as f64, n - 2);
+            let want = rows.at(&rows.stage_index(st.stage), &mut Cursor::new(), m);
+            for ((name, s), w) in fields.iter().zip(want.named()) {
+                let got = sym::evaluate(&nodes, *s, &|input| match input {
+                    "m" => m,
+                    "n_f" => n as f64,
+                    "m_first" => mass[0],
+                    "m_span" => span,
+                    "off_f" => 0.0,
+                    part => {
+                        cells[i][part["sched_cell[".len()..part.len() - 1]
+                            .parse::<usize>()
+                            .unwrap()]
+                    }
+                });
+                assert_eq!(got.to_bits(), w.1.to_bits(), "{name} at m = {m}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_table_lookup_with_no_reader_or_a_branch_on_a_mask_is_refused() {
         let gather = std::panic::catch_unwind(|| {
             sym::trace(|| Sym::input("x").gather(|x| [x]));
         });

@@ -3,15 +3,17 @@
 //! leaves its operations on a tape, from which `emit` writes the WGSL. The tape is
 //! thread-local and belongs to one `trace` at a time.
 //!
-//! Constants fold in f64 as the CPU computes them; nothing else is rewritten, so the
-//! generated code evaluates the same operations in the same order as the Rust (WGSL does not
-//! contract a * b + c into a fused multiply-add either). Where the number type gives no
-//! symbolic answer (a table chosen by value, a branch on a mask) tracing panics: the function
-//! is not one the generator can write.
+//! Constants fold in f64 as the CPU computes them, and 0 + x is x; nothing else is rewritten,
+//! so the generated code evaluates the same operations in the same order as the Rust (WGSL
+//! does not contract a * b + c into a fused multiply-add either). A table chosen by value is read by a
+//! kernel's function named for it (`trace_reading`): the cell's numbers lie together in the
+//! globals, as the Rust table lays them out. Where the number type gives no symbolic answer
+//! (a lookup with no reader named, a branch on a mask) tracing panics: the function is not
+//! one the generator can write.
 
 use crate::num::{Kernels, Mask, Real};
 use std::cell::RefCell;
-use std::collections::HashMap;
+use std::collections::{HashMap, VecDeque};
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
 /// One operation on the tape. Numbers and masks share it; a node's operands come before it.
@@ -35,6 +37,18 @@ pub(crate) enum Node {
     /// `&&`, `||` of masks.
     Logic(&'static str, u32, u32),
     Not(u32),
+    /// A table's cell chosen by value: the kernel's WGSL function `reader(args)`, which
+    /// returns where the cell's numbers start in its buffer (a `u32`).
+    Cell(Reader, Vec<u32>),
+    /// Number `k` of a cell: `buffer[cell + k]`.
+    Part(u32, u32),
+}
+
+/// A kernel's cell reader: its WGSL function, and the buffer the cell lies in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub(crate) struct Reader {
+    pub function: &'static str,
+    pub buffer: &'static str,
 }
 
 #[derive(Default)]
@@ -42,6 +56,9 @@ struct Tape {
     nodes: Vec<Node>,
     seen: HashMap<Node, u32>,
     active: bool,
+    /// The kernel's cell readers for the traced function's table lookups, in the order it
+    /// looks them up.
+    readers: VecDeque<Reader>,
 }
 
 thread_local! {
@@ -68,6 +85,12 @@ fn node(i: u32) -> Node {
 
 /// Runs `f` on a fresh tape and returns its result with the tape's nodes.
 pub(crate) fn trace<T>(f: impl FnOnce() -> T) -> (T, Vec<Node>) {
+    trace_reading(&[], f)
+}
+
+/// `trace`, where `f`'s table lookups (`Real::gather`, `Real::gather_values`) are read by the
+/// kernel's WGSL functions `readers`, one per lookup in the order `f` makes them.
+pub(crate) fn trace_reading<T>(readers: &[Reader], f: impl FnOnce() -> T) -> (T, Vec<Node>) {
     /// Closes the tape however `f` ends (a refused operation panics).
     struct Open;
     impl Drop for Open {
@@ -84,12 +107,18 @@ pub(crate) fn trace<T>(f: impl FnOnce() -> T) -> (T, Vec<Node>) {
         assert!(!t.active, "codegen::trace does not nest");
         *t = Tape {
             active: true,
+            readers: readers.iter().copied().collect(),
             ..Tape::default()
         };
     });
     let open = Open;
     let out = f();
+    let unread = TAPE.with(|t| t.borrow().readers.len());
     drop(open);
+    assert!(
+        unread == 0,
+        "codegen: {unread} cell readers named but not used"
+    );
     let nodes = TAPE.with(|t| std::mem::take(&mut t.borrow_mut().nodes));
     (out, nodes)
 }
@@ -155,6 +184,11 @@ pub(crate) fn evaluate(nodes: &[Node], out: Sym, input: &dyn Fn(&str) -> f64) ->
                 let (x, y) = (v[*x as usize] != 0.0, v[*y as usize] != 0.0);
                 b(if *op == "&&" { x && y } else { x || y })
             }
+            Node::Cell(..) => 0.0,
+            Node::Part(c, k) => match &nodes[*c as usize] {
+                Node::Cell(r, _) => input(&format!("{}[{k}]", r.function)),
+                _ => unreachable!("a part of a cell"),
+            },
         };
     }
     v[out.0 as usize]
@@ -179,10 +213,23 @@ impl Sym {
             _ => None,
         }
     }
+    /// The cell the next named reader reads at `args`: its `N` numbers.
+    fn cell<const N: usize>(args: &[Sym]) -> [Sym; N] {
+        let reader = TAPE.with(|t| t.borrow_mut().readers.pop_front());
+        let reader = reader.unwrap_or_else(|| {
+            panic!("codegen: a table chosen by value is read by the kernel: name its reader")
+        });
+        let c = push(Node::Cell(reader, args.iter().map(|a| a.0).collect()));
+        std::array::from_fn(|k| Sym(push(Node::Part(c, k as u32))))
+    }
     fn call(name: &'static str, args: &[Sym]) -> Sym {
         Sym(push(Node::Call(name, args.iter().map(|a| a.0).collect())))
     }
     fn bin(self, op: char, o: Sym) -> Sym {
+        // 0 + x is x (a table's number lifted into the model's numbers, Real::add_value).
+        if op == '+' && self.constant() == Some(0.0) {
+            return o;
+        }
         if let (Some(a), Some(b)) = (self.constant(), o.constant()) {
             let v = match op {
                 '+' => a + b,
@@ -331,8 +378,10 @@ impl Real for Sym {
     fn eq(self, o: Self) -> SymMask {
         self.cmp("==", o)
     }
+    /// False: WGSL has no NaN test the shaders can rely on (an implementation may assume no
+    /// NaN), and the shaders carry no NaN through a choice (as `max`).
     fn is_nan(self) -> SymMask {
-        panic!("codegen: WGSL has no NaN test the shaders can rely on")
+        SymMask::splat(false)
     }
     /// |x| at most the largest finite R (`R_MAX`, the kernel's per precision): an infinity
     /// fails it; a NaN fails it where the device compares as IEEE 754 does (WGSL leaves NaN
@@ -340,8 +389,9 @@ impl Real for Sym {
     fn is_finite(self) -> SymMask {
         self.abs().cmp("<=", Sym::input("R_MAX"))
     }
+    /// The cell is read by the kernel's reader named for this lookup (`trace_reading`).
     fn gather<const N: usize>(self, _f: impl Fn(f64) -> [f64; N]) -> [Self; N] {
-        panic!("codegen: a table chosen by value is read by the kernel, not traced")
+        Sym::cell(&[self])
     }
     type Value = Sym;
     fn value(self) -> Sym {
@@ -354,10 +404,10 @@ impl Real for Sym {
         self + v
     }
     fn gather_values<const M: usize, const N: usize>(
-        _xs: [Self; M],
+        xs: [Self; M],
         _f: impl Fn([f64; M]) -> [f64; N],
     ) -> [Sym; N] {
-        panic!("codegen: a table chosen by value is read by the kernel, not traced")
+        Sym::cell(&xs)
     }
     /// WGSL's `max`: `f64::max` for numbers (the shaders carry no NaN through a max).
     fn max(self, o: Self) -> Self {
@@ -401,6 +451,10 @@ pub struct Wgsl;
 impl Kernels<Sym> for Wgsl {
     fn exp(x: Sym) -> Sym {
         Sym::call("exp_r", &[x])
+    }
+    /// e0 exp(x - x0): the f32 exp sees only the small step from x0.
+    fn exp_from(x: Sym, x0: Sym, e0: Sym) -> Sym {
+        e0 * Sym::call("exp_r", &[x - x0])
     }
     fn sin_cos(x: Sym) -> (Sym, Sym) {
         (Sym::call("sin_r", &[x]), Sym::call("cos_r", &[x]))
