@@ -459,6 +459,26 @@ const fn in_globals(function: &'static str) -> Reader {
     }
 }
 
+/// The kernel's reader of a schedule interval's cell (in the schedule buffer).
+const SCHEDULE_CELL: Reader = Reader {
+    function: "sched_cell",
+    buffer: "sched",
+};
+
+/// guidance::schedule::values_in_cell at mass `m` of the stage whose `n_f` nodes (from
+/// `m_first` over the mass span `m_span`) are at `off_f` in the schedule buffer.
+fn traced_schedule_values() -> ScheduleValues<Sym> {
+    let n = Sym::input("n_f");
+    let ix = StageIndex {
+        first_row: <Sym as crate::num::Real>::splat(f64::NAN),
+        last_interval: n - 2.0,
+        m_first: Sym::input("m_first"),
+        m_span: Sym::input("m_span"),
+        intervals: n - 1.0,
+    };
+    values_in_cell(&ix, [Sym::input("off_f"), n], Sym::input("m"))
+}
+
 /// The tables' lookups, each from the cell its reader in the kernel finds (the cell's
 /// numbers as the Rust table lays them out in the globals): `atm_table(h_km)`, the density
 /// and speed of sound of model::atmosphere_table; `aero_table(off_f, mach, a_d) -> Aero`, the
@@ -510,25 +530,8 @@ fn table_lookups() -> String {
             ("m_span", "R"),
             ("m", "R"),
         ],
-        &[Reader {
-            function: "sched_cell",
-            buffer: "sched",
-        }],
-        || {
-            let n = Sym::input("n_f");
-            let ix = StageIndex {
-                first_row: <Sym as crate::num::Real>::splat(f64::NAN),
-                last_interval: n - 2.0,
-                m_first: Sym::input("m_first"),
-                m_span: Sym::input("m_span"),
-                intervals: n - 1.0,
-            };
-            returns(&values_in_cell(
-                &ix,
-                [Sym::input("off_f"), n],
-                Sym::input("m"),
-            ))
-        },
+        &[SCHEDULE_CELL],
+        || returns(&traced_schedule_values()),
     );
     [atm, aero, iyy, schedule].join("\n")
 }
@@ -998,23 +1001,8 @@ mod tests {
         let st = &sched.stages[1];
         let (mass, n) = (st.mass(), st.len());
         let cells: Vec<_> = st.cells().collect();
-        let (fields, nodes) = sym::trace_reading(
-            &[Reader {
-                function: "sched_cell",
-                buffer: "sched",
-            }],
-            || {
-                let n_f = Sym::input("n_f");
-                let ix = StageIndex {
-                    first_row: Sym::splat(f64::NAN),
-                    last_interval: n_f - 2.0,
-                    m_first: Sym::input("m_first"),
-                    m_span: Sym::input("m_span"),
-                    intervals: n_f - 1.0,
-                };
-                values_in_cell(&ix, [Sym::input("off_f"), n_f], Sym::input("m")).named()
-            },
-        );
+        let (fields, nodes) =
+            sym::trace_reading(&[SCHEDULE_CELL], || traced_schedule_values().named());
         let span = mass[0] - mass[n - 1];
         for m in [
             mass[0] + 500.0,
