@@ -324,7 +324,7 @@ pub(crate) fn values_in_cell<R: crate::num::Real>(
             panic!("the schedule's cells by value are a kernel's to read (StageSchedule::cells)")
         },
     );
-    let lift = |x: R::Value| R::splat(0.0).add_value(x);
+    use crate::model::knots::lift;
     let lo: [R; VALUES] = std::array::from_fn(|f| lift(c[2 + f]));
     let step: [R; VALUES] = std::array::from_fn(|f| lift(c[2 + VALUES + f]));
     blend(mass, lift(c[0]), lift(c[1]), &lo, &step)

@@ -13,7 +13,7 @@
 //! table's `clamp_below_qbar_pa` (sim::Status::OutOfTable), and a reference that leaves the
 //! box is refused.
 
-use super::knots::KnotIndex;
+use super::knots::{lift, KnotIndex};
 use crate::num::{Mask, Real};
 use serde::Serialize;
 
@@ -284,7 +284,7 @@ impl AeroTables {
             cd: eval_bicubic(&v[21..37], &powers),
             cm: eval_bicubic(&v[37..53], &powers),
             outside: R::select(out, one, zero),
-            clamp_below_qbar: zero.add_value(v[4]),
+            clamp_below_qbar: lift(v[4]),
         }
     }
 }

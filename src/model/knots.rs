@@ -81,6 +81,14 @@ pub(crate) fn hermite<R: Real>(b: &[R; 4], y0: R, m0: R, y1: R, m1: R) -> R {
     b[0] * y0 + b[1] * m0 + b[2] * y1 + b[3] * m1
 }
 
+/// A table's number as a number of the model (a constant of a dual number, a value per lane).
+/// (A function, not a closure: the lane engine's target-feature code inlines only what is
+/// marked so.)
+#[inline(always)]
+pub(crate) fn lift<R: Real>(x: R::Value) -> R {
+    R::splat(0.0).add_value(x)
+}
+
 /// Fritsch-Carlson slopes of y over x: C1, no overshoot where the data are monotone.
 pub(crate) fn monotone_slopes(x: &[f64], y: &[f64]) -> Vec<f64> {
     let n = x.len();

@@ -7,7 +7,7 @@
 //! interval's slope (C1 at the end knots). The vehicle file is refused where that line is not
 //! positive at the stage's lowest mass or its ignition mass (definition::parse).
 
-use super::knots::{held_to, hermite, hermite_weights, monotone_slopes, KnotIndex};
+use super::knots::{held_to, hermite, hermite_weights, lift, monotone_slopes, KnotIndex};
 use crate::num::Real;
 use serde::Serialize;
 
@@ -124,14 +124,6 @@ impl InertiaTables {
             t
         }
     }
-}
-
-/// A table's number as a number of the model (a constant of a dual number, a value per lane).
-/// (A function, not a closure: the lane engine's target-feature code inlines only what is
-/// marked so.)
-#[inline(always)]
-fn lift<R: Real>(x: R::Value) -> R {
-    R::splat(0.0).add_value(x)
 }
 
 #[cfg(test)]
