@@ -973,6 +973,10 @@ mod tests {
         use crate::guidance::schedule::{Cursor, ScheduleRows};
         use crate::model::pitch_inertia::InertiaTable;
         let interval = |u: f64, last: usize| (u.floor().max(0.0) as usize).min(last);
+        // Which number `k` of the cell an input `reader[k]` of the tape is.
+        let number = |input: &str, reader: &str| -> usize {
+            input[reader.len() + 1..input.len() - 1].parse().unwrap()
+        };
         let knots = [1.0e5, 2.5e5, 6.0e5, 1.1e6];
         let t = InertiaTable::from_samples(&knots, &[2.0e6, 3.1e6, 5.5e6, 9.0e6]);
         let cells: Vec<_> = t.cells().collect();
@@ -988,11 +992,7 @@ mod tests {
             let got = sym::evaluate(&nodes, out, &|name| match name {
                 "m" => m,
                 "off" => 0.0,
-                part => {
-                    cells[i][part["iyy_cell[".len()..part.len() - 1]
-                        .parse::<usize>()
-                        .unwrap()]
-                }
+                part => cells[i][number(part, "iyy_cell")],
             });
             assert_eq!(got.to_bits(), t.value(m).to_bits(), "Iyy at m = {m}");
         }
@@ -1020,11 +1020,7 @@ mod tests {
                     "m_first" => mass[0],
                     "m_span" => span,
                     "off_f" => 0.0,
-                    part => {
-                        cells[i][part["sched_cell[".len()..part.len() - 1]
-                            .parse::<usize>()
-                            .unwrap()]
-                    }
+                    part => cells[i][number(part, "sched_cell")],
                 });
                 assert_eq!(got.to_bits(), w.1.to_bits(), "{name} at m = {m}");
             }
